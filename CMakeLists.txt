@@ -1,0 +1,25 @@
+cmake_minimum_required(VERSION 3.25)
+project(rtmsk VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+
+# Every dependency is a Debian 12 package, installed by .ci/setup.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Simbody 3.7 REQUIRED)
+find_package(tinyxml2 REQUIRED)
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+
+# Where tests and benchmarks find ../shared/data (overridable with RTMSK_DATA).
+get_filename_component(RTMSK_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)
+
+enable_testing()
+add_subdirectory(engine)
+add_subdirectory(tests)
+add_subdirectory(bench)

@@ -1,0 +1,20 @@
+# The biomechanics core: model, kinematics, IK. It knows nothing of IPC.
+add_library(rtmsk_core
+  core/function.cpp
+  core/model.cpp
+  core/osim_loader.cpp
+  core/kinematics.cpp
+  core/ik.cpp
+  core/table_io.cpp
+  core/trc_io.cpp
+  core/ik_setup.cpp
+  core/ik_trial.cpp
+)
+target_include_directories(rtmsk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rtmsk_core PUBLIC Eigen3::Eigen ${Simbody_LIBRARIES} tinyxml2::tinyxml2)
+target_include_directories(rtmsk_core PUBLIC ${Simbody_INCLUDE_DIR})
+
+# The CLI that wires the core to files (and, later, to shm/ and plugins/).
+add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp)
+target_link_libraries(rtmsk PRIVATE rtmsk_core)
+target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")

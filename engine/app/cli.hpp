@@ -1,0 +1,38 @@
+#pragma once
+// Shared pieces of the rtmsk command line: flag parsing and the progress bar.
+#include <cstdio>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace rtmsk::cli {
+
+// --key value pairs and bare --switches; anything else is an error.
+struct Flags {
+    std::map<std::string, std::string> values;
+    bool has(const std::string& k) const { return values.count(k) > 0; }
+    std::string get(const std::string& k, const std::string& fallback = {}) const {
+        const auto it = values.find(k);
+        return it == values.end() ? fallback : it->second;
+    }
+};
+
+Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFlags, const std::vector<std::string>& switches);
+
+// Redraws one line on stderr; on a non-terminal it prints every 10 %.
+class ProgressBar {
+public:
+    explicit ProgressBar(std::string label);
+    void update(int done, int total);
+    void finish();
+
+private:
+    std::string label_;
+    bool tty_;
+    int lastDecile_ = -1;
+};
+
+int runIk(int argc, char** argv);
+int runDemo(int argc, char** argv);
+
+}  // namespace rtmsk::cli

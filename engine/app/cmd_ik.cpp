@@ -1,0 +1,139 @@
+// rtmsk ik: offline marker IK, driven by an OpenSim IK setup or by flags.
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "cli.hpp"
+#include "core/error.hpp"
+#include "core/ik_trial.hpp"
+#include "core/osim_loader.hpp"
+#include "core/xml_util.hpp"
+
+namespace rtmsk::cli {
+
+ProgressBar::ProgressBar(std::string label) : label_(std::move(label)), tty_(isatty(STDERR_FILENO)) {}
+
+void ProgressBar::update(int done, int total) {
+    const double frac = total > 0 ? static_cast<double>(done) / total : 1.0;
+    if (tty_) {
+        const int width = 40, filled = static_cast<int>(frac * width);
+        std::fprintf(stderr, "\r%s [%.*s%*s] %d/%d", label_.c_str(), filled, "########################################",
+                     width - filled, "", done, total);
+        std::fflush(stderr);
+    } else if (static_cast<int>(frac * 10) != lastDecile_) {
+        lastDecile_ = static_cast<int>(frac * 10);
+        std::fprintf(stderr, "%s %3d%% (%d/%d frames)\n", label_.c_str(), lastDecile_ * 10, done, total);
+    }
+}
+
+void ProgressBar::finish() {
+    if (tty_) std::fprintf(stderr, "\n");
+}
+
+namespace {
+
+std::string sibling(const std::string& outFile, const std::string& prefix, const std::string& suffix) {
+    namespace fs = std::filesystem;
+    const fs::path out(outFile);
+    return (out.parent_path() / (prefix + suffix)).string();
+}
+
+}  // namespace
+
+int runIk(int argc, char** argv) {
+    const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "tasks", "out", "accuracy", "constraint-weight", "time-range"},
+                                   {"report-errors", "report-marker-locations", "quiet"});
+    IkSetup setup;
+    if (flags.has("setup")) {
+        setup = readIkSetup(flags.get("setup"));
+    } else {
+        if (!flags.has("model") || !flags.has("trc") || !flags.has("out"))
+            throw Error("give --setup <file>, or --model, --trc and --out");
+        setup.reportErrors = false;
+    }
+    // Explicit flags override the setup file.
+    if (flags.has("model")) setup.modelFile = flags.get("model");
+    if (flags.has("trc")) setup.markerFile = flags.get("trc");
+    if (flags.has("out")) setup.outputMotionFile = flags.get("out");
+    if (flags.has("tasks")) setup.tasks = readIkTaskSet(flags.get("tasks"));
+    auto number = [&](const std::string& key) {
+        double v;
+        if (!xml::parseDoubleToken(flags.get(key), v)) throw Error("--" + key + " needs a number, got '" + flags.get(key) + "'");
+        return v;
+    };
+    if (flags.has("accuracy")) setup.accuracy = number("accuracy");
+    if (flags.has("constraint-weight")) setup.constraintWeight = number("constraint-weight");
+    if (flags.has("time-range")) {
+        const std::string tr = flags.get("time-range");
+        const auto comma = tr.find(',');
+        double a, b;
+        if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
+            throw Error("--time-range needs 't0,t1', got '" + tr + "'");
+        setup.timeRange = std::pair{a, b};
+    }
+    if (flags.has("report-errors")) setup.reportErrors = true;
+    if (flags.has("report-marker-locations")) setup.reportMarkerLocations = true;
+    if (setup.outputMotionFile.empty()) throw Error("no output file: give --out or <output_motion_file> in the setup");
+    const bool quiet = flags.has("quiet");
+
+    LoadReport report;
+    const Model model = loadOsimModel(setup.modelFile, &report);
+    if (!quiet)
+        for (const auto& w : report.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    Table coordinateFile;
+    IkTrialOptions options;
+    options.settings.accuracy = setup.accuracy;
+    options.settings.constraintWeight = setup.constraintWeight;
+    options.timeRange = setup.timeRange;
+    options.tasks = setup.tasks;
+    if (!setup.coordinateFile.empty()) {
+        coordinateFile = readTable(setup.coordinateFile);
+        options.coordinateFile = &coordinateFile;
+    }
+    std::fprintf(stderr, "model %s: %zu bodies, %d coordinates, %zu markers, %zu couplers (%s)\n", model.name.c_str(),
+                 model.bodies.size() - 1, model.getNumCoordinates(), model.markers.size(), model.couplers.size(),
+                 std::isinf(setup.constraintWeight) ? "exact" : "penalty");
+    ProgressBar bar("ik");
+    std::vector<std::string> warnings;
+    const IkTrialResult result = runIkTrial(model, trc, options, quiet ? ProgressCallback{} : [&](int d, int t) { bar.update(d, t); },
+                                            &warnings);
+    if (!quiet) bar.finish();
+    for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+
+    writeTable(setup.outputMotionFile, makeCoordinatesTable(model, result.time, result.q));
+    const std::string prefix = setup.toolName.empty() ? std::filesystem::path(setup.outputMotionFile).stem().string() : setup.toolName;
+    std::vector<std::string> written = {setup.outputMotionFile};
+    if (setup.reportErrors) {
+        written.push_back(sibling(setup.outputMotionFile, prefix, "_ik_marker_errors.sto"));
+        writeTable(written.back(), makeMarkerErrorsTable(result));
+    }
+    if (setup.reportMarkerLocations) {
+        written.push_back(sibling(setup.outputMotionFile, prefix, "_ik_model_marker_locations.sto"));
+        writeTable(written.back(), makeMarkerLocationsTable(result));
+    }
+
+    const int nf = result.getNumFrames();
+    double rmsMean = 0, maxAll = 0;
+    long iterations = 0;
+    for (int f = 0; f < nf; ++f) {
+        rmsMean += result.rmsError[f] / nf;
+        maxAll = std::max(maxAll, result.maxError[f]);
+        iterations += result.iterations[f];
+    }
+    const int unconverged = result.countUnconverged();
+    std::printf("frames: %d   solve: %.1f frames/s (%.1f us/frame, %.1f iterations/frame)\n", nf, nf / result.solveSeconds,
+                1e6 * result.solveSeconds / nf, static_cast<double>(iterations) / nf);
+    std::printf("marker error: RMS %.2f mm (mean over frames), max %.2f mm\n", 1e3 * rmsMean, 1e3 * maxAll);
+    if (unconverged > 0) {
+        std::printf("NOT CONVERGED: %d frame(s):", unconverged);
+        for (int f = 0, shown = 0; f < nf && shown < 10; ++f)
+            if (!result.converged[f]) std::printf(" t=%.3f", result.time[f]), ++shown;
+        std::printf("\n");
+    }
+    for (const auto& w : written) std::printf("wrote %s\n", w.c_str());
+    return unconverged > 0 ? 3 : 0;
+}
+
+}  // namespace rtmsk::cli

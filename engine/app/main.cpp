@@ -1,0 +1,66 @@
+// rtmsk: real-time musculoskeletal engine. This file only dispatches subcommands.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "cli.hpp"
+#include "core/error.hpp"
+
+namespace rtmsk::cli {
+
+Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFlags, const std::vector<std::string>& switches) {
+    Flags f;
+    for (int i = 0; i < argc; ++i) {
+        const std::string a = argv[i];
+        auto is = [&](const std::vector<std::string>& list) {
+            for (const auto& s : list)
+                if (a == "--" + s) return true;
+            return false;
+        };
+        if (is(valueFlags)) {
+            if (i + 1 >= argc) throw Error("option " + a + " needs a value");
+            f.values[a.substr(2)] = argv[++i];
+        } else if (is(switches)) {
+            f.values[a.substr(2)] = "1";
+        } else {
+            throw Error("unknown option '" + a + "' (try rtmsk help)");
+        }
+    }
+    return f;
+}
+
+}  // namespace rtmsk::cli
+
+namespace {
+void printUsage() {
+    std::puts(
+        "rtmsk - real-time musculoskeletal engine\n"
+        "\n"
+        "usage:\n"
+        "  rtmsk demo                       IK on the embedded demo model and its synthetic gait trial\n"
+        "  rtmsk ik --setup <ik_setup.xml>  OpenSim IK setup, run as OpenSim's IK tool would\n"
+        "  rtmsk ik --model <m.osim> --trc <markers.trc> [--tasks <tasks.xml>] --out <result.mot>\n"
+        "           [--accuracy 1e-5] [--constraint-weight inf] [--time-range t0 t1 (as 't0,t1')]\n"
+        "           [--report-errors] [--report-marker-locations] [--quiet]\n"
+        "  rtmsk help");
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    if (argc < 2 || !std::strcmp(argv[1], "help") || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+        printUsage();
+        return argc < 2 ? 2 : 0;
+    }
+    const std::string command = argv[1];
+    try {
+        if (command == "ik") return rtmsk::cli::runIk(argc - 2, argv + 2);
+        if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);
+        std::fprintf(stderr, "rtmsk: unknown command '%s'\n\n", command.c_str());
+        printUsage();
+        return 2;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "rtmsk %s: error: %s\n", command.c_str(), e.what());
+        return 1;
+    }
+}

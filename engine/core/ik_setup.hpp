@@ -1,0 +1,42 @@
+#pragma once
+// OpenSim's IK task set and IK tool setup files.
+#include <limits>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rtmsk {
+
+struct IkTaskSpec {
+    enum class Kind { Marker, Coordinate };
+    Kind kind = Kind::Marker;
+    std::string name;
+    bool apply = true;
+    double weight = 1;
+    // Coordinate tasks only: where the target comes from.
+    enum class ValueType { DefaultValue, ManualValue, FromFile };
+    ValueType valueType = ValueType::DefaultValue;
+    double manualValue = 0;
+};
+
+std::vector<IkTaskSpec> readIkTaskSet(const std::string& path);
+
+struct IkSetup {
+    std::string setupFile;
+    std::string toolName;    // the tool's name attribute: prefix of the report files
+    std::string modelFile;   // resolved against the setup's folder
+    std::string markerFile;
+    std::string coordinateFile;
+    std::string outputMotionFile;
+    std::string resultsDirectory;
+    double accuracy = 1e-5;
+    double constraintWeight = std::numeric_limits<double>::infinity();
+    std::optional<std::pair<double, double>> timeRange;
+    bool reportErrors = true;
+    bool reportMarkerLocations = false;
+    std::vector<IkTaskSpec> tasks;
+};
+
+IkSetup readIkSetup(const std::string& path);
+
+}  // namespace rtmsk

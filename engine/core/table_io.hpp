@@ -1,0 +1,29 @@
+#pragma once
+// OpenSim .mot/.sto tables: the version-1 header (key=value ... endheader),
+// and the older SIMM header (datacolumns / datarows / range / name).
+#include <Eigen/Core>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace rtmsk {
+
+struct Table {
+    std::string title;                          // first header line ("Coordinates", ...)
+    std::map<std::string, std::string> header;  // key=value pairs, as read
+    bool inDegrees = false;
+    std::vector<std::string> labels;  // data column labels, without "time"
+    Eigen::VectorXd time;
+    Eigen::MatrixXd data;  // rows = time samples, cols = labels
+
+    int findColumn(const std::string& label) const;
+    // Index of the column, or an error naming the file and the missing label.
+    int requireColumn(const std::string& label, const std::string& fileForMessages) const;
+};
+
+Table readTable(const std::string& path);
+
+// Writes the OpenSim 4 "version=1" layout that OpenSim's readers accept.
+void writeTable(const std::string& path, const Table& table);
+
+}  // namespace rtmsk

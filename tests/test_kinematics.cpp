@@ -1,0 +1,83 @@
+// Forward kinematics against OpenSim 4.6 itself: at OpenSim's q, every model
+// marker must land where OpenSim reported it (0.1 mm). This checks the loader,
+// the joint functions and the frame conventions without any solver involved.
+// The analytic Jacobian is checked against central finite differences.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "cases.hpp"
+#include "core/kinematics.hpp"
+#include "core/osim_loader.hpp"
+#include "core/table_io.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+
+namespace {
+
+void checkForwardKinematics(const Case& c) {
+    const Model model = loadOsimModel(data(c.model));
+    const Table q = readTable(data(c.opensim46Ik));
+    const Table loc = readTable(data(c.opensim46Markers));
+    KinematicsData kin(model);
+    double worst = 0;
+    std::string worstMarker;
+    int compared = 0;
+    for (int r = 0; r < loc.time.size(); ++r) {
+        const int qr = nearestRow(q.time, loc.time[r]);
+        ASSERT_GE(qr, 0) << "no IK row at t=" << loc.time[r];
+        calcPositionKinematics(model, kin, qFromRow(model, q, qr), false);
+        for (std::size_t col = 0; col + 2 < loc.labels.size(); col += 3) {
+            const std::string name = loc.labels[col].substr(0, loc.labels[col].size() - 3);
+            const int m = model.findMarker(name);
+            ASSERT_GE(m, 0) << "OpenSim reported marker '" << name << "' that the loaded model lacks";
+            const Eigen::Vector3d ref(loc.data(r, col), loc.data(r, col + 1), loc.data(r, col + 2));
+            const double err = (calcMarkerLocation(model, kin, m) - ref).norm();
+            if (err > worst) worst = err, worstMarker = name;
+            ++compared;
+        }
+    }
+    std::printf("case %s: %d marker positions, worst %.4f mm (%s)\n", c.letter, compared, 1e3 * worst, worstMarker.c_str());
+    // OpenSim prints 8 decimals (0.01 mm); 0.1 mm leaves room for that rounding only.
+    EXPECT_LT(worst, 1e-4) << "case " << c.letter << " worst marker " << worstMarker;
+    EXPECT_GT(compared, 1000);
+}
+
+void checkJacobian(const Case& c) {
+    const Model model = loadOsimModel(data(c.model));
+    const Table q = readTable(data(c.opensim46Ik));
+    KinematicsData kin(model), kinPlus(model), kinMinus(model);
+    const int nq = model.getNumCoordinates();
+    double worst = 0;
+    for (int r : {0, static_cast<int>(q.time.size() / 2)}) {
+        const Eigen::VectorXd q0 = qFromRow(model, q, r);
+        calcPositionKinematics(model, kin, q0, true);
+        for (int m = 0; m < static_cast<int>(model.markers.size()); ++m) {
+            Eigen::Matrix3Xd J = Eigen::Matrix3Xd::Zero(3, nq);
+            calcStationJacobian(model, kin, model.markers[m].body, calcMarkerLocation(model, kin, m), J);
+            for (int k = 0; k < nq; ++k) {
+                const double h = 1e-6;
+                Eigen::VectorXd qp = q0, qm = q0;
+                qp[k] += h;
+                qm[k] -= h;
+                calcPositionKinematics(model, kinPlus, qp, false);
+                calcPositionKinematics(model, kinMinus, qm, false);
+                const Eigen::Vector3d fd = (calcMarkerLocation(model, kinPlus, m) - calcMarkerLocation(model, kinMinus, m)) / (2 * h);
+                worst = std::max(worst, (fd - J.col(k)).norm());
+            }
+        }
+    }
+    std::printf("case %s: Jacobian worst deviation from finite differences %.2e\n", c.letter, worst);
+    EXPECT_LT(worst, 1e-7);
+}
+
+}  // namespace
+
+TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseA) { checkForwardKinematics(kCaseA); }
+TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseJ) { checkForwardKinematics(kCaseJ); }
+TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseL) { checkForwardKinematics(kCaseL); }
+
+TEST(MarkerJacobian, MatchesFiniteDifferencesGait2392) { checkJacobian(kCaseJ); }
+TEST(MarkerJacobian, MatchesFiniteDifferencesRajagopal) { checkJacobian(kCaseL); }

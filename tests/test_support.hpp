@@ -1,0 +1,64 @@
+#pragma once
+// Helpers shared by the tests: where the shared data is, and OpenSim table
+// columns mapped onto model coordinates.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "core/model.hpp"
+#include "core/table_io.hpp"
+
+namespace rtmsk::test {
+
+// RTMSK_DATA, else ../shared/data beside the project. Missing data is a
+// failure, never a skip: a green run must mean the references were checked.
+inline std::string dataDir() {
+    const char* env = std::getenv("RTMSK_DATA");
+    const std::string dir = env && *env ? env : RTMSK_DEFAULT_DATA;
+    if (!std::filesystem::is_directory(dir)) {
+        ADD_FAILURE() << "shared validation data not found at '" << dir << "' (set RTMSK_DATA)";
+        throw std::runtime_error("no data");
+    }
+    return dir;
+}
+
+inline std::string data(const std::string& relative) {
+    const std::string path = dataDir() + "/" + relative;
+    if (!std::filesystem::exists(path)) {
+        ADD_FAILURE() << "missing data file " << path;
+        throw std::runtime_error("no data file");
+    }
+    return path;
+}
+
+// q of one row of an OpenSim coordinates table, in model units. Rotational
+// coordinates are converted from degrees when the file says so; coupled ones
+// (Rajagopal's knee beta) are stored in their own units by OpenSim.
+inline Eigen::VectorXd qFromRow(const Model& model, const Table& table, int row) {
+    Eigen::VectorXd q = model.getDefaultQ();
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const int col = table.findColumn(model.coordinates[c].name);
+        if (col < 0) continue;
+        double v = table.data(row, col);
+        if (table.inDegrees && model.coordinates[c].motionType == MotionType::Rotational) v *= M_PI / 180.0;
+        q[c] = v;
+    }
+    return q;
+}
+
+inline int nearestRow(const Eigen::VectorXd& time, double t, double tolerance = 1.5e-3) {
+    int best = -1;
+    double bestDt = tolerance;
+    for (int i = 0; i < time.size(); ++i)
+        if (std::abs(time[i] - t) <= bestDt) bestDt = std::abs(time[i] - t), best = i;
+    return best;
+}
+
+inline bool isTranslation(const Model& model, int c) {
+    return model.coordinates[c].motionType == MotionType::Translational;
+}
+
+}  // namespace rtmsk::test
