@@ -12,6 +12,7 @@
 // Solver: Levenberg-Marquardt on the dense normal equations with analytic
 // Jacobians. Each frame warm-starts from the previous solution.
 #include <Eigen/Cholesky>
+#include <array>
 #include <Eigen/Core>
 #include <limits>
 #include <vector>
@@ -54,14 +55,29 @@ public:
 private:
     friend class IkWorkspace;
     friend struct IkAlgorithm;
+    // The sparsity of the problem, fixed at construction so a frame only does
+    // arithmetic: which free variables move each marker, and how.
+    struct ColumnSource {
+        int variable = -1;
+        int directCoordinate = -1;                   // the variable's own coordinate moves the marker, or -1
+        std::vector<std::pair<int, int>> viaCoupler;  // (coupler, dependent coordinate) that move the marker
+    };
+    struct ScalarRowEntry {
+        int variable;
+        int coupler;  // -1: d/dx = 1; else d/dx = slope of that exact coupler
+    };
     const Model* model_;
     std::vector<MarkerTask> markerTasks_;
     std::vector<CoordinateTask> coordinateTasks_;
     IkSettings settings_;
     std::vector<int> variableCoordinate_;  // variable -> coordinate
+    std::vector<int> coordinateVariable_;  // coordinate -> variable or -1
     std::vector<int> exactCouplers_;       // eliminated: q_dep set from q_ind
     std::vector<int> penaltyCouplers_;     // residual rows
+    std::vector<std::vector<ColumnSource>> markerColumns_;  // per marker task
     int numResiduals_ = 0;
+
+    std::vector<ScalarRowEntry> derivativeOf(int coordinate) const;
 };
 
 struct IkFrameResult {
@@ -87,14 +103,26 @@ public:
 
 private:
     friend struct IkAlgorithm;
+    // Residuals and their Jacobian at one point, stored by sparsity: one 3 x k
+    // block per marker (k = variables that move it) and scalar rows for
+    // coordinate tasks and penalty couplers.
+    struct Linearization {
+        std::vector<Eigen::Vector3d> markerResidual;
+        std::vector<Eigen::Matrix3Xd> markerJacobian;
+        Eigen::VectorXd scalarResidual;
+        std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
+        Eigen::VectorXd q;
+        std::vector<double> couplerSlope;
+        double cost = 0;
+    };
     KinematicsData kin_;
-    Eigen::VectorXd q_, qTrial_, x_, xTrial_, residual_, residualTrial_, gradient_, step_, diag_;
-    Eigen::MatrixXd jacobianFull_;  // 3 x ncoords, one station at a time
-    Eigen::MatrixXd jacobian_, jacobianTrial_;  // residuals x variables
-    std::vector<double> couplerSlope_;          // df/dq_ind of each exact coupler at the current q
+    Linearization current_, trial_;
+    std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
+    std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
+    Eigen::VectorXd x_, xTrial_, gradient_, step_;
     Eigen::MatrixXd hessian_, damped_;
     Eigen::LLT<Eigen::MatrixXd> llt_;
-    std::vector<char> atBound_;
+    std::vector<char> atBound_, markerPresent_;
     IkFrameResult result_;
     bool hasWarmStart_ = false;
 };

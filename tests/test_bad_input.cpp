@@ -1,0 +1,181 @@
+// Bad input must produce a clear error naming the file, the line and the
+// element, never a crash or silent garbage.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "cases.hpp"
+#include "core/error.hpp"
+#include "core/ik_trial.hpp"
+#include "core/osim_loader.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+
+namespace {
+
+std::string readAll(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+std::string writeTemp(const std::string& name, const std::string& content) {
+    const auto path = (std::filesystem::temp_directory_path() / ("rtmsk_test_" + name)).string();
+    std::ofstream(path) << content;
+    return path;
+}
+
+// The message of the rtmsk::Error that fn throws.
+template <class F>
+std::string errorOf(F fn) {
+    try {
+        fn();
+    } catch (const Error& e) {
+        return e.what();
+    }
+    return "(no error thrown)";
+}
+
+std::string replaceOnce(std::string s, const std::string& from, const std::string& to) {
+    const auto pos = s.find(from);
+    EXPECT_NE(pos, std::string::npos) << from;
+    return s.replace(pos, from.size(), to);
+}
+
+int lineOf(const std::string& text, const std::string& needle) {
+    const auto pos = text.find(needle);
+    return 1 + static_cast<int>(std::count(text.begin(), text.begin() + static_cast<long>(pos), '\n'));
+}
+
+}  // namespace
+
+TEST(BadOsim, TruncatedFileNamesFileAndLine) {
+    const std::string full = readAll(data(kCaseA.model));
+    const std::string path = writeTemp("truncated.osim", full.substr(0, full.size() / 2));
+    const std::string msg = errorOf([&] { loadOsimModel(path); });
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    EXPECT_NE(msg.find("malformed XML"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(":"), std::string::npos) << msg;
+}
+
+TEST(BadOsim, GarbledNumberNamesElementAndLine) {
+    const std::string full = readAll(data(kCaseA.model));
+    const std::string bad = replaceOnce(full, "<mass>11.37517129</mass>", "<mass>11.3x7</mass>");
+    const std::string path = writeTemp("garbled.osim", bad);
+    const std::string msg = errorOf([&] { loadOsimModel(path); });
+    EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(bad, "11.3x7"))), std::string::npos) << msg;
+    EXPECT_NE(msg.find("<mass>"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("not a number"), std::string::npos) << msg;
+}
+
+TEST(BadOsim, UnknownJointTypeIsRefusedByName) {
+    const std::string full = readAll(data(kCaseJ.model));
+    std::string bad = replaceOnce(full, "<CustomJoint name=", "<HingeJointX name=");
+    bad = replaceOnce(bad, "</CustomJoint>", "</HingeJointX>");
+    const std::string path = writeTemp("unknown_joint.osim", bad);
+    const std::string msg = errorOf([&] { loadOsimModel(path); });
+    EXPECT_NE(msg.find("HingeJointX"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("not supported"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(bad, "<HingeJointX"))), std::string::npos) << msg;
+}
+
+TEST(BadOsim, UnknownFunctionAndConstraintAreRefusedByName) {
+    const std::string full = readAll(data(kCaseL.model));
+    const std::string badFn = replaceOnce(replaceOnce(full, "<SimmSpline>", "<GCVSplineX>"), "</SimmSpline>", "</GCVSplineX>");
+    const std::string msgFn = errorOf([&] { loadOsimModel(writeTemp("unknown_fn.osim", badFn)); });
+    EXPECT_NE(msgFn.find("GCVSplineX"), std::string::npos) << msgFn;
+
+    const std::string badC = replaceOnce(replaceOnce(full, "<CoordinateCouplerConstraint", "<WeldConstraint"),
+                                         "</CoordinateCouplerConstraint>", "</WeldConstraint>");
+    const std::string msgC = errorOf([&] { loadOsimModel(writeTemp("unknown_constraint.osim", badC)); });
+    EXPECT_NE(msgC.find("WeldConstraint"), std::string::npos) << msgC;
+    EXPECT_NE(msgC.find("not supported"), std::string::npos) << msgC;
+}
+
+TEST(BadOsim, UnknownBodyReferenceIsNamed) {
+    const std::string full = readAll(data(kCaseA.model));
+    const std::string bad = replaceOnce(full, "<parent_body>pelvis</parent_body>", "<parent_body>pelvsi</parent_body>");
+    const std::string msg = errorOf([&] { loadOsimModel(writeTemp("unknown_body.osim", bad)); });
+    EXPECT_NE(msg.find("unknown body 'pelvsi'"), std::string::npos) << msg;
+}
+
+TEST(BadOsim, NonKinematicElementsWarnOnce) {
+    LoadReport report;
+    loadOsimModel(data(kCaseJ.model), &report);
+    int forceWarnings = 0;
+    for (const auto& w : report.warnings) forceWarnings += w.find("<ForceSet>") != std::string::npos;
+    EXPECT_EQ(forceWarnings, 1);
+}
+
+TEST(BadTrc, WrongColumnCountNamesLine) {
+    const std::string full = readAll(data("opensim-core/Applications/IK/tests/resources/subject01_synthetic_marker_data.trc"));
+    // Drop the last value of the 8th line (the 2nd data row).
+    std::istringstream in(full);
+    std::string out, line;
+    for (int n = 1; std::getline(in, line); ++n) {
+        if (n == 8) line = line.substr(0, line.rfind('\t'));
+        out += line + "\n";
+    }
+    const std::string path = writeTemp("wrong_columns.trc", out);
+    const std::string msg = errorOf([&] { readTrc(path); });
+    EXPECT_NE(msg.find(path + ":8:"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("columns"), std::string::npos) << msg;
+}
+
+TEST(BadTrc, UnknownUnitsAndNonNumbers) {
+    const std::string head =
+        "PathFileType\t4\t(X/Y/Z)\tx.trc\nDataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\n100\t100\t1\t1\tinch\n"
+        "Frame#\tTime\tA\t\t\n\t\tX1\tY1\tZ1\n";
+    EXPECT_NE(errorOf([&] { readTrc(writeTemp("units.trc", head + "1\t0\t1\t2\t3\n")); }).find("unknown units 'inch'"), std::string::npos);
+    std::string mm = head;
+    mm.replace(mm.find("inch"), 4, "mm");
+    const std::string msg = errorOf([&] { readTrc(writeTemp("nan.trc", mm + "1\t0\t1\tabc\t3\n")); });
+    EXPECT_NE(msg.find(":6:"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("'abc' is not a number"), std::string::npos) << msg;
+}
+
+TEST(BadMot, RowWithWrongCountNamesLine) {
+    const std::string t = "Coordinates\nversion=1\ninDegrees=yes\nendheader\ntime\ta\tb\n0\t1\t2\n0.1\t1\n";
+    const std::string msg = errorOf([&] { readTable(writeTemp("bad.mot", t)); });
+    EXPECT_NE(msg.find(":7:"), std::string::npos) << msg;
+    EXPECT_NE(errorOf([&] { readTable(writeTemp("noheader.mot", "time\ta\n0\t1\n")); }).find("endheader"), std::string::npos);
+}
+
+TEST(BadIk, MarkerSetThatDoesNotMatchTheModel) {
+    const Model model = loadOsimModel(data(kCaseL.model));
+    const MarkerTrajectories trc = readTrc(data("opensim-core/Applications/IK/tests/resources/subject01_synthetic_marker_data.trc"));
+    const std::string msg = errorOf([&] { runIkTrial(model, trc, IkTrialOptions{}); });
+    EXPECT_NE(msg.find("no marker is both in the model"), std::string::npos) << msg;
+}
+
+TEST(BadIk, TimeRangeOutsideTheData) {
+    const Model model = loadOsimModel(data(kCaseA.model));
+    const MarkerTrajectories trc = readTrc(data("opensim-core/Applications/IK/tests/resources/subject01_synthetic_marker_data.trc"));
+    IkTrialOptions o;
+    o.timeRange = std::pair{5.0, 6.0};
+    EXPECT_NE(errorOf([&] { runIkTrial(model, trc, o); }).find("no frame lies in the time range"), std::string::npos);
+}
+
+TEST(NanMarkers, DropOutOfTheirFrameOnly) {
+    const Model model = loadOsimModel(data(kCaseA.model));
+    MarkerTrajectories trc = readTrc(data("opensim-core/Applications/IK/tests/resources/subject01_synthetic_marker_data.trc"));
+    const IkTrialResult clean = runIkTrial(model, trc, IkTrialOptions{});
+    const int dropped = trc.findMarker("R.Heel");
+    for (int f = 10; f < 20; ++f) trc.xyz.block<1, 3>(f, 3 * dropped).setConstant(NAN);
+    const IkTrialResult holed = runIkTrial(model, trc, IkTrialOptions{});
+    EXPECT_EQ(holed.countUnconverged(), 0);
+    int task = -1;
+    for (std::size_t i = 0; i < holed.markerNames.size(); ++i)
+        if (holed.markerNames[i] == "R.Heel") task = static_cast<int>(i);
+    ASSERT_GE(task, 0);
+    for (int f = 10; f < 20; ++f) EXPECT_TRUE(std::isnan(holed.markerError(f, task)));
+    EXPECT_TRUE(std::isfinite(holed.markerError(9, task)));
+    // Synthetic markers are redundant: losing one barely moves the solution (< 0.5 deg).
+    EXPECT_LT((holed.q - clean.q).cwiseAbs().maxCoeff(), 0.5 * M_PI / 180);
+    EXPECT_TRUE(holed.q.allFinite());
+}

@@ -1,0 +1,77 @@
+// The real-time path allocates nothing: a counting global operator new
+// watches solveIkFrame after the first (warm-up) frame, on the unconstrained
+// gait2392 case and on the coupled Rajagopal case, exact and penalised.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <new>
+
+#include "cases.hpp"
+#include "core/ik_trial.hpp"
+#include "core/osim_loader.hpp"
+#include "test_support.hpp"
+
+namespace {
+std::atomic<long> gAllocations{0};
+}
+
+void* operator new(std::size_t n) {
+    ++gAllocations;
+    if (void* p = std::malloc(n ? n : 1)) return p;
+    throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+
+namespace {
+
+long allocationsWhileSolving(const Case& c, double constraintWeight) {
+    const IkSetup setup = readIkSetup(data(c.setup));
+    const Model model = loadOsimModel(data(c.model));
+    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    IkTrialOptions options;
+    options.tasks = setup.tasks;
+    const IkTrialBinding bind = bindIkTrial(model, trc, options);
+    IkSettings settings;
+    settings.accuracy = setup.accuracy;
+    settings.constraintWeight = constraintWeight;
+    const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, settings);
+    IkWorkspace ws(problem);
+    const auto nm = static_cast<Eigen::Index>(bind.markerTasks.size());
+    Eigen::Matrix3Xd obs(3, nm);
+    Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
+    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
+    auto load = [&](int row) {
+        for (Eigen::Index i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+    };
+    load(0);
+    solveIkFrame(problem, ws, obs, targets);  // warm-up
+    const long before = gAllocations.load();
+    int iterations = 0;
+    for (int row = 1; row < trc.getNumFrames(); ++row) {
+        load(row);
+        if (row % 7 == 0) obs.col(row % nm).setConstant(NAN);  // a dropped marker must not allocate either
+        iterations += solveIkFrame(problem, ws, obs, targets).iterations;
+    }
+    EXPECT_GT(iterations, trc.getNumFrames());
+    return gAllocations.load() - before;
+}
+
+}  // namespace
+
+TEST(NoAllocation, Gait2392PerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseJ, INFINITY), 0); }
+TEST(NoAllocation, RajagopalExactCouplersPerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseL, INFINITY), 0); }
+TEST(NoAllocation, RajagopalPenaltyCouplersPerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseL, 10.0), 0); }
+TEST(NoAllocation, CounterSeesAllocations) {
+    const long before = gAllocations.load();
+    auto* v = new std::vector<double>(100);
+    delete v;
+    EXPECT_GE(gAllocations.load() - before, 2);  // proves the counter is live, so zero above means zero
+}
