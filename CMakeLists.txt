@@ -1,7 +1,8 @@
 cmake_minimum_required(VERSION 3.25)
 project(rtmsk VERSION 0.1.0 LANGUAGES CXX)
 
-set(CMAKE_CXX_STANDARD 20)
+# C++17: Simbody 3.7 headers are ambiguous under C++20 comparison rules.
+set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 if(NOT CMAKE_BUILD_TYPE)

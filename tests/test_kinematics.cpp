@@ -81,3 +81,37 @@ TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseL) { checkForwardKinematics(k
 
 TEST(MarkerJacobian, MatchesFiniteDifferencesGait2392) { checkJacobian(kCaseJ); }
 TEST(MarkerJacobian, MatchesFiniteDifferencesRajagopal) { checkJacobian(kCaseL); }
+
+// Our kinematics against Simbody's own, on the system our loader builds:
+// every body pose must agree to rounding at OpenSim's q.
+#include "core/simbody_system.hpp"
+
+namespace {
+void checkAgainstSimbody(const Case& c) {
+    const Model model = loadOsimModel(data(c.model));
+    SimbodySystem sys(model);
+    SimTK::State state = sys.updDefaultState();
+    const Table q = readTable(data(c.opensim46Ik));
+    KinematicsData kin(model);
+    double worst = 0;
+    for (int r = 0; r < q.time.size(); r += 5) {
+        const Eigen::VectorXd qr = qFromRow(model, q, r);
+        calcPositionKinematics(model, kin, qr, false);
+        sys.setQ(state, qr);
+        sys.updSystem().realize(state, SimTK::Stage::Position);
+        for (std::size_t b = 1; b < model.bodies.size(); ++b) {
+            const SimTK::Transform& X = sys.getMobilizedBody(static_cast<int>(b)).getBodyTransform(state);
+            for (int i = 0; i < 3; ++i) {
+                worst = std::max(worst, std::abs(X.p()[i] - kin.X_GB[b].p[i]));
+                for (int j = 0; j < 3; ++j) worst = std::max(worst, std::abs(X.R().asMat33()(i, j) - kin.X_GB[b].R(i, j)));
+            }
+        }
+    }
+    std::printf("case %s: largest difference from Simbody body poses %.2e\n", c.letter, worst);
+    EXPECT_LT(worst, 1e-12);
+}
+}  // namespace
+
+TEST(SimbodyCrossCheck, BodyPosesCaseA) { checkAgainstSimbody(kCaseA); }
+TEST(SimbodyCrossCheck, BodyPosesCaseJ) { checkAgainstSimbody(kCaseJ); }
+TEST(SimbodyCrossCheck, BodyPosesCaseL) { checkAgainstSimbody(kCaseL); }

@@ -131,11 +131,13 @@ private:
             if (v.size() != 6) throw errorAt(src_, in, "<inertia> of body '" + b.name + "' needs 6 numbers (xx yy zz xy xz yz)");
             b.inertia << v[0], v[3], v[4], v[3], v[1], v[5], v[4], v[5], v[2];
         } else if (legacyInertia || child(el, "inertia_xx")) {
-            const double xx = xml::childNumber(src_, el, "inertia_xx", 0), yy = xml::childNumber(src_, el, "inertia_yy", 0),
-                         zz = xml::childNumber(src_, el, "inertia_zz", 0), xy = xml::childNumber(src_, el, "inertia_xy", 0),
+            // Missing legacy moments default to 1, as OpenSim's upgrade of pre-30500 files does.
+            const double xx = xml::childNumber(src_, el, "inertia_xx", 1), yy = xml::childNumber(src_, el, "inertia_yy", 1),
+                         zz = xml::childNumber(src_, el, "inertia_zz", 1), xy = xml::childNumber(src_, el, "inertia_xy", 0),
                          xz = xml::childNumber(src_, el, "inertia_xz", 0), yz = xml::childNumber(src_, el, "inertia_yz", 0);
             b.inertia << xx, xy, xz, xy, yy, yz, xz, yz, zz;
         }
+        repairInertia(b, el);
         for (const XMLElement* c = el->FirstChildElement(); c; c = c->NextSiblingElement()) {
             const std::string tag = c->Name();
             if (tag == "WrapObjectSet" && objects(c) && objects(c)->FirstChildElement())
@@ -148,6 +150,26 @@ private:
                                   "> component, which is not supported");
         }
         return b;
+    }
+
+    // Released OpenSim models contain unphysical inertias (e.g. Rajagopal's
+    // patellae). OpenSim replaces them, and so do we, identically, with a warning:
+    // massless bodies get zero inertia; inertias that violate the triangle
+    // inequality become spherical with the RMS of the given moments.
+    void repairInertia(Body& b, const XMLElement* el) {
+        const Eigen::Vector3d d = b.inertia.diagonal();
+        if (b.mass <= 1e-14 && b.inertia.norm() > 1e-14) {
+            warnOnce("inertia:" + b.name, "body '" + b.name + "' is massless but has inertia; inertia set to zero (as OpenSim does)", el);
+            b.inertia.setZero();
+            return;
+        }
+        const double slop = 1e-12 * std::max(1.0, d.cwiseAbs().maxCoeff());
+        const bool valid = d.minCoeff() >= -slop && d[0] + d[1] + slop >= d[2] && d[0] + d[2] + slop >= d[1] && d[1] + d[2] + slop >= d[0];
+        if (valid) return;
+        const double spherical = d.norm() / std::sqrt(3.0);
+        warnOnce("inertia:" + b.name, "body '" + b.name + "' has an invalid inertia (triangle inequality); reset to spherical " +
+                                          std::to_string(spherical) + " kg m^2 (as OpenSim does)", el);
+        b.inertia = spherical * Eigen::Matrix3d::Identity();
     }
 
     // ---- coordinates ------------------------------------------------------------
