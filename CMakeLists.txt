@@ -9,13 +9,17 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Debian builds Simbody without NDEBUG, and NDEBUG changes the layout of
+# classes in Simbody's headers (StateImpl.h): defining it here corrupts memory
+# inside Simbody. So Release keeps NDEBUG off and silences Eigen's checks instead.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3")
+add_compile_definitions(EIGEN_NO_DEBUG)
 
 # Every dependency is a Debian 12 package, installed by .ci/setup.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Simbody 3.7 REQUIRED)
 find_package(tinyxml2 REQUIRED)
 find_package(GTest REQUIRED)
-find_package(benchmark REQUIRED)
 
 # Where tests and benchmarks find ../shared/data (overridable with RTMSK_DATA).
 get_filename_component(RTMSK_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)

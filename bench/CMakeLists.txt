@@ -1,0 +1,4 @@
+# Benchmarks: never run by CI; each is one documented command (see README).
+add_executable(bench_ik bench_ik.cpp)
+target_link_libraries(bench_ik PRIVATE rtmsk_core)
+target_compile_definitions(bench_ik PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")

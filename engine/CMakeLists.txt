@@ -10,6 +10,7 @@ add_library(rtmsk_core
   core/ik_setup.cpp
   core/ik_trial.cpp
   core/simbody_system.cpp
+  core/synthetic_gait.cpp
 )
 target_include_directories(rtmsk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rtmsk_core PUBLIC Eigen3::Eigen ${Simbody_LIBRARIES} tinyxml2::tinyxml2)

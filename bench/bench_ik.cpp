@@ -1,0 +1,182 @@
+// IK benchmark: per-frame solve time of rtmsk's solver against Simbody's
+// Assembler with a Markers goal (the solver inside OpenSim's IK tool), on the
+// same frames at the same accuracy, measured in the same run.
+//   bench_ik [--frames 10000] [--assembler-frames 1000] [--pin CPU]
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "core/ik_trial.hpp"
+#include "core/osim_loader.hpp"
+#include "core/simbody_system.hpp"
+#include "machine_info.hpp"
+
+using namespace rtmsk;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+struct Stats {
+    double median = 0, p99 = 0, mean = 0;
+    int n = 0;
+};
+
+Stats summarize(std::vector<double> us) {
+    Stats s;
+    s.n = static_cast<int>(us.size());
+    std::sort(us.begin(), us.end());
+    s.median = us[us.size() / 2];
+    s.p99 = us[std::min(us.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(us.size())))];
+    for (double v : us) s.mean += v / static_cast<double>(us.size());
+    return s;
+}
+
+struct Trial {
+    const char* name;
+    const char* setup;
+    const char* model;
+};
+
+std::string dataDir() {
+    const char* env = std::getenv("RTMSK_DATA");
+    return env && *env ? env : RTMSK_DEFAULT_DATA;
+}
+
+void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrames) {
+    const std::string dir = dataDir();
+    IkSetup setup = readIkSetup(dir + "/" + trial.setup);
+    const Model model = loadOsimModel(dir + "/" + trial.model);
+    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    IkTrialOptions options;
+    options.tasks = setup.tasks;
+    options.timeRange = setup.timeRange;
+    IkTrialBinding bind = bindIkTrial(model, trc, options);
+    if (markerLimit < static_cast<int>(bind.markerTasks.size())) {
+        bind.markerTasks.resize(markerLimit);
+        bind.trcMarker.resize(markerLimit);
+    }
+    const int nm = static_cast<int>(bind.markerTasks.size());
+    IkSettings settings;
+    settings.accuracy = setup.accuracy;
+    settings.constraintWeight = setup.constraintWeight;
+    const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, settings);
+    IkWorkspace ws(problem);
+    const std::vector<int> rows = selectFrames(trc.time, setup.timeRange, trc.sourceFile);
+    Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
+    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
+    Eigen::Matrix3Xd obs(3, nm);
+    auto load = [&](int f) {
+        const int row = rows[static_cast<std::size_t>(f) % rows.size()];
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+    };
+
+    // rtmsk: the first frame assembles from the default pose and is not timed.
+    load(0);
+    solveIkFrame(problem, ws, obs, targets);
+    std::vector<double> ours;
+    std::vector<Eigen::VectorXd> oursQ;
+    int unconverged = 0;
+    for (int f = 1; f <= frames; ++f) {
+        load(f);
+        const auto t0 = Clock::now();
+        const IkFrameResult& r = solveIkFrame(problem, ws, obs, targets);
+        ours.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        unconverged += !r.converged;
+        if (f <= assemblerFrames) oursQ.push_back(r.q);
+    }
+
+    // Simbody Assembler with the same goals, as OpenSim's InverseKinematicsSolver sets it up.
+    SimbodySystem sys(model);
+    SimTK::State state = sys.updDefaultState();
+    SimTK::Assembler assembler(sys.updSystem());
+    assembler.setAccuracy(setup.accuracy);
+    assembler.setSystemConstraintsWeight(setup.constraintWeight);
+    auto* markers = new SimTK::Markers();
+    SimTK::Array_<SimTK::String> names;
+    for (const auto& t : bind.markerTasks) {
+        const Marker& m = model.markers[t.marker];
+        const Eigen::Vector3d& p = m.location;
+        markers->addMarker(m.name, sys.getMobilizedBodyIndex(m.body), SimTK::Vec3(p.x(), p.y(), p.z()), t.weight);
+        names.push_back(m.name);
+    }
+    assembler.adoptAssemblyGoal(markers);
+    markers->defineObservationOrder(names);
+    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) {
+        const int c = bind.coordinateTasks[j].coordinate;
+        assembler.adoptAssemblyGoal(new SimTK::QValue(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), targets[j]),
+                                    bind.coordinateTasks[j].weight);
+    }
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const auto& co = model.coordinates[c];
+        if (co.locked) assembler.lockQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c));
+        else if (co.clamped) assembler.restrictQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), co.rangeMin, co.rangeMax);
+    }
+    assembler.initialize(state);
+    SimTK::Array_<SimTK::Vec3> observations(static_cast<unsigned>(nm));
+    auto loadAssembler = [&](int f) {
+        load(f);
+        for (int i = 0; i < nm; ++i) observations[i] = SimTK::Vec3(obs(0, i), obs(1, i), obs(2, i));
+        markers->moveAllObservations(observations);
+    };
+    loadAssembler(0);
+    assembler.assemble();
+    std::vector<double> theirs;
+    double maxDiff = 0;
+    for (int f = 1; f <= assemblerFrames; ++f) {
+        loadAssembler(f);
+        const auto t0 = Clock::now();
+        assembler.track(static_cast<double>(f));
+        theirs.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        assembler.updateFromInternalState(state);
+        const Eigen::VectorXd qa = sys.getQ(state);
+        for (int c = 0; c < model.getNumCoordinates(); ++c)
+            if (model.coordinates[c].motionType == MotionType::Rotational)
+                maxDiff = std::max(maxDiff, std::abs(qa[c] - oursQ[static_cast<std::size_t>(f - 1)][c]) * 180 / M_PI);
+    }
+    const Stats a = summarize(ours), b = summarize(theirs);
+    std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  (%d not converged)\n",
+                trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, unconverged);
+    std::printf("%-28s %3d markers | Assembler %4d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s\n", trial.name, nm, b.n,
+                b.median, b.p99, 1e6 / b.mean);
+    std::printf("%-28s %3d markers | speed-up (median) %.1fx, (mean) %.1fx; max |q_rtmsk - q_Assembler| %.3f deg\n\n", trial.name, nm,
+                b.median / a.median, b.mean / a.mean, maxDiff);
+    std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    int frames = 10000, assemblerFrames = 1000, pin = -1;
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--assembler-frames")) assemblerFrames = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
+    }
+    assemblerFrames = std::min(assemblerFrames, frames);
+    bench::printMachine();
+    if (pin >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(pin, &set);
+        std::printf("pinned to CPU %d: %s\n", pin, sched_setaffinity(0, sizeof(set), &set) == 0 ? "ok" : std::strerror(errno));
+    }
+    std::printf("one core, warm-started tracking, timing excludes the first (assembled) frame\n\n");
+    const Trial gait2392{"gait2392 (case J)", "opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
+                         "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"};
+    const Trial rajagopal{"Rajagopal couplers (case L)", "opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
+                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim"};
+    try {
+        for (int n : {14, 1000}) runCase(gait2392, n, frames, assemblerFrames);  // 1000: all 31 markers
+        for (int n : {14, 32, 1000}) runCase(rajagopal, n, frames, std::max(1, assemblerFrames / 5));
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_ik: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}
