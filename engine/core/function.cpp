@@ -144,32 +144,22 @@ FunctionValue ScalarFunction::calc(double x) const {
             }
             break;
         }
-        case Kind::CubicSpline: {
+        case Kind::CubicSpline:
+        case Kind::PiecewiseLinear: {
             const std::size_t n = x_.size();
-            // Outside the knots the spline continues as a straight line with the end slope.
+            // Outside the knots both continue as a straight line with the end slope.
             if (x < x_[0]) {
                 v.f = y_[0] + (x - x_[0]) * b_[0];
                 v.df = b_[0];
             } else if (x > x_[n - 1]) {
                 v.f = y_[n - 1] + (x - x_[n - 1]) * b_[n - 1];
                 v.df = b_[n - 1];
-            } else {
+            } else if (kind_ == Kind::CubicSpline) {
                 const int k = findInterval(x);
                 const double dx = x - x_[k];
                 v.f = y_[k] + dx * (b_[k] + dx * (c_[k] + dx * d_[k]));
                 v.df = b_[k] + dx * (2.0 * c_[k] + 3.0 * dx * d_[k]);
                 v.ddf = 2.0 * c_[k] + 6.0 * dx * d_[k];
-            }
-            break;
-        }
-        case Kind::PiecewiseLinear: {
-            const std::size_t n = x_.size();
-            if (x < x_[0]) {
-                v.f = y_[0] + (x - x_[0]) * b_[0];
-                v.df = b_[0];
-            } else if (x > x_[n - 1]) {
-                v.f = y_[n - 1] + (x - x_[n - 1]) * b_[n - 1];
-                v.df = b_[n - 1];
             } else {
                 const int k = findInterval(x);
                 v.f = y_[k] + (x - x_[k]) * b_[k];

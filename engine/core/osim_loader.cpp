@@ -293,22 +293,16 @@ private:
                 throw errorAt(src_, el, std::string(toString(joint.type)) + " '" + joint.name + "' needs " + std::to_string(n) +
                                             " coordinates, it has " + std::to_string(coords.size()));
         };
-        auto rot = [&](const Eigen::Vector3d& axis, int c) {
+        auto add = [&](bool isRotation, const Eigen::Vector3d& axis, int c) {
             TransformAxis a;
-            a.isRotation = true;
+            a.isRotation = isRotation;
             a.axis = axis;
             a.coordinate = c;
             a.function = ScalarFunction::linear(1, 0);
             joint.axes.push_back(a);
         };
-        auto trans = [&](const Eigen::Vector3d& axis, int c) {
-            TransformAxis a;
-            a.isRotation = false;
-            a.axis = axis;
-            a.coordinate = c;
-            a.function = ScalarFunction::linear(1, 0);
-            joint.axes.push_back(a);
-        };
+        auto rot = [&](const Eigen::Vector3d& axis, int c) { add(true, axis, c); };
+        auto trans = [&](const Eigen::Vector3d& axis, int c) { add(false, axis, c); };
         const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
         switch (joint.type) {
             case JointType::Pin: need(1); rot(Z, coords[0]); break;
