@@ -2,6 +2,8 @@
 // Assembler with a Markers goal (the solver inside OpenSim's IK tool), on the
 // same frames at the same accuracy, measured in the same run.
 //   bench_ik [--frames 10000] [--assembler-frames 1000] [--pin CPU]
+// Subsets of 14 or 32 markers leave some coordinates unobservable, so the
+// two solvers may settle on different angles there; all-marker rows compare the same optimum.
 #include <sched.h>
 
 #include <algorithm>
@@ -71,8 +73,12 @@ void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
     for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
     Eigen::Matrix3Xd obs(3, nm);
+    // Frames run forwards then backwards through the trial (ping-pong), so
+    // 10,000 frames never jump from the last frame back to the first.
     auto load = [&](int f) {
-        const int row = rows[static_cast<std::size_t>(f) % rows.size()];
+        const int n = static_cast<int>(rows.size()), period = std::max(1, 2 * (n - 1));
+        const int m = f % period;
+        const int row = rows[static_cast<std::size_t>(m < n ? m : period - m)];
         for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
     };
 

@@ -79,7 +79,9 @@ public:
 
         for (const XMLElement* c = modelEl->FirstChildElement(); c; c = c->NextSiblingElement()) {
             const std::string tag = c->Name();
-            if (kIgnoredWithWarning.count(tag)) warnOnce(tag, kIgnoredWithWarning.at(tag), c);
+            if (kIgnoredWithWarning.count(tag)) {
+                if (hasContent(c)) warnOnce(tag, kIgnoredWithWarning.at(tag), c);
+            }
             else if (!kNonKinematicModelChildren.count(tag))
                 warnOnce(tag, "unknown model element, ignored", c);
         }
@@ -110,6 +112,12 @@ private:
         const int b = model_.findBody(bodyName);
         if (b < 0) throw errorAt(src_, where, "unknown body '" + bodyName + "'");
         return b;
+    }
+
+    // An empty set (<objects/>) says nothing worth a warning.
+    static bool hasContent(const XMLElement* el) {
+        const XMLElement* objs = el->FirstChildElement("objects");
+        return objs ? objs->FirstChildElement() != nullptr : el->FirstChildElement() != nullptr;
     }
 
     static const XMLElement* objects(const XMLElement* set) {
