@@ -30,7 +30,6 @@ public:
     FunctionValue calc(double x) const;
     double calcValue(double x) const { return calc(x).f; }
 
-    Kind getKind() const { return kind_; }
     // True when f(x) = a*x + b with a != 0 (used to classify coordinate motion type).
     bool isLinearInArgument() const;
     bool isConstant() const { return kind_ == Kind::Constant; }

@@ -103,12 +103,6 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
     result_.markerError.resize(static_cast<Eigen::Index>(p.getMarkerTasks().size()));
 }
 
-void IkWorkspace::setWarmStart(const Eigen::VectorXd& q) {
-    if (q.size() != current_.q.size()) throw Error("warm start has the wrong number of coordinates");
-    current_.q = q;
-    hasWarmStart_ = true;
-}
-
 struct IkAlgorithm {
     using Linearization = IkWorkspace::Linearization;
     const IkProblem& p;

@@ -96,9 +96,6 @@ struct IkFrameResult {
 class IkWorkspace {
 public:
     explicit IkWorkspace(const IkProblem& problem);
-    // Starts the next frame from q (e.g. the default pose or a known solution).
-    void setWarmStart(const Eigen::VectorXd& q);
-    bool hasWarmStart() const { return hasWarmStart_; }
     const IkFrameResult& getResult() const { return result_; }
 
 private:

@@ -36,10 +36,6 @@ Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, Kinematic
 
 }  // namespace
 
-Transform calcJointTransform(const Joint& joint, const Eigen::VectorXd& q) {
-    return jointTransform<false>(joint, q, nullptr);
-}
-
 void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives) {
     data.X_GB[0] = Transform{};
     if (withDerivatives) {

@@ -36,7 +36,4 @@ void calcStationJacobian(const Model& model, const KinematicsData& data, int bod
         J.col(c) = data.axis.col(c).cross(pointG - data.origin.col(c)) + data.linear.col(c);
 }
 
-// X_FM of one joint at q (used by the Simbody cross-check and by tests).
-Transform calcJointTransform(const Joint& joint, const Eigen::VectorXd& q);
-
 }  // namespace rtmsk

@@ -22,7 +22,7 @@ const std::set<std::string> kNonKinematicModelChildren = {
     "FrameGeometry", "attached_geometry", "VisibleObject", "credits", "publications", "length_units",
     "force_units", "defaults", "validateForces", "assembly_accuracy", "ComponentSet", "components",
     "MarkerSet_file", "gravity", "Ground", "BodySet", "JointSet", "ConstraintSet", "MarkerSet",
-    "DynamicsEngine", "SimbodyEngine", "AnalysisSet", "ContactGeometries", "ProbeSet"};
+    "DynamicsEngine", "SimbodyEngine", "AnalysisSet", "ContactGeometries"};
 
 const std::map<std::string, std::string> kIgnoredWithWarning = {
     {"ForceSet", "forces (muscles, actuators, springs) are not used by kinematics"},
