@@ -56,8 +56,6 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         }
         markerColumns_.push_back(std::move(cols));
     }
-    numResiduals_ = 3 * static_cast<int>(markerTasks_.size()) + static_cast<int>(coordinateTasks_.size()) +
-                    static_cast<int>(penaltyCouplers_.size());
 }
 
 std::vector<IkProblem::ScalarRowEntry> IkProblem::derivativeOf(int coordinate) const {
@@ -181,8 +179,7 @@ struct IkAlgorithm {
             ++row;
         }
         cost += lin.scalarResidual.squaredNorm();
-        lin.cost = 0.5 * cost;
-        return lin.cost;
+        return 0.5 * cost;
     }
 
     // Gauss-Newton Hessian J^T J and gradient J^T r, accumulated block by block.

@@ -50,7 +50,6 @@ public:
     const std::vector<CoordinateTask>& getCoordinateTasks() const { return coordinateTasks_; }
     const IkSettings& getSettings() const { return settings_; }
     int getNumVariables() const { return static_cast<int>(variableCoordinate_.size()); }
-    int getNumResiduals() const { return numResiduals_; }
 
 private:
     friend class IkWorkspace;
@@ -75,7 +74,6 @@ private:
     std::vector<int> exactCouplers_;       // eliminated: q_dep set from q_ind
     std::vector<int> penaltyCouplers_;     // residual rows
     std::vector<std::vector<ColumnSource>> markerColumns_;  // per marker task
-    int numResiduals_ = 0;
 
     std::vector<ScalarRowEntry> derivativeOf(int coordinate) const;
 };
@@ -110,7 +108,6 @@ private:
         std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
         Eigen::VectorXd q;
         std::vector<double> couplerSlope;
-        double cost = 0;
     };
     KinematicsData kin_;
     Linearization current_, trial_;

@@ -15,9 +15,10 @@ using xml::errorAt;
 
 namespace {
 
-// Elements that OpenSim files carry but that do not change where bodies and
-// markers are. Each kind is reported once, so a lab sees what was left out.
-const std::set<std::string> kNonKinematicModelChildren = {
+// Model children the loader knows: read (bodies, joints, ...), skipped silently
+// (credits, units, ...) or skipped with a warning (kIgnoredWithWarning).
+// Anything else is warned about as unknown.
+const std::set<std::string> kKnownModelChildren = {
     "ForceSet", "ContactGeometrySet", "ControllerSet", "ProbeSet", "ModelVisualPreferences", "WrapObjectSet",
     "FrameGeometry", "attached_geometry", "VisibleObject", "credits", "publications", "length_units",
     "force_units", "defaults", "validateForces", "assembly_accuracy", "ComponentSet", "components",
@@ -82,7 +83,7 @@ public:
             if (kIgnoredWithWarning.count(tag)) {
                 if (hasContent(c)) warnOnce(tag, kIgnoredWithWarning.at(tag), c);
             }
-            else if (!kNonKinematicModelChildren.count(tag))
+            else if (!kKnownModelChildren.count(tag))
                 warnOnce(tag, "unknown model element, ignored", c);
         }
 
@@ -253,7 +254,7 @@ private:
     }
 
     // ---- joints --------------------------------------------------------------------
-    void readSpatialTransform(const XMLElement* st, Joint& joint, int jointIndex, const XMLElement* jointEl) {
+    void readSpatialTransform(const XMLElement* st, Joint& joint, int jointIndex) {
         static const char* kAxisNames[6] = {"rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"};
         std::map<std::string, const XMLElement*> byName;
         for (const XMLElement* a = st->FirstChildElement("TransformAxis"); a; a = a->NextSiblingElement("TransformAxis"))
@@ -289,8 +290,6 @@ private:
             }
             joint.axes.push_back(axis);
         }
-        // Unused rotation axes must stay independent for Simbody; OpenSim does the same.
-        (void)jointEl;
     }
 
     // Non-custom joints expressed as the same six-axis transform.
@@ -364,7 +363,7 @@ private:
         if (joint.type == JointType::Custom) {
             const auto* st = child(el, "SpatialTransform");
             if (!st) throw errorAt(src_, el, "CustomJoint '" + joint.name + "' has no <SpatialTransform>");
-            readSpatialTransform(st, joint, jointIndex, el);
+            readSpatialTransform(st, joint, jointIndex);
             classifyCustomMotionTypes(joint);
         } else {
             buildStandardAxes(joint, el);
@@ -420,7 +419,6 @@ private:
                     throw errorAt(src_, b, "<" + std::string(b->Name()) + "> in BodySet is not supported");
                 if (model_.findBody(xml::name(b)) >= 0) throw errorAt(src_, b, "body '" + xml::name(b) + "' is defined twice");
                 model_.bodies.push_back(readBody(b, false));
-                bodyLines_.push_back(b);
             }
         const auto* joints = objects(child(modelEl, "JointSet"));
         // Offset frames first: a joint may name a frame declared by another joint.
@@ -458,7 +456,6 @@ private:
                 addMarker(m, body, X_BF * xml::childVec3(src_, m, "location"));
             }
     }
-    std::vector<const XMLElement*> bodyLines_;
     std::vector<std::pair<std::string, const XMLElement*>> pendingFrames_;
 
     void resolvePendingFrames() {
