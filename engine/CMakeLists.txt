@@ -11,6 +11,8 @@ add_library(rtmsk_core
   core/ik_trial.cpp
   core/simbody_system.cpp
   core/synthetic_gait.cpp
+  core/natural_spline.cpp
+  core/filters.cpp
 )
 target_include_directories(rtmsk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rtmsk_core PUBLIC Eigen3::Eigen ${Simbody_LIBRARIES} tinyxml2::tinyxml2)
