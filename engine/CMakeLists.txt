@@ -13,12 +13,15 @@ add_library(rtmsk_core
   core/synthetic_gait.cpp
   core/natural_spline.cpp
   core/filters.cpp
+  core/external_loads.cpp
+  core/inverse_dynamics.cpp
+  core/id_tool.cpp
 )
 target_include_directories(rtmsk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rtmsk_core PUBLIC Eigen3::Eigen ${Simbody_LIBRARIES} tinyxml2::tinyxml2)
 target_include_directories(rtmsk_core PUBLIC ${Simbody_INCLUDE_DIR})
 
 # The CLI that wires the core to files (and, later, to shm/ and plugins/).
-add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp)
+add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp)
 target_link_libraries(rtmsk PRIVATE rtmsk_core)
 target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")

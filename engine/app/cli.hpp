@@ -34,5 +34,6 @@ private:
 
 int runIk(int argc, char** argv);
 int runDemo(int argc, char** argv);
+int runId(int argc, char** argv);
 
 }  // namespace rtmsk::cli

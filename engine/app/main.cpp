@@ -43,6 +43,9 @@ void printUsage() {
         "  rtmsk ik --model <m.osim> --trc <markers.trc> [--tasks <tasks.xml>] --out <result.mot>\n"
         "           [--accuracy 1e-5] [--constraint-weight inf] [--time-range t0 t1 (as 't0,t1')]\n"
         "           [--report-errors] [--report-marker-locations] [--quiet]\n"
+        "  rtmsk id --setup <id_setup.xml>  OpenSim ID setup, run as OpenSim's ID tool would\n"
+        "  rtmsk id --model <m.osim> --coordinates <ik.mot> [--external-loads <grf.xml>] --out <id.sto>\n"
+        "           [--cutoff 6 (Hz; negative: none)] [--time-range t0,t1] [--quiet]\n"
         "  rtmsk help");
 }
 }  // namespace
@@ -55,6 +58,7 @@ int main(int argc, char** argv) {
     const std::string command = argv[1];
     try {
         if (command == "ik") return rtmsk::cli::runIk(argc - 2, argv + 2);
+        if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);
         std::fprintf(stderr, "rtmsk: unknown command '%s'\n\n", command.c_str());
         printUsage();

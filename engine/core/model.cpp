@@ -40,6 +40,7 @@ int findByName(const std::vector<T>& items, const std::string& name) {
 int Model::findBody(const std::string& n) const { return findByName(bodies, n); }
 int Model::findCoordinate(const std::string& n) const { return findByName(coordinates, n); }
 int Model::findMarker(const std::string& n) const { return findByName(markers, n); }
+int Model::findJoint(const std::string& n) const { return findByName(joints, n); }
 
 Eigen::VectorXd Model::getDefaultQ() const {
     Eigen::VectorXd q(getNumCoordinates());

@@ -100,6 +100,7 @@ struct Model {
     int findBody(const std::string& name) const;
     int findCoordinate(const std::string& name) const;
     int findMarker(const std::string& name) const;
+    int findJoint(const std::string& name) const;
     Eigen::VectorXd getDefaultQ() const;
 
     // Derives jointOrder and coordinatesMovingBody; the loader calls it last.

@@ -41,6 +41,8 @@ Table readTable(const std::string& path) {
             // SIMM files put "name <title>" on a line of its own; keep reading.
             continue;
         }
+        // Old OpenSim files state the unit in prose instead of an inDegrees flag.
+        if (trimmed == "Angles are in degrees." && !t.header.count("inDegrees")) t.header["inDegrees"] = "yes";
         if (const auto eq = trimmed.find('='); eq != std::string::npos) {
             t.header[xml::trim(trimmed.substr(0, eq))] = xml::trim(trimmed.substr(eq + 1));
         } else if (!trimmed.empty()) {

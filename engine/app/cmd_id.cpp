@@ -1,0 +1,61 @@
+// rtmsk id: offline inverse dynamics, reproducing OpenSim's ID tool from its
+// setup file, or from explicit flags.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli.hpp"
+#include "core/error.hpp"
+#include "core/id_tool.hpp"
+#include "core/osim_loader.hpp"
+#include "core/xml_util.hpp"
+
+namespace rtmsk::cli {
+
+int runId(int argc, char** argv) {
+    const Flags flags = parseFlags(argc, argv, {"setup", "model", "coordinates", "external-loads", "cutoff", "time-range", "out"}, {"quiet"});
+    IdSetup setup;
+    if (flags.has("setup")) setup = readIdSetup(flags.get("setup"));
+    else if (!flags.has("model") || !flags.has("coordinates") || !flags.has("out"))
+        throw Error("give --setup <file>, or --model, --coordinates and --out");
+    if (flags.has("model")) setup.modelFile = flags.get("model");
+    if (flags.has("coordinates")) setup.coordinatesFile = flags.get("coordinates");
+    if (flags.has("external-loads")) setup.externalLoadsFile = flags.get("external-loads");
+    if (flags.has("out")) setup.outputFile = flags.get("out");
+    if (flags.has("cutoff") && !xml::parseDoubleToken(flags.get("cutoff"), setup.cutoffHz))
+        throw Error("--cutoff needs a number in Hz (negative: no filtering)");
+    if (flags.has("time-range")) {
+        const std::string tr = flags.get("time-range");
+        const auto comma = tr.find(',');
+        double a, b;
+        if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
+            throw Error("--time-range needs 't0,t1', got '" + tr + "'");
+        setup.timeRange = std::pair{a, b};
+    }
+    const bool quiet = flags.has("quiet");
+    LoadReport report;
+    const Model model = loadOsimModel(setup.modelFile, &report);
+    if (!quiet)
+        for (const auto& w : report.warnings) std::fprintf(stderr, "%s\n", w.c_str());
+    Table coordinates = readTable(setup.coordinatesFile);
+    if (!coordinates.header.count("inDegrees") && setup.coordinatesInDegrees) coordinates.inDegrees = *setup.coordinatesInDegrees;
+    std::unique_ptr<ExternalLoads> loads;
+    if (!setup.externalLoadsFile.empty()) {
+        const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
+        loads = std::make_unique<ExternalLoads>(model, spec, readTable(spec.dataFile));
+        std::fprintf(stderr, "external loads: %d from %s\n", loads->getNumLoads(), spec.dataFile.c_str());
+    }
+    std::vector<std::string> warnings;
+    const IdResult r = runInverseDynamicsTool(model, coordinates, loads.get(), setup.cutoffHz, setup.timeRange, setup.coordinatesFile, &warnings);
+    if (!quiet)
+        for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    if (const auto dir = std::filesystem::path(setup.outputFile).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);
+    writeTable(setup.outputFile, makeGeneralizedForcesTable(r));
+    const int nt = static_cast<int>(r.time.size());
+    std::printf("frames: %d (%.3f to %.3f s), cut-off %s; solve %.2f us/frame\nwrote %s\n", nt, r.time[0], r.time[nt - 1],
+                setup.cutoffHz >= 0 ? (std::to_string(setup.cutoffHz) + " Hz").c_str() : "none", 1e6 * r.solveSeconds / nt,
+                setup.outputFile.c_str());
+    return 0;
+}
+
+}  // namespace rtmsk::cli
