@@ -179,3 +179,53 @@ TEST(NanMarkers, DropOutOfTheirFrameOnly) {
     EXPECT_LT((holed.q - clean.q).cwiseAbs().maxCoeff(), 0.5 * M_PI / 180);
     EXPECT_TRUE(holed.q.allFinite());
 }
+
+// ---- inverse dynamics inputs -------------------------------------------------
+#include "core/external_loads.hpp"
+#include "core/id_tool.hpp"
+
+namespace {
+const char* kGrfXml = "opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml";
+const char* kGrfMot = "opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.mot";
+}  // namespace
+
+TEST(BadId, GrfFileMissingAColumnTheXmlNames) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const ExternalLoadsSpec spec = readExternalLoads(data(kGrfXml));
+    Table grf = readTable(data(kGrfMot));
+    const int col = grf.findColumn("1_ground_force_vy");
+    ASSERT_GE(col, 0);
+    grf.labels[col] = "1_ground_force_VY_renamed";
+    const std::string msg = errorOf([&] { ExternalLoads(model, spec, grf); });
+    EXPECT_NE(msg.find("1_ground_force_v"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("matches 2 columns"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(data(kGrfXml) + ":"), std::string::npos) << msg;  // names the XML and the ExternalForce line
+}
+
+TEST(BadId, BodyNameThatDoesNotExist) {
+    const std::string xml = replaceOnce(readAll(data(kGrfXml)), "<applied_to_body> calcn_l </applied_to_body>",
+                                        "<applied_to_body> calcn_left </applied_to_body>");
+    const std::string path = writeTemp("grf_bad_body.xml", xml);
+    ExternalLoadsSpec spec = readExternalLoads(path);
+    spec.dataFile = data(kGrfMot);
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const std::string msg = errorOf([&] { ExternalLoads(model, spec, readTable(spec.dataFile)); });
+    EXPECT_NE(msg.find("body 'calcn_left'"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(xml, "<ExternalForce name=\"ExternalForce_2\""))), std::string::npos) << msg;
+}
+
+TEST(BadId, TimeRangeOutsideTheData) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const Table ik = readTable(data(kCaseJ.opensim46Ik));
+    const std::string msg = errorOf([&] { runInverseDynamicsTool(model, ik, nullptr, 6.0, std::pair{7.0, 8.0}, "ik.mot"); });
+    EXPECT_NE(msg.find("lies outside the coordinate data"), std::string::npos) << msg;
+    // Loads that do not cover the frames needed are refused too.
+    const ExternalLoadsSpec spec = readExternalLoads(data(kGrfXml));
+    Table grf = readTable(data(kGrfMot));
+    const int keep = 300;  // 0.5 s of 600 Hz data
+    grf.time.conservativeResize(keep);
+    grf.data.conservativeResize(keep, Eigen::NoChange);
+    const ExternalLoads shortLoads(model, spec, grf);
+    const std::string msg2 = errorOf([&] { runInverseDynamicsTool(model, ik, &shortLoads, 6.0, std::pair{0.4, 1.6}, "ik.mot"); });
+    EXPECT_NE(msg2.find("external loads cover"), std::string::npos) << msg2;
+}
