@@ -15,6 +15,7 @@ add_library(rtmsk_core
   core/filters.cpp
   core/external_loads.cpp
   core/inverse_dynamics.cpp
+  core/simbody_inverse_dynamics.cpp
   core/id_tool.cpp
 )
 target_include_directories(rtmsk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

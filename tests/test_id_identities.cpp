@@ -1,6 +1,7 @@
 // Inverse dynamics against identities nobody tuned:
 //  - ID = M q'' - M q''_free, with M and the free acceleration from Simbody's
 //    forward dynamics (articulated-body recursion, a separate code path);
+//  - our recursion equals Simbody's residual forces (OpenSim's solver);
 //  - a force on a body at rest gives tau = -J^T f, J from our own kinematics;
 //  - every joint load projects onto the joint's screw axes as that joint's
 //    generalized forces; in a static pose with one force the knee load is
@@ -14,6 +15,7 @@
 #include "core/inverse_dynamics.hpp"
 #include "core/kinematics.hpp"
 #include "core/osim_loader.hpp"
+#include "core/simbody_inverse_dynamics.hpp"
 #include "core/simbody_system.hpp"
 #include "test_support.hpp"
 
@@ -109,16 +111,20 @@ TEST(JointLoads, ProjectOntoEachJointsAxesAsItsGeneralizedForces) {
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
     const ExternalLoads loads(model, spec, readTable(spec.dataFile));
     InverseDynamicsSolver id(model);
+    // Our recursion forms tau by this very projection, so the reference tau
+    // comes from Simbody's residual forces: the joint loads are then checked
+    // independently of how our tau was made.
+    SimbodyInverseDynamics reference(model);
     KinematicsData kin(model);
     double worst = 0;
     for (double t : {0.55, 0.8, 1.2}) {
         const Sample s = sampleOfCaseJ(model, t);
         std::vector<AppliedLoad> applied;
         loads.calcLoads(t, applied);
-        Eigen::VectorXd tau;
-        id.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, tau);
-        std::vector<JointLoad> jl;
-        id.calcJointLoads(applied, jl);
+        Eigen::VectorXd ours, tau;
+        id.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, ours);
+        reference.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, tau);
+        const std::vector<JointLoad>& jl = id.getJointLoads();
         calcPositionKinematics(model, kin, s.q, true);
         for (std::size_t j = 0; j < model.joints.size(); ++j)
             for (int c : model.joints[j].coordinates) {
@@ -149,8 +155,7 @@ TEST(JointLoads, StaticKneeMomentIsRCrossF) {
     load.point = kin.X_GB[calcn] * Eigen::Vector3d(0.15, -0.01, 0.02);
     Eigen::VectorXd tau;
     id.calcGeneralizedForces(s.q, zero, zero, {load}, tau);
-    std::vector<JointLoad> jl;
-    id.calcJointLoads({load}, jl);
+    const std::vector<JointLoad>& jl = id.getJointLoads();
     const JointLoad& knee = jl[model.findJoint("knee_r")];
     // The shank passes the load on unchanged: the parent applies -F, and
     // -r x F about the knee centre, r from the knee centre to the point.
@@ -161,4 +166,25 @@ TEST(JointLoads, StaticKneeMomentIsRCrossF) {
     EXPECT_LT((knee.momentInChild - kin.X_GB[tibia].R.transpose() * knee.momentInGround).norm(), 1e-12);
     std::printf("static knee: frontal-plane (tibia x) moment %.3f N m, expected %.3f\n", knee.momentInChild.x(),
                 (kin.X_GB[tibia].R.transpose() * (-r.cross(load.force))).x());
+}
+
+TEST(IdIdentity, RecursionEqualsSimbodyResidualForcesWithGroundReactions) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
+    const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
+    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    InverseDynamicsSolver ours(model);
+    SimbodyInverseDynamics simbody(model);
+    double worst = 0;
+    for (double t = 0.45; t < 1.6; t += 0.05) {
+        const Sample s = sampleOfCaseJ(model, t);
+        std::vector<AppliedLoad> applied;
+        loads.calcLoads(t, applied);
+        Eigen::VectorXd a, b;
+        ours.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, a);
+        simbody.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, b);
+        worst = std::max(worst, (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff()));
+    }
+    std::printf("recursive Newton-Euler vs Simbody residual forces: worst relative difference %.2e\n", worst);
+    EXPECT_LT(worst, 1e-9);
 }

@@ -8,7 +8,10 @@
 #include <new>
 
 #include "cases.hpp"
+#include "core/filters.hpp"
+#include "core/id_tool.hpp"
 #include "core/ik_trial.hpp"
+#include "core/inverse_dynamics.hpp"
 #include "core/osim_loader.hpp"
 #include "test_support.hpp"
 
@@ -74,4 +77,41 @@ TEST(NoAllocation, CounterSeesAllocations) {
     auto* v = new std::vector<double>(100);
     delete v;
     EXPECT_GE(gAllocations.load() - before, 2);  // proves the counter is live, so zero above means zero
+}
+
+TEST(NoAllocation, RealtimeFilterPerSample) {
+    RealtimeLowpass lp(23, 6.0);
+    Eigen::VectorXd u = Eigen::VectorXd::Ones(23);
+    lp.reset(u);
+    lp.update(0.01, u);  // warm-up: first discretisation
+    const long before = gAllocations.load();
+    for (int i = 0; i < 1000; ++i) {
+        u[i % 23] += 0.01;
+        lp.update(i % 2 ? 0.01 : 0.0105, u);  // variable dt re-discretises every sample
+    }
+    EXPECT_EQ(gAllocations.load() - before, 0);
+}
+
+TEST(NoAllocation, InverseDynamicsPerFrame) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const Table ik = readTable(data(kCaseJ.opensim46Ik));
+    const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
+    const ExternalLoadsSpec spec = readExternalLoads(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml"));
+    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    InverseDynamicsSolver id(model);
+    const int n = model.getNumCoordinates();
+    Eigen::VectorXd q(n), qd(n), qdd(n), tau(n);
+    std::vector<AppliedLoad> applied;
+    auto frame = [&](double t) {
+        traj.calc(model, t, q, qd, qdd);
+        loads.calcLoads(t, applied);
+        id.calcGeneralizedForces(q, qd, qdd, applied, tau);
+        EXPECT_EQ(id.getJointLoads().size(), model.joints.size());
+    };
+    frame(0.5);
+    const long before = gAllocations.load();
+    for (int i = 0; i < 100; ++i) frame(0.5 + 0.01 * i);
+    const long perFrame = (gAllocations.load() - before) / 100;
+    std::printf("inverse dynamics: %ld allocations per frame\n", perFrame);
+    EXPECT_EQ(perFrame, 0);
 }

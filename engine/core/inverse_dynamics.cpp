@@ -4,28 +4,9 @@
 
 namespace rtmsk {
 
-namespace {
-SimTK::Vec3 toVec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-Eigen::Vector3d toEigen(const SimTK::Vec3& v) { return {v[0], v[1], v[2]}; }
-}  // namespace
-
 InverseDynamicsSolver::InverseDynamicsSolver(const Model& model)
-    : model_(model), system_(model), state_(system_.updDefaultState()), coordinateU_(model.getNumCoordinates()) {
-    for (const Joint& j : model.joints)
-        if (j.type == JointType::Ball || j.type == JointType::Free || j.type == JointType::Gimbal)
-            throw Error("inverse dynamics: joint '" + j.name + "' is a " + toString(j.type) +
-                        ", whose speeds are not coordinate rates; not supported yet");
-    const auto& matter = system_.getMatter();
-    for (int c = 0; c < model.getNumCoordinates(); ++c) {
-        const auto& mobod = matter.getMobilizedBody(system_.getCoordinateMobilizer(c));
-        coordinateU_[c] = mobod.getFirstUIndex(state_) + system_.getCoordinateQIndex(c);
-    }
-    udot_.resize(state_.getNU());
-    residual_.resize(state_.getNU());
-    bodyForces_.resize(matter.getNumBodies());
-    bodyAccelerations_.resize(matter.getNumBodies());
-    netForce_.resize(model.bodies.size());
-}
+    : model_(model), kin_(model), w_(model.bodies.size()), dw_(w_), v_(w_), a_(w_), appliedF_(w_), appliedM_(w_), childF_(w_),
+      childM_(w_), jointLoads_(model.joints.size()) {}
 
 std::vector<std::string> InverseDynamicsSolver::getLabels() const {
     std::vector<std::string> labels;
@@ -33,100 +14,94 @@ std::vector<std::string> InverseDynamicsSolver::getLabels() const {
     return labels;
 }
 
-void InverseDynamicsSolver::applyLoads(const std::vector<AppliedLoad>& loads, SimTK::Vector_<SimTK::SpatialVec>& forces) const {
-    const auto& matter = system_.getMatter();
-    for (const AppliedLoad& l : loads) {
-        const SimTK::MobilizedBody& body = system_.getMobilizedBody(l.body);
-        const SimTK::Rotation& R_GF = system_.getMobilizedBody(l.forceFrame).getBodyRotation(state_);
-        const SimTK::Vec3 forceG = R_GF * toVec3(l.force);
-        SimTK::Vec3 stationB(0);
-        if (l.hasPoint) {
-            const SimTK::Transform& X_GP = system_.getMobilizedBody(l.pointFrame).getBodyTransform(state_);
-            stationB = body.getBodyTransform(state_).shiftBaseStationToFrame(X_GP * toVec3(l.point));
-        }
-        matter.addInStationForce(state_, body.getMobilizedBodyIndex(), stationB, forceG, forces);
-        matter.addInBodyTorque(state_, body.getMobilizedBodyIndex(), R_GF * toVec3(l.torque), forces);
-    }
-}
-
-void InverseDynamicsSolver::calcGeneralizedForces(const Eigen::VectorXd& q, const Eigen::VectorXd& qdot, const Eigen::VectorXd& qddot,
+void InverseDynamicsSolver::calcGeneralizedForces(const Eigen::VectorXd& q, const Eigen::VectorXd& qd, const Eigen::VectorXd& qdd,
                                                   const std::vector<AppliedLoad>& loads, Eigen::VectorXd& tau) {
-    const auto& matter = system_.getMatter();
-    system_.setQ(state_, q);
-    SimTK::Vector& u = state_.updU();
-    for (int c = 0; c < model_.getNumCoordinates(); ++c) {
-        u[coordinateU_[c]] = qdot[c];
-        udot_[coordinateU_[c]] = qddot[c];
-    }
-    system_.updSystem().realize(state_, SimTK::Stage::Velocity);
-    bodyForces_.setToZero();
-    // Gravity at each mass centre; only gravity and the given loads act (as
-    // OpenSim's ID tool with muscles excluded on these models).
-    const SimTK::Vec3 g = toVec3(model_.gravity);
-    for (std::size_t b = 1; b < model_.bodies.size(); ++b) {
-        const Body& body = model_.bodies[b];
-        if (body.mass > 0)
-            matter.addInStationForce(state_, system_.getMobilizedBodyIndex(static_cast<int>(b)), toVec3(body.massCenter), body.mass * g,
-                                     bodyForces_);
-    }
-    applyLoads(loads, bodyForces_);
-    matter.calcResidualForceIgnoringConstraints(state_, noMobilityForces_, bodyForces_, udot_, residual_);
-    tau.resize(model_.getNumCoordinates());
-    for (int c = 0; c < model_.getNumCoordinates(); ++c) tau[c] = residual_[coordinateU_[c]];
-}
+    const Model& m = model_;
+    calcPositionKinematics(m, kin_, q, true);
+    const auto& X = kin_.X_GB;
+    w_[0].setZero();
+    dw_[0].setZero();
+    v_[0].setZero();
+    a_[0].setZero();
 
-void InverseDynamicsSolver::calcJointLoads(const std::vector<AppliedLoad>& loads, std::vector<JointLoad>& out) {
-    const auto& matter = system_.getMatter();
-    matter.calcBodyAccelerationFromUDot(state_, udot_, bodyAccelerations_);
-    // Applied loads (gravity and external) on each body, as spatial forces at
-    // the body origin; rebuilt here so joint loads see exactly what ID saw.
-    bodyForces_.setToZero();
-    const SimTK::Vec3 g = toVec3(model_.gravity);
-    for (std::size_t b = 1; b < model_.bodies.size(); ++b)
-        if (model_.bodies[b].mass > 0)
-            matter.addInStationForce(state_, system_.getMobilizedBodyIndex(static_cast<int>(b)), toVec3(model_.bodies[b].massCenter),
-                                     model_.bodies[b].mass * g, bodyForces_);
-    applyLoads(loads, bodyForces_);
-    // Newton-Euler: the load a joint delivers to its child is what the child
-    // needs beyond its applied loads, plus what it passes on to its own children.
-    // Everything is accumulated as (moment about the ground origin, force).
-    for (std::size_t b = 0; b < model_.bodies.size(); ++b) netForce_[b] = SimTK::SpatialVec(SimTK::Vec3(0), SimTK::Vec3(0));
-    out.resize(model_.joints.size());
-    for (auto it = model_.jointOrder.rbegin(); it != model_.jointOrder.rend(); ++it) {
-        const Joint& joint = model_.joints[*it];
-        const int b = joint.childBody;
-        const Body& body = model_.bodies[b];
-        const SimTK::MobilizedBody& mobod = system_.getMobilizedBody(b);
-        const SimTK::MobilizedBodyIndex mbx = mobod.getMobilizedBodyIndex();
-        const SimTK::Transform& X_GB = mobod.getBodyTransform(state_);
-        const SimTK::SpatialVec& V = mobod.getBodyVelocity(state_);
-        const SimTK::SpatialVec& A = bodyAccelerations_[mbx];
-        const SimTK::Vec3 r = X_GB.R() * toVec3(body.massCenter);  // origin -> mass centre, in G
-        const SimTK::Vec3 com = X_GB.p() + r;
-        const SimTK::Vec3 aCom = A[1] + A[0] % r + V[0] % (V[0] % r);
-        SimTK::Mat33 Ib;
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k) Ib(i, k) = body.inertia(i, k);
-        const SimTK::Mat33 IG = X_GB.R().asMat33() * Ib * X_GB.R().asMat33().transpose();
-        const SimTK::Vec3 F = body.mass * aCom;
-        const SimTK::Vec3 Mcom = IG * A[0] + V[0] % (IG * V[0]);
-        // Required spatial force about the ground origin, minus the applied one
-        // (Simbody's body forces act at the body origin).
-        const SimTK::Vec3 requiredMoment = Mcom + com % F;
-        const SimTK::SpatialVec& applied = bodyForces_[mbx];
-        const SimTK::Vec3 appliedMoment = applied[0] + X_GB.p() % applied[1];
-        SimTK::Vec3 jointMoment = requiredMoment - appliedMoment + netForce_[b][0];
-        SimTK::Vec3 jointForce = F - applied[1] + netForce_[b][1];
-        // The parent reacts with the opposite load; pass it up the tree.
-        netForce_[joint.parentBody][0] += jointMoment;
-        netForce_[joint.parentBody][1] += jointForce;
-        const SimTK::Vec3 center = X_GB * toVec3(joint.X_BM.p);
-        JointLoad& jl = out[*it];
-        jl.centerInGround = toEigen(center);
-        jl.forceInGround = toEigen(jointForce);
-        jl.momentInGround = toEigen(jointMoment - center % jointForce);
-        jl.forceInChild = toEigen(~X_GB.R() * jointForce);
-        jl.momentInChild = toEigen(~X_GB.R() * (jointMoment - center % jointForce));
+    // Forward pass: each joint's motion relative to its frame F, from its axes.
+    for (int j : m.jointOrder) {
+        const Joint& joint = m.joints[j];
+        const int P = joint.parentBody, B = joint.childBody;
+        Eigen::Vector3d wRel = Eigen::Vector3d::Zero(), dwRel = Eigen::Vector3d::Zero();
+        Eigen::Vector3d vRel = Eigen::Vector3d::Zero(), aRel = Eigen::Vector3d::Zero();
+        Eigen::Vector3d wBefore = Eigen::Vector3d::Zero();  // angular velocity of the frames before this axis, in F
+        Eigen::Matrix3d Rbefore = Eigen::Matrix3d::Identity();
+        for (const TransformAxis& ax : joint.axes) {
+            const int c = ax.coordinate;
+            const FunctionValue fv = ax.function.calc(c >= 0 ? q[c] : 0.0);
+            const double rate = c >= 0 ? fv.df * qd[c] : 0.0;
+            const double accel = c >= 0 ? fv.ddf * qd[c] * qd[c] + fv.df * qdd[c] : 0.0;
+            if (ax.isRotation) {
+                const Eigen::Vector3d u = Rbefore * ax.axis;  // this rotation's axis, in F
+                wRel += rate * u;
+                dwRel += accel * u + rate * wBefore.cross(u);
+                wBefore += rate * u;
+                if (fv.f != 0.0) Rbefore = Rbefore * Eigen::AngleAxisd(fv.f, ax.axis).toRotationMatrix();
+            } else {
+                vRel += rate * ax.axis;
+                aRel += accel * ax.axis;
+            }
+        }
+        const Eigen::Matrix3d R_GF = X[P].R * joint.X_PF.R;
+        const Eigen::Vector3d oM = X[B] * joint.X_BM.p;  // joint centre
+        const Eigen::Vector3d r = oM - X[P].p;
+        const Eigen::Vector3d wG = R_GF * wRel, vG = R_GF * vRel;
+        const Eigen::Vector3d vM = v_[P] + w_[P].cross(r) + vG;
+        const Eigen::Vector3d aM = a_[P] + dw_[P].cross(r) + w_[P].cross(w_[P].cross(r)) + R_GF * aRel + 2.0 * w_[P].cross(vG);
+        w_[B] = w_[P] + wG;
+        dw_[B] = dw_[P] + R_GF * dwRel + w_[P].cross(wG);
+        const Eigen::Vector3d rb = X[B].p - oM;
+        v_[B] = vM + w_[B].cross(rb);
+        a_[B] = aM + dw_[B].cross(rb) + w_[B].cross(w_[B].cross(rb));
+    }
+
+    // Applied loads: gravity at each mass centre, then the external loads.
+    for (std::size_t b = 0; b < m.bodies.size(); ++b) {
+        const Body& body = m.bodies[b];
+        appliedF_[b] = body.mass * m.gravity;
+        appliedM_[b] = (X[b] * body.massCenter).cross(appliedF_[b]);
+        childF_[b].setZero();
+        childM_[b].setZero();
+    }
+    for (const AppliedLoad& l : loads) {
+        const Eigen::Matrix3d& R = X[l.forceFrame].R;
+        const Eigen::Vector3d f = R * l.force;
+        const Eigen::Vector3d p = l.hasPoint ? Eigen::Vector3d(X[l.pointFrame] * l.point) : X[l.body].p;
+        appliedF_[l.body] += f;
+        appliedM_[l.body] += p.cross(f) + R * l.torque;
+    }
+
+    // Backward pass: each joint delivers what its child needs beyond the
+    // applied loads, plus what the child passes on. Moments about the ground origin.
+    tau.resize(m.getNumCoordinates());
+    for (auto it = m.jointOrder.rbegin(); it != m.jointOrder.rend(); ++it) {
+        const Joint& joint = m.joints[*it];
+        const int B = joint.childBody;
+        const Body& body = m.bodies[B];
+        const Eigen::Vector3d com = X[B] * body.massCenter;
+        const Eigen::Vector3d rc = com - X[B].p;
+        const Eigen::Vector3d aCom = a_[B] + dw_[B].cross(rc) + w_[B].cross(w_[B].cross(rc));
+        const Eigen::Matrix3d I = X[B].R * body.inertia * X[B].R.transpose();
+        const Eigen::Vector3d F = body.mass * aCom;
+        const Eigen::Vector3d M = I * dw_[B] + w_[B].cross(I * w_[B]) + com.cross(F);
+        const Eigen::Vector3d Fj = F - appliedF_[B] + childF_[B];
+        const Eigen::Vector3d Mj = M - appliedM_[B] + childM_[B];
+        childF_[joint.parentBody] += Fj;
+        childM_[joint.parentBody] += Mj;
+        JointLoad& jl = jointLoads_[*it];
+        jl.centerInGround = X[B] * joint.X_BM.p;
+        jl.forceInGround = Fj;
+        jl.momentInGround = Mj - jl.centerInGround.cross(Fj);
+        jl.forceInChild = X[B].R.transpose() * Fj;
+        jl.momentInChild = X[B].R.transpose() * jl.momentInGround;
+        // A coordinate's generalized force is the joint load's power along its screw.
+        for (int c : joint.coordinates) tau[c] = Fj.dot(kin_.linear.col(c)) + jl.momentInGround.dot(kin_.axis.col(c));
     }
 }
 
