@@ -188,3 +188,59 @@ TEST(IdIdentity, RecursionEqualsSimbodyResidualForcesWithGroundReactions) {
     std::printf("recursive Newton-Euler vs Simbody residual forces: worst relative difference %.2e\n", worst);
     EXPECT_LT(worst, 1e-9);
 }
+
+// A plate's raw output (F and the moment about its origin) must give the same
+// generalized forces as OpenSim's centre-of-pressure form (F at the COP plus
+// the free torque), and the COP recovered from it must be the one in the file.
+TEST(PlateLoads, RawPlateOutputEqualsCenterOfPressureForm) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
+    const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
+    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    InverseDynamicsSolver id(model);
+    double worstTau = 0, worstCop = 0;
+    int copsChecked = 0;
+    for (double t = 0.5; t < 1.6; t += 0.1) {
+        const Sample s = sampleOfCaseJ(model, t);
+        std::vector<AppliedLoad> copForm;
+        loads.calcLoads(t, copForm);
+        std::vector<AppliedLoad> plateForm;
+        for (const AppliedLoad& l : copForm) {
+            ASSERT_EQ(l.forceFrame, 0);
+            ASSERT_EQ(l.pointFrame, 0);
+            const Eigen::Vector3d origin(0.3, l.point.y(), -0.2);  // a plate origin at the floor level of the data
+            const Eigen::Vector3d momentAboutOrigin = (l.point - origin).cross(l.force) + l.torque;
+            plateForm.push_back(makePlateLoad(l.body, origin, l.force, momentAboutOrigin));
+            if (l.force.y() > 50) {
+                const CenterOfPressure cop = calcCenterOfPressure(origin, l.force, momentAboutOrigin, 20.0, {});
+                EXPECT_TRUE(cop.valid);
+                // The file's torque is a free torque about the vertical: the COP comes back exactly.
+                worstCop = std::max(worstCop, (cop.point - l.point).norm());
+                ++copsChecked;
+            }
+        }
+        Eigen::VectorXd a, b;
+        id.calcGeneralizedForces(s.q, s.qd, s.qdd, copForm, a);
+        id.calcGeneralizedForces(s.q, s.qd, s.qdd, plateForm, b);
+        worstTau = std::max(worstTau, (a - b).cwiseAbs().maxCoeff());
+    }
+    std::printf("plate form vs COP form: largest tau difference %.2e, COP recovery %.2e m\n", worstTau, worstCop);
+    EXPECT_LT(worstTau, 1e-9);
+    EXPECT_GT(copsChecked, 5);
+    EXPECT_LT(worstCop, 1e-9);
+}
+
+TEST(PlateLoads, CenterOfPressureHoldsWhenTheFootIsOff) {
+    const Eigen::Vector3d origin(0, 0, 0);
+    CenterOfPressure cop = calcCenterOfPressure(origin, {10, 600, 5}, {-0.6 * 600, 2.0, 0.2 * 600}, 20.0, {});
+    ASSERT_TRUE(cop.valid);
+    EXPECT_NEAR(cop.point.x(), 0.2, 1e-12);
+    EXPECT_NEAR(cop.point.z(), 0.6, 1e-12);
+    // Nearly unloaded plate with a tiny noisy moment: the naive COP is metres away.
+    const CenterOfPressure held = calcCenterOfPressure(origin, {0.1, 0.5, 0.0}, {0.4, 0, 0.3}, 20.0, cop);
+    EXPECT_FALSE(held.valid);
+    EXPECT_EQ(held.point, cop.point);
+    EXPECT_EQ(held.freeTorque, 0.0);
+    const CenterOfPressure first = calcCenterOfPressure(origin, {0, 1, 0}, {1, 0, 1}, 20.0, {});
+    EXPECT_EQ(first.point, origin);
+}

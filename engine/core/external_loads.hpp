@@ -48,6 +48,20 @@ struct AppliedLoad {
 AppliedLoad makePlateLoad(int body, const Eigen::Vector3d& plateOriginG, const Eigen::Vector3d& forceG,
                           const Eigen::Vector3d& momentAboutOriginG);
 
+// Centre of pressure of a horizontal plate (normal +y, surface through the
+// plate origin) from its force and its moment about the origin, all in ground.
+// Below `minVerticalForce` (N) the COP is undefined (at heel strike and toe-off
+// it shoots off to infinity): it then holds the last valid value, or the plate
+// origin before any, the free torque is zero and `valid` is false.
+struct CenterOfPressure {
+    Eigen::Vector3d point = Eigen::Vector3d::Zero();
+    double freeTorque = 0;  // about the vertical, N m
+    bool valid = false;
+};
+CenterOfPressure calcCenterOfPressure(const Eigen::Vector3d& plateOriginG, const Eigen::Vector3d& forceG,
+                                      const Eigen::Vector3d& momentAboutOriginG, double minVerticalForce,
+                                      const CenterOfPressure& previous);
+
 // ExternalLoads bound to a model and its data: each column is interpolated
 // with a natural cubic spline in time, as OpenSim's ExternalForce does
 // (GCVSpline of degree 3 at zero error variance).

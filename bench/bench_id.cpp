@@ -1,0 +1,113 @@
+// Inverse dynamics and filter benchmark, one core:
+//  - per-frame ID (median, p99) for gait2392 with its two ground-reaction loads,
+//    rtmsk's recursion against Simbody's residual-force computation (what
+//    OpenSim's InverseDynamicsSolver runs), same frames, same run;
+//  - joint loads come with the recursion at no extra pass;
+//  - the real-time filter's cost per channel-sample, constant and variable dt.
+//   bench_id [--frames 10000] [--pin CPU]
+#include <sched.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "core/filters.hpp"
+#include "core/id_tool.hpp"
+#include "core/inverse_dynamics.hpp"
+#include "core/osim_loader.hpp"
+#include "core/simbody_inverse_dynamics.hpp"
+#include "machine_info.hpp"
+
+using namespace rtmsk;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+struct Stats {
+    double median, p99, mean;
+};
+Stats summarize(std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    double mean = 0;
+    for (double x : v) mean += x / static_cast<double>(v.size());
+    return {v[v.size() / 2], v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))], mean};
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+    int frames = 10000, pin = -1;
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
+    }
+    bench::printMachine();
+    if (pin >= 0) {
+        cpu_set_t set;
+        CPU_ZERO(&set);
+        CPU_SET(pin, &set);
+        std::printf("pinned to CPU %d: %s\n", pin, sched_setaffinity(0, sizeof(set), &set) == 0 ? "ok" : std::strerror(errno));
+    }
+    try {
+        const char* env = std::getenv("RTMSK_DATA");
+        const std::string dir = env && *env ? env : RTMSK_DEFAULT_DATA;
+        const Model model = loadOsimModel(dir + "/opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim");
+        const Table ik = readTable(dir + "/opensim46/caseJ/subject01_walk1_ik.mot");
+        const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
+        const ExternalLoadsSpec spec = readExternalLoads(dir + "/opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml");
+        const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+        const int n = model.getNumCoordinates();
+        // Precompute the inputs so that only the solvers are timed.
+        std::vector<Eigen::VectorXd> Q, QD, QDD;
+        std::vector<std::vector<AppliedLoad>> L;
+        const double t0 = 0.5, t1 = 2.4;
+        for (int f = 0; f < 400; ++f) {
+            const double t = t0 + (t1 - t0) * f / 399.0;
+            Eigen::VectorXd q(n), qd(n), qdd(n);
+            traj.calc(model, t, q, qd, qdd);
+            Q.push_back(q), QD.push_back(qd), QDD.push_back(qdd);
+            L.emplace_back();
+            loads.calcLoads(t, L.back());
+        }
+        InverseDynamicsSolver ours(model);
+        SimbodyInverseDynamics simbody(model);
+        Eigen::VectorXd tau(n), tauRef(n);
+        std::vector<double> a, b;
+        double maxDiff = 0;
+        for (int f = 0; f < frames; ++f) {
+            const std::size_t k = static_cast<std::size_t>(f) % Q.size();
+            auto s = Clock::now();
+            ours.calcGeneralizedForces(Q[k], QD[k], QDD[k], L[k], tau);
+            a.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+            s = Clock::now();
+            simbody.calcGeneralizedForces(Q[k], QD[k], QDD[k], L[k], tauRef);
+            b.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+            maxDiff = std::max(maxDiff, (tau - tauRef).cwiseAbs().maxCoeff());
+        }
+        const Stats sa = summarize(a), sb = summarize(b);
+        std::printf("\ninverse dynamics, gait2392 (23 dof, 12 bodies), 2 external loads, %d frames\n", frames);
+        std::printf("  rtmsk recursion (tau + all joint loads)  median %6.2f us  p99 %6.2f us  mean %6.2f us\n", sa.median, sa.p99, sa.mean);
+        std::printf("  Simbody residual forces (OpenSim's way)  median %6.2f us  p99 %6.2f us  mean %6.2f us\n", sb.median, sb.p99, sb.mean);
+        std::printf("  speed-up (median) %.1fx; largest |tau difference| %.2e\n", sb.median / sa.median, maxDiff);
+
+        for (bool variable : {false, true}) {
+            const int channels = 23, samples = 200000;
+            RealtimeLowpass lp(channels, 6.0);
+            Eigen::VectorXd u = Eigen::VectorXd::Zero(channels);
+            lp.reset(u);
+            const auto s = Clock::now();
+            for (int i = 0; i < samples; ++i) {
+                u[i % channels] = std::sin(0.001 * i);
+                lp.update(variable ? (i % 2 ? 0.005 : 0.0051) : 0.005, u);
+            }
+            const double ns = std::chrono::duration<double, std::nano>(Clock::now() - s).count() / (double(samples) * channels);
+            std::printf("\nreal-time filter, %s dt: %.1f ns per channel-sample (23 channels)%s\n", variable ? "variable" : "constant", ns,
+                        variable ? " - re-discretises (4x4 matrix exponential) on every sample" : "");
+        }
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_id: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}
