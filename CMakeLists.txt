@@ -25,6 +25,7 @@ find_package(GTest REQUIRED)
 get_filename_component(RTMSK_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)
 
 enable_testing()
+add_subdirectory(shm)
 add_subdirectory(engine)
 add_subdirectory(tests)
 add_subdirectory(bench)

@@ -1,0 +1,225 @@
+#include "segment.hpp"
+
+#include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "clock.hpp"
+
+namespace rtmsk::shm {
+
+namespace {
+std::runtime_error sysError(const std::string& what) { return std::runtime_error(what + ": " + std::strerror(errno)); }
+constexpr std::size_t kHeaderBytes = 4096;
+}  // namespace
+
+const char* toString(ChannelKind kind) {
+    switch (kind) {
+        case ChannelKind::Spsc: return "SPSC ring";
+        case ChannelKind::Broadcast: return "broadcast ring";
+        case ChannelKind::WorkQueue: return "work-distribution queue";
+        case ChannelKind::LatestValue: return "latest-value slot";
+    }
+    return "unknown channel";
+}
+
+bool AbiFingerprint::operator==(const AbiFingerprint& o) const {
+    return frameSize == o.frameSize && frameAlign == o.frameAlign && slotSize == o.slotSize && slotAlign == o.slotAlign &&
+           frameTypeHash == o.frameTypeHash && std::strncmp(compiler, o.compiler, sizeof(compiler)) == 0;
+}
+
+std::string AbiFingerprint::describe() const {
+    std::ostringstream s;
+    s << "frame " << frameSize << " B (align " << frameAlign << "), slot " << slotSize << " B (align " << slotAlign << "), type hash "
+      << std::hex << frameTypeHash << std::dec << ", " << std::string(compiler, strnlen(compiler, sizeof(compiler)));
+    return s.str();
+}
+
+bool isProcessAlive(pid_t pid) {
+    if (pid <= 0) return false;
+    if (kill(pid, 0) != 0 && errno == ESRCH) return false;
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat;
+    if (!std::getline(in, stat)) return false;
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos || close + 2 >= stat.size()) return true;
+    const char state = stat[close + 2];
+    return state != 'Z' && state != 'X';
+}
+
+std::uint64_t processStartTime(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat;
+    if (!std::getline(in, stat)) return 0;
+    // Field 22 (starttime), counted after the ')' that closes the command name.
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos) return 0;
+    std::istringstream rest(stat.substr(close + 2));
+    std::string field;
+    for (int i = 3; i <= 22 && rest >> field; ++i)
+        if (i == 22) return std::stoull(field);
+    return 0;
+}
+
+std::string Segment::nameFor(const std::string& instance, const std::string& channel) {
+    auto valid = [](const std::string& s) {
+        if (s.empty() || s.size() > 100) return false;
+        for (char c : s)
+            if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-')) return false;
+        return true;
+    };
+    if (!valid(instance) || !valid(channel))
+        throw std::invalid_argument("shm names take letters, digits, '_' and '-' only: instance '" + instance + "', channel '" + channel + "'");
+    return "/rtmsk." + instance + "." + channel;
+}
+
+Segment Segment::create(const std::string& instance, const std::string& channel, const Geometry& geometry, const AbiFingerprint& abi,
+                        const CreateOptions& options) {
+    Segment s;
+    s.name_ = nameFor(instance, channel);
+    s.creator_ = true;
+    const mode_t mode = options.groupAccess ? 0660 : 0600;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+        s.fd_ = shm_open(s.name_.c_str(), O_RDWR | O_CREAT | O_EXCL, mode);
+        if (s.fd_ >= 0) break;
+        if (errno != EEXIST) throw sysError("shm_open(" + s.name_ + ")");
+        // It exists: stale (its creator died, lock gone) or live (lock held)?
+        const int old = shm_open(s.name_.c_str(), O_RDWR, 0);
+        if (old < 0) continue;  // vanished meanwhile: retry
+        if (flock(old, LOCK_EX | LOCK_NB) == 0) {
+            close(old);
+            shm_unlink(s.name_.c_str());  // stale: its creator is gone
+            continue;
+        }
+        std::string owner = "another process";
+        struct stat st{};
+        if (fstat(old, &st) == 0 && static_cast<std::size_t>(st.st_size) >= sizeof(SegmentHeader)) {
+            if (void* p = mmap(nullptr, sizeof(SegmentHeader), PROT_READ, MAP_SHARED, old, 0); p != MAP_FAILED) {
+                owner = "pid " + std::to_string(static_cast<const SegmentHeader*>(p)->creatorPid);
+                munmap(p, sizeof(SegmentHeader));
+            }
+        }
+        close(old);
+        throw std::runtime_error("shared memory " + s.name_ + " is in use by live " + owner + "; refusing to replace it");
+    }
+    if (s.fd_ < 0) throw std::runtime_error("shared memory " + s.name_ + ": could not create it");
+    if (options.groupAccess) fchmod(s.fd_, mode);  // not reduced by the umask
+    // SYNC POINT: this shared lock is released by the kernel when we exit; a
+    // later creator's LOCK_EX|LOCK_NB succeeding is how it learns we are gone.
+    if (flock(s.fd_, LOCK_SH) != 0) throw sysError("flock(" + s.name_ + ")");
+    s.bytes_ = kHeaderBytes + geometry.payloadBytes;
+    if (ftruncate(s.fd_, static_cast<off_t>(s.bytes_)) != 0) {
+        shm_unlink(s.name_.c_str());
+        throw sysError("ftruncate(" + s.name_ + ", " + std::to_string(s.bytes_) + " bytes)");
+    }
+    s.base_ = mmap(nullptr, s.bytes_, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE, s.fd_, 0);
+    if (s.base_ == MAP_FAILED) {
+        s.base_ = nullptr;
+        shm_unlink(s.name_.c_str());
+        throw sysError("mmap(" + s.name_ + ")");
+    }
+    // Touch every page: tmpfs allocates on first write, and we want ENOMEM/SIGBUS now, not in the loop.
+    const long page = sysconf(_SC_PAGESIZE);
+    for (std::size_t off = 0; off < s.bytes_; off += static_cast<std::size_t>(page)) static_cast<volatile char*>(s.base_)[off] = 0;
+    if (options.lockInMemory && mlock(s.base_, s.bytes_) != 0) throw sysError("mlock(" + s.name_ + ")");
+    auto* h = new (s.base_) SegmentHeader{};
+    h->magic = kMagic;
+    h->headerBytes = kHeaderBytes;
+    h->abi = abi;
+    h->geometry = geometry;
+    h->creatorPid = getpid();
+    h->creatorStartTime = processStartTime(getpid());
+    h->creatorHeartbeatNs.store(monotonicNanos(), std::memory_order_relaxed);
+    return s;  // the channel constructs its payload, then calls publishLayout via Channel::create
+}
+
+Segment Segment::attach(const std::string& instance, const std::string& channel, ChannelKind kind, const AbiFingerprint& abi,
+                        Access access) {
+    Segment s;
+    s.name_ = nameFor(instance, channel);
+    s.readOnly_ = access == Access::ReadOnly;
+    s.fd_ = shm_open(s.name_.c_str(), s.readOnly_ ? O_RDONLY : O_RDWR, 0);
+    if (s.fd_ < 0) {
+        if (errno == ENOENT) throw std::runtime_error("shared memory " + s.name_ + " does not exist: is the pipeline running?");
+        throw sysError("shm_open(" + s.name_ + ")");
+    }
+    struct stat st{};
+    if (fstat(s.fd_, &st) != 0) throw sysError("fstat(" + s.name_ + ")");
+    if (static_cast<std::size_t>(st.st_size) < kHeaderBytes)
+        throw std::runtime_error("shared memory " + s.name_ + " is too small to be an rtmsk segment (" + std::to_string(st.st_size) + " bytes)");
+    s.bytes_ = static_cast<std::size_t>(st.st_size);
+    s.base_ = mmap(nullptr, s.bytes_, s.readOnly_ ? PROT_READ : PROT_READ | PROT_WRITE, MAP_SHARED, s.fd_, 0);
+    if (s.base_ == MAP_FAILED) {
+        s.base_ = nullptr;
+        throw sysError("mmap(" + s.name_ + ")");
+    }
+    const SegmentHeader& h = s.getHeader();
+    if (h.magic != kMagic) throw std::runtime_error("shared memory " + s.name_ + " is not an rtmsk segment (bad magic)");
+    // SYNC POINT: acquire pairs with the creator's release store of the version.
+    const std::uint32_t version = h.layoutVersion.load(std::memory_order_acquire);
+    if (version == 0) throw std::runtime_error("shared memory " + s.name_ + " is still being created");
+    if (version != kLayoutVersion)
+        throw std::runtime_error("shared memory " + s.name_ + " has layout version " + std::to_string(version) + ", this build reads version " +
+                                 std::to_string(kLayoutVersion));
+    if (h.geometry.kind != kind)
+        throw std::runtime_error("shared memory " + s.name_ + " holds a " + toString(h.geometry.kind) + ", not a " + toString(kind));
+    if (!(h.abi == abi))
+        throw std::runtime_error("shared memory " + s.name_ + " was made for " + h.abi.describe() + "; this reader expects " + abi.describe());
+    if (s.bytes_ < h.headerBytes + h.geometry.payloadBytes) throw std::runtime_error("shared memory " + s.name_ + " is truncated");
+    return s;
+}
+
+Segment::Segment(Segment&& o) noexcept { *this = std::move(o); }
+
+Segment& Segment::operator=(Segment&& o) noexcept {
+    if (this != &o) {
+        this->~Segment();
+        name_ = std::move(o.name_);
+        fd_ = o.fd_;
+        base_ = o.base_;
+        bytes_ = o.bytes_;
+        creator_ = o.creator_;
+        readOnly_ = o.readOnly_;
+        o.fd_ = -1;
+        o.base_ = nullptr;
+    }
+    return *this;
+}
+
+Segment::~Segment() {
+    if (base_) munmap(base_, bytes_);
+    if (fd_ >= 0) close(fd_);
+    base_ = nullptr;
+    fd_ = -1;
+}
+
+void Segment::beat() { updHeader().creatorHeartbeatNs.store(monotonicNanos(), std::memory_order_relaxed); }
+
+std::uint64_t Segment::getHeartbeatAgeNs() const {
+    const std::uint64_t last = getHeader().creatorHeartbeatNs.load(std::memory_order_relaxed), now = monotonicNanos();
+    return now > last ? now - last : 0;
+}
+
+bool Segment::isCreatorGone() const {
+    // A second descriptor's LOCK_EX succeeds only if no creator holds LOCK_SH.
+    const int probe = shm_open(name_.c_str(), O_RDONLY, 0);
+    if (probe < 0) return true;
+    const bool gone = flock(probe, LOCK_EX | LOCK_NB) == 0;
+    close(probe);  // drops our probe lock at once
+    return gone;
+}
+
+void Segment::unlink() {
+    if (creator_) shm_unlink(name_.c_str());
+}
+
+}  // namespace rtmsk::shm

@@ -1,0 +1,104 @@
+#pragma once
+// (a) Single-producer single-consumer ring in shared memory. Zero-copy: the
+// writer claims a slot, fills it in place and publishes it; the reader reads
+// it in place and releases it. A frame is delivered once the writer published
+// it, never before, so a writer killed mid-write leaves nothing half-made
+// behind: the unpublished slot is simply never seen.
+#include <atomic>
+#include <cstdint>
+#include <new>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <unistd.h>
+
+#include "segment.hpp"
+#include "wait.hpp"
+
+namespace rtmsk::shm {
+
+template <class T>
+class SpscRing {
+    static_assert(std::is_trivially_copyable_v<T>, "frames must be trivially copyable");
+
+public:
+    struct alignas(64) Slot {
+        T frame;
+    };
+    struct Control {
+        alignas(64) std::atomic<std::uint64_t> head{0};  // next position to publish (writer)
+        alignas(64) std::atomic<std::uint64_t> tail{0};  // next position to read (reader)
+        WakeBlock dataReady, spaceFree;
+        alignas(64) std::atomic<std::uint64_t> readerHeartbeatNs{0};
+        std::atomic<std::int32_t> readerPid{0};
+    };
+
+    static SpscRing create(const std::string& instance, const std::string& channel, std::uint32_t capacity, const CreateOptions& o = {}) {
+        if (capacity == 0 || (capacity & (capacity - 1))) throw std::invalid_argument("ring capacity must be a power of two");
+        Geometry g{ChannelKind::Spsc, capacity, sizeof(Control) + std::uint64_t{capacity} * sizeof(Slot)};
+        Segment seg = Segment::create(instance, channel, g, makeFingerprint<T, Slot>(), o);
+        new (seg.updPayload()) Control{};
+        seg.publishLayout();
+        return SpscRing(std::move(seg));
+    }
+    // The reader maps it read-write: it owns the tail.
+    static SpscRing attach(const std::string& instance, const std::string& channel) {
+        SpscRing r(Segment::attach(instance, channel, ChannelKind::Spsc, makeFingerprint<T, Slot>(), Access::ReadWrite));
+        r.control().readerPid.store(getpid(), std::memory_order_relaxed);
+        return r;
+    }
+
+    // ---- writer --------------------------------------------------------------
+    T* tryClaim() {
+        Control& c = control();
+        const std::uint64_t head = c.head.load(std::memory_order_relaxed);
+        // SYNC POINT: acquire pairs with the reader's release of tail in release().
+        if (head - c.tail.load(std::memory_order_acquire) >= capacity_) return nullptr;
+        return &slots()[head & mask_].frame;
+    }
+    T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
+        T* slot = nullptr;
+        waitUntil(control().spaceFree, w, deadlineNs, [&] { return (slot = tryClaim()) != nullptr; });
+        return slot;
+    }
+    void publish() {
+        Control& c = control();
+        // SYNC POINT: release pairs with the reader's acquire of head in tryPeek().
+        c.head.store(c.head.load(std::memory_order_relaxed) + 1, std::memory_order_release);
+        notify(c.dataReady);
+    }
+
+    // ---- reader --------------------------------------------------------------
+    const T* tryPeek() {
+        Control& c = control();
+        const std::uint64_t tail = c.tail.load(std::memory_order_relaxed);
+        // SYNC POINT: acquire pairs with the writer's release of head in publish().
+        if (tail == c.head.load(std::memory_order_acquire)) return nullptr;
+        return &slots()[tail & mask_].frame;
+    }
+    const T* peek(WaitStrategy w, std::uint64_t deadlineNs = 0) {
+        const T* f = nullptr;
+        waitUntil(control().dataReady, w, deadlineNs, [&] { return (f = tryPeek()) != nullptr; });
+        return f;
+    }
+    void release() {
+        Control& c = control();
+        // SYNC POINT: release pairs with the writer's acquire of tail in tryClaim().
+        c.tail.store(c.tail.load(std::memory_order_relaxed) + 1, std::memory_order_release);
+        notify(c.spaceFree);
+    }
+    void readerBeat() { control().readerHeartbeatNs.store(monotonicNanos(), std::memory_order_relaxed); }
+
+    std::uint64_t getFill() { return control().head.load(std::memory_order_acquire) - control().tail.load(std::memory_order_acquire); }
+    std::uint32_t getCapacity() const { return capacity_; }
+    Segment& updSegment() { return segment_; }
+
+private:
+    explicit SpscRing(Segment s) : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1) {}
+    Control& control() { return *static_cast<Control*>(segment_.updPayload()); }
+    Slot* slots() { return reinterpret_cast<Slot*>(static_cast<char*>(segment_.updPayload()) + sizeof(Control)); }
+    Segment segment_;
+    std::uint32_t capacity_, mask_;
+};
+
+}  // namespace rtmsk::shm

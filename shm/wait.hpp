@@ -1,0 +1,74 @@
+#pragma once
+// How an endpoint waits for its peer. Dedicated cores spin; shared machines
+// (a laptop, the 2-core CI box) must not burn a core, so they spin briefly and
+// then sleep on a process-shared futex, or sleep at once.
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdint>
+
+#include "clock.hpp"
+
+namespace rtmsk::shm {
+
+enum class WaitStrategy { BusySpin, SpinThenFutex, Blocking };
+
+// The part of a channel's shared control block that waiting uses: writers
+// bump `word` and wake sleepers when `sleepers` is non-zero.
+struct alignas(64) WakeBlock {
+    std::atomic<std::uint32_t> word{0};
+    std::atomic<std::uint32_t> sleepers{0};
+};
+static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
+
+inline void futexWait(std::atomic<std::uint32_t>& word, std::uint32_t expected, std::uint64_t timeoutNs) {
+    timespec ts{static_cast<time_t>(timeoutNs / 1000000000ull), static_cast<long>(timeoutNs % 1000000000ull)};
+    // Not FUTEX_PRIVATE: the word lives in shared memory mapped by several processes.
+    syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT, expected, &ts, nullptr, 0);
+}
+
+inline void futexWakeAll(std::atomic<std::uint32_t>& word) {
+    syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE, 0x7fffffff, nullptr, nullptr, 0);
+}
+
+// Writer side: after publishing. A syscall only when somebody sleeps.
+inline void notify(WakeBlock& w) {
+    // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
+    w.word.fetch_add(1, std::memory_order_release);
+    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWakeAll(w.word);
+}
+
+inline void cpuRelax() { __builtin_ia32_pause(); }
+
+// Waits until ready() or the deadline (monotonic ns; 0 = forever). Returns ready().
+// A read-only observer cannot announce itself as a sleeper (its mapping is
+// read-only), so it sleeps in bounded 2 ms slices and re-checks.
+template <class Ready>
+bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Ready ready, bool readOnly = false) {
+    const int spins = strategy == WaitStrategy::BusySpin ? 1 << 30 : strategy == WaitStrategy::SpinThenFutex ? 2000 : 0;
+    for (;;) {
+        for (int i = 0; i < spins; ++i) {
+            if (ready()) return true;
+            cpuRelax();
+            if ((i & 1023) == 1023 && deadlineNs && monotonicNanos() >= deadlineNs) return ready();
+        }
+        if (ready()) return true;
+        const std::uint64_t now = monotonicNanos();
+        if (deadlineNs && now >= deadlineNs) return false;
+        if (strategy == WaitStrategy::BusySpin) continue;
+        const std::uint32_t seen = w.word.load(std::memory_order_acquire);
+        if (!readOnly) w.sleepers.fetch_add(1, std::memory_order_seq_cst);
+        // Re-check after announcing ourselves, so a publish in between is not missed.
+        if (!ready()) {
+            std::uint64_t slice = 2000000;  // 2 ms: bounded, so a dead peer cannot strand us
+            if (deadlineNs && deadlineNs - now < slice) slice = deadlineNs - now;
+            futexWait(w.word, seen, slice);
+        }
+        if (!readOnly) w.sleepers.fetch_sub(1, std::memory_order_seq_cst);
+    }
+}
+
+}  // namespace rtmsk::shm

@@ -1,0 +1,353 @@
+// shm/ across real processes (fork + exec of shm_peer): 10 million frames
+// through each channel type, checksummed; crashes of writers and readers;
+// stale and live segments; layout mismatches; read-only mappings.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "shm/broadcast_ring.hpp"
+#include "shm/latency_histogram.hpp"
+#include "shm/latest_value.hpp"
+#include "shm/spsc_ring.hpp"
+#include "shm/work_queue.hpp"
+#include "test_frame.hpp"
+
+using namespace rtmsk::shm;
+using namespace rtmsk::shm::test;
+
+namespace {
+
+// 10 million by default; RTMSK_SHM_STRESS_FRAMES overrides it for quick local runs.
+const std::uint64_t kStressFrames = std::getenv("RTMSK_SHM_STRESS_FRAMES") ? std::strtoull(std::getenv("RTMSK_SHM_STRESS_FRAMES"), nullptr, 10) : 10'000'000;
+constexpr std::uint64_t kEnd = ~0ull;
+
+// A unique instance per test, so parallel runs never collide.
+std::string instance() {
+    return "t" + std::to_string(getpid()) + "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name();
+}
+
+struct Peer {
+    pid_t pid = -1;
+    std::string outFile;
+};
+
+Peer startPeer(const std::vector<std::string>& args) {
+    Peer p;
+    p.outFile = "/tmp/rtmsk_shm_peer_" + std::to_string(getpid()) + "_" + std::to_string(std::rand()) + ".out";
+    p.pid = fork();
+    if (p.pid == 0) {
+        freopen(p.outFile.c_str(), "w", stdout);
+        std::vector<char*> argv;
+        static std::string exe = SHM_PEER_PATH;
+        argv.push_back(exe.data());
+        std::vector<std::string> copy = args;
+        for (auto& a : copy) argv.push_back(a.data());
+        argv.push_back(nullptr);
+        execv(exe.c_str(), argv.data());
+        _exit(127);
+    }
+    return p;
+}
+
+struct PeerResult {
+    int exitCode = -1;
+    int signal = 0;
+    std::map<std::string, std::uint64_t> values;
+};
+
+PeerResult waitPeer(const Peer& p) {
+    int status = 0;
+    waitpid(p.pid, &status, 0);
+    PeerResult r;
+    if (WIFEXITED(status)) r.exitCode = WEXITSTATUS(status);
+    if (WIFSIGNALED(status)) r.signal = WTERMSIG(status);
+    std::ifstream in(p.outFile);
+    std::string token;
+    while (in >> token)
+        if (const auto eq = token.find('='); eq != std::string::npos) r.values[token.substr(0, eq)] = std::stoull(token.substr(eq + 1));
+    std::remove(p.outFile.c_str());
+    return r;
+}
+
+// Removes a test's segments whatever happens.
+struct Cleanup {
+    std::vector<std::string> names;
+    ~Cleanup() {
+        for (const auto& n : names) shm_unlink(n.c_str());
+    }
+};
+
+}  // namespace
+
+TEST(ShmStress, SpscTenMillionFramesAcrossProcesses) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "spsc")}};
+    auto ring = SpscRing<TestFrame>::create(inst, "spsc", 4096);
+    const Peer reader = startPeer({"spsc-read", inst, "spsc", std::to_string(kStressFrames)});
+    for (std::uint64_t i = 0; i < kStressFrames; ++i) {
+        TestFrame* f = ring.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 20'000'000'000ull);
+        ASSERT_NE(f, nullptr) << "reader stalled at " << i;
+        fill(*f, i);
+        ring.publish();
+    }
+    const PeerResult r = waitPeer(reader);
+    ASSERT_EQ(r.exitCode, 0);
+    EXPECT_EQ(r.values.at("read"), kStressFrames);
+    EXPECT_EQ(r.values.at("bad"), 0u);  // no loss, duplicate, reordering or torn frame
+}
+
+TEST(ShmStress, BroadcastTenMillionFramesTwoReadersCountTheirLaps) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "bcast")}};
+    auto ring = BroadcastRing<TestFrame>::create(inst, "bcast", 1024);
+    std::vector<Peer> readers;
+    for (int i = 0; i < 2; ++i) readers.push_back(startPeer({"bcast-read", inst, "bcast", "0"}));
+    usleep(200000);  // let them attach; frames before that are simply not theirs
+    TestFrame f;
+    for (std::uint64_t i = 0; i < kStressFrames; ++i) {
+        fill(f, i);
+        fill(ring.claim(), i);  // in place, as a real writer does
+        ring.publish();
+    }
+    for (int i = 0; i < 2048; ++i) {  // a whole ring of end frames, so a lapped reader still sees one
+        fill(f, kEnd);
+        ring.write(f);
+    }
+    for (const Peer& p : readers) {
+        const PeerResult r = waitPeer(p);
+        ASSERT_EQ(r.exitCode, 0);
+        EXPECT_EQ(r.values.at("bad"), 0u) << "torn, duplicated or reordered frame";
+        // Every gap a reader saw is exactly what the ring told it it lost.
+        EXPECT_EQ(r.values.at("gaps"), r.values.at("lostBetween"));
+        EXPECT_LE(r.values.at("gaps"), r.values.at("lost"));
+        EXPECT_GT(r.values.at("delivered"), kStressFrames / 100);
+        std::printf("broadcast reader: delivered %llu, lost (lapped) %llu, gaps %llu\n", (unsigned long long)r.values.at("delivered"),
+                    (unsigned long long)r.values.at("lost"), (unsigned long long)r.values.at("gaps"));
+    }
+}
+
+TEST(ShmStress, WorkQueueTenMillionFramesEachTakenExactlyOnceByThreeWorkers) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "work")}};
+    auto q = WorkQueue<TestFrame>::create(inst, "work", 4096);
+    std::vector<Peer> workers;
+    for (int i = 0; i < 3; ++i) workers.push_back(startPeer({"work-consume", inst, "work", "0"}));
+    std::uint64_t sum = 0, sumSq = 0;
+    for (std::uint64_t i = 0; i < kStressFrames; ++i) {
+        TestFrame* f = q.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 30'000'000'000ull);
+        ASSERT_NE(f, nullptr) << "workers stalled at " << i;
+        fill(*f, i);
+        q.publish();
+        sum += i;
+        sumSq += i * i;
+    }
+    for (int i = 0; i < 3; ++i) {
+        TestFrame* f = q.claim(WaitStrategy::SpinThenFutex);
+        fill(*f, kEnd);
+        q.publish();
+    }
+    std::uint64_t n = 0, gotSum = 0, gotSq = 0;
+    for (const Peer& p : workers) {
+        const PeerResult r = waitPeer(p);
+        EXPECT_EQ(r.exitCode, 0);
+        if (r.exitCode != 0) continue;
+        EXPECT_EQ(r.values.at("bad"), 0u);
+        n += r.values.at("count");
+        gotSum += r.values.at("sum");
+        gotSq += r.values.at("sumsq");
+        EXPECT_GT(r.values.at("count"), 0u) << "a worker got nothing";
+    }
+    EXPECT_EQ(n, kStressFrames);
+    EXPECT_EQ(gotSum, sum);   // together with the count and the sum of squares:
+    EXPECT_EQ(gotSq, sumSq);  // no frame lost and none taken twice
+    EXPECT_EQ(q.getReclaimed(), 0u);
+}
+
+TEST(ShmStress, LatestValueTenMillionWritesNeverTorn) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "latest")}};
+    auto slot = LatestValue<TestFrame>::create(inst, "latest");
+    TestFrame f;
+    fill(f, 0);
+    slot.write(f);
+    const Peer reader = startPeer({"latest-read", inst, "latest", "0"});
+    usleep(100000);
+    for (std::uint64_t i = 1; i <= kStressFrames; ++i) {
+        fill(slot.beginWrite(), i);  // in place
+        slot.endWrite();
+    }
+    fill(f, kEnd);
+    slot.write(f);
+    const PeerResult r = waitPeer(reader);
+    ASSERT_EQ(r.exitCode, 0);
+    EXPECT_EQ(r.values.at("bad"), 0u);
+    EXPECT_GT(r.values.at("reads"), 10u);
+}
+
+TEST(ShmCrash, WriterKilledMidWriteLeavesNoTornFrameAndGoesStale) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "spsc")}};
+    const Peer writer = startPeer({"spsc-write-crash", inst, "spsc", "500"});
+    // Attach once it exists (it is complete only after the version is published).
+    std::unique_ptr<SpscRing<TestFrame>> ring;
+    for (int i = 0; i < 2000 && !ring; ++i) {
+        try {
+            ring = std::make_unique<SpscRing<TestFrame>>(SpscRing<TestFrame>::attach(inst, "spsc"));
+        } catch (const std::exception&) {
+            usleep(1000);
+        }
+    }
+    ASSERT_TRUE(ring);
+    std::uint64_t read = 0;
+    while (const TestFrame* f = ring->peek(WaitStrategy::SpinThenFutex, monotonicNanos() + 2'000'000'000ull)) {
+        EXPECT_TRUE(isIntact(*f));
+        EXPECT_EQ(f->sequence, read);
+        ring->release();
+        ++read;
+    }
+    const PeerResult r = waitPeer(writer);
+    EXPECT_EQ(r.signal, SIGKILL);
+    EXPECT_EQ(read, 500u);  // the half-written frame 500 was never delivered
+    EXPECT_TRUE(ring->updSegment().isCreatorGone());
+    usleep(300000);
+    EXPECT_GT(ring->updSegment().getHeartbeatAgeNs(), 250'000'000u);  // heartbeat stale
+    // A restart recreates the segment cleanly over the stale one.
+    auto fresh = SpscRing<TestFrame>::create(inst, "spsc", 1024);
+    auto reader = SpscRing<TestFrame>::attach(inst, "spsc");
+    EXPECT_EQ(reader.getFill(), 0u);
+    TestFrame* f = fresh.tryClaim();
+    ASSERT_NE(f, nullptr);
+    fill(*f, 7);
+    fresh.publish();
+    const TestFrame* g = reader.tryPeek();
+    ASSERT_NE(g, nullptr);
+    EXPECT_EQ(g->sequence, 7u);
+}
+
+TEST(ShmCrash, ConsumerKilledHoldingAFrameDoesNotWedgeTheOthers) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "work")}};
+    auto q = WorkQueue<TestFrame>::create(inst, "work", 64);
+    const Peer doomed = startPeer({"work-consume", inst, "work", "0", "10"});  // dies holding its 11th frame
+    const Peer a = startPeer({"work-consume", inst, "work", "0"});
+    const Peer b = startPeer({"work-consume", inst, "work", "0"});
+    const std::uint64_t frames = 20000;
+    for (std::uint64_t i = 0; i < frames; ++i) {
+        TestFrame* f = q.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+        ASSERT_NE(f, nullptr) << "the queue wedged at frame " << i;
+        fill(*f, i);
+        q.publish();
+    }
+    for (int i = 0; i < 2; ++i) {
+        TestFrame* f = q.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+        ASSERT_NE(f, nullptr);
+        fill(*f, kEnd);
+        q.publish();
+    }
+    EXPECT_EQ(waitPeer(doomed).signal, SIGKILL);
+    const PeerResult ra = waitPeer(a), rb = waitPeer(b);
+    ASSERT_EQ(ra.exitCode, 0);
+    ASSERT_EQ(rb.exitCode, 0);
+    // The doomed worker finished 10 frames, lost 1 (reclaimed and counted), the rest went to a and b.
+    EXPECT_EQ(q.getReclaimed(), 1u);
+    EXPECT_EQ(ra.values.at("count") + rb.values.at("count") + 10 + q.getReclaimed(), frames);
+}
+
+TEST(ShmCrash, SpscReaderKilledIsDetectedAndTheWriterDoesNotBlock) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "spsc")}};
+    auto ring = SpscRing<TestFrame>::create(inst, "spsc", 256);
+    const Peer reader = startPeer({"spsc-read", inst, "spsc", "100000", "300"});  // dies after 300 frames
+    std::uint64_t written = 0;
+    for (;;) {
+        TestFrame* f = ring.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 500'000'000ull);
+        if (!f) break;  // bounded wait: the writer is never stuck
+        fill(*f, written++);
+        ring.publish();
+    }
+    EXPECT_EQ(waitPeer(reader).signal, SIGKILL);
+    EXPECT_EQ(written, 300u + 256u);  // what it read plus a full ring
+}
+
+TEST(ShmSegments, LiveSegmentIsNeverClobberedStaleOneIsReplaced) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "a"), Segment::nameFor(inst, "b")}};
+    auto live = SpscRing<TestFrame>::create(inst, "a", 64);
+    try {
+        SpscRing<TestFrame>::create(inst, "a", 64);
+        ADD_FAILURE() << "a live segment was replaced";
+    } catch (const std::exception& e) {
+        EXPECT_NE(std::string(e.what()).find("in use by live pid " + std::to_string(getpid())), std::string::npos) << e.what();
+    }
+    const PeerResult r = waitPeer(startPeer({"create-and-exit", inst, "b", "0"}));
+    ASSERT_EQ(r.exitCode, 0);
+    auto replaced = SpscRing<TestFrame>::create(inst, "b", 64);  // stale: its creator exited
+    EXPECT_EQ(replaced.updSegment().getHeader().creatorPid, getpid());
+    struct stat st{};
+    ASSERT_EQ(stat(("/dev/shm" + Segment::nameFor(inst, "b")).c_str(), &st), 0);
+    EXPECT_EQ(st.st_mode & 0777, 0600u);  // private by default
+}
+
+TEST(ShmSegments, MismatchedLayoutKindOrVersionIsRefused) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "x")}};
+    auto ring = SpscRing<TestFrame>::create(inst, "x", 64);
+    auto messageOf = [](auto fn) {
+        try {
+            fn();
+        } catch (const std::exception& e) {
+            return std::string(e.what());
+        }
+        return std::string("(no error)");
+    };
+    const std::string frame = messageOf([&] { SpscRing<OtherFrame>::attach(inst, "x"); });
+    EXPECT_NE(frame.find("was made for frame 64 B"), std::string::npos) << frame;
+    EXPECT_NE(frame.find("expects frame 32 B"), std::string::npos) << frame;
+    const std::string kind = messageOf([&] { BroadcastRing<TestFrame>::attachReader(inst, "x"); });
+    EXPECT_NE(kind.find("holds a SPSC ring, not a broadcast ring"), std::string::npos) << kind;
+    ring.updSegment().updHeader().layoutVersion.store(99);
+    const std::string version = messageOf([&] { SpscRing<TestFrame>::attach(inst, "x"); });
+    EXPECT_NE(version.find("layout version 99"), std::string::npos) << version;
+    const std::string missing = messageOf([&] { SpscRing<TestFrame>::attach(inst, "nothere"); });
+    EXPECT_NE(missing.find("does not exist: is the pipeline running?"), std::string::npos) << missing;
+}
+
+TEST(ShmSegments, ReadOnlyObserverCannotWrite) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "ro")}};
+    auto ring = BroadcastRing<TestFrame>::create(inst, "ro", 64);
+    const PeerResult r = waitPeer(startPeer({"write-readonly", inst, "ro", "0"}));
+    EXPECT_EQ(r.signal, SIGSEGV);
+    EXPECT_EQ(r.values.count("wrote"), 0u);
+}
+
+TEST(LatencyHistogram, PercentilesWithinItsResolution) {
+    LatencyHistogram h;
+    for (std::uint64_t v = 1; v <= 100000; ++v) h.record(v);
+    for (double p : {0.5, 0.9, 0.99, 0.999}) {
+        const double exact = p * 100000;
+        EXPECT_GE(static_cast<double>(h.getPercentile(p)), exact) << p;
+        EXPECT_LE(static_cast<double>(h.getPercentile(p)), exact * (1 + 1.0 / 128) + 1) << p;
+    }
+    EXPECT_EQ(h.getMax(), 100000u);
+    EXPECT_EQ(h.getMin(), 1u);
+    LatencyHistogram other;
+    other.record(5'000'000);
+    h.merge(other);
+    EXPECT_EQ(h.getCount(), 100001u);
+    EXPECT_EQ(h.getPercentile(1.0), 5'000'000u);
+    for (std::uint64_t v : {0ull, 1ull, 255ull, 256ull, 257ull, 1000ull, 123456789ull, ~0ull}) {
+        const int i = LatencyHistogram::indexOf(v);
+        EXPECT_GE(LatencyHistogram::upperValueOf(i), v);
+        if (i > 0) EXPECT_LT(LatencyHistogram::upperValueOf(i - 1), v);
+    }
+}
