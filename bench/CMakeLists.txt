@@ -6,3 +6,7 @@ target_compile_definitions(bench_ik PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_
 add_executable(bench_id bench_id.cpp)
 target_link_libraries(bench_id PRIVATE rtmsk_core)
 target_compile_definitions(bench_id PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")
+
+add_executable(bench_shm bench_shm.cpp)
+target_link_libraries(bench_shm PRIVATE rtmsk_shm pthread)
+target_include_directories(bench_shm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
