@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
         const Table ik = readTable(dir + "/opensim46/caseJ/subject01_walk1_ik.mot");
         const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
         const ExternalLoadsSpec spec = readExternalLoads(dir + "/opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml");
-        const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+        const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
         const int n = model.getNumCoordinates();
         // Precompute the inputs so that only the solvers are timed.
         std::vector<Eigen::VectorXd> Q, QD, QDD;

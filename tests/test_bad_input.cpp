@@ -196,7 +196,7 @@ TEST(BadId, GrfFileMissingAColumnTheXmlNames) {
     const int col = grf.findColumn("1_ground_force_vy");
     ASSERT_GE(col, 0);
     grf.labels[col] = "1_ground_force_VY_renamed";
-    const std::string msg = errorOf([&] { ExternalLoads(model, spec, grf); });
+    const std::string msg = errorOf([&] { ExternalLoads(&model, spec, grf); });
     EXPECT_NE(msg.find("1_ground_force_v"), std::string::npos) << msg;
     EXPECT_NE(msg.find("matches 2 columns"), std::string::npos) << msg;
     EXPECT_NE(msg.find(data(kGrfXml) + ":"), std::string::npos) << msg;  // names the XML and the ExternalForce line
@@ -209,7 +209,7 @@ TEST(BadId, BodyNameThatDoesNotExist) {
     ExternalLoadsSpec spec = readExternalLoads(path);
     spec.dataFile = data(kGrfMot);
     const Model model = loadOsimModel(data(kCaseJ.model));
-    const std::string msg = errorOf([&] { ExternalLoads(model, spec, readTable(spec.dataFile)); });
+    const std::string msg = errorOf([&] { ExternalLoads(&model, spec, readTable(spec.dataFile)); });
     EXPECT_NE(msg.find("body 'calcn_left'"), std::string::npos) << msg;
     EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(xml, "<ExternalForce name=\"ExternalForce_2\""))), std::string::npos) << msg;
 }
@@ -225,7 +225,7 @@ TEST(BadId, TimeRangeOutsideTheData) {
     const int keep = 300;  // 0.5 s of 600 Hz data
     grf.time.conservativeResize(keep);
     grf.data.conservativeResize(keep, Eigen::NoChange);
-    const ExternalLoads shortLoads(model, spec, grf);
+    const ExternalLoads shortLoads(&model, spec, grf);
     const std::string msg2 = errorOf([&] { runInverseDynamicsTool(model, ik, &shortLoads, 6.0, std::pair{0.4, 1.6}, "ik.mot"); });
     EXPECT_NE(msg2.find("external loads cover"), std::string::npos) << msg2;
 }

@@ -109,7 +109,7 @@ TEST(JointLoads, ProjectOntoEachJointsAxesAsItsGeneralizedForces) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
-    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
     InverseDynamicsSolver id(model);
     // Our recursion forms tau by this very projection, so the reference tau
     // comes from Simbody's residual forces: the joint loads are then checked
@@ -172,7 +172,7 @@ TEST(IdIdentity, RecursionEqualsSimbodyResidualForcesWithGroundReactions) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
-    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
     InverseDynamicsSolver ours(model);
     SimbodyInverseDynamics simbody(model);
     double worst = 0;
@@ -196,7 +196,7 @@ TEST(PlateLoads, RawPlateOutputEqualsCenterOfPressureForm) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
-    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
     InverseDynamicsSolver id(model);
     double worstTau = 0, worstCop = 0;
     int copsChecked = 0;

@@ -24,7 +24,7 @@ IdResult runSetup(const std::string& setupFile, const std::string& coordinatesOv
     std::unique_ptr<ExternalLoads> loads;
     if (!s.externalLoadsFile.empty()) {
         const auto spec = readExternalLoads(s.externalLoadsFile);
-        loads = std::make_unique<ExternalLoads>(model, spec, readTable(spec.dataFile));
+        loads = std::make_unique<ExternalLoads>(&model, spec, readTable(spec.dataFile));
     }
     return runInverseDynamicsTool(model, coordinates, loads.get(), s.cutoffHz, s.timeRange, s.coordinatesFile);
 }

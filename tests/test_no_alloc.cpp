@@ -97,7 +97,7 @@ TEST(NoAllocation, InverseDynamicsPerFrame) {
     const Table ik = readTable(data(kCaseJ.opensim46Ik));
     const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
     const ExternalLoadsSpec spec = readExternalLoads(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml"));
-    const ExternalLoads loads(model, spec, readTable(spec.dataFile));
+    const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
     InverseDynamicsSolver id(model);
     const int n = model.getNumCoordinates();
     Eigen::VectorXd q(n), qd(n), qdd(n), tau(n);

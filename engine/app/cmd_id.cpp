@@ -42,7 +42,7 @@ int runId(int argc, char** argv) {
     std::unique_ptr<ExternalLoads> loads;
     if (!setup.externalLoadsFile.empty()) {
         const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
-        loads = std::make_unique<ExternalLoads>(model, spec, readTable(spec.dataFile));
+        loads = std::make_unique<ExternalLoads>(&model, spec, readTable(spec.dataFile));
         std::fprintf(stderr, "external loads: %d from %s\n", loads->getNumLoads(), spec.dataFile.c_str());
     }
     std::vector<std::string> warnings;

@@ -83,10 +83,11 @@ std::vector<int> columnsFor(const Table& data, const std::string& identifier, co
 }
 }  // namespace
 
-ExternalLoads::ExternalLoads(const Model& model, const ExternalLoadsSpec& spec, const Table& data) {
+ExternalLoads::ExternalLoads(const Model* model, const ExternalLoadsSpec& spec, const Table& data) {
     if (data.time.size() < 1) throw makeError(spec.dataFile, 0, "has no rows");
     auto body = [&](const std::string& name, const ExternalForceSpec& f) {
-        const int b = model.findBody(name);
+        if (!model) return -1;
+        const int b = model->findBody(name);
         if (b < 0) throw makeError(spec.file, f.line, "ExternalForce '" + f.name + "' names body '" + name + "', which the model does not have");
         return b;
     };

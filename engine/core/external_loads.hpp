@@ -67,7 +67,9 @@ CenterOfPressure calcCenterOfPressure(const Eigen::Vector3d& plateOriginG, const
 // (GCVSpline of degree 3 at zero error variance).
 class ExternalLoads {
 public:
-    ExternalLoads(const Model& model, const ExternalLoadsSpec& spec, const Table& data);
+    // With model == nullptr the bodies are left unresolved (-1): a driver that
+    // only replays the loads needs no model.
+    ExternalLoads(const Model* model, const ExternalLoadsSpec& spec, const Table& data);
     int getNumLoads() const { return static_cast<int>(bindings_.size()); }
     double getFirstTime() const { return firstTime_; }
     double getLastTime() const { return lastTime_; }

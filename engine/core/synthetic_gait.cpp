@@ -19,6 +19,27 @@ double legPattern(const std::string& base, double phase) {
 }
 }  // namespace
 
+void calcSyntheticGaitPose(const Model& model, const SyntheticGaitOptions& o, double t, Eigen::VectorXd& q) {
+    const double phase = 2 * M_PI * o.strideHz * t;
+    q = model.getDefaultQ();
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const std::string& n = model.coordinates[c].name;
+        const bool right = n.size() > 2 && n.compare(n.size() - 2, 2, "_r") == 0;
+        const bool left = n.size() > 2 && n.compare(n.size() - 2, 2, "_l") == 0;
+        if (right || left) q[c] = legPattern(n.substr(0, n.size() - 2), phase + (left ? M_PI : 0.0));
+        else if (n == "pelvis_tx") q[c] = o.speed * t;
+        else if (n == "pelvis_ty") q[c] += 0.02 * std::cos(2 * phase);
+        else if (n == "pelvis_tilt") q[c] = 0.05 * std::sin(2 * phase);
+        else if (n == "pelvis_list") q[c] = 0.05 * std::sin(phase);
+        else if (n == "pelvis_rotation") q[c] = 0.08 * std::sin(phase);
+        else if (n == "lumbar_extension") q[c] = -0.05 + 0.03 * std::sin(2 * phase);
+        const auto& co = model.coordinates[c];
+        if (co.clamped) q[c] = std::clamp(q[c], co.rangeMin, co.rangeMax);
+        if (co.locked) q[c] = co.defaultValue;
+    }
+    for (const auto& cc : model.couplers) q[cc.dependent] = cc.function.calcValue(q[cc.independent]);
+}
+
 SyntheticTrial makeSyntheticGait(const Model& model, const SyntheticGaitOptions& o) {
     const int nf = std::max(1, static_cast<int>(std::lround(o.duration * o.rate)));
     const int nm = static_cast<int>(model.markers.size());
@@ -36,24 +57,8 @@ SyntheticTrial makeSyntheticGait(const Model& model, const SyntheticGaitOptions&
     KinematicsData kin(model);
     for (int f = 0; f < nf; ++f) {
         const double t = f / o.rate;
-        const double phase = 2 * M_PI * o.strideHz * t;
-        Eigen::VectorXd q = model.getDefaultQ();
-        for (int c = 0; c < model.getNumCoordinates(); ++c) {
-            const std::string& n = model.coordinates[c].name;
-            const bool right = n.size() > 2 && n.compare(n.size() - 2, 2, "_r") == 0;
-            const bool left = n.size() > 2 && n.compare(n.size() - 2, 2, "_l") == 0;
-            if (right || left) q[c] = legPattern(n.substr(0, n.size() - 2), phase + (left ? M_PI : 0.0));
-            else if (n == "pelvis_tx") q[c] = o.speed * t;
-            else if (n == "pelvis_ty") q[c] += 0.02 * std::cos(2 * phase);
-            else if (n == "pelvis_tilt") q[c] = 0.05 * std::sin(2 * phase);
-            else if (n == "pelvis_list") q[c] = 0.05 * std::sin(phase);
-            else if (n == "pelvis_rotation") q[c] = 0.08 * std::sin(phase);
-            else if (n == "lumbar_extension") q[c] = -0.05 + 0.03 * std::sin(2 * phase);
-            const auto& co = model.coordinates[c];
-            if (co.clamped) q[c] = std::clamp(q[c], co.rangeMin, co.rangeMax);
-            if (co.locked) q[c] = co.defaultValue;
-        }
-        for (const auto& cc : model.couplers) q[cc.dependent] = cc.function.calcValue(q[cc.independent]);
+        Eigen::VectorXd q(model.getNumCoordinates());
+        calcSyntheticGaitPose(model, o, t, q);
         trial.qTrue.row(f) = q.transpose();
         m.time[f] = t;
         calcPositionKinematics(model, kin, q, false);

@@ -26,4 +26,7 @@ struct SyntheticTrial {
 
 SyntheticTrial makeSyntheticGait(const Model& model, const SyntheticGaitOptions& options);
 
+// The true pose at time t (for sources that generate frames one at a time).
+void calcSyntheticGaitPose(const Model& model, const SyntheticGaitOptions& options, double t, Eigen::VectorXd& q);
+
 }  // namespace rtmsk

@@ -1,0 +1,79 @@
+/* rtmsk driver plugin ABI, version 1.0.
+ *
+ * A driver is a shared library that exports exactly one C symbol,
+ *     const rtmsk_driver* rtmsk_driver_entry(void);
+ * returning a static descriptor. Every struct carries its own size first, so
+ * a host can read an older or newer struct safely; a host refuses a driver
+ * whose abi_major differs from its own. Minor versions only append fields.
+ *
+ * Thread classes (CLAP style): [main] functions are called from the host's
+ * control thread, never concurrently with each other; [rt] functions are
+ * called from the acquisition process's real-time thread between start() and
+ * stop(), and must not block longer than the timeout they are given.
+ *
+ * Lifecycle: open -> configure* -> start -> read* -> stop -> (start ...) -> close.
+ * Errors: functions returning int return 0 on success and a negative value on
+ * failure, having written a NUL-terminated message into error[error_size].
+ */
+#ifndef RTMSK_DRIVER_H
+#define RTMSK_DRIVER_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RTMSK_DRIVER_ABI_MAJOR 1u
+#define RTMSK_DRIVER_ABI_MINOR 0u
+#define RTMSK_DRIVER_ENTRY_SYMBOL "rtmsk_driver_entry"
+
+/* What the driver delivers; valid after start(). */
+typedef struct rtmsk_driver_info {
+    uint32_t struct_size;
+    uint32_t num_markers;
+    const char* const* marker_names; /* num_markers names, owned by the driver */
+    uint32_t num_plates;             /* force plates (0 if none) */
+    double nominal_rate_hz;          /* marker frame rate */
+} rtmsk_driver_info;
+
+/* One marker frame with the plate loads aligned to it. */
+typedef struct rtmsk_driver_sample {
+    uint32_t struct_size;
+    uint64_t frame_number;   /* the device's own counter */
+    double device_time_s;    /* time stamp in the device's clock or file */
+    const double* markers;   /* num_markers * 3, metres, NaN where a marker is missing */
+    const double* plates;    /* num_plates * 9: force (N), point (m), free torque (N m), all in ground */
+} rtmsk_driver_sample;
+
+enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };
+
+typedef struct rtmsk_driver {
+    uint32_t struct_size;
+    uint32_t abi_major, abi_minor;
+    const char* name;    /* e.g. "file-replay" */
+    const char* version; /* the driver's own version */
+
+    /* [main] Creates an instance; NULL on failure with the reason in error. */
+    void* (*open)(char* error, size_t error_size);
+    /* [main] Sets one option before start(); unknown keys must be refused. */
+    int (*configure)(void* self, const char* key, const char* value, char* error, size_t error_size);
+    /* [main] Opens the device or file and fills info. */
+    int (*start)(void* self, rtmsk_driver_info* info, char* error, size_t error_size);
+    /* [rt] Waits up to timeout_ns for the next frame. Returns RTMSK_READ_*.
+     * The sample's arrays stay valid until the next read() or stop(). */
+    int (*read)(void* self, rtmsk_driver_sample* sample, int64_t timeout_ns, char* error, size_t error_size);
+    /* [main] Stops delivering; start() may be called again. */
+    void (*stop)(void* self);
+    /* [main] Frees the instance. */
+    void (*close)(void* self);
+} rtmsk_driver;
+
+typedef const rtmsk_driver* (*rtmsk_driver_entry_fn)(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* RTMSK_DRIVER_H */
