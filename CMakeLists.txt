@@ -28,7 +28,7 @@ get_filename_component(RTMSK_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" A
 
 enable_testing()
 add_subdirectory(shm)
-add_subdirectory(engine)
 add_subdirectory(plugins)
+add_subdirectory(engine)
 add_subdirectory(tests)
 add_subdirectory(bench)

@@ -22,7 +22,11 @@ target_include_directories(rtmsk_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rtmsk_core PUBLIC Eigen3::Eigen ${Simbody_LIBRARIES} tinyxml2::tinyxml2)
 target_include_directories(rtmsk_core PUBLIC ${Simbody_INCLUDE_DIR})
 
-# The CLI that wires the core to files (and, later, to shm/ and plugins/).
-add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp)
-target_link_libraries(rtmsk PRIVATE rtmsk_core)
+# The pipeline's processes and the CLI: they wire the core to shm/ and plugins/.
+add_library(rtmsk_pipeline pipeline/config.cpp pipeline/stages.cpp pipeline/supervisor.cpp)
+target_include_directories(rtmsk_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rtmsk_pipeline PUBLIC rtmsk_core rtmsk_shm rtmsk_driver_host)
+
+add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp app/cmd_run.cpp)
+target_link_libraries(rtmsk PRIVATE rtmsk_pipeline)
 target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")

@@ -41,6 +41,13 @@ public:
         seg.publishLayout();
         return BroadcastRing(std::move(seg), true);
     }
+    // The writer of a ring someone else created (e.g. the supervisor): it
+    // continues from the published head.
+    static BroadcastRing attachWriter(const std::string& instance, const std::string& channel) {
+        BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, makeFingerprint<T, Slot>(), Access::ReadWrite), true);
+        r.writePos_ = r.control().head.load(std::memory_order_acquire);
+        return r;
+    }
     static BroadcastRing attachReader(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly) {
         BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, makeFingerprint<T, Slot>(), access), false);
         r.cursor_ = r.control().head.load(std::memory_order_acquire);  // start at the newest frame

@@ -61,3 +61,9 @@ target_compile_definitions(test_plugins PRIVATE PLUGIN_DIR="${CMAKE_BINARY_DIR}/
                            RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
 add_dependencies(test_plugins rtmsk_bad_abi_driver rtmsk_missing_read_driver rtmsk_not_a_driver
                  rtmsk_driver_file_replay rtmsk_driver_synthetic)
+
+# The pipeline as processes, driven through the rtmsk executable.
+rtmsk_test(test_pipeline test_pipeline.cpp)
+target_compile_definitions(test_pipeline PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins"
+                           PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
+add_dependencies(test_pipeline rtmsk rtmsk_driver_file_replay rtmsk_bad_abi_driver)

@@ -35,5 +35,7 @@ private:
 int runIk(int argc, char** argv);
 int runDemo(int argc, char** argv);
 int runId(int argc, char** argv);
+int runPipelineCommand(int argc, char** argv);
+int runStageCommand(int argc, char** argv);
 
 }  // namespace rtmsk::cli

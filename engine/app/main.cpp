@@ -46,6 +46,7 @@ void printUsage() {
         "  rtmsk id --setup <id_setup.xml>  OpenSim ID setup, run as OpenSim's ID tool would\n"
         "  rtmsk id --model <m.osim> --coordinates <ik.mot> [--external-loads <grf.xml>] --out <id.sto>\n"
         "           [--cutoff 6 (Hz; negative: none)] [--time-range t0,t1] [--quiet]\n"
+        "  rtmsk run <pipeline.toml>        the real-time pipeline: isolated, pinned processes over shared memory\n"
         "  rtmsk help");
 }
 }  // namespace
@@ -58,6 +59,8 @@ int main(int argc, char** argv) {
     const std::string command = argv[1];
     try {
         if (command == "ik") return rtmsk::cli::runIk(argc - 2, argv + 2);
+        if (command == "run") return rtmsk::cli::runPipelineCommand(argc - 2, argv + 2);
+        if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);
         std::fprintf(stderr, "rtmsk: unknown command '%s'\n\n", command.c_str());

@@ -1,0 +1,31 @@
+// rtmsk run <pipeline.toml>, and the hidden `rtmsk __stage` entry point of
+// the processes it starts.
+#include <cstdio>
+#include <string>
+
+#include "cli.hpp"
+#include "core/error.hpp"
+#include "pipeline/config.hpp"
+#include "pipeline/stages.hpp"
+#include "pipeline/supervisor.hpp"
+
+namespace rtmsk::cli {
+
+int runPipelineCommand(int argc, char** argv) {
+    if (argc < 1) throw Error("usage: rtmsk run <pipeline.toml>");
+    const auto config = pipeline::readPipelineConfig(argv[0]);
+    return pipeline::runPipeline(config).exitCode;
+}
+
+int runStageCommand(int argc, char** argv) {
+    if (argc < 3) throw Error("usage: rtmsk __stage <role> <pipeline.toml> <index>");
+    const auto config = pipeline::readPipelineConfig(argv[1]);
+    try {
+        return pipeline::runStage(argv[0], config, std::stoi(argv[2]));
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "rtmsk %s: error: %s\n", argv[0], e.what());
+        return 1;
+    }
+}
+
+}  // namespace rtmsk::cli

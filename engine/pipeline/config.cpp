@@ -1,0 +1,94 @@
+#include "config.hpp"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <toml++/toml.h>
+
+#include "core/error.hpp"
+
+namespace rtmsk::pipeline {
+
+namespace fs = std::filesystem;
+
+PipelineConfig readPipelineConfig(const std::string& path) {
+    toml::table t;
+    try {
+        t = toml::parse_file(path);
+    } catch (const toml::parse_error& e) {
+        throw makeError(path, static_cast<int>(e.source().begin.line), std::string("invalid TOML: ") + std::string(e.description()));
+    }
+    PipelineConfig c;
+    c.file = path;
+    const fs::path base = fs::absolute(path).parent_path();
+    auto fail = [&](const std::string& key, const std::string& why) -> Error { return makeError(path, 0, "'" + key + "': " + why); };
+    auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).lexically_normal().string(); };
+    auto str = [&](const char* key, std::string& out, bool required, bool isPath) {
+        const auto node = t.at_path(key);
+        if (!node) {
+            if (required) throw fail(key, "is required");
+            return;
+        }
+        if (!node.is_string()) throw fail(key, "must be a string");
+        out = isPath ? resolve(**node.as_string()) : **node.as_string();
+    };
+    auto num = [&](const char* key, double& out, double lo, double hi) {
+        const auto node = t.at_path(key);
+        if (!node) return;
+        if (!node.is_number()) throw fail(key, "must be a number");
+        out = node.value<double>().value();
+        if (!(out >= lo && out <= hi)) throw fail(key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi));
+    };
+    const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
+    auto cpu = [&](const std::string& key, const toml::node& node) {
+        if (!node.is_integer()) throw fail(key, "must be a CPU number");
+        const int v = static_cast<int>(node.value<std::int64_t>().value());
+        if (v < 0 || v >= cores) throw fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
+        return v;
+    };
+    str("instance", c.instance, false, false);
+    str("model.file", c.modelFile, true, true);
+    str("ik.tasks", c.ikTasksFile, false, true);
+    num("ik.accuracy", c.ikAccuracy, 1e-12, 1.0);
+    double workers = c.ikWorkers;
+    num("ik.workers", workers, 1, 16);
+    c.ikWorkers = static_cast<int>(workers);
+    num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
+    str("driver.plugin", c.driverPlugin, true, true);
+    if (const auto* opts = t.at_path("driver.options").as_table())
+        for (const auto& [k, v] : *opts) {
+            if (v.is_string()) c.driverOptions[std::string(k.str())] = **v.as_string();
+            else if (v.is_number()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<double>().value());
+            else throw fail("driver.options." + std::string(k.str()), "must be a string or a number");
+        }
+    for (const char* pathKey : {"trc", "external_loads", "model"})
+        if (auto it = c.driverOptions.find(pathKey); it != c.driverOptions.end()) it->second = resolve(it->second);
+    if (const auto* bodies = t.at_path("loads.bodies").as_array())
+        for (const auto& b : *bodies) {
+            if (!b.is_string()) throw fail("loads.bodies", "must be a list of body names");
+            c.plateBodies.push_back(**b.as_string());
+        }
+    str("output.directory", c.outputDirectory, false, true);
+    double cap = c.channelCapacity;
+    num("channels.capacity", cap, 16, 1 << 20);
+    c.channelCapacity = static_cast<std::uint32_t>(cap);
+    if (c.channelCapacity & (c.channelCapacity - 1)) throw fail("channels.capacity", "must be a power of two");
+    num("sequencer.wait_ms", c.sequencerWaitMs, 1, 60000);
+    const std::pair<const char*, int*> single[] = {{"cpus.acquisition", &c.cpuAcquisition}, {"cpus.sequencer", &c.cpuSequencer},
+                                                   {"cpus.filter", &c.cpuFilter},           {"cpus.dynamics", &c.cpuDynamics},
+                                                   {"cpus.recorder", &c.cpuRecorder}};
+    for (const auto& [key, out] : single)
+        if (const auto node = t.at_path(key)) *out = cpu(key, *node.node());
+    if (const auto* ik = t.at_path("cpus.ik").as_array())
+        for (std::size_t i = 0; i < ik->size(); ++i) c.cpuIk.push_back(cpu("cpus.ik[" + std::to_string(i) + "]", *ik->get(i)));
+    double prio = 0;
+    num("realtime.fifo_priority", prio, 0, 99);
+    c.fifoPriority = static_cast<int>(prio);
+    if (const auto node = t.at_path("realtime.lock_memory")) {
+        if (!node.is_boolean()) throw fail("realtime.lock_memory", "must be true or false");
+        c.lockMemory = node.value<bool>().value();
+    }
+    return c;
+}
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,33 @@
+#pragma once
+// The pipeline's configuration file (TOML). Every invalid entry is refused
+// with its key and the reason.
+#include <map>
+#include <string>
+#include <vector>
+
+namespace rtmsk::pipeline {
+
+struct PipelineConfig {
+    std::string file;
+    std::string instance = "rtmsk";
+    std::string modelFile;
+    std::string ikTasksFile;  // optional OpenSim IK task set
+    double ikAccuracy = 1e-5;
+    int ikWorkers = 1;
+    double cutoffHz = 6.0;  // one cut-off for kinematics and kinetics (mismatched cut-offs make moment artefacts)
+    std::string driverPlugin;
+    std::map<std::string, std::string> driverOptions;
+    std::vector<std::string> plateBodies;  // body each plate's load acts on
+    std::string outputDirectory = "rtmsk-out";
+    std::uint32_t channelCapacity = 1024;
+    double sequencerWaitMs = 100;  // a frame still missing after this is declared lost
+    // Pinning: -1 = not pinned.
+    int cpuAcquisition = -1, cpuSequencer = -1, cpuFilter = -1, cpuDynamics = -1, cpuRecorder = -1;
+    std::vector<int> cpuIk;
+    int fifoPriority = 0;  // SCHED_FIFO priority, 0 = off
+    bool lockMemory = false;
+};
+
+PipelineConfig readPipelineConfig(const std::string& path);
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,66 @@
+#pragma once
+// The frames the pipeline's processes exchange through shm/, and each stage's
+// counters. All fixed-size and trivially copyable; times are CLOCK_MONOTONIC ns.
+#include <cstdint>
+
+namespace rtmsk::pipeline {
+
+constexpr int kMaxMarkers = 96;
+constexpr int kMaxCoordinates = 48;
+constexpr int kMaxPlates = 4;
+constexpr int kMaxIkWorkers = 16;
+
+// Per-frame time stamps, one per stage, so latency is measured, not guessed.
+struct StageTimes {
+    std::uint64_t acquired = 0, ikStart = 0, ikEnd = 0, sequenced = 0, filtered = 0, idDone = 0;
+};
+
+enum FrameFlags : std::uint32_t { kEndOfStream = 1u };
+
+struct alignas(64) MarkerFrame {
+    std::uint64_t sequence;
+    std::uint32_t flags, pad;
+    double time;  // device time, s
+    StageTimes t;
+    double markers[3 * kMaxMarkers];  // in the model's marker-task order, m; NaN = missing
+    double plates[9 * kMaxPlates];    // force, point, free torque per plate, ground
+};
+
+struct alignas(64) IkFrame {
+    std::uint64_t sequence;
+    std::uint32_t flags;
+    std::int32_t worker;
+    double time;
+    StageTimes t;
+    double rmsError, maxError;
+    std::uint32_t converged, iterations;
+    double q[kMaxCoordinates];
+    double plates[9 * kMaxPlates];
+};
+
+struct alignas(64) OutputFrame {
+    std::uint64_t sequence;
+    std::uint32_t flags, converged;
+    double time;
+    StageTimes t;
+    double qIk[kMaxCoordinates];  // the IK solution, before filtering
+    double q[kMaxCoordinates], qd[kMaxCoordinates], qdd[kMaxCoordinates], tau[kMaxCoordinates];
+    double plates[9 * kMaxPlates];  // filtered: force and moment about the ground origin, per plate
+};
+
+// The marker names the driver delivers, published by acquisition for the IK workers.
+struct alignas(64) MarkerSet {
+    std::uint32_t count, pad;
+    char names[kMaxMarkers][48];
+};
+
+// A stage's counters, published through a latest-value slot.
+struct alignas(64) StageStats {
+    std::uint64_t framesIn, framesOut, dropped, lost, restarts;
+    std::uint64_t heartbeatNs;
+    std::uint64_t done;  // 1 once the stage saw the end of the stream
+    // Latency percentiles (ns) the recorder measured, per stage and end to end.
+    std::uint64_t p50[6], p99[6], p999[6], max[6];
+};
+
+}  // namespace rtmsk::pipeline

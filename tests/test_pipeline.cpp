@@ -1,0 +1,231 @@
+// The real-time pipeline as separate processes (rtmsk run): replay equals the
+// offline tools, faults are survived and counted, bad set-ups are refused.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "cases.hpp"
+#include "core/filters.hpp"
+#include "core/ik_trial.hpp"
+#include "core/inverse_dynamics.hpp"
+#include "core/osim_loader.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kGait = "opensim-models/Pipelines/Gait2392_Simbody/";
+
+std::string tempDir(const std::string& name) {
+    const fs::path d = fs::temp_directory_path() / ("rtmsk_pipeline_" + std::to_string(getpid()) + "_" + name);
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d.string();
+}
+
+// The IK task set of the Gait2392 setup, as a file of its own.
+std::string writeTasks(const std::string& dir) {
+    std::ifstream in(data(kGait + "subject01_Setup_IK.xml"));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string s = ss.str();
+    const auto a = s.find("<IKTaskSet"), b = s.find("</IKTaskSet>") + 12;
+    const std::string path = dir + "/tasks.xml";
+    std::ofstream(path) << "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"30000\">\n" << s.substr(a, b - a) << "\n</OpenSimDocument>\n";
+    return path;
+}
+
+std::string writeConfig(const std::string& dir, const std::string& instance, int workers, const std::string& speed,
+                        const std::string& extra = "", const std::string& trc = "subject01_walk1.trc", int capacity = 1024,
+                        const std::string& plugin = PLUGIN_DIR "/rtmsk_driver_file_replay.so") {
+    const std::string path = dir + "/pipeline.toml";
+    std::ofstream f(path);
+    f << "instance = \"" << instance << "\"\n[model]\nfile = \"" << data(kCaseJ.model) << "\"\n[ik]\nworkers = " << workers
+      << "\ntasks = \"" << writeTasks(dir) << "\"\naccuracy = 1e-5\n[driver]\nplugin = \"" << plugin << "\"\n[driver.options]\ntrc = \""
+      << data(kGait + trc) << "\"\nexternal_loads = \"" << data(kGait + "subject01_walk1_grf.xml") << "\"\nspeed = \"" << speed
+      << "\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n[filter]\ncutoff_hz = 6\n[channels]\ncapacity = " << capacity
+      << "\n[output]\ndirectory = \"" << dir << "/out\"\n"
+      << extra;
+    return path;
+}
+
+struct RunResult {
+    int exitCode;
+    std::string output;
+};
+
+RunResult runPipeline(const std::string& config, const std::function<void()>& during = {}) {
+    const std::string log = config + ".log";
+    const pid_t pid = fork();
+    if (pid == 0) {
+        freopen(log.c_str(), "w", stdout);
+        dup2(fileno(stdout), fileno(stderr));
+        execl(RTMSK_EXE, "rtmsk", "run", config.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    if (during) during();
+    int status = 0;
+    waitpid(pid, &status, 0);
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
+}
+
+std::uint64_t counter(const std::string& out, const std::string& what) {
+    std::smatch m;
+    if (!std::regex_search(out, m, std::regex(what + " (\\d+)"))) return ~0ull;
+    return std::stoull(m[1]);
+}
+
+}  // namespace
+
+class ReplayEqualsOffline : public ::testing::TestWithParam<int> {};
+
+TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
+    const int workers = GetParam();
+    const std::string dir = tempDir("replay" + std::to_string(workers));
+    const RunResult run = runPipeline(writeConfig(dir, "rp" + std::to_string(getpid()) + "w" + std::to_string(workers), workers, "0"));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_EQ(counter(run.output, "frames acquired"), 151u) << run.output;
+    EXPECT_EQ(counter(run.output, "recorded"), 151u) << run.output;
+    EXPECT_EQ(counter(run.output, "declared lost by the sequencer"), 0u);
+    EXPECT_EQ(counter(run.output, "dropped at acquisition \\(IK behind\\)"), 0u);
+
+    // Offline IK over the same frames with the same tasks and accuracy.
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const MarkerTrajectories trc = readTrc(data(kGait + "subject01_walk1.trc"));
+    IkTrialOptions o;
+    o.tasks = readIkTaskSet(dir + "/tasks.xml");
+    const IkTrialResult offline = runIkTrial(model, trc, o);
+    const Table ik = readTable(dir + "/out/ik.mot");
+    ASSERT_EQ(ik.time.size(), offline.getNumFrames());
+    double worstDeg = 0, worstMm = 0;
+    for (int f = 0; f < offline.getNumFrames(); ++f) {
+        EXPECT_DOUBLE_EQ(ik.time[f], offline.time[f]) << "out of order or duplicated at row " << f;
+        const Eigen::VectorXd q = qFromRow(model, ik, f);
+        for (int c = 0; c < model.getNumCoordinates(); ++c) {
+            const double d = std::abs(q[c] - offline.q(f, c));
+            if (isTranslation(model, c)) worstMm = std::max(worstMm, 1e3 * d);
+            else worstDeg = std::max(worstDeg, d * 180 / M_PI);
+        }
+    }
+    std::printf("%d worker(s): pipeline IK vs offline rtmsk ik: worst %.5f deg, %.5f mm\n", workers, worstDeg, worstMm);
+    EXPECT_LT(worstDeg, 0.01);
+    EXPECT_LT(worstMm, 0.01);
+
+    // The moments equal an offline causal run of the same filter and ID on the pipeline's own IK.
+    const ExternalLoadsSpec spec = readExternalLoads(data(kGait + "subject01_walk1_grf.xml"));
+    const ExternalLoads loads(nullptr, spec, readTable(spec.dataFile));
+    const int nq = model.getNumCoordinates();
+    RealtimeLowpass qf(nq, 6.0), lf(24, 6.0);
+    InverseDynamicsSolver id(model);
+    const Table tau = readTable(dir + "/out/tau.sto");
+    ASSERT_EQ(tau.time.size(), ik.time.size());
+    std::vector<AppliedLoad> applied;
+    Eigen::VectorXd raw(24), tauOffline;
+    double worstTau = 0;
+    for (int f = 0; f < ik.time.size(); ++f) {
+        const Eigen::VectorXd q = qFromRow(model, ik, f);
+        loads.calcLoads(ik.time[f], applied);
+        raw.setZero();
+        for (std::size_t p = 0; p < applied.size(); ++p) {
+            raw.segment<3>(6 * static_cast<Eigen::Index>(p)) = applied[p].force;
+            raw.segment<3>(6 * static_cast<Eigen::Index>(p) + 3) = applied[p].point.cross(applied[p].force) + applied[p].torque;
+        }
+        if (f == 0) qf.reset(q), lf.reset(raw);
+        else qf.update(ik.time[f] - ik.time[f - 1], q), lf.update(ik.time[f] - ik.time[f - 1], raw);
+        std::vector<AppliedLoad> plate;
+        const int bodies[2] = {model.findBody("calcn_r"), model.findBody("calcn_l")};
+        for (int p = 0; p < 2; ++p)
+            plate.push_back(makePlateLoad(bodies[p], Eigen::Vector3d::Zero(), lf.getValue().segment<3>(6 * p), lf.getValue().segment<3>(6 * p + 3)));
+        id.calcGeneralizedForces(qf.getValue(), qf.getRate(), qf.getAcceleration(), plate, tauOffline);
+        for (int c = 0; c < nq; ++c) worstTau = std::max(worstTau, std::abs(tau.data(f, c) - tauOffline[c]));
+    }
+    std::printf("%d worker(s): pipeline moments vs offline causal filter + ID: worst %.2e N m\n", workers, worstTau);
+    EXPECT_LT(worstTau, 1e-6);
+}
+
+INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline, ::testing::Values(1, 2, 4));
+
+TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted) {
+    const std::string dir = tempDir("kill");
+    const std::string instance = "pk" + std::to_string(getpid());
+    const std::string config = writeConfig(dir, instance, 2, "1");  // real rate: 2.5 s
+    const RunResult run = runPipeline(config, [&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+        // Find IK worker 1 by its command line and kill it.
+        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik " + config + " 1'";
+        EXPECT_EQ(std::system(cmd.c_str()), 0) << "no IK worker to kill";
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(run.output, m, std::regex("IK worker 1 died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
+    EXPECT_LT(std::stod(m[1]), 100.0);
+    const std::uint64_t acquired = counter(run.output, "frames acquired"), recorded = counter(run.output, "recorded"),
+                        dropped = counter(run.output, "dropped at acquisition \\(IK behind\\)"),
+                        lostQueue = counter(run.output, "lost with a crashed worker"),
+                        lostSeq = counter(run.output, "declared lost by the sequencer");
+    std::printf("killed worker: acquired %llu, recorded %llu, dropped %llu, lost with the worker %llu, declared lost %llu\n",
+                (unsigned long long)acquired, (unsigned long long)recorded, (unsigned long long)dropped, (unsigned long long)lostQueue,
+                (unsigned long long)lostSeq);
+    EXPECT_EQ(acquired, 151u);
+    EXPECT_EQ(recorded + dropped + lostSeq, acquired);  // delivered or counted, never silently skipped
+    EXPECT_EQ(counter(run.output, "IK worker restarts"), 1u);
+    const Table ik = readTable(dir + "/out/ik.mot");
+    for (int f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "out of order at row " << f;
+}
+
+TEST(PipelineFaults, InputFasterThanIkIsDroppedAtAcquisitionAndCounted) {
+    const std::string dir = tempDir("overload");
+    const RunResult run = runPipeline(writeConfig(dir, "po" + std::to_string(getpid()), 1, "0", "", "subject01_walk1.trc", 16));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    const std::uint64_t acquired = counter(run.output, "frames acquired"), recorded = counter(run.output, "recorded"),
+                        dropped = counter(run.output, "dropped at acquisition \\(IK behind\\)");
+    std::printf("overload: acquired %llu, dropped %llu, recorded %llu\n", (unsigned long long)acquired, (unsigned long long)dropped,
+                (unsigned long long)recorded);
+    EXPECT_EQ(recorded + dropped, acquired);
+}
+
+TEST(PipelineSetup, BadSetupsAreRefusedWithAMessage) {
+    {
+        const std::string dir = tempDir("abi");
+        const RunResult r = runPipeline(writeConfig(dir, "pa" + std::to_string(getpid()), 1, "0", "", "subject01_walk1.trc", 1024,
+                                              PLUGIN_TEST_DIR "/rtmsk_bad_abi_driver.so"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_NE(r.output.find("built for driver ABI 2.0"), std::string::npos) << r.output;
+    }
+    {
+        const std::string dir = tempDir("cpu");
+        const RunResult r = runPipeline(writeConfig(dir, "pc" + std::to_string(getpid()), 1, "0", "[cpus]\nacquisition = 4096\n"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_NE(r.output.find("'cpus.acquisition': CPU 4096 does not exist"), std::string::npos) << r.output;
+    }
+    {
+        const std::string dir = tempDir("markers");
+        std::string config = writeConfig(dir, "pm" + std::to_string(getpid()), 1, "0");
+        // A marker file of another subject and marker set.
+        std::ifstream in(config);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        std::string text = ss.str();
+        text.replace(text.find(data(kGait + "subject01_walk1.trc")), data(kGait + "subject01_walk1.trc").size(),
+                     data("opensim-models_c71a184/Pipelines/Rajagopal/subject01_run.trc"));
+        std::ofstream(config) << text;
+        const RunResult r = runPipeline(config);
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_NE(r.output.find("no marker is both in the model"), std::string::npos) << r.output;
+    }
+}
