@@ -1,69 +1,74 @@
-// rtmsk demo: the embedded default. Loads the project's own lower-limb model,
-// makes a synthetic gait trial from it (true joint angles known, 1 mm marker
-// noise), solves IK frame by frame and reports speed and accuracy.
+// rtmsk demo: the embedded default. The whole real-time pipeline (acquisition,
+// IK workers, sequencer, filter, inverse dynamics, recorder, each its own
+// process over shared memory) runs on the project's own lower-limb model with
+// the synthetic driver, which needs no file. The true joint angles are known,
+// so the demo ends by reporting how well the pipeline recovered them.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 
 #include "cli.hpp"
 #include "core/error.hpp"
-#include "core/ik_trial.hpp"
 #include "core/osim_loader.hpp"
 #include "core/synthetic_gait.hpp"
+#include "core/table_io.hpp"
 #include "core/xml_util.hpp"
+#include "pipeline/config.hpp"
+#include "pipeline/supervisor.hpp"
 
 namespace rtmsk::cli {
 
 int runDemo(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"model", "out-dir", "seconds", "noise-mm"}, {"quiet"});
-    const std::string modelFile = flags.get("model", std::string(RTMSK_MODELS_DIR) + "/rtmsk_demo.osim");
-    const std::string outDir = flags.get("out-dir", "rtmsk-demo");
-    SyntheticGaitOptions gait;
+    const Flags flags = parseFlags(argc, argv, {"out-dir", "seconds", "noise-mm", "workers"}, {});
     auto number = [&](const std::string& key, double fallback) {
         if (!flags.has(key)) return fallback;
         double v;
-        if (!xml::parseDoubleToken(flags.get(key), v) || !(v >= 0)) throw Error("--" + key + " needs a non-negative number");
+        if (!xml::parseDoubleToken(flags.get(key), v) || !(v > 0)) throw Error("--" + key + " needs a positive number");
         return v;
     };
-    gait.duration = number("seconds", 10.0);
-    gait.noiseStdDev = number("noise-mm", 1.0) * 1e-3;
-
-    LoadReport report;
-    const Model model = loadOsimModel(modelFile, &report);
-    for (const auto& w : report.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    std::printf("rtmsk demo: model '%s' (%s): %zu bodies, %d coordinates, %zu markers\n", model.name.c_str(), modelFile.c_str(),
-                model.bodies.size() - 1, model.getNumCoordinates(), model.markers.size());
-    const SyntheticTrial trial = makeSyntheticGait(model, gait);
-    std::printf("synthetic gait: %.1f s at %.0f Hz, %.1f strides/s, %.1f m/s, marker noise %.1f mm (1 SD)\n", gait.duration, gait.rate,
-                gait.strideHz, gait.speed, gait.noiseStdDev * 1e3);
-
-    ProgressBar bar("ik");
-    const IkTrialResult r = runIkTrial(model, trial.markers, IkTrialOptions{},
-                                       flags.has("quiet") ? ProgressCallback{} : [&](int d, int t) { bar.update(d, t); });
-    if (!flags.has("quiet")) bar.finish();
-
+    const double seconds = number("seconds", 5.0), noiseMm = number("noise-mm", 1.0);
+    const int workers = static_cast<int>(number("workers", 2));
+    const std::string outDir = std::filesystem::absolute(flags.get("out-dir", "rtmsk-demo")).string();
+    const std::string model = std::string(RTMSK_MODELS_DIR) + "/rtmsk_demo.osim";
     std::filesystem::create_directories(outDir);
-    const std::string out = (std::filesystem::path(outDir) / "rtmsk_demo_ik.mot").string();
-    writeTable(out, makeCoordinatesTable(model, r.time, r.q));
-    writeTable((std::filesystem::path(outDir) / "rtmsk_demo_true.mot").string(), makeCoordinatesTable(model, r.time, trial.qTrue));
-
-    std::printf("\n%-20s %14s %14s\n", "coordinate", "RMS error", "range");
-    double worstRotation = 0;
-    for (int c = 0; c < model.getNumCoordinates(); ++c) {
-        const bool rot = model.coordinates[c].motionType == MotionType::Rotational;
-        const double scale = rot ? 180.0 / M_PI : 1e3;
-        const double rms = std::sqrt((r.q.col(c) - trial.qTrue.col(c)).squaredNorm() / r.getNumFrames()) * scale;
-        const double range = (trial.qTrue.col(c).maxCoeff() - trial.qTrue.col(c).minCoeff()) * scale;
-        if (rot) worstRotation = std::max(worstRotation, rms);
-        std::printf("%-20s %10.3f %-3s %10.1f %-3s\n", model.coordinates[c].name.c_str(), rms, rot ? "deg" : "mm", range, rot ? "deg" : "mm");
+    const std::string config = outDir + "/pipeline.toml";
+    {
+        std::ofstream f(config);
+        f << "# Written by rtmsk demo: the whole pipeline on the embedded model and the synthetic driver.\n"
+          << "instance = \"demo" << getpid() << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = " << workers
+          << "\naccuracy = 1e-5\n[driver]\nplugin = \"" << RTMSK_PLUGIN_DIR << "/rtmsk_driver_synthetic.so\"\n[driver.options]\nmodel = \""
+          << model << "\"\nrate = \"100\"\nduration = \"" << seconds << "\"\nspeed = \"1\"\nnoise_mm = \"" << noiseMm
+          << "\"\n[filter]\ncutoff_hz = 6\n[output]\ndirectory = \"" << outDir << "\"\n";
     }
-    const int nf = r.getNumFrames();
-    std::printf("\nframes: %d, solve %.0f frames/s on one core (%.1f us/frame), %d not converged\n", nf, nf / r.solveSeconds,
-                1e6 * r.solveSeconds / nf, r.countUnconverged());
-    std::printf("marker error RMS %.2f mm (noise alone: %.2f mm); worst joint-angle RMS error %.2f deg\n",
-                1e3 * r.rmsError.mean(), gait.noiseStdDev * 1e3 * std::sqrt(3.0), worstRotation);
-    std::printf("wrote %s (and rtmsk_demo_true.mot, the angles the markers were made from)\n", out.c_str());
-    return r.countUnconverged() > 0 ? 3 : 0;
+    std::printf("rtmsk demo: %.1f s of synthetic gait at 100 Hz (real time), %d IK worker(s), marker noise %.1f mm\n", seconds, workers, noiseMm);
+    std::printf("            model %s\n            config %s\n", model.c_str(), config.c_str());
+    std::fflush(stdout);
+    const pipeline::RunSummary summary = pipeline::runPipeline(pipeline::readPipelineConfig(config));
+    if (summary.exitCode != 0) return summary.exitCode;
+
+    // How close the pipeline's IK came to the angles the markers were made from.
+    const Model m = loadOsimModel(model);
+    const Table ik = readTable(outDir + "/ik.mot");
+    SyntheticGaitOptions gait;
+    Eigen::VectorXd truth(m.getNumCoordinates());
+    double sumSq = 0, worst = 0;
+    int n = 0;
+    for (int r = 0; r < ik.time.size(); ++r) {
+        calcSyntheticGaitPose(m, gait, ik.time[r], truth);
+        for (int c = 0; c < m.getNumCoordinates(); ++c) {
+            if (m.coordinates[c].motionType != MotionType::Rotational) continue;
+            const double d = ik.data(r, ik.requireColumn(m.coordinates[c].name, "ik.mot")) - truth[c] * 180 / M_PI;
+            sumSq += d * d;
+            worst = std::max(worst, std::abs(d));
+            ++n;
+        }
+    }
+    std::printf("\njoint angles recovered from %.1f mm-noise markers: RMS error %.2f deg, worst %.2f deg over %d samples\n", noiseMm,
+                std::sqrt(sumSq / std::max(n, 1)), worst, n);
+    return 0;
 }
 
 }  // namespace rtmsk::cli

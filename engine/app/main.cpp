@@ -38,7 +38,7 @@ void printUsage() {
         "rtmsk - real-time musculoskeletal engine\n"
         "\n"
         "usage:\n"
-        "  rtmsk demo                       IK on the embedded demo model and its synthetic gait trial\n"
+        "  rtmsk demo [--seconds 5]         the whole pipeline on the embedded model with the synthetic driver\n"
         "  rtmsk ik --setup <ik_setup.xml>  OpenSim IK setup, run as OpenSim's IK tool would\n"
         "  rtmsk ik --model <m.osim> --trc <markers.trc> [--tasks <tasks.xml>] --out <result.mot>\n"
         "           [--accuracy 1e-5] [--constraint-weight inf] [--time-range t0 t1 (as 't0,t1')]\n"

@@ -187,8 +187,10 @@ int ikWorker(const PipelineConfig& c, int index) {
             f->t.ikEnd = monotonicNanos();
         }
         const bool end = in.flags & kEndOfStream;
-        queue.finish(taken);
+        // Publish before giving the queue slot back: a worker killed in between
+        // leaves its frame either delivered or still owned (reclaimed, counted).
         out.publish();
+        queue.finish(taken);
         ++stats.upd().framesIn;
         ++stats.upd().framesOut;
         if (end) {
