@@ -43,7 +43,8 @@ inline void notify(WakeBlock& w) {
 
 inline void cpuRelax() { __builtin_ia32_pause(); }
 
-// Waits until ready() or the deadline (monotonic ns; 0 = forever). Returns ready().
+// Waits until ready() or the deadline (monotonic ns; 0 = forever). ready() may
+// consume what it finds (take a frame): once it returns true it is not called again.
 // A read-only observer cannot announce itself as a sleeper (its mapping is
 // read-only), so it sleeps in bounded 2 ms slices and re-checks.
 template <class Ready>
@@ -61,13 +62,16 @@ bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Re
         if (strategy == WaitStrategy::BusySpin) continue;
         const std::uint32_t seen = w.word.load(std::memory_order_acquire);
         if (!readOnly) w.sleepers.fetch_add(1, std::memory_order_seq_cst);
-        // Re-check after announcing ourselves, so a publish in between is not missed.
-        if (!ready()) {
+        // Re-check after announcing ourselves, so a publish in between is not
+        // missed. ready() may consume (take a frame), so a true here must be returned.
+        const bool readyNow = ready();
+        if (!readyNow) {
             std::uint64_t slice = 2000000;  // 2 ms: bounded, so a dead peer cannot strand us
             if (deadlineNs && deadlineNs - now < slice) slice = deadlineNs - now;
             futexWait(w.word, seen, slice);
         }
         if (!readOnly) w.sleepers.fetch_sub(1, std::memory_order_seq_cst);
+        if (readyNow) return true;
     }
 }
 

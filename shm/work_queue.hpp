@@ -1,13 +1,13 @@
 #pragma once
 // (c) Work distribution: one producer, N consumer processes, each frame taken
 // by exactly one consumer. A bounded queue with a sequence number per slot
-// (after Vyukov's MPMC queue), where a consumer takes a frame by writing its
-// pid into the slot's owner word with a CAS, processes it in place, and frees
-// the slot. If a consumer dies holding a slot, the producer finds the owner
-// gone (no such process, or a zombie) when it comes round to that slot, frees it and
-// counts the frame lost: a dead worker never wedges the queue.
-// (A consumer that dies between taking the slot and advancing the shared index
-// stalls the others only until the producer comes round and reclaims it.)
+// (Vyukov's MPMC queue): a consumer takes frame pos by advancing the shared
+// dequeue index from pos to pos + 1 with a CAS, processes the frame in place,
+// and frees the slot. Before that CAS it records in its own registry entry
+// which position it is taking, so if it dies holding a frame the producer,
+// when it comes round to that slot, finds the owner gone (no such process, or
+// a zombie), frees the slot and counts the frame lost: a dead worker never
+// wedges the queue.
 #include <unistd.h>
 
 #include <atomic>
@@ -27,14 +27,21 @@ class WorkQueue {
 public:
     struct alignas(64) Slot {
         std::atomic<std::uint64_t> sequence{0};  // pos: free for the write of pos; pos+1: holds frame pos
-        std::atomic<std::int32_t> owner{0};      // pid of the consumer processing it, 0 when none
         T frame;
+    };
+    static constexpr int kMaxConsumers = 32;
+    static constexpr std::uint64_t kNoPosition = ~0ull;
+    // One entry per attached consumer: who it is and which position it is taking.
+    struct alignas(64) ConsumerEntry {
+        std::atomic<std::int32_t> pid{0};
+        std::atomic<std::uint64_t> taking{kNoPosition};
     };
     struct Control {
         alignas(64) std::atomic<std::uint64_t> enqueuePos{0};
         alignas(64) std::atomic<std::uint64_t> dequeuePos{0};
         alignas(64) std::atomic<std::uint64_t> reclaimed{0};  // frames lost with a dead consumer
         WakeBlock dataReady, spaceFree;
+        ConsumerEntry consumers[kMaxConsumers];
     };
 
     static WorkQueue create(const std::string& instance, const std::string& channel, std::uint32_t capacity, const CreateOptions& o = {}) {
@@ -50,8 +57,21 @@ public:
         seg.publishLayout();
         return WorkQueue(std::move(seg));
     }
+    // A consumer: takes a registry entry (a dead consumer's entry is reused).
     static WorkQueue attach(const std::string& instance, const std::string& channel) {
-        return WorkQueue(Segment::attach(instance, channel, ChannelKind::WorkQueue, makeFingerprint<T, Slot>(), Access::ReadWrite));
+        WorkQueue q(Segment::attach(instance, channel, ChannelKind::WorkQueue, makeFingerprint<T, Slot>(), Access::ReadWrite));
+        const std::int32_t me = getpid();
+        for (int i = 0; i < kMaxConsumers && q.me_ < 0; ++i) {
+            ConsumerEntry& e = q.control().consumers[i];
+            std::int32_t pid = e.pid.load(std::memory_order_acquire);
+            if (pid != 0 && isProcessAlive(pid)) continue;
+            // A dead consumer's entry is free once the frame it named is no longer held.
+            const std::uint64_t taking = e.taking.load(std::memory_order_acquire);
+            if (taking != kNoPosition && q.slots()[taking & q.mask_].sequence.load(std::memory_order_acquire) == taking + 1) continue;
+            if (e.pid.compare_exchange_strong(pid, me, std::memory_order_acq_rel)) q.me_ = i;
+        }
+        if (q.me_ < 0) throw std::runtime_error("work queue " + q.segment_.getName() + ": more than " + std::to_string(kMaxConsumers) + " consumers");
+        return q;
     }
 
     // ---- producer --------------------------------------------------------------
@@ -65,17 +85,26 @@ public:
             stuckSinceNs_ = 0;
             return &s.frame;
         }
-        // Still holding frame pos - capacity: a live worker will free it soon, or
-        // its worker died. Looking at /proc costs syscalls, so only when the
-        // slot has been stuck for a while, and then every few milliseconds.
-        const std::int32_t owner = s.owner.load(std::memory_order_acquire);
-        if (owner == 0) return nullptr;
+        // Still holding frame pos - capacity: not taken yet (the queue is full),
+        // or taken by a consumer that is working on it or died. Looking at /proc
+        // costs syscalls, so only after the slot has been stuck a while.
+        const std::uint64_t held = pos - capacity_;
+        if (c.dequeuePos.load(std::memory_order_acquire) <= held) return nullptr;  // not taken: full
         const std::uint64_t now = monotonicNanos();
         if (stuckSinceNs_ == 0) stuckSinceNs_ = now;
         if (now - stuckSinceNs_ < kLivenessCheckNs || now - lastLivenessCheckNs_ < kLivenessCheckNs) return nullptr;
         lastLivenessCheckNs_ = now;
-        if (isProcessAlive(owner)) return nullptr;
-        s.owner.store(0, std::memory_order_relaxed);
+        // A consumer that lost a race may still name `held` although another one
+        // took it: reclaim only if every consumer naming it is gone.
+        bool named = false;
+        for (ConsumerEntry& e : c.consumers) {
+            if (e.taking.load(std::memory_order_acquire) != held) continue;
+            if (isProcessAlive(e.pid.load(std::memory_order_acquire))) return nullptr;
+            named = true;
+        }
+        if (!named) return nullptr;
+        for (ConsumerEntry& e : c.consumers)
+            if (e.taking.load(std::memory_order_acquire) == held) e.taking.store(kNoPosition, std::memory_order_release);
         s.sequence.store(pos, std::memory_order_relaxed);
         c.reclaimed.fetch_add(1, std::memory_order_relaxed);
         stuckSinceNs_ = 0;
@@ -103,33 +132,24 @@ public:
     // Takes one frame or returns {nullptr}. The frame stays valid until finish().
     Taken tryTake() {
         Control& c = control();
-        const std::int32_t me = getpid();
+        ConsumerEntry& mine = c.consumers[me_];
+        std::uint64_t pos = c.dequeuePos.load(std::memory_order_relaxed);
         for (;;) {
-            // SYNC POINT: acquire pairs with the CAS that advanced dequeuePos.
-            std::uint64_t pos = c.dequeuePos.load(std::memory_order_acquire);
             Slot& s = slots()[pos & mask_];
             // SYNC POINT: acquire pairs with the producer's release in publish().
             const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
-            if (seq < pos + 1) return {};  // empty
-            if (seq > pos + 1) {           // taken and recycled already: help the index along
-                c.dequeuePos.compare_exchange_strong(pos, pos + 1, std::memory_order_acq_rel);
+            const auto diff = static_cast<std::int64_t>(seq - (pos + 1));
+            if (diff < 0) return {};  // empty
+            if (diff > 0) {           // someone took pos meanwhile
+                pos = c.dequeuePos.load(std::memory_order_relaxed);
                 continue;
             }
-            std::int32_t expected = 0;
-            if (!s.owner.compare_exchange_strong(expected, me, std::memory_order_acq_rel)) {
-                // Owned: by the consumer that took frame pos (it advances the index
-                // itself), or for an instant by one that read a stale index and
-                // will let go. Never skip it here: that could skip a frame.
-                cpuRelax();
-                continue;
-            }
-            // We own the slot; make sure it still holds frame pos (it cannot change while we own it).
-            if (s.sequence.load(std::memory_order_acquire) != pos + 1) {
-                s.owner.store(0, std::memory_order_release);
-                continue;
-            }
-            c.dequeuePos.compare_exchange_strong(pos, pos + 1, std::memory_order_acq_rel);
-            return {&s.frame, pos};
+            // Say which frame we are taking before taking it, so that if we die
+            // holding it the producer can tell whose it was.
+            mine.taking.store(pos, std::memory_order_seq_cst);
+            // SYNC POINT: acq_rel pairs with other consumers' CAS on dequeuePos.
+            if (c.dequeuePos.compare_exchange_weak(pos, pos + 1, std::memory_order_acq_rel)) return {&s.frame, pos};
+            // Lost the race: pos now holds the current index; try again from there.
         }
     }
     Taken take(WaitStrategy w, std::uint64_t deadlineNs = 0) {
@@ -138,12 +158,9 @@ public:
         return t;
     }
     void finish(const Taken& t) {
-        Slot& s = slots()[t.position & mask_];
-        // Free for the producer first, then give up ownership, so no other
-        // consumer can take the same frame in between.
         // SYNC POINT: release pairs with the producer's acquire in tryClaim().
-        s.sequence.store(t.position + capacity_, std::memory_order_release);
-        s.owner.store(0, std::memory_order_release);
+        slots()[t.position & mask_].sequence.store(t.position + capacity_, std::memory_order_release);
+        control().consumers[me_].taking.store(kNoPosition, std::memory_order_release);
         notify(control().spaceFree);
     }
 
@@ -158,6 +175,7 @@ private:
     Segment segment_;
     std::uint32_t capacity_, mask_;
     std::uint64_t stuckSinceNs_ = 0, lastLivenessCheckNs_ = 0;  // producer-local
+    int me_ = -1;                                                // consumer: registry entry
 };
 
 }  // namespace rtmsk::shm

@@ -66,4 +66,5 @@ add_dependencies(test_plugins rtmsk_bad_abi_driver rtmsk_missing_read_driver rtm
 rtmsk_test(test_pipeline test_pipeline.cpp)
 target_compile_definitions(test_pipeline PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins"
                            PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
+target_link_libraries(test_pipeline PRIVATE rtmsk_pipeline)
 add_dependencies(test_pipeline rtmsk rtmsk_driver_file_replay rtmsk_bad_abi_driver)

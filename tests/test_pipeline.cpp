@@ -18,6 +18,8 @@
 #include "core/ik_trial.hpp"
 #include "core/inverse_dynamics.hpp"
 #include "core/osim_loader.hpp"
+#include "pipeline/frames.hpp"
+#include "shm/broadcast_ring.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -186,6 +188,40 @@ TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted)
     EXPECT_EQ(counter(run.output, "IK worker restarts"), 1u);
     const Table ik = readTable(dir + "/out/ik.mot");
     for (int f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "out of order at row " << f;
+}
+
+// Feedback readers are readers of a broadcast ring whose writer never waits:
+// one that stops reading, and one that is killed, cannot slow the pipeline.
+TEST(PipelineFaults, StuckAndKilledReadersNeverSlowThePipeline) {
+    const std::string dir = tempDir("readers");
+    const std::string instance = "pr" + std::to_string(getpid());
+    std::vector<pid_t> readers;
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "4"), [&] {
+        const std::string seg = "/dev/shm/rtmsk." + instance + ".output";
+        for (int i = 0; i < 2000 && !fs::exists(seg); ++i) usleep(1000);
+        usleep(50000);
+        for (int k = 0; k < 2; ++k) {
+            const pid_t pid = fork();
+            if (pid == 0) {
+                auto ring = shm::BroadcastRing<pipeline::OutputFrame>::attachReader(instance, "output");
+                pipeline::OutputFrame f;
+                ring.read(f, shm::WaitStrategy::Blocking, shm::monotonicNanos() + 1'000'000'000ull);  // one frame, then stuck
+                pause();
+                _exit(0);
+            }
+            readers.push_back(pid);
+        }
+        usleep(100000);
+        kill(readers[1], SIGKILL);  // a reader that crashes
+    });
+    for (pid_t p : readers) {
+        kill(p, SIGKILL);
+        waitpid(p, nullptr, 0);
+    }
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_EQ(counter(run.output, "frames acquired"), 151u);
+    EXPECT_EQ(counter(run.output, "recorded"), 151u);
+    EXPECT_EQ(counter(run.output, "dropped at acquisition \\(IK behind\\)"), 0u) << run.output;
 }
 
 TEST(PipelineFaults, InputFasterThanIkIsDroppedAtAcquisitionAndCounted) {

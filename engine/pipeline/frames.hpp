@@ -61,6 +61,7 @@ struct alignas(64) StageStats {
     std::uint64_t done;  // 1 once the stage saw the end of the stream
     // Latency percentiles (ns) the recorder measured, per stage and end to end.
     std::uint64_t p50[6], p99[6], p999[6], max[6];
+    std::uint64_t firstAcquiredNs, lastDoneNs;  // recorder: the span of the run, for throughput
 };
 
 }  // namespace rtmsk::pipeline

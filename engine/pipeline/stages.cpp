@@ -465,6 +465,8 @@ int recorder(const PipelineConfig& c) {
             us[k] = 1e-3 * static_cast<double>(spans[k]);
         }
         lat.append(f.time, us, one);
+        if (!stats.upd().firstAcquiredNs) stats.upd().firstAcquiredNs = f.t.acquired;
+        stats.upd().lastDoneNs = f.t.idDone;
         ++stats.upd().framesIn;
         if ((stats.upd().framesIn & 15) == 0) stats.publish();
     }

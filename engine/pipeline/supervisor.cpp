@@ -193,6 +193,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                     (unsigned long long)summary.acquired, (unsigned long long)summary.dropped, (unsigned long long)summary.lostInQueue,
                     (unsigned long long)summary.lostInSequencer, (unsigned long long)summary.recorded, (unsigned long long)summary.lappedRecorder,
                     (unsigned long long)summary.workerRestarts);
+        const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
+        std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");
         for (const auto& [role, idx] : statNames) {
             const StageStats st = readStats(c, role, idx);

@@ -3,7 +3,8 @@
 // are interpolated at each marker frame's time with the same natural cubic
 // spline OpenSim uses, so plate and marker samples are aligned by time stamp.
 // Options: trc=<file> (required), external_loads=<xml>, speed=<factor, 0 = as
-// fast as possible; default 1 = the file's real rate>, loop=<0|1>.
+// fast as possible; default 1 = the file's real rate>, loop=<0|1>,
+// max_frames=<stop after this many frames, 0 = no limit>.
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -23,7 +24,8 @@ public:
         else if (key == "external_loads") loadsFile_ = value;
         else if (key == "speed") pacer_.setSpeed(std::stod(value));
         else if (key == "loop") loop_ = value == "1" || value == "true";
-        else throw std::invalid_argument("unknown option '" + key + "' (known: trc, external_loads, speed, loop)");
+        else if (key == "max_frames") maxFrames_ = std::stoll(value);
+        else throw std::invalid_argument("unknown option '" + key + "' (known: trc, external_loads, speed, loop, max_frames)");
     }
 
     void start(rtmsk_driver_info& info) override {
@@ -42,10 +44,12 @@ public:
         info.num_plates = loads_ ? static_cast<std::uint32_t>(loads_->getNumLoads()) : 0;
         info.nominal_rate_hz = trc_.dataRate;
         next_ = 0;
+        delivered_ = 0;
         pacer_.restart();
     }
 
     int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
+        if (maxFrames_ > 0 && delivered_ >= maxFrames_) return RTMSK_READ_END;
         if (next_ >= trc_.getNumFrames()) {
             if (!loop_) return RTMSK_READ_END;
             next_ = 0;
@@ -69,12 +73,14 @@ public:
         s.markers = markers_.data();
         s.plates = plates_.empty() ? nullptr : plates_.data();
         ++next_;
+        ++delivered_;
         return RTMSK_READ_SAMPLE;
     }
 
 private:
     std::string trcFile_, loadsFile_;
     bool loop_ = false;
+    long long maxFrames_ = 0, delivered_ = 0;
     rtmsk::plugins::Pacer pacer_;
     rtmsk::MarkerTrajectories trc_;
     std::unique_ptr<rtmsk::ExternalLoads> loads_;

@@ -10,6 +10,7 @@
 
 #include <fstream>
 #include <map>
+#include <thread>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -350,4 +351,42 @@ TEST(LatencyHistogram, PercentilesWithinItsResolution) {
         EXPECT_GE(LatencyHistogram::upperValueOf(i), v);
         if (i > 0) EXPECT_LT(LatencyHistogram::upperValueOf(i - 1), v);
     }
+}
+
+// Regression: with a tiny queue every take goes through the futex path, where a
+// waiter used to re-check readiness by taking a frame and then drop it.
+TEST(ShmRegression, TinyWorkQueueManyWaitsLosesNothing) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "tiny")}};
+    auto producer = WorkQueue<TestFrame>::create(inst, "tiny", 8);
+    std::atomic<std::uint64_t> count{0}, sum{0};
+    std::vector<std::thread> consumers;
+    for (int k = 0; k < 3; ++k)
+        consumers.emplace_back([&] {
+            auto q = WorkQueue<TestFrame>::attach(inst, "tiny");
+            for (;;) {
+                const auto t = q.take(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+                if (!t.frame) return;
+                const bool end = t.frame->sequence == kEnd;
+                if (!end) count.fetch_add(1), sum.fetch_add(t.frame->sequence);
+                q.finish(t);
+                if (end) return;
+            }
+        });
+    const std::uint64_t n = 200000;
+    for (std::uint64_t i = 0; i < n; ++i) {
+        TestFrame* f = producer.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+        ASSERT_NE(f, nullptr) << "stalled at " << i;
+        fill(*f, i);
+        producer.publish();
+    }
+    for (int k = 0; k < 3; ++k) {
+        TestFrame* f = producer.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+        ASSERT_NE(f, nullptr);
+        fill(*f, kEnd);
+        producer.publish();
+    }
+    for (auto& t : consumers) t.join();
+    EXPECT_EQ(count.load(), n);
+    EXPECT_EQ(sum.load(), n * (n - 1) / 2);
 }

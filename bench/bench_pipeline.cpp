@@ -1,0 +1,99 @@
+// Pipeline benchmark, driving `rtmsk run` as a user would:
+//  (a) throughput against the number of IK workers, replaying as fast as
+//      possible (the RTOSIM Figure 4 experiment), gait2392 (case J) and the
+//      Rajagopal model with patella couplers (case L);
+//  (b) end-to-end latency, acquisition stamp to ID done, with gait2392 replayed
+//      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x).
+//   bench_pipeline [--seconds 10] [--max-workers 4] [--soak-minutes 0]
+// --soak-minutes 10 runs the 2 kHz case for that long (the no-loss soak).
+// The replay source is paced by the wall clock and never waits for the
+// pipeline (a full queue drops, counted), so latency is not understated by
+// coordinated omission; dropped frames are reported beside it.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+
+#include "machine_info.hpp"
+
+namespace {
+
+std::string dataDir() {
+    const char* env = std::getenv("RTMSK_DATA");
+    return env && *env ? env : RTMSK_DEFAULT_DATA;
+}
+
+std::string run(const std::string& config) {
+    const std::string cmd = std::string(RTMSK_EXE) + " run " + config + " 2>&1";
+    FILE* p = popen(cmd.c_str(), "r");
+    std::string out;
+    char buf[4096];
+    while (p && std::fgets(buf, sizeof buf, p)) out += buf;
+    if (p) pclose(p);
+    return out;
+}
+
+double field(const std::string& out, const std::string& re) {
+    std::smatch m;
+    return std::regex_search(out, m, std::regex(re)) ? std::stod(m[1]) : -1;
+}
+
+std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames) {
+    const std::string d = dataDir();
+    const std::string g = d + "/opensim-models/Pipelines/Gait2392_Simbody/";
+    const std::string r = d + "/opensim-models_c71a184/Pipelines/Rajagopal/";
+    const std::string path = "/tmp/rtmsk_bench_" + name + ".toml";
+    std::ofstream f(path);
+    f << "instance = \"bench" << name << "\"\n[model]\nfile = \""
+      << (rajagopal ? r + "outputReference/subject01_registered.osim" : g + "OutputReference/subject01_simbody.osim") << "\"\n[ik]\nworkers = "
+      << workers << "\naccuracy = " << (rajagopal ? "1e-4" : "1e-5") << "\n[driver]\nplugin = \"" << RTMSK_PLUGIN_DIR
+      << "/rtmsk_driver_file_replay.so\"\n[driver.options]\ntrc = \"" << (rajagopal ? r + "subject01_run.trc" : g + "subject01_walk1.trc")
+      << "\"\nspeed = \"" << speed << "\"\nloop = \"1\"\nmax_frames = \"" << frames << "\"\n";
+    if (!rajagopal) f << "external_loads = \"" << g << "subject01_walk1_grf.xml\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n";
+    f << "[filter]\ncutoff_hz = 6\n[channels]\ncapacity = 4096\n[output]\ndirectory = \"/tmp/rtmsk_bench_" << name << "_out\"\n";
+    return path;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    double seconds = 10, soakMinutes = 0;
+    int maxWorkers = 4;
+    for (int i = 1; i + 1 < argc; i += 2) {
+        if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--max-workers")) maxWorkers = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--soak-minutes")) soakMinutes = std::atof(argv[i + 1]);
+    }
+    rtmsk::bench::printMachine();
+    std::printf("\n(a) throughput, replay as fast as possible (frames/s, first acquired to last ID done)\n");
+    std::printf("  %-34s", "model \\ IK workers");
+    for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
+    std::printf("\n");
+    for (bool raj : {false, true}) {
+        std::printf("  %-34s", raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 markers, 2 plates");
+        for (int w = 1; w <= maxWorkers; ++w) {
+            const std::string out = run(writeConfig("tp", raj, w, 0, 20000));
+            std::printf(" %9.0f", field(out, "throughput ([0-9.]+) frames/s"));
+            std::fflush(stdout);
+        }
+        std::printf("\n");
+    }
+    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers\n");
+    for (double rate : {200.0, 2000.0}) {
+        const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
+        const std::string out = run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs)));
+        const std::string e2e = "end to end \\(acquired -> ID done\\) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+)";
+        std::smatch m;
+        if (std::regex_search(out, m, std::regex(e2e)))
+            std::printf("  %6.0f Hz, %5.0f s: p50 %8s us  p99 %8s us  p99.9 %8s us  max %8s us", rate, secs, m[1].str().c_str(), m[2].str().c_str(),
+                        m[3].str().c_str(), m[4].str().c_str());
+        std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", field(out, "frames acquired ([0-9]+)"),
+                    field(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"), field(out, "declared lost by the sequencer ([0-9]+)"),
+                    field(out, "recorded ([0-9]+)"));
+        std::fflush(stdout);
+    }
+    return 0;
+}
