@@ -27,7 +27,7 @@ add_library(rtmsk_pipeline pipeline/config.cpp pipeline/stages.cpp pipeline/supe
 target_include_directories(rtmsk_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rtmsk_pipeline PUBLIC rtmsk_core rtmsk_shm rtmsk_driver_host)
 
-add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp app/cmd_run.cpp)
+add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp app/cmd_run.cpp app/cmd_top.cpp)
 target_link_libraries(rtmsk PRIVATE rtmsk_pipeline)
 target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models" RTMSK_PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins")
 add_dependencies(rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic)

@@ -265,3 +265,31 @@ TEST(PipelineSetup, BadSetupsAreRefusedWithAMessage) {
         EXPECT_NE(r.output.find("no marker is both in the model"), std::string::npos) << r.output;
     }
 }
+
+TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
+    const std::string dir = tempDir("top");
+    const std::string instance = "pt" + std::to_string(getpid());
+    std::string topOutput;
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "1"), [&] {
+        const std::string seg = "/dev/shm/rtmsk." + instance + ".stats-recorder";
+        for (int i = 0; i < 2000 && !fs::exists(seg); ++i) usleep(1000);
+        usleep(500000);
+        FILE* p = popen((std::string(RTMSK_EXE) + " top " + instance + " --once 2>&1").c_str(), "r");
+        char buf[4096];
+        while (p && std::fgets(buf, sizeof buf, p)) topOutput += buf;
+        if (p) pclose(p);
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    for (const char* what : {"acquisition", "ik0", "ik1", "sequencer", "filter", "dynamics", "recorder", "rate /s", "ring fill: markers", "end to end"})
+        EXPECT_NE(topOutput.find(what), std::string::npos) << what << "\n" << topOutput;
+    // The acquisition rate at real time is the file's 60 Hz.
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(topOutput, m, std::regex("acquisition +[0-9]+ +[0-9]+ +([0-9]+)"))) << topOutput;
+    EXPECT_NEAR(std::stod(m[1]), 60.0, 25.0);
+    FILE* p = popen((std::string(RTMSK_EXE) + " top nosuchpipeline --once 2>&1").c_str(), "r");
+    std::string none;
+    char buf[512];
+    while (p && std::fgets(buf, sizeof buf, p)) none += buf;
+    EXPECT_NE(p ? pclose(p) : 0, 0);
+    EXPECT_NE(none.find("no pipeline"), std::string::npos) << none;
+}

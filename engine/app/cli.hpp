@@ -37,5 +37,6 @@ int runDemo(int argc, char** argv);
 int runId(int argc, char** argv);
 int runPipelineCommand(int argc, char** argv);
 int runStageCommand(int argc, char** argv);
+int runTop(int argc, char** argv);
 
 }  // namespace rtmsk::cli

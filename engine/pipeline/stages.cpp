@@ -468,7 +468,15 @@ int recorder(const PipelineConfig& c) {
         if (!stats.upd().firstAcquiredNs) stats.upd().firstAcquiredNs = f.t.acquired;
         stats.upd().lastDoneNs = f.t.idDone;
         ++stats.upd().framesIn;
-        if ((stats.upd().framesIn & 15) == 0) stats.publish();
+        if ((stats.upd().framesIn & 63) == 0) {  // live percentiles for rtmsk top
+            for (int k = 0; k < 6; ++k) {
+                stats.upd().p50[k] = h[k].getPercentile(0.5);
+                stats.upd().p99[k] = h[k].getPercentile(0.99);
+                stats.upd().p999[k] = h[k].getPercentile(0.999);
+                stats.upd().max[k] = h[k].getMax();
+            }
+            stats.publish();
+        }
     }
     for (StreamingTable* t : {&ik, &q, &qd, &qdd, &tau, &lat}) t->finish();
     stats.upd().dropped = in.getLost();  // frames this reader was lapped on

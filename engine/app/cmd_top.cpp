@@ -1,0 +1,150 @@
+// rtmsk top [instance] [--once]: a live view of a running pipeline, read from
+// its shared memory through read-only mappings (it cannot disturb it): stage
+// rates, ring fill, dropped and lost frames, latency percentiles.
+#include <dirent.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <map>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "cli.hpp"
+#include "core/error.hpp"
+#include "pipeline/frames.hpp"
+#include "pipeline/stages.hpp"
+#include "shm/latest_value.hpp"
+#include "shm/spsc_ring.hpp"
+#include "shm/work_queue.hpp"
+
+namespace rtmsk::cli {
+
+namespace {
+
+using namespace rtmsk::shm;
+using namespace rtmsk::pipeline;
+
+// Instances and their stage-stats channels, from the segment names in /dev/shm.
+std::map<std::string, std::vector<std::string>> findInstances() {
+    std::map<std::string, std::vector<std::string>> out;
+    if (DIR* d = opendir("/dev/shm")) {
+        while (dirent* e = readdir(d)) {
+            const std::string n = e->d_name;
+            if (n.rfind("rtmsk.", 0) != 0) continue;
+            const auto dot = n.find('.', 6);
+            if (dot == std::string::npos) continue;
+            const std::string instance = n.substr(6, dot - 6), channel = n.substr(dot + 1);
+            if (channel.rfind("stats-", 0) == 0) out[instance].push_back(channel.substr(6));
+        }
+        closedir(d);
+    }
+    return out;
+}
+
+template <class Control>
+const Control& controlOf(const Segment& s) {
+    return *static_cast<const Control*>(s.getPayload());
+}
+
+}  // namespace
+
+int runTop(int argc, char** argv) {
+    std::string instance;
+    bool once = false;
+    for (int i = 0; i < argc; ++i) {
+        const std::string a = argv[i];
+        if (a == "--once") once = true;
+        else if (a.rfind("--", 0) == 0) throw Error("unknown option '" + a + "' (usage: rtmsk top [instance] [--once])");
+        else instance = a;
+    }
+    auto instances = findInstances();
+    if (instance.empty()) {
+        if (instances.empty()) throw Error("no pipeline is running (no /dev/shm/rtmsk.*.stats-* segments)");
+        if (instances.size() > 1) {
+            std::string names;
+            for (const auto& [k, v] : instances) names += " " + k;
+            throw Error("several pipelines are running; name one:" + names);
+        }
+        instance = instances.begin()->first;
+    }
+    if (!instances.count(instance)) throw Error("no pipeline named '" + instance + "' is running");
+    std::vector<std::string> stages = instances[instance];
+    // Pipeline order, not directory order.
+    auto rank = [](const std::string& s) {
+        static const char* order[] = {"acquisition", "ik", "sequencer", "filter", "dynamics", "recorder"};
+        for (int i = 0; i < 6; ++i)
+            if (s.rfind(order[i], 0) == 0) return i;
+        return 6;
+    };
+    std::sort(stages.begin(), stages.end(), [&](const std::string& a, const std::string& b) {
+        return rank(a) != rank(b) ? rank(a) < rank(b) : a < b;
+    });
+    std::map<std::string, StageStats> previous;
+    double previousTime = 0;
+    for (int round = 0;; ++round) {
+        const double now = monotonicNanos() * 1e-9;
+        std::map<std::string, StageStats> current;
+        for (const auto& st : stages) {
+            try {
+                auto slot = LatestValue<StageStats>::attach(instance, "stats-" + st, Access::ReadOnly);
+                slot.read(current[st]);
+            } catch (const std::exception&) {
+                if (round > 0) {
+                    std::printf("pipeline '%s' has stopped\n", instance.c_str());
+                    return 0;
+                }
+                throw;
+            }
+        }
+        if (once && round == 0) {  // rates need two samples
+            previous = current;
+            previousTime = now;
+            usleep(500000);
+            continue;
+        }
+        if (!once) std::printf("\033[H\033[J");
+        std::printf("rtmsk top — pipeline '%s'\n\n  %-12s %10s %10s %10s %8s %8s\n", instance.c_str(), "stage", "frames in", "frames out", "rate /s",
+                    "dropped", "lost");
+        for (const auto& st : stages) {
+            const StageStats& s = current[st];
+            const double rate = round > 0 && now > previousTime ? (s.framesOut - previous[st].framesOut) / (now - previousTime) : 0.0;
+            std::printf("  %-12s %10llu %10llu %10.0f %8llu %8llu%s\n", st.c_str(), (unsigned long long)s.framesIn, (unsigned long long)s.framesOut,
+                        rate, (unsigned long long)s.dropped, (unsigned long long)s.lost, s.done ? "  (done)" : "");
+        }
+        // Ring fill, read from the channels' control blocks through read-only mappings.
+        std::printf("\n  ring fill:");
+        try {
+            const Segment q = Segment::attach(instance, "markers", ChannelKind::WorkQueue,
+                                              makeFingerprint<MarkerFrame, WorkQueue<MarkerFrame>::Slot>(), Access::ReadOnly);
+            const auto& c = controlOf<WorkQueue<MarkerFrame>::Control>(q);
+            std::printf(" markers %llu/%u", (unsigned long long)(c.enqueuePos.load() - c.dequeuePos.load()), q.getHeader().geometry.capacity);
+            for (const char* ring : {"sequenced"}) {
+                const Segment r = Segment::attach(instance, ring, ChannelKind::Spsc, makeFingerprint<IkFrame, SpscRing<IkFrame>::Slot>(), Access::ReadOnly);
+                const auto& rc = controlOf<SpscRing<IkFrame>::Control>(r);
+                std::printf("  %s %llu/%u", ring, (unsigned long long)(rc.head.load() - rc.tail.load()), r.getHeader().geometry.capacity);
+            }
+            const Segment f = Segment::attach(instance, "filtered", ChannelKind::Spsc, makeFingerprint<OutputFrame, SpscRing<OutputFrame>::Slot>(),
+                                              Access::ReadOnly);
+            const auto& fc = controlOf<SpscRing<OutputFrame>::Control>(f);
+            std::printf("  filtered %llu/%u", (unsigned long long)(fc.head.load() - fc.tail.load()), f.getHeader().geometry.capacity);
+        } catch (const std::exception& e) {
+            std::printf(" (unavailable: %s)", e.what());
+        }
+        if (current.count("recorder")) {
+            const StageStats& r = current["recorder"];
+            static const char* spans[6] = {"queue wait", "IK solve", "to sequenced", "filter", "inverse dynamics", "end to end"};
+            std::printf("\n\n  latency (us)         p50      p99    p99.9      max\n");
+            for (int k = 0; k < 6; ++k)
+                std::printf("  %-16s %8.1f %8.1f %8.1f %8.1f\n", spans[k], r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);
+        }
+        std::fflush(stdout);
+        if (once) return 0;
+        previous = current;
+        previousTime = now;
+        usleep(once ? 500000 : 1000000);
+    }
+}
+
+}  // namespace rtmsk::cli
