@@ -43,12 +43,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
     }
     bench::printMachine();
-    if (pin >= 0) {
-        cpu_set_t set;
-        CPU_ZERO(&set);
-        CPU_SET(pin, &set);
-        std::printf("pinned to CPU %d: %s\n", pin, sched_setaffinity(0, sizeof(set), &set) == 0 ? "ok" : std::strerror(errno));
-    }
+    bench::pinTo(pin);
     try {
         const char* env = std::getenv("RTMSK_DATA");
         const std::string dir = env && *env ? env : RTMSK_DEFAULT_DATA;

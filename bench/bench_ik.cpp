@@ -166,12 +166,7 @@ int main(int argc, char** argv) {
     }
     assemblerFrames = std::min(assemblerFrames, frames);
     bench::printMachine();
-    if (pin >= 0) {
-        cpu_set_t set;
-        CPU_ZERO(&set);
-        CPU_SET(pin, &set);
-        std::printf("pinned to CPU %d: %s\n", pin, sched_setaffinity(0, sizeof(set), &set) == 0 ? "ok" : std::strerror(errno));
-    }
+    bench::pinTo(pin);
     std::printf("one core, warm-started tracking, timing excludes the first (assembled) frame\n\n");
     const Trial gait2392{"gait2392 (case J)", "opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
                          "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"};

@@ -2,6 +2,7 @@
 // Shared pieces of the rtmsk command line: flag parsing and the progress bar.
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -18,6 +19,9 @@ struct Flags {
 };
 
 Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFlags, const std::vector<std::string>& switches);
+
+// --time-range 't0,t1', if given.
+std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags);
 
 // Redraws one line on stderr; on a non-terminal it prints every 10 %.
 class ProgressBar {

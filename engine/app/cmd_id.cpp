@@ -24,14 +24,7 @@ int runId(int argc, char** argv) {
     if (flags.has("out")) setup.outputFile = flags.get("out");
     if (flags.has("cutoff") && !xml::parseDoubleToken(flags.get("cutoff"), setup.cutoffHz))
         throw Error("--cutoff needs a number in Hz (negative: no filtering)");
-    if (flags.has("time-range")) {
-        const std::string tr = flags.get("time-range");
-        const auto comma = tr.find(',');
-        double a, b;
-        if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
-            throw Error("--time-range needs 't0,t1', got '" + tr + "'");
-        setup.timeRange = std::pair{a, b};
-    }
+    if (const auto tr = parseTimeRange(flags)) setup.timeRange = tr;
     const bool quiet = flags.has("quiet");
     LoadReport report;
     const Model model = loadOsimModel(setup.modelFile, &report);

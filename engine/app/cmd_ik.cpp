@@ -64,14 +64,7 @@ int runIk(int argc, char** argv) {
     };
     if (flags.has("accuracy")) setup.accuracy = number("accuracy");
     if (flags.has("constraint-weight")) setup.constraintWeight = number("constraint-weight");
-    if (flags.has("time-range")) {
-        const std::string tr = flags.get("time-range");
-        const auto comma = tr.find(',');
-        double a, b;
-        if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
-            throw Error("--time-range needs 't0,t1', got '" + tr + "'");
-        setup.timeRange = std::pair{a, b};
-    }
+    if (const auto tr = parseTimeRange(flags)) setup.timeRange = tr;
     if (flags.has("report-errors")) setup.reportErrors = true;
     if (flags.has("report-marker-locations")) setup.reportMarkerLocations = true;
     if (setup.outputMotionFile.empty()) throw Error("no output file: give --out or <output_motion_file> in the setup");

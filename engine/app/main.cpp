@@ -6,6 +6,7 @@
 
 #include "cli.hpp"
 #include "core/error.hpp"
+#include "core/xml_util.hpp"
 
 namespace rtmsk::cli {
 
@@ -28,6 +29,16 @@ Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFla
         }
     }
     return f;
+}
+
+std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags) {
+    if (!flags.has("time-range")) return std::nullopt;
+    const std::string tr = flags.get("time-range");
+    const auto comma = tr.find(',');
+    double a, b;
+    if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
+        throw Error("--time-range needs 't0,t1', got '" + tr + "'");
+    return std::pair{a, b};
 }
 
 }  // namespace rtmsk::cli
