@@ -22,10 +22,7 @@ IdSetup readIdSetup(const std::string& path) {
     const XMLElement* tool = std::string(root->Name()) == "InverseDynamicsTool" ? root : root->FirstChildElement("InverseDynamicsTool");
     if (!tool) throw makeError(path, root->GetLineNum(), "no <InverseDynamicsTool> element: not an ID setup file");
     const fs::path base = fs::absolute(path).parent_path();
-    auto resolve = [&](const fs::path& dir, const std::string& f) -> std::string {
-        if (f.empty() || f == "Unassigned") return {};
-        return fs::path(f).is_absolute() ? f : (dir / f).lexically_normal().string();
-    };
+    const auto resolve = xml::resolveFile;
     IdSetup s;
     s.setupFile = path;
     s.toolName = xml::name(tool);

@@ -40,11 +40,6 @@ std::vector<IkTaskSpec> readTasks(const xml::Source& src, const XMLElement* set)
     return tasks;
 }
 
-std::string resolve(const fs::path& base, const std::string& file) {
-    if (file.empty() || file == "Unassigned") return {};
-    const fs::path p(file);
-    return (p.is_absolute() ? p : base / p).lexically_normal().string();
-}
 
 }  // namespace
 
@@ -73,12 +68,12 @@ IkSetup readIkSetup(const std::string& path) {
     IkSetup s;
     s.setupFile = path;
     s.toolName = xml::name(tool);
-    s.modelFile = resolve(base, xml::childText(tool, "model_file"));
-    s.markerFile = resolve(base, xml::childText(tool, "marker_file"));
-    s.coordinateFile = resolve(base, xml::childText(tool, "coordinate_file"));
-    s.resultsDirectory = resolve(base, xml::childText(tool, "results_directory"));
+    s.modelFile = xml::resolveFile(base, xml::childText(tool, "model_file"));
+    s.markerFile = xml::resolveFile(base, xml::childText(tool, "marker_file"));
+    s.coordinateFile = xml::resolveFile(base, xml::childText(tool, "coordinate_file"));
+    s.resultsDirectory = xml::resolveFile(base, xml::childText(tool, "results_directory"));
     const std::string out = xml::childText(tool, "output_motion_file");
-    s.outputMotionFile = resolve(s.resultsDirectory.empty() ? base : fs::path(s.resultsDirectory), out);
+    s.outputMotionFile = xml::resolveFile(s.resultsDirectory.empty() ? base : fs::path(s.resultsDirectory), out);
     s.accuracy = xml::childNumber(src, tool, "accuracy", 1e-5);
     if (const auto* cw = xml::child(tool, "constraint_weight"); cw && !xml::text(cw).empty())
         s.constraintWeight = xml::number(src, cw);
@@ -91,7 +86,7 @@ IkSetup readIkSetup(const std::string& path) {
     s.reportMarkerLocations = xml::boolean(src, xml::child(tool, "report_marker_locations"), false);
     if (const XMLElement* ts = xml::child(tool, "IKTaskSet")) {
         if (const char* file = ts->Attribute("file")) {
-            const std::string taskFile = resolve(base, file);
+            const std::string taskFile = xml::resolveFile(base, file);
             s.tasks = readIkTaskSet(taskFile);
         } else {
             s.tasks = readTasks(src, ts);

@@ -5,6 +5,7 @@
 
 #include <cctype>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 
 #include <Eigen/Core>
@@ -112,6 +113,14 @@ inline bool boolean(const Source& src, const tinyxml2::XMLElement* el, bool fall
     if (t == "true" || t == "1" || t == "yes") return true;
     if (t == "false" || t == "0" || t == "no") return false;
     throw errorAt(src, el, "<" + std::string(el->Name()) + "> must be true or false, not '" + t + "'");
+}
+
+// A file named in a setup, relative to the setup's folder; "" or OpenSim's
+// "Unassigned" mean none.
+inline std::string resolveFile(const std::filesystem::path& base, const std::string& file) {
+    if (file.empty() || file == "Unassigned") return {};
+    const std::filesystem::path p(file);
+    return (p.is_absolute() ? p : base / p).lexically_normal().string();
 }
 
 // Loads a document, turning parse failures into an error with file and line.

@@ -54,6 +54,18 @@ public:
         s_.heartbeatNs = monotonicNanos();
         slot_.write(s_);
     }
+    // One frame in and out of a one-to-one stage; true at the end of the stream.
+    bool countPassedOn(bool end) {
+        ++s_.framesIn;
+        ++s_.framesOut;
+        if (!end && (s_.framesOut & 15) == 0) publish();
+        return end;
+    }
+    int finish() {
+        s_.done = 1;
+        publish();
+        return 0;
+    }
 
 private:
     LatestValue<StageStats> slot_;
@@ -328,14 +340,9 @@ int filterStage(const PipelineConfig& c) {
         }
         in.release();
         out.publish();
-        ++stats.upd().framesIn;
-        ++stats.upd().framesOut;
-        if (end) break;
-        if ((stats.upd().framesOut & 15) == 0) stats.publish();
+        if (stats.countPassedOn(end)) break;
     }
-    stats.upd().done = 1;
-    stats.publish();
-    return 0;
+    return stats.finish();
 }
 
 int dynamicsStage(const PipelineConfig& c) {
@@ -370,14 +377,9 @@ int dynamicsStage(const PipelineConfig& c) {
         }
         out.publish();
         in.release();
-        ++stats.upd().framesIn;
-        ++stats.upd().framesOut;
-        if (end) break;
-        if ((stats.upd().framesOut & 15) == 0) stats.publish();
+        if (stats.countPassedOn(end)) break;
     }
-    stats.upd().done = 1;
-    stats.publish();
-    return 0;
+    return stats.finish();
 }
 
 // Appends rows as they come (so a crash loses nothing already recorded) and

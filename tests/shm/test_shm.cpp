@@ -130,7 +130,9 @@ TEST(ShmStress, BroadcastTenMillionFramesTwoReadersCountTheirLaps) {
         // Every gap a reader saw is exactly what the ring told it it lost.
         EXPECT_EQ(r.values.at("gaps"), r.values.at("lostBetween"));
         EXPECT_LE(r.values.at("gaps"), r.values.at("lost"));
-        EXPECT_GT(r.values.at("delivered"), kStressFrames / 100);
+        // Enough frames for the checks above to mean something; how many a reader
+        // keeps up with depends on the machine, since the writer never waits.
+        EXPECT_GT(r.values.at("delivered"), 1000u);
         std::printf("broadcast reader: delivered %llu, lost (lapped) %llu, gaps %llu\n", (unsigned long long)r.values.at("delivered"),
                     (unsigned long long)r.values.at("lost"), (unsigned long long)r.values.at("gaps"));
     }
