@@ -35,7 +35,7 @@ std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags) {
     if (!flags.has("time-range")) return std::nullopt;
     const std::string tr = flags.get("time-range");
     const auto comma = tr.find(',');
-    double a, b;
+    double a = 0, b = 0;
     if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
         throw Error("--time-range needs 't0,t1', got '" + tr + "'");
     return std::pair{a, b};

@@ -85,7 +85,6 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     // Every segment is created here and lives as long as the supervisor, so a
     // crashing stage never takes a channel down with it.
     const std::uint32_t cap = c.channelCapacity;
-    std::vector<Segment*> owned;
     auto markers = WorkQueue<MarkerFrame>::create(c.instance, "markers", cap);
     std::vector<SpscRing<IkFrame>> ikRings;
     for (int w = 0; w < c.ikWorkers; ++w) ikRings.push_back(SpscRing<IkFrame>::create(c.instance, ikChannel(w), cap));
