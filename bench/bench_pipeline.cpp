@@ -5,7 +5,12 @@
 //  (b) end-to-end latency, acquisition stamp to ID done, with gait2392 replayed
 //      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x).
 //   bench_pipeline [--seconds 10] [--max-workers 4] [--soak-minutes 0]
+//                  [--only throughput|latency] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
 // --soak-minutes 10 runs the 2 kHz case for that long (the no-loss soak).
+// --cpus pins the latency run's stages, in the order acquisition, IK worker 0,
+// IK worker 1, sequencer, filter, dynamics, recorder (the list wraps round);
+// --wait spin makes the stages on the latency path busy-spin (realtime.wait),
+// which only pays on dedicated cores.
 // The replay source is paced by the wall clock and never waits for the
 // pipeline (a full queue drops, counted), so latency is not understated by
 // coordinated omission; dropped frames are reported beside it.
@@ -16,6 +21,7 @@
 #include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "machine_info.hpp"
 
@@ -41,7 +47,13 @@ double field(const std::string& out, const std::string& re) {
     return std::regex_search(out, m, std::regex(re)) ? std::stod(m[1]) : -1;
 }
 
-std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames) {
+struct Placement {
+    std::vector<int> cpus;  // empty: not pinned
+    bool spin = false;
+};
+
+std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames,
+                        const Placement& placement = {}) {
     const std::string d = dataDir();
     const std::string g = d + "/opensim-models/Pipelines/Gait2392_Simbody/";
     const std::string r = d + "/opensim-models_c71a184/Pipelines/Rajagopal/";
@@ -54,6 +66,16 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
       << "\"\nspeed = \"" << speed << "\"\nloop = \"1\"\nmax_frames = \"" << frames << "\"\n";
     if (!rajagopal) f << "external_loads = \"" << g << "subject01_walk1_grf.xml\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n";
     f << "[filter]\ncutoff_hz = 6\n[channels]\ncapacity = 4096\n[output]\ndirectory = \"/tmp/rtmsk_bench_" << name << "_out\"\n";
+    if (placement.spin) f << "[realtime]\nwait = \"spin\"\n";
+    if (!placement.cpus.empty()) {
+        const auto& c = placement.cpus;
+        const auto at = [&](std::size_t i) { return c[i % c.size()]; };
+        f << "[cpus]\nacquisition = " << at(0) << "\nik = [";
+        for (int w = 0; w < workers; ++w) f << (w ? ", " : "") << at(1 + static_cast<std::size_t>(w));
+        const std::size_t next = 1 + static_cast<std::size_t>(workers);
+        f << "]\nsequencer = " << at(next) << "\nfilter = " << at(next + 1) << "\ndynamics = " << at(next + 2)
+          << "\nrecorder = " << at(next + 3) << "\n";
+    }
     return path;
 }
 
@@ -62,29 +84,40 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
 int main(int argc, char** argv) {
     double seconds = 10, soakMinutes = 0;
     int maxWorkers = 4;
+    std::string only;
+    Placement placement;
     for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
+        if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
+        else if (!std::strcmp(argv[i], "--wait")) placement.spin = !std::strcmp(argv[i + 1], "spin");
+        else if (!std::strcmp(argv[i], "--cpus")) {
+            std::stringstream list(argv[i + 1]);
+            for (std::string item; std::getline(list, item, ',');) placement.cpus.push_back(std::stoi(item));
+        } else if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--max-workers")) maxWorkers = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--soak-minutes")) soakMinutes = std::atof(argv[i + 1]);
     }
     rtmsk::bench::printMachine();
-    std::printf("\n(a) throughput, replay as fast as possible (frames/s, first acquired to last ID done)\n");
-    std::printf("  %-34s", "model \\ IK workers");
-    for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
-    std::printf("\n");
-    for (bool raj : {false, true}) {
-        std::printf("  %-34s", raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 markers, 2 plates");
-        for (int w = 1; w <= maxWorkers; ++w) {
-            const std::string out = run(writeConfig("tp", raj, w, 0, 20000));
-            std::printf(" %9.0f", field(out, "throughput ([0-9.]+) frames/s"));
-            std::fflush(stdout);
-        }
+    if (only != "latency") {
+        std::printf("\n(a) throughput, replay as fast as possible (frames/s, first acquired to last ID done)\n");
+        std::printf("  %-34s", "model \\ IK workers");
+        for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
         std::printf("\n");
+        for (bool raj : {false, true}) {
+            std::printf("  %-34s", raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 markers, 2 plates");
+            for (int w = 1; w <= maxWorkers; ++w) {
+                const std::string out = run(writeConfig("tp", raj, w, 0, 20000));
+                std::printf(" %9.0f", field(out, "throughput ([0-9.]+) frames/s"));
+                std::fflush(stdout);
+            }
+            std::printf("\n");
+        }
     }
-    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers\n");
+    if (only == "throughput") return 0;
+    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers, %s, waits: %s\n",
+                placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
     for (double rate : {200.0, 2000.0}) {
         const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
-        const std::string out = run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs)));
+        const std::string out = run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement));
         const std::string e2e = "end to end \\(acquired -> ID done\\) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+)";
         std::smatch m;
         if (std::regex_search(out, m, std::regex(e2e)))

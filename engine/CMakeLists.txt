@@ -7,6 +7,7 @@ add_library(rtmsk_core
   core/ik.cpp
   core/table_io.cpp
   core/trc_io.cpp
+  core/c3d_io.cpp
   core/ik_setup.cpp
   core/ik_trial.cpp
   core/simbody_system.cpp
@@ -30,4 +31,4 @@ target_link_libraries(rtmsk_pipeline PUBLIC rtmsk_core rtmsk_shm rtmsk_driver_ho
 add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp app/cmd_run.cpp app/cmd_top.cpp)
 target_link_libraries(rtmsk PRIVATE rtmsk_pipeline)
 target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models" RTMSK_PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins")
-add_dependencies(rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic)
+add_dependencies(rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_driver_c3d_replay)

@@ -14,3 +14,4 @@ endfunction()
 
 rtmsk_driver(rtmsk_driver_file_replay file_replay/file_replay.cpp)
 rtmsk_driver(rtmsk_driver_synthetic synthetic/synthetic.cpp)
+rtmsk_driver(rtmsk_driver_c3d_replay c3d_replay/c3d_replay.cpp)

@@ -10,6 +10,7 @@ endfunction()
 
 rtmsk_test(test_function test_function.cpp)
 rtmsk_test(test_io test_io.cpp)
+rtmsk_test(test_c3d test_c3d.cpp)
 rtmsk_test(test_kinematics test_kinematics.cpp)
 rtmsk_test(test_ik_opensim test_ik_opensim.cpp)
 rtmsk_test(test_bad_input test_bad_input.cpp)

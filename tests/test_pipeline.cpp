@@ -250,6 +250,12 @@ TEST(PipelineSetup, BadSetupsAreRefusedWithAMessage) {
         EXPECT_NE(r.output.find("'cpus.acquisition': CPU 4096 does not exist"), std::string::npos) << r.output;
     }
     {
+        const std::string dir = tempDir("typo");
+        const RunResult r = runPipeline(writeConfig(dir, "pt" + std::to_string(getpid()), 1, "0", "[realtime]\nwiat = \"spin\"\n"));
+        EXPECT_NE(r.exitCode, 0);
+        EXPECT_NE(r.output.find("'realtime.wiat': is not a known setting"), std::string::npos) << r.output;
+    }
+    {
         const std::string dir = tempDir("markers");
         std::string config = writeConfig(dir, "pm" + std::to_string(getpid()), 1, "0");
         // A marker file of another subject and marker set.

@@ -6,6 +6,8 @@
 #include <cmath>
 
 #include "cases.hpp"
+#include "core/c3d_io.hpp"
+#include "core/table_io.hpp"
 #include "core/trc_io.hpp"
 #include "driver_host.hpp"
 #include "test_support.hpp"
@@ -52,6 +54,105 @@ TEST(DriverHost, FileReplayDeliversTheTrcExactlyWithAlignedPlates) {
         ++frames;
     }
     EXPECT_EQ(frames, trc.getNumFrames());
+}
+
+// walking2.c3d through the C3D driver against OpenSim's verified conversions:
+// markers in metres, and plate loads as the reaction on the subject whose
+// moment about the plate centre and whose centre of pressure match
+// std_walking2_grfs.sto and std_cop_walking2_grfs.sto.
+TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
+    const std::string c3d = data("opensim-core/OpenSim/Tests/shared/walking2.c3d");
+    const MarkerTrajectories trc = readTrc(data("opensim-core/OpenSim/Common/Test/std_walking2_markers.trc"));
+    const Table origin = readTable(data("opensim-core/OpenSim/Common/Test/std_walking2_grfs.sto"));
+    const Table cop = readTable(data("opensim-core/OpenSim/Common/Test/std_cop_walking2_grfs.sto"));
+    DriverHost host(PLUGIN_DIR "/rtmsk_driver_c3d_replay.so");
+    EXPECT_STREQ(host.getDescriptor().name, "c3d-replay");
+    host.configure("file", c3d);
+    host.configure("speed", "0");
+    const rtmsk_driver_info& info = host.start();
+    ASSERT_EQ(host.getMarkerNames(), trc.names);
+    ASSERT_EQ(info.num_plates, 2u);
+    EXPECT_DOUBLE_EQ(info.nominal_rate_hz, 250.0);
+    const C3dTrial trial = readC3d(c3d);
+    rtmsk_driver_sample s{};
+    int frame = 0, markerRows = 0, plateRows = 0, copRows = 0;
+    double worstMarker = 0, worstForce = 0, worstMoment = 0, worstCop = 0;
+    while (host.read(s, 1'000'000) == RTMSK_READ_SAMPLE) {
+        const double t = s.device_time_s;
+        EXPECT_DOUBLE_EQ(t, frame / 250.0);
+        const int r = nearestRow(trc.time, t, 1e-9);
+        if (r >= 0) {
+            ++markerRows;
+            for (std::uint32_t k = 0; k < 3 * info.num_markers; ++k) {
+                ASSERT_EQ(std::isnan(s.markers[k]), std::isnan(trc.xyz(r, k))) << "frame " << frame << " column " << k;
+                if (!std::isnan(s.markers[k])) worstMarker = std::max(worstMarker, std::abs(s.markers[k] - trc.xyz(r, k)));
+            }
+        }
+        const int g = nearestRow(origin.time, t, 1e-9);
+        if (g >= 0) {
+            ++plateRows;
+            for (int p = 0; p < 2; ++p) {
+                const std::string n = std::to_string(p + 1);
+                const Eigen::Map<const Eigen::Vector3d> force(s.plates + 9 * p), point(s.plates + 9 * p + 3), torque(s.plates + 9 * p + 6);
+                const Eigen::Vector3d center = trial.plates[static_cast<std::size_t>(p)].center * 1e-3;
+                const Eigen::Vector3d momentAtCenter = torque + (point - center).cross(force);
+                bool loaded = false;
+                for (int a = 0; a < 3; ++a) {
+                    const std::string ax = "_" + std::to_string(a + 1);
+                    const double f = origin.data(g, origin.requireColumn("f" + n + ax, "std"));
+                    worstForce = std::max(worstForce, std::abs(force[a] + f));  // the reaction: opposite sign
+                    worstMoment = std::max(worstMoment, std::abs(momentAtCenter[a] + 1e-3 * origin.data(g, origin.requireColumn("m" + n + ax, "std"))));
+                    if (a == 2) loaded = std::abs(f) > 20.0;
+                }
+                if (loaded) {
+                    ++copRows;
+                    for (int a = 0; a < 3; ++a)
+                        worstCop = std::max(worstCop, std::abs(point[a] - 1e-3 * cop.data(g, cop.requireColumn("p" + n + "_" + std::to_string(a + 1), "std"))));
+                }
+            }
+        }
+        ++frame;
+    }
+    EXPECT_EQ(frame, trial.getNumFrames());
+    std::printf("c3d-replay walking2: %d marker rows worst %.2e m (limit 5.2e-5: 5 significant digits), %d plate rows: "
+                "force %.1e N, moment %.1e N m, %d loaded centres of pressure %.1e m (limits 1e-6)\n",
+                markerRows, worstMarker, plateRows, worstForce, worstMoment, copRows, worstCop);
+    EXPECT_EQ(markerRows, trc.getNumFrames());
+    EXPECT_GT(plateRows, 40);
+    EXPECT_GT(copRows, 10);
+    EXPECT_LT(worstMarker, 0.5e-4 + 1e-7 + 1e-7);  // half the reference's last digit (0.05 mm) and 1e-4 mm
+    EXPECT_LT(worstForce, 1e-6);
+    EXPECT_LT(worstMoment, 1e-6);
+    EXPECT_LT(worstCop, 1e-6);
+}
+
+TEST(DriverHost, C3dReplayRotatesAxesAndAveragesPlatesOverTheFrame) {
+    const std::string c3d = data("opensim-core/OpenSim/Tests/shared/walking2.c3d");
+    const C3dTrial trial = readC3d(c3d);
+    DriverHost host(PLUGIN_DIR "/rtmsk_driver_c3d_replay.so");
+    host.configure("file", c3d);
+    host.configure("speed", "0");
+    host.configure("axes", "x,z,-y");  // a Z-up lab seen from a Y-up model
+    host.configure("plate_alignment", "mean");
+    host.start();
+    rtmsk_driver_sample s{};
+    const int frame = 600;
+    for (int i = 0; i <= frame; ++i) ASSERT_EQ(host.read(s, 1'000'000), RTMSK_READ_SAMPLE);
+    ASSERT_FALSE(std::isnan(trial.markers(frame, 0))) << "pick a frame where the first marker is seen";
+    EXPECT_DOUBLE_EQ(s.markers[0], 1e-3 * trial.markers(frame, 0));
+    EXPECT_DOUBLE_EQ(s.markers[1], 1e-3 * trial.markers(frame, 2));
+    EXPECT_DOUBLE_EQ(s.markers[2], -1e-3 * trial.markers(frame, 1));
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (int k = 0; k < trial.analogPerFrame; ++k)
+        mean += calcPlateSample(trial.plates[0], trial.analog.row(frame * trial.analogPerFrame + k)).force / trial.analogPerFrame;
+    EXPECT_NEAR(s.plates[0], -mean.x(), 1e-9);
+    EXPECT_NEAR(s.plates[1], -mean.z(), 1e-9);
+    EXPECT_NEAR(s.plates[2], mean.y(), 1e-9);
+
+    DriverHost bad(PLUGIN_DIR "/rtmsk_driver_c3d_replay.so");
+    EXPECT_NE(messageOf([&] { bad.configure("axes", "x,y,-z"); }).find("not a rotation"), std::string::npos);
+    EXPECT_NE(messageOf([&] { bad.configure("plate_alignment", "cubic"); }).find("nearest or mean"), std::string::npos);
+    EXPECT_NE(messageOf([&] { bad.start(); }).find("'file' is required"), std::string::npos);
 }
 
 TEST(DriverHost, RealRatePlaybackIsPaced) {

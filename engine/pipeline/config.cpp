@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <iterator>
 #include <toml++/toml.h>
 
 #include "core/error.hpp"
@@ -46,6 +48,25 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         if (v < 0 || v >= cores) throw fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
         return v;
     };
+    // A misspelt key must not be ignored silently: refuse what nobody reads.
+    static const char* const kKnown[] = {
+        "instance", "model.file", "ik.tasks", "ik.accuracy", "ik.workers", "filter.cutoff_hz", "driver.plugin",
+        "driver.options", "loads.bodies", "output.directory", "channels.capacity", "sequencer.wait_ms",
+        "cpus.acquisition", "cpus.ik", "cpus.sequencer", "cpus.filter", "cpus.dynamics", "cpus.recorder",
+        "realtime.fifo_priority", "realtime.lock_memory", "realtime.wait"};
+    for (const auto& [section, node] : t) {
+        const std::string name(section.str());
+        const auto known = [](const std::string& key) {
+            return std::find(std::begin(kKnown), std::end(kKnown), key) != std::end(kKnown);
+        };
+        if (const auto* sub = node.as_table()) {
+            for (const auto& [k, v] : *sub)
+                if (!known(name + "." + std::string(k.str())))
+                    throw fail(name + "." + std::string(k.str()), "is not a known setting (see the README's configuration section)");
+        } else if (!known(name)) {
+            throw fail(name, "is not a known setting (see the README's configuration section)");
+        }
+    }
     str("instance", c.instance, false, false);
     str("model.file", c.modelFile, true, true);
     str("ik.tasks", c.ikTasksFile, false, true);
@@ -58,10 +79,12 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     if (const auto* opts = t.at_path("driver.options").as_table())
         for (const auto& [k, v] : *opts) {
             if (v.is_string()) c.driverOptions[std::string(k.str())] = **v.as_string();
+            else if (v.is_integer()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<std::int64_t>().value());
+            else if (v.is_boolean()) c.driverOptions[std::string(k.str())] = v.value<bool>().value() ? "1" : "0";
             else if (v.is_number()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<double>().value());
-            else throw fail("driver.options." + std::string(k.str()), "must be a string or a number");
+            else throw fail("driver.options." + std::string(k.str()), "must be a string, a number or true/false");
         }
-    for (const char* pathKey : {"trc", "external_loads", "model"})
+    for (const char* pathKey : {"trc", "external_loads", "model", "file"})
         if (auto it = c.driverOptions.find(pathKey); it != c.driverOptions.end()) it->second = resolve(it->second);
     if (const auto* bodies = t.at_path("loads.bodies").as_array())
         for (const auto& b : *bodies) {
@@ -87,6 +110,11 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     if (const auto node = t.at_path("realtime.lock_memory")) {
         if (!node.is_boolean()) throw fail("realtime.lock_memory", "must be true or false");
         c.lockMemory = node.value<bool>().value();
+    }
+    if (const auto node = t.at_path("realtime.wait")) {
+        const auto mode = node.value<std::string>();
+        if (!mode || (*mode != "sleep" && *mode != "spin")) throw fail("realtime.wait", "must be \"sleep\" or \"spin\"");
+        c.busySpin = *mode == "spin";
     }
     return c;
 }

@@ -26,6 +26,10 @@ struct PipelineConfig {
     std::vector<int> cpuIk;
     int fifoPriority = 0;  // SCHED_FIFO priority, 0 = off
     bool lockMemory = false;
+    // realtime.wait: "sleep" spins briefly, then sleeps on a futex (shared
+    // machines); "spin" never sleeps, for stages pinned to dedicated cores,
+    // where it removes the wake-up latency from every hop.
+    bool busySpin = false;
 };
 
 PipelineConfig readPipelineConfig(const std::string& path);

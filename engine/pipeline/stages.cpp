@@ -42,6 +42,8 @@ void onTerm(int) { gStop.store(true); }
 
 constexpr std::uint64_t kPollNs = 50'000'000;  // waits wake at least this often to check for shutdown
 std::uint64_t soon() { return monotonicNanos() + kPollNs; }
+// How a stage on the latency path waits for its next frame or a free slot.
+WaitStrategy hotWait(const PipelineConfig& c) { return c.busySpin ? WaitStrategy::BusySpin : WaitStrategy::SpinThenFutex; }
 
 // Counters, published so the supervisor and `rtmsk top` can see them.
 class Stats {
@@ -139,7 +141,7 @@ int acquisition(const PipelineConfig& c) {
     // One end-of-stream frame per worker: each worker stops after taking one.
     for (int w = 0; w < c.ikWorkers; ++w) {
         MarkerFrame* f = nullptr;
-        while (!(f = queue.claim(WaitStrategy::SpinThenFutex, soon()))) {
+        while (!(f = queue.claim(hotWait(c), soon()))) {
         }
         f->flags = kEndOfStream;
         f->sequence = sequence;
@@ -172,7 +174,7 @@ int ikWorker(const PipelineConfig& c, int index) {
     Stats stats(c, "ik", index);
     const int nq = model.getNumCoordinates();
     for (;;) {
-        const auto taken = queue.take(WaitStrategy::SpinThenFutex, soon());
+        const auto taken = queue.take(hotWait(c), soon());
         if (!taken.frame) {
             if (gStop.load()) return 0;
             stats.publish();
@@ -180,7 +182,7 @@ int ikWorker(const PipelineConfig& c, int index) {
         }
         const MarkerFrame& in = *taken.frame;
         IkFrame* f = nullptr;
-        while (!(f = out.claim(WaitStrategy::SpinThenFutex, soon()))) {
+        while (!(f = out.claim(hotWait(c), soon()))) {
         }
         f->sequence = in.sequence;
         f->flags = in.flags;
@@ -226,7 +228,7 @@ int sequencer(const PipelineConfig& c) {
     const auto waitNs = static_cast<std::uint64_t>(c.sequencerWaitMs * 1e6);
     auto forward = [&](const IkFrame& f) {
         IkFrame* o = nullptr;
-        while (!(o = out.claim(WaitStrategy::SpinThenFutex, soon()))) {
+        while (!(o = out.claim(hotWait(c), soon()))) {
         }
         *o = f;
         o->t.sequenced = monotonicNanos();
@@ -303,10 +305,10 @@ int filterStage(const PipelineConfig& c) {
     Eigen::VectorXd q(nq), loads(6 * kMaxPlates);
     double lastTime = 0;
     for (;;) {
-        const IkFrame* f = in.peek(WaitStrategy::SpinThenFutex, soon());
+        const IkFrame* f = in.peek(hotWait(c), soon());
         if (!f) continue;
         OutputFrame* o = nullptr;
-        while (!(o = out.claim(WaitStrategy::SpinThenFutex, soon()))) {
+        while (!(o = out.claim(hotWait(c), soon()))) {
         }
         o->sequence = f->sequence;
         o->flags = f->flags;
@@ -362,7 +364,7 @@ int dynamicsStage(const PipelineConfig& c) {
     Eigen::VectorXd q(nq), qd(nq), qdd(nq), tau(nq);
     std::vector<AppliedLoad> loads(plateBody.size());
     for (;;) {
-        const OutputFrame* f = in.peek(WaitStrategy::SpinThenFutex, soon());
+        const OutputFrame* f = in.peek(hotWait(c), soon());
         if (!f) continue;
         OutputFrame& o = out.claim();  // the broadcast writer never waits for its readers
         o = *f;

@@ -22,9 +22,7 @@ public:
     void configure(const std::string& key, const std::string& value) override {
         if (key == "trc") trcFile_ = value;
         else if (key == "external_loads") loadsFile_ = value;
-        else if (key == "speed") pacer_.setSpeed(std::stod(value));
-        else if (key == "loop") loop_ = value == "1" || value == "true";
-        else if (key == "max_frames") maxFrames_ = std::stoll(value);
+        else if (schedule_.configure(key, value)) return;
         else throw std::invalid_argument("unknown option '" + key + "' (known: trc, external_loads, speed, loop, max_frames)");
     }
 
@@ -43,22 +41,16 @@ public:
         info.marker_names = names_.data();
         info.num_plates = loads_ ? static_cast<std::uint32_t>(loads_->getNumLoads()) : 0;
         info.nominal_rate_hz = trc_.dataRate;
-        next_ = 0;
-        delivered_ = 0;
-        pacer_.restart();
+        const int n = trc_.getNumFrames();
+        schedule_.restart(n, n ? trc_.time[n - 1] - trc_.time[0] + 1.0 / std::max(1.0, trc_.dataRate) : 0.0);
     }
 
     int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
-        if (maxFrames_ > 0 && delivered_ >= maxFrames_) return RTMSK_READ_END;
-        if (next_ >= trc_.getNumFrames()) {
-            if (!loop_) return RTMSK_READ_END;
-            next_ = 0;
-            ++laps_;
-            pacer_.restart();
-        }
-        const double t = trc_.time[next_];
-        if (!pacer_.waitFor(t, timeoutNs)) return RTMSK_READ_TIMEOUT;
-        for (std::size_t k = 0; k < markers_.size(); ++k) markers_[k] = trc_.xyz(next_, static_cast<Eigen::Index>(k));
+        const int f = schedule_.next([this](int i) { return trc_.time[i]; }, timeoutNs);
+        if (f == rtmsk::plugins::ReplaySchedule::kEnd) return RTMSK_READ_END;
+        if (f == rtmsk::plugins::ReplaySchedule::kNotDue) return RTMSK_READ_TIMEOUT;
+        const double t = trc_.time[f];
+        for (std::size_t k = 0; k < markers_.size(); ++k) markers_[k] = trc_.xyz(f, static_cast<Eigen::Index>(k));
         if (loads_) {
             loads_->calcLoads(t, applied_);
             for (std::size_t p = 0; p < applied_.size(); ++p)
@@ -68,26 +60,21 @@ public:
                     plates_[9 * p + 6 + a] = applied_[p].torque[a];
                 }
         }
-        s.frame_number = static_cast<std::uint64_t>(laps_) * static_cast<std::uint64_t>(trc_.getNumFrames()) + static_cast<std::uint64_t>(next_);
-        s.device_time_s = t + laps_ * (trc_.time[trc_.getNumFrames() - 1] - trc_.time[0] + 1.0 / std::max(1.0, trc_.dataRate));
+        s.frame_number = schedule_.getFrameNumber();
+        s.device_time_s = schedule_.getDeviceTime();
         s.markers = markers_.data();
         s.plates = plates_.empty() ? nullptr : plates_.data();
-        ++next_;
-        ++delivered_;
         return RTMSK_READ_SAMPLE;
     }
 
 private:
     std::string trcFile_, loadsFile_;
-    bool loop_ = false;
-    long long maxFrames_ = 0, delivered_ = 0;
-    rtmsk::plugins::Pacer pacer_;
+    rtmsk::plugins::ReplaySchedule schedule_;
     rtmsk::MarkerTrajectories trc_;
     std::unique_ptr<rtmsk::ExternalLoads> loads_;
     std::vector<rtmsk::AppliedLoad> applied_;
     std::vector<const char*> names_;
     std::vector<double> markers_, plates_;
-    int next_ = 0, laps_ = 0;
 };
 
 }  // namespace

@@ -1,9 +1,12 @@
 #pragma once
 // Real-time playback for replay drivers: frame times mapped to the monotonic
-// clock at a speed factor (0 = as fast as possible).
+// clock at a speed factor (0 = as fast as possible), and the options every
+// replay driver shares (speed, loop, max_frames).
 #include <time.h>
 
 #include <cstdint>
+#include <stdexcept>
+#include <string>
 
 namespace rtmsk::plugins {
 
@@ -42,6 +45,67 @@ private:
         timespec ts{static_cast<time_t>(ns / 1000000000ull), static_cast<long>(ns % 1000000000ull)};
         clock_nanosleep(CLOCK_MONOTONIC, 0, &ts, nullptr);
     }
+};
+
+// Which file frame comes next, with looping and a frame limit. A looped
+// replay keeps counting: frame numbers and device times grow across laps.
+class ReplaySchedule {
+public:
+    enum : int { kEnd = -1, kNotDue = -2 };
+
+    // Takes speed, loop and max_frames; false for any other key.
+    bool configure(const std::string& key, const std::string& value) {
+        if (key == "speed") {
+            const double speed = std::stod(value);
+            if (speed < 0) throw std::invalid_argument("speed must be >= 0 (0 = as fast as possible)");
+            pacer_.setSpeed(speed);
+        } else if (key == "loop") {
+            loop_ = value == "1" || value == "true";
+        } else if (key == "max_frames") {
+            maxFrames_ = std::stoll(value);
+        } else {
+            return false;
+        }
+        return true;
+    }
+
+    // numFrames frames starting at firstTime, one lap lasting lapSeconds.
+    void restart(int numFrames, double lapSeconds) {
+        numFrames_ = numFrames;
+        lapSeconds_ = lapSeconds;
+        next_ = 0;
+        laps_ = 0;
+        delivered_ = 0;
+        pacer_.restart();
+    }
+
+    // The file frame to deliver now, kNotDue when the timeout passed first,
+    // or kEnd. `fileTime` is that frame's time within its lap.
+    template <class FileTime>
+    int next(FileTime fileTime, std::int64_t timeoutNs) {
+        if (maxFrames_ > 0 && delivered_ >= maxFrames_) return kEnd;
+        if (next_ >= numFrames_) {
+            if (!loop_ || numFrames_ == 0) return kEnd;
+            next_ = 0;
+            ++laps_;
+        }
+        deviceTime_ = fileTime(next_) + laps_ * lapSeconds_;
+        if (!pacer_.waitFor(deviceTime_, timeoutNs)) return kNotDue;
+        frameNumber_ = static_cast<std::uint64_t>(laps_) * static_cast<std::uint64_t>(numFrames_) + static_cast<std::uint64_t>(next_);
+        ++delivered_;
+        return next_++;
+    }
+
+    std::uint64_t getFrameNumber() const { return frameNumber_; }
+    double getDeviceTime() const { return deviceTime_; }
+
+private:
+    Pacer pacer_;
+    bool loop_ = false;
+    long long maxFrames_ = 0, delivered_ = 0;
+    int numFrames_ = 0, next_ = 0, laps_ = 0;
+    double lapSeconds_ = 0, deviceTime_ = 0;
+    std::uint64_t frameNumber_ = 0;
 };
 
 }  // namespace rtmsk::plugins

@@ -44,7 +44,8 @@ typedef struct rtmsk_driver_sample {
     uint64_t frame_number;   /* the device's own counter */
     double device_time_s;    /* time stamp in the device's clock or file */
     const double* markers;   /* num_markers * 3, metres, NaN where a marker is missing */
-    const double* plates;    /* num_plates * 9: force (N), point (m), free torque (N m), all in ground */
+    const double* plates;    /* num_plates * 9: force (N), point (m), torque about that point (N m), all in
+                                ground: the load the ground applies to the subject */
 } rtmsk_driver_sample;
 
 enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };

@@ -9,7 +9,7 @@ namespace {
 void* openNothing(char*, std::size_t) { return nullptr; }
 int configureNothing(void*, const char*, const char*, char*, std::size_t) { return 0; }
 int startNothing(void*, rtmsk_driver_info*, char*, std::size_t) { return 0; }
-int readNothing(void*, rtmsk_driver_sample*, std::int64_t, char*, std::size_t) { return RTMSK_READ_END; }
+[[maybe_unused]] int readNothing(void*, rtmsk_driver_sample*, std::int64_t, char*, std::size_t) { return RTMSK_READ_END; }
 void stopNothing(void*) {}
 void closeNothing(void*) {}
 }  // namespace

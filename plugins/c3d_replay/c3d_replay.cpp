@@ -1,0 +1,149 @@
+// c3d-replay driver: markers and force plates from one C3D file.
+//
+// Markers are converted from POINT:UNITS to metres. Each plate's wrench is
+// delivered as the ABI asks, as the load the ground applies to the subject
+// (the negative of what the plate measures): force, point and torque. The point is the
+// centre of pressure while the plate carries more than `min_load_n` newtons
+// along its normal, otherwise the plate's centre; the torque is the moment
+// about that point, so the wrench is exact either way.
+//
+// Plate alignment with marker frame k (time k / point rate) is the option
+// plate_alignment:
+//   nearest  the analog sample taken at the marker frame's time (default);
+//   mean     force and moment averaged over the frame's analog samples, the
+//            interval [k, k+1) / point rate, then the point and torque.
+//
+// Options: file=<c3d> (required), axes=<three signed lab axes giving the
+// model's x, y, z, e.g. "x,z,-y" for a Z-up lab and a Y-up model; default
+// "x,y,z">, plate_alignment=nearest|mean, min_load_n=<default 20>, and the
+// replay options speed, loop, max_frames.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <Eigen/LU>
+#include <sstream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "core/c3d_io.hpp"
+#include "driver_sdk.hpp"
+#include "pacing.hpp"
+
+namespace {
+
+// "x,z,-y" -> the rotation taking lab coordinates to model coordinates.
+Eigen::Matrix3d parseAxes(const std::string& text) {
+    Eigen::Matrix3d r = Eigen::Matrix3d::Zero();
+    std::stringstream in(text);
+    std::string item;
+    int row = 0;
+    while (std::getline(in, item, ',')) {
+        while (!item.empty() && item.front() == ' ') item.erase(0, 1);
+        while (!item.empty() && item.back() == ' ') item.pop_back();
+        double sign = 1;
+        if (!item.empty() && (item[0] == '-' || item[0] == '+')) sign = item[0] == '-' ? -1 : 1, item.erase(0, 1);
+        if (row > 2 || item.size() != 1 || item[0] < 'x' || item[0] > 'z')
+            throw std::invalid_argument("axes='" + text + "': expected three signed lab axes such as x,z,-y");
+        r(row++, item[0] - 'x') = sign;
+    }
+    if (row != 3 || std::abs(r.determinant() - 1.0) > 1e-12)
+        throw std::invalid_argument("axes='" + text + "' is not a rotation (each axis once, right-handed)");
+    return r;
+}
+
+class C3dReplay final : public rtmsk::plugins::DriverBase {
+public:
+    void configure(const std::string& key, const std::string& value) override {
+        if (key == "file") file_ = value;
+        else if (key == "axes") labToModel_ = parseAxes(value);
+        else if (key == "plate_alignment") {
+            if (value != "nearest" && value != "mean")
+                throw std::invalid_argument("plate_alignment='" + value + "': expected nearest or mean");
+            averagePlates_ = value == "mean";
+        } else if (key == "min_load_n") minLoad_ = std::stod(value);
+        else if (schedule_.configure(key, value)) return;
+        else
+            throw std::invalid_argument("unknown option '" + key +
+                                        "' (known: file, axes, plate_alignment, min_load_n, speed, loop, max_frames)");
+    }
+
+    void start(rtmsk_driver_info& info) override {
+        if (file_.empty()) throw std::invalid_argument("option 'file' is required");
+        trial_ = rtmsk::readC3d(file_);
+        toMetres_ = trial_.getPointUnitsToMetres();
+        if (!trial_.plates.empty() && trial_.analogPerFrame <= 0)
+            throw std::runtime_error(file_ + ": force platforms are declared but the file has no analog samples");
+        names_.clear();
+        for (const auto& n : trial_.markerNames) names_.push_back(n.c_str());
+        markers_.assign(3 * trial_.markerNames.size(), 0.0);
+        plates_.assign(9 * trial_.plates.size(), 0.0);
+        info.num_markers = static_cast<std::uint32_t>(trial_.markerNames.size());
+        info.marker_names = names_.data();
+        info.num_plates = static_cast<std::uint32_t>(trial_.plates.size());
+        info.nominal_rate_hz = trial_.pointRate;
+        schedule_.restart(trial_.getNumFrames(), trial_.getNumFrames() / trial_.pointRate);
+    }
+
+    int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
+        const int f = schedule_.next([this](int i) { return trial_.getFrameTime(i); }, timeoutNs);
+        if (f == rtmsk::plugins::ReplaySchedule::kEnd) return RTMSK_READ_END;
+        if (f == rtmsk::plugins::ReplaySchedule::kNotDue) return RTMSK_READ_TIMEOUT;
+        for (std::size_t m = 0; m < trial_.markerNames.size(); ++m) {
+            const Eigen::Vector3d lab = trial_.markers.block<1, 3>(f, static_cast<Eigen::Index>(3 * m)).transpose();
+            const Eigen::Vector3d model = labToModel_ * lab * toMetres_;  // NaN stays NaN
+            for (int a = 0; a < 3; ++a) markers_[3 * m + static_cast<std::size_t>(a)] = model[a];
+        }
+        for (std::size_t p = 0; p < trial_.plates.size(); ++p) fillPlate(p, f);
+        s.frame_number = schedule_.getFrameNumber();
+        s.device_time_s = schedule_.getDeviceTime();
+        s.markers = markers_.data();
+        s.plates = plates_.empty() ? nullptr : plates_.data();
+        return RTMSK_READ_SAMPLE;
+    }
+
+private:
+    void fillPlate(std::size_t p, int frame) {
+        const rtmsk::C3dForcePlate& plate = trial_.plates[p];
+        const int first = frame * trial_.analogPerFrame;
+        const int count = averagePlates_ ? trial_.analogPerFrame : 1;
+        Eigen::Vector3d force = Eigen::Vector3d::Zero(), momentAtCenter = Eigen::Vector3d::Zero();
+        for (int k = 0; k < count; ++k) {
+            const rtmsk::C3dPlateSample w = rtmsk::calcPlateSample(plate, trial_.analog.row(first + k));
+            force += w.force / count;
+            momentAtCenter += w.momentAtCenter / count;
+        }
+        // All in metres from here: the file's moments are N x point units.
+        const Eigen::Vector3d center = plate.center * toMetres_;
+        momentAtCenter *= toMetres_;
+        const Eigen::Vector3d normal = plate.plateToLab.col(2);
+        Eigen::Vector3d point = center;
+        const double normalForce = force.dot(normal);
+        if (std::abs(normalForce) > minLoad_) {
+            // The centre of pressure: on the surface, where the moment has no
+            // component in the surface plane.
+            const Eigen::Vector3d r = normal.cross(momentAtCenter) / normalForce;
+            point = center + r;
+        }
+        const Eigen::Vector3d torque = momentAtCenter + (center - point).cross(force);
+        // The ABI carries what the ground applies to the subject: the reaction.
+        const Eigen::Vector3d f = -(labToModel_ * force), x = labToModel_ * point, t = -(labToModel_ * torque);
+        for (int a = 0; a < 3; ++a) {
+            plates_[9 * p + static_cast<std::size_t>(a)] = f[a];
+            plates_[9 * p + 3 + static_cast<std::size_t>(a)] = x[a];
+            plates_[9 * p + 6 + static_cast<std::size_t>(a)] = t[a];
+        }
+    }
+
+    std::string file_;
+    Eigen::Matrix3d labToModel_ = Eigen::Matrix3d::Identity();
+    bool averagePlates_ = false;
+    double minLoad_ = 20.0, toMetres_ = 1.0;
+    rtmsk::plugins::ReplaySchedule schedule_;
+    rtmsk::C3dTrial trial_;
+    std::vector<const char*> names_;
+    std::vector<double> markers_, plates_;
+};
+
+}  // namespace
+
+RTMSK_EXPORT_DRIVER(C3dReplay, "c3d-replay", "1.0")
