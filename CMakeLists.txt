@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(rtmsk VERSION 0.1.0 LANGUAGES CXX)
+project(rtmsk VERSION 0.1.0 LANGUAGES C CXX)
 
 # C++17: Simbody 3.7 headers are ambiguous under C++20 comparison rules.
 set(CMAKE_CXX_STANDARD 17)

@@ -32,3 +32,23 @@ add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp
 target_link_libraries(rtmsk PRIVATE rtmsk_pipeline)
 target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models" RTMSK_PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins")
 add_dependencies(rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_driver_c3d_replay)
+
+# Feedback clients: the read-only reader (C++ and C API), its Python module and examples.
+add_library(rtmsk_client client/reader.cpp client/c_api.cpp)
+target_include_directories(rtmsk_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(rtmsk_client PUBLIC rtmsk_shm)
+add_executable(kam_feedback client/examples/kam_feedback.cpp)
+target_link_libraries(kam_feedback PRIVATE rtmsk_client)
+add_executable(c_reader client/examples/c_reader.c)
+target_link_libraries(c_reader PRIVATE rtmsk_client)
+set_target_properties(kam_feedback c_reader PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/examples)
+
+# Debian's python3 (not a user's pyenv) is the one python3-pybind11 and numpy serve.
+if(EXISTS /usr/bin/python3 AND NOT Python_EXECUTABLE)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 CONFIG REQUIRED)
+pybind11_add_module(rtmsk_client_py client/python/rtmsk_client_py.cpp)
+set_target_properties(rtmsk_client_py PROPERTIES OUTPUT_NAME rtmsk_client LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+target_link_libraries(rtmsk_client_py PRIVATE rtmsk_client)

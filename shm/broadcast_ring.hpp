@@ -107,6 +107,39 @@ public:
         waitUntil(control().dataReady, w, deadlineNs, [&] { return got = tryRead(out) == ReadStatus::Ok; }, segment_.isReadOnly());
         return got;
     }
+    // Zero-copy form of tryRead: the next frame in place, and its position.
+    // The writer reuses the slot one ring later, so whoever keeps the pointer
+    // checks isIntact(position) after using what it read (a seqlock read
+    // spread over the caller's own code).
+    const T* tryPeek(std::uint64_t& position) {
+        for (;;) {
+            // SYNC POINT: acquire pairs with the writer's release store of head.
+            const std::uint64_t head = control().head.load(std::memory_order_acquire);
+            if (cursor_ == head) return nullptr;
+            if (head - cursor_ > capacity_ - 1) skipTo(head - (capacity_ - 1));
+            Slot& s = slots()[cursor_ & mask_];
+            // SYNC POINT: acquire pairs with the writer's release store of the sequence in publish().
+            const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
+            if (seq != 2 * cursor_ + 2) {
+                if (seq > 2 * cursor_ + 2) continue;
+                return nullptr;
+            }
+            position = cursor_++;
+            return &s.frame;
+        }
+    }
+    bool isIntact(std::uint64_t position) {
+        // SYNC POINT: pairs with the writer's release fence in claim(), as in tryRead.
+        std::atomic_thread_fence(std::memory_order_acquire);
+        return slots()[position & mask_].sequence.load(std::memory_order_relaxed) == 2 * position + 2;
+    }
+    // Drops everything older than the newest frame without counting it lost:
+    // for readers that want the current state rather than every frame.
+    void skipToNewest() {
+        const std::uint64_t head = control().head.load(std::memory_order_acquire);
+        if (head > cursor_ + 1) cursor_ = head - 1;
+    }
+    WakeBlock& updDataReady() { return control().dataReady; }
     std::uint64_t getLost() const { return lost_; }
     std::uint64_t getCursor() const { return cursor_; }
     Segment& updSegment() { return segment_; }

@@ -22,7 +22,7 @@
 namespace rtmsk::cli {
 
 int runDemo(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"out-dir", "seconds", "noise-mm", "workers"}, {});
+    const Flags flags = parseFlags(argc, argv, {"out-dir", "seconds", "noise-mm", "workers", "instance"}, {});
     auto number = [&](const std::string& key, double fallback) {
         if (!flags.has(key)) return fallback;
         double v;
@@ -38,7 +38,7 @@ int runDemo(int argc, char** argv) {
     {
         std::ofstream f(config);
         f << "# Written by rtmsk demo: the whole pipeline on the embedded model and the synthetic driver.\n"
-          << "instance = \"demo" << getpid() << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = " << workers
+          << "instance = \"" << flags.get("instance", "rtmsk") << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = " << workers
           << "\naccuracy = 1e-5\n[driver]\nplugin = \"" << RTMSK_PLUGIN_DIR << "/rtmsk_driver_synthetic.so\"\n[driver.options]\nmodel = \""
           << model << "\"\nrate = \"100\"\nduration = \"" << seconds << "\"\nspeed = \"1\"\nnoise_mm = \"" << noiseMm
           << "\"\n[filter]\ncutoff_hz = 6\n[output]\ndirectory = \"" << outDir << "\"\n";

@@ -8,6 +8,7 @@ namespace rtmsk::pipeline {
 constexpr int kMaxMarkers = 96;
 constexpr int kMaxCoordinates = 48;
 constexpr int kMaxPlates = 4;
+constexpr int kMaxJoints = 48;
 constexpr int kMaxIkWorkers = 16;
 
 // Per-frame time stamps, one per stage, so latency is measured, not guessed.
@@ -46,6 +47,29 @@ struct alignas(64) OutputFrame {
     double qIk[kMaxCoordinates];  // the IK solution, before filtering
     double q[kMaxCoordinates], qd[kMaxCoordinates], qdd[kMaxCoordinates], tau[kMaxCoordinates];
     double plates[9 * kMaxPlates];  // filtered: force and moment about the ground origin, per plate
+    // Per joint (model file order): the moment the parent applies to the
+    // child about the joint centre, in the child body's frame (N m) -- the
+    // knee's x is the frontal-plane (adduction) moment in OpenSim's leg
+    // models -- and the joint centre in ground (m), for stick figures.
+    double jointMoment[3 * kMaxJoints];
+    double jointCenter[3 * kMaxJoints];
+};
+
+// What a reader needs to interpret OutputFrame, published once by the
+// supervisor before any stage starts ("info" segment). `startedNs` changes
+// when a pipeline restarts under the same instance name.
+struct alignas(64) PipelineInfo {
+    static constexpr std::uint32_t kLayoutVersion = 1;
+    std::uint32_t layoutVersion, numCoordinates, numJoints, numPlates;
+    std::uint64_t startedNs;
+    char modelName[64];
+    char modelFile[256];
+    char coordinateNames[kMaxCoordinates][48];
+    char coordinateUnits[kMaxCoordinates][8];    // "rad" or "m"
+    char forceNames[kMaxCoordinates][56];        // OpenSim's ID labels: <coordinate>_moment or _force
+    char forceUnits[kMaxCoordinates][8];         // "N m" or "N"
+    char jointNames[kMaxJoints][48];
+    std::int32_t jointParent[kMaxJoints];        // the joint that moves this joint's parent body; -1 = ground
 };
 
 // The marker names the driver delivers, published by acquisition for the IK workers.

@@ -376,6 +376,12 @@ int dynamicsStage(const PipelineConfig& c) {
                                          Eigen::Vector3d(f->plates + 6 * p + 3));
             id.calcGeneralizedForces(q, qd, qdd, loads, tau);
             for (int i = 0; i < nq; ++i) o.tau[i] = tau[i];
+            const std::vector<JointLoad>& joints = id.getJointLoads();
+            for (std::size_t j = 0; j < joints.size(); ++j)
+                for (int a = 0; a < 3; ++a) {
+                    o.jointMoment[3 * j + static_cast<std::size_t>(a)] = joints[j].momentInChild[a];
+                    o.jointCenter[3 * j + static_cast<std::size_t>(a)] = joints[j].centerInGround[a];
+                }
             o.t.idDone = monotonicNanos();
         }
         out.publish();

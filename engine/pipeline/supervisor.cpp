@@ -15,6 +15,8 @@
 #include <vector>
 
 #include "core/error.hpp"
+#include "core/inverse_dynamics.hpp"
+#include "core/osim_loader.hpp"
 #include "frames.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latest_value.hpp"
@@ -79,7 +81,44 @@ StageStats readStats(const PipelineConfig& c, const std::string& role, int index
 
 }  // namespace
 
+// Labels for readers, from the model; also refuses a model the fixed-size
+// frames cannot carry, before any process starts.
+static PipelineInfo makePipelineInfo(const PipelineConfig& c) {
+    const Model model = loadOsimModel(c.modelFile);
+    const int nq = model.getNumCoordinates(), nj = static_cast<int>(model.joints.size());
+    if (nq > kMaxCoordinates || nj > kMaxJoints || static_cast<int>(c.plateBodies.size()) > kMaxPlates)
+        throw Error(c.modelFile + ": the model has " + std::to_string(nq) + " coordinates, " + std::to_string(nj) + " joints and " +
+                    std::to_string(c.plateBodies.size()) + " plates; pipeline frames carry at most " + std::to_string(kMaxCoordinates) +
+                    ", " + std::to_string(kMaxJoints) + " and " + std::to_string(kMaxPlates) + " (engine/pipeline/frames.hpp)");
+    PipelineInfo info{};
+    info.layoutVersion = PipelineInfo::kLayoutVersion;
+    info.numCoordinates = static_cast<std::uint32_t>(nq);
+    info.numJoints = static_cast<std::uint32_t>(nj);
+    info.numPlates = static_cast<std::uint32_t>(c.plateBodies.size());
+    info.startedNs = monotonicNanos();
+    const auto put = [](char* out, std::size_t size, const std::string& text) { std::snprintf(out, size, "%s", text.c_str()); };
+    put(info.modelName, sizeof info.modelName, model.name);
+    put(info.modelFile, sizeof info.modelFile, c.modelFile);
+    const std::vector<std::string> forceLabels = InverseDynamicsSolver(model).getLabels();
+    for (int i = 0; i < nq; ++i) {
+        const auto type = model.coordinates[static_cast<std::size_t>(i)].motionType;
+        put(info.coordinateNames[i], sizeof info.coordinateNames[i], model.coordinates[static_cast<std::size_t>(i)].name);
+        put(info.coordinateUnits[i], sizeof info.coordinateUnits[i], type == MotionType::Translational ? "m" : type == MotionType::Rotational ? "rad" : "-");
+        put(info.forceNames[i], sizeof info.forceNames[i], forceLabels[static_cast<std::size_t>(i)]);
+        const bool isForce = forceLabels[static_cast<std::size_t>(i)].size() > 6 &&
+                             forceLabels[static_cast<std::size_t>(i)].compare(forceLabels[static_cast<std::size_t>(i)].size() - 6, 6, "_force") == 0;
+        put(info.forceUnits[i], sizeof info.forceUnits[i], isForce ? "N" : "N m");
+    }
+    for (int j = 0; j < nj; ++j) {
+        const Joint& joint = model.joints[static_cast<std::size_t>(j)];
+        put(info.jointNames[j], sizeof info.jointNames[j], joint.name);
+        info.jointParent[j] = joint.parentBody > 0 ? model.bodies[static_cast<std::size_t>(joint.parentBody)].joint : -1;
+    }
+    return info;
+}
+
 RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
+    const PipelineInfo pipelineInfo = makePipelineInfo(c);
     if (c.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "rtmsk run: warning: mlockall not permitted (%s)\n", std::strerror(errno));
     // Every segment is created here and lives as long as the supervisor, so a
@@ -92,6 +131,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     auto filtered = SpscRing<OutputFrame>::create(c.instance, "filtered", cap);
     auto output = BroadcastRing<OutputFrame>::create(c.instance, "output", 4 * cap);
     auto markerSet = LatestValue<MarkerSet>::create(c.instance, "markerset");
+    auto info = LatestValue<PipelineInfo>::create(c.instance, "info");
+    info.write(pipelineInfo);
     std::vector<LatestValue<StageStats>> stats;
     std::vector<std::pair<std::string, int>> statNames = {{"acquisition", -1}, {"sequencer", -1}, {"filter", -1}, {"dynamics", -1}, {"recorder", -1}};
     for (int w = 0; w < c.ikWorkers; ++w) statNames.push_back({"ik", w});
@@ -103,6 +144,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         filtered.updSegment().unlink();
         output.updSegment().unlink();
         markerSet.updSegment().unlink();
+        info.updSegment().unlink();
         for (auto& s : stats) s.updSegment().unlink();
     };
 

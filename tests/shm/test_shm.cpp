@@ -351,7 +351,9 @@ TEST(LatencyHistogram, PercentilesWithinItsResolution) {
     for (std::uint64_t v : {0ull, 1ull, 255ull, 256ull, 257ull, 1000ull, 123456789ull, ~0ull}) {
         const int i = LatencyHistogram::indexOf(v);
         EXPECT_GE(LatencyHistogram::upperValueOf(i), v);
-        if (i > 0) EXPECT_LT(LatencyHistogram::upperValueOf(i - 1), v);
+        if (i > 0) {
+            EXPECT_LT(LatencyHistogram::upperValueOf(i - 1), v);
+        }
     }
 }
 

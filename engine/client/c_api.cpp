@@ -1,0 +1,77 @@
+// The C API over rtmsk::client::Reader; no exception crosses it.
+#include <cstdio>
+#include <cstring>
+
+#include "client/reader.hpp"
+#include "client/rtmsk_client.h"
+
+struct rtmsk_client {
+    rtmsk::client::Reader reader;
+};
+
+namespace {
+const char* at(const std::vector<std::string>& v, std::uint32_t i) { return i < v.size() ? v[i].c_str() : nullptr; }
+
+int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_frame* out) {
+    if (!f) return RTMSK_CLIENT_TIMEOUT;
+    if (!out || out->struct_size < sizeof(rtmsk_client_frame)) return RTMSK_CLIENT_ERROR;
+    const auto& l = c->reader.getLabels();
+    out->sequence = f->sequence;
+    out->time = f->time;
+    const std::uint64_t stamps[6] = {f->t.acquired, f->t.ikStart, f->t.ikEnd, f->t.sequenced, f->t.filtered, f->t.idDone};
+    std::memcpy(out->stamps_ns, stamps, sizeof stamps);
+    out->num_coordinates = static_cast<std::uint32_t>(l.coordinates.size());
+    out->num_joints = static_cast<std::uint32_t>(l.joints.size());
+    out->num_plates = static_cast<std::uint32_t>(l.numPlates);
+    out->converged = f->converged;
+    out->q = f->q;
+    out->qd = f->qd;
+    out->qdd = f->qdd;
+    out->tau = f->tau;
+    out->joint_moment = f->jointMoment;
+    out->joint_center = f->jointCenter;
+    return RTMSK_CLIENT_FRAME;
+}
+}  // namespace
+
+extern "C" {
+
+rtmsk_client* rtmsk_client_open(const char* instance, char* error, size_t size) {
+    try {
+        return new rtmsk_client{rtmsk::client::Reader(instance ? instance : "")};
+    } catch (const std::exception& e) {
+        if (error && size) std::snprintf(error, size, "%s", e.what());
+        return nullptr;
+    }
+}
+void rtmsk_client_close(rtmsk_client* c) { delete c; }
+
+const char* rtmsk_client_model_name(const rtmsk_client* c) { return c->reader.getLabels().modelName.c_str(); }
+uint32_t rtmsk_client_num_coordinates(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().coordinates.size()); }
+const char* rtmsk_client_coordinate_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().coordinates, i); }
+const char* rtmsk_client_coordinate_unit(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().coordinateUnits, i); }
+const char* rtmsk_client_force_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().forces, i); }
+const char* rtmsk_client_force_unit(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().forceUnits, i); }
+uint32_t rtmsk_client_num_joints(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().joints.size()); }
+const char* rtmsk_client_joint_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().joints, i); }
+int rtmsk_client_find_coordinate(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findCoordinate(name ? name : ""); }
+int rtmsk_client_find_joint(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findJoint(name ? name : ""); }
+
+int rtmsk_client_wait(rtmsk_client* c, rtmsk_client_frame* frame, int64_t timeoutNs) {
+    try {
+        return fill(c, c->reader.waitNext(std::chrono::nanoseconds(timeoutNs)), frame);
+    } catch (const std::exception&) {
+        return RTMSK_CLIENT_ERROR;
+    }
+}
+int rtmsk_client_poll_latest(rtmsk_client* c, rtmsk_client_frame* frame) {
+    try {
+        return fill(c, c->reader.pollLatest(), frame);
+    } catch (const std::exception&) {
+        return RTMSK_CLIENT_ERROR;
+    }
+}
+uint64_t rtmsk_client_missed(const rtmsk_client* c) { return c->reader.getMissed(); }
+int rtmsk_client_is_running(const rtmsk_client* c) { return c->reader.isRunning() ? 1 : 0; }
+
+}  // extern "C"

@@ -1,0 +1,119 @@
+// Python bindings (module `rtmsk_client`) over the C++ reader. Frames come
+// back as read-only numpy arrays that view the pipeline's shared memory
+// itself, without copies; Frame.intact() says whether the pipeline has since
+// reused that slot (one ring later), and Frame.copy() detaches a snapshot.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+
+#include "client/reader.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+using rtmsk::client::Frame;
+using rtmsk::client::Reader;
+
+namespace {
+
+// A frame in shared memory, kept alive (with its mapping) by its reader.
+struct PyFrame {
+    std::shared_ptr<Reader> reader;  // owns the mapping the arrays view
+    std::shared_ptr<Frame> owned;    // set for copies
+    const Frame* frame = nullptr;
+    std::uint64_t position = 0;
+
+    bool intact() const { return owned || reader->isIntact(position); }
+    py::array view(py::object self, const double* data, std::size_t n, std::size_t columns = 0) const {
+        const std::vector<py::ssize_t> shape = columns ? std::vector<py::ssize_t>{static_cast<py::ssize_t>(n), static_cast<py::ssize_t>(columns)}
+                                                       : std::vector<py::ssize_t>{static_cast<py::ssize_t>(n)};
+        const std::vector<py::ssize_t> strides = columns ? std::vector<py::ssize_t>{static_cast<py::ssize_t>(columns * sizeof(double)), sizeof(double)}
+                                                         : std::vector<py::ssize_t>{sizeof(double)};
+        py::array a(py::dtype::of<double>(), shape, strides, data, self);  // `self` keeps the mapping alive
+        py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+        return a;
+    }
+};
+
+}  // namespace
+
+PYBIND11_MODULE(rtmsk_client, m) {
+    m.doc() = "Read a running rtmsk pipeline from Python (read-only, zero-copy).";
+    py::register_exception<rtmsk::client::NotRunning>(m, "NotRunning");
+
+    py::class_<PyFrame>(m, "Frame")
+        .def_property_readonly("sequence", [](const PyFrame& f) { return f.frame->sequence; })
+        .def_property_readonly("time", [](const PyFrame& f) { return f.frame->time; })
+        .def_property_readonly("converged", [](const PyFrame& f) { return f.frame->converged != 0; })
+        .def_property_readonly("stamps_ns",
+                               [](const PyFrame& f) {
+                                   const auto& t = f.frame->t;
+                                   return py::dict("acquired"_a = t.acquired, "ik_start"_a = t.ikStart, "ik_end"_a = t.ikEnd,
+                                                   "sequenced"_a = t.sequenced, "filtered"_a = t.filtered, "id_done"_a = t.idDone);
+                               })
+        .def_property_readonly("q", [](py::object self) {
+            const auto& f = self.cast<const PyFrame&>();
+            return f.view(self, f.frame->q, f.reader->getLabels().coordinates.size());
+        })
+        .def_property_readonly("qd", [](py::object self) {
+            const auto& f = self.cast<const PyFrame&>();
+            return f.view(self, f.frame->qd, f.reader->getLabels().coordinates.size());
+        })
+        .def_property_readonly("qdd", [](py::object self) {
+            const auto& f = self.cast<const PyFrame&>();
+            return f.view(self, f.frame->qdd, f.reader->getLabels().coordinates.size());
+        })
+        .def_property_readonly("tau", [](py::object self) {
+            const auto& f = self.cast<const PyFrame&>();
+            return f.view(self, f.frame->tau, f.reader->getLabels().forces.size());
+        })
+        .def_property_readonly("joint_moment", [](py::object self) {
+            const auto& f = self.cast<const PyFrame&>();
+            return f.view(self, f.frame->jointMoment, f.reader->getLabels().joints.size(), 3);
+        })
+        .def_property_readonly("joint_center", [](py::object self) {
+            const auto& f = self.cast<const PyFrame&>();
+            return f.view(self, f.frame->jointCenter, f.reader->getLabels().joints.size(), 3);
+        })
+        .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
+        .def("copy", [](const PyFrame& f) {
+            PyFrame c{f.reader, std::make_shared<Frame>(*f.frame), nullptr, 0};
+            c.frame = c.owned.get();
+            return c;
+        });
+
+    py::class_<Reader, std::shared_ptr<Reader>>(m, "Reader")
+        .def(py::init([](const std::string& instance) { return std::make_shared<Reader>(instance); }), py::arg("instance") = "rtmsk")
+        .def_property_readonly("model_name", [](const Reader& r) { return r.getLabels().modelName; })
+        .def_property_readonly("coordinates", [](const Reader& r) { return r.getLabels().coordinates; })
+        .def_property_readonly("coordinate_units", [](const Reader& r) { return r.getLabels().coordinateUnits; })
+        .def_property_readonly("forces", [](const Reader& r) { return r.getLabels().forces; })
+        .def_property_readonly("force_units", [](const Reader& r) { return r.getLabels().forceUnits; })
+        .def_property_readonly("joints", [](const Reader& r) { return r.getLabels().joints; })
+        .def_property_readonly("missed", &Reader::getMissed)
+        .def_property_readonly("running", &Reader::isRunning)
+        .def(
+            "wait",
+            [](std::shared_ptr<Reader> r, double timeoutS) -> py::object {
+                std::uint64_t position = 0;
+                const Frame* f;
+                {
+                    py::gil_scoped_release release;
+                    f = r->peekNext(std::chrono::nanoseconds(static_cast<std::int64_t>(timeoutS * 1e9)), position);
+                }
+                if (!f) return py::none();
+                return py::cast(PyFrame{r, nullptr, f, position});
+            },
+            py::arg("timeout") = 1.0, "The next frame in order (arrays view shared memory), or None after `timeout` seconds")
+        .def(
+            "latest",
+            [](std::shared_ptr<Reader> r) -> py::object {
+                const Frame* f = r->pollLatest();
+                if (!f) return py::none();
+                PyFrame c{r, std::make_shared<Frame>(*f), nullptr, 0};
+                c.frame = c.owned.get();
+                return py::cast(c);
+            },
+            "The newest frame (a copy), or None if nothing is new");
+}

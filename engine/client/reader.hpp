@@ -1,0 +1,78 @@
+#pragma once
+// rtmsk::client::Reader: a feedback process's read-only view of a running
+// pipeline. It maps the pipeline's "output" broadcast ring and its "info"
+// labels read-only (a write through them faults), keeps its own cursor in its
+// own memory, and so can neither slow nor corrupt the pipeline: a reader that
+// stalls is lapped and told how many frames it missed.
+//
+// It survives the pipeline restarting: when the pipeline that wrote its
+// segments is gone, the next wait or poll attaches to a new one under the
+// same instance name (getLabels() may then change; see getGeneration()).
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "pipeline/frames.hpp"
+
+namespace rtmsk::client {
+
+using Frame = pipeline::OutputFrame;
+
+// No pipeline runs under that instance name (or it stopped).
+class NotRunning : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct Labels {
+    std::string modelName, modelFile;
+    std::vector<std::string> coordinates, coordinateUnits;  // q, qd, qdd columns ("rad" or "m")
+    std::vector<std::string> forces, forceUnits;            // tau columns (OpenSim's ID labels; "N m" or "N")
+    std::vector<std::string> joints;                        // jointMoment / jointCenter triples
+    std::vector<int> jointParent;                           // -1 = ground
+    int numPlates = 0;
+
+    int findCoordinate(const std::string& name) const;  // -1 if absent
+    int findForce(const std::string& name) const;
+    int findJoint(const std::string& name) const;
+};
+
+class Reader {
+public:
+    // Attaches to instance `instance` (as in the TOML's `instance`); throws
+    // NotRunning with a message saying so when no pipeline runs.
+    explicit Reader(std::string instance);
+    ~Reader();
+    Reader(Reader&&) noexcept;
+    Reader& operator=(Reader&&) noexcept;
+
+    const Labels& getLabels() const;
+    // Changes every time the reader attaches to a (re)started pipeline.
+    std::uint64_t getGeneration() const;
+
+    // The next frame in order, copied; nullptr when none came within
+    // `timeout` (or the pipeline is gone and none has started again).
+    const Frame* waitNext(std::chrono::nanoseconds timeout);
+    // The newest frame, skipping older ones; nullptr if there is none new.
+    const Frame* pollLatest();
+    // Zero-copy: the next frame in shared memory itself, and its position.
+    // Valid while isIntact(position): the writer reuses the slot one ring
+    // (4 x channels.capacity frames) later.
+    const Frame* peekNext(std::chrono::nanoseconds timeout, std::uint64_t& position);
+    bool isIntact(std::uint64_t position) const;
+
+    // Frames the pipeline overwrote before this reader took them.
+    std::uint64_t getMissed() const;
+    // The pipeline that wrote the attached segments is still running.
+    bool isRunning() const;
+    const std::string& getInstance() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rtmsk::client
