@@ -27,6 +27,13 @@ find_package(GTest REQUIRED)
 get_filename_component(RTMSK_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)
 
 enable_testing()
+# Debian's python3 (not a user's pyenv) is the one python3-pybind11 and numpy serve.
+if(EXISTS /usr/bin/python3 AND NOT Python_EXECUTABLE)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 CONFIG REQUIRED)
+
 add_subdirectory(shm)
 add_subdirectory(plugins)
 add_subdirectory(engine)

@@ -43,12 +43,6 @@ add_executable(c_reader client/examples/c_reader.c)
 target_link_libraries(c_reader PRIVATE rtmsk_client)
 set_target_properties(kam_feedback c_reader PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/examples)
 
-# Debian's python3 (not a user's pyenv) is the one python3-pybind11 and numpy serve.
-if(EXISTS /usr/bin/python3 AND NOT Python_EXECUTABLE)
-  set(Python_EXECUTABLE /usr/bin/python3)
-endif()
-set(PYBIND11_FINDPYTHON ON)
-find_package(pybind11 CONFIG REQUIRED)
 pybind11_add_module(rtmsk_client_py client/python/rtmsk_client_py.cpp)
 set_target_properties(rtmsk_client_py PROPERTIES OUTPUT_NAME rtmsk_client LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
 target_link_libraries(rtmsk_client_py PRIVATE rtmsk_client)

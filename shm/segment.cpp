@@ -213,6 +213,12 @@ bool Segment::isCreatorGone() const {
     // A second descriptor's LOCK_EX succeeds only if no creator holds LOCK_SH.
     const int probe = shm_open(name_.c_str(), O_RDONLY, 0);
     if (probe < 0) return true;
+    // The name may now belong to a successor's segment: then ours is orphaned.
+    struct stat ours{}, named{};
+    if (fd_ >= 0 && fstat(fd_, &ours) == 0 && fstat(probe, &named) == 0 && (ours.st_ino != named.st_ino || ours.st_dev != named.st_dev)) {
+        close(probe);
+        return true;
+    }
     const bool gone = flock(probe, LOCK_EX | LOCK_NB) == 0;
     close(probe);  // drops our probe lock at once
     return gone;

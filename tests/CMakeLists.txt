@@ -69,3 +69,11 @@ target_compile_definitions(test_pipeline PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>
                            PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
 target_link_libraries(test_pipeline PRIVATE rtmsk_pipeline)
 add_dependencies(test_pipeline rtmsk rtmsk_driver_file_replay rtmsk_bad_abi_driver)
+
+# engine/client/: C++ and Python readers against a running pipeline.
+rtmsk_test(test_client test_client.cpp)
+target_compile_definitions(test_client PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins"
+                           PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}" PYTHON_EXE="${Python_EXECUTABLE}"
+                           PYTHON_MODULE_DIR="$<TARGET_FILE_DIR:rtmsk_client_py>" TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(test_client PRIVATE rtmsk_client)
+add_dependencies(test_client rtmsk rtmsk_driver_file_replay rtmsk_client_py)

@@ -45,6 +45,7 @@ PYBIND11_MODULE(rtmsk_client, m) {
     py::class_<PyFrame>(m, "Frame")
         .def_property_readonly("sequence", [](const PyFrame& f) { return f.frame->sequence; })
         .def_property_readonly("time", [](const PyFrame& f) { return f.frame->time; })
+        .def_property_readonly("end_of_stream", [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kEndOfStream) != 0; })
         .def_property_readonly("converged", [](const PyFrame& f) { return f.frame->converged != 0; })
         .def_property_readonly("stamps_ns",
                                [](const PyFrame& f) {

@@ -1,0 +1,77 @@
+#pragma once
+// Running `rtmsk run` from a test: a temporary folder, the case J (gait2392)
+// replay configuration, and the supervisor as a child process.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <string>
+
+#include "cases.hpp"
+#include "test_support.hpp"
+
+namespace rtmsk::test {
+
+inline const std::string kGait = "opensim-models/Pipelines/Gait2392_Simbody/";
+
+inline std::string tempDir(const std::string& name) {
+    const std::filesystem::path d = std::filesystem::temp_directory_path() / ("rtmsk_pipeline_" + std::to_string(getpid()) + "_" + name);
+    std::filesystem::remove_all(d);
+    std::filesystem::create_directories(d);
+    return d.string();
+}
+
+// The IK task set of the Gait2392 setup, as a file of its own.
+inline std::string writeTasks(const std::string& dir) {
+    std::ifstream in(data(kGait + "subject01_Setup_IK.xml"));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string s = ss.str();
+    const auto a = s.find("<IKTaskSet"), b = s.find("</IKTaskSet>") + 12;
+    const std::string path = dir + "/tasks.xml";
+    std::ofstream(path) << "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"30000\">\n" << s.substr(a, b - a) << "\n</OpenSimDocument>\n";
+    return path;
+}
+
+inline std::string writeConfig(const std::string& dir, const std::string& instance, int workers, const std::string& speed,
+                        const std::string& extra = "", const std::string& trc = "subject01_walk1.trc", int capacity = 1024,
+                        const std::string& plugin = PLUGIN_DIR "/rtmsk_driver_file_replay.so") {
+    const std::string path = dir + "/pipeline.toml";
+    std::ofstream f(path);
+    f << "instance = \"" << instance << "\"\n[model]\nfile = \"" << data(kCaseJ.model) << "\"\n[ik]\nworkers = " << workers
+      << "\ntasks = \"" << writeTasks(dir) << "\"\naccuracy = 1e-5\n[driver]\nplugin = \"" << plugin << "\"\n[driver.options]\ntrc = \""
+      << data(kGait + trc) << "\"\nexternal_loads = \"" << data(kGait + "subject01_walk1_grf.xml") << "\"\nspeed = \"" << speed
+      << "\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n[filter]\ncutoff_hz = 6\n[channels]\ncapacity = " << capacity
+      << "\n[output]\ndirectory = \"" << dir << "/out\"\n"
+      << extra;
+    return path;
+}
+
+struct RunResult {
+    int exitCode;
+    std::string output;
+};
+
+inline RunResult runPipeline(const std::string& config, const std::function<void()>& during = {}) {
+    const std::string log = config + ".log";
+    const pid_t pid = fork();
+    if (pid == 0) {
+        freopen(log.c_str(), "w", stdout);
+        dup2(fileno(stdout), fileno(stderr));
+        execl(RTMSK_EXE, "rtmsk", "run", config.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    if (during) during();
+    int status = 0;
+    waitpid(pid, &status, 0);
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
+}
+
+}  // namespace rtmsk::test

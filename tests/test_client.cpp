@@ -1,0 +1,215 @@
+// Feedback clients (engine/client/): a C++ reader and a Python reader see the
+// recorder's frames, in order, with the right labels; readers cannot write
+// the pipeline's memory, and a crashed reader leaves the pipeline whole; the
+// reader says when no pipeline runs and reattaches when one starts again.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "client/reader.hpp"
+#include "client/rtmsk_client.h"
+#include "core/osim_loader.hpp"
+#include "core/table_io.hpp"
+#include "pipeline_support.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+using rtmsk::client::Reader;
+
+namespace {
+
+struct SeenFrame {
+    std::uint64_t sequence;
+    double time;
+    std::vector<double> q;
+};
+
+// Waits until the pipeline's segments exist (the supervisor creates them first).
+Reader attachSoon(const std::string& instance) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    for (;;) {
+        try {
+            return Reader(instance);
+        } catch (const client::NotRunning&) {
+            if (std::chrono::steady_clock::now() > deadline) throw;
+            std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        }
+    }
+}
+
+std::vector<SeenFrame> readAll(Reader& reader) {
+    std::vector<SeenFrame> seen;
+    for (;;) {
+        const client::Frame* f = reader.waitNext(std::chrono::seconds(5));
+        if (!f || (f->flags & pipeline::kEndOfStream)) break;
+        seen.push_back({f->sequence, f->time, std::vector<double>(f->q, f->q + reader.getLabels().coordinates.size())});
+    }
+    return seen;
+}
+
+pid_t startPython(const std::string& instance, const std::string& out, double hold = 0) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        setenv("PYTHONPATH", PYTHON_MODULE_DIR, 1);
+        const std::string holdText = std::to_string(hold);
+        execl(PYTHON_EXE, "python3", TEST_SOURCE_DIR "/client/python_reader.py", instance.c_str(), out.c_str(), holdText.c_str(),
+              static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    return pid;
+}
+
+std::vector<SeenFrame> parsePython(const std::string& path, std::vector<std::string>& labels, std::uint64_t& missed) {
+    std::ifstream in(path);
+    std::vector<SeenFrame> seen;
+    std::string line;
+    while (std::getline(in, line)) {
+        std::istringstream ss(line);
+        std::string head;
+        ss >> head;
+        if (head == "labels") {
+            for (std::string l; ss >> l;) labels.push_back(l);
+        } else if (head == "missed") {
+            ss >> missed;
+        } else {
+            SeenFrame f{std::stoull(head), 0, {}};
+            ss >> f.time;
+            for (double v; ss >> v;) f.q.push_back(v);
+            seen.push_back(f);
+        }
+    }
+    return seen;
+}
+
+// Every frame a reader saw equals the recorder's row at that time, the
+// sequence has no gap, and the run reaches the last recorded frame.
+void expectSameAsRecorder(const std::vector<SeenFrame>& seen, const Table& recorded, const std::vector<std::string>& units,
+                          const char* who) {
+    ASSERT_GE(seen.size(), 100u) << who << " saw too few frames to compare";
+    for (std::size_t i = 0; i < seen.size(); ++i) {
+        if (i > 0) {
+            ASSERT_EQ(seen[i].sequence, seen[i - 1].sequence + 1) << who << ": out of order or a frame missing";
+        }
+        const int row = nearestRow(recorded.time, seen[i].time, 1e-9);
+        ASSERT_GE(row, 0) << who << ": frame at t=" << seen[i].time << " is not in the recording";
+        ASSERT_EQ(seen[i].q.size(), units.size());
+        for (std::size_t c = 0; c < units.size(); ++c) {
+            const double expected = recorded.data(row, static_cast<Eigen::Index>(c)) * (units[c] == "rad" ? M_PI / 180 : 1.0);
+            ASSERT_NEAR(seen[i].q[c], expected, 1e-12 * std::max(1.0, std::abs(expected))) << who << " t=" << seen[i].time << " " << c;
+        }
+    }
+    EXPECT_NEAR(seen.back().time, recorded.time[recorded.time.size() - 1], 1e-9) << who << " did not see the last frame";
+}
+
+}  // namespace
+
+TEST(Client, CppAndPythonReadersSeeTheRecordersFramesInOrderWithLabels) {
+    const std::string dir = tempDir("client_agree");
+    const std::string instance = "ca" + std::to_string(getpid());
+    const std::string pythonOut = dir + "/python.txt";
+    std::vector<SeenFrame> cppSeen;
+    std::vector<std::string> cppLabels, cppUnits;
+    std::string modelName;
+    pid_t python = -1;
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "1"), [&] {
+        python = startPython(instance, pythonOut);
+        Reader reader = attachSoon(instance);
+        cppLabels = reader.getLabels().coordinates;
+        cppUnits = reader.getLabels().coordinateUnits;
+        modelName = reader.getLabels().modelName;
+        cppSeen = readAll(reader);
+        EXPECT_EQ(reader.getMissed(), 0u);
+    });
+    int status = 0;
+    waitpid(python, &status, 0);
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "python reader failed";
+    const Table recorded = readTable(dir + "/out/q.mot");
+    EXPECT_EQ(cppLabels, recorded.labels);
+    EXPECT_EQ(modelName, loadOsimModel(data(kCaseJ.model)).name);
+    expectSameAsRecorder(cppSeen, recorded, cppUnits, "C++ reader");
+
+    std::vector<std::string> pyLabels;
+    std::uint64_t pyMissed = ~0ull;
+    const std::vector<SeenFrame> pySeen = parsePython(pythonOut, pyLabels, pyMissed);
+    EXPECT_EQ(pyLabels, recorded.labels);
+    EXPECT_EQ(pyMissed, 0u);
+    expectSameAsRecorder(pySeen, recorded, cppUnits, "Python reader");
+    std::printf("recorder %lld frames; C++ reader saw %zu, Python reader saw %zu (from attaching to the end, none missed)\n",
+                static_cast<long long>(recorded.time.size()), cppSeen.size(), pySeen.size());
+}
+
+TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {
+    const std::string dir = tempDir("client_harm");
+    const std::string instance = "ch" + std::to_string(getpid());
+    int writerStatus = 0, killedStatus = 0;
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "2"), [&] {
+        // A Python reader that attaches, stalls, and is killed mid-run.
+        const pid_t python = startPython(instance, dir + "/killed.txt", 30);
+        // A reader that tries to write into the frame it was given.
+        const pid_t writer = fork();
+        if (writer == 0) {
+            Reader reader = attachSoon(instance);
+            std::uint64_t position = 0;
+            const client::Frame* f = reader.peekNext(std::chrono::seconds(10), position);
+            if (!f) _exit(3);
+            const_cast<client::Frame*>(f)->q[0] = 42.0;  // must fault: the mapping is read-only
+            _exit(0);
+        }
+        waitpid(writer, &writerStatus, 0);
+        std::this_thread::sleep_for(std::chrono::milliseconds(300));
+        kill(python, SIGKILL);
+        waitpid(python, &killedStatus, 0);
+    });
+    EXPECT_TRUE(WIFSIGNALED(writerStatus) && WTERMSIG(writerStatus) == SIGSEGV) << "a reader wrote into the pipeline's memory";
+    EXPECT_TRUE(WIFSIGNALED(killedStatus) && WTERMSIG(killedStatus) == SIGKILL);
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    const Table recorded = readTable(dir + "/out/q.mot");
+    EXPECT_EQ(recorded.time.size(), 151) << run.output;  // every frame of the trial
+    EXPECT_NE(run.output.find("dropped at acquisition (IK behind) 0"), std::string::npos) << run.output;
+}
+
+TEST(Client, SaysWhenNoPipelineRunsAndReattachesWhenOneStarts) {
+    const std::string instance = "cn" + std::to_string(getpid());
+    try {
+        Reader r(instance);
+        FAIL() << "attached to a pipeline that does not exist";
+    } catch (const client::NotRunning& e) {
+        EXPECT_NE(std::string(e.what()).find("no rtmsk pipeline '" + instance + "' is running"), std::string::npos) << e.what();
+    }
+    char error[256] = {};
+    EXPECT_EQ(rtmsk_client_open(instance.c_str(), error, sizeof error), nullptr);
+    EXPECT_NE(std::string(error).find("is running"), std::string::npos) << error;
+
+    // Two runs under one name; one reader follows both.
+    const std::string dirA = tempDir("client_first"), dirB = tempDir("client_second");
+    std::uint64_t firstGeneration = 0, secondGeneration = 0;
+    std::size_t firstFrames = 0, secondFrames = 0;
+    std::optional<Reader> reader;
+    const RunResult a = runPipeline(writeConfig(dirA, instance, 1, "4"), [&] {
+        reader.emplace(attachSoon(instance));
+        firstGeneration = reader->getGeneration();
+        firstFrames = readAll(*reader).size();
+    });
+    ASSERT_EQ(a.exitCode, 0) << a.output;
+    EXPECT_FALSE(reader->isRunning());
+    const RunResult b = runPipeline(writeConfig(dirB, instance, 1, "4"), [&] {
+        secondFrames = readAll(*reader).size();
+        secondGeneration = reader->getGeneration();
+    });
+    ASSERT_EQ(b.exitCode, 0) << b.output;
+    EXPECT_GT(firstFrames, 50u);
+    EXPECT_GT(secondFrames, 50u) << "the reader did not follow the restarted pipeline";
+    EXPECT_NE(firstGeneration, secondGeneration);
+}
