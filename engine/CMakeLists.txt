@@ -28,8 +28,14 @@ add_library(rtmsk_pipeline pipeline/config.cpp pipeline/stages.cpp pipeline/supe
 target_include_directories(rtmsk_pipeline PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(rtmsk_pipeline PUBLIC rtmsk_core rtmsk_shm rtmsk_driver_host)
 
-add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp app/cmd_run.cpp app/cmd_top.cpp)
-target_link_libraries(rtmsk PRIVATE rtmsk_pipeline)
+# The web view's page is embedded in the binary, so `rtmsk view` needs no files.
+set(VIEW_PAGE ${CMAKE_CURRENT_SOURCE_DIR}/app/view/page.html)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${VIEW_PAGE})
+file(READ ${VIEW_PAGE} VIEW_PAGE_TEXT)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp "extern const char* const kViewPage;\nconst char* const kViewPage = R\"rtmsk_page(${VIEW_PAGE_TEXT})rtmsk_page\";\n")
+add_executable(rtmsk app/main.cpp app/cmd_ik.cpp app/cmd_demo.cpp app/cmd_id.cpp app/cmd_run.cpp app/cmd_top.cpp app/cmd_view.cpp
+               ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
+target_link_libraries(rtmsk PRIVATE rtmsk_pipeline rtmsk_client pthread)
 target_compile_definitions(rtmsk PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models" RTMSK_PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins")
 add_dependencies(rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_driver_c3d_replay)
 

@@ -77,3 +77,8 @@ target_compile_definitions(test_client PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" 
                            PYTHON_MODULE_DIR="$<TARGET_FILE_DIR:rtmsk_client_py>" TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(test_client PRIVATE rtmsk_client)
 add_dependencies(test_client rtmsk rtmsk_driver_file_replay rtmsk_client_py)
+
+# rtmsk view in headless Chromium; the screenshot stays in the build tree.
+rtmsk_test(test_view test_view.cpp)
+target_compile_definitions(test_view PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" SCREENSHOT_PATH="${CMAKE_CURRENT_BINARY_DIR}/view_screenshot.png")
+add_dependencies(test_view rtmsk rtmsk_driver_synthetic)

@@ -42,5 +42,6 @@ int runId(int argc, char** argv);
 int runPipelineCommand(int argc, char** argv);
 int runStageCommand(int argc, char** argv);
 int runTop(int argc, char** argv);
+int runView(int argc, char** argv);
 
 }  // namespace rtmsk::cli

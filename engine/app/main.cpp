@@ -59,6 +59,7 @@ void printUsage() {
         "           [--cutoff 6 (Hz; negative: none)] [--time-range t0,t1] [--quiet]\n"
         "  rtmsk run <pipeline.toml>        the real-time pipeline: isolated, pinned processes over shared memory\n"
         "  rtmsk top [instance] [--once]    live view of a running pipeline (stage rates, ring fill, latency)\n"
+        "  rtmsk view [instance] [--port 8080]  live web page: angle and moment plots, stick figure\n"
         "  rtmsk help");
 }
 }  // namespace
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
         if (command == "ik") return rtmsk::cli::runIk(argc - 2, argv + 2);
         if (command == "run") return rtmsk::cli::runPipelineCommand(argc - 2, argv + 2);
         if (command == "top") return rtmsk::cli::runTop(argc - 2, argv + 2);
+        if (command == "view") return rtmsk::cli::runView(argc - 2, argv + 2);
         if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);

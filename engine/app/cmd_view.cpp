@@ -1,0 +1,244 @@
+// rtmsk view: a live web page of a running pipeline (Boost.Beast HTTP and
+// WebSocket). It is one more read-only reader, so it cannot slow the
+// pipeline; it samples the newest frame at 60 Hz and pushes it to every open
+// page at the same rate.
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <mutex>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "app/cli.hpp"
+#include "client/reader.hpp"
+#include "core/error.hpp"
+
+extern const char* const kViewPage;  // view/page.html, embedded at build time
+
+namespace rtmsk::cli {
+
+namespace {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+using tcp = boost::asio::ip::tcp;
+
+std::string quoted(const std::string& s) { return "\"" + s + "\""; }
+std::string list(const std::vector<std::string>& v) {
+    std::string out = "[";
+    for (std::size_t i = 0; i < v.size(); ++i) out += (i ? "," : "") + quoted(v[i]);
+    return out + "]";
+}
+
+// The newest frame as JSON, and the labels message, shared with the sessions.
+class Feed {
+public:
+    void setLabels(std::string labels) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        labels_ = std::move(labels);
+        ++labelsVersion_;
+    }
+    void setFrame(std::string frame) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        frame_ = std::move(frame);
+        ++frameVersion_;
+    }
+    // Copies what changed since the versions given; false if nothing did.
+    bool get(std::uint64_t& labelsSeen, std::uint64_t& frameSeen, std::string& labels, std::string& frame) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        const bool changed = labelsSeen != labelsVersion_ || frameSeen != frameVersion_;
+        if (labelsSeen != labelsVersion_) labels = labels_, labelsSeen = labelsVersion_;
+        else labels.clear();
+        if (frameSeen != frameVersion_) frame = frame_, frameSeen = frameVersion_;
+        else frame.clear();
+        return changed;
+    }
+
+private:
+    std::mutex mutex_;
+    std::string labels_ = "{\"waiting\":\"waiting for a pipeline\"}", frame_;
+    std::uint64_t labelsVersion_ = 1, frameVersion_ = 0;
+};
+
+std::atomic<bool> gStopView{false};
+void onStop(int) { gStopView.store(true); }
+
+void sampleFrames(const std::string& instance, Feed& feed) {
+    std::optional<client::Reader> reader;
+    std::uint64_t generation = 0;
+    std::vector<int> angles, moments;
+    std::vector<double> angleScale;
+    while (!gStopView.load()) {
+        if (!reader) {
+            try {
+                reader.emplace(instance);
+            } catch (const client::NotRunning& e) {
+                feed.setLabels("{\"waiting\":" + quoted(std::string("waiting: ") + e.what()) + "}");
+                std::this_thread::sleep_for(std::chrono::milliseconds(250));
+                continue;
+            }
+        }
+        if (reader->getGeneration() != generation) {
+            generation = reader->getGeneration();
+            const client::Labels& l = reader->getLabels();
+            std::vector<std::string> angleNames, angleUnits, momentNames, momentUnits;
+            angles.clear(), moments.clear(), angleScale.clear();
+            // Plotted: the sagittal hip, knee and ankle angles and their moments
+            // (the first six coordinates when the model names none of them).
+            const auto isKey = [&](std::size_t i) {
+                const std::string& n = l.coordinates[i];
+                return n.find("hip_flexion") == 0 || n.find("knee_angle") == 0 || n.find("ankle_angle") == 0;
+            };
+            bool anyKey = false;
+            for (std::size_t i = 0; i < l.coordinates.size(); ++i) anyKey = anyKey || isKey(i);
+            for (std::size_t i = 0; i < l.coordinates.size(); ++i) {
+                if (anyKey ? !isKey(i) : i >= 6) continue;
+                {
+                    angles.push_back(static_cast<int>(i));
+                    angleNames.push_back(l.coordinates[i]);
+                    angleUnits.push_back(l.coordinateUnits[i] == "rad" ? "deg" : "m");
+                    angleScale.push_back(l.coordinateUnits[i] == "rad" ? 180.0 / M_PI : 1.0);
+                }
+                {
+                    moments.push_back(static_cast<int>(i));
+                    momentNames.push_back(l.forces[i]);
+                    momentUnits.push_back(l.forceUnits[i]);
+                }
+            }
+            std::string parents = "[";
+            for (std::size_t j = 0; j < l.jointParent.size(); ++j) parents += (j ? "," : "") + std::to_string(l.jointParent[j]);
+            feed.setLabels("{\"labels\":{\"model\":" + quoted(l.modelName) + ",\"angles\":" + list(angleNames) + ",\"angleUnits\":" +
+                           list(angleUnits) + ",\"moments\":" + list(momentNames) + ",\"momentUnits\":" + list(momentUnits) +
+                           ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "]}}");
+        }
+        const client::Frame* f = reader->pollLatest();
+        if (f && !(f->flags & pipeline::kEndOfStream)) {
+            std::ostringstream j;
+            j.precision(6);
+            j << "{\"seq\":" << f->sequence << ",\"t\":" << f->time << ",\"angles\":[";
+            for (std::size_t i = 0; i < angles.size(); ++i) j << (i ? "," : "") << f->q[angles[i]] * angleScale[i];
+            j << "],\"moments\":[";
+            for (std::size_t i = 0; i < moments.size(); ++i) j << (i ? "," : "") << f->tau[moments[i]];
+            j << "],\"joints\":[";
+            const std::size_t nj = reader->getLabels().joints.size();
+            for (std::size_t k = 0; k < nj; ++k)
+                j << (k ? "," : "") << "[" << f->jointCenter[3 * k] << "," << f->jointCenter[3 * k + 1] << "," << f->jointCenter[3 * k + 2] << "]";
+            j << "]}";
+            feed.setFrame(j.str());
+        }
+        if (!f && !reader->isRunning()) reader.reset();  // its successor may start: attach again
+        std::this_thread::sleep_for(std::chrono::microseconds(16'667));
+    }
+}
+
+void serveWebSocket(tcp::socket socket, http::request<http::string_body> request, Feed& feed) {
+    websocket::stream<tcp::socket> ws(std::move(socket));
+    ws.accept(request);
+    std::uint64_t labelsSeen = 0, frameSeen = 0, sent = 0;
+    std::string labels, frame;
+    const auto opened = std::chrono::steady_clock::now();
+    try {
+        while (!gStopView.load()) {
+            if (feed.get(labelsSeen, frameSeen, labels, frame)) {
+                if (!labels.empty()) ws.write(boost::asio::buffer(labels));
+                if (!frame.empty()) ws.write(boost::asio::buffer(frame)), ++sent;
+            }
+            std::this_thread::sleep_for(std::chrono::microseconds(16'667));
+        }
+    } catch (const std::exception&) {
+        // The page went away.
+    }
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - opened).count();
+    std::printf("rtmsk view: page disconnected after %llu frames in %.2f s (%.1f frames/s)\n", static_cast<unsigned long long>(sent),
+                seconds, seconds > 0 ? sent / seconds : 0.0);
+    std::fflush(stdout);
+}
+
+void serveConnection(tcp::socket socket, Feed& feed) {
+    try {
+        beast::flat_buffer buffer;
+        http::request<http::string_body> request;
+        http::read(socket, buffer, request);
+        if (websocket::is_upgrade(request)) return serveWebSocket(std::move(socket), std::move(request), feed);
+        http::response<http::string_body> response{http::status::ok, request.version()};
+        response.set(http::field::server, "rtmsk view");
+        if (request.target() == "/" || request.target() == "/index.html") {
+            response.set(http::field::content_type, "text/html; charset=utf-8");
+            response.body() = kViewPage;
+        } else {
+            response.result(http::status::not_found);
+            response.set(http::field::content_type, "text/plain");
+            response.body() = "not found\n";
+        }
+        response.prepare_payload();
+        http::write(socket, response);
+        socket.shutdown(tcp::socket::shutdown_send);
+    } catch (const std::exception&) {
+        // A page closed mid-transfer: nothing to do.
+    }
+}
+
+}  // namespace
+
+int runView(int argc, char** argv) {
+    std::string instance = "rtmsk", address = "127.0.0.1";
+    int port = 8080;
+    for (int i = 0; i < argc; ++i) {
+        const std::string a = argv[i];
+        if ((a == "--port" || a == "--address") && i + 1 < argc) {
+            (a == "--port" ? port = std::atoi(argv[++i]) : (address = argv[++i], 0));
+        } else if (a.rfind("--", 0) == 0) {
+            throw Error("unknown option '" + a + "' (usage: rtmsk view [instance] [--port 8080] [--address 127.0.0.1])");
+        } else {
+            instance = a;
+        }
+    }
+    if (port <= 0 || port > 65535) throw Error("rtmsk view: --port needs a TCP port number");
+    std::signal(SIGINT, onStop);
+    std::signal(SIGTERM, onStop);
+    std::signal(SIGPIPE, SIG_IGN);
+    Feed feed;
+    std::thread sampler(sampleFrames, instance, std::ref(feed));
+    boost::asio::io_context io;
+    tcp::acceptor acceptor(io);
+    try {
+        const tcp::endpoint endpoint(boost::asio::ip::make_address(address), static_cast<unsigned short>(port));
+        acceptor.open(endpoint.protocol());
+        acceptor.set_option(boost::asio::socket_base::reuse_address(true));
+        acceptor.bind(endpoint);
+        acceptor.listen();
+    } catch (const std::exception& e) {
+        gStopView.store(true);
+        sampler.join();
+        throw Error("rtmsk view: cannot listen on " + address + ":" + std::to_string(port) + ": " + e.what());
+    }
+    std::printf("rtmsk view: pipeline '%s' at http://%s:%d/ (Ctrl-C to stop)\n", instance.c_str(), address.c_str(), port);
+    std::fflush(stdout);
+    acceptor.non_blocking(true);
+    while (!gStopView.load()) {
+        boost::system::error_code ec;
+        tcp::socket socket = acceptor.accept(ec);
+        if (ec) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+            continue;
+        }
+        socket.non_blocking(false);
+        std::thread(serveConnection, std::move(socket), std::ref(feed)).detach();
+    }
+    sampler.join();
+    return 0;
+}
+
+}  // namespace rtmsk::cli

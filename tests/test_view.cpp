@@ -1,0 +1,100 @@
+// rtmsk view in headless Chromium (Debian's `chromium`): the page connects to
+// a running demo pipeline and shows values that update; the server reports
+// how fast it pushed frames to the page (asked: 30 Hz or more). The page's
+// screenshot is kept as build/tests/view_screenshot.png.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+namespace {
+
+std::string slurp(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        freopen(log.c_str(), "w", stdout);
+        dup2(fileno(stdout), fileno(stderr));
+        std::vector<char*> argv;
+        for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+        argv.push_back(nullptr);
+        execvp(argv[0], argv.data());
+        _exit(127);
+    }
+    return pid;
+}
+
+std::string run(const std::string& command) {
+    std::string out;
+    FILE* p = popen((command + " 2>/dev/null").c_str(), "r");
+    char buf[4096];
+    while (p && std::fgets(buf, sizeof buf, p)) out += buf;
+    if (p) pclose(p);
+    return out;
+}
+
+long attribute(const std::string& dom, const std::string& name) {
+    std::smatch m;
+    return std::regex_search(dom, m, std::regex(name + "=\"([0-9]+)\"")) ? std::stol(m[1]) : -1;
+}
+
+}  // namespace
+
+TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
+    ASSERT_EQ(std::system("command -v chromium > /dev/null"), 0) << "Debian's chromium is required (installed by .ci/setup)";
+    const auto dir = std::filesystem::temp_directory_path() / ("rtmsk_view_" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir);
+    const std::string instance = "vw" + std::to_string(getpid()), port = std::to_string(20000 + getpid() % 20000);
+    const pid_t demo = spawn({RTMSK_EXE, "demo", "--seconds", "30", "--instance", instance, "--out-dir", (dir / "demo").string()},
+                             (dir / "demo.log").string());
+    const std::string viewLog = (dir / "view.log").string();
+    const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (slurp(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::seconds(1));  // the demo's first frames
+
+    const std::string url = "http://127.0.0.1:" + port + "/";
+    const std::string chromium = "timeout 60 chromium --headless --no-sandbox --disable-gpu --virtual-time-budget=4000 ";
+    const std::string dom = run(chromium + "--dump-dom " + url);
+    run(chromium + "--window-size=1000,620 --screenshot=" SCREENSHOT_PATH " " + url);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    kill(view, SIGTERM);
+    kill(demo, SIGINT);
+    waitpid(view, nullptr, 0);
+    waitpid(demo, nullptr, 0);
+
+    const long frames = attribute(dom, "data-frames"), first = attribute(dom, "data-first-seq"), last = attribute(dom, "data-last-seq");
+    std::printf("page received %ld frames, sequence %ld -> %ld\n", frames, first, last);
+    EXPECT_GE(frames, 10) << dom.substr(0, 2000);
+    EXPECT_GT(last, first) << "the values did not update";
+    EXPECT_NE(dom.find("rtmsk_demo_lower_limb"), std::string::npos) << "the model's name is not shown";
+    EXPECT_NE(dom.find("knee_angle_r"), std::string::npos) << "the labels are not shown";
+    EXPECT_TRUE(std::filesystem::exists(SCREENSHOT_PATH));
+
+    // The server's own count of frames pushed to each page it served.
+    const std::string log = slurp(viewLog);
+    std::printf("%s", log.c_str());
+    std::smatch m;
+    std::string rest = log;
+    double best = 0;
+    while (std::regex_search(rest, m, std::regex("\\(([0-9.]+) frames/s\\)"))) {
+        best = std::max(best, std::stod(m[1]));
+        rest = m.suffix();
+    }
+    EXPECT_GE(best, 30.0) << log;
+}
