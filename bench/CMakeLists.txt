@@ -12,6 +12,6 @@ target_link_libraries(bench_shm PRIVATE rtmsk_shm pthread)
 target_include_directories(bench_shm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(bench_pipeline bench_pipeline.cpp)
-target_compile_definitions(bench_pipeline PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_EXE="$<TARGET_FILE:rtmsk>"
+target_compile_definitions(bench_pipeline PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_EXE="$<TARGET_FILE:rtmsk>" C_READER_EXE="$<TARGET_FILE:c_reader>"
                            RTMSK_PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins")
-add_dependencies(bench_pipeline rtmsk)
+add_dependencies(bench_pipeline rtmsk c_reader)

@@ -6,11 +6,14 @@
 //      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x).
 //   bench_pipeline [--seconds 10] [--max-workers 4] [--soak-minutes 0]
 //                  [--only throughput|latency] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
+//                  [--readers 4]
 // --soak-minutes 10 runs the 2 kHz case for that long (the no-loss soak).
 // --cpus pins the latency run's stages, in the order acquisition, IK worker 0,
 // IK worker 1, sequencer, filter, dynamics, recorder (the list wraps round);
 // --wait spin makes the stages on the latency path busy-spin (realtime.wait),
 // which only pays on dedicated cores.
+// --readers N repeats the latency runs with N feedback readers (the C API
+// example, each taking every frame) attached, beside the runs with none.
 // The replay source is paced by the wall clock and never waits for the
 // pipeline (a full queue drops, counted), so latency is not understated by
 // coordinated omission; dropped frames are reported beside it.
@@ -32,8 +35,13 @@ std::string dataDir() {
     return env && *env ? env : RTMSK_DEFAULT_DATA;
 }
 
-std::string run(const std::string& config) {
-    const std::string cmd = std::string(RTMSK_EXE) + " run " + config + " 2>&1";
+// `readers` feedback processes attach as soon as the pipeline's segments exist.
+std::string run(const std::string& config, int readers = 0, const std::string& instance = "") {
+    std::string cmd;
+    for (int r = 0; r < readers; ++r)
+        cmd += "(for i in $(seq 500); do " + std::string(C_READER_EXE) + " " + instance +
+               " 100000000 > /dev/null 2>&1 && break; sleep 0.01; done) & ";
+    cmd += std::string(RTMSK_EXE) + " run " + config + " 2>&1; wait";
     FILE* p = popen(cmd.c_str(), "r");
     std::string out;
     char buf[4096];
@@ -86,8 +94,10 @@ int main(int argc, char** argv) {
     int maxWorkers = 4;
     std::string only;
     Placement placement;
+    int readers = 0;
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
+        else if (!std::strcmp(argv[i], "--readers")) readers = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--wait")) placement.spin = !std::strcmp(argv[i + 1], "spin");
         else if (!std::strcmp(argv[i], "--cpus")) {
             std::stringstream list(argv[i + 1]);
@@ -115,18 +125,20 @@ int main(int argc, char** argv) {
     if (only == "throughput") return 0;
     std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers, %s, waits: %s\n",
                 placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
-    for (double rate : {200.0, 2000.0}) {
-        const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
-        const std::string out = run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement));
-        const std::string e2e = "end to end \\(acquired -> ID done\\) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+)";
-        std::smatch m;
-        if (std::regex_search(out, m, std::regex(e2e)))
-            std::printf("  %6.0f Hz, %5.0f s: p50 %8s us  p99 %8s us  p99.9 %8s us  max %8s us", rate, secs, m[1].str().c_str(), m[2].str().c_str(),
-                        m[3].str().c_str(), m[4].str().c_str());
-        std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", field(out, "frames acquired ([0-9]+)"),
-                    field(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"), field(out, "declared lost by the sequencer ([0-9]+)"),
-                    field(out, "recorded ([0-9]+)"));
-        std::fflush(stdout);
-    }
+    for (int attached : readers > 0 ? std::vector<int>{0, readers} : std::vector<int>{0})
+        for (double rate : {200.0, 2000.0}) {
+            const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
+            const std::string out =
+                run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement), attached, "benchlat");
+            const std::string e2e = "end to end \\(acquired -> ID done\\) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+)";
+            std::smatch m;
+            if (std::regex_search(out, m, std::regex(e2e)))
+                std::printf("  %6.0f Hz, %5.0f s, %d readers: p50 %8s us  p99 %8s us  p99.9 %8s us  max %8s us", rate, secs, attached,
+                            m[1].str().c_str(), m[2].str().c_str(), m[3].str().c_str(), m[4].str().c_str());
+            std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", field(out, "frames acquired ([0-9]+)"),
+                        field(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"), field(out, "declared lost by the sequencer ([0-9]+)"),
+                        field(out, "recorded ([0-9]+)"));
+            std::fflush(stdout);
+        }
     return 0;
 }
