@@ -8,6 +8,7 @@
 #include <new>
 
 #include "cases.hpp"
+#include "core/c3d_io.hpp"
 #include "core/filters.hpp"
 #include "core/id_tool.hpp"
 #include "core/ik_trial.hpp"
@@ -19,9 +20,39 @@ namespace {
 std::atomic<long> gAllocations{0};
 }
 
+// Every heap allocation is counted: operator new here, and the C allocator
+// below, which Eigen uses directly (it never calls operator new; GCC may also
+// turn its malloc + memset into calloc).
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* __libc_memalign(std::size_t, std::size_t);
+void* malloc(std::size_t n) {
+    ++gAllocations;
+    return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t size) {
+    ++gAllocations;
+    return __libc_calloc(n, size);
+}
+void* realloc(void* p, std::size_t n) {
+    ++gAllocations;
+    return __libc_realloc(p, n);
+}
+void* aligned_alloc(std::size_t alignment, std::size_t n) {
+    ++gAllocations;
+    return __libc_memalign(alignment, n);
+}
+int posix_memalign(void** out, std::size_t alignment, std::size_t n) {
+    ++gAllocations;
+    *out = __libc_memalign(alignment, n);
+    return *out ? 0 : 12;  // ENOMEM
+}
+}
 void* operator new(std::size_t n) {
     ++gAllocations;
-    if (void* p = std::malloc(n ? n : 1)) return p;
+    if (void* p = __libc_malloc(n ? n : 1)) return p;
     throw std::bad_alloc();
 }
 void* operator new[](std::size_t n) { return operator new(n); }
@@ -77,6 +108,11 @@ TEST(NoAllocation, CounterSeesAllocations) {
     auto* v = new std::vector<double>(100);
     delete v;
     EXPECT_GE(gAllocations.load() - before, 2);  // proves the counter is live, so zero above means zero
+    // Eigen allocates with malloc, not operator new: the counter sees that too.
+    const long beforeEigen = gAllocations.load();
+    Eigen::VectorXd x = Eigen::VectorXd::LinSpaced(100, 0.0, 1.0);
+    EXPECT_GE(gAllocations.load() - beforeEigen, 1);
+    EXPECT_DOUBLE_EQ(x.sum(), 50.0);
 }
 
 TEST(NoAllocation, RealtimeFilterPerSample) {
@@ -114,4 +150,16 @@ TEST(NoAllocation, InverseDynamicsPerFrame) {
     const long perFrame = (gAllocations.load() - before) / 100;
     std::printf("inverse dynamics: %ld allocations per frame\n", perFrame);
     EXPECT_EQ(perFrame, 0);
+}
+
+// The C3D driver's per-frame plate computation reads strided rows of the
+// analog matrix; they must be viewed, not copied into temporaries.
+TEST(NoAllocation, C3dPlateSamplePerAnalogRow) {
+    const C3dTrial trial = readC3d(data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    ASSERT_FALSE(trial.plates.empty());
+    double sum = 0;
+    const long before = gAllocations.load();
+    for (int s = 0; s < 1000; ++s) sum += calcPlateSample(trial.plates[0], trial.analog.row(s)).force.z();
+    EXPECT_EQ(gAllocations.load() - before, 0);
+    EXPECT_TRUE(std::isfinite(sum));
 }

@@ -191,7 +191,7 @@ double C3dTrial::getPointUnitsToMetres() const {
     throw makeError(sourceFile, 0, "unknown POINT:UNITS '" + pointUnits + "' (expected mm, cm or m)");
 }
 
-C3dPlateSample calcPlateSample(const C3dForcePlate& plate, const Eigen::Ref<const Eigen::RowVectorXd>& analogRow) {
+C3dPlateSample calcPlateSample(const C3dForcePlate& plate, const AnalogRow& analogRow) {
     Eigen::Vector3d force, moment;
     const auto& ch = plate.channels;
     if (plate.type == 3) {
@@ -371,12 +371,12 @@ C3dTrial readC3d(const std::string& path) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
     trial.markers.resize(numFrames, 3 * numPoints);
     trial.analog.resize(static_cast<Eigen::Index>(numFrames) * trial.analogPerFrame, numChannels);
-    const auto value = [&](std::size_t at) -> double { return floats ? in.f32(at) : in.i16(at); };
+    const auto value = [&](std::size_t at) -> double { return floats ? in.f32(at) : in.i16(at); };  // unscaled
     for (int f = 0; f < numFrames; ++f) {
         std::size_t at = dataStart + static_cast<std::size_t>(f) * frameBytes;
         for (int m = 0; m < numPoints; ++m, at += 4 * word) {
             const double x = value(at), y = value(at + word), z = value(at + 2 * word);
-            const double residual = floats ? value(at + 3 * word) : in.i16(at + 3 * word);
+            const double residual = value(at + 3 * word);
             const bool missing = residual < 0 || (x == 0 && y == 0 && z == 0);
             const double s = floats ? 1.0 : pointScale;
             trial.markers(f, 3 * m) = missing ? nan : x * s;

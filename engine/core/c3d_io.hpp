@@ -66,7 +66,10 @@ struct C3dTrial {
 C3dTrial readC3d(const std::string& path);
 
 // The plate's wrench at one analog sample, computed as ezc3d does.
-C3dPlateSample calcPlateSample(const C3dForcePlate& plate, const Eigen::Ref<const Eigen::RowVectorXd>& analogRow);
+// `analogRow` is typically a row of C3dTrial::analog (column-major, so
+// strided); the inner stride is accepted as is, so no temporary is made.
+using AnalogRow = Eigen::Ref<const Eigen::RowVectorXd, 0, Eigen::InnerStride<>>;
+C3dPlateSample calcPlateSample(const C3dForcePlate& plate, const AnalogRow& analogRow);
 
 // Converts a DEC (VAX F-floating) value to IEEE; exposed for its unit test.
 float decodeDecFloat(const unsigned char bytes[4]);

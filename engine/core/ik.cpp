@@ -73,6 +73,7 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       xTrial_(p.getNumVariables()),
       gradient_(p.getNumVariables()),
       step_(p.getNumVariables()),
+      hessianStep_(p.getNumVariables()),
       hessian_(p.getNumVariables(), p.getNumVariables()),
       damped_(p.getNumVariables(), p.getNumVariables()),
       llt_(p.getNumVariables()),
@@ -276,7 +277,8 @@ struct IkAlgorithm {
             const double stepMax = ws.step_.lpNorm<Eigen::Infinity>();
             const double trialCost = linearize(ws.xTrial_, ws.trial_);
             if (trialCost <= cost) {
-                const double predicted = -(ws.gradient_.dot(ws.step_) + 0.5 * ws.step_.dot(ws.hessian_ * ws.step_));
+                ws.hessianStep_.noalias() = ws.hessian_ * ws.step_;  // into the workspace: a product temporary would allocate
+                const double predicted = -(ws.gradient_.dot(ws.step_) + 0.5 * ws.step_.dot(ws.hessianStep_));
                 const double rho = predicted > 0 ? (cost - trialCost) / predicted : 1.0;
                 ws.x_.swap(ws.xTrial_);
                 std::swap(ws.current_, ws.trial_);

@@ -113,7 +113,7 @@ private:
     Linearization current_, trial_;
     std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
     std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
-    Eigen::VectorXd x_, xTrial_, gradient_, step_;
+    Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
     Eigen::MatrixXd hessian_, damped_;
     Eigen::LLT<Eigen::MatrixXd> llt_;
     std::vector<char> atBound_, markerPresent_;
