@@ -138,7 +138,6 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             j << "]}";
             feed.setFrame(j.str());
         }
-        if (!f && !reader->isRunning()) reader.reset();  // its successor may start: attach again
         std::this_thread::sleep_for(std::chrono::microseconds(16'667));
     }
 }

@@ -109,9 +109,14 @@ const Frame* Reader::waitNext(std::chrono::nanoseconds timeout) {
 }
 
 const Frame* Reader::pollLatest() {
-    if (!impl_->reattachIfGone() && !impl_->output) return nullptr;
-    impl_->output->skipToNewest();
-    return impl_->output->tryRead(impl_->frame) == ReadStatus::Ok ? &impl_->frame : nullptr;
+    const auto takeNewest = [this]() -> const Frame* {
+        impl_->output->skipToNewest();
+        return impl_->output->tryRead(impl_->frame) == ReadStatus::Ok ? &impl_->frame : nullptr;
+    };
+    if (const Frame* f = takeNewest()) return f;
+    // Only when nothing is new: probing whether the pipeline is gone costs syscalls.
+    if (!impl_->output->updSegment().isCreatorGone() || !impl_->reattachIfGone()) return nullptr;
+    return takeNewest();
 }
 
 const Frame* Reader::peekNext(std::chrono::nanoseconds timeout, std::uint64_t& position) {

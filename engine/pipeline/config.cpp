@@ -2,9 +2,8 @@
 
 #include <unistd.h>
 
-#include <algorithm>
 #include <filesystem>
-#include <iterator>
+#include <set>
 #include <toml++/toml.h>
 
 #include "core/error.hpp"
@@ -23,10 +22,16 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     PipelineConfig c;
     c.file = path;
     const fs::path base = fs::absolute(path).parent_path();
+    // Every key this function reads is noted, so any other key (a typo) can be refused.
+    std::set<std::string> consulted;
+    auto at = [&](const std::string& key) {
+        consulted.insert(key);
+        return t.at_path(key);
+    };
     auto fail = [&](const std::string& key, const std::string& why) -> Error { return makeError(path, 0, "'" + key + "': " + why); };
     auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).lexically_normal().string(); };
     auto str = [&](const char* key, std::string& out, bool required, bool isPath) {
-        const auto node = t.at_path(key);
+        const auto node = at(key);
         if (!node) {
             if (required) throw fail(key, "is required");
             return;
@@ -35,7 +40,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         out = isPath ? resolve(**node.as_string()) : **node.as_string();
     };
     auto num = [&](const char* key, double& out, double lo, double hi) {
-        const auto node = t.at_path(key);
+        const auto node = at(key);
         if (!node) return;
         if (!node.is_number()) throw fail(key, "must be a number");
         out = node.value<double>().value();
@@ -48,25 +53,6 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         if (v < 0 || v >= cores) throw fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
         return v;
     };
-    // A misspelt key must not be ignored silently: refuse what nobody reads.
-    static const char* const kKnown[] = {
-        "instance", "model.file", "ik.tasks", "ik.accuracy", "ik.workers", "filter.cutoff_hz", "driver.plugin",
-        "driver.options", "loads.bodies", "output.directory", "channels.capacity", "sequencer.wait_ms",
-        "cpus.acquisition", "cpus.ik", "cpus.sequencer", "cpus.filter", "cpus.dynamics", "cpus.recorder",
-        "realtime.fifo_priority", "realtime.lock_memory", "realtime.wait"};
-    for (const auto& [section, node] : t) {
-        const std::string name(section.str());
-        const auto known = [](const std::string& key) {
-            return std::find(std::begin(kKnown), std::end(kKnown), key) != std::end(kKnown);
-        };
-        if (const auto* sub = node.as_table()) {
-            for (const auto& [k, v] : *sub)
-                if (!known(name + "." + std::string(k.str())))
-                    throw fail(name + "." + std::string(k.str()), "is not a known setting (see the README's configuration section)");
-        } else if (!known(name)) {
-            throw fail(name, "is not a known setting (see the README's configuration section)");
-        }
-    }
     str("instance", c.instance, false, false);
     str("model.file", c.modelFile, true, true);
     str("ik.tasks", c.ikTasksFile, false, true);
@@ -76,7 +62,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     c.ikWorkers = static_cast<int>(workers);
     num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
     str("driver.plugin", c.driverPlugin, true, true);
-    if (const auto* opts = t.at_path("driver.options").as_table())
+    if (const auto* opts = at("driver.options").as_table())
         for (const auto& [k, v] : *opts) {
             if (v.is_string()) c.driverOptions[std::string(k.str())] = **v.as_string();
             else if (v.is_integer()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<std::int64_t>().value());
@@ -86,7 +72,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         }
     for (const char* pathKey : {"trc", "external_loads", "model", "file"})
         if (auto it = c.driverOptions.find(pathKey); it != c.driverOptions.end()) it->second = resolve(it->second);
-    if (const auto* bodies = t.at_path("loads.bodies").as_array())
+    if (const auto* bodies = at("loads.bodies").as_array())
         for (const auto& b : *bodies) {
             if (!b.is_string()) throw fail("loads.bodies", "must be a list of body names");
             c.plateBodies.push_back(**b.as_string());
@@ -101,20 +87,31 @@ PipelineConfig readPipelineConfig(const std::string& path) {
                                                    {"cpus.filter", &c.cpuFilter},           {"cpus.dynamics", &c.cpuDynamics},
                                                    {"cpus.recorder", &c.cpuRecorder}};
     for (const auto& [key, out] : single)
-        if (const auto node = t.at_path(key)) *out = cpu(key, *node.node());
-    if (const auto* ik = t.at_path("cpus.ik").as_array())
+        if (const auto node = at(key)) *out = cpu(key, *node.node());
+    if (const auto* ik = at("cpus.ik").as_array())
         for (std::size_t i = 0; i < ik->size(); ++i) c.cpuIk.push_back(cpu("cpus.ik[" + std::to_string(i) + "]", *ik->get(i)));
     double prio = 0;
     num("realtime.fifo_priority", prio, 0, 99);
     c.fifoPriority = static_cast<int>(prio);
-    if (const auto node = t.at_path("realtime.lock_memory")) {
+    if (const auto node = at("realtime.lock_memory")) {
         if (!node.is_boolean()) throw fail("realtime.lock_memory", "must be true or false");
         c.lockMemory = node.value<bool>().value();
     }
-    if (const auto node = t.at_path("realtime.wait")) {
+    if (const auto node = at("realtime.wait")) {
         const auto mode = node.value<std::string>();
         if (!mode || (*mode != "sleep" && *mode != "spin")) throw fail("realtime.wait", "must be \"sleep\" or \"spin\"");
         c.busySpin = *mode == "spin";
+    }
+    for (const auto& [section, node] : t) {
+        const std::string name(section.str());
+        const auto refuseUnread = [&](const std::string& key) {
+            if (!consulted.count(key)) throw fail(key, "is not a known setting (see the README's configuration section)");
+        };
+        if (const auto* sub = node.as_table(); sub && !consulted.count(name)) {
+            for (const auto& [k, v] : *sub) refuseUnread(name + "." + std::string(k.str()));
+        } else {
+            refuseUnread(name);
+        }
     }
     return c;
 }

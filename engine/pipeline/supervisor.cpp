@@ -105,9 +105,7 @@ static PipelineInfo makePipelineInfo(const PipelineConfig& c) {
         put(info.coordinateNames[i], sizeof info.coordinateNames[i], model.coordinates[static_cast<std::size_t>(i)].name);
         put(info.coordinateUnits[i], sizeof info.coordinateUnits[i], type == MotionType::Translational ? "m" : type == MotionType::Rotational ? "rad" : "-");
         put(info.forceNames[i], sizeof info.forceNames[i], forceLabels[static_cast<std::size_t>(i)]);
-        const bool isForce = forceLabels[static_cast<std::size_t>(i)].size() > 6 &&
-                             forceLabels[static_cast<std::size_t>(i)].compare(forceLabels[static_cast<std::size_t>(i)].size() - 6, 6, "_force") == 0;
-        put(info.forceUnits[i], sizeof info.forceUnits[i], isForce ? "N" : "N m");
+        put(info.forceUnits[i], sizeof info.forceUnits[i], type == MotionType::Rotational ? "N m" : "N");  // as the labels: _moment or _force
     }
     for (int j = 0; j < nj; ++j) {
         const Joint& joint = model.joints[static_cast<std::size_t>(j)];

@@ -36,6 +36,18 @@ struct PyFrame {
     }
 };
 
+// A read-only numpy property over one of the frame's arrays: `count` rows
+// (from the labels), `width` columns (0 = one-dimensional).
+template <class Data, class Count>
+auto arrayProperty(Data data, Count count, std::size_t width = 0) {
+    return [data, count, width](py::object self) {
+        const auto& f = self.cast<const PyFrame&>();
+        return f.view(self, data(*f.frame), count(f.reader->getLabels()), width);
+    };
+}
+std::size_t numCoordinates(const rtmsk::client::Labels& l) { return l.coordinates.size(); }
+std::size_t numJoints(const rtmsk::client::Labels& l) { return l.joints.size(); }
+
 }  // namespace
 
 PYBIND11_MODULE(rtmsk_client, m) {
@@ -53,30 +65,12 @@ PYBIND11_MODULE(rtmsk_client, m) {
                                    return py::dict("acquired"_a = t.acquired, "ik_start"_a = t.ikStart, "ik_end"_a = t.ikEnd,
                                                    "sequenced"_a = t.sequenced, "filtered"_a = t.filtered, "id_done"_a = t.idDone);
                                })
-        .def_property_readonly("q", [](py::object self) {
-            const auto& f = self.cast<const PyFrame&>();
-            return f.view(self, f.frame->q, f.reader->getLabels().coordinates.size());
-        })
-        .def_property_readonly("qd", [](py::object self) {
-            const auto& f = self.cast<const PyFrame&>();
-            return f.view(self, f.frame->qd, f.reader->getLabels().coordinates.size());
-        })
-        .def_property_readonly("qdd", [](py::object self) {
-            const auto& f = self.cast<const PyFrame&>();
-            return f.view(self, f.frame->qdd, f.reader->getLabels().coordinates.size());
-        })
-        .def_property_readonly("tau", [](py::object self) {
-            const auto& f = self.cast<const PyFrame&>();
-            return f.view(self, f.frame->tau, f.reader->getLabels().forces.size());
-        })
-        .def_property_readonly("joint_moment", [](py::object self) {
-            const auto& f = self.cast<const PyFrame&>();
-            return f.view(self, f.frame->jointMoment, f.reader->getLabels().joints.size(), 3);
-        })
-        .def_property_readonly("joint_center", [](py::object self) {
-            const auto& f = self.cast<const PyFrame&>();
-            return f.view(self, f.frame->jointCenter, f.reader->getLabels().joints.size(), 3);
-        })
+        .def_property_readonly("q", arrayProperty([](const Frame& f) { return f.q; }, numCoordinates))
+        .def_property_readonly("qd", arrayProperty([](const Frame& f) { return f.qd; }, numCoordinates))
+        .def_property_readonly("qdd", arrayProperty([](const Frame& f) { return f.qdd; }, numCoordinates))
+        .def_property_readonly("tau", arrayProperty([](const Frame& f) { return f.tau; }, numCoordinates))
+        .def_property_readonly("joint_moment", arrayProperty([](const Frame& f) { return f.jointMoment; }, numJoints, 3))
+        .def_property_readonly("joint_center", arrayProperty([](const Frame& f) { return f.jointCenter; }, numJoints, 3))
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
         .def("copy", [](const PyFrame& f) {
             PyFrame c{f.reader, std::make_shared<Frame>(*f.frame), nullptr, 0};
