@@ -1,10 +1,10 @@
 # Benchmarks: never run by CI; each is one documented command (see README).
 add_executable(bench_ik bench_ik.cpp)
-target_link_libraries(bench_ik PRIVATE rtmsk_core)
+target_link_libraries(bench_ik PRIVATE rtmsk_tools rtmsk_reference)
 target_compile_definitions(bench_ik PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")
 
 add_executable(bench_id bench_id.cpp)
-target_link_libraries(bench_id PRIVATE rtmsk_core)
+target_link_libraries(bench_id PRIVATE rtmsk_tools rtmsk_reference)
 target_compile_definitions(bench_id PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")
 
 add_executable(bench_shm bench_shm.cpp)
@@ -13,5 +13,5 @@ target_include_directories(bench_shm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(bench_pipeline bench_pipeline.cpp)
 target_compile_definitions(bench_pipeline PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_EXE="$<TARGET_FILE:rtmsk>" C_READER_EXE="$<TARGET_FILE:c_reader>"
-                           RTMSK_PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins")
+                           RTMSK_PLUGIN_DIR="${RTMSK_PLUGIN_BUILD_DIR}")
 add_dependencies(bench_pipeline rtmsk c_reader)

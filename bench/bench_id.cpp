@@ -14,11 +14,11 @@
 #include <cstring>
 #include <vector>
 
-#include "core/filters.hpp"
-#include "core/id_tool.hpp"
-#include "core/inverse_dynamics.hpp"
-#include "core/osim_loader.hpp"
-#include "core/simbody_inverse_dynamics.hpp"
+#include "signal/filters.hpp"
+#include "tools/id_tool.hpp"
+#include "algorithm/inverse_dynamics.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "reference/simbody_inverse_dynamics.hpp"
 #include "machine_info.hpp"
 
 using namespace rtmsk;
@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
             L.emplace_back();
             loads.calcLoads(t, L.back());
         }
-        InverseDynamicsSolver ours(model);
+        InverseDynamicsData ours(model);
         SimbodyInverseDynamics simbody(model);
         Eigen::VectorXd tau(n), tauRef(n);
         std::vector<double> a, b;
@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
         for (int f = 0; f < frames; ++f) {
             const std::size_t k = static_cast<std::size_t>(f) % Q.size();
             auto s = Clock::now();
-            ours.calcGeneralizedForces(Q[k], QD[k], QDD[k], L[k], tau);
+            tau = calcInverseDynamics(model, ours, Q[k], QD[k], QDD[k], L[k]);
             a.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
             s = Clock::now();
             simbody.calcGeneralizedForces(Q[k], QD[k], QDD[k], L[k], tauRef);

@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "core/ik_trial.hpp"
-#include "core/osim_loader.hpp"
-#include "core/simbody_system.hpp"
+#include "tools/ik_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "reference/simbody_system.hpp"
 #include "machine_info.hpp"
 
 using namespace rtmsk;

@@ -1,17 +1,29 @@
-# plugins/: the driver ABI (include/rtmsk_driver.h), the host side that loads
-# a driver, and the drivers, each a shared library exporting one C symbol.
-add_library(rtmsk_driver_host include/driver_host.hpp driver_host.cpp)
-target_include_directories(rtmsk_driver_host PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(rtmsk_driver_host PUBLIC dl)
+# plugins/: the driver ABI and its C++ SDK (include/rtmsk/), the host side
+# that loads a driver (host/), and the drivers, each a shared library
+# exporting one C symbol.
+add_library(rtmsk_driver_sdk INTERFACE)
+target_include_directories(rtmsk_driver_sdk INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+add_library(rtmsk::driver_sdk ALIAS rtmsk_driver_sdk)
+
+add_library(rtmsk_driver_host host/driver_host.cpp)
+target_include_directories(rtmsk_driver_host PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rtmsk_driver_host PUBLIC rtmsk_driver_sdk dl)
 
 function(rtmsk_driver name)
   add_library(${name} MODULE ${ARGN})
-  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(${name} PRIVATE rtmsk_core)
+  target_link_libraries(${name} PRIVATE rtmsk_driver_sdk)
   set_target_properties(${name} PROPERTIES PREFIX "" CXX_VISIBILITY_PRESET hidden
-                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/plugins)
+                        LIBRARY_OUTPUT_DIRECTORY ${RTMSK_PLUGIN_BUILD_DIR})
+  install(TARGETS ${name} LIBRARY DESTINATION ${RTMSK_INSTALL_PLUGIN_DIR} COMPONENT runtime)
+  set_property(GLOBAL APPEND PROPERTY RTMSK_DRIVERS ${name})
 endfunction()
 
 rtmsk_driver(rtmsk_driver_file_replay file_replay/file_replay.cpp)
+target_link_libraries(rtmsk_driver_file_replay PRIVATE rtmsk_tools)
 rtmsk_driver(rtmsk_driver_synthetic synthetic/synthetic.cpp)
+target_link_libraries(rtmsk_driver_synthetic PRIVATE rtmsk_synthetic rtmsk_parsers)
 rtmsk_driver(rtmsk_driver_c3d_replay c3d_replay/c3d_replay.cpp)
+target_link_libraries(rtmsk_driver_c3d_replay PRIVATE rtmsk_io)
+
+install(DIRECTORY include/rtmsk DESTINATION include COMPONENT dev)
+install(TARGETS rtmsk_driver_sdk EXPORT rtmsk-targets COMPONENT dev)

@@ -4,7 +4,8 @@
 // read-only). Each slot carries a sequence number (a per-slot seqlock): odd
 // while the writer fills it, 2*position+2 once published. A reader that falls
 // a whole ring behind has been lapped: it skips to the oldest frame still
-// there and counts what it lost. A torn frame is never returned.
+// there and counts what it lost. A torn frame is never returned. Frames are T,
+// or T followed by arrays whose size is fixed when the ring is created.
 #include <atomic>
 #include <cstdint>
 #include <new>
@@ -22,49 +23,52 @@ enum class ReadStatus { Ok, Empty };
 template <class T>
 class BroadcastRing {
 public:
-    struct alignas(64) Slot {
+    // A slot: its sequence on a cache line of its own, then the frame.
+    struct alignas(64) SlotHead {
         std::atomic<std::uint64_t> sequence{0};
-        T frame;
     };
     struct Control {
         alignas(64) std::atomic<std::uint64_t> head{0};  // positions published so far
         WakeBlock dataReady;
     };
 
-    static BroadcastRing create(const std::string& instance, const std::string& channel, std::uint32_t capacity, const CreateOptions& o = {}) {
+    static BroadcastRing create(const std::string& instance, const std::string& channel, std::uint32_t capacity,
+                                std::uint32_t frameBytes = sizeof(T), const CreateOptions& o = {}) {
         if (capacity < 2 || (capacity & (capacity - 1))) throw std::invalid_argument("ring capacity must be a power of two >= 2");
-        Geometry g{ChannelKind::Broadcast, capacity, sizeof(Control) + std::uint64_t{capacity} * sizeof(Slot)};
-        Segment seg = Segment::create(instance, channel, g, makeFingerprint<T, Slot>(), o);
+        const std::uint32_t slot = slotBytesFor(checkFrameBytes<T>(frameBytes));
+        Geometry g{ChannelKind::Broadcast, capacity, sizeof(Control) + std::uint64_t{capacity} * slot};
+        Segment seg = Segment::create(instance, channel, g, fingerprint(frameBytes), o);
         new (seg.updPayload()) Control{};
-        auto* s = reinterpret_cast<Slot*>(static_cast<char*>(seg.updPayload()) + sizeof(Control));
-        for (std::uint32_t i = 0; i < capacity; ++i) new (&s[i]) Slot{};
-        seg.publishLayout();
-        return BroadcastRing(std::move(seg), true);
+        BroadcastRing r(std::move(seg), frameBytes);
+        for (std::uint32_t i = 0; i < capacity; ++i) new (&r.headAt(i)) SlotHead{};
+        r.segment_.publishLayout();
+        return r;
     }
     // The writer of a ring someone else created (e.g. the supervisor): it
     // continues from the published head.
-    static BroadcastRing attachWriter(const std::string& instance, const std::string& channel) {
-        BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, makeFingerprint<T, Slot>(), Access::ReadWrite), true);
+    static BroadcastRing attachWriter(const std::string& instance, const std::string& channel, std::uint32_t frameBytes = sizeof(T)) {
+        BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, fingerprint(frameBytes), Access::ReadWrite), frameBytes);
         r.writePos_ = r.control().head.load(std::memory_order_acquire);
         return r;
     }
-    static BroadcastRing attachReader(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly) {
-        BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, makeFingerprint<T, Slot>(), access), false);
+    static BroadcastRing attachReader(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly,
+                                      std::uint32_t frameBytes = sizeof(T)) {
+        BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, fingerprint(frameBytes), access), frameBytes);
         r.cursor_ = r.control().head.load(std::memory_order_acquire);  // start at the newest frame
         return r;
     }
 
     // ---- writer (never waits) -------------------------------------------------
     T& claim() {
-        Slot& s = slots()[writePos_ & mask_];
+        SlotHead& s = headAt(writePos_);
         s.sequence.store(2 * writePos_ + 1, std::memory_order_relaxed);
         // SYNC POINT: this fence orders the odd sequence before the frame writes;
         // readers pair it with their acquire fence before re-reading the sequence.
         std::atomic_thread_fence(std::memory_order_release);
-        return s.frame;
+        return frameAt(writePos_);
     }
     void publish() {
-        Slot& s = slots()[writePos_ & mask_];
+        SlotHead& s = headAt(writePos_);
         // SYNC POINT: release pairs with the reader's acquire load of the sequence.
         s.sequence.store(2 * writePos_ + 2, std::memory_order_release);
         ++writePos_;
@@ -73,28 +77,30 @@ public:
         notify(control().dataReady);
     }
     // Copying form of claim/publish (word-atomic, for sanitizer-clean tests).
+    // frame: getFrameBytes() bytes.
     void write(const T& frame) {
-        storeWords(frame, claim());
+        storeWords(&frame, &claim(), frameBytes_);
         publish();
     }
 
     // ---- reader --------------------------------------------------------------
     // Copies the next frame into out. Lapping is handled inside: lost frames
     // are added to getLost() and reading continues at the oldest valid frame.
+    // out: getFrameBytes() bytes.
     ReadStatus tryRead(T& out) {
         for (;;) {
             // SYNC POINT: acquire pairs with the writer's release store of head.
             const std::uint64_t head = control().head.load(std::memory_order_acquire);
             if (cursor_ == head) return ReadStatus::Empty;
             if (head - cursor_ > capacity_ - 1) skipTo(head - (capacity_ - 1));
-            Slot& s = slots()[cursor_ & mask_];
+            SlotHead& s = headAt(cursor_);
             // SYNC POINT: acquire pairs with the writer's release store of the sequence in publish().
             const std::uint64_t before = s.sequence.load(std::memory_order_acquire);
             if (before != 2 * cursor_ + 2) {
                 if (before > 2 * cursor_ + 2) continue;  // overwritten already: lapped, head has moved on
                 return ReadStatus::Empty;                // being written: not ours yet
             }
-            loadWords(s.frame, out);
+            loadWords(&frameAt(cursor_), &out, frameBytes_);
             // SYNC POINT: pairs with the writer's release fence in claim().
             std::atomic_thread_fence(std::memory_order_acquire);
             if (s.sequence.load(std::memory_order_relaxed) != before) continue;  // torn: the writer lapped us mid-copy
@@ -117,7 +123,7 @@ public:
             const std::uint64_t head = control().head.load(std::memory_order_acquire);
             if (cursor_ == head) return nullptr;
             if (head - cursor_ > capacity_ - 1) skipTo(head - (capacity_ - 1));
-            Slot& s = slots()[cursor_ & mask_];
+            SlotHead& s = headAt(cursor_);
             // SYNC POINT: acquire pairs with the writer's release store of the sequence in publish().
             const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
             if (seq != 2 * cursor_ + 2) {
@@ -125,13 +131,13 @@ public:
                 return nullptr;
             }
             position = cursor_++;
-            return &s.frame;
+            return &frameAt(position);
         }
     }
     bool isIntact(std::uint64_t position) {
         // SYNC POINT: pairs with the writer's release fence in claim(), as in tryRead.
         std::atomic_thread_fence(std::memory_order_acquire);
-        return slots()[position & mask_].sequence.load(std::memory_order_relaxed) == 2 * position + 2;
+        return headAt(position).sequence.load(std::memory_order_relaxed) == 2 * position + 2;
     }
     // Drops everything older than the newest frame without counting it lost:
     // for readers that want the current state rather than every frame.
@@ -141,22 +147,28 @@ public:
     }
     WakeBlock& updDataReady() { return control().dataReady; }
     std::uint64_t getLost() const { return lost_; }
+    std::uint32_t getFrameBytes() const { return frameBytes_; }
     std::uint64_t getCursor() const { return cursor_; }
     Segment& updSegment() { return segment_; }
 
 private:
-    BroadcastRing(Segment s, bool writer)
-        : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1) {
-        if (writer) writePos_ = 0;
-    }
+    static std::uint32_t slotBytesFor(std::uint32_t frameBytes) { return sizeof(SlotHead) + roundUpToCacheLine(frameBytes); }
+    static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, slotBytesFor(frameBytes), 64); }
+    BroadcastRing(Segment s, std::uint32_t frameBytes)
+        : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1), frameBytes_(frameBytes),
+          slotBytes_(slotBytesFor(frameBytes)) {}
     void skipTo(std::uint64_t pos) {
         lost_ += pos - cursor_;
         cursor_ = pos;
     }
     Control& control() { return *static_cast<Control*>(const_cast<void*>(segment_.getPayload())); }
-    Slot* slots() { return reinterpret_cast<Slot*>(static_cast<char*>(const_cast<void*>(segment_.getPayload())) + sizeof(Control)); }
+    char* slotAt(std::uint64_t position) {
+        return static_cast<char*>(const_cast<void*>(segment_.getPayload())) + sizeof(Control) + (position & mask_) * slotBytes_;
+    }
+    SlotHead& headAt(std::uint64_t position) { return *reinterpret_cast<SlotHead*>(slotAt(position)); }
+    T& frameAt(std::uint64_t position) { return *reinterpret_cast<T*>(slotAt(position) + sizeof(SlotHead)); }
     Segment segment_;
-    std::uint32_t capacity_, mask_;
+    std::uint32_t capacity_, mask_, frameBytes_, slotBytes_;
     std::uint64_t writePos_ = 0, cursor_ = 0, lost_ = 0;
 };
 

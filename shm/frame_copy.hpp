@@ -13,20 +13,29 @@ constexpr bool isWordCopyable() {
     return std::is_trivially_copyable_v<T> && sizeof(T) % 8 == 0 && alignof(T) >= 8;
 }
 
+// bytes: a multiple of 8, both 8-byte aligned.
+inline void loadWords(const void* src, void* dst, std::size_t bytes) {
+    const auto* s = static_cast<const std::uint64_t*>(src);
+    auto* d = static_cast<std::uint64_t*>(dst);
+    for (std::size_t i = 0; i < bytes / 8; ++i) d[i] = __atomic_load_n(s + i, __ATOMIC_RELAXED);
+}
+
+inline void storeWords(const void* src, void* dst, std::size_t bytes) {
+    const auto* s = static_cast<const std::uint64_t*>(src);
+    auto* d = static_cast<std::uint64_t*>(dst);
+    for (std::size_t i = 0; i < bytes / 8; ++i) __atomic_store_n(d + i, s[i], __ATOMIC_RELAXED);
+}
+
 template <class T>
 void loadWords(const T& src, T& dst) {
     static_assert(isWordCopyable<T>(), "shared frames must be trivially copyable, 8-byte aligned, a multiple of 8 bytes");
-    const auto* s = reinterpret_cast<const std::uint64_t*>(&src);
-    auto* d = reinterpret_cast<std::uint64_t*>(&dst);
-    for (std::size_t i = 0; i < sizeof(T) / 8; ++i) d[i] = __atomic_load_n(s + i, __ATOMIC_RELAXED);
+    loadWords(&src, &dst, sizeof(T));
 }
 
 template <class T>
 void storeWords(const T& src, T& dst) {
     static_assert(isWordCopyable<T>(), "shared frames must be trivially copyable, 8-byte aligned, a multiple of 8 bytes");
-    const auto* s = reinterpret_cast<const std::uint64_t*>(&src);
-    auto* d = reinterpret_cast<std::uint64_t*>(&dst);
-    for (std::size_t i = 0; i < sizeof(T) / 8; ++i) __atomic_store_n(d + i, s[i], __ATOMIC_RELAXED);
+    storeWords(&src, &dst, sizeof(T));
 }
 
 }  // namespace rtmsk::shm

@@ -2,7 +2,8 @@
 // (d) Latest-value slot: a seqlock over one frame, for readers that want the
 // current state, not every frame (a feedback display). One writer; readers
 // retry until they copy a frame that was not being written meanwhile, so a
-// torn value is never returned. Readers may map it read-only.
+// torn value is never returned. Readers may map it read-only. The value is T,
+// or T followed by arrays whose size is fixed when the slot is created.
 #include <atomic>
 #include <cstdint>
 #include <new>
@@ -20,18 +21,28 @@ public:
     struct Control {
         alignas(64) std::atomic<std::uint64_t> sequence{0};  // odd while writing; 2n after n writes
         WakeBlock changed;
-        alignas(64) T frame;
-    };
+    };  // the value follows
 
-    static LatestValue create(const std::string& instance, const std::string& channel, const CreateOptions& o = {}) {
-        Geometry g{ChannelKind::LatestValue, 1, sizeof(Control)};
-        Segment seg = Segment::create(instance, channel, g, makeFingerprint<T, Control>(), o);
+    static LatestValue create(const std::string& instance, const std::string& channel, std::uint32_t frameBytes = sizeof(T),
+                              const CreateOptions& o = {}) {
+        Geometry g{ChannelKind::LatestValue, 1, sizeof(Control) + roundUpToCacheLine(checkFrameBytes<T>(frameBytes))};
+        Segment seg = Segment::create(instance, channel, g, fingerprint(frameBytes), o);
         new (seg.updPayload()) Control{};
         seg.publishLayout();
-        return LatestValue(std::move(seg));
+        return LatestValue(std::move(seg), frameBytes);
     }
-    static LatestValue attach(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly) {
-        return LatestValue(Segment::attach(instance, channel, ChannelKind::LatestValue, makeFingerprint<T, Control>(), access));
+    static LatestValue attach(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly,
+                              std::uint32_t frameBytes = sizeof(T)) {
+        return LatestValue(Segment::attach(instance, channel, ChannelKind::LatestValue, fingerprint(frameBytes), access), frameBytes);
+    }
+    // A value whose size only the segment knows (a reader learning the layout): attach first, then read getFrameBytes().
+    static LatestValue attachAnySize(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly) {
+        Segment seg = Segment::attachUnchecked(instance, channel, ChannelKind::LatestValue, access);
+        const std::uint32_t bytes = seg.getHeader().abi.frameSize;
+        if (!(seg.getHeader().abi == fingerprint(bytes)))
+            throw std::runtime_error("shared memory " + seg.getName() + " holds " + seg.getHeader().abi.describe() + ", expected " +
+                                     fingerprint(bytes).describe());
+        return LatestValue(std::move(seg), bytes);
     }
 
     // ---- writer --------------------------------------------------------------
@@ -40,7 +51,7 @@ public:
         c.sequence.store(c.sequence.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
         // SYNC POINT: orders the odd sequence before the frame writes; pairs with the reader's acquire fence.
         std::atomic_thread_fence(std::memory_order_release);
-        return c.frame;
+        return value();
     }
     void endWrite() {
         Control& c = control();
@@ -48,13 +59,15 @@ public:
         c.sequence.store(c.sequence.load(std::memory_order_relaxed) + 1, std::memory_order_release);
         notify(c.changed);
     }
+    // v: getFrameBytes() bytes.
     void write(const T& v) {
-        storeWords(v, beginWrite());
+        storeWords(&v, &beginWrite(), frameBytes_);
         endWrite();
     }
 
     // ---- readers --------------------------------------------------------------
-    // Copies the current value; returns its version (number of writes), 0 if never written.
+    // Copies the current value (getFrameBytes() bytes) into out; returns its
+    // version (number of writes), 0 if never written.
     std::uint64_t read(T& out) {
         Control& c = control();
         for (;;) {
@@ -64,7 +77,7 @@ public:
                 cpuRelax();
                 continue;
             }
-            loadWords(c.frame, out);
+            loadWords(&value(), &out, frameBytes_);
             // SYNC POINT: pairs with the writer's release fence in beginWrite().
             std::atomic_thread_fence(std::memory_order_acquire);
             if (c.sequence.load(std::memory_order_relaxed) == before) return before / 2;
@@ -77,11 +90,17 @@ public:
         return read(out);
     }
     Segment& updSegment() { return segment_; }
+    std::uint32_t getFrameBytes() const { return frameBytes_; }
 
 private:
-    explicit LatestValue(Segment s) : segment_(std::move(s)) {}
+    static AbiFingerprint fingerprint(std::uint32_t frameBytes) {
+        return makeFingerprint<T>(frameBytes, sizeof(Control) + roundUpToCacheLine(frameBytes), alignof(Control));
+    }
+    LatestValue(Segment s, std::uint32_t frameBytes) : segment_(std::move(s)), frameBytes_(frameBytes) {}
     Control& control() { return *static_cast<Control*>(const_cast<void*>(segment_.getPayload())); }
+    T& value() { return *reinterpret_cast<T*>(reinterpret_cast<char*>(&control()) + sizeof(Control)); }
     Segment segment_;
+    std::uint32_t frameBytes_;
 };
 
 }  // namespace rtmsk::shm

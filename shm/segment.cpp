@@ -144,6 +144,14 @@ Segment Segment::create(const std::string& instance, const std::string& channel,
 
 Segment Segment::attach(const std::string& instance, const std::string& channel, ChannelKind kind, const AbiFingerprint& abi,
                         Access access) {
+    Segment s = attachUnchecked(instance, channel, kind, access);
+    if (!(s.getHeader().abi == abi))
+        throw std::runtime_error("shared memory " + s.name_ + " was made for " + s.getHeader().abi.describe() + "; this reader expects " +
+                                 abi.describe());
+    return s;
+}
+
+Segment Segment::attachUnchecked(const std::string& instance, const std::string& channel, ChannelKind kind, Access access) {
     Segment s;
     s.name_ = nameFor(instance, channel);
     s.readOnly_ = access == Access::ReadOnly;
@@ -172,8 +180,6 @@ Segment Segment::attach(const std::string& instance, const std::string& channel,
                                  std::to_string(kLayoutVersion));
     if (h.geometry.kind != kind)
         throw std::runtime_error("shared memory " + s.name_ + " holds a " + toString(h.geometry.kind) + ", not a " + toString(kind));
-    if (!(h.abi == abi))
-        throw std::runtime_error("shared memory " + s.name_ + " was made for " + h.abi.describe() + "; this reader expects " + abi.describe());
     if (s.bytes_ < h.headerBytes + h.geometry.payloadBytes) throw std::runtime_error("shared memory " + s.name_ + " is truncated");
     return s;
 }

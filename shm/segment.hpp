@@ -17,6 +17,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <stdexcept>
 #include <string>
 #include <typeinfo>
 
@@ -37,17 +38,32 @@ struct AbiFingerprint {
     std::string describe() const;
 };
 
-template <class Frame, class Slot>
-AbiFingerprint makeFingerprint() {
+// frameBytes: the frame as the channel carries it, at least sizeof(Frame)
+// (a frame type may be a fixed header followed by arrays sized at start-up).
+template <class Frame>
+AbiFingerprint makeFingerprint(std::uint32_t frameBytes, std::uint32_t slotBytes, std::uint32_t slotAlign) {
     AbiFingerprint f;
-    f.frameSize = sizeof(Frame);
+    f.frameSize = frameBytes;
     f.frameAlign = alignof(Frame);
-    f.slotSize = sizeof(Slot);
-    f.slotAlign = alignof(Slot);
+    f.slotSize = slotBytes;
+    f.slotAlign = slotAlign;
     f.frameTypeHash = std::hash<std::string>{}(typeid(Frame).name());
     const char* id = "gcc " __VERSION__;
     for (std::size_t i = 0; i + 1 < sizeof(f.compiler) && id[i]; ++i) f.compiler[i] = id[i];
     return f;
+}
+
+// Bytes of one frame of `frameBytes` rounded up to whole cache lines, so no
+// two slots share a line.
+inline std::uint32_t roundUpToCacheLine(std::uint64_t bytes) { return static_cast<std::uint32_t>((bytes + 63) / 64 * 64); }
+
+// Refuses a frame size a channel of T cannot carry.
+template <class T>
+std::uint32_t checkFrameBytes(std::uint32_t frameBytes) {
+    if (frameBytes < sizeof(T) || frameBytes % 8 != 0)
+        throw std::invalid_argument("frame size " + std::to_string(frameBytes) + " B: must be a multiple of 8 and at least " +
+                                    std::to_string(sizeof(T)));
+    return frameBytes;
 }
 
 struct Geometry {
@@ -86,6 +102,9 @@ public:
     // Attaches to a complete segment and checks magic, version, kind and ABI.
     static Segment attach(const std::string& instance, const std::string& channel, ChannelKind kind, const AbiFingerprint& abi,
                           Access access);
+    // The same checks but the ABI's, for a caller that learns the frame size
+    // from the segment and then checks the fingerprint itself.
+    static Segment attachUnchecked(const std::string& instance, const std::string& channel, ChannelKind kind, Access access);
 
     Segment(Segment&& other) noexcept;
     Segment& operator=(Segment&& other) noexcept;

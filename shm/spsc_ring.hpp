@@ -3,7 +3,8 @@
 // writer claims a slot, fills it in place and publishes it; the reader reads
 // it in place and releases it. A frame is delivered once the writer published
 // it, never before, so a writer killed mid-write leaves nothing half-made
-// behind: the unpublished slot is simply never seen.
+// behind: the unpublished slot is simply never seen. Frames are T, or T
+// followed by arrays whose size is fixed when the ring is created (frameBytes).
 #include <atomic>
 #include <cstdint>
 #include <new>
@@ -22,9 +23,6 @@ class SpscRing {
     static_assert(std::is_trivially_copyable_v<T>, "frames must be trivially copyable");
 
 public:
-    struct alignas(64) Slot {
-        T frame;
-    };
     struct Control {
         alignas(64) std::atomic<std::uint64_t> head{0};  // next position to publish (writer)
         alignas(64) std::atomic<std::uint64_t> tail{0};  // next position to read (reader)
@@ -33,17 +31,20 @@ public:
         std::atomic<std::int32_t> readerPid{0};
     };
 
-    static SpscRing create(const std::string& instance, const std::string& channel, std::uint32_t capacity, const CreateOptions& o = {}) {
+    static SpscRing create(const std::string& instance, const std::string& channel, std::uint32_t capacity,
+                           std::uint32_t frameBytes = sizeof(T), const CreateOptions& o = {}) {
         if (capacity == 0 || (capacity & (capacity - 1))) throw std::invalid_argument("ring capacity must be a power of two");
-        Geometry g{ChannelKind::Spsc, capacity, sizeof(Control) + std::uint64_t{capacity} * sizeof(Slot)};
-        Segment seg = Segment::create(instance, channel, g, makeFingerprint<T, Slot>(), o);
+        const std::uint32_t slot = roundUpToCacheLine(checkFrameBytes<T>(frameBytes));
+        Geometry g{ChannelKind::Spsc, capacity, sizeof(Control) + std::uint64_t{capacity} * slot};
+        Segment seg = Segment::create(instance, channel, g, fingerprint(frameBytes), o);
         new (seg.updPayload()) Control{};
         seg.publishLayout();
-        return SpscRing(std::move(seg));
+        return SpscRing(std::move(seg), slot);
     }
     // The reader maps it read-write: it owns the tail.
-    static SpscRing attach(const std::string& instance, const std::string& channel) {
-        SpscRing r(Segment::attach(instance, channel, ChannelKind::Spsc, makeFingerprint<T, Slot>(), Access::ReadWrite));
+    static SpscRing attach(const std::string& instance, const std::string& channel, std::uint32_t frameBytes = sizeof(T)) {
+        SpscRing r(Segment::attach(instance, channel, ChannelKind::Spsc, fingerprint(frameBytes), Access::ReadWrite),
+                   roundUpToCacheLine(frameBytes));
         r.control().readerPid.store(getpid(), std::memory_order_relaxed);
         return r;
     }
@@ -54,7 +55,7 @@ public:
         const std::uint64_t head = c.head.load(std::memory_order_relaxed);
         // SYNC POINT: acquire pairs with the reader's release of tail in release().
         if (head - c.tail.load(std::memory_order_acquire) >= capacity_) return nullptr;
-        return &slots()[head & mask_].frame;
+        return slotAt(head);
     }
     T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         T* slot = nullptr;
@@ -74,7 +75,7 @@ public:
         const std::uint64_t tail = c.tail.load(std::memory_order_relaxed);
         // SYNC POINT: acquire pairs with the writer's release of head in publish().
         if (tail == c.head.load(std::memory_order_acquire)) return nullptr;
-        return &slots()[tail & mask_].frame;
+        return slotAt(tail);
     }
     const T* peek(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         const T* f = nullptr;
@@ -94,11 +95,15 @@ public:
     Segment& updSegment() { return segment_; }
 
 private:
-    explicit SpscRing(Segment s) : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1) {}
+    static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, roundUpToCacheLine(frameBytes), 64); }
+    SpscRing(Segment s, std::uint32_t slotBytes)
+        : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1), slotBytes_(slotBytes) {}
     Control& control() { return *static_cast<Control*>(segment_.updPayload()); }
-    Slot* slots() { return reinterpret_cast<Slot*>(static_cast<char*>(segment_.updPayload()) + sizeof(Control)); }
+    T* slotAt(std::uint64_t position) {
+        return reinterpret_cast<T*>(static_cast<char*>(segment_.updPayload()) + sizeof(Control) + (position & mask_) * slotBytes_);
+    }
     Segment segment_;
-    std::uint32_t capacity_, mask_;
+    std::uint32_t capacity_, mask_, slotBytes_;
 };
 
 }  // namespace rtmsk::shm

@@ -7,7 +7,8 @@
 // which position it is taking, so if it dies holding a frame the producer,
 // when it comes round to that slot, finds the owner gone (no such process, or
 // a zombie), frees the slot and counts the frame lost: a dead worker never
-// wedges the queue.
+// wedges the queue. Frames are T, or T followed by arrays whose size is fixed
+// when the queue is created.
 #include <unistd.h>
 
 #include <atomic>
@@ -25,9 +26,9 @@ namespace rtmsk::shm {
 template <class T>
 class WorkQueue {
 public:
-    struct alignas(64) Slot {
+    // A slot: its sequence on a cache line of its own, then the frame.
+    struct alignas(64) SlotHead {
         std::atomic<std::uint64_t> sequence{0};  // pos: free for the write of pos; pos+1: holds frame pos
-        T frame;
     };
     static constexpr int kMaxConsumers = 32;
     static constexpr std::uint64_t kNoPosition = ~0ull;
@@ -44,22 +45,24 @@ public:
         ConsumerEntry consumers[kMaxConsumers];
     };
 
-    static WorkQueue create(const std::string& instance, const std::string& channel, std::uint32_t capacity, const CreateOptions& o = {}) {
+    static WorkQueue create(const std::string& instance, const std::string& channel, std::uint32_t capacity,
+                            std::uint32_t frameBytes = sizeof(T), const CreateOptions& o = {}) {
         if (capacity < 2 || (capacity & (capacity - 1))) throw std::invalid_argument("queue capacity must be a power of two >= 2");
-        Geometry g{ChannelKind::WorkQueue, capacity, sizeof(Control) + std::uint64_t{capacity} * sizeof(Slot)};
-        Segment seg = Segment::create(instance, channel, g, makeFingerprint<T, Slot>(), o);
+        const std::uint32_t slot = slotBytesFor(checkFrameBytes<T>(frameBytes));
+        Geometry g{ChannelKind::WorkQueue, capacity, sizeof(Control) + std::uint64_t{capacity} * slot};
+        Segment seg = Segment::create(instance, channel, g, fingerprint(frameBytes), o);
         new (seg.updPayload()) Control{};
-        auto* s = reinterpret_cast<Slot*>(static_cast<char*>(seg.updPayload()) + sizeof(Control));
+        WorkQueue q(std::move(seg), frameBytes);
         for (std::uint32_t i = 0; i < capacity; ++i) {
-            new (&s[i]) Slot{};
-            s[i].sequence.store(i, std::memory_order_relaxed);
+            new (&q.headAt(i)) SlotHead{};
+            q.headAt(i).sequence.store(i, std::memory_order_relaxed);
         }
-        seg.publishLayout();
-        return WorkQueue(std::move(seg));
+        q.segment_.publishLayout();
+        return q;
     }
     // A consumer: takes a registry entry (a dead consumer's entry is reused).
-    static WorkQueue attach(const std::string& instance, const std::string& channel) {
-        WorkQueue q(Segment::attach(instance, channel, ChannelKind::WorkQueue, makeFingerprint<T, Slot>(), Access::ReadWrite));
+    static WorkQueue attach(const std::string& instance, const std::string& channel, std::uint32_t frameBytes = sizeof(T)) {
+        WorkQueue q(Segment::attach(instance, channel, ChannelKind::WorkQueue, fingerprint(frameBytes), Access::ReadWrite), frameBytes);
         const std::int32_t me = getpid();
         for (int i = 0; i < kMaxConsumers && q.me_ < 0; ++i) {
             ConsumerEntry& e = q.control().consumers[i];
@@ -67,7 +70,7 @@ public:
             if (pid != 0 && isProcessAlive(pid)) continue;
             // A dead consumer's entry is free once the frame it named is no longer held.
             const std::uint64_t taking = e.taking.load(std::memory_order_acquire);
-            if (taking != kNoPosition && q.slots()[taking & q.mask_].sequence.load(std::memory_order_acquire) == taking + 1) continue;
+            if (taking != kNoPosition && q.headAt(taking).sequence.load(std::memory_order_acquire) == taking + 1) continue;
             if (e.pid.compare_exchange_strong(pid, me, std::memory_order_acq_rel)) q.me_ = i;
         }
         if (q.me_ < 0) throw std::runtime_error("work queue " + q.segment_.getName() + ": more than " + std::to_string(kMaxConsumers) + " consumers");
@@ -78,12 +81,12 @@ public:
     T* tryClaim() {
         Control& c = control();
         const std::uint64_t pos = c.enqueuePos.load(std::memory_order_relaxed);
-        Slot& s = slots()[pos & mask_];
+        SlotHead& s = headAt(pos);
         // SYNC POINT: acquire pairs with the consumer's release of the sequence in finish().
         const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
         if (seq == pos) {
             stuckSinceNs_ = 0;
-            return &s.frame;
+            return &frameAt(pos);
         }
         // Still holding frame pos - capacity: not taken yet (the queue is full),
         // or taken by a consumer that is working on it or died. Looking at /proc
@@ -108,7 +111,7 @@ public:
         s.sequence.store(pos, std::memory_order_relaxed);
         c.reclaimed.fetch_add(1, std::memory_order_relaxed);
         stuckSinceNs_ = 0;
-        return &s.frame;
+        return &frameAt(pos);
     }
     T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         T* slot = nullptr;
@@ -119,7 +122,7 @@ public:
         Control& c = control();
         const std::uint64_t pos = c.enqueuePos.load(std::memory_order_relaxed);
         // SYNC POINT: release pairs with the consumer's acquire of the sequence in tryTake().
-        slots()[pos & mask_].sequence.store(pos + 1, std::memory_order_release);
+        headAt(pos).sequence.store(pos + 1, std::memory_order_release);
         c.enqueuePos.store(pos + 1, std::memory_order_relaxed);
         notify(c.dataReady);
     }
@@ -135,7 +138,7 @@ public:
         ConsumerEntry& mine = c.consumers[me_];
         std::uint64_t pos = c.dequeuePos.load(std::memory_order_relaxed);
         for (;;) {
-            Slot& s = slots()[pos & mask_];
+            SlotHead& s = headAt(pos);
             // SYNC POINT: acquire pairs with the producer's release in publish().
             const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
             const auto diff = static_cast<std::int64_t>(seq - (pos + 1));
@@ -148,7 +151,7 @@ public:
             // holding it the producer can tell whose it was.
             mine.taking.store(pos, std::memory_order_seq_cst);
             // SYNC POINT: acq_rel pairs with other consumers' CAS on dequeuePos.
-            if (c.dequeuePos.compare_exchange_weak(pos, pos + 1, std::memory_order_acq_rel)) return {&s.frame, pos};
+            if (c.dequeuePos.compare_exchange_weak(pos, pos + 1, std::memory_order_acq_rel)) return {&frameAt(pos), pos};
             // Lost the race: pos now holds the current index; try again from there.
         }
     }
@@ -159,7 +162,7 @@ public:
     }
     void finish(const Taken& t) {
         // SYNC POINT: release pairs with the producer's acquire in tryClaim().
-        slots()[t.position & mask_].sequence.store(t.position + capacity_, std::memory_order_release);
+        headAt(t.position).sequence.store(t.position + capacity_, std::memory_order_release);
         control().consumers[me_].taking.store(kNoPosition, std::memory_order_release);
         notify(control().spaceFree);
     }
@@ -168,12 +171,18 @@ public:
     Segment& updSegment() { return segment_; }
 
 private:
-    explicit WorkQueue(Segment s) : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1) {}
+    static std::uint32_t slotBytesFor(std::uint32_t frameBytes) { return sizeof(SlotHead) + roundUpToCacheLine(frameBytes); }
+    static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, slotBytesFor(frameBytes), 64); }
+    WorkQueue(Segment s, std::uint32_t frameBytes)
+        : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1),
+          slotBytes_(slotBytesFor(frameBytes)) {}
     Control& control() { return *static_cast<Control*>(segment_.updPayload()); }
-    Slot* slots() { return reinterpret_cast<Slot*>(static_cast<char*>(segment_.updPayload()) + sizeof(Control)); }
+    char* slotAt(std::uint64_t position) { return static_cast<char*>(segment_.updPayload()) + sizeof(Control) + (position & mask_) * slotBytes_; }
+    SlotHead& headAt(std::uint64_t position) { return *reinterpret_cast<SlotHead*>(slotAt(position)); }
+    T& frameAt(std::uint64_t position) { return *reinterpret_cast<T*>(slotAt(position) + sizeof(SlotHead)); }
     static constexpr std::uint64_t kLivenessCheckNs = 5'000'000;
     Segment segment_;
-    std::uint32_t capacity_, mask_;
+    std::uint32_t capacity_, mask_, slotBytes_;
     std::uint64_t stuckSinceNs_ = 0, lastLivenessCheckNs_ = 0;  // producer-local
     int me_ = -1;                                                // consumer: registry entry
 };

@@ -1,31 +1,35 @@
 # Every test binary finds the shared validation data through RTMSK_DATA
 # (default: ../shared/data next to the project). A missing folder fails.
-function(rtmsk_test name)
+# CTest labels: unit (one component, no OpenSim reference), reference
+# (against OpenSim's outputs, finite differences, identities), process (real
+# binaries and processes), browser (headless Chromium).
+function(rtmsk_test name label)
   add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE rtmsk_core GTest::gtest GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")
+  target_link_libraries(${name} PRIVATE rtmsk_tools rtmsk_synthetic rtmsk_reference GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
   add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES TIMEOUT 600)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 LABELS ${label})
 endfunction()
+set(PLUGIN_DIR ${RTMSK_PLUGIN_BUILD_DIR})
 
-rtmsk_test(test_function test_function.cpp)
-rtmsk_test(test_io test_io.cpp)
-rtmsk_test(test_c3d test_c3d.cpp)
-rtmsk_test(test_kinematics test_kinematics.cpp)
-rtmsk_test(test_ik_opensim test_ik_opensim.cpp)
-rtmsk_test(test_bad_input test_bad_input.cpp)
-rtmsk_test(test_no_alloc test_no_alloc.cpp)
-rtmsk_test(test_filters test_filters.cpp)
-rtmsk_test(test_id_opensim test_id_opensim.cpp)
-rtmsk_test(test_id_identities test_id_identities.cpp)
-rtmsk_test(test_filter_delay test_filter_delay.cpp)
-rtmsk_test(test_demo test_demo.cpp)
-target_compile_definitions(test_demo PRIVATE RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
+rtmsk_test(test_function unit test_function.cpp)
+rtmsk_test(test_io unit test_io.cpp)
+rtmsk_test(test_c3d reference test_c3d.cpp)
+rtmsk_test(test_kinematics reference test_kinematics.cpp)
+rtmsk_test(test_ik_opensim reference test_ik_opensim.cpp)
+rtmsk_test(test_bad_input unit test_bad_input.cpp)
+rtmsk_test(test_no_alloc unit test_no_alloc.cpp)
+rtmsk_test(test_filters reference test_filters.cpp)
+rtmsk_test(test_id_opensim reference test_id_opensim.cpp)
+rtmsk_test(test_id_identities reference test_id_identities.cpp)
+rtmsk_test(test_filter_delay reference test_filter_delay.cpp)
+rtmsk_test(test_demo reference test_demo.cpp)
 
 # shm/: multi-process tests (fork + exec of shm_peer) and a ThreadSanitizer build.
 add_executable(shm_peer shm/shm_peer.cpp)
 target_link_libraries(shm_peer PRIVATE rtmsk_shm)
-rtmsk_test(test_shm shm/test_shm.cpp)
+rtmsk_test(test_shm unit shm/test_shm.cpp)
 target_link_libraries(test_shm PRIVATE rtmsk_shm)
 target_compile_definitions(test_shm PRIVATE SHM_PEER_PATH="$<TARGET_FILE:shm_peer>")
 add_dependencies(test_shm shm_peer)
@@ -40,13 +44,13 @@ target_compile_options(test_shm_tsan PRIVATE -fsanitize=thread -O1 -g -Wno-tsan)
 target_link_options(test_shm_tsan PRIVATE -fsanitize=thread)
 target_link_libraries(test_shm_tsan PRIVATE rt pthread)
 add_test(NAME test_shm_tsan COMMAND test_shm_tsan)
-set_tests_properties(test_shm_tsan PROPERTIES TIMEOUT 600 ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66")
+set_tests_properties(test_shm_tsan PROPERTIES TIMEOUT 600 LABELS unit ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66")
 
 # plugins/: the driver host against the real drivers and deliberately broken ones.
 set(PLUGIN_TEST_DIR ${CMAKE_BINARY_DIR}/tests/plugins)
-foreach(bad bad_abi missing_read)
+foreach(bad bad_abi missing_read too_many_markers)
   add_library(rtmsk_${bad}_driver MODULE plugins/bad_drivers.cpp)
-  target_include_directories(rtmsk_${bad}_driver PRIVATE ${CMAKE_SOURCE_DIR}/plugins/include)
+  target_link_libraries(rtmsk_${bad}_driver PRIVATE rtmsk_driver_sdk)
   string(TOUPPER ${bad} macro)
   if(bad STREQUAL "bad_abi")
     set(macro BAD_ABI_MAJOR)
@@ -56,29 +60,32 @@ foreach(bad bad_abi missing_read)
 endforeach()
 add_library(rtmsk_not_a_driver MODULE plugins/not_a_driver.cpp)
 set_target_properties(rtmsk_not_a_driver PROPERTIES PREFIX "" LIBRARY_OUTPUT_DIRECTORY ${PLUGIN_TEST_DIR})
-rtmsk_test(test_plugins test_plugins.cpp)
+rtmsk_test(test_plugins unit test_plugins.cpp)
 target_link_libraries(test_plugins PRIVATE rtmsk_driver_host)
-target_compile_definitions(test_plugins PRIVATE PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins" PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}"
-                           RTMSK_MODELS_DIR="${CMAKE_SOURCE_DIR}/models")
+target_compile_definitions(test_plugins PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
 add_dependencies(test_plugins rtmsk_bad_abi_driver rtmsk_missing_read_driver rtmsk_not_a_driver
                  rtmsk_driver_file_replay rtmsk_driver_synthetic)
 
 # The pipeline as processes, driven through the rtmsk executable.
-rtmsk_test(test_pipeline test_pipeline.cpp)
-target_compile_definitions(test_pipeline PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins"
-                           PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
-target_link_libraries(test_pipeline PRIVATE rtmsk_pipeline)
-add_dependencies(test_pipeline rtmsk rtmsk_driver_file_replay rtmsk_bad_abi_driver)
+rtmsk_test(test_pipeline process test_pipeline.cpp)
+target_compile_definitions(test_pipeline PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${PLUGIN_DIR}"
+                           PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}" RTMSK_MODELS_BUILD_DIR="${CMAKE_BINARY_DIR}/${RTMSK_INSTALL_MODELS_DIR}")
+target_link_libraries(test_pipeline PRIVATE rtmsk_pipeline rtmsk_client)
+add_dependencies(test_pipeline rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_bad_abi_driver rtmsk_too_many_markers_driver)
+
+rtmsk_test(test_pipeline_sizes process test_pipeline_sizes.cpp)
+target_compile_definitions(test_pipeline_sizes PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${PLUGIN_DIR}" PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
+add_dependencies(test_pipeline_sizes rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_too_many_markers_driver)
 
 # engine/client/: C++ and Python readers against a running pipeline.
-rtmsk_test(test_client test_client.cpp)
-target_compile_definitions(test_client PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${CMAKE_BINARY_DIR}/plugins"
+rtmsk_test(test_client process test_client.cpp)
+target_compile_definitions(test_client PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${PLUGIN_DIR}"
                            PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}" PYTHON_EXE="${Python_EXECUTABLE}"
                            PYTHON_MODULE_DIR="$<TARGET_FILE_DIR:rtmsk_client_py>" TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(test_client PRIVATE rtmsk_client)
 add_dependencies(test_client rtmsk rtmsk_driver_file_replay rtmsk_client_py)
 
 # rtmsk view in headless Chromium; the screenshot stays in the build tree.
-rtmsk_test(test_view test_view.cpp)
+rtmsk_test(test_view browser test_view.cpp)
 target_compile_definitions(test_view PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" SCREENSHOT_PATH="${CMAKE_CURRENT_BINARY_DIR}/view_screenshot.png")
 add_dependencies(test_view rtmsk rtmsk_driver_synthetic)

@@ -7,9 +7,9 @@
 #include <sstream>
 
 #include "cases.hpp"
-#include "core/error.hpp"
-#include "core/ik_trial.hpp"
-#include "core/osim_loader.hpp"
+#include "common/error.hpp"
+#include "tools/ik_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -181,8 +181,8 @@ TEST(NanMarkers, DropOutOfTheirFrameOnly) {
 }
 
 // ---- inverse dynamics inputs -------------------------------------------------
-#include "core/external_loads.hpp"
-#include "core/id_tool.hpp"
+#include "tools/external_loads.hpp"
+#include "tools/id_tool.hpp"
 
 namespace {
 const char* kGrfXml = "opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml";

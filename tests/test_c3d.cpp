@@ -10,10 +10,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "core/c3d_io.hpp"
-#include "core/error.hpp"
-#include "core/table_io.hpp"
-#include "core/trc_io.hpp"
+#include "io/c3d_io.hpp"
+#include "common/error.hpp"
+#include "io/table_io.hpp"
+#include "io/trc_io.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

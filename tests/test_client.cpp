@@ -16,10 +16,10 @@
 #include <sstream>
 #include <thread>
 
-#include "client/reader.hpp"
-#include "client/rtmsk_client.h"
-#include "core/osim_loader.hpp"
-#include "core/table_io.hpp"
+#include "rtmsk/reader.hpp"
+#include "rtmsk/client.h"
+#include "parsers/osim/osim_loader.hpp"
+#include "io/table_io.hpp"
 #include "pipeline_support.hpp"
 #include "test_support.hpp"
 
@@ -53,7 +53,8 @@ std::vector<SeenFrame> readAll(Reader& reader) {
     for (;;) {
         const client::Frame* f = reader.waitNext(std::chrono::seconds(5));
         if (!f || (f->flags & pipeline::kEndOfStream)) break;
-        seen.push_back({f->sequence, f->time, std::vector<double>(f->q, f->q + reader.getLabels().coordinates.size())});
+        const double* q = reader.getLayout().get(*f, client::Field::Q);
+        seen.push_back({f->sequence, f->time, std::vector<double>(q, q + reader.getLabels().coordinates.size())});
     }
     return seen;
 }
@@ -164,7 +165,7 @@ TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {
             std::uint64_t position = 0;
             const client::Frame* f = reader.peekNext(std::chrono::seconds(10), position);
             if (!f) _exit(3);
-            const_cast<client::Frame*>(f)->q[0] = 42.0;  // must fault: the mapping is read-only
+            const_cast<double*>(reader.getLayout().get(*f, client::Field::Q))[0] = 42.0;  // must fault: the mapping is read-only
             _exit(0);
         }
         waitpid(writer, &writerStatus, 0);

@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 
 #include "cases.hpp"
-#include "core/ik_trial.hpp"
-#include "core/osim_loader.hpp"
-#include "core/synthetic_gait.hpp"
+#include "tools/ik_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "synthetic/synthetic_gait.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

@@ -10,9 +10,9 @@
 #include <cstdio>
 
 #include "cases.hpp"
-#include "core/filters.hpp"
-#include "core/id_tool.hpp"
-#include "core/osim_loader.hpp"
+#include "signal/filters.hpp"
+#include "tools/id_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

@@ -7,8 +7,8 @@
 
 #include <Eigen/QR>
 
-#include "core/filters.hpp"
-#include "core/natural_spline.hpp"
+#include "signal/filters.hpp"
+#include "signal/natural_spline.hpp"
 
 using namespace rtmsk;
 

@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "core/function.hpp"
+#include "multibody/function.hpp"
 
 using rtmsk::ScalarFunction;
 

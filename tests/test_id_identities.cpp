@@ -11,12 +11,12 @@
 #include <memory>
 
 #include "cases.hpp"
-#include "core/id_tool.hpp"
-#include "core/inverse_dynamics.hpp"
-#include "core/kinematics.hpp"
-#include "core/osim_loader.hpp"
-#include "core/simbody_inverse_dynamics.hpp"
-#include "core/simbody_system.hpp"
+#include "tools/id_tool.hpp"
+#include "algorithm/inverse_dynamics.hpp"
+#include "multibody/kinematics.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "reference/simbody_inverse_dynamics.hpp"
+#include "reference/simbody_system.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -42,7 +42,7 @@ Sample sampleOfCaseJ(const Model& model, double t) {
 
 TEST(IdIdentity, EqualsMassMatrixTimesAccelerationPlusBias) {
     const Model model = loadOsimModel(data(kCaseJ.model));
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     SimbodySystem sys(model);
     SimTK::State state = sys.updDefaultState();
     const int n = model.getNumCoordinates();
@@ -50,7 +50,7 @@ TEST(IdIdentity, EqualsMassMatrixTimesAccelerationPlusBias) {
     for (double t : {0.6, 0.9, 1.3}) {
         const Sample s = sampleOfCaseJ(model, t);
         Eigen::VectorXd tau;
-        id.calcGeneralizedForces(s.q, s.qd, s.qdd, {}, tau);
+        tau = calcInverseDynamics(model, id, s.q, s.qd, s.qdd, {});
         // Forward dynamics with gravity only gives the free acceleration.
         sys.setQ(state, s.q);
         for (int c = 0; c < n; ++c) {
@@ -80,7 +80,7 @@ TEST(IdIdentity, EqualsMassMatrixTimesAccelerationPlusBias) {
 TEST(IdIdentity, ForceOnABodyAtRestIsJacobianTransposeTimesForce) {
     Model model = loadOsimModel(data(kCaseJ.model));
     model.gravity.setZero();
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     const Sample s = sampleOfCaseJ(model, 1.0);
     const int n = model.getNumCoordinates();
     const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
@@ -96,7 +96,7 @@ TEST(IdIdentity, ForceOnABodyAtRestIsJacobianTransposeTimesForce) {
     load.hasPoint = true;
     load.point = pointG;  // expressed in ground (pointFrame 0)
     Eigen::VectorXd tau;
-    id.calcGeneralizedForces(s.q, zero, zero, {load}, tau);
+    tau = calcInverseDynamics(model, id, s.q, zero, zero, {load});
     Eigen::Matrix3Xd J = Eigen::Matrix3Xd::Zero(3, n);
     calcStationJacobian(model, kin, calcn, pointG, J);
     const Eigen::VectorXd expected = -J.transpose() * f;
@@ -110,7 +110,7 @@ TEST(JointLoads, ProjectOntoEachJointsAxesAsItsGeneralizedForces) {
     const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
     const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     // Our recursion forms tau by this very projection, so the reference tau
     // comes from Simbody's residual forces: the joint loads are then checked
     // independently of how our tau was made.
@@ -122,7 +122,7 @@ TEST(JointLoads, ProjectOntoEachJointsAxesAsItsGeneralizedForces) {
         std::vector<AppliedLoad> applied;
         loads.calcLoads(t, applied);
         Eigen::VectorXd ours, tau;
-        id.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, ours);
+        ours = calcInverseDynamics(model, id, s.q, s.qd, s.qdd, applied);
         reference.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, tau);
         const std::vector<JointLoad>& jl = id.getJointLoads();
         calcPositionKinematics(model, kin, s.q, true);
@@ -141,7 +141,7 @@ TEST(JointLoads, ProjectOntoEachJointsAxesAsItsGeneralizedForces) {
 TEST(JointLoads, StaticKneeMomentIsRCrossF) {
     Model model = loadOsimModel(data(kCaseJ.model));
     model.gravity.setZero();
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     const Sample s = sampleOfCaseJ(model, 0.7);
     const int n = model.getNumCoordinates();
     const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
@@ -154,7 +154,7 @@ TEST(JointLoads, StaticKneeMomentIsRCrossF) {
     load.hasPoint = true;
     load.point = kin.X_GB[calcn] * Eigen::Vector3d(0.15, -0.01, 0.02);
     Eigen::VectorXd tau;
-    id.calcGeneralizedForces(s.q, zero, zero, {load}, tau);
+    tau = calcInverseDynamics(model, id, s.q, zero, zero, {load});
     const std::vector<JointLoad>& jl = id.getJointLoads();
     const JointLoad& knee = jl[model.findJoint("knee_r")];
     // The shank passes the load on unchanged: the parent applies -F, and
@@ -173,7 +173,7 @@ TEST(IdIdentity, RecursionEqualsSimbodyResidualForcesWithGroundReactions) {
     const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
     const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
-    InverseDynamicsSolver ours(model);
+    InverseDynamicsData ours(model);
     SimbodyInverseDynamics simbody(model);
     double worst = 0;
     for (double t = 0.45; t < 1.6; t += 0.05) {
@@ -181,7 +181,7 @@ TEST(IdIdentity, RecursionEqualsSimbodyResidualForcesWithGroundReactions) {
         std::vector<AppliedLoad> applied;
         loads.calcLoads(t, applied);
         Eigen::VectorXd a, b;
-        ours.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, a);
+        a = calcInverseDynamics(model, ours, s.q, s.qd, s.qdd, applied);
         simbody.calcGeneralizedForces(s.q, s.qd, s.qdd, applied, b);
         worst = std::max(worst, (a - b).cwiseAbs().maxCoeff() / std::max(1.0, b.cwiseAbs().maxCoeff()));
     }
@@ -197,7 +197,7 @@ TEST(PlateLoads, RawPlateOutputEqualsCenterOfPressureForm) {
     const IdSetup setup = readIdSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml"));
     const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
     const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     double worstTau = 0, worstCop = 0;
     int copsChecked = 0;
     for (double t = 0.5; t < 1.6; t += 0.1) {
@@ -220,8 +220,8 @@ TEST(PlateLoads, RawPlateOutputEqualsCenterOfPressureForm) {
             }
         }
         Eigen::VectorXd a, b;
-        id.calcGeneralizedForces(s.q, s.qd, s.qdd, copForm, a);
-        id.calcGeneralizedForces(s.q, s.qd, s.qdd, plateForm, b);
+        a = calcInverseDynamics(model, id, s.q, s.qd, s.qdd, copForm);
+        b = calcInverseDynamics(model, id, s.q, s.qd, s.qdd, plateForm);
         worstTau = std::max(worstTau, (a - b).cwiseAbs().maxCoeff());
     }
     std::printf("plate form vs COP form: largest tau difference %.2e, COP recovery %.2e m\n", worstTau, worstCop);

@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <memory>
 
-#include "core/id_tool.hpp"
-#include "core/osim_loader.hpp"
+#include "tools/id_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

@@ -7,9 +7,9 @@
 #include <cstdio>
 
 #include "cases.hpp"
-#include "core/ik_trial.hpp"
-#include "core/kinematics.hpp"
-#include "core/osim_loader.hpp"
+#include "tools/ik_tool.hpp"
+#include "multibody/kinematics.hpp"
+#include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

@@ -6,10 +6,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "core/error.hpp"
-#include "core/ik_setup.hpp"
-#include "core/table_io.hpp"
-#include "core/trc_io.hpp"
+#include "common/error.hpp"
+#include "parsers/setup/ik_setup.hpp"
+#include "io/table_io.hpp"
+#include "io/trc_io.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

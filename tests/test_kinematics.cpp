@@ -7,9 +7,9 @@
 #include <cstdio>
 
 #include "cases.hpp"
-#include "core/kinematics.hpp"
-#include "core/osim_loader.hpp"
-#include "core/table_io.hpp"
+#include "multibody/kinematics.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "io/table_io.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -84,7 +84,7 @@ TEST(MarkerJacobian, MatchesFiniteDifferencesRajagopal) { checkJacobian(kCaseL);
 
 // Our kinematics against Simbody's own, on the system our loader builds:
 // every body pose must agree to rounding at OpenSim's q.
-#include "core/simbody_system.hpp"
+#include "reference/simbody_system.hpp"
 
 namespace {
 void checkAgainstSimbody(const Case& c) {

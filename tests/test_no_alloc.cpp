@@ -8,12 +8,12 @@
 #include <new>
 
 #include "cases.hpp"
-#include "core/c3d_io.hpp"
-#include "core/filters.hpp"
-#include "core/id_tool.hpp"
-#include "core/ik_trial.hpp"
-#include "core/inverse_dynamics.hpp"
-#include "core/osim_loader.hpp"
+#include "io/c3d_io.hpp"
+#include "signal/filters.hpp"
+#include "tools/id_tool.hpp"
+#include "tools/ik_tool.hpp"
+#include "algorithm/inverse_dynamics.hpp"
+#include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -134,14 +134,14 @@ TEST(NoAllocation, InverseDynamicsPerFrame) {
     const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
     const ExternalLoadsSpec spec = readExternalLoads(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml"));
     const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     const int n = model.getNumCoordinates();
     Eigen::VectorXd q(n), qd(n), qdd(n), tau(n);
     std::vector<AppliedLoad> applied;
     auto frame = [&](double t) {
         traj.calc(model, t, q, qd, qdd);
         loads.calcLoads(t, applied);
-        id.calcGeneralizedForces(q, qd, qdd, applied, tau);
+        tau = calcInverseDynamics(model, id, q, qd, qdd, applied);
         EXPECT_EQ(id.getJointLoads().size(), model.joints.size());
     };
     frame(0.5);

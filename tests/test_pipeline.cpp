@@ -13,13 +13,13 @@
 #include <sstream>
 #include <thread>
 
+#include "tools/external_loads.hpp"
 #include "cases.hpp"
-#include "core/filters.hpp"
-#include "core/ik_trial.hpp"
-#include "core/inverse_dynamics.hpp"
-#include "core/osim_loader.hpp"
-#include "pipeline/frames.hpp"
-#include "shm/broadcast_ring.hpp"
+#include "signal/filters.hpp"
+#include "tools/ik_tool.hpp"
+#include "algorithm/inverse_dynamics.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "rtmsk/reader.hpp"
 #include "pipeline_support.hpp"
 #include "test_support.hpp"
 
@@ -76,7 +76,7 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
     const ExternalLoads loads(nullptr, spec, readTable(spec.dataFile));
     const int nq = model.getNumCoordinates();
     RealtimeLowpass qf(nq, 6.0), lf(24, 6.0);
-    InverseDynamicsSolver id(model);
+    InverseDynamicsData id(model);
     const Table tau = readTable(dir + "/out/tau.sto");
     ASSERT_EQ(tau.time.size(), ik.time.size());
     std::vector<AppliedLoad> applied;
@@ -96,7 +96,7 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
         const int bodies[2] = {model.findBody("calcn_r"), model.findBody("calcn_l")};
         for (int p = 0; p < 2; ++p)
             plate.push_back(makePlateLoad(bodies[p], Eigen::Vector3d::Zero(), lf.getValue().segment<3>(6 * p), lf.getValue().segment<3>(6 * p + 3)));
-        id.calcGeneralizedForces(qf.getValue(), qf.getRate(), qf.getAcceleration(), plate, tauOffline);
+        tauOffline = calcInverseDynamics(model, id, qf.getValue(), qf.getRate(), qf.getAcceleration(), plate);
         for (int c = 0; c < nq; ++c) worstTau = std::max(worstTau, std::abs(tau.data(f, c) - tauOffline[c]));
     }
     std::printf("%d worker(s): pipeline moments vs offline causal filter + ID: worst %.2e N m\n", workers, worstTau);
@@ -117,7 +117,7 @@ TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted)
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(run.output, m, std::regex("IK worker 1 died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
+    ASSERT_TRUE(std::regex_search(run.output, m, std::regex("ik 1 died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
     EXPECT_LT(std::stod(m[1]), 100.0);
     const std::uint64_t acquired = counter(run.output, "frames acquired"), recorded = counter(run.output, "recorded"),
                         dropped = counter(run.output, "dropped at acquisition \\(IK behind\\)"),
@@ -146,9 +146,8 @@ TEST(PipelineFaults, StuckAndKilledReadersNeverSlowThePipeline) {
         for (int k = 0; k < 2; ++k) {
             const pid_t pid = fork();
             if (pid == 0) {
-                auto ring = shm::BroadcastRing<pipeline::OutputFrame>::attachReader(instance, "output");
-                pipeline::OutputFrame f;
-                ring.read(f, shm::WaitStrategy::Blocking, shm::monotonicNanos() + 1'000'000'000ull);  // one frame, then stuck
+                client::Reader reader(instance);
+                reader.waitNext(std::chrono::seconds(1));  // one frame, then stuck
                 pause();
                 _exit(0);
             }
@@ -229,7 +228,7 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
         if (p) pclose(p);
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
-    for (const char* what : {"acquisition", "ik0", "ik1", "sequencer", "filter", "dynamics", "recorder", "rate /s", "ring fill: markers", "end to end"})
+    for (const char* what : {"acquisition", "ik0", "ik1", "sequencer", "filter", "dynamics", "recorder", "rate /s", "ring fill: markers", "end_to_end"})
         EXPECT_NE(topOutput.find(what), std::string::npos) << what << "\n" << topOutput;
     // The acquisition rate at real time is the file's 60 Hz.
     std::smatch m;

@@ -6,10 +6,10 @@
 #include <cmath>
 
 #include "cases.hpp"
-#include "core/c3d_io.hpp"
-#include "core/table_io.hpp"
-#include "core/trc_io.hpp"
-#include "driver_host.hpp"
+#include "io/c3d_io.hpp"
+#include "io/table_io.hpp"
+#include "io/trc_io.hpp"
+#include "plugins/host/driver_host.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;

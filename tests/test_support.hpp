@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <string>
 
-#include "core/model.hpp"
-#include "core/table_io.hpp"
+#include "multibody/model.hpp"
+#include "io/table_io.hpp"
 
 namespace rtmsk::test {
 

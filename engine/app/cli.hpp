@@ -36,6 +36,10 @@ private:
     int lastDecile_ = -1;
 };
 
+// The installed layout, found from the binary's own location.
+std::string getPluginDir();
+std::string getModelsDir();
+
 int runIk(int argc, char** argv);
 int runDemo(int argc, char** argv);
 int runId(int argc, char** argv);

@@ -11,11 +11,11 @@
 #include <fstream>
 
 #include "cli.hpp"
-#include "core/error.hpp"
-#include "core/osim_loader.hpp"
-#include "core/synthetic_gait.hpp"
-#include "core/table_io.hpp"
-#include "core/xml_util.hpp"
+#include "common/error.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "synthetic/synthetic_gait.hpp"
+#include "io/table_io.hpp"
+#include "parsers/xml_util.hpp"
 #include "pipeline/config.hpp"
 #include "pipeline/supervisor.hpp"
 
@@ -26,20 +26,20 @@ int runDemo(int argc, char** argv) {
     auto number = [&](const std::string& key, double fallback) {
         if (!flags.has(key)) return fallback;
         double v;
-        if (!xml::parseDoubleToken(flags.get(key), v) || !(v > 0)) throw Error("--" + key + " needs a positive number");
+        if (!text::parseDoubleToken(flags.get(key), v) || !(v > 0)) throw Error("--" + key + " needs a positive number");
         return v;
     };
     const double seconds = number("seconds", 5.0), noiseMm = number("noise-mm", 1.0);
     const int workers = static_cast<int>(number("workers", 2));
     const std::string outDir = std::filesystem::absolute(flags.get("out-dir", "rtmsk-demo")).string();
-    const std::string model = std::string(RTMSK_MODELS_DIR) + "/rtmsk_demo.osim";
+    const std::string model = getModelsDir() + "/rtmsk_demo.osim";
     std::filesystem::create_directories(outDir);
     const std::string config = outDir + "/pipeline.toml";
     {
         std::ofstream f(config);
         f << "# Written by rtmsk demo: the whole pipeline on the embedded model and the synthetic driver.\n"
           << "instance = \"" << flags.get("instance", "rtmsk") << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = " << workers
-          << "\naccuracy = 1e-5\n[driver]\nplugin = \"" << RTMSK_PLUGIN_DIR << "/rtmsk_driver_synthetic.so\"\n[driver.options]\nmodel = \""
+          << "\naccuracy = 1e-5\n[driver]\nplugin = \"" << getPluginDir() << "/rtmsk_driver_synthetic.so\"\n[driver.options]\nmodel = \""
           << model << "\"\nrate = \"100\"\nduration = \"" << seconds << "\"\nspeed = \"1\"\nnoise_mm = \"" << noiseMm
           << "\"\n[filter]\ncutoff_hz = 6\n[output]\ndirectory = \"" << outDir << "\"\n";
     }

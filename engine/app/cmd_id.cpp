@@ -5,10 +5,10 @@
 #include <memory>
 
 #include "cli.hpp"
-#include "core/error.hpp"
-#include "core/id_tool.hpp"
-#include "core/osim_loader.hpp"
-#include "core/xml_util.hpp"
+#include "common/error.hpp"
+#include "tools/id_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "parsers/xml_util.hpp"
 
 namespace rtmsk::cli {
 
@@ -22,7 +22,7 @@ int runId(int argc, char** argv) {
     if (flags.has("coordinates")) setup.coordinatesFile = flags.get("coordinates");
     if (flags.has("external-loads")) setup.externalLoadsFile = flags.get("external-loads");
     if (flags.has("out")) setup.outputFile = flags.get("out");
-    if (flags.has("cutoff") && !xml::parseDoubleToken(flags.get("cutoff"), setup.cutoffHz))
+    if (flags.has("cutoff") && !text::parseDoubleToken(flags.get("cutoff"), setup.cutoffHz))
         throw Error("--cutoff needs a number in Hz (negative: no filtering)");
     if (const auto tr = parseTimeRange(flags)) setup.timeRange = tr;
     const bool quiet = flags.has("quiet");

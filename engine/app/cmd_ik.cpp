@@ -5,10 +5,10 @@
 #include <filesystem>
 
 #include "cli.hpp"
-#include "core/error.hpp"
-#include "core/ik_trial.hpp"
-#include "core/osim_loader.hpp"
-#include "core/xml_util.hpp"
+#include "common/error.hpp"
+#include "tools/ik_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "parsers/xml_util.hpp"
 
 namespace rtmsk::cli {
 
@@ -59,7 +59,7 @@ int runIk(int argc, char** argv) {
     if (flags.has("tasks")) setup.tasks = readIkTaskSet(flags.get("tasks"));
     auto number = [&](const std::string& key) {
         double v;
-        if (!xml::parseDoubleToken(flags.get(key), v)) throw Error("--" + key + " needs a number, got '" + flags.get(key) + "'");
+        if (!text::parseDoubleToken(flags.get(key), v)) throw Error("--" + key + " needs a number, got '" + flags.get(key) + "'");
         return v;
     };
     if (flags.has("accuracy")) setup.accuracy = number("accuracy");

@@ -4,9 +4,9 @@
 #include <string>
 
 #include "cli.hpp"
-#include "core/error.hpp"
+#include "common/error.hpp"
 #include "pipeline/config.hpp"
-#include "pipeline/stages.hpp"
+#include "pipeline/registry.hpp"
 #include "pipeline/supervisor.hpp"
 
 namespace rtmsk::cli {

@@ -12,9 +12,10 @@
 #include <vector>
 
 #include "cli.hpp"
-#include "core/error.hpp"
-#include "pipeline/frames.hpp"
-#include "pipeline/stages.hpp"
+#include "common/error.hpp"
+#include "pipeline/channels.hpp"
+#include "pipeline/registry.hpp"
+#include "pipeline/stats.hpp"
 #include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
 #include "shm/work_queue.hpp"
@@ -71,12 +72,12 @@ int runTop(int argc, char** argv) {
     }
     if (!instances.count(instance)) throw Error("no pipeline named '" + instance + "' is running");
     std::vector<std::string> stages = instances[instance];
-    // Pipeline order, not directory order.
+    // Pipeline order (the registry's), not directory order.
     auto rank = [](const std::string& s) {
-        static const char* order[] = {"acquisition", "ik", "sequencer", "filter", "dynamics", "recorder"};
-        for (int i = 0; i < 6; ++i)
-            if (s.rfind(order[i], 0) == 0) return i;
-        return 6;
+        const auto& registry = getStageRegistry();
+        for (std::size_t i = 0; i < registry.size(); ++i)
+            if (s.rfind(registry[i].role, 0) == 0) return static_cast<int>(i);
+        return static_cast<int>(registry.size());
     };
     std::sort(stages.begin(), stages.end(), [&](const std::string& a, const std::string& b) {
         return rank(a) != rank(b) ? rank(a) < rank(b) : a < b;
@@ -115,29 +116,25 @@ int runTop(int argc, char** argv) {
         }
         // Ring fill, read from the channels' control blocks through read-only mappings.
         std::printf("\n  ring fill:");
-        try {
-            const Segment q = Segment::attach(instance, "markers", ChannelKind::WorkQueue,
-                                              makeFingerprint<MarkerFrame, WorkQueue<MarkerFrame>::Slot>(), Access::ReadOnly);
-            const auto& c = controlOf<WorkQueue<MarkerFrame>::Control>(q);
-            std::printf(" markers %llu/%u", (unsigned long long)(c.enqueuePos.load() - c.dequeuePos.load()), q.getHeader().geometry.capacity);
-            for (const char* ring : {"sequenced"}) {
-                const Segment r = Segment::attach(instance, ring, ChannelKind::Spsc, makeFingerprint<IkFrame, SpscRing<IkFrame>::Slot>(), Access::ReadOnly);
-                const auto& rc = controlOf<SpscRing<IkFrame>::Control>(r);
-                std::printf("  %s %llu/%u", ring, (unsigned long long)(rc.head.load() - rc.tail.load()), r.getHeader().geometry.capacity);
+        for (const ChannelSpec& ch : kChannels) {
+            if (ch.perWorker || (ch.kind != ChannelKind::WorkQueue && ch.kind != ChannelKind::Spsc)) continue;
+            try {
+                const Segment seg = Segment::attachUnchecked(instance, ch.name, ch.kind, Access::ReadOnly);
+                const std::uint64_t fill = ch.kind == ChannelKind::WorkQueue
+                                               ? controlOf<WorkQueue<FrameHeader>::Control>(seg).enqueuePos.load() -
+                                                     controlOf<WorkQueue<FrameHeader>::Control>(seg).dequeuePos.load()
+                                               : controlOf<SpscRing<FrameHeader>::Control>(seg).head.load() -
+                                                     controlOf<SpscRing<FrameHeader>::Control>(seg).tail.load();
+                std::printf(" %s %llu/%u", ch.name, (unsigned long long)fill, seg.getHeader().geometry.capacity);
+            } catch (const std::exception& e) {
+                std::printf("  %s (unavailable: %s)", ch.name, e.what());
             }
-            const Segment f = Segment::attach(instance, "filtered", ChannelKind::Spsc, makeFingerprint<OutputFrame, SpscRing<OutputFrame>::Slot>(),
-                                              Access::ReadOnly);
-            const auto& fc = controlOf<SpscRing<OutputFrame>::Control>(f);
-            std::printf("  filtered %llu/%u", (unsigned long long)(fc.head.load() - fc.tail.load()), f.getHeader().geometry.capacity);
-        } catch (const std::exception& e) {
-            std::printf(" (unavailable: %s)", e.what());
         }
         if (current.count("recorder")) {
             const StageStats& r = current["recorder"];
-            static const char* spans[6] = {"queue wait", "IK solve", "to sequenced", "filter", "inverse dynamics", "end to end"};
-            std::printf("\n\n  latency (us)         p50      p99    p99.9      max\n");
-            for (int k = 0; k < 6; ++k)
-                std::printf("  %-16s %8.1f %8.1f %8.1f %8.1f\n", spans[k], r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);
+            std::printf("\n\n  latency (us)                      p50      p99    p99.9      max\n");
+            for (std::uint32_t k = 0; k < kNumSpans; ++k)
+                std::printf("  %-28s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);
         }
         std::fflush(stdout);
         if (once) return 0;

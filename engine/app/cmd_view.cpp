@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "app/cli.hpp"
-#include "client/reader.hpp"
-#include "core/error.hpp"
+#include "rtmsk/reader.hpp"
+#include "common/error.hpp"
 
 extern const char* const kViewPage;  // view/page.html, embedded at build time
 
@@ -127,14 +127,17 @@ void sampleFrames(const std::string& instance, Feed& feed) {
         if (f && !(f->flags & pipeline::kEndOfStream)) {
             std::ostringstream j;
             j.precision(6);
+            const auto& layout = reader->getLayout();
+            const double *q = layout.get(*f, client::Field::Q), *tau = layout.get(*f, client::Field::Tau),
+                         *center = layout.get(*f, client::Field::JointCenter);
             j << "{\"seq\":" << f->sequence << ",\"t\":" << f->time << ",\"angles\":[";
-            for (std::size_t i = 0; i < angles.size(); ++i) j << (i ? "," : "") << f->q[angles[i]] * angleScale[i];
+            for (std::size_t i = 0; i < angles.size(); ++i) j << (i ? "," : "") << q[angles[i]] * angleScale[i];
             j << "],\"moments\":[";
-            for (std::size_t i = 0; i < moments.size(); ++i) j << (i ? "," : "") << f->tau[moments[i]];
+            for (std::size_t i = 0; i < moments.size(); ++i) j << (i ? "," : "") << tau[moments[i]];
             j << "],\"joints\":[";
             const std::size_t nj = reader->getLabels().joints.size();
             for (std::size_t k = 0; k < nj; ++k)
-                j << (k ? "," : "") << "[" << f->jointCenter[3 * k] << "," << f->jointCenter[3 * k + 1] << "," << f->jointCenter[3 * k + 2] << "]";
+                j << (k ? "," : "") << "[" << center[3 * k] << "," << center[3 * k + 1] << "," << center[3 * k + 2] << "]";
             j << "]}";
             feed.setFrame(j.str());
         }

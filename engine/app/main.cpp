@@ -5,8 +5,8 @@
 #include <string>
 
 #include "cli.hpp"
-#include "core/error.hpp"
-#include "core/xml_util.hpp"
+#include "common/error.hpp"
+#include "parsers/xml_util.hpp"
 
 namespace rtmsk::cli {
 
@@ -36,7 +36,7 @@ std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags) {
     const std::string tr = flags.get("time-range");
     const auto comma = tr.find(',');
     double a = 0, b = 0;
-    if (comma == std::string::npos || !xml::parseDoubleToken(tr.substr(0, comma), a) || !xml::parseDoubleToken(tr.substr(comma + 1), b))
+    if (comma == std::string::npos || !text::parseDoubleToken(tr.substr(0, comma), a) || !text::parseDoubleToken(tr.substr(comma + 1), b))
         throw Error("--time-range needs 't0,t1', got '" + tr + "'");
     return std::pair{a, b};
 }

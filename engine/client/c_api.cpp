@@ -2,8 +2,8 @@
 #include <cstdio>
 #include <cstring>
 
-#include "client/reader.hpp"
-#include "client/rtmsk_client.h"
+#include "rtmsk/client.h"
+#include "rtmsk/reader.hpp"
 
 struct rtmsk_client {
     rtmsk::client::Reader reader;
@@ -15,21 +15,25 @@ const char* at(const std::vector<std::string>& v, std::uint32_t i) { return i < 
 int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_frame* out) {
     if (!f) return RTMSK_CLIENT_TIMEOUT;
     if (!out || out->struct_size < sizeof(rtmsk_client_frame)) return RTMSK_CLIENT_ERROR;
+    using rtmsk::pipeline::Field;
     const auto& l = c->reader.getLabels();
+    const auto& layout = c->reader.getLayout();
     out->sequence = f->sequence;
     out->time = f->time;
-    const std::uint64_t stamps[6] = {f->t.acquired, f->t.ikStart, f->t.ikEnd, f->t.sequenced, f->t.filtered, f->t.idDone};
-    std::memcpy(out->stamps_ns, stamps, sizeof stamps);
+    out->num_stamps = rtmsk::pipeline::kNumStamps;
+    out->stamps_ns = f->stamps;
     out->num_coordinates = static_cast<std::uint32_t>(l.coordinates.size());
     out->num_joints = static_cast<std::uint32_t>(l.joints.size());
-    out->num_plates = static_cast<std::uint32_t>(l.numPlates);
+    out->num_plates = static_cast<std::uint32_t>(l.getNumPlates());
     out->converged = f->converged;
-    out->q = f->q;
-    out->qd = f->qd;
-    out->qdd = f->qdd;
-    out->tau = f->tau;
-    out->joint_moment = f->jointMoment;
-    out->joint_center = f->jointCenter;
+    out->q_ik = layout.get(*f, Field::QIk);
+    out->q = layout.get(*f, Field::Q);
+    out->qd = layout.get(*f, Field::Qd);
+    out->qdd = layout.get(*f, Field::Qdd);
+    out->tau = layout.get(*f, Field::Tau);
+    out->joint_moment = layout.get(*f, Field::JointMoment);
+    out->joint_center = layout.get(*f, Field::JointCenter);
+    out->plate_loads = layout.get(*f, Field::PlateLoads);
     return RTMSK_CLIENT_FRAME;
 }
 }  // namespace
@@ -54,6 +58,10 @@ const char* rtmsk_client_force_name(const rtmsk_client* c, uint32_t i) { return 
 const char* rtmsk_client_force_unit(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().forceUnits, i); }
 uint32_t rtmsk_client_num_joints(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().joints.size()); }
 const char* rtmsk_client_joint_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().joints, i); }
+uint32_t rtmsk_client_num_stamps(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().stamps.size()); }
+const char* rtmsk_client_stamp_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().stamps, i); }
+uint32_t rtmsk_client_num_plates(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().plateBodies.size()); }
+const char* rtmsk_client_plate_body(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().plateBodies, i); }
 int rtmsk_client_find_coordinate(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findCoordinate(name ? name : ""); }
 int rtmsk_client_find_joint(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findJoint(name ? name : ""); }
 

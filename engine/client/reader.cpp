@@ -1,4 +1,4 @@
-#include "client/reader.hpp"
+#include "rtmsk/reader.hpp"
 
 #include <algorithm>
 #include <optional>
@@ -9,57 +9,40 @@
 namespace rtmsk::client {
 
 using namespace rtmsk::shm;
+using pipeline::FrameHeader;
 using pipeline::PipelineInfo;
-
-namespace {
-int indexOf(const std::vector<std::string>& names, const std::string& name) {
-    const auto it = std::find(names.begin(), names.end(), name);
-    return it == names.end() ? -1 : static_cast<int>(it - names.begin());
-}
-
-Labels toLabels(const PipelineInfo& info) {
-    Labels l;
-    l.modelName = info.modelName;
-    l.modelFile = info.modelFile;
-    for (std::uint32_t i = 0; i < info.numCoordinates; ++i) {
-        l.coordinates.emplace_back(info.coordinateNames[i]);
-        l.coordinateUnits.emplace_back(info.coordinateUnits[i]);
-        l.forces.emplace_back(info.forceNames[i]);
-        l.forceUnits.emplace_back(info.forceUnits[i]);
-    }
-    for (std::uint32_t j = 0; j < info.numJoints; ++j) {
-        l.joints.emplace_back(info.jointNames[j]);
-        l.jointParent.push_back(info.jointParent[j]);
-    }
-    l.numPlates = static_cast<int>(info.numPlates);
-    return l;
-}
-}  // namespace
-
-int Labels::findCoordinate(const std::string& name) const { return indexOf(coordinates, name); }
-int Labels::findForce(const std::string& name) const { return indexOf(forces, name); }
-int Labels::findJoint(const std::string& name) const { return indexOf(joints, name); }
 
 struct Reader::Impl {
     std::string instance;
-    std::optional<BroadcastRing<Frame>> output;
+    std::optional<BroadcastRing<FrameHeader>> output;
     Labels labels;
+    pipeline::FrameLayout layout;
     std::uint64_t generation = 0, missedBefore = 0;
-    Frame frame{};
+    // The reader's own copy of a frame, sized once per attach (never per frame).
+    std::unique_ptr<FrameHeader[]> frameBuffer;
+    Frame* frame = nullptr;
 
     void attach() {
         try {
-            auto info = LatestValue<PipelineInfo>::attach(instance, "info", Access::ReadOnly);
-            PipelineInfo i{};
-            if (info.read(i) == 0) throw NotRunning("pipeline '" + instance + "' is starting (no labels yet)");
-            if (i.layoutVersion != PipelineInfo::kLayoutVersion)
-                throw NotRunning("pipeline '" + instance + "' publishes frame layout " + std::to_string(i.layoutVersion) +
-                                 ", this reader understands " + std::to_string(PipelineInfo::kLayoutVersion));
-            auto ring = BroadcastRing<Frame>::attachReader(instance, "output", Access::ReadOnly);
+            auto infoSlot = LatestValue<PipelineInfo>::attachAnySize(instance, "info", Access::ReadOnly);
+            const std::size_t bytes = infoSlot.getFrameBytes();
+            std::unique_ptr<PipelineInfo[]> info(new PipelineInfo[(bytes + sizeof(PipelineInfo) - 1) / sizeof(PipelineInfo)]);
+            if (infoSlot.read(info[0]) == 0) throw NotRunning("pipeline '" + instance + "' is starting (no labels yet)");
+            Labels decoded;
+            try {
+                decoded = pipeline::decodePipelineInfo(info[0], bytes);
+            } catch (const std::exception& e) {
+                throw NotRunning("pipeline '" + instance + "': " + e.what());
+            }
+            const pipeline::FrameLayout& l = info[0].output;
+            auto ring = BroadcastRing<FrameHeader>::attachReader(instance, "output", Access::ReadOnly, l.frameBytes);
             if (output) missedBefore += output->getLost();
             output.emplace(std::move(ring));
-            labels = toLabels(i);
-            generation = i.startedNs;
+            frameBuffer.reset(new FrameHeader[(l.frameBytes + sizeof(FrameHeader) - 1) / sizeof(FrameHeader)]);
+            frame = frameBuffer.get();
+            labels = std::move(decoded);
+            layout = l;
+            generation = info[0].startedNs;
         } catch (const NotRunning&) {
             throw;
         } catch (const std::exception& e) {
@@ -89,6 +72,7 @@ Reader::Reader(Reader&&) noexcept = default;
 Reader& Reader::operator=(Reader&&) noexcept = default;
 
 const Labels& Reader::getLabels() const { return impl_->labels; }
+const pipeline::FrameLayout& Reader::getLayout() const { return impl_->layout; }
 std::uint64_t Reader::getGeneration() const { return impl_->generation; }
 const std::string& Reader::getInstance() const { return impl_->instance; }
 std::uint64_t Reader::getMissed() const { return impl_->missedBefore + (impl_->output ? impl_->output->getLost() : 0); }
@@ -99,7 +83,7 @@ const Frame* Reader::waitNext(std::chrono::nanoseconds timeout) {
     for (;;) {
         // Slices of at most 100 ms, so a pipeline that went away is noticed.
         const std::uint64_t slice = std::min<std::uint64_t>(deadline, monotonicNanos() + 100'000'000ull);
-        if (impl_->output && impl_->output->read(impl_->frame, WaitStrategy::SpinThenFutex, slice)) return &impl_->frame;
+        if (impl_->output && impl_->output->read(*impl_->frame, WaitStrategy::SpinThenFutex, slice)) return impl_->frame;
         if (monotonicNanos() >= deadline) return nullptr;
         if (!impl_->reattachIfGone()) {
             timespec pause{0, 10'000'000};
@@ -111,7 +95,7 @@ const Frame* Reader::waitNext(std::chrono::nanoseconds timeout) {
 const Frame* Reader::pollLatest() {
     const auto takeNewest = [this]() -> const Frame* {
         impl_->output->skipToNewest();
-        return impl_->output->tryRead(impl_->frame) == ReadStatus::Ok ? &impl_->frame : nullptr;
+        return impl_->output->tryRead(*impl_->frame) == ReadStatus::Ok ? impl_->frame : nullptr;
     };
     if (const Frame* f = takeNewest()) return f;
     // Only when nothing is new: probing whether the pipeline is gone costs syscalls.

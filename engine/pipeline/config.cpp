@@ -2,11 +2,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <limits>
 #include <set>
 #include <toml++/toml.h>
 
-#include "core/error.hpp"
+#include "common/error.hpp"
+#include "pipeline/registry.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -57,6 +60,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     str("model.file", c.modelFile, true, true);
     str("ik.tasks", c.ikTasksFile, false, true);
     num("ik.accuracy", c.ikAccuracy, 1e-12, 1.0);
+    num("ik.constraint_weight", c.ikConstraintWeight, 0, std::numeric_limits<double>::infinity());  // TOML spells infinity `inf`
     double workers = c.ikWorkers;
     num("ik.workers", workers, 1, 16);
     c.ikWorkers = static_cast<int>(workers);
@@ -83,13 +87,18 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     c.channelCapacity = static_cast<std::uint32_t>(cap);
     if (c.channelCapacity & (c.channelCapacity - 1)) throw fail("channels.capacity", "must be a power of two");
     num("sequencer.wait_ms", c.sequencerWaitMs, 1, 60000);
-    const std::pair<const char*, int*> single[] = {{"cpus.acquisition", &c.cpuAcquisition}, {"cpus.sequencer", &c.cpuSequencer},
-                                                   {"cpus.filter", &c.cpuFilter},           {"cpus.dynamics", &c.cpuDynamics},
-                                                   {"cpus.recorder", &c.cpuRecorder}};
-    for (const auto& [key, out] : single)
-        if (const auto node = at(key)) *out = cpu(key, *node.node());
-    if (const auto* ik = at("cpus.ik").as_array())
-        for (std::size_t i = 0; i < ik->size(); ++i) c.cpuIk.push_back(cpu("cpus.ik[" + std::to_string(i) + "]", *ik->get(i)));
+    for (const StageSpec& stage : getStageRegistry()) {
+        const std::string key = std::string("cpus.") + stage.role;
+        const auto node = at(key);
+        if (!node) continue;
+        std::vector<int>& list = c.cpus[stage.role];
+        if (const auto* many = node.as_array()) {
+            if (!stage.perWorker) throw fail(key, "takes one CPU number: there is one " + std::string(stage.role) + " stage");
+            for (std::size_t i = 0; i < many->size(); ++i) list.push_back(cpu(key + "[" + std::to_string(i) + "]", *many->get(i)));
+        } else {
+            list.push_back(cpu(key, *node.node()));
+        }
+    }
     double prio = 0;
     num("realtime.fifo_priority", prio, 0, 99);
     c.fifoPriority = static_cast<int>(prio);
@@ -114,6 +123,12 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         }
     }
     return c;
+}
+
+int PipelineConfig::getCpu(const std::string& role, int index) const {
+    const auto it = cpus.find(role);
+    if (it == cpus.end() || it->second.empty()) return -1;
+    return it->second[static_cast<std::size_t>(std::max(index, 0)) % it->second.size()];
 }
 
 }  // namespace rtmsk::pipeline

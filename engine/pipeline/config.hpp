@@ -1,6 +1,7 @@
 #pragma once
 // The pipeline's configuration file (TOML). Every invalid entry is refused
 // with its key and the reason.
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -13,6 +14,7 @@ struct PipelineConfig {
     std::string modelFile;
     std::string ikTasksFile;  // optional OpenSim IK task set
     double ikAccuracy = 1e-5;
+    double ikConstraintWeight = std::numeric_limits<double>::infinity();  // inf: couplers exact
     int ikWorkers = 1;
     double cutoffHz = 6.0;  // one cut-off for kinematics and kinetics (mismatched cut-offs make moment artefacts)
     std::string driverPlugin;
@@ -21,9 +23,10 @@ struct PipelineConfig {
     std::string outputDirectory = "rtmsk-out";
     std::uint32_t channelCapacity = 1024;
     double sequencerWaitMs = 100;  // a frame still missing after this is declared lost
-    // Pinning: -1 = not pinned.
-    int cpuAcquisition = -1, cpuSequencer = -1, cpuFilter = -1, cpuDynamics = -1, cpuRecorder = -1;
-    std::vector<int> cpuIk;
+    // Pinning, per stage role (`cpus.<role>`): a stage with several instances
+    // takes the list round-robin. No entry = not pinned.
+    std::map<std::string, std::vector<int>> cpus;
+    int getCpu(const std::string& role, int index) const;  // -1 = not pinned
     int fifoPriority = 0;  // SCHED_FIFO priority, 0 = off
     bool lockMemory = false;
     // realtime.wait: "sleep" spins briefly, then sleeps on a futex (shared

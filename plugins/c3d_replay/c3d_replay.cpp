@@ -25,9 +25,9 @@
 #include <string>
 #include <vector>
 
-#include "core/c3d_io.hpp"
-#include "driver_sdk.hpp"
-#include "pacing.hpp"
+#include "io/c3d_io.hpp"
+#include "rtmsk/driver_sdk.hpp"
+#include "rtmsk/driver_pacing.hpp"
 
 namespace {
 

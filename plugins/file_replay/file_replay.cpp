@@ -10,10 +10,10 @@
 #include <string>
 #include <vector>
 
-#include "core/external_loads.hpp"
-#include "core/trc_io.hpp"
-#include "driver_sdk.hpp"
-#include "pacing.hpp"
+#include "tools/external_loads.hpp"
+#include "io/trc_io.hpp"
+#include "rtmsk/driver_sdk.hpp"
+#include "rtmsk/driver_pacing.hpp"
 
 namespace {
 

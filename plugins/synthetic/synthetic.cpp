@@ -2,18 +2,23 @@
 // (by default the project's own demo model): known joint angles, the markers
 // they place, and Gaussian marker noise. Endless unless duration is given.
 // Options: model=<osim> (required), rate=<Hz, 100>, duration=<s, 0 = endless>,
-// speed=<factor, 1; 0 = as fast as possible>, noise_mm=<1.0>, seed=<1>.
+// speed=<factor, 1; 0 = as fast as possible>, noise_mm=<1.0>, seed=<1>,
+// plates=<0>: that many force plates sharing one known load equally (a
+// vertical force of 700 N +- 30 % at 1 Hz, at a fixed point), so that any
+// number of plates must give the same joint moments as one.
+#include <algorithm>
+#include <cmath>
 #include <memory>
 #include <random>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "core/kinematics.hpp"
-#include "core/osim_loader.hpp"
-#include "core/synthetic_gait.hpp"
-#include "driver_sdk.hpp"
-#include "pacing.hpp"
+#include "multibody/kinematics.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "synthetic/synthetic_gait.hpp"
+#include "rtmsk/driver_sdk.hpp"
+#include "rtmsk/driver_pacing.hpp"
 
 namespace {
 
@@ -26,7 +31,8 @@ public:
         else if (key == "speed") pacer_.setSpeed(std::stod(value));
         else if (key == "noise_mm") gait_.noiseStdDev = std::stod(value) * 1e-3;
         else if (key == "seed") gait_.seed = static_cast<unsigned>(std::stoul(value));
-        else throw std::invalid_argument("unknown option '" + key + "' (known: model, rate, duration, speed, noise_mm, seed)");
+        else if (key == "plates") numPlates_ = static_cast<std::uint32_t>(std::stoul(value));
+        else throw std::invalid_argument("unknown option '" + key + "' (known: model, rate, duration, speed, noise_mm, seed, plates)");
         if (!(rate_ > 0)) throw std::invalid_argument("rate must be positive");
     }
 
@@ -41,7 +47,8 @@ public:
         rng_.seed(gait_.seed);
         info.num_markers = static_cast<std::uint32_t>(names_.size());
         info.marker_names = names_.data();
-        info.num_plates = 0;
+        info.num_plates = numPlates_;
+        plates_.assign(9 * numPlates_, 0.0);
         info.nominal_rate_hz = rate_;
         frame_ = 0;
         pacer_.restart();
@@ -61,7 +68,13 @@ public:
         s.frame_number = frame_++;
         s.device_time_s = t;
         s.markers = markers_.data();
-        s.plates = nullptr;
+        const double share = 700.0 * (1.0 + 0.3 * std::sin(2 * M_PI * t)) / std::max<std::uint32_t>(numPlates_, 1);
+        for (std::uint32_t p = 0; p < numPlates_; ++p) {
+            double* plate = plates_.data() + 9 * p;
+            plate[1] = share;                            // force, ground y (up)
+            plate[3] = 0.2, plate[4] = 0.0, plate[5] = 0.1;  // point, m; zero torque
+        }
+        s.plates = plates_.data();
         return RTMSK_READ_SAMPLE;
     }
 
@@ -77,6 +90,8 @@ private:
     Eigen::VectorXd q_;
     std::mt19937 rng_;
     std::uint64_t frame_ = 0;
+    std::uint32_t numPlates_ = 0;
+    std::vector<double> plates_;
 };
 
 }  // namespace

@@ -3,7 +3,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "client/rtmsk_client.h"
+#include "rtmsk/client.h"
 
 int main(int argc, char** argv) {
     char error[256];

@@ -11,7 +11,7 @@
 #include <cstring>
 #include <string>
 
-#include "client/reader.hpp"
+#include "rtmsk/reader.hpp"
 
 int main(int argc, char** argv) {
     std::string instance = "rtmsk", joint = "knee_r";
@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
                 continue;
             }
             if (f->flags & rtmsk::pipeline::kEndOfStream) break;
-            double kam = f->jointMoment[3 * j];
+            double kam = reader.getLayout().get(*f, rtmsk::client::Field::JointMoment)[3 * j];
             if (bodyMass > 0) kam /= bodyMass;
             peak = std::max(peak, std::abs(kam));
             ++frames;

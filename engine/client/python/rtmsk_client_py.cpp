@@ -6,12 +6,13 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstring>
 #include <memory>
 
-#include "client/reader.hpp"
+#include "rtmsk/reader.hpp"
 
 namespace py = pybind11;
-using namespace pybind11::literals;
+using rtmsk::client::Field;
 using rtmsk::client::Frame;
 using rtmsk::client::Reader;
 
@@ -36,17 +37,25 @@ struct PyFrame {
     }
 };
 
-// A read-only numpy property over one of the frame's arrays: `count` rows
-// (from the labels), `width` columns (0 = one-dimensional).
-template <class Data, class Count>
-auto arrayProperty(Data data, Count count, std::size_t width = 0) {
-    return [data, count, width](py::object self) {
+// A read-only numpy property over one of the frame's arrays, as the running
+// pipeline's layout places and sizes it; `width` columns (0 = one-dimensional).
+auto arrayProperty(Field field, std::size_t width = 0) {
+    return [field, width](py::object self) {
         const auto& f = self.cast<const PyFrame&>();
-        return f.view(self, data(*f.frame), count(f.reader->getLabels()), width);
+        const auto& layout = f.reader->getLayout();
+        const std::size_t n = layout.getLength(field);
+        return f.view(self, layout.get(*f.frame, field), width ? n / width : n, width);
     };
 }
-std::size_t numCoordinates(const rtmsk::client::Labels& l) { return l.coordinates.size(); }
-std::size_t numJoints(const rtmsk::client::Labels& l) { return l.joints.size(); }
+
+// A snapshot of a whole frame (header and arrays), detached from shared memory.
+PyFrame copyOf(const std::shared_ptr<Reader>& reader, const Frame& frame) {
+    const std::size_t bytes = reader->getLayout().frameBytes;
+    std::shared_ptr<Frame> owned(new Frame[(bytes + sizeof(Frame) - 1) / sizeof(Frame)], std::default_delete<Frame[]>());
+    std::memcpy(static_cast<void*>(owned.get()), &frame, bytes);
+    PyFrame c{reader, owned, owned.get(), 0};
+    return c;
+}
 
 }  // namespace
 
@@ -61,22 +70,21 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("converged", [](const PyFrame& f) { return f.frame->converged != 0; })
         .def_property_readonly("stamps_ns",
                                [](const PyFrame& f) {
-                                   const auto& t = f.frame->t;
-                                   return py::dict("acquired"_a = t.acquired, "ik_start"_a = t.ikStart, "ik_end"_a = t.ikEnd,
-                                                   "sequenced"_a = t.sequenced, "filtered"_a = t.filtered, "id_done"_a = t.idDone);
+                                   py::dict d;
+                                   const auto& names = f.reader->getLabels().stamps;
+                                   for (std::size_t i = 0; i < names.size(); ++i) d[py::str(names[i])] = f.frame->stamps[i];
+                                   return d;
                                })
-        .def_property_readonly("q", arrayProperty([](const Frame& f) { return f.q; }, numCoordinates))
-        .def_property_readonly("qd", arrayProperty([](const Frame& f) { return f.qd; }, numCoordinates))
-        .def_property_readonly("qdd", arrayProperty([](const Frame& f) { return f.qdd; }, numCoordinates))
-        .def_property_readonly("tau", arrayProperty([](const Frame& f) { return f.tau; }, numCoordinates))
-        .def_property_readonly("joint_moment", arrayProperty([](const Frame& f) { return f.jointMoment; }, numJoints, 3))
-        .def_property_readonly("joint_center", arrayProperty([](const Frame& f) { return f.jointCenter; }, numJoints, 3))
+        .def_property_readonly("q_ik", arrayProperty(Field::QIk))
+        .def_property_readonly("q", arrayProperty(Field::Q))
+        .def_property_readonly("qd", arrayProperty(Field::Qd))
+        .def_property_readonly("qdd", arrayProperty(Field::Qdd))
+        .def_property_readonly("tau", arrayProperty(Field::Tau))
+        .def_property_readonly("plate_loads", arrayProperty(Field::PlateLoads, 6))
+        .def_property_readonly("joint_moment", arrayProperty(Field::JointMoment, 3))
+        .def_property_readonly("joint_center", arrayProperty(Field::JointCenter, 3))
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
-        .def("copy", [](const PyFrame& f) {
-            PyFrame c{f.reader, std::make_shared<Frame>(*f.frame), nullptr, 0};
-            c.frame = c.owned.get();
-            return c;
-        });
+        .def("copy", [](const PyFrame& f) { return copyOf(f.reader, *f.frame); });
 
     py::class_<Reader, std::shared_ptr<Reader>>(m, "Reader")
         .def(py::init([](const std::string& instance) { return std::make_shared<Reader>(instance); }), py::arg("instance") = "rtmsk")
@@ -86,6 +94,8 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("forces", [](const Reader& r) { return r.getLabels().forces; })
         .def_property_readonly("force_units", [](const Reader& r) { return r.getLabels().forceUnits; })
         .def_property_readonly("joints", [](const Reader& r) { return r.getLabels().joints; })
+        .def_property_readonly("markers", [](const Reader& r) { return r.getLabels().markers; })
+        .def_property_readonly("plate_bodies", [](const Reader& r) { return r.getLabels().plateBodies; })
         .def_property_readonly("missed", &Reader::getMissed)
         .def_property_readonly("running", &Reader::isRunning)
         .def(
@@ -106,9 +116,7 @@ PYBIND11_MODULE(rtmsk_client, m) {
             [](std::shared_ptr<Reader> r) -> py::object {
                 const Frame* f = r->pollLatest();
                 if (!f) return py::none();
-                PyFrame c{r, std::make_shared<Frame>(*f), nullptr, 0};
-                c.frame = c.owned.get();
-                return py::cast(c);
+                return py::cast(copyOf(r, *f));
             },
             "The newest frame (a copy), or None if nothing is new");
 }

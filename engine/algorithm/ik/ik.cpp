@@ -1,0 +1,319 @@
+#include "algorithm/ik/ik.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.hpp"
+
+namespace rtmsk {
+
+IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, std::vector<CoordinateTask> coordinateTasks,
+                     IkSettings settings)
+    : model_(&model), markerTasks_(std::move(markerTasks)), settings_(settings) {
+    if (!(settings_.accuracy > 0)) throw Error("IK accuracy must be positive");
+    if (!(settings_.constraintWeight > 0)) throw Error("IK constraint weight must be positive (use inf for exact constraints)");
+    const bool exact = std::isinf(settings_.constraintWeight);
+    const int nq = model.getNumCoordinates();
+    std::vector<char> dependent(nq, 0);
+    for (std::size_t k = 0; k < model.couplers.size(); ++k) {
+        if (exact) {
+            exactCouplers_.push_back(static_cast<int>(k));
+            dependent[model.couplers[k].dependent] = 1;
+        } else {
+            penaltyCouplers_.push_back(static_cast<int>(k));
+        }
+    }
+    for (int k : exactCouplers_)
+        if (dependent[model.couplers[k].independent])
+            throw Error("coupler '" + model.couplers[k].name +
+                        "': its independent coordinate is itself coupled; chained couplers are not supported");
+    coordinateVariable_.assign(nq, -1);
+    for (int c = 0; c < nq; ++c)
+        if (!model.coordinates[c].locked && !dependent[c]) {
+            coordinateVariable_[c] = static_cast<int>(variableCoordinate_.size());
+            variableCoordinate_.push_back(c);
+        }
+    for (const auto& t : markerTasks_)
+        if (t.marker < 0 || t.marker >= static_cast<int>(model.markers.size()) || !(t.weight >= 0))
+            throw Error("invalid marker task");
+    // OpenSim drops coordinate tasks on locked coordinates; so do we.
+    for (const auto& t : coordinateTasks)
+        if (!model.coordinates.at(t.coordinate).locked) coordinateTasks_.push_back(t);
+
+    for (const auto& t : markerTasks_) {
+        const auto& moving = model.coordinatesMovingBody[model.markers[t.marker].body];
+        auto moves = [&](int c) { return std::find(moving.begin(), moving.end(), c) != moving.end(); };
+        std::vector<ColumnSource> cols;
+        for (int v = 0; v < getNumVariables(); ++v) {
+            ColumnSource src;
+            src.variable = v;
+            if (moves(variableCoordinate_[v])) src.directCoordinate = variableCoordinate_[v];
+            for (int k : exactCouplers_) {
+                const auto& cc = model.couplers[k];
+                if (cc.independent == variableCoordinate_[v] && moves(cc.dependent)) src.viaCoupler.push_back({k, cc.dependent});
+            }
+            if (src.directCoordinate >= 0 || !src.viaCoupler.empty()) cols.push_back(src);
+        }
+        markerColumns_.push_back(std::move(cols));
+    }
+}
+
+std::vector<IkProblem::ScalarRowEntry> IkProblem::derivativeOf(int coordinate) const {
+    if (coordinateVariable_[coordinate] >= 0) return {{coordinateVariable_[coordinate], -1}};
+    for (int k : exactCouplers_) {
+        const auto& c = model_->couplers[k];
+        if (c.dependent == coordinate && coordinateVariable_[c.independent] >= 0) return {{coordinateVariable_[c.independent], k}};
+    }
+    return {};  // locked, or coupled to a locked coordinate: constant
+}
+
+IkWorkspace::IkWorkspace(const IkProblem& p)
+    : kin_(p.getModel()),
+      x_(p.getNumVariables()),
+      xTrial_(p.getNumVariables()),
+      gradient_(p.getNumVariables()),
+      step_(p.getNumVariables()),
+      hessianStep_(p.getNumVariables()),
+      hessian_(p.getNumVariables(), p.getNumVariables()),
+      damped_(p.getNumVariables(), p.getNumVariables()),
+      llt_(p.getNumVariables()),
+      atBound_(p.getNumVariables(), 0),
+      markerPresent_(p.getMarkerTasks().size(), 0) {
+    for (const auto& t : p.getCoordinateTasks()) {
+        scalarRows_.push_back(p.derivativeOf(t.coordinate));
+        dependentEntries_.push_back(static_cast<int>(scalarRows_.back().size()));
+    }
+    for (int k : p.penaltyCouplers_) {
+        auto row = p.derivativeOf(p.getModel().couplers[k].dependent);
+        dependentEntries_.push_back(static_cast<int>(row.size()));
+        const auto ind = p.derivativeOf(p.getModel().couplers[k].independent);
+        row.insert(row.end(), ind.begin(), ind.end());
+        scalarRows_.push_back(row);
+    }
+    for (Linearization* lin : {&current_, &trial_}) {
+        lin->markerResidual.assign(p.getMarkerTasks().size(), Eigen::Vector3d::Zero());
+        for (const auto& cols : p.markerColumns_) lin->markerJacobian.emplace_back(3, static_cast<Eigen::Index>(cols.size()));
+        lin->scalarResidual.resize(static_cast<Eigen::Index>(scalarRows_.size()));
+        lin->scalarCoefficient.assign(scalarRows_.size(), {0.0, 0.0});
+        lin->q = p.getModel().getDefaultQ();
+        lin->couplerSlope.assign(p.getModel().couplers.size(), 0.0);
+    }
+    result_.q = current_.q;
+    result_.markerError.resize(static_cast<Eigen::Index>(p.getMarkerTasks().size()));
+}
+
+struct IkAlgorithm {
+    using Linearization = IkWorkspace::Linearization;
+    const IkProblem& p;
+    IkWorkspace& ws;
+    const Eigen::Matrix3Xd& obs;
+    const Eigen::VectorXd& targets;
+    double weightTotal = 0;
+
+    double lower(int v) const {
+        const auto& c = p.model_->coordinates[p.variableCoordinate_[v]];
+        return c.clamped ? c.rangeMin : -std::numeric_limits<double>::infinity();
+    }
+    double upper(int v) const {
+        const auto& c = p.model_->coordinates[p.variableCoordinate_[v]];
+        return c.clamped ? c.rangeMax : std::numeric_limits<double>::infinity();
+    }
+
+    // q from the free variables, with exact couplers applied.
+    void expand(const Eigen::VectorXd& x, Linearization& lin) {
+        for (int v = 0; v < p.getNumVariables(); ++v) lin.q[p.variableCoordinate_[v]] = x[v];
+        for (int k : p.exactCouplers_) {
+            const auto& c = p.model_->couplers[k];
+            const FunctionValue fv = c.function.calc(lin.q[c.independent]);
+            lin.q[c.dependent] = fv.f;
+            lin.couplerSlope[k] = fv.df;
+        }
+    }
+
+    double coefficient(const IkProblem::ScalarRowEntry& e, const Linearization& lin) const {
+        return e.coupler < 0 ? 1.0 : lin.couplerSlope[e.coupler];
+    }
+
+    // Residuals and Jacobian blocks at x; returns 1/2 |r|^2.
+    double linearize(const Eigen::VectorXd& x, Linearization& lin) {
+        const Model& model = *p.model_;
+        expand(x, lin);
+        calcPositionKinematics(model, ws.kin_, lin.q, true);
+        const auto& K = ws.kin_;
+        double cost = 0;
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
+            if (!ws.markerPresent_[i]) continue;
+            const MarkerTask& task = p.markerTasks_[i];
+            const double s = std::sqrt(task.weight / weightTotal);
+            const Eigen::Vector3d pos = calcMarkerLocation(model, K, task.marker);
+            lin.markerResidual[i] = s * (pos - obs.col(static_cast<Eigen::Index>(i)));
+            cost += lin.markerResidual[i].squaredNorm();
+            const auto& cols = p.markerColumns_[i];
+            Eigen::Matrix3Xd& J = lin.markerJacobian[i];
+            for (std::size_t j = 0; j < cols.size(); ++j) {
+                Eigen::Vector3d col = Eigen::Vector3d::Zero();
+                if (const int c = cols[j].directCoordinate; c >= 0) col = K.axis.col(c).cross(pos - K.origin.col(c)) + K.linear.col(c);
+                for (const auto& [k, dep] : cols[j].viaCoupler)
+                    col += lin.couplerSlope[k] * (K.axis.col(dep).cross(pos - K.origin.col(dep)) + K.linear.col(dep));
+                J.col(static_cast<Eigen::Index>(j)) = s * col;
+            }
+        }
+        Eigen::Index row = 0;
+        for (std::size_t j = 0; j < p.coordinateTasks_.size(); ++j, ++row) {
+            const CoordinateTask& t = p.coordinateTasks_[j];
+            const double s = std::sqrt(t.weight);
+            lin.scalarResidual[row] = s * (lin.q[t.coordinate] - targets[static_cast<Eigen::Index>(j)]);
+            const auto& entries = ws.scalarRows_[row];
+            for (std::size_t e = 0; e < entries.size(); ++e) lin.scalarCoefficient[row][e] = s * coefficient(entries[e], lin);
+        }
+        for (int k : p.penaltyCouplers_) {
+            const auto& c = model.couplers[k];
+            const FunctionValue fv = c.function.calc(lin.q[c.independent]);
+            const double s = std::sqrt(p.settings_.constraintWeight);
+            lin.scalarResidual[row] = s * (lin.q[c.dependent] - fv.f);
+            // Entries: derivative of the dependent (first) and of the independent (after it).
+            const auto& entries = ws.scalarRows_[row];
+            for (std::size_t e = 0; e < entries.size(); ++e) {
+                const bool isDependent = static_cast<int>(e) < ws.dependentEntries_[row];
+                lin.scalarCoefficient[row][e] = isDependent ? s * coefficient(entries[e], lin) : -s * fv.df * coefficient(entries[e], lin);
+            }
+            ++row;
+        }
+        cost += lin.scalarResidual.squaredNorm();
+        return 0.5 * cost;
+    }
+
+    // Gauss-Newton Hessian J^T J and gradient J^T r, accumulated block by block.
+    void formNormalEquations(const Linearization& lin) {
+        ws.hessian_.setZero();
+        ws.gradient_.setZero();
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
+            if (!ws.markerPresent_[i]) continue;
+            const auto& cols = p.markerColumns_[i];
+            const Eigen::Matrix3Xd& J = lin.markerJacobian[i];
+            for (std::size_t a = 0; a < cols.size(); ++a) {
+                const int va = cols[a].variable;
+                ws.gradient_[va] += J.col(static_cast<Eigen::Index>(a)).dot(lin.markerResidual[i]);
+                for (std::size_t b = 0; b <= a; ++b)
+                    ws.hessian_(va, cols[b].variable) += J.col(static_cast<Eigen::Index>(a)).dot(J.col(static_cast<Eigen::Index>(b)));
+            }
+        }
+        for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row) {
+            const auto& entries = ws.scalarRows_[row];
+            for (std::size_t a = 0; a < entries.size(); ++a) {
+                ws.gradient_[entries[a].variable] += lin.scalarCoefficient[row][a] * lin.scalarResidual[static_cast<Eigen::Index>(row)];
+                for (std::size_t b = 0; b < entries.size(); ++b)
+                    if (entries[b].variable <= entries[a].variable)
+                        ws.hessian_(entries[a].variable, entries[b].variable) += lin.scalarCoefficient[row][a] * lin.scalarCoefficient[row][b];
+            }
+        }
+        // Columns were listed in variable order, so only the lower triangle was filled.
+        ws.hessian_.triangularView<Eigen::StrictlyUpper>() = ws.hessian_.transpose().triangularView<Eigen::StrictlyUpper>();
+    }
+
+    void fillMarkerErrors(IkFrameResult& res) {
+        const Model& model = *p.model_;
+        calcPositionKinematics(model, ws.kin_, res.q, false);
+        double sumSq = 0, weighted = 0, maxErr = 0;
+        int used = 0;
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
+            const auto idx = static_cast<Eigen::Index>(i);
+            if (!ws.markerPresent_[i]) {
+                res.markerError[idx] = std::numeric_limits<double>::quiet_NaN();
+                continue;
+            }
+            const double e = (calcMarkerLocation(model, ws.kin_, p.markerTasks_[i].marker) - obs.col(idx)).norm();
+            res.markerError[idx] = e;
+            sumSq += e * e;
+            weighted += p.markerTasks_[i].weight * e * e;
+            maxErr = std::max(maxErr, e);
+            ++used;
+        }
+        res.markersUsed = used;
+        res.rmsError = used ? std::sqrt(sumSq / used) : std::numeric_limits<double>::quiet_NaN();
+        res.maxError = used ? maxErr : std::numeric_limits<double>::quiet_NaN();
+        res.weightedSquaredError = weighted;
+    }
+
+    const IkFrameResult& run() {
+        const int nVar = p.getNumVariables();
+        const IkSettings& set = p.settings_;
+        weightTotal = 0;
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
+            ws.markerPresent_[i] = obs.col(static_cast<Eigen::Index>(i)).allFinite() && p.markerTasks_[i].weight > 0;
+            if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
+        }
+        if (weightTotal <= 0) weightTotal = 1;  // no marker this frame: only coordinate tasks act
+
+        const bool firstFrame = !ws.hasWarmStart_;
+        for (int v = 0; v < nVar; ++v) ws.x_[v] = std::clamp(ws.current_.q[p.variableCoordinate_[v]], lower(v), upper(v));
+        double cost = linearize(ws.x_, ws.current_);
+        double lambda = firstFrame ? 1e-3 : 1e-9;
+        double nu = 2;
+        const int maxIter = firstFrame ? set.maxIterationsFirstFrame : set.maxIterations;
+        bool converged = nVar == 0;
+        int iter = 0;
+        while (!converged && iter < maxIter) {
+            ++iter;
+            formNormalEquations(ws.current_);
+            ws.damped_ = ws.hessian_;
+            for (int v = 0; v < nVar; ++v) {
+                // A clamped coordinate sitting on its bound and pushed outward stays there this step.
+                ws.atBound_[v] = (ws.x_[v] <= lower(v) && ws.gradient_[v] > 0) || (ws.x_[v] >= upper(v) && ws.gradient_[v] < 0);
+                ws.damped_(v, v) += lambda * std::max(ws.hessian_(v, v), 1e-12) + 1e-14;
+            }
+            ws.step_ = -ws.gradient_;
+            for (int v = 0; v < nVar; ++v)
+                if (ws.atBound_[v]) {
+                    ws.damped_.row(v).setZero();
+                    ws.damped_.col(v).setZero();
+                    ws.damped_(v, v) = 1;
+                    ws.step_[v] = 0;
+                }
+            ws.llt_.compute(ws.damped_);
+            ws.llt_.solveInPlace(ws.step_);
+            for (int v = 0; v < nVar; ++v) ws.xTrial_[v] = std::clamp(ws.x_[v] + ws.step_[v], lower(v), upper(v));
+            ws.step_ = ws.xTrial_ - ws.x_;
+            const double stepMax = ws.step_.lpNorm<Eigen::Infinity>();
+            const double trialCost = linearize(ws.xTrial_, ws.trial_);
+            if (trialCost <= cost) {
+                ws.hessianStep_.noalias() = ws.hessian_ * ws.step_;  // into the workspace: a product temporary would allocate
+                const double predicted = -(ws.gradient_.dot(ws.step_) + 0.5 * ws.step_.dot(ws.hessianStep_));
+                const double rho = predicted > 0 ? (cost - trialCost) / predicted : 1.0;
+                ws.x_.swap(ws.xTrial_);
+                std::swap(ws.current_, ws.trial_);
+                cost = trialCost;
+                lambda = std::max(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12);
+                nu = 2;
+                if (stepMax < set.accuracy) converged = true;
+            } else {
+                // No decrease: at the optimum to rounding, or the step was too long.
+                if (stepMax < 1e-3 * set.accuracy) converged = true;
+                lambda *= nu;
+                nu *= 2;
+                if (lambda > 1e16) break;
+            }
+        }
+        IkFrameResult& res = ws.result_;
+        res.q = ws.current_.q;
+        res.iterations = iter;
+        res.converged = converged;
+        res.objective = cost;
+        fillMarkerErrors(res);
+        ws.hasWarmStart_ = true;
+        return res;
+    }
+};
+
+const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                  const Eigen::VectorXd& coordinateTargets) {
+    if (observations.cols() != static_cast<Eigen::Index>(problem.getMarkerTasks().size()))
+        throw Error("IK frame has " + std::to_string(observations.cols()) + " marker columns, the problem has " +
+                    std::to_string(problem.getMarkerTasks().size()) + " marker tasks");
+    if (coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()))
+        throw Error("IK frame has the wrong number of coordinate targets");
+    IkAlgorithm algo{problem, ws, observations, coordinateTargets};
+    return algo.run();
+}
+
+}  // namespace rtmsk

@@ -1,0 +1,130 @@
+#pragma once
+// Marker inverse kinematics: equation (1) of the RTOSIM paper, with the
+// normalisation OpenSim's IK tool uses, so its accuracy setting and its
+// optimum are the same as OpenSim's:
+//   min_q  1/2 sum_i w_i |x_i - p_i(q)|^2 / sum_i w_i        (markers present in the frame)
+//        + 1/2 sum_j w_j (q_j - q_j_target)^2                (coordinate tasks)
+//        + 1/2 w_c sum_k (q_dep_k - f_k(q_ind_k))^2          (couplers, only when w_c is finite)
+// With constraint weight infinity the couplers are exact: the dependent
+// coordinate is eliminated, q_dep = f(q_ind), so they hold to rounding.
+// Clamped coordinates are bounds, locked coordinates stay at their default.
+//
+// Solver: Levenberg-Marquardt on the dense normal equations with analytic
+// Jacobians. Each frame warm-starts from the previous solution.
+#include <Eigen/Cholesky>
+#include <array>
+#include <Eigen/Core>
+#include <limits>
+#include <vector>
+
+#include "multibody/kinematics.hpp"
+#include "multibody/model.hpp"
+
+namespace rtmsk {
+
+struct MarkerTask {
+    int marker = -1;  // model marker index
+    double weight = 1;
+};
+
+struct CoordinateTask {
+    int coordinate = -1;
+    double weight = 1;
+};
+
+struct IkSettings {
+    double accuracy = 1e-5;  // largest last step in any free coordinate (rad or m) to call a frame converged
+    double constraintWeight = std::numeric_limits<double>::infinity();
+    int maxIterations = 200;
+    int maxIterationsFirstFrame = 2000;
+};
+
+// Immutable description of one IK problem: shared by all workers.
+class IkProblem {
+public:
+    IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, std::vector<CoordinateTask> coordinateTasks,
+              IkSettings settings);
+
+    const Model& getModel() const { return *model_; }
+    const std::vector<MarkerTask>& getMarkerTasks() const { return markerTasks_; }
+    const std::vector<CoordinateTask>& getCoordinateTasks() const { return coordinateTasks_; }
+    const IkSettings& getSettings() const { return settings_; }
+    int getNumVariables() const { return static_cast<int>(variableCoordinate_.size()); }
+
+private:
+    friend class IkWorkspace;
+    friend struct IkAlgorithm;
+    // The sparsity of the problem, fixed at construction so a frame only does
+    // arithmetic: which free variables move each marker, and how.
+    struct ColumnSource {
+        int variable = -1;
+        int directCoordinate = -1;                   // the variable's own coordinate moves the marker, or -1
+        std::vector<std::pair<int, int>> viaCoupler;  // (coupler, dependent coordinate) that move the marker
+    };
+    struct ScalarRowEntry {
+        int variable;
+        int coupler;  // -1: d/dx = 1; else d/dx = slope of that exact coupler
+    };
+    const Model* model_;
+    std::vector<MarkerTask> markerTasks_;
+    std::vector<CoordinateTask> coordinateTasks_;
+    IkSettings settings_;
+    std::vector<int> variableCoordinate_;  // variable -> coordinate
+    std::vector<int> coordinateVariable_;  // coordinate -> variable or -1
+    std::vector<int> exactCouplers_;       // eliminated: q_dep set from q_ind
+    std::vector<int> penaltyCouplers_;     // residual rows
+    std::vector<std::vector<ColumnSource>> markerColumns_;  // per marker task
+
+    std::vector<ScalarRowEntry> derivativeOf(int coordinate) const;
+};
+
+struct IkFrameResult {
+    Eigen::VectorXd q;            // all coordinates, model units (rad, m)
+    Eigen::VectorXd markerError;  // per marker task, m; NaN where the marker is missing
+    double rmsError = 0;          // over the markers present, m
+    double maxError = 0;
+    double weightedSquaredError = 0;  // sum w_i e_i^2 (not normalised)
+    double objective = 0;             // the minimised function above
+    int markersUsed = 0;
+    int iterations = 0;
+    bool converged = false;
+};
+
+// Per-worker scratch: all memory the solver touches, sized once.
+class IkWorkspace {
+public:
+    explicit IkWorkspace(const IkProblem& problem);
+    const IkFrameResult& getResult() const { return result_; }
+
+private:
+    friend struct IkAlgorithm;
+    // Residuals and their Jacobian at one point, stored by sparsity: one 3 x k
+    // block per marker (k = variables that move it) and scalar rows for
+    // coordinate tasks and penalty couplers.
+    struct Linearization {
+        std::vector<Eigen::Vector3d> markerResidual;
+        std::vector<Eigen::Matrix3Xd> markerJacobian;
+        Eigen::VectorXd scalarResidual;
+        std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
+        Eigen::VectorXd q;
+        std::vector<double> couplerSlope;
+    };
+    KinematicsData kin_;
+    Linearization current_, trial_;
+    std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
+    std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
+    Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
+    Eigen::MatrixXd hessian_, damped_;
+    Eigen::LLT<Eigen::MatrixXd> llt_;
+    std::vector<char> atBound_, markerPresent_;
+    IkFrameResult result_;
+    bool hasWarmStart_ = false;
+};
+
+// Solves one frame. observations: 3 x (number of marker tasks), in metres, NaN
+// columns for missing markers. coordinateTargets: one per coordinate task
+// (may be empty when there are none). Allocates nothing.
+const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                  const Eigen::VectorXd& coordinateTargets);
+
+}  // namespace rtmsk

@@ -1,0 +1,123 @@
+#include "algorithm/inverse_dynamics.hpp"
+
+#include "common/error.hpp"
+
+namespace rtmsk {
+
+InverseDynamicsData::InverseDynamicsData(const Model& model)
+    : kin_(model), w_(model.bodies.size()), dw_(w_), v_(w_), a_(w_), appliedF_(w_), appliedM_(w_), childF_(w_), childM_(w_),
+      jointLoads_(model.joints.size()), tau_(Eigen::VectorXd::Zero(model.getNumCoordinates())) {}
+
+std::vector<std::string> getGeneralizedForceLabels(const Model& model) {
+    std::vector<std::string> labels;
+    for (const auto& c : model.coordinates) labels.push_back(c.name + (c.motionType == MotionType::Rotational ? "_moment" : "_force"));
+    return labels;
+}
+
+const Eigen::VectorXd& calcInverseDynamics(const Model& m, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                           const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads) {
+    const auto nq = static_cast<Eigen::Index>(m.getNumCoordinates());
+    if (q.size() != nq || qd.size() != nq || qdd.size() != nq)
+        throw Error("inverse dynamics of " + m.name + ": q, q' and q'' have " + std::to_string(q.size()) + ", " + std::to_string(qd.size()) +
+                    " and " + std::to_string(qdd.size()) + " values; the model has " + std::to_string(nq) + " coordinates");
+    if (data.w_.size() != m.bodies.size() || data.jointLoads_.size() != m.joints.size() || data.tau_.size() != nq)
+        throw Error("inverse dynamics of " + m.name + ": the workspace was made for another model");
+    for (const AppliedLoad& l : loads)
+        if (l.body < 0 || l.body >= static_cast<int>(m.bodies.size()) || l.forceFrame < 0 || l.forceFrame >= static_cast<int>(m.bodies.size()) ||
+            l.pointFrame < 0 || l.pointFrame >= static_cast<int>(m.bodies.size()))
+            throw Error("inverse dynamics of " + m.name + ": a load names body " + std::to_string(l.body) + "; the model has bodies 0-" +
+                        std::to_string(m.bodies.size() - 1));
+    auto& kin = data.kin_;
+    auto &w = data.w_, &dw = data.dw_, &v = data.v_, &a = data.a_, &appliedF = data.appliedF_, &appliedM = data.appliedM_,
+         &childF = data.childF_, &childM = data.childM_;
+    auto& jointLoads = data.jointLoads_;
+    Eigen::VectorXd& tau = data.tau_;
+    calcPositionKinematics(m, kin, q, true);
+    const auto& X = kin.X_GB;
+    w[0].setZero();
+    dw[0].setZero();
+    v[0].setZero();
+    a[0].setZero();
+
+    // Forward pass: each joint's motion relative to its frame F, from its axes.
+    for (int j : m.jointOrder) {
+        const Joint& joint = m.joints[j];
+        const int P = joint.parentBody, B = joint.childBody;
+        Eigen::Vector3d wRel = Eigen::Vector3d::Zero(), dwRel = Eigen::Vector3d::Zero();
+        Eigen::Vector3d vRel = Eigen::Vector3d::Zero(), aRel = Eigen::Vector3d::Zero();
+        Eigen::Vector3d wBefore = Eigen::Vector3d::Zero();  // angular velocity of the frames before this axis, in F
+        Eigen::Matrix3d Rbefore = Eigen::Matrix3d::Identity();
+        for (const TransformAxis& ax : joint.axes) {
+            const int c = ax.coordinate;
+            const FunctionValue fv = ax.function.calc(c >= 0 ? q[c] : 0.0);
+            const double rate = c >= 0 ? fv.df * qd[c] : 0.0;
+            const double accel = c >= 0 ? fv.ddf * qd[c] * qd[c] + fv.df * qdd[c] : 0.0;
+            if (ax.isRotation) {
+                const Eigen::Vector3d u = Rbefore * ax.axis;  // this rotation's axis, in F
+                wRel += rate * u;
+                dwRel += accel * u + rate * wBefore.cross(u);
+                wBefore += rate * u;
+                if (fv.f != 0.0) Rbefore = Rbefore * Eigen::AngleAxisd(fv.f, ax.axis).toRotationMatrix();
+            } else {
+                vRel += rate * ax.axis;
+                aRel += accel * ax.axis;
+            }
+        }
+        const Eigen::Matrix3d R_GF = X[P].R * joint.X_PF.R;
+        const Eigen::Vector3d oM = X[B] * joint.X_BM.p;  // joint centre
+        const Eigen::Vector3d r = oM - X[P].p;
+        const Eigen::Vector3d wG = R_GF * wRel, vG = R_GF * vRel;
+        const Eigen::Vector3d vM = v[P] + w[P].cross(r) + vG;
+        const Eigen::Vector3d aM = a[P] + dw[P].cross(r) + w[P].cross(w[P].cross(r)) + R_GF * aRel + 2.0 * w[P].cross(vG);
+        w[B] = w[P] + wG;
+        dw[B] = dw[P] + R_GF * dwRel + w[P].cross(wG);
+        const Eigen::Vector3d rb = X[B].p - oM;
+        v[B] = vM + w[B].cross(rb);
+        a[B] = aM + dw[B].cross(rb) + w[B].cross(w[B].cross(rb));
+    }
+
+    // Applied loads: gravity at each mass centre, then the external loads.
+    for (std::size_t b = 0; b < m.bodies.size(); ++b) {
+        const Body& body = m.bodies[b];
+        appliedF[b] = body.mass * m.gravity;
+        appliedM[b] = (X[b] * body.massCenter).cross(appliedF[b]);
+        childF[b].setZero();
+        childM[b].setZero();
+    }
+    for (const AppliedLoad& l : loads) {
+        const Eigen::Matrix3d& R = X[l.forceFrame].R;
+        const Eigen::Vector3d f = R * l.force;
+        const Eigen::Vector3d p = l.hasPoint ? Eigen::Vector3d(X[l.pointFrame] * l.point) : X[l.body].p;
+        appliedF[l.body] += f;
+        appliedM[l.body] += p.cross(f) + R * l.torque;
+    }
+
+    // Backward pass: each joint delivers what its child needs beyond the
+    // applied loads, plus what the child passes on. Moments about the ground origin.
+    for (auto it = m.jointOrder.rbegin(); it != m.jointOrder.rend(); ++it) {
+        const Joint& joint = m.joints[*it];
+        const int B = joint.childBody;
+        const Body& body = m.bodies[B];
+        const Eigen::Vector3d com = X[B] * body.massCenter;
+        const Eigen::Vector3d rc = com - X[B].p;
+        const Eigen::Vector3d aCom = a[B] + dw[B].cross(rc) + w[B].cross(w[B].cross(rc));
+        const Eigen::Matrix3d I = X[B].R * body.inertia * X[B].R.transpose();
+        const Eigen::Vector3d F = body.mass * aCom;
+        const Eigen::Vector3d M = I * dw[B] + w[B].cross(I * w[B]) + com.cross(F);
+        const Eigen::Vector3d Fj = F - appliedF[B] + childF[B];
+        const Eigen::Vector3d Mj = M - appliedM[B] + childM[B];
+        childF[joint.parentBody] += Fj;
+        childM[joint.parentBody] += Mj;
+        JointLoad& jl = jointLoads[*it];
+        jl.centerInGround = X[B] * joint.X_BM.p;
+        jl.forceInGround = Fj;
+        jl.momentInGround = Mj - jl.centerInGround.cross(Fj);
+        jl.forceInChild = X[B].R.transpose() * Fj;
+        jl.momentInChild = X[B].R.transpose() * jl.momentInGround;
+        // A coordinate's generalized force is the joint load's power along its screw.
+        for (int c : joint.coordinates) tau[c] = Fj.dot(kin.linear.col(c)) + jl.momentInGround.dot(kin.axis.col(c));
+    }
+    return tau;
+}
+
+}  // namespace rtmsk

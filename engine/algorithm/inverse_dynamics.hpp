@@ -1,0 +1,59 @@
+#pragma once
+// Inverse dynamics by a recursive Newton-Euler pass on our own kinematics:
+// tau = M(q) q'' + C(q, q') + G(q) - J^T f_ext for every coordinate, and on the
+// way the 3D net joint loads (what each parent applies to its child through
+// the joint). Joint velocities and accelerations come straight from each
+// joint's spatial transform and its functions' first and second derivatives,
+// so spline-driven CustomJoints (the knee) are exact. Allocates nothing per
+// frame. Checked against Simbody's residual forces (SimbodyInverseDynamics).
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "multibody/loads.hpp"
+#include "multibody/kinematics.hpp"
+#include "multibody/model.hpp"
+
+namespace rtmsk {
+
+// Force and moment that a joint's parent applies to its child, the moment
+// about the joint centre (the origin of the joint's child-side frame M).
+struct JointLoad {
+    Eigen::Vector3d forceInGround = Eigen::Vector3d::Zero(), momentInGround = Eigen::Vector3d::Zero();
+    Eigen::Vector3d forceInChild = Eigen::Vector3d::Zero(), momentInChild = Eigen::Vector3d::Zero();  // child body frame
+    Eigen::Vector3d centerInGround = Eigen::Vector3d::Zero();
+};
+
+// The per-worker workspace (Pinocchio's Data half): everything one
+// calcInverseDynamics writes, sized once for one model.
+class InverseDynamicsData {
+public:
+    explicit InverseDynamicsData(const Model& model);
+    // tau of the last calcInverseDynamics, model coordinate order (N m rotational, N otherwise).
+    const Eigen::VectorXd& getTau() const { return tau_; }
+    // Joint loads of the last calcInverseDynamics, one per joint (file order).
+    const std::vector<JointLoad>& getJointLoads() const { return jointLoads_; }
+
+private:
+    friend const Eigen::VectorXd& calcInverseDynamics(const Model&, InverseDynamicsData&, const Eigen::VectorXd&, const Eigen::VectorXd&,
+                                                      const Eigen::VectorXd&, const std::vector<AppliedLoad>&);
+    KinematicsData kin_;
+    // Per body, in ground: angular velocity and acceleration, velocity and
+    // acceleration of the body origin, applied force and moment about the ground
+    // origin, and the load its child joints draw from it.
+    std::vector<Eigen::Vector3d> w_, dw_, v_, a_, appliedF_, appliedM_, childF_, childM_;
+    std::vector<JointLoad> jointLoads_;
+    Eigen::VectorXd tau_;
+};
+
+// tau = M(q) q'' + C(q, q') + G(q) - J^T f_ext, into data (returned). Checks
+// that the vectors, the loads' bodies and data fit the model, and throws
+// rtmsk::Error saying which does not; allocates nothing otherwise.
+const Eigen::VectorXd& calcInverseDynamics(const Model& model, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                           const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads);
+
+// OpenSim's output labels: coordinate + "_moment" (rotational) or "_force".
+std::vector<std::string> getGeneralizedForceLabels(const Model& model);
+
+
+}  // namespace rtmsk

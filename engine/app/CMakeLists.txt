@@ -1,0 +1,19 @@
+# The rtmsk command line. It finds its plugins and models relative to its
+# own location (../lib/rtmsk/plugins, ../share/rtmsk/models), in the build
+# tree and installed alike.
+set(VIEW_PAGE ${CMAKE_CURRENT_SOURCE_DIR}/view/page.html)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${VIEW_PAGE})
+file(READ ${VIEW_PAGE} VIEW_PAGE_TEXT)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp "extern const char* const kViewPage;\nconst char* const kViewPage = R\"rtmsk_page(${VIEW_PAGE_TEXT})rtmsk_page\";\n")
+set(APP_SOURCES main.cpp install_paths.cpp cmd_ik.cpp cmd_demo.cpp cmd_id.cpp cmd_run.cpp cmd_top.cpp)
+if(RTMSK_BUILD_VIEW)
+  list(APPEND APP_SOURCES cmd_view.cpp ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
+endif()
+add_executable(rtmsk ${APP_SOURCES})
+target_link_libraries(rtmsk PRIVATE rtmsk_pipeline rtmsk_synthetic rtmsk_client pthread)
+target_compile_definitions(rtmsk PRIVATE RTMSK_PLUGIN_SUBDIR="${RTMSK_INSTALL_PLUGIN_DIR}" RTMSK_MODELS_SUBDIR="${RTMSK_INSTALL_MODELS_DIR}"
+                           $<$<BOOL:${RTMSK_BUILD_VIEW}>:RTMSK_WITH_VIEW>)
+set_target_properties(rtmsk PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+get_property(drivers GLOBAL PROPERTY RTMSK_DRIVERS)
+add_dependencies(rtmsk ${drivers})
+install(TARGETS rtmsk RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)

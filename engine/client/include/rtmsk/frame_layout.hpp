@@ -1,0 +1,116 @@
+#pragma once
+// The frames a running pipeline exchanges and publishes, as a reader sees
+// them. A frame is a fixed FrameHeader followed by arrays of doubles whose
+// lengths are fixed when the pipeline starts, from the model and the driver
+// (FrameCounts). Which arrays a channel's frames carry, and where, is its
+// FrameLayout; the output ring's layout is published in the "info" segment,
+// so a reader never assumes a size. All times are CLOCK_MONOTONIC ns.
+#include <cstdint>
+
+namespace rtmsk::pipeline {
+
+// The time stamps a frame collects on its way, in path order. Adding one
+// here sizes every frame, counter and latency table that uses them.
+enum class Stamp : std::uint32_t { Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, Count };
+inline constexpr std::uint32_t kNumStamps = static_cast<std::uint32_t>(Stamp::Count);
+inline constexpr const char* kStampNames[kNumStamps] = {"acquired", "ik_start", "ik_end", "sequenced", "filtered", "id_done"};
+// Latency spans: each stamp to the next, then first to last (end to end).
+inline constexpr std::uint32_t kNumSpans = kNumStamps;
+
+enum FrameFlags : std::uint32_t { kEndOfStream = 1u };
+
+struct alignas(64) FrameHeader {
+    std::uint64_t sequence;  // acquisition's frame counter
+    std::uint32_t flags;
+    std::int32_t worker;     // the IK worker that solved it
+    double time;             // device time, s
+    double rmsError, maxError;  // IK marker error, m
+    std::uint32_t converged, iterations;
+    std::uint64_t stamps[kNumStamps];
+    std::uint64_t& stamp(Stamp s) { return stamps[static_cast<std::uint32_t>(s)]; }
+    std::uint64_t getStamp(Stamp s) const { return stamps[static_cast<std::uint32_t>(s)]; }
+};
+
+// Sizes fixed at start-up.
+struct FrameCounts {
+    std::uint32_t coordinates = 0, markers = 0, plates = 0, joints = 0;
+};
+
+// The arrays a frame may carry after its header.
+enum class Field : std::uint32_t {
+    Markers,      // 3 per marker task, ground, m; NaN = missing
+    Plates,       // 9 per plate: force (N), point (m), torque about it (N m); the ground's load on the subject
+    QIk,          // per coordinate: the IK solution before filtering (rad or m)
+    Q,            // filtered
+    Qd,
+    Qdd,
+    Tau,          // generalized forces (N m or N)
+    PlateLoads,   // 6 per plate, filtered: force and moment about the ground origin
+    JointMoment,  // 3 per joint: what the parent applies to the child about the joint centre, child frame, N m
+    JointCenter,  // 3 per joint, ground, m
+    Count
+};
+inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
+constexpr std::uint32_t fieldBit(Field f) { return 1u << static_cast<std::uint32_t>(f); }
+
+inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
+    switch (f) {
+        case Field::Markers: return 3 * c.markers;
+        case Field::Plates: return 9 * c.plates;
+        case Field::PlateLoads: return 6 * c.plates;
+        case Field::JointMoment:
+        case Field::JointCenter: return 3 * c.joints;
+        default: return c.coordinates;
+    }
+}
+
+// Where each array of a channel's frame lies. Trivially copyable: it is
+// itself published in shared memory.
+struct FrameLayout {
+    std::uint32_t frameBytes = sizeof(FrameHeader);
+    std::uint32_t fields = 0;                 // fieldBit() of each array present
+    std::uint32_t offset[kNumFields] = {};    // bytes from the header's start
+    std::uint32_t length[kNumFields] = {};    // doubles
+
+    static FrameLayout make(const FrameCounts& counts, std::uint32_t fieldBits) {
+        FrameLayout l;
+        l.fields = fieldBits;
+        std::uint32_t at = sizeof(FrameHeader);
+        for (std::uint32_t i = 0; i < kNumFields; ++i) {
+            if (!(fieldBits & (1u << i))) continue;
+            l.offset[i] = at;
+            l.length[i] = calcFieldLength(static_cast<Field>(i), counts);
+            at += 8 * l.length[i];
+        }
+        l.frameBytes = (at + 63) / 64 * 64;
+        return l;
+    }
+    bool has(Field f) const { return fields & fieldBit(f); }
+    std::uint32_t getLength(Field f) const { return length[static_cast<std::uint32_t>(f)]; }
+    // nullptr when the layout has no such array.
+    const double* get(const FrameHeader& frame, Field f) const {
+        return has(f) ? reinterpret_cast<const double*>(reinterpret_cast<const char*>(&frame) + offset[static_cast<std::uint32_t>(f)]) : nullptr;
+    }
+    double* upd(FrameHeader& frame, Field f) const {
+        return has(f) ? reinterpret_cast<double*>(reinterpret_cast<char*>(&frame) + offset[static_cast<std::uint32_t>(f)]) : nullptr;
+    }
+};
+
+// The "info" segment, written once by the supervisor before any stage
+// starts. After this header: counts.joints int32 parent indices (the joint
+// that moves each joint's parent body, -1 = ground), then textBytes of
+// NUL-terminated labels in this order: model name, model file; per
+// coordinate its name, unit ("rad", "m"), force label (OpenSim's ID label)
+// and force unit ("N m", "N"); per joint its name; per marker task its name;
+// per plate the body its load acts on; per stamp its name. `startedNs`
+// changes when a pipeline restarts under the same instance name.
+struct alignas(64) PipelineInfo {
+    static constexpr std::uint32_t kLayoutVersion = 2;
+    std::uint32_t layoutVersion, numStamps;
+    FrameCounts counts;
+    std::uint64_t startedNs;
+    FrameLayout output;  // the frames of the "output" broadcast ring
+    std::uint32_t textBytes, pad;
+};
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,94 @@
+#include "rtmsk/pipeline_info.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <stdexcept>
+
+namespace rtmsk::pipeline {
+
+namespace {
+int indexOf(const std::vector<std::string>& names, const std::string& name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    return it == names.end() ? -1 : static_cast<int>(it - names.begin());
+}
+}  // namespace
+
+int Labels::findCoordinate(const std::string& name) const { return indexOf(coordinates, name); }
+int Labels::findForce(const std::string& name) const { return indexOf(forces, name); }
+int Labels::findJoint(const std::string& name) const { return indexOf(joints, name); }
+FrameCounts Labels::getCounts() const {
+    return {static_cast<std::uint32_t>(coordinates.size()), static_cast<std::uint32_t>(markers.size()),
+            static_cast<std::uint32_t>(plateBodies.size()), static_cast<std::uint32_t>(joints.size())};
+}
+
+std::vector<std::uint64_t> encodePipelineInfo(const Labels& l, const FrameLayout& outputLayout, std::uint64_t startedNs) {
+    std::string text;
+    auto put = [&](const std::string& s) { text.append(s).push_back('\0'); };
+    put(l.modelName);
+    put(l.modelFile);
+    for (std::size_t i = 0; i < l.coordinates.size(); ++i) put(l.coordinates[i]), put(l.coordinateUnits[i]), put(l.forces[i]), put(l.forceUnits[i]);
+    for (const auto& j : l.joints) put(j);
+    for (const auto& m : l.markers) put(m);
+    for (const auto& b : l.plateBodies) put(b);
+    for (const auto& s : l.stamps) put(s);
+    PipelineInfo info{};
+    info.layoutVersion = PipelineInfo::kLayoutVersion;
+    info.numStamps = static_cast<std::uint32_t>(l.stamps.size());
+    info.counts = l.getCounts();
+    info.startedNs = startedNs;
+    info.output = outputLayout;
+    info.textBytes = static_cast<std::uint32_t>(text.size());
+    const std::size_t parents = sizeof(std::int32_t) * l.jointParent.size();
+    std::vector<std::uint64_t> words((sizeof info + parents + text.size() + 7) / 8, 0);
+    char* out = reinterpret_cast<char*>(words.data());
+    std::memcpy(out, &info, sizeof info);
+    for (std::size_t j = 0; j < l.jointParent.size(); ++j) {
+        const std::int32_t p = l.jointParent[j];
+        std::memcpy(out + sizeof info + 4 * j, &p, 4);
+    }
+    std::memcpy(out + sizeof info + parents, text.data(), text.size());
+    return words;
+}
+
+Labels decodePipelineInfo(const PipelineInfo& info, std::size_t bytes) {
+    if (bytes < sizeof info) throw std::runtime_error("pipeline info of " + std::to_string(bytes) + " bytes is truncated");
+    if (info.layoutVersion != PipelineInfo::kLayoutVersion)
+        throw std::runtime_error("the pipeline publishes frame layout " + std::to_string(info.layoutVersion) + ", this reader understands " +
+                                 std::to_string(PipelineInfo::kLayoutVersion));
+    const FrameCounts& c = info.counts;
+    const std::size_t parents = 4ull * c.joints;
+    if (info.numStamps != kNumStamps || sizeof info + parents + info.textBytes > bytes)
+        throw std::runtime_error("pipeline info is inconsistent (" + std::to_string(info.numStamps) + " stamps, " + std::to_string(info.textBytes) +
+                                 " bytes of labels in " + std::to_string(bytes) + " bytes)");
+    const char* base = reinterpret_cast<const char*>(&info);
+    const char* text = base + sizeof info + parents;
+    std::size_t at = 0;
+    auto next = [&]() {
+        const void* nul = at < info.textBytes ? std::memchr(text + at, '\0', info.textBytes - at) : nullptr;
+        if (!nul) throw std::runtime_error("pipeline info: its labels end early");
+        std::string s(text + at, static_cast<const char*>(nul));
+        at += s.size() + 1;
+        return s;
+    };
+    Labels l;
+    l.modelName = next();
+    l.modelFile = next();
+    for (std::uint32_t i = 0; i < c.coordinates; ++i) {
+        l.coordinates.push_back(next());
+        l.coordinateUnits.push_back(next());
+        l.forces.push_back(next());
+        l.forceUnits.push_back(next());
+    }
+    for (std::uint32_t j = 0; j < c.joints; ++j) {
+        l.joints.push_back(next());
+        std::int32_t p;
+        std::memcpy(&p, base + sizeof info + 4 * j, 4);
+        l.jointParent.push_back(p);
+    }
+    for (std::uint32_t m = 0; m < c.markers; ++m) l.markers.push_back(next());
+    for (std::uint32_t p = 0; p < c.plates; ++p) l.plateBodies.push_back(next());
+    for (std::uint32_t s = 0; s < info.numStamps; ++s) l.stamps.push_back(next());
+    return l;
+}
+
+}  // namespace rtmsk::pipeline

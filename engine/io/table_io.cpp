@@ -1,0 +1,120 @@
+#include "io/table_io.hpp"
+
+#include <cstdio>
+#include <fstream>
+
+#include "common/error.hpp"
+#include "common/text.hpp"
+
+namespace rtmsk {
+
+int Table::findColumn(const std::string& label) const {
+    for (std::size_t i = 0; i < labels.size(); ++i)
+        if (labels[i] == label) return static_cast<int>(i);
+    return -1;
+}
+
+int Table::requireColumn(const std::string& label, const std::string& file) const {
+    const int c = findColumn(label);
+    if (c < 0) throw makeError(file, 0, "has no column '" + label + "'");
+    return c;
+}
+
+Table readTable(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw makeError(path, 0, "cannot open file");
+    Table t;
+    std::string line;
+    int lineNo = 0;
+    bool sawEndHeader = false;
+    while (std::getline(in, line)) {
+        ++lineNo;
+        text::stripCarriageReturn(line);
+        const std::string trimmed = text::trim(line);
+        if (trimmed == "endheader") {
+            sawEndHeader = true;
+            break;
+        }
+        if (lineNo == 1 && trimmed.find('=') == std::string::npos) {
+            t.title = trimmed;
+            // SIMM files put "name <title>" on a line of its own; keep reading.
+            continue;
+        }
+        // Old OpenSim files state the unit in prose instead of an inDegrees flag.
+        if (trimmed == "Angles are in degrees." && !t.header.count("inDegrees")) t.header["inDegrees"] = "yes";
+        if (const auto eq = trimmed.find('='); eq != std::string::npos) {
+            t.header[text::trim(trimmed.substr(0, eq))] = text::trim(trimmed.substr(eq + 1));
+        } else if (!trimmed.empty()) {
+            const auto parts = text::splitWhitespace(trimmed);
+            if (parts.size() >= 2) t.header[parts[0]] = text::trim(trimmed.substr(parts[0].size()));
+        }
+    }
+    if (!sawEndHeader) throw makeError(path, lineNo, "no 'endheader' line: not an OpenSim .mot/.sto file");
+    if (const auto it = t.header.find("inDegrees"); it != t.header.end()) t.inDegrees = it->second == "yes";
+    else if (t.header.count("datacolumns")) t.inDegrees = true;  // SIMM motion files are in degrees
+
+    // Column labels: the first non-blank line after the header.
+    std::vector<std::string> labels;
+    while (std::getline(in, line)) {
+        ++lineNo;
+        text::stripCarriageReturn(line);
+        if (text::isBlank(line)) continue;
+        labels = line.find('\t') != std::string::npos ? text::splitTabs(line) : text::splitWhitespace(line);
+        while (!labels.empty() && labels.back().empty()) labels.pop_back();
+        break;
+    }
+    if (labels.empty()) throw makeError(path, lineNo, "no column labels after 'endheader'");
+    if (labels[0] != "time" && labels[0] != "Time")
+        throw makeError(path, lineNo, "first column must be 'time', found '" + labels[0] + "'");
+    t.labels.assign(labels.begin() + 1, labels.end());
+    const std::size_t ncol = labels.size();
+
+    std::vector<double> values;
+    std::size_t rows = 0;
+    while (std::getline(in, line)) {
+        ++lineNo;
+        text::stripCarriageReturn(line);
+        if (text::isBlank(line)) continue;
+        const auto fields = text::splitWhitespace(line);
+        if (fields.size() != ncol)
+            throw makeError(path, lineNo, "row has " + std::to_string(fields.size()) + " values, the header names " +
+                                              std::to_string(ncol) + " columns");
+        for (const auto& f : fields) {
+            double v;
+            if (!text::parseDoubleToken(f, v)) throw makeError(path, lineNo, "'" + f + "' is not a number");
+            values.push_back(v);
+        }
+        ++rows;
+    }
+    t.time.resize(static_cast<Eigen::Index>(rows));
+    t.data.resize(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(ncol - 1));
+    for (std::size_t r = 0; r < rows; ++r) {
+        t.time[static_cast<Eigen::Index>(r)] = values[r * ncol];
+        for (std::size_t c = 1; c < ncol; ++c)
+            t.data(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c - 1)) = values[r * ncol + c];
+    }
+    return t;
+}
+
+void writeTable(const std::string& path, const Table& t) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) throw makeError(path, 0, "cannot write file");
+    std::fprintf(f, "%s\nversion=1\nnRows=%ld\nnColumns=%zu\ninDegrees=%s\n", t.title.empty() ? "rtmsk" : t.title.c_str(),
+                 static_cast<long>(t.data.rows()), t.labels.size() + 1, t.inDegrees ? "yes" : "no");
+    for (const auto& [k, v] : t.header)
+        if (k != "version" && k != "nRows" && k != "nColumns" && k != "inDegrees") std::fprintf(f, "%s=%s\n", k.c_str(), v.c_str());
+    std::fprintf(f,
+                 "\nUnits are S.I. units (second, meters, Newtons, ...)\n"
+                 "If the header above contains a line with 'inDegrees', this indicates whether rotational values "
+                 "are in degrees (yes) or radians (no).\n\nendheader\ntime");
+    for (const auto& l : t.labels) std::fprintf(f, "\t%s", l.c_str());
+    std::fprintf(f, "\n");
+    for (Eigen::Index r = 0; r < t.data.rows(); ++r) {
+        std::fprintf(f, "%16.8f", t.time[r]);
+        for (Eigen::Index c = 0; c < t.data.cols(); ++c) std::fprintf(f, "\t%16.8f", t.data(r, c));
+        std::fprintf(f, "\n");
+    }
+    if (std::fclose(f) != 0) throw makeError(path, 0, "write failed (disk full?)");
+}
+
+}  // namespace rtmsk

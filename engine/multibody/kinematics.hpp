@@ -1,0 +1,39 @@
+#pragma once
+// Position kinematics of a Model: body poses, marker locations and their
+// analytic Jacobians. Works on a caller-owned KinematicsData (the Data half of
+// Pinocchio's Model/Data split), so many workers share one Model.
+#include <Eigen/Core>
+#include <vector>
+
+#include "multibody/model.hpp"
+
+namespace rtmsk {
+
+struct KinematicsData {
+    explicit KinematicsData(const Model& model);
+
+    std::vector<Transform> X_GB;  // each body's pose in ground
+    // How each coordinate moves the bodies it drives, as an instantaneous screw
+    // in ground: a point x on such a body moves by
+    //   dx/dq_c = axis_c x (x - origin_c) + linear_c.
+    Eigen::Matrix3Xd axis, origin, linear;
+};
+
+// Fills X_GB; with withDerivatives also the per-coordinate screws for Jacobians.
+void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives);
+
+inline Eigen::Vector3d calcMarkerLocation(const Model& model, const KinematicsData& data, int marker) {
+    const Marker& m = model.markers[marker];
+    return data.X_GB[m.body] * m.location;
+}
+
+// d(point)/dq for a point fixed on `body`, given in ground; writes only the
+// columns of the coordinates that move the body (others are left untouched).
+template <class Derived>
+void calcStationJacobian(const Model& model, const KinematicsData& data, int body, const Eigen::Vector3d& pointG,
+                         Eigen::MatrixBase<Derived>& J) {
+    for (int c : model.coordinatesMovingBody[body])
+        J.col(c) = data.axis.col(c).cross(pointG - data.origin.col(c)) + data.linear.col(c);
+}
+
+}  // namespace rtmsk

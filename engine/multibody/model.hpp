@@ -1,0 +1,110 @@
+#pragma once
+// The immutable model (Pinocchio's Model half): everything that does not change
+// while a trial is processed. It is built once by the loader and then shared,
+// read-only, by every worker; per-worker scratch lives in KinematicsData / IkWorkspace.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "multibody/function.hpp"
+
+namespace rtmsk {
+
+struct Transform {
+    Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+
+    Eigen::Vector3d operator*(const Eigen::Vector3d& x) const { return R * x + p; }
+    Transform operator*(const Transform& other) const { return {R * other.R, R * other.p + p}; }
+    Transform inverse() const { return {R.transpose(), -(R.transpose() * p)}; }
+};
+
+// OpenSim's convention for frame orientations: body-fixed X, then Y, then Z.
+Eigen::Matrix3d rotationBodyFixedXYZ(const Eigen::Vector3d& angles);
+
+enum class MotionType { Rotational, Translational, Coupled };
+
+struct Coordinate {
+    std::string name;
+    int joint = -1;
+    MotionType motionType = MotionType::Rotational;
+    double defaultValue = 0;
+    double rangeMin = -1e300, rangeMax = 1e300;
+    bool clamped = false;
+    bool locked = false;
+};
+
+// One of a joint's six spatial-transform axes. Rotations compose as body-fixed
+// rotations in the order listed; translations add along axes fixed in the
+// joint's parent frame F. This is how Simbody's FunctionBased mobilizer, which
+// OpenSim's CustomJoint builds, defines X_FM(q).
+struct TransformAxis {
+    bool isRotation = true;
+    Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+    int coordinate = -1;  // -1: the function is a constant
+    ScalarFunction function = ScalarFunction::constant(0);
+};
+
+enum class JointType { Custom, Pin, Slider, Universal, Gimbal, Ball, Free, Planar, Weld };
+const char* toString(JointType type);
+
+struct Joint {
+    std::string name;
+    JointType type = JointType::Custom;
+    int parentBody = -1;
+    int childBody = -1;
+    Transform X_PF;  // joint frame F in the parent body
+    Transform X_BM;  // joint frame M in the child body
+    std::vector<TransformAxis> axes;  // rotations first, then translations
+    std::vector<int> coordinates;     // in the order the file lists them
+};
+
+struct Body {
+    std::string name;
+    double mass = 0;
+    Eigen::Vector3d massCenter = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();  // about the mass centre, body frame
+    int joint = -1;                                      // the joint whose child this body is
+};
+
+struct Marker {
+    std::string name;
+    int body = 0;
+    Eigen::Vector3d location = Eigen::Vector3d::Zero();  // in the body frame
+};
+
+// q_dependent = function(q_independent), OpenSim's CoordinateCouplerConstraint.
+struct CoordinateCoupler {
+    std::string name;
+    int dependent = -1;
+    int independent = -1;
+    ScalarFunction function = ScalarFunction::linear(1, 0);
+};
+
+struct Model {
+    std::string name;
+    std::string sourceFile;
+    int fileVersion = 0;
+    Eigen::Vector3d gravity{0, -9.80665, 0};
+    std::vector<Body> bodies;            // bodies[0] is ground
+    std::vector<Joint> joints;           // in file order
+    std::vector<int> jointOrder;         // joints sorted parent-before-child
+    std::vector<Coordinate> coordinates; // in file order: the column order OpenSim writes
+    std::vector<Marker> markers;
+    std::vector<CoordinateCoupler> couplers;
+    // For each body, the coordinates whose motion moves it (its joint and all ancestors).
+    std::vector<std::vector<int>> coordinatesMovingBody;
+
+    int getNumCoordinates() const { return static_cast<int>(coordinates.size()); }
+    int findBody(const std::string& name) const;
+    int findCoordinate(const std::string& name) const;
+    int findMarker(const std::string& name) const;
+    int findJoint(const std::string& name) const;
+    Eigen::VectorXd getDefaultQ() const;
+
+    // Derives jointOrder and coordinatesMovingBody; the loader calls it last.
+    void finalize();
+};
+
+}  // namespace rtmsk

@@ -1,0 +1,593 @@
+#include "parsers/osim/osim_loader.hpp"
+
+#include <map>
+#include <set>
+
+#include "common/error.hpp"
+#include "parsers/xml_util.hpp"
+
+namespace rtmsk {
+
+using tinyxml2::XMLElement;
+using xml::child;
+using xml::childText;
+using xml::errorAt;
+
+namespace {
+
+// Model children the loader knows: read (bodies, joints, ...), skipped silently
+// (credits, units, ...) or skipped with a warning (kIgnoredWithWarning).
+// Anything else is warned about as unknown.
+const std::set<std::string> kKnownModelChildren = {
+    "ForceSet", "ContactGeometrySet", "ControllerSet", "ProbeSet", "ModelVisualPreferences", "WrapObjectSet",
+    "FrameGeometry", "attached_geometry", "VisibleObject", "credits", "publications", "length_units",
+    "force_units", "defaults", "validateForces", "assembly_accuracy", "ComponentSet", "components",
+    "MarkerSet_file", "gravity", "Ground", "BodySet", "JointSet", "ConstraintSet", "MarkerSet",
+    "DynamicsEngine", "SimbodyEngine", "AnalysisSet", "ContactGeometries"};
+
+const std::map<std::string, std::string> kIgnoredWithWarning = {
+    {"ForceSet", "forces (muscles, actuators, springs) are not used by kinematics"},
+    {"ContactGeometrySet", "contact geometry is not used by kinematics"},
+    {"ControllerSet", "controllers are not used by kinematics"},
+    {"ProbeSet", "probes are not used by kinematics"},
+    {"WrapObjectSet", "wrap objects only shape muscle paths"},
+    {"ComponentSet", "extra components are not used by kinematics"},
+};
+
+const std::set<std::string> kKnownJointTypes = {"CustomJoint", "PinJoint",    "SliderJoint", "UniversalJoint",
+                                                "GimbalJoint", "BallJoint",   "FreeJoint",   "PlanarJoint",
+                                                "WeldJoint"};
+
+std::string lastPathComponent(const std::string& path) {
+    std::string p = path;
+    while (!p.empty() && p.back() == '/') p.pop_back();
+    const auto slash = p.find_last_of('/');
+    return slash == std::string::npos ? p : p.substr(slash + 1);
+}
+
+class Loader {
+public:
+    Loader(std::string file, LoadReport* report) : src_{std::move(file)}, report_(report) {}
+
+    Model load(tinyxml2::XMLDocument& doc) {
+        const XMLElement* root = doc.RootElement();
+        if (!root) throw makeError(src_.file, 0, "empty document");
+        const XMLElement* modelEl = nullptr;
+        if (std::string(root->Name()) == "OpenSimDocument") {
+            model_.fileVersion = root->IntAttribute("Version", 0);
+            modelEl = root->FirstChildElement("Model");
+        } else if (std::string(root->Name()) == "Model") {
+            modelEl = root;
+        }
+        if (!modelEl)
+            throw errorAt(src_, root, "no <Model> element: this is not an OpenSim model file (root is <" +
+                                          std::string(root->Name()) + ">)");
+        model_.name = xml::name(modelEl);
+        model_.sourceFile = src_.file;
+        const std::string units = childText(modelEl, "length_units");
+        if (!units.empty() && units != "meters" && units != "m")
+            throw errorAt(src_, child(modelEl, "length_units"), "length units '" + units + "' are not supported; use meters");
+        if (const auto* g = child(modelEl, "gravity")) model_.gravity = xml::vec3(src_, g);
+
+        Body ground;
+        ground.name = "ground";
+        model_.bodies.push_back(ground);
+
+        // Very old files (10901) put the sets inside a <SimbodyEngine>.
+        const XMLElement* sets = modelEl;
+        if (const auto* engine = child(modelEl, "SimbodyEngine")) sets = engine;
+        else if (const auto* engine2 = child(modelEl, "DynamicsEngine")) sets = engine2->FirstChildElement();
+
+        for (const XMLElement* c = modelEl->FirstChildElement(); c; c = c->NextSiblingElement()) {
+            const std::string tag = c->Name();
+            if (kIgnoredWithWarning.count(tag)) {
+                if (hasContent(c)) warnOnce(tag, kIgnoredWithWarning.at(tag), c);
+            }
+            else if (!kKnownModelChildren.count(tag))
+                warnOnce(tag, "unknown model element, ignored", c);
+        }
+
+        if (child(sets, "JointSet")) load4x(sets);
+        else loadLegacy(sets);
+
+        loadConstraints(child(sets, "ConstraintSet"));
+        model_.finalize();
+        return std::move(model_);
+    }
+
+private:
+    xml::Source src_;
+    LoadReport* report_;
+    Model model_;
+    std::set<std::string> warned_;
+    // Named offset frames (4.x): name -> (body, transform of the frame in that body).
+    std::map<std::string, std::pair<int, Transform>> frames_;
+
+    void warnOnce(const std::string& kind, const std::string& why, const XMLElement* el) {
+        if (!warned_.insert(kind).second) return;
+        const std::string msg = src_.file + ":" + std::to_string(el->GetLineNum()) + ": warning: <" + kind + "> " + why;
+        if (report_) report_->warnings.push_back(msg);
+    }
+
+    int requireBody(const std::string& bodyName, const XMLElement* where) {
+        const int b = model_.findBody(bodyName);
+        if (b < 0) throw errorAt(src_, where, "unknown body '" + bodyName + "'");
+        return b;
+    }
+
+    // An empty set (<objects/>) says nothing worth a warning.
+    static bool hasContent(const XMLElement* el) {
+        const XMLElement* objs = el->FirstChildElement("objects");
+        return objs ? objs->FirstChildElement() != nullptr : el->FirstChildElement() != nullptr;
+    }
+
+    static const XMLElement* objects(const XMLElement* set) {
+        if (!set) return nullptr;
+        const auto* objs = set->FirstChildElement("objects");
+        return objs;
+    }
+
+    // ---- bodies ---------------------------------------------------------------
+    Body readBody(const XMLElement* el, bool legacyInertia) {
+        Body b;
+        b.name = xml::name(el);
+        if (b.name.empty()) throw errorAt(src_, el, "<Body> without a name");
+        b.mass = xml::childNumber(src_, el, "mass", 0.0);
+        if (!(b.mass >= 0)) throw errorAt(src_, child(el, "mass"), "body '" + b.name + "' has a negative or NaN mass");
+        b.massCenter = xml::childVec3(src_, el, "mass_center");
+        if (const auto* in = child(el, "inertia")) {
+            const auto v = xml::doubles(src_, in);
+            if (v.size() != 6) throw errorAt(src_, in, "<inertia> of body '" + b.name + "' needs 6 numbers (xx yy zz xy xz yz)");
+            b.inertia << v[0], v[3], v[4], v[3], v[1], v[5], v[4], v[5], v[2];
+        } else if (legacyInertia || child(el, "inertia_xx")) {
+            // Missing legacy moments default to 1, as OpenSim's upgrade of pre-30500 files does.
+            const double xx = xml::childNumber(src_, el, "inertia_xx", 1), yy = xml::childNumber(src_, el, "inertia_yy", 1),
+                         zz = xml::childNumber(src_, el, "inertia_zz", 1), xy = xml::childNumber(src_, el, "inertia_xy", 0),
+                         xz = xml::childNumber(src_, el, "inertia_xz", 0), yz = xml::childNumber(src_, el, "inertia_yz", 0);
+            b.inertia << xx, xy, xz, xy, yy, yz, xz, yz, zz;
+        }
+        repairInertia(b, el);
+        for (const XMLElement* c = el->FirstChildElement(); c; c = c->NextSiblingElement()) {
+            const std::string tag = c->Name();
+            if (tag == "WrapObjectSet" && objects(c) && objects(c)->FirstChildElement())
+                warnOnce("WrapObjectSet", "wrap objects only shape muscle paths", c);
+            if (tag == "attached_geometry" || tag == "VisibleObject")
+                warnOnce("geometry", "display geometry is not used by kinematics", c);
+            if (tag == "components" && c->FirstChildElement())
+                throw errorAt(src_, c->FirstChildElement(),
+                              "body '" + b.name + "' holds a <" + c->FirstChildElement()->Name() +
+                                  "> component, which is not supported");
+        }
+        return b;
+    }
+
+    // Released OpenSim models contain unphysical inertias (e.g. Rajagopal's
+    // patellae). OpenSim replaces them, and so do we, identically, with a warning:
+    // massless bodies get zero inertia; inertias that violate the triangle
+    // inequality become spherical with the RMS of the given moments.
+    void repairInertia(Body& b, const XMLElement* el) {
+        const Eigen::Vector3d d = b.inertia.diagonal();
+        if (b.mass <= 1e-14 && b.inertia.norm() > 1e-14) {
+            warnOnce("inertia:" + b.name, "body '" + b.name + "' is massless but has inertia; inertia set to zero (as OpenSim does)", el);
+            b.inertia.setZero();
+            return;
+        }
+        const double slop = 1e-12 * std::max(1.0, d.cwiseAbs().maxCoeff());
+        const bool valid = d.minCoeff() >= -slop && d[0] + d[1] + slop >= d[2] && d[0] + d[2] + slop >= d[1] && d[1] + d[2] + slop >= d[0];
+        if (valid) return;
+        const double spherical = d.norm() / std::sqrt(3.0);
+        warnOnce("inertia:" + b.name, "body '" + b.name + "' has an invalid inertia (triangle inequality); reset to spherical " +
+                                          std::to_string(spherical) + " kg m^2 (as OpenSim does)", el);
+        b.inertia = spherical * Eigen::Matrix3d::Identity();
+    }
+
+    // ---- coordinates ------------------------------------------------------------
+    int readCoordinate(const XMLElement* el, int jointIndex) {
+        Coordinate c;
+        c.name = xml::name(el);
+        if (c.name.empty()) throw errorAt(src_, el, "<Coordinate> without a name");
+        if (model_.findCoordinate(c.name) >= 0) throw errorAt(src_, el, "coordinate '" + c.name + "' is defined twice");
+        c.joint = jointIndex;
+        c.defaultValue = xml::childNumber(src_, el, "default_value", xml::childNumber(src_, el, "initial_value", 0.0));
+        if (const auto* r = child(el, "range")) {
+            const auto v = xml::doubles(src_, r);
+            if (v.size() != 2) throw errorAt(src_, r, "<range> of coordinate '" + c.name + "' needs 2 numbers");
+            c.rangeMin = v[0];
+            c.rangeMax = v[1];
+            if (c.rangeMin > c.rangeMax) throw errorAt(src_, r, "<range> of coordinate '" + c.name + "' has min > max");
+        }
+        c.clamped = xml::boolean(src_, child(el, "clamped"), false);
+        c.locked = xml::boolean(src_, child(el, "locked"), false);
+        if (xml::boolean(src_, child(el, "prescribed"), false))
+            throw errorAt(src_, child(el, "prescribed"), "coordinate '" + c.name + "' is prescribed by a function of time, which is not supported");
+        std::string mt = childText(el, "motion_type");
+        for (auto& ch : mt) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+        motionTypeGiven_.push_back(!mt.empty());
+        if (mt == "rotational" || mt.empty()) c.motionType = MotionType::Rotational;
+        else if (mt == "translational") c.motionType = MotionType::Translational;
+        else if (mt == "coupled") c.motionType = MotionType::Coupled;
+        else throw errorAt(src_, child(el, "motion_type"), "unknown motion_type '" + mt + "' of coordinate '" + c.name + "'");
+        model_.coordinates.push_back(c);
+        return model_.getNumCoordinates() - 1;
+    }
+    std::vector<bool> motionTypeGiven_;
+
+    // ---- functions ----------------------------------------------------------------
+    ScalarFunction readFunction(const XMLElement* el) {
+        const std::string tag = el->Name();
+        if (tag == "function" || tag == "coupled_coordinates_function") {
+            const XMLElement* inner = el->FirstChildElement();
+            if (!inner) throw errorAt(src_, el, "<" + tag + "> is empty");
+            return readFunction(inner);
+        }
+        try {
+            if (tag == "Constant") return ScalarFunction::constant(xml::childNumber(src_, el, "value", 0.0));
+            if (tag == "LinearFunction") {
+                const auto c = xml::doubles(src_, child(el, "coefficients"));
+                if (c.size() != 2) throw errorAt(src_, el, "<LinearFunction> needs 2 coefficients (slope intercept)");
+                return ScalarFunction::linear(c[0], c[1]);
+            }
+            if (tag == "PolynomialFunction") return ScalarFunction::polynomial(xml::doubles(src_, child(el, "coefficients")));
+            if (tag == "SimmSpline" || tag == "NaturalCubicSpline")
+                return ScalarFunction::cubicSpline(xml::doubles(src_, child(el, "x")), xml::doubles(src_, child(el, "y")));
+            if (tag == "PiecewiseLinearFunction")
+                return ScalarFunction::piecewiseLinear(xml::doubles(src_, child(el, "x")), xml::doubles(src_, child(el, "y")));
+            if (tag == "MultiplierFunction") {
+                const auto* f = child(el, "function");
+                if (!f) throw errorAt(src_, el, "<MultiplierFunction> has no <function>");
+                return readFunction(f).scaled(xml::childNumber(src_, el, "scale", 1.0));
+            }
+        } catch (const std::invalid_argument& e) {
+            throw errorAt(src_, el, "<" + tag + ">: " + e.what());
+        }
+        throw errorAt(src_, el, "function type <" + tag + "> is not supported (supported: Constant, LinearFunction, "
+                                "PolynomialFunction, SimmSpline, NaturalCubicSpline, PiecewiseLinearFunction, MultiplierFunction)");
+    }
+
+    // The function of a TransformAxis: legacy files wrap it in <function>, 4.x
+    // files name the function element itself "function".
+    const XMLElement* findAxisFunction(const XMLElement* axisEl) {
+        if (const auto* f = child(axisEl, "function")) return f;
+        for (const XMLElement* c = axisEl->FirstChildElement(); c; c = c->NextSiblingElement())
+            if (xml::name(c) == "function") return c;
+        return nullptr;
+    }
+
+    // ---- joints --------------------------------------------------------------------
+    void readSpatialTransform(const XMLElement* st, Joint& joint, int jointIndex) {
+        static const char* kAxisNames[6] = {"rotation1", "rotation2", "rotation3", "translation1", "translation2", "translation3"};
+        std::map<std::string, const XMLElement*> byName;
+        for (const XMLElement* a = st->FirstChildElement("TransformAxis"); a; a = a->NextSiblingElement("TransformAxis"))
+            byName[xml::name(a)] = a;
+        for (int i = 0; i < 6; ++i) {
+            TransformAxis axis;
+            axis.isRotation = i < 3;
+            axis.axis = i % 3 == 0 ? Eigen::Vector3d::UnitX() : i % 3 == 1 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
+            const auto it = byName.find(kAxisNames[i]);
+            if (it == byName.end()) {
+                joint.axes.push_back(axis);
+                continue;
+            }
+            const XMLElement* a = it->second;
+            axis.axis = xml::childVec3(src_, a, "axis", axis.axis);
+            if (axis.axis.norm() < 1e-12) throw errorAt(src_, a, "joint '" + joint.name + "': axis of " + kAxisNames[i] + " is zero");
+            axis.axis.normalize();
+            const std::string coords = childText(a, "coordinates");
+            const auto* fnEl = findAxisFunction(a);
+            if (!coords.empty()) {
+                if (coords.find_first_of(" \t") != std::string::npos)
+                    throw errorAt(src_, a, "joint '" + joint.name + "': " + kAxisNames[i] +
+                                               " depends on several coordinates, which is not supported");
+                axis.coordinate = model_.findCoordinate(coords);
+                if (axis.coordinate < 0 || model_.coordinates[axis.coordinate].joint != jointIndex)
+                    throw errorAt(src_, a, "joint '" + joint.name + "': " + kAxisNames[i] + " names coordinate '" + coords +
+                                               "', which is not one of this joint's coordinates");
+                axis.function = fnEl ? readFunction(fnEl) : ScalarFunction::linear(1, 0);
+            } else {
+                axis.function = fnEl ? readFunction(fnEl) : ScalarFunction::constant(0);
+                if (!axis.function.isConstant())
+                    throw errorAt(src_, a, "joint '" + joint.name + "': " + kAxisNames[i] + " has a non-constant function but no coordinate");
+            }
+            joint.axes.push_back(axis);
+        }
+    }
+
+    // Non-custom joints expressed as the same six-axis transform.
+    void buildStandardAxes(Joint& joint, const XMLElement* el) {
+        const auto& coords = joint.coordinates;
+        auto need = [&](std::size_t n) {
+            if (coords.size() != n)
+                throw errorAt(src_, el, std::string(toString(joint.type)) + " '" + joint.name + "' needs " + std::to_string(n) +
+                                            " coordinates, it has " + std::to_string(coords.size()));
+        };
+        auto add = [&](bool isRotation, const Eigen::Vector3d& axis, int c) {
+            TransformAxis a;
+            a.isRotation = isRotation;
+            a.axis = axis;
+            a.coordinate = c;
+            a.function = ScalarFunction::linear(1, 0);
+            joint.axes.push_back(a);
+        };
+        auto rot = [&](const Eigen::Vector3d& axis, int c) { add(true, axis, c); };
+        auto trans = [&](const Eigen::Vector3d& axis, int c) { add(false, axis, c); };
+        const Eigen::Vector3d X = Eigen::Vector3d::UnitX(), Y = Eigen::Vector3d::UnitY(), Z = Eigen::Vector3d::UnitZ();
+        switch (joint.type) {
+            case JointType::Pin: need(1); rot(Z, coords[0]); break;
+            case JointType::Slider: need(1); trans(X, coords[0]); break;
+            case JointType::Universal: need(2); rot(X, coords[0]); rot(Y, coords[1]); break;
+            case JointType::Gimbal:
+            case JointType::Ball: need(3); rot(X, coords[0]); rot(Y, coords[1]); rot(Z, coords[2]); break;
+            case JointType::Free:
+                need(6);
+                rot(X, coords[0]); rot(Y, coords[1]); rot(Z, coords[2]);
+                trans(X, coords[3]); trans(Y, coords[4]); trans(Z, coords[5]);
+                break;
+            case JointType::Planar: need(3); rot(Z, coords[0]); trans(X, coords[1]); trans(Y, coords[2]); break;
+            case JointType::Weld: need(0); break;
+            case JointType::Custom: break;
+        }
+        for (const auto& a : joint.axes) {
+            auto& c = model_.coordinates[a.coordinate];
+            if (!motionTypeGiven_[a.coordinate]) c.motionType = a.isRotation ? MotionType::Rotational : MotionType::Translational;
+        }
+    }
+
+    static JointType jointTypeOf(const std::string& tag) {
+        if (tag == "CustomJoint") return JointType::Custom;
+        if (tag == "PinJoint") return JointType::Pin;
+        if (tag == "SliderJoint") return JointType::Slider;
+        if (tag == "UniversalJoint") return JointType::Universal;
+        if (tag == "GimbalJoint") return JointType::Gimbal;
+        if (tag == "BallJoint") return JointType::Ball;
+        if (tag == "FreeJoint") return JointType::Free;
+        if (tag == "PlanarJoint") return JointType::Planar;
+        return JointType::Weld;
+    }
+
+    void checkJointTag(const XMLElement* el) {
+        const std::string tag = el->Name();
+        if (!kKnownJointTypes.count(tag))
+            throw errorAt(src_, el, "joint type <" + tag + "> ('" + xml::name(el) +
+                                        "') is not supported (supported: CustomJoint, PinJoint, SliderJoint, UniversalJoint, "
+                                        "GimbalJoint, BallJoint, FreeJoint, PlanarJoint, WeldJoint)");
+        if (xml::boolean(src_, child(el, "reverse"), false))
+            throw errorAt(src_, child(el, "reverse"), "joint '" + xml::name(el) + "' is reversed, which is not supported");
+    }
+
+    // Coordinates, motion types and axes, shared by both file layouts.
+    void readJointBody(const XMLElement* el, Joint& joint, const XMLElement* coordinateList) {
+        const int jointIndex = static_cast<int>(model_.joints.size());
+        if (coordinateList)
+            for (const XMLElement* c = coordinateList->FirstChildElement("Coordinate"); c; c = c->NextSiblingElement("Coordinate"))
+                joint.coordinates.push_back(readCoordinate(c, jointIndex));
+        if (joint.type == JointType::Custom) {
+            const auto* st = child(el, "SpatialTransform");
+            if (!st) throw errorAt(src_, el, "CustomJoint '" + joint.name + "' has no <SpatialTransform>");
+            readSpatialTransform(st, joint, jointIndex);
+            classifyCustomMotionTypes(joint);
+        } else {
+            buildStandardAxes(joint, el);
+        }
+    }
+
+    // OpenSim 4 derives a coordinate's motion type from the axes it drives:
+    // rotational or translational when it drives an axis of that kind linearly,
+    // coupled otherwise (such coordinates are written in their own units, never degrees).
+    void classifyCustomMotionTypes(const Joint& joint) {
+        for (int c : joint.coordinates) {
+            if (motionTypeGiven_[c]) continue;
+            bool linearRotation = false, linearTranslation = false;
+            for (const auto& a : joint.axes) {
+                if (a.coordinate != c || !a.function.isLinearInArgument()) continue;
+                (a.isRotation ? linearRotation : linearTranslation) = true;
+            }
+            model_.coordinates[c].motionType = linearRotation      ? MotionType::Rotational
+                                               : linearTranslation ? MotionType::Translational
+                                                                   : MotionType::Coupled;
+        }
+    }
+
+    void addJoint(Joint joint) {
+        if (model_.bodies[joint.childBody].joint >= 0)
+            throw makeError(src_.file, 0, "body '" + model_.bodies[joint.childBody].name + "' is the child of two joints");
+        model_.bodies[joint.childBody].joint = static_cast<int>(model_.joints.size());
+        model_.joints.push_back(std::move(joint));
+    }
+
+    static Transform offset(const Eigen::Vector3d& translation, const Eigen::Vector3d& orientation) {
+        return {rotationBodyFixedXYZ(orientation), translation};
+    }
+
+    // ---- 4.x layout ---------------------------------------------------------------
+    // Offset frames are owned by a joint: "name" inside that joint, or
+    // "/jointset/<joint>/<name>" from anywhere. Anything else names a body.
+    std::pair<int, Transform> resolveFrame(const std::string& path, const std::string& owningJoint, const XMLElement* where) {
+        const std::string leaf = lastPathComponent(path);
+        if (const auto it = frames_.find(owningJoint + "/" + path); it != frames_.end()) return it->second;
+        const auto js = path.find("jointset/");
+        if (js != std::string::npos)
+            if (const auto it = frames_.find(path.substr(js + 9)); it != frames_.end()) return it->second;
+        const int b = model_.findBody(leaf);
+        if (b < 0) throw errorAt(src_, where, "cannot resolve frame '" + path + "': no body or offset frame of that name");
+        return {b, Transform{}};
+    }
+
+    void load4x(const XMLElement* modelEl) {
+        if (const auto* bodies = objects(child(modelEl, "BodySet")))
+            for (const XMLElement* b = bodies->FirstChildElement(); b; b = b->NextSiblingElement()) {
+                if (std::string(b->Name()) != "Body")
+                    throw errorAt(src_, b, "<" + std::string(b->Name()) + "> in BodySet is not supported");
+                if (model_.findBody(xml::name(b)) >= 0) throw errorAt(src_, b, "body '" + xml::name(b) + "' is defined twice");
+                model_.bodies.push_back(readBody(b, false));
+            }
+        const auto* joints = objects(child(modelEl, "JointSet"));
+        // Offset frames first: a joint may name a frame declared by another joint.
+        if (joints)
+            for (const XMLElement* j = joints->FirstChildElement(); j; j = j->NextSiblingElement())
+                if (const auto* fr = child(j, "frames"))
+                    for (const XMLElement* f = fr->FirstChildElement(); f; f = f->NextSiblingElement()) {
+                        if (std::string(f->Name()) != "PhysicalOffsetFrame")
+                            throw errorAt(src_, f, "frame type <" + std::string(f->Name()) + "> is not supported");
+                        pendingFrames_.push_back({xml::name(j) + "/" + xml::name(f), f});
+                    }
+        resolvePendingFrames();
+        if (joints)
+            for (const XMLElement* j = joints->FirstChildElement(); j; j = j->NextSiblingElement()) {
+                checkJointTag(j);
+                Joint joint;
+                joint.name = xml::name(j);
+                joint.type = jointTypeOf(j->Name());
+                const auto [parentBody, X_PF] = resolveFrame(childText(j, "socket_parent_frame"), joint.name, child(j, "socket_parent_frame"));
+                const auto [childBody, X_BM] = resolveFrame(childText(j, "socket_child_frame"), joint.name, child(j, "socket_child_frame"));
+                if (childBody == 0) throw errorAt(src_, j, "joint '" + joint.name + "' has ground as its child");
+                joint.parentBody = parentBody;
+                joint.childBody = childBody;
+                joint.X_PF = X_PF;
+                joint.X_BM = X_BM;
+                const XMLElement* coordList = child(j, "coordinates");
+                if (!coordList) coordList = objects(child(j, "CoordinateSet"));
+                readJointBody(j, joint, coordList);
+                addJoint(std::move(joint));
+            }
+        if (const auto* markers = objects(child(modelEl, "MarkerSet")))
+            for (const XMLElement* m = markers->FirstChildElement(); m; m = m->NextSiblingElement()) {
+                if (std::string(m->Name()) != "Marker") throw errorAt(src_, m, "<" + std::string(m->Name()) + "> in MarkerSet is not supported");
+                const auto [body, X_BF] = resolveFrame(childText(m, "socket_parent_frame"), "", m);
+                addMarker(m, body, X_BF * xml::childVec3(src_, m, "location"));
+            }
+    }
+    std::vector<std::pair<std::string, const XMLElement*>> pendingFrames_;
+
+    void resolvePendingFrames() {
+        // Frames may be parented on other frames of the same joint; resolve until nothing changes.
+        bool progress = true;
+        while (!pendingFrames_.empty() && progress) {
+            progress = false;
+            for (auto it = pendingFrames_.begin(); it != pendingFrames_.end();) {
+                const XMLElement* f = it->second;
+                const std::string jointName = it->first.substr(0, it->first.find('/'));
+                const std::string parent = childText(f, "socket_parent");
+                const std::string leaf = lastPathComponent(parent);
+                const std::string sibling = jointName + "/" + leaf;
+                const bool parentIsFrame = frames_.count(sibling) > 0 && parent.find("bodyset") == std::string::npos;
+                const int body = model_.findBody(leaf);
+                if (!parentIsFrame && body < 0) {
+                    if (std::none_of(pendingFrames_.begin(), pendingFrames_.end(), [&](auto& p) { return p.first == sibling; }))
+                        throw errorAt(src_, f, "offset frame '" + it->first + "' is attached to '" + parent + "', which does not exist");
+                    ++it;
+                    continue;
+                }
+                const auto base = parentIsFrame ? frames_.at(sibling) : std::pair<int, Transform>{body, Transform{}};
+                const Transform X = offset(xml::childVec3(src_, f, "translation"), xml::childVec3(src_, f, "orientation"));
+                frames_[it->first] = {base.first, base.second * X};
+                it = pendingFrames_.erase(it);
+                progress = true;
+            }
+        }
+        if (!pendingFrames_.empty())
+            throw errorAt(src_, pendingFrames_.front().second, "offset frames form a cycle");
+    }
+
+    void addMarker(const XMLElement* m, int body, const Eigen::Vector3d& location) {
+        Marker marker;
+        marker.name = xml::name(m);
+        if (model_.findMarker(marker.name) >= 0) throw errorAt(src_, m, "marker '" + marker.name + "' is defined twice");
+        marker.body = body;
+        marker.location = location;
+        model_.markers.push_back(marker);
+    }
+
+    // ---- legacy layout (joints nested in bodies) -----------------------------------
+    void loadLegacy(const XMLElement* modelEl) {
+        const auto* bodies = objects(child(modelEl, "BodySet"));
+        if (!bodies) throw errorAt(src_, modelEl, "model has neither a <JointSet> nor a <BodySet>");
+        // Pass 1: bodies, so that joints can refer to parents listed later.
+        for (const XMLElement* b = bodies->FirstChildElement(); b; b = b->NextSiblingElement()) {
+            if (std::string(b->Name()) != "Body") throw errorAt(src_, b, "<" + std::string(b->Name()) + "> in BodySet is not supported");
+            const std::string bn = xml::name(b);
+            if (bn == "ground") {
+                model_.bodies[0].name = "ground";
+                continue;
+            }
+            if (model_.findBody(bn) >= 0) throw errorAt(src_, b, "body '" + bn + "' is defined twice");
+            model_.bodies.push_back(readBody(b, true));
+        }
+        // Pass 2: the joint inside each body.
+        for (const XMLElement* b = bodies->FirstChildElement(); b; b = b->NextSiblingElement()) {
+            const std::string bn = xml::name(b);
+            const XMLElement* wrapper = child(b, "Joint");
+            const XMLElement* j = wrapper ? wrapper->FirstChildElement() : nullptr;
+            if (bn == "ground") continue;
+            if (!j) throw errorAt(src_, b, "body '" + bn + "' has no joint");
+            checkJointTag(j);
+            Joint joint;
+            joint.name = xml::name(j);
+            joint.type = jointTypeOf(j->Name());
+            joint.childBody = model_.findBody(bn);
+            joint.parentBody = requireBody(childText(j, "parent_body"), child(j, "parent_body") ? child(j, "parent_body") : j);
+            joint.X_PF = offset(xml::childVec3(src_, j, "location_in_parent"), xml::childVec3(src_, j, "orientation_in_parent"));
+            joint.X_BM = offset(xml::childVec3(src_, j, "location"), xml::childVec3(src_, j, "orientation"));
+            readJointBody(j, joint, objects(child(j, "CoordinateSet")));
+            addJoint(std::move(joint));
+        }
+        if (const auto* markers = objects(child(modelEl, "MarkerSet")))
+            for (const XMLElement* m = markers->FirstChildElement(); m; m = m->NextSiblingElement()) {
+                if (std::string(m->Name()) != "Marker") throw errorAt(src_, m, "<" + std::string(m->Name()) + "> in MarkerSet is not supported");
+                const auto* bodyEl = child(m, "body");
+                addMarker(m, requireBody(xml::text(bodyEl), bodyEl ? bodyEl : m), xml::childVec3(src_, m, "location"));
+            }
+    }
+
+    // ---- constraints ---------------------------------------------------------------
+    void loadConstraints(const XMLElement* set) {
+        const auto* objs = objects(set);
+        if (!objs) return;
+        for (const XMLElement* c = objs->FirstChildElement(); c; c = c->NextSiblingElement()) {
+            const std::string tag = c->Name();
+            if (tag != "CoordinateCouplerConstraint")
+                throw errorAt(src_, c, "constraint type <" + tag + "> ('" + xml::name(c) +
+                                           "') is not supported; only CoordinateCouplerConstraint is");
+            const bool enforced = child(c, "isEnforced") ? xml::boolean(src_, child(c, "isEnforced"), true)
+                                                         : !xml::boolean(src_, child(c, "isDisabled"), false);
+            if (!enforced) {
+                warnOnce("disabled-constraint:" + xml::name(c), "constraint is disabled in the file and is ignored", c);
+                continue;
+            }
+            CoordinateCoupler cc;
+            cc.name = xml::name(c);
+            const std::string indep = childText(c, "independent_coordinate_names");
+            if (indep.find_first_of(" \t") != std::string::npos)
+                throw errorAt(src_, c, "coupler '" + cc.name + "' has several independent coordinates, which is not supported");
+            cc.independent = model_.findCoordinate(indep);
+            cc.dependent = model_.findCoordinate(childText(c, "dependent_coordinate_name"));
+            if (cc.independent < 0) throw errorAt(src_, c, "coupler '" + cc.name + "' names unknown independent coordinate '" + indep + "'");
+            if (cc.dependent < 0)
+                throw errorAt(src_, c, "coupler '" + cc.name + "' names unknown dependent coordinate '" +
+                                           childText(c, "dependent_coordinate_name") + "'");
+            const auto* fn = child(c, "coupled_coordinates_function");
+            if (!fn) throw errorAt(src_, c, "coupler '" + cc.name + "' has no <coupled_coordinates_function>");
+            cc.function = readFunction(fn).scaled(xml::childNumber(src_, c, "scale_factor", 1.0));
+            for (const auto& other : model_.couplers)
+                if (other.dependent == cc.dependent)
+                    throw errorAt(src_, c, "coordinate '" + model_.coordinates[cc.dependent].name + "' is the dependent of two couplers");
+            model_.couplers.push_back(cc);
+        }
+    }
+};
+
+}  // namespace
+
+Model loadOsimModel(const std::string& path, LoadReport* report) {
+    tinyxml2::XMLDocument doc;
+    xml::loadDocument(doc, path);
+    return Loader(path, report).load(doc);
+}
+
+Model loadOsimModelFromString(const std::string& xmlText, const std::string& nameForMessages, LoadReport* report) {
+    tinyxml2::XMLDocument doc;
+    if (doc.Parse(xmlText.c_str()) != tinyxml2::XML_SUCCESS)
+        throw makeError(nameForMessages, doc.ErrorLineNum(), std::string("malformed XML: ") + doc.ErrorStr());
+    return Loader(nameForMessages, report).load(doc);
+}
+
+}  // namespace rtmsk

@@ -1,0 +1,47 @@
+#include "parsers/setup/external_loads_setup.hpp"
+
+#include <filesystem>
+
+#include "common/error.hpp"
+#include "parsers/xml_util.hpp"
+
+namespace rtmsk {
+
+using tinyxml2::XMLElement;
+
+ExternalLoadsSpec readExternalLoads(const std::string& path) {
+    tinyxml2::XMLDocument doc;
+    xml::loadDocument(doc, path);
+    const XMLElement* root = doc.RootElement();
+    const XMLElement* el = std::string(root->Name()) == "ExternalLoads" ? root : root->FirstChildElement("ExternalLoads");
+    if (!el) throw makeError(path, root->GetLineNum(), "no <ExternalLoads> element");
+    ExternalLoadsSpec spec;
+    spec.file = path;
+    const std::string data = xml::childText(el, "datafile");
+    if (data.empty()) throw makeError(path, el->GetLineNum(), "<ExternalLoads> names no <datafile>");
+    const std::filesystem::path base = std::filesystem::absolute(path).parent_path();
+    spec.dataFile = std::filesystem::path(data).is_absolute() ? data : (base / data).lexically_normal().string();
+    if (const XMLElement* objs = xml::child(el, "objects"))
+        for (const XMLElement* f = objs->FirstChildElement(); f; f = f->NextSiblingElement()) {
+            if (std::string(f->Name()) != "ExternalForce")
+                throw makeError(path, f->GetLineNum(), "<" + std::string(f->Name()) + "> in ExternalLoads is not supported");
+            ExternalForceSpec s;
+            s.name = xml::name(f);
+            s.line = f->GetLineNum();
+            s.appliedToBody = xml::childText(f, "applied_to_body");
+            if (const auto v = xml::childText(f, "force_expressed_in_body"); !v.empty()) s.forceExpressedInBody = v;
+            if (const auto v = xml::childText(f, "point_expressed_in_body"); !v.empty()) s.pointExpressedInBody = v;
+            s.forceIdentifier = xml::childText(f, "force_identifier");
+            s.pointIdentifier = xml::childText(f, "point_identifier");
+            s.torqueIdentifier = xml::childText(f, "torque_identifier");
+            if (s.appliedToBody.empty()) throw makeError(path, s.line, "ExternalForce '" + s.name + "' has no <applied_to_body>");
+            if (s.forceIdentifier.empty() && s.torqueIdentifier.empty())
+                throw makeError(path, s.line, "ExternalForce '" + s.name + "' identifies neither a force nor a torque");
+            if (s.forceIdentifier.empty() && !s.pointIdentifier.empty())
+                throw makeError(path, s.line, "ExternalForce '" + s.name + "' gives a point but no force");
+            spec.forces.push_back(s);
+        }
+    return spec;
+}
+
+}  // namespace rtmsk

@@ -1,0 +1,45 @@
+#include "parsers/setup/id_setup.hpp"
+
+#include <filesystem>
+
+#include "common/error.hpp"
+#include "parsers/xml_util.hpp"
+
+namespace rtmsk {
+
+using tinyxml2::XMLElement;
+namespace fs = std::filesystem;
+
+IdSetup readIdSetup(const std::string& path) {
+    tinyxml2::XMLDocument doc;
+    xml::loadDocument(doc, path);
+    const xml::Source src{path};
+    const XMLElement* root = doc.RootElement();
+    const XMLElement* tool = std::string(root->Name()) == "InverseDynamicsTool" ? root : root->FirstChildElement("InverseDynamicsTool");
+    if (!tool) throw makeError(path, root->GetLineNum(), "no <InverseDynamicsTool> element: not an ID setup file");
+    const fs::path base = fs::absolute(path).parent_path();
+    const auto resolve = xml::resolveFile;
+    IdSetup s;
+    s.setupFile = path;
+    s.toolName = xml::name(tool);
+    s.modelFile = resolve(base, xml::childText(tool, "model_file"));
+    s.coordinatesFile = resolve(base, xml::childText(tool, "coordinates_file"));
+    s.externalLoadsFile = resolve(base, xml::childText(tool, "external_loads_file"));
+    const fs::path results = base / xml::childText(tool, "results_directory");
+    std::string out = xml::childText(tool, "output_gen_force_file");
+    if (out.empty()) out = "inverse_dynamics.sto";
+    if (fs::path(out).extension().empty()) out += ".sto";
+    s.outputFile = resolve(results, out);
+    if (const auto* tr = xml::child(tool, "time_range"); tr && !xml::text(tr).empty()) {
+        const auto v = xml::doubles(src, tr);
+        if (v.size() != 2 || v[0] > v[1]) throw xml::errorAt(src, tr, "<time_range> needs two increasing times");
+        s.timeRange = std::pair{v[0], v[1]};
+    }
+    s.cutoffHz = xml::childNumber(src, tool, "lowpass_cutoff_frequency_for_coordinates", -1.0);
+    if (const auto* d = xml::child(tool, "coordinates_in_degrees")) s.coordinatesInDegrees = xml::boolean(src, d, true);
+    if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file>");
+    if (s.coordinatesFile.empty()) throw makeError(path, tool->GetLineNum(), "no <coordinates_file>");
+    return s;
+}
+
+}  // namespace rtmsk

@@ -1,0 +1,120 @@
+#pragma once
+// Small helpers over tinyxml2 that turn every malformed value into an
+// rtmsk::Error carrying the file and line of the offending element.
+#include <tinyxml2.h>
+
+#include <cctype>
+#include <cstdlib>
+#include <filesystem>
+#include <limits>
+
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "common/error.hpp"
+#include "common/text.hpp"
+
+namespace rtmsk::xml {
+
+using text::parseDoubleToken;
+using text::trim;
+
+struct Source {
+    std::string file;
+};
+
+inline Error errorAt(const Source& src, const tinyxml2::XMLElement* el, const std::string& message) {
+    return makeError(src.file, el ? el->GetLineNum() : 0, message);
+}
+
+inline std::string text(const tinyxml2::XMLElement* el) {
+    if (!el || !el->GetText()) return {};
+    return trim(el->GetText());
+}
+
+inline const tinyxml2::XMLElement* child(const tinyxml2::XMLElement* el, const char* name) {
+    return el ? el->FirstChildElement(name) : nullptr;
+}
+
+inline std::string childText(const tinyxml2::XMLElement* el, const char* name) { return text(child(el, name)); }
+
+inline std::string name(const tinyxml2::XMLElement* el) {
+    const char* n = el->Attribute("name");
+    return n ? std::string(n) : std::string();
+}
+
+inline std::vector<double> doubles(const Source& src, const tinyxml2::XMLElement* el) {
+    std::vector<double> values;
+    const std::string s = text(el);
+    std::size_t pos = 0;
+    while (pos < s.size()) {
+        while (pos < s.size() && std::isspace(static_cast<unsigned char>(s[pos]))) ++pos;
+        if (pos >= s.size()) break;
+        std::size_t end = pos;
+        while (end < s.size() && !std::isspace(static_cast<unsigned char>(s[end]))) ++end;
+        double v;
+        const std::string token = s.substr(pos, end - pos);
+        if (!parseDoubleToken(token, v))
+            throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds '" + token + "', which is not a number");
+        values.push_back(v);
+        pos = end;
+    }
+    return values;
+}
+
+inline double number(const Source& src, const tinyxml2::XMLElement* el) {
+    const auto v = doubles(src, el);
+    if (v.size() != 1)
+        throw errorAt(src, el, "<" + std::string(el ? el->Name() : "?") + "> must hold one number, it holds " +
+                                   std::to_string(v.size()));
+    return v[0];
+}
+
+inline double childNumber(const Source& src, const tinyxml2::XMLElement* el, const char* name, double fallback) {
+    const auto* c = child(el, name);
+    return c && !text(c).empty() ? number(src, c) : fallback;
+}
+
+inline Eigen::Vector3d vec3(const Source& src, const tinyxml2::XMLElement* el) {
+    const auto v = doubles(src, el);
+    if (v.size() != 3)
+        throw errorAt(src, el, "<" + std::string(el->Name()) + "> must hold 3 numbers, it holds " +
+                                   std::to_string(v.size()));
+    return {v[0], v[1], v[2]};
+}
+
+inline Eigen::Vector3d childVec3(const Source& src, const tinyxml2::XMLElement* el, const char* name,
+                                 const Eigen::Vector3d& fallback = Eigen::Vector3d::Zero()) {
+    const auto* c = child(el, name);
+    return c && !text(c).empty() ? vec3(src, c) : fallback;
+}
+
+inline bool boolean(const Source& src, const tinyxml2::XMLElement* el, bool fallback) {
+    if (!el) return fallback;
+    std::string t = text(el);
+    for (auto& ch : t) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (t.empty()) return fallback;
+    if (t == "true" || t == "1" || t == "yes") return true;
+    if (t == "false" || t == "0" || t == "no") return false;
+    throw errorAt(src, el, "<" + std::string(el->Name()) + "> must be true or false, not '" + t + "'");
+}
+
+// A file named in a setup, relative to the setup's folder; "" or OpenSim's
+// "Unassigned" mean none.
+inline std::string resolveFile(const std::filesystem::path& base, const std::string& file) {
+    if (file.empty() || file == "Unassigned") return {};
+    const std::filesystem::path p(file);
+    return (p.is_absolute() ? p : base / p).lexically_normal().string();
+}
+
+// Loads a document, turning parse failures into an error with file and line.
+inline void loadDocument(tinyxml2::XMLDocument& doc, const std::string& path) {
+    const auto rc = doc.LoadFile(path.c_str());
+    if (rc == tinyxml2::XML_ERROR_FILE_NOT_FOUND || rc == tinyxml2::XML_ERROR_FILE_COULD_NOT_BE_OPENED)
+        throw makeError(path, 0, "cannot open file");
+    if (rc != tinyxml2::XML_SUCCESS)
+        throw makeError(path, doc.ErrorLineNum(), std::string("malformed XML: ") + doc.ErrorStr());
+}
+
+}  // namespace rtmsk::xml

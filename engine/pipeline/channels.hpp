@@ -1,0 +1,49 @@
+#pragma once
+// Every channel of the pipeline, in one place: its name, its kind, which
+// arrays its frames carry, and whether each IK worker has its own. The
+// supervisor creates and removes exactly these; stages attach by these names.
+#include <string>
+#include <vector>
+
+#include "rtmsk/frame_layout.hpp"
+#include "shm/segment.hpp"
+
+namespace rtmsk::pipeline {
+
+namespace channel {
+inline constexpr const char* kMarkers = "markers";      // acquisition -> IK workers (each frame to one worker)
+inline constexpr const char* kIk = "ik";                // IK worker w -> sequencer, as "ik<w>"
+inline constexpr const char* kSequenced = "sequenced";  // sequencer -> filter, in acquisition order
+inline constexpr const char* kFiltered = "filtered";    // filter -> dynamics
+inline constexpr const char* kOutput = "output";        // dynamics -> recorder and every feedback reader
+inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start
+}  // namespace channel
+
+struct ChannelSpec {
+    const char* name;
+    shm::ChannelKind kind;
+    bool perWorker;               // one per IK worker, named <name><worker>
+    std::uint32_t fields;         // fieldBit()s of the arrays its frames carry
+    std::uint32_t capacityFactor; // times channels.capacity
+};
+
+inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(Field::Q) | fieldBit(Field::Qd) | fieldBit(Field::Qdd) |
+                                               fieldBit(Field::Tau) | fieldBit(Field::PlateLoads) | fieldBit(Field::JointMoment) |
+                                               fieldBit(Field::JointCenter);
+inline constexpr ChannelSpec kChannels[] = {
+    {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates), 1},
+    {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
+    {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
+    {channel::kFiltered, shm::ChannelKind::Spsc, false, kOutputFields, 1},
+    // Readers of the output may lag: a longer ring gives them more slack before they are lapped.
+    {channel::kOutput, shm::ChannelKind::Broadcast, false, kOutputFields, 4},
+};
+
+const ChannelSpec& findChannel(const std::string& name);
+// The segment's channel name: "ik3" for worker 3 of a per-worker channel.
+std::string getChannelName(const ChannelSpec& spec, int worker = -1);
+std::string getChannelName(const std::string& name, int worker = -1);
+FrameLayout makeChannelLayout(const std::string& name, const FrameCounts& counts);
+std::string getStatsChannelName(const std::string& role, int index = -1);
+
+}  // namespace rtmsk::pipeline

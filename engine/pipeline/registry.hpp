@@ -1,0 +1,42 @@
+#pragma once
+// The pipeline's stages as data, in path order. The supervisor's children,
+// their start order, pinning keys, statistics and clean-up, the config's
+// `cpus.*` keys and the latency spans all derive from this table: adding a
+// stage is one entry here and one file in stages/.
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "pipeline/stage.hpp"
+
+namespace rtmsk::pipeline {
+
+struct StageSpec {
+    const char* role;         // `rtmsk __stage <role>`, stats "stats-<role>", config key cpus.<role>
+    const char* input;        // channel it consumes (channels.hpp), nullptr for the source
+    const char* output;       // channel it produces, nullptr for the sink
+    Stamp startStamp;         // stamped when it starts on a frame (Stamp::Count: none)
+    Stamp doneStamp;          // stamped when it hands a frame on (Stamp::Count: none)
+    bool perWorker;           // one instance per IK worker (ik.workers)
+    bool restartOnCrash;      // stateless: the supervisor restarts it, counting its frame lost
+    std::unique_ptr<Stage> (*make)(const StageContext&);
+};
+
+const std::vector<StageSpec>& getStageRegistry();
+// Throws naming the known roles when there is no such stage.
+const StageSpec& findStage(const std::string& role);
+// The role of the stage without input.
+const StageSpec& getSourceStage();
+int countInstances(const StageSpec& spec, const PipelineConfig& config);
+
+std::unique_ptr<Stage> makeAcquisition(const StageContext&);
+std::unique_ptr<Stage> makeIkWorker(const StageContext&);
+std::unique_ptr<Stage> makeSequencer(const StageContext&);
+std::unique_ptr<Stage> makeFilter(const StageContext&);
+std::unique_ptr<Stage> makeDynamics(const StageContext&);
+std::unique_ptr<Stage> makeRecorder(const StageContext&);
+
+// The body of `rtmsk __stage <role> <config> <index>`: builds the stage and steps it until the stream ends.
+int runStage(const std::string& role, const PipelineConfig& config, int index);
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,76 @@
+// What every stage shares: channel names, counters, the start-up info, the
+// marker binding.
+#include <memory>
+
+#include "common/error.hpp"
+#include "pipeline/registry.hpp"
+#include "pipeline/stage.hpp"
+#include "shm/clock.hpp"
+
+namespace rtmsk::pipeline {
+
+using namespace rtmsk::shm;
+
+const ChannelSpec& findChannel(const std::string& name) {
+    for (const ChannelSpec& c : kChannels)
+        if (name == c.name) return c;
+    throw Error("no pipeline channel '" + name + "'");
+}
+std::string getChannelName(const ChannelSpec& spec, int worker) { return spec.perWorker ? spec.name + std::to_string(worker) : spec.name; }
+std::string getChannelName(const std::string& name, int worker) { return getChannelName(findChannel(name), worker); }
+FrameLayout makeChannelLayout(const std::string& name, const FrameCounts& counts) { return FrameLayout::make(counts, findChannel(name).fields); }
+std::string getStatsChannelName(const std::string& role, int index) { return "stats-" + role + (index >= 0 ? std::to_string(index) : std::string()); }
+
+const char* getSpanName(std::uint32_t span) {
+    static const std::vector<std::string> names = [] {
+        std::vector<std::string> n;
+        for (std::uint32_t s = 0; s + 1 < kNumStamps; ++s) n.push_back(std::string(kStampNames[s]) + "_to_" + kStampNames[s + 1]);
+        n.push_back("end_to_end");
+        return n;
+    }();
+    return span < names.size() ? names[span].c_str() : "?";
+}
+
+std::uint64_t soon() { return monotonicNanos() + kPollNs; }
+
+Stats::Stats(const PipelineConfig& c, const std::string& role, int index)
+    : slot_(LatestValue<StageStats>::attach(c.instance, getStatsChannelName(role, index), Access::ReadWrite)) {
+    slot_.read(s_);  // a restarted worker continues its predecessor's counts
+}
+void Stats::publish() {
+    s_.heartbeatNs = monotonicNanos();
+    slot_.write(s_);
+}
+bool Stats::countPassedOn(bool end) {
+    ++s_.framesIn;
+    ++s_.framesOut;
+    if (end) finish();
+    else if ((s_.framesOut & 15) == 0) publish();
+    return end;
+}
+void Stats::finish() {
+    s_.done = 1;
+    publish();
+}
+
+StartupInfo readStartupInfo(const PipelineConfig& c) {
+    auto slot = LatestValue<PipelineInfo>::attachAnySize(c.instance, channel::kInfo, Access::ReadOnly);
+    const std::size_t bytes = slot.getFrameBytes();
+    std::unique_ptr<PipelineInfo[]> info(new PipelineInfo[(bytes + sizeof(PipelineInfo) - 1) / sizeof(PipelineInfo)]);
+    if (slot.read(info[0]) == 0) throw Error("the supervisor has not published the pipeline's layout");
+    StartupInfo s;
+    s.labels = decodePipelineInfo(info[0], bytes);
+    s.counts = info[0].counts;
+    return s;
+}
+
+IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers) {
+    MarkerTrajectories m;
+    m.sourceFile = "driver " + c.driverPlugin;
+    m.names = driverMarkers;
+    IkTrialOptions o;
+    if (!c.ikTasksFile.empty()) o.tasks = readIkTaskSet(c.ikTasksFile);
+    return bindIkTrial(model, m, o);
+}
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,108 @@
+// acquisition: reads the driver, orders its markers as the IK tasks want them,
+// and queues one frame per sample for the IK workers. The one place frames
+// are dropped: when IK cannot keep up, the newest frame is not queued (so
+// latency stays bounded) and is counted.
+#include <cmath>
+#include <optional>
+
+#include "common/error.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "pipeline/registry.hpp"
+#include "plugins/host/driver_host.hpp"
+#include "shm/work_queue.hpp"
+
+namespace rtmsk::pipeline {
+
+using namespace rtmsk::shm;
+
+namespace {
+
+class Acquisition final : public Stage {
+public:
+    explicit Acquisition(const StageContext& ctx)
+        : c_(ctx.config), stop_(ctx.stopRequested), driver_(c_.driverPlugin),
+          layout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)), stats_(c_, "acquisition", -1) {
+        for (const auto& [k, v] : c_.driverOptions) driver_.configure(k, v);
+        const rtmsk_driver_info& info = driver_.start();
+        const Model model = loadOsimModel(c_.modelFile);
+        const IkTrialBinding bind = bindDriverMarkers(c_, model, driver_.getMarkerNames());
+        // The supervisor sized every frame from the driver as it was then; a
+        // device that changed since must not be read into those frames.
+        std::vector<std::string> tasks;
+        for (const auto& t : bind.markerTasks) tasks.push_back(model.markers[static_cast<std::size_t>(t.marker)].name);
+        if (tasks != ctx.startup.labels.markers || info.num_plates != ctx.startup.counts.plates)
+            throw Error("driver plugin " + c_.driverPlugin + " now delivers " + std::to_string(tasks.size()) + " marker tasks and " +
+                        std::to_string(info.num_plates) + " plates, but the pipeline was sized for " +
+                        std::to_string(ctx.startup.labels.markers.size()) + " and " + std::to_string(ctx.startup.counts.plates) +
+                        " when it started");
+        source_ = bind.trcMarker;
+        numPlateValues_ = 9 * info.num_plates;
+        queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, layout_.frameBytes));
+    }
+
+    Step step() override {
+        if (stop_.load()) return sendEnd();
+        const int rc = driver_.read(sample_, static_cast<std::int64_t>(kPollNs));
+        if (rc == RTMSK_READ_END) return sendEnd();
+        if (rc != RTMSK_READ_SAMPLE) {
+            stats_.publish();
+            return Step::Idle;
+        }
+        if (!sample_.markers && !source_.empty()) throw Error("driver plugin " + c_.driverPlugin + ": read() gave a sample without markers");
+        if (!sample_.plates && numPlateValues_ > 0) throw Error("driver plugin " + c_.driverPlugin + ": read() gave a sample without its plates");
+        const std::uint64_t now = monotonicNanos();
+        ++stats_.upd().framesIn;
+        if (FrameHeader* f = queue_->tryClaim()) {
+            *f = FrameHeader{};
+            f->sequence = sequence_++;
+            f->time = sample_.device_time_s;
+            f->stamp(Stamp::Acquired) = now;
+            double* markers = layout_.upd(*f, Field::Markers);
+            for (std::size_t i = 0; i < source_.size(); ++i)
+                for (std::size_t a = 0; a < 3; ++a) markers[3 * i + a] = sample_.markers[3 * static_cast<std::size_t>(source_[i]) + a];
+            double* plates = layout_.upd(*f, Field::Plates);
+            for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = sample_.plates[k];
+            queue_->publish();
+            ++stats_.upd().framesOut;
+        } else {
+            ++stats_.upd().dropped;
+        }
+        if ((stats_.upd().framesIn & 15) == 0) stats_.publish();
+        return Step::Progress;
+    }
+
+private:
+    // One end-of-stream frame per worker: each worker stops after taking one.
+    Step sendEnd() {
+        driver_.stop();
+        for (int w = 0; w < c_.ikWorkers; ++w) {
+            FrameHeader* f = nullptr;
+            while (!(f = queue_->claim(getHotWait(c_), soon()))) {
+            }
+            *f = FrameHeader{};
+            f->flags = kEndOfStream;
+            f->sequence = sequence_;
+            queue_->publish();
+        }
+        stats_.upd().lost = queue_->getReclaimed();
+        stats_.finish();
+        return Step::Ended;
+    }
+
+    const PipelineConfig& c_;
+    const std::atomic<bool>& stop_;
+    plugins::DriverHost driver_;
+    const FrameLayout layout_;
+    Stats stats_;
+    std::optional<WorkQueue<FrameHeader>> queue_;
+    std::vector<int> source_;  // per marker task: the driver's marker index
+    std::uint32_t numPlateValues_ = 0;
+    std::uint64_t sequence_ = 0;
+    rtmsk_driver_sample sample_{};
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> makeAcquisition(const StageContext& ctx) { return std::make_unique<Acquisition>(ctx); }
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,94 @@
+// ik: takes marker frames from the shared queue (each frame to exactly one
+// worker), solves IK warm-started from its own previous frame, and hands the
+// pose to the sequencer on its own ring. Stateless across crashes: the
+// supervisor restarts a dead worker, and the frame it held is counted lost.
+#include <optional>
+
+#include "parsers/osim/osim_loader.hpp"
+#include "pipeline/registry.hpp"
+#include "shm/spsc_ring.hpp"
+#include "shm/work_queue.hpp"
+
+namespace rtmsk::pipeline {
+
+using namespace rtmsk::shm;
+
+namespace {
+
+class IkWorker final : public Stage {
+public:
+    explicit IkWorker(const StageContext& ctx)
+        : c_(ctx.config), index_(ctx.index), model_(loadOsimModel(c_.modelFile)),
+          bind_(bindDriverMarkers(c_, model_, ctx.startup.labels.markers)), problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_)),
+          ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)),
+          outLayout_(makeChannelLayout(channel::kIk, ctx.startup.counts)), stats_(c_, "ik", index_) {
+        observed_.resize(3, static_cast<Eigen::Index>(bind_.markerTasks.size()));
+        targets_.resize(static_cast<Eigen::Index>(bind_.coordinateTasks.size()));
+        for (std::size_t j = 0; j < bind_.coordinateTasks.size(); ++j)
+            targets_[static_cast<Eigen::Index>(j)] = model_.coordinates[static_cast<std::size_t>(bind_.coordinateTasks[j].coordinate)].defaultValue;
+        queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, inLayout_.frameBytes));
+        out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, index_), outLayout_.frameBytes));
+    }
+
+    Step step() override {
+        const auto taken = queue_->take(getHotWait(c_), soon());
+        if (!taken.frame) {
+            stats_.publish();
+            return Step::Idle;
+        }
+        const FrameHeader& in = *taken.frame;
+        FrameHeader* f = nullptr;
+        while (!(f = out_->claim(getHotWait(c_), soon()))) {
+        }
+        *f = in;
+        f->worker = index_;
+        const bool end = in.flags & kEndOfStream;
+        if (!end) {
+            f->stamp(Stamp::IkStart) = monotonicNanos();
+            const double* markers = inLayout_.get(in, Field::Markers);
+            for (Eigen::Index i = 0; i < observed_.cols(); ++i) observed_.col(i) = Eigen::Map<const Eigen::Vector3d>(markers + 3 * i);
+            const IkFrameResult& r = solveIkFrame(problem_, ws_, observed_, targets_);
+            double* q = outLayout_.upd(*f, Field::QIk);
+            for (int i = 0; i < model_.getNumCoordinates(); ++i) q[i] = r.q[i];
+            f->rmsError = r.rmsError;
+            f->maxError = r.maxError;
+            f->converged = r.converged;
+            f->iterations = static_cast<std::uint32_t>(r.iterations);
+            const double* plates = inLayout_.get(in, Field::Plates);
+            std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
+            f->stamp(Stamp::IkEnd) = monotonicNanos();
+        }
+        // Publish before giving the queue slot back: a worker killed in between
+        // leaves its frame either delivered or still owned (reclaimed, counted).
+        out_->publish();
+        queue_->finish(taken);
+        return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
+    }
+
+private:
+    static IkSettings settings(const PipelineConfig& c) {
+        IkSettings s;
+        s.accuracy = c.ikAccuracy;
+        s.constraintWeight = c.ikConstraintWeight;
+        return s;
+    }
+
+    const PipelineConfig& c_;
+    const int index_;
+    const Model model_;
+    const IkTrialBinding bind_;
+    const IkProblem problem_;
+    IkWorkspace ws_;
+    const FrameLayout inLayout_, outLayout_;
+    Stats stats_;
+    Eigen::Matrix3Xd observed_;
+    Eigen::VectorXd targets_;
+    std::optional<WorkQueue<FrameHeader>> queue_;
+    std::optional<SpscRing<FrameHeader>> out_;
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> makeIkWorker(const StageContext& ctx) { return std::make_unique<IkWorker>(ctx); }
+
+}  // namespace rtmsk::pipeline

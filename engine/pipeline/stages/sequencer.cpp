@@ -1,0 +1,110 @@
+// sequencer: merges the IK workers' rings back into acquisition order. A
+// frame still missing after sequencer.wait_ms while a later one is ready is
+// declared lost and counted, never silently skipped.
+#include <time.h>
+
+#include <cstring>
+#include <vector>
+
+#include "pipeline/registry.hpp"
+#include "shm/spsc_ring.hpp"
+
+namespace rtmsk::pipeline {
+
+using namespace rtmsk::shm;
+
+namespace {
+
+class Sequencer final : public Stage {
+public:
+    explicit Sequencer(const StageContext& ctx)
+        : c_(ctx.config), layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)), stats_(c_, "sequencer", -1),
+          waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)), ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
+        const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
+        for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
+        out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, layout_.frameBytes));
+    }
+
+    Step step() override {
+        if (endedCount_ == c_.ikWorkers) {
+            FrameHeader end{};
+            end.flags = kEndOfStream;
+            end.sequence = next_;
+            forward(end);
+            stats_.finish();
+            return Step::Ended;
+        }
+        bool progressed = false, anyMayHoldNext = false;
+        for (std::size_t w = 0; w < in_.size(); ++w) {
+            const FrameHeader* f = in_[w].tryPeek();
+            if (!f) {
+                if (!ended_[w]) anyMayHoldNext = true;
+                continue;
+            }
+            if (f->flags & kEndOfStream) {
+                if (!ended_[w]) ended_[w] = 1, ++endedCount_;
+                in_[w].release();
+                progressed = true;
+            } else if (f->sequence < next_) {  // already declared lost: too late
+                in_[w].release();
+                ++stats_.upd().framesIn;
+                progressed = true;
+            } else if (f->sequence == next_) {
+                ++stats_.upd().framesIn;
+                forward(*f);
+                in_[w].release();
+                ++next_;
+                missingSince_ = 0;
+                progressed = true;
+            }
+            // f->sequence > next_: this worker cannot deliver next_ any more.
+        }
+        if (progressed) return Step::Progress;
+        // next_ is missing. If some worker may still deliver it, wait (bounded).
+        bool anyAhead = false;
+        for (auto& r : in_)
+            if (const FrameHeader* f = r.tryPeek(); f && !(f->flags & kEndOfStream) && f->sequence > next_) anyAhead = true;
+        if (anyAhead) {
+            const std::uint64_t now = monotonicNanos();
+            if (!missingSince_) missingSince_ = now;
+            if (!anyMayHoldNext || now - missingSince_ > waitNs_) {
+                ++stats_.upd().lost;
+                ++next_;
+                missingSince_ = 0;
+                return Step::Progress;
+            }
+        }
+        if ((stats_.upd().framesOut & 63) == 0) stats_.publish();
+        // Several input rings cannot share one futex; nap briefly instead of burning a core.
+        const timespec nap{0, 20000};
+        nanosleep(&nap, nullptr);
+        return Step::Idle;
+    }
+
+private:
+    void forward(const FrameHeader& f) {
+        FrameHeader* o = nullptr;
+        while (!(o = out_->claim(getHotWait(c_), soon()))) {
+        }
+        std::memcpy(static_cast<void*>(o), &f, (f.flags & kEndOfStream) ? sizeof(FrameHeader) : layout_.frameBytes);
+        o->stamp(Stamp::Sequenced) = monotonicNanos();
+        out_->publish();
+        ++stats_.upd().framesOut;
+    }
+
+    const PipelineConfig& c_;
+    const FrameLayout layout_;
+    Stats stats_;
+    const std::uint64_t waitNs_;
+    std::vector<SpscRing<FrameHeader>> in_;
+    std::optional<SpscRing<FrameHeader>> out_;
+    std::vector<char> ended_;
+    int endedCount_ = 0;
+    std::uint64_t next_ = 0, missingSince_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<Stage> makeSequencer(const StageContext& ctx) { return std::make_unique<Sequencer>(ctx); }
+
+}  // namespace rtmsk::pipeline

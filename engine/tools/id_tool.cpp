@@ -1,0 +1,132 @@
+#include "tools/id_tool.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "common/error.hpp"
+#include "signal/filters.hpp"
+#include "algorithm/inverse_dynamics.hpp"
+#include "parsers/xml_util.hpp"
+
+namespace rtmsk {
+
+using tinyxml2::XMLElement;
+namespace fs = std::filesystem;
+
+void CoordinateTrajectories::calc(const Model& model, double t, Eigen::VectorXd& q, Eigen::VectorXd& qd, Eigen::VectorXd& qdd) const {
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const int col = splineColumn[c];
+        q[c] = col < 0 ? model.coordinates[c].defaultValue : spline->calc(col, 0, t);
+        qd[c] = col < 0 ? 0.0 : spline->calc(col, 1, t);
+        qdd[c] = col < 0 ? 0.0 : spline->calc(col, 2, t);
+    }
+}
+
+CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, double cutoffHz, const std::string& file,
+                                          std::vector<std::string>* warnings) {
+    const int n = static_cast<int>(in.time.size());
+    if (n < 4) throw makeError(file, 0, "needs at least 4 rows for inverse dynamics, has " + std::to_string(n));
+    std::vector<int> used;  // table columns that feed model coordinates
+    CoordinateTrajectories out;
+    out.splineColumn.assign(model.getNumCoordinates(), -1);
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const int col = in.findColumn(model.coordinates[c].name);
+        if (col < 0) {
+            if (warnings) warnings->push_back(file + " has no column for coordinate '" + model.coordinates[c].name + "'; its default value is used");
+            continue;
+        }
+        out.splineColumn[c] = static_cast<int>(used.size());
+        used.push_back(col);
+    }
+    std::vector<double> time(in.time.data(), in.time.data() + n);
+    std::vector<std::vector<double>> cols;
+    for (int col : used) cols.emplace_back(in.data.col(col).data(), in.data.col(col).data() + n);
+    if (cutoffHz >= 0) {
+        const int pad = n / 2;
+        time = padOddReflection(time, pad);
+        for (auto& c : cols) c = padOddReflection(c, pad);
+        double dtMin = 1e300;
+        for (std::size_t i = 1; i < time.size(); ++i) dtMin = std::min(dtMin, time[i] - time[i - 1]);
+        const double dtAvg = (time.back() - time.front()) / static_cast<double>(time.size() - 1);
+        if (!(dtMin > 1e-12)) throw makeError(file, 0, "time stamps are not increasing; cannot filter");
+        if (dtAvg - dtMin > 2.2e-16) {
+            // Non-uniform steps (e.g. times rounded to 1 ms): resample at the smallest step.
+            Eigen::VectorXd t = Eigen::Map<Eigen::VectorXd>(time.data(), static_cast<Eigen::Index>(time.size()));
+            Eigen::MatrixXd y(t.size(), static_cast<Eigen::Index>(cols.size()));
+            for (std::size_t k = 0; k < cols.size(); ++k) y.col(static_cast<Eigen::Index>(k)) = Eigen::Map<Eigen::VectorXd>(cols[k].data(), t.size());
+            const NaturalSpline resampler(5, t, y);
+            const int nr = static_cast<int>(std::floor((time.back() - time.front()) / dtMin + 1e-7)) + 1;
+            std::vector<double> newTime(nr);
+            for (int i = 0; i < nr; ++i) newTime[i] = time.front() + dtMin * i;
+            for (std::size_t k = 0; k < cols.size(); ++k) {
+                cols[k].resize(nr);
+                for (int i = 0; i < nr; ++i) cols[k][i] = resampler.calc(static_cast<int>(k), 0, newTime[i]);
+            }
+            time = newTime;
+        }
+        for (auto& c : cols) c = butterworth3ZeroPhase(c, dtMin, cutoffHz);
+    }
+    const auto m = static_cast<Eigen::Index>(time.size());
+    out.time = Eigen::Map<Eigen::VectorXd>(time.data(), m);
+    Eigen::MatrixXd y(m, static_cast<Eigen::Index>(cols.size()));
+    for (std::size_t k = 0; k < cols.size(); ++k) y.col(static_cast<Eigen::Index>(k)) = Eigen::Map<Eigen::VectorXd>(cols[k].data(), m);
+    for (int c = 0; c < model.getNumCoordinates(); ++c)
+        if (out.splineColumn[c] >= 0 && in.inDegrees && model.coordinates[c].motionType == MotionType::Rotational)
+            y.col(out.splineColumn[c]) *= M_PI / 180.0;
+    out.spline = std::make_unique<NaturalSpline>(5, out.time, y);
+    return out;
+}
+
+IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, const ExternalLoads* loads, double cutoffHz,
+                                const std::optional<std::pair<double, double>>& timeRange, const std::string& file,
+                                std::vector<std::string>* warnings) {
+    const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, cutoffHz, file, warnings);
+    const Eigen::VectorXd& t = traj.time;
+    const double first = t[0], last = t[t.size() - 1];
+    const double start = timeRange ? std::max(first, timeRange->first) : first;
+    const double final = timeRange ? std::min(last, timeRange->second) : last;
+    if (timeRange && (timeRange->first > last || timeRange->second < first))
+        throw makeError(file, 0, "time range [" + std::to_string(timeRange->first) + ", " + std::to_string(timeRange->second) +
+                                     "] lies outside the coordinate data [" + std::to_string(first) + ", " + std::to_string(last) + "]");
+    // OpenSim's Storage::findIndex: the last sample at or before the time.
+    auto findIndex = [&](double time) {
+        int i = 0;
+        while (i < t.size() && !(time < t[i])) ++i;
+        return std::max(i - 1, 0);
+    };
+    const int i0 = findIndex(start), i1 = findIndex(final);
+    if (loads && (t[i0] < loads->getFirstTime() - 1e-6 || t[i1] > loads->getLastTime() + 1e-6))
+        throw Error("the external loads cover [" + std::to_string(loads->getFirstTime()) + ", " + std::to_string(loads->getLastTime()) +
+                    "] s but inverse dynamics needs [" + std::to_string(t[i0]) + ", " + std::to_string(t[i1]) + "] s");
+    InverseDynamicsData solver(model);
+    IdResult r;
+    r.labels = getGeneralizedForceLabels(model);
+    const int nt = i1 - i0 + 1, nq = model.getNumCoordinates();
+    r.time = t.segment(i0, nt);
+    r.tau.resize(nt, nq);
+    Eigen::VectorXd q(nq), qd(nq), qdd(nq), tau(nq);
+    std::vector<AppliedLoad> applied;
+    double seconds = 0;
+    for (int k = 0; k < nt; ++k) {
+        traj.calc(model, r.time[k], q, qd, qdd);
+        if (loads) loads->calcLoads(r.time[k], applied);
+        const auto t0 = std::chrono::steady_clock::now();
+        tau = calcInverseDynamics(model, solver, q, qd, qdd, applied);
+        seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        r.tau.row(k) = tau.transpose();
+    }
+    r.solveSeconds = seconds;
+    return r;
+}
+
+Table makeGeneralizedForcesTable(const IdResult& r) {
+    Table t;
+    t.title = "Inverse Dynamics Generalized Forces";
+    t.labels = r.labels;
+    t.time = r.time;
+    t.data = r.tau;
+    return t;
+}
+
+}  // namespace rtmsk

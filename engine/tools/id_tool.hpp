@@ -1,0 +1,48 @@
+#pragma once
+// Offline inverse dynamics that reproduces OpenSim's InverseDynamicsTool:
+//  1. with a cut-off >= 0: pad the coordinates by half their length at each end
+//     (odd reflection, time too), resample at the smallest time step with a
+//     quintic natural spline if the steps are not uniform, and filter with the
+//     3rd-order zero-phase Butterworth;
+//  2. degrees to radians (rotational coordinates);
+//  3. quintic natural splines give q, q' and q'' (also with cut-off -1);
+//  4. solve at the (padded, resampled) sample times inside the time range.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "parsers/setup/id_setup.hpp"
+#include "tools/external_loads.hpp"
+#include "multibody/model.hpp"
+#include "signal/natural_spline.hpp"
+#include "io/table_io.hpp"
+
+namespace rtmsk {
+
+
+// Coordinate trajectories prepared exactly as OpenSim's ID tool prepares them.
+struct CoordinateTrajectories {
+    Eigen::VectorXd time;          // padded / resampled sample times
+    std::vector<int> splineColumn; // per model coordinate: spline column, or -1 (default value)
+    std::unique_ptr<NaturalSpline> spline;
+    // q, q', q'' of every model coordinate at t (model units).
+    void calc(const Model& model, double t, Eigen::VectorXd& q, Eigen::VectorXd& qd, Eigen::VectorXd& qdd) const;
+};
+
+CoordinateTrajectories prepareCoordinates(const Model& model, const Table& coordinates, double cutoffHz,
+                                          const std::string& fileForMessages, std::vector<std::string>* warnings = nullptr);
+
+struct IdResult {
+    std::vector<std::string> labels;
+    Eigen::VectorXd time;
+    Eigen::MatrixXd tau;  // frames x coordinates
+    double solveSeconds = 0;
+};
+
+IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, const ExternalLoads* loads, double cutoffHz,
+                                const std::optional<std::pair<double, double>>& timeRange, const std::string& coordinatesFile,
+                                std::vector<std::string>* warnings = nullptr);
+
+Table makeGeneralizedForcesTable(const IdResult& r);
+
+}  // namespace rtmsk

@@ -1,0 +1,183 @@
+#include "tools/ik_tool.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "common/error.hpp"
+
+namespace rtmsk {
+
+int IkTrialResult::countUnconverged() const {
+    int n = 0;
+    for (char c : converged) n += c ? 0 : 1;
+    return n;
+}
+
+IkTrialBinding bindIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options) {
+    IkTrialBinding b;
+    auto addMarker = [&](const std::string& name, double weight) {
+        const int mm = model.findMarker(name);
+        const int tm = trc.findMarker(name);
+        if (mm < 0) {
+            b.warnings.push_back("IK task for marker '" + name + "' ignored: the model has no such marker");
+            return;
+        }
+        if (tm < 0) {
+            b.warnings.push_back("IK task for marker '" + name + "' ignored: " + trc.sourceFile + " has no such marker");
+            return;
+        }
+        b.markerTasks.push_back({mm, weight});
+        b.trcMarker.push_back(tm);
+    };
+    bool anyMarkerTask = false;
+    for (const auto& t : options.tasks) {
+        if (t.kind == IkTaskSpec::Kind::Marker) {
+            anyMarkerTask = true;
+            if (t.apply) addMarker(t.name, t.weight);
+            continue;
+        }
+        if (!t.apply) continue;
+        const int c = model.findCoordinate(t.name);
+        if (c < 0) throw Error("IK coordinate task '" + t.name + "': the model has no such coordinate");
+        if (t.valueType == IkTaskSpec::ValueType::FromFile && !options.coordinateFile)
+            throw Error("IK coordinate task '" + t.name + "' takes its value from_file, but no coordinate_file is given");
+        b.coordinateTasks.push_back({c, t.weight});
+        b.coordinateTaskSpecs.push_back(t);
+    }
+    if (!anyMarkerTask)
+        for (const auto& m : model.markers)
+            if (trc.findMarker(m.name) >= 0) addMarker(m.name, 1.0);
+    if (b.markerTasks.empty())
+        throw Error("no marker is both in the model (" + model.sourceFile + ") and in " + trc.sourceFile +
+                    " with an applied IK task: check that the marker set matches the model");
+    return b;
+}
+
+std::vector<int> selectFrames(const Eigen::VectorXd& time, const std::optional<std::pair<double, double>>& range,
+                              const std::string& file) {
+    std::vector<int> frames;
+    const double slack = 1e-6;
+    for (int i = 0; i < time.size(); ++i)
+        if (!range || (time[i] >= range->first - slack && time[i] <= range->second + slack)) frames.push_back(i);
+    if (frames.empty())
+        throw makeError(file, 0, "no frame lies in the time range [" + std::to_string(range->first) + ", " +
+                                     std::to_string(range->second) + "]; the data covers [" + std::to_string(time[0]) +
+                                     ", " + std::to_string(time[time.size() - 1]) + "]");
+    return frames;
+}
+
+namespace {
+double coordinateTarget(const Model& model, const IkTaskSpec& spec, int coordinate, const Table* file, double t) {
+    switch (spec.valueType) {
+        case IkTaskSpec::ValueType::DefaultValue: return model.coordinates[coordinate].defaultValue;
+        case IkTaskSpec::ValueType::ManualValue: return spec.manualValue;
+        case IkTaskSpec::ValueType::FromFile: {
+            const int col = file->requireColumn(spec.name, "coordinate file");
+            // Linear interpolation in time.
+            const auto& time = file->time;
+            int k = 0;
+            while (k + 2 < time.size() && time[k + 1] < t) ++k;
+            const double a = time.size() > 1 ? std::clamp((t - time[k]) / (time[k + 1] - time[k]), 0.0, 1.0) : 0.0;
+            double v = file->data(k, col) * (1 - a) + (time.size() > 1 ? file->data(k + 1, col) * a : 0.0);
+            if (file->inDegrees && model.coordinates[coordinate].motionType == MotionType::Rotational) v *= M_PI / 180.0;
+            return v;
+        }
+    }
+    return 0;
+}
+}  // namespace
+
+IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options,
+                         const ProgressCallback& progress, std::vector<std::string>* warnings) {
+    IkTrialBinding bind = bindIkTrial(model, trc, options);
+    if (warnings) warnings->insert(warnings->end(), bind.warnings.begin(), bind.warnings.end());
+    const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, options.settings);
+    IkWorkspace ws(problem);
+    const std::vector<int> frames = selectFrames(trc.time, options.timeRange, trc.sourceFile);
+    const int nf = static_cast<int>(frames.size());
+    const int nm = static_cast<int>(bind.markerTasks.size());
+
+    IkTrialResult r;
+    for (const auto& t : bind.markerTasks) r.markerNames.push_back(model.markers[t.marker].name);
+    r.time.resize(nf);
+    r.q.resize(nf, model.getNumCoordinates());
+    r.markerError.resize(nf, nm);
+    r.markerLocations.resize(nf, 3 * nm);
+    r.rmsError.resize(nf);
+    r.maxError.resize(nf);
+    r.weightedSquaredError.resize(nf);
+    r.totalSquaredError.resize(nf);
+    r.iterations.resize(nf);
+    r.converged.assign(nf, 0);
+
+    Eigen::Matrix3Xd obs(3, nm);
+    Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
+    KinematicsData kin(model);
+    double seconds = 0;
+    for (int f = 0; f < nf; ++f) {
+        const int row = frames[f];
+        const double t = trc.time[row];
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+        for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j)
+            targets[static_cast<Eigen::Index>(j)] =
+                coordinateTarget(model, bind.coordinateTaskSpecs[j], bind.coordinateTasks[j].coordinate, options.coordinateFile, t);
+        const auto start = std::chrono::steady_clock::now();
+        const IkFrameResult& res = solveIkFrame(problem, ws, obs, targets);
+        seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        r.time[f] = t;
+        r.q.row(f) = res.q.transpose();
+        r.markerError.row(f) = res.markerError.transpose();
+        r.rmsError[f] = res.rmsError;
+        r.maxError[f] = res.maxError;
+        r.weightedSquaredError[f] = res.weightedSquaredError;
+        double total = 0;
+        for (int i = 0; i < nm; ++i)
+            if (std::isfinite(res.markerError[i])) total += res.markerError[i] * res.markerError[i];
+        r.totalSquaredError[f] = total;
+        r.iterations[f] = res.iterations;
+        r.converged[f] = res.converged;
+        calcPositionKinematics(model, kin, res.q, false);
+        for (int i = 0; i < nm; ++i)
+            r.markerLocations.block<1, 3>(f, 3 * i) = calcMarkerLocation(model, kin, bind.markerTasks[i].marker).transpose();
+        if (progress) progress(f + 1, nf);
+    }
+    r.solveSeconds = seconds;
+    return r;
+}
+
+Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, const Eigen::MatrixXd& q) {
+    Table t;
+    t.title = "Coordinates";
+    t.inDegrees = true;
+    t.time = time;
+    t.data = q;
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        t.labels.push_back(model.coordinates[c].name);
+        if (model.coordinates[c].motionType == MotionType::Rotational) t.data.col(c) *= 180.0 / M_PI;
+    }
+    return t;
+}
+
+Table makeMarkerErrorsTable(const IkTrialResult& r) {
+    Table t;
+    t.title = "Model Marker Errors from IK";
+    t.time = r.time;
+    t.labels = {"total_squared_error", "marker_error_RMS", "marker_error_max"};
+    t.data.resize(r.getNumFrames(), 3);
+    t.data.col(0) = r.totalSquaredError;
+    t.data.col(1) = r.rmsError;
+    t.data.col(2) = r.maxError;
+    return t;
+}
+
+Table makeMarkerLocationsTable(const IkTrialResult& r) {
+    Table t;
+    t.title = "Model Marker Locations from IK";
+    t.time = r.time;
+    for (const auto& n : r.markerNames)
+        for (const char* axis : {"_tx", "_ty", "_tz"}) t.labels.push_back(n + axis);
+    t.data = r.markerLocations;
+    return t;
+}
+
+}  // namespace rtmsk

@@ -1,0 +1,63 @@
+#pragma once
+// Offline IK over a whole trial: pairs the model's markers with the TRC's,
+// applies an OpenSim task set, solves frame by frame with warm starts, and
+// turns the results into OpenSim's output tables.
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "algorithm/ik/ik.hpp"
+#include "parsers/setup/ik_setup.hpp"
+#include "io/table_io.hpp"
+#include "io/trc_io.hpp"
+
+namespace rtmsk {
+
+struct IkTrialOptions {
+    IkSettings settings;
+    std::optional<std::pair<double, double>> timeRange;
+    std::vector<IkTaskSpec> tasks;    // empty: every marker in both model and TRC, weight 1
+    const Table* coordinateFile = nullptr;  // for value_type from_file
+};
+
+// Which TRC column feeds each marker task, plus the coordinate-task targets.
+struct IkTrialBinding {
+    std::vector<MarkerTask> markerTasks;
+    std::vector<int> trcMarker;  // per marker task: marker index in the TRC
+    std::vector<CoordinateTask> coordinateTasks;
+    std::vector<IkTaskSpec> coordinateTaskSpecs;
+    std::vector<std::string> warnings;
+};
+
+IkTrialBinding bindIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options);
+
+struct IkTrialResult {
+    std::vector<std::string> markerNames;  // per marker task
+    Eigen::VectorXd time;
+    Eigen::MatrixXd q;                 // frames x coordinates (model units)
+    Eigen::MatrixXd markerError;       // frames x marker tasks (m, NaN if missing)
+    Eigen::MatrixXd markerLocations;   // frames x 3*marker tasks, ground (m)
+    Eigen::VectorXd rmsError, maxError, weightedSquaredError, totalSquaredError;
+    Eigen::VectorXi iterations;
+    std::vector<char> converged;
+    double solveSeconds = 0;
+    int getNumFrames() const { return static_cast<int>(time.size()); }
+    int countUnconverged() const;
+};
+
+using ProgressCallback = std::function<void(int framesDone, int framesTotal)>;
+
+IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options,
+                         const ProgressCallback& progress = {}, std::vector<std::string>* warnings = nullptr);
+
+// OpenSim's output layouts.
+Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, const Eigen::MatrixXd& q);
+Table makeMarkerErrorsTable(const IkTrialResult& r);
+Table makeMarkerLocationsTable(const IkTrialResult& r);
+
+// Rows of a TRC within an inclusive time range (1e-6 s slack for rounded stamps).
+std::vector<int> selectFrames(const Eigen::VectorXd& time, const std::optional<std::pair<double, double>>& range,
+                              const std::string& fileForMessages);
+
+}  // namespace rtmsk

@@ -1,0 +1,77 @@
+#pragma once
+// Writing a driver in C++: derive from DriverBase, then
+//     RTMSK_EXPORT_DRIVER(MyDriver, "my-driver", "1.0")
+// exports the ABI's entry symbol with trampolines that turn exceptions into
+// error codes and messages, so nothing C++ ever crosses the C boundary.
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "rtmsk/driver.h"
+
+namespace rtmsk::plugins {
+
+class DriverBase {
+public:
+    virtual ~DriverBase() = default;
+    virtual void configure(const std::string& key, const std::string& value) = 0;  // throw to refuse
+    virtual void start(rtmsk_driver_info& info) = 0;
+    virtual int read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) = 0;  // RTMSK_READ_*
+    virtual void stop() {}
+};
+
+inline void copyError(const std::exception& e, char* error, std::size_t size) {
+    if (size) std::snprintf(error, size, "%s", e.what());
+}
+
+template <class Driver>
+struct DriverTrampolines {
+    static void* open(char* error, std::size_t size) {
+        try {
+            return new Driver();
+        } catch (const std::exception& e) {
+            copyError(e, error, size);
+            return nullptr;
+        }
+    }
+    static int configure(void* self, const char* key, const char* value, char* error, std::size_t size) {
+        try {
+            static_cast<Driver*>(self)->configure(key, value);
+            return 0;
+        } catch (const std::exception& e) {
+            copyError(e, error, size);
+            return -1;
+        }
+    }
+    static int start(void* self, rtmsk_driver_info* info, char* error, std::size_t size) {
+        try {
+            static_cast<Driver*>(self)->start(*info);
+            return 0;
+        } catch (const std::exception& e) {
+            copyError(e, error, size);
+            return -1;
+        }
+    }
+    static int read(void* self, rtmsk_driver_sample* sample, std::int64_t timeoutNs, char* error, std::size_t size) {
+        try {
+            return static_cast<Driver*>(self)->read(*sample, timeoutNs);
+        } catch (const std::exception& e) {
+            copyError(e, error, size);
+            return RTMSK_READ_ERROR;
+        }
+    }
+    static void stop(void* self) { static_cast<Driver*>(self)->stop(); }
+    static void close(void* self) { delete static_cast<Driver*>(self); }
+};
+
+}  // namespace rtmsk::plugins
+
+#define RTMSK_EXPORT_DRIVER(DriverClass, NAME, VERSION)                                                               \
+    extern "C" __attribute__((visibility("default"))) const rtmsk_driver* rtmsk_driver_entry(void) {                  \
+        using T = ::rtmsk::plugins::DriverTrampolines<DriverClass>;                                                   \
+        static const rtmsk_driver descriptor = {sizeof(rtmsk_driver), RTMSK_DRIVER_ABI_MAJOR, RTMSK_DRIVER_ABI_MINOR, \
+                                                NAME, VERSION, &T::open, &T::configure, &T::start, &T::read, &T::stop, \
+                                                &T::close};                                                           \
+        return &descriptor;                                                                                           \
+    }
