@@ -77,6 +77,10 @@ rtmsk_test(test_pipeline_sizes process test_pipeline_sizes.cpp)
 target_compile_definitions(test_pipeline_sizes PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${PLUGIN_DIR}" PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
 add_dependencies(test_pipeline_sizes rtmsk rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_too_many_markers_driver)
 
+rtmsk_test(test_cli process test_cli.cpp)
+target_compile_definitions(test_cli PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" EXAMPLES_DIR="${CMAKE_BINARY_DIR}/examples")
+add_dependencies(test_cli rtmsk kam_feedback c_reader)
+
 # engine/client/: C++ and Python readers against a running pipeline.
 rtmsk_test(test_client process test_client.cpp)
 target_compile_definitions(test_client PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${PLUGIN_DIR}"

@@ -31,18 +31,8 @@ void ProgressBar::finish() {
     if (tty_) std::fprintf(stderr, "\n");
 }
 
-namespace {
-
-std::string sibling(const std::string& outFile, const std::string& prefix, const std::string& suffix) {
-    namespace fs = std::filesystem;
-    const fs::path out(outFile);
-    return (out.parent_path() / (prefix + suffix)).string();
-}
-
-}  // namespace
-
 int runIk(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "tasks", "out", "accuracy", "constraint-weight", "time-range"},
+    const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "tasks", "out", "results-dir", "accuracy", "constraint-weight", "time-range"},
                                    {"report-errors", "report-marker-locations", "quiet"});
     IkSetup setup;
     if (flags.has("setup")) {
@@ -56,6 +46,7 @@ int runIk(int argc, char** argv) {
     if (flags.has("model")) setup.modelFile = flags.get("model");
     if (flags.has("trc")) setup.markerFile = flags.get("trc");
     if (flags.has("out")) setup.outputMotionFile = flags.get("out");
+    if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
     if (flags.has("tasks")) setup.tasks = readIkTaskSet(flags.get("tasks"));
     auto number = [&](const std::string& key) {
         double v;
@@ -95,15 +86,20 @@ int runIk(int argc, char** argv) {
     if (!quiet) bar.finish();
     for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
 
+    namespace fs = std::filesystem;
+    // Folders are created as OpenSim's tool creates them, before anything is written.
+    if (const fs::path dir = fs::path(setup.outputMotionFile).parent_path(); !dir.empty()) fs::create_directories(dir);
     writeTable(setup.outputMotionFile, makeCoordinatesTable(model, result.time, result.q));
-    const std::string prefix = setup.toolName.empty() ? std::filesystem::path(setup.outputMotionFile).stem().string() : setup.toolName;
+    const std::string prefix = setup.toolName.empty() ? fs::path(setup.outputMotionFile).stem().string() : setup.toolName;
+    const fs::path results = setup.resultsDirectory.empty() ? fs::path(setup.outputMotionFile).parent_path() : fs::path(setup.resultsDirectory);
+    if ((setup.reportErrors || setup.reportMarkerLocations) && !results.empty()) fs::create_directories(results);
     std::vector<std::string> written = {setup.outputMotionFile};
     if (setup.reportErrors) {
-        written.push_back(sibling(setup.outputMotionFile, prefix, "_ik_marker_errors.sto"));
+        written.push_back((results / (prefix + "_ik_marker_errors.sto")).string());
         writeTable(written.back(), makeMarkerErrorsTable(result));
     }
     if (setup.reportMarkerLocations) {
-        written.push_back(sibling(setup.outputMotionFile, prefix, "_ik_model_marker_locations.sto"));
+        written.push_back((results / (prefix + "_ik_model_marker_locations.sto")).string());
         writeTable(written.back(), makeMarkerLocationsTable(result));
     }
 

@@ -44,37 +44,100 @@ std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags) {
 }  // namespace rtmsk::cli
 
 namespace {
+
+struct Command {
+    const char* name;
+    const char* usage;
+};
+
+// Every subcommand's options, all of them: `rtmsk <command> --help` prints its entry.
+const Command kCommands[] = {
+    {"demo",
+     "rtmsk demo [--seconds 5] [--workers 2] [--noise-mm 1.0] [--out-dir rtmsk-demo] [--instance rtmsk]\n"
+     "  the whole pipeline on the embedded model with the synthetic driver, then how well it recovered the known angles\n"
+     "  --seconds     length of the synthetic trial (s, at 100 Hz, in real time)\n"
+     "  --workers     IK worker processes\n"
+     "  --noise-mm    Gaussian marker noise (mm, standard deviation)\n"
+     "  --out-dir     where the configuration and the recorded tables go\n"
+     "  --instance    shared-memory instance name (run two demos side by side with two names)"},
+    {"ik",
+     "rtmsk ik --setup <ik_setup.xml>    an OpenSim IK setup, run as OpenSim's IK tool would\n"
+     "rtmsk ik --model <m.osim> --trc <markers.trc> --out <result.mot> [options]\n"
+     "  --setup <xml>               OpenSim InverseKinematicsTool setup; the flags below override it\n"
+     "  --model, --trc, --out       model, markers, output motion (.mot)\n"
+     "  --tasks <xml>               an IKTaskSet (default: every marker in both model and TRC, weight 1)\n"
+     "  --results-dir <dir>         where the marker-error and marker-location reports go (default: the setup's\n"
+     "                              results_directory, else the output's folder)\n"
+     "  --accuracy 1e-5             solver accuracy\n"
+     "  --constraint-weight inf     couplers: inf = exact, a number = penalty weight\n"
+     "  --time-range t0,t1          frames to solve\n"
+     "  --report-errors             write <name>_ik_marker_errors.sto\n"
+     "  --report-marker-locations   write <name>_ik_model_marker_locations.sto\n"
+     "  --quiet                     no progress bar or loader warnings"},
+    {"id",
+     "rtmsk id --setup <id_setup.xml>    an OpenSim ID setup, run as OpenSim's ID tool would\n"
+     "rtmsk id --model <m.osim> --coordinates <ik.mot> --out <id.sto> [options]\n"
+     "  --setup <xml>               OpenSim InverseDynamicsTool setup; the flags below override it\n"
+     "  --external-loads <xml>      OpenSim ExternalLoads file\n"
+     "  --cutoff 6                  low-pass cut-off for the coordinates (Hz; negative: none)\n"
+     "  --time-range t0,t1          frames to solve\n"
+     "  --quiet                     no loader warnings"},
+    {"run",
+     "rtmsk run <pipeline.toml>\n"
+     "  the real-time pipeline: acquisition, IK workers, sequencer, filter, inverse dynamics and recorder as\n"
+     "  isolated, pinned processes over shared memory; Ctrl-C stops it cleanly. The TOML's keys are in the README."},
+    {"top",
+     "rtmsk top [instance] [--once]\n"
+     "  live view of a running pipeline: stage rates, ring fill, drops, latency percentiles\n"
+     "  --once   print one sample and exit"},
+    {"view",
+     "rtmsk view [instance] [--port 8080] [--address 127.0.0.1]\n"
+     "  live web page of a running pipeline: angle and moment plots, stick figure\n"
+     "  --port      TCP port\n"
+     "  --address   address to listen on (default loopback only)"},
+};
+
 void printUsage() {
-    std::puts(
-        "rtmsk - real-time musculoskeletal engine\n"
-        "\n"
-        "usage:\n"
-        "  rtmsk demo [--seconds 5]         the whole pipeline on the embedded model with the synthetic driver\n"
-        "  rtmsk ik --setup <ik_setup.xml>  OpenSim IK setup, run as OpenSim's IK tool would\n"
-        "  rtmsk ik --model <m.osim> --trc <markers.trc> [--tasks <tasks.xml>] --out <result.mot>\n"
-        "           [--accuracy 1e-5] [--constraint-weight inf] [--time-range t0 t1 (as 't0,t1')]\n"
-        "           [--report-errors] [--report-marker-locations] [--quiet]\n"
-        "  rtmsk id --setup <id_setup.xml>  OpenSim ID setup, run as OpenSim's ID tool would\n"
-        "  rtmsk id --model <m.osim> --coordinates <ik.mot> [--external-loads <grf.xml>] --out <id.sto>\n"
-        "           [--cutoff 6 (Hz; negative: none)] [--time-range t0,t1] [--quiet]\n"
-        "  rtmsk run <pipeline.toml>        the real-time pipeline: isolated, pinned processes over shared memory\n"
-        "  rtmsk top [instance] [--once]    live view of a running pipeline (stage rates, ring fill, latency)\n"
-        "  rtmsk view [instance] [--port 8080]  live web page: angle and moment plots, stick figure\n"
-        "  rtmsk help");
+    std::puts("rtmsk - real-time musculoskeletal engine\n\nusage:");
+    for (const Command& c : kCommands) std::printf("  rtmsk %-6s  (rtmsk %s --help)\n", c.name, c.name);
+    std::puts("  rtmsk help [command]");
 }
+
+bool asksForHelp(int argc, char** argv) {
+    for (int i = 2; i < argc; ++i)
+        if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) return true;
+    return false;
+}
+
+const Command* findCommand(const char* name) {
+    for (const Command& c : kCommands)
+        if (!std::strcmp(c.name, name)) return &c;
+    return nullptr;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
     if (argc < 2 || !std::strcmp(argv[1], "help") || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h")) {
+        if (argc >= 3 && findCommand(argv[2])) {
+            std::puts(findCommand(argv[2])->usage);
+            return 0;
+        }
         printUsage();
         return argc < 2 ? 2 : 0;
     }
     const std::string command = argv[1];
+    if (const Command* c = findCommand(argv[1]); c && asksForHelp(argc, argv)) {
+        std::puts(c->usage);
+        return 0;
+    }
     try {
         if (command == "ik") return rtmsk::cli::runIk(argc - 2, argv + 2);
         if (command == "run") return rtmsk::cli::runPipelineCommand(argc - 2, argv + 2);
         if (command == "top") return rtmsk::cli::runTop(argc - 2, argv + 2);
+#ifdef RTMSK_WITH_VIEW
         if (command == "view") return rtmsk::cli::runView(argc - 2, argv + 2);
+#endif
         if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);

@@ -6,6 +6,10 @@
 #include "rtmsk/client.h"
 
 int main(int argc, char** argv) {
+    if (argc > 1 && (!strcmp(argv[1], "--help") || !strcmp(argv[1], "-h"))) {
+        puts("usage: c_reader [instance (rtmsk)] [frames (10)]\n  prints each frame's sequence, time and first generalized force");
+        return 0;
+    }
     char error[256];
     rtmsk_client* c = rtmsk_client_open(argc > 1 ? argv[1] : "rtmsk", error, sizeof error);
     if (!c) {

@@ -16,6 +16,12 @@
 int main(int argc, char** argv) {
     std::string instance = "rtmsk", joint = "knee_r";
     double threshold = 40, seconds = 0, bodyMass = 0;
+    for (int i = 1; i < argc; ++i)
+        if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+            std::puts("usage: kam_feedback [--instance rtmsk] [--joint knee_r] [--threshold 40] [--seconds 0] [--body-mass 0]\n  the frontal-plane knee moment of a running pipeline as a terminal bar, red above --threshold (N m,\n"
+                      "  or N m/kg with --body-mass); --seconds 0 runs until the pipeline stops");
+            return 0;
+        }
     for (int i = 1; i + 1 < argc; i += 2) {
         if (!std::strcmp(argv[i], "--instance")) instance = argv[i + 1];
         else if (!std::strcmp(argv[i], "--joint")) joint = argv[i + 1];

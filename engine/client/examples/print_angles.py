@@ -11,6 +11,9 @@ import time
 
 import rtmsk_client
 
+if len(sys.argv) > 1 and sys.argv[1] in ("--help", "-h"):
+    print(__doc__)
+    sys.exit(0)
 instance = sys.argv[1] if len(sys.argv) > 1 else "rtmsk"
 seconds = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
 try:

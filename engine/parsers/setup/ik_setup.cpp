@@ -71,9 +71,12 @@ IkSetup readIkSetup(const std::string& path) {
     s.modelFile = xml::resolveFile(base, xml::childText(tool, "model_file"));
     s.markerFile = xml::resolveFile(base, xml::childText(tool, "marker_file"));
     s.coordinateFile = xml::resolveFile(base, xml::childText(tool, "coordinate_file"));
+    // As OpenSim's tool resolves them (it runs from the setup's folder): the
+    // motion file and the results directory are both relative to that
+    // folder; the error and marker-location reports go into the latter.
     s.resultsDirectory = xml::resolveFile(base, xml::childText(tool, "results_directory"));
-    const std::string out = xml::childText(tool, "output_motion_file");
-    s.outputMotionFile = xml::resolveFile(s.resultsDirectory.empty() ? base : fs::path(s.resultsDirectory), out);
+    if (s.resultsDirectory.empty()) s.resultsDirectory = base.lexically_normal().string();
+    s.outputMotionFile = xml::resolveFile(base, xml::childText(tool, "output_motion_file"));
     s.accuracy = xml::childNumber(src, tool, "accuracy", 1e-5);
     if (const auto* cw = xml::child(tool, "constraint_weight"); cw && !xml::text(cw).empty())
         s.constraintWeight = xml::number(src, cw);

@@ -27,8 +27,8 @@ struct IkSetup {
     std::string modelFile;   // resolved against the setup's folder
     std::string markerFile;
     std::string coordinateFile;
-    std::string outputMotionFile;
-    std::string resultsDirectory;
+    std::string outputMotionFile;   // relative to the setup's folder, as OpenSim resolves it
+    std::string resultsDirectory;   // likewise; <toolName>_ik_marker_errors.sto etc. go here (created when missing)
     double accuracy = 1e-5;
     double constraintWeight = std::numeric_limits<double>::infinity();
     std::optional<std::pair<double, double>> timeRange;

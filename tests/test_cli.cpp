@@ -1,0 +1,142 @@
+// The command line as a user meets it: --help on every subcommand and
+// example lists every option; OpenSim setups resolve their output and
+// results paths as OpenSim's tools do (relative to the setup's folder, the
+// results directory created when missing), on every shared setup and on
+// the ResultsIK form that used to fail.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "cases.hpp"
+#include "common/error.hpp"
+#include "parsers/setup/id_setup.hpp"
+#include "parsers/setup/ik_setup.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Output {
+    int exitCode;
+    std::string text;
+};
+
+Output runCommand(const std::string& command) {
+    std::FILE* p = popen((command + " 2>&1").c_str(), "r");
+    std::string text;
+    char buf[4096];
+    while (p && std::fgets(buf, sizeof buf, p)) text += buf;
+    const int status = p ? pclose(p) : -1;
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
+}
+
+std::string exe() { return RTMSK_EXE; }
+
+}  // namespace
+
+TEST(Cli, HelpOnEverySubcommandListsItsOptions) {
+    const std::vector<std::pair<std::string, std::vector<std::string>>> expected = {
+        {"demo", {"--seconds", "--workers", "--noise-mm", "--out-dir", "--instance"}},
+        {"ik", {"--setup", "--model", "--trc", "--tasks", "--out", "--results-dir", "--accuracy", "--constraint-weight", "--time-range",
+                "--report-errors", "--report-marker-locations", "--quiet"}},
+        {"id", {"--setup", "--external-loads", "--cutoff", "--time-range", "--quiet"}},
+        {"run", {"pipeline.toml"}},
+        {"top", {"--once"}},
+        {"view", {"--port", "--address"}},
+    };
+    for (const auto& [command, options] : expected) {
+        const Output o = runCommand(exe() + " " + command + " --help");
+        EXPECT_EQ(o.exitCode, 0) << command << ": " << o.text;
+        for (const auto& option : options) EXPECT_NE(o.text.find(option), std::string::npos) << command << " --help lacks " << option << ":\n" << o.text;
+    }
+    for (const std::string example : {std::string(EXAMPLES_DIR "/kam_feedback"), std::string(EXAMPLES_DIR "/c_reader")}) {
+        const Output o = runCommand(example + " --help");
+        EXPECT_EQ(o.exitCode, 0) << example << ": " << o.text;
+        EXPECT_NE(o.text.find("usage"), std::string::npos) << o.text;
+    }
+}
+
+// Every IK and ID setup in the shared data resolves its paths as OpenSim does.
+TEST(SetupPaths, EverySharedSetupResolvesAgainstItsOwnFolder) {
+    int ik = 0, id = 0;
+    for (const auto& entry : fs::recursive_directory_iterator(data(""))) {
+        if (entry.path().extension() != ".xml") continue;
+        std::ifstream in(entry.path());
+        std::stringstream ss;
+        ss << in.rdbuf();
+        const std::string text = ss.str();
+        const fs::path folder = fs::absolute(entry.path()).parent_path();
+        const auto element = [&](const std::string& tag) {
+            const auto a = text.find("<" + tag + ">"), b = text.find("</" + tag + ">");
+            if (a == std::string::npos || b == std::string::npos) return std::string();
+            std::string v = text.substr(a + tag.size() + 2, b - a - tag.size() - 2);
+            v.erase(0, v.find_first_not_of(" \t\r\n"));
+            v.erase(v.find_last_not_of(" \t\r\n") + 1);
+            return v;
+        };
+        if (text.find("<InverseKinematicsTool") != std::string::npos || text.find("<InverseKinemtaticsTool") != std::string::npos) {
+            SCOPED_TRACE(entry.path().string());
+            if (element("model_file").empty()) {  // upstream's no-model case: refused by name, not run
+                EXPECT_THROW(readIkSetup(entry.path().string()), Error);
+                continue;
+            }
+            const IkSetup s = readIkSetup(entry.path().string());
+            const std::string results = element("results_directory");
+            EXPECT_EQ(s.resultsDirectory, (results.empty() ? folder : folder / results).lexically_normal().string()) << entry.path();
+            EXPECT_EQ(s.outputMotionFile, (folder / element("output_motion_file")).lexically_normal().string()) << entry.path();
+            ++ik;
+        } else if (text.find("<InverseDynamicsTool") != std::string::npos) {
+            SCOPED_TRACE(entry.path().string());
+            const IdSetup s = readIdSetup(entry.path().string());
+            std::string out = element("output_gen_force_file");
+            if (out.empty()) out = "inverse_dynamics.sto";
+            if (fs::path(out).extension().empty()) out += ".sto";  // OpenSim's Storage::printResult adds it
+            EXPECT_EQ(s.outputFile, (folder / element("results_directory") / out).lexically_normal().string()) << entry.path();
+            ++id;
+        }
+    }
+    std::printf("checked %d IK and %d ID setups\n", ik, id);
+    EXPECT_GE(ik, 5);
+    EXPECT_GE(id, 3);
+}
+
+// The form that used to stop with ".../ResultsIK/ResultsIK/trial_ik.mot: cannot write file".
+TEST(SetupPaths, ResultsDirectoryFormRunsAndWritesWhereOpenSimWould) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_cli_" + std::to_string(getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    std::ifstream in(data(kCaseJ.setup));
+    std::stringstream ss;
+    ss << in.rdbuf();
+    std::string setup = ss.str();
+    const auto replaceElement = [&](const std::string& tag, const std::string& value) {
+        const auto a = setup.find("<" + tag + ">"), b = setup.find("</" + tag + ">");
+        ASSERT_NE(a, std::string::npos) << tag;
+        setup = setup.substr(0, a) + "<" + tag + ">" + value + setup.substr(b);
+    };
+    replaceElement("model_file", data(kCaseJ.model));
+    replaceElement("marker_file", data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc"));
+    replaceElement("results_directory", "ResultsIK");
+    replaceElement("output_motion_file", "./ResultsIK/trial_ik.mot");
+    replaceElement("time_range", " 0.5 0.55");
+    replaceElement("report_errors", "true");
+    std::ofstream(dir / "setup_ik.xml") << setup;
+    const Output o = runCommand("cd / && " + exe() + " ik --quiet --setup " + (dir / "setup_ik.xml").string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    EXPECT_TRUE(fs::exists(dir / "ResultsIK" / "trial_ik.mot")) << o.text;
+    EXPECT_FALSE(fs::exists(dir / "ResultsIK" / "ResultsIK")) << o.text;
+    const IkSetup parsed = readIkSetup((dir / "setup_ik.xml").string());
+    EXPECT_TRUE(fs::exists(dir / "ResultsIK" / (parsed.toolName + "_ik_marker_errors.sto"))) << o.text;
+    const Table motion = readTable((dir / "ResultsIK" / "trial_ik.mot").string());
+    ASSERT_GE(motion.time.size(), 3);  // the frames of [0.5, 0.55] s
+    EXPECT_GE(motion.time[0], 0.5 - 1e-9);
+    EXPECT_LE(motion.time[motion.time.size() - 1], 0.55 + 1e-9);
+}
