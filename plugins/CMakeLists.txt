@@ -4,6 +4,7 @@
 add_library(rtmsk_driver_sdk INTERFACE)
 target_include_directories(rtmsk_driver_sdk INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 add_library(rtmsk::driver_sdk ALIAS rtmsk_driver_sdk)
+set_target_properties(rtmsk_driver_sdk PROPERTIES EXPORT_NAME driver_sdk)
 
 add_library(rtmsk_driver_host host/driver_host.cpp)
 target_include_directories(rtmsk_driver_host PUBLIC ${CMAKE_SOURCE_DIR})

@@ -93,3 +93,7 @@ add_dependencies(test_client rtmsk rtmsk_driver_file_replay rtmsk_client_py)
 rtmsk_test(test_view browser test_view.cpp)
 target_compile_definitions(test_view PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" SCREENSHOT_PATH="${CMAKE_CURRENT_BINARY_DIR}/view_screenshot.png")
 add_dependencies(test_view rtmsk rtmsk_driver_synthetic)
+
+# The install tree, a moved prefix, find_package(rtmsk) from outside, and the .deb.
+add_test(NAME test_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(test_install PROPERTIES TIMEOUT 600 LABELS process)

@@ -198,6 +198,14 @@ TEST(PipelineSetup, BadSetupsAreRefusedWithAMessage) {
         EXPECT_NE(r.output.find("'realtime.wiat': is not a known setting"), std::string::npos) << r.output;
     }
     {
+        // Two bytes that once tripped a live toml++ assert and aborted: now a message and exit code 1.
+        const std::string dir = tempDir("garbage");
+        std::ofstream(dir + "/pipeline.toml") << "[(";
+        const RunResult r = runPipeline(dir + "/pipeline.toml");
+        EXPECT_EQ(r.exitCode, 1) << r.output;
+        EXPECT_NE(r.output.find("pipeline.toml:1: invalid TOML"), std::string::npos) << r.output;
+    }
+    {
         const std::string dir = tempDir("markers");
         std::string config = writeConfig(dir, "pm" + std::to_string(getpid()), 1, "0");
         // A marker file of another subject and marker set.

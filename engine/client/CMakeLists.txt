@@ -3,7 +3,7 @@
 add_library(rtmsk_client reader.cpp c_api.cpp pipeline_info.cpp)
 target_include_directories(rtmsk_client PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(rtmsk_client PRIVATE rtmsk_shm)
-set_target_properties(rtmsk_client PROPERTIES POSITION_INDEPENDENT_CODE ON)
+set_target_properties(rtmsk_client PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME client)
 add_library(rtmsk::client ALIAS rtmsk_client)
 
 add_executable(kam_feedback examples/kam_feedback.cpp)
