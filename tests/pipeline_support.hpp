@@ -25,12 +25,9 @@ inline std::string tempDir(const std::string& name) {
     return d.string();
 }
 
-// The IK task set of the Gait2392 setup, as a file of its own.
-inline std::string writeTasks(const std::string& dir) {
-    std::ifstream in(data(kGait + "subject01_Setup_IK.xml"));
-    std::stringstream ss;
-    ss << in.rdbuf();
-    const std::string s = ss.str();
+// The IK task set of an IK setup (default: Gait2392's), as a file of its own.
+inline std::string writeTasks(const std::string& dir, const std::string& setup = data(kGait + "subject01_Setup_IK.xml")) {
+    const std::string s = readText(setup);
     const auto a = s.find("<IKTaskSet"), b = s.find("</IKTaskSet>") + 12;
     const std::string path = dir + "/tasks.xml";
     std::ofstream(path) << "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"30000\">\n" << s.substr(a, b - a) << "\n</OpenSimDocument>\n";
@@ -68,10 +65,7 @@ inline RunResult runPipeline(const std::string& config, const std::function<void
     if (during) during();
     int status = 0;
     waitpid(pid, &status, 0);
-    std::ifstream in(log);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, ss.str()};
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, readText(log)};
 }
 
 }  // namespace rtmsk::test

@@ -17,13 +17,6 @@ using namespace rtmsk::test;
 
 namespace {
 
-std::string readAll(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 std::string writeTemp(const std::string& name, const std::string& content) {
     const auto path = (std::filesystem::temp_directory_path() / ("rtmsk_test_" + name)).string();
     std::ofstream(path) << content;
@@ -55,7 +48,7 @@ int lineOf(const std::string& text, const std::string& needle) {
 }  // namespace
 
 TEST(BadOsim, TruncatedFileNamesFileAndLine) {
-    const std::string full = readAll(data(kCaseA.model));
+    const std::string full = readText(data(kCaseA.model));
     const std::string path = writeTemp("truncated.osim", full.substr(0, full.size() / 2));
     const std::string msg = errorOf([&] { loadOsimModel(path); });
     EXPECT_NE(msg.find(path), std::string::npos) << msg;
@@ -64,7 +57,7 @@ TEST(BadOsim, TruncatedFileNamesFileAndLine) {
 }
 
 TEST(BadOsim, GarbledNumberNamesElementAndLine) {
-    const std::string full = readAll(data(kCaseA.model));
+    const std::string full = readText(data(kCaseA.model));
     const std::string bad = replaceOnce(full, "<mass>11.37517129</mass>", "<mass>11.3x7</mass>");
     const std::string path = writeTemp("garbled.osim", bad);
     const std::string msg = errorOf([&] { loadOsimModel(path); });
@@ -74,7 +67,7 @@ TEST(BadOsim, GarbledNumberNamesElementAndLine) {
 }
 
 TEST(BadOsim, UnknownJointTypeIsRefusedByName) {
-    const std::string full = readAll(data(kCaseJ.model));
+    const std::string full = readText(data(kCaseJ.model));
     std::string bad = replaceOnce(full, "<CustomJoint name=", "<HingeJointX name=");
     bad = replaceOnce(bad, "</CustomJoint>", "</HingeJointX>");
     const std::string path = writeTemp("unknown_joint.osim", bad);
@@ -85,7 +78,7 @@ TEST(BadOsim, UnknownJointTypeIsRefusedByName) {
 }
 
 TEST(BadOsim, UnknownFunctionAndConstraintAreRefusedByName) {
-    const std::string full = readAll(data(kCaseL.model));
+    const std::string full = readText(data(kCaseL.model));
     const std::string badFn = replaceOnce(replaceOnce(full, "<SimmSpline>", "<GCVSplineX>"), "</SimmSpline>", "</GCVSplineX>");
     const std::string msgFn = errorOf([&] { loadOsimModel(writeTemp("unknown_fn.osim", badFn)); });
     EXPECT_NE(msgFn.find("GCVSplineX"), std::string::npos) << msgFn;
@@ -98,7 +91,7 @@ TEST(BadOsim, UnknownFunctionAndConstraintAreRefusedByName) {
 }
 
 TEST(BadOsim, UnknownBodyReferenceIsNamed) {
-    const std::string full = readAll(data(kCaseA.model));
+    const std::string full = readText(data(kCaseA.model));
     const std::string bad = replaceOnce(full, "<parent_body>pelvis</parent_body>", "<parent_body>pelvsi</parent_body>");
     const std::string msg = errorOf([&] { loadOsimModel(writeTemp("unknown_body.osim", bad)); });
     EXPECT_NE(msg.find("unknown body 'pelvsi'"), std::string::npos) << msg;
@@ -113,7 +106,7 @@ TEST(BadOsim, NonKinematicElementsWarnOnce) {
 }
 
 TEST(BadTrc, WrongColumnCountNamesLine) {
-    const std::string full = readAll(data("opensim-core/Applications/IK/tests/resources/subject01_synthetic_marker_data.trc"));
+    const std::string full = readText(data("opensim-core/Applications/IK/tests/resources/subject01_synthetic_marker_data.trc"));
     // Drop the last value of the 8th line (the 2nd data row).
     std::istringstream in(full);
     std::string out, line;
@@ -203,7 +196,7 @@ TEST(BadId, GrfFileMissingAColumnTheXmlNames) {
 }
 
 TEST(BadId, BodyNameThatDoesNotExist) {
-    const std::string xml = replaceOnce(readAll(data(kGrfXml)), "<applied_to_body> calcn_l </applied_to_body>",
+    const std::string xml = replaceOnce(readText(data(kGrfXml)), "<applied_to_body> calcn_l </applied_to_body>",
                                         "<applied_to_body> calcn_left </applied_to_body>");
     const std::string path = writeTemp("grf_bad_body.xml", xml);
     ExternalLoadsSpec spec = readExternalLoads(path);

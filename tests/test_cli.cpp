@@ -69,10 +69,7 @@ TEST(SetupPaths, EverySharedSetupResolvesAgainstItsOwnFolder) {
     int ik = 0, id = 0;
     for (const auto& entry : fs::recursive_directory_iterator(data(""))) {
         if (entry.path().extension() != ".xml") continue;
-        std::ifstream in(entry.path());
-        std::stringstream ss;
-        ss << in.rdbuf();
-        const std::string text = ss.str();
+        const std::string text = readText(entry.path().string());
         const fs::path folder = fs::absolute(entry.path()).parent_path();
         const auto element = [&](const std::string& tag) {
             const auto a = text.find("<" + tag + ">"), b = text.find("</" + tag + ">");
@@ -113,10 +110,7 @@ TEST(SetupPaths, ResultsDirectoryFormRunsAndWritesWhereOpenSimWould) {
     const fs::path dir = fs::temp_directory_path() / ("rtmsk_cli_" + std::to_string(getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
-    std::ifstream in(data(kCaseJ.setup));
-    std::stringstream ss;
-    ss << in.rdbuf();
-    std::string setup = ss.str();
+    std::string setup = readText(data(kCaseJ.setup));
     const auto replaceElement = [&](const std::string& tag, const std::string& value) {
         const auto a = setup.find("<" + tag + ">"), b = setup.find("</" + tag + ">");
         ASSERT_NE(a, std::string::npos) << tag;

@@ -209,10 +209,7 @@ TEST(PipelineSetup, BadSetupsAreRefusedWithAMessage) {
         const std::string dir = tempDir("markers");
         std::string config = writeConfig(dir, "pm" + std::to_string(getpid()), 1, "0");
         // A marker file of another subject and marker set.
-        std::ifstream in(config);
-        std::stringstream ss;
-        ss << in.rdbuf();
-        std::string text = ss.str();
+        std::string text = readText(config);
         text.replace(text.find(data(kGait + "subject01_walk1.trc")), data(kGait + "subject01_walk1.trc").size(),
                      data("opensim-models_c71a184/Pipelines/Rajagopal/subject01_run.trc"));
         std::ofstream(config) << text;

@@ -20,13 +20,6 @@ namespace {
 
 const std::string kCaseM = "opensim-core/Applications/IK/tests/resources/";
 
-std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
 std::string writeFile(const std::string& path, const std::string& text) {
     std::ofstream(path) << text;
     return path;
@@ -37,11 +30,8 @@ std::string writeFile(const std::string& path, const std::string& text) {
 TEST(PipelineSizes, CaseMFiftyEightCoordinatesRunLiveAndEqualOfflineIk) {
     const std::string dir = tempDir("caseM");
     // The setup's own task set, as a file the pipeline's ik.tasks can name.
-    const std::string setup = slurp(data(kCaseM + "constraintTest_setup_ik.xml"));
-    const auto a = setup.find("<IKTaskSet"), b = setup.find("</IKTaskSet>") + 12;
-    ASSERT_NE(a, std::string::npos);
-    const std::string tasks = writeFile(dir + "/tasks.xml", "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"30000\">\n" +
-                                                                setup.substr(a, b - a) + "\n</OpenSimDocument>\n");
+    const std::string tasks = writeTasks(dir, data(kCaseM + "constraintTest_setup_ik.xml"));
+    ASSERT_FALSE(readIkTaskSet(tasks).empty());
     const int frames = 60;
     std::ostringstream toml;
     toml << "instance = \"pm" << getpid() << "\"\n[model]\nfile = \"" << data(kCaseM + "constraintTest_ikOnly.osim") << "\"\n[ik]\nworkers = 1\ntasks = \""

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 #include "multibody/model.hpp"
@@ -23,6 +25,14 @@ inline std::string dataDir() {
         throw std::runtime_error("no data");
     }
     return dir;
+}
+
+// A whole file as text ("" if it cannot be read).
+inline std::string readText(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
 }
 
 inline std::string data(const std::string& relative) {

@@ -15,14 +15,11 @@
 #include <sstream>
 #include <thread>
 
-namespace {
+#include "test_support.hpp"
 
-std::string slurp(const std::string& path) {
-    std::ifstream in(path);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
+using rtmsk::test::readText;
+
+namespace {
 
 pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
     const pid_t pid = fork();
@@ -64,7 +61,7 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     const std::string viewLog = (dir / "view.log").string();
     const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (slurp(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+    while (readText(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
     std::this_thread::sleep_for(std::chrono::seconds(1));  // the demo's first frames
 
@@ -87,7 +84,7 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     EXPECT_TRUE(std::filesystem::exists(SCREENSHOT_PATH));
 
     // The server's own count of frames pushed to each page it served.
-    const std::string log = slurp(viewLog);
+    const std::string log = readText(viewLog);
     std::printf("%s", log.c_str());
     std::smatch m;
     std::string rest = log;

@@ -26,7 +26,7 @@ struct Reader::Impl {
         try {
             auto infoSlot = LatestValue<PipelineInfo>::attachAnySize(instance, "info", Access::ReadOnly);
             const std::size_t bytes = infoSlot.getFrameBytes();
-            std::unique_ptr<PipelineInfo[]> info(new PipelineInfo[(bytes + sizeof(PipelineInfo) - 1) / sizeof(PipelineInfo)]);
+            const auto info = pipeline::allocateSized<PipelineInfo>(bytes);
             if (infoSlot.read(info[0]) == 0) throw NotRunning("pipeline '" + instance + "' is starting (no labels yet)");
             Labels decoded;
             try {
@@ -38,7 +38,7 @@ struct Reader::Impl {
             auto ring = BroadcastRing<FrameHeader>::attachReader(instance, "output", Access::ReadOnly, l.frameBytes);
             if (output) missedBefore += output->getLost();
             output.emplace(std::move(ring));
-            frameBuffer.reset(new FrameHeader[(l.frameBytes + sizeof(FrameHeader) - 1) / sizeof(FrameHeader)]);
+            frameBuffer = pipeline::allocateSized<FrameHeader>(l.frameBytes);
             frame = frameBuffer.get();
             labels = std::move(decoded);
             layout = l;

@@ -56,7 +56,7 @@ void Stats::finish() {
 StartupInfo readStartupInfo(const PipelineConfig& c) {
     auto slot = LatestValue<PipelineInfo>::attachAnySize(c.instance, channel::kInfo, Access::ReadOnly);
     const std::size_t bytes = slot.getFrameBytes();
-    std::unique_ptr<PipelineInfo[]> info(new PipelineInfo[(bytes + sizeof(PipelineInfo) - 1) / sizeof(PipelineInfo)]);
+    const auto info = allocateSized<PipelineInfo>(bytes);
     if (slot.read(info[0]) == 0) throw Error("the supervisor has not published the pipeline's layout");
     StartupInfo s;
     s.labels = decodePipelineInfo(info[0], bytes);

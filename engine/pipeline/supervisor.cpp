@@ -136,7 +136,7 @@ void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments
 void publishInfo(const PipelineConfig& c, const Labels& labels, Segments& out) {
     const std::vector<std::uint64_t> words = encodePipelineInfo(labels, makeChannelLayout(channel::kOutput, labels.getCounts()), monotonicNanos());
     const auto bytes = static_cast<std::uint32_t>(8 * words.size());
-    std::unique_ptr<PipelineInfo[]> aligned(new PipelineInfo[(bytes + sizeof(PipelineInfo) - 1) / sizeof(PipelineInfo)]);
+    const auto aligned = allocateSized<PipelineInfo>(bytes);
     std::memcpy(static_cast<void*>(aligned.get()), words.data(), bytes);
     out.info.emplace(LatestValue<PipelineInfo>::create(c.instance, channel::kInfo, bytes));
     out.info->write(aligned[0]);

@@ -51,7 +51,7 @@ auto arrayProperty(Field field, std::size_t width = 0) {
 // A snapshot of a whole frame (header and arrays), detached from shared memory.
 PyFrame copyOf(const std::shared_ptr<Reader>& reader, const Frame& frame) {
     const std::size_t bytes = reader->getLayout().frameBytes;
-    std::shared_ptr<Frame> owned(new Frame[(bytes + sizeof(Frame) - 1) / sizeof(Frame)], std::default_delete<Frame[]>());
+    std::shared_ptr<Frame> owned(rtmsk::pipeline::allocateSized<Frame>(bytes).release(), std::default_delete<Frame[]>());
     std::memcpy(static_cast<void*>(owned.get()), &frame, bytes);
     PyFrame c{reader, owned, owned.get(), 0};
     return c;

@@ -74,8 +74,7 @@ public:
           ik_(dir_ + "ik.mot", "Coordinates", labels_.coordinates, true), q_(dir_ + "q.mot", "Coordinates", labels_.coordinates, true),
           qd_(dir_ + "qdot.sto", "Speeds", labels_.coordinates, true), qdd_(dir_ + "qddot.sto", "Accelerations", labels_.coordinates, true),
           tau_(dir_ + "tau.sto", "Inverse Dynamics Generalized Forces", labels_.forces, false),
-          latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false) {
-        frame_.reset(new FrameHeader[(layout_.frameBytes + sizeof(FrameHeader) - 1) / sizeof(FrameHeader)]);
+          latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
     }

@@ -5,7 +5,9 @@
 // (FrameCounts). Which arrays a channel's frames carry, and where, is its
 // FrameLayout; the output ring's layout is published in the "info" segment,
 // so a reader never assumes a size. All times are CLOCK_MONOTONIC ns.
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 
 namespace rtmsk::pipeline {
 
@@ -95,6 +97,13 @@ struct FrameLayout {
         return has(f) ? reinterpret_cast<double*>(reinterpret_cast<char*>(&frame) + offset[static_cast<std::uint32_t>(f)]) : nullptr;
     }
 };
+
+// Storage for one run-time-sized value that starts with a T (a frame, the
+// info segment), aligned as T: whole Ts covering `bytes`.
+template <class T>
+std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
+    return std::unique_ptr<T[]>(new T[(bytes + sizeof(T) - 1) / sizeof(T)]());
+}
 
 // The "info" segment, written once by the supervisor before any stage
 // starts. After this header: counts.joints int32 parent indices (the joint
