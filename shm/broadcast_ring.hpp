@@ -88,7 +88,9 @@ public:
     // are added to getLost() and reading continues at the oldest valid frame.
     // out: getFrameBytes() bytes.
     ReadStatus tryRead(T& out) {
-        for (;;) {
+        // Bounded: an honest writer laps a reader a few times at most; a ring
+        // scribbled on by a broken process must not hang its readers.
+        for (int attempt = 0; attempt < kMaxRetries; ++attempt) {
             // SYNC POINT: acquire pairs with the writer's release store of head.
             const std::uint64_t head = control().head.load(std::memory_order_acquire);
             if (cursor_ == head) return ReadStatus::Empty;
@@ -107,6 +109,7 @@ public:
             ++cursor_;
             return ReadStatus::Ok;
         }
+        return ReadStatus::Empty;
     }
     bool read(T& out, WaitStrategy w, std::uint64_t deadlineNs = 0) {
         bool got = false;
@@ -118,7 +121,9 @@ public:
     // checks isIntact(position) after using what it read (a seqlock read
     // spread over the caller's own code).
     const T* tryPeek(std::uint64_t& position) {
-        for (;;) {
+        // Bounded: an honest writer laps a reader a few times at most; a ring
+        // scribbled on by a broken process must not hang its readers.
+        for (int attempt = 0; attempt < kMaxRetries; ++attempt) {
             // SYNC POINT: acquire pairs with the writer's release store of head.
             const std::uint64_t head = control().head.load(std::memory_order_acquire);
             if (cursor_ == head) return nullptr;
@@ -133,6 +138,7 @@ public:
             position = cursor_++;
             return &frameAt(position);
         }
+        return nullptr;
     }
     bool isIntact(std::uint64_t position) {
         // SYNC POINT: pairs with the writer's release fence in claim(), as in tryRead.
@@ -152,11 +158,14 @@ public:
     Segment& updSegment() { return segment_; }
 
 private:
+    static constexpr int kMaxRetries = 64;
     static std::uint32_t slotBytesFor(std::uint32_t frameBytes) { return sizeof(SlotHead) + roundUpToCacheLine(frameBytes); }
     static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, slotBytesFor(frameBytes), 64); }
     BroadcastRing(Segment s, std::uint32_t frameBytes)
         : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1), frameBytes_(frameBytes),
-          slotBytes_(slotBytesFor(frameBytes)) {}
+          slotBytes_(slotBytesFor(frameBytes)) {
+        checkGeometry(segment_.getName(), segment_.getHeader().geometry, sizeof(Control), slotBytes_, true);
+    }
     void skipTo(std::uint64_t pos) {
         lost_ += pos - cursor_;
         cursor_ = pos;

@@ -7,6 +7,7 @@
 #include <atomic>
 #include <cstdint>
 #include <new>
+#include <stdexcept>
 #include <string>
 
 #include "frame_copy.hpp"
@@ -70,7 +71,9 @@ public:
     // version (number of writes), 0 if never written.
     std::uint64_t read(T& out) {
         Control& c = control();
-        for (;;) {
+        // Bounded: a write takes nanoseconds, so a sequence that stays odd this
+        // long is a dead or scribbling writer, and its readers must not hang.
+        for (long attempt = 0; attempt < kMaxRetries; ++attempt) {
             // SYNC POINT: acquire pairs with the release in endWrite().
             const std::uint64_t before = c.sequence.load(std::memory_order_acquire);
             if (before & 1) {
@@ -82,6 +85,7 @@ public:
             std::atomic_thread_fence(std::memory_order_acquire);
             if (c.sequence.load(std::memory_order_relaxed) == before) return before / 2;
         }
+        throw std::runtime_error("shared memory " + segment_.getName() + ": its writer never finishes a write (died mid-write, or the segment is damaged)");
     }
     // Waits for a version newer than `seen`.
     std::uint64_t readNewer(T& out, std::uint64_t seen, WaitStrategy w, std::uint64_t deadlineNs = 0) {
@@ -93,6 +97,7 @@ public:
     std::uint32_t getFrameBytes() const { return frameBytes_; }
 
 private:
+    static constexpr long kMaxRetries = 10'000'000;
     static AbiFingerprint fingerprint(std::uint32_t frameBytes) {
         return makeFingerprint<T>(frameBytes, sizeof(Control) + roundUpToCacheLine(frameBytes), alignof(Control));
     }

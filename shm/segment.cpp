@@ -2,12 +2,14 @@
 
 #include <errno.h>
 #include <fcntl.h>
+#include <pwd.h>
 #include <signal.h>
 #include <sys/file.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -82,6 +84,41 @@ std::string Segment::nameFor(const std::string& instance, const std::string& cha
     return "/rtmsk." + instance + "." + channel;
 }
 
+namespace {
+// Who may have created a segment this process trusts: itself, or the user
+// named in RTMSK_PIPELINE_USER (a name or a uid) when the pipeline runs as
+// another account. Anything else could be forged by another user of the PC.
+bool isTrustedOwner(uid_t owner) {
+    if (owner == geteuid()) return true;
+    const char* configured = std::getenv("RTMSK_PIPELINE_USER");
+    if (!configured || !*configured) return false;
+    if (const passwd* pw = getpwnam(configured)) return pw->pw_uid == owner;
+    char* end = nullptr;
+    const unsigned long uid = std::strtoul(configured, &end, 10);
+    return end && *end == '\0' && uid == owner;
+}
+
+std::string describeUser(uid_t uid) {
+    const passwd* pw = getpwuid(uid);
+    return "uid " + std::to_string(uid) + (pw ? " (" + std::string(pw->pw_name) + ")" : std::string());
+}
+
+std::runtime_error ownedByOtherUser(const std::string& name, uid_t owner) {
+    return std::runtime_error("shared memory " + name + " is owned by " + describeUser(owner) + ", not by you (" + describeUser(geteuid()) +
+                              "): another user's pipeline uses that instance name. Choose another `instance` in the configuration, "
+                              "or have that user (or root) remove /dev/shm" + name + "; set RTMSK_PIPELINE_USER if the pipeline "
+                              "deliberately runs as that user");
+}
+
+// Owner of a name in /dev/shm without opening it (we may not be allowed to).
+bool findOwner(const std::string& name, uid_t& owner) {
+    struct stat st{};
+    if (stat(("/dev/shm" + name).c_str(), &st) != 0) return false;
+    owner = st.st_uid;
+    return true;
+}
+}  // namespace
+
 Segment Segment::create(const std::string& instance, const std::string& channel, const Geometry& geometry, const AbiFingerprint& abi,
                         const CreateOptions& options) {
     Segment s;
@@ -89,47 +126,55 @@ Segment Segment::create(const std::string& instance, const std::string& channel,
     s.creator_ = true;
     const mode_t mode = options.groupAccess ? 0660 : 0600;
     for (int attempt = 0; attempt < 2; ++attempt) {
-        s.fd_ = shm_open(s.name_.c_str(), O_RDWR | O_CREAT | O_EXCL, mode);
+        s.fd_ = shm_open(s.name_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_NOFOLLOW, mode);
         if (s.fd_ >= 0) break;
         if (errno != EEXIST) throw sysError("shm_open(" + s.name_ + ")");
-        // It exists: stale (its creator died, lock gone) or live (lock held)?
-        const int old = shm_open(s.name_.c_str(), O_RDWR, 0);
+        // It exists: another user's (refused), stale (its creator died, lock gone) or live (lock held)?
+        uid_t owner = 0;
+        if (findOwner(s.name_, owner) && owner != geteuid()) throw ownedByOtherUser(s.name_, owner);
+        const int old = shm_open(s.name_.c_str(), O_RDWR | O_NOFOLLOW, 0);
         if (old < 0) continue;  // vanished meanwhile: retry
         if (flock(old, LOCK_EX | LOCK_NB) == 0) {
             close(old);
             shm_unlink(s.name_.c_str());  // stale: its creator is gone
             continue;
         }
-        std::string owner = "another process";
+        std::string holder = "another process";
         struct stat st{};
         if (fstat(old, &st) == 0 && static_cast<std::size_t>(st.st_size) >= sizeof(SegmentHeader)) {
             if (void* p = mmap(nullptr, sizeof(SegmentHeader), PROT_READ, MAP_SHARED, old, 0); p != MAP_FAILED) {
-                owner = "pid " + std::to_string(static_cast<const SegmentHeader*>(p)->creatorPid);
+                holder = "pid " + std::to_string(static_cast<const SegmentHeader*>(p)->creatorPid);
                 munmap(p, sizeof(SegmentHeader));
             }
         }
         close(old);
-        throw std::runtime_error("shared memory " + s.name_ + " is in use by live " + owner + "; refusing to replace it");
+        throw std::runtime_error("shared memory " + s.name_ + " is in use by live " + holder + "; refusing to replace it");
     }
     if (s.fd_ < 0) throw std::runtime_error("shared memory " + s.name_ + ": could not create it");
+    // From here on a failure removes the half-made segment: a refused start leaves nothing behind.
+    struct UnlinkUnlessDone {
+        const std::string& name;
+        bool done = false;
+        ~UnlinkUnlessDone() {
+            if (!done) shm_unlink(name.c_str());
+        }
+    } cleanup{s.name_};
     if (options.groupAccess) fchmod(s.fd_, mode);  // not reduced by the umask
     // SYNC POINT: this shared lock is released by the kernel when we exit; a
     // later creator's LOCK_EX|LOCK_NB succeeding is how it learns we are gone.
     if (flock(s.fd_, LOCK_SH) != 0) throw sysError("flock(" + s.name_ + ")");
     s.bytes_ = kHeaderBytes + geometry.payloadBytes;
-    if (ftruncate(s.fd_, static_cast<off_t>(s.bytes_)) != 0) {
-        shm_unlink(s.name_.c_str());
-        throw sysError("ftruncate(" + s.name_ + ", " + std::to_string(s.bytes_) + " bytes)");
-    }
+    if (ftruncate(s.fd_, static_cast<off_t>(s.bytes_)) != 0) throw sysError("ftruncate(" + s.name_ + ", " + std::to_string(s.bytes_) + " bytes)");
+    // Reserve every page now: tmpfs allocates on first write, and a shortage
+    // must be an error at start-up, not a SIGBUS in the loop.
+    if (const int rc = posix_fallocate(s.fd_, 0, static_cast<off_t>(s.bytes_)); rc != 0)
+        throw std::runtime_error("shared memory " + s.name_ + ": cannot reserve " + std::to_string(s.bytes_ >> 20) + " MiB in /dev/shm (" +
+                                 std::strerror(rc) + ")");
     s.base_ = mmap(nullptr, s.bytes_, PROT_READ | PROT_WRITE, MAP_SHARED | MAP_POPULATE, s.fd_, 0);
     if (s.base_ == MAP_FAILED) {
         s.base_ = nullptr;
-        shm_unlink(s.name_.c_str());
         throw sysError("mmap(" + s.name_ + ")");
     }
-    // Touch every page: tmpfs allocates on first write, and we want ENOMEM/SIGBUS now, not in the loop.
-    const long page = sysconf(_SC_PAGESIZE);
-    for (std::size_t off = 0; off < s.bytes_; off += static_cast<std::size_t>(page)) static_cast<volatile char*>(s.base_)[off] = 0;
     if (options.lockInMemory && mlock(s.base_, s.bytes_) != 0) throw sysError("mlock(" + s.name_ + ")");
     auto* h = new (s.base_) SegmentHeader{};
     h->magic = kMagic;
@@ -139,6 +184,7 @@ Segment Segment::create(const std::string& instance, const std::string& channel,
     h->creatorPid = getpid();
     h->creatorStartTime = processStartTime(getpid());
     h->creatorHeartbeatNs.store(monotonicNanos(), std::memory_order_relaxed);
+    cleanup.done = true;
     return s;  // the channel constructs its payload, then calls publishLayout via Channel::create
 }
 
@@ -155,13 +201,16 @@ Segment Segment::attachUnchecked(const std::string& instance, const std::string&
     Segment s;
     s.name_ = nameFor(instance, channel);
     s.readOnly_ = access == Access::ReadOnly;
-    s.fd_ = shm_open(s.name_.c_str(), s.readOnly_ ? O_RDONLY : O_RDWR, 0);
+    s.fd_ = shm_open(s.name_.c_str(), (s.readOnly_ ? O_RDONLY : O_RDWR) | O_NOFOLLOW, 0);
     if (s.fd_ < 0) {
+        uid_t owner = 0;
+        if (errno == EACCES && findOwner(s.name_, owner)) throw ownedByOtherUser(s.name_, owner);
         if (errno == ENOENT) throw std::runtime_error("shared memory " + s.name_ + " does not exist: is the pipeline running?");
         throw sysError("shm_open(" + s.name_ + ")");
     }
     struct stat st{};
     if (fstat(s.fd_, &st) != 0) throw sysError("fstat(" + s.name_ + ")");
+    if (!isTrustedOwner(st.st_uid)) throw ownedByOtherUser(s.name_, st.st_uid);
     if (static_cast<std::size_t>(st.st_size) < kHeaderBytes)
         throw std::runtime_error("shared memory " + s.name_ + " is too small to be an rtmsk segment (" + std::to_string(st.st_size) + " bytes)");
     s.bytes_ = static_cast<std::size_t>(st.st_size);
@@ -180,7 +229,9 @@ Segment Segment::attachUnchecked(const std::string& instance, const std::string&
                                  std::to_string(kLayoutVersion));
     if (h.geometry.kind != kind)
         throw std::runtime_error("shared memory " + s.name_ + " holds a " + toString(h.geometry.kind) + ", not a " + toString(kind));
-    if (s.bytes_ < h.headerBytes + h.geometry.payloadBytes) throw std::runtime_error("shared memory " + s.name_ + " is truncated");
+    if (h.headerBytes != kHeaderBytes || h.geometry.payloadBytes > s.bytes_ - kHeaderBytes)
+        throw std::runtime_error("shared memory " + s.name_ + " is truncated or its header is damaged (" + std::to_string(h.geometry.payloadBytes) +
+                                 " payload bytes announced in a mapping of " + std::to_string(s.bytes_) + ")");
     return s;
 }
 
@@ -229,6 +280,8 @@ bool Segment::isCreatorGone() const {
     close(probe);  // drops our probe lock at once
     return gone;
 }
+
+void Segment::unlinkName(const std::string& instance, const std::string& channel) { shm_unlink(nameFor(instance, channel).c_str()); }
 
 void Segment::unlink() {
     if (creator_) shm_unlink(name_.c_str());

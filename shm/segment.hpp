@@ -72,6 +72,15 @@ struct Geometry {
     std::uint64_t payloadBytes = 0;
 };
 
+// An attacher's check of what the creator wrote, before indexing anything by
+// it: a power-of-two capacity whose slots fit in the mapped payload.
+inline void checkGeometry(const std::string& name, const Geometry& g, std::uint64_t controlBytes, std::uint64_t slotBytes, bool powerOfTwo) {
+    const bool shapeOk = g.capacity >= 1 && (!powerOfTwo || (g.capacity & (g.capacity - 1)) == 0);
+    if (!shapeOk || controlBytes + std::uint64_t{g.capacity} * slotBytes > g.payloadBytes)
+        throw std::runtime_error("shared memory " + name + " is damaged or forged: capacity " + std::to_string(g.capacity) + " of " +
+                                 std::to_string(slotBytes) + "-byte slots does not fit its " + std::to_string(g.payloadBytes) + "-byte payload");
+}
+
 struct alignas(64) SegmentHeader {
     std::uint64_t magic;
     std::atomic<std::uint32_t> layoutVersion;  // 0 until the segment is complete
@@ -135,6 +144,8 @@ public:
 
     // Creator: removes the name now (mappings stay valid until unmapped).
     void unlink();
+    // Removes a segment's name, for whoever cleans up after its creator died.
+    static void unlinkName(const std::string& instance, const std::string& channel);
 
 private:
     Segment() = default;

@@ -97,7 +97,9 @@ public:
 private:
     static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, roundUpToCacheLine(frameBytes), 64); }
     SpscRing(Segment s, std::uint32_t slotBytes)
-        : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1), slotBytes_(slotBytes) {}
+        : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1), slotBytes_(slotBytes) {
+        checkGeometry(segment_.getName(), segment_.getHeader().geometry, sizeof(Control), slotBytes_, true);
+    }
     Control& control() { return *static_cast<Control*>(segment_.updPayload()); }
     T* slotAt(std::uint64_t position) {
         return reinterpret_cast<T*>(static_cast<char*>(segment_.updPayload()) + sizeof(Control) + (position & mask_) * slotBytes_);

@@ -7,8 +7,11 @@
 // which position it is taking, so if it dies holding a frame the producer,
 // when it comes round to that slot, finds the owner gone (no such process, or
 // a zombie), frees the slot and counts the frame lost: a dead worker never
-// wedges the queue. Frames are T, or T followed by arrays whose size is fixed
-// when the queue is created.
+// wedges the queue. A consumer that holds a frame past the producer's hold
+// deadline (frozen by SIGSTOP, starved) loses it the same way: the producer
+// takes the slot back, and the late consumer learns it from finish() (and can
+// ask isStillHeld() before trusting what it read). Frames are T, or T
+// followed by arrays whose size is fixed when the queue is created.
 #include <unistd.h>
 
 #include <atomic>
@@ -36,6 +39,7 @@ public:
     struct alignas(64) ConsumerEntry {
         std::atomic<std::int32_t> pid{0};
         std::atomic<std::uint64_t> taking{kNoPosition};
+        std::atomic<std::uint64_t> takenAtNs{0};  // when it took that position
     };
     struct Control {
         alignas(64) std::atomic<std::uint64_t> enqueuePos{0};
@@ -94,6 +98,19 @@ public:
         const std::uint64_t held = pos - capacity_;
         if (c.dequeuePos.load(std::memory_order_acquire) <= held) return nullptr;  // not taken: full
         const std::uint64_t now = monotonicNanos();
+        // Held past the deadline: taken back whether its holder lives or not
+        // (no syscall needed to decide).
+        if (holdDeadlineNs_) {
+            // Every consumer naming it must be late: one that lost the race
+            // for it may still name it, with an older time than the holder's.
+            bool named = false, late = true;
+            for (ConsumerEntry& e : c.consumers)
+                if (e.taking.load(std::memory_order_acquire) == held) {
+                    named = true;
+                    late = late && now - e.takenAtNs.load(std::memory_order_relaxed) > holdDeadlineNs_;
+                }
+            if (named && late) return reclaim(pos, held);
+        }
         if (stuckSinceNs_ == 0) stuckSinceNs_ = now;
         if (now - stuckSinceNs_ < kLivenessCheckNs || now - lastLivenessCheckNs_ < kLivenessCheckNs) return nullptr;
         lastLivenessCheckNs_ = now;
@@ -106,13 +123,10 @@ public:
             named = true;
         }
         if (!named) return nullptr;
-        for (ConsumerEntry& e : c.consumers)
-            if (e.taking.load(std::memory_order_acquire) == held) e.taking.store(kNoPosition, std::memory_order_release);
-        s.sequence.store(pos, std::memory_order_relaxed);
-        c.reclaimed.fetch_add(1, std::memory_order_relaxed);
-        stuckSinceNs_ = 0;
-        return &frameAt(pos);
+        return reclaim(pos, held);
     }
+    // Producer: a frame a consumer holds longer than this is taken back (0: never).
+    void setHoldDeadline(std::uint64_t ns) { holdDeadlineNs_ = ns; }
     T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         T* slot = nullptr;
         waitUntil(control().spaceFree, w, deadlineNs, [&] { return (slot = tryClaim()) != nullptr; });
@@ -137,34 +151,51 @@ public:
         Control& c = control();
         ConsumerEntry& mine = c.consumers[me_];
         std::uint64_t pos = c.dequeuePos.load(std::memory_order_relaxed);
-        for (;;) {
+        // Bounded: losing a race to another consumer repeats a few times at
+        // most; indices scribbled on by a broken process must not hang us.
+        for (int attempt = 0; attempt < 1024; ++attempt) {
             SlotHead& s = headAt(pos);
             // SYNC POINT: acquire pairs with the producer's release in publish().
             const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
             const auto diff = static_cast<std::int64_t>(seq - (pos + 1));
-            if (diff < 0) return {};  // empty
+            if (diff < 0) {  // empty: we hold nothing, so name nothing
+                mine.taking.store(kNoPosition, std::memory_order_release);
+                return {};
+            }
             if (diff > 0) {           // someone took pos meanwhile
                 pos = c.dequeuePos.load(std::memory_order_relaxed);
                 continue;
             }
-            // Say which frame we are taking before taking it, so that if we die
-            // holding it the producer can tell whose it was.
+            // Say which frame we are taking, and since when, before taking it,
+            // so that if we die or stall holding it the producer can tell whose it was.
+            mine.takenAtNs.store(monotonicNanos(), std::memory_order_relaxed);
             mine.taking.store(pos, std::memory_order_seq_cst);
             // SYNC POINT: acq_rel pairs with other consumers' CAS on dequeuePos.
             if (c.dequeuePos.compare_exchange_weak(pos, pos + 1, std::memory_order_acq_rel)) return {&frameAt(pos), pos};
             // Lost the race: pos now holds the current index; try again from there.
         }
+        return {};
     }
     Taken take(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         Taken t;
         waitUntil(control().dataReady, w, deadlineNs, [&] { return (t = tryTake()).frame != nullptr; });
         return t;
     }
-    void finish(const Taken& t) {
+    // Gives the slot back; false if the producer took it back first (held past its deadline).
+    bool finish(const Taken& t) {
+        std::uint64_t expected = t.position + 1;
         // SYNC POINT: release pairs with the producer's acquire in tryClaim().
-        headAt(t.position).sequence.store(t.position + capacity_, std::memory_order_release);
+        const bool mine = headAt(t.position).sequence.compare_exchange_strong(expected, t.position + capacity_, std::memory_order_acq_rel);
         control().consumers[me_].taking.store(kNoPosition, std::memory_order_release);
         notify(control().spaceFree);
+        return mine;
+    }
+    // True if the frame was still ours after everything read from it so far:
+    // the seqlock reader's check, paired with the fence in reclaim().
+    bool isStillHeld(const Taken& t) {
+        // SYNC POINT: acquire fence pairs with the release fence in reclaim().
+        std::atomic_thread_fence(std::memory_order_acquire);
+        return headAt(t.position).sequence.load(std::memory_order_relaxed) == t.position + 1;
     }
 
     std::uint64_t getReclaimed() { return control().reclaimed.load(std::memory_order_relaxed); }
@@ -175,15 +206,29 @@ private:
     static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, slotBytesFor(frameBytes), 64); }
     WorkQueue(Segment s, std::uint32_t frameBytes)
         : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1),
-          slotBytes_(slotBytesFor(frameBytes)) {}
+          slotBytes_(slotBytesFor(frameBytes)) {
+        checkGeometry(segment_.getName(), segment_.getHeader().geometry, sizeof(Control), slotBytes_, true);
+    }
     Control& control() { return *static_cast<Control*>(segment_.updPayload()); }
     char* slotAt(std::uint64_t position) { return static_cast<char*>(segment_.updPayload()) + sizeof(Control) + (position & mask_) * slotBytes_; }
     SlotHead& headAt(std::uint64_t position) { return *reinterpret_cast<SlotHead*>(slotAt(position)); }
     T& frameAt(std::uint64_t position) { return *reinterpret_cast<T*>(slotAt(position) + sizeof(SlotHead)); }
+    T* reclaim(std::uint64_t pos, std::uint64_t held) {
+        Control& c = control();
+        for (ConsumerEntry& e : c.consumers)
+            if (e.taking.load(std::memory_order_acquire) == held) e.taking.store(kNoPosition, std::memory_order_release);
+        headAt(pos).sequence.store(pos, std::memory_order_relaxed);
+        // SYNC POINT: orders the sequence change before the new frame's writes;
+        // a late holder's acquire fence in isStillHeld() pairs with it.
+        std::atomic_thread_fence(std::memory_order_release);
+        c.reclaimed.fetch_add(1, std::memory_order_relaxed);
+        stuckSinceNs_ = 0;
+        return &frameAt(pos);
+    }
     static constexpr std::uint64_t kLivenessCheckNs = 5'000'000;
     Segment segment_;
     std::uint32_t capacity_, mask_, slotBytes_;
-    std::uint64_t stuckSinceNs_ = 0, lastLivenessCheckNs_ = 0;  // producer-local
+    std::uint64_t stuckSinceNs_ = 0, lastLivenessCheckNs_ = 0, holdDeadlineNs_ = 0;  // producer-local
     int me_ = -1;                                                // consumer: registry entry
 };
 

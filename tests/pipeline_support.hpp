@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <regex>
 #include <sstream>
 #include <string>
 
@@ -66,6 +67,47 @@ inline RunResult runPipeline(const std::string& config, const std::function<void
     int status = 0;
     waitpid(pid, &status, 0);
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, readText(log)};
+}
+
+// The summary's frame accounting: every acquired frame in exactly one category.
+struct FrameAccount {
+    std::uint64_t acquired = ~0ull, refused = ~0ull, dropped = ~0ull, lost = ~0ull, recorded = ~0ull, lapped = ~0ull, inFlight = ~0ull;
+    std::uint64_t takenFromWorkers = ~0ull, restarts = ~0ull;
+    bool balances() const { return acquired == refused + dropped + lost + recorded + lapped + inFlight; }
+};
+
+inline std::uint64_t findCount(const std::string& out, const std::string& what) {
+    std::smatch m;
+    if (!std::regex_search(out, m, std::regex(what + " (\\d+)"))) return ~0ull;
+    return std::stoull(m[1]);
+}
+
+inline FrameAccount readAccount(const std::string& out) {
+    FrameAccount a;
+    a.acquired = findCount(out, "frames acquired");
+    a.refused = findCount(out, "refused \\(bad driver output\\)");
+    a.dropped = findCount(out, "dropped at acquisition \\(IK behind\\)");
+    a.lost = findCount(out, "lost in the pipeline");
+    a.recorded = findCount(out, "\\+ recorded");
+    a.lapped = findCount(out, "recorder lapped");
+    a.inFlight = findCount(out, "in flight when a stage failed");
+    a.takenFromWorkers = findCount(out, "taken from a crashed or frozen IK worker");
+    a.restarts = findCount(out, "IK worker restarts");
+    return a;
+}
+
+// Rows of an OpenSim table as its header announces them, and as it holds them.
+inline std::pair<long, long> countRows(const std::string& path) {
+    std::ifstream in(path);
+    std::string line;
+    long announced = -1, rows = -1;
+    bool body = false;
+    while (std::getline(in, line)) {
+        if (!body && line.rfind("nRows=", 0) == 0) announced = std::stol(line.substr(6));
+        if (body) ++rows;
+        if (line == "endheader") body = true;
+    }
+    return {announced, rows};
 }
 
 }  // namespace rtmsk::test

@@ -178,7 +178,7 @@ TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {
     ASSERT_EQ(run.exitCode, 0) << run.output;
     const Table recorded = readTable(dir + "/out/q.mot");
     EXPECT_EQ(recorded.time.size(), 151) << run.output;  // every frame of the trial
-    EXPECT_NE(run.output.find("dropped at acquisition (IK behind) 0"), std::string::npos) << run.output;
+    EXPECT_EQ(readAccount(run.output).dropped, 0u) << run.output;
 }
 
 TEST(Client, SaysWhenNoPipelineRunsAndReattachesWhenOneStarts) {

@@ -27,15 +27,6 @@ using namespace rtmsk;
 using namespace rtmsk::test;
 namespace fs = std::filesystem;
 
-namespace {
-
-std::uint64_t counter(const std::string& out, const std::string& what) {
-    std::smatch m;
-    if (!std::regex_search(out, m, std::regex(what + " (\\d+)"))) return ~0ull;
-    return std::stoull(m[1]);
-}
-
-}  // namespace
 
 class ReplayEqualsOffline : public ::testing::TestWithParam<int> {};
 
@@ -44,10 +35,12 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
     const std::string dir = tempDir("replay" + std::to_string(workers));
     const RunResult run = runPipeline(writeConfig(dir, "rp" + std::to_string(getpid()) + "w" + std::to_string(workers), workers, "0"));
     ASSERT_EQ(run.exitCode, 0) << run.output;
-    EXPECT_EQ(counter(run.output, "frames acquired"), 151u) << run.output;
-    EXPECT_EQ(counter(run.output, "recorded"), 151u) << run.output;
-    EXPECT_EQ(counter(run.output, "declared lost by the sequencer"), 0u);
-    EXPECT_EQ(counter(run.output, "dropped at acquisition \\(IK behind\\)"), 0u);
+    const FrameAccount account = readAccount(run.output);
+    EXPECT_EQ(account.acquired, 151u) << run.output;
+    EXPECT_EQ(account.recorded, 151u) << run.output;
+    EXPECT_EQ(account.lost, 0u);
+    EXPECT_EQ(account.dropped, 0u);
+    EXPECT_TRUE(account.balances()) << run.output;
 
     // Offline IK over the same frames with the same tasks and accuracy.
     const Model model = loadOsimModel(data(kCaseJ.model));
@@ -112,23 +105,22 @@ TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted)
     const RunResult run = runPipeline(config, [&] {
         std::this_thread::sleep_for(std::chrono::milliseconds(1000));
         // Find IK worker 1 by its command line and kill it.
-        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik " + config + " 1'";
+        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik " + config + " 1 [0-9]+'";
         EXPECT_EQ(std::system(cmd.c_str()), 0) << "no IK worker to kill";
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
     ASSERT_TRUE(std::regex_search(run.output, m, std::regex("ik 1 died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
     EXPECT_LT(std::stod(m[1]), 100.0);
-    const std::uint64_t acquired = counter(run.output, "frames acquired"), recorded = counter(run.output, "recorded"),
-                        dropped = counter(run.output, "dropped at acquisition \\(IK behind\\)"),
-                        lostQueue = counter(run.output, "lost with a crashed worker"),
-                        lostSeq = counter(run.output, "declared lost by the sequencer");
-    std::printf("killed worker: acquired %llu, recorded %llu, dropped %llu, lost with the worker %llu, declared lost %llu\n",
-                (unsigned long long)acquired, (unsigned long long)recorded, (unsigned long long)dropped, (unsigned long long)lostQueue,
-                (unsigned long long)lostSeq);
-    EXPECT_EQ(acquired, 151u);
-    EXPECT_EQ(recorded + dropped + lostSeq, acquired);  // delivered or counted, never silently skipped
-    EXPECT_EQ(counter(run.output, "IK worker restarts"), 1u);
+    const FrameAccount a = readAccount(run.output);
+    std::printf("killed worker: acquired %llu, recorded %llu, dropped %llu, lost %llu (taken from the worker %llu)\n",
+                (unsigned long long)a.acquired, (unsigned long long)a.recorded, (unsigned long long)a.dropped, (unsigned long long)a.lost,
+                (unsigned long long)a.takenFromWorkers);
+    EXPECT_EQ(a.acquired, 151u);
+    EXPECT_EQ(a.inFlight, 0u) << run.output;
+    EXPECT_TRUE(a.balances()) << run.output;  // delivered or counted once, never silently skipped
+    EXPECT_LE(a.takenFromWorkers, a.lost) << "a frame a dead worker held is counted once, as lost";
+    EXPECT_EQ(a.restarts, 1u);
     const Table ik = readTable(dir + "/out/ik.mot");
     for (int f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "out of order at row " << f;
 }
@@ -161,17 +153,18 @@ TEST(PipelineFaults, StuckAndKilledReadersNeverSlowThePipeline) {
         waitpid(p, nullptr, 0);
     }
     ASSERT_EQ(run.exitCode, 0) << run.output;
-    EXPECT_EQ(counter(run.output, "frames acquired"), 151u);
-    EXPECT_EQ(counter(run.output, "recorded"), 151u);
-    EXPECT_EQ(counter(run.output, "dropped at acquisition \\(IK behind\\)"), 0u) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_EQ(a.acquired, 151u);
+    EXPECT_EQ(a.recorded, 151u);
+    EXPECT_EQ(a.dropped, 0u) << run.output;
 }
 
 TEST(PipelineFaults, InputFasterThanIkIsDroppedAtAcquisitionAndCounted) {
     const std::string dir = tempDir("overload");
     const RunResult run = runPipeline(writeConfig(dir, "po" + std::to_string(getpid()), 1, "0", "", "subject01_walk1.trc", 16));
     ASSERT_EQ(run.exitCode, 0) << run.output;
-    const std::uint64_t acquired = counter(run.output, "frames acquired"), recorded = counter(run.output, "recorded"),
-                        dropped = counter(run.output, "dropped at acquisition \\(IK behind\\)");
+    const FrameAccount a = readAccount(run.output);
+    const std::uint64_t acquired = a.acquired, recorded = a.recorded, dropped = a.dropped;
     std::printf("overload: acquired %llu, dropped %llu, recorded %llu\n", (unsigned long long)acquired, (unsigned long long)dropped,
                 (unsigned long long)recorded);
     EXPECT_EQ(recorded + dropped, acquired);

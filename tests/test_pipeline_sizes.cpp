@@ -82,7 +82,8 @@ Table runWithPlates(int plates) {
     const RunResult run = runPipeline(writeFile(dir + "/pipeline.toml", toml.str()));
     EXPECT_EQ(run.exitCode, 0) << run.output;
     EXPECT_NE(run.output.find(std::to_string(plates) + " plates"), std::string::npos) << run.output;
-    EXPECT_NE(run.output.find("frames acquired 101, dropped at acquisition (IK behind) 0"), std::string::npos) << run.output;
+    EXPECT_EQ(readAccount(run.output).acquired, 101u) << run.output;
+    EXPECT_EQ(readAccount(run.output).dropped, 0u) << run.output;
     EXPECT_NE(run.output.find("recorded 101,"), std::string::npos) << run.output;
     return readTable(dir + "/out/tau.sto");
 }

@@ -21,7 +21,7 @@ int runStageCommand(int argc, char** argv) {
     if (argc < 3) throw Error("usage: rtmsk __stage <role> <pipeline.toml> <index>");
     const auto config = pipeline::readPipelineConfig(argv[1]);
     try {
-        return pipeline::runStage(argv[0], config, std::stoi(argv[2]));
+        return pipeline::runStage(argv[0], config, std::stoi(argv[2]), argc > 3 ? std::stoi(argv[3]) : 0);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "rtmsk %s: error: %s\n", argv[0], e.what());
         return 1;

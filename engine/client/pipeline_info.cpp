@@ -56,6 +56,14 @@ Labels decodePipelineInfo(const PipelineInfo& info, std::size_t bytes) {
         throw std::runtime_error("the pipeline publishes frame layout " + std::to_string(info.layoutVersion) + ", this reader understands " +
                                  std::to_string(PipelineInfo::kLayoutVersion));
     const FrameCounts& c = info.counts;
+    // Bounds before any arithmetic on the counts: a forged count must not
+    // overflow a size or send a reader past its mapping.
+    if (c.coordinates > kMaxCoordinates || c.markers > kMaxMarkers || c.plates > kMaxPlates || c.joints > kMaxJoints)
+        throw std::runtime_error("pipeline info is implausible (" + std::to_string(c.coordinates) + " coordinates, " + std::to_string(c.markers) +
+                                 " markers, " + std::to_string(c.plates) + " plates, " + std::to_string(c.joints) + " joints)");
+    const FrameLayout expected = FrameLayout::make(c, info.output.fields);
+    if (std::memcmp(&expected, &info.output, sizeof expected) != 0)
+        throw std::runtime_error("pipeline info is inconsistent: its output layout does not follow from its counts");
     const std::size_t parents = 4ull * c.joints;
     if (info.numStamps != kNumStamps || sizeof info + parents + info.textBytes > bytes)
         throw std::runtime_error("pipeline info is inconsistent (" + std::to_string(info.numStamps) + " stamps, " + std::to_string(info.textBytes) +

@@ -364,6 +364,7 @@ C3dTrial readC3d(const std::string& path) {
 
     const std::size_t word = floats ? 4 : 2;
     const std::size_t frameBytes = word * (4 * static_cast<std::size_t>(numPoints) + static_cast<std::size_t>(analogTotal));
+    if (frameBytes == 0) throw makeError(path, 0, "the header announces no points and no analog channels: there is nothing to read");
     const std::size_t available = in.size() > dataStart ? (in.size() - dataStart) / frameBytes : 0;
     if (available < static_cast<std::size_t>(numFrames))
         throw makeError(path, 0, "truncated C3D file: the header announces " + std::to_string(numFrames) +

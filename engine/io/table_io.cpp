@@ -1,5 +1,6 @@
 #include "io/table_io.hpp"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 
@@ -24,6 +25,7 @@ Table readTable(const std::string& path) {
     std::ifstream in(path);
     if (!in) throw makeError(path, 0, "cannot open file");
     Table t;
+    t.file = path;
     std::string line;
     int lineNo = 0;
     bool sawEndHeader = false;
@@ -82,8 +84,12 @@ Table readTable(const std::string& path) {
         for (const auto& f : fields) {
             double v;
             if (!text::parseDoubleToken(f, v)) throw makeError(path, lineNo, "'" + f + "' is not a number");
+            if (!std::isfinite(v))
+                throw makeError(path, lineNo, "column '" + (values.size() % ncol == 0 ? std::string("time") : labels[values.size() % ncol]) +
+                                                  "' holds '" + f + "': every value must be a finite number");
             values.push_back(v);
         }
+        t.rowLines.push_back(lineNo);
         ++rows;
     }
     t.time.resize(static_cast<Eigen::Index>(rows));
@@ -94,6 +100,14 @@ Table readTable(const std::string& path) {
             t.data(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c - 1)) = values[r * ncol + c];
     }
     return t;
+}
+
+void Table::requireIncreasingTime() const {
+    for (Eigen::Index r = 1; r < time.size(); ++r)
+        if (!(time[r] > time[r - 1]))
+            throw makeError(file, r < static_cast<Eigen::Index>(rowLines.size()) ? rowLines[static_cast<std::size_t>(r)] : 0,
+                            "time " + std::to_string(time[r]) + " does not come after the previous row's " + std::to_string(time[r - 1]) +
+                                ": times must strictly increase");
 }
 
 void writeTable(const std::string& path, const Table& t) {

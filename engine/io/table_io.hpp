@@ -15,12 +15,18 @@ struct Table {
     std::vector<std::string> labels;  // data column labels, without "time"
     Eigen::VectorXd time;
     Eigen::MatrixXd data;  // rows = time samples, cols = labels
+    std::string file;           // where it was read from, for messages
+    std::vector<int> rowLines;  // line of each row in that file
+
+    // Refuses times that do not strictly increase, naming the file and line.
+    void requireIncreasingTime() const;
 
     int findColumn(const std::string& label) const;
     // Index of the column, or an error naming the file and the missing label.
     int requireColumn(const std::string& label, const std::string& fileForMessages) const;
 };
 
+// Every cell must be a finite number: NaN or Inf is refused with file and line.
 Table readTable(const std::string& path);
 
 // Writes the OpenSim 4 "version=1" layout that OpenSim's readers accept.

@@ -4,6 +4,7 @@
 #include <tinyxml2.h>
 
 #include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <limits>
@@ -44,7 +45,12 @@ inline std::string name(const tinyxml2::XMLElement* el) {
     return n ? std::string(n) : std::string();
 }
 
-inline std::vector<double> doubles(const Source& src, const tinyxml2::XMLElement* el) {
+// Which non-finite numbers an element may hold. NaN never: it is always a
+// broken file. Infinity only where OpenSim uses it (a constraint weight, an
+// unbounded range).
+enum class NonFinite { Refused, InfinityAllowed };
+
+inline std::vector<double> doubles(const Source& src, const tinyxml2::XMLElement* el, NonFinite allowed = NonFinite::Refused) {
     std::vector<double> values;
     const std::string s = text(el);
     std::size_t pos = 0;
@@ -57,14 +63,16 @@ inline std::vector<double> doubles(const Source& src, const tinyxml2::XMLElement
         const std::string token = s.substr(pos, end - pos);
         if (!parseDoubleToken(token, v))
             throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds '" + token + "', which is not a number");
+        if (std::isnan(v) || (std::isinf(v) && allowed == NonFinite::Refused))
+            throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds '" + token + "': it must be a finite number");
         values.push_back(v);
         pos = end;
     }
     return values;
 }
 
-inline double number(const Source& src, const tinyxml2::XMLElement* el) {
-    const auto v = doubles(src, el);
+inline double number(const Source& src, const tinyxml2::XMLElement* el, NonFinite allowed = NonFinite::Refused) {
+    const auto v = doubles(src, el, allowed);
     if (v.size() != 1)
         throw errorAt(src, el, "<" + std::string(el ? el->Name() : "?") + "> must hold one number, it holds " +
                                    std::to_string(v.size()));
@@ -100,6 +108,12 @@ inline bool boolean(const Source& src, const tinyxml2::XMLElement* el, bool fall
     throw errorAt(src, el, "<" + std::string(el->Name()) + "> must be true or false, not '" + t + "'");
 }
 
+inline const tinyxml2::XMLElement& getRoot(const tinyxml2::XMLDocument& doc, const std::string& path) {
+    const tinyxml2::XMLElement* root = doc.RootElement();
+    if (!root) throw makeError(path, 1, "the document has no root element (an empty file, or only a declaration or comments)");
+    return *root;
+}
+
 // A file named in a setup, relative to the setup's folder; "" or OpenSim's
 // "Unassigned" mean none.
 inline std::string resolveFile(const std::filesystem::path& base, const std::string& file) {
@@ -108,13 +122,16 @@ inline std::string resolveFile(const std::filesystem::path& base, const std::str
     return (p.is_absolute() ? p : base / p).lexically_normal().string();
 }
 
-// Loads a document, turning parse failures into an error with file and line.
-inline void loadDocument(tinyxml2::XMLDocument& doc, const std::string& path) {
+// Loads a document and returns its root element, turning parse failures and
+// a document without one (only a declaration or a comment) into an error with
+// file and line.
+inline const tinyxml2::XMLElement& loadDocument(tinyxml2::XMLDocument& doc, const std::string& path) {
     const auto rc = doc.LoadFile(path.c_str());
     if (rc == tinyxml2::XML_ERROR_FILE_NOT_FOUND || rc == tinyxml2::XML_ERROR_FILE_COULD_NOT_BE_OPENED)
         throw makeError(path, 0, "cannot open file");
-    if (rc != tinyxml2::XML_SUCCESS)
+    if (rc != tinyxml2::XML_SUCCESS && rc != tinyxml2::XML_ERROR_EMPTY_DOCUMENT)
         throw makeError(path, doc.ErrorLineNum(), std::string("malformed XML: ") + doc.ErrorStr());
+    return getRoot(doc, path);
 }
 
 }  // namespace rtmsk::xml

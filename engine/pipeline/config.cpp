@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <limits>
 #include <set>
@@ -14,6 +15,25 @@
 namespace rtmsk::pipeline {
 
 namespace fs = std::filesystem;
+
+namespace {
+// What a TOML value is, for messages: "the string \"x\"", "the number 1.7".
+std::string describe(const toml::node& n) {
+    if (const auto* v = n.as_string()) return "the string \"" + **v + "\"";
+    if (const auto* v = n.as_floating_point()) return "the number " + std::to_string(**v);
+    if (const auto* v = n.as_integer()) return "the integer " + std::to_string(**v);
+    if (n.is_boolean()) return "a true/false value";
+    if (n.is_array()) return "a list";
+    if (n.is_table()) return "a table";
+    return "a date or time";
+}
+// Every digit a double has (std::to_string keeps six decimals: 1e-7 -> "0.000000").
+std::string formatNumber(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+}
+}  // namespace
 
 PipelineConfig readPipelineConfig(const std::string& path) {
     toml::table t;
@@ -45,45 +65,58 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     auto num = [&](const char* key, double& out, double lo, double hi) {
         const auto node = at(key);
         if (!node) return;
-        if (!node.is_number()) throw fail(key, "must be a number");
+        if (!node.is_number()) throw fail(key, "must be a number, not " + describe(*node.node()));
         out = node.value<double>().value();
         if (!(out >= lo && out <= hi)) throw fail(key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi));
     };
+    // Whole numbers must be TOML integers: 1.7 workers is a mistake, not 1.
+    auto integer = [&](const char* key, std::int64_t& out, std::int64_t lo, std::int64_t hi) {
+        const auto node = at(key);
+        if (!node) return;
+        if (!node.is_integer()) throw fail(key, "must be a whole number (an integer), not " + describe(*node.node()));
+        out = node.value<std::int64_t>().value();
+        if (out < lo || out > hi) throw fail(key, std::to_string(out) + " is out of range: must be from " + std::to_string(lo) + " to " + std::to_string(hi));
+    };
     const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
     auto cpu = [&](const std::string& key, const toml::node& node) {
-        if (!node.is_integer()) throw fail(key, "must be a CPU number");
-        const int v = static_cast<int>(node.value<std::int64_t>().value());
+        if (!node.is_integer()) throw fail(key, "must be a CPU number, not " + describe(node));
+        const std::int64_t v = node.value<std::int64_t>().value();  // range-checked before any narrowing
         if (v < 0 || v >= cores) throw fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
-        return v;
+        return static_cast<int>(v);
     };
     str("instance", c.instance, false, false);
     str("model.file", c.modelFile, true, true);
     str("ik.tasks", c.ikTasksFile, false, true);
     num("ik.accuracy", c.ikAccuracy, 1e-12, 1.0);
     num("ik.constraint_weight", c.ikConstraintWeight, 0, std::numeric_limits<double>::infinity());  // TOML spells infinity `inf`
-    double workers = c.ikWorkers;
-    num("ik.workers", workers, 1, 16);
+    std::int64_t workers = c.ikWorkers;
+    integer("ik.workers", workers, 1, kMaxIkWorkers);
     c.ikWorkers = static_cast<int>(workers);
+    num("ik.outlier_distance_m", c.ikOutlierDistance, 0.001, std::numeric_limits<double>::infinity());
+    num("ik.deadline_ms", c.ikDeadlineMs, 1, 60000);
     num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
     str("driver.plugin", c.driverPlugin, true, true);
+    if (const auto node = at("driver.options"); node && !node.is_table()) throw fail("driver.options", "must be a table of options, not " + describe(*node.node()));
     if (const auto* opts = at("driver.options").as_table())
         for (const auto& [k, v] : *opts) {
             if (v.is_string()) c.driverOptions[std::string(k.str())] = **v.as_string();
             else if (v.is_integer()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<std::int64_t>().value());
             else if (v.is_boolean()) c.driverOptions[std::string(k.str())] = v.value<bool>().value() ? "1" : "0";
-            else if (v.is_number()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<double>().value());
+            else if (v.is_number()) c.driverOptions[std::string(k.str())] = formatNumber(v.value<double>().value());
             else throw fail("driver.options." + std::string(k.str()), "must be a string, a number or true/false");
         }
     for (const char* pathKey : {"trc", "external_loads", "model", "file"})
         if (auto it = c.driverOptions.find(pathKey); it != c.driverOptions.end()) it->second = resolve(it->second);
+    if (const auto node = at("loads.bodies"); node && !node.is_array())
+        throw fail("loads.bodies", "must be a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*node.node()));
     if (const auto* bodies = at("loads.bodies").as_array())
         for (const auto& b : *bodies) {
             if (!b.is_string()) throw fail("loads.bodies", "must be a list of body names");
             c.plateBodies.push_back(**b.as_string());
         }
     str("output.directory", c.outputDirectory, false, true);
-    double cap = c.channelCapacity;
-    num("channels.capacity", cap, 16, 1 << 20);
+    std::int64_t cap = c.channelCapacity;
+    integer("channels.capacity", cap, 16, 1 << 20);
     c.channelCapacity = static_cast<std::uint32_t>(cap);
     if (c.channelCapacity & (c.channelCapacity - 1)) throw fail("channels.capacity", "must be a power of two");
     num("sequencer.wait_ms", c.sequencerWaitMs, 1, 60000);
@@ -92,6 +125,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         const auto node = at(key);
         if (!node) continue;
         std::vector<int>& list = c.cpus[stage.role];
+        if (!node.is_array() && !node.is_integer()) throw fail(key, "must be a CPU number or a list of them, not " + describe(*node.node()));
         if (const auto* many = node.as_array()) {
             if (!stage.perWorker) throw fail(key, "takes one CPU number: there is one " + std::string(stage.role) + " stage");
             for (std::size_t i = 0; i < many->size(); ++i) list.push_back(cpu(key + "[" + std::to_string(i) + "]", *many->get(i)));
@@ -99,8 +133,8 @@ PipelineConfig readPipelineConfig(const std::string& path) {
             list.push_back(cpu(key, *node.node()));
         }
     }
-    double prio = 0;
-    num("realtime.fifo_priority", prio, 0, 99);
+    std::int64_t prio = 0;
+    integer("realtime.fifo_priority", prio, 0, 99);
     c.fifoPriority = static_cast<int>(prio);
     if (const auto node = at("realtime.lock_memory")) {
         if (!node.is_boolean()) throw fail("realtime.lock_memory", "must be true or false");

@@ -8,6 +8,8 @@
 
 namespace rtmsk::pipeline {
 
+inline constexpr int kMaxIkWorkers = 16;
+
 struct PipelineConfig {
     std::string file;
     std::string instance = "rtmsk";
@@ -16,6 +18,13 @@ struct PipelineConfig {
     double ikAccuracy = 1e-5;
     double ikConstraintWeight = std::numeric_limits<double>::infinity();  // inf: couplers exact
     int ikWorkers = 1;
+    // A marker farther than this from where the solved pose puts it is an
+    // outlier (a swapped or ghost marker): it is dropped from the frame and
+    // the frame solved again.
+    double ikOutlierDistance = 0.1;
+    // A frame an IK worker holds longer than this (frozen, swapped out) is
+    // taken from it so the queue goes on; it is counted lost.
+    double ikDeadlineMs = 200;
     double cutoffHz = 6.0;  // one cut-off for kinematics and kinetics (mismatched cut-offs make moment artefacts)
     std::string driverPlugin;
     std::map<std::string, std::string> driverOptions;

@@ -3,6 +3,8 @@
 // their start order, pinning keys, statistics and clean-up, the config's
 // `cpus.*` keys and the latency spans all derive from this table: adding a
 // stage is one entry here and one file in stages/.
+#include <sys/types.h>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -36,7 +38,15 @@ std::unique_ptr<Stage> makeFilter(const StageContext&);
 std::unique_ptr<Stage> makeDynamics(const StageContext&);
 std::unique_ptr<Stage> makeRecorder(const StageContext&);
 
-// The body of `rtmsk __stage <role> <config> <index>`: builds the stage and steps it until the stream ends.
-int runStage(const std::string& role, const PipelineConfig& config, int index);
+// The body of `rtmsk __stage <role> <config> <index> <supervisor pid>`:
+// builds the stage and steps it until the stream ends or, after a stop (or
+// the supervisor's death), until its input is drained.
+int runStage(const std::string& role, const PipelineConfig& config, int index, pid_t supervisor);
+
+// Every segment name of one run (channels, statistics, info), and their removal.
+std::vector<std::string> listRunSegments(const PipelineConfig& config);
+void unlinkRunSegments(const PipelineConfig& config);
+// The process a stage's statistics name still runs (same pid, same start time).
+bool isStageProcessAlive(const StageStats& stats);
 
 }  // namespace rtmsk::pipeline

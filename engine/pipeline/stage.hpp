@@ -39,20 +39,46 @@ public:
     virtual ~Stage() = default;
     // Waits a bounded time (kPollNs) for one frame and handles it.
     virtual Step step() = 0;
+    // The stream ended without an end-of-stream frame (a stage upstream died
+    // or was killed during a stop) and the input is drained: finish what this
+    // stage owns (the recorder writes complete files).
+    virtual void finishWithoutEndFrame() {}
 };
 
 // Waits wake at least this often, so a stage notices a stop request.
 inline constexpr std::uint64_t kPollNs = 50'000'000;
+// While stopping, a stage waits at most this long for room downstream before
+// it drops the frame: a dead stage downstream must not hold the stop up.
+inline constexpr std::uint64_t kStopDrainNs = 500'000'000;
 std::uint64_t soon();
+
+// Claims a slot for the next frame: waits while the pipeline runs, but gives
+// up (nullptr) once a stop has waited kStopDrainNs for a stage that no longer reads.
+template <class Channel>
+auto claimUnlessStopping(Channel& channel, shm::WaitStrategy wait, const std::atomic<bool>& stop) -> decltype(channel.tryClaim()) {
+    std::uint64_t giveUpAt = 0;
+    for (;;) {
+        if (auto* slot = channel.claim(wait, soon())) return slot;
+        if (!stop.load()) continue;
+        const std::uint64_t now = shm::monotonicNanos();
+        if (!giveUpAt) giveUpAt = now + kStopDrainNs;
+        else if (now > giveUpAt) return nullptr;
+    }
+}
 // How a stage on the latency path waits for its next frame or a free slot.
 inline shm::WaitStrategy getHotWait(const PipelineConfig& c) { return c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex; }
 
 // A stage's counters, published so the supervisor and `rtmsk top` see them.
 class Stats {
 public:
+    // Continues a predecessor's counts (a restarted worker) and announces this
+    // process's pid at once, before the stage is ready.
     Stats(const PipelineConfig& c, const std::string& role, int index);
     StageStats& upd() { return s_; }
     void publish();
+    // Publishes when the last publication is older than kBeatNs.
+    void publishIfDue();
+    static constexpr std::uint64_t kBeatNs = 100'000'000;
     // One frame in and out of a one-to-one stage; true at the end of the stream.
     bool countPassedOn(bool end);
     void finish();

@@ -1,5 +1,7 @@
 // What every stage shares: channel names, counters, the start-up info, the
 // marker binding.
+#include <unistd.h>
+
 #include <memory>
 
 #include "common/error.hpp"
@@ -36,16 +38,24 @@ std::uint64_t soon() { return monotonicNanos() + kPollNs; }
 Stats::Stats(const PipelineConfig& c, const std::string& role, int index)
     : slot_(LatestValue<StageStats>::attach(c.instance, getStatsChannelName(role, index), Access::ReadWrite)) {
     slot_.read(s_);  // a restarted worker continues its predecessor's counts
+    s_.pid = static_cast<std::uint64_t>(getpid());
+    s_.pidStartTime = processStartTime(getpid());
+    slot_.write(s_);  // heartbeat unchanged: not ready yet
 }
 void Stats::publish() {
     s_.heartbeatNs = monotonicNanos();
     slot_.write(s_);
 }
+void Stats::publishIfDue() {
+    // A clock read (vDSO, no syscall) per frame; a write every kBeatNs, so
+    // the heartbeat stays fresh however slow or fast frames come.
+    if (monotonicNanos() - s_.heartbeatNs > kBeatNs) publish();
+}
 bool Stats::countPassedOn(bool end) {
     ++s_.framesIn;
     ++s_.framesOut;
     if (end) finish();
-    else if ((s_.framesOut & 15) == 0) publish();
+    else publishIfDue();
     return end;
 }
 void Stats::finish() {

@@ -9,8 +9,17 @@ namespace rtmsk::pipeline {
 
 struct alignas(64) StageStats {
     std::uint64_t framesIn, framesOut, dropped, lost, restarts;
-    std::uint64_t heartbeatNs;  // non-zero once the stage is ready
+    std::uint64_t heartbeatNs;  // non-zero once the stage is ready; refreshed while it runs
     std::uint64_t done;         // 1 once the stage saw the end of the stream
+    // Who runs the stage now (a restarted worker overwrites it), so a new run
+    // can refuse an instance whose old stages still live.
+    std::uint64_t pid, pidStartTime;
+    // Faults handled, each counted where it was handled:
+    std::uint64_t badSamples;  // acquisition: driver samples refused (NULL arrays, NaN time)
+    std::uint64_t badValues;   // acquisition: marker or plate values refused (NaN/Inf plates, Inf or absurd markers)
+    std::uint64_t timeFaults;  // acquisition: time stamps not increasing; filter: re-initialised after a jump
+    std::uint64_t outliers;    // IK: markers rejected by their residual
+    std::uint64_t resets;      // IK: frames that diverged and were solved again from the default pose
     // Latency percentiles (ns) the recorder measured, per span (see kNumSpans).
     std::uint64_t p50[kNumSpans], p99[kNumSpans], p999[kNumSpans], max[kNumSpans];
     std::uint64_t firstAcquiredNs, lastDoneNs;  // recorder: the span of the run, for throughput

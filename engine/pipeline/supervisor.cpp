@@ -3,6 +3,7 @@
 #include <sched.h>
 #include <signal.h>
 #include <sys/mman.h>
+#include <sys/statvfs.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -11,6 +12,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <optional>
 #include <set>
 #include <vector>
@@ -18,6 +20,7 @@
 #include "algorithm/inverse_dynamics.hpp"
 #include "common/error.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "pipeline/recording.hpp"
 #include "pipeline/registry.hpp"
 #include "plugins/host/driver_host.hpp"
 #include "shm/broadcast_ring.hpp"
@@ -34,9 +37,6 @@ namespace {
 std::atomic<int> gSignal{0};
 void onSignal(int s) { gSignal.store(s); }
 
-// A driver may name at most this many markers: more is a broken descriptor, not a lab.
-constexpr std::uint32_t kDriverMarkerLimit = 100000;
-constexpr std::uint32_t kDriverPlateLimit = 64;
 
 // What the driver delivers, asked of it once before anything is sized. The
 // acquisition stage later checks that the driver still delivers the same.
@@ -50,12 +50,12 @@ DriverShape probeDriver(const PipelineConfig& c) {
     for (const auto& [k, v] : c.driverOptions) driver.configure(k, v);
     const rtmsk_driver_info& info = driver.start();
     const auto refuse = [&](const std::string& why) { return Error("driver plugin " + c.driverPlugin + ": " + why); };
-    if (info.num_markers > kDriverMarkerLimit)
+    if (info.num_markers > kMaxMarkers)
         throw refuse("reports " + std::to_string(info.num_markers) + " markers, more than it can deliver (at most " +
-                     std::to_string(kDriverMarkerLimit) + ")");
-    if (info.num_plates > kDriverPlateLimit)
+                     std::to_string(kMaxMarkers) + ")");
+    if (info.num_plates > kMaxPlates)
         throw refuse("reports " + std::to_string(info.num_plates) + " force plates, more than any lab has (at most " +
-                     std::to_string(kDriverPlateLimit) + ")");
+                     std::to_string(kMaxPlates) + ")");
     DriverShape shape;
     std::set<std::string> seen;
     for (std::uint32_t i = 0; i < info.num_markers; ++i) {
@@ -108,15 +108,54 @@ struct Segments {
     std::vector<BroadcastRing<FrameHeader>> broadcasts;
     std::vector<LatestValue<StageStats>> stats;
     std::optional<LatestValue<PipelineInfo>> info;
-
-    void unlinkAll() {
-        for (auto& s : queues) s.updSegment().unlink();
-        for (auto& s : rings) s.updSegment().unlink();
-        for (auto& s : broadcasts) s.updSegment().unlink();
-        for (auto& s : stats) s.updSegment().unlink();
-        if (info) info->updSegment().unlink();
-    }
 };
+
+// An instance whose stages still run (their supervisor was killed) is busy:
+// a second run would share their channels and files.
+void refuseLiveStages(const PipelineConfig& c) {
+    for (const StageSpec& spec : getStageRegistry())
+        for (int i = 0; i < (spec.perWorker ? kMaxIkWorkers : 1); ++i) {  // an old run may have had more workers
+            StageStats s{};
+            try {
+                auto slot = LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec.role, spec.perWorker ? i : -1));
+                slot.read(s);
+            } catch (const std::exception&) {
+                continue;  // no such segment: nothing of an old run
+            }
+            if (isStageProcessAlive(s))
+                throw Error("instance '" + c.instance + "' is still in use: stage " + spec.role + (spec.perWorker ? " " + std::to_string(i) : "") +
+                            " (pid " + std::to_string(s.pid) + ") of an earlier run is running. Wait for it to finish, stop it (kill " +
+                            std::to_string(s.pid) + "), or choose another `instance`");
+        }
+}
+
+std::uint64_t readMemInfoBytes(const char* key) {
+    std::ifstream in("/proc/meminfo");
+    std::string k;
+    std::uint64_t kb = 0;
+    std::string unit;
+    while (in >> k >> kb >> unit)
+        if (k == key) return kb * 1024;
+    return 0;
+}
+
+// The segments' size, refused before anything is created when the machine
+// cannot hold it (tmpfs would otherwise fail page by page, or the OOM killer).
+void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
+    std::uint64_t need = 0;
+    for (const ChannelSpec& spec : kChannels) {
+        const std::uint64_t frame = FrameLayout::make(counts, spec.fields).frameBytes;
+        need += (spec.perWorker ? c.ikWorkers : 1) * (8192 + std::uint64_t{c.channelCapacity} * spec.capacityFactor * (64 + (frame + 63) / 64 * 64));
+    }
+    struct statvfs fs{};
+    const std::uint64_t shmFree = statvfs("/dev/shm", &fs) == 0 ? std::uint64_t{fs.f_bavail} * fs.f_frsize : 0;
+    const std::uint64_t available = readMemInfoBytes("MemAvailable:");
+    const std::uint64_t limit = std::min(shmFree ? shmFree : available, available ? available : shmFree);
+    if (limit && need > limit / 10 * 8)
+        throw Error(c.file + ": 'channels.capacity' = " + std::to_string(c.channelCapacity) + " needs " + std::to_string(need >> 20) +
+                    " MiB of shared memory, more than this machine can spare (" + std::to_string(shmFree >> 20) + " MiB free in /dev/shm, " +
+                    std::to_string(available >> 20) + " MiB available): choose a smaller capacity");
+}
 
 void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments& out) {
     for (const ChannelSpec& spec : kChannels) {
@@ -147,7 +186,7 @@ struct Child {
     int index;
     int cpu;
     pid_t pid = -1;
-    bool finished = false;
+    bool finished = false, killed = false, stallReported = false;
     std::string getName() const { return spec->role + (spec->perWorker ? " " + std::to_string(index) : std::string()); }
 };
 
@@ -166,8 +205,8 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
             p.sched_priority = c.fifoPriority;
             sched_setscheduler(0, SCHED_FIFO, &p);  // failure is reported by the supervisor
         }
-        const std::string index = std::to_string(ch.index);
-        execl("/proc/self/exe", "rtmsk", "__stage", ch.spec->role, c.file.c_str(), index.c_str(), static_cast<char*>(nullptr));
+        const std::string index = std::to_string(ch.index), supervisor = std::to_string(getppid());
+        execl("/proc/self/exe", "rtmsk", "__stage", ch.spec->role, c.file.c_str(), index.c_str(), supervisor.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
     if (c.fifoPriority > 0 && !fifoWarned) {
@@ -195,7 +234,9 @@ bool mustBeReadyFirst(const StageSpec& s) { return s.input && findChannel(s.inpu
 }  // namespace
 
 RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
+    refuseLiveStages(c);
     const Labels labels = makeLabels(c);
+    checkMemory(c, labels.getCounts());
     if (c.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "rtmsk run: warning: mlockall not permitted (%s)\n", std::strerror(errno));
     Segments segments;
@@ -210,7 +251,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                 children.push_back({&spec, index, c.getCpu(spec.role, i)});
             }
     } catch (...) {
-        segments.unlinkAll();
+        unlinkRunSegments(c);
         throw;
     }
 
@@ -235,24 +276,56 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                      c.instance.c_str(), c.ikWorkers, children.size(), labels.coordinates.size(), labels.markers.size(), labels.getNumPlates(),
                      labels.joints.size());
 
-    bool stopping = false, failed = false;
+    // A stop tells every stage at once; each drains what reaches it (the
+    // source ends the stream, the others finish once their input is empty
+    // and everything upstream has finished). A source that does not stop in
+    // kSourceStopNs (a driver read() that never returns) is killed, which the
+    // rest drain past; anything left after kStopNs is killed.
+    constexpr std::uint64_t kSourceStopNs = 2'000'000'000ull, kStopNs = 6'000'000'000ull, kStallNs = 1'000'000'000ull;
+    bool stopping = false, failed = false, timedOut = false, recorderDied = false;
     std::string failure;
-    auto stopAll = [&](int sig) {
+    std::vector<std::string> stalls;
+    std::uint64_t stopStartNs = 0, nextHeartbeatCheckNs = 0;
+    const auto beginStop = [&] {
+        if (stopping) return;
+        stopping = true;
+        stopStartNs = monotonicNanos();
         for (auto& ch : children)
-            if (!ch.finished && ch.pid > 0) kill(ch.pid, sig);
+            if (!ch.finished && ch.pid > 0) kill(ch.pid, SIGTERM);
     };
-    std::uint64_t stopDeadline = 0;
+    const auto isLive = [](const Child& ch) { return !ch.finished && ch.pid > 0; };
     for (;;) {
-        if (gSignal.load() && !stopping) {
-            // Stop at the source; the end of stream then drains every stage in order.
-            stopping = true;
-            stopDeadline = monotonicNanos() + 5'000'000'000ull;
-            for (auto& ch : children)
-                if (!ch.spec->input && !ch.finished) kill(ch.pid, SIGTERM);
+        if (gSignal.load()) beginStop();
+        const std::uint64_t now = monotonicNanos();
+        if (stopping) {
+            for (auto& ch : children) {
+                const bool late = (!ch.spec->input && now - stopStartNs > kSourceStopNs) || now - stopStartNs > kStopNs;
+                if (isLive(ch) && late && !ch.killed) {
+                    std::fprintf(stderr, "rtmsk run: %s did not stop within %.0f s; killing it\n", ch.getName().c_str(),
+                                 (now - stopStartNs) * 1e-9);
+                    kill(ch.pid, SIGCONT);  // a frozen stage must not ignore the kill
+                    kill(ch.pid, SIGKILL);
+                    ch.killed = true;
+                    timedOut = true;
+                }
+            }
         }
-        if (stopDeadline && monotonicNanos() > stopDeadline) {
-            stopAll(SIGKILL);
-            stopDeadline = 0;
+        // A stage whose heartbeat stops (a driver read() that hangs, a frozen
+        // worker) is named once; `rtmsk top` shows the same age.
+        if (now > nextHeartbeatCheckNs) {
+            nextHeartbeatCheckNs = now + 200'000'000ull;
+            for (auto& ch : children) {
+                if (!isLive(ch)) continue;
+                const StageStats st = readStats(c, ch.spec->role, ch.index);
+                const bool stalled = st.heartbeatNs && !st.done && now > st.heartbeatNs && now - st.heartbeatNs > kStallNs;
+                if (stalled && !ch.stallReported) {
+                    const std::string what = ch.getName() + " stopped reporting for " + std::to_string((now - st.heartbeatNs) / 1'000'000) +
+                                             " ms" + (!ch.spec->input ? " (is the driver's read() hanging?)" : "");
+                    std::fprintf(stderr, "rtmsk run: warning: %s\n", what.c_str());
+                    stalls.push_back(what);
+                }
+                ch.stallReported = stalled;
+            }
         }
         int status = 0;
         const pid_t pid = waitpid(-1, &status, WNOHANG);
@@ -264,57 +337,81 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         for (auto& ch : children) {
             if (ch.pid != pid) continue;
             const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
-            if (!clean && ch.spec->restartOnCrash && !stopping && !failed) {
+            const std::string how = WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) : "exit code " + std::to_string(WEXITSTATUS(status));
+            if (!clean && ch.spec->restartOnCrash && !stopping) {
                 const auto t0 = std::chrono::steady_clock::now();
                 ch.pid = spawn(c, ch, fifoWarned);
                 ++summary.workerRestarts;
-                std::fprintf(stderr, "rtmsk run: %s died (%s %d); restarted in %.1f ms\n", ch.getName().c_str(),
-                             WIFSIGNALED(status) ? "signal" : "exit", WIFSIGNALED(status) ? WTERMSIG(status) : WEXITSTATUS(status),
+                std::fprintf(stderr, "rtmsk run: %s died (%s); restarted in %.1f ms\n", ch.getName().c_str(), how.c_str(),
                              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
                 break;
             }
             ch.finished = true;
-            if (!clean && !failed && !(stopping && WIFSIGNALED(status))) {
+            if (!ch.spec->output && !clean) recorderDied = true;
+            if (!clean && !ch.killed && !failed) {
                 failed = true;
-                failure = ch.getName() + " stopped with " +
-                          (WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) : "exit code " + std::to_string(WEXITSTATUS(status)));
+                failure = ch.getName() + " stopped with " + how;
                 std::fprintf(stderr, "rtmsk run: %s; stopping the pipeline\n", failure.c_str());
-                stopping = true;
-                stopAll(SIGKILL);
+                beginStop();
             }
         }
     }
+    // A recorder that died (or was killed in the stop) left .partial tables: complete them.
+    if (recorderDied) {
+        try {
+            const long rows = finishRecording(c.outputDirectory);
+            if (rows >= 0) std::fprintf(stderr, "rtmsk run: completed the recording the recorder left: %ld rows in every table\n", rows);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "rtmsk run: could not complete the recording: %s\n", e.what());
+        }
+    }
     const StageStats acq = readStats(c, getSourceStage().role, -1), seq = readStats(c, "sequencer", -1), rec = readStats(c, "recorder", -1);
+    StageStats faults{};
+    for (const Child& ch : children) {
+        const StageStats st = readStats(c, ch.spec->role, ch.index);
+        faults.outliers += st.outliers;
+        faults.resets += st.resets;
+        if (ch.spec->role == std::string("filter")) faults.timeFaults += st.timeFaults;
+    }
     summary.acquired = acq.framesIn;
+    summary.refused = acq.badSamples;
     summary.dropped = acq.dropped;
-    summary.lostInQueue = acq.lost;
-    summary.lostInSequencer = seq.lost;
+    summary.takenFromWorkers = acq.lost;
+    summary.lost = seq.lost;
     summary.recorded = rec.framesIn;
     summary.lappedRecorder = rec.dropped;
-    summary.exitCode = failed ? 1 : 0;
+    const std::uint64_t accounted = summary.refused + summary.dropped + summary.lost + summary.recorded + summary.lappedRecorder;
+    summary.inFlight = summary.acquired > accounted ? summary.acquired - accounted : 0;
+    summary.exitCode = failed || timedOut ? 1 : 0;
     if (!quiet) {
+        const auto n = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
         std::printf("\npipeline summary (instance %s)\n", c.instance.c_str());
-        std::printf("  frames acquired %llu, dropped at acquisition (IK behind) %llu, lost with a crashed worker %llu,\n"
-                    "  declared lost by the sequencer %llu, recorded %llu, recorder lapped %llu, IK worker restarts %llu\n",
-                    (unsigned long long)summary.acquired, (unsigned long long)summary.dropped, (unsigned long long)summary.lostInQueue,
-                    (unsigned long long)summary.lostInSequencer, (unsigned long long)summary.recorded, (unsigned long long)summary.lappedRecorder,
-                    (unsigned long long)summary.workerRestarts);
+        std::printf("  frames acquired %llu = refused (bad driver output) %llu + dropped at acquisition (IK behind) %llu\n"
+                    "    + lost in the pipeline %llu + recorded %llu + recorder lapped %llu + in flight when a stage failed %llu\n",
+                    n(summary.acquired), n(summary.refused), n(summary.dropped), n(summary.lost), n(summary.recorded), n(summary.lappedRecorder),
+                    n(summary.inFlight));
+        std::printf("  of the lost: taken from a crashed or frozen IK worker %llu; IK worker restarts %llu\n", n(summary.takenFromWorkers),
+                    n(summary.workerRestarts));
+        std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "
+                    "marker outliers rejected %llu, IK restarts from the default pose %llu\n",
+                    n(acq.badValues), n(acq.timeFaults), n(faults.timeFaults), n(faults.outliers), n(faults.resets));
         const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");
         for (const Child& ch : children) {
             const StageStats st = readStats(c, ch.spec->role, ch.index);
-            std::printf(" %s%s %llu/%llu", ch.spec->role, ch.index >= 0 ? std::to_string(ch.index).c_str() : "", (unsigned long long)st.framesIn,
-                        (unsigned long long)st.framesOut);
+            std::printf(" %s%s %llu/%llu", ch.spec->role, ch.index >= 0 ? std::to_string(ch.index).c_str() : "", n(st.framesIn), n(st.framesOut));
         }
         std::printf(" (in/out)\n");
         std::printf("  latency per span (us):                 p50      p99    p99.9      max\n");
         for (std::uint32_t k = 0; k < kNumSpans; ++k)
             std::printf("    %-34s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), rec.p50[k] / 1e3, rec.p99[k] / 1e3, rec.p999[k] / 1e3, rec.max[k] / 1e3);
         std::printf("  output: %s/{ik.mot (IK), q.mot, qdot.sto, qddot.sto (filtered), tau.sto, latency.sto}\n", c.outputDirectory.c_str());
+        for (const std::string& st : stalls) std::printf("  STALLED: %s\n", st.c_str());
         if (failed) std::printf("  FAILED: %s\n", failure.c_str());
+        if (timedOut) std::printf("  FAILED: the stop timed out and a stage was killed\n");
     }
-    segments.unlinkAll();
+    unlinkRunSegments(c);
     return summary;
 }
 

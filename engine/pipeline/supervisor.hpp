@@ -8,9 +8,14 @@
 
 namespace rtmsk::pipeline {
 
+// Every sample the driver delivered is in exactly one of: refused (bad
+// driver output), dropped at acquisition, lost (declared by the sequencer;
+// takenFromWorkers says how many of those a dead or frozen worker held),
+// recorded, lapped by the recorder, or in flight when a stage failed.
 struct RunSummary {
-    std::uint64_t acquired = 0, dropped = 0, recorded = 0, lostInQueue = 0, lostInSequencer = 0, lappedRecorder = 0, workerRestarts = 0;
-    int exitCode = 0;
+    std::uint64_t acquired = 0, refused = 0, dropped = 0, lost = 0, takenFromWorkers = 0, recorded = 0, lappedRecorder = 0, inFlight = 0;
+    std::uint64_t workerRestarts = 0;
+    int exitCode = 0;  // 1 when a stage failed or a stop had to kill one
 };
 
 RunSummary runPipeline(const PipelineConfig& config, bool quiet = false);

@@ -50,6 +50,7 @@ ExternalLoads::ExternalLoads(const Model* model, const ExternalLoadsSpec& spec, 
     Eigen::MatrixXd y(data.time.size(), static_cast<Eigen::Index>(columns.size()));
     for (std::size_t k = 0; k < columns.size(); ++k) y.col(static_cast<Eigen::Index>(k)) = data.data.col(columns[k]);
     if (!y.allFinite()) throw makeError(spec.dataFile, 0, "external load columns contain NaN or non-numbers");
+    data.requireIncreasingTime();
     try {
         spline_ = std::make_unique<NaturalSpline>(3, data.time, y);
     } catch (const std::invalid_argument& e) {

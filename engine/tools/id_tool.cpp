@@ -81,6 +81,7 @@ CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, d
 IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, const ExternalLoads* loads, double cutoffHz,
                                 const std::optional<std::pair<double, double>>& timeRange, const std::string& file,
                                 std::vector<std::string>* warnings) {
+    coordinates.requireIncreasingTime();
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, cutoffHz, file, warnings);
     const Eigen::VectorXd& t = traj.time;
     const double first = t[0], last = t[t.size() - 1];

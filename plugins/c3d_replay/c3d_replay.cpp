@@ -60,7 +60,7 @@ public:
             if (value != "nearest" && value != "mean")
                 throw std::invalid_argument("plate_alignment='" + value + "': expected nearest or mean");
             averagePlates_ = value == "mean";
-        } else if (key == "min_load_n") minLoad_ = std::stod(value);
+        } else if (key == "min_load_n") minLoad_ = rtmsk::plugins::parseNumberOption(key, value, 0, 1e6);
         else if (schedule_.configure(key, value)) return;
         else
             throw std::invalid_argument("unknown option '" + key +

@@ -25,15 +25,16 @@ namespace {
 class Synthetic final : public rtmsk::plugins::DriverBase {
 public:
     void configure(const std::string& key, const std::string& value) override {
+        using rtmsk::plugins::parseIntegerOption;
+        using rtmsk::plugins::parseNumberOption;
         if (key == "model") modelFile_ = value;
-        else if (key == "rate") rate_ = std::stod(value);
-        else if (key == "duration") duration_ = std::stod(value);
-        else if (key == "speed") pacer_.setSpeed(std::stod(value));
-        else if (key == "noise_mm") gait_.noiseStdDev = std::stod(value) * 1e-3;
-        else if (key == "seed") gait_.seed = static_cast<unsigned>(std::stoul(value));
-        else if (key == "plates") numPlates_ = static_cast<std::uint32_t>(std::stoul(value));
+        else if (key == "rate") rate_ = parseNumberOption(key, value, 1e-3, 1e6);
+        else if (key == "duration") duration_ = parseNumberOption(key, value, 0, 1e9);
+        else if (key == "speed") pacer_.setSpeed(parseNumberOption(key, value, 0, 1e6));
+        else if (key == "noise_mm") gait_.noiseStdDev = parseNumberOption(key, value, 0, 1e4) * 1e-3;
+        else if (key == "seed") gait_.seed = static_cast<unsigned>(parseIntegerOption(key, value, 0, 0xffffffffLL));
+        else if (key == "plates") numPlates_ = static_cast<std::uint32_t>(parseIntegerOption(key, value, 0, 64));
         else throw std::invalid_argument("unknown option '" + key + "' (known: model, rate, duration, speed, noise_mm, seed, plates)");
-        if (!(rate_ > 0)) throw std::invalid_argument("rate must be positive");
     }
 
     void start(rtmsk_driver_info& info) override {

@@ -78,7 +78,10 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       damped_(p.getNumVariables(), p.getNumVariables()),
       llt_(p.getNumVariables()),
       atBound_(p.getNumVariables(), 0),
-      markerPresent_(p.getMarkerTasks().size(), 0) {
+      markerPresent_(p.getMarkerTasks().size(), 0),
+      startQ_(p.getModel().getDefaultQ()),
+      defaultQ_(p.getModel().getDefaultQ()),
+      outlierCounts_(p.getMarkerTasks().size(), 0) {
     for (const auto& t : p.getCoordinateTasks()) {
         scalarRows_.push_back(p.derivativeOf(t.coordinate));
         dependentEntries_.push_back(static_cast<int>(scalarRows_.back().size()));
@@ -236,13 +239,56 @@ struct IkAlgorithm {
     }
 
     const IkFrameResult& run() {
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
+            const auto col = obs.col(static_cast<Eigen::Index>(i));
+            ws.markerPresent_[i] = col.allFinite() && col.cwiseAbs().maxCoeff() < kAbsurdMarkerCoordinate && p.markerTasks_[i].weight > 0;
+        }
+        const IkSettings& set = p.settings_;
+        const bool hadWarmStart = ws.hasWarmStart_;
+        ws.startQ_ = ws.current_.q;
+        solve();
+        int outliers = 0;
+        for (; outliers < set.maxOutliersPerFrame && std::isfinite(set.outlierDistance); ++outliers) {
+            int worst = -1;
+            double worstError = set.outlierDistance;
+            for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
+                if (ws.markerPresent_[i] && ws.result_.markerError[static_cast<Eigen::Index>(i)] > worstError)
+                    worstError = ws.result_.markerError[static_cast<Eigen::Index>(i)], worst = static_cast<int>(i);
+            if (worst < 0) break;
+            ws.markerPresent_[static_cast<std::size_t>(worst)] = 0;
+            ++ws.outlierCounts_[static_cast<std::size_t>(worst)];
+            restart(ws.startQ_, hadWarmStart);
+            solve();
+        }
+        // Diverged (or fits the remaining markers worse than an outlier would):
+        // from the default pose, as a first frame.
+        const auto diverged = [&] {
+            const IkFrameResult& r = ws.result_;
+            return !r.q.allFinite() || (r.markersUsed > 0 && !(r.maxError <= set.outlierDistance));
+        };
+        bool reset = false;
+        if (diverged()) {
+            restart(ws.defaultQ_, false);
+            solve();
+            reset = true;
+            if (!ws.result_.q.allFinite()) restart(ws.defaultQ_, false);  // never a warm start from garbage
+        }
+        ws.result_.outliers = outliers;
+        ws.result_.reset = reset;
+        return ws.result_;
+    }
+
+    void restart(const Eigen::VectorXd& q, bool warm) {
+        ws.current_.q = q;
+        ws.hasWarmStart_ = warm;
+    }
+
+    void solve() {
         const int nVar = p.getNumVariables();
         const IkSettings& set = p.settings_;
         weightTotal = 0;
-        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
-            ws.markerPresent_[i] = obs.col(static_cast<Eigen::Index>(i)).allFinite() && p.markerTasks_[i].weight > 0;
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
             if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
-        }
         if (weightTotal <= 0) weightTotal = 1;  // no marker this frame: only coordinate tasks act
 
         const bool firstFrame = !ws.hasWarmStart_;
@@ -301,7 +347,6 @@ struct IkAlgorithm {
         res.objective = cost;
         fillMarkerErrors(res);
         ws.hasWarmStart_ = true;
-        return res;
     }
 };
 

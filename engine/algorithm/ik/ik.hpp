@@ -37,7 +37,20 @@ struct IkSettings {
     double constraintWeight = std::numeric_limits<double>::infinity();
     int maxIterations = 200;
     int maxIterationsFirstFrame = 2000;
+    // Robustness, for live data. A marker whose residual after the solve
+    // exceeds outlierDistance (m) is an outlier (a swapped, ghost or jumping
+    // marker): the worst one is dropped and the frame solved again, up to
+    // maxOutliersPerFrame times. A frame still fitting worse than that, or
+    // not finite, is solved again from the default pose, so a bad frame never
+    // becomes the next frame's warm start. Infinity (the default, as OpenSim):
+    // no rejection; a non-finite solution is still restarted.
+    double outlierDistance = std::numeric_limits<double>::infinity();
+    int maxOutliersPerFrame = 3;
 };
+
+// A marker coordinate beyond this (m) is no measurement at all: the marker is
+// treated as missing in the frame.
+inline constexpr double kAbsurdMarkerCoordinate = 1e3;
 
 // Immutable description of one IK problem: shared by all workers.
 class IkProblem {
@@ -88,6 +101,8 @@ struct IkFrameResult {
     int markersUsed = 0;
     int iterations = 0;
     bool converged = false;
+    int outliers = 0;    // markers rejected by their residual this frame
+    bool reset = false;  // solved again from the default pose (diverged)
 };
 
 // Per-worker scratch: all memory the solver touches, sized once.
@@ -95,6 +110,8 @@ class IkWorkspace {
 public:
     explicit IkWorkspace(const IkProblem& problem);
     const IkFrameResult& getResult() const { return result_; }
+    // Per marker task: frames in which it was rejected as an outlier.
+    const std::vector<std::uint64_t>& getOutlierCounts() const { return outlierCounts_; }
 
 private:
     friend struct IkAlgorithm;
@@ -119,6 +136,9 @@ private:
     std::vector<char> atBound_, markerPresent_;
     IkFrameResult result_;
     bool hasWarmStart_ = false;
+    Eigen::VectorXd startQ_;    // the frame's warm start, to solve again from after a rejection
+    Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
+    std::vector<std::uint64_t> outlierCounts_;
 };
 
 // Solves one frame. observations: 3 x (number of marker tasks), in metres, NaN

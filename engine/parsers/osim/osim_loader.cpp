@@ -1,6 +1,8 @@
 #include "parsers/osim/osim_loader.hpp"
 
 #include <map>
+#include <unordered_map>
+#include <unordered_set>
 #include <set>
 
 #include "common/error.hpp"
@@ -50,8 +52,7 @@ public:
     Loader(std::string file, LoadReport* report) : src_{std::move(file)}, report_(report) {}
 
     Model load(tinyxml2::XMLDocument& doc) {
-        const XMLElement* root = doc.RootElement();
-        if (!root) throw makeError(src_.file, 0, "empty document");
+        const XMLElement* root = &xml::getRoot(doc, src_.file);
         const XMLElement* modelEl = nullptr;
         if (std::string(root->Name()) == "OpenSimDocument") {
             model_.fileVersion = root->IntAttribute("Version", 0);
@@ -71,7 +72,7 @@ public:
 
         Body ground;
         ground.name = "ground";
-        model_.bodies.push_back(ground);
+        addBody(ground);
 
         // Very old files (10901) put the sets inside a <SimbodyEngine>.
         const XMLElement* sets = modelEl;
@@ -101,7 +102,21 @@ private:
     Model model_;
     std::set<std::string> warned_;
     // Named offset frames (4.x): name -> (body, transform of the frame in that body).
-    std::map<std::string, std::pair<int, Transform>> frames_;
+    std::unordered_map<std::string, std::pair<int, Transform>> frames_;
+    // Names to indices while loading: Model::find* searches linearly, which
+    // made loading quadratic in the model's size.
+    std::unordered_map<std::string, int> bodyByName_, coordinateByName_, markerByName_;
+
+    static int findIn(const std::unordered_map<std::string, int>& index, const std::string& name) {
+        const auto it = index.find(name);
+        return it == index.end() ? -1 : it->second;
+    }
+    int findBody(const std::string& name) const { return findIn(bodyByName_, name); }
+    int findCoordinate(const std::string& name) const { return findIn(coordinateByName_, name); }
+    void addBody(Body body) {
+        bodyByName_[body.name] = static_cast<int>(model_.bodies.size());
+        model_.bodies.push_back(std::move(body));
+    }
 
     void warnOnce(const std::string& kind, const std::string& why, const XMLElement* el) {
         if (!warned_.insert(kind).second) return;
@@ -110,7 +125,7 @@ private:
     }
 
     int requireBody(const std::string& bodyName, const XMLElement* where) {
-        const int b = model_.findBody(bodyName);
+        const int b = findBody(bodyName);
         if (b < 0) throw errorAt(src_, where, "unknown body '" + bodyName + "'");
         return b;
     }
@@ -186,11 +201,11 @@ private:
         Coordinate c;
         c.name = xml::name(el);
         if (c.name.empty()) throw errorAt(src_, el, "<Coordinate> without a name");
-        if (model_.findCoordinate(c.name) >= 0) throw errorAt(src_, el, "coordinate '" + c.name + "' is defined twice");
+        if (findCoordinate(c.name) >= 0) throw errorAt(src_, el, "coordinate '" + c.name + "' is defined twice");
         c.joint = jointIndex;
         c.defaultValue = xml::childNumber(src_, el, "default_value", xml::childNumber(src_, el, "initial_value", 0.0));
         if (const auto* r = child(el, "range")) {
-            const auto v = xml::doubles(src_, r);
+            const auto v = xml::doubles(src_, r, xml::NonFinite::InfinityAllowed);
             if (v.size() != 2) throw errorAt(src_, r, "<range> of coordinate '" + c.name + "' needs 2 numbers");
             c.rangeMin = v[0];
             c.rangeMax = v[1];
@@ -207,6 +222,7 @@ private:
         else if (mt == "translational") c.motionType = MotionType::Translational;
         else if (mt == "coupled") c.motionType = MotionType::Coupled;
         else throw errorAt(src_, child(el, "motion_type"), "unknown motion_type '" + mt + "' of coordinate '" + c.name + "'");
+        coordinateByName_[c.name] = static_cast<int>(model_.coordinates.size());
         model_.coordinates.push_back(c);
         return model_.getNumCoordinates() - 1;
     }
@@ -278,7 +294,7 @@ private:
                 if (coords.find_first_of(" \t") != std::string::npos)
                     throw errorAt(src_, a, "joint '" + joint.name + "': " + kAxisNames[i] +
                                                " depends on several coordinates, which is not supported");
-                axis.coordinate = model_.findCoordinate(coords);
+                axis.coordinate = findCoordinate(coords);
                 if (axis.coordinate < 0 || model_.coordinates[axis.coordinate].joint != jointIndex)
                     throw errorAt(src_, a, "joint '" + joint.name + "': " + kAxisNames[i] + " names coordinate '" + coords +
                                                "', which is not one of this joint's coordinates");
@@ -407,7 +423,7 @@ private:
         const auto js = path.find("jointset/");
         if (js != std::string::npos)
             if (const auto it = frames_.find(path.substr(js + 9)); it != frames_.end()) return it->second;
-        const int b = model_.findBody(leaf);
+        const int b = findBody(leaf);
         if (b < 0) throw errorAt(src_, where, "cannot resolve frame '" + path + "': no body or offset frame of that name");
         return {b, Transform{}};
     }
@@ -417,8 +433,8 @@ private:
             for (const XMLElement* b = bodies->FirstChildElement(); b; b = b->NextSiblingElement()) {
                 if (std::string(b->Name()) != "Body")
                     throw errorAt(src_, b, "<" + std::string(b->Name()) + "> in BodySet is not supported");
-                if (model_.findBody(xml::name(b)) >= 0) throw errorAt(src_, b, "body '" + xml::name(b) + "' is defined twice");
-                model_.bodies.push_back(readBody(b, false));
+                if (findBody(xml::name(b)) >= 0) throw errorAt(src_, b, "body '" + xml::name(b) + "' is defined twice");
+                addBody(readBody(b, false));
             }
         const auto* joints = objects(child(modelEl, "JointSet"));
         // Offset frames first: a joint may name a frame declared by another joint.
@@ -459,39 +475,40 @@ private:
     std::vector<std::pair<std::string, const XMLElement*>> pendingFrames_;
 
     void resolvePendingFrames() {
-        // Frames may be parented on other frames of the same joint; resolve until nothing changes.
-        bool progress = true;
-        while (!pendingFrames_.empty() && progress) {
-            progress = false;
-            for (auto it = pendingFrames_.begin(); it != pendingFrames_.end();) {
-                const XMLElement* f = it->second;
-                const std::string jointName = it->first.substr(0, it->first.find('/'));
+        // Frames may be parented on other frames of the same joint; resolve in
+        // passes until nothing changes (each pass is linear in the frames left).
+        std::unordered_set<std::string> pendingNames;
+        for (const auto& p : pendingFrames_) pendingNames.insert(p.first);
+        while (!pendingFrames_.empty()) {
+            std::vector<std::pair<std::string, const XMLElement*>> unresolved;
+            for (const auto& [name, f] : pendingFrames_) {
+                const std::string jointName = name.substr(0, name.find('/'));
                 const std::string parent = childText(f, "socket_parent");
                 const std::string leaf = lastPathComponent(parent);
                 const std::string sibling = jointName + "/" + leaf;
                 const bool parentIsFrame = frames_.count(sibling) > 0 && parent.find("bodyset") == std::string::npos;
-                const int body = model_.findBody(leaf);
+                const int body = findBody(leaf);
                 if (!parentIsFrame && body < 0) {
-                    if (std::none_of(pendingFrames_.begin(), pendingFrames_.end(), [&](auto& p) { return p.first == sibling; }))
-                        throw errorAt(src_, f, "offset frame '" + it->first + "' is attached to '" + parent + "', which does not exist");
-                    ++it;
+                    if (!pendingNames.count(sibling))
+                        throw errorAt(src_, f, "offset frame '" + name + "' is attached to '" + parent + "', which does not exist");
+                    unresolved.emplace_back(name, f);
                     continue;
                 }
                 const auto base = parentIsFrame ? frames_.at(sibling) : std::pair<int, Transform>{body, Transform{}};
                 const Transform X = offset(xml::childVec3(src_, f, "translation"), xml::childVec3(src_, f, "orientation"));
-                frames_[it->first] = {base.first, base.second * X};
-                it = pendingFrames_.erase(it);
-                progress = true;
+                frames_[name] = {base.first, base.second * X};
+                pendingNames.erase(name);
             }
+            if (unresolved.size() == pendingFrames_.size()) throw errorAt(src_, unresolved.front().second, "offset frames form a cycle");
+            pendingFrames_.swap(unresolved);
         }
-        if (!pendingFrames_.empty())
-            throw errorAt(src_, pendingFrames_.front().second, "offset frames form a cycle");
     }
 
     void addMarker(const XMLElement* m, int body, const Eigen::Vector3d& location) {
         Marker marker;
         marker.name = xml::name(m);
-        if (model_.findMarker(marker.name) >= 0) throw errorAt(src_, m, "marker '" + marker.name + "' is defined twice");
+        if (!markerByName_.emplace(marker.name, static_cast<int>(model_.markers.size())).second)
+            throw errorAt(src_, m, "marker '" + marker.name + "' is defined twice");
         marker.body = body;
         marker.location = location;
         model_.markers.push_back(marker);
@@ -507,10 +524,11 @@ private:
             const std::string bn = xml::name(b);
             if (bn == "ground") {
                 model_.bodies[0].name = "ground";
+                bodyByName_["ground"] = 0;
                 continue;
             }
-            if (model_.findBody(bn) >= 0) throw errorAt(src_, b, "body '" + bn + "' is defined twice");
-            model_.bodies.push_back(readBody(b, true));
+            if (findBody(bn) >= 0) throw errorAt(src_, b, "body '" + bn + "' is defined twice");
+            addBody(readBody(b, true));
         }
         // Pass 2: the joint inside each body.
         for (const XMLElement* b = bodies->FirstChildElement(); b; b = b->NextSiblingElement()) {
@@ -523,7 +541,7 @@ private:
             Joint joint;
             joint.name = xml::name(j);
             joint.type = jointTypeOf(j->Name());
-            joint.childBody = model_.findBody(bn);
+            joint.childBody = findBody(bn);
             joint.parentBody = requireBody(childText(j, "parent_body"), child(j, "parent_body") ? child(j, "parent_body") : j);
             joint.X_PF = offset(xml::childVec3(src_, j, "location_in_parent"), xml::childVec3(src_, j, "orientation_in_parent"));
             joint.X_BM = offset(xml::childVec3(src_, j, "location"), xml::childVec3(src_, j, "orientation"));
@@ -558,8 +576,8 @@ private:
             const std::string indep = childText(c, "independent_coordinate_names");
             if (indep.find_first_of(" \t") != std::string::npos)
                 throw errorAt(src_, c, "coupler '" + cc.name + "' has several independent coordinates, which is not supported");
-            cc.independent = model_.findCoordinate(indep);
-            cc.dependent = model_.findCoordinate(childText(c, "dependent_coordinate_name"));
+            cc.independent = findCoordinate(indep);
+            cc.dependent = findCoordinate(childText(c, "dependent_coordinate_name"));
             if (cc.independent < 0) throw errorAt(src_, c, "coupler '" + cc.name + "' names unknown independent coordinate '" + indep + "'");
             if (cc.dependent < 0)
                 throw errorAt(src_, c, "coupler '" + cc.name + "' names unknown dependent coordinate '" +
@@ -585,7 +603,7 @@ Model loadOsimModel(const std::string& path, LoadReport* report) {
 
 Model loadOsimModelFromString(const std::string& xmlText, const std::string& nameForMessages, LoadReport* report) {
     tinyxml2::XMLDocument doc;
-    if (doc.Parse(xmlText.c_str()) != tinyxml2::XML_SUCCESS)
+    if (const auto rc = doc.Parse(xmlText.c_str()); rc != tinyxml2::XML_SUCCESS && rc != tinyxml2::XML_ERROR_EMPTY_DOCUMENT)
         throw makeError(nameForMessages, doc.ErrorLineNum(), std::string("malformed XML: ") + doc.ErrorStr());
     return Loader(nameForMessages, report).load(doc);
 }

@@ -11,8 +11,7 @@ using tinyxml2::XMLElement;
 
 ExternalLoadsSpec readExternalLoads(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    xml::loadDocument(doc, path);
-    const XMLElement* root = doc.RootElement();
+    const XMLElement* root = &xml::loadDocument(doc, path);
     const XMLElement* el = std::string(root->Name()) == "ExternalLoads" ? root : root->FirstChildElement("ExternalLoads");
     if (!el) throw makeError(path, root->GetLineNum(), "no <ExternalLoads> element");
     ExternalLoadsSpec spec;

@@ -12,9 +12,8 @@ namespace fs = std::filesystem;
 
 IdSetup readIdSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    xml::loadDocument(doc, path);
+    const XMLElement* root = &xml::loadDocument(doc, path);
     const xml::Source src{path};
-    const XMLElement* root = doc.RootElement();
     const XMLElement* tool = std::string(root->Name()) == "InverseDynamicsTool" ? root : root->FirstChildElement("InverseDynamicsTool");
     if (!tool) throw makeError(path, root->GetLineNum(), "no <InverseDynamicsTool> element: not an ID setup file");
     const fs::path base = fs::absolute(path).parent_path();

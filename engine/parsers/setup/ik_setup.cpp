@@ -45,8 +45,7 @@ std::vector<IkTaskSpec> readTasks(const xml::Source& src, const XMLElement* set)
 
 std::vector<IkTaskSpec> readIkTaskSet(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    xml::loadDocument(doc, path);
-    const XMLElement* root = doc.RootElement();
+    const XMLElement* root = &xml::loadDocument(doc, path);
     if (std::string(root->Name()) == "OpenSimDocument") root = root->FirstChildElement("IKTaskSet");
     if (!root || std::string(root->Name()) != "IKTaskSet") throw makeError(path, 1, "no <IKTaskSet> element");
     return readTasks(xml::Source{path}, root);
@@ -54,9 +53,8 @@ std::vector<IkTaskSpec> readIkTaskSet(const std::string& path) {
 
 IkSetup readIkSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    xml::loadDocument(doc, path);
+    const XMLElement* root = &xml::loadDocument(doc, path);
     const xml::Source src{path};
-    const XMLElement* root = doc.RootElement();
     const XMLElement* tool = nullptr;
     // OpenSim's own test files spell the element "InverseKinemtaticsTool".
     for (const char* tag : {"InverseKinematicsTool", "InverseKinemtaticsTool"}) {
@@ -79,7 +77,7 @@ IkSetup readIkSetup(const std::string& path) {
     s.outputMotionFile = xml::resolveFile(base, xml::childText(tool, "output_motion_file"));
     s.accuracy = xml::childNumber(src, tool, "accuracy", 1e-5);
     if (const auto* cw = xml::child(tool, "constraint_weight"); cw && !xml::text(cw).empty())
-        s.constraintWeight = xml::number(src, cw);
+        s.constraintWeight = xml::number(src, cw, xml::NonFinite::InfinityAllowed);
     if (const auto* tr = xml::child(tool, "time_range"); tr && !xml::text(tr).empty()) {
         const auto v = xml::doubles(src, tr);
         if (v.size() != 2 || v[0] > v[1]) throw xml::errorAt(src, tr, "<time_range> needs two increasing times");

@@ -1,7 +1,8 @@
-// acquisition: reads the driver, orders its markers as the IK tasks want them,
-// and queues one frame per sample for the IK workers. The one place frames
-// are dropped: when IK cannot keep up, the newest frame is not queued (so
-// latency stays bounded) and is counted.
+// acquisition: reads the driver, checks each sample at the ABI boundary
+// (plugins/host/sample_check.hpp), orders its markers as the IK tasks want
+// them, and queues one frame per sample for the IK workers. The one place
+// frames are dropped: when IK cannot keep up, the newest frame is not queued
+// (so latency stays bounded) and is counted.
 #include <cmath>
 #include <optional>
 
@@ -9,6 +10,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/registry.hpp"
 #include "plugins/host/driver_host.hpp"
+#include "plugins/host/sample_check.hpp"
 #include "shm/work_queue.hpp"
 
 namespace rtmsk::pipeline {
@@ -37,7 +39,9 @@ public:
                         " when it started");
         source_ = bind.trcMarker;
         numPlateValues_ = 9 * info.num_plates;
+        check_.emplace(info.num_markers, info.num_plates);
         queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, layout_.frameBytes));
+        queue_->setHoldDeadline(static_cast<std::uint64_t>(c_.ikDeadlineMs * 1e6));
     }
 
     Step step() override {
@@ -48,26 +52,33 @@ public:
             stats_.publish();
             return Step::Idle;
         }
-        if (!sample_.markers && !source_.empty()) throw Error("driver plugin " + c_.driverPlugin + ": read() gave a sample without markers");
-        if (!sample_.plates && numPlateValues_ > 0) throw Error("driver plugin " + c_.driverPlugin + ": read() gave a sample without its plates");
         const std::uint64_t now = monotonicNanos();
         ++stats_.upd().framesIn;
+        const bool accepted = check_->accept(sample_);
+        stats_.upd().badSamples = check_->getFaults().badSamples;
+        stats_.upd().badValues = check_->getFaults().badValues;
+        stats_.upd().timeFaults = check_->getFaults().timeFaults;
+        if (!accepted) {
+            stats_.publish();
+            return Step::Progress;
+        }
         if (FrameHeader* f = queue_->tryClaim()) {
             *f = FrameHeader{};
             f->sequence = sequence_++;
             f->time = sample_.device_time_s;
             f->stamp(Stamp::Acquired) = now;
             double* markers = layout_.upd(*f, Field::Markers);
+            const double* checkedMarkers = check_->getMarkers();
             for (std::size_t i = 0; i < source_.size(); ++i)
-                for (std::size_t a = 0; a < 3; ++a) markers[3 * i + a] = sample_.markers[3 * static_cast<std::size_t>(source_[i]) + a];
+                for (std::size_t a = 0; a < 3; ++a) markers[3 * i + a] = checkedMarkers[3 * static_cast<std::size_t>(source_[i]) + a];
             double* plates = layout_.upd(*f, Field::Plates);
-            for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = sample_.plates[k];
+            for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = check_->getPlates()[k];
             queue_->publish();
             ++stats_.upd().framesOut;
         } else {
             ++stats_.upd().dropped;
         }
-        if ((stats_.upd().framesIn & 15) == 0) stats_.publish();
+        stats_.publishIfDue();
         return Step::Progress;
     }
 
@@ -76,9 +87,8 @@ private:
     Step sendEnd() {
         driver_.stop();
         for (int w = 0; w < c_.ikWorkers; ++w) {
-            FrameHeader* f = nullptr;
-            while (!(f = queue_->claim(getHotWait(c_), soon()))) {
-            }
+            FrameHeader* f = claimUnlessStopping(*queue_, getHotWait(c_), stop_);
+            if (!f) break;  // no worker takes frames any more: they end when they see us gone
             *f = FrameHeader{};
             f->flags = kEndOfStream;
             f->sequence = sequence_;
@@ -95,6 +105,7 @@ private:
     const FrameLayout layout_;
     Stats stats_;
     std::optional<WorkQueue<FrameHeader>> queue_;
+    std::optional<plugins::SampleCheck> check_;
     std::vector<int> source_;  // per marker task: the driver's marker index
     std::uint32_t numPlateValues_ = 0;
     std::uint64_t sequence_ = 0;

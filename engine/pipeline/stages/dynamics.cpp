@@ -34,7 +34,10 @@ public:
 
     Step step() override {
         const FrameHeader* f = in_->peek(getHotWait(c_), soon());
-        if (!f) return Step::Idle;
+        if (!f) {
+            stats_.publish();
+            return Step::Idle;
+        }
         FrameHeader& o = out_->claim();
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
         const bool end = f->flags & kEndOfStream;
@@ -59,6 +62,8 @@ public:
         in_->release();
         return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
     }
+
+    void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
     const PipelineConfig& c_;

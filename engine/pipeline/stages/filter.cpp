@@ -16,7 +16,7 @@ namespace {
 class Filter final : public Stage {
 public:
     explicit Filter(const StageContext& ctx)
-        : c_(ctx.config), nq_(static_cast<int>(ctx.startup.counts.coordinates)), np_(static_cast<int>(ctx.startup.counts.plates)),
+        : c_(ctx.config), stop_(ctx.stopRequested), nq_(static_cast<int>(ctx.startup.counts.coordinates)), np_(static_cast<int>(ctx.startup.counts.plates)),
           inLayout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)),
           outLayout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "filter", -1), qFilter_(nq_, c_.cutoffHz),
           loadFilter_(6 * np_, c_.cutoffHz), q_(nq_), loads_(6 * np_) {
@@ -26,9 +26,14 @@ public:
 
     Step step() override {
         const FrameHeader* f = in_->peek(getHotWait(c_), soon());
-        if (!f) return Step::Idle;
-        FrameHeader* o = nullptr;
-        while (!(o = out_->claim(getHotWait(c_), soon()))) {
+        if (!f) {
+            stats_.publish();
+            return Step::Idle;
+        }
+        FrameHeader* o = claimUnlessStopping(*out_, getHotWait(c_), stop_);
+        if (!o) {  // stopping, and dynamics reads no more
+            in_->release();
+            return Step::Progress;
         }
         *o = *f;
         const bool end = f->flags & kEndOfStream;
@@ -44,12 +49,18 @@ public:
                 loads_.segment<3>(6 * p) = F;
                 loads_.segment<3>(6 * p + 3) = P.cross(F) + T;
             }
-            if (!qFilter_.isStarted()) {
+            // A time that goes back, stands still or jumps ahead (a restarted
+            // device, a looped file, a gap) has no meaningful derivative across
+            // it: start the filter afresh from this frame, and count it.
+            const double dt = f->time - lastTime_;
+            const bool timeFault = qFilter_.isStarted() && !(dt > 0 && dt <= kMaxGapSeconds);
+            if (timeFault) ++stats_.upd().timeFaults;
+            if (!qFilter_.isStarted() || timeFault) {
                 qFilter_.reset(q_);
                 loadFilter_.reset(loads_);
             } else {
-                qFilter_.update(f->time - lastTime_, q_);
-                loadFilter_.update(f->time - lastTime_, loads_);
+                qFilter_.update(dt, q_);
+                loadFilter_.update(dt, loads_);
             }
             lastTime_ = f->time;
             double *q = outLayout_.upd(*o, Field::Q), *qd = outLayout_.upd(*o, Field::Qd), *qdd = outLayout_.upd(*o, Field::Qdd);
@@ -67,8 +78,13 @@ public:
         return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
     }
 
+    void finishWithoutEndFrame() override { stats_.finish(); }
+
 private:
+    // Longer than any sampling interval (a 2 Hz device at the slowest): a gap.
+    static constexpr double kMaxGapSeconds = 0.5;
     const PipelineConfig& c_;
+    const std::atomic<bool>& stop_;
     const int nq_, np_;
     const FrameLayout inLayout_, outLayout_;
     Stats stats_;

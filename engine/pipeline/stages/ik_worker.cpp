@@ -2,6 +2,7 @@
 // worker), solves IK warm-started from its own previous frame, and hands the
 // pose to the sequencer on its own ring. Stateless across crashes: the
 // supervisor restarts a dead worker, and the frame it held is counted lost.
+#include <cstdio>
 #include <optional>
 
 #include "parsers/osim/osim_loader.hpp"
@@ -18,7 +19,7 @@ namespace {
 class IkWorker final : public Stage {
 public:
     explicit IkWorker(const StageContext& ctx)
-        : c_(ctx.config), index_(ctx.index), model_(loadOsimModel(c_.modelFile)),
+        : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(c_.modelFile)),
           bind_(bindDriverMarkers(c_, model_, ctx.startup.labels.markers)), problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_)),
           ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)),
           outLayout_(makeChannelLayout(channel::kIk, ctx.startup.counts)), stats_(c_, "ik", index_) {
@@ -30,6 +31,14 @@ public:
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, index_), outLayout_.frameBytes));
     }
 
+    ~IkWorker() override {
+        std::string rejected;
+        for (std::size_t i = 0; i < ws_.getOutlierCounts().size(); ++i)
+            if (const std::uint64_t n = ws_.getOutlierCounts()[i])
+                rejected += " " + model_.markers[static_cast<std::size_t>(bind_.markerTasks[i].marker)].name + " " + std::to_string(n);
+        if (!rejected.empty()) std::fprintf(stderr, "rtmsk run: ik %d rejected markers as outliers (frames):%s\n", index_, rejected.c_str());
+    }
+
     Step step() override {
         const auto taken = queue_->take(getHotWait(c_), soon());
         if (!taken.frame) {
@@ -37,8 +46,10 @@ public:
             return Step::Idle;
         }
         const FrameHeader& in = *taken.frame;
-        FrameHeader* f = nullptr;
-        while (!(f = out_->claim(getHotWait(c_), soon()))) {
+        FrameHeader* f = claimUnlessStopping(*out_, getHotWait(c_), stop_);
+        if (!f) {  // stopping, and the sequencer reads no more
+            queue_->finish(taken);
+            return Step::Progress;
         }
         *f = in;
         f->worker = index_;
@@ -47,6 +58,15 @@ public:
             f->stamp(Stamp::IkStart) = monotonicNanos();
             const double* markers = inLayout_.get(in, Field::Markers);
             for (Eigen::Index i = 0; i < observed_.cols(); ++i) observed_.col(i) = Eigen::Map<const Eigen::Vector3d>(markers + 3 * i);
+            const double* plates = inLayout_.get(in, Field::Plates);
+            std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
+            // Held past the deadline (this worker was frozen): acquisition took
+            // the slot back and may be overwriting it, so nothing read is trusted.
+            // The sequencer counts the frame lost.
+            if (!queue_->isStillHeld(taken)) {
+                queue_->finish(taken);
+                return Step::Progress;
+            }
             const IkFrameResult& r = solveIkFrame(problem_, ws_, observed_, targets_);
             double* q = outLayout_.upd(*f, Field::QIk);
             for (int i = 0; i < model_.getNumCoordinates(); ++i) q[i] = r.q[i];
@@ -54,8 +74,8 @@ public:
             f->maxError = r.maxError;
             f->converged = r.converged;
             f->iterations = static_cast<std::uint32_t>(r.iterations);
-            const double* plates = inLayout_.get(in, Field::Plates);
-            std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
+            stats_.upd().outliers += static_cast<std::uint64_t>(r.outliers);
+            stats_.upd().resets += r.reset ? 1 : 0;
             f->stamp(Stamp::IkEnd) = monotonicNanos();
         }
         // Publish before giving the queue slot back: a worker killed in between
@@ -65,15 +85,19 @@ public:
         return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
     }
 
+    void finishWithoutEndFrame() override { stats_.finish(); }
+
 private:
     static IkSettings settings(const PipelineConfig& c) {
         IkSettings s;
         s.accuracy = c.ikAccuracy;
         s.constraintWeight = c.ikConstraintWeight;
+        s.outlierDistance = c.ikOutlierDistance;
         return s;
     }
 
     const PipelineConfig& c_;
+    const std::atomic<bool>& stop_;
     const int index_;
     const Model model_;
     const IkTrialBinding bind_;

@@ -1,13 +1,13 @@
 // recorder: writes every output frame to OpenSim tables as it comes (so a
-// crash loses nothing already recorded) and measures the latency spans
+// crash loses nothing already recorded; recording.hpp) and measures the latency spans
 // between the frames' stamps. Off the latency path: it reads the broadcast
 // ring like any feedback reader and is lapped, counted, if it falls behind.
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
 #include <optional>
 
 #include "common/error.hpp"
+#include "pipeline/recording.hpp"
 #include "pipeline/registry.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latency_histogram.hpp"
@@ -17,47 +17,6 @@ namespace rtmsk::pipeline {
 using namespace rtmsk::shm;
 
 namespace {
-
-// Appends rows as they come and writes the OpenSim header once the row count is known.
-class StreamingTable {
-public:
-    StreamingTable(std::string path, std::string title, std::vector<std::string> labels, bool inDegrees)
-        : path_(std::move(path)), title_(std::move(title)), labels_(std::move(labels)), inDegrees_(inDegrees) {
-        rows_ = std::fopen((path_ + ".partial").c_str(), "w");
-        if (!rows_) throw Error(path_ + ".partial: cannot write");
-    }
-    void append(double time, const double* values, const std::vector<double>& scale) {
-        // Full precision, so files can be compared with offline runs to rounding.
-        std::fprintf(rows_, "%.17g", time);
-        for (std::size_t i = 0; i < labels_.size(); ++i) std::fprintf(rows_, "\t%.17g", values[i] * scale[i]);
-        std::fprintf(rows_, "\n");
-        ++count_;
-        if ((count_ & 63) == 0) std::fflush(rows_);
-    }
-    void finish() {
-        std::fclose(rows_);
-        std::FILE* out = std::fopen(path_.c_str(), "w");
-        if (!out) throw Error(path_ + ": cannot write");
-        std::fprintf(out, "%s\nversion=1\nnRows=%zu\nnColumns=%zu\ninDegrees=%s\nendheader\ntime", title_.c_str(), count_, labels_.size() + 1,
-                     inDegrees_ ? "yes" : "no");
-        for (const auto& l : labels_) std::fprintf(out, "\t%s", l.c_str());
-        std::fprintf(out, "\n");
-        std::FILE* in = std::fopen((path_ + ".partial").c_str(), "r");
-        char buf[65536];
-        std::size_t n;
-        while (in && (n = std::fread(buf, 1, sizeof buf, in)) > 0) std::fwrite(buf, 1, n, out);
-        if (in) std::fclose(in);
-        std::fclose(out);
-        std::remove((path_ + ".partial").c_str());
-    }
-
-private:
-    std::string path_, title_;
-    std::vector<std::string> labels_;
-    bool inDegrees_;
-    std::FILE* rows_;
-    std::size_t count_ = 0;
-};
 
 std::vector<std::string> spanLabels() {
     std::vector<std::string> l;
@@ -69,7 +28,7 @@ class Recorder final : public Stage {
 public:
     explicit Recorder(const StageContext& ctx)
         : c_(ctx.config), labels_(ctx.startup.labels), layout_(makeChannelLayout(channel::kOutput, ctx.startup.counts)),
-          stats_(c_, "recorder", -1), dir_((std::filesystem::create_directories(c_.outputDirectory), c_.outputDirectory + "/")),
+          stats_(c_, "recorder", -1), dir_((prepareOutputDirectory(c_.outputDirectory), c_.outputDirectory + "/")),
           toDegrees_(scaleToDegrees(labels_)), unit_(labels_.coordinates.size(), 1.0), one_(kNumSpans, 1.0),
           ik_(dir_ + "ik.mot", "Coordinates", labels_.coordinates, true), q_(dir_ + "q.mot", "Coordinates", labels_.coordinates, true),
           qd_(dir_ + "qdot.sto", "Speeds", labels_.coordinates, true), qdd_(dir_ + "qddot.sto", "Accelerations", labels_.coordinates, true),
@@ -81,7 +40,10 @@ public:
 
     Step step() override {
         FrameHeader& f = frame_[0];
-        if (!in_->read(f, WaitStrategy::Blocking, soon())) return Step::Idle;
+        if (!in_->read(f, WaitStrategy::Blocking, soon())) {
+            stats_.publish();
+            return Step::Idle;
+        }
         if (f.flags & kEndOfStream) return finish();
         if (!first_ && f.sequence <= lastSequence_) ++stats_.upd().lost;  // never expected: out of order
         first_ = false;
@@ -101,10 +63,8 @@ public:
         if (!stats_.upd().firstAcquiredNs) stats_.upd().firstAcquiredNs = f.stamps[0];
         stats_.upd().lastDoneNs = f.stamps[kNumStamps - 1];
         ++stats_.upd().framesIn;
-        if ((stats_.upd().framesIn & 63) == 0) {  // live percentiles for rtmsk top
-            updatePercentiles();
-            stats_.publish();
-        }
+        if ((stats_.upd().framesIn & 63) == 0) updatePercentiles();  // live percentiles for rtmsk top
+        stats_.publishIfDue();
         return Step::Progress;
     }
 
@@ -122,6 +82,8 @@ private:
             stats_.upd().max[k] = histograms_[k].getMax();
         }
     }
+    void finishWithoutEndFrame() override { finish(); }
+
     Step finish() {
         for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_}) t->finish();
         stats_.upd().dropped = in_->getLost();  // frames this reader was lapped on

@@ -3,6 +3,7 @@
 // declared lost and counted, never silently skipped.
 #include <time.h>
 
+#include <algorithm>
 #include <cstring>
 #include <vector>
 
@@ -18,7 +19,7 @@ namespace {
 class Sequencer final : public Stage {
 public:
     explicit Sequencer(const StageContext& ctx)
-        : c_(ctx.config), layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)), stats_(c_, "sequencer", -1),
+        : c_(ctx.config), stop_(ctx.stopRequested), layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)), stats_(c_, "sequencer", -1),
           waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)), ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
         const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
         for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
@@ -27,6 +28,8 @@ public:
 
     Step step() override {
         if (endedCount_ == c_.ikWorkers) {
+            // Frames queued but never delivered (their worker died at the end): lost.
+            if (endSequence_ > next_) stats_.upd().lost += endSequence_ - next_, next_ = endSequence_;
             FrameHeader end{};
             end.flags = kEndOfStream;
             end.sequence = next_;
@@ -43,6 +46,7 @@ public:
             }
             if (f->flags & kEndOfStream) {
                 if (!ended_[w]) ended_[w] = 1, ++endedCount_;
+                endSequence_ = std::max(endSequence_, f->sequence);
                 in_[w].release();
                 progressed = true;
             } else if (f->sequence < next_) {  // already declared lost: too late
@@ -67,14 +71,14 @@ public:
         if (anyAhead) {
             const std::uint64_t now = monotonicNanos();
             if (!missingSince_) missingSince_ = now;
-            if (!anyMayHoldNext || now - missingSince_ > waitNs_) {
+            if (!anyMayHoldNext || now - missingSince_ > waitNs_ || stop_.load()) {
                 ++stats_.upd().lost;
                 ++next_;
                 missingSince_ = 0;
                 return Step::Progress;
             }
         }
-        if ((stats_.upd().framesOut & 63) == 0) stats_.publish();
+        stats_.publishIfDue();
         // Several input rings cannot share one futex; nap briefly instead of burning a core.
         const timespec nap{0, 20000};
         nanosleep(&nap, nullptr);
@@ -82,17 +86,20 @@ public:
     }
 
 private:
+    void finishWithoutEndFrame() override { stats_.finish(); }
+
     void forward(const FrameHeader& f) {
-        FrameHeader* o = nullptr;
-        while (!(o = out_->claim(getHotWait(c_), soon()))) {
-        }
+        FrameHeader* o = claimUnlessStopping(*out_, getHotWait(c_), stop_);
+        if (!o) return;  // stopping, and the filter reads no more
         std::memcpy(static_cast<void*>(o), &f, (f.flags & kEndOfStream) ? sizeof(FrameHeader) : layout_.frameBytes);
         o->stamp(Stamp::Sequenced) = monotonicNanos();
         out_->publish();
         ++stats_.upd().framesOut;
+        stats_.publishIfDue();
     }
 
     const PipelineConfig& c_;
+    const std::atomic<bool>& stop_;
     const FrameLayout layout_;
     Stats stats_;
     const std::uint64_t waitNs_;
@@ -100,7 +107,7 @@ private:
     std::optional<SpscRing<FrameHeader>> out_;
     std::vector<char> ended_;
     int endedCount_ = 0;
-    std::uint64_t next_ = 0, missingSince_ = 0;
+    std::uint64_t next_ = 0, missingSince_ = 0, endSequence_ = 0;
 };
 
 }  // namespace

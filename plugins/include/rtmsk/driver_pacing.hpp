@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include "rtmsk/driver_sdk.hpp"
 
 namespace rtmsk::plugins {
 
@@ -56,13 +57,13 @@ public:
     // Takes speed, loop and max_frames; false for any other key.
     bool configure(const std::string& key, const std::string& value) {
         if (key == "speed") {
-            const double speed = std::stod(value);
-            if (speed < 0) throw std::invalid_argument("speed must be >= 0 (0 = as fast as possible)");
-            pacer_.setSpeed(speed);
+            pacer_.setSpeed(parseNumberOption(key, value, 0, 1e6));  // 0 = as fast as possible
         } else if (key == "loop") {
+            if (value != "1" && value != "0" && value != "true" && value != "false")
+                throw std::invalid_argument("loop='" + value + "': expected true or false");
             loop_ = value == "1" || value == "true";
         } else if (key == "max_frames") {
-            maxFrames_ = std::stoll(value);
+            maxFrames_ = parseIntegerOption(key, value, 0, 1LL << 50);
         } else {
             return false;
         }

@@ -3,9 +3,12 @@
 //     RTMSK_EXPORT_DRIVER(MyDriver, "my-driver", "1.0")
 // exports the ABI's entry symbol with trampolines that turn exceptions into
 // error codes and messages, so nothing C++ ever crosses the C boundary.
+#include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
+#include <stdexcept>
 #include <string>
 
 #include "rtmsk/driver.h"
@@ -20,6 +23,24 @@ public:
     virtual int read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) = 0;  // RTMSK_READ_*
     virtual void stop() {}
 };
+
+// Option values arrive as text. These refuse what std::stod would take
+// silently: NaN, infinity, trailing garbage ("1.5x"), values out of range.
+inline double parseNumberOption(const std::string& key, const std::string& value, double lo, double hi) {
+    char* end = nullptr;
+    const double v = std::strtod(value.c_str(), &end);
+    if (value.empty() || !end || *end != '\0' || !(v >= lo && v <= hi))
+        throw std::invalid_argument(key + "='" + value + "': expected a number from " + std::to_string(lo) + " to " + std::to_string(hi));
+    return v;
+}
+inline long long parseIntegerOption(const std::string& key, const std::string& value, long long lo, long long hi) {
+    char* end = nullptr;
+    errno = 0;
+    const long long v = std::strtoll(value.c_str(), &end, 10);
+    if (value.empty() || !end || *end != '\0' || errno == ERANGE || v < lo || v > hi)
+        throw std::invalid_argument(key + "='" + value + "': expected a whole number from " + std::to_string(lo) + " to " + std::to_string(hi));
+    return v;
+}
 
 inline void copyError(const std::exception& e, char* error, std::size_t size) {
     if (size) std::snprintf(error, size, "%s", e.what());

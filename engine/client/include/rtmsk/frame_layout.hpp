@@ -37,6 +37,9 @@ struct alignas(64) FrameHeader {
 struct FrameCounts {
     std::uint32_t coordinates = 0, markers = 0, plates = 0, joints = 0;
 };
+// The most a pipeline carries of each. More is a broken driver or a forged
+// segment, never a lab; the bounds keep every frame size far from overflow.
+inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000;
 
 // The arrays a frame may carry after its header.
 enum class Field : std::uint32_t {

@@ -1,0 +1,138 @@
+#include "pipeline/recording.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "common/error.hpp"
+
+namespace rtmsk::pipeline {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kRowsFieldWidth = 20;  // digits of the nRows placeholder
+constexpr const char* kPartial = ".partial";
+
+std::string why() { return std::strerror(errno); }
+
+// The placeholder: "nRows=" then the count left-aligned in spaces, which
+// OpenSim's and our readers take as the number.
+void writeRowCount(std::FILE* f, long offset, std::size_t rows) {
+    std::fseek(f, offset, SEEK_SET);
+    std::fprintf(f, "%-*zu", kRowsFieldWidth, rows);
+}
+
+}  // namespace
+
+void prepareOutputDirectory(const std::string& dir) {
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    struct stat st{};
+    if (lstat(dir.c_str(), &st) != 0) throw Error("output directory " + dir + ": " + why());
+    if (S_ISLNK(st.st_mode) && stat(dir.c_str(), &st) != 0) throw Error("output directory " + dir + ": " + why());
+    if (!S_ISDIR(st.st_mode)) throw Error("output directory " + dir + " is not a directory");
+    if (st.st_uid != geteuid())
+        throw Error("output directory " + dir + " belongs to uid " + std::to_string(st.st_uid) + ", not to you (uid " + std::to_string(geteuid()) +
+                    "): its owner could replace the recording's files. Record into a directory of your own (output.directory)");
+    if ((st.st_mode & S_IWOTH) && !(st.st_mode & S_ISVTX))
+        throw Error("output directory " + dir + " is writable by every user: record into a directory only you can write");
+}
+
+StreamingTable::StreamingTable(std::string path, const std::string& title, const std::vector<std::string>& labels, bool inDegrees)
+    : path_(std::move(path)), numValues_(labels.size()) {
+    const std::string partial = path_ + kPartial;
+    unlink(partial.c_str());  // a leftover (or a planted link): removed, never followed
+    const int fd = open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0) throw Error(partial + ": cannot create (" + why() + ")");
+    file_ = fdopen(fd, "w");
+    if (!file_) {
+        close(fd);
+        throw Error(partial + ": cannot write (" + why() + ")");
+    }
+    std::fprintf(file_, "%s\nversion=1\nnRows=", title.c_str());
+    rowsFieldOffset_ = std::ftell(file_);
+    std::fprintf(file_, "%-*d\nnColumns=%zu\ninDegrees=%s\nendheader\ntime", kRowsFieldWidth, 0, labels.size() + 1, inDegrees ? "yes" : "no");
+    for (const auto& l : labels) std::fprintf(file_, "\t%s", l.c_str());
+    std::fprintf(file_, "\n");
+    std::fflush(file_);
+}
+
+StreamingTable::~StreamingTable() {
+    if (file_) std::fclose(file_);  // not finished: the .partial stays for finishRecording()
+}
+
+void StreamingTable::append(double time, const double* values, const std::vector<double>& scale) {
+    // Full precision, so files can be compared with offline runs to rounding.
+    std::fprintf(file_, "%.17g", time);
+    for (std::size_t i = 0; i < numValues_; ++i) std::fprintf(file_, "\t%.17g", values[i] * scale[i]);
+    std::fprintf(file_, "\n");
+    ++rows_;
+    if ((rows_ & 63) == 0) std::fflush(file_);
+}
+
+void StreamingTable::finish() {
+    writeRowCount(file_, rowsFieldOffset_, rows_);
+    const bool ok = std::fflush(file_) == 0 && fsync(fileno(file_)) == 0;
+    std::fclose(file_);
+    file_ = nullptr;
+    if (!ok) throw Error(path_ + kPartial + ": writing failed (" + why() + ")");
+    if (std::rename((path_ + kPartial).c_str(), path_.c_str()) != 0) throw Error(path_ + ": cannot put the recording in place (" + why() + ")");
+}
+
+long finishRecording(const std::string& dir) {
+    struct Partial {
+        std::string path;
+        std::string text;
+        std::size_t bodyStart = 0;                 // after the column labels line
+        std::vector<std::size_t> rowEnds;          // offset after each complete row
+        long rowsField = -1;
+    };
+    std::vector<Partial> tables;
+    std::error_code ec;
+    for (const auto& entry : fs::directory_iterator(dir, ec)) {
+        const std::string p = entry.path().string();
+        if (p.size() <= std::strlen(kPartial) || p.compare(p.size() - std::strlen(kPartial), std::string::npos, kPartial) != 0) continue;
+        if (entry.is_symlink()) continue;  // never ours
+        Partial t;
+        t.path = p;
+        std::ifstream in(p, std::ios::binary);
+        t.text.assign(std::istreambuf_iterator<char>(in), {});
+        const auto rows = t.text.find("\nnRows=");
+        const auto end = t.text.find("\nendheader\n");
+        if (rows == std::string::npos || end == std::string::npos) continue;  // not a recorder's table
+        t.rowsField = static_cast<long>(rows + 7);
+        const auto labelsEnd = t.text.find('\n', end + 11);
+        if (labelsEnd == std::string::npos) continue;
+        t.bodyStart = labelsEnd + 1;
+        for (std::size_t at = t.bodyStart; (at = t.text.find('\n', at)) != std::string::npos; ++at) t.rowEnds.push_back(at + 1);
+        tables.push_back(std::move(t));
+    }
+    if (tables.empty()) return -1;
+    std::size_t rows = tables.front().rowEnds.size();
+    for (const Partial& t : tables) rows = std::min(rows, t.rowEnds.size());
+    for (Partial& t : tables) {
+        const std::size_t keep = rows ? t.rowEnds[rows - 1] : t.bodyStart;
+        if (truncate(t.path.c_str(), static_cast<off_t>(keep)) != 0) throw Error(t.path + ": cannot cut to complete rows (" + why() + ")");
+        const int fd = open(t.path.c_str(), O_RDWR | O_NOFOLLOW | O_CLOEXEC);
+        std::FILE* f = fd >= 0 ? fdopen(fd, "r+") : nullptr;
+        if (!f) {
+            if (fd >= 0) close(fd);
+            throw Error(t.path + ": cannot complete (" + why() + ")");
+        }
+        writeRowCount(f, t.rowsField, rows);
+        std::fclose(f);
+        const std::string final = t.path.substr(0, t.path.size() - std::strlen(kPartial));
+        if (std::rename(t.path.c_str(), final.c_str()) != 0) throw Error(final + ": cannot put the recording in place (" + why() + ")");
+    }
+    return static_cast<long>(rows);
+}
+
+}  // namespace rtmsk::pipeline

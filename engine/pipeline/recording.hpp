@@ -1,0 +1,47 @@
+#pragma once
+// The recorder's files: OpenSim tables written as frames come, so whatever
+// was recorded survives whichever process dies.
+//
+// Each table is written to <name>.partial with its complete OpenSim header,
+// whose nRows field is a fixed-width placeholder; finishing patches the count
+// and renames the file into place. A recorder that was killed leaves only
+// .partial files, which finishRecording() completes: every table is cut to
+// the rows all of them hold whole, so they agree row for row, and nRows says
+// exactly that.
+//
+// Another user of the PC must not redirect the writes: the folder must be
+// the writer's own, files are created with O_EXCL | O_NOFOLLOW (a planted
+// link is never followed), and the final name is given by rename(), which
+// replaces a link rather than writing through it.
+#include <cstdint>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+namespace rtmsk::pipeline {
+
+// Creates the folder if needed; refuses one another user owns or may write into.
+void prepareOutputDirectory(const std::string& dir);
+
+class StreamingTable {
+public:
+    StreamingTable(std::string path, const std::string& title, const std::vector<std::string>& labels, bool inDegrees);
+    StreamingTable(const StreamingTable&) = delete;
+    StreamingTable& operator=(const StreamingTable&) = delete;
+    ~StreamingTable();
+    void append(double time, const double* values, const std::vector<double>& scale);
+    void finish();
+
+private:
+    std::string path_;
+    std::size_t numValues_;
+    std::FILE* file_ = nullptr;
+    long rowsFieldOffset_ = 0;
+    std::size_t rows_ = 0;
+};
+
+// Completes every .partial table in dir (see above); returns the rows kept,
+// or -1 when there was nothing to complete.
+long finishRecording(const std::string& dir);
+
+}  // namespace rtmsk::pipeline

@@ -1,0 +1,46 @@
+#pragma once
+// The check of every sample a driver hands over, at the ABI boundary: the
+// driver is somebody else's code, so nothing it returns is trusted.
+//   - a sample without its marker or plate array, or with a NaN time: refused;
+//   - a marker coordinate that is infinite or beyond kAbsurdCoordinate: that
+//     marker is missing in this sample (NaN, as the ABI spells missing);
+//   - a plate value that is not finite or beyond kAbsurdLoad: that plate
+//     carries no load in this sample;
+//   - a time that does not increase: passed on (the filter re-initialises),
+//     but counted.
+// Each is counted; none is fatal. Allocates nothing after construction.
+#include <cstdint>
+#include <vector>
+
+#include "rtmsk/driver.h"
+
+namespace rtmsk::plugins {
+
+struct SampleFaults {
+    std::uint64_t badSamples = 0;  // refused whole
+    std::uint64_t badValues = 0;   // markers or plates replaced in an accepted sample
+    std::uint64_t timeFaults = 0;  // accepted with a time that did not increase
+};
+
+class SampleCheck {
+public:
+    static constexpr double kAbsurdCoordinate = 1e3;  // m: no lab is a kilometre wide
+    static constexpr double kAbsurdLoad = 1e6;        // N, m or N m: far beyond any force plate's range
+
+    SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates);
+    // True if the sample is usable; then getMarkers() and getPlates() hold its
+    // values (driver order) with the replacements above.
+    bool accept(const rtmsk_driver_sample& sample);
+    const double* getMarkers() const { return markers_.data(); }
+    const double* getPlates() const { return plates_.data(); }
+    const SampleFaults& getFaults() const { return faults_; }
+
+private:
+    std::uint32_t numMarkers_, numPlates_;
+    std::vector<double> markers_, plates_;
+    double lastTime_ = 0;
+    bool hasTime_ = false;
+    SampleFaults faults_;
+};
+
+}  // namespace rtmsk::plugins
