@@ -84,7 +84,7 @@ Table runWithPlates(int plates) {
     EXPECT_NE(run.output.find(std::to_string(plates) + " plates"), std::string::npos) << run.output;
     EXPECT_EQ(readAccount(run.output).acquired, 101u) << run.output;
     EXPECT_EQ(readAccount(run.output).dropped, 0u) << run.output;
-    EXPECT_NE(run.output.find("recorded 101,"), std::string::npos) << run.output;
+    EXPECT_EQ(readAccount(run.output).recorded, 101u) << run.output;
     return readTable(dir + "/out/tau.sto");
 }
 }  // namespace

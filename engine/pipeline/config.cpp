@@ -93,6 +93,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     integer("ik.workers", workers, 1, kMaxIkWorkers);
     c.ikWorkers = static_cast<int>(workers);
     num("ik.outlier_distance_m", c.ikOutlierDistance, 0.001, std::numeric_limits<double>::infinity());
+    num("ik.outlier_median_factor", c.ikOutlierMedianFactor, 0, 1e6);
     num("ik.deadline_ms", c.ikDeadlineMs, 1, 60000);
     num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
     str("driver.plugin", c.driverPlugin, true, true);

@@ -18,10 +18,12 @@ struct PipelineConfig {
     double ikAccuracy = 1e-5;
     double ikConstraintWeight = std::numeric_limits<double>::infinity();  // inf: couplers exact
     int ikWorkers = 1;
-    // A marker farther than this from where the solved pose puts it is an
-    // outlier (a swapped or ghost marker): it is dropped from the frame and
-    // the frame solved again.
-    double ikOutlierDistance = 0.1;
+    // Marker outliers (ik.hpp, IkSettings): a marker farther from where the
+    // solved pose puts it than outlier_distance_m, or than
+    // outlier_median_factor times the frame's median residual, is dropped from
+    // the frame and the frame solved again.
+    double ikOutlierDistance = std::numeric_limits<double>::infinity();
+    double ikOutlierMedianFactor = 10;
     // A frame an IK worker holds longer than this (frozen, swapped out) is
     // taken from it so the queue goes on; it is counted lost.
     double ikDeadlineMs = 200;

@@ -81,6 +81,7 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       markerPresent_(p.getMarkerTasks().size(), 0),
       startQ_(p.getModel().getDefaultQ()),
       defaultQ_(p.getModel().getDefaultQ()),
+      residuals_(p.getMarkerTasks().size(), 0.0),
       outlierCounts_(p.getMarkerTasks().size(), 0) {
     for (const auto& t : p.getCoordinateTasks()) {
         scalarRows_.push_back(p.derivativeOf(t.coordinate));
@@ -247,10 +248,11 @@ struct IkAlgorithm {
         const bool hadWarmStart = ws.hasWarmStart_;
         ws.startQ_ = ws.current_.q;
         solve();
+        const bool rejecting = std::isfinite(set.outlierDistance) || set.outlierMedianFactor > 0;
         int outliers = 0;
-        for (; outliers < set.maxOutliersPerFrame && std::isfinite(set.outlierDistance); ++outliers) {
+        for (; outliers < set.maxOutliersPerFrame && rejecting; ++outliers) {
             int worst = -1;
-            double worstError = set.outlierDistance;
+            double worstError = outlierThreshold();
             for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
                 if (ws.markerPresent_[i] && ws.result_.markerError[static_cast<Eigen::Index>(i)] > worstError)
                     worstError = ws.result_.markerError[static_cast<Eigen::Index>(i)], worst = static_cast<int>(i);
@@ -264,7 +266,7 @@ struct IkAlgorithm {
         // from the default pose, as a first frame.
         const auto diverged = [&] {
             const IkFrameResult& r = ws.result_;
-            return !r.q.allFinite() || (r.markersUsed > 0 && !(r.maxError <= set.outlierDistance));
+            return !r.q.allFinite() || (rejecting && r.markersUsed > 0 && !(r.maxError <= outlierThreshold()));
         };
         bool reset = false;
         if (diverged()) {
@@ -276,6 +278,23 @@ struct IkAlgorithm {
         ws.result_.outliers = outliers;
         ws.result_.reset = reset;
         return ws.result_;
+    }
+
+    // The residual above which a marker is an outlier in the current solution.
+    double outlierThreshold() {
+        const IkSettings& set = p.settings_;
+        double threshold = set.outlierDistance;
+        if (set.outlierMedianFactor > 0) {
+            std::size_t n = 0;
+            for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
+                if (ws.markerPresent_[i]) ws.residuals_[n++] = ws.result_.markerError[static_cast<Eigen::Index>(i)];
+            if (n > 0) {
+                const auto mid = ws.residuals_.begin() + static_cast<std::ptrdiff_t>(n / 2);
+                std::nth_element(ws.residuals_.begin(), mid, ws.residuals_.begin() + static_cast<std::ptrdiff_t>(n));
+                threshold = std::min(threshold, std::max(set.outlierMedianFactor * *mid, kMinRelativeOutlier));
+            }
+        }
+        return threshold;
     }
 
     void restart(const Eigen::VectorXd& q, bool warm) {

@@ -38,19 +38,26 @@ struct IkSettings {
     int maxIterations = 200;
     int maxIterationsFirstFrame = 2000;
     // Robustness, for live data. A marker whose residual after the solve
-    // exceeds outlierDistance (m) is an outlier (a swapped, ghost or jumping
-    // marker): the worst one is dropped and the frame solved again, up to
-    // maxOutliersPerFrame times. A frame still fitting worse than that, or
-    // not finite, is solved again from the default pose, so a bad frame never
-    // becomes the next frame's warm start. Infinity (the default, as OpenSim):
-    // no rejection; a non-finite solution is still restarted.
+    // exceeds the outlier threshold is an outlier (a swapped, ghost or
+    // jumping marker): the worst one is dropped and the frame solved again,
+    // up to maxOutliersPerFrame times. The threshold is the smaller of
+    // outlierDistance (m) and outlierMedianFactor times the frame's median
+    // residual (never below kMinRelativeOutlier), so it follows how well the
+    // model fits this subject. A frame still fitting worse than the
+    // threshold, or not finite, is solved again from the default pose, so a
+    // bad frame never becomes the next frame's warm start. The defaults (as
+    // OpenSim) reject nothing; a non-finite solution is still restarted.
     double outlierDistance = std::numeric_limits<double>::infinity();
+    double outlierMedianFactor = 0;  // 0: off
     int maxOutliersPerFrame = 3;
 };
 
 // A marker coordinate beyond this (m) is no measurement at all: the marker is
 // treated as missing in the frame.
 inline constexpr double kAbsurdMarkerCoordinate = 1e3;
+// A relative outlier threshold never goes below this (m): a near-perfect fit
+// must not make ordinary soft-tissue motion an outlier.
+inline constexpr double kMinRelativeOutlier = 0.02;
 
 // Immutable description of one IK problem: shared by all workers.
 class IkProblem {
@@ -138,6 +145,7 @@ private:
     bool hasWarmStart_ = false;
     Eigen::VectorXd startQ_;    // the frame's warm start, to solve again from after a rejection
     Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
+    std::vector<double> residuals_;  // scratch for the median residual
     std::vector<std::uint64_t> outlierCounts_;
 };
 

@@ -93,6 +93,7 @@ private:
         s.accuracy = c.ikAccuracy;
         s.constraintWeight = c.ikConstraintWeight;
         s.outlierDistance = c.ikOutlierDistance;
+        s.outlierMedianFactor = c.ikOutlierMedianFactor;
         return s;
     }
 
