@@ -37,13 +37,13 @@ inline std::string writeTasks(const std::string& dir, const std::string& setup =
 
 inline std::string writeConfig(const std::string& dir, const std::string& instance, int workers, const std::string& speed,
                         const std::string& extra = "", const std::string& trc = "subject01_walk1.trc", int capacity = 1024,
-                        const std::string& plugin = PLUGIN_DIR "/rtmsk_driver_file_replay.so") {
+                        const std::string& plugin = PLUGIN_DIR "/rtmsk_driver_file_replay.so", const std::string& driverOptions = "") {
     const std::string path = dir + "/pipeline.toml";
     std::ofstream f(path);
     f << "instance = \"" << instance << "\"\n[model]\nfile = \"" << data(kCaseJ.model) << "\"\n[ik]\nworkers = " << workers
       << "\ntasks = \"" << writeTasks(dir) << "\"\naccuracy = 1e-5\n[driver]\nplugin = \"" << plugin << "\"\n[driver.options]\ntrc = \""
       << data(kGait + trc) << "\"\nexternal_loads = \"" << data(kGait + "subject01_walk1_grf.xml") << "\"\nspeed = \"" << speed
-      << "\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n[filter]\ncutoff_hz = 6\n[channels]\ncapacity = " << capacity
+      << "\"\n" << driverOptions << "[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n[filter]\ncutoff_hz = 6\n[channels]\ncapacity = " << capacity
       << "\n[output]\ndirectory = \"" << dir << "/out\"\n"
       << extra;
     return path;
@@ -54,7 +54,8 @@ struct RunResult {
     std::string output;
 };
 
-inline RunResult runPipeline(const std::string& config, const std::function<void()>& during = {}) {
+// during(pid): runs while the supervisor (pid) runs.
+inline RunResult runPipeline(const std::string& config, const std::function<void(pid_t)>& during) {
     const std::string log = config + ".log";
     const pid_t pid = fork();
     if (pid == 0) {
@@ -63,10 +64,15 @@ inline RunResult runPipeline(const std::string& config, const std::function<void
         execl(RTMSK_EXE, "rtmsk", "run", config.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
-    if (during) during();
+    if (during) during(pid);
     int status = 0;
     waitpid(pid, &status, 0);
     return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, readText(log)};
+}
+inline RunResult runPipeline(const std::string& config, const std::function<void()>& during = {}) {
+    return runPipeline(config, [&](pid_t) {
+        if (during) during();
+    });
 }
 
 // The summary's frame accounting: every acquired frame in exactly one category.

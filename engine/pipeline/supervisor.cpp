@@ -357,9 +357,10 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         }
     }
     // A recorder that died (or was killed in the stop) left .partial tables: complete them.
+    long salvagedRows = -1;
     if (recorderDied) {
         try {
-            const long rows = finishRecording(c.outputDirectory);
+            const long rows = salvagedRows = finishRecording(c.outputDirectory);
             if (rows >= 0) std::fprintf(stderr, "rtmsk run: completed the recording the recorder left: %ld rows in every table\n", rows);
         } catch (const std::exception& e) {
             std::fprintf(stderr, "rtmsk run: could not complete the recording: %s\n", e.what());
@@ -378,7 +379,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     summary.dropped = acq.dropped;
     summary.takenFromWorkers = acq.lost;
     summary.lost = seq.lost;
-    summary.recorded = rec.framesIn;
+    // A recorder that died reported its count a while before: the rows on disk are the truth.
+    summary.recorded = salvagedRows >= 0 ? static_cast<std::uint64_t>(salvagedRows) : rec.framesIn;
     summary.lappedRecorder = rec.dropped;
     const std::uint64_t accounted = summary.refused + summary.dropped + summary.lost + summary.recorded + summary.lappedRecorder;
     summary.inFlight = summary.acquired > accounted ? summary.acquired - accounted : 0;

@@ -240,11 +240,20 @@ TEST(ShmCrash, ConsumerKilledHoldingAFrameDoesNotWedgeTheOthers) {
     const std::string inst = instance();
     Cleanup clean{{Segment::nameFor(inst, "work")}};
     auto q = WorkQueue<TestFrame>::create(inst, "work", 64);
-    const Peer doomed = startPeer({"work-consume", inst, "work", "0", "10"});  // dies holding its 11th frame
+    // Deterministic on any scheduler: the doomed consumer is alone until it
+    // has died holding its 11th frame; only then do the others start.
+    const Peer doomed = startPeer({"work-consume", inst, "work", "0", "10"});
+    for (std::uint64_t i = 0; i < 11; ++i) {
+        TestFrame* f = q.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+        ASSERT_NE(f, nullptr);
+        fill(*f, i);
+        q.publish();
+    }
+    EXPECT_EQ(waitPeer(doomed).signal, SIGKILL);
     const Peer a = startPeer({"work-consume", inst, "work", "0"});
     const Peer b = startPeer({"work-consume", inst, "work", "0"});
     const std::uint64_t frames = 20000;
-    for (std::uint64_t i = 0; i < frames; ++i) {
+    for (std::uint64_t i = 11; i < frames; ++i) {
         TestFrame* f = q.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
         ASSERT_NE(f, nullptr) << "the queue wedged at frame " << i;
         fill(*f, i);
@@ -256,7 +265,6 @@ TEST(ShmCrash, ConsumerKilledHoldingAFrameDoesNotWedgeTheOthers) {
         fill(*f, kEnd);
         q.publish();
     }
-    EXPECT_EQ(waitPeer(doomed).signal, SIGKILL);
     const PeerResult ra = waitPeer(a), rb = waitPeer(b);
     ASSERT_EQ(ra.exitCode, 0);
     ASSERT_EQ(rb.exitCode, 0);

@@ -57,7 +57,7 @@ struct IkSettings {
 inline constexpr double kAbsurdMarkerCoordinate = 1e3;
 // A relative outlier threshold never goes below this (m): a near-perfect fit
 // must not make ordinary soft-tissue motion an outlier.
-inline constexpr double kMinRelativeOutlier = 0.02;
+inline constexpr double kMinRelativeOutlier = 0.1;
 
 // Immutable description of one IK problem: shared by all workers.
 class IkProblem {

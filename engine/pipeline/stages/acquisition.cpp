@@ -78,7 +78,8 @@ public:
         } else {
             ++stats_.upd().dropped;
         }
-        stats_.publishIfDue();
+        // Every frame: if this stage dies, its counts are what the summary balances against.
+        stats_.publish();
         return Step::Progress;
     }
 

@@ -1,0 +1,294 @@
+// A lab's worst day, with the real binaries: a killed supervisor, crashed
+// and frozen stages, a hung or hostile driver, outliers and time faults.
+// Each test failed on the main branch before the fixes it names.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <thread>
+
+#include "io/table_io.hpp"
+#include "rtmsk/frame_layout.hpp"
+#include "shm/work_queue.hpp"
+#include "pipeline_support.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+
+const std::string kHostile = PLUGIN_TEST_DIR "/rtmsk_hostile_driver.so";
+const std::string kReplay = PLUGIN_DIR "/rtmsk_driver_file_replay.so";
+const char* const kTables[] = {"ik.mot", "q.mot", "qdot.sto", "qddot.sto", "tau.sto", "latency.sto"};
+
+std::string hostile(const std::string& fault, int from = 20, int samples = 5, int marker = 0) {
+    return "inner = \"" + kReplay + "\"\nfault = \"" + fault + "\"\nfault_from = \"" + std::to_string(from) + "\"\nfault_samples = \"" +
+           std::to_string(samples) + "\"\nfault_marker = \"" + std::to_string(marker) + "\"\n";
+}
+
+std::vector<pid_t> findStages(const std::string& config) {
+    std::vector<pid_t> pids;
+    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z]+ " + config + " '").c_str(), "r");
+    int pid;
+    while (p && std::fscanf(p, "%d", &pid) == 1) pids.push_back(pid);
+    if (p) pclose(p);
+    return pids;
+}
+pid_t findStage(const std::string& config, const std::string& role, int index = -1) {
+    FILE* p = popen(("pgrep -f -x 'rtmsk __stage " + role + " " + config + " " + std::to_string(index) + " [0-9]+'").c_str(), "r");
+    int pid = -1;
+    if (p && std::fscanf(p, "%d", &pid) != 1) pid = -1;
+    if (p) pclose(p);
+    return pid;
+}
+// kill(-1, ...) would signal every process of the user: never with a pid not found.
+void signalProcess(pid_t pid, int sig) {
+    ASSERT_GT(pid, 0) << "no such stage";
+    kill(pid, sig);
+}
+std::string instanceOf(const std::string& config) {
+    std::smatch m;
+    const std::string text = readText(config);
+    std::regex_search(text, m, std::regex("instance = \"([^\"]+)\""));
+    return m[1];
+}
+std::vector<std::string> leftoverSegments(const std::string& instance) {
+    std::vector<std::string> left;
+    for (const auto& e : fs::directory_iterator("/dev/shm"))
+        if (e.path().filename().string().rfind("rtmsk." + instance + ".", 0) == 0) left.push_back(e.path().filename().string());
+    return left;
+}
+// Every table is complete, OpenSim-readable, and all hold the same rows.
+long expectCompleteTables(const std::string& out) {
+    long rows = -1;
+    for (const char* t : kTables) {
+        const std::string path = out + "/" + t;
+        EXPECT_TRUE(fs::is_regular_file(path) && !fs::is_symlink(path)) << path;
+        EXPECT_FALSE(fs::exists(path + ".partial")) << path;
+        const auto [announced, held] = countRows(path);
+        EXPECT_EQ(announced, held) << path << ": nRows must equal the rows written";
+        if (rows < 0) rows = held;
+        EXPECT_EQ(held, rows) << path << ": the tables end at different rows";
+        EXPECT_NO_THROW(readTable(path)) << path;
+    }
+    return rows;
+}
+void waitFor(const std::function<bool()>& done, std::chrono::milliseconds limit) {
+    const auto end = std::chrono::steady_clock::now() + limit;
+    while (!done() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(5ms);
+}
+
+}  // namespace
+
+// Issue 11, item 1.
+TEST(SupervisorKilled, StagesDrainStopAndCleanUpAndANewRunIsRefusedWhileOneLives) {
+    const std::string dir = tempDir("orphans");
+    const std::string instance = "ro" + std::to_string(getpid());
+    const std::string config = writeConfig(dir, instance, 2, "1", "", "subject01_walk1.trc", 1024, kReplay, "loop = true\n");
+    double noticedMs = -1;
+    std::string second;
+    const RunResult run = runPipeline(config, [&](pid_t supervisor) {
+        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        std::this_thread::sleep_for(800ms);
+        const pid_t recorder = findStage(config, "recorder");
+        ASSERT_GT(recorder, 0);
+        signalProcess(recorder, SIGSTOP);  // one stage cannot exit yet: the instance must stay refused
+        const auto t0 = std::chrono::steady_clock::now();
+        signalProcess(supervisor, SIGKILL);
+        waitFor([&] { return findStages(config).size() <= 1; }, 3s);
+        noticedMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        const std::string dir2 = tempDir("orphans2");
+        second = runPipeline(writeConfig(dir2, instance, 1, "0")).output;
+        signalProcess(recorder, SIGCONT);
+        waitFor([&] { return findStages(config).empty(); }, 5s);
+    });
+    EXPECT_EQ(run.exitCode, -1);  // killed
+    std::printf("supervisor killed: the other stages stopped in %.0f ms\n", noticedMs);
+    EXPECT_LT(noticedMs, 1000.0);
+    EXPECT_NE(second.find("is still in use: stage recorder (pid"), std::string::npos) << second;
+    EXPECT_TRUE(findStages(config).empty()) << "orphaned stages still run";
+    EXPECT_TRUE(leftoverSegments(instance).empty()) << leftoverSegments(instance).front();
+    EXPECT_GT(expectCompleteTables(dir + "/out"), 30);
+}
+
+// Issue 11, item 2: a stage that is not restarted stops the pipeline
+// cleanly; the files are complete whichever stage died.
+class StageCrash : public ::testing::TestWithParam<const char*> {};
+TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
+    const std::string role = GetParam();
+    const std::string dir = tempDir("crash_" + role);
+    const std::string config = writeConfig(dir, "rc" + std::to_string(getpid()) + role, 2, "1");
+    const RunResult run = runPipeline(config, [&] {
+        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        std::this_thread::sleep_for(700ms);
+        signalProcess(findStage(config, role), SIGKILL);
+    });
+    EXPECT_EQ(run.exitCode, 1) << run.output;
+    EXPECT_NE(run.output.find("FAILED: " + role + " stopped with signal 9"), std::string::npos) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_TRUE(a.balances()) << run.output;
+    const long rows = expectCompleteTables(dir + "/out");
+    EXPECT_GT(rows, 10);
+    EXPECT_EQ(static_cast<std::uint64_t>(rows), a.recorded) << run.output;
+    std::printf("%s killed: %ld rows recorded and complete, exit %d\n", role.c_str(), rows, run.exitCode);
+}
+INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "sequencer", "filter", "dynamics", "recorder"));
+
+// Issue 11, item 3.
+TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
+    const std::string dir = tempDir("frozen");
+    // 600 frames/s for 4 s; the queue (1024) wraps 1.7 s after the freeze.
+    const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 1024, kReplay,
+                                           "loop = true\nmax_frames = \"2400\"\n");
+    const RunResult run = runPipeline(config, [&] {
+        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        std::this_thread::sleep_for(500ms);
+        const pid_t worker = findStage(config, "ik", 1);
+        // Freeze it while it holds a frame: its entry in the queue's registry names one.
+        const shm::Segment seg = shm::Segment::attachUnchecked(instanceOf(config), "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly);
+        const auto& control = *static_cast<const shm::WorkQueue<pipeline::FrameHeader>::Control*>(seg.getPayload());
+        const auto isHolding = [&] {
+            for (const auto& e : control.consumers)
+                if (e.pid.load() == worker) return e.taking.load() != shm::WorkQueue<pipeline::FrameHeader>::kNoPosition;
+            return false;
+        };
+        for (int attempt = 0; attempt < 2000; ++attempt) {
+            signalProcess(worker, SIGSTOP);
+            usleep(2000);  // the stop takes effect
+            if (isHolding()) break;
+            signalProcess(worker, SIGCONT);
+            usleep(300);
+        }
+        EXPECT_TRUE(isHolding()) << "never caught the worker holding a frame";
+        std::this_thread::sleep_for(2500ms);
+        signalProcess(worker, SIGCONT);
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    std::printf("frozen worker: acquired %llu, dropped %llu, lost %llu (taken back %llu), recorded %llu\n", (unsigned long long)a.acquired,
+                (unsigned long long)a.dropped, (unsigned long long)a.lost, (unsigned long long)a.takenFromWorkers, (unsigned long long)a.recorded);
+    EXPECT_EQ(a.acquired, 2400u);
+    EXPECT_TRUE(a.balances()) << run.output;
+    EXPECT_EQ(a.takenFromWorkers, 1u);
+    EXPECT_EQ(a.dropped, 0u) << "the queue stopped behind the frozen worker";
+    EXPECT_EQ(a.lost, 1u) << "exactly the frame it held";
+    EXPECT_NE(run.output.find("ik 1 stopped reporting"), std::string::npos) << run.output;
+}
+
+// Issue 11, item 4.
+TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
+    const std::string dir = tempDir("hung");
+    const std::string config = writeConfig(dir, "rh" + std::to_string(getpid()), 1, "1", "", "subject01_walk1.trc", 1024, kHostile, hostile("hang", 30, 1));
+    const RunResult run = runPipeline(config, [&](pid_t supervisor) {
+        std::this_thread::sleep_for(2500ms);
+        signalProcess(supervisor, SIGINT);
+    });
+    EXPECT_EQ(run.exitCode, 1) << run.output;
+    EXPECT_NE(run.output.find("STALLED: acquisition stopped reporting"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find("acquisition did not stop within"), std::string::npos) << run.output;
+    EXPECT_EQ(expectCompleteTables(dir + "/out"), 30);
+}
+
+TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
+    const std::string dir = tempDir("stopdeath");
+    const std::string config = writeConfig(dir, "rd" + std::to_string(getpid()), 2, "1");
+    double stopMs = 0;
+    const RunResult run = runPipeline(config, [&](pid_t supervisor) {
+        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        std::this_thread::sleep_for(700ms);
+        const pid_t worker = findStage(config, "ik", 1);
+        signalProcess(worker, SIGKILL);
+        signalProcess(supervisor, SIGINT);
+        const auto s0 = std::chrono::steady_clock::now();
+        waitFor([&] { return findStages(config).empty(); }, 10s);
+        stopMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - s0).count();
+    });
+    std::printf("worker died as the stop began: stopped in %.0f ms, exit %d\n", stopMs, run.exitCode);
+    EXPECT_LT(stopMs, 2500.0);
+    // Restarted before the stop was seen (exit 0), or failed during it (exit 1, named).
+    if (run.exitCode != 0) EXPECT_NE(run.output.find("FAILED: ik 1 stopped with signal 9"), std::string::npos) << run.output;
+    EXPECT_TRUE(readAccount(run.output).balances()) << run.output;
+    expectCompleteTables(dir + "/out");
+}
+
+// Issue 11, item 5: each bad sample is counted, never a crash.
+struct DriverFault {
+    const char* fault;
+    const char* counter;  // in the summary
+    std::uint64_t expected;
+};
+class HostileDriver : public ::testing::TestWithParam<DriverFault> {};
+TEST_P(HostileDriver, BadOutputIsCountedAndTheRunCompletes) {
+    const DriverFault f = GetParam();
+    const std::string dir = tempDir(std::string("hostile_") + f.fault);
+    const RunResult run = runPipeline(writeConfig(dir, "rx" + std::to_string(getpid()) + f.fault, 1, "0", "", "subject01_walk1.trc", 1024,
+                                                  kHostile, hostile(f.fault)));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_EQ(findCount(run.output, f.counter), f.expected) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_EQ(a.acquired, 151u);
+    EXPECT_TRUE(a.balances()) << run.output;
+    const Table tau = readTable(dir + "/out/tau.sto");  // refuses NaN or Inf: the moments stay finite
+    EXPECT_EQ(tau.time.size(), static_cast<Eigen::Index>(a.recorded));
+}
+INSTANTIATE_TEST_SUITE_P(Faults, HostileDriver,
+                         ::testing::Values(DriverFault{"null_markers", "refused \\(bad driver output\\)", 5},
+                                           DriverFault{"null_plates", "refused \\(bad driver output\\)", 5},
+                                           DriverFault{"nan_time", "refused \\(bad driver output\\)", 5},
+                                           DriverFault{"inf_marker", "driver values replaced", 5},
+                                           DriverFault{"absurd_marker", "driver values replaced", 5},
+                                           DriverFault{"nan_plate", "driver values replaced", 5},
+                                           DriverFault{"time_back", "time stamps not increasing", 1}));
+
+// Issue 11, item 7: the filter restarts on a time that goes back, and goes on.
+TEST(TimeFaults, TheFilterRestartsAndItsOutputRecovers) {
+    const std::string clean = tempDir("timeclean"), bad = tempDir("timeback");
+    ASSERT_EQ(runPipeline(writeConfig(clean, "rt" + std::to_string(getpid()) + "c", 1, "0")).exitCode, 0);
+    const RunResult run = runPipeline(writeConfig(bad, "rt" + std::to_string(getpid()), 1, "0", "", "subject01_walk1.trc", 1024, kHostile,
+                                                  hostile("time_back", 60, 1)));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_EQ(findCount(run.output, "filter restarts"), 2u) << run.output;  // back, then forward again
+    // The restarted filter converges to the undisturbed run: the 6 Hz
+    // Butterworth's transient decays as exp(-26.7 t), gone 1.5 s later.
+    for (const char* table : {"/out/q.mot", "/out/qdot.sto", "/out/tau.sto"}) {
+        const Table a = readTable(clean + table), b = readTable(bad + table);  // NaN or Inf is refused
+        ASSERT_EQ(a.time.size(), b.time.size());
+        const Eigen::Index last = a.time.size() - 1;
+        EXPECT_LT((a.data.row(last) - b.data.row(last)).cwiseAbs().maxCoeff(), 1e-6 * (1 + a.data.row(last).cwiseAbs().maxCoeff())) << table;
+    }
+}
+
+// Issue 11, item 6: one bad marker does not poison the rest of the trial.
+class Outlier : public ::testing::TestWithParam<const char*> {};
+TEST_P(Outlier, IsRejectedAndIkRecoversAtTheNextGoodFrame) {
+    const std::string fault = GetParam();
+    const std::string clean = tempDir("outlier_clean_" + fault), bad = tempDir("outlier_" + fault);
+    ASSERT_EQ(runPipeline(writeConfig(clean, "rq" + std::to_string(getpid()) + "c", 1, "0")).exitCode, 0);
+    const RunResult run = runPipeline(writeConfig(bad, "rq" + std::to_string(getpid()) + fault, 1, "0", "", "subject01_walk1.trc", 1024, kHostile,
+                                                  hostile(fault, 40, 5, 3)));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    const Table a = readTable(clean + "/out/ik.mot"), b = readTable(bad + "/out/ik.mot");
+    ASSERT_EQ(a.time.size(), b.time.size());
+    double worstDuring = 0, worstAfter = 0;
+    for (Eigen::Index f = 0; f < a.time.size(); ++f)
+        for (Eigen::Index c = 0; c < a.data.cols(); ++c) {
+            const double d = std::abs(a.data(f, c) - b.data(f, c));
+            (f >= 40 && f < 45 ? worstDuring : worstAfter) = std::max(f >= 40 && f < 45 ? worstDuring : worstAfter, f < 40 ? 0.0 : d);
+        }
+    std::printf("%s on one marker for 5 frames: worst coordinate change %.4f during, %.2e after (deg or m)\n", fault.c_str(), worstDuring, worstAfter);
+    EXPECT_LT(worstDuring, 2.0);  // the frame solved without the marker
+    EXPECT_LT(worstAfter, 1e-3);  // and the next good frame as if nothing happened
+    if (fault == "jump_marker") EXPECT_EQ(findCount(run.output, "marker outliers rejected"), 5u) << run.output;
+    EXPECT_NE(run.output.find(fault == "jump_marker" ? "rejected markers as outliers" : "driver values replaced 5"), std::string::npos) << run.output;
+}
+INSTANTIATE_TEST_SUITE_P(Markers, Outlier, ::testing::Values("jump_marker", "absurd_marker"));
