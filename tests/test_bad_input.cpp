@@ -222,3 +222,114 @@ TEST(BadId, TimeRangeOutsideTheData) {
     const std::string msg2 = errorOf([&] { runInverseDynamicsTool(model, ik, &shortLoads, 6.0, std::pair{0.4, 1.6}, "ik.mot"); });
     EXPECT_NE(msg2.find("external loads cover"), std::string::npos) << msg2;
 }
+
+// ---- Issue 11, items 8-11 and 14: files that once crashed or passed as garbage.
+#include <chrono>
+
+#include "io/c3d_io.hpp"
+#include "parsers/setup/external_loads_setup.hpp"
+#include "parsers/setup/id_setup.hpp"
+#include "parsers/setup/ik_setup.hpp"
+
+TEST(BadXml, NoRootElementIsAnErrorInEveryReader) {
+    for (const char* content : {"<?xml version=\"1.0\"?>\n", "<?xml version=\"1.0\"?>\n<!-- only a comment -->\n", ""}) {
+        const std::string path = writeTemp("rootless.xml", content);
+        for (const auto& read : std::vector<std::function<void()>>{[&] { readExternalLoads(path); }, [&] { readIkSetup(path); },
+                                                                   [&] { readIkTaskSet(path); }, [&] { readIdSetup(path); },
+                                                                   [&] { loadOsimModel(path); }}) {
+            const std::string msg = errorOf(read);
+            EXPECT_NE(msg.find(path + ":"), std::string::npos) << msg;
+            EXPECT_NE(msg.find("no root element"), std::string::npos) << msg;
+        }
+    }
+}
+
+TEST(BadC3d, NoPointsAndNoAnalogChannelsIsAnError) {
+    std::string bytes = readText(data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    for (int i = 2; i < 6; ++i) bytes[static_cast<std::size_t>(i)] = 0;  // header words 2 and 3: points, analog samples
+    const std::string path = writeTemp("empty.c3d", bytes);
+    const std::string msg = errorOf([&] { readC3d(path); });
+    EXPECT_NE(msg.find(path), std::string::npos) << msg;
+    EXPECT_NE(msg.find("no points and no analog channels"), std::string::npos) << msg;
+}
+
+TEST(BadOsim, NanOrInfInAnyNumberIsRefusedWithItsLine) {
+    const std::string full = readText(data(kCaseA.model));
+    for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+             {"<inertia_xx>0.10423309</inertia_xx>", "<inertia_xx>nan</inertia_xx>"},
+             {"<gravity> 0 -9.80665 0</gravity>", "<gravity> 0 -inf 0</gravity>"},
+             {"<axis>0 0 1</axis>", "<axis>0 NaN 1</axis>"},
+             {"<mass>11.37517129</mass>", "<mass>Infinity</mass>"}}) {
+        const std::string bad = replaceOnce(full, from, to);
+        const std::string path = writeTemp("nan.osim", bad);
+        const std::string msg = errorOf([&] { loadOsimModel(path); });
+        EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(bad, to))), std::string::npos) << to << ": " << msg;
+        EXPECT_NE(msg.find("must be a finite number"), std::string::npos) << msg;
+    }
+}
+
+TEST(BadMot, NanCellAndTimesThatDoNotIncreaseNameFileAndLine) {
+    const std::string mot = readText(data(kCaseJ.opensim46Ik));
+    const auto header = mot.find("endheader");
+    const auto firstRow = mot.find('\n', mot.find('\n', header) + 1) + 1;
+    const auto secondRow = mot.find('\n', firstRow) + 1;
+    {
+        std::string bad = mot;
+        const auto tab = bad.find('\t', firstRow) + 1;
+        bad.replace(tab, bad.find('\t', tab) - tab, "nan");
+        const std::string path = writeTemp("nan.mot", bad);
+        const std::string msg = errorOf([&] { readTable(path); });
+        EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(bad, bad.substr(firstRow, 20)))), std::string::npos) << msg;
+        EXPECT_NE(msg.find("must be a finite number"), std::string::npos) << msg;
+    }
+    {
+        // The second row repeats the first row's time.
+        std::string bad = mot;
+        bad.replace(secondRow, bad.find('\t', secondRow) - secondRow, bad.substr(firstRow, bad.find('\t', firstRow) - firstRow));
+        const std::string path = writeTemp("backwards.mot", bad);
+        const Model model = loadOsimModel(data(kCaseJ.model));
+        const std::string msg = errorOf([&] { runInverseDynamicsTool(model, readTable(path), nullptr, 6.0, std::nullopt, path); });
+        EXPECT_NE(msg.find(path + ":"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("times must strictly increase"), std::string::npos) << msg;
+    }
+}
+
+// Loading is linear in the model's size: a chain 8x longer takes about 8x
+// as long (quadratic would be 64x). A ratio, not a time, so machine speed
+// does not matter; best of three, so noise does not either.
+namespace {
+std::string makeChain(int bodies) {
+    std::ostringstream s;
+    s << "<?xml version=\"1.0\"?>\n<OpenSimDocument Version=\"40000\"><Model name=\"chain\"><BodySet><objects>\n";
+    for (int b = 0; b < bodies; ++b)
+        s << "<Body name=\"b" << b << "\"><mass>1</mass><mass_center>0 0 0</mass_center><inertia>1 1 1 0 0 0</inertia></Body>\n";
+    s << "</objects></BodySet><JointSet><objects>\n";
+    for (int b = 0; b < bodies; ++b)
+        s << "<PinJoint name=\"j" << b << "\"><socket_parent_frame>p" << b << "</socket_parent_frame><socket_child_frame>c" << b
+          << "</socket_child_frame><coordinates><Coordinate name=\"q" << b << "\"/></coordinates><frames><PhysicalOffsetFrame name=\"p" << b
+          << "\"><socket_parent>" << (b ? "/bodyset/b" + std::to_string(b - 1) : std::string("/ground"))
+          << "</socket_parent><translation>0 0.1 0</translation></PhysicalOffsetFrame><PhysicalOffsetFrame name=\"c" << b
+          << "\"><socket_parent>/bodyset/b" << b << "</socket_parent></PhysicalOffsetFrame></frames></PinJoint>\n";
+    s << "</objects></JointSet><MarkerSet><objects>\n";
+    for (int b = 0; b < bodies; b += 10) s << "<Marker name=\"m" << b << "\"><socket_parent_frame>/bodyset/b" << b << "</socket_parent_frame></Marker>\n";
+    s << "</objects></MarkerSet></Model></OpenSimDocument>\n";
+    return s.str();
+}
+double bestLoadSeconds(const std::string& text, int bodies) {
+    double best = 1e9;
+    for (int k = 0; k < 3; ++k) {
+        const auto t0 = std::chrono::steady_clock::now();
+        const Model m = loadOsimModelFromString(text, "chain.osim");
+        best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        EXPECT_EQ(static_cast<int>(m.bodies.size()), bodies + 1);
+    }
+    return best;
+}
+}  // namespace
+
+TEST(ModelLoading, ScalesLinearlyWithTheNumberOfBodies) {
+    const int small = 3000, large = 24000;
+    const double a = bestLoadSeconds(makeChain(small), small), b = bestLoadSeconds(makeChain(large), large);
+    std::printf("chain of %d bodies: %.3f s; %d bodies: %.3f s; ratio %.1f (linear 8, quadratic 64)\n", small, a, large, b, b / a);
+    EXPECT_LT(b / a, 20.0);
+}

@@ -32,8 +32,7 @@ inline Eigen::Vector3d calcMarkerLocation(const Model& model, const KinematicsDa
 template <class Derived>
 void calcStationJacobian(const Model& model, const KinematicsData& data, int body, const Eigen::Vector3d& pointG,
                          Eigen::MatrixBase<Derived>& J) {
-    for (int c : model.coordinatesMovingBody[body])
-        J.col(c) = data.axis.col(c).cross(pointG - data.origin.col(c)) + data.linear.col(c);
+    model.forEachCoordinateMoving(body, [&](int c) { J.col(c) = data.axis.col(c).cross(pointG - data.origin.col(c)) + data.linear.col(c); });
 }
 
 }  // namespace rtmsk

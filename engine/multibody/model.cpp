@@ -1,7 +1,6 @@
 #include "multibody/model.hpp"
 
 #include <algorithm>
-#include <functional>
 
 #include "common/error.hpp"
 
@@ -51,27 +50,24 @@ Eigen::VectorXd Model::getDefaultQ() const {
 void Model::finalize() {
     for (std::size_t b = 1; b < bodies.size(); ++b)
         if (bodies[b].joint < 0) throw makeError(sourceFile, 0, "body '" + bodies[b].name + "' is not connected by any joint");
-    // Parent-before-child order, found by walking each body's chain to ground.
+    // Parent-before-child order: each body after the chain to ground above
+    // it, walked without recursion (a long chain would overflow the stack).
     jointOrder.clear();
-    std::vector<int> state(bodies.size(), 0);  // 0 new, 1 visiting, 2 done
+    std::vector<int> state(bodies.size(), 0);  // 0 new, 1 on the current walk, 2 ordered
     state[0] = 2;
-    std::function<void(int)> visit = [&](int body) {
-        if (state[body] == 2) return;
-        if (state[body] == 1) throw makeError(sourceFile, 0, "the joints form a closed loop through body '" + bodies[body].name + "'");
-        state[body] = 1;
-        const Joint& j = joints[bodies[body].joint];
-        visit(j.parentBody);
-        state[body] = 2;
-        jointOrder.push_back(bodies[body].joint);
-    };
-    for (std::size_t b = 1; b < bodies.size(); ++b) visit(static_cast<int>(b));
-
-    coordinatesMovingBody.assign(bodies.size(), {});
-    for (int j : jointOrder) {
-        const Joint& joint = joints[j];
-        auto& list = coordinatesMovingBody[joint.childBody];
-        list = coordinatesMovingBody[joint.parentBody];
-        list.insert(list.end(), joint.coordinates.begin(), joint.coordinates.end());
+    std::vector<int> walk;
+    for (std::size_t start = 1; start < bodies.size(); ++start) {
+        for (int b = static_cast<int>(start); state[static_cast<std::size_t>(b)] != 2; b = joints[static_cast<std::size_t>(bodies[static_cast<std::size_t>(b)].joint)].parentBody) {
+            if (state[static_cast<std::size_t>(b)] == 1)
+                throw makeError(sourceFile, 0, "the joints form a closed loop through body '" + bodies[static_cast<std::size_t>(b)].name + "'");
+            state[static_cast<std::size_t>(b)] = 1;
+            walk.push_back(b);
+        }
+        for (auto it = walk.rbegin(); it != walk.rend(); ++it) {
+            state[static_cast<std::size_t>(*it)] = 2;
+            jointOrder.push_back(bodies[static_cast<std::size_t>(*it)].joint);
+        }
+        walk.clear();
     }
 }
 

@@ -93,8 +93,17 @@ struct Model {
     std::vector<Coordinate> coordinates; // in file order: the column order OpenSim writes
     std::vector<Marker> markers;
     std::vector<CoordinateCoupler> couplers;
-    // For each body, the coordinates whose motion moves it (its joint and all ancestors).
-    std::vector<std::vector<int>> coordinatesMovingBody;
+    // Calls fn(coordinate) for every coordinate whose motion moves `body` (its
+    // joint's and all its ancestors'), walking to ground: no per-body lists,
+    // which would be quadratic in a long chain.
+    template <class Fn>
+    void forEachCoordinateMoving(int body, Fn&& fn) const {
+        while (body > 0) {
+            const Joint& j = joints[static_cast<std::size_t>(bodies[static_cast<std::size_t>(body)].joint)];
+            for (int c : j.coordinates) fn(c);
+            body = j.parentBody;
+        }
+    }
 
     int getNumCoordinates() const { return static_cast<int>(coordinates.size()); }
     int findBody(const std::string& name) const;
@@ -103,7 +112,7 @@ struct Model {
     int findJoint(const std::string& name) const;
     Eigen::VectorXd getDefaultQ() const;
 
-    // Derives jointOrder and coordinatesMovingBody; the loader calls it last.
+    // Derives jointOrder; the loader calls it last.
     void finalize();
 };
 

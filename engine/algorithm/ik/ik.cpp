@@ -41,7 +41,8 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         if (!model.coordinates.at(t.coordinate).locked) coordinateTasks_.push_back(t);
 
     for (const auto& t : markerTasks_) {
-        const auto& moving = model.coordinatesMovingBody[model.markers[t.marker].body];
+        std::vector<int> moving;
+        model.forEachCoordinateMoving(model.markers[t.marker].body, [&](int c) { moving.push_back(c); });
         auto moves = [&](int c) { return std::find(moving.begin(), moving.end(), c) != moving.end(); };
         std::vector<ColumnSource> cols;
         for (int v = 0; v < getNumVariables(); ++v) {
