@@ -158,8 +158,8 @@ public:
             // SYNC POINT: acquire pairs with the producer's release in publish().
             const std::uint64_t seq = s.sequence.load(std::memory_order_acquire);
             const auto diff = static_cast<std::int64_t>(seq - (pos + 1));
-            if (diff < 0) {  // empty: we hold nothing, so name nothing
-                mine.taking.store(kNoPosition, std::memory_order_release);
+            if (diff < 0) {  // empty: we hold nothing, so name nothing (a store only after a lost race)
+                if (mine.taking.load(std::memory_order_relaxed) != kNoPosition) mine.taking.store(kNoPosition, std::memory_order_release);
                 return {};
             }
             if (diff > 0) {           // someone took pos meanwhile

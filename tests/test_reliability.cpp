@@ -292,3 +292,188 @@ TEST_P(Outlier, IsRejectedAndIkRecoversAtTheNextGoodFrame) {
     EXPECT_NE(run.output.find(fault == "jump_marker" ? "rejected markers as outliers" : "driver values replaced 5"), std::string::npos) << run.output;
 }
 INSTANTIATE_TEST_SUITE_P(Markers, Outlier, ::testing::Values("jump_marker", "absurd_marker"));
+
+// ---- Issue 11, items 12, 13, 15-18: configuration, start-up, other users.
+#include "rtmsk/pipeline_info.hpp"
+#include "rtmsk/reader.hpp"
+#include "shm/broadcast_ring.hpp"
+#include "shm/latest_value.hpp"
+
+TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
+    const struct {
+        const char* extra;    // appended to the configuration
+        const char* options;  // driver options
+        const char* expected;
+    } cases[] = {
+        {"", "speed = \"nan\"\n", "speed='nan': expected a number"},
+        {"[cpus]\nacquisition = 4294967296\n", "", "'cpus.acquisition': CPU 4294967296 does not exist"},
+        {"[realtime]\nfifo_priority = 1.5\n", "", "'realtime.fifo_priority': must be a whole number (an integer), not the number 1.5"},
+        {"[sequencer]\nwait_ms = \"fast\"\n", "", "'sequencer.wait_ms': must be a number, not the string \"fast\""},
+        {"[cpus]\nik = \"all\"\n", "", "'cpus.ik': must be a CPU number or a list of them, not the string \"all\""},
+    };
+    for (const auto& k : cases) {
+        const std::string dir = tempDir("config");
+        std::string config = writeConfig(dir, "rk" + std::to_string(getpid()), 1, "0", k.extra, "subject01_walk1.trc", 1024, kReplay, k.options);
+        if (std::string(k.options).rfind("speed", 0) == 0) {  // replace the default speed
+            std::string text = readText(config);
+            text.erase(text.find("speed = \"0\"\n"), 12);
+            std::ofstream(config) << text;
+        }
+        const RunResult r = runPipeline(config);
+        EXPECT_NE(r.exitCode, 0) << k.expected;
+        EXPECT_NE(r.output.find(k.expected), std::string::npos) << r.output;
+    }
+    // Edits of the standard file: 1.7 workers, 16.5 slots, a string for a list.
+    for (const auto& [from, to, expected] : std::vector<std::tuple<std::string, std::string, std::string>>{
+             {"workers = 1", "workers = 1.7", "'ik.workers': must be a whole number (an integer), not the number 1.7"},
+             {"capacity = 1024", "capacity = 16.5", "'channels.capacity': must be a whole number"},
+             {"bodies = [\"calcn_r\", \"calcn_l\"]", "bodies = \"calcn_r\"", "'loads.bodies': must be a list of body names"}}) {
+        const std::string dir = tempDir("config2");
+        const std::string config = writeConfig(dir, "rk" + std::to_string(getpid()), 1, "0");
+        std::string text = readText(config);
+        text.replace(text.find(from), from.size(), to);
+        std::ofstream(config) << text;
+        const RunResult r = runPipeline(config);
+        EXPECT_NE(r.exitCode, 0) << expected;
+        EXPECT_NE(r.output.find(expected), std::string::npos) << r.output;
+    }
+}
+
+TEST(Startup, RingsLargerThanMemoryAreRefusedBeforeAnythingIsCreated) {
+    if (geteuid() != 0) GTEST_SKIP() << "needs root to give the run a small /dev/shm of its own";
+    const std::string dir = tempDir("huge");
+    const std::string instance = "rm" + std::to_string(getpid());
+    const std::string config = writeConfig(dir, instance, 1, "0", "", "subject01_walk1.trc", 65536);
+    // A private 64 MiB /dev/shm: about 1.2 GB of rings cannot fit, whatever the machine.
+    const std::string cmd = "unshare -m sh -c 'mount -t tmpfs -o size=64m tmpfs /dev/shm && " + std::string(RTMSK_EXE) + " run " + config +
+                            "' > " + dir + "/log 2>&1";
+    EXPECT_NE(std::system(cmd.c_str()), 0);
+    const std::string log = readText(dir + "/log");
+    EXPECT_NE(log.find("'channels.capacity' = 65536 needs"), std::string::npos) << log;
+    EXPECT_NE(log.find("MiB free in /dev/shm"), std::string::npos) << log;
+}
+
+TEST(Startup, AStartRefusedPartWayRemovesWhatItCreated) {
+    const std::string dir = tempDir("partway");
+    const std::string instance = "rw" + std::to_string(getpid());
+    // A live segment with the output ring's name: the start fails at that channel, after creating the ones before it.
+    auto blocker = shm::LatestValue<std::uint64_t>::create(instance, "output");
+    const RunResult r = runPipeline(writeConfig(dir, instance, 2, "0"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.output.find("is in use by live pid"), std::string::npos) << r.output;
+    const auto left = leftoverSegments(instance);
+    ASSERT_EQ(left.size(), 1u) << left.size();
+    EXPECT_EQ(left[0], "rtmsk." + instance + ".output");
+    blocker.updSegment().unlink();
+}
+
+TEST(OtherUsers, APlantedLinkIsNeverFollowed) {
+    const std::string dir = tempDir("symlink");
+    fs::create_directories(dir + "/out");
+    const std::string victim = dir + "/victim.txt";
+    std::ofstream(victim) << "precious\n";
+    fs::create_symlink(victim, dir + "/out/ik.mot");
+    fs::create_symlink(victim, dir + "/out/tau.sto.partial");
+    const RunResult r = runPipeline(writeConfig(dir, "rl" + std::to_string(getpid()), 1, "0"));
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_EQ(readText(victim), "precious\n");
+    EXPECT_EQ(expectCompleteTables(dir + "/out"), 151);
+}
+
+TEST(OtherUsers, AFolderOwnedByAnotherUserIsRefused) {
+    if (geteuid() != 0) GTEST_SKIP() << "needs root to make a folder another user owns";
+    const std::string dir = tempDir("foreign");
+    fs::create_directories(dir + "/out");
+    ASSERT_EQ(chown((dir + "/out").c_str(), 65534, 65534), 0);
+    const RunResult r = runPipeline(writeConfig(dir, "ru" + std::to_string(getpid()), 1, "0"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.output.find("belongs to uid 65534, not to you"), std::string::npos) << r.output;
+}
+
+// A segment made by another user: readers refuse it, and a new run names its owner.
+TEST(OtherUsers, SegmentsOfAnotherUserAreRefusedByReadersAndNamedByWriters) {
+    if (geteuid() != 0) GTEST_SKIP() << "needs root to act as another user";
+    const std::string instance = "rv" + std::to_string(getpid());
+    const pid_t forger = fork();
+    if (forger == 0) {
+        if (setgid(65534) != 0 || setuid(65534) != 0) _exit(2);
+        auto info = shm::LatestValue<std::uint64_t>::create(instance, "info", 8, shm::CreateOptions{true});
+        auto out = shm::BroadcastRing<std::uint64_t>::create(instance, "output", 16, 8, shm::CreateOptions{true});
+        for (const char* n : {"info", "output"}) chmod(("/dev/shm/rtmsk." + instance + "." + n).c_str(), 0666);
+        pause();
+        _exit(0);
+    }
+    waitFor([&] { return leftoverSegments(instance).size() == 2; }, 5s);
+    std::string readerError;
+    try {
+        client::Reader reader(instance);
+    } catch (const std::exception& e) {
+        readerError = e.what();
+    }
+    EXPECT_NE(readerError.find("is owned by uid 65534"), std::string::npos) << readerError;
+    const std::string dir = tempDir("taken");
+    const RunResult r = runPipeline(writeConfig(dir, instance, 1, "0"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.output.find("is owned by uid 65534"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("Choose another `instance`"), std::string::npos) << r.output;
+    kill(forger, SIGKILL);
+    waitpid(forger, nullptr, 0);
+    for (const auto& n : leftoverSegments(instance)) fs::remove("/dev/shm/" + n);
+}
+
+// Same user, damaged headers: refused with a message, never a crash or a hang.
+TEST(DamagedSegments, ForgedCountsAndCapacitiesAreRefusedAndScribbledIndicesDoNotHang) {
+    const std::string instance = "ry" + std::to_string(getpid());
+    {
+        auto ring = shm::BroadcastRing<std::uint64_t>::create(instance, "forged", 16);
+        auto& geometry = const_cast<shm::Geometry&>(ring.updSegment().getHeader().geometry);
+        geometry.capacity = 1u << 30;
+        std::string msg;
+        try {
+            shm::BroadcastRing<std::uint64_t>::attachReader(instance, "forged");
+        } catch (const std::exception& e) {
+            msg = e.what();
+        }
+        EXPECT_NE(msg.find("damaged or forged"), std::string::npos) << msg;
+        geometry.capacity = 16;
+        // A scribbled slot sequence ahead of its position, the head unchanged: bounded, not a hang.
+        ring.write(7);
+        auto reader = shm::BroadcastRing<std::uint64_t>::attachReader(instance, "forged", shm::Access::ReadOnly);
+        ring.write(8);
+        auto* slot = static_cast<char*>(ring.updSegment().updPayload()) + sizeof(shm::BroadcastRing<std::uint64_t>::Control) + 128;  // slot 1
+        reinterpret_cast<std::atomic<std::uint64_t>*>(slot)->store(1000);
+        std::uint64_t v = 0;
+        const auto t0 = std::chrono::steady_clock::now();
+        EXPECT_EQ(reader.tryRead(v), shm::ReadStatus::Empty);
+        EXPECT_LT(std::chrono::steady_clock::now() - t0, 1s);
+        ring.updSegment().unlink();
+    }
+    {
+        // Pipeline info whose counts do not fit the published layout.
+        pipeline::Labels labels;
+        labels.modelName = "m";
+        labels.coordinates = {"q"};
+        labels.coordinateUnits = {"rad"};
+        labels.forces = {"q_moment"};
+        labels.forceUnits = {"N m"};
+        for (const char* s : pipeline::kStampNames) labels.stamps.emplace_back(s);
+        std::vector<std::uint64_t> words = pipeline::encodePipelineInfo(labels, pipeline::FrameLayout::make(labels.getCounts(), pipeline::fieldBit(pipeline::Field::Q)), 1);
+        auto* info = reinterpret_cast<pipeline::PipelineInfo*>(words.data());
+        info->counts.coordinates = 4000000000u;
+        std::string msg;
+        try {
+            pipeline::decodePipelineInfo(*info, 8 * words.size());
+        } catch (const std::exception& e) {
+            msg = e.what();
+        }
+        EXPECT_NE(msg.find("implausible"), std::string::npos) << msg;
+        info->counts.coordinates = 2;
+        msg.clear();
+        try {
+            pipeline::decodePipelineInfo(*info, 8 * words.size());
+        } catch (const std::exception& e) {
+            msg = e.what();
+        }
+        EXPECT_NE(msg.find("inconsistent"), std::string::npos) << msg;
+    }
+}

@@ -108,6 +108,15 @@ struct Segments {
     std::vector<BroadcastRing<FrameHeader>> broadcasts;
     std::vector<LatestValue<StageStats>> stats;
     std::optional<LatestValue<PipelineInfo>> info;
+
+    // Only what this run created: a name another run or user holds is never removed.
+    void unlinkAll() {
+        for (auto& q : queues) q.updSegment().unlink();
+        for (auto& r : rings) r.updSegment().unlink();
+        for (auto& b : broadcasts) b.updSegment().unlink();
+        for (auto& st : stats) st.updSegment().unlink();
+        if (info) info->updSegment().unlink();
+    }
 };
 
 // An instance whose stages still run (their supervisor was killed) is busy:
@@ -251,7 +260,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                 children.push_back({&spec, index, c.getCpu(spec.role, i)});
             }
     } catch (...) {
-        unlinkRunSegments(c);
+        segments.unlinkAll();
         throw;
     }
 
@@ -413,7 +422,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         if (failed) std::printf("  FAILED: %s\n", failure.c_str());
         if (timedOut) std::printf("  FAILED: the stop timed out and a stage was killed\n");
     }
-    unlinkRunSegments(c);
+    segments.unlinkAll();
     return summary;
 }
 
