@@ -1,0 +1,72 @@
+// libFuzzer harnesses, one per reader, selected by FUZZ_<NAME> (see
+// tests/fuzz/CMakeLists.txt and tests/fuzz/run.sh). Each feeds arbitrary
+// bytes to a reader of untrusted input; a clear rtmsk::Error (or any
+// std::exception) is the expected answer to garbage, anything else (a crash,
+// a sanitizer report, a hang) is a bug.
+#include <unistd.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+
+#include "io/c3d_io.hpp"
+#include "io/table_io.hpp"
+#include "io/trc_io.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "parsers/setup/external_loads_setup.hpp"
+#include "parsers/setup/id_setup.hpp"
+#include "parsers/setup/ik_setup.hpp"
+#include "pipeline/config.hpp"
+#include "plugins/host/sample_check.hpp"
+
+namespace {
+// The readers take paths: the input goes to a per-process temporary file.
+std::string writeInput(const std::uint8_t* data, std::size_t size, const char* suffix) {
+    static const std::string path = "/tmp/rtmsk_fuzz_" + std::to_string(getpid()) + suffix;
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (size) std::fwrite(data, 1, size, f);
+    std::fclose(f);
+    return path;
+}
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    try {
+#if defined(FUZZ_TRC)
+        rtmsk::readTrc(writeInput(data, size, ".trc"));
+#elif defined(FUZZ_TABLE)
+        rtmsk::readTable(writeInput(data, size, ".sto")).requireIncreasingTime();
+#elif defined(FUZZ_C3D)
+        rtmsk::readC3d(writeInput(data, size, ".c3d"));
+#elif defined(FUZZ_OSIM)
+        rtmsk::loadOsimModelFromString(std::string(reinterpret_cast<const char*>(data), size), "fuzz.osim");
+#elif defined(FUZZ_SETUP)
+        const std::string path = writeInput(data, size, ".xml");
+        try { rtmsk::readIkSetup(path); } catch (const std::exception&) {}
+        try { rtmsk::readIkTaskSet(path); } catch (const std::exception&) {}
+        try { rtmsk::readIdSetup(path); } catch (const std::exception&) {}
+        rtmsk::readExternalLoads(path);
+#elif defined(FUZZ_TOML)
+        rtmsk::pipeline::readPipelineConfig(writeInput(data, size, ".toml"));
+#elif defined(FUZZ_SAMPLE)
+        // A driver's sample: 2 markers and 1 plate, then the time, from the bytes.
+        double values[16] = {};
+        std::memcpy(values, data, std::min(size, sizeof values));
+        rtmsk::plugins::SampleCheck check(2, 1);
+        rtmsk_driver_sample s{};
+        s.struct_size = sizeof s;
+        s.device_time_s = values[15];
+        s.markers = size > 1 && (data[0] & 1) ? values : nullptr;
+        s.plates = size > 1 && (data[0] & 2) ? values + 6 : nullptr;
+        for (int k = 0; k < 3; ++k)
+            if (check.accept(s))
+                for (int i = 0; i < 6; ++i)
+                    if (!(std::isnan(check.getMarkers()[i]) || std::abs(check.getMarkers()[i]) <= rtmsk::plugins::SampleCheck::kAbsurdCoordinate))
+                        __builtin_trap();  // an absurd value got through
+#endif
+    } catch (const std::exception&) {
+    }
+    return 0;
+}

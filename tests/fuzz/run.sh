@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Builds the fuzz harnesses with clang (ASan + UBSan + libFuzzer) in
+# build-fuzz/ and runs each for SECONDS (default 30), starting from the
+# regression inputs in tests/fuzz/corpus/<name>/ (crashes found earlier,
+# kept so they stay fixed) and the shared data's real files.
+#   tests/fuzz/run.sh            # 30 s each, as CI does
+#   tests/fuzz/run.sh 3600       # an hour each
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+seconds="${1:-30}"
+data="${RTMSK_DATA:-../shared/data}"
+flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=fuzzer-no-link -g -O1"
+cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
+  -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DRTMSK_FUZZ=ON \
+  -DRTMSK_BUILD_TESTS=OFF -DRTMSK_BUILD_BENCH=OFF -DRTMSK_BUILD_PYTHON=OFF -DRTMSK_BUILD_VIEW=OFF >/dev/null
+targets=(trc table c3d osim setup toml sample)
+cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
+seeds() {  # real files of that kind, a few of each
+  case "$1" in
+    trc) find "$data" -name '*.trc' | head -5 ;;
+    table) find "$data" -name '*.mot' -size -300k | head -5 ;;
+    c3d) find "$data" -name '*.c3d' -size -2M | head -3 ;;
+    osim) find "$data" -name '*.osim' -size -300k | head -3 ;;
+    setup) find "$data" -name '*Setup*.xml' | head -5; find "$data" -name '*grf*.xml' | head -2 ;;
+    toml) find models -name '*.toml' | head -3 ;;
+  esac
+}
+status=0
+for t in "${targets[@]}"; do
+  corpus="tests/fuzz/corpus/$t"; work="build-fuzz/corpus/$t"
+  mkdir -p "$corpus" "$work"
+  seeds "$t" | while read -r f; do cp "$f" "$work/" 2>/dev/null || true; done
+  echo "fuzz_$t: ${seconds} s"
+  if ! ASAN_OPTIONS=detect_leaks=0 ./build-fuzz/tests/fuzz/fuzz_"$t" -max_total_time="$seconds" -max_len=65536 -timeout=10 \
+       -artifact_prefix="build-fuzz/crash-$t-" "$work" "$corpus" >"build-fuzz/fuzz_$t.log" 2>&1; then
+    echo "fuzz_$t FAILED (see build-fuzz/fuzz_$t.log; copy its crash input into $corpus/ once fixed)"; tail -30 "build-fuzz/fuzz_$t.log"
+    status=1
+  fi
+done
+exit $status
