@@ -19,7 +19,10 @@ rtmsk_test(test_c3d reference test_c3d.cpp)
 rtmsk_test(test_kinematics reference test_kinematics.cpp)
 rtmsk_test(test_ik_opensim reference test_ik_opensim.cpp)
 rtmsk_test(test_bad_input unit test_bad_input.cpp)
-rtmsk_test(test_no_alloc unit test_no_alloc.cpp)
+# Replaces malloc and operator new to count them: not with a sanitizer's allocator.
+if(NOT RTMSK_SANITIZE)
+  rtmsk_test(test_no_alloc unit test_no_alloc.cpp)
+endif()
 rtmsk_test(test_filters reference test_filters.cpp)
 rtmsk_test(test_id_opensim reference test_id_opensim.cpp)
 rtmsk_test(test_id_identities reference test_id_identities.cpp)
@@ -35,7 +38,9 @@ target_compile_definitions(test_shm PRIVATE SHM_PEER_PATH="$<TARGET_FILE:shm_pee
 add_dependencies(test_shm shm_peer)
 
 # The same channels between threads under ThreadSanitizer: shm/ is compiled
-# again with -fsanitize=thread into this one binary.
+# again with -fsanitize=thread into this one binary (not in a build that
+# already uses another sanitizer).
+if(NOT RTMSK_SANITIZE)
 add_executable(test_shm_tsan shm/test_shm_tsan.cpp ${CMAKE_SOURCE_DIR}/shm/segment.cpp)
 target_include_directories(test_shm_tsan PRIVATE ${CMAKE_SOURCE_DIR})
 # -Wno-tsan: TSan does not model the two seqlock fences; their correctness is
@@ -45,6 +50,7 @@ target_link_options(test_shm_tsan PRIVATE -fsanitize=thread)
 target_link_libraries(test_shm_tsan PRIVATE rt pthread)
 add_test(NAME test_shm_tsan COMMAND test_shm_tsan)
 set_tests_properties(test_shm_tsan PROPERTIES TIMEOUT 600 LABELS unit ENVIRONMENT "TSAN_OPTIONS=halt_on_error=1 exitcode=66")
+endif()
 
 # plugins/: the driver host against the real drivers and deliberately broken ones.
 set(PLUGIN_TEST_DIR ${CMAKE_BINARY_DIR}/tests/plugins)

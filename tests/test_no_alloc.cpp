@@ -66,7 +66,9 @@ using namespace rtmsk::test;
 
 namespace {
 
-long allocationsWhileSolving(const Case& c, double constraintWeight) {
+// robust: outlier rejection on, with a marker jumping 1 m, one at 1e300, and
+// a frame whose every marker is 1 km off (a reset from the default pose).
+long allocationsWhileSolving(const Case& c, double constraintWeight, bool robust = false) {
     const IkSetup setup = readIkSetup(data(c.setup));
     const Model model = loadOsimModel(data(c.model));
     const MarkerTrajectories trc = readTrc(setup.markerFile);
@@ -76,6 +78,7 @@ long allocationsWhileSolving(const Case& c, double constraintWeight) {
     IkSettings settings;
     settings.accuracy = setup.accuracy;
     settings.constraintWeight = constraintWeight;
+    if (robust) settings.outlierMedianFactor = 10;
     const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, settings);
     IkWorkspace ws(problem);
     const auto nm = static_cast<Eigen::Index>(bind.markerTasks.size());
@@ -88,20 +91,32 @@ long allocationsWhileSolving(const Case& c, double constraintWeight) {
     load(0);
     solveIkFrame(problem, ws, obs, targets);  // warm-up
     const long before = gAllocations.load();
-    int iterations = 0;
+    int iterations = 0, outliers = 0, resets = 0;
     for (int row = 1; row < trc.getNumFrames(); ++row) {
         load(row);
         if (row % 7 == 0) obs.col(row % nm).setConstant(NAN);  // a dropped marker must not allocate either
-        iterations += solveIkFrame(problem, ws, obs, targets).iterations;
+        if (robust && row % 5 == 0) obs(0, (row + 1) % nm) += 1.0;
+        if (robust && row % 11 == 0) obs.col((row + 2) % nm).setConstant(1e300);
+        if (robust && row == 30) obs.array() += 900.0;
+        const IkFrameResult& r = solveIkFrame(problem, ws, obs, targets);
+        outliers += r.outliers;
+        resets += r.reset;
+        iterations += r.iterations;
     }
+    const long allocations = gAllocations.load() - before;  // before any EXPECT: a failure message allocates
     EXPECT_GT(iterations, trc.getNumFrames());
-    return gAllocations.load() - before;
+    if (robust) {
+        EXPECT_GT(outliers, trc.getNumFrames() / 8);  // the rejection path ran (1 m jumps every 5th frame)
+        EXPECT_GE(resets, 1);                         // and the reset path
+    }
+    return allocations;
 }
 
 }  // namespace
 
 TEST(NoAllocation, Gait2392PerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseJ, INFINITY), 0); }
 TEST(NoAllocation, RajagopalExactCouplersPerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseL, INFINITY), 0); }
+TEST(NoAllocation, Gait2392WithOutliersAndAResetPerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseJ, INFINITY, true), 0); }
 TEST(NoAllocation, RajagopalPenaltyCouplersPerFrame) { EXPECT_EQ(allocationsWhileSolving(kCaseL, 10.0), 0); }
 TEST(NoAllocation, CounterSeesAllocations) {
     const long before = gAllocations.load();

@@ -21,6 +21,7 @@
 #include "pipeline/config.hpp"
 #include "plugins/host/sample_check.hpp"
 
+#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE)
 namespace {
 // The readers take paths: the input goes to a per-process temporary file.
 std::string writeInput(const std::uint8_t* data, std::size_t size, const char* suffix) {
@@ -31,6 +32,7 @@ std::string writeInput(const std::uint8_t* data, std::size_t size, const char* s
     return path;
 }
 }  // namespace
+#endif
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     try {

@@ -68,6 +68,8 @@ public:
         return Step::Progress;
     }
 
+    void finishWithoutEndFrame() override { finish(); }
+
 private:
     static std::vector<double> scaleToDegrees(const Labels& l) {
         std::vector<double> s;
@@ -82,8 +84,6 @@ private:
             stats_.upd().max[k] = histograms_[k].getMax();
         }
     }
-    void finishWithoutEndFrame() override { finish(); }
-
     Step finish() {
         for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_}) t->finish();
         stats_.upd().dropped = in_->getLost();  // frames this reader was lapped on

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# The unit tests (CTest label "unit") built again with AddressSanitizer and
+# UndefinedBehaviorSanitizer in build-asan/, and run. Any report fails the
+# run. (test_no_alloc counts allocations with its own malloc and
+# test_shm_tsan uses ThreadSanitizer, so neither is part of this build.)
+#   tests/sanitize.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export RTMSK_DATA="${RTMSK_DATA:-$(cd .. && pwd)/shared/data}"
+cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRTMSK_SANITIZE=address,undefined \
+  -DRTMSK_BUILD_BENCH=OFF -DRTMSK_BUILD_PYTHON=OFF -DRTMSK_BUILD_VIEW=OFF >/dev/null
+cmake --build build-asan -j "$(nproc)" --target test_function test_io test_bad_input test_shm shm_peer test_plugins
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-asan -L unit --output-on-failure -j "$(nproc)"
