@@ -73,7 +73,7 @@ rtmsk_test(test_plugins unit test_plugins.cpp)
 target_link_libraries(test_plugins PRIVATE rtmsk_driver_host)
 target_compile_definitions(test_plugins PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}")
 add_dependencies(test_plugins rtmsk_bad_abi_driver rtmsk_missing_read_driver rtmsk_not_a_driver
-                 rtmsk_driver_file_replay rtmsk_driver_synthetic)
+                 rtmsk_driver_file_replay rtmsk_driver_synthetic rtmsk_driver_c3d_replay)
 
 # The pipeline as processes, driven through the rtmsk executable.
 rtmsk_test(test_pipeline process test_pipeline.cpp)
@@ -96,17 +96,21 @@ target_compile_definitions(test_cli PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" EXA
 add_dependencies(test_cli rtmsk kam_feedback c_reader)
 
 # engine/client/: C++ and Python readers against a running pipeline.
+if(RTMSK_BUILD_PYTHON)
 rtmsk_test(test_client process test_client.cpp)
 target_compile_definitions(test_client PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" PLUGIN_DIR="${PLUGIN_DIR}"
                            PLUGIN_TEST_DIR="${PLUGIN_TEST_DIR}" PYTHON_EXE="${Python_EXECUTABLE}"
                            PYTHON_MODULE_DIR="$<TARGET_FILE_DIR:rtmsk_client_py>" TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(test_client PRIVATE rtmsk_client)
 add_dependencies(test_client rtmsk rtmsk_driver_file_replay rtmsk_client_py)
+endif()
 
 # rtmsk view in headless Chromium; the screenshot stays in the build tree.
+if(RTMSK_BUILD_VIEW)
 rtmsk_test(test_view browser test_view.cpp)
 target_compile_definitions(test_view PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" SCREENSHOT_PATH="${CMAKE_CURRENT_BINARY_DIR}/view_screenshot.png")
 add_dependencies(test_view rtmsk rtmsk_driver_synthetic)
+endif()
 
 # The install tree, a moved prefix, find_package(rtmsk) from outside, and the .deb.
 add_test(NAME test_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
