@@ -76,6 +76,9 @@ public:
         control().head.store(writePos_, std::memory_order_release);
         notify(control().dataReady);
     }
+    // Writer: the frame it published last (nullptr before the first); a
+    // restarted writer learns from it where its predecessor stopped.
+    const T* getLastPublished() { return writePos_ ? &frameAt(writePos_ - 1) : nullptr; }
     // Copying form of claim/publish (word-atomic, for sanitizer-clean tests).
     // frame: getFrameBytes() bytes.
     void write(const T& frame) {

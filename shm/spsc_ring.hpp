@@ -90,6 +90,13 @@ public:
     }
     void readerBeat() { control().readerHeartbeatNs.store(monotonicNanos(), std::memory_order_relaxed); }
 
+    // Writer: the frame it published last (nullptr before the first), which
+    // stays in its slot until the writer claims that slot again: how a
+    // restarted writer learns where its predecessor stopped.
+    const T* getLastPublished() {
+        const std::uint64_t head = control().head.load(std::memory_order_relaxed);
+        return head ? slotAt(head - 1) : nullptr;
+    }
     std::uint64_t getFill() { return control().head.load(std::memory_order_acquire) - control().tail.load(std::memory_order_acquire); }
     std::uint32_t getCapacity() const { return capacity_; }
     Segment& updSegment() { return segment_; }

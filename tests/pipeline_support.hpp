@@ -98,7 +98,7 @@ inline FrameAccount readAccount(const std::string& out) {
     a.lapped = findCount(out, "recorder lapped");
     a.inFlight = findCount(out, "in flight when a stage failed");
     a.takenFromWorkers = findCount(out, "taken from a crashed or frozen IK worker");
-    a.restarts = findCount(out, "IK worker restarts");
+    a.restarts = findCount(out, "stage restarts");
     return a;
 }
 

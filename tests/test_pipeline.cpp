@@ -103,8 +103,11 @@ TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted)
     const std::string instance = "pk" + std::to_string(getpid());
     const std::string config = writeConfig(dir, instance, 2, "1");  // real rate: 2.5 s
     const RunResult run = runPipeline(config, [&] {
-        std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-        // Find IK worker 1 by its command line and kill it.
+        // Once the recorder has frames (the pipeline is running, however slow
+        // the machine), find IK worker 1 by its command line and kill it.
+        const std::string seg = "/dev/shm/rtmsk." + instance + ".stats-recorder";
+        for (int i = 0; i < 10000 && !fs::exists(seg); ++i) usleep(1000);
+        std::this_thread::sleep_for(std::chrono::milliseconds(600));
         const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik " + config + " 1 [0-9]+'";
         EXPECT_EQ(std::system(cmd.c_str()), 0) << "no IK worker to kill";
     });
@@ -132,20 +135,30 @@ TEST(PipelineFaults, StuckAndKilledReadersNeverSlowThePipeline) {
     const std::string instance = "pr" + std::to_string(getpid());
     std::vector<pid_t> readers;
     const RunResult run = runPipeline(writeConfig(dir, instance, 2, "4"), [&] {
-        const std::string seg = "/dev/shm/rtmsk." + instance + ".output";
-        for (int i = 0; i < 2000 && !fs::exists(seg); ++i) usleep(1000);
-        usleep(50000);
+        // Readers attach once the pipeline is up (a handshake, not a guessed delay).
+        for (int i = 0; i < 5000; ++i) {
+            try {
+                client::Reader probe(instance);
+                break;
+            } catch (const client::NotRunning&) {
+                usleep(1000);
+            }
+        }
         for (int k = 0; k < 2; ++k) {
             const pid_t pid = fork();
             if (pid == 0) {
-                client::Reader reader(instance);
-                reader.waitNext(std::chrono::seconds(1));  // one frame, then stuck
-                pause();
-                _exit(0);
+                try {
+                    client::Reader reader(instance);
+                    reader.waitNext(std::chrono::seconds(1));  // one frame, then stuck
+                    pause();
+                } catch (...) {
+                }
+                _exit(0);  // never back into the test runner
             }
             readers.push_back(pid);
         }
         usleep(100000);
+        ASSERT_GT(readers[1], 0);
         kill(readers[1], SIGKILL);  // a reader that crashes
     });
     for (pid_t p : readers) {

@@ -142,7 +142,34 @@ TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
     EXPECT_EQ(static_cast<std::uint64_t>(rows), a.recorded) << run.output;
     std::printf("%s killed: %ld rows recorded and complete, exit %d\n", role.c_str(), rows, run.exitCode);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "sequencer", "filter", "dynamics", "recorder"));
+INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "sequencer", "recorder"));
+
+// Filter and dynamics are restarted; the replacement continues after the last
+// frame its predecessor passed on, so nothing is lost or duplicated.
+class StageRestart : public ::testing::TestWithParam<const char*> {};
+TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
+    const std::string role = GetParam();
+    const std::string dir = tempDir("restart_" + role);
+    const std::string config = writeConfig(dir, "rr" + std::to_string(getpid()) + role, 2, "1");
+    const RunResult run = runPipeline(config, [&] {
+        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        std::this_thread::sleep_for(700ms);
+        signalProcess(findStage(config, role), SIGKILL);
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(run.output, m, std::regex(role + " died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_EQ(a.acquired, 151u);
+    EXPECT_EQ(a.restarts, 1u);
+    EXPECT_TRUE(a.balances()) << run.output;
+    EXPECT_EQ(expectCompleteTables(dir + "/out"), static_cast<long>(a.recorded));
+    const Table ik = readTable(dir + "/out/ik.mot");
+    for (Eigen::Index f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "duplicated or out of order at row " << f;
+    std::printf("%s killed: restarted in %s ms, %llu of 151 recorded, %llu lost\n", role.c_str(), m[1].str().c_str(),
+                (unsigned long long)a.recorded, (unsigned long long)a.lost);
+}
+INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("filter", "dynamics"));
 
 // Issue 11, item 3.
 TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {

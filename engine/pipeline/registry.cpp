@@ -18,8 +18,8 @@ const std::vector<StageSpec>& getStageRegistry() {
         {"acquisition", nullptr, channel::kMarkers, Stamp::Count, Stamp::Acquired, false, false, &makeAcquisition},
         {"ik", channel::kMarkers, channel::kIk, Stamp::IkStart, Stamp::IkEnd, true, true, &makeIkWorker},
         {"sequencer", channel::kIk, channel::kSequenced, Stamp::Count, Stamp::Sequenced, false, false, &makeSequencer},
-        {"filter", channel::kSequenced, channel::kFiltered, Stamp::Count, Stamp::Filtered, false, false, &makeFilter},
-        {"dynamics", channel::kFiltered, channel::kOutput, Stamp::Count, Stamp::IdDone, false, false, &makeDynamics},
+        {"filter", channel::kSequenced, channel::kFiltered, Stamp::Count, Stamp::Filtered, false, true, &makeFilter},
+        {"dynamics", channel::kFiltered, channel::kOutput, Stamp::Count, Stamp::IdDone, false, true, &makeDynamics},
         {"recorder", channel::kOutput, nullptr, Stamp::Count, Stamp::Count, false, false, &makeRecorder},
     };
     return registry;

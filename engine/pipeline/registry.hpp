@@ -20,7 +20,8 @@ struct StageSpec {
     Stamp startStamp;         // stamped when it starts on a frame (Stamp::Count: none)
     Stamp doneStamp;          // stamped when it hands a frame on (Stamp::Count: none)
     bool perWorker;           // one instance per IK worker (ik.workers)
-    bool restartOnCrash;      // stateless: the supervisor restarts it, counting its frame lost
+    bool restartOnCrash;      // the supervisor restarts it after a crash (IK: its frame is counted lost;
+                              // filter, dynamics: the replacement continues after their last output)
     std::unique_ptr<Stage> (*make)(const StageContext&);
 };
 

@@ -350,7 +350,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             if (!clean && ch.spec->restartOnCrash && !stopping) {
                 const auto t0 = std::chrono::steady_clock::now();
                 ch.pid = spawn(c, ch, fifoWarned);
-                ++summary.workerRestarts;
+                ++summary.restarts;
                 std::fprintf(stderr, "rtmsk run: %s died (%s); restarted in %.1f ms\n", ch.getName().c_str(), how.c_str(),
                              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
                 break;
@@ -401,8 +401,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                     "    + lost in the pipeline %llu + recorded %llu + recorder lapped %llu + in flight when a stage failed %llu\n",
                     n(summary.acquired), n(summary.refused), n(summary.dropped), n(summary.lost), n(summary.recorded), n(summary.lappedRecorder),
                     n(summary.inFlight));
-        std::printf("  of the lost: taken from a crashed or frozen IK worker %llu; IK worker restarts %llu\n", n(summary.takenFromWorkers),
-                    n(summary.workerRestarts));
+        std::printf("  of the lost: taken from a crashed or frozen IK worker %llu; stage restarts %llu\n", n(summary.takenFromWorkers),
+                    n(summary.restarts));
         std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "
                     "marker outliers rejected %llu, IK restarts from the default pose %llu\n",
                     n(acq.badValues), n(acq.timeFaults), n(faults.timeFaults), n(faults.outliers), n(faults.resets));

@@ -1,6 +1,8 @@
 // dynamics: inverse dynamics on the filtered motion and plate loads, joint
 // loads on the way, into the output ring that the recorder and every
 // feedback reader share. The broadcast writer never waits for its readers.
+// Stateless across frames: the supervisor restarts it after a crash, and the
+// replacement continues after the last frame in the output.
 #include <cstring>
 #include <optional>
 
@@ -30,6 +32,8 @@ public:
         loads_.resize(plateBody_.size());
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
         out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
+        // Restarted after a crash: a frame it published but had not released yet comes again; skip it.
+        if (const FrameHeader* last = out_->getLastPublished()) published_ = last->sequence + 1;
     }
 
     Step step() override {
@@ -37,6 +41,10 @@ public:
         if (!f) {
             stats_.publish();
             return Step::Idle;
+        }
+        if (!(f->flags & kEndOfStream) && f->sequence < published_) {  // published by the stage this one replaced
+            in_->release();
+            return Step::Progress;
         }
         FrameHeader& o = out_->claim();
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
@@ -77,6 +85,7 @@ private:
     Eigen::VectorXd q_, qd_, qdd_;
     std::optional<SpscRing<FrameHeader>> in_;
     std::optional<BroadcastRing<FrameHeader>> out_;
+    std::uint64_t published_ = 0;  // frames below this sequence are already in the output
 };
 
 }  // namespace

@@ -1,5 +1,7 @@
 // filter: the real-time low-pass on the IK poses, giving q, q' and q'', and on
 // the plate loads, at one cut-off (mismatched cut-offs make moment artefacts).
+// Restarted after a crash: the replacement starts the filter afresh at the
+// next frame, as after a time fault, and counts it.
 #include <optional>
 
 #include "parsers/osim/osim_loader.hpp"
@@ -22,6 +24,12 @@ public:
           loadFilter_(6 * np_, c_.cutoffHz), q_(nq_), loads_(6 * np_) {
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, inLayout_.frameBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, outLayout_.frameBytes));
+        // Restarted after a crash: skip what the stage it replaces already passed on;
+        // the filter itself starts afresh at the next frame (counted as a restart).
+        if (const FrameHeader* last = out_->getLastPublished()) {
+            published_ = last->sequence + 1;
+            ++stats_.upd().timeFaults;
+        }
     }
 
     Step step() override {
@@ -29,6 +37,10 @@ public:
         if (!f) {
             stats_.publish();
             return Step::Idle;
+        }
+        if (!(f->flags & kEndOfStream) && f->sequence < published_) {  // passed on by the stage this one replaced
+            in_->release();
+            return Step::Progress;
         }
         FrameHeader* o = claimUnlessStopping(*out_, getHotWait(c_), stop_);
         if (!o) {  // stopping, and dynamics reads no more
@@ -91,6 +103,7 @@ private:
     RealtimeLowpass qFilter_, loadFilter_;
     Eigen::VectorXd q_, loads_;
     double lastTime_ = 0;
+    std::uint64_t published_ = 0;  // frames below this sequence are already downstream
     std::optional<SpscRing<FrameHeader>> in_, out_;
 };
 
