@@ -5,6 +5,9 @@
 # kept so they stay fixed) and the shared data's real files.
 #   tests/fuzz/run.sh            # 30 s each, as CI does
 #   tests/fuzz/run.sh 3600       # an hour each
+# One input may take 60 s before it counts as a hang: generous, because a
+# loaded machine once stalled an ordinary 5 kB table for 10 s (not a bug:
+# it reads in 0.1 s alone).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 seconds="${1:-30}"
@@ -31,7 +34,7 @@ for t in "${targets[@]}"; do
   mkdir -p "$corpus" "$work"
   seeds "$t" | while read -r f; do cp "$f" "$work/" 2>/dev/null || true; done
   echo "fuzz_$t: ${seconds} s"
-  if ! ASAN_OPTIONS=detect_leaks=0 ./build-fuzz/tests/fuzz/fuzz_"$t" -max_total_time="$seconds" -max_len=65536 -timeout=10 \
+  if ! ASAN_OPTIONS=detect_leaks=0 ./build-fuzz/tests/fuzz/fuzz_"$t" -max_total_time="$seconds" -max_len=65536 -timeout=60 \
        -artifact_prefix="build-fuzz/crash-$t-" "$work" "$corpus" >"build-fuzz/fuzz_$t.log" 2>&1; then
     echo "fuzz_$t FAILED (see build-fuzz/fuzz_$t.log; copy its crash input into $corpus/ once fixed)"; tail -30 "build-fuzz/fuzz_$t.log"
     status=1
