@@ -216,11 +216,17 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
 TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
     const std::string dir = tempDir("hung");
     const std::string config = writeConfig(dir, "rh" + std::to_string(getpid()), 1, "1", "", "subject01_walk1.trc", 1024, kHostile, hostile("hang", 30, 1));
+    std::string top;
     const RunResult run = runPipeline(config, [&](pid_t supervisor) {
-        std::this_thread::sleep_for(2500ms);
+        std::this_thread::sleep_for(2500ms);  // 30 frames at 60 Hz, then more than a second of silence
+        FILE* p = popen((std::string(RTMSK_EXE) + " top " + instanceOf(config) + " --once 2>&1").c_str(), "r");
+        char buf[4096];
+        while (p && std::fgets(buf, sizeof buf, p)) top += buf;
+        if (p) pclose(p);
         signalProcess(supervisor, SIGINT);
     });
     EXPECT_EQ(run.exitCode, 1) << run.output;
+    EXPECT_TRUE(std::regex_search(top, std::regex("acquisition .* ms  STALLED"))) << top;
     EXPECT_NE(run.output.find("STALLED: acquisition stopped reporting"), std::string::npos) << run.output;
     EXPECT_NE(run.output.find("acquisition did not stop within"), std::string::npos) << run.output;
     EXPECT_EQ(expectCompleteTables(dir + "/out"), 30);

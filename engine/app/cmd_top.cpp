@@ -106,13 +106,17 @@ int runTop(int argc, char** argv) {
             continue;
         }
         if (!once) std::printf("\033[H\033[J");
-        std::printf("rtmsk top — pipeline '%s'\n\n  %-12s %10s %10s %10s %8s %8s\n", instance.c_str(), "stage", "frames in", "frames out", "rate /s",
-                    "dropped", "lost");
+        std::printf("rtmsk top — pipeline '%s'\n\n  %-12s %10s %10s %10s %8s %8s %10s\n", instance.c_str(), "stage", "frames in", "frames out",
+                    "rate /s", "dropped", "lost", "heartbeat");
+        const std::uint64_t nowNs = monotonicNanos();
         for (const auto& st : stages) {
             const StageStats& s = current[st];
             const double rate = round > 0 && now > previousTime ? (s.framesOut - previous[st].framesOut) / (now - previousTime) : 0.0;
-            std::printf("  %-12s %10llu %10llu %10.0f %8llu %8llu%s\n", st.c_str(), (unsigned long long)s.framesIn, (unsigned long long)s.framesOut,
-                        rate, (unsigned long long)s.dropped, (unsigned long long)s.lost, s.done ? "  (done)" : "");
+            // A stage reports at least every 100 ms while it runs: older than a second is a stall (a hung driver read, a frozen worker).
+            const double ageMs = s.heartbeatNs && nowNs > s.heartbeatNs ? (nowNs - s.heartbeatNs) * 1e-6 : 0.0;
+            const char* state = s.done ? "  (done)" : ageMs > 1000 ? "  STALLED" : "";
+            std::printf("  %-12s %10llu %10llu %10.0f %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn,
+                        (unsigned long long)s.framesOut, rate, (unsigned long long)s.dropped, (unsigned long long)s.lost, ageMs, state);
         }
         // Ring fill, read from the channels' control blocks through read-only mappings.
         std::printf("\n  ring fill:");
