@@ -174,9 +174,9 @@ INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("filter", "dyna
 // Issue 11, item 3.
 TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     const std::string dir = tempDir("frozen");
-    // 600 frames/s for 4 s; the queue (1024) wraps 1.7 s after the freeze.
+    // 600 frames/s for 5 s; the queue (1024) wraps 1.7 s after the freeze.
     const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 1024, kReplay,
-                                           "loop = true\nmax_frames = \"2400\"\n");
+                                           "loop = true\nmax_frames = \"3000\"\n");
     const RunResult run = runPipeline(config, [&] {
         waitFor([&] { return findStages(config).size() == 7; }, 5s);
         std::this_thread::sleep_for(500ms);
@@ -184,14 +184,26 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
         // Freeze it while it holds a frame: its entry in the queue's registry names one.
         const shm::Segment seg = shm::Segment::attachUnchecked(instanceOf(config), "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly);
         const auto& control = *static_cast<const shm::WorkQueue<pipeline::FrameHeader>::Control*>(seg.getPayload());
+        using Queue = shm::WorkQueue<pipeline::FrameHeader>;
+        const std::uint32_t capacity = seg.getHeader().geometry.capacity;
+        const std::uint64_t slotBytes = sizeof(Queue::SlotHead) + shm::roundUpToCacheLine(seg.getHeader().abi.frameSize);
+        // Holding = it names a position that was taken (dequeue index past it)
+        // and whose slot is still not given back. A worker stopped between
+        // naming a position and taking it names one it does not hold, and a
+        // frame the other worker holds is given back within milliseconds.
         const auto isHolding = [&] {
-            for (const auto& e : control.consumers)
-                if (e.pid.load() == worker) return e.taking.load() != shm::WorkQueue<pipeline::FrameHeader>::kNoPosition;
+            for (const auto& e : control.consumers) {
+                if (e.pid.load() != worker) continue;
+                const std::uint64_t pos = e.taking.load();
+                if (pos == Queue::kNoPosition || control.dequeuePos.load() <= pos) return false;
+                const char* slot = static_cast<const char*>(seg.getPayload()) + sizeof(Queue::Control) + (pos & (capacity - 1)) * slotBytes;
+                return reinterpret_cast<const Queue::SlotHead*>(slot)->sequence.load() == pos + 1;
+            }
             return false;
         };
         for (int attempt = 0; attempt < 2000; ++attempt) {
             signalProcess(worker, SIGSTOP);
-            usleep(2000);  // the stop takes effect
+            usleep(5000);  // the stop takes effect, and a frame the other worker took is finished
             if (isHolding()) break;
             signalProcess(worker, SIGCONT);
             usleep(300);
@@ -204,7 +216,7 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     const FrameAccount a = readAccount(run.output);
     std::printf("frozen worker: acquired %llu, dropped %llu, lost %llu (taken back %llu), recorded %llu\n", (unsigned long long)a.acquired,
                 (unsigned long long)a.dropped, (unsigned long long)a.lost, (unsigned long long)a.takenFromWorkers, (unsigned long long)a.recorded);
-    EXPECT_EQ(a.acquired, 2400u);
+    EXPECT_EQ(a.acquired, 3000u);
     EXPECT_TRUE(a.balances()) << run.output;
     EXPECT_EQ(a.takenFromWorkers, 1u);
     EXPECT_EQ(a.dropped, 0u) << "the queue stopped behind the frozen worker";
@@ -218,7 +230,8 @@ TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
     const std::string config = writeConfig(dir, "rh" + std::to_string(getpid()), 1, "1", "", "subject01_walk1.trc", 1024, kHostile, hostile("hang", 30, 1));
     std::string top;
     const RunResult run = runPipeline(config, [&](pid_t supervisor) {
-        std::this_thread::sleep_for(2500ms);  // 30 frames at 60 Hz, then more than a second of silence
+        // 30 frames at 60 Hz, then silence: once the supervisor has noticed, top must show it.
+        waitFor([&] { return readText(config + ".log").find("acquisition stopped reporting") != std::string::npos; }, 10s);
         FILE* p = popen((std::string(RTMSK_EXE) + " top " + instanceOf(config) + " --once 2>&1").c_str(), "r");
         char buf[4096];
         while (p && std::fgets(buf, sizeof buf, p)) top += buf;
@@ -249,7 +262,9 @@ TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
     std::printf("worker died as the stop began: stopped in %.0f ms, exit %d\n", stopMs, run.exitCode);
     EXPECT_LT(stopMs, 2500.0);
     // Restarted before the stop was seen (exit 0), or failed during it (exit 1, named).
-    if (run.exitCode != 0) EXPECT_NE(run.output.find("FAILED: ik 1 stopped with signal 9"), std::string::npos) << run.output;
+    if (run.exitCode != 0) {
+        EXPECT_NE(run.output.find("FAILED: ik 1 stopped with signal 9"), std::string::npos) << run.output;
+    }
     EXPECT_TRUE(readAccount(run.output).balances()) << run.output;
     expectCompleteTables(dir + "/out");
 }
@@ -321,7 +336,9 @@ TEST_P(Outlier, IsRejectedAndIkRecoversAtTheNextGoodFrame) {
     std::printf("%s on one marker for 5 frames: worst coordinate change %.4f during, %.2e after (deg or m)\n", fault.c_str(), worstDuring, worstAfter);
     EXPECT_LT(worstDuring, 2.0);  // the frame solved without the marker
     EXPECT_LT(worstAfter, 1e-3);  // and the next good frame as if nothing happened
-    if (fault == "jump_marker") EXPECT_EQ(findCount(run.output, "marker outliers rejected"), 5u) << run.output;
+    if (fault == "jump_marker") {
+        EXPECT_EQ(findCount(run.output, "marker outliers rejected"), 5u) << run.output;
+    }
     EXPECT_NE(run.output.find(fault == "jump_marker" ? "rejected markers as outliers" : "driver values replaced 5"), std::string::npos) << run.output;
 }
 INSTANTIATE_TEST_SUITE_P(Markers, Outlier, ::testing::Values("jump_marker", "absurd_marker"));
