@@ -88,6 +88,15 @@ void waitFor(const std::function<bool()>& done, std::chrono::milliseconds limit)
     while (!done() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(5ms);
 }
 
+// A 2.5 s real-rate run in which `role` is killed 0.7 s after all seven stages run.
+RunResult runKillingStage(const std::string& config, const std::string& role) {
+    return runPipeline(config, [&] {
+        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        std::this_thread::sleep_for(700ms);
+        signalProcess(findStage(config, role), SIGKILL);
+    });
+}
+
 }  // namespace
 
 // Issue 11, item 1.
@@ -127,12 +136,7 @@ class StageCrash : public ::testing::TestWithParam<const char*> {};
 TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
     const std::string role = GetParam();
     const std::string dir = tempDir("crash_" + role);
-    const std::string config = writeConfig(dir, "rc" + std::to_string(getpid()) + role, 2, "1");
-    const RunResult run = runPipeline(config, [&] {
-        waitFor([&] { return findStages(config).size() == 7; }, 5s);
-        std::this_thread::sleep_for(700ms);
-        signalProcess(findStage(config, role), SIGKILL);
-    });
+    const RunResult run = runKillingStage(writeConfig(dir, "rc" + std::to_string(getpid()) + role, 2, "1"), role);
     EXPECT_EQ(run.exitCode, 1) << run.output;
     EXPECT_NE(run.output.find("FAILED: " + role + " stopped with signal 9"), std::string::npos) << run.output;
     const FrameAccount a = readAccount(run.output);
@@ -150,12 +154,7 @@ class StageRestart : public ::testing::TestWithParam<const char*> {};
 TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     const std::string role = GetParam();
     const std::string dir = tempDir("restart_" + role);
-    const std::string config = writeConfig(dir, "rr" + std::to_string(getpid()) + role, 2, "1");
-    const RunResult run = runPipeline(config, [&] {
-        waitFor([&] { return findStages(config).size() == 7; }, 5s);
-        std::this_thread::sleep_for(700ms);
-        signalProcess(findStage(config, role), SIGKILL);
-    });
+    const RunResult run = runKillingStage(writeConfig(dir, "rr" + std::to_string(getpid()) + role, 2, "1"), role);
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
     ASSERT_TRUE(std::regex_search(run.output, m, std::regex(role + " died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;

@@ -41,13 +41,15 @@ const StageSpec& getSourceStage() {
 }
 
 int countInstances(const StageSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
+int countInstances(const ChannelSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
+std::string getStatsChannelName(const StageSpec& spec, int instance) { return getStatsChannelName(spec.role, spec.perWorker ? instance : -1); }
 
 std::vector<std::string> listRunSegments(const PipelineConfig& c) {
     std::vector<std::string> names;
     for (const ChannelSpec& spec : kChannels)
-        for (int w = 0; w < (spec.perWorker ? c.ikWorkers : 1); ++w) names.push_back(getChannelName(spec, w));
+        for (int w = 0; w < countInstances(spec, c); ++w) names.push_back(getChannelName(spec, w));
     for (const StageSpec& spec : getStageRegistry())
-        for (int i = 0; i < countInstances(spec, c); ++i) names.push_back(getStatsChannelName(spec.role, spec.perWorker ? i : -1));
+        for (int i = 0; i < countInstances(spec, c); ++i) names.push_back(getStatsChannelName(spec, i));
     names.emplace_back(channel::kInfo);
     return names;
 }
@@ -71,7 +73,7 @@ std::vector<shm::LatestValue<StageStats>> attachUpstreamStats(const StageSpec& s
     for (const StageSpec& s : getStageRegistry())
         if (s.output && std::string(s.output) == spec.input)
             for (int i = 0; i < countInstances(s, c); ++i)
-                up.push_back(shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(s.role, s.perWorker ? i : -1)));
+                up.push_back(shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(s, i)));
     return up;
 }
 
@@ -93,7 +95,7 @@ void cleanUpAfterSupervisor(const PipelineConfig& c) {
         for (int i = 0; i < countInstances(spec, c); ++i) {
             if (!spec.output) continue;  // ourselves
             try {
-                auto slot = shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec.role, spec.perWorker ? i : -1));
+                auto slot = shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec, i));
                 StageStats s{};
                 while (slot.read(s), isStageProcessAlive(s) && shm::monotonicNanos() < deadline) usleep(5000);
             } catch (const std::exception&) {

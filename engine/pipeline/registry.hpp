@@ -31,6 +31,9 @@ const StageSpec& findStage(const std::string& role);
 // The role of the stage without input.
 const StageSpec& getSourceStage();
 int countInstances(const StageSpec& spec, const PipelineConfig& config);
+int countInstances(const ChannelSpec& spec, const PipelineConfig& config);
+// "stats-<role>" or, for a per-worker stage, "stats-<role><instance>".
+std::string getStatsChannelName(const StageSpec& spec, int instance);
 
 std::unique_ptr<Stage> makeAcquisition(const StageContext&);
 std::unique_ptr<Stage> makeIkWorker(const StageContext&);

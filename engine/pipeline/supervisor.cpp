@@ -126,7 +126,7 @@ void refuseLiveStages(const PipelineConfig& c) {
         for (int i = 0; i < (spec.perWorker ? kMaxIkWorkers : 1); ++i) {  // an old run may have had more workers
             StageStats s{};
             try {
-                auto slot = LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec.role, spec.perWorker ? i : -1));
+                auto slot = LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec, i));
                 slot.read(s);
             } catch (const std::exception&) {
                 continue;  // no such segment: nothing of an old run
@@ -138,13 +138,12 @@ void refuseLiveStages(const PipelineConfig& c) {
         }
 }
 
-std::uint64_t readMemInfoBytes(const char* key) {
+// A "<key>: <n> kB" line of /proc/meminfo, in bytes; 0 if absent.
+std::uint64_t readMemInfoBytes(const std::string& key) {
     std::ifstream in("/proc/meminfo");
-    std::string k;
-    std::uint64_t kb = 0;
-    std::string unit;
-    while (in >> k >> kb >> unit)
-        if (k == key) return kb * 1024;
+    std::string line;
+    while (std::getline(in, line))
+        if (line.compare(0, key.size(), key) == 0) return std::strtoull(line.c_str() + key.size(), nullptr, 10) * 1024;
     return 0;
 }
 
@@ -154,7 +153,8 @@ void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
     std::uint64_t need = 0;
     for (const ChannelSpec& spec : kChannels) {
         const std::uint64_t frame = FrameLayout::make(counts, spec.fields).frameBytes;
-        need += (spec.perWorker ? c.ikWorkers : 1) * (8192 + std::uint64_t{c.channelCapacity} * spec.capacityFactor * (64 + (frame + 63) / 64 * 64));
+        // Header page, control block and slots (a cache line of slot head at most, then the frame).
+        need += countInstances(spec, c) * (8192 + std::uint64_t{c.channelCapacity} * spec.capacityFactor * (64 + roundUpToCacheLine(frame)));
     }
     struct statvfs fs{};
     const std::uint64_t shmFree = statvfs("/dev/shm", &fs) == 0 ? std::uint64_t{fs.f_bavail} * fs.f_frsize : 0;
@@ -169,7 +169,7 @@ void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
 void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments& out) {
     for (const ChannelSpec& spec : kChannels) {
         const std::uint32_t bytes = FrameLayout::make(counts, spec.fields).frameBytes, capacity = c.channelCapacity * spec.capacityFactor;
-        for (int w = 0; w < (spec.perWorker ? c.ikWorkers : 1); ++w) {
+        for (int w = 0; w < countInstances(spec, c); ++w) {
             const std::string name = getChannelName(spec, w);
             switch (spec.kind) {
                 case ChannelKind::WorkQueue: out.queues.push_back(WorkQueue<FrameHeader>::create(c.instance, name, capacity, bytes)); break;
@@ -194,6 +194,7 @@ struct Child {
     const StageSpec* spec;
     int index;
     int cpu;
+    std::size_t statsSlot;  // into Segments::stats
     pid_t pid = -1;
     bool finished = false, killed = false, stallReported = false;
     std::string getName() const { return spec->role + (spec->perWorker ? " " + std::to_string(index) : std::string()); }
@@ -230,13 +231,6 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
     return pid;
 }
 
-StageStats readStats(const PipelineConfig& c, const std::string& role, int index) {
-    StageStats s{};
-    auto slot = LatestValue<StageStats>::attach(c.instance, getStatsChannelName(role, index), Access::ReadOnly);
-    slot.read(s);
-    return s;
-}
-
 // A stage that reads a broadcast ring must be attached before the first frame exists.
 bool mustBeReadyFirst(const StageSpec& s) { return s.input && findChannel(s.input).kind == ChannelKind::Broadcast; }
 
@@ -255,15 +249,20 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         publishInfo(c, labels, segments);
         for (const StageSpec& spec : getStageRegistry())
             for (int i = 0; i < countInstances(spec, c); ++i) {
-                const int index = spec.perWorker ? i : -1;
-                segments.stats.push_back(LatestValue<StageStats>::create(c.instance, getStatsChannelName(spec.role, index)));
-                children.push_back({&spec, index, c.getCpu(spec.role, i)});
+                children.push_back({&spec, spec.perWorker ? i : -1, c.getCpu(spec.role, i), segments.stats.size()});
+                segments.stats.push_back(LatestValue<StageStats>::create(c.instance, getStatsChannelName(spec, i)));
             }
     } catch (...) {
         segments.unlinkAll();
         throw;
     }
 
+    // The supervisor created every stage's statistics slot and keeps it mapped.
+    const auto statsOf = [&](const Child& ch) {
+        StageStats st{};
+        segments.stats[ch.statsSlot].read(st);
+        return st;
+    };
     struct sigaction sa{};
     sa.sa_handler = onSignal;
     sigaction(SIGINT, &sa, nullptr);
@@ -276,7 +275,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             const auto deadline = monotonicNanos() + 10'000'000'000ull;
             for (const Child& ch : children)
                 if (mustBeReadyFirst(*ch.spec))
-                    while (readStats(c, ch.spec->role, ch.index).heartbeatNs == 0 && monotonicNanos() < deadline) usleep(1000);
+                    while (statsOf(ch).heartbeatNs == 0 && monotonicNanos() < deadline) usleep(1000);
         }
         it->pid = spawn(c, *it, fifoWarned);
     }
@@ -325,7 +324,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             nextHeartbeatCheckNs = now + 200'000'000ull;
             for (auto& ch : children) {
                 if (!isLive(ch)) continue;
-                const StageStats st = readStats(c, ch.spec->role, ch.index);
+                const StageStats st = statsOf(ch);
                 const bool stalled = st.heartbeatNs && !st.done && now > st.heartbeatNs && now - st.heartbeatNs > kStallNs;
                 if (stalled && !ch.stallReported) {
                     const std::string what = ch.getName() + " stopped reporting for " + std::to_string((now - st.heartbeatNs) / 1'000'000) +
@@ -375,13 +374,19 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             std::fprintf(stderr, "rtmsk run: could not complete the recording: %s\n", e.what());
         }
     }
-    const StageStats acq = readStats(c, getSourceStage().role, -1), seq = readStats(c, "sequencer", -1), rec = readStats(c, "recorder", -1);
-    StageStats faults{};
+    // Every stage's final counts, read once.
+    std::vector<StageStats> finalStats;
+    StageStats acq{}, seq{}, rec{}, faults{};
     for (const Child& ch : children) {
-        const StageStats st = readStats(c, ch.spec->role, ch.index);
+        finalStats.push_back(statsOf(ch));
+        const StageStats& st = finalStats.back();
+        const std::string role = ch.spec->role;
+        if (!ch.spec->input) acq = st;
+        if (!ch.spec->output) rec = st;
+        if (role == "sequencer") seq = st;
+        if (role == "filter") faults.timeFaults += st.timeFaults;
         faults.outliers += st.outliers;
         faults.resets += st.resets;
-        if (ch.spec->role == std::string("filter")) faults.timeFaults += st.timeFaults;
     }
     summary.acquired = acq.framesIn;
     summary.refused = acq.badSamples;
@@ -409,10 +414,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");
-        for (const Child& ch : children) {
-            const StageStats st = readStats(c, ch.spec->role, ch.index);
-            std::printf(" %s%s %llu/%llu", ch.spec->role, ch.index >= 0 ? std::to_string(ch.index).c_str() : "", n(st.framesIn), n(st.framesOut));
-        }
+        for (std::size_t k = 0; k < children.size(); ++k)
+            std::printf(" %s%s %llu/%llu", children[k].spec->role, children[k].index >= 0 ? std::to_string(children[k].index).c_str() : "",
+                        n(finalStats[k].framesIn), n(finalStats[k].framesOut));
         std::printf(" (in/out)\n");
         std::printf("  latency per span (us):                 p50      p99    p99.9      max\n");
         for (std::uint32_t k = 0; k < kNumSpans; ++k)
