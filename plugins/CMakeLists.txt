@@ -28,3 +28,27 @@ target_link_libraries(rtmsk_driver_c3d_replay PRIVATE rtmsk_io)
 
 install(DIRECTORY include/rtmsk DESTINATION include COMPONENT dev)
 install(TARGETS rtmsk_driver_sdk EXPORT rtmsk-targets COMPONENT dev)
+
+# Live drivers: sockets (net/), and each vendor's protocol as a static
+# library the driver, the device simulator and the fuzz harness share.
+add_library(rtmsk_net STATIC net/socket.cpp)
+target_include_directories(rtmsk_net PUBLIC ${CMAKE_SOURCE_DIR})
+set_target_properties(rtmsk_net PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(rtmsk_qtm_protocol STATIC qualisys/qtm_protocol.cpp)
+target_include_directories(rtmsk_qtm_protocol PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rtmsk_qtm_protocol PUBLIC rtmsk_net Eigen3::Eigen PRIVATE tinyxml2::tinyxml2)
+set_target_properties(rtmsk_qtm_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
+rtmsk_driver(rtmsk_driver_qualisys qualisys/qtm_driver.cpp)
+target_link_libraries(rtmsk_driver_qualisys PRIVATE rtmsk_qtm_protocol)
+add_library(rtmsk_qtm_simulator STATIC qualisys/qtm_simulator.cpp)
+target_link_libraries(rtmsk_qtm_simulator PUBLIC rtmsk_qtm_protocol rtmsk_io)
+
+add_library(rtmsk_natnet_protocol STATIC natnet/natnet_protocol.cpp natnet/pcap_file.cpp)
+target_include_directories(rtmsk_natnet_protocol PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rtmsk_natnet_protocol PUBLIC rtmsk_net)
+set_target_properties(rtmsk_natnet_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
+rtmsk_driver(rtmsk_driver_natnet natnet/natnet_driver.cpp)
+target_link_libraries(rtmsk_driver_natnet PRIVATE rtmsk_natnet_protocol Eigen3::Eigen)
+add_library(rtmsk_natnet_simulator STATIC natnet/natnet_simulator.cpp)
+target_link_libraries(rtmsk_natnet_simulator PUBLIC rtmsk_natnet_protocol rtmsk_io)

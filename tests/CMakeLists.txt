@@ -115,3 +115,10 @@ endif()
 # The install tree, a moved prefix, find_package(rtmsk) from outside, and the .deb.
 add_test(NAME test_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(test_install PROPERTIES TIMEOUT 600 LABELS process)
+
+# Live drivers against the vendors' own decoders and real captures.
+set(RTMSK_NODE_MODULES_DIR ${CMAKE_BINARY_DIR}/vendor/node_modules)
+rtmsk_test(test_live_qtm process test_live_qtm.cpp)
+target_link_libraries(test_live_qtm PRIVATE rtmsk_driver_host rtmsk_qtm_simulator)
+target_compile_definitions(test_live_qtm PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" NODE_MODULES_DIR="${RTMSK_NODE_MODULES_DIR}" TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+add_dependencies(test_live_qtm rtmsk_driver_qualisys rtmsk_driver_c3d_replay)

@@ -46,6 +46,8 @@ int runId(int argc, char** argv);
 int runPipelineCommand(int argc, char** argv);
 int runStageCommand(int argc, char** argv);
 int runTop(int argc, char** argv);
+int runSimulate(int argc, char** argv);
+int runProbe(int argc, char** argv);
 int runView(int argc, char** argv);
 
 }  // namespace rtmsk::cli

@@ -86,6 +86,28 @@ const Command kCommands[] = {
      "rtmsk run <pipeline.toml>\n"
      "  the real-time pipeline: acquisition, IK workers, sequencer, filter, inverse dynamics and recorder as\n"
      "  isolated, pinned processes over shared memory; Ctrl-C stops it cleanly. The TOML's keys are in the README."},
+    {"probe",
+     "rtmsk probe --plugin <driver> [--option key=value]... [--frames N] [--seconds S] [--trc out.trc] [--grf out.mot] [--quiet]\n"
+     "  is my camera streaming? connects a driver plugin and prints the rate and its jitter, the markers present\n"
+     "  and missing, plate loads and lost device frames; records what arrived as a TRC and a GRF .mot\n"
+     "  --plugin  qualisys, natnet, c3d-replay, file-replay, synthetic, or a .so path\n"
+     "  --option  a driver option (repeat), e.g. --option host=10.0.0.2\n"
+     "  --frames  stop after N frames;  --seconds  stop after S seconds (default 10 when neither is given)\n"
+     "  --trc     write the markers (m, model axes)\n"
+     "  --grf     write the plate loads: <plate>_ground_force_v*, _force_p*, _torque_* per plate"},
+    {"simulate",
+     "rtmsk simulate qtm|natnet --c3d <trial.c3d> [--host 127.0.0.1] [--port P] [--rate Hz] [--no-loop] [--seconds S]\n"
+     "                 [--multicast 239.255.42.99] [--version 3.0]\n"
+     "  serves a recorded trial as the vendor's real-time server would stream it live, for tests, demos and\n"
+     "  labs without the cameras\n"
+     "  qtm       Qualisys Track Manager RT protocol on TCP (default port 22223), UDP streaming on request\n"
+     "  natnet    OptiTrack Motive: commands on UDP (default port 1510), frames to port 1511 (unicast to each\n"
+     "            connected client, or to --multicast group)\n"
+     "  --host    address to serve on (default loopback only)\n"
+     "  --rate    frames per second (default: the trial's)\n"
+     "  --no-loop end the measurement after the last frame (QTM sends NoMoreData)\n"
+     "  --seconds stop serving after this long\n"
+     "  --version the NatNet version to speak (3.0, 3.1, 4.0, 4.1)"},
     {"top",
      "rtmsk top [instance] [--once]\n"
      "  live view of a running pipeline: stage rates, ring fill, drops, latency percentiles\n"
@@ -134,6 +156,8 @@ int main(int argc, char** argv) {
     try {
         if (command == "ik") return rtmsk::cli::runIk(argc - 2, argv + 2);
         if (command == "run") return rtmsk::cli::runPipelineCommand(argc - 2, argv + 2);
+        if (command == "probe") return rtmsk::cli::runProbe(argc - 2, argv + 2);
+        if (command == "simulate") return rtmsk::cli::runSimulate(argc - 2, argv + 2);
         if (command == "top") return rtmsk::cli::runTop(argc - 2, argv + 2);
 #ifdef RTMSK_WITH_VIEW
         if (command == "view") return rtmsk::cli::runView(argc - 2, argv + 2);

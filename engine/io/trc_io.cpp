@@ -1,5 +1,7 @@
 #include "io/trc_io.hpp"
 
+#include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <limits>
 
@@ -98,6 +100,35 @@ MarkerTrajectories readTrc(const std::string& path) {
     m.xyz = Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(values.data(), nf, nc);
     if (nf == 0) throw makeError(path, lineNo, "no data rows");
     return m;
+}
+
+}  // namespace rtmsk
+
+namespace rtmsk {
+
+void writeTrc(const std::string& path, const MarkerTrajectories& m) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) throw Error(path + ": cannot be written");
+    const int frames = m.getNumFrames();
+    const std::size_t n = m.names.size();
+    std::fprintf(f, "PathFileType\t4\t(X/Y/Z)\t%s\n", path.c_str());
+    std::fprintf(f, "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames\n");
+    std::fprintf(f, "%g\t%g\t%d\t%zu\tm\t%g\t1\t%d\n", m.dataRate, m.dataRate, frames, n, m.dataRate, frames);
+    std::fprintf(f, "Frame#\tTime");
+    for (const auto& name : m.names) std::fprintf(f, "\t%s\t\t", name.c_str());
+    std::fprintf(f, "\n\t");
+    for (std::size_t k = 0; k < n; ++k) std::fprintf(f, "\tX%zu\tY%zu\tZ%zu", k + 1, k + 1, k + 1);
+    std::fprintf(f, "\n\n");
+    for (int r = 0; r < frames; ++r) {
+        std::fprintf(f, "%d\t%.9g", r + 1, m.time[r]);
+        for (Eigen::Index c = 0; c < m.xyz.cols(); ++c) {
+            const double v = m.xyz(r, c);
+            if (std::isfinite(v)) std::fprintf(f, "\t%.9g", v);
+            else std::fprintf(f, "\t");
+        }
+        std::fprintf(f, "\n");
+    }
+    if (std::fclose(f) != 0) throw Error(path + ": write failed");
 }
 
 }  // namespace rtmsk

@@ -20,5 +20,7 @@ struct MarkerTrajectories {
 };
 
 MarkerTrajectories readTrc(const std::string& path);
+// Writes the layout OpenSim reads (PathFileType 4, (X/Y/Z)), in metres; NaN as blank cells.
+void writeTrc(const std::string& path, const MarkerTrajectories& markers);
 
 }  // namespace rtmsk

@@ -390,6 +390,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     }
     summary.acquired = acq.framesIn;
     summary.refused = acq.badSamples;
+    summary.deviceLost = acq.deviceLost;
     summary.dropped = acq.dropped;
     summary.takenFromWorkers = acq.lost;
     summary.lost = seq.lost;
@@ -406,6 +407,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                     "    + lost in the pipeline %llu + recorded %llu + recorder lapped %llu + in flight when a stage failed %llu\n",
                     n(summary.acquired), n(summary.refused), n(summary.dropped), n(summary.lost), n(summary.recorded), n(summary.lappedRecorder),
                     n(summary.inFlight));
+        std::printf("  before acquisition: device frames the driver reports lost (frame-number gaps, broken packets) %llu\n",
+                    n(summary.deviceLost));
         std::printf("  of the lost: taken from a crashed or frozen IK worker %llu; stage restarts %llu\n", n(summary.takenFromWorkers),
                     n(summary.restarts));
         std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "

@@ -14,6 +14,7 @@ namespace rtmsk::pipeline {
 // recorded, lapped by the recorder, or in flight when a stage failed.
 struct RunSummary {
     std::uint64_t acquired = 0, refused = 0, dropped = 0, lost = 0, takenFromWorkers = 0, recorded = 0, lappedRecorder = 0, inFlight = 0;
+    std::uint64_t deviceLost = 0;  // frames the device sent that never became samples (not part of `acquired`)
     std::uint64_t restarts = 0;  // stages restarted after a crash (IK workers, filter, dynamics)
     int exitCode = 0;  // 1 when a stage failed or a stop had to kill one
 };

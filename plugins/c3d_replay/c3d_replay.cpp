@@ -18,38 +18,18 @@
 // "x,y,z">, plate_alignment=nearest|mean, min_load_n=<default 20>, and the
 // replay options speed, loop, max_frames.
 #include <Eigen/Core>
-#include <Eigen/Geometry>
-#include <Eigen/LU>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "io/c3d_io.hpp"
 #include "rtmsk/driver_sdk.hpp"
+#include "rtmsk/driver_lab.hpp"
 #include "rtmsk/driver_pacing.hpp"
 
 namespace {
 
-// "x,z,-y" -> the rotation taking lab coordinates to model coordinates.
-Eigen::Matrix3d parseAxes(const std::string& text) {
-    Eigen::Matrix3d r = Eigen::Matrix3d::Zero();
-    std::stringstream in(text);
-    std::string item;
-    int row = 0;
-    while (std::getline(in, item, ',')) {
-        while (!item.empty() && item.front() == ' ') item.erase(0, 1);
-        while (!item.empty() && item.back() == ' ') item.pop_back();
-        double sign = 1;
-        if (!item.empty() && (item[0] == '-' || item[0] == '+')) sign = item[0] == '-' ? -1 : 1, item.erase(0, 1);
-        if (row > 2 || item.size() != 1 || item[0] < 'x' || item[0] > 'z')
-            throw std::invalid_argument("axes='" + text + "': expected three signed lab axes such as x,z,-y");
-        r(row++, item[0] - 'x') = sign;
-    }
-    if (row != 3 || std::abs(r.determinant() - 1.0) > 1e-12)
-        throw std::invalid_argument("axes='" + text + "' is not a rotation (each axis once, right-handed)");
-    return r;
-}
+using rtmsk::plugins::parseAxes;
 
 class C3dReplay final : public rtmsk::plugins::DriverBase {
 public:
@@ -113,25 +93,8 @@ private:
             momentAtCenter += w.momentAtCenter / count;
         }
         // All in metres from here: the file's moments are N x point units.
-        const Eigen::Vector3d center = plate.center * toMetres_;
-        momentAtCenter *= toMetres_;
-        const Eigen::Vector3d normal = plate.plateToLab.col(2);
-        Eigen::Vector3d point = center;
-        const double normalForce = force.dot(normal);
-        if (std::abs(normalForce) > minLoad_) {
-            // The centre of pressure: on the surface, where the moment has no
-            // component in the surface plane.
-            const Eigen::Vector3d r = normal.cross(momentAtCenter) / normalForce;
-            point = center + r;
-        }
-        const Eigen::Vector3d torque = momentAtCenter + (center - point).cross(force);
-        // The ABI carries what the ground applies to the subject: the reaction.
-        const Eigen::Vector3d f = -(labToModel_ * force), x = labToModel_ * point, t = -(labToModel_ * torque);
-        for (int a = 0; a < 3; ++a) {
-            plates_[9 * p + static_cast<std::size_t>(a)] = f[a];
-            plates_[9 * p + 3 + static_cast<std::size_t>(a)] = x[a];
-            plates_[9 * p + 6 + static_cast<std::size_t>(a)] = t[a];
-        }
+        rtmsk::plugins::PlateMeasurement m{force, momentAtCenter * toMetres_, plate.center * toMetres_, plate.plateToLab.col(2)};
+        rtmsk::plugins::calcPlateLoad(m, labToModel_, minLoad_, &plates_[9 * p]);
     }
 
     std::string file_;

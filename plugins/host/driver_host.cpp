@@ -2,6 +2,7 @@
 
 #include <dlfcn.h>
 
+#include <cstddef>
 #include <cstring>
 
 namespace rtmsk::plugins {
@@ -15,8 +16,11 @@ DriverHost::DriverHost(const std::string& path) : path_(path) {
     if (!entry) fail("does not export the entry symbol " RTMSK_DRIVER_ENTRY_SYMBOL "(); is it an rtmsk driver?");
     driver_ = entry();
     if (!driver_) fail(RTMSK_DRIVER_ENTRY_SYMBOL "() returned no descriptor");
-    if (driver_->struct_size < sizeof(rtmsk_driver))
-        fail("its descriptor is " + std::to_string(driver_->struct_size) + " bytes, ABI 1.0 needs " + std::to_string(sizeof(rtmsk_driver)));
+    // 1.0 ended with close(); later minors append, read only when present.
+    constexpr std::size_t kAbi10Size = offsetof(rtmsk_driver, get_status);
+    if (driver_->struct_size < kAbi10Size)
+        fail("its descriptor is " + std::to_string(driver_->struct_size) + " bytes, ABI 1.0 needs " + std::to_string(kAbi10Size));
+    if (driver_->struct_size >= offsetof(rtmsk_driver, get_status) + sizeof(driver_->get_status)) getStatus_ = driver_->get_status;
     if (driver_->abi_major != RTMSK_DRIVER_ABI_MAJOR)
         fail("was built for driver ABI " + std::to_string(driver_->abi_major) + "." + std::to_string(driver_->abi_minor) +
              "; this rtmsk speaks ABI " + std::to_string(RTMSK_DRIVER_ABI_MAJOR) + "." + std::to_string(RTMSK_DRIVER_ABI_MINOR));
@@ -59,10 +63,14 @@ const rtmsk_driver_info& DriverHost::start() {
 
 int DriverHost::read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) {
     sample.struct_size = sizeof sample;
+    sample.arrival_ns = 0;  // what a 1.0 driver, which does not know these fields, reports
+    sample.lost_frames = 0;
     const int rc = driver_->read(instance_, &sample, timeoutNs, error_, sizeof error_);
     if (rc == RTMSK_READ_ERROR) fail(std::string("read failed: ") + error_);
     return rc;
 }
+
+const char* DriverHost::getStatus() { return getStatus_ ? getStatus_(instance_) : nullptr; }
 
 void DriverHost::stop() {
     if (started_) driver_->stop(instance_);

@@ -27,6 +27,8 @@ public:
     // [rt] RTMSK_READ_* ; on error throws with the driver's message.
     int read(rtmsk_driver_sample& sample, std::int64_t timeoutNs);
     void stop();
+    // [rt] The driver's status line (ABI 1.1), or nullptr.
+    const char* getStatus();
     std::vector<std::string> getMarkerNames() const;
 
 private:
@@ -36,6 +38,7 @@ private:
     void* instance_ = nullptr;
     rtmsk_driver_info info_{};
     bool started_ = false;
+    const char* (*getStatus_)(void*) = nullptr;
     char error_[512] = {};
     [[noreturn]] void fail(const std::string& what) const;
 };

@@ -4,6 +4,8 @@
 // frames are dropped: when IK cannot keep up, the newest frame is not queued
 // (so latency stays bounded) and is counted.
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <optional>
 
 #include "common/error.hpp"
@@ -47,6 +49,7 @@ public:
     Step step() override {
         if (stop_.load()) return sendEnd();
         const int rc = driver_.read(sample_, static_cast<std::int64_t>(kPollNs));
+        reportStatusChange();
         if (rc == RTMSK_READ_END) return sendEnd();
         if (rc != RTMSK_READ_SAMPLE) {
             stats_.publish();
@@ -54,6 +57,7 @@ public:
         }
         const std::uint64_t now = monotonicNanos();
         ++stats_.upd().framesIn;
+        stats_.upd().deviceLost = sample_.lost_frames;
         const bool accepted = check_->accept(sample_);
         stats_.upd().badSamples = check_->getFaults().badSamples;
         stats_.upd().badValues = check_->getFaults().badValues;
@@ -67,6 +71,8 @@ public:
             f->sequence = sequence_++;
             f->time = sample_.device_time_s;
             f->stamp(Stamp::Acquired) = now;
+            // A driver's arrival from the future (another clock) would make a negative span: not trusted.
+            f->stamp(Stamp::Arrived) = sample_.arrival_ns && sample_.arrival_ns <= now ? sample_.arrival_ns : now;
             double* markers = layout_.upd(*f, Field::Markers);
             const double* checkedMarkers = check_->getMarkers();
             for (std::size_t i = 0; i < source_.size(); ++i)
@@ -84,6 +90,15 @@ public:
     }
 
 private:
+    // A live driver says when it waits for its device and when it streams
+    // again; printed once per change, never per frame.
+    void reportStatusChange() {
+        const char* status = driver_.getStatus();
+        if (!status || std::strncmp(status, lastStatus_, sizeof lastStatus_ - 1) == 0) return;
+        std::snprintf(lastStatus_, sizeof lastStatus_, "%s", status);
+        std::fprintf(stderr, "acquisition: %s\n", lastStatus_);
+    }
+
     // One end-of-stream frame per worker: each worker stops after taking one.
     Step sendEnd() {
         driver_.stop();
@@ -111,6 +126,7 @@ private:
     std::uint32_t numPlateValues_ = 0;
     std::uint64_t sequence_ = 0;
     rtmsk_driver_sample sample_{};
+    char lastStatus_[256] = {};
 };
 
 }  // namespace

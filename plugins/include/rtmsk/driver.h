@@ -1,4 +1,4 @@
-/* rtmsk driver plugin ABI, version 1.0.
+/* rtmsk driver plugin ABI, version 1.1.
  *
  * A driver is a shared library that exports exactly one C symbol,
  *     const rtmsk_driver* rtmsk_driver_entry(void);
@@ -14,6 +14,11 @@
  * Lifecycle: open -> configure* -> start -> read* -> stop -> (start ...) -> close.
  * Errors: functions returning int return 0 on success and a negative value on
  * failure, having written a NUL-terminated message into error[error_size].
+ *
+ * 1.1 appended: rtmsk_driver_sample.arrival_ns and .lost_frames, and
+ * rtmsk_driver.get_status. The host zeroes the sample's fields before each
+ * read(), so a 1.0 driver reports "arrival unknown, nothing lost"; a host
+ * calls get_status only when the descriptor's struct_size covers it.
  */
 #ifndef RTMSK_DRIVER_H
 #define RTMSK_DRIVER_H
@@ -26,7 +31,7 @@ extern "C" {
 #endif
 
 #define RTMSK_DRIVER_ABI_MAJOR 1u
-#define RTMSK_DRIVER_ABI_MINOR 0u
+#define RTMSK_DRIVER_ABI_MINOR 1u
 #define RTMSK_DRIVER_ENTRY_SYMBOL "rtmsk_driver_entry"
 
 /* What the driver delivers; valid after start(). */
@@ -46,6 +51,11 @@ typedef struct rtmsk_driver_sample {
     const double* markers;   /* num_markers * 3, metres, NaN where a marker is missing */
     const double* plates;    /* num_plates * 9: force (N), point (m), torque about that point (N m), all in
                                 ground: the load the ground applies to the subject */
+    /* 1.1 */
+    uint64_t arrival_ns;     /* CLOCK_MONOTONIC when the sample's data reached this host (the packet's
+                                arrival); 0 when there is no such moment (a file) */
+    uint64_t lost_frames;    /* device frames missed since start(), cumulative: gaps in the device's own
+                                frame numbers, packets refused as broken */
 } rtmsk_driver_sample;
 
 enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };
@@ -69,6 +79,11 @@ typedef struct rtmsk_driver {
     void (*stop)(void* self);
     /* [main] Frees the instance. */
     void (*close)(void* self);
+    /* 1.1 */
+    /* [rt] What the driver is doing, in one line a person can act on ("streaming from QTM at
+     * 10.0.0.2:22223", "waiting for QTM at 10.0.0.2:22223: connection refused"); NULL when it has
+     * nothing to say. Valid until the next call into the driver. The host prints it when it changes. */
+    const char* (*get_status)(void* self);
 } rtmsk_driver;
 
 typedef const rtmsk_driver* (*rtmsk_driver_entry_fn)(void);

@@ -22,6 +22,7 @@ public:
     virtual void start(rtmsk_driver_info& info) = 0;
     virtual int read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) = 0;  // RTMSK_READ_*
     virtual void stop() {}
+    virtual const char* getStatus() { return nullptr; }  // see rtmsk_driver::get_status
 };
 
 // Option values arrive as text. These refuse what std::stod would take
@@ -84,6 +85,7 @@ struct DriverTrampolines {
     }
     static void stop(void* self) { static_cast<Driver*>(self)->stop(); }
     static void close(void* self) { delete static_cast<Driver*>(self); }
+    static const char* getStatus(void* self) { return static_cast<Driver*>(self)->getStatus(); }
 };
 
 }  // namespace rtmsk::plugins
@@ -93,6 +95,6 @@ struct DriverTrampolines {
         using T = ::rtmsk::plugins::DriverTrampolines<DriverClass>;                                                   \
         static const rtmsk_driver descriptor = {sizeof(rtmsk_driver), RTMSK_DRIVER_ABI_MAJOR, RTMSK_DRIVER_ABI_MINOR, \
                                                 NAME, VERSION, &T::open, &T::configure, &T::start, &T::read, &T::stop, \
-                                                &T::close};                                                           \
+                                                &T::close, &T::getStatus};                                                         \
         return &descriptor;                                                                                           \
     }

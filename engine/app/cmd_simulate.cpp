@@ -1,0 +1,89 @@
+// rtmsk simulate qtm|natnet: a recorded trial served as the vendor's server
+// would stream it live, for tests, demos and labs without the hardware.
+#include <csignal>
+#include <cstdio>
+#include <thread>
+
+#include "cli.hpp"
+#include "common/error.hpp"
+#include "common/text.hpp"
+#include "io/c3d_io.hpp"
+#include "plugins/natnet/natnet_simulator.hpp"
+#include "plugins/qualisys/qtm_simulator.hpp"
+
+namespace rtmsk::cli {
+
+namespace {
+std::atomic<bool> gStop{false};
+void onSignal(int) { gStop = true; }
+
+double parsePositive(const Flags& f, const std::string& key, double fallback) {
+    if (!f.has(key)) return fallback;
+    double v = 0;
+    if (!text::parseDoubleToken(f.get(key), v) || !(v > 0)) throw Error("--" + key + " needs a positive number, got '" + f.get(key) + "'");
+    return v;
+}
+std::uint16_t parsePort(const Flags& f, std::uint16_t fallback) {
+    if (!f.has("port")) return fallback;
+    double v = 0;
+    if (!text::parseDoubleToken(f.get("port"), v) || v < 0 || v > 65535 || v != static_cast<int>(v))
+        throw Error("--port needs a port number from 0 to 65535, got '" + f.get("port") + "'");
+    return static_cast<std::uint16_t>(v);
+}
+
+// Runs `serve` until Ctrl-C, SIGTERM or --seconds.
+template <class Server>
+int serveUntilStopped(Server& server, double seconds) {
+    std::signal(SIGINT, onSignal);
+    std::signal(SIGTERM, onSignal);
+    std::thread timer;
+    if (seconds > 0)
+        timer = std::thread([seconds] {
+            for (double t = 0; t < seconds && !gStop; t += 0.05) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            gStop = true;
+        });
+    server.run(gStop);
+    if (timer.joinable()) timer.join();
+    std::fprintf(stderr, "simulate: stopped after serving %llu frames\n", static_cast<unsigned long long>(server.getFramesServed()));
+    return 0;
+}
+}  // namespace
+
+int runSimulate(int argc, char** argv) {
+    if (argc < 1) throw Error("rtmsk simulate needs a device: qtm or natnet (rtmsk simulate --help)");
+    const std::string device = argv[0];
+    const Flags f = parseFlags(argc - 1, argv + 1, {"c3d", "host", "port", "rate", "seconds", "multicast", "version"}, {"no-loop"});
+    if (!f.has("c3d")) throw Error("rtmsk simulate " + device + " needs --c3d <trial.c3d>");
+    const C3dTrial trial = readC3d(f.get("c3d"));
+    const double seconds = f.has("seconds") ? parsePositive(f, "seconds", 0) : 0;
+    if (device == "qtm") {
+        qtm::SimulatorOptions o;
+        o.host = f.get("host", o.host);
+        o.port = parsePort(f, o.port);
+        o.rate = parsePositive(f, "rate", 0);
+        o.loop = !f.has("no-loop");
+        qtm::Simulator server(trial, o);
+        std::fprintf(stderr, "simulate: serving %s as a QTM RT server on %s:%u (%zu markers, %zu plates, %g Hz%s); Ctrl-C stops\n",
+                     f.get("c3d").c_str(), o.host.c_str(), server.getPort(), trial.markerNames.size(), trial.plates.size(),
+                     server.getParameters().frequency, o.loop ? ", looped" : "");
+        return serveUntilStopped(server, seconds);
+    }
+    if (device == "natnet") {
+        natnet::SimulatorOptions o;
+        o.host = f.get("host", o.host);
+        o.commandPort = parsePort(f, o.commandPort);
+        o.rate = parsePositive(f, "rate", 0);
+        o.loop = !f.has("no-loop");
+        o.multicastGroup = f.get("multicast", o.multicastGroup);
+        if (f.has("version")) o.version = f.get("version");
+        natnet::Simulator server(trial, o);
+        std::fprintf(stderr, "simulate: serving %s as Motive (NatNet %s) on %s:%u, data to %s:%u (%zu markers, %g Hz%s); Ctrl-C stops\n",
+                     f.get("c3d").c_str(), o.version.c_str(), o.host.c_str(), server.getCommandPort(),
+                     o.multicastGroup.empty() ? "each client" : o.multicastGroup.c_str(), server.getDataPort(), trial.markerNames.size(),
+                     server.getRate(), o.loop ? ", looped" : "");
+        return serveUntilStopped(server, seconds);
+    }
+    throw Error("rtmsk simulate: unknown device '" + device + "' (known: qtm, natnet)");
+}
+
+}  // namespace rtmsk::cli

@@ -1,0 +1,367 @@
+#include "plugins/qualisys/qtm_protocol.hpp"
+
+#include <sys/socket.h>
+#include <tinyxml2.h>
+
+#include <Eigen/Geometry>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <stdexcept>
+
+#include "plugins/net/socket.hpp"
+
+namespace rtmsk::qtm {
+
+namespace {
+
+void putU32(std::vector<std::uint8_t>& out, std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) out.push_back(static_cast<std::uint8_t>(v >> (8 * k)));
+}
+void putU16(std::vector<std::uint8_t>& out, std::uint16_t v) {
+    out.push_back(static_cast<std::uint8_t>(v));
+    out.push_back(static_cast<std::uint8_t>(v >> 8));
+}
+void putF32(std::vector<std::uint8_t>& out, float f) {
+    std::uint32_t v;
+    std::memcpy(&v, &f, 4);
+    putU32(out, v);
+}
+void patchU32(std::vector<std::uint8_t>& out, std::size_t at, std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) out[at + static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(v >> (8 * k));
+}
+
+// Bounds-checked little-endian reads over one component or packet.
+struct Cursor {
+    const std::uint8_t* p;
+    std::size_t left;
+    bool take(std::size_t n) { return n <= left; }
+    std::uint32_t u32() {
+        std::uint32_t v = 0;
+        for (int k = 0; k < 4; ++k) v |= static_cast<std::uint32_t>(p[k]) << (8 * k);
+        p += 4, left -= 4;
+        return v;
+    }
+    std::uint16_t u16() {
+        const auto v = static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+        p += 2, left -= 2;
+        return v;
+    }
+    std::uint64_t u64() {
+        const std::uint64_t lo = u32();
+        return lo | static_cast<std::uint64_t>(u32()) << 32;
+    }
+    float f32() {
+        const std::uint32_t v = u32();
+        float f;
+        std::memcpy(&f, &v, 4);
+        return f;
+    }
+};
+
+}  // namespace
+
+void appendPacket(std::vector<std::uint8_t>& out, PacketType type, const void* payload, std::size_t size) {
+    putU32(out, static_cast<std::uint32_t>(kHeaderBytes + size));
+    putU32(out, static_cast<std::uint32_t>(type));
+    const auto* b = static_cast<const std::uint8_t*>(payload);
+    out.insert(out.end(), b, b + size);
+}
+
+void appendString(std::vector<std::uint8_t>& out, PacketType type, std::string_view text) {
+    putU32(out, static_cast<std::uint32_t>(kHeaderBytes + text.size() + 1));
+    putU32(out, static_cast<std::uint32_t>(type));
+    out.insert(out.end(), text.begin(), text.end());
+    out.push_back(0);
+}
+
+PacketReader::PacketReader(std::size_t capacity) : buffer_(capacity < kHeaderBytes ? kHeaderBytes : capacity) {}
+
+void PacketReader::reset() { have_ = size_ = 0; }
+
+std::string_view PacketReader::getText() const {
+    const char* t = reinterpret_cast<const char*>(getPayload());
+    std::size_t n = getPayloadSize();
+    while (n > 0 && t[n - 1] == '\0') --n;
+    return {t, n};
+}
+
+PacketReader::Result PacketReader::read(int fd, std::int64_t timeoutNs) {
+    // Drop the packet delivered last; keep what followed it.
+    if (size_ > 0) {
+        std::memmove(buffer_.data(), buffer_.data() + size_, have_ - size_);
+        have_ -= size_;
+        size_ = 0;
+    }
+    const std::uint64_t deadline = net::monotonicNs() + static_cast<std::uint64_t>(timeoutNs > 0 ? timeoutNs : 0);
+    for (;;) {
+        if (have_ >= kHeaderBytes) {
+            const std::uint32_t size = buffer_[0] | buffer_[1] << 8 | buffer_[2] << 16 | static_cast<std::uint32_t>(buffer_[3]) << 24;
+            if (size < kHeaderBytes || size > buffer_.size()) return Broken;
+            if (have_ >= size) {
+                size_ = size;
+                type_ = buffer_[4] | buffer_[5] << 8 | buffer_[6] << 16 | static_cast<std::uint32_t>(buffer_[7]) << 24;
+                return Packet;
+            }
+        }
+        const std::uint64_t now = net::monotonicNs();
+        const int ready = net::waitReadable(fd, now >= deadline ? 0 : static_cast<std::int64_t>(deadline - now));
+        if (ready == 0) return Timeout;
+        if (ready < 0) return Closed;
+        const ssize_t n = ::recv(fd, buffer_.data() + have_, buffer_.size() - have_, 0);
+        if (n == 0) return Closed;
+        if (n < 0) {
+            if (errno == EINTR || errno == EAGAIN || errno == EWOULDBLOCK) continue;
+            return Closed;
+        }
+        have_ += static_cast<std::size_t>(n);
+        arrivalNs_ = net::monotonicNs();
+    }
+}
+
+// ---- Parameters ----
+
+namespace {
+
+[[noreturn]] void failXml(const std::string& source, const std::string& what) {
+    throw std::runtime_error(source + ": QTM parameters: " + what);
+}
+
+double childNumber(const tinyxml2::XMLElement* parent, const char* name, const std::string& source, const std::string& where) {
+    const tinyxml2::XMLElement* e = parent->FirstChildElement(name);
+    double v = 0;
+    if (!e || !e->GetText() || e->QueryDoubleText(&v) != tinyxml2::XML_SUCCESS || !std::isfinite(v))
+        failXml(source, where + "/" + name + " is missing or not a finite number");
+    return v;
+}
+
+double lengthUnitToMetres(const std::string& unit, const std::string& source) {
+    if (unit == "mm") return 1e-3;
+    if (unit == "cm") return 1e-2;
+    if (unit == "m") return 1.0;
+    failXml(source, "Force/Unit_Length '" + unit + "' is not mm, cm or m");
+}
+
+}  // namespace
+
+void updatePlateFrame(Plate& plate) {
+    const auto& c = plate.corners;
+    plate.center = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+    Eigen::Vector3d x = c[0] - c[1], y = c[0] - c[3];
+    const Eigen::Vector3d z = x.cross(y);
+    y = z.cross(x);
+    if (x.norm() == 0 || z.norm() == 0) throw std::runtime_error("force plate " + std::to_string(plate.id) + ": its corners are degenerate");
+    plate.plateToLab.col(0) = x.normalized();
+    plate.plateToLab.col(1) = y.normalized();
+    plate.plateToLab.col(2) = z.normalized();
+}
+
+void parseParameters(const std::string& xml, Parameters& into, const std::string& source) {
+    tinyxml2::XMLDocument doc;
+    if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS)
+        failXml(source, std::string("not well-formed XML: ") + doc.ErrorStr());
+    const tinyxml2::XMLElement* root = doc.RootElement();
+    if (!root || std::strncmp(root->Name(), "QTM_Parameters_Ver_", 19) != 0)
+        failXml(source, std::string("the root element is <") + (root ? root->Name() : "none") + ">, not <QTM_Parameters_Ver_...>");
+    if (const auto* general = root->FirstChildElement("General")) {
+        into.frequency = childNumber(general, "Frequency", source, "General");
+        if (!(into.frequency > 0)) failXml(source, "General/Frequency must be positive");
+        into.hasGeneral = true;
+    }
+    if (const auto* threeD = root->FirstChildElement("The_3D")) {
+        into.labels.clear();
+        if (const auto* up = threeD->FirstChildElement("AxisUpwards"); up && up->GetText()) into.axisUpwards = up->GetText();
+        for (const auto* label = threeD->FirstChildElement("Label"); label; label = label->NextSiblingElement("Label")) {
+            const auto* name = label->FirstChildElement("Name");
+            if (!name || !name->GetText() || !*name->GetText())
+                failXml(source, "The_3D/Label " + std::to_string(into.labels.size() + 1) + " has no Name");
+            into.labels.emplace_back(name->GetText());
+        }
+        if (const auto* count = threeD->FirstChildElement("Labels")) {
+            int n = -1;
+            if (count->QueryIntText(&n) != tinyxml2::XML_SUCCESS || n != static_cast<int>(into.labels.size()))
+                failXml(source, "The_3D/Labels says " + std::string(count->GetText() ? count->GetText() : "nothing") + " but " +
+                                    std::to_string(into.labels.size()) + " Label elements follow");
+        }
+        into.has3d = true;
+    }
+    if (const auto* force = root->FirstChildElement("Force")) {
+        into.plates.clear();
+        const auto* unit = force->FirstChildElement("Unit_Length");
+        into.forceLengthToMetres = lengthUnitToMetres(unit && unit->GetText() ? unit->GetText() : "mm", source);
+        if (const auto* f = force->FirstChildElement("Unit_Force"); f && f->GetText() && std::string(f->GetText()) != "N")
+            failXml(source, std::string("Force/Unit_Force '") + f->GetText() + "' is not N");
+        for (const auto* plate = force->FirstChildElement("Plate"); plate; plate = plate->NextSiblingElement("Plate")) {
+            Plate p;
+            const std::string where = "Force/Plate " + std::to_string(into.plates.size() + 1);
+            // Plate_ID in the protocol's documentation; Force_Plate_Index in what QTM 2019+ sends.
+            const char* idName = plate->FirstChildElement("Plate_ID") ? "Plate_ID" : "Force_Plate_Index";
+            p.id = static_cast<int>(childNumber(plate, idName, source, where));
+            if (const auto* n = plate->FirstChildElement("Name"); n && n->GetText()) p.name = n->GetText();
+            const auto* location = plate->FirstChildElement("Location");
+            if (!location) failXml(source, where + " has no Location");
+            for (int k = 0; k < 4; ++k) {
+                const std::string cornerName = "Corner" + std::to_string(k + 1);
+                const auto* corner = location->FirstChildElement(cornerName.c_str());
+                if (!corner) failXml(source, where + "/Location has no " + cornerName);
+                const std::string at = where + "/Location/" + cornerName;
+                p.corners[static_cast<std::size_t>(k)] = Eigen::Vector3d(childNumber(corner, "X", source, at), childNumber(corner, "Y", source, at),
+                                                                         childNumber(corner, "Z", source, at)) *
+                                                         into.forceLengthToMetres;
+            }
+            try {
+                updatePlateFrame(p);
+            } catch (const std::exception& e) {
+                failXml(source, where + ": " + e.what());
+            }
+            into.plates.push_back(p);
+        }
+        into.hasForce = true;
+    }
+}
+
+std::string makeParametersXml(const Parameters& p, const std::string& version) {
+    std::string x = "<QTM_Parameters_Ver_" + version + ">\n";
+    char buf[256];
+    if (p.hasGeneral) {
+        std::snprintf(buf, sizeof buf, "  <General>\n    <Frequency>%.6f</Frequency>\n  </General>\n", p.frequency);
+        x += buf;
+    }
+    if (p.has3d) {
+        x += "  <The_3D>\n    <AxisUpwards>" + p.axisUpwards + "</AxisUpwards>\n    <Labels>" + std::to_string(p.labels.size()) + "</Labels>\n";
+        for (const auto& l : p.labels) x += "    <Label>\n      <Name>" + l + "</Name>\n      <RGBColor>65280</RGBColor>\n    </Label>\n";
+        x += "  </The_3D>\n";
+    }
+    if (p.hasForce) {
+        x += "  <Force>\n    <Unit_Length>mm</Unit_Length>\n    <Unit_Force>N</Unit_Force>\n";
+        for (const Plate& pl : p.plates) {
+            x += "    <Plate>\n      <Plate_ID>" + std::to_string(pl.id) + "</Plate_ID>\n      <Name>" + pl.name + "</Name>\n      <Location>\n";
+            for (int k = 0; k < 4; ++k) {
+                const Eigen::Vector3d c = pl.corners[static_cast<std::size_t>(k)] * 1e3;
+                std::snprintf(buf, sizeof buf, "        <Corner%d>\n          <X>%.6f</X>\n          <Y>%.6f</Y>\n          <Z>%.6f</Z>\n        </Corner%d>\n",
+                              k + 1, c.x(), c.y(), c.z(), k + 1);
+                x += buf;
+            }
+            x += "      </Location>\n    </Plate>\n";
+        }
+        x += "  </Force>\n";
+    }
+    return x + "</QTM_Parameters_Ver_" + version + ">\n";
+}
+
+// ---- Data ----
+
+void Frame::reserve(std::size_t markers, std::size_t numPlates) {
+    xyz.reserve(3 * markers);
+    residuals.reserve(markers);
+    plates.reserve(numPlates);
+}
+
+const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out) {
+    Cursor c{payload, size};
+    if (!c.take(16)) return "data packet shorter than its 16-byte frame header";
+    out.timestampUs = c.u64();
+    out.frameNumber = c.u32();
+    const std::uint32_t components = c.u32();
+    out.has3d = out.hasResiduals = out.hasForce = false;
+    out.markerCount = out.plateCount = 0;
+    out.xyz.clear();
+    out.residuals.clear();
+    out.plates.clear();
+    for (std::uint32_t k = 0; k < components; ++k) {
+        if (!c.take(8)) return "component header beyond the end of the packet";
+        Cursor head{c.p, c.left};
+        const std::uint32_t componentSize = head.u32(), type = head.u32();
+        if (componentSize < 8 || componentSize > c.left) return "component size beyond the end of the packet";
+        Cursor body{head.p, componentSize - 8};
+        c.p += componentSize, c.left -= componentSize;
+        if (type == k3d || type == k3dResiduals) {
+            if (out.has3d) return "two 3D components in one frame";
+            if (!body.take(8)) return "3D component shorter than its header";
+            const std::uint32_t n = body.u32();
+            out.dropRate2d = body.u16();
+            out.outOfSyncRate2d = body.u16();
+            const std::size_t each = type == k3dResiduals ? 16 : 12;
+            if (n > body.left / each || body.left != n * each) return "3D marker count does not match the component size";
+            if (n > out.xyz.capacity() / 3 && out.xyz.capacity() > 0) return "more 3D markers than the parameters announced";
+            out.has3d = true;
+            out.hasResiduals = type == k3dResiduals;
+            out.markerCount = n;
+            for (std::uint32_t m = 0; m < n; ++m) {
+                for (int a = 0; a < 3; ++a) out.xyz.push_back(body.f32());
+                if (out.hasResiduals) out.residuals.push_back(body.f32());
+            }
+        } else if (type == kForce || type == kForceSingle) {
+            if (out.hasForce) return "two force components in one frame";
+            // QTM sends an empty Force component (no plate count) when no plate has data.
+            std::uint32_t plates = 0;
+            if (body.left >= 4) plates = body.u32();
+            const std::size_t minimum = type == kForceSingle ? 40 : 12;
+            if (plates > body.left / minimum) return "force plate count does not match the component size";
+            if (plates > out.plates.capacity() && out.plates.capacity() > 0) return "more force plates than the parameters announced";
+            out.hasForce = true;
+            out.plateCount = plates;
+            for (std::uint32_t p = 0; p < plates; ++p) {
+                PlateForce f;
+                if (!body.take(type == kForceSingle ? 4 : 12)) return "force plate header beyond the end of the component";
+                f.id = body.u32();
+                f.count = type == kForceSingle ? 1 : body.u32();
+                f.number = type == kForceSingle ? 0 : body.u32();
+                if (f.count > body.left / 36) return "force sample count does not match the component size";
+                for (std::uint32_t s = 0; s < f.count; ++s)
+                    for (float& v : f.last) v = body.f32();
+                out.plates.push_back(f);
+            }
+            if (body.left != 0) return "force component longer than its plates";
+        }
+        // Any other component (2D, 6D, analog, ...) is not ours: skipped by its size.
+    }
+    if (c.left != 0) return "data packet longer than its components";
+    return nullptr;
+}
+
+void appendDataPacket(std::vector<std::uint8_t>& out, std::uint64_t timestampUs, std::uint32_t frameNumber, const float* xyz,
+                      std::uint32_t markers, const float* residuals, const float* forces, std::uint32_t plates,
+                      std::uint32_t samplesPerPlate, std::uint32_t firstForceNumber, bool forceSingle) {
+    const std::size_t start = out.size();
+    putU32(out, 0);
+    putU32(out, static_cast<std::uint32_t>(PacketType::Data));
+    putU32(out, static_cast<std::uint32_t>(timestampUs));
+    putU32(out, static_cast<std::uint32_t>(timestampUs >> 32));
+    putU32(out, frameNumber);
+    putU32(out, forces ? 2 : 1);
+    const std::size_t c3d = out.size();
+    putU32(out, 0);
+    putU32(out, residuals ? k3dResiduals : k3d);
+    putU32(out, markers);
+    putU16(out, 0);
+    putU16(out, 0);
+    for (std::uint32_t m = 0; m < markers; ++m) {
+        for (int a = 0; a < 3; ++a) putF32(out, xyz[3 * m + static_cast<std::uint32_t>(a)]);
+        if (residuals) putF32(out, residuals[m]);
+    }
+    patchU32(out, c3d, static_cast<std::uint32_t>(out.size() - c3d));
+    if (forces) {
+        const std::size_t cf = out.size();
+        putU32(out, 0);
+        putU32(out, forceSingle ? kForceSingle : kForce);
+        putU32(out, plates);
+        for (std::uint32_t p = 0; p < plates; ++p) {
+            putU32(out, p + 1);
+            const float* plate = forces + static_cast<std::size_t>(p) * samplesPerPlate * 9;
+            if (forceSingle) {
+                for (int v = 0; v < 9; ++v) putF32(out, plate[(samplesPerPlate - 1) * 9 + static_cast<std::uint32_t>(v)]);
+            } else {
+                putU32(out, samplesPerPlate);
+                putU32(out, firstForceNumber);
+                for (std::uint32_t v = 0; v < samplesPerPlate * 9; ++v) putF32(out, plate[v]);
+            }
+        }
+        patchU32(out, cf, static_cast<std::uint32_t>(out.size() - cf));
+    }
+    patchU32(out, start, static_cast<std::uint32_t>(out.size() - start));
+}
+
+}  // namespace rtmsk::qtm
