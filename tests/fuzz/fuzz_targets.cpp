@@ -20,8 +20,10 @@
 #include "parsers/setup/ik_setup.hpp"
 #include "pipeline/config.hpp"
 #include "plugins/host/sample_check.hpp"
+#include "plugins/natnet/natnet_protocol.hpp"
+#include "plugins/qualisys/qtm_protocol.hpp"
 
-#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE)
+#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE) && !defined(FUZZ_QTM) && !defined(FUZZ_NATNET)
 namespace {
 // The readers take paths: the input goes to a per-process temporary file.
 std::string writeInput(const std::uint8_t* data, std::size_t size, const char* suffix) {
@@ -67,6 +69,22 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                 for (int i = 0; i < 6; ++i)
                     if (!(std::isnan(check.getMarkers()[i]) || std::abs(check.getMarkers()[i]) <= rtmsk::plugins::SampleCheck::kAbsurdCoordinate))
                         __builtin_trap();  // an absurd value got through
+#elif defined(FUZZ_QTM)
+        // A QTM data packet's payload, and the same bytes as parameter XML.
+        static rtmsk::qtm::Frame frame;
+        rtmsk::qtm::decodeData(data, size, frame);
+        rtmsk::qtm::Parameters p;
+        rtmsk::qtm::parseParameters(std::string(reinterpret_cast<const char*>(data), size), p, "fuzz.xml");
+#elif defined(FUZZ_NATNET)
+        // A NatNet message payload in every version, as a frame, model definitions and server info.
+        static rtmsk::natnet::Frame frame;
+        for (const char* v : {"3.0", "3.1", "4.0", "4.1"}) {
+            rtmsk::natnet::decodeFrame(data, size, rtmsk::natnet::parseVersion(v), frame);
+            rtmsk::natnet::ModelDefs defs;
+            rtmsk::natnet::decodeModelDefs(data, size, rtmsk::natnet::parseVersion(v), defs);
+        }
+        rtmsk::natnet::ServerInfo info;
+        rtmsk::natnet::decodeServerInfo(data, size, info);
 #endif
     } catch (const std::exception&) {
     }
