@@ -318,6 +318,7 @@ TEST(NatNetDriver, NoMotiveIsAClearError) {
         EXPECT_NE(std::string(e.what()).find("no Motive (NatNet server) at 127.0.0.1:" + std::to_string(port)), std::string::npos) << e.what();
     }
     EXPECT_THROW(d.configure("version", "2.9"), std::exception);
+    EXPECT_THROW(d.configure("loop", "yes"), std::exception);  // refused, not read as false
 }
 
 }  // namespace

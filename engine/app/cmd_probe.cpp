@@ -75,7 +75,6 @@ int runProbe(int argc, char** argv) {
     std::uint64_t lost = 0, frames = 0;
     const std::uint64_t start = net::monotonicNs();
     std::uint64_t lastReport = start;
-    const char* lastStatus = nullptr;
     std::string statusSeen;
     rtmsk_driver_sample s{};
     while (!gProbeStop) {
@@ -86,7 +85,6 @@ int runProbe(int argc, char** argv) {
         if (const char* st = driver.getStatus(); st && statusSeen != st) {
             statusSeen = st;
             std::printf("probe: %s\n", st);
-            lastStatus = st;
         }
         if (rc == RTMSK_READ_END) break;
         if (rc != RTMSK_READ_SAMPLE) continue;
@@ -113,7 +111,6 @@ int runProbe(int argc, char** argv) {
         }
     }
     driver.stop();
-    (void)lastStatus;
     // The rate from the arrivals, and how regular they are.
     std::vector<double> intervals;
     for (std::size_t k = 1; k < arrivals.size(); ++k) intervals.push_back((arrivals[k] - arrivals[k - 1]) * 1e3);

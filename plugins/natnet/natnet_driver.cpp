@@ -70,7 +70,7 @@ public:
             if (value != "auto") forcedVersion_ = natnet::parseVersion(value), hasForcedVersion_ = true;
         } else if (key == "pcap") pcap_ = value;
         else if (key == "speed") speed_ = parseNumberOption(key, value, 0, 1e6);
-        else if (key == "loop") loop_ = value == "1" || value == "true";
+        else if (key == "loop") loop_ = plugins::parseFlagOption(key, value);
         else if (key == "max_frames") maxFrames_ = parseIntegerOption(key, value, 0, 1LL << 50);
         else if (key == "axes") labToModel_ = plugins::parseAxes(value);
         else if (key == "markers_file") nameMap_ = plugins::readMarkerNameMap(value);
@@ -130,7 +130,6 @@ private:
                 if (!natnet::decodeServerInfo(d.payload.data() + natnet::kHeaderBytes, size, si)) {
                     haveInfo = true;
                     if (!hasForcedVersion_) version_ = si.getVersion();
-                    clockHz_ = si.clockFrequency;
                 }
             } else if (id == natnet::kModelDef && !haveDefs) {
                 if (const char* why = natnet::decodeModelDefs(d.payload.data() + natnet::kHeaderBytes, size, version_, defs_))
@@ -215,7 +214,6 @@ private:
                 haveDefs = true;
             }
         }
-        clockHz_ = si.clockFrequency;
         const bool multicast = multicast_ && si.multicast;
         if (multicast) {
             char group[INET_ADDRSTRLEN];
@@ -365,7 +363,7 @@ private:
     std::vector<std::string> names_;
     std::vector<const char*> namePointers_;
     std::vector<double> markers_;
-    std::uint64_t lost_ = 0, clockHz_ = 0, lastFrameNs_ = 0, lastAskNs_ = 0;
+    std::uint64_t lost_ = 0, lastFrameNs_ = 0, lastAskNs_ = 0;
     std::int32_t lastFrame_ = 0;
     bool hasLast_ = false;
     std::string status_;

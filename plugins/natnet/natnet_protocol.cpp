@@ -385,13 +385,12 @@ bool readRigidBodyDef(Reader& r, const Version& v, RigidBodyDef& d) {
         for (std::uint32_t k = 0; k < markers && r.ok; ++k) r.getString(nullptr, 0);
     return r.ok;
 }
-void writeRigidBodyDef(Writer& w, const Version& v, const RigidBodyDef& d) {
+void writeRigidBodyDef(Writer& w, const RigidBodyDef& d) {
     w.putString(d.name);
     w.put(d.id);
     w.put(d.parent);
     for (int k = 0; k < 3; ++k) w.put(0.0f);
-    w.put<std::int32_t>(0);
-    (void)v;
+    w.put<std::int32_t>(0);  // no marker list: names come from the marker sets
 }
 }  // namespace
 
@@ -445,7 +444,7 @@ void appendModelDefs(std::vector<std::uint8_t>& out, const ModelDefs& defs, cons
     for (const RigidBodyDef& d : defs.rigidBodies) {
         w.put<std::int32_t>(1);
         const std::size_t slot = w.sizeSlot(v);
-        writeRigidBodyDef(w, v, d);
+        writeRigidBodyDef(w, d);
         w.patchSize(slot, v);
     }
     for (const MarkerSetDef& m : defs.markerSets) {

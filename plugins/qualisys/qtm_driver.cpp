@@ -54,12 +54,6 @@ constexpr std::int64_t kRetryNs = 500'000'000;
 constexpr std::int64_t kHandshakeNs = 2'000'000'000;
 constexpr double kQtmLengthToMetres = 1e-3;  // 3D data is always mm
 
-bool parseFlag(const std::string& key, const std::string& v) {
-    if (v == "1" || v == "true") return true;
-    if (v == "0" || v == "false") return false;
-    throw std::invalid_argument(key + "='" + v + "': expected true or false");
-}
-
 class QtmDriver final : public plugins::DriverBase {
 public:
     void configure(const std::string& key, const std::string& value) override {
@@ -70,7 +64,7 @@ public:
             protocol_ = value;
         } else if (key == "frequency_divisor") divisor_ = static_cast<std::uint32_t>(parseIntegerOption(key, value, 1, 1000));
         else if (key == "udp_port") udpPort_ = static_cast<std::uint16_t>(parseIntegerOption(key, value, 0, 65535));
-        else if (key == "residuals") residuals_ = parseFlag(key, value);
+        else if (key == "residuals") residuals_ = plugins::parseFlagOption(key, value);
         else if (key == "force") {
             if (value != "ForceSingle" && value != "Force" && value != "none")
                 throw std::invalid_argument("force='" + value + "': expected ForceSingle, Force or none");
@@ -365,9 +359,7 @@ private:
         ++delivered_;
     }
 
-    void setStatus(const std::string& text) {
-        if (text != status_) status_ = text;  // the host prints it when it changes
-    }
+    void setStatus(const std::string& text) { status_ = text; }  // the host prints it when it changes
 
     std::string host_ = "127.0.0.1", protocol_ = "1.20", force_ = "ForceSingle";
     std::uint16_t port_ = qtm::kDefaultPort, udpPort_ = 0;

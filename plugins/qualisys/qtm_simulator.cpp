@@ -42,6 +42,7 @@ Simulator::Simulator(const C3dTrial& trial, const SimulatorOptions& options) : t
     if (trial.getNumFrames() == 0) throw std::runtime_error(trial.sourceFile + ": no frames to serve");
     rate_ = options.rate > 0 ? options.rate : trial.pointRate;
     toMillimetres_ = trial.getPointUnitsToMetres() * 1e3;
+    residuals_.assign(trial.markerNames.size(), 0.5f);  // mm, what a well-calibrated system reports
     samplesPerFrame_ = trial.plates.empty() ? 0 : static_cast<std::uint32_t>(std::max(trial.analogPerFrame, 1));
     params_.frequency = rate_;
     params_.axisUpwards = "+Z";
@@ -115,12 +116,10 @@ void Simulator::reply(Client& c, PacketType type, const std::string& text) {
 
 bool Simulator::send(Client& c, std::uint64_t k) {
     calcFrame(k, xyz_, forces_);
-    std::vector<float> residuals;
-    if (c.residuals) residuals.assign(trial_.markerNames.size(), 0.5f);
     out_.clear();
     const auto timestampUs = static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * 1e6 / rate_));
     appendDataPacket(out_, timestampUs, static_cast<std::uint32_t>(k + 1), xyz_.data(), static_cast<std::uint32_t>(trial_.markerNames.size()),
-                     c.residuals ? residuals.data() : nullptr, c.force ? forces_.data() : nullptr,
+                     c.residuals ? residuals_.data() : nullptr, c.force ? forces_.data() : nullptr,
                      static_cast<std::uint32_t>(trial_.plates.size()), samplesPerFrame_, static_cast<std::uint32_t>(k * samplesPerFrame_),
                      c.forceSingle);
     ++served_;

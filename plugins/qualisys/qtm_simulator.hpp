@@ -59,7 +59,7 @@ private:
     int listenFd_ = -1, udpFd_ = -1;
     std::vector<Client*> clients_;
     std::vector<std::uint8_t> out_;
-    std::vector<float> xyz_, forces_;
+    std::vector<float> xyz_, forces_, residuals_;
     std::atomic<std::uint64_t> served_{0};
     std::uint64_t current_ = 0;
 };

@@ -59,9 +59,7 @@ public:
         if (key == "speed") {
             pacer_.setSpeed(parseNumberOption(key, value, 0, 1e6));  // 0 = as fast as possible
         } else if (key == "loop") {
-            if (value != "1" && value != "0" && value != "true" && value != "false")
-                throw std::invalid_argument("loop='" + value + "': expected true or false");
-            loop_ = value == "1" || value == "true";
+            loop_ = parseFlagOption(key, value);
         } else if (key == "max_frames") {
             maxFrames_ = parseIntegerOption(key, value, 0, 1LL << 50);
         } else {

@@ -43,6 +43,12 @@ inline long long parseIntegerOption(const std::string& key, const std::string& v
     return v;
 }
 
+inline bool parseFlagOption(const std::string& key, const std::string& value) {
+    if (value == "1" || value == "true") return true;
+    if (value == "0" || value == "false") return false;
+    throw std::invalid_argument(key + "='" + value + "': expected true or false");
+}
+
 inline void copyError(const std::exception& e, char* error, std::size_t size) {
     if (size) std::snprintf(error, size, "%s", e.what());
 }
