@@ -6,7 +6,7 @@ target_include_directories(rtmsk_driver_sdk INTERFACE $<BUILD_INTERFACE:${CMAKE_
 add_library(rtmsk::driver_sdk ALIAS rtmsk_driver_sdk)
 set_target_properties(rtmsk_driver_sdk PROPERTIES EXPORT_NAME driver_sdk)
 
-add_library(rtmsk_driver_host host/driver_host.cpp host/sample_check.cpp)
+add_library(rtmsk_driver_host host/driver_host.cpp host/sample_check.cpp host/clock_alignment.cpp)
 target_include_directories(rtmsk_driver_host PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(rtmsk_driver_host PUBLIC rtmsk_driver_sdk dl)
 

@@ -1,13 +1,24 @@
 // The real-time path allocates nothing: a counting global operator new
 // watches solveIkFrame after the first (warm-up) frame, on the unconstrained
-// gait2392 case and on the coupled Rajagopal case, exact and penalised.
+// gait2392 case and on the coupled Rajagopal case, exact and penalised; ID,
+// the filter, and the live drivers' read path (decode, check, clock
+// alignment) with a simulated camera system streaming to them.
 #include <gtest/gtest.h>
 
 #include <atomic>
 #include <cstdlib>
 #include <new>
 
+#include <unistd.h>
+
+#include <thread>
+
 #include "cases.hpp"
+#include "plugins/host/clock_alignment.hpp"
+#include "plugins/host/driver_host.hpp"
+#include "plugins/host/sample_check.hpp"
+#include "plugins/natnet/natnet_simulator.hpp"
+#include "plugins/qualisys/qtm_simulator.hpp"
 #include "io/c3d_io.hpp"
 #include "signal/filters.hpp"
 #include "tools/id_tool.hpp"
@@ -18,7 +29,12 @@
 
 namespace {
 std::atomic<long> gAllocations{0};
+// A device simulator's thread stands for another machine: its allocations are not the engine's.
+thread_local bool tNotCounted = false;
+void count() {
+    if (!tNotCounted) ++gAllocations;
 }
+}  // namespace
 
 // Every heap allocation is counted: operator new here, and the C allocator
 // below, which Eigen uses directly (it never calls operator new; GCC may also
@@ -29,29 +45,29 @@ void* __libc_calloc(std::size_t, std::size_t);
 void* __libc_realloc(void*, std::size_t);
 void* __libc_memalign(std::size_t, std::size_t);
 void* malloc(std::size_t n) {
-    ++gAllocations;
+    count();
     return __libc_malloc(n);
 }
 void* calloc(std::size_t n, std::size_t size) {
-    ++gAllocations;
+    count();
     return __libc_calloc(n, size);
 }
 void* realloc(void* p, std::size_t n) {
-    ++gAllocations;
+    count();
     return __libc_realloc(p, n);
 }
 void* aligned_alloc(std::size_t alignment, std::size_t n) {
-    ++gAllocations;
+    count();
     return __libc_memalign(alignment, n);
 }
 int posix_memalign(void** out, std::size_t alignment, std::size_t n) {
-    ++gAllocations;
+    count();
     *out = __libc_memalign(alignment, n);
     return *out ? 0 : 12;  // ENOMEM
 }
 }
 void* operator new(std::size_t n) {
-    ++gAllocations;
+    count();
     if (void* p = __libc_malloc(n ? n : 1)) return p;
     throw std::bad_alloc();
 }
@@ -177,4 +193,70 @@ TEST(NoAllocation, C3dPlateSamplePerAnalogRow) {
     for (int s = 0; s < 1000; ++s) sum += calcPlateSample(trial.plates[0], trial.analog.row(s)).force.z();
     EXPECT_EQ(gAllocations.load() - before, 0);
     EXPECT_TRUE(std::isfinite(sum));
+}
+
+namespace {
+// Reads `frames` samples after `warmUp` through what acquisition does per
+// sample (driver read, ABI check, clock alignment) and counts allocations.
+template <class Simulator, class Options>
+long allocationsWhileStreaming(const Options& options, const std::string& plugin, const std::vector<std::pair<std::string, std::string>>& config) {
+    const C3dTrial trial = readC3d(data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    Simulator sim(trial, options);
+    struct Serving {
+        std::atomic<bool> stop{false};
+        std::thread thread;
+        ~Serving() {
+            stop = true;
+            thread.join();
+        }
+    } serving;
+    serving.thread = std::thread([&] {
+        tNotCounted = true;
+        sim.run(serving.stop);
+    });
+    plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/" + plugin);
+    for (const auto& [k, v] : config) driver.configure(k, v);
+    if constexpr (std::is_same_v<Simulator, qtm::Simulator>) driver.configure("port", std::to_string(sim.getPort()));
+    else driver.configure("command_port", std::to_string(sim.getCommandPort()));
+    const long beforeStart = gAllocations.load();
+    const rtmsk_driver_info& info = driver.start();
+    EXPECT_GT(gAllocations.load() - beforeStart, 0) << "the counter must see the plugin's own allocations (its start() allocates)";
+    plugins::SampleCheck check(info.num_markers, info.num_plates);
+    plugins::ClockAlignment clock;
+    rtmsk_driver_sample s{};
+    long before = 0;
+    int got = 0;
+    const int warmUp = 100, frames = 1000;
+    for (int tries = 0; tries < 200 && got < warmUp + frames; ++tries) {
+        if (got == warmUp) before = gAllocations.load();
+        if (driver.read(s, 100'000'000) != RTMSK_READ_SAMPLE) continue;
+        if (check.accept(s)) clock.update(s.device_time_s, s.arrival_ns);
+        driver.getStatus();
+        ++got;
+        tries = 0;
+    }
+    const long allocations = gAllocations.load() - before;
+    driver.stop();
+    EXPECT_EQ(got, warmUp + frames);
+    std::printf("%s: %ld allocations over %d frames after %d of warm-up\n", plugin.c_str(), allocations, frames, warmUp);
+    return allocations;
+}
+}  // namespace
+
+TEST(NoAllocation, QualisysDriverReadPerFrame) {
+    qtm::SimulatorOptions o;
+    o.port = 0;
+    o.rate = 1000;
+    EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"force", "Force"}})), 0);
+    EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"udp_port", std::to_string(40000 + getpid() % 20000)}})), 0);
+}
+
+TEST(NoAllocation, NatNetDriverReadPerFrame) {
+    for (const char* version : {"3.0", "4.1"}) {
+        natnet::SimulatorOptions o;
+        o.commandPort = 0;
+        o.rate = 1000;
+        o.version = version;
+        EXPECT_EQ((allocationsWhileStreaming<natnet::Simulator>(o, "rtmsk_driver_natnet.so", {{"connection", "unicast"}})), 0) << version;
+    }
 }

@@ -6,6 +6,8 @@
 #include <string>
 #include <vector>
 
+#include "pipeline/config.hpp"
+
 namespace rtmsk::cli {
 
 // --key value pairs and bare --switches; anything else is an error.
@@ -38,6 +40,11 @@ private:
 
 // The installed layout, found from the binary's own location.
 std::string getPluginDir();
+// A driver plugin by path, or by name in this install's plugin folder:
+// "qualisys" or "rtmsk_driver_qualisys.so" -> <plugins>/rtmsk_driver_qualisys.so.
+std::string findDriverPlugin(const std::string& name);
+// A pipeline file with its driver plugin found as above.
+pipeline::PipelineConfig readConfig(const std::string& path);
 std::string getModelsDir();
 
 int runIk(int argc, char** argv);

@@ -46,7 +46,7 @@ int runDemo(int argc, char** argv) {
     std::printf("rtmsk demo: %.1f s of synthetic gait at 100 Hz (real time), %d IK worker(s), marker noise %.1f mm\n", seconds, workers, noiseMm);
     std::printf("            model %s\n            config %s\n", model.c_str(), config.c_str());
     std::fflush(stdout);
-    const pipeline::RunSummary summary = pipeline::runPipeline(pipeline::readPipelineConfig(config));
+    const pipeline::RunSummary summary = pipeline::runPipeline(readConfig(config));
     if (summary.exitCode != 0) return summary.exitCode;
 
     // How close the pipeline's IK came to the angles the markers were made from.

@@ -14,6 +14,7 @@
 #include "common/text.hpp"
 #include "io/table_io.hpp"
 #include "io/trc_io.hpp"
+#include "plugins/host/clock_alignment.hpp"
 #include "plugins/host/driver_host.hpp"
 #include "plugins/net/socket.hpp"
 
@@ -22,14 +23,6 @@ namespace rtmsk::cli {
 namespace {
 std::atomic<bool> gProbeStop{false};
 void onProbeSignal(int) { gProbeStop = true; }
-
-// A plugin by file, or by driver name in the plugin folder ("qualisys" -> rtmsk_driver_qualisys.so).
-std::string findPlugin(const std::string& name) {
-    if (name.find('/') != std::string::npos || name.find(".so") != std::string::npos) return name;
-    std::string file = name;
-    std::replace(file.begin(), file.end(), '-', '_');
-    return getPluginDir() + "/rtmsk_driver_" + file + ".so";
-}
 
 double percentile(std::vector<double> v, double q) {
     if (v.empty()) return 0;
@@ -60,7 +53,7 @@ int runProbe(int argc, char** argv) {
     if (maxFrames == 0 && seconds == 0) seconds = 10;
     const bool quiet = f.has("quiet");
 
-    plugins::DriverHost driver(findPlugin(f.get("plugin")));
+    plugins::DriverHost driver(findDriverPlugin(f.get("plugin")));
     for (const auto& [k, v] : options) driver.configure(k, v);
     const rtmsk_driver_info& info = driver.start();
     const std::vector<std::string> names = driver.getMarkerNames();
@@ -70,7 +63,8 @@ int runProbe(int argc, char** argv) {
     std::signal(SIGINT, onProbeSignal);
     std::signal(SIGTERM, onProbeSignal);
 
-    std::vector<double> times, arrivals, latencyUs, rows, plateRows;
+    std::vector<double> times, arrivals, latencyUs, lateUs, rows, plateRows;
+    plugins::ClockAlignment clock;
     std::vector<std::uint64_t> missingCount(names.size(), 0);
     std::uint64_t lost = 0, frames = 0;
     const std::uint64_t start = net::monotonicNs();
@@ -92,7 +86,12 @@ int runProbe(int argc, char** argv) {
         ++frames;
         times.push_back(s.device_time_s);
         arrivals.push_back(static_cast<double>(got) * 1e-9);
-        if (s.arrival_ns && s.arrival_ns <= got) latencyUs.push_back(static_cast<double>(got - s.arrival_ns) * 1e-3);
+        if (s.arrival_ns && s.arrival_ns <= got) {
+            latencyUs.push_back(static_cast<double>(got - s.arrival_ns) * 1e-3);
+            clock.update(s.device_time_s, s.arrival_ns);
+            if (clock.isLocked())
+                lateUs.push_back((static_cast<double>(s.arrival_ns) - static_cast<double>(clock.calcHostNs(s.device_time_s))) * 1e-3);
+        }
         lost = s.lost_frames;
         for (std::size_t m = 0; m < names.size(); ++m) {
             const bool present = s.markers && std::isfinite(s.markers[3 * m]) && std::isfinite(s.markers[3 * m + 1]) && std::isfinite(s.markers[3 * m + 2]);
@@ -122,6 +121,11 @@ int runProbe(int argc, char** argv) {
                 percentile(intervals, 0.99), intervals.empty() ? 0.0 : *std::max_element(intervals.begin(), intervals.end()),
                 percentile(intervals, 0.99) - percentile(intervals, 0.5));
     if (!latencyUs.empty()) std::printf("  packet arrival to delivery (us): p50 %.1f  p99 %.1f\n", percentile(latencyUs, 0.5), percentile(latencyUs, 0.99));
+    if (!lateUs.empty())
+        std::printf("  device clock: %+.1f ppm against this host, %llu restarts; arrival after the scheduled time (us): p50 %.1f  p99 %.1f  "
+                    "max %.1f\n",
+                    clock.getDriftPpm(), static_cast<unsigned long long>(clock.getResets()), percentile(lateUs, 0.5), percentile(lateUs, 0.99),
+                    *std::max_element(lateUs.begin(), lateUs.end()));
     std::printf("  device frames lost: %llu\n  markers (%zu):", static_cast<unsigned long long>(lost), names.size());
     for (std::size_t m = 0; m < names.size(); ++m) std::printf(" %s", names[m].c_str());
     std::printf("\n  missing in some frames:");

@@ -13,13 +13,13 @@ namespace rtmsk::cli {
 
 int runPipelineCommand(int argc, char** argv) {
     if (argc < 1) throw Error("usage: rtmsk run <pipeline.toml>");
-    const auto config = pipeline::readPipelineConfig(argv[0]);
+    const auto config = readConfig(argv[0]);
     return pipeline::runPipeline(config).exitCode;
 }
 
 int runStageCommand(int argc, char** argv) {
     if (argc < 3) throw Error("usage: rtmsk __stage <role> <pipeline.toml> <index>");
-    const auto config = pipeline::readPipelineConfig(argv[1]);
+    const auto config = readConfig(argv[1]);
     try {
         return pipeline::runStage(argv[0], config, std::stoi(argv[2]), argc > 3 ? std::stoi(argv[3]) : 0);
     } catch (const std::exception& e) {

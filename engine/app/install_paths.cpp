@@ -3,6 +3,7 @@
 // moved tree keeps working.
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 
 #include "cli.hpp"
@@ -23,6 +24,20 @@ std::filesystem::path findBesideBinary(const char* subdir, const char* what) {
 }  // namespace
 
 std::string getPluginDir() { return findBesideBinary(RTMSK_PLUGIN_SUBDIR, "driver plugins").string(); }
+std::string findDriverPlugin(const std::string& name) {
+    if (name.find('/') != std::string::npos) return name;
+    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".so") == 0) return getPluginDir() + "/" + name;
+    std::string file = name;
+    std::replace(file.begin(), file.end(), '-', '_');
+    return getPluginDir() + "/rtmsk_driver_" + file + ".so";
+}
+
+pipeline::PipelineConfig readConfig(const std::string& path) {
+    pipeline::PipelineConfig c = pipeline::readPipelineConfig(path);
+    c.driverPlugin = findDriverPlugin(c.driverPlugin);
+    return c;
+}
+
 std::string getModelsDir() { return findBesideBinary(RTMSK_MODELS_SUBDIR, "models").string(); }
 
 }  // namespace rtmsk::cli

@@ -96,7 +96,9 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     num("ik.outlier_median_factor", c.ikOutlierMedianFactor, 0, 1e6);
     num("ik.deadline_ms", c.ikDeadlineMs, 1, 60000);
     num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
-    str("driver.plugin", c.driverPlugin, true, true);
+    // A bare name ("qualisys", "rtmsk_driver_qualisys.so") is a plugin of this install: the CLI finds it.
+    str("driver.plugin", c.driverPlugin, true, false);
+    if (c.driverPlugin.find('/') != std::string::npos) c.driverPlugin = resolve(c.driverPlugin);
     if (const auto node = at("driver.options"); node && !node.is_table()) throw fail("driver.options", "must be a table of options, not " + describe(*node.node()));
     if (const auto* opts = at("driver.options").as_table())
         for (const auto& [k, v] : *opts) {

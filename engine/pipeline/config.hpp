@@ -28,7 +28,7 @@ struct PipelineConfig {
     // taken from it so the queue goes on; it is counted lost.
     double ikDeadlineMs = 200;
     double cutoffHz = 6.0;  // one cut-off for kinematics and kinetics (mismatched cut-offs make moment artefacts)
-    std::string driverPlugin;
+    std::string driverPlugin;  // a path (relative ones resolved against the file), or a bare plugin name
     std::map<std::string, std::string> driverOptions;
     std::vector<std::string> plateBodies;  // body each plate's load acts on
     std::string outputDirectory = "rtmsk-out";

@@ -16,6 +16,8 @@ struct alignas(64) StageStats {
     std::uint64_t pid, pidStartTime;
     // Faults handled, each counted where it was handled:
     std::uint64_t deviceLost;  // acquisition: device frames the driver reports missed (frame-number gaps, broken packets)
+    std::int64_t clockDriftPpb;  // acquisition: the device clock's fitted drift against this host (parts per billion)
+    std::uint64_t clockResets;   // acquisition: device clock restarts or jumps the alignment started afresh from
     std::uint64_t badSamples;  // acquisition: driver samples refused (NULL arrays, NaN time)
     std::uint64_t badValues;   // acquisition: marker or plate values refused (NaN/Inf plates, Inf or absurd markers)
     std::uint64_t timeFaults;  // acquisition: time stamps not increasing; filter: re-initialised after a jump

@@ -391,6 +391,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     summary.acquired = acq.framesIn;
     summary.refused = acq.badSamples;
     summary.deviceLost = acq.deviceLost;
+    summary.deviceClockDriftPpm = static_cast<double>(acq.clockDriftPpb) * 1e-3;
+    summary.deviceClockResets = acq.clockResets;
     summary.dropped = acq.dropped;
     summary.takenFromWorkers = acq.lost;
     summary.lost = seq.lost;
@@ -409,6 +411,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                     n(summary.inFlight));
         std::printf("  before acquisition: device frames the driver reports lost (frame-number gaps, broken packets) %llu\n",
                     n(summary.deviceLost));
+        if (summary.deviceClockDriftPpm != 0 || summary.deviceClockResets)
+            std::printf("  device clock: %+.1f ppm against this host, %llu restarts (scheduled arrival = device time on this clock)\n",
+                        summary.deviceClockDriftPpm, n(summary.deviceClockResets));
         std::printf("  of the lost: taken from a crashed or frozen IK worker %llu; stage restarts %llu\n", n(summary.takenFromWorkers),
                     n(summary.restarts));
         std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "

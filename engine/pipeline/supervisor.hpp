@@ -15,6 +15,8 @@ namespace rtmsk::pipeline {
 struct RunSummary {
     std::uint64_t acquired = 0, refused = 0, dropped = 0, lost = 0, takenFromWorkers = 0, recorded = 0, lappedRecorder = 0, inFlight = 0;
     std::uint64_t deviceLost = 0;  // frames the device sent that never became samples (not part of `acquired`)
+    double deviceClockDriftPpm = 0;  // live drivers: the device clock against this host's
+    std::uint64_t deviceClockResets = 0;
     std::uint64_t restarts = 0;  // stages restarted after a crash (IK workers, filter, dynamics)
     int exitCode = 0;  // 1 when a stage failed or a stop had to kill one
 };

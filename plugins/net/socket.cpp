@@ -56,18 +56,30 @@ Endpoint resolve(const std::string& host, std::uint16_t port) {
 
 bool isMulticast(const Endpoint& e) { return IN_MULTICAST(ntohl(e.address.sin_addr.s_addr)); }
 
+// ppoll, not poll: poll's milliseconds would make a 10 ms frame clock up to 1 ms late.
+int pollFds(pollfd* fds, std::size_t count, std::int64_t timeoutNs) {
+    const std::int64_t ns = timeoutNs > 0 ? timeoutNs : 0;
+    const timespec ts{static_cast<time_t>(ns / 1'000'000'000), static_cast<long>(ns % 1'000'000'000)};
+    int rc;
+    do rc = ::ppoll(fds, count, &ts, nullptr);
+    while (rc < 0 && errno == EINTR);
+    return rc;
+}
+
 namespace {
 int pollOne(int fd, short events, std::int64_t timeoutNs) {
     pollfd p{fd, events, 0};
-    const int ms = timeoutNs <= 0 ? 0 : static_cast<int>((timeoutNs + 999999) / 1000000);
-    int rc;
-    do rc = ::poll(&p, 1, ms);
-    while (rc < 0 && errno == EINTR);
+    const int rc = pollFds(&p, 1, timeoutNs);
     if (rc <= 0) return rc;
     if ((p.revents & events) == 0) return -1;  // only an error or hang-up
     return rc;
 }
 }  // namespace
+
+void setNoDelay(int fd) {
+    const int one = 1;
+    setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+}
 
 Fd connectTcp(const Endpoint& to, std::int64_t timeoutNs, std::string& error) {
     Fd fd(::socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0));
@@ -75,8 +87,7 @@ Fd connectTcp(const Endpoint& to, std::int64_t timeoutNs, std::string& error) {
         error = std::strerror(errno);
         return {};
     }
-    const int one = 1;
-    setsockopt(fd.get(), IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+    setNoDelay(fd.get());
     if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&to.address), sizeof to.address) != 0) {
         if (errno != EINPROGRESS) {
             error = std::strerror(errno);

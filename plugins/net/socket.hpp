@@ -4,6 +4,7 @@
 // failure is a message naming the address, and nothing allocates once a
 // socket is open. Linux only (poll, SOCK_NONBLOCK).
 #include <netinet/in.h>
+#include <poll.h>
 
 #include <cstdint>
 #include <string>
@@ -43,6 +44,9 @@ bool isMulticast(const Endpoint& e);
 // small packets must not wait for Nagle). On failure: closed, and `error`
 // says why ("connection refused", "timed out").
 Fd connectTcp(const Endpoint& to, std::int64_t timeoutNs, std::string& error);
+// TCP_NODELAY on an accepted connection: a server streaming frames must not
+// wait for the client's delayed ACK (40 ms on Linux).
+void setNoDelay(int fd);
 // A listening TCP socket; port 0 picks a free one (see getLocalPort).
 Fd listenTcp(const Endpoint& at);
 // A UDP socket bound to `at` (port 0: any). A multicast `group` is joined on
@@ -52,6 +56,8 @@ std::uint16_t getLocalPort(int fd);
 
 // >0 ready, 0 timed out, <0 error or hang-up (errno set).
 int waitReadable(int fd, std::int64_t timeoutNs);
+// poll(2) with a nanosecond timeout (ppoll), EINTR retried: what poll returns.
+int pollFds(pollfd* fds, std::size_t count, std::int64_t timeoutNs);
 // Sends all bytes within timeoutNs; false on error, timeout or a closed peer.
 bool sendAll(int fd, const void* data, std::size_t size, std::int64_t timeoutNs);
 

@@ -134,6 +134,7 @@ void Simulator::accept() {
         socklen_t len = sizeof peer;
         const int fd = ::accept4(listenFd_, reinterpret_cast<sockaddr*>(&peer), &len, SOCK_NONBLOCK | SOCK_CLOEXEC);
         if (fd < 0) return;
+        net::setNoDelay(fd);
         auto* c = new Client;
         c->fd = net::Fd(fd);
         c->udpTo = peer;
@@ -237,11 +238,10 @@ void Simulator::run(const std::atomic<bool>& stop) {
         const std::uint64_t now = net::monotonicNs();
         current_ = static_cast<std::uint64_t>(static_cast<double>(now - start) / periodNs);
         const auto nextDue = start + static_cast<std::uint64_t>(static_cast<double>(current_ + 1) * periodNs);
-        std::vector<pollfd> fds{{listenFd_, POLLIN, 0}};
-        for (Client* c : clients_) fds.push_back({c->fd.get(), POLLIN, 0});
-        const int waitMs = static_cast<int>(std::min<std::uint64_t>((nextDue - now) / 1000000, 50));
-        ::poll(fds.data(), fds.size(), waitMs);
-        if (fds[0].revents) accept();
+        fds_.assign(1, pollfd{listenFd_, POLLIN, 0});
+        for (Client* c : clients_) fds_.push_back({c->fd.get(), POLLIN, 0});
+        net::pollFds(fds_.data(), fds_.size(), static_cast<std::int64_t>(std::min<std::uint64_t>(nextDue > now ? nextDue - now : 0, 50'000'000)));
+        if (fds_[0].revents) accept();
         for (std::size_t k = 0; k < clients_.size();) {
             Client& c = *clients_[k];
             bool keep = handle(c);

@@ -12,6 +12,8 @@
 // about that centre (N m), centre of pressure (mm); Force carries the analog
 // samples since the previous frame, ending at this frame's time, ForceSingle
 // the last of them (the one taken with the markers, as C3D's nearest).
+#include <poll.h>
+
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -58,6 +60,7 @@ private:
     std::uint16_t port_ = 0;
     int listenFd_ = -1, udpFd_ = -1;
     std::vector<Client*> clients_;
+    std::vector<pollfd> fds_;
     std::vector<std::uint8_t> out_;
     std::vector<float> xyz_, forces_, residuals_;
     std::atomic<std::uint64_t> served_{0};

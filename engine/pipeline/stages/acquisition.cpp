@@ -3,6 +3,7 @@
 // them, and queues one frame per sample for the IK workers. The one place
 // frames are dropped: when IK cannot keep up, the newest frame is not queued
 // (so latency stays bounded) and is counted.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -11,6 +12,7 @@
 #include "common/error.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/registry.hpp"
+#include "plugins/host/clock_alignment.hpp"
 #include "plugins/host/driver_host.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "shm/work_queue.hpp"
@@ -72,7 +74,16 @@ public:
             f->time = sample_.device_time_s;
             f->stamp(Stamp::Acquired) = now;
             // A driver's arrival from the future (another clock) would make a negative span: not trusted.
-            f->stamp(Stamp::Arrived) = sample_.arrival_ns && sample_.arrival_ns <= now ? sample_.arrival_ns : now;
+            const bool live = sample_.arrival_ns && sample_.arrival_ns <= now;
+            f->stamp(Stamp::Arrived) = live ? sample_.arrival_ns : now;
+            f->stamp(Stamp::Scheduled) = f->getStamp(Stamp::Arrived);
+            if (live) {
+                clock_.update(sample_.device_time_s, sample_.arrival_ns);
+                // The fitted floor lags a changing delay by up to a block: never later than the arrival.
+                f->stamp(Stamp::Scheduled) = std::min(clock_.calcHostNs(sample_.device_time_s), sample_.arrival_ns);
+                stats_.upd().clockDriftPpb = static_cast<std::int64_t>(std::llround(clock_.getDriftPpm() * 1e3));
+                stats_.upd().clockResets = clock_.getResets();
+            }
             double* markers = layout_.upd(*f, Field::Markers);
             const double* checkedMarkers = check_->getMarkers();
             for (std::size_t i = 0; i < source_.size(); ++i)
@@ -122,6 +133,7 @@ private:
     Stats stats_;
     std::optional<WorkQueue<FrameHeader>> queue_;
     std::optional<plugins::SampleCheck> check_;
+    plugins::ClockAlignment clock_;
     std::vector<int> source_;  // per marker task: the driver's marker index
     std::uint32_t numPlateValues_ = 0;
     std::uint64_t sequence_ = 0;

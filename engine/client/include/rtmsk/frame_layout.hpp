@@ -13,11 +13,15 @@ namespace rtmsk::pipeline {
 
 // The time stamps a frame collects on its way, in path order. Adding one
 // here sizes every frame, counter and latency table that uses them.
-// Arrived is when the driver says the data reached this host (a packet's
-// arrival); a file replay has no such moment and stamps it at Acquired.
-enum class Stamp : std::uint32_t { Arrived, Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, Count };
+// Scheduled is the frame's device time stamp on this host's clock, when it
+// would have arrived with the least delay (plugins/host/clock_alignment.hpp),
+// so end-to-end latency counts the jitter a late packet suffered. Arrived is
+// when the driver says the data reached this host (a packet's arrival). A
+// file replay has neither: both are stamped at Acquired.
+enum class Stamp : std::uint32_t { Scheduled, Arrived, Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, Count };
 inline constexpr std::uint32_t kNumStamps = static_cast<std::uint32_t>(Stamp::Count);
-inline constexpr const char* kStampNames[kNumStamps] = {"arrived", "acquired", "ik_start", "ik_end", "sequenced", "filtered", "id_done"};
+inline constexpr const char* kStampNames[kNumStamps] = {"scheduled", "arrived",  "acquired", "ik_start",
+                                                        "ik_end",    "sequenced", "filtered", "id_done"};
 // Latency spans: each stamp to the next, then first to last (end to end).
 inline constexpr std::uint32_t kNumSpans = kNumStamps;
 

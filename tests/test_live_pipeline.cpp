@@ -1,0 +1,115 @@
+// End to end, live: `rtmsk run` streams from a simulated camera system over
+// loopback through IK and ID of the generic Rajagopal 2016 model (its
+// markers share 34 names with walking2.c3d, a Rajagopal-lab trial), with the
+// lab's Z-up axes mapped to the model's Y-up. No frame may be dropped or
+// lost, and the motion must be the walk: wrong axes or broken plates would
+// put the pelvis somewhere else.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <fstream>
+#include <thread>
+
+#include "io/c3d_io.hpp"
+#include "io/table_io.hpp"
+#include "pipeline_support.hpp"
+#include "plugins/natnet/natnet_simulator.hpp"
+#include "plugins/qualisys/qtm_simulator.hpp"
+
+namespace rtmsk {
+namespace {
+
+const char* kTrial = "opensim-core/OpenSim/Tests/shared/walking2.c3d";
+const char* kModel = "opensim-models/Models/Rajagopal/Rajagopal2016.osim";
+constexpr int kFrames = 500;  // 5 s at 100 Hz
+
+template <class Simulator>
+struct Serving {
+    Simulator sim;
+    std::atomic<bool> stop{false};
+    std::thread thread;
+    template <class Options>
+    Serving(const C3dTrial& t, const Options& o) : sim(t, o), thread([this] { sim.run(stop); }) {}
+    ~Serving() {
+        stop = true;
+        thread.join();
+    }
+};
+
+std::string writeLiveConfig(const std::string& dir, const std::string& driver, const std::string& options, bool plates) {
+    const std::string path = dir + "/pipeline.toml";
+    std::ofstream(path) << "instance = \"live" << getpid() << driver << "\"\n[model]\nfile = \"" << test::data(kModel)
+                        << "\"\n[ik]\nworkers = 2\naccuracy = 1e-5\n[driver]\nplugin = \"" << PLUGIN_DIR << "/rtmsk_driver_" << driver
+                        << ".so\"\n[driver.options]\naxes = \"x,z,-y\"\nmax_frames = " << kFrames << "\n"
+                        << options << "[loads]\nbodies = " << (plates ? "[\"calcn_r\", \"calcn_l\"]" : "[]")
+                        << "\n[filter]\ncutoff_hz = 6\n[output]\ndirectory = \"" << dir << "/out\"\n";
+    return path;
+}
+
+// The summary balances with nothing dropped or lost, every table has every
+// frame, and once the subject is in the volume (device time >= 3 s: frame
+// 300 of the trial, served at 100 Hz) the pelvis walks at standing height.
+void expectWalkThroughIkAndId(const std::string& dir, const test::RunResult& r) {
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    const test::FrameAccount a = test::readAccount(r.output);
+    EXPECT_EQ(a.acquired, static_cast<std::uint64_t>(kFrames)) << r.output;
+    EXPECT_TRUE(a.balances()) << r.output;
+    EXPECT_EQ(a.dropped, 0u) << r.output;
+    EXPECT_EQ(a.lost, 0u) << r.output;
+    EXPECT_EQ(a.recorded, static_cast<std::uint64_t>(kFrames)) << r.output;
+    EXPECT_EQ(test::findCount(r.output, "device frames the driver reports lost \\(frame-number gaps, broken packets\\)"), 0u) << r.output;
+    const Table ik = readTable(dir + "/out/ik.mot");
+    const Table tau = readTable(dir + "/out/tau.sto");
+    ASSERT_EQ(ik.time.size(), kFrames);
+    ASSERT_EQ(tau.time.size(), kFrames);
+    EXPECT_TRUE(tau.data.allFinite());
+    const int tx = ik.findColumn("pelvis_tx"), ty = ik.findColumn("pelvis_ty");
+    ASSERT_GE(tx, 0);
+    ASSERT_GE(ty, 0);
+    int walking = 0;
+    double firstX = NAN, lastX = NAN;
+    for (Eigen::Index k = 0; k < ik.time.size(); ++k) {
+        if (ik.time[k] < 3.0) continue;
+        ++walking;
+        EXPECT_GT(ik.data(k, ty), 0.85) << "t " << ik.time[k];
+        EXPECT_LT(ik.data(k, ty), 1.15) << "t " << ik.time[k];
+        if (std::isnan(firstX)) firstX = ik.data(k, tx);
+        lastX = ik.data(k, tx);
+    }
+    EXPECT_GT(walking, 150);
+    // 1.2 m/s over >= 0.6 s of the trial (150 frames at 250 Hz)
+    EXPECT_GT(lastX - firstX, 0.5) << "the pelvis did not walk forwards";
+    std::printf("%d walking frames, pelvis moved %.2f m forwards\n", walking, lastX - firstX);
+}
+
+TEST(LivePipeline, QtmSimulatorThroughIkAndIdOfRajagopalAt100HzWithNoDrops) {
+    const std::string dir = test::tempDir("live_qtm");
+    const C3dTrial trial = readC3d(test::data(kTrial));
+    qtm::SimulatorOptions o;
+    o.port = 0;
+    o.rate = 100;
+    Serving<qtm::Simulator> server(trial, o);
+    const std::string config = writeLiveConfig(dir, "qualisys", "port = " + std::to_string(server.sim.getPort()) + "\n", true);
+    const test::RunResult r = test::runPipeline(config);
+    std::printf("%s\n", r.output.c_str());
+    expectWalkThroughIkAndId(dir, r);
+    EXPECT_NE(r.output.find("device clock:"), std::string::npos) << "a live run reports its device clock";
+}
+
+TEST(LivePipeline, NatNetSimulatorThroughIkAndIdOfRajagopalAt100HzWithNoDrops) {
+    const std::string dir = test::tempDir("live_natnet");
+    const C3dTrial trial = readC3d(test::data(kTrial));
+    natnet::SimulatorOptions o;
+    o.commandPort = 0;
+    o.rate = 100;
+    Serving<natnet::Simulator> server(trial, o);
+    const std::string config = writeLiveConfig(
+        dir, "natnet", "command_port = " + std::to_string(server.sim.getCommandPort()) + "\nconnection = \"unicast\"\n", false);
+    const test::RunResult r = test::runPipeline(config);
+    std::printf("%s\n", r.output.c_str());
+    expectWalkThroughIkAndId(dir, r);
+}
+
+}  // namespace
+}  // namespace rtmsk
