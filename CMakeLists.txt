@@ -6,6 +6,7 @@ option(RTMSK_FUZZ "Build the libFuzzer harnesses (clang; tests/fuzz/run.sh)" OFF
 option(RTMSK_BUILD_BENCH "Build the benchmarks" ON)
 option(RTMSK_BUILD_PYTHON "Build the Python client module" ON)
 option(RTMSK_BUILD_VIEW "Build rtmsk view (Boost.Beast web page)" ON)
+option(RTMSK_WITH_VICON "Build against Vicon's DataStream SDK (not in Debian; plugins/vicon/README.md)" OFF)
 set(RTMSK_SANITIZE "" CACHE STRING "Sanitizers for the whole build: '', 'address,undefined'")
 
 # C++17: Simbody 3.7 headers are ambiguous under C++20 comparison rules.
@@ -29,6 +30,7 @@ if(RTMSK_SANITIZE)
   add_link_options(-fsanitize=${RTMSK_SANITIZE})
 endif()
 
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 set(RTMSK_INSTALL_PLUGIN_DIR ${CMAKE_INSTALL_LIBDIR}/rtmsk/plugins)
 set(RTMSK_INSTALL_MODELS_DIR ${CMAKE_INSTALL_DATADIR}/rtmsk/models)

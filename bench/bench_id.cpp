@@ -19,6 +19,7 @@
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_inverse_dynamics.hpp"
+#include "bench_support.hpp"
 #include "machine_info.hpp"
 
 using namespace rtmsk;
@@ -45,8 +46,7 @@ int main(int argc, char** argv) {
     bench::printMachine();
     bench::pinTo(pin);
     try {
-        const char* env = std::getenv("RTMSK_DATA");
-        const std::string dir = env && *env ? env : RTMSK_DEFAULT_DATA;
+        const std::string dir = bench::findDataDir();
         const Model model = loadOsimModel(dir + "/opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim");
         const Table ik = readTable(dir + "/opensim46/caseJ/subject01_walk1_ik.mot");
         const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");

@@ -17,6 +17,7 @@
 #include "tools/ik_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_system.hpp"
+#include "bench_support.hpp"
 #include "machine_info.hpp"
 
 using namespace rtmsk;
@@ -45,13 +46,8 @@ struct Trial {
     const char* model;
 };
 
-std::string dataDir() {
-    const char* env = std::getenv("RTMSK_DATA");
-    return env && *env ? env : RTMSK_DEFAULT_DATA;
-}
-
 void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrames) {
-    const std::string dir = dataDir();
+    const std::string dir = rtmsk::bench::findDataDir();
     IkSetup setup = readIkSetup(dir + "/" + trial.setup);
     const Model model = loadOsimModel(dir + "/" + trial.model);
     const MarkerTrajectories trc = readTrc(setup.markerFile);

@@ -26,14 +26,10 @@
 #include <string>
 #include <vector>
 
+#include "bench_support.hpp"
 #include "machine_info.hpp"
 
 namespace {
-
-std::string dataDir() {
-    const char* env = std::getenv("RTMSK_DATA");
-    return env && *env ? env : RTMSK_DEFAULT_DATA;
-}
 
 // `readers` feedback processes attach as soon as the pipeline's segments exist.
 std::string run(const std::string& config, int readers = 0, const std::string& instance = "") {
@@ -41,18 +37,7 @@ std::string run(const std::string& config, int readers = 0, const std::string& i
     for (int r = 0; r < readers; ++r)
         cmd += "(for i in $(seq 500); do " + std::string(C_READER_EXE) + " " + instance +
                " 100000000 > /dev/null 2>&1 && break; sleep 0.01; done) & ";
-    cmd += std::string(RTMSK_EXE) + " run " + config + " 2>&1; wait";
-    FILE* p = popen(cmd.c_str(), "r");
-    std::string out;
-    char buf[4096];
-    while (p && std::fgets(buf, sizeof buf, p)) out += buf;
-    if (p) pclose(p);
-    return out;
-}
-
-double field(const std::string& out, const std::string& re) {
-    std::smatch m;
-    return std::regex_search(out, m, std::regex(re)) ? std::stod(m[1]) : -1;
+    return rtmsk::bench::runCapturingOutput(cmd + std::string(RTMSK_EXE) + " run " + config + " 2>&1; wait");
 }
 
 struct Placement {
@@ -62,7 +47,7 @@ struct Placement {
 
 std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames,
                         const Placement& placement = {}) {
-    const std::string d = dataDir();
+    const std::string d = rtmsk::bench::findDataDir();
     const std::string g = d + "/opensim-models/Pipelines/Gait2392_Simbody/";
     const std::string r = d + "/opensim-models_c71a184/Pipelines/Rajagopal/";
     const std::string path = "/tmp/rtmsk_bench_" + name + ".toml";
@@ -116,7 +101,7 @@ int main(int argc, char** argv) {
             std::printf("  %-34s", raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 markers, 2 plates");
             for (int w = 1; w <= maxWorkers; ++w) {
                 const std::string out = run(writeConfig("tp", raj, w, 0, 20000));
-                std::printf(" %9.0f", field(out, "throughput ([0-9.]+) frames/s"));
+                std::printf(" %9.0f", rtmsk::bench::findNumber(out, "throughput ([0-9.]+) frames/s"));
                 std::fflush(stdout);
             }
             std::printf("\n");
@@ -130,14 +115,12 @@ int main(int argc, char** argv) {
             const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
             const std::string out =
                 run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement), attached, "benchlat");
-            const std::string e2e = "end to end \\(acquired -> ID done\\) +([0-9.]+) +([0-9.]+) +([0-9.]+) +([0-9.]+)";
-            std::smatch m;
-            if (std::regex_search(out, m, std::regex(e2e)))
-                std::printf("  %6.0f Hz, %5.0f s, %d readers: p50 %8s us  p99 %8s us  p99.9 %8s us  max %8s us", rate, secs, attached,
-                            m[1].str().c_str(), m[2].str().c_str(), m[3].str().c_str(), m[4].str().c_str());
-            std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", field(out, "frames acquired ([0-9]+)"),
-                        field(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"), field(out, "declared lost by the sequencer ([0-9]+)"),
-                        field(out, "recorded ([0-9]+)"));
+            const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end");
+            std::printf("  %6.0f Hz, %5.0f s, %d readers: p50 %8.1f us  p99 %8.1f us  p99.9 %8.1f us  max %8.1f us", rate, secs, attached,
+                        e2e.p50, e2e.p99, e2e.p999, e2e.max);
+            std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", rtmsk::bench::findNumber(out, "frames acquired ([0-9]+)"),
+                        rtmsk::bench::findNumber(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"), rtmsk::bench::findNumber(out, "lost in the pipeline ([0-9]+)"),
+                        rtmsk::bench::findNumber(out, "recorded ([0-9]+)"));
             std::fflush(stdout);
         }
     return 0;

@@ -52,3 +52,10 @@ rtmsk_driver(rtmsk_driver_natnet natnet/natnet_driver.cpp)
 target_link_libraries(rtmsk_driver_natnet PRIVATE rtmsk_natnet_protocol Eigen3::Eigen)
 add_library(rtmsk_natnet_simulator STATIC natnet/natnet_simulator.cpp)
 target_link_libraries(rtmsk_natnet_simulator PUBLIC rtmsk_natnet_protocol rtmsk_io)
+
+# Drivers on a vendor's SDK that Debian does not package: each behind an
+# option that is off by default, its SDK found by cmake/Find<SDK>.cmake.
+if(RTMSK_WITH_VICON)
+  find_package(ViconDataStreamSDK REQUIRED)
+  add_subdirectory(vicon)
+endif()

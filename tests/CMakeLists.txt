@@ -119,6 +119,10 @@ endif()
 add_test(NAME test_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_check.sh ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(test_install PROPERTIES TIMEOUT 600 LABELS process)
 
+# The vendor-SDK build path (Vicon): the find module against a fake SDK tree and none.
+add_test(NAME test_vicon_find_module COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/vicon_find_module.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_vicon_find_module PROPERTIES TIMEOUT 120 LABELS unit)
+
 # Live drivers against the vendors' own decoders and real captures.
 set(RTMSK_NODE_MODULES_DIR ${CMAKE_BINARY_DIR}/vendor/node_modules)
 rtmsk_test(test_live_qtm process test_live_qtm.cpp)

@@ -9,7 +9,7 @@ cd "$(dirname "$0")/.."
 export RTMSK_DATA="${RTMSK_DATA:-$(cd .. && pwd)/shared/data}"
 cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DRTMSK_SANITIZE=address,undefined \
   -DRTMSK_BUILD_BENCH=OFF -DRTMSK_BUILD_PYTHON=OFF -DRTMSK_BUILD_VIEW=OFF >/dev/null
-cmake --build build-asan -j "$(nproc)" --target test_function test_io test_bad_input test_shm shm_peer test_plugins
+cmake --build build-asan -j "$(nproc)" --target test_function test_io test_bad_input test_shm shm_peer test_plugins test_clock_alignment
 # handle_segv=0: one test expects a peer to die of SIGSEGV (a write into a
 # read-only mapping); ASan would turn that into its own report and exit code.
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:handle_segv=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
