@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <thread>
@@ -109,6 +110,50 @@ TEST(LivePipeline, NatNetSimulatorThroughIkAndIdOfRajagopalAt100HzWithNoDrops) {
     const test::RunResult r = test::runPipeline(config);
     std::printf("%s\n", r.output.c_str());
     expectWalkThroughIkAndId(dir, r);
+}
+
+// The plates' sign, by physics: through ID of the whole walking2 trial
+// (c3d-replay, as fast as it goes), the vertical force the pelvis needs
+// (pelvis_ty_force) is about body weight while no plate is loaded, and falls
+// well below it while one carries the subject. A ground reaction applied with
+// the wrong sign would raise it to about twice body weight instead.
+TEST(LivePipeline, PlateLoadsHoldTheSubjectUpThroughInverseDynamics) {
+    const std::string dir = test::tempDir("plate_sign");
+    const std::string path = dir + "/pipeline.toml";
+    std::ofstream(path) << "instance = \"sign" << getpid() << "\"\n[model]\nfile = \"" << test::data(kModel)
+                        << "\"\n[ik]\nworkers = 2\naccuracy = 1e-5\n[driver]\nplugin = \"" << PLUGIN_DIR
+                        << "/rtmsk_driver_c3d_replay.so\"\n[driver.options]\nfile = \"" << test::data(kTrial)
+                        << "\"\naxes = \"x,z,-y\"\nspeed = \"0\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n"
+                        << "[filter]\ncutoff_hz = 6\n[channels]\ncapacity = 4096\n[output]\ndirectory = \"" << dir << "/out\"\n";
+    const test::RunResult r = test::runPipeline(path);
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    const C3dTrial trial = readC3d(test::data(kTrial));
+    const Table tau = readTable(dir + "/out/tau.sto");
+    const int ty = tau.findColumn("pelvis_ty_force");
+    ASSERT_GE(ty, 0);
+    std::vector<double> unloaded, loaded;
+    for (Eigen::Index k = 0; k < tau.time.size(); ++k) {
+        const int frame = static_cast<int>(std::lround(tau.time[k] * trial.pointRate));
+        double vertical = 0, largest = 0;  // lab z is up in walking2
+        for (const auto& plate : trial.plates) {
+            const double z = calcPlateSample(plate, trial.analog.row(frame * trial.analogPerFrame)).force.z();
+            vertical += z;
+            largest = std::max(largest, std::abs(z));
+        }
+        if (largest < 50) unloaded.push_back(tau.data(k, ty));  // an idle plate reads 15-20 N of drift
+        if (vertical > 500) loaded.push_back(tau.data(k, ty));
+    }
+    ASSERT_GT(unloaded.size(), 100u);
+    ASSERT_GT(loaded.size(), 50u);
+    const auto median = [](std::vector<double> v) {
+        std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+        return v[v.size() / 2];
+    };
+    const double free = median(unloaded), supported = median(loaded);
+    std::printf("pelvis_ty_force median: %.0f N with no plate loaded (%zu frames), %.0f N with > 500 N on the plates (%zu frames)\n", free,
+                unloaded.size(), supported, loaded.size());
+    EXPECT_GT(free, 500.0) << "with no plate loaded the pelvis carries about body weight";
+    EXPECT_LT(supported, 0.5 * free) << "the plates' load must hold the subject up";
 }
 
 }  // namespace

@@ -57,9 +57,10 @@ TEST(DriverHost, FileReplayDeliversTheTrcExactlyWithAlignedPlates) {
 }
 
 // walking2.c3d through the C3D driver against OpenSim's verified conversions:
-// markers in metres, and plate loads as the reaction on the subject whose
-// moment about the plate centre and whose centre of pressure match
-// std_walking2_grfs.sto and std_cop_walking2_grfs.sto.
+// markers in metres, and plate loads (the ground's reaction on the subject)
+// whose force, moment about the plate centre and centre of pressure match
+// std_walking2_grfs.sto and std_cop_walking2_grfs.sto. The sign is checked by
+// physics as well: in stance the ground pushes the subject up (lab z is up).
 TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
     const std::string c3d = data("opensim-core/OpenSim/Tests/shared/walking2.c3d");
     const MarkerTrajectories trc = readTrc(data("opensim-core/OpenSim/Common/Test/std_walking2_markers.trc"));
@@ -77,6 +78,7 @@ TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
     rtmsk_driver_sample s{};
     int frame = 0, markerRows = 0, plateRows = 0, copRows = 0;
     double worstMarker = 0, worstForce = 0, worstMoment = 0, worstCop = 0;
+    int pushedUp = 0, pulledDown = 0;
     while (host.read(s, 1'000'000) == RTMSK_READ_SAMPLE) {
         const double t = s.device_time_s;
         EXPECT_DOUBLE_EQ(t, frame / 250.0);
@@ -100,10 +102,11 @@ TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
                 for (int a = 0; a < 3; ++a) {
                     const std::string ax = "_" + std::to_string(a + 1);
                     const double f = origin.data(g, origin.requireColumn("f" + n + ax, "std"));
-                    worstForce = std::max(worstForce, std::abs(force[a] + f));  // the reaction: opposite sign
-                    worstMoment = std::max(worstMoment, std::abs(momentAtCenter[a] + 1e-3 * origin.data(g, origin.requireColumn("m" + n + ax, "std"))));
+                    worstForce = std::max(worstForce, std::abs(force[a] - f));
+                    worstMoment = std::max(worstMoment, std::abs(momentAtCenter[a] - 1e-3 * origin.data(g, origin.requireColumn("m" + n + ax, "std"))));
                     if (a == 2) loaded = std::abs(f) > 20.0;
                 }
+                if (std::abs(force[2]) > 200) ++(force[2] > 0 ? pushedUp : pulledDown);
                 if (loaded) {
                     ++copRows;
                     for (int a = 0; a < 3; ++a)
@@ -120,6 +123,8 @@ TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
     EXPECT_EQ(markerRows, trc.getNumFrames());
     EXPECT_GT(plateRows, 40);
     EXPECT_GT(copRows, 10);
+    EXPECT_GT(pushedUp, 10) << "in stance the ground pushes the subject up";
+    EXPECT_EQ(pulledDown, 0) << "a plate load pulling the subject into the floor has the wrong sign";
     EXPECT_LT(worstMarker, 0.5e-4 + 1e-7 + 1e-7);  // half the reference's last digit (0.05 mm) and 1e-4 mm
     EXPECT_LT(worstForce, 1e-6);
     EXPECT_LT(worstMoment, 1e-6);
@@ -145,9 +150,9 @@ TEST(DriverHost, C3dReplayRotatesAxesAndAveragesPlatesOverTheFrame) {
     Eigen::Vector3d mean = Eigen::Vector3d::Zero();
     for (int k = 0; k < trial.analogPerFrame; ++k)
         mean += calcPlateSample(trial.plates[0], trial.analog.row(frame * trial.analogPerFrame + k)).force / trial.analogPerFrame;
-    EXPECT_NEAR(s.plates[0], -mean.x(), 1e-9);
-    EXPECT_NEAR(s.plates[1], -mean.z(), 1e-9);
-    EXPECT_NEAR(s.plates[2], mean.y(), 1e-9);
+    EXPECT_NEAR(s.plates[0], mean.x(), 1e-9);
+    EXPECT_NEAR(s.plates[1], mean.z(), 1e-9);
+    EXPECT_NEAR(s.plates[2], -mean.y(), 1e-9);
 
     DriverHost bad(PLUGIN_DIR "/rtmsk_driver_c3d_replay.so");
     EXPECT_NE(messageOf([&] { bad.configure("axes", "x,y,-z"); }).find("not a rotation"), std::string::npos);

@@ -12,8 +12,11 @@
 //   - Analog value = (raw - ANALOG:OFFSET) * ANALOG:SCALE * ANALOG:GEN_SCALE.
 //   - Force platforms of TYPE 2 and 4 (six channels; type 4 applies
 //     CAL_MATRIX) and 3 (Kistler, eight channels). Forces and moments are
-//     those the subject applies to the plate, expressed in the lab frame; the
-//     moment is about the centre of the plate's surface (the mean of its four
+//     the channels' values turned into the lab frame, as ezc3d and OpenSim
+//     give them: the ground's reaction on the subject (a plate's z points
+//     into the floor and its channels read the reaction, so the lab's up
+//     component is positive in stance: +715 N in walking2.c3d). The moment
+//     is about the centre of the plate's surface (the mean of its four
 //     CORNERS), so it does not depend on where the transducer sits.
 // Everything stays in the file's units (POINT:UNITS, usually mm); callers
 // convert with `getPointUnitsToMetres()`.

@@ -2,8 +2,8 @@
 //
 // Markers are converted from POINT:UNITS to metres. Each plate's wrench is
 // delivered as the ABI asks, as the load the ground applies to the subject
-// (the negative of what the plate measures): force, point and torque. The point is the
-// centre of pressure while the plate carries more than `min_load_n` newtons
+// (what the file's channels give, read as OpenSim reads them): force, point
+// and torque. The point is the centre of pressure while the plate carries more than `min_load_n` newtons
 // along its normal, otherwise the plate's centre; the torque is the moment
 // about that point, so the wrench is exact either way.
 //

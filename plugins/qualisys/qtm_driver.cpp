@@ -13,8 +13,11 @@
 // Force plates: QTM sends force, moment and application point in the plate's
 // own frame, whose axes follow from the corners in the parameters (as in
 // C3D: z into the floor) and whose origin is the centre of the plate's
-// surface; the moment is taken about that centre. They become the ground's
-// load on the subject in lab axes, then model axes (`axes`).
+// surface; the moment is taken about that centre. They are taken in the
+// convention QTM's C3D export has (the reaction on the subject, as OpenSim
+// reads the C3D), turned into lab axes, then model axes (`axes`). Only our
+// simulator has checked that convention: the README says how a lab confirms
+// it on its own QTM.
 //
 // When QTM goes away, read() reports "waiting for QTM at host:port" through
 // the status line and tries again every 0.5 s; no attempt waits longer than

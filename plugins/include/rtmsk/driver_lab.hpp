@@ -35,8 +35,10 @@ inline Eigen::Matrix3d parseAxes(const std::string& text) {
     return r;
 }
 
-// A plate's measurement in the lab frame, metres: the force the subject
-// applies to the plate and its moment about the surface centre.
+// A plate's reading in the lab frame, metres, as C3D readers (ezc3d,
+// OpenSim's C3DFileAdapter) report it: the ground's reaction on the subject
+// (upward while standing: walking2.c3d's plates read +715 N along the lab's
+// up axis in stance) and its moment about the surface centre.
 struct PlateMeasurement {
     Eigen::Vector3d force, momentAtCenter, center, normal;  // normal: the plate's z axis in the lab
 };
@@ -44,13 +46,13 @@ struct PlateMeasurement {
 // Writes the ABI's 9 values. The point is the centre of pressure while the
 // plate carries more than minLoad newtons along its normal, otherwise the
 // centre; the torque is the moment about that point, so the wrench is exact
-// either way. The ABI carries the reaction: the negative of what was measured.
+// either way. That reading already is the ABI's load on the subject: no sign change.
 inline void calcPlateLoad(const PlateMeasurement& m, const Eigen::Matrix3d& labToModel, double minLoad, double out[9]) {
     Eigen::Vector3d point = m.center;
     const double normalForce = m.force.dot(m.normal);
     if (std::abs(normalForce) > minLoad) point = m.center + m.normal.cross(m.momentAtCenter) / normalForce;
     const Eigen::Vector3d torque = m.momentAtCenter + (m.center - point).cross(m.force);
-    const Eigen::Vector3d f = -(labToModel * m.force), x = labToModel * point, t = -(labToModel * torque);
+    const Eigen::Vector3d f = labToModel * m.force, x = labToModel * point, t = labToModel * torque;
     for (int a = 0; a < 3; ++a) {
         out[a] = f[a];
         out[3 + a] = x[a];
