@@ -24,19 +24,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Output {
-    int exitCode;
-    std::string text;
-};
-
-Output runCommand(const std::string& command) {
-    std::FILE* p = popen((command + " 2>&1").c_str(), "r");
-    std::string text;
-    char buf[4096];
-    while (p && std::fgets(buf, sizeof buf, p)) text += buf;
-    const int status = p ? pclose(p) : -1;
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
-}
+using Output = CommandOutput;
 
 std::string exe() { return RTMSK_EXE; }
 

@@ -14,6 +14,7 @@
 
 #include "io/c3d_io.hpp"
 #include "io/table_io.hpp"
+#include "pipeline/config.hpp"
 #include "pipeline_support.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
@@ -48,9 +49,10 @@ std::string writeLiveConfig(const std::string& dir, const std::string& driver, c
     return path;
 }
 
-// The summary balances with nothing dropped or lost, every table has every
-// frame, and once the subject is in the volume (device time >= 3 s: frame
-// 300 of the trial, served at 100 Hz) the pelvis walks at standing height.
+// The summary balances with nothing dropped or lost, every frame is in the
+// marker errors, the frames with too few markers (the subject entering the
+// volume) are flagged and left out of the motion, and in the others the
+// pelvis walks at standing height.
 void expectWalkThroughIkAndId(const std::string& dir, const test::RunResult& r) {
     ASSERT_EQ(r.exitCode, 0) << r.output;
     const test::FrameAccount a = test::readAccount(r.output);
@@ -60,10 +62,18 @@ void expectWalkThroughIkAndId(const std::string& dir, const test::RunResult& r) 
     EXPECT_EQ(a.lost, 0u) << r.output;
     EXPECT_EQ(a.recorded, static_cast<std::uint64_t>(kFrames)) << r.output;
     EXPECT_EQ(test::findCount(r.output, "device frames the driver reports lost \\(frame-number gaps, broken packets\\)"), 0u) << r.output;
+    // Every frame in the marker errors; the motion only where the markers determine the model
+    // (walking2 starts with the subject outside the volume).
+    const Table errors = readTable(dir + "/out/ik_marker_errors.sto");
+    ASSERT_EQ(errors.time.size(), kFrames);
+    const int validColumn = errors.requireColumn("valid", "ik_marker_errors.sto");
+    const auto valid = static_cast<Eigen::Index>(errors.data.col(validColumn).sum());
+    EXPECT_EQ(static_cast<std::uint64_t>(kFrames - valid), test::findCount(r.output, "frames without a pose \\(fewer markers than ik.min_markers; flagged, NaN, not in the motion tables\\)"));
     const Table ik = readTable(dir + "/out/ik.mot");
     const Table tau = readTable(dir + "/out/tau.sto");
-    ASSERT_EQ(ik.time.size(), kFrames);
-    ASSERT_EQ(tau.time.size(), kFrames);
+    ASSERT_EQ(ik.time.size(), valid);
+    ASSERT_EQ(tau.time.size(), valid);
+    EXPECT_GT(valid, 100);
     EXPECT_TRUE(tau.data.allFinite());
     const int tx = ik.findColumn("pelvis_tx"), ty = ik.findColumn("pelvis_ty");
     ASSERT_GE(tx, 0);
@@ -71,16 +81,14 @@ void expectWalkThroughIkAndId(const std::string& dir, const test::RunResult& r) 
     int walking = 0;
     double firstX = NAN, lastX = NAN;
     for (Eigen::Index k = 0; k < ik.time.size(); ++k) {
-        if (ik.time[k] < 3.0) continue;
         ++walking;
         EXPECT_GT(ik.data(k, ty), 0.85) << "t " << ik.time[k];
         EXPECT_LT(ik.data(k, ty), 1.15) << "t " << ik.time[k];
         if (std::isnan(firstX)) firstX = ik.data(k, tx);
         lastX = ik.data(k, tx);
     }
-    EXPECT_GT(walking, 150);
-    // 1.2 m/s over >= 0.6 s of the trial (150 frames at 250 Hz)
-    EXPECT_GT(lastX - firstX, 0.5) << "the pelvis did not walk forwards";
+    // 1.2 m/s over >= 0.4 s of the trial (100 frames at 250 Hz)
+    EXPECT_GT(lastX - firstX, 0.4) << "the pelvis did not walk forwards";
     std::printf("%d walking frames, pelvis moved %.2f m forwards\n", walking, lastX - firstX);
 }
 
@@ -112,23 +120,29 @@ TEST(LivePipeline, NatNetSimulatorThroughIkAndIdOfRajagopalAt100HzWithNoDrops) {
     expectWalkThroughIkAndId(dir, r);
 }
 
-// The plates' sign, by physics: through ID of the whole walking2 trial
-// (c3d-replay, as fast as it goes), the vertical force the pelvis needs
-// (pelvis_ty_force) is about body weight while no plate is loaded, and falls
-// well below it while one carries the subject. A ground reaction applied with
-// the wrong sign would raise it to about twice body weight instead.
-TEST(LivePipeline, PlateLoadsHoldTheSubjectUpThroughInverseDynamics) {
-    const std::string dir = test::tempDir("plate_sign");
+// walking2.c3d through `rtmsk run` (c3d-replay, as fast as it goes) into
+// Rajagopal 2016 with the given [loads] section; the ID table.
+Table runC3dThroughId(const std::string& name, const std::string& loads, int workers = 2) {
+    const std::string dir = test::tempDir(name);
     const std::string path = dir + "/pipeline.toml";
-    std::ofstream(path) << "instance = \"sign" << getpid() << "\"\n[model]\nfile = \"" << test::data(kModel)
-                        << "\"\n[ik]\nworkers = 2\naccuracy = 1e-5\n[driver]\nplugin = \"" << PLUGIN_DIR
+    std::ofstream(path) << "instance = \"" << name << getpid() << "\"\n[model]\nfile = \"" << test::data(kModel)
+                        << "\"\n[ik]\nworkers = " << workers << "\naccuracy = 1e-5\n[driver]\nplugin = \"" << PLUGIN_DIR
                         << "/rtmsk_driver_c3d_replay.so\"\n[driver.options]\nfile = \"" << test::data(kTrial)
-                        << "\"\naxes = \"x,z,-y\"\nspeed = \"0\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n"
+                        << "\"\naxes = \"x,z,-y\"\nspeed = \"0\"\n[loads]\n" << loads
                         << "[filter]\ncutoff_hz = 6\n[channels]\ncapacity = 4096\n[output]\ndirectory = \"" << dir << "/out\"\n";
     const test::RunResult r = test::runPipeline(path);
-    ASSERT_EQ(r.exitCode, 0) << r.output;
+    EXPECT_EQ(r.exitCode, 0) << r.output;
+    return readTable(dir + "/out/tau.sto");
+}
+
+// The plates' sign, by physics: through ID of the whole walking2 trial the
+// vertical force the pelvis needs (pelvis_ty_force) is about body weight
+// while no plate is loaded, and falls well below it while one carries the
+// subject. A ground reaction applied with the wrong sign would raise it to
+// about twice body weight instead.
+TEST(LivePipeline, PlateLoadsHoldTheSubjectUpThroughInverseDynamics) {
+    const Table tau = runC3dThroughId("plate_sign", "bodies = [\"calcn_r\", \"calcn_l\"]\n");
     const C3dTrial trial = readC3d(test::data(kTrial));
-    const Table tau = readTable(dir + "/out/tau.sto");
     const int ty = tau.findColumn("pelvis_ty_force");
     ASSERT_GE(ty, 0);
     std::vector<double> unloaded, loaded;
@@ -154,6 +168,33 @@ TEST(LivePipeline, PlateLoadsHoldTheSubjectUpThroughInverseDynamics) {
                 unloaded.size(), supported, loaded.size());
     EXPECT_GT(free, 500.0) << "with no plate loaded the pelvis carries about body weight";
     EXPECT_LT(supported, 0.5 * free) << "the plates' load must hold the subject up";
+}
+
+// loads.bodies = "auto" finds, from the kinematics alone, the feet that
+// `rtmsk convert --model` finds from the markers (plate 1 right, plate 2
+// left): with the same threshold the joint moments are the same, every frame.
+// Without the threshold the idle plates' drift would go to whichever foot is
+// nearest, so the threshold is what makes the two comparable. One IK worker:
+// the same warm starts in both runs, so the same motion.
+TEST(LivePipeline, AutoPlateBodiesFindTheFeet) {
+    const Table named = runC3dThroughId("plates_named", "bodies = [\"calcn_r\", \"calcn_l\"]\nmin_load_n = 20\n", 1);
+    const Table found = runC3dThroughId("plates_auto", "bodies = \"auto\"\nmin_load_n = 20\n", 1);
+    ASSERT_EQ(named.time.size(), found.time.size());
+    ASSERT_GT(named.time.size(), 400);  // the frames with a pose (walking2 starts with the subject outside the volume)
+    const double worst = (named.data - found.data).cwiseAbs().maxCoeff(), largest = named.data.cwiseAbs().maxCoeff();
+    std::printf("auto vs named plate bodies: worst tau difference %.2e (largest %.0f) over %ld frames\n", worst, largest,
+                static_cast<long>(named.time.size()));
+    EXPECT_LT(worst, 1e-9 * largest);
+}
+
+// With a replay's ExternalLoads, loads.bodies comes from it: the user does not repeat it.
+TEST(LivePipeline, ExternalLoadsGiveThePlateBodies) {
+    const std::string dir = test::tempDir("loads_from_xml");
+    std::ofstream(dir + "/p.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"x.so\"\n[driver.options]\nexternal_loads = \""
+                                   << test::data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml") << "\"\n";
+    const pipeline::PipelineConfig c = pipeline::readPipelineConfig(dir + "/p.toml");
+    EXPECT_EQ(c.plateBodies, (std::vector<std::string>{"calcn_r", "calcn_l"}));
+    EXPECT_FALSE(c.autoPlateBodies);
 }
 
 }  // namespace

@@ -376,7 +376,7 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
     for (const auto& [from, to, expected] : std::vector<std::tuple<std::string, std::string, std::string>>{
              {"workers = 1", "workers = 1.7", "'ik.workers': must be a whole number (an integer), not the number 1.7"},
              {"capacity = 1024", "capacity = 16.5", "'channels.capacity': must be a whole number"},
-             {"bodies = [\"calcn_r\", \"calcn_l\"]", "bodies = \"calcn_r\"", "'loads.bodies': must be a list of body names"}}) {
+             {"bodies = [\"calcn_r\", \"calcn_l\"]", "bodies = \"calcn_r\"", "'loads.bodies': must be \"auto\" or a list of body names"}}) {
         const std::string dir = tempDir("config2");
         const std::string config = writeConfig(dir, "rk" + std::to_string(getpid()), 1, "0");
         std::string text = readText(config);
@@ -525,4 +525,31 @@ TEST(DamagedSegments, ForgedCountsAndCapacitiesAreRefusedAndScribbledIndicesDoNo
         }
         EXPECT_NE(msg.find("inconsistent"), std::string::npos) << msg;
     }
+}
+
+#include "pipeline/recording.hpp"
+
+// A recorder killed mid-run leaves .partial tables whose rows agree by time,
+// not by count: the motion tables skip frames without a pose. Salvage cuts
+// every table to the last time all of them hold and reports the fuller one's rows.
+TEST(Recording, SalvagedTablesAgreeByTimeWhenTheMotionSkipsFrames) {
+    const std::string dir = tempDir("salvage");
+    pipeline::prepareOutputDirectory(dir);
+    {
+        pipeline::StreamingTable motion(dir + "/q.mot", "Coordinates", {"a"}, true);
+        pipeline::StreamingTable errors(dir + "/ik_marker_errors.sto", "Model Marker Errors from IK", {"valid"}, false);
+        const std::vector<double> one{1.0};
+        for (int k = 0; k < 10; ++k) {
+            const double t = 0.01 * k, valid = k % 3 == 0 ? 0.0 : 1.0;  // frames 0, 3, 6, 9 have no pose
+            if (valid) motion.append(t, &t, one);
+            errors.append(t, &valid, one);
+        }
+        // Not finished: as if the recorder died now (both flushed by their destructors' fclose).
+    }
+    EXPECT_EQ(pipeline::finishRecording(dir), 9);  // the errors table, cut after t = 0.08, the motion's last row
+    const Table q = readTable(dir + "/q.mot"), e = readTable(dir + "/ik_marker_errors.sto");
+    EXPECT_EQ(q.time.size(), 6);
+    ASSERT_EQ(e.time.size(), 9);
+    EXPECT_DOUBLE_EQ(q.time[q.time.size() - 1], 0.08);
+    EXPECT_DOUBLE_EQ(e.time[e.time.size() - 1], 0.08);
 }

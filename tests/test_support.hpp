@@ -3,7 +3,10 @@
 // columns mapped onto model coordinates.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -25,6 +28,20 @@ inline std::string dataDir() {
         throw std::runtime_error("no data");
     }
     return dir;
+}
+
+// A command's exit code and what it printed (stdout and stderr).
+struct CommandOutput {
+    int exitCode;
+    std::string text;
+};
+inline CommandOutput runCommand(const std::string& command) {
+    std::FILE* p = popen((command + " 2>&1").c_str(), "r");
+    std::string text;
+    char buf[4096];
+    while (p && std::fgets(buf, sizeof buf, p)) text += buf;
+    const int status = p ? pclose(p) : -1;
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, text};
 }
 
 // A whole file as text ("" if it cannot be read).

@@ -6,7 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "multibody/model.hpp"
+#include "parsers/osim/osim_loader.hpp"
 #include "pipeline/config.hpp"
+#include "tools/lab_trial.hpp"
 
 namespace rtmsk::cli {
 
@@ -47,7 +50,21 @@ std::string findDriverPlugin(const std::string& name);
 pipeline::PipelineConfig readConfig(const std::string& path);
 std::string getModelsDir();
 
+// A C3D as `rtmsk convert`, `ik` and `id` take it: --c3d, --axes, --min-load
+// (N: below it a plate's point is its centre), --bodies (the body of each
+// plate; else, with a model, the foot nearest each plate's centre of
+// pressure, printed unless quiet).
+struct C3dInput {
+    C3dTrial trial;
+    Eigen::Matrix3d labToModel;
+    MarkerTrajectories markers;    // metres, model axes
+    Table grf;                     // makeGroundReactionTable
+    std::vector<std::string> plateBodies;  // per plate; "" = left out; empty = unknown
+};
+C3dInput readC3dInput(const Flags& flags, const Model* model, bool quiet);
+
 int runIk(int argc, char** argv);
+int runConvert(int argc, char** argv);
 int runDemo(int argc, char** argv);
 int runId(int argc, char** argv);
 int runPipelineCommand(int argc, char** argv);

@@ -13,7 +13,10 @@
 namespace rtmsk::cli {
 
 int runId(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"setup", "model", "coordinates", "external-loads", "cutoff", "time-range", "out"}, {"quiet"});
+    const Flags flags = parseFlags(argc, argv, {"setup", "model", "coordinates", "external-loads", "c3d", "axes", "bodies", "min-load", "cutoff",
+                                                "time-range", "out"},
+                                   {"quiet"});
+    if (flags.has("c3d") && flags.has("external-loads")) throw Error("give --external-loads or --c3d, not both");
     IdSetup setup;
     if (flags.has("setup")) setup = readIdSetup(flags.get("setup"));
     else if (!flags.has("model") || !flags.has("coordinates") || !flags.has("out"))
@@ -33,7 +36,13 @@ int runId(int argc, char** argv) {
     Table coordinates = readTable(setup.coordinatesFile);
     if (!coordinates.header.count("inDegrees") && setup.coordinatesInDegrees) coordinates.inDegrees = *setup.coordinatesInDegrees;
     std::unique_ptr<ExternalLoads> loads;
-    if (!setup.externalLoadsFile.empty()) {
+    if (flags.has("c3d")) {
+        const C3dInput in = readC3dInput(flags, &model, quiet);
+        if (!in.trial.plates.empty()) {
+            loads = std::make_unique<ExternalLoads>(&model, makePlateExternalLoads(in.plateBodies, flags.get("c3d")), in.grf);
+            std::fprintf(stderr, "external loads: %d plate(s) of %s\n", loads->getNumLoads(), flags.get("c3d").c_str());
+        }
+    } else if (!setup.externalLoadsFile.empty()) {
         const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
         loads = std::make_unique<ExternalLoads>(&model, spec, readTable(spec.dataFile));
         std::fprintf(stderr, "external loads: %d from %s\n", loads->getNumLoads(), spec.dataFile.c_str());

@@ -32,14 +32,17 @@ void ProgressBar::finish() {
 }
 
 int runIk(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "tasks", "out", "results-dir", "accuracy", "constraint-weight", "time-range"},
+    const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "c3d", "axes", "tasks", "out", "results-dir", "accuracy",
+                                                "constraint-weight", "time-range", "min-markers"},
                                    {"report-errors", "report-marker-locations", "quiet"});
+    if (flags.has("c3d") && flags.has("trc")) throw Error("give --trc or --c3d, not both");
+    if (flags.has("axes") && !flags.has("c3d")) throw Error("--axes applies to --c3d input (a TRC is read in the model's axes)");
     IkSetup setup;
     if (flags.has("setup")) {
         setup = readIkSetup(flags.get("setup"));
     } else {
-        if (!flags.has("model") || !flags.has("trc") || !flags.has("out"))
-            throw Error("give --setup <file>, or --model, --trc and --out");
+        if (!flags.has("model") || !(flags.has("trc") || flags.has("c3d")) || !flags.has("out"))
+            throw Error("give --setup <file>, or --model, --trc (or --c3d) and --out");
         setup.reportErrors = false;
     }
     // Explicit flags override the setup file.
@@ -65,13 +68,18 @@ int runIk(int argc, char** argv) {
     const Model model = loadOsimModel(setup.modelFile, &report);
     if (!quiet)
         for (const auto& w : report.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    const MarkerTrajectories trc = flags.has("c3d") ? readC3dInput(flags, nullptr, quiet).markers : readTrc(setup.markerFile);
     Table coordinateFile;
     IkTrialOptions options;
     options.settings.accuracy = setup.accuracy;
     options.settings.constraintWeight = setup.constraintWeight;
     options.timeRange = setup.timeRange;
     options.tasks = setup.tasks;
+    if (flags.has("min-markers")) {
+        const double v = number("min-markers");
+        if (!(v >= 0 && v == static_cast<int>(v))) throw Error("--min-markers needs a whole number of markers");
+        options.minMarkers = static_cast<int>(v);
+    }
     if (!setup.coordinateFile.empty()) {
         coordinateFile = readTable(setup.coordinateFile);
         options.coordinateFile = &coordinateFile;
@@ -106,15 +114,24 @@ int runIk(int argc, char** argv) {
     const int nf = result.getNumFrames();
     double rmsMean = 0, maxAll = 0;
     long iterations = 0;
+    const int invalid = result.countInvalid();
     for (int f = 0; f < nf; ++f) {
-        rmsMean += result.rmsError[f] / nf;
-        maxAll = std::max(maxAll, result.maxError[f]);
+        if (result.markersUsed[f] >= result.minMarkers) rmsMean += result.rmsError[f] / (nf - invalid);
+        if (result.markersUsed[f] >= result.minMarkers) maxAll = std::max(maxAll, result.maxError[f]);
         iterations += result.iterations[f];
     }
     const int unconverged = result.countUnconverged();
     std::printf("frames: %d   solve: %.1f frames/s (%.1f us/frame, %.1f iterations/frame)\n", nf, nf / result.solveSeconds,
                 1e6 * result.solveSeconds / nf, static_cast<double>(iterations) / nf);
     std::printf("marker error: RMS %.2f mm (mean over frames), max %.2f mm\n", 1e3 * rmsMean, 1e3 * maxAll);
+    if (invalid > 0) {
+        std::printf("INVALID: %d frame(s) with fewer than %d markers, too few to determine the model (valid = 0 in the marker "
+                    "errors; their poses are the solver's guess):",
+                    invalid, result.minMarkers);
+        for (int f = 0, shown = 0; f < nf && shown < 10; ++f)
+            if (result.markersUsed[f] < result.minMarkers) std::printf(" t=%.3f", result.time[f]), ++shown;
+        std::printf("%s\n", invalid > 10 ? " ..." : "");
+    }
     if (unconverged > 0) {
         std::printf("NOT CONVERGED: %d frame(s):", unconverged);
         for (int f = 0, shown = 0; f < nf && shown < 10; ++f)

@@ -124,7 +124,12 @@ void sampleFrames(const std::string& instance, Feed& feed) {
                            ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "]}}");
         }
         const client::Frame* f = reader->pollLatest();
-        if (f && !(f->flags & pipeline::kEndOfStream)) {
+        if (f && (f->flags & pipeline::kInvalidPose) && !(f->flags & pipeline::kEndOfStream)) {
+            // Too few markers: no pose to show, and never one made up.
+            std::ostringstream j;
+            j << "{\"seq\":" << f->sequence << ",\"t\":" << f->time << ",\"nopose\":" << f->markersUsed << "}";
+            feed.setFrame(j.str());
+        } else if (f && !(f->flags & pipeline::kEndOfStream)) {
             std::ostringstream j;
             j.precision(6);
             const auto& layout = reader->getLayout();

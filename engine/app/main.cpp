@@ -65,13 +65,17 @@ const Command kCommands[] = {
      "rtmsk ik --model <m.osim> --trc <markers.trc> --out <result.mot> [options]\n"
      "  --setup <xml>               OpenSim InverseKinematicsTool setup; the flags below override it\n"
      "  --model, --trc, --out       model, markers, output motion (.mot)\n"
+     "  --c3d <trial.c3d>           markers from a C3D instead of a TRC\n"
+     "  --axes x,z,-y               the C3D lab's axes as the model's (default: as recorded)\n"
      "  --tasks <xml>               an IKTaskSet (default: every marker in both model and TRC, weight 1)\n"
      "  --results-dir <dir>         where the marker-error and marker-location reports go (default: the setup's\n"
      "                              results_directory, else the output's folder)\n"
      "  --accuracy 1e-5             solver accuracy\n"
      "  --constraint-weight inf     couplers: inf = exact, a number = penalty weight\n"
      "  --time-range t0,t1          frames to solve\n"
-     "  --report-errors             write <name>_ik_marker_errors.sto\n"
+     "  --min-markers N             a frame with fewer markers is flagged invalid (default: half the marker tasks, at least 3)\n"
+     "  --report-errors             write <name>_ik_marker_errors.sto (OpenSim's columns, then converged, markers_used,\n"
+     "                              markers_rejected, valid)\n"
      "  --report-marker-locations   write <name>_ik_model_marker_locations.sto\n"
      "  --quiet                     no progress bar or loader warnings"},
     {"id",
@@ -79,9 +83,23 @@ const Command kCommands[] = {
      "rtmsk id --model <m.osim> --coordinates <ik.mot> --out <id.sto> [options]\n"
      "  --setup <xml>               OpenSim InverseDynamicsTool setup; the flags below override it\n"
      "  --external-loads <xml>      OpenSim ExternalLoads file\n"
+     "  --c3d <trial.c3d>           the plates of a C3D instead: each to the foot nearest its centre of pressure,\n"
+     "                              or --bodies calcn_r,calcn_l; --axes and --min-load as for rtmsk convert\n"
      "  --cutoff 6                  low-pass cut-off for the coordinates (Hz; negative: none)\n"
      "  --time-range t0,t1          frames to solve\n"
      "  --quiet                     no loader warnings"},
+    {"convert",
+     "rtmsk convert <trial.c3d> [--out-dir DIR] [--axes x,z,-y] [--model m.osim | --bodies calcn_r,calcn_l] [--min-load 0] [--quiet]\n"
+     "  a C3D as the files OpenSim's tools read: DIR/<trial>.trc (markers, m), DIR/<trial>_grf.mot (each plate's\n"
+     "  load on the subject at every analog sample: <n>_ground_force_v*, _force_p*, _torque_*) and\n"
+     "  DIR/<trial>_external_loads.xml (which body each plate's load acts on)\n"
+     "  --out-dir   where the files go (default: beside the C3D)\n"
+     "  --axes      the lab's axes as the model's, e.g. x,z,-y for a Z-up lab and OpenSim's Y-up (default: as recorded)\n"
+     "  --model     assign each plate to the foot (calcn_* body) whose markers are nearest its centre of pressure\n"
+     "              during contact, printed with the distances\n"
+     "  --bodies    the body of each plate, in plate order (- leaves a plate out)\n"
+     "  --min-load  below this normal force (N) a plate's point is its centre, not its centre of pressure\n"
+     "              (default 0: OpenSim's C3D reader's values)"},
     {"run",
      "rtmsk run <pipeline.toml>\n"
      "  the real-time pipeline: acquisition, IK workers, sequencer, filter, inverse dynamics and recorder as\n"
@@ -164,6 +182,7 @@ int main(int argc, char** argv) {
 #endif
         if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
+        if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);
         std::fprintf(stderr, "rtmsk: unknown command '%s'\n\n", command.c_str());
         printUsage();

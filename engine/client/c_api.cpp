@@ -1,4 +1,5 @@
 // The C API over rtmsk::client::Reader; no exception crosses it.
+#include <cstddef>
 #include <cstdio>
 #include <cstring>
 
@@ -14,7 +15,9 @@ const char* at(const std::vector<std::string>& v, std::uint32_t i) { return i < 
 
 int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_frame* out) {
     if (!f) return RTMSK_CLIENT_TIMEOUT;
-    if (!out || out->struct_size < sizeof(rtmsk_client_frame)) return RTMSK_CLIENT_ERROR;
+    // The first layout ended at plate_loads; what was appended is filled where the caller's struct has room.
+    constexpr std::size_t kFirstSize = offsetof(rtmsk_client_frame, plate_loads) + sizeof(const double*);
+    if (!out || out->struct_size < kFirstSize) return RTMSK_CLIENT_ERROR;
     using rtmsk::pipeline::Field;
     const auto& l = c->reader.getLabels();
     const auto& layout = c->reader.getLayout();
@@ -34,6 +37,13 @@ int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_fram
     out->joint_moment = layout.get(*f, Field::JointMoment);
     out->joint_center = layout.get(*f, Field::JointCenter);
     out->plate_loads = layout.get(*f, Field::PlateLoads);
+    if (out->struct_size >= offsetof(rtmsk_client_frame, marker_error_max) + sizeof(double)) {
+        out->valid = (f->flags & rtmsk::pipeline::kInvalidPose) ? 0 : 1;
+        out->markers_used = f->markersUsed;
+        out->markers_rejected = f->markersRejected;
+        out->marker_error_rms = f->rmsError;
+        out->marker_error_max = f->maxError;
+    }
     return RTMSK_CLIENT_FRAME;
 }
 }  // namespace

@@ -10,6 +10,7 @@
 #include <toml++/toml.h>
 
 #include "common/error.hpp"
+#include "parsers/setup/external_loads_setup.hpp"
 #include "pipeline/registry.hpp"
 
 namespace rtmsk::pipeline {
@@ -95,6 +96,9 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     num("ik.outlier_distance_m", c.ikOutlierDistance, 0.001, std::numeric_limits<double>::infinity());
     num("ik.outlier_median_factor", c.ikOutlierMedianFactor, 0, 1e6);
     num("ik.deadline_ms", c.ikDeadlineMs, 1, 60000);
+    std::int64_t minMarkers = c.ikMinMarkers;
+    integer("ik.min_markers", minMarkers, 0, kMaxMarkers);
+    c.ikMinMarkers = static_cast<int>(minMarkers);
     num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
     // A bare name ("qualisys", "rtmsk_driver_qualisys.so") is a plugin of this install: the CLI finds it.
     str("driver.plugin", c.driverPlugin, true, false);
@@ -110,13 +114,21 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         }
     for (const char* pathKey : {"trc", "external_loads", "model", "file"})
         if (auto it = c.driverOptions.find(pathKey); it != c.driverOptions.end()) it->second = resolve(it->second);
-    if (const auto node = at("loads.bodies"); node && !node.is_array())
-        throw fail("loads.bodies", "must be a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*node.node()));
-    if (const auto* bodies = at("loads.bodies").as_array())
+    const auto bodiesNode = at("loads.bodies");
+    if (bodiesNode && bodiesNode.is_string() && **bodiesNode.as_string() == "auto") {
+        c.autoPlateBodies = true;
+    } else if (bodiesNode && !bodiesNode.is_array()) {
+        throw fail("loads.bodies", "must be \"auto\" or a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*bodiesNode.node()));
+    } else if (const auto* bodies = bodiesNode.as_array()) {
         for (const auto& b : *bodies) {
             if (!b.is_string()) throw fail("loads.bodies", "must be a list of body names");
             c.plateBodies.push_back(**b.as_string());
         }
+    } else if (const auto it = c.driverOptions.find("external_loads"); it != c.driverOptions.end()) {
+        // The replay's ExternalLoads already says which body each of its loads acts on.
+        for (const ExternalForceSpec& f : readExternalLoads(it->second).forces) c.plateBodies.push_back(f.appliedToBody);
+    }
+    num("loads.min_load_n", c.minPlateLoadN, 0, 1e5);
     str("output.directory", c.outputDirectory, false, true);
     std::int64_t cap = c.channelCapacity;
     integer("channels.capacity", cap, 16, 1 << 20);

@@ -10,6 +10,8 @@ namespace rtmsk::pipeline {
 
 inline constexpr int kMaxIkWorkers = 16;
 
+inline constexpr const char* kAutoPlateBody = "auto";
+
 struct PipelineConfig {
     std::string file;
     std::string instance = "rtmsk";
@@ -27,10 +29,18 @@ struct PipelineConfig {
     // A frame an IK worker holds longer than this (frozen, swapped out) is
     // taken from it so the queue goes on; it is counted lost.
     double ikDeadlineMs = 200;
+    // A frame with fewer markers than this is too few to determine the model:
+    // flagged kInvalidPose, no pose published. -1: half the marker tasks, at least 3.
+    int ikMinMarkers = -1;
     double cutoffHz = 6.0;  // one cut-off for kinematics and kinetics (mismatched cut-offs make moment artefacts)
     std::string driverPlugin;  // a path (relative ones resolved against the file), or a bare plugin name
     std::map<std::string, std::string> driverOptions;
-    std::vector<std::string> plateBodies;  // body each plate's load acts on
+    // The body each plate's load acts on (loads.bodies); with loads.bodies =
+    // "auto" none: each plate's load goes to the foot nearest its line of
+    // action at each contact (stages/dynamics.cpp).
+    std::vector<std::string> plateBodies;
+    bool autoPlateBodies = false;  // the info segment then names each plate's body kAutoPlateBody
+    double minPlateLoadN = 0;  // loads.min_load_n: a plate pushing less than this along "up" is not applied; 0: every load is
     std::string outputDirectory = "rtmsk-out";
     std::uint32_t channelCapacity = 1024;
     double sequencerWaitMs = 100;  // a frame still missing after this is declared lost

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 
 #include "common/error.hpp"
 
@@ -116,9 +117,20 @@ long finishRecording(const std::string& dir) {
         tables.push_back(std::move(t));
     }
     if (tables.empty()) return -1;
-    std::size_t rows = tables.front().rowEnds.size();
-    for (const Partial& t : tables) rows = std::min(rows, t.rowEnds.size());
+    // Rows agree by time, not by count: the motion tables hold no row for a
+    // frame without a pose. Every table keeps the rows up to the last time
+    // all the tables that have rows reached.
+    double cut = std::numeric_limits<double>::infinity();
+    const auto rowTime = [](const Partial& t, std::size_t row) {
+        return std::strtod(t.text.c_str() + (row ? t.rowEnds[row - 1] : t.bodyStart), nullptr);
+    };
+    for (const Partial& t : tables)
+        if (!t.rowEnds.empty()) cut = std::min(cut, rowTime(t, t.rowEnds.size() - 1));
+    long mostRows = 0;
     for (Partial& t : tables) {
+        std::size_t rows = t.rowEnds.size();
+        while (rows > 0 && rowTime(t, rows - 1) > cut) --rows;
+        mostRows = std::max(mostRows, static_cast<long>(rows));
         const std::size_t keep = rows ? t.rowEnds[rows - 1] : t.bodyStart;
         if (truncate(t.path.c_str(), static_cast<off_t>(keep)) != 0) throw Error(t.path + ": cannot cut to complete rows (" + why() + ")");
         const int fd = open(t.path.c_str(), O_RDWR | O_NOFOLLOW | O_CLOEXEC);
@@ -132,7 +144,7 @@ long finishRecording(const std::string& dir) {
         const std::string final = t.path.substr(0, t.path.size() - std::strlen(kPartial));
         if (std::rename(t.path.c_str(), final.c_str()) != 0) throw Error(final + ": cannot put the recording in place (" + why() + ")");
     }
-    return static_cast<long>(rows);
+    return mostRows;
 }
 
 }  // namespace rtmsk::pipeline

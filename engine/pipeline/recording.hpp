@@ -6,8 +6,8 @@
 // whose nRows field is a fixed-width placeholder; finishing patches the count
 // and renames the file into place. A recorder that was killed leaves only
 // .partial files, which finishRecording() completes: every table is cut to
-// the rows all of them hold whole, so they agree row for row, and nRows says
-// exactly that.
+// the last time all of them hold whole (the motion tables skip frames
+// without a pose, so rows agree by time), and nRows says exactly that.
 //
 // Another user of the PC must not redirect the writes: the folder must be
 // the writer's own, files are created with O_EXCL | O_NOFOLLOW (a planted
@@ -40,8 +40,9 @@ private:
     std::size_t rows_ = 0;
 };
 
-// Completes every .partial table in dir (see above); returns the rows kept,
-// or -1 when there was nothing to complete.
+// Completes every .partial table in dir (see above); returns the rows kept
+// by the fullest table (one per frame recorded), or -1 when there was nothing
+// to complete.
 long finishRecording(const std::string& dir);
 
 }  // namespace rtmsk::pipeline

@@ -65,7 +65,7 @@ DriverShape probeDriver(const PipelineConfig& c) {
         shape.markers.emplace_back(name);
     }
     shape.plates = info.num_plates;
-    if (shape.plates != c.plateBodies.size())
+    if (!c.autoPlateBodies && shape.plates != c.plateBodies.size())
         throw refuse("reports " + std::to_string(shape.plates) + " force plates but loads.bodies in " + c.file + " names " +
                      std::to_string(c.plateBodies.size()) + " bodies");
     driver.stop();
@@ -96,6 +96,7 @@ Labels makeLabels(const PipelineConfig& c) {
         if (model.findBody(b) < 0) throw Error(c.file + ": 'loads.bodies': the model has no body '" + b + "'");
         l.plateBodies.push_back(b);
     }
+    if (c.autoPlateBodies) l.plateBodies.assign(driver.plates, kAutoPlateBody);
     for (const char* s : kStampNames) l.stamps.emplace_back(s);
     return l;
 }
@@ -387,10 +388,12 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         if (role == "filter") faults.timeFaults += st.timeFaults;
         faults.outliers += st.outliers;
         faults.resets += st.resets;
+        faults.invalidPoses += st.invalidPoses;
     }
     summary.acquired = acq.framesIn;
     summary.refused = acq.badSamples;
     summary.deviceLost = acq.deviceLost;
+    summary.invalidPoses = faults.invalidPoses;
     summary.deviceClockDriftPpm = static_cast<double>(acq.clockDriftPpb) * 1e-3;
     summary.deviceClockResets = acq.clockResets;
     summary.dropped = acq.dropped;
@@ -419,6 +422,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "
                     "marker outliers rejected %llu, IK restarts from the default pose %llu\n",
                     n(acq.badValues), n(acq.timeFaults), n(faults.timeFaults), n(faults.outliers), n(faults.resets));
+        std::printf("  frames without a pose (fewer markers than ik.min_markers; flagged, NaN, not in the motion tables) %llu\n",
+                    n(faults.invalidPoses));
         const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");

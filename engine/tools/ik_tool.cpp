@@ -7,6 +7,8 @@
 
 namespace rtmsk {
 
+int IkTrialResult::countInvalid() const { return static_cast<int>((markersUsed.array() < minMarkers).count()); }
+
 int IkTrialResult::countUnconverged() const {
     int n = 0;
     for (char c : converged) n += c ? 0 : 1;
@@ -99,6 +101,7 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
 
     IkTrialResult r;
     for (const auto& t : bind.markerTasks) r.markerNames.push_back(model.markers[t.marker].name);
+    r.minMarkers = options.minMarkers >= 0 ? options.minMarkers : getDefaultMinMarkers(nm);
     r.time.resize(nf);
     r.q.resize(nf, model.getNumCoordinates());
     r.markerError.resize(nf, nm);
@@ -108,6 +111,8 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
     r.weightedSquaredError.resize(nf);
     r.totalSquaredError.resize(nf);
     r.iterations.resize(nf);
+    r.markersUsed.resize(nf);
+    r.markersRejected.resize(nf);
     r.converged.assign(nf, 0);
 
     Eigen::Matrix3Xd obs(3, nm);
@@ -130,10 +135,9 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
         r.rmsError[f] = res.rmsError;
         r.maxError[f] = res.maxError;
         r.weightedSquaredError[f] = res.weightedSquaredError;
-        double total = 0;
-        for (int i = 0; i < nm; ++i)
-            if (std::isfinite(res.markerError[i])) total += res.markerError[i] * res.markerError[i];
-        r.totalSquaredError[f] = total;
+        r.totalSquaredError[f] = res.totalSquaredError;
+        r.markersUsed[f] = res.markersUsed;
+        r.markersRejected[f] = res.outliers;
         r.iterations[f] = res.iterations;
         r.converged[f] = res.converged;
         calcPositionKinematics(model, kin, res.q, false);
@@ -158,15 +162,29 @@ Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, cons
     return t;
 }
 
+std::vector<std::string> getMarkerErrorLabels() {
+    return {"total_squared_error", "marker_error_RMS", "marker_error_max", "converged", "markers_used", "markers_rejected", "valid"};
+}
+
+int getDefaultMinMarkers(int markerTasks) { return std::max(3, (markerTasks + 1) / 2); }
+
 Table makeMarkerErrorsTable(const IkTrialResult& r) {
     Table t;
     t.title = "Model Marker Errors from IK";
     t.time = r.time;
-    t.labels = {"total_squared_error", "marker_error_RMS", "marker_error_max"};
-    t.data.resize(r.getNumFrames(), 3);
+    t.labels = getMarkerErrorLabels();
+    t.data.resize(r.getNumFrames(), static_cast<Eigen::Index>(t.labels.size()));
     t.data.col(0) = r.totalSquaredError;
     t.data.col(1) = r.rmsError;
     t.data.col(2) = r.maxError;
+    for (int f = 0; f < r.getNumFrames(); ++f) {
+        t.data(f, 3) = r.converged[static_cast<std::size_t>(f)] ? 1 : 0;
+        t.data(f, 4) = r.markersUsed[f];
+        t.data(f, 5) = r.markersRejected[f];
+        t.data(f, 6) = r.markersUsed[f] >= r.minMarkers ? 1 : 0;
+    }
+    // No markers: no error to speak of (OpenSim would have none either); 0, with the frame flagged invalid.
+    t.data = t.data.unaryExpr([](double v) { return std::isnan(v) ? 0.0 : v; });
     return t;
 }
 

@@ -19,6 +19,7 @@ struct IkTrialOptions {
     std::optional<std::pair<double, double>> timeRange;
     std::vector<IkTaskSpec> tasks;    // empty: every marker in both model and TRC, weight 1
     const Table* coordinateFile = nullptr;  // for value_type from_file
+    int minMarkers = -1;  // a frame with fewer is flagged invalid; -1: getDefaultMinMarkers
 };
 
 // Which TRC column feeds each marker task, plus the coordinate-task targets.
@@ -39,11 +40,13 @@ struct IkTrialResult {
     Eigen::MatrixXd markerError;       // frames x marker tasks (m, NaN if missing)
     Eigen::MatrixXd markerLocations;   // frames x 3*marker tasks, ground (m)
     Eigen::VectorXd rmsError, maxError, weightedSquaredError, totalSquaredError;
-    Eigen::VectorXi iterations;
+    Eigen::VectorXi iterations, markersUsed, markersRejected;
     std::vector<char> converged;
+    int minMarkers = 0;  // a frame with fewer markers used is flagged invalid (valid = 0)
     double solveSeconds = 0;
     int getNumFrames() const { return static_cast<int>(time.size()); }
     int countUnconverged() const;
+    int countInvalid() const;  // frames with fewer than minMarkers markers used
 };
 
 using ProgressCallback = std::function<void(int framesDone, int framesTotal)>;
@@ -53,7 +56,14 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
 
 // OpenSim's output layouts.
 Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, const Eigen::MatrixXd& q);
+// OpenSim's _ik_marker_errors.sto columns (total_squared_error,
+// marker_error_RMS, marker_error_max), then per-frame flags: converged,
+// markers_used, markers_rejected (outliers) and valid (enough markers to
+// determine the model).
+std::vector<std::string> getMarkerErrorLabels();
 Table makeMarkerErrorsTable(const IkTrialResult& r);
+// Fewer markers than this leave the model undetermined: half the marker tasks, at least 3.
+int getDefaultMinMarkers(int markerTasks);
 Table makeMarkerLocationsTable(const IkTrialResult& r);
 
 // Rows of a TRC within an inclusive time range (1e-6 s slack for rounded stamps).

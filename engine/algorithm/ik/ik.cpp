@@ -237,6 +237,7 @@ struct IkAlgorithm {
         res.markersUsed = used;
         res.rmsError = used ? std::sqrt(sumSq / used) : std::numeric_limits<double>::quiet_NaN();
         res.maxError = used ? maxErr : std::numeric_limits<double>::quiet_NaN();
+        res.totalSquaredError = sumSq;
         res.weightedSquaredError = weighted;
     }
 

@@ -103,6 +103,7 @@ struct IkFrameResult {
     Eigen::VectorXd markerError;  // per marker task, m; NaN where the marker is missing
     double rmsError = 0;          // over the markers present, m
     double maxError = 0;
+    double totalSquaredError = 0;     // sum e_i^2 over the markers used (OpenSim's total_squared_error)
     double weightedSquaredError = 0;  // sum w_i e_i^2 (not normalised)
     double objective = 0;             // the minimised function above
     int markersUsed = 0;

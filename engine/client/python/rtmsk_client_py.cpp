@@ -68,6 +68,12 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("time", [](const PyFrame& f) { return f.frame->time; })
         .def_property_readonly("end_of_stream", [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kEndOfStream) != 0; })
         .def_property_readonly("converged", [](const PyFrame& f) { return f.frame->converged != 0; })
+        .def_property_readonly("valid", [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kInvalidPose) == 0; },
+                               "False when too few markers determined the model: no pose (q, tau... are NaN)")
+        .def_property_readonly("markers_used", [](const PyFrame& f) { return f.frame->markersUsed; })
+        .def_property_readonly("markers_rejected", [](const PyFrame& f) { return f.frame->markersRejected; })
+        .def_property_readonly("marker_error_rms", [](const PyFrame& f) { return f.frame->rmsError; })
+        .def_property_readonly("marker_error_max", [](const PyFrame& f) { return f.frame->maxError; })
         .def_property_readonly("stamps_ns",
                                [](const PyFrame& f) {
                                    py::dict d;

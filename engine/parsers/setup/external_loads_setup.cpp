@@ -1,6 +1,7 @@
 #include "parsers/setup/external_loads_setup.hpp"
 
 #include <filesystem>
+#include <fstream>
 
 #include "common/error.hpp"
 #include "parsers/xml_util.hpp"
@@ -41,6 +42,29 @@ ExternalLoadsSpec readExternalLoads(const std::string& path) {
             spec.forces.push_back(s);
         }
     return spec;
+}
+
+void writeExternalLoads(const std::string& path, const ExternalLoadsSpec& spec) {
+    namespace fs = std::filesystem;
+    const fs::path folder = fs::absolute(path).parent_path(), data = fs::absolute(spec.dataFile);
+    const std::string dataName = data.parent_path() == folder ? data.filename().string() : data.string();
+    std::ofstream out(path);
+    if (!out) throw Error("cannot write " + path);
+    out << "<?xml version=\"1.0\" encoding=\"UTF-8\" ?>\n<OpenSimDocument Version=\"40000\">\n"
+        << "\t<ExternalLoads name=\"externalloads\">\n\t\t<objects>\n";
+    for (const ExternalForceSpec& f : spec.forces) {
+        out << "\t\t\t<ExternalForce name=\"" << f.name << "\">\n"
+            << "\t\t\t\t<applied_to_body>" << f.appliedToBody << "</applied_to_body>\n"
+            << "\t\t\t\t<force_expressed_in_body>" << f.forceExpressedInBody << "</force_expressed_in_body>\n"
+            << "\t\t\t\t<point_expressed_in_body>" << f.pointExpressedInBody << "</point_expressed_in_body>\n"
+            << "\t\t\t\t<force_identifier>" << f.forceIdentifier << "</force_identifier>\n"
+            << "\t\t\t\t<point_identifier>" << f.pointIdentifier << "</point_identifier>\n"
+            << "\t\t\t\t<torque_identifier>" << f.torqueIdentifier << "</torque_identifier>\n"
+            << "\t\t\t\t<data_source_name>Unassigned</data_source_name>\n"
+            << "\t\t\t</ExternalForce>\n";
+    }
+    out << "\t\t</objects>\n\t\t<groups />\n\t\t<datafile>" << dataName << "</datafile>\n\t</ExternalLoads>\n</OpenSimDocument>\n";
+    if (!out) throw Error("cannot write " + path);
 }
 
 }  // namespace rtmsk

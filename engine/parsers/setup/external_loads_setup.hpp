@@ -21,5 +21,7 @@ struct ExternalLoadsSpec {
 };
 
 ExternalLoadsSpec readExternalLoads(const std::string& path);
+// OpenSim 4's layout; the datafile relative to the XML's folder when it is in it.
+void writeExternalLoads(const std::string& path, const ExternalLoadsSpec& spec);
 
 }  // namespace rtmsk

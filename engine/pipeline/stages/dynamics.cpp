@@ -2,14 +2,25 @@
 // loads on the way, into the output ring that the recorder and every
 // feedback reader share. The broadcast writer never waits for its readers.
 // Stateless across frames: the supervisor restarts it after a crash, and the
-// replacement continues after the last frame in the output.
+// replacement continues after the last frame in the output. (With
+// loads.bodies = "auto" each plate's foot is held through a contact; a
+// restart picks it again from the kinematics at the next frame.)
+//
+// loads.bodies = "auto": a plate pushing up by more than kContactN has its
+// load applied to the foot (tools/lab_trial.hpp findFeet: a calcn* body and
+// the toes it carries) whose body origins lie nearest the load's line of
+// action, chosen when the contact starts and kept until the load falls
+// below kReleaseN; between contacts the nearest foot each frame.
+#include <algorithm>
 #include <cstring>
+#include <limits>
 #include <optional>
 
 #include "algorithm/inverse_dynamics.hpp"
 #include "common/error.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/registry.hpp"
+#include "tools/lab_trial.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/spsc_ring.hpp"
 
@@ -19,16 +30,31 @@ using namespace rtmsk::shm;
 
 namespace {
 
+constexpr double kContactN = 50, kReleaseN = 20;
+
 class Dynamics final : public Stage {
 public:
     explicit Dynamics(const StageContext& ctx)
         : c_(ctx.config), model_(loadOsimModel(c_.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
           layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "dynamics", -1), q_(nq_), qd_(nq_), qdd_(nq_) {
         for (const auto& b : ctx.startup.labels.plateBodies) {
+            if (b == kAutoPlateBody) {
+                plateBody_.push_back(-1);
+                continue;
+            }
             const int idx = model_.findBody(b);
             if (idx < 0) throw Error(c_.file + ": 'loads.bodies': the model has no body '" + b + "'");
             plateBody_.push_back(idx);
         }
+        if (c_.autoPlateBodies) {
+            feet_ = findFeet(model_);
+            if (feet_.size() < 2)
+                throw Error(c_.file + ": 'loads.bodies' = \"auto\" needs a model with two feet (bodies named calcn*); " + c_.modelFile +
+                            " has " + std::to_string(feet_.size()) + ": name the bodies instead");
+            for (int& b : plateBody_) b = feet_[0].body;
+            latched_.assign(plateBody_.size(), false);
+        }
+        up_ = -model_.gravity.normalized();
         loads_.resize(plateBody_.size());
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
         out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
@@ -49,12 +75,24 @@ public:
         FrameHeader& o = out_->claim();
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
         const bool end = f->flags & kEndOfStream;
-        if (!end) {
+        if (!end && (f->flags & kInvalidPose)) {
+            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter}) {
+                double* v = layout_.upd(o, field);
+                std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
+            }
+            o.stamp(Stamp::IdDone) = monotonicNanos();
+        } else if (!end) {
             const double *q = layout_.get(*f, Field::Q), *qd = layout_.get(*f, Field::Qd), *qdd = layout_.get(*f, Field::Qdd);
             for (int i = 0; i < nq_; ++i) q_[i] = q[i], qd_[i] = qd[i], qdd_[i] = qdd[i];
             const double* plates = layout_.get(*f, Field::PlateLoads);
-            for (std::size_t p = 0; p < plateBody_.size(); ++p)
-                loads_[p] = makePlateLoad(plateBody_[p], Eigen::Vector3d::Zero(), Eigen::Vector3d(plates + 6 * p), Eigen::Vector3d(plates + 6 * p + 3));
+            if (!feet_.empty()) calcPositionKinematics(model_, kin_, q_, false);
+            for (std::size_t p = 0; p < plateBody_.size(); ++p) {
+                Eigen::Vector3d force(plates + 6 * p), moment(plates + 6 * p + 3);
+                const double pushUp = force.dot(up_);
+                if (!feet_.empty()) plateBody_[p] = chooseFoot(p, force, moment, pushUp);
+                if (c_.minPlateLoadN > 0 && pushUp < c_.minPlateLoadN) force.setZero(), moment.setZero();
+                loads_[p] = makePlateLoad(plateBody_[p], Eigen::Vector3d::Zero(), force, moment);
+            }
             const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, loads_);
             std::copy(tau.data(), tau.data() + nq_, layout_.upd(o, Field::Tau));
             double *moment = layout_.upd(o, Field::JointMoment), *center = layout_.upd(o, Field::JointCenter);
@@ -74,6 +112,24 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
+    // [rt] The foot plate p's load acts on this frame; moment is about the ground origin.
+    int chooseFoot(std::size_t p, const Eigen::Vector3d& force, const Eigen::Vector3d& moment, double pushUp) {
+        if (latched_[p] && pushUp > kReleaseN) return plateBody_[p];
+        latched_[p] = pushUp > kContactN;
+        const double f2 = force.squaredNorm();
+        if (f2 < 1e-12) return plateBody_[p];
+        // The line of action: through force x moment / |force|^2, along the force.
+        const Eigen::Vector3d onLine = force.cross(moment) / f2, along = force / std::sqrt(f2);
+        double nearest = std::numeric_limits<double>::infinity();
+        int chosen = plateBody_[p];
+        for (const Foot& foot : feet_)
+            for (int b : foot.bodies) {
+                const double d = (kin_.X_GB[static_cast<std::size_t>(b)].p - onLine).cross(along).norm();
+                if (d < nearest) nearest = d, chosen = foot.body;
+            }
+        return chosen;
+    }
+
     const PipelineConfig& c_;
     const Model model_;
     const int nq_;
@@ -81,6 +137,10 @@ private:
     const FrameLayout layout_;
     Stats stats_;
     std::vector<int> plateBody_;
+    std::vector<Foot> feet_;     // loads.bodies = "auto" only
+    std::vector<bool> latched_;  // per plate: in a contact, its foot held
+    KinematicsData kin_{model_};
+    Eigen::Vector3d up_;
     std::vector<AppliedLoad> loads_;
     Eigen::VectorXd q_, qd_, qdd_;
     std::optional<SpscRing<FrameHeader>> in_;

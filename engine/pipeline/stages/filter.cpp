@@ -2,6 +2,8 @@
 // the plate loads, at one cut-off (mismatched cut-offs make moment artefacts).
 // Restarted after a crash: the replacement starts the filter afresh at the
 // next frame, as after a time fault, and counts it.
+#include <algorithm>
+#include <limits>
 #include <optional>
 
 #include "parsers/osim/osim_loader.hpp"
@@ -49,7 +51,16 @@ public:
         }
         *o = *f;
         const bool end = f->flags & kEndOfStream;
-        if (!end) {
+        if (!end && (f->flags & kInvalidPose)) {
+            // No pose: nothing to filter. The motion after it is not continuous with the one before.
+            std::copy(inLayout_.get(*f, Field::QIk), inLayout_.get(*f, Field::QIk) + nq_, outLayout_.upd(*o, Field::QIk));
+            for (Field field : {Field::Q, Field::Qd, Field::Qdd, Field::PlateLoads}) {
+                double* v = outLayout_.upd(*o, field);
+                std::fill(v, v + outLayout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
+            }
+            restartAtNextPose_ = true;
+            o->stamp(Stamp::Filtered) = monotonicNanos();
+        } else if (!end) {
             const double* qIk = inLayout_.get(*f, Field::QIk);
             const double* plates = inLayout_.get(*f, Field::Plates);
             std::copy(qIk, qIk + nq_, outLayout_.upd(*o, Field::QIk));
@@ -67,9 +78,10 @@ public:
             const double dt = f->time - lastTime_;
             const bool timeFault = qFilter_.isStarted() && !(dt > 0 && dt <= kMaxGapSeconds);
             if (timeFault) ++stats_.upd().timeFaults;
-            if (!qFilter_.isStarted() || timeFault) {
+            if (!qFilter_.isStarted() || timeFault || restartAtNextPose_) {
                 qFilter_.reset(q_);
                 loadFilter_.reset(loads_);
+                restartAtNextPose_ = false;
             } else {
                 qFilter_.update(dt, q_);
                 loadFilter_.update(dt, loads_);
@@ -103,6 +115,7 @@ private:
     RealtimeLowpass qFilter_, loadFilter_;
     Eigen::VectorXd q_, loads_;
     double lastTime_ = 0;
+    bool restartAtNextPose_ = false;  // frames without a pose came in between
     std::uint64_t published_ = 0;  // frames below this sequence are already downstream
     std::optional<SpscRing<FrameHeader>> in_, out_;
 };

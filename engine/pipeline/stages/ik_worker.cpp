@@ -3,6 +3,7 @@
 // pose to the sequencer on its own ring. Stateless across crashes: the
 // supervisor restarts a dead worker, and the frame it held is counted lost.
 #include <cstdio>
+#include <limits>
 #include <optional>
 
 #include "parsers/osim/osim_loader.hpp"
@@ -72,8 +73,16 @@ public:
             for (int i = 0; i < model_.getNumCoordinates(); ++i) q[i] = r.q[i];
             f->rmsError = r.rmsError;
             f->maxError = r.maxError;
+            f->totalSquaredError = r.totalSquaredError;
             f->converged = r.converged;
             f->iterations = static_cast<std::uint32_t>(r.iterations);
+            f->markersUsed = static_cast<std::uint32_t>(r.markersUsed);
+            f->markersRejected = static_cast<std::uint32_t>(r.outliers);
+            if (r.markersUsed < minMarkers_) {  // the solver's guess, not a pose: withheld
+                f->flags |= kInvalidPose;
+                std::fill(q, q + model_.getNumCoordinates(), std::numeric_limits<double>::quiet_NaN());
+                ++stats_.upd().invalidPoses;
+            }
             stats_.upd().outliers += static_cast<std::uint64_t>(r.outliers);
             stats_.upd().resets += r.reset ? 1 : 0;
             f->stamp(Stamp::IkEnd) = monotonicNanos();
@@ -108,6 +117,7 @@ private:
     Stats stats_;
     Eigen::Matrix3Xd observed_;
     Eigen::VectorXd targets_;
+    const int minMarkers_ = c_.ikMinMarkers >= 0 ? c_.ikMinMarkers : getDefaultMinMarkers(static_cast<int>(bind_.markerTasks.size()));
     std::optional<WorkQueue<FrameHeader>> queue_;
     std::optional<SpscRing<FrameHeader>> out_;
 };

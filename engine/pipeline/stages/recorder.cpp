@@ -2,6 +2,9 @@
 // crash loses nothing already recorded; recording.hpp) and measures the latency spans
 // between the frames' stamps. Off the latency path: it reads the broadcast
 // ring like any feedback reader and is lapped, counted, if it falls behind.
+// Every frame has a row in ik_marker_errors.sto (OpenSim's columns, then the
+// flags) and latency.sto; a frame without a pose (kInvalidPose) has none in
+// the motion tables, which hold poses only.
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -9,6 +12,7 @@
 #include "common/error.hpp"
 #include "pipeline/recording.hpp"
 #include "pipeline/registry.hpp"
+#include "tools/ik_tool.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latency_histogram.hpp"
 
@@ -33,7 +37,9 @@ public:
           ik_(dir_ + "ik.mot", "Coordinates", labels_.coordinates, true), q_(dir_ + "q.mot", "Coordinates", labels_.coordinates, true),
           qd_(dir_ + "qdot.sto", "Speeds", labels_.coordinates, true), qdd_(dir_ + "qddot.sto", "Accelerations", labels_.coordinates, true),
           tau_(dir_ + "tau.sto", "Inverse Dynamics Generalized Forces", labels_.forces, false),
-          latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
+          latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false),
+          errors_(dir_ + "ik_marker_errors.sto", "Model Marker Errors from IK", getMarkerErrorLabels(), false),
+          errorScale_(getMarkerErrorLabels().size(), 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
     }
@@ -48,11 +54,21 @@ public:
         if (!first_ && f.sequence <= lastSequence_) ++stats_.upd().lost;  // never expected: out of order
         first_ = false;
         lastSequence_ = f.sequence;
-        ik_.append(f.time, layout_.get(f, Field::QIk), toDegrees_);
-        q_.append(f.time, layout_.get(f, Field::Q), toDegrees_);
-        qd_.append(f.time, layout_.get(f, Field::Qd), toDegrees_);
-        qdd_.append(f.time, layout_.get(f, Field::Qdd), toDegrees_);
-        tau_.append(f.time, layout_.get(f, Field::Tau), unit_);
+        const bool valid = !(f.flags & kInvalidPose);
+        if (valid) {
+            ik_.append(f.time, layout_.get(f, Field::QIk), toDegrees_);
+            q_.append(f.time, layout_.get(f, Field::Q), toDegrees_);
+            qd_.append(f.time, layout_.get(f, Field::Qd), toDegrees_);
+            qdd_.append(f.time, layout_.get(f, Field::Qdd), toDegrees_);
+            tau_.append(f.time, layout_.get(f, Field::Tau), unit_);
+            rmsSum_ += f.rmsError;
+            ++rmsCount_;
+        }
+        // No marker, no error: 0 (a NaN would make the table unreadable), the frame flagged invalid.
+        const auto orZero = [](double v) { return std::isfinite(v) ? v : 0.0; };
+        const double errors[] = {orZero(f.totalSquaredError), orZero(f.rmsError), orZero(f.maxError), f.converged ? 1.0 : 0.0,
+                                 static_cast<double>(f.markersUsed), static_cast<double>(f.markersRejected), valid ? 1.0 : 0.0};
+        errors_.append(f.time, errors, errorScale_);
         double us[kNumSpans];
         for (std::uint32_t k = 0; k < kNumSpans; ++k) {
             const std::uint64_t span = k + 1 < kNumSpans ? f.stamps[k + 1] - f.stamps[k] : f.stamps[kNumStamps - 1] - f.stamps[0];
@@ -63,7 +79,12 @@ public:
         if (!stats_.upd().firstAcquiredNs) stats_.upd().firstAcquiredNs = f.stamps[0];
         stats_.upd().lastDoneNs = f.stamps[kNumStamps - 1];
         ++stats_.upd().framesIn;
-        if ((stats_.upd().framesIn & 63) == 0) updatePercentiles();  // live percentiles for rtmsk top
+        if ((stats_.upd().framesIn & 63) == 0) {  // live figures for rtmsk top
+            updatePercentiles();
+            stats_.upd().markerRmsNs = rmsCount_ ? static_cast<std::uint64_t>(1e9 * rmsSum_ / rmsCount_) : 0;
+            rmsSum_ = 0;
+            rmsCount_ = 0;
+        }
         stats_.publishIfDue();
         return Step::Progress;
     }
@@ -85,7 +106,7 @@ private:
         }
     }
     Step finish() {
-        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_}) t->finish();
+        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_}) t->finish();
         stats_.upd().dropped = in_->getLost();  // frames this reader was lapped on
         updatePercentiles();
         stats_.upd().framesOut = stats_.upd().framesIn;
@@ -99,7 +120,10 @@ private:
     Stats stats_;
     const std::string dir_;
     const std::vector<double> toDegrees_, unit_, one_;
-    StreamingTable ik_, q_, qd_, qdd_, tau_, latency_;
+    StreamingTable ik_, q_, qd_, qdd_, tau_, latency_, errors_;
+    const std::vector<double> errorScale_;
+    double rmsSum_ = 0;
+    int rmsCount_ = 0;
     LatencyHistogram histograms_[kNumSpans];
     std::unique_ptr<FrameHeader[]> frame_;
     std::optional<BroadcastRing<FrameHeader>> in_;

@@ -31,6 +31,10 @@ typedef struct rtmsk_client_frame {
     const double* joint_moment;  /* 3 * num_joints, child frame, N m */
     const double* joint_center;  /* 3 * num_joints, ground, m */
     const double* plate_loads;   /* 6 * num_plates, filtered force (N) and moment about the ground origin (N m) */
+    /* Appended (filled when struct_size holds them; a reader built before them still works): */
+    uint32_t valid;              /* 0: too few markers to determine the model; q, qd, qdd, tau, joint loads are NaN */
+    uint32_t markers_used, markers_rejected;  /* markers the IK fitted; rejected as outliers */
+    double marker_error_rms, marker_error_max;  /* over the markers used, m */
 } rtmsk_client_frame;
 
 enum { RTMSK_CLIENT_FRAME = 1, RTMSK_CLIENT_TIMEOUT = 0, RTMSK_CLIENT_ERROR = -1 };

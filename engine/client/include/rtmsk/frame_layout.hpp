@@ -25,15 +25,21 @@ inline constexpr const char* kStampNames[kNumStamps] = {"scheduled", "arrived", 
 // Latency spans: each stamp to the next, then first to last (end to end).
 inline constexpr std::uint32_t kNumSpans = kNumStamps;
 
-enum FrameFlags : std::uint32_t { kEndOfStream = 1u };
+// kInvalidPose: too few markers to determine the model (fewer than
+// ik.min_markers): no pose is published for the frame, its coordinates,
+// derivatives, loads and moments are NaN, and the filter starts afresh at
+// the next valid frame.
+enum FrameFlags : std::uint32_t { kEndOfStream = 1u, kInvalidPose = 2u };
 
 struct alignas(64) FrameHeader {
     std::uint64_t sequence;  // acquisition's frame counter
     std::uint32_t flags;
     std::int32_t worker;     // the IK worker that solved it
     double time;             // device time, s
-    double rmsError, maxError;  // IK marker error, m
+    double rmsError, maxError;  // IK marker error over the markers used, m
+    double totalSquaredError;   // sum of squared marker errors, m^2 (OpenSim's total_squared_error)
     std::uint32_t converged, iterations;
+    std::uint32_t markersUsed, markersRejected;  // present and kept; rejected as outliers
     std::uint64_t stamps[kNumStamps];
     std::uint64_t& stamp(Stamp s) { return stamps[static_cast<std::uint32_t>(s)]; }
     std::uint64_t getStamp(Stamp s) const { return stamps[static_cast<std::uint32_t>(s)]; }
@@ -123,7 +129,7 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // per plate the body its load acts on; per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 2;
+    static constexpr std::uint32_t kLayoutVersion = 3;
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;
