@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "common/error.hpp"
 #include "tools/id_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
@@ -98,4 +99,53 @@ TEST(IdCaseJ, MatchesOpenSim46OnItsOwnIk) {
     // file agrees to its 8 printed digits, so the tolerance is far below the 0.5 asked.
     EXPECT_LT(rot, 1e-3);
     EXPECT_LT(trans, 1e-3);
+}
+
+// What rtmsk id writes: the generalized forces in the column order OpenSim
+// 4.6 wrote for the same case, and the joint loads consistent with them.
+TEST(IdCaseJ, ColumnsInOpenSimsOrderAndJointLoadsAgreeWithThem) {
+    const std::string modelFile = "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim";
+    const IdResult r = runSetup("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_InverseDynamics.xml",
+                                "opensim46/caseJ/subject01_walk1_ik.mot", modelFile);
+    const Model model = loadOsimModel(data(modelFile));
+    const Table ours = makeGeneralizedForcesTable(model, r);
+    const Table ref = readTable(data("opensim46/caseJ/subject01_walk1_id.sto"));
+    EXPECT_EQ(ours.labels, ref.labels) << "the columns as OpenSim orders them";
+
+    const Table loads = makeJointLoadsTable(model, r, makeJointLoadScale(model, "none", 0));
+    ASSERT_EQ(loads.labels.size(), static_cast<std::size_t>(kJointLoadValues) * model.joints.size());
+    EXPECT_GE(loads.findColumn("knee_r_on_tibia_r_in_tibia_r_mx"), 0) << "the knee adduction moment";
+    // The pelvis translates along ground's axes: the root joint's force in its
+    // parent (ground) frame is the pelvis residual force, column for column.
+    double worstRoot = 0, worstRotation = 0;
+    for (Eigen::Index f = 0; f < loads.time.size(); ++f) {
+        for (const char* a : {"x", "y", "z"})
+            worstRoot = std::max(worstRoot, std::abs(loads.data(f, loads.findColumn(std::string("ground_pelvis_on_pelvis_in_ground_f") + a)) -
+                                                     ours.data(f, ours.findColumn(std::string("pelvis_t") + a + "_force"))));
+        // The same load in the child's and in the parent's frame: the same magnitudes.
+        for (std::size_t j = 0; j < model.joints.size(); ++j)
+            for (int part : {0, 3}) {
+                const Eigen::Index c = static_cast<Eigen::Index>(j) * kJointLoadValues + part;
+                const double child = loads.data.row(f).segment<3>(c).norm(), parent = loads.data.row(f).segment<3>(c + 6).norm();
+                worstRotation = std::max(worstRotation, std::abs(child - parent) / std::max(1.0, child));
+            }
+    }
+    std::printf("root joint force vs pelvis residual forces: worst %.2e N; child vs parent frame magnitudes: worst relative %.2e\n",
+                worstRoot, worstRotation);
+    EXPECT_LT(worstRoot, 1e-9);
+    EXPECT_LT(worstRotation, 1e-12);
+    // Normalised by body mass: every force and moment divided by it, the centres untouched.
+    double mass = 0;
+    for (const Body& b : model.bodies) mass += b.mass;
+    const Table perKg = makeJointLoadsTable(model, r, makeJointLoadScale(model, "mass", 0));
+    const Table perKgM = makeJointLoadsTable(model, r, makeJointLoadScale(model, "mass-height", 1.8));
+    const int kam = loads.findColumn("knee_r_on_tibia_r_in_tibia_r_mx"), px = loads.findColumn("knee_r_on_tibia_r_in_ground_px");
+    const int fy = loads.findColumn("knee_r_on_tibia_r_in_tibia_r_fy");
+    EXPECT_NEAR(perKg.data(40, kam), loads.data(40, kam) / mass, 1e-12);
+    EXPECT_NEAR(perKg.data(40, fy), loads.data(40, fy) / mass, 1e-12);
+    EXPECT_NEAR(perKgM.data(40, kam), loads.data(40, kam) / (mass * 1.8), 1e-12);
+    EXPECT_NEAR(perKgM.data(40, fy), loads.data(40, fy) / mass, 1e-12);
+    EXPECT_DOUBLE_EQ(perKgM.data(40, px), loads.data(40, px));
+    EXPECT_THROW(makeJointLoadScale(model, "mass-height", 0), Error);
+    EXPECT_THROW(makeJointLoadScale(model, "weight", 0), Error);
 }

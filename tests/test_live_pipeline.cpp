@@ -71,8 +71,12 @@ void expectWalkThroughIkAndId(const std::string& dir, const test::RunResult& r) 
     EXPECT_EQ(static_cast<std::uint64_t>(kFrames - valid), test::findCount(r.output, "frames without a pose \\(fewer markers than ik.min_markers; flagged, NaN, not in the motion tables\\)"));
     const Table ik = readTable(dir + "/out/ik.mot");
     const Table tau = readTable(dir + "/out/tau.sto");
+    const Table joints = readTable(dir + "/out/joint_loads.sto");
     ASSERT_EQ(ik.time.size(), valid);
     ASSERT_EQ(tau.time.size(), valid);
+    ASSERT_EQ(joints.time.size(), valid);
+    EXPECT_EQ(joints.labels.size(), 15u * 22u);  // Rajagopal 2016's 22 joints
+    EXPECT_GE(joints.findColumn("walker_knee_r_on_tibia_r_in_tibia_r_mx"), 0) << "the knee adduction moment";
     EXPECT_GT(valid, 100);
     EXPECT_TRUE(tau.data.allFinite());
     const int tx = ik.findColumn("pelvis_tx"), ty = ik.findColumn("pelvis_ty");

@@ -114,6 +114,8 @@ const Eigen::VectorXd& calcInverseDynamics(const Model& m, InverseDynamicsData& 
         jl.momentInGround = Mj - jl.centerInGround.cross(Fj);
         jl.forceInChild = X[B].R.transpose() * Fj;
         jl.momentInChild = X[B].R.transpose() * jl.momentInGround;
+        jl.forceInParent = X[joint.parentBody].R.transpose() * Fj;
+        jl.momentInParent = X[joint.parentBody].R.transpose() * jl.momentInGround;
         // A coordinate's generalized force is the joint load's power along its screw.
         for (int c : joint.coordinates) tau[c] = Fj.dot(kin.linear.col(c)) + jl.momentInGround.dot(kin.axis.col(c));
     }

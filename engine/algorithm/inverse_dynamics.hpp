@@ -21,6 +21,7 @@ namespace rtmsk {
 struct JointLoad {
     Eigen::Vector3d forceInGround = Eigen::Vector3d::Zero(), momentInGround = Eigen::Vector3d::Zero();
     Eigen::Vector3d forceInChild = Eigen::Vector3d::Zero(), momentInChild = Eigen::Vector3d::Zero();  // child body frame
+    Eigen::Vector3d forceInParent = Eigen::Vector3d::Zero(), momentInParent = Eigen::Vector3d::Zero();  // parent body frame
     Eigen::Vector3d centerInGround = Eigen::Vector3d::Zero();
 };
 

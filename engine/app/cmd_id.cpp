@@ -14,7 +14,7 @@ namespace rtmsk::cli {
 
 int runId(int argc, char** argv) {
     const Flags flags = parseFlags(argc, argv, {"setup", "model", "coordinates", "external-loads", "c3d", "axes", "bodies", "min-load", "cutoff",
-                                                "time-range", "out"},
+                                                "time-range", "out", "normalize", "height"},
                                    {"quiet"});
     if (flags.has("c3d") && flags.has("external-loads")) throw Error("give --external-loads or --c3d, not both");
     IdSetup setup;
@@ -52,11 +52,19 @@ int runId(int argc, char** argv) {
     if (!quiet)
         for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (const auto dir = std::filesystem::path(setup.outputFile).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);
-    writeTable(setup.outputFile, makeGeneralizedForcesTable(r));
+    writeTable(setup.outputFile, makeGeneralizedForcesTable(model, r));
+    double height = 0;
+    if (flags.has("height") && (!text::parseDoubleToken(flags.get("height"), height) || !(height > 0)))
+        throw Error("--height needs the subject's height in metres");
+    const JointLoadScale scale = makeJointLoadScale(model, flags.get("normalize", "none"), height);
+    const std::filesystem::path out(setup.outputFile);
+    const std::string jointLoadsFile = (out.parent_path() / (out.stem().string() + "_joint_loads.sto")).string();
+    writeTable(jointLoadsFile, makeJointLoadsTable(model, r, scale));
     const int nt = static_cast<int>(r.time.size());
     std::printf("frames: %d (%.3f to %.3f s), cut-off %s; solve %.2f us/frame\nwrote %s\n", nt, r.time[0], r.time[nt - 1],
                 setup.cutoffHz >= 0 ? (std::to_string(setup.cutoffHz) + " Hz").c_str() : "none", 1e6 * r.solveSeconds / nt,
                 setup.outputFile.c_str());
+    std::printf("wrote %s (joint loads: %s)\n", jointLoadsFile.c_str(), scale.description.c_str());
     return 0;
 }
 

@@ -85,7 +85,10 @@ const Command kCommands[] = {
      "  --external-loads <xml>      OpenSim ExternalLoads file\n"
      "  --c3d <trial.c3d>           the plates of a C3D instead: each to the foot nearest its centre of pressure,\n"
      "                              or --bodies calcn_r,calcn_l; --axes and --min-load as for rtmsk convert\n"
-     "  --cutoff 6                  low-pass cut-off for the coordinates (Hz; negative: none)\n"
+     "  --cutoff 6                  low-pass cut-off for the coordinates (Hz; negative: none)\n"     "  --normalize none|mass|mass-height   the joint loads per kg of body mass (moments also per metre of --height)\n"
+     "  --height <m>                the subject's height, for --normalize mass-height\n"
+     "  writes <out> (OpenSim's columns, in its order) and <out stem>_joint_loads.sto: each joint's load on its\n"
+     "  child in the child's and the parent's frame, and its centre (<joint>_on_<child>_in_<frame>_fx ... _mz)\n"
      "  --time-range t0,t1          frames to solve\n"
      "  --quiet                     no loader warnings"},
     {"convert",

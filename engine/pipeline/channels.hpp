@@ -29,7 +29,7 @@ struct ChannelSpec {
 
 inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(Field::Q) | fieldBit(Field::Qd) | fieldBit(Field::Qdd) |
                                                fieldBit(Field::Tau) | fieldBit(Field::PlateLoads) | fieldBit(Field::JointMoment) |
-                                               fieldBit(Field::JointCenter);
+                                               fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads);
 inline constexpr ChannelSpec kChannels[] = {
     {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates), 1},
     {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},

@@ -130,6 +130,11 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     }
     num("loads.min_load_n", c.minPlateLoadN, 0, 1e5);
     str("output.directory", c.outputDirectory, false, true);
+    str("output.joint_loads", c.jointLoadsNormalize, false, false);
+    num("output.height_m", c.heightM, 0.3, 3.0);
+    if (c.jointLoadsNormalize != "none" && c.jointLoadsNormalize != "mass" && c.jointLoadsNormalize != "mass-height")
+        throw fail("output.joint_loads", "must be \"none\", \"mass\" or \"mass-height\", not \"" + c.jointLoadsNormalize + "\"");
+    if (c.jointLoadsNormalize == "mass-height" && c.heightM == 0) throw fail("output.joint_loads", "\"mass-height\" needs output.height_m");
     std::int64_t cap = c.channelCapacity;
     integer("channels.capacity", cap, 16, 1 << 20);
     c.channelCapacity = static_cast<std::uint32_t>(cap);

@@ -42,6 +42,8 @@ struct PipelineConfig {
     bool autoPlateBodies = false;  // the info segment then names each plate's body kAutoPlateBody
     double minPlateLoadN = 0;  // loads.min_load_n: a plate pushing less than this along "up" is not applied; 0: every load is
     std::string outputDirectory = "rtmsk-out";
+    std::string jointLoadsNormalize = "none";  // output.joint_loads: none, mass, mass-height (tools/id_tool.hpp)
+    double heightM = 0;                        // output.height_m, for mass-height
     std::uint32_t channelCapacity = 1024;
     double sequencerWaitMs = 100;  // a frame still missing after this is declared lost
     // Pinning, per stage role (`cpus.<role>`): a stage with several instances

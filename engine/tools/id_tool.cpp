@@ -1,5 +1,6 @@
 #include "tools/id_tool.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -106,6 +107,8 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
     const int nt = i1 - i0 + 1, nq = model.getNumCoordinates();
     r.time = t.segment(i0, nt);
     r.tau.resize(nt, nq);
+    r.jointLoads.resize(nt, kJointLoadValues * static_cast<Eigen::Index>(model.joints.size()));
+    Eigen::Matrix<double, 1, Eigen::Dynamic> packed(1, r.jointLoads.cols());
     Eigen::VectorXd q(nq), qd(nq), qdd(nq), tau(nq);
     std::vector<AppliedLoad> applied;
     double seconds = 0;
@@ -116,17 +119,89 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
         tau = calcInverseDynamics(model, solver, q, qd, qdd, applied);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         r.tau.row(k) = tau.transpose();
+        packJointLoads(solver.getJointLoads(), packed.data());
+        r.jointLoads.row(k) = packed;
     }
     r.solveSeconds = seconds;
     return r;
 }
 
-Table makeGeneralizedForcesTable(const IdResult& r) {
+std::vector<int> getOpenSimCoordinateOrder(const Model& model) {
+    std::vector<int> depth(model.joints.size(), 0);
+    for (int j : model.jointOrder) {  // parents before children
+        const int parent = model.joints[static_cast<std::size_t>(j)].parentBody;
+        depth[static_cast<std::size_t>(j)] = parent > 0 ? depth[static_cast<std::size_t>(model.bodies[static_cast<std::size_t>(parent)].joint)] + 1 : 1;
+    }
+    std::vector<int> joints(model.joints.size());
+    for (std::size_t j = 0; j < joints.size(); ++j) joints[j] = static_cast<int>(j);
+    std::stable_sort(joints.begin(), joints.end(), [&](int a, int b) { return depth[static_cast<std::size_t>(a)] < depth[static_cast<std::size_t>(b)]; });
+    std::vector<int> order;
+    for (int j : joints)
+        for (int c : model.joints[static_cast<std::size_t>(j)].coordinates) order.push_back(c);
+    return order;
+}
+
+Table makeGeneralizedForcesTable(const Model& model, const IdResult& r) {
     Table t;
     t.title = "Inverse Dynamics Generalized Forces";
-    t.labels = r.labels;
     t.time = r.time;
-    t.data = r.tau;
+    const std::vector<int> order = getOpenSimCoordinateOrder(model);
+    t.data.resize(r.tau.rows(), static_cast<Eigen::Index>(order.size()));
+    for (std::size_t k = 0; k < order.size(); ++k) {
+        t.labels.push_back(r.labels[static_cast<std::size_t>(order[k])]);
+        t.data.col(static_cast<Eigen::Index>(k)) = r.tau.col(order[k]);
+    }
+    return t;
+}
+
+std::vector<std::string> getJointLoadLabels(const Model& model) {
+    std::vector<std::string> labels;
+    for (const Joint& j : model.joints) {
+        const std::string on = j.name + "_on_" + model.bodies[static_cast<std::size_t>(j.childBody)].name + "_in_";
+        for (const std::string& frame : {model.bodies[static_cast<std::size_t>(j.childBody)].name, model.bodies[static_cast<std::size_t>(j.parentBody)].name})
+            for (const char* q : {"fx", "fy", "fz", "mx", "my", "mz"}) labels.push_back(on + frame + "_" + q);
+        for (const char* q : {"px", "py", "pz"}) labels.push_back(on + "ground_" + q);
+    }
+    return labels;
+}
+
+void packJointLoads(const std::vector<JointLoad>& loads, double* out) {
+    for (const JointLoad& l : loads) {
+        for (const Eigen::Vector3d* v : {&l.forceInChild, &l.momentInChild, &l.forceInParent, &l.momentInParent, &l.centerInGround})
+            for (int a = 0; a < 3; ++a) *out++ = (*v)[a];
+    }
+}
+
+JointLoadScale makeJointLoadScale(const Model& model, const std::string& normalize, double heightM) {
+    double mass = 0;
+    for (const Body& b : model.bodies) mass += b.mass;
+    JointLoadScale s;
+    if (normalize.empty() || normalize == "none") return s;
+    if (!(mass > 0)) throw Error("cannot normalise joint loads by body mass: model " + model.sourceFile + " has no mass");
+    if (normalize == "mass") return {1 / mass, 1 / mass, "N/kg, N m/kg (body mass " + std::to_string(mass) + " kg)"};
+    if (normalize == "mass-height") {
+        if (!(heightM > 0)) throw Error("normalising by body mass x height needs the subject's height in metres");
+        return {1 / mass, 1 / (mass * heightM), "N/kg, N m/(kg m) (body mass " + std::to_string(mass) + " kg, height " + std::to_string(heightM) + " m)"};
+    }
+    throw Error("joint loads: unknown normalisation '" + normalize + "' (none, mass, mass-height)");
+}
+
+std::vector<double> getJointLoadColumnScales(const JointLoadScale& scale, std::size_t joints) {
+    std::vector<double> s;
+    for (std::size_t j = 0; j < joints; ++j)  // fx fy fz mx my mz (child), the same (parent), px py pz
+        for (int k = 0; k < kJointLoadValues; ++k) s.push_back(k >= 12 ? 1.0 : (k % 6) < 3 ? scale.force : scale.moment);
+    return s;
+}
+
+Table makeJointLoadsTable(const Model& model, const IdResult& r, const JointLoadScale& scale) {
+    Table t;
+    t.title = "Joint Loads";
+    t.header["units"] = scale.description;
+    t.labels = getJointLoadLabels(model);
+    t.time = r.time;
+    t.data = r.jointLoads;
+    const std::vector<double> columnScale = getJointLoadColumnScales(scale, model.joints.size());
+    for (Eigen::Index c = 0; c < t.data.cols(); ++c) t.data.col(c) *= columnScale[static_cast<std::size_t>(c)];
     return t;
 }
 

@@ -89,6 +89,7 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("plate_loads", arrayProperty(Field::PlateLoads, 6))
         .def_property_readonly("joint_moment", arrayProperty(Field::JointMoment, 3))
         .def_property_readonly("joint_center", arrayProperty(Field::JointCenter, 3))
+        .def_property_readonly("joint_loads", arrayProperty(Field::JointLoads, 15))
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
         .def("copy", [](const PyFrame& f) { return copyOf(f.reader, *f.frame); });
 

@@ -20,6 +20,7 @@
 #include "common/error.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/registry.hpp"
+#include "tools/id_tool.hpp"
 #include "tools/lab_trial.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/spsc_ring.hpp"
@@ -76,7 +77,7 @@ public:
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
         const bool end = f->flags & kEndOfStream;
         if (!end && (f->flags & kInvalidPose)) {
-            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter}) {
+            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter, Field::JointLoads}) {
                 double* v = layout_.upd(o, field);
                 std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
             }
@@ -102,6 +103,7 @@ public:
                     moment[3 * j + static_cast<std::size_t>(a)] = joints[j].momentInChild[a];
                     center[3 * j + static_cast<std::size_t>(a)] = joints[j].centerInGround[a];
                 }
+            packJointLoads(joints, layout_.upd(o, Field::JointLoads));
             o.stamp(Stamp::IdDone) = monotonicNanos();
         }
         out_->publish();

@@ -12,6 +12,8 @@
 #include "common/error.hpp"
 #include "pipeline/recording.hpp"
 #include "pipeline/registry.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "tools/id_tool.hpp"
 #include "tools/ik_tool.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latency_histogram.hpp"
@@ -39,6 +41,8 @@ public:
           tau_(dir_ + "tau.sto", "Inverse Dynamics Generalized Forces", labels_.forces, false),
           latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false),
           errors_(dir_ + "ik_marker_errors.sto", "Model Marker Errors from IK", getMarkerErrorLabels(), false),
+          model_(loadOsimModel(c_.modelFile)), jointScale_(makeJointLoadScale(model_, c_.jointLoadsNormalize, c_.heightM)),
+          jointLoads_(dir_ + "joint_loads.sto", "Joint Loads", getJointLoadLabels(model_), false), jointLoadScale_(getJointLoadColumnScales(jointScale_, model_.joints.size())),
           errorScale_(getMarkerErrorLabels().size(), 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
@@ -61,6 +65,7 @@ public:
             qd_.append(f.time, layout_.get(f, Field::Qd), toDegrees_);
             qdd_.append(f.time, layout_.get(f, Field::Qdd), toDegrees_);
             tau_.append(f.time, layout_.get(f, Field::Tau), unit_);
+            jointLoads_.append(f.time, layout_.get(f, Field::JointLoads), jointLoadScale_);
             rmsSum_ += f.rmsError;
             ++rmsCount_;
         }
@@ -106,7 +111,7 @@ private:
         }
     }
     Step finish() {
-        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_}) t->finish();
+        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_}) t->finish();
         stats_.upd().dropped = in_->getLost();  // frames this reader was lapped on
         updatePercentiles();
         stats_.upd().framesOut = stats_.upd().framesIn;
@@ -121,6 +126,10 @@ private:
     const std::string dir_;
     const std::vector<double> toDegrees_, unit_, one_;
     StreamingTable ik_, q_, qd_, qdd_, tau_, latency_, errors_;
+    const Model model_;
+    const JointLoadScale jointScale_;
+    StreamingTable jointLoads_;
+    const std::vector<double> jointLoadScale_;  // per column of joint_loads.sto
     const std::vector<double> errorScale_;
     double rmsSum_ = 0;
     int rmsCount_ = 0;

@@ -65,6 +65,8 @@ enum class Field : std::uint32_t {
     PlateLoads,   // 6 per plate, filtered: force and moment about the ground origin
     JointMoment,  // 3 per joint: what the parent applies to the child about the joint centre, child frame, N m
     JointCenter,  // 3 per joint, ground, m
+    JointLoads,   // 15 per joint, what the parent applies to the child about the joint centre: force and moment
+                  // in the child frame, the same in the parent frame (N, N m), the centre in ground (m)
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -77,6 +79,7 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::PlateLoads: return 6 * c.plates;
         case Field::JointMoment:
         case Field::JointCenter: return 3 * c.joints;
+        case Field::JointLoads: return 15 * c.joints;
         default: return c.coordinates;
     }
 }
@@ -129,7 +132,7 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // per plate the body its load acts on; per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 3;
+    static constexpr std::uint32_t kLayoutVersion = 4;
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;
