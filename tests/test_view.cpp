@@ -68,12 +68,14 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     const std::string url = "http://127.0.0.1:" + port + "/";
     const std::string chromium = "timeout 60 chromium --headless --no-sandbox --disable-gpu --virtual-time-budget=4000 ";
     const std::string dom = run(chromium + "--dump-dom " + url);
-    run(chromium + "--window-size=1000,620 --screenshot=" SCREENSHOT_PATH " " + url);
+    run(chromium + "--window-size=1000,900 --screenshot=" SCREENSHOT_PATH " " + url);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
-    kill(view, SIGTERM);
     kill(demo, SIGINT);
-    waitpid(view, nullptr, 0);
     waitpid(demo, nullptr, 0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+    const std::string afterStop = run(chromium + "--dump-dom " + url);
+    kill(view, SIGTERM);
+    waitpid(view, nullptr, 0);
 
     const long frames = attribute(dom, "data-frames"), first = attribute(dom, "data-first-seq"), last = attribute(dom, "data-last-seq");
     std::printf("page received %ld frames, sequence %ld -> %ld\n", frames, first, last);
@@ -82,6 +84,14 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     EXPECT_NE(dom.find("rtmsk_demo_lower_limb"), std::string::npos) << "the model's name is not shown";
     EXPECT_NE(dom.find("knee_angle_r"), std::string::npos) << "the labels are not shown";
     EXPECT_TRUE(std::filesystem::exists(SCREENSHOT_PATH));
+    // The panels a clinician reads, with their titles and axes.
+    for (const char* panel : {"id=\"angles\"", "id=\"moments\"", "id=\"kam\"", "id=\"figure\"", "Knee adduction moment", "per kg body mass"})
+        EXPECT_NE(dom.find(panel), std::string::npos) << panel;
+    EXPECT_NE(dom.find("data-state=\"live\""), std::string::npos) << "a streaming pipeline shows as live";
+    EXPECT_NE(dom.find("knee_r adduction"), std::string::npos) << "the knee adduction moment's value";
+    // Once the pipeline stops, the page says so: never "connected" over stale values.
+    EXPECT_NE(afterStop.find("data-state=\"stopped\""), std::string::npos) << afterStop.substr(0, 1500);
+    EXPECT_NE(afterStop.find("PIPELINE STOPPED"), std::string::npos);
 
     // The server's own count of frames pushed to each page it served.
     const std::string log = readText(viewLog);

@@ -78,23 +78,47 @@ void onStop(int) { gStopView.store(true); }
 void sampleFrames(const std::string& instance, Feed& feed) {
     std::optional<client::Reader> reader;
     std::uint64_t generation = 0;
-    std::vector<int> angles, moments;
+    std::vector<int> angles, moments, knees;
     std::vector<double> angleScale;
+    std::uint64_t lastSequence = ~0ull;
+    auto lastNews = std::chrono::steady_clock::now();
+    bool reportedIdle = false, hadPipeline = false;
     while (!gStopView.load()) {
+        // A pipeline that ended (or died) leaves its segments readable: say so, and wait for the next one.
+        if (reader && !reader->isRunning()) {
+            // Both the labels and the frame: a page that opens now must not be shown the last frame as live.
+            feed.setLabels("{\"stopped\":" + quoted("pipeline '" + instance + "' stopped; waiting for it to start again") + "}");
+            feed.setFrame("{\"stopped\":1}");
+            reader.reset();
+            hadPipeline = true;
+            std::this_thread::sleep_for(std::chrono::milliseconds(250));
+            continue;
+        }
         if (!reader) {
             try {
                 reader.emplace(instance);
             } catch (const client::NotRunning& e) {
-                feed.setLabels("{\"waiting\":" + quoted(std::string("waiting: ") + e.what()) + "}");
+                if (!reportedIdle && !hadPipeline) feed.setLabels("{\"waiting\":" + quoted(std::string("waiting: ") + e.what()) + "}");
+                reportedIdle = true;
                 std::this_thread::sleep_for(std::chrono::milliseconds(250));
                 continue;
             }
         }
+        reportedIdle = false;
         if (reader->getGeneration() != generation) {
             generation = reader->getGeneration();
             const client::Labels& l = reader->getLabels();
-            std::vector<std::string> angleNames, angleUnits, momentNames, momentUnits;
-            angles.clear(), moments.clear(), angleScale.clear();
+            std::vector<std::string> angleNames, angleUnits, momentNames, momentUnits, kneeNames;
+            angles.clear(), moments.clear(), angleScale.clear(), knees.clear();
+            // The knee adduction moment: each knee joint's moment about its child's (the tibia's) forward x axis.
+            for (std::size_t j = 0; j < l.joints.size(); ++j)
+                if (l.joints[j].find("knee") != std::string::npos) knees.push_back(static_cast<int>(j)), kneeNames.push_back(l.joints[j]);
+            double mass = 0;
+            try {
+                for (const Body& b : loadOsimModel(l.modelFile).bodies) mass += b.mass;
+            } catch (const std::exception&) {
+                mass = 0;  // the model file moved: moments per kg cannot be offered
+            }
             // Plotted: the sagittal hip, knee and ankle angles and their moments
             // (the first six coordinates when the model names none of them).
             const auto isKey = [&](std::size_t i) {
@@ -121,9 +145,15 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             for (std::size_t j = 0; j < l.jointParent.size(); ++j) parents += (j ? "," : "") + std::to_string(l.jointParent[j]);
             feed.setLabels("{\"labels\":{\"model\":" + quoted(l.modelName) + ",\"angles\":" + list(angleNames) + ",\"angleUnits\":" +
                            list(angleUnits) + ",\"moments\":" + list(momentNames) + ",\"momentUnits\":" + list(momentUnits) +
-                           ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "]}}");
+                           ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "],\"knees\":" + list(kneeNames) +
+                           ",\"mass\":" + std::to_string(mass) + "}}");
         }
         const client::Frame* f = reader->pollLatest();
+        if (f && f->sequence == lastSequence) f = nullptr;  // nothing new
+        if (f) lastSequence = f->sequence, lastNews = std::chrono::steady_clock::now();
+        if (!f && std::chrono::steady_clock::now() - lastNews > std::chrono::seconds(1)) {
+            feed.setFrame("{\"idle\":" + std::to_string(std::chrono::duration<double>(std::chrono::steady_clock::now() - lastNews).count()) + "}");
+        }
         if (f && (f->flags & pipeline::kInvalidPose) && !(f->flags & pipeline::kEndOfStream)) {
             // Too few markers: no pose to show, and never one made up.
             std::ostringstream j;
@@ -143,6 +173,9 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             const std::size_t nj = reader->getLabels().joints.size();
             for (std::size_t k = 0; k < nj; ++k)
                 j << (k ? "," : "") << "[" << center[3 * k] << "," << center[3 * k + 1] << "," << center[3 * k + 2] << "]";
+            j << "],\"kam\":[";
+            const double* jointMoment = layout.get(*f, client::Field::JointMoment);
+            for (std::size_t k = 0; k < knees.size(); ++k) j << (k ? "," : "") << jointMoment[3 * static_cast<std::size_t>(knees[k])];
             j << "]}";
             feed.setFrame(j.str());
         }
