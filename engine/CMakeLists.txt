@@ -28,7 +28,7 @@ add_library(rtmsk_algorithm algorithm/ik/ik.cpp algorithm/inverse_dynamics.cpp)
 target_link_libraries(rtmsk_algorithm PUBLIC rtmsk_multibody)
 
 # The OpenSim-equivalent offline chains.
-add_library(rtmsk_tools tools/ik_tool.cpp tools/id_tool.cpp tools/external_loads.cpp tools/lab_trial.cpp)
+add_library(rtmsk_tools tools/ik_tool.cpp tools/id_tool.cpp tools/external_loads.cpp tools/lab_trial.cpp tools/delay_analysis.cpp)
 # rtmsk_driver_sdk: header-only, for the lab-axes and plate-load conventions every driver shares.
 target_link_libraries(rtmsk_tools PUBLIC rtmsk_algorithm rtmsk_parsers rtmsk_io rtmsk_signal PRIVATE rtmsk_driver_sdk)
 

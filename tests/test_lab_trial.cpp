@@ -7,6 +7,8 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
+#include <regex>
 
 #include "cases.hpp"
 #include "common/error.hpp"
@@ -201,6 +203,51 @@ TEST(Convert, IkAndIdTakeTheC3dDirectly) {
     EXPECT_LT(ikWorst, 1e-4);  // the TRC holds 9 digits: the solver starts from a hair's breadth away
     // The .mot's 8 decimals: a point rounded by 5e-9 m under ~1 kN moves a moment by 5e-6 N m.
     EXPECT_LT(idWorst, 1e-5);
+}
+
+}  // namespace
+}  // namespace rtmsk
+
+namespace rtmsk {
+namespace {
+
+// rtmsk analyze delay on case J (gait2392 walking, 60 Hz, two plates): the
+// delay it measures by cross-correlating joint moments must be the causal
+// filter's own analytic group delay, sqrt(2) / (2 pi fc), within 15 % (the
+// moments' content is not all at 0 Hz, and the frames are 17 ms apart);
+// aligning by it can only reduce the error; the bounds are ordered.
+TEST(DelayAnalysis, MeasuredDelayIsTheFiltersGroupDelayAndTheBoundsAreOrdered) {
+    const fs::path dir = freshDir("delay");
+    const std::string gait = test::data("opensim-models/Pipelines/Gait2392_Simbody/");
+    const test::CommandOutput o = test::runCommand(exe() + " analyze delay --quiet --setup " + gait + "/subject01_Setup_IK.xml --model " +
+                                                   test::data(test::kCaseJ.model) + " --external-loads " + gait + "/subject01_walk1_grf.xml --out-dir " +
+                                                   dir.string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    std::printf("%s", o.text.c_str());
+    std::ifstream csv(dir / "delay_analysis.csv");
+    std::string line;
+    std::getline(csv, line);
+    EXPECT_EQ(line, "cutoff_hz,delay_ms,analytic_group_delay_ms,rmse_nm,time_aligned_rmse_nm");
+    int rows = 0;
+    double lastDelay = 1e9, worstRelative = 0;
+    while (std::getline(csv, line)) {
+        double fc, delay, analytic, rmse, aligned;
+        ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &fc, &delay, &analytic, &rmse, &aligned), 5) << line;
+        ++rows;
+        if (fc <= 10) worstRelative = std::max(worstRelative, std::abs(delay - analytic) / analytic);
+        EXPECT_LE(aligned, rmse + 1e-9) << fc << " Hz";
+        EXPECT_LT(delay, lastDelay) << "the delay falls as the cut-off rises (" << fc << " Hz)";
+        lastDelay = delay;
+    }
+    std::printf("measured vs analytic group delay, 1-10 Hz: worst %.1f %%\n", 100 * worstRelative);
+    EXPECT_EQ(rows, 15) << "1 to 15 Hz: a quarter of 60 Hz";
+    EXPECT_LT(worstRelative, 0.15);
+    EXPECT_TRUE(fs::exists(dir / "delay_analysis.svg"));
+    EXPECT_NE(test::readText((dir / "delay_analysis.txt").string()).find("lower bound"), std::string::npos);
+    std::smatch lower, upper;
+    ASSERT_TRUE(std::regex_search(o.text, lower, std::regex("lower bound +([0-9]+) Hz")));
+    ASSERT_TRUE(std::regex_search(o.text, upper, std::regex("upper bound +([0-9]+) Hz")));
+    EXPECT_LE(std::stoi(lower[1]), std::stoi(upper[1]));
 }
 
 }  // namespace

@@ -103,6 +103,13 @@ const Command kCommands[] = {
      "  --bodies    the body of each plate, in plate order (- leaves a plate out)\n"
      "  --min-load  below this normal force (N) a plate's point is its centre, not its centre of pressure\n"
      "              (default 0: OpenSim's C3D reader's values)"},
+    {"analyze",
+     "rtmsk analyze delay (--setup <ik_setup.xml> --external-loads <grf.xml> | --c3d <trial.c3d> --model <m.osim> [--axes x,z,-y])\n"
+     "                    [--out-dir DIR] [--from 1] [--to 80] [--step 1] [--reference-cutoff 6] [--quiet]\n"
+     "  which real-time filter cut-off to choose: IK once, then for each cut-off the pipeline's causal filter and ID\n"
+     "  against OpenSim's offline ID chain (zero-phase at --reference-cutoff): the delay by cross-correlation, and\n"
+     "  the joint-moment RMSE and time-aligned RMSE over gait cycles (from contact to contact of a ground load);\n"
+     "  the two minima bound the choice. Writes DIR/delay_analysis.csv, .svg and .txt (default DIR: <trial>_delay)"},
     {"run",
      "rtmsk run <pipeline.toml>\n"
      "  the real-time pipeline: acquisition, IK workers, sequencer, filter, inverse dynamics and recorder as\n"
@@ -186,6 +193,7 @@ int main(int argc, char** argv) {
         if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
+        if (command == "analyze") return rtmsk::cli::runAnalyze(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);
         std::fprintf(stderr, "rtmsk: unknown command '%s'\n\n", command.c_str());
         printUsage();
