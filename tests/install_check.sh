@@ -41,8 +41,15 @@ contents=$(dpkg-deb -c "$deb")
 for f in ./usr/bin/rtmsk ./usr/lib/rtmsk/plugins/rtmsk_driver_synthetic.so ./usr/lib/rtmsk/plugins/rtmsk_driver_file_replay.so \
          ./usr/lib/rtmsk/plugins/rtmsk_driver_c3d_replay.so ./usr/share/rtmsk/models/rtmsk_demo.osim ./usr/include/rtmsk/driver.h \
          ./usr/include/rtmsk/client.h ./usr/include/rtmsk/reader.hpp ./usr/include/rtmsk/frame_layout.hpp \
-         ./usr/lib/cmake/rtmsk/rtmsk-config.cmake ./usr/lib/python3/dist-packages/rtmsk_client; do
+         ./usr/lib/cmake/rtmsk/rtmsk-config.cmake ./usr/lib/python3/dist-packages/rtmsk_client \
+         ./usr/lib/systemd/system/rtmsk@.service ./usr/share/rtmsk/examples/lab.toml.example; do
   grep -q -- " $f" <<<"$contents" || { echo "install_check: $(basename "$deb") lacks $f" >&2; echo "$contents" >&2; exit 1; }
 done
 dpkg-deb -f "$deb" Depends
-echo "install_check: $(basename "$deb") holds the CLI, plugins, demo model, headers, CMake package and Python module"
+echo "install_check: $(basename "$deb") holds the CLI, plugins, demo model, headers, CMake package, Python module and systemd unit"
+# The example deployment file is a pipeline file rtmsk accepts (its model
+# aside); on a PC with fewer than 8 CPUs its [cpus] are refused by name.
+"$prefix/bin/rtmsk" doctor "$prefix/share/rtmsk/examples/lab.toml.example" > "$work/doctor.log" 2>&1 || true
+grep -q "blocking problem(s)\|'cpus.acquisition': CPU 2 does not exist" "$work/doctor.log" ||
+  { cat "$work/doctor.log"; echo "install_check: rtmsk doctor could not read lab.toml.example" >&2; exit 1; }
+echo "install_check: rtmsk doctor reads the installed lab.toml.example"

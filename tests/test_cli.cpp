@@ -39,6 +39,11 @@ TEST(Cli, HelpOnEverySubcommandListsItsOptions) {
         {"run", {"pipeline.toml"}},
         {"top", {"--once"}},
         {"view", {"--port", "--address"}},
+        {"convert", {"--out-dir", "--axes", "--model", "--bodies", "--min-load"}},
+        {"analyze", {"delay", "--setup", "--external-loads", "--c3d", "--from", "--to", "--reference-cutoff"}},
+        {"doctor", {"pipeline.toml", "isolcpus", "RLIMIT_RTPRIO"}},
+        {"probe", {"--plugin", "--option", "--frames", "--trc", "--grf"}},
+        {"simulate", {"qtm", "natnet", "--c3d", "--rate", "--port"}},
     };
     for (const auto& [command, options] : expected) {
         const Output o = runCommand(exe() + " " + command + " --help");
@@ -121,4 +126,21 @@ TEST(SetupPaths, ResultsDirectoryFormRunsAndWritesWhereOpenSimWould) {
     ASSERT_GE(motion.time.size(), 3);  // the frames of [0.5, 0.55] s
     EXPECT_GE(motion.time[0], 0.5 - 1e-9);
     EXPECT_LE(motion.time[motion.time.size() - 1], 0.55 + 1e-9);
+}
+
+// rtmsk doctor reports every section and exits 1 exactly when it found a
+// blocking problem; two spinning stages pinned to one core is one.
+TEST(Doctor, ChecksThePcAndRefusesSpinningStagesSharingACore) {
+    const Output plain = runCommand(exe() + " doctor");
+    for (const char* section : {"\ncores\n", "\nfrequency\n", "\nprivileges\n", "\nmemory and clocks\n", "blocking problem(s)"})
+        EXPECT_NE(plain.text.find(section), std::string::npos) << section << "\n" << plain.text;
+    EXPECT_EQ(plain.exitCode, plain.text.find("  FAIL  ") != std::string::npos ? 1 : 0) << plain.text;
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_doctor_" + std::to_string(getpid()));
+    fs::create_directories(dir);
+    std::ofstream(dir / "spin.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"synthetic\"\n[cpus]\nacquisition = 0\nik = [0]\n"
+                                        "[realtime]\nwait = \"spin\"\n";
+    const Output spin = runCommand(exe() + " doctor " + (dir / "spin.toml").string());
+    EXPECT_EQ(spin.exitCode, 1) << spin.text;
+    EXPECT_NE(spin.text.find("CPU 0 runs acquisition, ik with realtime.wait = \"spin\""), std::string::npos) << spin.text;
+    EXPECT_NE(spin.text.find("give each its own core"), std::string::npos) << spin.text;
 }

@@ -5,7 +5,7 @@ set(VIEW_PAGE ${CMAKE_CURRENT_SOURCE_DIR}/view/page.html)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${VIEW_PAGE})
 file(READ ${VIEW_PAGE} VIEW_PAGE_TEXT)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp "extern const char* const kViewPage;\nconst char* const kViewPage = R\"rtmsk_page(${VIEW_PAGE_TEXT})rtmsk_page\";\n")
-set(APP_SOURCES main.cpp install_paths.cpp cmd_ik.cpp cmd_demo.cpp cmd_id.cpp cmd_run.cpp cmd_top.cpp cmd_simulate.cpp cmd_probe.cpp cmd_convert.cpp cmd_analyze.cpp)
+set(APP_SOURCES main.cpp install_paths.cpp cmd_ik.cpp cmd_demo.cpp cmd_id.cpp cmd_run.cpp cmd_top.cpp cmd_simulate.cpp cmd_probe.cpp cmd_convert.cpp cmd_analyze.cpp cmd_doctor.cpp)
 if(RTMSK_BUILD_VIEW)
   list(APPEND APP_SOURCES cmd_view.cpp ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
 endif()
@@ -17,3 +17,7 @@ set_target_properties(rtmsk PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_D
 get_property(drivers GLOBAL PROPERTY RTMSK_DRIVERS)
 add_dependencies(rtmsk ${drivers})
 install(TARGETS rtmsk RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
+
+# Deployment on a lab PC: the systemd unit and an example pipeline file.
+install(FILES deploy/rtmsk@.service DESTINATION lib/systemd/system COMPONENT runtime)
+install(FILES deploy/lab.toml.example DESTINATION ${CMAKE_INSTALL_DATADIR}/rtmsk/examples COMPONENT runtime)

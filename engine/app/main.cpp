@@ -110,6 +110,12 @@ const Command kCommands[] = {
      "  against OpenSim's offline ID chain (zero-phase at --reference-cutoff): the delay by cross-correlation, and\n"
      "  the joint-moment RMSE and time-aligned RMSE over gait cycles (from contact to contact of a ground load);\n"
      "  the two minima bound the choice. Writes DIR/delay_analysis.csv, .svg and .txt (default DIR: <trial>_delay)"},
+    {"doctor",
+     "rtmsk doctor [pipeline.toml]\n"
+     "  is this PC ready for real-time work: isolated cores (isolcpus, nohz_full, rcu_nocbs), CPU governor and\n"
+     "  boost, RLIMIT_RTPRIO / RLIMIT_MEMLOCK / capabilities, transparent huge pages, swap, clocksource, irqbalance;\n"
+     "  with a pipeline file also its [cpus] (shared or non-isolated cores, SMT siblings, spinning stages sharing a\n"
+     "  core) and realtime settings. Each finding comes with a remedy; exit status 1 on a blocking problem"},
     {"run",
      "rtmsk run <pipeline.toml>\n"
      "  the real-time pipeline: acquisition, IK workers, sequencer, filter, inverse dynamics and recorder as\n"
@@ -194,6 +200,7 @@ int main(int argc, char** argv) {
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
         if (command == "analyze") return rtmsk::cli::runAnalyze(argc - 2, argv + 2);
+        if (command == "doctor") return rtmsk::cli::runDoctor(argc - 2, argv + 2);
         if (command == "demo") return rtmsk::cli::runDemo(argc - 2, argv + 2);
         std::fprintf(stderr, "rtmsk: unknown command '%s'\n\n", command.c_str());
         printUsage();
