@@ -30,16 +30,31 @@ inline void futexWait(std::atomic<std::uint32_t>& word, std::uint32_t expected, 
     syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT, expected, &ts, nullptr, 0);
 }
 
-inline void futexWakeAll(std::atomic<std::uint32_t>& word) {
-    syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE, 0x7fffffff, nullptr, nullptr, 0);
+inline void futexWake(std::atomic<std::uint32_t>& word, int count) {
+    syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE, count, nullptr, nullptr, 0);
 }
 
 // Writer side: after publishing. A syscall only when somebody sleeps.
 inline void notify(WakeBlock& w) {
     // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
     w.word.fetch_add(1, std::memory_order_release);
-    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWakeAll(w.word);
+    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 0x7fffffff);
 }
+
+// As notify(), for a queue whose every item one consumer takes: waking the
+// others would only have them find nothing and sleep again (on two shared
+// cores they would also take the CPU from the one that does the work).
+inline void notifyOne(WakeBlock& w) {
+    // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
+    w.word.fetch_add(1, std::memory_order_release);
+    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 1);
+}
+
+// How long SpinThenFutex spins before it sleeps: long enough to catch a peer
+// that publishes within a hop (a busy-spin hop is 0.25 us), short enough that
+// a stage woken onto the same CPU does not wait behind the spin (2000 pauses,
+// about 40 us, did).
+inline constexpr std::uint64_t kSpinBudgetNs = 2000;
 
 inline void cpuRelax() { __builtin_ia32_pause(); }
 
@@ -49,12 +64,21 @@ inline void cpuRelax() { __builtin_ia32_pause(); }
 // read-only), so it sleeps in bounded 2 ms slices and re-checks.
 template <class Ready>
 bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Ready ready, bool readOnly = false) {
-    const int spins = strategy == WaitStrategy::BusySpin ? 1 << 30 : strategy == WaitStrategy::SpinThenFutex ? 2000 : 0;
     for (;;) {
-        for (int i = 0; i < spins; ++i) {
-            if (ready()) return true;
-            cpuRelax();
-            if ((i & 1023) == 1023 && deadlineNs && monotonicNanos() >= deadlineNs) return ready();
+        if (strategy == WaitStrategy::BusySpin) {
+            for (int i = 0; i < (1 << 30); ++i) {
+                if (ready()) return true;
+                cpuRelax();
+                if ((i & 1023) == 1023 && deadlineNs && monotonicNanos() >= deadlineNs) return ready();
+            }
+        } else if (strategy == WaitStrategy::SpinThenFutex) {
+            // Bounded by time, not by a count of pauses (whose length differs tenfold between CPUs).
+            const std::uint64_t spinUntil = monotonicNanos() + kSpinBudgetNs;
+            for (int i = 1;; ++i) {
+                if (ready()) return true;
+                cpuRelax();
+                if ((i & 15) == 0 && monotonicNanos() >= spinUntil) break;
+            }
         }
         if (ready()) return true;
         const std::uint64_t now = monotonicNanos();
