@@ -20,10 +20,10 @@
 #include "common/error.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/registry.hpp"
-#include "tools/id_tool.hpp"
-#include "tools/lab_trial.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/spsc_ring.hpp"
+#include "tools/id_tool.hpp"
+#include "tools/lab_trial.hpp"
 
 namespace rtmsk::pipeline {
 
