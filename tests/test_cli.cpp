@@ -50,7 +50,7 @@ TEST(Cli, HelpOnEverySubcommandListsItsOptions) {
         EXPECT_EQ(o.exitCode, 0) << command << ": " << o.text;
         for (const auto& option : options) EXPECT_NE(o.text.find(option), std::string::npos) << command << " --help lacks " << option << ":\n" << o.text;
     }
-    for (const std::string example : {std::string(EXAMPLES_DIR "/kam_feedback"), std::string(EXAMPLES_DIR "/c_reader")}) {
+    for (const std::string& example : {std::string(EXAMPLES_DIR "/kam_feedback"), std::string(EXAMPLES_DIR "/c_reader")}) {
         const Output o = runCommand(example + " --help");
         EXPECT_EQ(o.exitCode, 0) << example << ": " << o.text;
         EXPECT_NE(o.text.find("usage"), std::string::npos) << o.text;

@@ -60,6 +60,8 @@ TEST(FilterDelay, RealtimeAgainstOfflineOnCaseJ) {
         // 34 Hz lies above this 60 Hz trial's Nyquist frequency (30 Hz): the offline
         // reference is then clamped by OpenSim's filter to 0.49 fs, and sample-level
         // effects dominate, so that row is reported, not asserted.
-        if (fc < 0.25 / 0.0167) EXPECT_NEAR(median, analytic, 0.3 * analytic + 0.001) << fc << " Hz";
+        if (fc < 0.25 / 0.0167) {
+            EXPECT_NEAR(median, analytic, 0.3 * analytic + 0.001) << fc << " Hz";
+        }
     }
 }

@@ -109,3 +109,38 @@ TEST(IkSetupFile, ReadsOpenSimSetupWithExternalTaskSet) {
     EXPECT_EQ(coordinateTasks, 4);
     EXPECT_DOUBLE_EQ(j.constraintWeight, 20.0);
 }
+
+#include <clocale>
+#include <cmath>
+
+#include "common/text.hpp"
+
+// Every reader's number parser (std::from_chars, no locale): what strtod
+// accepted in a data file it accepts, whole tokens only.
+TEST(NumberTokens, ParseAsTheFilesNeedWhateverTheLocale) {
+    const char* german = std::setlocale(LC_NUMERIC, "de_DE.UTF-8");  // "1,5" is a number there for strtod; not for us
+    double v = 0;
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("1.5", v));
+    EXPECT_EQ(v, 1.5);
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("+2", v));
+    EXPECT_EQ(v, 2.0);
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("-3.25e2", v));
+    EXPECT_EQ(v, -325.0);
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("0.1", v));
+    EXPECT_EQ(v, 0.1);  // correctly rounded, as strtod
+    for (const char* inf : {"inf", "Infinity", "INF"}) {
+        EXPECT_TRUE(rtmsk::text::parseDoubleToken(inf, v)) << inf;
+        EXPECT_TRUE(std::isinf(v) && v > 0) << inf;
+    }
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("-inf", v));
+    EXPECT_TRUE(std::isinf(v) && v < 0);
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("NaN", v));
+    EXPECT_TRUE(std::isnan(v));
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("1e400", v));
+    EXPECT_TRUE(std::isinf(v));
+    EXPECT_TRUE(rtmsk::text::parseDoubleToken("1e-400", v));
+    EXPECT_EQ(v, 0.0);
+    for (const char* bad : {"", "+", "++1", "1.5x", "abc", "1,5", " 1", "1 ", "--1"})
+        EXPECT_FALSE(rtmsk::text::parseDoubleToken(bad, v)) << "'" << bad << "'";
+    if (german) std::setlocale(LC_NUMERIC, "C");
+}

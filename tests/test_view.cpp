@@ -56,7 +56,8 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     const auto dir = std::filesystem::temp_directory_path() / ("rtmsk_view_" + std::to_string(getpid()));
     std::filesystem::create_directories(dir);
     const std::string instance = "vw" + std::to_string(getpid()), port = std::to_string(20000 + getpid() % 20000);
-    const pid_t demo = spawn({RTMSK_EXE, "demo", "--seconds", "30", "--instance", instance, "--out-dir", (dir / "demo").string()},
+    // Long enough to outlast the page loads on a loaded 2-core machine; stopped by SIGINT below.
+    const pid_t demo = spawn({RTMSK_EXE, "demo", "--seconds", "120", "--instance", instance, "--out-dir", (dir / "demo").string()},
                              (dir / "demo.log").string());
     const std::string viewLog = (dir / "view.log").string();
     const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);

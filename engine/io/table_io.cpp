@@ -73,20 +73,21 @@ Table readTable(const std::string& path) {
 
     std::vector<double> values;
     std::size_t rows = 0;
+    std::vector<std::string_view> fields;  // reused: no allocation per row
     while (std::getline(in, line)) {
         ++lineNo;
         text::stripCarriageReturn(line);
         if (text::isBlank(line)) continue;
-        const auto fields = text::splitWhitespace(line);
+        text::splitWhitespaceFields(line, fields);
         if (fields.size() != ncol)
             throw makeError(path, lineNo, "row has " + std::to_string(fields.size()) + " values, the header names " +
                                               std::to_string(ncol) + " columns");
         for (const auto& f : fields) {
             double v;
-            if (!text::parseDoubleToken(f, v)) throw makeError(path, lineNo, "'" + f + "' is not a number");
+            if (!text::parseDoubleToken(f, v)) throw makeError(path, lineNo, "'" + std::string(f) + "' is not a number");
             if (!std::isfinite(v))
                 throw makeError(path, lineNo, "column '" + (values.size() % ncol == 0 ? std::string("time") : labels[values.size() % ncol]) +
-                                                  "' holds '" + f + "': every value must be a finite number");
+                                                  "' holds '" + std::string(f) + "': every value must be a finite number");
             values.push_back(v);
         }
         t.rowLines.push_back(lineNo);

@@ -62,11 +62,12 @@ MarkerTrajectories readTrc(const std::string& path) {
     std::vector<double> times, values;
     int lineNo = 5;
     const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::vector<std::string_view> fields;  // reused: no allocation per row
     while (std::getline(in, line)) {
         ++lineNo;
         text::stripCarriageReturn(line);
         if (text::isBlank(line)) continue;
-        auto fields = line.find('\t') != std::string::npos ? text::splitTabs(line) : text::splitWhitespace(line);
+        text::splitRowFields(line, fields);
         while (fields.size() > expected && fields.back().empty()) fields.pop_back();
         // Exporters drop the tabs of trailing missing markers; anything else is a broken row.
         if (fields.size() > expected || (expected - fields.size()) % 3 != 0 || fields.size() < 2)
@@ -74,20 +75,20 @@ MarkerTrajectories readTrc(const std::string& path) {
                                               std::to_string(expected) + " (Frame#, Time and X/Y/Z for " +
                                               std::to_string(m.names.size()) + " markers)");
         double t;
-        if (!text::parseDoubleToken(fields[1], t)) throw makeError(path, lineNo, "time '" + fields[1] + "' is not a number");
+        if (!text::parseDoubleToken(fields[1], t)) throw makeError(path, lineNo, "time '" + std::string(fields[1]) + "' is not a number");
         times.push_back(t);
         for (std::size_t k = 0; k < m.names.size(); ++k) {
             double xyz[3];
             int present = 0;
             for (int a = 0; a < 3; ++a) {
                 const std::size_t idx = 2 + 3 * k + a;
-                const std::string f = idx < fields.size() ? fields[idx] : std::string();
+                const std::string_view f = idx < fields.size() ? fields[idx] : std::string_view();
                 if (f.empty()) {
                     xyz[a] = nan;
                     continue;
                 }
                 if (!text::parseDoubleToken(f, xyz[a]))
-                    throw makeError(path, lineNo, "marker '" + m.names[k] + "': '" + f + "' is not a number");
+                    throw makeError(path, lineNo, "marker '" + m.names[k] + "': '" + std::string(f) + "' is not a number");
                 ++present;
             }
             // A marker is present only with all three coordinates.

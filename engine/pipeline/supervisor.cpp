@@ -434,7 +434,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         std::printf("  latency per span (us):                 p50      p99    p99.9      max\n");
         for (std::uint32_t k = 0; k < kNumSpans; ++k)
             std::printf("    %-34s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), rec.p50[k] / 1e3, rec.p99[k] / 1e3, rec.p999[k] / 1e3, rec.max[k] / 1e3);
-        std::printf("  output: %s/{ik.mot (IK), q.mot, qdot.sto, qddot.sto (filtered), tau.sto, latency.sto}\n", c.outputDirectory.c_str());
+        std::printf("  output: %s/{ik.mot (IK), q.mot, qdot.sto, qddot.sto (filtered), tau.sto, joint_loads.sto (frames with a pose), "
+                    "ik_marker_errors.sto, latency.sto (every frame)}\n",
+                    c.outputDirectory.c_str());
         for (const std::string& st : stalls) std::printf("  STALLED: %s\n", st.c_str());
         if (failed) std::printf("  FAILED: %s\n", failure.c_str());
         if (timedOut) std::printf("  FAILED: the stop timed out and a stage was killed\n");

@@ -6,7 +6,6 @@ namespace rtmsk {
 
 namespace {
 SimTK::Vec3 toVec3(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
-Eigen::Vector3d toEigen(const SimTK::Vec3& v) { return {v[0], v[1], v[2]}; }
 }  // namespace
 
 SimbodyInverseDynamics::SimbodyInverseDynamics(const Model& model)
