@@ -173,8 +173,11 @@ INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("filter", "dyna
 // Issue 11, item 3.
 TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     const std::string dir = tempDir("frozen");
-    // 600 frames/s for 5 s; the queue (1024) wraps 1.7 s after the freeze.
-    const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 1024, kReplay,
+    // 600 frames/s for 5 s; the queue (256 slots) comes round to the frozen
+    // worker's slot 0.43 s after the freeze: after the 200 ms deadline (so
+    // nothing is dropped while it waits), and early enough that the run is
+    // still going however long catching the worker took on a loaded machine.
+    const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 256, kReplay,
                                            "loop = true\nmax_frames = \"3000\"\n");
     const RunResult run = runPipeline(config, [&] {
         waitFor([&] { return findStages(config).size() == 7; }, 5s);
