@@ -139,7 +139,7 @@ int runTop(int argc, char** argv) {
             std::uint64_t invalid = 0;
             for (const auto& st : stages) invalid += current[st].invalidPoses;
             std::printf("\n\n  marker RMS error %.1f mm (valid frames among the last 64 recorded); frames without a pose %llu\n",
-                        r.markerRmsNs * 1e-6, (unsigned long long)invalid);
+                        r.markerRmsNm * 1e-6, (unsigned long long)invalid);
             std::printf("\n  latency (us)                      p50      p99    p99.9      max\n");
             for (std::uint32_t k = 0; k < kNumSpans; ++k)
                 std::printf("  %-28s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);

@@ -38,25 +38,24 @@ inline void stripCarriageReturn(std::string& line) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
 }
 
-// Tab-separated fields, keeping empty fields (a blank marker is an empty field).
-inline std::vector<std::string> splitTabs(const std::string& line) {
-    std::vector<std::string> out;
-    std::size_t start = 0;
-    while (true) {
+// Row splitting, as views into `line` (valid while it is). `out` is reused:
+// no allocation once it has grown to a row's width.
+
+// Tab-separated, the spaces around each field trimmed, empty fields kept (a blank marker is an empty field).
+inline void splitTabFields(std::string_view line, std::vector<std::string_view>& out) {
+    out.clear();
+    for (std::size_t start = 0;;) {
         const auto tab = line.find('\t', start);
-        out.push_back(line.substr(start, tab == std::string::npos ? std::string::npos : tab - start));
-        if (tab == std::string::npos) break;
+        std::string_view f = line.substr(start, tab == std::string_view::npos ? std::string_view::npos : tab - start);
+        while (!f.empty() && f.front() == ' ') f.remove_prefix(1);
+        while (!f.empty() && f.back() == ' ') f.remove_suffix(1);
+        out.push_back(f);
+        if (tab == std::string_view::npos) return;
         start = tab + 1;
     }
-    for (auto& f : out) {
-        const auto a = f.find_first_not_of(' ');
-        const auto b = f.find_last_not_of(' ');
-        f = a == std::string::npos ? std::string() : f.substr(a, b - a + 1);
-    }
-    return out;
 }
 
-// Runs of spaces and tabs separate the fields, as views into `line`; `out` is reused.
+// Runs of spaces and tabs separate the fields.
 inline void splitWhitespaceFields(std::string_view line, std::vector<std::string_view>& out) {
     out.clear();
     for (std::size_t i = 0; i < line.size();) {
@@ -69,38 +68,23 @@ inline void splitWhitespaceFields(std::string_view line, std::vector<std::string
     }
 }
 
-// The fields of a table row, as views into `line` (valid while it is):
-// tab-separated with the spaces around each field trimmed when the line has
-// a tab, else separated by runs of spaces. `out` is reused: no allocation
-// once it has grown to a row's width.
+// A table row: by tabs when the line has one, else by runs of spaces.
 inline void splitRowFields(std::string_view line, std::vector<std::string_view>& out) {
-    out.clear();
-    if (line.find('\t') != std::string_view::npos) {
-        for (std::size_t start = 0;;) {
-            const auto tab = line.find('\t', start);
-            std::string_view f = line.substr(start, tab == std::string_view::npos ? std::string_view::npos : tab - start);
-            while (!f.empty() && f.front() == ' ') f.remove_prefix(1);
-            while (!f.empty() && f.back() == ' ') f.remove_suffix(1);
-            out.push_back(f);
-            if (tab == std::string_view::npos) return;
-            start = tab + 1;
-        }
-    }
-    splitWhitespaceFields(line, out);
+    if (line.find('\t') != std::string_view::npos) splitTabFields(line, out);
+    else splitWhitespaceFields(line, out);
 }
 
+// The same as owned strings, for header lines.
+inline std::vector<std::string> toStrings(const std::vector<std::string_view>& views) { return {views.begin(), views.end()}; }
+inline std::vector<std::string> splitTabs(const std::string& line) {
+    std::vector<std::string_view> v;
+    splitTabFields(line, v);
+    return toStrings(v);
+}
 inline std::vector<std::string> splitWhitespace(const std::string& line) {
-    std::vector<std::string> out;
-    std::size_t i = 0;
-    while (i < line.size()) {
-        while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
-        if (i >= line.size()) break;
-        std::size_t j = i;
-        while (j < line.size() && line[j] != ' ' && line[j] != '\t') ++j;
-        out.push_back(line.substr(i, j - i));
-        i = j;
-    }
-    return out;
+    std::vector<std::string_view> v;
+    splitWhitespaceFields(line, v);
+    return toStrings(v);
 }
 
 inline bool isBlank(const std::string& line) { return line.find_first_not_of(" \t\r\n") == std::string::npos; }

@@ -61,7 +61,9 @@ Table readTable(const std::string& path) {
         ++lineNo;
         text::stripCarriageReturn(line);
         if (text::isBlank(line)) continue;
-        labels = line.find('\t') != std::string::npos ? text::splitTabs(line) : text::splitWhitespace(line);
+        std::vector<std::string_view> fields;
+        text::splitRowFields(line, fields);
+        labels = text::toStrings(fields);
         while (!labels.empty() && labels.back().empty()) labels.pop_back();
         break;
     }

@@ -1,6 +1,7 @@
 #include "tools/ik_tool.hpp"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 
 #include "common/error.hpp"
@@ -166,6 +167,14 @@ std::vector<std::string> getMarkerErrorLabels() {
     return {"total_squared_error", "marker_error_RMS", "marker_error_max", "converged", "markers_used", "markers_rejected", "valid"};
 }
 
+void fillMarkerErrorRow(double totalSquaredError, double rmsError, double maxError, bool converged, int markersUsed, int markersRejected,
+                        bool valid, double out[kMarkerErrorValues]) {
+    const auto orZero = [](double v) { return std::isfinite(v) ? v : 0.0; };
+    const double row[kMarkerErrorValues] = {orZero(totalSquaredError), orZero(rmsError), orZero(maxError), converged ? 1.0 : 0.0,
+                                            static_cast<double>(markersUsed), static_cast<double>(markersRejected), valid ? 1.0 : 0.0};
+    std::copy(row, row + kMarkerErrorValues, out);
+}
+
 int getDefaultMinMarkers(int markerTasks) { return std::max(3, (markerTasks + 1) / 2); }
 
 Table makeMarkerErrorsTable(const IkTrialResult& r) {
@@ -173,18 +182,13 @@ Table makeMarkerErrorsTable(const IkTrialResult& r) {
     t.title = "Model Marker Errors from IK";
     t.time = r.time;
     t.labels = getMarkerErrorLabels();
-    t.data.resize(r.getNumFrames(), static_cast<Eigen::Index>(t.labels.size()));
-    t.data.col(0) = r.totalSquaredError;
-    t.data.col(1) = r.rmsError;
-    t.data.col(2) = r.maxError;
+    t.data.resize(r.getNumFrames(), kMarkerErrorValues);
+    double row[kMarkerErrorValues];
     for (int f = 0; f < r.getNumFrames(); ++f) {
-        t.data(f, 3) = r.converged[static_cast<std::size_t>(f)] ? 1 : 0;
-        t.data(f, 4) = r.markersUsed[f];
-        t.data(f, 5) = r.markersRejected[f];
-        t.data(f, 6) = r.markersUsed[f] >= r.minMarkers ? 1 : 0;
+        fillMarkerErrorRow(r.totalSquaredError[f], r.rmsError[f], r.maxError[f], r.converged[static_cast<std::size_t>(f)], r.markersUsed[f],
+                           r.markersRejected[f], r.markersUsed[f] >= r.minMarkers, row);
+        for (int c = 0; c < kMarkerErrorValues; ++c) t.data(f, c) = row[c];
     }
-    // No markers: no error to speak of (OpenSim would have none either); 0, with the frame flagged invalid.
-    t.data = t.data.unaryExpr([](double v) { return std::isnan(v) ? 0.0 : v; });
     return t;
 }
 

@@ -61,6 +61,11 @@ Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, cons
 // markers_used, markers_rejected (outliers) and valid (enough markers to
 // determine the model).
 std::vector<std::string> getMarkerErrorLabels();
+// [rt] One row in that order. No marker, no error: 0 (never NaN, which would
+// make the table unreadable), the frame flagged valid = 0.
+inline constexpr int kMarkerErrorValues = 7;
+void fillMarkerErrorRow(double totalSquaredError, double rmsError, double maxError, bool converged, int markersUsed, int markersRejected,
+                        bool valid, double out[kMarkerErrorValues]);
 Table makeMarkerErrorsTable(const IkTrialResult& r);
 // Fewer markers than this leave the model undetermined: half the marker tasks, at least 3.
 int getDefaultMinMarkers(int markerTasks);

@@ -43,7 +43,7 @@ public:
           errors_(dir_ + "ik_marker_errors.sto", "Model Marker Errors from IK", getMarkerErrorLabels(), false),
           model_(loadOsimModel(c_.modelFile)), jointScale_(makeJointLoadScale(model_, c_.jointLoadsNormalize, c_.heightM)),
           jointLoads_(dir_ + "joint_loads.sto", "Joint Loads", getJointLoadLabels(model_), false), jointLoadScale_(getJointLoadColumnScales(jointScale_, model_.joints.size())),
-          errorScale_(getMarkerErrorLabels().size(), 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
+          errorScale_(kMarkerErrorValues, 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
     }
@@ -69,10 +69,9 @@ public:
             rmsSum_ += f.rmsError;
             ++rmsCount_;
         }
-        // No marker, no error: 0 (a NaN would make the table unreadable), the frame flagged invalid.
-        const auto orZero = [](double v) { return std::isfinite(v) ? v : 0.0; };
-        const double errors[] = {orZero(f.totalSquaredError), orZero(f.rmsError), orZero(f.maxError), f.converged ? 1.0 : 0.0,
-                                 static_cast<double>(f.markersUsed), static_cast<double>(f.markersRejected), valid ? 1.0 : 0.0};
+        double errors[kMarkerErrorValues];
+        fillMarkerErrorRow(f.totalSquaredError, f.rmsError, f.maxError, f.converged != 0, static_cast<int>(f.markersUsed),
+                           static_cast<int>(f.markersRejected), valid, errors);
         errors_.append(f.time, errors, errorScale_);
         double us[kNumSpans];
         for (std::uint32_t k = 0; k < kNumSpans; ++k) {
@@ -86,7 +85,7 @@ public:
         ++stats_.upd().framesIn;
         if ((stats_.upd().framesIn & 63) == 0) {  // live figures for rtmsk top
             updatePercentiles();
-            stats_.upd().markerRmsNs = rmsCount_ ? static_cast<std::uint64_t>(1e9 * rmsSum_ / rmsCount_) : 0;
+            stats_.upd().markerRmsNm = rmsCount_ ? static_cast<std::uint64_t>(1e9 * rmsSum_ / rmsCount_) : 0;
             rmsSum_ = 0;
             rmsCount_ = 0;
         }
