@@ -85,12 +85,23 @@ const Command kCommands[] = {
      "  --external-loads <xml>      OpenSim ExternalLoads file\n"
      "  --c3d <trial.c3d>           the plates of a C3D instead: each to the foot nearest its centre of pressure,\n"
      "                              or --bodies calcn_r,calcn_l; --axes and --min-load as for rtmsk convert\n"
-     "  --cutoff 6                  low-pass cut-off for the coordinates (Hz; negative: none)\n"     "  --normalize none|mass|mass-height   the joint loads per kg of body mass (moments also per metre of --height)\n"
+     "  --cutoff 6                  low-pass cut-off for the coordinates (Hz; negative: none)\n"
+     "  --normalize none|mass|mass-height   the joint loads per kg of body mass (moments also per metre of --height)\n"
      "  --height <m>                the subject's height, for --normalize mass-height\n"
      "  writes <out> (OpenSim's columns, in its order) and <out stem>_joint_loads.sto: each joint's load on its\n"
      "  child in the child's and the parent's frame, and its centre (<joint>_on_<child>_in_<frame>_fx ... _mz)\n"
      "  --time-range t0,t1          frames to solve\n"
      "  --quiet                     no loader warnings"},
+    {"scale",
+     "rtmsk scale --setup <scale_setup.xml> [--out-dir DIR] [--model generic.osim] [--static static.trc] [--quiet]\n"
+     "  an OpenSim ScaleTool setup, run as OpenSim's scale tool would: the generic model with the setup's marker set,\n"
+     "  scaled by its measurements and manual scales (in scaling_order), masses to the subject's, then the markers\n"
+     "  placed on the static pose (MarkerPlacer). Writes the setup's outputs: scaled model, applied scale set, placed\n"
+     "  model, static-pose motion, marker set\n"
+     "  --out-dir   where the outputs go (default: the setup's paths, relative to its folder)\n"
+     "  --model     the generic model, instead of the setup's model_file\n"
+     "  --static    the static trial (TRC), instead of the setup's marker_file\n"
+     "  --quiet     no per-measurement lines"},
     {"convert",
      "rtmsk convert <trial.c3d> [--out-dir DIR] [--axes x,z,-y] [--model m.osim | --bodies calcn_r,calcn_l] [--min-load 0] [--quiet]\n"
      "  a C3D as the files OpenSim's tools read: DIR/<trial>.trc (markers, m), DIR/<trial>_grf.mot (each plate's\n"
@@ -198,6 +209,7 @@ int main(int argc, char** argv) {
 #endif
         if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
+        if (command == "scale") return rtmsk::cli::runScale(argc - 2, argv + 2);
         if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
         if (command == "analyze") return rtmsk::cli::runAnalyze(argc - 2, argv + 2);
         if (command == "doctor") return rtmsk::cli::runDoctor(argc - 2, argv + 2);

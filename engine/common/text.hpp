@@ -89,4 +89,11 @@ inline std::vector<std::string> splitWhitespace(const std::string& line) {
 
 inline bool isBlank(const std::string& line) { return line.find_first_not_of(" \t\r\n") == std::string::npos; }
 
+// The shortest text that reads back as exactly the same double.
+inline std::string formatShortest(double value) {
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, value);
+    return std::string(buf, r.ptr);
+}
+
 }  // namespace rtmsk::text

@@ -40,6 +40,11 @@ int Model::findBody(const std::string& n) const { return findByName(bodies, n); 
 int Model::findCoordinate(const std::string& n) const { return findByName(coordinates, n); }
 int Model::findMarker(const std::string& n) const { return findByName(markers, n); }
 int Model::findJoint(const std::string& n) const { return findByName(joints, n); }
+int Model::findPath(const std::string& forceName) const {
+    for (std::size_t i = 0; i < paths.size(); ++i)
+        if (paths[i].force == forceName) return static_cast<int>(i);
+    return -1;
+}
 
 Eigen::VectorXd Model::getDefaultQ() const {
     Eigen::VectorXd q(getNumCoordinates());

@@ -82,6 +82,31 @@ struct CoordinateCoupler {
     ScalarFunction function = ScalarFunction::linear(1, 0);
 };
 
+// A point of a muscle's (or ligament's, or spring's) path, as OpenSim's
+// PathPointSet lists them: fixed on a body, active only while a coordinate is
+// within a range (ConditionalPathPoint), or moving with coordinates
+// (MovingPathPoint: each of x, y, z a function of one coordinate).
+struct PathPoint {
+    enum class Kind { Fixed, Conditional, Moving };
+    std::string name;
+    Kind kind = Kind::Fixed;
+    int body = 0;
+    Transform X_BF;                                       // the point's frame in the body (identity unless an offset frame)
+    Eigen::Vector3d location = Eigen::Vector3d::Zero();   // in that frame; Moving: unused
+    int rangeCoordinate = -1;                             // Conditional
+    double rangeMin = 0, rangeMax = 0;
+    int locationCoordinate[3] = {-1, -1, -1};             // Moving: x, y, z
+    ScalarFunction locationFunction[3] = {ScalarFunction::constant(0), ScalarFunction::constant(0), ScalarFunction::constant(0)};
+};
+
+// The GeometryPath of one force of the model's ForceSet.
+struct GeometryPath {
+    std::string force;      // the owning force's name
+    std::string forceType;  // its element, e.g. Thelen2003Muscle
+    std::vector<PathPoint> points;
+    int wrapCount = 0;      // PathWraps listed: their wrapping is not yet computed
+};
+
 struct Model {
     std::string name;
     std::string sourceFile;
@@ -93,6 +118,7 @@ struct Model {
     std::vector<Coordinate> coordinates; // in file order: the column order OpenSim writes
     std::vector<Marker> markers;
     std::vector<CoordinateCoupler> couplers;
+    std::vector<GeometryPath> paths;     // the ForceSet's paths, in file order
     // Calls fn(coordinate) for every coordinate whose motion moves `body` (its
     // joint's and all its ancestors'), walking to ground: no per-body lists,
     // which would be quadratic in a long chain.
@@ -110,6 +136,7 @@ struct Model {
     int findCoordinate(const std::string& name) const;
     int findMarker(const std::string& name) const;
     int findJoint(const std::string& name) const;
+    int findPath(const std::string& forceName) const;
     Eigen::VectorXd getDefaultQ() const;
 
     // Derives jointOrder; the loader calls it last.

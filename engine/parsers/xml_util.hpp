@@ -114,6 +114,14 @@ inline const tinyxml2::XMLElement& getRoot(const tinyxml2::XMLDocument& doc, con
     return *root;
 }
 
+// The last component of an OpenSim component path ("/bodyset/femur_r" -> "femur_r").
+inline std::string lastPathComponent(const std::string& path) {
+    std::string p = trim(path);
+    while (!p.empty() && p.back() == '/') p.pop_back();
+    const auto slash = p.find_last_of('/');
+    return slash == std::string::npos ? p : p.substr(slash + 1);
+}
+
 // A file named in a setup, relative to the setup's folder; "" or OpenSim's
 // "Unassigned" mean none.
 inline std::string resolveFile(const std::filesystem::path& base, const std::string& file) {

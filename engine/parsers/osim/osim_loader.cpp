@@ -4,6 +4,7 @@
 #include <unordered_map>
 #include <unordered_set>
 #include <set>
+#include <tuple>
 
 #include "common/error.hpp"
 #include "parsers/xml_util.hpp"
@@ -28,7 +29,7 @@ const std::set<std::string> kKnownModelChildren = {
     "DynamicsEngine", "SimbodyEngine", "AnalysisSet", "ContactGeometries"};
 
 const std::map<std::string, std::string> kIgnoredWithWarning = {
-    {"ForceSet", "forces (muscles, actuators, springs) are not used by kinematics"},
+    {"ForceSet", "forces (muscles, actuators, springs) are read for their path geometry only"},
     {"ContactGeometrySet", "contact geometry is not used by kinematics"},
     {"ControllerSet", "controllers are not used by kinematics"},
     {"ProbeSet", "probes are not used by kinematics"},
@@ -40,12 +41,6 @@ const std::set<std::string> kKnownJointTypes = {"CustomJoint", "PinJoint",    "S
                                                 "GimbalJoint", "BallJoint",   "FreeJoint",   "PlanarJoint",
                                                 "WeldJoint"};
 
-std::string lastPathComponent(const std::string& path) {
-    std::string p = path;
-    while (!p.empty() && p.back() == '/') p.pop_back();
-    const auto slash = p.find_last_of('/');
-    return slash == std::string::npos ? p : p.substr(slash + 1);
-}
 
 class Loader {
 public:
@@ -92,6 +87,7 @@ public:
         else loadLegacy(sets);
 
         loadConstraints(child(sets, "ConstraintSet"));
+        loadPaths(child(modelEl, "ForceSet"));
         model_.finalize();
         return std::move(model_);
     }
@@ -418,7 +414,7 @@ private:
     // Offset frames are owned by a joint: "name" inside that joint, or
     // "/jointset/<joint>/<name>" from anywhere. Anything else names a body.
     std::pair<int, Transform> resolveFrame(const std::string& path, const std::string& owningJoint, const XMLElement* where) {
-        const std::string leaf = lastPathComponent(path);
+        const std::string leaf = xml::lastPathComponent(path);
         if (const auto it = frames_.find(owningJoint + "/" + path); it != frames_.end()) return it->second;
         const auto js = path.find("jointset/");
         if (js != std::string::npos)
@@ -484,7 +480,7 @@ private:
             for (const auto& [name, f] : pendingFrames_) {
                 const std::string jointName = name.substr(0, name.find('/'));
                 const std::string parent = childText(f, "socket_parent");
-                const std::string leaf = lastPathComponent(parent);
+                const std::string leaf = xml::lastPathComponent(parent);
                 const std::string sibling = jointName + "/" + leaf;
                 const bool parentIsFrame = frames_.count(sibling) > 0 && parent.find("bodyset") == std::string::npos;
                 const int body = findBody(leaf);
@@ -554,6 +550,74 @@ private:
                 const auto* bodyEl = child(m, "body");
                 addMarker(m, requireBody(xml::text(bodyEl), bodyEl ? bodyEl : m), xml::childVec3(src_, m, "location"));
             }
+    }
+
+    // ---- path geometry (muscles, ligaments, path springs) ---------------------------
+    // A body or frame reference: legacy <body>, 4.x <socket_parent_frame>.
+    std::pair<int, Transform> readPointFrame(const XMLElement* p) {
+        if (const auto* b = child(p, "body")) return {requireBody(xml::text(b), b), Transform{}};
+        const auto* f = child(p, "socket_parent_frame");
+        if (!f) throw errorAt(src_, p, "path point '" + xml::name(p) + "' names no body (<body> or <socket_parent_frame>)");
+        return resolveFrame(xml::text(f), "", f);
+    }
+
+    // A coordinate reference: legacy <tag>, 4.x <socket_tag> holding a path.
+    int readPointCoordinate(const XMLElement* p, const std::string& tag) {
+        const XMLElement* el = child(p, tag.c_str());
+        if (!el) el = child(p, ("socket_" + tag).c_str());
+        const std::string name = xml::lastPathComponent(xml::text(el));
+        const int c = findCoordinate(name);
+        if (c < 0) throw errorAt(src_, el ? el : p, "path point '" + xml::name(p) + "' names unknown coordinate '" + name + "' in <" + tag + ">");
+        return c;
+    }
+
+    void loadPaths(const XMLElement* forceSet) {
+        const auto* objs = objects(forceSet);
+        if (!objs) return;
+        for (const XMLElement* f = objs->FirstChildElement(); f; f = f->NextSiblingElement()) {
+            const XMLElement* gp = child(f, "GeometryPath");
+            if (!gp) continue;
+            GeometryPath path;
+            path.force = xml::name(f);
+            path.forceType = f->Name();
+            const auto* points = objects(child(gp, "PathPointSet"));
+            bool supported = true;
+            for (const XMLElement* p = points ? points->FirstChildElement() : nullptr; p; p = p->NextSiblingElement()) {
+                const std::string tag = p->Name();
+                PathPoint point;
+                point.name = xml::name(p);
+                std::tie(point.body, point.X_BF) = readPointFrame(p);
+                if (tag == "PathPoint") {
+                    point.location = xml::childVec3(src_, p, "location");
+                } else if (tag == "ConditionalPathPoint") {
+                    point.kind = PathPoint::Kind::Conditional;
+                    point.location = xml::childVec3(src_, p, "location");
+                    point.rangeCoordinate = readPointCoordinate(p, "coordinate");
+                    const auto r = xml::doubles(src_, child(p, "range"));
+                    if (r.size() != 2) throw errorAt(src_, p, "conditional path point '" + point.name + "' needs a <range> of 2 numbers");
+                    point.rangeMin = r[0];
+                    point.rangeMax = r[1];
+                } else if (tag == "MovingPathPoint") {
+                    point.kind = PathPoint::Kind::Moving;
+                    static const char* kAxes[3] = {"x", "y", "z"};
+                    for (int k = 0; k < 3; ++k) {
+                        const auto* fn = child(p, (std::string(kAxes[k]) + "_location").c_str());
+                        if (!fn || !fn->FirstChildElement()) continue;  // OpenSim: an absent function is 0
+                        point.locationFunction[k] = readFunction(fn->FirstChildElement());
+                        point.locationCoordinate[k] = readPointCoordinate(p, std::string(kAxes[k]) + "_coordinate");
+                    }
+                } else {
+                    warnOnce("pathpoint:" + tag, "path point type not supported; the paths holding one are left out", p);
+                    supported = false;
+                    break;
+                }
+                path.points.push_back(std::move(point));
+            }
+            if (!supported) continue;
+            if (const auto* wraps = objects(child(gp, "PathWrapSet")))
+                for (const XMLElement* w = wraps->FirstChildElement(); w; w = w->NextSiblingElement()) ++path.wrapCount;
+            model_.paths.push_back(std::move(path));
+        }
     }
 
     // ---- constraints ---------------------------------------------------------------

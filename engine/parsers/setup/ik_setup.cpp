@@ -43,6 +43,10 @@ std::vector<IkTaskSpec> readTasks(const xml::Source& src, const XMLElement* set)
 
 }  // namespace
 
+std::vector<IkTaskSpec> readIkTaskSetElement(const std::string& fileForMessages, const XMLElement* set) {
+    return readTasks(xml::Source{fileForMessages}, set);
+}
+
 std::vector<IkTaskSpec> readIkTaskSet(const std::string& path) {
     tinyxml2::XMLDocument doc;
     const XMLElement* root = &xml::loadDocument(doc, path);

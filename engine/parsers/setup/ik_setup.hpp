@@ -5,6 +5,10 @@
 #include <string>
 #include <vector>
 
+namespace tinyxml2 {
+class XMLElement;
+}
+
 namespace rtmsk {
 
 struct IkTaskSpec {
@@ -20,6 +24,8 @@ struct IkTaskSpec {
 };
 
 std::vector<IkTaskSpec> readIkTaskSet(const std::string& path);
+// An <IKTaskSet> element inside another setup (the ScaleTool's MarkerPlacer).
+std::vector<IkTaskSpec> readIkTaskSetElement(const std::string& fileForMessages, const tinyxml2::XMLElement* set);
 
 struct IkSetup {
     std::string setupFile;
