@@ -21,3 +21,11 @@ target_link_libraries(bench_live PRIVATE rtmsk_qtm_simulator rtmsk_natnet_protoc
 target_compile_definitions(bench_live PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_EXE="$<TARGET_FILE:rtmsk>"
                            RTMSK_PLUGIN_DIR="${RTMSK_PLUGIN_BUILD_DIR}")
 add_dependencies(bench_live rtmsk rtmsk_driver_qualisys rtmsk_driver_natnet)
+
+add_executable(bench_muscles bench_muscles.cpp)
+target_link_libraries(bench_muscles PRIVATE rtmsk_tools)
+target_compile_definitions(bench_muscles PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")
+
+add_executable(bench_so bench_so.cpp)
+target_link_libraries(bench_so PRIVATE rtmsk_tools rtmsk_reference)
+target_compile_definitions(bench_so PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")

@@ -20,36 +20,22 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_inverse_dynamics.hpp"
 #include "bench_support.hpp"
+#include "case_j.hpp"
 #include "machine_info.hpp"
 
 using namespace rtmsk;
 using Clock = std::chrono::steady_clock;
 
-namespace {
-struct Stats {
-    double median, p99, mean;
-};
-Stats summarize(std::vector<double> v) {
-    std::sort(v.begin(), v.end());
-    double mean = 0;
-    for (double x : v) mean += x / static_cast<double>(v.size());
-    return {v[v.size() / 2], v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))], mean};
-}
-}  // namespace
-
 int main(int argc, char** argv) {
-    int frames = 10000, pin = -1;
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
-    }
+    const int frames = static_cast<int>(bench::getOption(argc, argv, "--frames", 10000));
+    const int pin = static_cast<int>(bench::getOption(argc, argv, "--pin", -1));
     bench::printMachine();
     bench::pinTo(pin);
     try {
         const std::string dir = bench::findDataDir();
-        const Model model = loadOsimModel(dir + "/opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim");
-        const Table ik = readTable(dir + "/opensim46/caseJ/subject01_walk1_ik.mot");
-        const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
+        const bench::CaseJ caseJ = bench::loadCaseJ(dir);
+        const Model& model = caseJ.model;
+        const CoordinateTrajectories& traj = caseJ.trajectories;
         const ExternalLoadsSpec spec = readExternalLoads(dir + "/opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml");
         const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
         const int n = model.getNumCoordinates();
@@ -80,7 +66,7 @@ int main(int argc, char** argv) {
             b.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
             maxDiff = std::max(maxDiff, (tau - tauRef).cwiseAbs().maxCoeff());
         }
-        const Stats sa = summarize(a), sb = summarize(b);
+        const bench::Stats sa = bench::summarize(a), sb = bench::summarize(b);
         std::printf("\ninverse dynamics, gait2392 (23 dof, 12 bodies), 2 external loads, %d frames\n", frames);
         std::printf("  rtmsk recursion (tau + all joint loads)  median %6.2f us  p99 %6.2f us  mean %6.2f us\n", sa.median, sa.p99, sa.mean);
         std::printf("  Simbody residual forces (OpenSim's way)  median %6.2f us  p99 %6.2f us  mean %6.2f us\n", sb.median, sb.p99, sb.mean);

@@ -25,21 +25,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-struct Stats {
-    double median = 0, p99 = 0, mean = 0;
-    int n = 0;
-};
-
-Stats summarize(std::vector<double> us) {
-    Stats s;
-    s.n = static_cast<int>(us.size());
-    std::sort(us.begin(), us.end());
-    s.median = us[us.size() / 2];
-    s.p99 = us[std::min(us.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(us.size())))];
-    for (double v : us) s.mean += v / static_cast<double>(us.size());
-    return s;
-}
-
 struct Trial {
     const char* name;
     const char* setup;
@@ -141,7 +126,7 @@ void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
             if (model.coordinates[c].motionType == MotionType::Rotational)
                 maxDiff = std::max(maxDiff, std::abs(qa[c] - oursQ[static_cast<std::size_t>(f - 1)][c]) * 180 / M_PI);
     }
-    const Stats a = summarize(ours), b = summarize(theirs);
+    const bench::Stats a = bench::summarize(ours), b = bench::summarize(theirs);
     std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  (%d not converged)\n",
                 trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, unconverged);
     std::printf("%-28s %3d markers | Assembler %4d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s\n", trial.name, nm, b.n,

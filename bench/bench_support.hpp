@@ -1,12 +1,37 @@
 #pragma once
 // What the benchmarks share: where the data is, running a command for its
 // output, and reading numbers out of what it printed.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <regex>
 #include <string>
+#include <vector>
 
 namespace rtmsk::bench {
+
+// The value after "--name" on the command line, or the fallback.
+inline double getOption(int argc, char** argv, const std::string& name, double fallback) {
+    for (int i = 1; i + 1 < argc; ++i)
+        if (name == argv[i]) return std::atof(argv[i + 1]);
+    return fallback;
+}
+
+// Median, 99th percentile and mean of a set of timings.
+struct Stats {
+    double median = 0, p99 = 0, mean = 0;
+    int n = 0;
+};
+inline Stats summarize(std::vector<double> v) {
+    Stats s;
+    if (v.empty()) return s;
+    s.n = static_cast<int>(v.size());
+    std::sort(v.begin(), v.end());
+    s.median = v[v.size() / 2];
+    s.p99 = v[std::min(v.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(v.size())))];
+    for (double x : v) s.mean += x / static_cast<double>(v.size());
+    return s;
+}
 
 // RTMSK_DATA, or the default the build was configured with.
 inline std::string findDataDir() {

@@ -20,6 +20,8 @@
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
 #include "io/c3d_io.hpp"
+#include "multibody/geometry_path.hpp"
+#include "algorithm/static_optimization.hpp"
 #include "signal/filters.hpp"
 #include "tools/id_tool.hpp"
 #include "tools/ik_tool.hpp"
@@ -181,6 +183,62 @@ TEST(NoAllocation, InverseDynamicsPerFrame) {
     const long perFrame = (gAllocations.load() - before) / 100;
     std::printf("inverse dynamics: %ld allocations per frame\n", perFrame);
     EXPECT_EQ(perFrame, 0);
+}
+
+// Every path's length and moment arms in every frame (gait2392: 92 muscles).
+TEST(NoAllocation, MusclePathsPerFrame) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    ASSERT_EQ(model.paths.size(), 92u);
+    const Table ik = readTable(data(kCaseJ.opensim46Ik));
+    const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
+    KinematicsData k(model);
+    const int n = model.getNumCoordinates();
+    Eigen::VectorXd q(n), qd(n), qdd(n);
+    Eigen::MatrixXd momentArms(n, static_cast<Eigen::Index>(model.paths.size()));
+    Eigen::VectorXd lengths(static_cast<Eigen::Index>(model.paths.size()));
+    auto frame = [&](double t) {
+        traj.calc(model, t, q, qd, qdd);
+        calcPositionKinematics(model, k, q, true);
+        for (std::size_t p = 0; p < model.paths.size(); ++p)
+            lengths[static_cast<Eigen::Index>(p)] =
+                calcPathLengthAndMomentArms(model, model.paths[p], k, q, momentArms.col(static_cast<Eigen::Index>(p)));
+    };
+    frame(0.5);
+    const long before = gAllocations.load();
+    for (int i = 0; i < 100; ++i) frame(0.5 + 0.01 * i);
+    const long perFrame = (gAllocations.load() - before) / 100;
+    std::printf("muscle paths: %ld allocations per frame\n", perFrame);
+    EXPECT_EQ(perFrame, 0);
+    EXPECT_GT(lengths.minCoeff(), 0.0);
+}
+
+// Static optimisation per frame: paths, muscle capacities, the dual Newton
+// solve (gait2392, 92 muscles and 23 reserves, ID torques as the target).
+TEST(NoAllocation, StaticOptimizationPerFrame) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const Table ik = readTable(data(kCaseJ.opensim46Ik));
+    const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
+    std::vector<CoordinateActuator> reserves;
+    for (int c = 0; c < model.getNumCoordinates(); ++c) reserves.push_back({"reserve_" + model.coordinates[c].name, c, c < 6 ? 100.0 : 1.0});
+    const StaticOptimizationProblem problem(model, reserves, {});
+    StaticOptimizationWorkspace ws(problem);
+    InverseDynamicsData id(model);
+    const int n = model.getNumCoordinates();
+    Eigen::VectorXd q(n), qd(n), qdd(n), x(problem.getNumActuators()), f(problem.getNumActuators());
+    const std::vector<AppliedLoad> none;
+    int unconverged = 0;
+    auto frame = [&](double t) {
+        traj.calc(model, t, q, qd, qdd);
+        const Eigen::VectorXd& tau = calcInverseDynamics(model, id, q, qd, qdd, none);
+        unconverged += solveStaticOptimization(problem, ws, q, qd, tau, x, f).converged ? 0 : 1;
+    };
+    frame(0.5);
+    const long before = gAllocations.load();
+    for (int i = 0; i < 100; ++i) frame(0.5 + 0.01 * i);
+    const long perFrame = (gAllocations.load() - before) / 100;
+    std::printf("static optimisation: %ld allocations per frame\n", perFrame);
+    EXPECT_EQ(perFrame, 0);
+    EXPECT_EQ(unconverged, 0);
 }
 
 // The C3D driver's per-frame plate computation reads strided rows of the

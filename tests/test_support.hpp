@@ -5,6 +5,7 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -86,6 +87,22 @@ inline int nearestRow(const Eigen::VectorXd& time, double t, double tolerance = 
 
 inline bool isTranslation(const Model& model, int c) {
     return model.coordinates[c].motionType == MotionType::Translational;
+}
+
+// Per named column of an OpenSim table: RMS and largest |ours - reference|
+// over its rows (ours: one column per name, the same rows), worst RMS first.
+struct ColumnAgreement {
+    std::string name;
+    double rms = 0, max = 0;
+};
+inline std::vector<ColumnAgreement> compareColumns(const Table& reference, const std::vector<std::string>& names, const Eigen::MatrixXd& ours) {
+    std::vector<ColumnAgreement> out;
+    for (std::size_t j = 0; j < names.size(); ++j) {
+        const Eigen::VectorXd d = ours.col(static_cast<Eigen::Index>(j)) - reference.data.col(reference.requireColumn(names[j], reference.file));
+        out.push_back({names[j], std::sqrt(d.squaredNorm() / static_cast<double>(d.size())), d.cwiseAbs().maxCoeff()});
+    }
+    std::sort(out.begin(), out.end(), [](const ColumnAgreement& a, const ColumnAgreement& b) { return a.rms > b.rms; });
+    return out;
 }
 
 }  // namespace rtmsk::test

@@ -66,6 +66,7 @@ C3dInput readC3dInput(const Flags& flags, const Model* model, bool quiet);
 int runIk(int argc, char** argv);
 int runConvert(int argc, char** argv);
 int runScale(int argc, char** argv);
+int runSo(int argc, char** argv);
 int runAnalyze(int argc, char** argv);
 int runDoctor(int argc, char** argv);
 int runDemo(int argc, char** argv);

@@ -92,6 +92,15 @@ const Command kCommands[] = {
      "  child in the child's and the parent's frame, and its centre (<joint>_on_<child>_in_<frame>_fx ... _mz)\n"
      "  --time-range t0,t1          frames to solve\n"
      "  --quiet                     no loader warnings"},
+    {"so",
+     "rtmsk so --setup <analyze_setup.xml> [--model m.osim] [--coordinates ik.mot] [--external-loads grf.xml]\n"
+     "         [--results-dir DIR] [--quiet]\n"
+     "  static optimisation from an OpenSim AnalyzeTool setup with a StaticOptimization analysis, run as OpenSim\n"
+     "  runs it: the coordinates low-passed and splined as the AnalyzeTool does, the model's muscles (their\n"
+     "  force-length-velocity at full activation with a rigid tendon when use_muscle_physiology is true) and the\n"
+     "  force_set_files' CoordinateActuators, activation exponent as set. Writes <name>_StaticOptimization_activation.sto\n"
+     "  and _force.sto into the results directory; a frame that does not converge is listed (exit status 3)\n"
+     "  the flags override the setup's files"},
     {"scale",
      "rtmsk scale --setup <scale_setup.xml> [--out-dir DIR] [--model generic.osim] [--static static.trc] [--quiet]\n"
      "  an OpenSim ScaleTool setup, run as OpenSim's scale tool would: the generic model with the setup's marker set,\n"
@@ -209,6 +218,7 @@ int main(int argc, char** argv) {
 #endif
         if (command == "__stage") return rtmsk::cli::runStageCommand(argc - 2, argv + 2);
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
+        if (command == "so") return rtmsk::cli::runSo(argc - 2, argv + 2);
         if (command == "scale") return rtmsk::cli::runScale(argc - 2, argv + 2);
         if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
         if (command == "analyze") return rtmsk::cli::runAnalyze(argc - 2, argv + 2);

@@ -1,8 +1,15 @@
 #pragma once
 // Path geometry of the model's muscles, ligaments and path springs: where
-// each path point is and which are active in a pose, and the length of the
-// straight-line path through them. Wrapping over wrap objects is not yet
-// computed (GeometryPath::wrapCount says where it would matter).
+// each path point is and which are active in a pose, the length of the
+// straight-line path through them, and its moment arms. Wrapping over wrap
+// objects is not yet computed (GeometryPath::wrapCount says where it would
+// matter).
+//
+// Moment arm, as OpenSim defines it: the generalized force on a coordinate
+// per unit of path tension, r_c = -dL/dq_c, with the other coordinates held.
+// It includes what a MovingPathPoint adds by moving on its body (OpenSim's
+// GeometryPath applies that as a generalized force too), so a quadriceps
+// over the moving patella points of gait2392 gets its full knee moment arm.
 #include <Eigen/Core>
 
 #include "multibody/kinematics.hpp"
@@ -20,5 +27,12 @@ Eigen::Vector3d calcPathPointLocationInBody(const PathPoint& point, const Eigen:
 // Sum of the distances between consecutive active points; data must hold the
 // body poses for q (calcPositionKinematics).
 double calcStraightPathLength(const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q);
+
+// [rt] The length, and r_c = -dL/dq_c for every coordinate into momentArms
+// (size: the model's coordinates). data must hold the poses and the
+// coordinate screws for q (calcPositionKinematics with derivatives).
+// Allocates nothing. The lengthening speed is -momentArms.dot(qdot).
+double calcPathLengthAndMomentArms(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q,
+                                   Eigen::Ref<Eigen::VectorXd> momentArms);
 
 }  // namespace rtmsk

@@ -107,6 +107,20 @@ struct GeometryPath {
     int wrapCount = 0;      // PathWraps listed: their wrapping is not yet computed
 };
 
+// A muscle of the ForceSet, with what static optimisation needs of it:
+// Thelen2003Muscle's parameters, their OpenSim 4 defaults where a file
+// leaves them out.
+struct Muscle {
+    std::string name;
+    std::string type;  // the element, e.g. Thelen2003Muscle
+    int path = -1;     // index into Model::paths
+    double maxIsometricForce = 0, optimalFiberLength = 0, tendonSlackLength = 0;
+    double pennationAngleAtOptimal = 0, maximumPennationAngle = 1.4706289056333368;  // acos(0.1)
+    double maxContractionVelocity = 10;  // optimal fibre lengths per second
+    double kShapeActive = 0.45, af = 0.25, flen = 1.4, fvExtrapolationThreshold = 0.95;
+    double minControl = 0.01, maxControl = 1;
+};
+
 struct Model {
     std::string name;
     std::string sourceFile;
@@ -119,6 +133,7 @@ struct Model {
     std::vector<Marker> markers;
     std::vector<CoordinateCoupler> couplers;
     std::vector<GeometryPath> paths;     // the ForceSet's paths, in file order
+    std::vector<Muscle> muscles;         // the ForceSet's muscles that apply force, in file order
     // Calls fn(coordinate) for every coordinate whose motion moves `body` (its
     // joint's and all its ancestors'), walking to ground: no per-body lists,
     // which would be quadratic in a long chain.

@@ -617,7 +617,41 @@ private:
             if (const auto* wraps = objects(child(gp, "PathWrapSet")))
                 for (const XMLElement* w = wraps->FirstChildElement(); w; w = w->NextSiblingElement()) ++path.wrapCount;
             model_.paths.push_back(std::move(path));
+            if (model_.paths.back().forceType.find("Muscle") != std::string::npos) readMuscle(f, static_cast<int>(model_.paths.size()) - 1);
         }
+    }
+
+    // Thelen2003Muscle's parameters. Other muscle classes are read with the
+    // parameters they share (the force-length-velocity curves of static
+    // optimisation are Thelen's); which class it was stays in Muscle::type.
+    void readMuscle(const XMLElement* f, int path) {
+        if (!xml::boolean(src_, child(f, "appliesForce"), true) || xml::boolean(src_, child(f, "isDisabled"), false)) return;
+        Muscle m;
+        m.name = xml::name(f);
+        m.type = f->Name();
+        m.path = path;
+        auto positive = [&](const char* tag, double fallback) {
+            const double v = xml::childNumber(src_, f, tag, fallback);
+            if (!(v > 0)) throw errorAt(src_, child(f, tag) ? child(f, tag) : f, "muscle '" + m.name + "': <" + tag + "> must be positive");
+            return v;
+        };
+        // Absent: OpenSim's Muscle defaults.
+        m.maxIsometricForce = positive("max_isometric_force", 1000);
+        m.optimalFiberLength = positive("optimal_fiber_length", 0.1);
+        m.tendonSlackLength = positive("tendon_slack_length", 0.2);
+        m.pennationAngleAtOptimal = xml::childNumber(src_, f, "pennation_angle_at_optimal", xml::childNumber(src_, f, "pennation_angle", 0.0));
+        m.maximumPennationAngle = xml::childNumber(src_, f, "maximum_pennation_angle", m.maximumPennationAngle);
+        m.maxContractionVelocity = positive("max_contraction_velocity", 10);
+        m.kShapeActive = positive("KshapeActive", 0.45);
+        m.af = positive("Af", 0.25);
+        m.flen = xml::childNumber(src_, f, "Flen", 1.4);
+        if (!(m.flen > 1)) throw errorAt(src_, child(f, "Flen"), "muscle '" + m.name + "': <Flen> must be greater than 1");
+        m.fvExtrapolationThreshold = xml::childNumber(src_, f, "fv_linear_extrap_threshold", 0.95);
+        const double minimumActivation = xml::childNumber(src_, f, "minimum_activation", 0.01);
+        m.minControl = xml::childNumber(src_, f, "min_control", minimumActivation);
+        m.maxControl = xml::childNumber(src_, f, "max_control", 1.0);
+        if (m.minControl > m.maxControl) throw errorAt(src_, f, "muscle '" + m.name + "': min_control exceeds max_control");
+        model_.muscles.push_back(m);
     }
 
     // ---- constraints ---------------------------------------------------------------

@@ -1,0 +1,77 @@
+// Muscle path benchmark, one core: per frame, gait2392's 92 muscle paths
+// (length and the moment arms about all 23 coordinates, analytic), against
+// the same by central differences of the length (46 extra kinematics passes
+// and path lengths per frame), same frames, same run.
+//   bench_muscles [--frames 10000] [--pin CPU]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "multibody/geometry_path.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "tools/id_tool.hpp"
+#include "bench_support.hpp"
+#include "case_j.hpp"
+#include "machine_info.hpp"
+
+using namespace rtmsk;
+using Clock = std::chrono::steady_clock;
+
+int main(int argc, char** argv) {
+    const int frames = static_cast<int>(bench::getOption(argc, argv, "--frames", 10000));
+    const int pin = static_cast<int>(bench::getOption(argc, argv, "--pin", -1));
+    bench::printMachine();
+    bench::pinTo(pin);
+    try {
+        const std::string dir = bench::findDataDir();
+        const bench::CaseJ caseJ = bench::loadCaseJ(dir);
+        const Model& model = caseJ.model;
+        const CoordinateTrajectories& traj = caseJ.trajectories;
+        const int n = model.getNumCoordinates();
+        const auto np = static_cast<Eigen::Index>(model.paths.size());
+        std::vector<Eigen::VectorXd> Q;
+        for (int f = 0; f < 400; ++f) {
+            Eigen::VectorXd q(n), qd(n), qdd(n);
+            traj.calc(model, 0.5 + 1.9 * f / 399.0, q, qd, qdd);
+            Q.push_back(q);
+        }
+        KinematicsData k(model), kf(model);
+        Eigen::MatrixXd r(n, np), rfd(n, np);
+        Eigen::VectorXd lengths(np), lp(np), lm(np), q(n);
+        std::vector<double> analytic, differences;
+        double worst = 0;
+        const double h = 1e-6;
+        for (int f = 0; f < frames; ++f) {
+            const Eigen::VectorXd& qf = Q[static_cast<std::size_t>(f) % Q.size()];
+            auto s = Clock::now();
+            calcPositionKinematics(model, k, qf, true);
+            for (Eigen::Index p = 0; p < np; ++p) lengths[p] = calcPathLengthAndMomentArms(model, model.paths[static_cast<std::size_t>(p)], k, qf, r.col(p));
+            analytic.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+            s = Clock::now();
+            for (int c = 0; c < n; ++c) {
+                q = qf;
+                q[c] += h;
+                calcPositionKinematics(model, kf, q, false);
+                for (Eigen::Index p = 0; p < np; ++p) lp[p] = calcStraightPathLength(model.paths[static_cast<std::size_t>(p)], kf, q);
+                q[c] -= 2 * h;
+                calcPositionKinematics(model, kf, q, false);
+                for (Eigen::Index p = 0; p < np; ++p) lm[p] = calcStraightPathLength(model.paths[static_cast<std::size_t>(p)], kf, q);
+                rfd.row(c) = -(lp - lm).transpose() / (2 * h);
+            }
+            differences.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+            worst = std::max(worst, (r - rfd).cwiseAbs().maxCoeff());
+        }
+        const bench::Stats a = bench::summarize(analytic), d = bench::summarize(differences);
+        std::printf("\nmuscle paths, gait2392 (92 muscles, 23 coordinates, no wrapping), %d frames\n", frames);
+        std::printf("  analytic lengths + moment arms      median %7.2f us  p99 %7.2f us\n", a.median, a.p99);
+        std::printf("  central differences of the length   median %7.2f us  p99 %7.2f us\n", d.median, d.p99);
+        std::printf("  ratio (median) %.1fx; largest |moment arm difference| %.2e m\n", d.median / a.median, worst);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "bench_muscles: %s\n", e.what());
+        return 1;
+    }
+    return 0;
+}

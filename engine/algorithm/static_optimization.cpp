@@ -1,0 +1,185 @@
+#include "algorithm/static_optimization.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.hpp"
+#include "multibody/geometry_path.hpp"
+#include "multibody/muscle_model.hpp"
+
+namespace rtmsk {
+
+StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::vector<CoordinateActuator> reserves,
+                                                     StaticOptimizationSettings settings)
+    : model_(&model), reserves_(std::move(reserves)), settings_(settings) {
+    if (!(settings_.activationExponent > 1))
+        throw Error("static optimisation: the activation exponent must be greater than 1 (it is " +
+                    std::to_string(settings_.activationExponent) + ")");
+    if (!model.couplers.empty())
+        throw Error("static optimisation of a model with coordinate couplers is not supported yet (" + model.sourceFile + ")");
+    for (const auto& r : reserves_) {
+        if (r.coordinate < 0 || r.coordinate >= model.getNumCoordinates()) throw Error("coordinate actuator '" + r.name + "' has no coordinate");
+        if (!(r.optimalForce > 0)) throw Error("coordinate actuator '" + r.name + "' needs a positive optimal force");
+        if (r.minControl > r.maxControl) throw Error("coordinate actuator '" + r.name + "': min_control exceeds max_control");
+    }
+    for (const auto& m : model.muscles) {
+        if (m.path < 0) throw Error("muscle '" + m.name + "' has no path");
+        // Another class's curves are not Thelen's: refused, never approximated.
+        if (settings_.useMusclePhysiology && m.type != "Thelen2003Muscle")
+            throw Error("muscle '" + m.name + "' is a " + m.type + ": static optimisation with use_muscle_physiology supports " +
+                        "Thelen2003Muscle only so far (" + model.sourceFile + ")");
+        const GeometryPath& path = model.paths[static_cast<std::size_t>(m.path)];
+        if (path.wrapCount > 0)
+            throw Error("muscle '" + m.name + "' wraps over " + std::to_string(path.wrapCount) +
+                        " wrap object(s); wrapping is not computed yet, so its length and moment arms would be wrong (" +
+                        model.sourceFile + ")");
+    }
+    for (int c = 0; c < model.getNumCoordinates(); ++c)
+        if (!model.coordinates[static_cast<std::size_t>(c)].locked) rows_.push_back(c);
+}
+
+std::vector<std::string> StaticOptimizationProblem::getActuatorNames() const {
+    std::vector<std::string> names;
+    for (const auto& m : model_->muscles) names.push_back(m.name);
+    for (const auto& r : reserves_) names.push_back(r.name);
+    return names;
+}
+
+StaticOptimizationWorkspace::StaticOptimizationWorkspace(const StaticOptimizationProblem& p) : kinematics(p.getModel()) {
+    const auto n = static_cast<Eigen::Index>(p.getConstrainedCoordinates().size());
+    const auto m = static_cast<Eigen::Index>(p.getNumActuators());
+    B.setZero(n, m);
+    unitForce.setZero(m);
+    lower.resize(m);
+    upper.resize(m);
+    x.setZero(m);
+    y.setZero(m);
+    slope.setZero(m);
+    target.setZero(n);
+    lambda.setZero(n);
+    residual.setZero(n);
+    direction.setZero(n);
+    trialLambda.setZero(n);
+    momentArms.setZero(p.getModel().getNumCoordinates());
+    H.setZero(n, n);
+    factor = Eigen::LDLT<Eigen::MatrixXd>(n);
+    pathLength.setZero(static_cast<Eigen::Index>(p.getModel().muscles.size()));
+    pathSpeed.setZero(pathLength.size());
+    const auto& muscles = p.getModel().muscles;
+    for (std::size_t i = 0; i < muscles.size(); ++i) {
+        lower[static_cast<Eigen::Index>(i)] = muscles[i].minControl;
+        upper[static_cast<Eigen::Index>(i)] = muscles[i].maxControl;
+    }
+    for (std::size_t k = 0; k < p.getReserves().size(); ++k) {
+        const auto j = static_cast<Eigen::Index>(muscles.size() + k);
+        lower[j] = p.getReserves()[k].minControl;
+        upper[j] = p.getReserves()[k].maxControl;
+    }
+}
+
+struct StaticOptimizationSolver {
+    const StaticOptimizationProblem& p;
+    StaticOptimizationWorkspace& ws;
+    double exponent;
+
+    // x_i(lambda): the minimiser of |x|^p - y x over the bounds, and dx/dy (0 when clamped).
+    void updatePrimal(const Eigen::VectorXd& lambda) {
+        ws.y.noalias() = ws.B.transpose() * lambda;
+        for (Eigen::Index i = 0; i < ws.y.size(); ++i) {
+            const double y = ws.y[i];
+            double x, dxdy;
+            if (exponent == 2) {
+                x = 0.5 * y;
+                dxdy = 0.5;
+            } else {
+                const double m = std::pow(std::abs(y) / exponent, 1.0 / (exponent - 1));
+                x = y < 0 ? -m : m;
+                dxdy = m > 0 ? m / ((exponent - 1) * std::abs(y)) : 0.0;
+            }
+            if (x <= ws.lower[i]) x = ws.lower[i], dxdy = 0;
+            else if (x >= ws.upper[i]) x = ws.upper[i], dxdy = 0;
+            ws.x[i] = x;
+            ws.slope[i] = dxdy;
+        }
+    }
+
+    double calcObjective() const {
+        double f = 0;
+        for (Eigen::Index i = 0; i < ws.x.size(); ++i) f += exponent == 2 ? ws.x[i] * ws.x[i] : std::pow(std::abs(ws.x[i]), exponent);
+        return f;
+    }
+
+    // The dual function at lambda (after updatePrimal(lambda)): min over x of the Lagrangian.
+    double calcDual(const Eigen::VectorXd& lambda, const Eigen::VectorXd& tau) const {
+        return calcObjective() - ws.y.dot(ws.x) + lambda.dot(tau);
+    }
+};
+
+StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem& p, StaticOptimizationWorkspace& ws, const Eigen::VectorXd& q,
+                                                 const Eigen::VectorXd& qdot, const Eigen::VectorXd& tauAll, Eigen::Ref<Eigen::VectorXd> x,
+                                                 Eigen::Ref<Eigen::VectorXd> forces) {
+    const Model& model = p.getModel();
+    const auto& rows = p.getConstrainedCoordinates();
+    const auto n = static_cast<Eigen::Index>(rows.size());
+    const auto nm = static_cast<Eigen::Index>(model.muscles.size());
+    // The constraint matrix: each muscle's force per unit activation along its moment arms.
+    calcPositionKinematics(model, ws.kinematics, q, true);
+    for (Eigen::Index j = 0; j < nm; ++j) {
+        const Muscle& muscle = model.muscles[static_cast<std::size_t>(j)];
+        const double length =
+            calcPathLengthAndMomentArms(model, model.paths[static_cast<std::size_t>(muscle.path)], ws.kinematics, q, ws.momentArms);
+        const double speed = -ws.momentArms.dot(qdot);
+        ws.pathLength[j] = length;
+        ws.pathSpeed[j] = speed;
+        ws.unitForce[j] = p.getSettings().useMusclePhysiology ? calcRigidTendonFiber(muscle, length, speed, 1.0).activeForce
+                                                              : muscle.maxIsometricForce;
+        for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * ws.momentArms[rows[static_cast<std::size_t>(r)]];
+    }
+    for (std::size_t k = 0; k < p.getReserves().size(); ++k) {
+        const auto j = nm + static_cast<Eigen::Index>(k);
+        ws.unitForce[j] = p.getReserves()[k].optimalForce;
+        ws.B.col(j).setZero();
+        for (Eigen::Index r = 0; r < n; ++r)
+            if (rows[static_cast<std::size_t>(r)] == p.getReserves()[k].coordinate) ws.B(r, j) = ws.unitForce[j];
+    }
+    for (Eigen::Index r = 0; r < n; ++r) ws.target[r] = tauAll[rows[static_cast<std::size_t>(r)]];
+    const Eigen::VectorXd& target = ws.target;
+
+    StaticOptimizationSolver solver{p, ws, p.getSettings().activationExponent};
+    if (!ws.warm) ws.lambda.setZero();
+    const double scale = std::max(1.0, target.cwiseAbs().maxCoeff());
+    StaticOptimizationStatus status;
+    for (status.iterations = 0;; ++status.iterations) {
+        solver.updatePrimal(ws.lambda);
+        ws.residual.noalias() = target - ws.B * ws.x;
+        status.residual = ws.residual.cwiseAbs().maxCoeff();
+        if (!(status.residual > p.getSettings().tolerance * scale)) {
+            status.converged = std::isfinite(status.residual);
+            break;
+        }
+        if (status.iterations >= p.getSettings().maxIterations) break;
+        ws.H.setZero();
+        for (Eigen::Index j = 0; j < ws.x.size(); ++j)
+            if (ws.slope[j] > 0) ws.H.selfadjointView<Eigen::Lower>().rankUpdate(ws.B.col(j), ws.slope[j]);
+        ws.H.diagonal().array() += 1e-14 * std::max(1.0, ws.H.diagonal().maxCoeff());
+        ws.factor.compute(ws.H.selfadjointView<Eigen::Lower>());
+        // Armijo backtracking on the concave dual; the direction solves H d = residual.
+        const double dual0 = solver.calcDual(ws.lambda, target);
+        ws.direction = ws.factor.solve(ws.residual);
+        const double ascent = ws.residual.dot(ws.direction);
+        double t = 1;
+        for (int halving = 0; halving < 40; ++halving, t *= 0.5) {
+            ws.trialLambda = ws.lambda + t * ws.direction;
+            solver.updatePrimal(ws.trialLambda);
+            if (solver.calcDual(ws.trialLambda, target) >= dual0 + 1e-4 * t * ascent) break;
+        }
+        ws.lambda = ws.trialLambda;
+    }
+    ws.warm = status.converged;
+    status.objective = solver.calcObjective();
+    x = ws.x;
+    forces = ws.x.cwiseProduct(ws.unitForce);
+    return status;
+}
+
+}  // namespace rtmsk
