@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 
 #include "cases.hpp"
@@ -248,6 +249,31 @@ TEST(DelayAnalysis, MeasuredDelayIsTheFiltersGroupDelayAndTheBoundsAreOrdered) {
     ASSERT_TRUE(std::regex_search(o.text, lower, std::regex("lower bound +([0-9]+) Hz")));
     ASSERT_TRUE(std::regex_search(o.text, upper, std::regex("upper bound +([0-9]+) Hz")));
     EXPECT_LE(std::stoi(lower[1]), std::stoi(upper[1]));
+    // Per DOF: every compared coordinate at every cut-off; their mean is the
+    // overall figure (each coordinate has the same cycles).
+    std::ifstream perDof(dir / "delay_analysis_per_dof.csv");
+    std::getline(perDof, line);
+    EXPECT_EQ(line, "cutoff_hz,coordinate,rmse_nm,time_aligned_rmse_nm");
+    std::map<double, std::vector<double>> byCutoff;
+    while (std::getline(perDof, line)) {
+        double fc, rmse, aligned;
+        char name[128];
+        ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%127[^,],%lf,%lf", &fc, name, &rmse, &aligned), 4) << line;
+        byCutoff[fc].push_back(rmse);
+    }
+    EXPECT_EQ(byCutoff.size(), 15u);
+    std::ifstream again(dir / "delay_analysis.csv");
+    std::getline(again, line);
+    while (std::getline(again, line)) {
+        double fc, delay, analytic, rmse, aligned;
+        std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf", &fc, &delay, &analytic, &rmse, &aligned);
+        const auto& v = byCutoff[fc];
+        ASSERT_EQ(v.size(), 17u) << fc;
+        double mean = 0;
+        for (double x : v) mean += x / static_cast<double>(v.size());
+        EXPECT_NEAR(mean, rmse, 1e-3 * rmse + 1e-6) << fc << " Hz";
+    }
+    EXPECT_NE(test::readText((dir / "delay_analysis.txt").string()).find("knee_angle_r"), std::string::npos);
 }
 
 }  // namespace

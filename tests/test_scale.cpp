@@ -17,6 +17,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/ik_setup.hpp"
 #include "parsers/setup/scale_setup.hpp"
+#include "reference/simbody_system.hpp"
 #include "test_support.hpp"
 #include "tools/ik_tool.hpp"
 #include "tools/scale_tool.hpp"
@@ -122,15 +123,65 @@ double calcPlacerObjective(const Model& model, const ScaleSetup& setup, const Ma
     return markers + coordinates;
 }
 
-// OpenSim's test: marker locations of the output model within 1e-6 m. Our
-// static-pose IK goes further than OpenSim's assembler, which stops short of
-// the optimum along this problem's flat directions (the lumbar bending and
-// rotation, which only weight-1 markers see), so our markers differ by up to
-// ~9 mm. The test therefore (1) recovers OpenSim's pose from its output (its
-// moved markers coincide with the measured ones in that pose), (2) checks
-// that our pose is at least as good on the placer's own objective, and (3)
-// places the markers in OpenSim's pose, which must give OpenSim's markers.
-TEST_F(CaseQ, MarkersEqualOpenSimsInOpenSimsPoseAndOurPoseFitsAtLeastAsWell) {
+// The static pose as OpenSim's MarkerPlacer finds it: Simbody's Assembler
+// with a Markers goal (the placer's weights) and a QValue goal per
+// coordinate task, clamped coordinates restricted to their range, from the
+// default pose, at the AssemblySolver's default accuracy of 1e-4 (the placer
+// sets none).
+Eigen::VectorXd solveWithOpenSimsAssembler(const Model& model, const ScaleSetup& setup, const MarkerTrajectories& pose) {
+    IkTrialOptions options;
+    options.tasks = setup.placerTasks;
+    const IkTrialBinding bind = bindIkTrial(model, pose, options);
+    SimbodySystem sys(model);
+    SimTK::State state = sys.updDefaultState();
+    sys.setQ(state, model.getDefaultQ());
+    SimTK::Assembler assembler(sys.updSystem());
+    assembler.setAccuracy(1e-4);
+    assembler.setSystemConstraintsWeight(SimTK::Infinity);
+    auto* markers = new SimTK::Markers();
+    SimTK::Array_<SimTK::String> names;
+    SimTK::Array_<SimTK::Vec3> observations;
+    for (std::size_t i = 0; i < bind.markerTasks.size(); ++i) {
+        const Marker& m = model.markers[bind.markerTasks[i].marker];
+        markers->addMarker(m.name, sys.getMobilizedBodyIndex(m.body), SimTK::Vec3(m.location.x(), m.location.y(), m.location.z()),
+                           bind.markerTasks[i].weight);
+        names.push_back(m.name);
+        const Eigen::Vector3d x = pose.xyz.row(0).segment<3>(3 * bind.trcMarker[i]).transpose();
+        observations.push_back(SimTK::Vec3(x.x(), x.y(), x.z()));
+    }
+    assembler.adoptAssemblyGoal(markers);
+    markers->defineObservationOrder(names);
+    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) {
+        const int c = bind.coordinateTasks[j].coordinate;
+        const auto& spec = bind.coordinateTaskSpecs[j];
+        const double target = spec.valueType == IkTaskSpec::ValueType::ManualValue ? spec.manualValue : model.coordinates[c].defaultValue;
+        assembler.adoptAssemblyGoal(new SimTK::QValue(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), target),
+                                    bind.coordinateTasks[j].weight);
+    }
+    // As OpenSim's AssemblySolver: locked coordinates held, clamped ones within their range.
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const auto& co = model.coordinates[static_cast<std::size_t>(c)];
+        if (co.locked) assembler.lockQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c));
+        else if (co.clamped) assembler.restrictQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), co.rangeMin, co.rangeMax);
+    }
+    assembler.initialize(state);
+    markers->moveAllObservations(observations);
+    assembler.assemble();
+    assembler.updateFromInternalState(state);
+    return sys.getQ(state);
+}
+
+// OpenSim's test: marker locations of the output model within 1e-6 m of
+// std_subject01_simbody.osim. The markers depend on the static pose, and
+// OpenSim's assembler stops short of the optimum along this problem's flat
+// directions (the lumbar bending and rotation, which only weight-1 markers
+// see), so rtmsk's own, converged pose puts them up to ~9 mm elsewhere.
+// Here: (1) with OpenSim's solver (Simbody's Assembler at 1e-4) our scaled
+// model's pose and our marker placement give OpenSim's markers; (2) that pose
+// is OpenSim's (recovered from its output: its moved markers coincide with
+// the measured ones in it); (3) our converged pose is at least as good on the
+// placer's own objective.
+TEST_F(CaseQ, MarkersEqualOpenSimsWithOpenSimsSolverAndOurPoseFitsAtLeastAsWell) {
     const ScaleSetup setup = readScaleSetup(data(kCaseQ + "subject01_Setup_Scale.xml"));
     const Model standard = loadOsimModel(data(kCaseQ + "std_subject01_simbody.osim"));
     const Model scaledOnly = loadOsimModel((out / "subject01_scaledOnly.osim").string());
@@ -142,22 +193,26 @@ TEST_F(CaseQ, MarkersEqualOpenSimsInOpenSimsPoseAndOurPoseFitsAtLeastAsWell) {
     ASSERT_EQ(frames.size(), 61u);
     pose.time = Eigen::VectorXd::Constant(1, 1.0);
     pose.xyz = trial.xyz.middleRows(frames.front(), static_cast<Eigen::Index>(frames.size())).colwise().mean();
+
+    const Eigen::VectorXd assembled = solveWithOpenSimsAssembler(scaledOnly, setup, pose);
     IkTrialOptions fit;
     fit.settings.accuracy = 1e-12;
     fit.minMarkers = 0;
     const IkTrialResult recovered = runIkTrial(standard, pose, fit);
     EXPECT_LT(recovered.rmsError[0], 1e-6) << "OpenSim's markers are not the measured ones in one pose";
-    Eigen::VectorXd theirs(scaledOnly.getNumCoordinates());
-    for (int c = 0; c < theirs.size(); ++c) theirs[c] = recovered.q(0, standard.findCoordinate(scaledOnly.coordinates[c].name));
+    Eigen::VectorXd opensims(scaledOnly.getNumCoordinates());
+    for (int c = 0; c < opensims.size(); ++c) opensims[c] = recovered.q(0, standard.findCoordinate(scaledOnly.coordinates[c].name));
+    const double poseDifference = (assembled - opensims).cwiseAbs().maxCoeff();
+    EXPECT_LT(poseDifference, 1e-5);
 
     const double ourObjective = calcPlacerObjective(scaledOnly, setup, pose, result.staticPose);
-    const double theirObjective = calcPlacerObjective(scaledOnly, setup, pose, theirs);
-    EXPECT_LE(ourObjective, theirObjective);
+    const double assembledObjective = calcPlacerObjective(scaledOnly, setup, pose, assembled);
+    EXPECT_LE(ourObjective, assembledObjective);
 
     const fs::path again = freshDir("q_in_opensims_pose");
     ScaleToolOptions options;
     options.outputDirectory = again.string();
-    options.staticPose = theirs;
+    options.staticPose = assembled;
     runScaleTool(setup, options);
     const Model placed = loadOsimModel((again / "subject01_simbody.osim").string());
     const Model ours = loadOsimModel((out / "subject01_simbody.osim").string());
@@ -172,9 +227,9 @@ TEST_F(CaseQ, MarkersEqualOpenSimsInOpenSimsPoseAndOurPoseFitsAtLeastAsWell) {
         EXPECT_LE(d, 1e-6) << m.name << ": " << placed.markers[i].location.transpose() << " vs " << m.location.transpose();
         worstOwnPose = std::max(worstOwnPose, (ours.markers[ours.findMarker(m.name)].location - m.location).norm());
     }
-    std::printf("markers: OpenSim's pose recovered to %.3g m RMS; placer objective ours %.6f vs OpenSim's pose %.6f; in OpenSim's pose "
-                "%zu markers within %.3g m of OpenSim's; in our pose within %.2f mm\n",
-                recovered.rmsError[0], ourObjective, theirObjective, standard.markers.size(), worst, 1e3 * worstOwnPose);
+    std::printf("markers: with OpenSim's solver (pose %.2g rad from OpenSim's, recovered to %.2g m RMS) all %zu within %.3g m of "
+                "OpenSim's; placer objective ours %.6f vs OpenSim's solver %.6f; our converged pose's markers within %.2f mm\n",
+                poseDifference, recovered.rmsError[0], standard.markers.size(), worst, ourObjective, assembledObjective, 1e3 * worstOwnPose);
 }
 
 // Beyond OpenSim's test: what else Model::scale changes. Joint frames and

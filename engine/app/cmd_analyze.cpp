@@ -63,7 +63,7 @@ int runAnalyze(int argc, char** argv) {
     std::printf("%s", makeDelaySummary(a, trial).c_str());
     if (!a.points.empty() && a.points.back().cutoffHz + o.stepHz <= o.lastHz)
         std::printf("  (cut-offs above %.0f Hz, a quarter of the frame rate, were skipped)\n", a.points.back().cutoffHz);
-    std::printf("wrote %s/delay_analysis.csv, .svg and .txt\n", dir.c_str());
+    std::printf("wrote %s/delay_analysis.csv, delay_analysis_per_dof.csv, .svg and .txt\n", dir.c_str());
     return 0;
 }
 

@@ -149,6 +149,9 @@ DelayAnalysis analyzeFilterDelay(const Model& model, const IkTrialResult& ik, co
         p.analyticDelaySeconds = std::sqrt(2.0) / (2 * M_PI * fc);
         double rmse = 0, aligned = 0;
         int terms = 0;
+        p.rmsePerCoordinate.assign(static_cast<std::size_t>(rt.cols()), 0.0);
+        p.alignedRmsePerCoordinate.assign(static_cast<std::size_t>(rt.cols()), 0.0);
+        std::vector<int> cyclesPerCoordinate(static_cast<std::size_t>(rt.cols()), 0);
         for (const Segment& s : cycles)
             for (Eigen::Index k = 0; k < rt.cols(); ++k) {
                 double e = 0, ea = 0;
@@ -162,9 +165,15 @@ DelayAnalysis analyzeFilterDelay(const Model& model, const IkTrialResult& ik, co
                 }
                 if (m == 0) continue;
                 rmse += std::sqrt(e / m), aligned += std::sqrt(ea / m), ++terms;
+                const auto kk = static_cast<std::size_t>(k);
+                p.rmsePerCoordinate[kk] += std::sqrt(e / m), p.alignedRmsePerCoordinate[kk] += std::sqrt(ea / m), ++cyclesPerCoordinate[kk];
             }
         p.rmse = rmse / terms;
         p.alignedRmse = aligned / terms;
+        for (std::size_t k = 0; k < cyclesPerCoordinate.size(); ++k) {
+            const double cycleCount = cyclesPerCoordinate[k] > 0 ? cyclesPerCoordinate[k] : NAN;
+            p.rmsePerCoordinate[k] /= cycleCount, p.alignedRmsePerCoordinate[k] /= cycleCount;
+        }
         a.points.push_back(p);
     }
     return a;
@@ -194,6 +203,16 @@ std::string makeDelaySummary(const DelayAnalysis& a, const std::string& trialNam
     s << line;
     s << "  feedback wants the least delay that keeps the shape: choose between the bounds, nearer the upper one the\n"
          "  faster the feedback must be (the delay falls as 1/fc; the analytic column is the filter's own group delay)\n";
+    std::snprintf(line, sizeof line, "  per DOF (N m, mean over cycles)   %10s %10s   %10s %10s\n", "RMSE", "aligned", "RMSE", "aligned");
+    s << line;
+    std::snprintf(line, sizeof line, "  %-32s %21s   %21s\n", "", ("at " + formatTick(lower->cutoffHz) + " Hz").c_str(),
+                  ("at " + formatTick(upper->cutoffHz) + " Hz").c_str());
+    s << line;
+    for (std::size_t k = 0; k < a.coordinates.size(); ++k) {
+        std::snprintf(line, sizeof line, "  %-32s %10.2f %10.2f   %10.2f %10.2f\n", a.coordinates[k].c_str(), lower->rmsePerCoordinate[k],
+                      lower->alignedRmsePerCoordinate[k], upper->rmsePerCoordinate[k], upper->alignedRmsePerCoordinate[k]);
+        s << line;
+    }
     return s.str();
 }
 
@@ -204,6 +223,11 @@ void writeDelayAnalysis(const DelayAnalysis& a, const std::string& dir, const st
     csv << "cutoff_hz,delay_ms,analytic_group_delay_ms,rmse_nm,time_aligned_rmse_nm\n";
     for (const DelayPoint& p : a.points)
         csv << p.cutoffHz << "," << 1e3 * p.delaySeconds << "," << 1e3 * p.analyticDelaySeconds << "," << p.rmse << "," << p.alignedRmse << "\n";
+    std::ofstream perDof(fs::path(dir) / "delay_analysis_per_dof.csv");
+    perDof << "cutoff_hz,coordinate,rmse_nm,time_aligned_rmse_nm\n";
+    for (const DelayPoint& p : a.points)
+        for (std::size_t k = 0; k < a.coordinates.size(); ++k)
+            perDof << p.cutoffHz << "," << a.coordinates[k] << "," << p.rmsePerCoordinate[k] << "," << p.alignedRmsePerCoordinate[k] << "\n";
     std::ofstream(fs::path(dir) / "delay_analysis.txt") << makeDelaySummary(a, trialName);
     // One SVG: both RMSE curves (left axis, N m) and the delay (right axis, ms) against the cut-off.
     const double W = 720, H = 400, L = 60, R = 60, T = 44, B = 40;

@@ -37,6 +37,8 @@ struct DelayAnalysisOptions {
 
 struct DelayPoint {
     double cutoffHz = 0, delaySeconds = 0, rmse = 0, alignedRmse = 0, analyticDelaySeconds = 0;
+    // Per compared coordinate (DelayAnalysis::coordinates), averaged over the cycles.
+    std::vector<double> rmsePerCoordinate, alignedRmsePerCoordinate;
 };
 
 struct DelayAnalysis {
@@ -50,7 +52,9 @@ struct DelayAnalysis {
 
 DelayAnalysis analyzeFilterDelay(const Model& model, const IkTrialResult& ik, const ExternalLoads& loads, const DelayAnalysisOptions& options);
 
-// delay_analysis.csv, .svg (both RMSE curves and the delay against the cut-off) and .txt (the summary) in dir.
+// delay_analysis.csv, delay_analysis_per_dof.csv (each coordinate at each
+// cut-off), .svg (both RMSE curves and the delay against the cut-off) and
+// .txt (the summary, with the per-DOF table at both bounds) in dir.
 void writeDelayAnalysis(const DelayAnalysis& a, const std::string& dir, const std::string& trialName);
 std::string makeDelaySummary(const DelayAnalysis& a, const std::string& trialName);
 
