@@ -18,6 +18,8 @@
 #include "signal/filters.hpp"
 #include "tools/ik_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
+#include "algorithm/static_optimization.hpp"
+#include "tools/so_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "rtmsk/reader.hpp"
 #include "pipeline_support.hpp"
@@ -97,6 +99,62 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline, ::testing::Values(1, 2, 4));
+
+// [muscles]: static optimisation in the pipeline, frame by frame, must be the
+// offline solver's on the pipeline's own filtered motion and moments
+// (activations to 1e-6; the problem is strictly convex, so warm or cold
+// starts reach the same optimum), every frame converged and recorded, and a
+// reader sees the activations and their names.
+TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion) {
+    const std::string dir = tempDir("muscles");
+    const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
+    const std::string instance = "mu" + std::to_string(getpid());
+    std::vector<std::string> names;
+    std::vector<double> seen;
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "2", "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n"), [&] {
+        for (int attempt = 0; attempt < 400 && names.empty(); ++attempt) {
+            try {
+                client::Reader reader(instance);
+                if (const client::Frame* f = reader.waitNext(std::chrono::milliseconds(500))) {
+                    names = reader.getLabels().actuators;
+                    const double* a = reader.getLayout().get(*f, client::Field::Activation);
+                    seen.assign(a, a + reader.getLayout().getLength(client::Field::Activation));
+                }
+            } catch (const std::exception&) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(10));
+            }
+        }
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_NE(run.output.find("static optimisation (115 muscles and reserves): frames not converged (flagged, kept) 0"), std::string::npos)
+        << run.output;
+    ASSERT_EQ(names.size(), 115u) << "the reader saw no frame";
+    EXPECT_EQ(names.front(), "glut_med1_r");
+    EXPECT_EQ(seen.size(), 115u);
+
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const StaticOptimizationProblem problem(model, bindReserves(model, readCoordinateActuators(reserves)), {});
+    StaticOptimizationWorkspace ws(problem);
+    const Table q = readTable(dir + "/out/q.mot"), qd = readTable(dir + "/out/qdot.sto"), tau = readTable(dir + "/out/tau.sto");
+    const Table activation = readTable(dir + "/out/StaticOptimization_activation.sto");
+    const Table force = readTable(dir + "/out/StaticOptimization_force.sto");
+    ASSERT_EQ(activation.labels, problem.getActuatorNames());
+    ASSERT_EQ(activation.time.size(), 151);
+    ASSERT_EQ(force.time.size(), 151);
+    const int m = problem.getNumActuators();
+    Eigen::VectorXd x(m), f(m), t(model.getNumCoordinates());
+    double worst = 0, worstForce = 0;
+    for (Eigen::Index r = 0; r < activation.time.size(); ++r) {
+        for (int c = 0; c < model.getNumCoordinates(); ++c) t[c] = tau.data(r, tau.requireColumn(model.coordinates[c].name + (isTranslation(model, c) ? "_force" : "_moment"), tau.file));
+        const StaticOptimizationStatus s = solveStaticOptimization(problem, ws, qFromRow(model, q, static_cast<int>(r)), qFromRow(model, qd, static_cast<int>(r)), t, x, f);
+        EXPECT_TRUE(s.converged) << r;
+        worst = std::max(worst, (activation.data.row(r).transpose() - x).cwiseAbs().maxCoeff());
+        worstForce = std::max(worstForce, (force.data.row(r).transpose() - f).cwiseAbs().maxCoeff());
+    }
+    std::printf("live static optimisation vs offline on the pipeline's motion: worst activation %.2e, force %.2e N\n", worst, worstForce);
+    EXPECT_LT(worst, 1e-6);
+    EXPECT_LT(worstForce, 1e-3);
+}
 
 TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted) {
     const std::string dir = tempDir("kill");

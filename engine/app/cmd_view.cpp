@@ -146,7 +146,7 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             feed.setLabels("{\"labels\":{\"model\":" + quoted(l.modelName) + ",\"angles\":" + list(angleNames) + ",\"angleUnits\":" +
                            list(angleUnits) + ",\"moments\":" + list(momentNames) + ",\"momentUnits\":" + list(momentUnits) +
                            ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "],\"knees\":" + list(kneeNames) +
-                           ",\"mass\":" + std::to_string(mass) + "}}");
+                           ",\"actuators\":" + list(l.actuators) + ",\"mass\":" + std::to_string(mass) + "}}");
         }
         const client::Frame* f = reader->pollLatest();
         if (f && f->sequence == lastSequence) f = nullptr;  // nothing new
@@ -176,7 +176,11 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             j << "],\"kam\":[";
             const double* jointMoment = layout.get(*f, client::Field::JointMoment);
             for (std::size_t k = 0; k < knees.size(); ++k) j << (k ? "," : "") << jointMoment[3 * static_cast<std::size_t>(knees[k])];
-            j << "]}";
+            j << "],\"act\":[";
+            const double* activation = layout.get(*f, client::Field::Activation);
+            const std::size_t na = reader->getLabels().actuators.size();
+            for (std::size_t a = 0; a < na; ++a) j << (a ? "," : "") << activation[a];
+            j << "],\"soFailed\":" << ((f->flags & pipeline::kStaticOptimizationFailed) ? 1 : 0) << "}";
             feed.setFrame(j.str());
         }
         std::this_thread::sleep_for(std::chrono::microseconds(16'667));

@@ -44,6 +44,12 @@ int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_fram
         out->marker_error_rms = f->rmsError;
         out->marker_error_max = f->maxError;
     }
+    if (out->struct_size >= offsetof(rtmsk_client_frame, actuator_force) + sizeof(const double*)) {
+        out->num_actuators = static_cast<std::uint32_t>(l.actuators.size());
+        out->muscles_converged = (f->flags & rtmsk::pipeline::kStaticOptimizationFailed) ? 0 : 1;
+        out->activation = layout.get(*f, Field::Activation);
+        out->actuator_force = layout.get(*f, Field::ActuatorForce);
+    }
     return RTMSK_CLIENT_FRAME;
 }
 }  // namespace
@@ -72,6 +78,8 @@ uint32_t rtmsk_client_num_stamps(const rtmsk_client* c) { return static_cast<uin
 const char* rtmsk_client_stamp_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().stamps, i); }
 uint32_t rtmsk_client_num_plates(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().plateBodies.size()); }
 const char* rtmsk_client_plate_body(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().plateBodies, i); }
+uint32_t rtmsk_client_num_actuators(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().actuators.size()); }
+const char* rtmsk_client_actuator_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().actuators, i); }
 int rtmsk_client_find_coordinate(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findCoordinate(name ? name : ""); }
 int rtmsk_client_find_joint(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findJoint(name ? name : ""); }
 

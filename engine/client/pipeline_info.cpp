@@ -16,9 +16,11 @@ int indexOf(const std::vector<std::string>& names, const std::string& name) {
 int Labels::findCoordinate(const std::string& name) const { return indexOf(coordinates, name); }
 int Labels::findForce(const std::string& name) const { return indexOf(forces, name); }
 int Labels::findJoint(const std::string& name) const { return indexOf(joints, name); }
+int Labels::findActuator(const std::string& name) const { return indexOf(actuators, name); }
 FrameCounts Labels::getCounts() const {
     return {static_cast<std::uint32_t>(coordinates.size()), static_cast<std::uint32_t>(markers.size()),
-            static_cast<std::uint32_t>(plateBodies.size()), static_cast<std::uint32_t>(joints.size())};
+            static_cast<std::uint32_t>(plateBodies.size()), static_cast<std::uint32_t>(joints.size()),
+            static_cast<std::uint32_t>(actuators.size()), 0};
 }
 
 std::vector<std::uint64_t> encodePipelineInfo(const Labels& l, const FrameLayout& outputLayout, std::uint64_t startedNs) {
@@ -30,6 +32,7 @@ std::vector<std::uint64_t> encodePipelineInfo(const Labels& l, const FrameLayout
     for (const auto& j : l.joints) put(j);
     for (const auto& m : l.markers) put(m);
     for (const auto& b : l.plateBodies) put(b);
+    for (const auto& a : l.actuators) put(a);
     for (const auto& s : l.stamps) put(s);
     PipelineInfo info{};
     info.layoutVersion = PipelineInfo::kLayoutVersion;
@@ -58,9 +61,10 @@ Labels decodePipelineInfo(const PipelineInfo& info, std::size_t bytes) {
     const FrameCounts& c = info.counts;
     // Bounds before any arithmetic on the counts: a forged count must not
     // overflow a size or send a reader past its mapping.
-    if (c.coordinates > kMaxCoordinates || c.markers > kMaxMarkers || c.plates > kMaxPlates || c.joints > kMaxJoints)
+    if (c.coordinates > kMaxCoordinates || c.markers > kMaxMarkers || c.plates > kMaxPlates || c.joints > kMaxJoints || c.actuators > kMaxActuators)
         throw std::runtime_error("pipeline info is implausible (" + std::to_string(c.coordinates) + " coordinates, " + std::to_string(c.markers) +
-                                 " markers, " + std::to_string(c.plates) + " plates, " + std::to_string(c.joints) + " joints)");
+                                 " markers, " + std::to_string(c.plates) + " plates, " + std::to_string(c.joints) + " joints, " +
+                                 std::to_string(c.actuators) + " actuators)");
     const FrameLayout expected = FrameLayout::make(c, info.output.fields);
     if (std::memcmp(&expected, &info.output, sizeof expected) != 0)
         throw std::runtime_error("pipeline info is inconsistent: its output layout does not follow from its counts");
@@ -95,6 +99,7 @@ Labels decodePipelineInfo(const PipelineInfo& info, std::size_t bytes) {
     }
     for (std::uint32_t m = 0; m < c.markers; ++m) l.markers.push_back(next());
     for (std::uint32_t p = 0; p < c.plates; ++p) l.plateBodies.push_back(next());
+    for (std::uint32_t a = 0; a < c.actuators; ++a) l.actuators.push_back(next());
     for (std::uint32_t s = 0; s < info.numStamps; ++s) l.stamps.push_back(next());
     return l;
 }

@@ -29,7 +29,8 @@ struct ChannelSpec {
 
 inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(Field::Q) | fieldBit(Field::Qd) | fieldBit(Field::Qdd) |
                                                fieldBit(Field::Tau) | fieldBit(Field::PlateLoads) | fieldBit(Field::JointMoment) |
-                                               fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads);
+                                               fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads) | fieldBit(Field::Activation) |
+                                               fieldBit(Field::ActuatorForce);
 inline constexpr ChannelSpec kChannels[] = {
     {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates), 1},
     {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},

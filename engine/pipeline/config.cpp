@@ -129,6 +129,16 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         for (const ExternalForceSpec& f : readExternalLoads(it->second).forces) c.plateBodies.push_back(f.appliedToBody);
     }
     num("loads.min_load_n", c.minPlateLoadN, 0, 1e5);
+    if (const auto node = at("muscles.enabled"); node) {
+        if (!node.is_boolean()) throw fail("muscles.enabled", "must be true or false");
+        c.musclesEnabled = node.value<bool>().value();
+    }
+    str("muscles.reserves", c.reservesFile, false, true);
+    num("muscles.activation_exponent", c.activationExponent, 1.000001, 100);
+    if (const auto node = at("muscles.use_muscle_physiology"); node) {
+        if (!node.is_boolean()) throw fail("muscles.use_muscle_physiology", "must be true or false");
+        c.useMusclePhysiology = node.value<bool>().value();
+    }
     str("output.directory", c.outputDirectory, false, true);
     str("output.joint_loads", c.jointLoadsNormalize, false, false);
     num("output.height_m", c.heightM, 0.3, 3.0);

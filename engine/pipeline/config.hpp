@@ -41,6 +41,11 @@ struct PipelineConfig {
     std::vector<std::string> plateBodies;
     bool autoPlateBodies = false;  // the info segment then names each plate's body kAutoPlateBody
     double minPlateLoadN = 0;  // loads.min_load_n: a plate pushing less than this along "up" is not applied; 0: every load is
+    // [muscles]: static optimisation after inverse dynamics, each frame.
+    bool musclesEnabled = false;
+    std::string reservesFile;       // muscles.reserves: CoordinateActuators (an OpenSim force set file); none: muscles only
+    double activationExponent = 2;  // muscles.activation_exponent
+    bool useMusclePhysiology = true;  // muscles.use_muscle_physiology
     std::string outputDirectory = "rtmsk-out";
     std::string jointLoadsNormalize = "none";  // output.joint_loads: none, mass, mass-height (tools/id_tool.hpp)
     double heightM = 0;                        // output.height_m, for mass-height

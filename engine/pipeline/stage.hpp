@@ -14,6 +14,7 @@
 #include "rtmsk/pipeline_info.hpp"
 #include "shm/latest_value.hpp"
 #include "shm/wait.hpp"
+#include "algorithm/static_optimization.hpp"
 #include "tools/ik_tool.hpp"
 
 namespace rtmsk::pipeline {
@@ -91,5 +92,9 @@ private:
 // The marker tasks the driver's markers feed, identical in acquisition and
 // every IK worker; refuses a marker set that does not match the model.
 IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers);
+
+// [muscles]: the model's muscles and the reserves file's actuators, with the
+// file's settings; refuses (naming it) a muscle static optimisation cannot model.
+StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model);
 
 }  // namespace rtmsk::pipeline

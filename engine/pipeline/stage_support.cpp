@@ -1,5 +1,5 @@
 // What every stage shares: channel names, counters, the start-up info, the
-// marker binding.
+// marker binding, the muscles problem.
 #include <unistd.h>
 
 #include <memory>
@@ -8,6 +8,7 @@
 #include "pipeline/registry.hpp"
 #include "pipeline/stage.hpp"
 #include "shm/clock.hpp"
+#include "tools/so_tool.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -81,6 +82,21 @@ IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, co
     IkTrialOptions o;
     if (!c.ikTasksFile.empty()) o.tasks = readIkTaskSet(c.ikTasksFile);
     return bindIkTrial(model, m, o);
+}
+
+StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model) {
+    std::vector<CoordinateActuator> reserves;
+    if (!c.reservesFile.empty()) reserves = bindReserves(model, readCoordinateActuators(c.reservesFile));
+    if (model.muscles.empty() && reserves.empty())
+        throw Error(c.file + ": 'muscles.enabled': " + c.modelFile + " has no muscles and no 'muscles.reserves' file is given");
+    StaticOptimizationSettings settings;
+    settings.activationExponent = c.activationExponent;
+    settings.useMusclePhysiology = c.useMusclePhysiology;
+    try {
+        return StaticOptimizationProblem(model, std::move(reserves), settings);
+    } catch (const Error& e) {
+        throw Error(c.file + ": 'muscles.enabled': " + e.what());
+    }
 }
 
 }  // namespace rtmsk::pipeline

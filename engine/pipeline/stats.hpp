@@ -24,6 +24,7 @@ struct alignas(64) StageStats {
     std::uint64_t outliers;    // IK: markers rejected by their residual
     std::uint64_t resets;      // IK: frames that diverged and were solved again from the default pose
     std::uint64_t invalidPoses;  // IK: frames with too few markers to determine the model (kInvalidPose)
+    std::uint64_t soFailures;    // dynamics: frames whose static optimisation did not converge (kStaticOptimizationFailed)
     std::uint64_t markerRmsNm;   // recorder: mean marker RMS error of the valid frames of the last 64, in nm (for rtmsk top)
     // Latency percentiles (ns) the recorder measured, per span (see kNumSpans).
     std::uint64_t p50[kNumSpans], p99[kNumSpans], p999[kNumSpans], max[kNumSpans];

@@ -97,6 +97,8 @@ Labels makeLabels(const PipelineConfig& c) {
         l.plateBodies.push_back(b);
     }
     if (c.autoPlateBodies) l.plateBodies.assign(driver.plates, kAutoPlateBody);
+    // Refused here, by name, before any stage starts: a muscle the solver cannot model.
+    if (c.musclesEnabled) l.actuators = makeMuscleProblem(c, model).getActuatorNames();
     for (const char* s : kStampNames) l.stamps.emplace_back(s);
     return l;
 }
@@ -389,11 +391,13 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         faults.outliers += st.outliers;
         faults.resets += st.resets;
         faults.invalidPoses += st.invalidPoses;
+        faults.soFailures += st.soFailures;
     }
     summary.acquired = acq.framesIn;
     summary.refused = acq.badSamples;
     summary.deviceLost = acq.deviceLost;
     summary.invalidPoses = faults.invalidPoses;
+    summary.soFailures = faults.soFailures;
     summary.deviceClockDriftPpm = static_cast<double>(acq.clockDriftPpb) * 1e-3;
     summary.deviceClockResets = acq.clockResets;
     summary.dropped = acq.dropped;
@@ -424,6 +428,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                     n(acq.badValues), n(acq.timeFaults), n(faults.timeFaults), n(faults.outliers), n(faults.resets));
         std::printf("  frames without a pose (fewer markers than ik.min_markers; flagged, NaN, not in the motion tables) %llu\n",
                     n(faults.invalidPoses));
+        if (c.musclesEnabled)
+            std::printf("  static optimisation (%zu muscles and reserves): frames not converged (flagged, kept) %llu\n", labels.actuators.size(),
+                        n(faults.soFailures));
         const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");
@@ -435,8 +442,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         for (std::uint32_t k = 0; k < kNumSpans; ++k)
             std::printf("    %-34s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), rec.p50[k] / 1e3, rec.p99[k] / 1e3, rec.p999[k] / 1e3, rec.max[k] / 1e3);
         std::printf("  output: %s/{ik.mot (IK), q.mot, qdot.sto, qddot.sto (filtered), tau.sto, joint_loads.sto (frames with a pose), "
-                    "ik_marker_errors.sto, latency.sto (every frame)}\n",
-                    c.outputDirectory.c_str());
+                    "ik_marker_errors.sto, latency.sto (every frame)%s}\n",
+                    c.outputDirectory.c_str(), c.musclesEnabled ? ", StaticOptimization_activation.sto, StaticOptimization_force.sto" : "");
         for (const std::string& st : stalls) std::printf("  STALLED: %s\n", st.c_str());
         if (failed) std::printf("  FAILED: %s\n", failure.c_str());
         if (timedOut) std::printf("  FAILED: the stop timed out and a stage was killed\n");

@@ -18,6 +18,7 @@ struct RunSummary {
     double deviceClockDriftPpm = 0;  // live drivers: the device clock against this host's
     std::uint64_t deviceClockResets = 0;
     std::uint64_t invalidPoses = 0;  // frames with too few markers: recorded, flagged, no pose
+    std::uint64_t soFailures = 0;    // frames whose static optimisation did not converge: recorded, flagged
     std::uint64_t restarts = 0;  // stages restarted after a crash (IK workers, filter, dynamics)
     int exitCode = 0;  // 1 when a stage failed or a stop had to kill one
 };

@@ -90,6 +90,10 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("joint_moment", arrayProperty(Field::JointMoment, 3))
         .def_property_readonly("joint_center", arrayProperty(Field::JointCenter, 3))
         .def_property_readonly("joint_loads", arrayProperty(Field::JointLoads, 15))
+        .def_property_readonly("activation", arrayProperty(Field::Activation), "static optimisation: muscles, then reserves (empty: off)")
+        .def_property_readonly("actuator_force", arrayProperty(Field::ActuatorForce))
+        .def_property_readonly("muscles_converged",
+                               [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kStaticOptimizationFailed) == 0; })
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
         .def("copy", [](const PyFrame& f) { return copyOf(f.reader, *f.frame); });
 
@@ -103,6 +107,7 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("joints", [](const Reader& r) { return r.getLabels().joints; })
         .def_property_readonly("markers", [](const Reader& r) { return r.getLabels().markers; })
         .def_property_readonly("plate_bodies", [](const Reader& r) { return r.getLabels().plateBodies; })
+        .def_property_readonly("actuators", [](const Reader& r) { return r.getLabels().actuators; })
         .def_property_readonly("missed", &Reader::getMissed)
         .def_property_readonly("running", &Reader::isRunning)
         .def(

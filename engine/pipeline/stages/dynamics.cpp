@@ -1,6 +1,9 @@
 // dynamics: inverse dynamics on the filtered motion and plate loads, joint
-// loads on the way, into the output ring that the recorder and every
-// feedback reader share. The broadcast writer never waits for its readers.
+// loads on the way, then, with [muscles] enabled, static optimisation of the
+// muscles and reserves against those generalized forces (its activations
+// and forces in the frame; a frame that does not converge is flagged
+// kStaticOptimizationFailed and counted), into the output ring that the
+// recorder and every feedback reader share. The broadcast writer never waits for its readers.
 // Stateless across frames: the supervisor restarts it after a crash, and the
 // replacement continues after the last frame in the output. (With
 // loads.bodies = "auto" each plate's foot is held through a contact; a
@@ -56,6 +59,12 @@ public:
             latched_.assign(plateBody_.size(), false);
         }
         up_ = -model_.gravity.normalized();
+        if (c_.musclesEnabled) {
+            muscles_.emplace(makeMuscleProblem(c_, model_));
+            musclesWs_.emplace(*muscles_);
+            activation_.setZero(muscles_->getNumActuators());
+            actuatorForce_.setZero(muscles_->getNumActuators());
+        }
         loads_.resize(plateBody_.size());
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
         out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
@@ -77,7 +86,7 @@ public:
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
         const bool end = f->flags & kEndOfStream;
         if (!end && (f->flags & kInvalidPose)) {
-            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter, Field::JointLoads}) {
+            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter, Field::JointLoads, Field::Activation, Field::ActuatorForce}) {
                 double* v = layout_.upd(o, field);
                 std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
             }
@@ -104,6 +113,7 @@ public:
                     center[3 * j + static_cast<std::size_t>(a)] = joints[j].centerInGround[a];
                 }
             packJointLoads(joints, layout_.upd(o, Field::JointLoads));
+            if (muscles_) solveMuscles(o, tau);
             o.stamp(Stamp::IdDone) = monotonicNanos();
         }
         out_->publish();
@@ -114,6 +124,17 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
+    // [rt] Static optimisation against this frame's generalized forces.
+    void solveMuscles(FrameHeader& o, const Eigen::VectorXd& tau) {
+        const StaticOptimizationStatus s = solveStaticOptimization(*muscles_, *musclesWs_, q_, qd_, tau, activation_, actuatorForce_);
+        std::copy(activation_.data(), activation_.data() + activation_.size(), layout_.upd(o, Field::Activation));
+        std::copy(actuatorForce_.data(), actuatorForce_.data() + actuatorForce_.size(), layout_.upd(o, Field::ActuatorForce));
+        if (!s.converged) {
+            o.flags |= kStaticOptimizationFailed;
+            ++stats_.upd().soFailures;
+        }
+    }
+
     // [rt] The foot plate p's load acts on this frame; moment is about the ground origin.
     int chooseFoot(std::size_t p, const Eigen::Vector3d& force, const Eigen::Vector3d& moment, double pushUp) {
         if (latched_[p] && pushUp > kReleaseN) return plateBody_[p];
@@ -145,6 +166,9 @@ private:
     Eigen::Vector3d up_;
     std::vector<AppliedLoad> loads_;
     Eigen::VectorXd q_, qd_, qdd_;
+    std::optional<StaticOptimizationProblem> muscles_;  // [muscles] enabled only
+    std::optional<StaticOptimizationWorkspace> musclesWs_;
+    Eigen::VectorXd activation_, actuatorForce_;
     std::optional<SpscRing<FrameHeader>> in_;
     std::optional<BroadcastRing<FrameHeader>> out_;
     std::uint64_t published_ = 0;  // frames below this sequence are already in the output

@@ -4,7 +4,8 @@
 // ring like any feedback reader and is lapped, counted, if it falls behind.
 // Every frame has a row in ik_marker_errors.sto (OpenSim's columns, then the
 // flags) and latency.sto; a frame without a pose (kInvalidPose) has none in
-// the motion tables, which hold poses only.
+// the motion tables, which hold poses only. With [muscles], the static
+// optimisation's activations and forces go beside them (frames with a pose).
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -44,6 +45,11 @@ public:
           model_(loadOsimModel(c_.modelFile)), jointScale_(makeJointLoadScale(model_, c_.jointLoadsNormalize, c_.heightM)),
           jointLoads_(dir_ + "joint_loads.sto", "Joint Loads", getJointLoadLabels(model_), false), jointLoadScale_(getJointLoadColumnScales(jointScale_, model_.joints.size())),
           errorScale_(kMarkerErrorValues, 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
+        if (!labels_.actuators.empty()) {  // [muscles]: OpenSim's static optimisation tables
+            activation_.emplace(dir_ + "StaticOptimization_activation.sto", "Static Optimization", labels_.actuators, false);
+            actuatorForce_.emplace(dir_ + "StaticOptimization_force.sto", "Static Optimization", labels_.actuators, false);
+            actuatorScale_.assign(labels_.actuators.size(), 1.0);
+        }
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
     }
@@ -66,6 +72,10 @@ public:
             qdd_.append(f.time, layout_.get(f, Field::Qdd), toDegrees_);
             tau_.append(f.time, layout_.get(f, Field::Tau), unit_);
             jointLoads_.append(f.time, layout_.get(f, Field::JointLoads), jointLoadScale_);
+            if (activation_) {
+                activation_->append(f.time, layout_.get(f, Field::Activation), actuatorScale_);
+                actuatorForce_->append(f.time, layout_.get(f, Field::ActuatorForce), actuatorScale_);
+            }
             rmsSum_ += f.rmsError;
             ++rmsCount_;
         }
@@ -111,6 +121,7 @@ private:
     }
     Step finish() {
         for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_}) t->finish();
+        if (activation_) activation_->finish(), actuatorForce_->finish();
         stats_.upd().dropped = in_->getLost();  // frames this reader was lapped on
         updatePercentiles();
         stats_.upd().framesOut = stats_.upd().framesIn;
@@ -130,6 +141,8 @@ private:
     StreamingTable jointLoads_;
     const std::vector<double> jointLoadScale_;  // per column of joint_loads.sto
     const std::vector<double> errorScale_;
+    std::optional<StreamingTable> activation_, actuatorForce_;  // [muscles] enabled only
+    std::vector<double> actuatorScale_;
     double rmsSum_ = 0;
     int rmsCount_ = 0;
     LatencyHistogram histograms_[kNumSpans];

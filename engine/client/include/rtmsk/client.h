@@ -35,6 +35,11 @@ typedef struct rtmsk_client_frame {
     uint32_t valid;              /* 0: too few markers to determine the model; q, qd, qdd, tau, joint loads are NaN */
     uint32_t markers_used, markers_rejected;  /* markers the IK fitted; rejected as outliers */
     double marker_error_rms, marker_error_max;  /* over the markers used, m */
+    /* Appended with [muscles] (static optimisation): */
+    uint32_t num_actuators;      /* the muscles, then the reserves; 0 when muscles are off */
+    uint32_t muscles_converged;  /* 0: static optimisation did not converge on this frame (values are its last iterate) */
+    const double* activation;    /* num_actuators: muscle activations, then reserve controls */
+    const double* actuator_force; /* num_actuators: N for muscles, N m or N for reserves */
 } rtmsk_client_frame;
 
 enum { RTMSK_CLIENT_FRAME = 1, RTMSK_CLIENT_TIMEOUT = 0, RTMSK_CLIENT_ERROR = -1 };
@@ -57,6 +62,8 @@ uint32_t rtmsk_client_num_plates(const rtmsk_client* client);
 const char* rtmsk_client_plate_body(const rtmsk_client* client, uint32_t index);
 int rtmsk_client_find_coordinate(const rtmsk_client* client, const char* name); /* -1 if absent */
 int rtmsk_client_find_joint(const rtmsk_client* client, const char* name);
+uint32_t rtmsk_client_num_actuators(const rtmsk_client* client);
+const char* rtmsk_client_actuator_name(const rtmsk_client* client, uint32_t index);
 
 /* RTMSK_CLIENT_FRAME with the next frame in order, RTMSK_CLIENT_TIMEOUT. */
 int rtmsk_client_wait(rtmsk_client* client, rtmsk_client_frame* frame, int64_t timeout_ns);

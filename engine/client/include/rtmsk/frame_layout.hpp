@@ -29,7 +29,10 @@ inline constexpr std::uint32_t kNumSpans = kNumStamps;
 // ik.min_markers): no pose is published for the frame, its coordinates,
 // derivatives, loads and moments are NaN, and the filter starts afresh at
 // the next valid frame.
-enum FrameFlags : std::uint32_t { kEndOfStream = 1u, kInvalidPose = 2u };
+// kStaticOptimizationFailed: the muscles' static optimisation did not converge
+// within its iterations for this frame; its activations are the last
+// iterate, flagged and counted, never silently kept.
+enum FrameFlags : std::uint32_t { kEndOfStream = 1u, kInvalidPose = 2u, kStaticOptimizationFailed = 4u };
 
 struct alignas(64) FrameHeader {
     std::uint64_t sequence;  // acquisition's frame counter
@@ -48,10 +51,12 @@ struct alignas(64) FrameHeader {
 // Sizes fixed at start-up.
 struct FrameCounts {
     std::uint32_t coordinates = 0, markers = 0, plates = 0, joints = 0;
+    std::uint32_t actuators = 0;  // static optimisation's: the muscles, then the reserves (0: muscles off)
+    std::uint32_t pad = 0;
 };
 // The most a pipeline carries of each. More is a broken driver or a forged
 // segment, never a lab; the bounds keep every frame size far from overflow.
-inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000;
+inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000, kMaxActuators = 100000;
 
 // The arrays a frame may carry after its header.
 enum class Field : std::uint32_t {
@@ -67,6 +72,8 @@ enum class Field : std::uint32_t {
     JointCenter,  // 3 per joint, ground, m
     JointLoads,   // 15 per joint, what the parent applies to the child about the joint centre: force and moment
                   // in the child frame, the same in the parent frame (N, N m), the centre in ground (m)
+    Activation,   // per actuator: static optimisation's muscle activations, then the reserves' controls
+    ActuatorForce,  // per actuator: the muscles' forces (N), then the reserves' (N m or N)
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -80,6 +87,8 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::JointMoment:
         case Field::JointCenter: return 3 * c.joints;
         case Field::JointLoads: return 15 * c.joints;
+        case Field::Activation:
+        case Field::ActuatorForce: return c.actuators;
         default: return c.coordinates;
     }
 }
@@ -129,10 +138,10 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // NUL-terminated labels in this order: model name, model file; per
 // coordinate its name, unit ("rad", "m"), force label (OpenSim's ID label)
 // and force unit ("N m", "N"); per joint its name; per marker task its name;
-// per plate the body its load acts on; per stamp its name. `startedNs`
+// per plate the body its load acts on; per actuator its name; per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 4;
+    static constexpr std::uint32_t kLayoutVersion = 5;
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;

@@ -19,11 +19,13 @@ struct Labels {
     std::vector<int> jointParent;                           // -1 = ground
     std::vector<std::string> markers;                       // marker tasks, in Field::Markers order
     std::vector<std::string> plateBodies;                   // per plate
+    std::vector<std::string> actuators;                     // static optimisation's: muscles, then reserves (none: off)
     std::vector<std::string> stamps;                        // FrameHeader::stamps
 
     int findCoordinate(const std::string& name) const;  // -1 if absent
     int findForce(const std::string& name) const;
     int findJoint(const std::string& name) const;
+    int findActuator(const std::string& name) const;
     int getNumPlates() const { return static_cast<int>(plateBodies.size()); }
     FrameCounts getCounts() const;
 };
