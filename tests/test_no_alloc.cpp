@@ -218,8 +218,19 @@ TEST(NoAllocation, StaticOptimizationPerFrame) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     const Table ik = readTable(data(kCaseJ.opensim46Ik));
     const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
-    std::vector<CoordinateActuator> reserves;
-    for (int c = 0; c < model.getNumCoordinates(); ++c) reserves.push_back({"reserve_" + model.coordinates[c].name, c, c < 6 ? 100.0 : 1.0});
+    std::vector<ReserveActuator> reserves;
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        ReserveActuator r;
+        r.name = "reserve_" + model.coordinates[c].name;
+        r.coordinate = c;
+        r.optimalForce = c < 6 ? 100.0 : 1.0;
+        reserves.push_back(r);
+    }
+    ReserveActuator fx, mz;  // a point and a torque reserve, as residual actuator files have them
+    fx.kind = ReserveActuator::Kind::Point, fx.name = "FX", fx.body = model.findBody("pelvis"), fx.point = {-0.03, 0, 0}, fx.forceIsGlobal = true;
+    mz.kind = ReserveActuator::Kind::Torque, mz.name = "MZ", mz.body = model.findBody("pelvis"), mz.direction = Eigen::Vector3d::UnitZ();
+    reserves.push_back(fx);
+    reserves.push_back(mz);
     const StaticOptimizationProblem problem(model, reserves, {});
     StaticOptimizationWorkspace ws(problem);
     InverseDynamicsData id(model);

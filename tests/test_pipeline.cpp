@@ -133,7 +133,7 @@ TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion
     EXPECT_EQ(seen.size(), 115u);
 
     const Model model = loadOsimModel(data(kCaseJ.model));
-    const StaticOptimizationProblem problem(model, bindReserves(model, readCoordinateActuators(reserves)), {});
+    const StaticOptimizationProblem problem(model, bindReserves(model, readActuators(reserves)), {});
     StaticOptimizationWorkspace ws(problem);
     const Table q = readTable(dir + "/out/q.mot"), qd = readTable(dir + "/out/qdot.sto"), tau = readTable(dir + "/out/tau.sto");
     const Table activation = readTable(dir + "/out/StaticOptimization_activation.sto");

@@ -87,7 +87,7 @@ TEST_F(CaseJSo, ActivationsAndForcesAgreeWithOpenSim46) {
 TEST_F(CaseJSo, ObjectiveNoWorseThanOpenSims) {
     const StaticOptimizationSetup setup = caseJSetup();
     const Table a = readTable(data(kSo + "subject01_walk1_StaticOptimization_activation.sto"));
-    const StaticOptimizationProblem problem(model, bindReserves(model, readCoordinateActuators(setup.forceSetFiles.at(0))), {});
+    const StaticOptimizationProblem problem(model, bindReserves(model, readActuators(setup.forceSetFiles.at(0))), {});
     StaticOptimizationWorkspace ws(problem);
     const Table ik = readTable(setup.coordinatesFile);
     const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, ik.file);
@@ -130,6 +130,56 @@ TEST_F(CaseJSo, ForceIsActivationTimesTheMusclesCapacity) {
         const double fv = calcThelenForceVelocity(m, 1.0, 0.8, v);
         EXPECT_NEAR(calcThelenFiberVelocity(m, 1.0, 0.8, 0.8 * fv), v, 1e-6) << v;
     }
+}
+
+// Point and torque reserves (case P's gait10dof residual file on gait2392,
+// whose coordinates it names): each one's generalized force per unit control
+// must be what inverse dynamics says the same force or torque, applied as an
+// external load, does: B column = -(ID(q, 0, 0, load) - ID(q, 0, 0, none)).
+TEST(StaticOptimizationReserves, PointAndTorqueActuatorsActAsInverseDynamicsSays) {
+    const Model model = loadOsimModel(data(test::kCaseJ.model));
+    const auto specs = readActuators(data("opensim-core/Applications/Analyze/tests/resources/gait10dof_Actuators_weak.xml"));
+    ASSERT_EQ(specs.size(), 10u);
+    const std::vector<ReserveActuator> reserves = bindReserves(model, specs);
+    const StaticOptimizationProblem problem(model, reserves, {});
+    StaticOptimizationWorkspace ws(problem);
+    InverseDynamicsData id(model);
+    const int n = model.getNumCoordinates(), m = problem.getNumActuators();
+    const Eigen::VectorXd zero = Eigen::VectorXd::Zero(n);
+    Eigen::VectorXd x(m), f(m);
+    std::srand(11);
+    double worst = 0;
+    int checked = 0;
+    for (int pose = 0; pose < 10; ++pose) {
+        Eigen::VectorXd q = model.getDefaultQ();
+        for (int c = 0; c < n; ++c) q[c] += 0.4 * (std::rand() / double(RAND_MAX) - 0.5);
+        solveStaticOptimization(problem, ws, q, zero, zero, x, f);  // builds B; its solution is not the point here
+        KinematicsData k(model);
+        calcPositionKinematics(model, k, q, false);
+        const Eigen::VectorXd none = calcInverseDynamics(model, id, q, zero, zero, {});
+        for (std::size_t r = 0; r < reserves.size(); ++r) {
+            const ReserveActuator& a = reserves[r];
+            if (a.kind == ReserveActuator::Kind::Coordinate) continue;
+            AppliedLoad load;
+            load.body = a.body;
+            const Transform& X = k.X_GB[static_cast<std::size_t>(a.body)];
+            if (a.kind == ReserveActuator::Kind::Point) {
+                load.force = a.optimalForce * (a.forceIsGlobal ? a.direction : Eigen::Vector3d(X.R * a.direction));
+                load.hasPoint = true;
+                load.point = a.pointIsGlobal ? a.point : X * a.point;
+            } else {
+                ASSERT_EQ(a.bodyB, 0) << "the file's torque actuator acts against ground";
+                load.torque = a.optimalForce * (a.torqueIsGlobal ? a.direction : Eigen::Vector3d(X.R * a.direction));
+            }
+            const Eigen::VectorXd expected = -(calcInverseDynamics(model, id, q, zero, zero, {load}) - none);
+            const Eigen::Index j = static_cast<Eigen::Index>(model.muscles.size() + r);
+            for (int c = 0; c < n; ++c) worst = std::max(worst, std::abs(ws.B(c, j) - expected[c]));
+            ++checked;
+        }
+    }
+    EXPECT_EQ(checked, 30);
+    EXPECT_LT(worst, 1e-9);
+    std::printf("point and torque reserves vs inverse dynamics of the same load: %d columns, worst %.2e\n", checked, worst);
 }
 
 // rtmsk so runs the setup with its files overridden and writes OpenSim's two tables.

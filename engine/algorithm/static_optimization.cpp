@@ -9,7 +9,7 @@
 
 namespace rtmsk {
 
-StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::vector<CoordinateActuator> reserves,
+StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::vector<ReserveActuator> reserves,
                                                      StaticOptimizationSettings settings)
     : model_(&model), reserves_(std::move(reserves)), settings_(settings) {
     if (!(settings_.activationExponent > 1))
@@ -18,7 +18,11 @@ StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::ve
     if (!model.couplers.empty())
         throw Error("static optimisation of a model with coordinate couplers is not supported yet (" + model.sourceFile + ")");
     for (const auto& r : reserves_) {
-        if (r.coordinate < 0 || r.coordinate >= model.getNumCoordinates()) throw Error("coordinate actuator '" + r.name + "' has no coordinate");
+        const int nb = static_cast<int>(model.bodies.size());
+        if (r.kind == ReserveActuator::Kind::Coordinate && (r.coordinate < 0 || r.coordinate >= model.getNumCoordinates()))
+            throw Error("coordinate actuator '" + r.name + "' has no coordinate");
+        if (r.kind != ReserveActuator::Kind::Coordinate && (r.body < 0 || r.body >= nb || r.bodyB < 0 || r.bodyB >= nb))
+            throw Error("actuator '" + r.name + "' names a body the model does not have");
         if (!(r.optimalForce > 0)) throw Error("coordinate actuator '" + r.name + "' needs a positive optimal force");
         if (r.minControl > r.maxControl) throw Error("coordinate actuator '" + r.name + "': min_control exceeds max_control");
     }
@@ -136,11 +140,28 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
         for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * ws.momentArms[rows[static_cast<std::size_t>(r)]];
     }
     for (std::size_t k = 0; k < p.getReserves().size(); ++k) {
+        const ReserveActuator& a = p.getReserves()[k];
         const auto j = nm + static_cast<Eigen::Index>(k);
-        ws.unitForce[j] = p.getReserves()[k].optimalForce;
-        ws.B.col(j).setZero();
-        for (Eigen::Index r = 0; r < n; ++r)
-            if (rows[static_cast<std::size_t>(r)] == p.getReserves()[k].coordinate) ws.B(r, j) = ws.unitForce[j];
+        ws.unitForce[j] = a.optimalForce;
+        // The reserve's generalized force per unit control, into momentArms' storage.
+        Eigen::VectorXd& g = ws.momentArms;
+        g.setZero();
+        const auto& X = ws.kinematics.X_GB;
+        if (a.kind == ReserveActuator::Kind::Coordinate) {
+            g[a.coordinate] = 1;
+        } else if (a.kind == ReserveActuator::Kind::Point) {
+            const Transform& body = X[static_cast<std::size_t>(a.body)];
+            const Eigen::Vector3d x = a.pointIsGlobal ? a.point : body * a.point;
+            const Eigen::Vector3d d = a.forceIsGlobal ? a.direction : body.R * a.direction;
+            model.forEachCoordinateMoving(a.body, [&](int c) {
+                g[c] += d.dot(ws.kinematics.axis.col(c).cross(x - ws.kinematics.origin.col(c)) + ws.kinematics.linear.col(c));
+            });
+        } else {
+            const Eigen::Vector3d t = a.torqueIsGlobal ? a.direction : X[static_cast<std::size_t>(a.body)].R * a.direction;
+            model.forEachCoordinateMoving(a.body, [&](int c) { g[c] += t.dot(ws.kinematics.axis.col(c)); });
+            model.forEachCoordinateMoving(a.bodyB, [&](int c) { g[c] -= t.dot(ws.kinematics.axis.col(c)); });
+        }
+        for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * g[rows[static_cast<std::size_t>(r)]];
     }
     for (Eigen::Index r = 0; r < n; ++r) ws.target[r] = tauAll[rows[static_cast<std::size_t>(r)]];
     const Eigen::VectorXd& target = ws.target;

@@ -85,8 +85,8 @@ IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, co
 }
 
 StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model) {
-    std::vector<CoordinateActuator> reserves;
-    if (!c.reservesFile.empty()) reserves = bindReserves(model, readCoordinateActuators(c.reservesFile));
+    std::vector<ReserveActuator> reserves;
+    if (!c.reservesFile.empty()) reserves = bindReserves(model, readActuators(c.reservesFile));
     if (model.muscles.empty() && reserves.empty())
         throw Error(c.file + ": 'muscles.enabled': " + c.modelFile + " has no muscles and no 'muscles.reserves' file is given");
     StaticOptimizationSettings settings;

@@ -15,21 +15,47 @@ int StaticOptimizationRun::countUnconverged() const {
     return n;
 }
 
-std::vector<CoordinateActuator> bindReserves(const Model& model, const std::vector<CoordinateActuatorSpec>& specs) {
-    std::vector<CoordinateActuator> out;
+std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<ActuatorSpec>& specs) {
+    std::vector<ReserveActuator> out;
+    const auto body = [&](const ActuatorSpec& s, const std::string& name) {
+        const int b = model.findBody(name);
+        if (b < 0) throw Error("actuator '" + s.name + "' names body '" + name + "', which " + model.sourceFile + " does not have");
+        return b;
+    };
     for (const auto& s : specs) {
-        const int c = model.findCoordinate(s.coordinate);
-        if (c < 0) throw Error("coordinate actuator '" + s.name + "' names coordinate '" + s.coordinate + "', which " + model.sourceFile + " does not have");
-        out.push_back({s.name, c, s.optimalForce, s.minControl, s.maxControl});
+        ReserveActuator a;
+        a.name = s.name;
+        a.optimalForce = s.optimalForce;
+        a.minControl = s.minControl;
+        a.maxControl = s.maxControl;
+        if (s.kind == ActuatorSpec::Kind::Coordinate) {
+            a.coordinate = model.findCoordinate(s.coordinate);
+            if (a.coordinate < 0)
+                throw Error("coordinate actuator '" + s.name + "' names coordinate '" + s.coordinate + "', which " + model.sourceFile + " does not have");
+        } else if (s.kind == ActuatorSpec::Kind::Point) {
+            a.kind = ReserveActuator::Kind::Point;
+            a.body = body(s, s.body);
+            a.point = s.point;
+            a.pointIsGlobal = s.pointIsGlobal;
+            a.direction = s.direction.normalized();
+            a.forceIsGlobal = s.forceIsGlobal;
+        } else {
+            a.kind = ReserveActuator::Kind::Torque;
+            a.body = body(s, s.bodyA);
+            a.bodyB = body(s, s.bodyB);
+            a.direction = s.axis.normalized();
+            a.torqueIsGlobal = s.torqueIsGlobal;
+        }
+        out.push_back(a);
     }
     return out;
 }
 
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
-    std::vector<CoordinateActuatorSpec> specs;
-    if (setup.useModelForceSet && !setup.replaceForceSet) specs = readCoordinateActuators(model.sourceFile);
+    std::vector<ActuatorSpec> specs;
+    if (setup.useModelForceSet && !setup.replaceForceSet) specs = readActuators(model.sourceFile);
     for (const auto& f : setup.forceSetFiles) {
-        const auto more = readCoordinateActuators(f);
+        const auto more = readActuators(f);
         specs.insert(specs.end(), more.begin(), more.end());
     }
     if (setup.replaceForceSet || !setup.useModelForceSet)

@@ -24,7 +24,7 @@ struct StaticOptimizationRun {
     int countUnconverged() const;
 };
 
-std::vector<CoordinateActuator> bindReserves(const Model& model, const std::vector<CoordinateActuatorSpec>& specs);
+std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<ActuatorSpec>& specs);
 
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup,
                                                 std::vector<std::string>* warnings = nullptr);
