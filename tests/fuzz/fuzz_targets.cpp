@@ -18,6 +18,8 @@
 #include "parsers/setup/external_loads_setup.hpp"
 #include "parsers/setup/id_setup.hpp"
 #include "parsers/setup/ik_setup.hpp"
+#include "parsers/setup/scale_setup.hpp"
+#include "parsers/setup/so_setup.hpp"
 #include "pipeline/config.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "plugins/natnet/natnet_protocol.hpp"
@@ -51,6 +53,10 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         try { rtmsk::readIkSetup(path); } catch (const std::exception&) {}
         try { rtmsk::readIkTaskSet(path); } catch (const std::exception&) {}
         try { rtmsk::readIdSetup(path); } catch (const std::exception&) {}
+        try { rtmsk::readScaleSetup(path); } catch (const std::exception&) {}
+        try { rtmsk::readScaleSet(path); } catch (const std::exception&) {}
+        try { rtmsk::readStaticOptimizationSetup(path); } catch (const std::exception&) {}
+        try { rtmsk::readActuators(path); } catch (const std::exception&) {}
         rtmsk::readExternalLoads(path);
 #elif defined(FUZZ_TOML)
         rtmsk::pipeline::readPipelineConfig(writeInput(data, size, ".toml"));
