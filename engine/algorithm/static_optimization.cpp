@@ -23,8 +23,8 @@ StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::ve
             throw Error("coordinate actuator '" + r.name + "' has no coordinate");
         if (r.kind != ReserveActuator::Kind::Coordinate && (r.body < 0 || r.body >= nb || r.bodyB < 0 || r.bodyB >= nb))
             throw Error("actuator '" + r.name + "' names a body the model does not have");
-        if (!(r.optimalForce > 0)) throw Error("coordinate actuator '" + r.name + "' needs a positive optimal force");
-        if (r.minControl > r.maxControl) throw Error("coordinate actuator '" + r.name + "': min_control exceeds max_control");
+        if (!(r.optimalForce > 0)) throw Error("actuator '" + r.name + "' needs a positive optimal force");
+        if (r.minControl > r.maxControl) throw Error("actuator '" + r.name + "': min_control exceeds max_control");
     }
     for (const auto& m : model.muscles) {
         if (m.path < 0) throw Error("muscle '" + m.name + "' has no path");
@@ -67,8 +67,6 @@ StaticOptimizationWorkspace::StaticOptimizationWorkspace(const StaticOptimizatio
     momentArms.setZero(p.getModel().getNumCoordinates());
     H.setZero(n, n);
     factor = Eigen::LDLT<Eigen::MatrixXd>(n);
-    pathLength.setZero(static_cast<Eigen::Index>(p.getModel().muscles.size()));
-    pathSpeed.setZero(pathLength.size());
     const auto& muscles = p.getModel().muscles;
     for (std::size_t i = 0; i < muscles.size(); ++i) {
         lower[static_cast<Eigen::Index>(i)] = muscles[i].minControl;
@@ -82,7 +80,6 @@ StaticOptimizationWorkspace::StaticOptimizationWorkspace(const StaticOptimizatio
 }
 
 struct StaticOptimizationSolver {
-    const StaticOptimizationProblem& p;
     StaticOptimizationWorkspace& ws;
     double exponent;
 
@@ -133,8 +130,6 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
         const double length =
             calcPathLengthAndMomentArms(model, model.paths[static_cast<std::size_t>(muscle.path)], ws.kinematics, q, ws.momentArms);
         const double speed = -ws.momentArms.dot(qdot);
-        ws.pathLength[j] = length;
-        ws.pathSpeed[j] = speed;
         ws.unitForce[j] = p.getSettings().useMusclePhysiology ? calcRigidTendonFiber(muscle, length, speed, 1.0).activeForce
                                                               : muscle.maxIsometricForce;
         for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * ws.momentArms[rows[static_cast<std::size_t>(r)]];
@@ -153,9 +148,7 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
             const Transform& body = X[static_cast<std::size_t>(a.body)];
             const Eigen::Vector3d x = a.pointIsGlobal ? a.point : body * a.point;
             const Eigen::Vector3d d = a.forceIsGlobal ? a.direction : body.R * a.direction;
-            model.forEachCoordinateMoving(a.body, [&](int c) {
-                g[c] += d.dot(ws.kinematics.axis.col(c).cross(x - ws.kinematics.origin.col(c)) + ws.kinematics.linear.col(c));
-            });
+            model.forEachCoordinateMoving(a.body, [&](int c) { g[c] += d.dot(calcStationRate(ws.kinematics, c, x)); });
         } else {
             const Eigen::Vector3d t = a.torqueIsGlobal ? a.direction : X[static_cast<std::size_t>(a.body)].R * a.direction;
             model.forEachCoordinateMoving(a.body, [&](int c) { g[c] += t.dot(ws.kinematics.axis.col(c)); });
@@ -166,7 +159,7 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
     for (Eigen::Index r = 0; r < n; ++r) ws.target[r] = tauAll[rows[static_cast<std::size_t>(r)]];
     const Eigen::VectorXd& target = ws.target;
 
-    StaticOptimizationSolver solver{p, ws, p.getSettings().activationExponent};
+    StaticOptimizationSolver solver{ws, p.getSettings().activationExponent};
     if (!ws.warm) ws.lambda.setZero();
     const double scale = std::max(1.0, target.cwiseAbs().maxCoeff());
     StaticOptimizationStatus status;

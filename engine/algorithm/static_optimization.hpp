@@ -3,11 +3,11 @@
 //   min_x  sum_i |x_i|^p                        (p: the activation exponent)
 //   s.t.   sum_i x_i * F_i * r_i(q) = tau        (every free coordinate)
 //          lb_i <= x_i <= ub_i                   (min/max control)
-// x holds the muscles' activations, then the coordinate actuators' controls
-// (the reserves). F_i is a muscle's active force at full activation with an
-// inextensible tendon (use_muscle_physiology: force-length, force-velocity,
-// pennation; else its maximum isometric force), r_i its moment arms; a
-// reserve's F is its optimal force and r its coordinate's unit vector. tau is
+// x holds the muscles' activations, then the reserves' controls. F_i is a
+// muscle's active force at full activation with an inextensible tendon
+// (use_muscle_physiology: force-length, force-velocity, pennation; else its
+// maximum isometric force), r_i its moment arms; a reserve's F is its
+// optimal force and r the generalized force of its unit load. tau is
 // what inverse dynamics asks of the actuators (external loads and gravity
 // included), so matching it is OpenSim's acceleration matching. As in
 // OpenSim 4, passive fibre force is not applied (SO overrides each muscle's
@@ -96,10 +96,9 @@ public:
     Eigen::VectorXd unitForce;   // per actuator: force per unit x (N, or N m for a reserve)
     Eigen::VectorXd lower, upper, x, y, slope;            // per actuator
     Eigen::VectorXd target, lambda, residual, direction, trialLambda;  // per matched coordinate
-    Eigen::VectorXd momentArms;                           // per model coordinate
+    Eigen::VectorXd momentArms;                           // per model coordinate: one muscle's, or one reserve's generalized force
     Eigen::MatrixXd H;
     Eigen::LDLT<Eigen::MatrixXd> factor;
-    Eigen::VectorXd pathLength, pathSpeed;  // per muscle
     bool warm = false;  // lambda holds the previous frame's multipliers
 };
 

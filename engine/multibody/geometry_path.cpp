@@ -51,9 +51,7 @@ double calcPathLengthAndMomentArms(const Model& model, const GeometryPath& path,
     Eigen::Vector3d previousX = Eigen::Vector3d::Zero(), previousIn = Eigen::Vector3d::Zero();
     double length = 0;
     auto addPoint = [&](const PathPoint& p, const Eigen::Vector3d& x, const Eigen::Vector3d& dLdx) {
-        model.forEachCoordinateMoving(p.body, [&](int c) {
-            momentArms[c] -= dLdx.dot(data.axis.col(c).cross(x - data.origin.col(c)) + data.linear.col(c));
-        });
+        model.forEachCoordinateMoving(p.body, [&](int c) { momentArms[c] -= dLdx.dot(calcStationRate(data, c, x)); });
         if (p.kind != PathPoint::Kind::Moving) return;
         const Eigen::Matrix3d R = data.X_GB[static_cast<std::size_t>(p.body)].R * p.X_BF.R;
         for (int k = 0; k < 3; ++k) {

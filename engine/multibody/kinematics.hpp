@@ -27,12 +27,17 @@ inline Eigen::Vector3d calcMarkerLocation(const Model& model, const KinematicsDa
     return data.X_GB[m.body] * m.location;
 }
 
+// d(point)/dq_c for a point (given in ground) on a body coordinate c moves.
+inline Eigen::Vector3d calcStationRate(const KinematicsData& data, int c, const Eigen::Vector3d& pointG) {
+    return data.axis.col(c).cross(pointG - data.origin.col(c)) + data.linear.col(c);
+}
+
 // d(point)/dq for a point fixed on `body`, given in ground; writes only the
 // columns of the coordinates that move the body (others are left untouched).
 template <class Derived>
 void calcStationJacobian(const Model& model, const KinematicsData& data, int body, const Eigen::Vector3d& pointG,
                          Eigen::MatrixBase<Derived>& J) {
-    model.forEachCoordinateMoving(body, [&](int c) { J.col(c) = data.axis.col(c).cross(pointG - data.origin.col(c)) + data.linear.col(c); });
+    model.forEachCoordinateMoving(body, [&](int c) { J.col(c) = calcStationRate(data, c, pointG); });
 }
 
 }  // namespace rtmsk

@@ -52,6 +52,10 @@ Eigen::VectorXd Model::getDefaultQ() const {
     return q;
 }
 
+void Model::applyCouplers(Eigen::VectorXd& q) const {
+    for (const auto& c : couplers) q[c.dependent] = c.function.calcValue(q[c.independent]);
+}
+
 void Model::finalize() {
     for (std::size_t b = 1; b < bodies.size(); ++b)
         if (bodies[b].joint < 0) throw makeError(sourceFile, 0, "body '" + bodies[b].name + "' is not connected by any joint");

@@ -153,6 +153,8 @@ struct Model {
     int findJoint(const std::string& name) const;
     int findPath(const std::string& forceName) const;
     Eigen::VectorXd getDefaultQ() const;
+    // Sets every coupled coordinate from its independent one (CoordinateCouplerConstraint).
+    void applyCouplers(Eigen::VectorXd& q) const;
 
     // Derives jointOrder; the loader calls it last.
     void finalize();

@@ -48,7 +48,9 @@ double calcThelenFiberVelocity(const Muscle& m, double a, double fal, double for
 
 double calcThelenForceVelocity(const Muscle& m, double a, double fal, double normFiberVelocity) {
     // OpenSim's Newton iteration (calcfvInv): from the isometric force, to a
-    // velocity error below 1e-6, at most 100 steps.
+    // velocity error below 1e-6, at most 100 steps. No active force (fal
+    // underflowed far from optimal length): the multiplier does not matter.
+    if (!(a * fal > 0)) return 1.0;
     double force = a * fal;
     for (int iteration = 0; iteration < 100; ++iteration) {
         const VelocityOfForce v = calcVelocityOfForce(m, a, fal, force);

@@ -122,6 +122,13 @@ inline std::string lastPathComponent(const std::string& path) {
     return slash == std::string::npos ? p : p.substr(slash + 1);
 }
 
+// What an element names by <tag> (legacy files) or <socket_tag> (4.x, a
+// component path): the named component, "" when neither is there.
+inline std::string childReference(const tinyxml2::XMLElement* el, const std::string& tag) {
+    const std::string legacy = lastPathComponent(childText(el, tag.c_str()));
+    return legacy.empty() ? lastPathComponent(childText(el, ("socket_" + tag).c_str())) : legacy;
+}
+
 // A file named in a setup, relative to the setup's folder; "" or OpenSim's
 // "Unassigned" mean none.
 inline std::string resolveFile(const std::filesystem::path& base, const std::string& file) {

@@ -43,7 +43,7 @@ struct PipelineConfig {
     double minPlateLoadN = 0;  // loads.min_load_n: a plate pushing less than this along "up" is not applied; 0: every load is
     // [muscles]: static optimisation after inverse dynamics, each frame.
     bool musclesEnabled = false;
-    std::string reservesFile;       // muscles.reserves: CoordinateActuators (an OpenSim force set file); none: muscles only
+    std::string reservesFile;       // muscles.reserves: reserve actuators (an OpenSim force set file), beside the model's own
     double activationExponent = 2;  // muscles.activation_exponent
     bool useMusclePhysiology = true;  // muscles.use_muscle_physiology
     std::string outputDirectory = "rtmsk-out";

@@ -93,8 +93,8 @@ private:
 // every IK worker; refuses a marker set that does not match the model.
 IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers);
 
-// [muscles]: the model's muscles and the reserves file's actuators, with the
-// file's settings; refuses (naming it) a muscle static optimisation cannot model.
+// [muscles]: the model's muscles and actuators and the reserves file's, with
+// the file's settings; refuses (naming it) what static optimisation cannot model.
 StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model);
 
 }  // namespace rtmsk::pipeline

@@ -85,15 +85,12 @@ IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, co
 }
 
 StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model) {
-    std::vector<ReserveActuator> reserves;
-    if (!c.reservesFile.empty()) reserves = bindReserves(model, readActuators(c.reservesFile));
-    if (model.muscles.empty() && reserves.empty())
-        throw Error(c.file + ": 'muscles.enabled': " + c.modelFile + " has no muscles and no 'muscles.reserves' file is given");
     StaticOptimizationSettings settings;
     settings.activationExponent = c.activationExponent;
     settings.useMusclePhysiology = c.useMusclePhysiology;
     try {
-        return StaticOptimizationProblem(model, std::move(reserves), settings);
+        return makeStaticOptimizationProblem(model, c.reservesFile.empty() ? std::vector<std::string>{} : std::vector<std::string>{c.reservesFile},
+                                             settings);
     } catch (const Error& e) {
         throw Error(c.file + ": 'muscles.enabled': " + e.what());
     }

@@ -37,7 +37,7 @@ void calcSyntheticGaitPose(const Model& model, const SyntheticGaitOptions& o, do
         if (co.clamped) q[c] = std::clamp(q[c], co.rangeMin, co.rangeMax);
         if (co.locked) q[c] = co.defaultValue;
     }
-    for (const auto& cc : model.couplers) q[cc.dependent] = cc.function.calcValue(q[cc.independent]);
+    model.applyCouplers(q);
 }
 
 SyntheticTrial makeSyntheticGait(const Model& model, const SyntheticGaitOptions& o) {

@@ -226,7 +226,7 @@ std::pair<int, int> findFrameRange(const Eigen::VectorXd& time, double start, do
 // ---- measurements (ModelScaler) --------------------------------------------------------
 Eigen::VectorXd getAssembledDefaultQ(const Model& model) {
     Eigen::VectorXd q = model.getDefaultQ();
-    for (const auto& c : model.couplers) q[c.dependent] = c.function.calcValue(q[c.independent]);
+    model.applyCouplers(q);
     return q;
 }
 

@@ -51,21 +51,25 @@ std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<
     return out;
 }
 
-StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
-    std::vector<ActuatorSpec> specs;
-    if (setup.useModelForceSet && !setup.replaceForceSet) specs = readActuators(model.sourceFile);
-    for (const auto& f : setup.forceSetFiles) {
+StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
+                                                        const StaticOptimizationSettings& settings) {
+    std::vector<ActuatorSpec> specs = readActuators(model.sourceFile);
+    for (const auto& f : actuatorFiles) {
         const auto more = readActuators(f);
         specs.insert(specs.end(), more.begin(), more.end());
     }
+    if (model.muscles.empty() && specs.empty()) throw Error(model.sourceFile + " has no muscles and no actuators are given");
+    return StaticOptimizationProblem(model, bindReserves(model, specs), settings);
+}
+
+StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
     if (setup.replaceForceSet || !setup.useModelForceSet)
         throw Error(setup.setupFile + ": replace_force_set true or use_model_force_set false would drop the model's muscles; "
                                       "only the model's force set plus the force set files is supported");
     StaticOptimizationSettings settings;
     settings.activationExponent = setup.activationExponent;
     settings.useMusclePhysiology = setup.useMusclePhysiology;
-    const StaticOptimizationProblem problem(model, bindReserves(model, specs), settings);
-    if (model.muscles.empty() && problem.getReserves().empty()) throw Error(model.sourceFile + " has no muscles and the setup no actuators");
+    const StaticOptimizationProblem problem = makeStaticOptimizationProblem(model, setup.forceSetFiles, settings);
 
     const Table coordinates = readTable(setup.coordinatesFile);
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, setup.cutoffHz, setup.coordinatesFile, warnings);

@@ -26,6 +26,13 @@ struct StaticOptimizationRun {
 
 std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<ActuatorSpec>& specs);
 
+// The model's muscles, with the reserves of the model's own ForceSet and of
+// `actuatorFiles`, as OpenSim's StaticOptimization assembles them (offline
+// and in the pipeline alike). Throws naming what cannot be modelled, or an
+// empty problem.
+StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
+                                                        const StaticOptimizationSettings& settings);
+
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup,
                                                 std::vector<std::string>* warnings = nullptr);
 

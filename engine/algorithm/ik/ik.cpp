@@ -157,9 +157,8 @@ struct IkAlgorithm {
             Eigen::Matrix3Xd& J = lin.markerJacobian[i];
             for (std::size_t j = 0; j < cols.size(); ++j) {
                 Eigen::Vector3d col = Eigen::Vector3d::Zero();
-                if (const int c = cols[j].directCoordinate; c >= 0) col = K.axis.col(c).cross(pos - K.origin.col(c)) + K.linear.col(c);
-                for (const auto& [k, dep] : cols[j].viaCoupler)
-                    col += lin.couplerSlope[k] * (K.axis.col(dep).cross(pos - K.origin.col(dep)) + K.linear.col(dep));
+                if (const int c = cols[j].directCoordinate; c >= 0) col = calcStationRate(K, c, pos);
+                for (const auto& [k, dep] : cols[j].viaCoupler) col += lin.couplerSlope[k] * calcStationRate(K, dep, pos);
                 J.col(static_cast<Eigen::Index>(j)) = s * col;
             }
         }

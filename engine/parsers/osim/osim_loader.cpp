@@ -563,10 +563,9 @@ private:
 
     // A coordinate reference: legacy <tag>, 4.x <socket_tag> holding a path.
     int readPointCoordinate(const XMLElement* p, const std::string& tag) {
-        const XMLElement* el = child(p, tag.c_str());
-        if (!el) el = child(p, ("socket_" + tag).c_str());
-        const std::string name = xml::lastPathComponent(xml::text(el));
+        const std::string name = xml::childReference(p, tag);
         const int c = findCoordinate(name);
+        const XMLElement* el = child(p, tag.c_str()) ? child(p, tag.c_str()) : child(p, ("socket_" + tag).c_str());
         if (c < 0) throw errorAt(src_, el ? el : p, "path point '" + xml::name(p) + "' names unknown coordinate '" + name + "' in <" + tag + ">");
         return c;
     }

@@ -46,8 +46,6 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
     if (!(s.activationExponent > 1)) throw xml::errorAt(src, xml::child(so, "activation_exponent"), "<activation_exponent> must exceed 1");
     s.useMusclePhysiology = xml::boolean(src, xml::child(so, "use_muscle_physiology"), true);
     s.useModelForceSet = xml::boolean(src, xml::child(so, "use_model_force_set"), true);
-    s.convergenceCriterion = xml::childNumber(src, so, "optimizer_convergence_criterion", 1e-4);
-    s.maxIterations = static_cast<int>(xml::childNumber(src, so, "optimizer_max_iterations", 100.0));
     if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file>");
     if (s.coordinatesFile.empty()) throw makeError(path, tool->GetLineNum(), "no <coordinates_file>");
     return s;
@@ -72,11 +70,7 @@ std::vector<ActuatorSpec> readActuators(const std::string& path) {
         if (xml::boolean(src, xml::child(f, "isDisabled"), false) || !xml::boolean(src, xml::child(f, "appliesForce"), true)) continue;
         ActuatorSpec a;
         a.name = xml::name(f);
-        // A reference: legacy <tag>, 4.x <socket_tag> holding a path.
-        const auto named = [&](const char* tag) {
-            std::string v = xml::lastPathComponent(xml::childText(f, tag));
-            return v.empty() ? xml::lastPathComponent(xml::childText(f, ("socket_" + std::string(tag)).c_str())) : v;
-        };
+        const auto named = [&](const char* tag) { return xml::childReference(f, tag); };
         if (type == "CoordinateActuator") {
             a.coordinate = named("coordinate");
         } else if (type == "PointActuator") {

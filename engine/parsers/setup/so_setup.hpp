@@ -43,8 +43,7 @@ struct StaticOptimizationSetup {
     double activationExponent = 2;
     bool useMusclePhysiology = true;
     bool useModelForceSet = true;
-    double convergenceCriterion = 1e-4;  // OpenSim's optimiser setting, reported (ours solves to rounding)
-    int maxIterations = 100;
+    // optimizer_convergence_criterion and _max_iterations are IPOPT's: ours solves to rounding, in its own bounded steps.
 };
 
 StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path);
