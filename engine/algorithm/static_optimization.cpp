@@ -6,6 +6,7 @@
 #include "common/error.hpp"
 #include "multibody/geometry_path.hpp"
 #include "multibody/muscle_model.hpp"
+#include "multibody/passive_force.hpp"
 
 namespace rtmsk {
 
@@ -28,10 +29,10 @@ StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::ve
     }
     for (const auto& m : model.muscles) {
         if (m.path < 0) throw Error("muscle '" + m.name + "' has no path");
-        // Another class's curves are not Thelen's: refused, never approximated.
-        if (settings_.useMusclePhysiology && m.type != "Thelen2003Muscle")
+        // Another class's curves are neither: refused, never approximated.
+        if (settings_.useMusclePhysiology && m.type != "Thelen2003Muscle" && m.type != "Millard2012EquilibriumMuscle")
             throw Error("muscle '" + m.name + "' is a " + m.type + ": static optimisation with use_muscle_physiology supports " +
-                        "Thelen2003Muscle only so far (" + model.sourceFile + ")");
+                        "Thelen2003Muscle and Millard2012EquilibriumMuscle only so far (" + model.sourceFile + ")");
         const GeometryPath& path = model.paths[static_cast<std::size_t>(m.path)];
         if (path.wrapCount > 0)
             throw Error("muscle '" + m.name + "' wraps over " + std::to_string(path.wrapCount) +
@@ -156,7 +157,10 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
         }
         for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * g[rows[static_cast<std::size_t>(r)]];
     }
-    for (Eigen::Index r = 0; r < n; ++r) ws.target[r] = tauAll[rows[static_cast<std::size_t>(r)]];
+    // What the actuators must supply: the model's own passive forces act too.
+    ws.momentArms = tauAll;
+    for (const CoordinateLimitForce& f : model.limitForces) ws.momentArms[f.coordinate] -= calcCoordinateLimitForce(f, q[f.coordinate], qdot[f.coordinate]);
+    for (Eigen::Index r = 0; r < n; ++r) ws.target[r] = ws.momentArms[rows[static_cast<std::size_t>(r)]];
     const Eigen::VectorXd& target = ws.target;
 
     StaticOptimizationSolver solver{ws, p.getSettings().activationExponent};

@@ -9,11 +9,12 @@
 // maximum isometric force), r_i its moment arms; a reserve's F is its
 // optimal force and r the generalized force of its unit load. tau is
 // what inverse dynamics asks of the actuators (external loads and gravity
-// included), so matching it is OpenSim's acceleration matching. As in
+// included) less what the model's passive forces (CoordinateLimitForce)
+// supply, so matching it is OpenSim's acceleration matching. As in
 // OpenSim 4, passive fibre force is not applied (SO overrides each muscle's
 // force with x_i * F_i). Refused, by name: muscles of other classes than
-// Thelen2003Muscle when muscle physiology is on, paths over wrap objects,
-// coordinate couplers (not computed yet).
+// Thelen2003Muscle and Millard2012EquilibriumMuscle when muscle physiology
+// is on, paths over wrap objects, coordinate couplers (not computed yet).
 //
 // Solver: the problem is separable and strictly convex in x, so its dual in
 // the multipliers lambda (one per coordinate) is concave and smooth; each

@@ -48,7 +48,8 @@ int runId(int argc, char** argv) {
         std::fprintf(stderr, "external loads: %d from %s\n", loads->getNumLoads(), spec.dataFile.c_str());
     }
     std::vector<std::string> warnings;
-    const IdResult r = runInverseDynamicsTool(model, coordinates, loads.get(), setup.cutoffHz, setup.timeRange, setup.coordinatesFile, &warnings);
+    const IdResult r = runInverseDynamicsTool(model, coordinates, loads.get(), setup.cutoffHz, setup.timeRange, setup.coordinatesFile, &warnings,
+                                                setup.forcesToExclude);
     if (!quiet)
         for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
     if (const auto dir = std::filesystem::path(setup.outputFile).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);

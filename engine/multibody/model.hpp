@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "multibody/bezier_curve.hpp"
 #include "multibody/function.hpp"
 
 namespace rtmsk {
@@ -107,18 +108,34 @@ struct GeometryPath {
     int wrapCount = 0;      // PathWraps listed: their wrapping is not yet computed
 };
 
-// A muscle of the ForceSet, with what static optimisation needs of it:
-// Thelen2003Muscle's parameters, their OpenSim 4 defaults where a file
-// leaves them out.
+// A muscle of the ForceSet, with what static optimisation needs of it: its
+// class's force-length-velocity curves (Thelen2003Muscle's Gaussian and
+// Hill-type curves, or Millard2012EquilibriumMuscle's Bezier curves as an
+// inextensible tendon shapes them), with OpenSim 4's defaults where a file
+// leaves parameters out.
 struct Muscle {
+    enum class Curves { Thelen2003, Millard2012 };
     std::string name;
     std::string type;  // the element, e.g. Thelen2003Muscle
+    Curves curves = Curves::Thelen2003;
     int path = -1;     // index into Model::paths
     double maxIsometricForce = 0, optimalFiberLength = 0, tendonSlackLength = 0;
     double pennationAngleAtOptimal = 0, maximumPennationAngle = 1.4706289056333368;  // acos(0.1)
     double maxContractionVelocity = 10;  // optimal fibre lengths per second
-    double kShapeActive = 0.45, af = 0.25, flen = 1.4, fvExtrapolationThreshold = 0.95;
+    double kShapeActive = 0.45, af = 0.25, flen = 1.4, fvExtrapolationThreshold = 0.95;  // Thelen
+    BezierCurve activeForceLength, forceVelocity;                                       // Millard
+    double minimumFiberLength = 0;  // Millard: the fibre is clamped here (m)
     double minControl = 0.01, maxControl = 1;
+};
+
+// OpenSim's CoordinateLimitForce: a spring-damper on one coordinate, zero
+// between the limits, its stiffness rising along Simbody's smooth step over
+// `transition` beyond each limit; the damping is faded by the same steps.
+// Values in the coordinate's internal units (rad or m), converted at load.
+struct CoordinateLimitForce {
+    std::string name;
+    int coordinate = -1;
+    double upperStiffness = 0, upperLimit = 0, lowerStiffness = 0, lowerLimit = 0, damping = 0, transition = 0;
 };
 
 struct Model {
@@ -134,6 +151,7 @@ struct Model {
     std::vector<CoordinateCoupler> couplers;
     std::vector<GeometryPath> paths;     // the ForceSet's paths, in file order
     std::vector<Muscle> muscles;         // the ForceSet's muscles that apply force, in file order
+    std::vector<CoordinateLimitForce> limitForces;  // the ForceSet's passive coordinate springs that apply force
     // Calls fn(coordinate) for every coordinate whose motion moves `body` (its
     // joint's and all its ancestors'), walking to ground: no per-body lists,
     // which would be quadratic in a long chain.

@@ -65,9 +65,33 @@ RigidTendonFiber calcRigidTendonFiber(const Muscle& m, double pathLength, double
     RigidTendonFiber r;
     const double height = m.optimalFiberLength * std::sin(m.pennationAngleAtOptimal);
     const double maxSin = std::sin(m.maximumPennationAngle);
-    const double minimumFiberLength = std::max(1e-12, height / maxSin);
     const double alongTendon = pathLength - m.tendonSlackLength;
     r.fiberLength = std::sqrt(height * height + alongTendon * alongTendon);
+    // Fixed-width pennation, OpenSim's calcPennationAngle (of a length in m).
+    const auto calcPennation = [&](double length) {
+        if (!(height > 2.220446049250313e-16)) return 0.0;
+        if (!(length > height / maxSin)) return m.maximumPennationAngle;
+        const double sinPennation = height / length;
+        return sinPennation < maxSin ? std::asin(sinPennation) : m.maximumPennationAngle;
+    };
+    if (m.curves == Muscle::Curves::Millard2012) {
+        // Millard2012EquilibriumMuscle::calcInextensibleTendonActiveFiberForce
+        // (the path OpenSim 4's StaticOptimization takes): no force at or
+        // below the minimum fibre length; else F0 a fal fv cos(phi), where
+        // OpenSim evaluates phi at the *normalised* fibre length
+        // (calcPennationAngle(lceN) in calcActiveFiberForceAlongTendon), so
+        // the factor is nearly 1 for every muscle. That is reproduced here,
+        // since OpenSim's output is the reference; r.pennation is the true angle.
+        r.pennation = calcPennation(r.fiberLength);
+        r.fiberVelocity = pathSpeed * std::cos(r.pennation);
+        if (r.fiberLength <= m.minimumFiberLength) return r;
+        const double normLength = r.fiberLength / m.optimalFiberLength;
+        const double fal = m.activeForceLength.calcValue(normLength);
+        const double fv = m.forceVelocity.calcValue(r.fiberVelocity / (m.optimalFiberLength * m.maxContractionVelocity));
+        r.activeForce = m.maxIsometricForce * activation * fal * fv * std::cos(calcPennation(normLength));
+        return r;
+    }
+    const double minimumFiberLength = std::max(1e-12, height / maxSin);
     if (!(r.fiberLength > minimumFiberLength)) {
         r.pennation = m.maximumPennationAngle;
         return r;

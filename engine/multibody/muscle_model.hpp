@@ -1,12 +1,15 @@
 #pragma once
-// The muscle model static optimisation uses, as OpenSim's Thelen2003Muscle
-// computes it with an inextensible tendon
-// (calcInextensibleTendonActiveFiberForce): the fibre is what the path leaves
-// beyond the tendon slack length, at constant width (so its pennation grows
-// as it shortens), and its active force along the tendon is
-//   F0 * a * fal(l / l0) * fv(v / (l0 * vmax), a) * cos(pennation)
-// with Thelen's Gaussian active force-length curve and his force-velocity
-// curve, extrapolated linearly beyond the set threshold.
+// The muscle models static optimisation uses, as OpenSim computes them with
+// an inextensible tendon (calcInextensibleTendonActiveFiberForce): the fibre
+// is what the path leaves beyond the tendon slack length, at constant width
+// (so its pennation grows as it shortens), and its active force along the
+// tendon is
+//   F0 * a * fal(l / l0) * fv(v / (l0 * vmax)) * cos(pennation)
+// Thelen2003Muscle: his Gaussian active force-length curve and his
+// force-velocity curve (activation-dependent), extrapolated linearly beyond
+// the set threshold. Millard2012EquilibriumMuscle: its Bezier curves, no
+// force at or below its minimum fibre length, and OpenSim's pennation factor
+// (see calcRigidTendonFiber).
 #include "multibody/model.hpp"
 
 namespace rtmsk {

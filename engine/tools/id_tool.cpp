@@ -1,11 +1,13 @@
 #include "tools/id_tool.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 
 #include "common/error.hpp"
+#include "multibody/passive_force.hpp"
 #include "signal/filters.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/xml_util.hpp"
@@ -43,6 +45,16 @@ CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, d
     std::vector<double> time(in.time.data(), in.time.data() + n);
     std::vector<std::vector<double>> cols;
     for (int col : used) cols.emplace_back(in.data.col(col).data(), in.data.col(col).data() + n);
+    // A repeated row (the same time and values, as some exported files end)
+    // is dropped; the same time with other values is ambiguous and refused.
+    for (std::size_t i = time.size() - 1; i > 0; --i) {
+        if (time[i] != time[i - 1]) continue;
+        for (const auto& c : cols)
+            if (c[i] != c[i - 1]) throw makeError(file, 0, "two rows at time " + std::to_string(time[i]) + " s with different values");
+        time.erase(time.begin() + static_cast<std::ptrdiff_t>(i));
+        for (auto& c : cols) c.erase(c.begin() + static_cast<std::ptrdiff_t>(i));
+        if (warnings) warnings->push_back(file + ": a repeated row at time " + std::to_string(time[i - 1]) + " s is dropped");
+    }
     if (cutoffHz >= 0) {
         const int pad = n / 2;
         time = padOddReflection(time, pad);
@@ -69,6 +81,7 @@ CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, d
         for (auto& c : cols) c = butterworth3ZeroPhase(c, dtMin, cutoffHz);
     }
     const auto m = static_cast<Eigen::Index>(time.size());
+    if (m < 4) throw makeError(file, 0, "needs at least 4 distinct rows for inverse dynamics, has " + std::to_string(m));
     out.time = Eigen::Map<Eigen::VectorXd>(time.data(), m);
     Eigen::MatrixXd y(m, static_cast<Eigen::Index>(cols.size()));
     for (std::size_t k = 0; k < cols.size(); ++k) y.col(static_cast<Eigen::Index>(k)) = Eigen::Map<Eigen::VectorXd>(cols[k].data(), m);
@@ -81,7 +94,7 @@ CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, d
 
 IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, const ExternalLoads* loads, double cutoffHz,
                                 const std::optional<std::pair<double, double>>& timeRange, const std::string& file,
-                                std::vector<std::string>* warnings) {
+                                std::vector<std::string>* warnings, const std::vector<std::string>& forcesToExclude) {
     coordinates.requireIncreasingTime();
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, cutoffHz, file, warnings);
     const Eigen::VectorXd& t = traj.time;
@@ -101,6 +114,15 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
     if (loads && (t[i0] < loads->getFirstTime() - 1e-6 || t[i1] > loads->getLastTime() + 1e-6))
         throw Error("the external loads cover [" + std::to_string(loads->getFirstTime()) + ", " + std::to_string(loads->getLastTime()) +
                     "] s but inverse dynamics needs [" + std::to_string(t[i0]) + ", " + std::to_string(t[i1]) + "] s");
+    std::vector<const CoordinateLimitForce*> springs;
+    bool excludeAll = false;
+    for (const auto& name : forcesToExclude) {
+        std::string upper = name;
+        for (char& ch : upper) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        excludeAll = excludeAll || upper == "ALL";
+    }
+    for (const auto& spring : model.limitForces)
+        if (!excludeAll && std::find(forcesToExclude.begin(), forcesToExclude.end(), spring.name) == forcesToExclude.end()) springs.push_back(&spring);
     InverseDynamicsData solver(model);
     IdResult r;
     r.labels = getGeneralizedForceLabels(model);
@@ -117,6 +139,7 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
         if (loads) loads->calcLoads(r.time[k], applied);
         const auto t0 = std::chrono::steady_clock::now();
         tau = calcInverseDynamics(model, solver, q, qd, qdd, applied);
+        for (const CoordinateLimitForce* spring : springs) tau[spring->coordinate] -= calcCoordinateLimitForce(*spring, q[spring->coordinate], qd[spring->coordinate]);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         r.tau.row(k) = tau.transpose();
         packJointLoads(solver.getJointLoads(), packed.data());

@@ -41,9 +41,12 @@ struct IdResult {
     double solveSeconds = 0;
 };
 
+// The model's passive forces (CoordinateLimitForce) act, as in OpenSim's ID
+// tool, unless `forcesToExclude` names them or says All (case-insensitive
+// keyword); muscles never do (their states are unknown here).
 IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, const ExternalLoads* loads, double cutoffHz,
                                 const std::optional<std::pair<double, double>>& timeRange, const std::string& coordinatesFile,
-                                std::vector<std::string>* warnings = nullptr);
+                                std::vector<std::string>* warnings = nullptr, const std::vector<std::string>& forcesToExclude = {});
 
 // OpenSim's ID output: its columns in OpenSim's order (getOpenSimCoordinateOrder).
 Table makeGeneralizedForcesTable(const Model& model, const IdResult& r);

@@ -3,6 +3,8 @@
 #include <chrono>
 
 #include "common/error.hpp"
+#include "multibody/passive_force.hpp"
+#include "signal/natural_spline.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
 #include "tools/external_loads.hpp"
 #include "tools/id_tool.hpp"
@@ -52,14 +54,70 @@ std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<
 }
 
 StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
-                                                        const StaticOptimizationSettings& settings) {
+                                                        const StaticOptimizationSettings& settings, std::vector<std::string>* warnings) {
     std::vector<ActuatorSpec> specs = readActuators(model.sourceFile);
-    for (const auto& f : actuatorFiles) {
-        const auto more = readActuators(f);
-        specs.insert(specs.end(), more.begin(), more.end());
-    }
+    const auto isTaken = [&](const std::string& name) {
+        for (const auto& m : model.muscles)
+            if (m.name == name) return true;
+        for (const auto& s : specs)
+            if (s.name == name) return true;
+        return false;
+    };
+    for (const auto& f : actuatorFiles)
+        for (const auto& spec : readActuators(f)) {
+            if (!isTaken(spec.name)) specs.push_back(spec);
+            else if (warnings) warnings->push_back(f + ": actuator '" + spec.name + "' is already in the model; the model's is kept (as OpenSim does)");
+        }
     if (model.muscles.empty() && specs.empty()) throw Error(model.sourceFile + " has no muscles and no actuators are given");
     return StaticOptimizationProblem(model, bindReserves(model, specs), settings);
+}
+
+AnalyzeStates prepareAnalyzeStates(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
+    const Table coordinates = readTable(setup.coordinatesFile);
+    const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, setup.cutoffHz, setup.coordinatesFile, warnings);
+    // The frames: begin() at the last sample at or before the start, step()
+    // at every later row whose index in the (padded) states storage is a
+    // multiple of step_interval, end() at the last sample at or before the end.
+    const double start = std::max(setup.startTime, setup.initialTime), end = std::min(setup.endTime, setup.finalTime);
+    constexpr double kSlack = 1e-9;
+    const auto ns = traj.time.size();
+    Eigen::Index first = 0, last = -1;
+    for (Eigen::Index i = 0; i < ns; ++i) {
+        if (traj.time[i] <= start + kSlack) first = i;
+        if (traj.time[i] <= end + kSlack) last = i;
+    }
+    std::vector<Eigen::Index> rows;
+    for (Eigen::Index i = first; i <= last; ++i)
+        if (i == first || i == last || i % setup.stepInterval == 0) rows.push_back(i);
+    if (rows.empty() || traj.time[last] < start - kSlack)
+        throw Error(setup.setupFile + ": no coordinate sample between " + std::to_string(start) + " and " + std::to_string(end) + " s");
+    // The states are q and the coordinate spline's rate at each sample;
+    // StaticOptimization takes accelerations from a second spline fitted
+    // through those rates (not the coordinate spline's second derivative,
+    // which is the ID tool's path).
+    const int nc = traj.spline->getNumColumns();
+    Eigen::MatrixXd rates(ns, nc);
+    for (Eigen::Index i = 0; i < ns; ++i)
+        for (int c = 0; c < nc; ++c) rates(i, c) = traj.spline->calc(c, 1, traj.time[i]);
+    const NaturalSpline rateSpline(5, traj.time, rates);
+    const int n = model.getNumCoordinates();
+    const auto frames = static_cast<Eigen::Index>(rows.size());
+    AnalyzeStates out;
+    out.time.resize(frames);
+    out.q.resize(frames, n);
+    out.qd.resize(frames, n);
+    out.qdd.resize(frames, n);
+    for (Eigen::Index r = 0; r < frames; ++r) {
+        const Eigen::Index sample = rows[static_cast<std::size_t>(r)];
+        const double t = out.time[r] = traj.time[sample];
+        for (int c = 0; c < n; ++c) {
+            const int col = traj.splineColumn[static_cast<std::size_t>(c)];
+            out.q(r, c) = col < 0 ? model.coordinates[static_cast<std::size_t>(c)].defaultValue : traj.spline->calc(col, 0, t);
+            out.qd(r, c) = col < 0 ? 0.0 : rates(sample, col);
+            out.qdd(r, c) = col < 0 ? 0.0 : rateSpline.calc(col, 1, t);
+        }
+    }
+    return out;
 }
 
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
@@ -69,39 +127,34 @@ StaticOptimizationRun runStaticOptimizationTool(const Model& model, const Static
     StaticOptimizationSettings settings;
     settings.activationExponent = setup.activationExponent;
     settings.useMusclePhysiology = setup.useMusclePhysiology;
-    const StaticOptimizationProblem problem = makeStaticOptimizationProblem(model, setup.forceSetFiles, settings);
-
-    const Table coordinates = readTable(setup.coordinatesFile);
-    const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, setup.cutoffHz, setup.coordinatesFile, warnings);
+    const StaticOptimizationProblem problem = makeStaticOptimizationProblem(model, setup.forceSetFiles, settings, warnings);
+    const AnalyzeStates states = prepareAnalyzeStates(model, setup, warnings);
     std::unique_ptr<ExternalLoads> loads;
     if (!setup.externalLoadsFile.empty()) {
         const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
         loads = std::make_unique<ExternalLoads>(&model, spec, readTable(spec.dataFile));
     }
-    const double start = std::max(setup.startTime, setup.initialTime), end = std::min(setup.endTime, setup.finalTime);
-    constexpr double kSlack = 1e-9;
-    std::vector<double> times;
-    int first = -1;
-    for (Eigen::Index i = 0; i < traj.time.size(); ++i)
-        if (traj.time[i] <= start + kSlack) first = static_cast<int>(i);
-    if (first < 0) first = 0;
-    for (Eigen::Index i = first; i < traj.time.size() && traj.time[i] <= end + kSlack; i += setup.stepInterval) times.push_back(traj.time[i]);
-    if (times.empty()) throw Error(setup.setupFile + ": no coordinate sample between " + std::to_string(start) + " and " + std::to_string(end) + " s");
 
     StaticOptimizationRun run;
     run.actuators = problem.getActuatorNames();
     const auto na = static_cast<Eigen::Index>(problem.getNumActuators());
-    run.time = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+    run.time = states.time;
     run.activation.resize(run.time.size(), na);
     run.force.resize(run.time.size(), na);
+    for (const auto& spring : model.limitForces) {
+        run.passiveLabels.push_back(spring.name);
+        run.passiveLabels.push_back("PotentialEnergy");
+    }
+    run.passive.resize(run.time.size(), static_cast<Eigen::Index>(run.passiveLabels.size()));
     StaticOptimizationWorkspace ws(problem);
     InverseDynamicsData id(model);
-    const int n = model.getNumCoordinates();
-    Eigen::VectorXd q(n), qd(n), qdd(n), x(na), f(na);
+    Eigen::VectorXd q, qd, qdd, x(na), f(na);
     std::vector<AppliedLoad> applied;
     for (Eigen::Index r = 0; r < run.time.size(); ++r) {
         const double t = run.time[r];
-        traj.calc(model, t, q, qd, qdd);
+        q = states.q.row(r).transpose();
+        qd = states.qd.row(r).transpose();
+        qdd = states.qdd.row(r).transpose();
         applied.clear();
         if (loads) loads->calcLoads(t, applied);
         const Eigen::VectorXd& tau = calcInverseDynamics(model, id, q, qd, qdd, applied);
@@ -110,6 +163,12 @@ StaticOptimizationRun runStaticOptimizationTool(const Model& model, const Static
         run.solveSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - s).count();
         run.activation.row(r) = x.transpose();
         run.force.row(r) = f.transpose();
+        for (std::size_t k = 0; k < model.limitForces.size(); ++k) {
+            const auto& spring = model.limitForces[k];
+            const auto c = static_cast<Eigen::Index>(2 * k);
+            run.passive(r, c) = calcCoordinateLimitForce(spring, q[spring.coordinate], qd[spring.coordinate]);
+            run.passive(r, c + 1) = calcCoordinateLimitPotentialEnergy(spring, q[spring.coordinate]);
+        }
     }
     return run;
 }
@@ -119,7 +178,14 @@ Table makeStaticOptimizationTable(const StaticOptimizationRun& run, bool forces)
     t.title = "Static Optimization";
     t.labels = run.actuators;
     t.time = run.time;
-    t.data = forces ? run.force : run.activation;
+    if (!forces) {
+        t.data = run.activation;
+        return t;
+    }
+    t.labels.insert(t.labels.end(), run.passiveLabels.begin(), run.passiveLabels.end());
+    t.data.resize(run.force.rows(), run.force.cols() + run.passive.cols());
+    t.data.leftCols(run.force.cols()) = run.force;
+    t.data.rightCols(run.passive.cols()) = run.passive;
     return t;
 }
 

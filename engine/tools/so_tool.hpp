@@ -1,11 +1,13 @@
 #pragma once
 // Offline static optimisation, run from OpenSim's AnalyzeTool setup as its
-// StaticOptimization analysis runs: the coordinates prepared as the tool
-// prepares them (6 Hz low-pass with OpenSim's padding, quintic splines; the
-// same chain as rtmsk id), q'' from the splines, the external loads of its
-// ExternalLoads file, the model's muscles plus the force set files'
-// coordinate actuators, one frame per sample from the last at or before
-// start_time to the last at or before end_time.
+// StaticOptimization analysis runs: the coordinates prepared as the
+// AnalyzeTool prepares them (low-pass with OpenSim's padding, a quintic
+// spline whose rates at the samples are the states' speeds, accelerations
+// from a second quintic spline through those speeds), the external loads of
+// its ExternalLoads file, the model's muscles, passive forces and actuators
+// plus the force set files' actuators, and OpenSim's frames (the first
+// sample at or before start_time, every step_interval-th row of the states
+// storage, the last sample at or before end_time).
 #include <string>
 #include <vector>
 
@@ -19,6 +21,10 @@ struct StaticOptimizationRun {
     std::vector<std::string> actuators;
     Eigen::VectorXd time;
     Eigen::MatrixXd activation, force;  // frames x actuators
+    // The model's passive forces, as OpenSim's force file records them after
+    // the actuators: per CoordinateLimitForce its force and PotentialEnergy.
+    std::vector<std::string> passiveLabels;
+    Eigen::MatrixXd passive;  // frames x passiveLabels
     std::vector<StaticOptimizationStatus> status;
     double solveSeconds = 0;  // muscle paths and the optimisation, not ID or file work
     int countUnconverged() const;
@@ -28,10 +34,20 @@ std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<
 
 // The model's muscles, with the reserves of the model's own ForceSet and of
 // `actuatorFiles`, as OpenSim's StaticOptimization assembles them (offline
-// and in the pipeline alike). Throws naming what cannot be modelled, or an
-// empty problem.
+// and in the pipeline alike): a file's actuator whose name the model already
+// has is skipped, as OpenSim's ForceSet::append skips it (reported in
+// `warnings`). Throws naming what cannot be modelled, or an empty problem.
 StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
-                                                        const StaticOptimizationSettings& settings);
+                                                        const StaticOptimizationSettings& settings,
+                                                        std::vector<std::string>* warnings = nullptr);
+
+// The frames and states OpenSim's AnalyzeTool hands StaticOptimization:
+// q, q' and q'' of every model coordinate (model units), frames x coordinates.
+struct AnalyzeStates {
+    Eigen::VectorXd time;
+    Eigen::MatrixXd q, qd, qdd;
+};
+AnalyzeStates prepareAnalyzeStates(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings = nullptr);
 
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup,
                                                 std::vector<std::string>* warnings = nullptr);

@@ -1,6 +1,10 @@
 #include "parsers/osim/osim_loader.hpp"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
+#include <stdexcept>
 #include <unordered_map>
 #include <unordered_set>
 #include <set>
@@ -88,6 +92,7 @@ public:
 
         loadConstraints(child(sets, "ConstraintSet"));
         loadPaths(child(modelEl, "ForceSet"));
+        loadLimitForces(child(modelEl, "ForceSet"));
         model_.finalize();
         return std::move(model_);
     }
@@ -620,9 +625,10 @@ private:
         }
     }
 
-    // Thelen2003Muscle's parameters. Other muscle classes are read with the
-    // parameters they share (the force-length-velocity curves of static
-    // optimisation are Thelen's); which class it was stays in Muscle::type.
+    // Thelen2003Muscle's and Millard2012EquilibriumMuscle's parameters. Other
+    // muscle classes are read with the parameters they share and Thelen's
+    // curves; which class it was stays in Muscle::type, and static
+    // optimisation refuses them by name.
     void readMuscle(const XMLElement* f, int path) {
         if (!xml::boolean(src_, child(f, "appliesForce"), true) || xml::boolean(src_, child(f, "isDisabled"), false)) return;
         Muscle m;
@@ -650,7 +656,68 @@ private:
         m.minControl = xml::childNumber(src_, f, "min_control", minimumActivation);
         m.maxControl = xml::childNumber(src_, f, "max_control", 1.0);
         if (m.minControl > m.maxControl) throw errorAt(src_, f, "muscle '" + m.name + "': min_control exceeds max_control");
+        if (m.type == "Millard2012EquilibriumMuscle") readMillardCurves(f, m);
         model_.muscles.push_back(m);
+    }
+
+    // The curves as Millard2012EquilibriumMuscle shapes them for an
+    // inextensible tendon (finalizeFromProperties' damped/rigid branch: the
+    // active force-length floor and both end slopes of force-velocity go to
+    // zero), and its minimum fibre length: the larger of the shortest active
+    // length and the fixed-width pennation's length at maximum pennation.
+    void readMillardCurves(const XMLElement* f, Muscle& m) {
+        m.curves = Muscle::Curves::Millard2012;
+        const XMLElement* fl = child(f, "ActiveForceLengthCurve");
+        const XMLElement* fv = child(f, "ForceVelocityCurve");
+        auto number = [&](const XMLElement* curve, const char* tag, double fallback) {
+            return curve ? xml::childNumber(src_, curve, tag, fallback) : fallback;
+        };
+        const double minActive = number(fl, "min_norm_active_fiber_length", 0.47 - 0.0259);
+        try {
+            m.activeForceLength = makeActiveForceLengthCurve(minActive, number(fl, "transition_norm_fiber_length", 0.73),
+                                                             number(fl, "max_norm_active_fiber_length", 1.8123),
+                                                             number(fl, "shallow_ascending_slope", 0.8616), 0.0);
+            m.forceVelocity = makeForceVelocityCurve(
+                std::min(0.0, number(fv, "concentric_slope_at_vmax", 0.0)), number(fv, "concentric_slope_near_vmax", 0.25),
+                number(fv, "isometric_slope", 5.0), std::min(0.0, number(fv, "eccentric_slope_at_vmax", 0.0)),
+                number(fv, "eccentric_slope_near_vmax", 0.15), number(fv, "max_eccentric_velocity_force_multiplier", 1.4),
+                number(fv, "concentric_curviness", 0.6), number(fv, "eccentric_curviness", 0.9));
+        } catch (const std::invalid_argument& e) {
+            throw errorAt(src_, f, "muscle '" + m.name + "': " + e.what());
+        }
+        const double height = m.optimalFiberLength * std::sin(m.pennationAngleAtOptimal);
+        const double pennated = m.maximumPennationAngle > 1e-14 ? height / std::sin(m.maximumPennationAngle) : 0.01 * m.optimalFiberLength;
+        m.minimumFiberLength = std::max(1.8e-14, std::max(minActive * m.optimalFiberLength, pennated));
+    }
+
+    void loadLimitForces(const XMLElement* forceSet) {
+        const auto* objs = objects(forceSet);
+        for (const XMLElement* f = objs ? objs->FirstChildElement() : nullptr; f; f = f->NextSiblingElement()) {
+            if (std::string(f->Name()) != "CoordinateLimitForce") continue;
+            if (!xml::boolean(src_, child(f, "appliesForce"), true) || xml::boolean(src_, child(f, "isDisabled"), false)) continue;
+            CoordinateLimitForce c;
+            c.name = xml::name(f);
+            const std::string coordinate = childText(f, "coordinate");
+            c.coordinate = findCoordinate(coordinate);
+            if (c.coordinate < 0) throw errorAt(src_, child(f, "coordinate") ? child(f, "coordinate") : f,
+                                                "CoordinateLimitForce '" + c.name + "' names unknown coordinate '" + coordinate + "'");
+            // The file's angles are degrees (stiffness per degree) for a rotational coordinate.
+            const double w = model_.coordinates[static_cast<std::size_t>(c.coordinate)].motionType == MotionType::Rotational ? M_PI / 180 : 1.0;
+            auto number = [&](const char* tag) {
+                const double v = xml::childNumber(src_, f, tag, std::numeric_limits<double>::quiet_NaN());
+                if (!std::isfinite(v)) throw errorAt(src_, child(f, tag) ? child(f, tag) : f, "CoordinateLimitForce '" + c.name + "' needs a finite <" + tag + ">");
+                return v;
+            };
+            c.upperStiffness = number("upper_stiffness") / w;
+            c.upperLimit = number("upper_limit") * w;
+            c.lowerStiffness = number("lower_stiffness") / w;
+            c.lowerLimit = number("lower_limit") * w;
+            c.damping = number("damping") / w;
+            c.transition = number("transition") * w;
+            if (!(c.transition > 0) || !(c.upperStiffness > 0) || !(c.lowerStiffness > 0))
+                throw errorAt(src_, f, "CoordinateLimitForce '" + c.name + "': stiffnesses and transition must be positive");
+            model_.limitForces.push_back(c);
+        }
     }
 
     // ---- constraints ---------------------------------------------------------------

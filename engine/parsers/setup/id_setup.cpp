@@ -1,6 +1,7 @@
 #include "parsers/setup/id_setup.hpp"
 
 #include <filesystem>
+#include <sstream>
 
 #include "common/error.hpp"
 #include "parsers/xml_util.hpp"
@@ -36,6 +37,10 @@ IdSetup readIdSetup(const std::string& path) {
     }
     s.cutoffHz = xml::childNumber(src, tool, "lowpass_cutoff_frequency_for_coordinates", -1.0);
     if (const auto* d = xml::child(tool, "coordinates_in_degrees")) s.coordinatesInDegrees = xml::boolean(src, d, true);
+    if (const auto* e = xml::child(tool, "forces_to_exclude"); e && e->GetText()) {
+        std::istringstream words(e->GetText());
+        for (std::string w; words >> w;) s.forcesToExclude.push_back(w);
+    }
     if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file>");
     if (s.coordinatesFile.empty()) throw makeError(path, tool->GetLineNum(), "no <coordinates_file>");
     return s;
