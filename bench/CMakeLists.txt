@@ -29,3 +29,7 @@ target_compile_definitions(bench_muscles PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEF
 add_executable(bench_so bench_so.cpp)
 target_link_libraries(bench_so PRIVATE rtmsk_tools rtmsk_reference)
 target_compile_definitions(bench_so PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")
+
+add_executable(bench_imu bench_imu.cpp)
+target_link_libraries(bench_imu PRIVATE rtmsk_tools rtmsk_reference)
+target_compile_definitions(bench_imu PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}")

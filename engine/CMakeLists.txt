@@ -20,7 +20,7 @@ add_library(rtmsk_io io/table_io.cpp io/trc_io.cpp io/c3d_io.cpp)
 target_link_libraries(rtmsk_io PUBLIC rtmsk_common Eigen3::Eigen)
 
 # OpenSim's model and setup files.
-add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/setup/ik_setup.cpp parsers/setup/id_setup.cpp parsers/setup/scale_setup.cpp parsers/setup/so_setup.cpp
+add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/setup/ik_setup.cpp parsers/setup/id_setup.cpp parsers/setup/scale_setup.cpp parsers/setup/so_setup.cpp parsers/setup/imu_setup.cpp
             parsers/setup/external_loads_setup.cpp)
 target_link_libraries(rtmsk_parsers PUBLIC rtmsk_multibody tinyxml2::tinyxml2)
 
@@ -29,7 +29,7 @@ add_library(rtmsk_algorithm algorithm/ik/ik.cpp algorithm/inverse_dynamics.cpp a
 target_link_libraries(rtmsk_algorithm PUBLIC rtmsk_multibody)
 
 # The OpenSim-equivalent offline chains.
-add_library(rtmsk_tools tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/external_loads.cpp tools/lab_trial.cpp tools/delay_analysis.cpp)
+add_library(rtmsk_tools tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/imu_tool.cpp tools/external_loads.cpp tools/lab_trial.cpp tools/delay_analysis.cpp)
 # rtmsk_driver_sdk: header-only, for the lab-axes and plate-load conventions every driver shares.
 target_link_libraries(rtmsk_tools PUBLIC rtmsk_algorithm rtmsk_parsers rtmsk_io rtmsk_signal PRIVATE rtmsk_driver_sdk)
 

@@ -149,3 +149,7 @@ add_dependencies(test_scale rtmsk)
 rtmsk_test(test_lab_trial reference test_lab_trial.cpp)
 target_compile_definitions(test_lab_trial PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>")
 add_dependencies(test_lab_trial rtmsk)
+
+rtmsk_test(test_imu reference test_imu.cpp)
+target_compile_definitions(test_imu PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>")
+add_dependencies(test_imu rtmsk)

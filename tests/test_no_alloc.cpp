@@ -25,6 +25,7 @@
 #include "signal/filters.hpp"
 #include "tools/id_tool.hpp"
 #include "tools/ik_tool.hpp"
+#include "tools/imu_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
@@ -186,6 +187,40 @@ TEST(NoAllocation, InverseDynamicsPerFrame) {
 }
 
 // Every path's length and moment arms in every frame (gait2392: 92 muscles).
+// IMU IK per frame: the tutorial's 8 sensors on the calibrated Rajagopal
+// model (two exact patella couplers), a sensor dropping out now and then.
+TEST(NoAllocation, OrientationIkPerFrame) {
+    const Model model = loadOsimModel(data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim"));
+    const QuaternionTable table = readQuaternionTable(data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto"));
+    const GroundOrientations g = toGroundOrientations(table, makeSensorToOpenSim({-M_PI / 2, 0, 0}));
+    std::vector<OrientationTask> tasks;
+    std::vector<std::size_t> column;
+    for (std::size_t i = 0; i < model.imus.size(); ++i)
+        for (std::size_t c = 0; c < g.sensors.size(); ++c)
+            if (g.sensors[c] == model.imus[i].name) tasks.push_back({static_cast<int>(i), 1.0}), column.push_back(c);
+    ASSERT_EQ(tasks.size(), 8u);
+    const IkProblem problem(model, {}, {}, IkSettings{}, tasks);
+    IkWorkspace ws(problem);
+    const Eigen::Matrix3Xd noMarkers(3, 0);
+    const Eigen::VectorXd noTargets(0);
+    std::vector<Eigen::Matrix3d> measured(tasks.size());
+    auto load = [&](Eigen::Index row) {
+        for (std::size_t k = 0; k < tasks.size(); ++k) measured[k] = g.at(row, column[k]);
+    };
+    load(1050);
+    solveIkFrame(problem, ws, noMarkers, noTargets, measured);  // warm-up
+    const long before = gAllocations.load();
+    int iterations = 0;
+    for (Eigen::Index row = 1051; row < 1250; ++row) {
+        load(row);
+        if (row % 9 == 0) measured[static_cast<std::size_t>(row % 8)].setConstant(NAN);
+        iterations += solveIkFrame(problem, ws, noMarkers, noTargets, measured).iterations;
+    }
+    const long allocations = gAllocations.load() - before;
+    EXPECT_GT(iterations, 199);
+    EXPECT_EQ(allocations, 0);
+}
+
 TEST(NoAllocation, MusclePathsPerFrame) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     ASSERT_EQ(model.paths.size(), 92u);

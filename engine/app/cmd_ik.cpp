@@ -7,6 +7,7 @@
 #include "cli.hpp"
 #include "common/error.hpp"
 #include "tools/ik_tool.hpp"
+#include "tools/imu_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/xml_util.hpp"
 
@@ -31,12 +32,48 @@ void ProgressBar::finish() {
     if (tty_) std::fprintf(stderr, "\n");
 }
 
+namespace {
+
+// An IMUInverseKinematicsTool setup: OpenSense's orientation tracking.
+int runImuIkSetup(const Flags& flags) {
+    ImuIkSetup setup = readImuIkSetup(flags.get("setup"));
+    if (flags.has("model")) setup.modelFile = flags.get("model");
+    if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
+    if (flags.has("out")) setup.outputMotionFile = flags.get("out");
+    if (flags.has("orientations")) setup.orientationsFile = flags.get("orientations");
+    if (setup.modelFile.empty()) throw Error(setup.setupFile + " names no <model_file>; give --model (a calibrated model)");
+    const Model model = loadOsimModel(setup.modelFile);
+    std::vector<std::string> warnings;
+    const ImuIkResult r = runImuIk(model, setup, &warnings);
+    for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    std::printf("IMU IK: %zu sensors, %d frames (%.3f to %.3f s); %.1f us per frame, %d not converged\n", r.sensors.size(),
+                static_cast<int>(r.time.size()), r.time[0], r.time[r.time.size() - 1], 1e6 * r.solveSeconds / static_cast<double>(r.time.size()),
+                r.unconverged);
+    const std::filesystem::path dir = setup.resultsDirectory.empty() ? std::filesystem::path(".") : std::filesystem::path(setup.resultsDirectory);
+    std::filesystem::create_directories(dir);
+    const std::string name = setup.outputMotionFile.empty() ? "ik_" + std::filesystem::path(setup.orientationsFile).stem().string() + ".mot"
+                                                            : setup.outputMotionFile;
+    const std::string motion = (dir / name).string();
+    writeTable(motion, makeCoordinatesTable(model, r.time, r.q));
+    std::printf("wrote %s\n", motion.c_str());
+    if (setup.reportErrors) {
+        const std::string errors = (dir / (std::filesystem::path(name).stem().string() + "_orientationErrors.sto")).string();
+        writeTable(errors, makeOrientationErrorsTable(r));
+        std::printf("wrote %s\n", errors.c_str());
+    }
+    return r.unconverged > 0 ? 3 : 0;
+}
+
+}  // namespace
+
 int runIk(int argc, char** argv) {
     const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "c3d", "axes", "tasks", "out", "results-dir", "accuracy",
-                                                "constraint-weight", "time-range", "min-markers"},
+                                                "constraint-weight", "time-range", "min-markers", "orientations"},
                                    {"report-errors", "report-marker-locations", "quiet"});
     if (flags.has("c3d") && flags.has("trc")) throw Error("give --trc or --c3d, not both");
     if (flags.has("axes") && !flags.has("c3d")) throw Error("--axes applies to --c3d input (a TRC is read in the model's axes)");
+    if (flags.has("setup") && isImuIkSetup(flags.get("setup"))) return runImuIkSetup(flags);
+    if (flags.has("orientations")) throw Error("--orientations applies to an IMUInverseKinematicsTool setup");
     IkSetup setup;
     if (flags.has("setup")) {
         setup = readIkSetup(flags.get("setup"));

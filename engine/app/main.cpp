@@ -111,6 +111,12 @@ const Command kCommands[] = {
      "  --model     the generic model, instead of the setup's model_file\n"
      "  --static    the static trial (TRC), instead of the setup's marker_file\n"
      "  --quiet     no per-measurement lines"},
+    {"imu",
+     "rtmsk imu place --setup <imuPlacer.xml> [--model m.osim] [--orientations calib.sto] [--output calibrated.osim] [--quiet]\n"
+     "  OpenSense's IMUPlacer: each orientation column <body>_imu is placed on that body (at its mass centre) so that\n"
+     "  the model's default pose reads the first row's orientation, after sensor_to_opensim_rotations and the heading\n"
+     "  correction (base_imu_label, base_heading_axis). Writes the calibrated model (OpenSim 4 format, IMU frames and\n"
+     "  IMU components added) that rtmsk and OpenSim both load"},
     {"convert",
      "rtmsk convert <trial.c3d> [--out-dir DIR] [--axes x,z,-y] [--model m.osim | --bodies calcn_r,calcn_l] [--min-load 0] [--quiet]\n"
      "  a C3D as the files OpenSim's tools read: DIR/<trial>.trc (markers, m), DIR/<trial>_grf.mot (each plate's\n"
@@ -220,6 +226,7 @@ int main(int argc, char** argv) {
         if (command == "id") return rtmsk::cli::runId(argc - 2, argv + 2);
         if (command == "so") return rtmsk::cli::runSo(argc - 2, argv + 2);
         if (command == "scale") return rtmsk::cli::runScale(argc - 2, argv + 2);
+        if (command == "imu") return rtmsk::cli::runImu(argc - 2, argv + 2);
         if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
         if (command == "analyze") return rtmsk::cli::runAnalyze(argc - 2, argv + 2);
         if (command == "doctor") return rtmsk::cli::runDoctor(argc - 2, argv + 2);

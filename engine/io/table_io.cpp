@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 
 #include "common/error.hpp"
 #include "common/text.hpp"
@@ -21,13 +22,12 @@ int Table::requireColumn(const std::string& label, const std::string& file) cons
     return c;
 }
 
-Table readTable(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw makeError(path, 0, "cannot open file");
-    Table t;
-    t.file = path;
+namespace {
+
+// The header (key=value ... endheader) into t, and the column labels,
+// "time" first; leaves `in` at the first data row.
+std::vector<std::string> readHeaderAndLabels(std::ifstream& in, const std::string& path, int& lineNo, Table& t) {
     std::string line;
-    int lineNo = 0;
     bool sawEndHeader = false;
     while (std::getline(in, line)) {
         ++lineNo;
@@ -71,7 +71,21 @@ Table readTable(const std::string& path) {
     if (labels[0] != "time" && labels[0] != "Time")
         throw makeError(path, lineNo, "first column must be 'time', found '" + labels[0] + "'");
     t.labels.assign(labels.begin() + 1, labels.end());
+    return labels;
+}
+
+}  // namespace
+
+
+Table readTable(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw makeError(path, 0, "cannot open file");
+    Table t;
+    t.file = path;
+    int lineNo = 0;
+    const std::vector<std::string> labels = readHeaderAndLabels(in, path, lineNo, t);
     const std::size_t ncol = labels.size();
+    std::string line;
 
     std::vector<double> values;
     std::size_t rows = 0;
@@ -132,6 +146,63 @@ void writeTable(const std::string& path, const Table& t) {
         std::fprintf(f, "\n");
     }
     if (std::fclose(f) != 0) throw makeError(path, 0, "write failed (disk full?)");
+}
+
+QuaternionTable readQuaternionTable(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw makeError(path, 0, "cannot open file");
+    QuaternionTable q;
+    Table& t = q.table;
+    t.file = path;
+    int lineNo = 0;
+    const std::vector<std::string> labels = readHeaderAndLabels(in, path, lineNo, t);
+    if (const auto it = t.header.find("DataType"); it != t.header.end() && it->second != "Quaternion")
+        throw makeError(path, 0, "DataType is '" + it->second + "', not Quaternion");
+    const std::size_t ncol = labels.size();
+    std::string line;
+    std::vector<std::string_view> fields;
+    std::vector<double> times;
+    while (std::getline(in, line)) {
+        ++lineNo;
+        text::stripCarriageReturn(line);
+        if (text::isBlank(line)) continue;
+        text::splitWhitespaceFields(line, fields);
+        if (fields.size() != ncol)
+            throw makeError(path, lineNo, "row has " + std::to_string(fields.size()) + " cells, the header names " + std::to_string(ncol) + " columns");
+        double time;
+        if (!text::parseDoubleToken(fields[0], time) || !std::isfinite(time)) throw makeError(path, lineNo, "'" + std::string(fields[0]) + "' is not a time");
+        if (!times.empty() && !(time > times.back()))
+            throw makeError(path, lineNo, "time " + std::string(fields[0]) + " does not come after the previous row's: times must strictly increase");
+        times.push_back(time);
+        for (std::size_t c = 1; c < ncol; ++c) {
+            // "w,x,y,z"; NaN in any part marks a sensor without data this frame.
+            double v[4];
+            std::string_view cell = fields[c];
+            for (int k = 0; k < 4; ++k) {
+                const auto comma = k < 3 ? cell.find(',') : std::string_view::npos;
+                if (k < 3 && comma == std::string_view::npos)
+                    throw makeError(path, lineNo, "column '" + labels[c] + "' holds '" + std::string(fields[c]) + "': a quaternion cell is w,x,y,z");
+                if (!text::parseDoubleToken(cell.substr(0, comma), v[k]))
+                    throw makeError(path, lineNo, "column '" + labels[c] + "' holds '" + std::string(fields[c]) + "': not four numbers");
+                if (k < 3) cell.remove_prefix(comma + 1);
+            }
+            Eigen::Quaterniond quaternion(v[0], v[1], v[2], v[3]);
+            const bool missing = std::isnan(v[0]) || std::isnan(v[1]) || std::isnan(v[2]) || std::isnan(v[3]);
+            if (!missing) {
+                const double norm = quaternion.norm();
+                if (!std::isfinite(norm) || !(std::abs(norm - 1) < 0.1))
+                    throw makeError(path, lineNo, "column '" + labels[c] + "' holds a quaternion of norm " + std::to_string(norm) + ", not a rotation");
+                quaternion.normalize();
+            } else {
+                quaternion.coeffs().setConstant(std::numeric_limits<double>::quiet_NaN());
+            }
+            q.orientations.push_back(quaternion);
+        }
+        t.rowLines.push_back(lineNo);
+    }
+    if (times.empty()) throw makeError(path, lineNo, "no rows");
+    t.time = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
+    return q;
 }
 
 }  // namespace rtmsk

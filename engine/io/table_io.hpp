@@ -2,6 +2,7 @@
 // OpenSim .mot/.sto tables: the version-1 header (key=value ... endheader),
 // and the older SIMM header (datacolumns / datarows / range / name).
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <map>
 #include <string>
 #include <vector>
@@ -28,6 +29,18 @@ struct Table {
 
 // Every cell must be a finite number: NaN or Inf is refused with file and line.
 Table readTable(const std::string& path);
+
+// An OpenSense orientation table (DataType=Quaternion): per row and sensor a
+// unit quaternion from the cell "w,x,y,z" (normalised as OpenSim does;
+// all NaN where the sensor has no data). `table` holds header, labels, time.
+struct QuaternionTable {
+    Table table;
+    std::vector<Eigen::Quaterniond> orientations;  // row-major: rows x labels
+    const Eigen::Quaterniond& at(Eigen::Index row, std::size_t column) const {
+        return orientations[static_cast<std::size_t>(row) * table.labels.size() + column];
+    }
+};
+QuaternionTable readQuaternionTable(const std::string& path);
 
 // Writes the OpenSim 4 "version=1" layout that OpenSim's readers accept.
 void writeTable(const std::string& path, const Table& table);

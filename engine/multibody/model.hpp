@@ -128,6 +128,13 @@ struct Muscle {
     double minControl = 0.01, maxControl = 1;
 };
 
+// An IMU of the model (OpenSense's IMU component): the sensor's frame S on a body.
+struct Imu {
+    std::string name;
+    int body = 0;
+    Transform X_BS;
+};
+
 // OpenSim's CoordinateLimitForce: a spring-damper on one coordinate, zero
 // between the limits, its stiffness rising along Simbody's smooth step over
 // `transition` beyond each limit; the damping is faded by the same steps.
@@ -151,6 +158,7 @@ struct Model {
     std::vector<CoordinateCoupler> couplers;
     std::vector<GeometryPath> paths;     // the ForceSet's paths, in file order
     std::vector<Muscle> muscles;         // the ForceSet's muscles that apply force, in file order
+    std::vector<Imu> imus;               // OpenSense's IMU components, in file order
     std::vector<CoordinateLimitForce> limitForces;  // the ForceSet's passive coordinate springs that apply force
     // Calls fn(coordinate) for every coordinate whose motion moves `body` (its
     // joint's and all its ancestors'), walking to ground: no per-body lists,

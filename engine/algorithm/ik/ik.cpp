@@ -8,8 +8,8 @@
 namespace rtmsk {
 
 IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, std::vector<CoordinateTask> coordinateTasks,
-                     IkSettings settings)
-    : model_(&model), markerTasks_(std::move(markerTasks)), settings_(settings) {
+                     IkSettings settings, std::vector<OrientationTask> orientationTasks)
+    : model_(&model), markerTasks_(std::move(markerTasks)), settings_(settings), orientationTasks_(std::move(orientationTasks)) {
     if (!(settings_.accuracy > 0)) throw Error("IK accuracy must be positive");
     if (!(settings_.constraintWeight > 0)) throw Error("IK constraint weight must be positive (use inf for exact constraints)");
     const bool exact = std::isinf(settings_.constraintWeight);
@@ -40,23 +40,29 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
     for (const auto& t : coordinateTasks)
         if (!model.coordinates.at(t.coordinate).locked) coordinateTasks_.push_back(t);
 
-    for (const auto& t : markerTasks_) {
-        std::vector<int> moving;
-        model.forEachCoordinateMoving(model.markers[t.marker].body, [&](int c) { moving.push_back(c); });
-        auto moves = [&](int c) { return std::find(moving.begin(), moving.end(), c) != moving.end(); };
-        std::vector<ColumnSource> cols;
-        for (int v = 0; v < getNumVariables(); ++v) {
-            ColumnSource src;
-            src.variable = v;
-            if (moves(variableCoordinate_[v])) src.directCoordinate = variableCoordinate_[v];
-            for (int k : exactCouplers_) {
-                const auto& cc = model.couplers[k];
-                if (cc.independent == variableCoordinate_[v] && moves(cc.dependent)) src.viaCoupler.push_back({k, cc.dependent});
-            }
-            if (src.directCoordinate >= 0 || !src.viaCoupler.empty()) cols.push_back(src);
+    for (const auto& t : orientationTasks_)
+        if (t.imu < 0 || t.imu >= static_cast<int>(model.imus.size()) || !(t.weight >= 0)) throw Error("invalid orientation task");
+    for (const auto& t : markerTasks_) markerColumns_.push_back(calcColumnSources(model.markers[t.marker].body));
+    for (const auto& t : orientationTasks_) orientationColumns_.push_back(calcColumnSources(model.imus[t.imu].body));
+}
+
+// The free variables that move `body`, directly or through an exact coupler.
+std::vector<IkProblem::ColumnSource> IkProblem::calcColumnSources(int body) const {
+    std::vector<int> moving;
+    model_->forEachCoordinateMoving(body, [&](int c) { moving.push_back(c); });
+    auto moves = [&](int c) { return std::find(moving.begin(), moving.end(), c) != moving.end(); };
+    std::vector<ColumnSource> cols;
+    for (int v = 0; v < getNumVariables(); ++v) {
+        ColumnSource src;
+        src.variable = v;
+        if (moves(variableCoordinate_[v])) src.directCoordinate = variableCoordinate_[v];
+        for (int k : exactCouplers_) {
+            const auto& cc = model_->couplers[k];
+            if (cc.independent == variableCoordinate_[v] && moves(cc.dependent)) src.viaCoupler.push_back({k, cc.dependent});
         }
-        markerColumns_.push_back(std::move(cols));
+        if (src.directCoordinate >= 0 || !src.viaCoupler.empty()) cols.push_back(src);
     }
+    return cols;
 }
 
 std::vector<IkProblem::ScalarRowEntry> IkProblem::derivativeOf(int coordinate) const {
@@ -80,6 +86,7 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       llt_(p.getNumVariables()),
       atBound_(p.getNumVariables(), 0),
       markerPresent_(p.getMarkerTasks().size(), 0),
+      orientationPresent_(p.getOrientationTasks().size(), 0),
       startQ_(p.getModel().getDefaultQ()),
       defaultQ_(p.getModel().getDefaultQ()),
       residuals_(p.getMarkerTasks().size(), 0.0),
@@ -98,6 +105,8 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
     for (Linearization* lin : {&current_, &trial_}) {
         lin->markerResidual.assign(p.getMarkerTasks().size(), Eigen::Vector3d::Zero());
         for (const auto& cols : p.markerColumns_) lin->markerJacobian.emplace_back(3, static_cast<Eigen::Index>(cols.size()));
+        lin->orientationResidual.assign(p.getOrientationTasks().size(), Eigen::Vector3d::Zero());
+        for (const auto& cols : p.orientationColumns_) lin->orientationJacobian.emplace_back(3, static_cast<Eigen::Index>(cols.size()));
         lin->scalarResidual.resize(static_cast<Eigen::Index>(scalarRows_.size()));
         lin->scalarCoefficient.assign(scalarRows_.size(), {0.0, 0.0});
         lin->q = p.getModel().getDefaultQ();
@@ -105,7 +114,24 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
     }
     result_.q = current_.q;
     result_.markerError.resize(static_cast<Eigen::Index>(p.getMarkerTasks().size()));
+    result_.orientationError.resize(static_cast<Eigen::Index>(p.getOrientationTasks().size()));
 }
+
+namespace {
+
+// log(R) as a rotation vector, and d log(R exp(phi)) / d phi at phi = 0
+// (the inverse right Jacobian of SO(3)).
+void calcRotationLog(const Eigen::Matrix3d& R, Eigen::Vector3d& theta, Eigen::Matrix3d& inverseRightJacobian) {
+    const Eigen::AngleAxisd aa(R);
+    const double angle = aa.angle();
+    theta = angle * aa.axis();
+    Eigen::Matrix3d K;
+    K << 0, -theta.z(), theta.y(), theta.z(), 0, -theta.x(), -theta.y(), theta.x(), 0;
+    const double c = angle < 1e-4 ? 1.0 / 12 + angle * angle / 720 : 1 / (angle * angle) - (1 + std::cos(angle)) / (2 * angle * std::sin(angle));
+    inverseRightJacobian = Eigen::Matrix3d::Identity() + 0.5 * K + c * K * K;
+}
+
+}  // namespace
 
 struct IkAlgorithm {
     using Linearization = IkWorkspace::Linearization;
@@ -113,7 +139,8 @@ struct IkAlgorithm {
     IkWorkspace& ws;
     const Eigen::Matrix3Xd& obs;
     const Eigen::VectorXd& targets;
-    double weightTotal = 0;
+    const std::vector<Eigen::Matrix3d>* orientations;  // per orientation task
+    double weightTotal = 0, orientationWeightTotal = 0;
 
     double lower(int v) const {
         const auto& c = p.model_->coordinates[p.variableCoordinate_[v]];
@@ -162,6 +189,28 @@ struct IkAlgorithm {
                 J.col(static_cast<Eigen::Index>(j)) = s * col;
             }
         }
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i) {
+            if (!ws.orientationPresent_[i]) continue;
+            const OrientationTask& task = p.orientationTasks_[i];
+            const Imu& imu = model.imus[static_cast<std::size_t>(task.imu)];
+            const double s = std::sqrt(task.weight / orientationWeightTotal);
+            const Eigen::Matrix3d R_model = K.X_GB[static_cast<std::size_t>(imu.body)].R * imu.X_BS.R;
+            Eigen::Vector3d theta;
+            Eigen::Matrix3d Jinv;
+            calcRotationLog((*orientations)[i].transpose() * R_model, theta, Jinv);
+            lin.orientationResidual[i] = s * theta;
+            cost += lin.orientationResidual[i].squaredNorm();
+            // A rotation rate w (ground) of the body turns the error by R_model^T w on the right.
+            const Eigen::Matrix3d toError = s * Jinv * R_model.transpose();
+            const auto& cols = p.orientationColumns_[i];
+            Eigen::Matrix3Xd& J = lin.orientationJacobian[i];
+            for (std::size_t j = 0; j < cols.size(); ++j) {
+                Eigen::Vector3d w = Eigen::Vector3d::Zero();
+                if (const int c = cols[j].directCoordinate; c >= 0) w = K.axis.col(c);
+                for (const auto& [k, dep] : cols[j].viaCoupler) w += lin.couplerSlope[k] * K.axis.col(dep);
+                J.col(static_cast<Eigen::Index>(j)) = toError * w;
+            }
+        }
         Eigen::Index row = 0;
         for (std::size_t j = 0; j < p.coordinateTasks_.size(); ++j, ++row) {
             const CoordinateTask& t = p.coordinateTasks_[j];
@@ -191,17 +240,18 @@ struct IkAlgorithm {
     void formNormalEquations(const Linearization& lin) {
         ws.hessian_.setZero();
         ws.gradient_.setZero();
-        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
-            if (!ws.markerPresent_[i]) continue;
-            const auto& cols = p.markerColumns_[i];
-            const Eigen::Matrix3Xd& J = lin.markerJacobian[i];
+        const auto addBlock = [&](const std::vector<IkProblem::ColumnSource>& cols, const Eigen::Matrix3Xd& J, const Eigen::Vector3d& r) {
             for (std::size_t a = 0; a < cols.size(); ++a) {
                 const int va = cols[a].variable;
-                ws.gradient_[va] += J.col(static_cast<Eigen::Index>(a)).dot(lin.markerResidual[i]);
+                ws.gradient_[va] += J.col(static_cast<Eigen::Index>(a)).dot(r);
                 for (std::size_t b = 0; b <= a; ++b)
                     ws.hessian_(va, cols[b].variable) += J.col(static_cast<Eigen::Index>(a)).dot(J.col(static_cast<Eigen::Index>(b)));
             }
-        }
+        };
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
+            if (ws.markerPresent_[i]) addBlock(p.markerColumns_[i], lin.markerJacobian[i], lin.markerResidual[i]);
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
+            if (ws.orientationPresent_[i]) addBlock(p.orientationColumns_[i], lin.orientationJacobian[i], lin.orientationResidual[i]);
         for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row) {
             const auto& entries = ws.scalarRows_[row];
             for (std::size_t a = 0; a < entries.size(); ++a) {
@@ -238,6 +288,13 @@ struct IkAlgorithm {
         res.maxError = used ? maxErr : std::numeric_limits<double>::quiet_NaN();
         res.totalSquaredError = sumSq;
         res.weightedSquaredError = weighted;
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i) {
+            const Imu& imu = model.imus[static_cast<std::size_t>(p.orientationTasks_[i].imu)];
+            res.orientationError[static_cast<Eigen::Index>(i)] =
+                ws.orientationPresent_[i]
+                    ? Eigen::AngleAxisd((*orientations)[i].transpose() * ws.kin_.X_GB[static_cast<std::size_t>(imu.body)].R * imu.X_BS.R).angle()
+                    : std::numeric_limits<double>::quiet_NaN();
+        }
     }
 
     const IkFrameResult& run() {
@@ -245,6 +302,8 @@ struct IkAlgorithm {
             const auto col = obs.col(static_cast<Eigen::Index>(i));
             ws.markerPresent_[i] = col.allFinite() && col.cwiseAbs().maxCoeff() < kAbsurdMarkerCoordinate && p.markerTasks_[i].weight > 0;
         }
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
+            ws.orientationPresent_[i] = (*orientations)[i].allFinite() && p.orientationTasks_[i].weight > 0;
         const IkSettings& set = p.settings_;
         const bool hadWarmStart = ws.hasWarmStart_;
         ws.startQ_ = ws.current_.q;
@@ -310,6 +369,10 @@ struct IkAlgorithm {
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
             if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
         if (weightTotal <= 0) weightTotal = 1;  // no marker this frame: only coordinate tasks act
+        orientationWeightTotal = 0;
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
+            if (ws.orientationPresent_[i]) orientationWeightTotal += p.orientationTasks_[i].weight;
+        if (orientationWeightTotal <= 0) orientationWeightTotal = 1;
 
         const bool firstFrame = !ws.hasWarmStart_;
         for (int v = 0; v < nVar; ++v) ws.x_[v] = std::clamp(ws.current_.q[p.variableCoordinate_[v]], lower(v), upper(v));
@@ -377,7 +440,23 @@ const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, con
                     std::to_string(problem.getMarkerTasks().size()) + " marker tasks");
     if (coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()))
         throw Error("IK frame has the wrong number of coordinate targets");
-    IkAlgorithm algo{problem, ws, observations, coordinateTargets};
+    static const std::vector<Eigen::Matrix3d> kNone;
+    if (!problem.getOrientationTasks().empty()) throw Error("IK frame has no orientations for the problem's orientation tasks");
+    IkAlgorithm algo{problem, ws, observations, coordinateTargets, &kNone};
+    return algo.run();
+}
+
+const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                  const Eigen::VectorXd& coordinateTargets, const std::vector<Eigen::Matrix3d>& orientations) {
+    if (observations.cols() != static_cast<Eigen::Index>(problem.getMarkerTasks().size()))
+        throw Error("IK frame has " + std::to_string(observations.cols()) + " marker columns, the problem has " +
+                    std::to_string(problem.getMarkerTasks().size()) + " marker tasks");
+    if (coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()))
+        throw Error("IK frame has the wrong number of coordinate targets");
+    if (orientations.size() != problem.getOrientationTasks().size())
+        throw Error("IK frame has " + std::to_string(orientations.size()) + " orientations, the problem has " +
+                    std::to_string(problem.getOrientationTasks().size()) + " orientation tasks");
+    IkAlgorithm algo{problem, ws, observations, coordinateTargets, &orientations};
     return algo.run();
 }
 

@@ -5,6 +5,10 @@
 //   min_q  1/2 sum_i w_i |x_i - p_i(q)|^2 / sum_i w_i        (markers present in the frame)
 //        + 1/2 sum_j w_j (q_j - q_j_target)^2                (coordinate tasks)
 //        + 1/2 w_c sum_k (q_dep_k - f_k(q_ind_k))^2          (couplers, only when w_c is finite)
+//        + 1/2 sum_s w_s theta_s^2 / sum_s w_s               (orientation tasks, OpenSense's IMU IK)
+// theta_s is the angle between the measured and the model's sensor frames;
+// its Jacobian is exact (the inverse right Jacobian of SO(3) times the
+// frame's angular-velocity Jacobian), so the optimum is OpenSim's too.
 // With constraint weight infinity the couplers are exact: the dependent
 // coordinate is eliminated, q_dep = f(q_ind), so they hold to rounding.
 // Clamped coordinates are bounds, locked coordinates stay at their default.
@@ -29,6 +33,12 @@ struct MarkerTask {
 
 struct CoordinateTask {
     int coordinate = -1;
+    double weight = 1;
+};
+// An IMU's orientation (OpenSense): the model's IMU frame should read the
+// measured R_GS; its error is the angle of R_GS_measured^T R_GS_model.
+struct OrientationTask {
+    int imu = -1;  // model IMU index
     double weight = 1;
 };
 
@@ -63,11 +73,12 @@ inline constexpr double kMinRelativeOutlier = 0.1;
 class IkProblem {
 public:
     IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, std::vector<CoordinateTask> coordinateTasks,
-              IkSettings settings);
+              IkSettings settings, std::vector<OrientationTask> orientationTasks = {});
 
     const Model& getModel() const { return *model_; }
     const std::vector<MarkerTask>& getMarkerTasks() const { return markerTasks_; }
     const std::vector<CoordinateTask>& getCoordinateTasks() const { return coordinateTasks_; }
+    const std::vector<OrientationTask>& getOrientationTasks() const { return orientationTasks_; }
     const IkSettings& getSettings() const { return settings_; }
     int getNumVariables() const { return static_cast<int>(variableCoordinate_.size()); }
 
@@ -94,6 +105,9 @@ private:
     std::vector<int> exactCouplers_;       // eliminated: q_dep set from q_ind
     std::vector<int> penaltyCouplers_;     // residual rows
     std::vector<std::vector<ColumnSource>> markerColumns_;  // per marker task
+    std::vector<OrientationTask> orientationTasks_;
+    std::vector<std::vector<ColumnSource>> orientationColumns_;  // per orientation task
+    std::vector<ColumnSource> calcColumnSources(int body) const;
 
     std::vector<ScalarRowEntry> derivativeOf(int coordinate) const;
 };
@@ -105,6 +119,7 @@ struct IkFrameResult {
     double maxError = 0;
     double totalSquaredError = 0;     // sum e_i^2 over the markers used (OpenSim's total_squared_error)
     double weightedSquaredError = 0;  // sum w_i e_i^2 (not normalised)
+    Eigen::VectorXd orientationError;  // per orientation task, rad; NaN where the sensor is missing
     double objective = 0;             // the minimised function above
     int markersUsed = 0;
     int iterations = 0;
@@ -127,8 +142,8 @@ private:
     // block per marker (k = variables that move it) and scalar rows for
     // coordinate tasks and penalty couplers.
     struct Linearization {
-        std::vector<Eigen::Vector3d> markerResidual;
-        std::vector<Eigen::Matrix3Xd> markerJacobian;
+        std::vector<Eigen::Vector3d> markerResidual, orientationResidual;
+        std::vector<Eigen::Matrix3Xd> markerJacobian, orientationJacobian;
         Eigen::VectorXd scalarResidual;
         std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
         Eigen::VectorXd q;
@@ -141,7 +156,7 @@ private:
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
     Eigen::MatrixXd hessian_, damped_;
     Eigen::LLT<Eigen::MatrixXd> llt_;
-    std::vector<char> atBound_, markerPresent_;
+    std::vector<char> atBound_, markerPresent_, orientationPresent_;
     IkFrameResult result_;
     bool hasWarmStart_ = false;
     Eigen::VectorXd startQ_;    // the frame's warm start, to solve again from after a rejection
@@ -155,5 +170,9 @@ private:
 // (may be empty when there are none). Allocates nothing.
 const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                   const Eigen::VectorXd& coordinateTargets);
+// With orientation tasks: `orientations` holds the measured R_GS of each
+// (a NaN matrix for a sensor missing this frame). Allocates nothing.
+const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                  const Eigen::VectorXd& coordinateTargets, const std::vector<Eigen::Matrix3d>& orientations);
 
 }  // namespace rtmsk

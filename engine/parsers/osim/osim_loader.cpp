@@ -38,7 +38,6 @@ const std::map<std::string, std::string> kIgnoredWithWarning = {
     {"ControllerSet", "controllers are not used by kinematics"},
     {"ProbeSet", "probes are not used by kinematics"},
     {"WrapObjectSet", "wrap objects only shape muscle paths"},
-    {"ComponentSet", "extra components are not used by kinematics"},
 };
 
 const std::set<std::string> kKnownJointTypes = {"CustomJoint", "PinJoint",    "SliderJoint", "UniversalJoint",
@@ -91,6 +90,7 @@ public:
         else loadLegacy(sets);
 
         loadConstraints(child(sets, "ConstraintSet"));
+        loadImus(modelEl);
         loadPaths(child(modelEl, "ForceSet"));
         loadLimitForces(child(modelEl, "ForceSet"));
         model_.finalize();
@@ -169,10 +169,14 @@ private:
                 warnOnce("WrapObjectSet", "wrap objects only shape muscle paths", c);
             if (tag == "attached_geometry" || tag == "VisibleObject")
                 warnOnce("geometry", "display geometry is not used by kinematics", c);
-            if (tag == "components" && c->FirstChildElement())
-                throw errorAt(src_, c->FirstChildElement(),
-                              "body '" + b.name + "' holds a <" + c->FirstChildElement()->Name() +
-                                  "> component, which is not supported");
+            if (tag == "components")
+                for (const XMLElement* f = c->FirstChildElement(); f; f = f->NextSiblingElement()) {
+                    // An offset frame on the body itself (an IMU's, as OpenSense places them).
+                    if (std::string(f->Name()) != "PhysicalOffsetFrame" || xml::lastPathComponent(childText(f, "socket_parent")) != "..")
+                        throw errorAt(src_, f, "body '" + b.name + "' holds a <" + f->Name() + "> component (parent '" + childText(f, "socket_parent") +
+                                                   "'); only offset frames on the body itself are supported");
+                    bodyFrames_.push_back({b.name, f});
+                }
         }
         return b;
     }
@@ -424,6 +428,9 @@ private:
         const auto js = path.find("jointset/");
         if (js != std::string::npos)
             if (const auto it = frames_.find(path.substr(js + 9)); it != frames_.end()) return it->second;
+        const auto bs = path.find("bodyset/");
+        if (bs != std::string::npos)
+            if (const auto it = frames_.find(path.substr(bs)); it != frames_.end()) return it->second;
         const int b = findBody(leaf);
         if (b < 0) throw errorAt(src_, where, "cannot resolve frame '" + path + "': no body or offset frame of that name");
         return {b, Transform{}};
@@ -437,6 +444,7 @@ private:
                 if (findBody(xml::name(b)) >= 0) throw errorAt(src_, b, "body '" + xml::name(b) + "' is defined twice");
                 addBody(readBody(b, false));
             }
+        resolveBodyFrames();
         const auto* joints = objects(child(modelEl, "JointSet"));
         // Offset frames first: a joint may name a frame declared by another joint.
         if (joints)
@@ -474,6 +482,31 @@ private:
             }
     }
     std::vector<std::pair<std::string, const XMLElement*>> pendingFrames_;
+    std::vector<std::pair<std::string, const XMLElement*>> bodyFrames_;  // (body, its PhysicalOffsetFrame)
+
+    // Offset frames owned by bodies: "/bodyset/<body>/<frame>".
+    void resolveBodyFrames() {
+        for (const auto& [bodyName, f] : bodyFrames_)
+            frames_["bodyset/" + bodyName + "/" + xml::name(f)] = {findBody(bodyName),
+                                                                  offset(xml::childVec3(src_, f, "translation"), xml::childVec3(src_, f, "orientation"))};
+    }
+
+    // OpenSense's IMU components (ComponentSet), each on a frame.
+    void loadImus(const XMLElement* modelEl) {
+        const auto* objs = objects(child(modelEl, "ComponentSet"));
+        for (const XMLElement* c = objs ? objs->FirstChildElement() : nullptr; c; c = c->NextSiblingElement()) {
+            if (std::string(c->Name()) != "IMU") {
+                warnOnce("component:" + std::string(c->Name()), "component is not used by rtmsk, ignored", c);
+                continue;
+            }
+            Imu imu;
+            imu.name = xml::name(c);
+            const std::string frame = childText(c, "socket_frame");
+            if (frame.empty()) throw errorAt(src_, c, "IMU '" + imu.name + "' names no <socket_frame>");
+            std::tie(imu.body, imu.X_BS) = resolveFrame(frame, "", child(c, "socket_frame"));
+            model_.imus.push_back(imu);
+        }
+    }
 
     void resolvePendingFrames() {
         // Frames may be parented on other frames of the same joint; resolve in

@@ -1,0 +1,266 @@
+// OpenSense's workflow against OpenSim's own outputs: the IMU placer on
+// case E (opensim-core's testOpenSense standard, which OpenSim's CI requires
+// to be equal) and on the OpenSense tutorial's Rajagopal model (OpenSim 4.6).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "algorithm/ik/ik.hpp"
+#include "cases.hpp"
+#include "io/table_io.hpp"
+#include "multibody/kinematics.hpp"
+#include "tools/ik_tool.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "test_support.hpp"
+#include "tools/imu_tool.hpp"
+
+namespace rtmsk {
+namespace {
+
+using test::data;
+const std::string kOpenSense = "opensim-core/Applications/opensense/tests/resources/";
+
+// Largest angle (rad) between the frames, largest distance (m) between the origins.
+struct FrameAgreement {
+    double angle = 0, distance = 0;
+    int compared = 0;
+};
+FrameAgreement compareImus(const Model& reference, const std::vector<Imu>& ours) {
+    FrameAgreement a;
+    for (const Imu& imu : ours) {
+        const Imu* theirs = nullptr;
+        for (const auto& r : reference.imus)
+            if (r.name == imu.name) theirs = &r;
+        EXPECT_NE(theirs, nullptr) << imu.name;
+        if (!theirs) continue;
+        EXPECT_EQ(theirs->body, imu.body) << imu.name;
+        a.angle = std::max(a.angle, Eigen::AngleAxisd(theirs->X_BS.R.transpose() * imu.X_BS.R).angle());
+        a.distance = std::max(a.distance, (theirs->X_BS.p - imu.X_BS.p).norm());
+        ++a.compared;
+    }
+    return a;
+}
+
+TEST(ImuPlacer, CaseEEqualsOpenSimsCalibratedModel) {
+    const ImuPlacerSetup setup = readImuPlacerSetup(data(kOpenSense + "imuPlacer.xml"));
+    const Model model = loadOsimModel(setup.modelFile);
+    EXPECT_TRUE(model.imus.empty());
+    const ImuPlacerResult r = runImuPlacer(model, setup);
+    ASSERT_EQ(r.imus.size(), 8u);
+    const Model reference = loadOsimModel(data(kOpenSense + "std_calibrated_subject07.osim"));
+    ASSERT_EQ(reference.imus.size(), 8u);
+    const FrameAgreement a = compareImus(reference, r.imus);
+    EXPECT_EQ(a.compared, 8);
+    EXPECT_LT(a.angle, 1e-6);
+    EXPECT_LT(a.distance, 1e-12);
+    std::printf("case E: 8 IMU frames, worst %.2e rad and %.1e m from std_calibrated_subject07.osim; heading %.6f deg\n", a.angle, a.distance,
+                r.headingCorrection * 180 / M_PI);
+
+    // The written model loads back (ours and OpenSim's reader) with the same frames.
+    const auto out = std::filesystem::temp_directory_path() / ("rtmsk_imu_" + std::to_string(getpid())) / "calibrated.osim";
+    writeCalibratedModel(setup.modelFile, r.imus, model, out.string());
+    const Model written = loadOsimModel(out.string());
+    const FrameAgreement back = compareImus(written, r.imus);
+    EXPECT_EQ(back.compared, 8);
+    EXPECT_LT(back.angle, 1e-14);
+    std::filesystem::remove_all(out.parent_path());
+}
+
+TEST(ImuPlacer, OpenSenseTutorialEqualsOpenSim46) {
+    ImuPlacerSetup setup = readImuPlacerSetup(data("opensim46/imu/imuPlacer_Setup.xml"));
+    // OpenSim ran it beside the tutorial's model and calibration row (opensim46/README.md).
+    setup.modelFile = data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim");
+    setup.orientationsFile = data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/placement_orientations.sto");
+    const Model model = loadOsimModel(setup.modelFile);
+    const ImuPlacerResult r = runImuPlacer(model, setup);
+    const Model reference = loadOsimModel(data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim"));
+    ASSERT_EQ(r.imus.size(), reference.imus.size());
+    const FrameAgreement a = compareImus(reference, r.imus);
+    EXPECT_EQ(a.compared, static_cast<int>(reference.imus.size()));
+    EXPECT_LT(a.angle, 1e-6);
+    EXPECT_LT(a.distance, 1e-12);
+    std::printf("OpenSense tutorial: %d IMU frames, worst %.2e rad and %.1e m from OpenSim 4.6's; heading %.6f deg\n", a.compared, a.angle,
+                a.distance, r.headingCorrection * 180 / M_PI);
+}
+
+// OpenSense's IMU IK of the tutorial's walk (OpenSim 4.6, its setup): every
+// frame's objective no worse than OpenSim's (ours converges further), the
+// coordinates within 0.5 deg RMS (the aim; all are observable from
+// the 8 sensors but the pelvis translations, which stay at their defaults).
+TEST(ImuIk, TutorialWalkAgreesWithOpenSim46) {
+    ImuIkSetup setup = readImuIkSetup(data("opensim46/imu/imuInverseKinematics_Setup.xml"));
+    setup.modelFile = data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim");
+    setup.orientationsFile = data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto");
+    const Model model = loadOsimModel(setup.modelFile);
+    const ImuIkResult r = runImuIk(model, setup);
+    const Table q = readTable(data("opensim46/imu/walking_motion.sto"));
+    const Table e = readTable(data("opensim46/imu/walking_motion_orientationErrors.sto"));
+    ASSERT_EQ(r.time.size(), q.time.size());
+    EXPECT_LT((r.time - q.time).cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_EQ(r.sensors, e.labels);  // OpenSim's column order (the frames' body order)
+    EXPECT_EQ(r.unconverged, 0);
+    const Table ours = makeCoordinatesTable(model, r.time, r.q);
+    std::vector<std::string> rotations;
+    for (const auto& c : model.coordinates)
+        if (c.motionType == MotionType::Rotational && q.findColumn(c.name) >= 0) rotations.push_back(c.name);
+    Eigen::MatrixXd oursRot(r.time.size(), static_cast<Eigen::Index>(rotations.size()));
+    for (std::size_t k = 0; k < rotations.size(); ++k) oursRot.col(static_cast<Eigen::Index>(k)) = ours.data.col(ours.requireColumn(rotations[k], "ours"));
+    const auto w = test::compareColumns(q, rotations, oursRot);
+    std::printf("IMU IK vs OpenSim 4.6, worst 5 coordinates by RMS (deg):");
+    for (int i = 0; i < 5; ++i) std::printf(" %s %.3f (max %.3f)", w[i].name.c_str(), w[i].rms, w[i].max);
+    for (const auto& c : w) EXPECT_LE(c.rms, 0.5) << c.name;
+    double worst = 0, mean = 0;
+    for (Eigen::Index f = 0; f < r.time.size(); ++f) {
+        const double theirs = 0.5 * e.data.row(f).squaredNorm() / static_cast<double>(e.labels.size());
+        const double ratio = r.objective[f] / theirs;
+        worst = std::max(worst, ratio);
+        mean += ratio / static_cast<double>(r.time.size());
+        EXPECT_LE(ratio, 1 + 1e-6) << "t = " << r.time[f];
+    }
+    std::printf("\nobjective ours / OpenSim's: worst %.7f, mean %.5f over %d frames; %.1f us per frame\n", worst, mean,
+                static_cast<int>(r.time.size()), 1e6 * r.solveSeconds / static_cast<double>(r.time.size()));
+}
+
+// Case A' (opensim-core's testIK): body orientations from forward kinematics
+// of the reference motion, one sensor per body at its origin, weight 1; IMU
+// IK must give the motion back (OpenSim asserts 0.1 deg RMS, pelvis
+// translations skipped).
+TEST(ImuIk, RecoversTheMotionOfCaseAPrime) {
+    Model model = loadOsimModel(data(test::kCaseA.model));
+    for (std::size_t b = 1; b < model.bodies.size(); ++b) model.imus.push_back({model.bodies[b].name + "_imu", static_cast<int>(b), Transform{}});
+    const Table motion = readTable(data("opensim-core/Applications/IK/tests/resources/std_subject01_walk1_ik.mot"));
+    std::vector<OrientationTask> tasks;
+    for (std::size_t i = 0; i < model.imus.size(); ++i) tasks.push_back({static_cast<int>(i), 1.0});
+    IkSettings settings;
+    settings.accuracy = 1e-4;
+    const IkProblem problem(model, {}, {}, settings, tasks);
+    IkWorkspace ws(problem);
+    KinematicsData k(model);
+    const int n = model.getNumCoordinates();
+    Eigen::MatrixXd recovered(motion.time.size(), n), expected(motion.time.size(), n);
+    std::vector<Eigen::Matrix3d> measured(tasks.size());
+    for (Eigen::Index f = 0; f < motion.time.size(); ++f) {
+        Eigen::VectorXd q = model.getDefaultQ();
+        for (int c = 0; c < n; ++c) {
+            const int col = motion.findColumn(model.coordinates[c].name);
+            if (col < 0) continue;
+            q[c] = motion.data(f, col) * (model.coordinates[c].motionType == MotionType::Rotational ? M_PI / 180 : 1.0);
+        }
+        calcPositionKinematics(model, k, q, false);
+        for (std::size_t i = 0; i < tasks.size(); ++i) measured[i] = k.X_GB[static_cast<std::size_t>(model.imus[i].body)].R;
+        recovered.row(f) = solveIkFrame(problem, ws, Eigen::Matrix3Xd(3, 0), Eigen::VectorXd(0), measured).q.transpose();
+        expected.row(f) = q.transpose();
+    }
+    double worst = 0;
+    std::string worstName;
+    for (int c = 0; c < n; ++c) {
+        if (model.coordinates[c].motionType != MotionType::Rotational) continue;
+        const double rms = std::sqrt((recovered.col(c) - expected.col(c)).squaredNorm() / static_cast<double>(motion.time.size())) * 180 / M_PI;
+        if (rms > worst) worst = rms, worstName = model.coordinates[c].name;
+    }
+    EXPECT_LT(worst, 0.1);
+    std::printf("case A': %d frames, %zu body sensors, worst rotational coordinate %s %.2e deg RMS from the reference\n",
+                static_cast<int>(motion.time.size()), tasks.size(), worstName.c_str(), worst);
+}
+
+// Mixed IK: the markers and body orientations of the same poses in one
+// problem (each term normalised by its own weights, as Simbody's Markers and
+// OrientationSensors goals are) give the poses back; with the orientations
+// rotated 5 degrees away the solution moves, and neither term alone is at
+// its own optimum.
+TEST(ImuIk, MarkersAndOrientationsTogether) {
+    Model model = loadOsimModel(data(test::kCaseA.model));
+    for (std::size_t b = 1; b < model.bodies.size(); ++b) model.imus.push_back({model.bodies[b].name + "_imu", static_cast<int>(b), Transform{}});
+    const Table motion = readTable(data("opensim-core/Applications/IK/tests/resources/std_subject01_walk1_ik.mot"));
+    std::vector<OrientationTask> orientations;
+    for (std::size_t i = 0; i < model.imus.size(); ++i) orientations.push_back({static_cast<int>(i), 1.0});
+    std::vector<MarkerTask> markers;
+    for (std::size_t m = 0; m < model.markers.size(); ++m) markers.push_back({static_cast<int>(m), 1.0});
+    const IkProblem problem(model, markers, {}, IkSettings{}, orientations);
+    IkWorkspace ws(problem);
+    KinematicsData k(model);
+    const int n = model.getNumCoordinates();
+    Eigen::Matrix3Xd obs(3, static_cast<Eigen::Index>(markers.size()));
+    std::vector<Eigen::Matrix3d> measured(orientations.size());
+    double worst = 0, moved = 0;
+    for (Eigen::Index f = 0; f < motion.time.size(); f += 6) {
+        Eigen::VectorXd q = model.getDefaultQ();
+        for (int c = 0; c < n; ++c)
+            if (const int col = motion.findColumn(model.coordinates[c].name); col >= 0)
+                q[c] = motion.data(f, col) * (model.coordinates[c].motionType == MotionType::Rotational ? M_PI / 180 : 1.0);
+        calcPositionKinematics(model, k, q, false);
+        for (std::size_t m = 0; m < markers.size(); ++m) obs.col(static_cast<Eigen::Index>(m)) = calcMarkerLocation(model, k, static_cast<int>(m));
+        for (std::size_t i = 0; i < orientations.size(); ++i) measured[i] = k.X_GB[static_cast<std::size_t>(model.imus[i].body)].R;
+        worst = std::max(worst, (solveIkFrame(problem, ws, obs, Eigen::VectorXd(0), measured).q - q).cwiseAbs().maxCoeff());
+        const Eigen::Matrix3d tilt = Eigen::AngleAxisd(5 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+        for (auto& R : measured) R = tilt * R;
+        const IkFrameResult& r = solveIkFrame(problem, ws, obs, Eigen::VectorXd(0), measured);
+        moved = std::max(moved, (r.q - q).cwiseAbs().maxCoeff());
+        EXPECT_GT(r.rmsError, 1e-4);                       // the markers no longer fit exactly
+        EXPECT_LT(r.orientationError.maxCoeff(), 5 * M_PI / 180);  // nor do the tilted sensors
+        solveIkFrame(problem, ws, obs, Eigen::VectorXd(0), measured);
+    }
+    EXPECT_LT(worst, 1e-7);
+    EXPECT_GT(moved, 1e-3);
+    std::printf("mixed IK: consistent markers and orientations recovered to %.1e; a 5 deg sensor tilt moves the pose by up to %.3f rad\n",
+                worst, moved);
+}
+
+// The commands: rtmsk imu place writes a model rtmsk reads back with its IMUs;
+// rtmsk ik --setup on an IMUInverseKinematicsTool setup writes both tables.
+TEST(ImuCommands, PlaceThenTrack) {
+    const auto dir = std::filesystem::temp_directory_path() / ("rtmsk_imucli_" + std::to_string(getpid()));
+    std::filesystem::remove_all(dir);
+    const std::string tutorial = data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/");
+    const std::string calibrated = (dir / "calibrated.osim").string();
+    auto r = test::runCommand(std::string(RTMSK_EXE) + " imu place --setup " + data("opensim46/imu/imuPlacer_Setup.xml") + " --model " +
+                              data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim") + " --orientations " + tutorial +
+                              "placement_orientations.sto --output " + calibrated + " --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.text;
+    EXPECT_NE(r.text.find("placed 8 IMUs"), std::string::npos) << r.text;
+    EXPECT_EQ(loadOsimModel(calibrated).imus.size(), 8u);
+    r = test::runCommand(std::string(RTMSK_EXE) + " ik --setup " + data("opensim46/imu/imuInverseKinematics_Setup.xml") + " --model " + calibrated +
+                         " --orientations " + tutorial + "walking_orientations.sto --results-dir " + dir.string());
+    ASSERT_EQ(r.exitCode, 0) << r.text;
+    EXPECT_NE(r.text.find("8 sensors, 650 frames"), std::string::npos) << r.text;
+    EXPECT_EQ(readTable((dir / "walking_motion.sto").string()).time.size(), 650);
+    EXPECT_EQ(readTable((dir / "walking_motion_orientationErrors.sto").string()).labels.size(), 8u);
+    r = test::runCommand(std::string(RTMSK_EXE) + " imu place --setup " + data("opensim46/imu/imuPlacer_Setup.xml") + " --model " +
+                         data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim") + " --orientations " + tutorial +
+                         "walking_orientations.sto --output " + calibrated + " --quiet");
+    EXPECT_EQ(r.exitCode, 0) << r.text;  // the placer uses the first row of a longer file, as OpenSim's
+    std::filesystem::remove_all(dir);
+}
+
+// The quaternion reader: the cell layout, NaN sensors, and what is refused.
+TEST(QuaternionTable, ReadsCellsAndRefusesBadOnes) {
+    const auto dir = std::filesystem::temp_directory_path() / ("rtmsk_quat_" + std::to_string(getpid()));
+    std::filesystem::create_directories(dir);
+    auto write = [&](const std::string& name, const std::string& body) {
+        const std::string path = (dir / name).string();
+        std::FILE* f = std::fopen(path.c_str(), "w");
+        std::fputs(("DataType=Quaternion\nversion=3\nendheader\ntime\ta_imu\tb_imu\n" + body).c_str(), f);
+        std::fclose(f);
+        return path;
+    };
+    const QuaternionTable q = readQuaternionTable(write("ok.sto", "0\t1,0,0,0\t0.5,0.5,0.5,0.5\n0.01\tnan,nan,nan,nan\t0,1,0,0\n"));
+    ASSERT_EQ(q.table.labels.size(), 2u);
+    EXPECT_EQ(q.at(0, 1).coeffs(), Eigen::Quaterniond(0.5, 0.5, 0.5, 0.5).coeffs());
+    EXPECT_TRUE(std::isnan(q.at(1, 0).w()));
+    auto errorOf = [&](const std::string& body) {
+        try {
+            readQuaternionTable(write("bad.sto", body));
+        } catch (const std::exception& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    EXPECT_NE(errorOf("0\t1,0,0\t1,0,0,0\n").find("bad.sto:5"), std::string::npos);
+    EXPECT_NE(errorOf("0\t2,0,0,0\t1,0,0,0\n").find("norm"), std::string::npos);
+    EXPECT_NE(errorOf("0\t1,0,0,0\n").find("2 cells"), std::string::npos);
+    EXPECT_NE(errorOf("0\t1,0,0,0\t1,0,0,0\n0\t1,0,0,0\t1,0,0,0\n").find("strictly increase"), std::string::npos);
+    std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace rtmsk
