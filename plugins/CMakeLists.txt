@@ -23,6 +23,8 @@ rtmsk_driver(rtmsk_driver_file_replay file_replay/file_replay.cpp)
 target_link_libraries(rtmsk_driver_file_replay PRIVATE rtmsk_tools)
 rtmsk_driver(rtmsk_driver_synthetic synthetic/synthetic.cpp)
 target_link_libraries(rtmsk_driver_synthetic PRIVATE rtmsk_synthetic rtmsk_parsers)
+rtmsk_driver(rtmsk_driver_orientation_replay orientation_replay/orientation_replay.cpp)
+target_link_libraries(rtmsk_driver_orientation_replay PRIVATE rtmsk_io)
 rtmsk_driver(rtmsk_driver_c3d_replay c3d_replay/c3d_replay.cpp)
 target_link_libraries(rtmsk_driver_c3d_replay PRIVATE rtmsk_io)
 

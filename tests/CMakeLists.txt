@@ -151,5 +151,6 @@ target_compile_definitions(test_lab_trial PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk
 add_dependencies(test_lab_trial rtmsk)
 
 rtmsk_test(test_imu reference test_imu.cpp)
+target_link_libraries(test_imu PRIVATE rtmsk_driver_host)
 target_compile_definitions(test_imu PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>")
 add_dependencies(test_imu rtmsk)

@@ -11,6 +11,7 @@
 #include "multibody/kinematics.hpp"
 #include "tools/ik_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "plugins/host/sample_check.hpp"
 #include "test_support.hpp"
 #include "tools/imu_tool.hpp"
 
@@ -230,6 +231,32 @@ TEST(ImuCommands, PlaceThenTrack) {
                          "walking_orientations.sto --output " + calibrated + " --quiet");
     EXPECT_EQ(r.exitCode, 0) << r.text;  // the placer uses the first row of a longer file, as OpenSim's
     std::filesystem::remove_all(dir);
+}
+
+// The ABI boundary: a driver's orientations are normalised when nearly unit,
+// a non-rotation becomes "no orientation" (counted), a missing array refuses
+// the sample.
+TEST(DriverOrientations, CheckedAtTheBoundary) {
+    plugins::SampleCheck check(0, 0, 3);
+    const double good[12] = {1.001, 0, 0, 0, 0.5, 0.5, 0.5, 0.5, NAN, NAN, NAN, NAN};
+    rtmsk_driver_sample s{};
+    s.struct_size = sizeof s;
+    s.device_time_s = 0;
+    s.orientations = good;
+    ASSERT_TRUE(check.accept(s));
+    EXPECT_NEAR(check.getOrientations()[0], 1.0, 1e-15);
+    EXPECT_EQ(check.getOrientations()[4], 0.5);
+    EXPECT_TRUE(std::isnan(check.getOrientations()[8]));
+    EXPECT_EQ(check.getFaults().badValues, 0u);
+    const double bad[12] = {2, 0, 0, 0, INFINITY, 0, 0, 0, 0, 0, 0, 0};
+    s.orientations = bad;
+    s.device_time_s = 0.01;
+    ASSERT_TRUE(check.accept(s));
+    for (int k = 0; k < 12; ++k) EXPECT_TRUE(std::isnan(check.getOrientations()[k])) << k;
+    EXPECT_EQ(check.getFaults().badValues, 1u);
+    s.orientations = nullptr;
+    EXPECT_FALSE(check.accept(s));
+    EXPECT_EQ(check.getFaults().badSamples, 1u);
 }
 
 // The quaternion reader: the cell layout, NaN sensors, and what is refused.

@@ -19,6 +19,7 @@
 #include "tools/ik_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "algorithm/static_optimization.hpp"
+#include "tools/imu_tool.hpp"
 #include "tools/so_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "rtmsk/reader.hpp"
@@ -154,6 +155,48 @@ TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion
     std::printf("live static optimisation vs offline on the pipeline's motion: worst activation %.2e, force %.2e N\n", worst, worstForce);
     EXPECT_LT(worst, 1e-6);
     EXPECT_LT(worstForce, 1e-3);
+}
+
+// IMUs: the orientation-replay driver (ABI 1.2) on the OpenSense tutorial's
+// walk, the calibrated Rajagopal model, one IK worker: every frame's pose is
+// the offline IMU IK's (the same solver on the same frames in the same
+// order, so to the printed digits), and a reader sees the sensors' names.
+TEST(PipelineImu, OrientationReplayEqualsOfflineImuIk) {
+    const std::string dir = tempDir("imu");
+    const std::string instance = "imu" + std::to_string(getpid());
+    const std::string model = data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim");
+    const std::string orientations = data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto");
+    const std::string config = dir + "/pipeline.toml";
+    std::ofstream(config) << "instance = \"" << instance << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = 1\naccuracy = 1e-5\n"
+                          << "[imu]\nsensor_to_opensim = [-1.5707963267948966, 0, 0]\n[driver]\nplugin = \"" PLUGIN_DIR
+                          << "/rtmsk_driver_orientation_replay.so\"\n[driver.options]\nfile = \"" << orientations
+                          << "\"\nstart_time = 10.5\nend_time = 12.0\nspeed = \"4\"\n[output]\ndirectory = \"" << dir << "/out\"\n";
+    std::vector<std::string> sensors;
+    const RunResult run = runPipeline(config, [&] {
+        for (int attempt = 0; attempt < 400 && sensors.empty(); ++attempt) {
+            try {
+                client::Reader reader(instance);
+                if (reader.waitNext(std::chrono::milliseconds(500))) sensors = reader.getLabels().orientations;
+            } catch (const std::exception&) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(10));
+            }
+        }
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_EQ(sensors.size(), 8u) << "the reader saw no frame";
+    const Table ik = readTable(dir + "/out/ik.mot");
+    ImuIkSetup setup;
+    setup.orientationsFile = orientations;
+    setup.sensorToOpenSim = {-M_PI / 2, 0, 0};
+    setup.timeRange = std::pair{10.5, 12.0};
+    const Model m = loadOsimModel(model);
+    const ImuIkResult offline = runImuIk(m, setup);
+    ASSERT_EQ(ik.time.size(), offline.time.size());
+    double worst = 0;
+    for (Eigen::Index r = 0; r < ik.time.size(); ++r)
+        worst = std::max(worst, (qFromRow(m, ik, static_cast<int>(r)) - offline.q.row(r).transpose()).cwiseAbs().maxCoeff());
+    std::printf("live IMU IK vs offline: %d frames, worst |q| difference %.2e\n", static_cast<int>(ik.time.size()), worst);
+    EXPECT_LT(worst, 1e-6);
 }
 
 TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted) {

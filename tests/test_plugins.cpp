@@ -178,7 +178,7 @@ TEST(DriverHost, RealRatePlaybackIsPaced) {
 TEST(DriverHost, RefusesWrongAbiMissingSymbolMissingFunctionAndBadOptions) {
     const std::string abi = messageOf([] { DriverHost h(PLUGIN_TEST_DIR "/rtmsk_bad_abi_driver.so"); });
     EXPECT_NE(abi.find("rtmsk_bad_abi_driver.so"), std::string::npos) << abi;
-    EXPECT_NE(abi.find("built for driver ABI 2.0; this rtmsk speaks ABI 1.1"), std::string::npos) << abi;
+    EXPECT_NE(abi.find("built for driver ABI 2.0; this rtmsk speaks ABI " + std::to_string(RTMSK_DRIVER_ABI_MAJOR) + "." + std::to_string(RTMSK_DRIVER_ABI_MINOR)), std::string::npos) << abi;
     const std::string sym = messageOf([] { DriverHost h(PLUGIN_TEST_DIR "/rtmsk_not_a_driver.so"); });
     EXPECT_NE(sym.find("does not export the entry symbol rtmsk_driver_entry"), std::string::npos) << sym;
     const std::string fn = messageOf([] { DriverHost h(PLUGIN_TEST_DIR "/rtmsk_missing_read_driver.so"); });

@@ -58,8 +58,8 @@ int runProbe(int argc, char** argv) {
     const rtmsk_driver_info& info = driver.start();
     const std::vector<std::string> names = driver.getMarkerNames();
     const std::uint32_t plates = info.num_plates;
-    std::printf("probe: %s %s: %zu markers, %u plates, nominal %g Hz\n", driver.getDescriptor().name, driver.getDescriptor().version,
-                names.size(), plates, info.nominal_rate_hz);
+    std::printf("probe: %s %s: %zu markers, %u plates, %u orientations, nominal %g Hz\n", driver.getDescriptor().name,
+                driver.getDescriptor().version, names.size(), plates, info.num_orientations, info.nominal_rate_hz);
     std::signal(SIGINT, onProbeSignal);
     std::signal(SIGTERM, onProbeSignal);
 

@@ -32,7 +32,7 @@ inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(F
                                                fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads) | fieldBit(Field::Activation) |
                                                fieldBit(Field::ActuatorForce);
 inline constexpr ChannelSpec kChannels[] = {
-    {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates), 1},
+    {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations), 1},
     {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
     {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
     {channel::kFiltered, shm::ChannelKind::Spsc, false, kOutputFields, 1},

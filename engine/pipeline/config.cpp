@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <limits>
@@ -138,6 +139,15 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     if (const auto node = at("muscles.use_muscle_physiology"); node) {
         if (!node.is_boolean()) throw fail("muscles.use_muscle_physiology", "must be true or false");
         c.useMusclePhysiology = node.value<bool>().value();
+    }
+    if (const auto node = at("imu.sensor_to_opensim"); node) {
+        const auto* angles = node.as_array();
+        if (!angles || angles->size() != 3) throw fail("imu.sensor_to_opensim", "must be three angles in radians, e.g. [-1.5707963267948966, 0, 0]");
+        for (std::size_t k = 0; k < 3; ++k) {
+            const auto v = (*angles)[k].value<double>();
+            if (!v || !std::isfinite(*v) || std::abs(*v) > 7) throw fail("imu.sensor_to_opensim", "must be three angles in radians");
+            c.imuSensorToOpenSim[k] = *v;
+        }
     }
     str("output.directory", c.outputDirectory, false, true);
     str("output.joint_loads", c.jointLoadsNormalize, false, false);

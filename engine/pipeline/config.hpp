@@ -1,6 +1,7 @@
 #pragma once
 // The pipeline's configuration file (TOML). Every invalid entry is refused
 // with its key and the reason.
+#include <array>
 #include <limits>
 #include <map>
 #include <string>
@@ -46,6 +47,11 @@ struct PipelineConfig {
     std::string reservesFile;       // muscles.reserves: reserve actuators (an OpenSim force set file), beside the model's own
     double activationExponent = 2;  // muscles.activation_exponent
     bool useMusclePhysiology = true;  // muscles.use_muscle_physiology
+    // [imu]: a driver's orientations (ABI 1.2) are tracked by the model's IMUs
+    // of the same names (a calibrated model: rtmsk imu place). imu.sensor_to_opensim:
+    // space-fixed X, Y, Z angles (rad) taking the sensors' world frame to
+    // OpenSim's ground, as OpenSense's sensor_to_opensim_rotations.
+    std::array<double, 3> imuSensorToOpenSim{0, 0, 0};
     std::string outputDirectory = "rtmsk-out";
     std::string jointLoadsNormalize = "none";  // output.joint_loads: none, mass, mass-height (tools/id_tool.hpp)
     double heightM = 0;                        // output.height_m, for mass-height

@@ -92,6 +92,16 @@ private:
 // The marker tasks the driver's markers feed, identical in acquisition and
 // every IK worker; refuses a marker set that does not match the model.
 IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers);
+// The orientation tasks of a driver's sensors: each driver sensor the model
+// has an IMU of that name for, in driver order (weight 1), and where each
+// comes from in the driver's array. Throws when the driver delivers
+// orientations the model cannot track at all.
+struct OrientationBinding {
+    std::vector<OrientationTask> tasks;
+    std::vector<int> driverSensor;  // per task
+    std::vector<std::string> names;  // per task
+};
+OrientationBinding bindDriverOrientations(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverSensors);
 
 // [muscles]: the model's muscles and actuators and the reserves file's, with
 // the file's settings; refuses (naming it) what static optimisation cannot model.

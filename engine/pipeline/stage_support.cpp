@@ -76,12 +76,28 @@ StartupInfo readStartupInfo(const PipelineConfig& c) {
 }
 
 IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers) {
+    if (driverMarkers.empty()) return {};  // an IMU-only driver: orientation tasks alone
     MarkerTrajectories m;
     m.sourceFile = "driver " + c.driverPlugin;
     m.names = driverMarkers;
     IkTrialOptions o;
     if (!c.ikTasksFile.empty()) o.tasks = readIkTaskSet(c.ikTasksFile);
     return bindIkTrial(model, m, o);
+}
+
+OrientationBinding bindDriverOrientations(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverSensors) {
+    OrientationBinding b;
+    for (std::size_t s = 0; s < driverSensors.size(); ++s)
+        for (std::size_t i = 0; i < model.imus.size(); ++i)
+            if (model.imus[i].name == driverSensors[s]) {
+                b.tasks.push_back({static_cast<int>(i), 1.0});
+                b.driverSensor.push_back(static_cast<int>(s));
+                b.names.push_back(driverSensors[s]);
+            }
+    if (!driverSensors.empty() && b.tasks.empty())
+        throw Error("driver plugin " + c.driverPlugin + " delivers " + std::to_string(driverSensors.size()) + " orientations (" + driverSensors.front() +
+                    ", ...) but " + c.modelFile + (model.imus.empty() ? " has no IMUs: calibrate it first (rtmsk imu place)" : " has no IMU of those names"));
+    return b;
 }
 
 StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model) {

@@ -43,6 +43,7 @@ void onSignal(int s) { gSignal.store(s); }
 struct DriverShape {
     std::vector<std::string> markers;
     std::uint32_t plates = 0;
+    std::vector<std::string> orientations;
 };
 
 DriverShape probeDriver(const PipelineConfig& c) {
@@ -65,6 +66,15 @@ DriverShape probeDriver(const PipelineConfig& c) {
         shape.markers.emplace_back(name);
     }
     shape.plates = info.num_plates;
+    if (info.num_orientations > kMaxOrientations)
+        throw refuse("reports " + std::to_string(info.num_orientations) + " orientations, more than it can deliver (at most " +
+                     std::to_string(kMaxOrientations) + ")");
+    for (const auto& name : driver.getOrientationNames()) {
+        if (name.empty()) throw refuse("an orientation of " + std::to_string(info.num_orientations) + " has no name");
+        if (!seen.insert(name).second) throw refuse("names '" + name + "' twice");
+        shape.orientations.push_back(name);
+    }
+    if (shape.markers.empty() && shape.orientations.empty()) throw refuse("delivers neither markers nor orientations");
     if (!c.autoPlateBodies && shape.plates != c.plateBodies.size())
         throw refuse("reports " + std::to_string(shape.plates) + " force plates but loads.bodies in " + c.file + " names " +
                      std::to_string(c.plateBodies.size()) + " bodies");
@@ -92,6 +102,7 @@ Labels makeLabels(const PipelineConfig& c) {
         l.jointParent.push_back(joint.parentBody > 0 ? model.bodies[static_cast<std::size_t>(joint.parentBody)].joint : -1);
     }
     for (const auto& t : bindDriverMarkers(c, model, driver.markers).markerTasks) l.markers.push_back(model.markers[static_cast<std::size_t>(t.marker)].name);
+    l.orientations = bindDriverOrientations(c, model, driver.orientations).names;
     for (const auto& b : c.plateBodies) {
         if (model.findBody(b) < 0) throw Error(c.file + ": 'loads.bodies': the model has no body '" + b + "'");
         l.plateBodies.push_back(b);
@@ -283,9 +294,11 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         it->pid = spawn(c, *it, fifoWarned);
     }
     if (!quiet)
-        std::fprintf(stderr, "rtmsk run: instance '%s', %d IK worker(s), %zu processes; frames sized for %zu coordinates, %zu marker tasks, %d plates, %zu joints\n",
-                     c.instance.c_str(), c.ikWorkers, children.size(), labels.coordinates.size(), labels.markers.size(), labels.getNumPlates(),
-                     labels.joints.size());
+        std::fprintf(stderr,
+                     "rtmsk run: instance '%s', %d IK worker(s), %zu processes; frames sized for %zu coordinates, %zu marker tasks, %zu orientation "
+                     "tasks, %d plates, %zu joints\n",
+                     c.instance.c_str(), c.ikWorkers, children.size(), labels.coordinates.size(), labels.markers.size(), labels.orientations.size(),
+                     labels.getNumPlates(), labels.joints.size());
 
     // A stop tells every stage at once; each drains what reaches it (the
     // source ends the stream, the others finish once their input is empty

@@ -57,6 +57,7 @@ const rtmsk_driver_info& DriverHost::start() {
     info_.struct_size = sizeof info_;
     if (driver_->start(instance_, &info_, error_, sizeof error_) != 0) fail(std::string("start failed: ") + error_);
     if (info_.num_markers > 0 && !info_.marker_names) fail("start() reported markers but no marker names");
+    if (info_.num_orientations > 0 && !info_.orientation_names) fail("start() reported orientations but no sensor names");
     started_ = true;
     return info_;
 }
@@ -65,6 +66,7 @@ int DriverHost::read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) {
     sample.struct_size = sizeof sample;
     sample.arrival_ns = 0;  // what a 1.0 driver, which does not know these fields, reports
     sample.lost_frames = 0;
+    sample.orientations = nullptr;
     const int rc = driver_->read(instance_, &sample, timeoutNs, error_, sizeof error_);
     if (rc == RTMSK_READ_ERROR) fail(std::string("read failed: ") + error_);
     return rc;
@@ -75,6 +77,12 @@ const char* DriverHost::getStatus() { return getStatus_ ? getStatus_(instance_) 
 void DriverHost::stop() {
     if (started_) driver_->stop(instance_);
     started_ = false;
+}
+
+std::vector<std::string> DriverHost::getOrientationNames() const {
+    std::vector<std::string> names;
+    for (std::uint32_t i = 0; i < info_.num_orientations; ++i) names.emplace_back(info_.orientation_names[i] ? info_.orientation_names[i] : "");
+    return names;
 }
 
 std::vector<std::string> DriverHost::getMarkerNames() const {

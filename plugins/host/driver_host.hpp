@@ -30,6 +30,7 @@ public:
     // [rt] The driver's status line (ABI 1.1), or nullptr.
     const char* getStatus();
     std::vector<std::string> getMarkerNames() const;
+    std::vector<std::string> getOrientationNames() const;  // ABI 1.2; empty for older drivers
 
 private:
     std::string path_;

@@ -5,11 +5,13 @@
 
 namespace rtmsk::plugins {
 
-SampleCheck::SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates)
-    : numMarkers_(numMarkers), numPlates_(numPlates), markers_(3 * std::size_t{numMarkers}), plates_(9 * std::size_t{numPlates}) {}
+SampleCheck::SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std::uint32_t numOrientations)
+    : numMarkers_(numMarkers), numPlates_(numPlates), numOrientations_(numOrientations), markers_(3 * std::size_t{numMarkers}),
+      plates_(9 * std::size_t{numPlates}), orientations_(4 * std::size_t{numOrientations}) {}
 
 bool SampleCheck::accept(const rtmsk_driver_sample& s) {
-    if ((numMarkers_ > 0 && !s.markers) || (numPlates_ > 0 && !s.plates) || std::isnan(s.device_time_s)) {
+    if ((numMarkers_ > 0 && !s.markers) || (numPlates_ > 0 && !s.plates) || (numOrientations_ > 0 && !s.orientations) ||
+        std::isnan(s.device_time_s)) {
         ++faults_.badSamples;
         return false;
     }
@@ -32,6 +34,15 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         for (int k = 0; k < 9; ++k) bad = bad || !(std::abs(in[k]) <= kAbsurdLoad);  // also NaN
         for (int k = 0; k < 9; ++k) out[k] = bad ? 0.0 : in[k];
         replaced = replaced || bad;
+    }
+    for (std::uint32_t k = 0; k < numOrientations_; ++k) {
+        const double* in = s.orientations + 4 * std::size_t{k};
+        double* out = orientations_.data() + 4 * std::size_t{k};
+        const double norm = std::sqrt(in[0] * in[0] + in[1] * in[1] + in[2] * in[2] + in[3] * in[3]);
+        const bool missing = std::isnan(in[0]) || std::isnan(in[1]) || std::isnan(in[2]) || std::isnan(in[3]);
+        const bool rotation = std::abs(norm - 1) < kRotationNormTolerance;  // also false for infinities
+        for (int a = 0; a < 4; ++a) out[a] = rotation ? in[a] / norm : std::numeric_limits<double>::quiet_NaN();
+        replaced = replaced || (!rotation && !missing);
     }
     if (replaced) ++faults_.badValues;
     if (hasTime_ && !(s.device_time_s > lastTime_)) ++faults_.timeFaults;

@@ -6,6 +6,8 @@
 //     marker is missing in this sample (NaN, as the ABI spells missing);
 //   - a plate value that is not finite or beyond kAbsurdLoad: that plate
 //     carries no load in this sample;
+//   - an orientation whose norm is not within kRotationNormTolerance of 1:
+//     that sensor has no orientation in this sample (the others are normalised);
 //   - a time that does not increase: passed on (the filter re-initialises),
 //     but counted.
 // Each is counted; none is fatal. Allocates nothing after construction.
@@ -26,18 +28,20 @@ class SampleCheck {
 public:
     static constexpr double kAbsurdCoordinate = 1e3;  // m: no lab is a kilometre wide
     static constexpr double kAbsurdLoad = 1e6;        // N, m or N m: far beyond any force plate's range
+    static constexpr double kRotationNormTolerance = 0.1;  // a quaternion further from unit norm is no rotation
 
-    SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates);
+    SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std::uint32_t numOrientations = 0);
     // True if the sample is usable; then getMarkers() and getPlates() hold its
     // values (driver order) with the replacements above.
     bool accept(const rtmsk_driver_sample& sample);
     const double* getMarkers() const { return markers_.data(); }
     const double* getPlates() const { return plates_.data(); }
+    const double* getOrientations() const { return orientations_.data(); }  // 4 per sensor, w x y z
     const SampleFaults& getFaults() const { return faults_; }
 
 private:
-    std::uint32_t numMarkers_, numPlates_;
-    std::vector<double> markers_, plates_;
+    std::uint32_t numMarkers_, numPlates_, numOrientations_;
+    std::vector<double> markers_, plates_, orientations_;
     double lastTime_ = 0;
     bool hasTime_ = false;
     SampleFaults faults_;

@@ -36,14 +36,17 @@ public:
         // device that changed since must not be read into those frames.
         std::vector<std::string> tasks;
         for (const auto& t : bind.markerTasks) tasks.push_back(model.markers[static_cast<std::size_t>(t.marker)].name);
-        if (tasks != ctx.startup.labels.markers || info.num_plates != ctx.startup.counts.plates)
-            throw Error("driver plugin " + c_.driverPlugin + " now delivers " + std::to_string(tasks.size()) + " marker tasks and " +
-                        std::to_string(info.num_plates) + " plates, but the pipeline was sized for " +
-                        std::to_string(ctx.startup.labels.markers.size()) + " and " + std::to_string(ctx.startup.counts.plates) +
+        const OrientationBinding sensors = bindDriverOrientations(c_, model, driver_.getOrientationNames());
+        if (tasks != ctx.startup.labels.markers || info.num_plates != ctx.startup.counts.plates || sensors.names != ctx.startup.labels.orientations)
+            throw Error("driver plugin " + c_.driverPlugin + " now delivers " + std::to_string(tasks.size()) + " marker tasks, " +
+                        std::to_string(info.num_plates) + " plates and " + std::to_string(sensors.names.size()) +
+                        " orientations, but the pipeline was sized for " + std::to_string(ctx.startup.labels.markers.size()) + ", " +
+                        std::to_string(ctx.startup.counts.plates) + " and " + std::to_string(ctx.startup.labels.orientations.size()) +
                         " when it started");
         source_ = bind.trcMarker;
+        sensorSource_ = sensors.driverSensor;
         numPlateValues_ = 9 * info.num_plates;
-        check_.emplace(info.num_markers, info.num_plates);
+        check_.emplace(info.num_markers, info.num_plates, info.num_orientations);
         queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, layout_.frameBytes));
         queue_->setHoldDeadline(static_cast<std::uint64_t>(c_.ikDeadlineMs * 1e6));
     }
@@ -90,6 +93,9 @@ public:
                 for (std::size_t a = 0; a < 3; ++a) markers[3 * i + a] = checkedMarkers[3 * static_cast<std::size_t>(source_[i]) + a];
             double* plates = layout_.upd(*f, Field::Plates);
             for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = check_->getPlates()[k];
+            double* orientations = layout_.upd(*f, Field::Orientations);
+            for (std::size_t i = 0; i < sensorSource_.size(); ++i)
+                for (std::size_t a = 0; a < 4; ++a) orientations[4 * i + a] = check_->getOrientations()[4 * static_cast<std::size_t>(sensorSource_[i]) + a];
             queue_->publish();
             ++stats_.upd().framesOut;
         } else {
@@ -134,7 +140,8 @@ private:
     std::optional<WorkQueue<FrameHeader>> queue_;
     std::optional<plugins::SampleCheck> check_;
     plugins::ClockAlignment clock_;
-    std::vector<int> source_;  // per marker task: the driver's marker index
+    std::vector<int> source_;        // per marker task: the driver's marker index
+    std::vector<int> sensorSource_;  // per orientation task: the driver's sensor
     std::uint32_t numPlateValues_ = 0;
     std::uint64_t sequence_ = 0;
     rtmsk_driver_sample sample_{};

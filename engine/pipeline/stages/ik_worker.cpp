@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "parsers/osim/osim_loader.hpp"
+#include "tools/imu_tool.hpp"
 #include "pipeline/registry.hpp"
 #include "shm/spsc_ring.hpp"
 #include "shm/work_queue.hpp"
@@ -21,10 +22,13 @@ class IkWorker final : public Stage {
 public:
     explicit IkWorker(const StageContext& ctx)
         : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(c_.modelFile)),
-          bind_(bindDriverMarkers(c_, model_, ctx.startup.labels.markers)), problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_)),
+          bind_(bindDriverMarkers(c_, model_, ctx.startup.labels.markers)), sensors_(bindDriverOrientations(c_, model_, ctx.startup.labels.orientations)),
+          problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_), sensors_.tasks),
           ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)),
           outLayout_(makeChannelLayout(channel::kIk, ctx.startup.counts)), stats_(c_, "ik", index_) {
         observed_.resize(3, static_cast<Eigen::Index>(bind_.markerTasks.size()));
+        orientations_.resize(sensors_.tasks.size());
+        sensorToGround_ = makeSensorToOpenSim({c_.imuSensorToOpenSim[0], c_.imuSensorToOpenSim[1], c_.imuSensorToOpenSim[2]});
         targets_.resize(static_cast<Eigen::Index>(bind_.coordinateTasks.size()));
         for (std::size_t j = 0; j < bind_.coordinateTasks.size(); ++j)
             targets_[static_cast<Eigen::Index>(j)] = model_.coordinates[static_cast<std::size_t>(bind_.coordinateTasks[j].coordinate)].defaultValue;
@@ -59,6 +63,11 @@ public:
             f->stamp(Stamp::IkStart) = monotonicNanos();
             const double* markers = inLayout_.get(in, Field::Markers);
             for (Eigen::Index i = 0; i < observed_.cols(); ++i) observed_.col(i) = Eigen::Map<const Eigen::Vector3d>(markers + 3 * i);
+            const double* sensors = inLayout_.get(in, Field::Orientations);
+            for (std::size_t i = 0; i < orientations_.size(); ++i) {
+                const double* w = sensors + 4 * i;  // w, x, y, z: R_WS; NaN (missing) stays NaN
+                orientations_[i] = sensorToGround_ * Eigen::Quaterniond(w[0], w[1], w[2], w[3]).toRotationMatrix();
+            }
             const double* plates = inLayout_.get(in, Field::Plates);
             std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
             // Held past the deadline (this worker was frozen): acquisition took
@@ -68,7 +77,7 @@ public:
                 queue_->finish(taken);
                 return Step::Progress;
             }
-            const IkFrameResult& r = solveIkFrame(problem_, ws_, observed_, targets_);
+            const IkFrameResult& r = solveIkFrame(problem_, ws_, observed_, targets_, orientations_);
             double* q = outLayout_.upd(*f, Field::QIk);
             for (int i = 0; i < model_.getNumCoordinates(); ++i) q[i] = r.q[i];
             f->rmsError = r.rmsError;
@@ -111,13 +120,19 @@ private:
     const int index_;
     const Model model_;
     const IkTrialBinding bind_;
+    const OrientationBinding sensors_;
     const IkProblem problem_;
     IkWorkspace ws_;
     const FrameLayout inLayout_, outLayout_;
     Stats stats_;
     Eigen::Matrix3Xd observed_;
     Eigen::VectorXd targets_;
-    const int minMarkers_ = c_.ikMinMarkers >= 0 ? c_.ikMinMarkers : getDefaultMinMarkers(static_cast<int>(bind_.markerTasks.size()));
+    std::vector<Eigen::Matrix3d> orientations_;  // per orientation task, R_GS
+    Eigen::Matrix3d sensorToGround_;
+    // With IMUs and no markers, the orientations alone determine the pose.
+    const int minMarkers_ = c_.ikMinMarkers >= 0        ? c_.ikMinMarkers
+                            : bind_.markerTasks.empty() ? 0
+                                                        : getDefaultMinMarkers(static_cast<int>(bind_.markerTasks.size()));
     std::optional<WorkQueue<FrameHeader>> queue_;
     std::optional<SpscRing<FrameHeader>> out_;
 };

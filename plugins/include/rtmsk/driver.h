@@ -1,4 +1,4 @@
-/* rtmsk driver plugin ABI, version 1.1.
+/* rtmsk driver plugin ABI, version 1.2.
  *
  * A driver is a shared library that exports exactly one C symbol,
  *     const rtmsk_driver* rtmsk_driver_entry(void);
@@ -19,6 +19,14 @@
  * rtmsk_driver.get_status. The host zeroes the sample's fields before each
  * read(), so a 1.0 driver reports "arrival unknown, nothing lost"; a host
  * calls get_status only when the descriptor's struct_size covers it.
+ *
+ * 1.2 appended orientations (IMUs): rtmsk_driver_info.num_orientations and
+ * .orientation_names, rtmsk_driver_sample.orientations. The host zeroes them
+ * before start() and each read(), so an older driver reports none.
+ * Convention (OpenSense's): per sensor a unit quaternion w, x, y, z giving
+ * the sensor frame S in the sensors' own world frame W (R_WS; Hamilton,
+ * active); the pipeline turns W into OpenSim's ground with its configured
+ * sensor-to-OpenSim rotation. NaN in any part: no orientation this sample.
  */
 #ifndef RTMSK_DRIVER_H
 #define RTMSK_DRIVER_H
@@ -31,7 +39,7 @@ extern "C" {
 #endif
 
 #define RTMSK_DRIVER_ABI_MAJOR 1u
-#define RTMSK_DRIVER_ABI_MINOR 1u
+#define RTMSK_DRIVER_ABI_MINOR 2u
 #define RTMSK_DRIVER_ENTRY_SYMBOL "rtmsk_driver_entry"
 
 /* What the driver delivers; valid after start(). */
@@ -41,6 +49,9 @@ typedef struct rtmsk_driver_info {
     const char* const* marker_names; /* num_markers names, owned by the driver */
     uint32_t num_plates;             /* force plates (0 if none) */
     double nominal_rate_hz;          /* marker frame rate */
+    /* 1.2 */
+    uint32_t num_orientations;                 /* IMUs (0 if none) */
+    const char* const* orientation_names;      /* num_orientations names, e.g. "pelvis_imu", owned by the driver */
 } rtmsk_driver_info;
 
 /* One marker frame with the plate loads aligned to it. */
@@ -56,6 +67,8 @@ typedef struct rtmsk_driver_sample {
                                 arrival); 0 when there is no such moment (a file) */
     uint64_t lost_frames;    /* device frames missed since start(), cumulative: gaps in the device's own
                                 frame numbers, packets refused as broken */
+    /* 1.2 */
+    const double* orientations; /* num_orientations * 4: w, x, y, z (see above); NULL only when there are none */
 } rtmsk_driver_sample;
 
 enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };

@@ -52,11 +52,12 @@ struct alignas(64) FrameHeader {
 struct FrameCounts {
     std::uint32_t coordinates = 0, markers = 0, plates = 0, joints = 0;
     std::uint32_t actuators = 0;  // static optimisation's: the muscles, then the reserves (0: muscles off)
-    std::uint32_t pad = 0;
+    std::uint32_t orientations = 0;  // IMUs tracked (orientation tasks)
 };
 // The most a pipeline carries of each. More is a broken driver or a forged
 // segment, never a lab; the bounds keep every frame size far from overflow.
-inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000, kMaxActuators = 100000;
+inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000, kMaxActuators = 100000,
+                               kMaxOrientations = 4096;
 
 // The arrays a frame may carry after its header.
 enum class Field : std::uint32_t {
@@ -74,6 +75,7 @@ enum class Field : std::uint32_t {
                   // in the child frame, the same in the parent frame (N, N m), the centre in ground (m)
     Activation,   // per actuator: static optimisation's muscle activations, then the reserves' controls
     ActuatorForce,  // per actuator: the muscles' forces (N), then the reserves' (N m or N)
+    Orientations,   // 4 per orientation task: w, x, y, z of the sensor in the sensors' world frame (the driver's); NaN = missing
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -89,6 +91,7 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::JointLoads: return 15 * c.joints;
         case Field::Activation:
         case Field::ActuatorForce: return c.actuators;
+        case Field::Orientations: return 4 * c.orientations;
         default: return c.coordinates;
     }
 }
@@ -138,10 +141,11 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // NUL-terminated labels in this order: model name, model file; per
 // coordinate its name, unit ("rad", "m"), force label (OpenSim's ID label)
 // and force unit ("N m", "N"); per joint its name; per marker task its name;
-// per plate the body its load acts on; per actuator its name; per stamp its name. `startedNs`
+// per plate the body its load acts on; per actuator its name; per
+// orientation task its sensor's name; per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 5;
+    static constexpr std::uint32_t kLayoutVersion = 6;
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;

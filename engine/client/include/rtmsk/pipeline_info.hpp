@@ -20,6 +20,7 @@ struct Labels {
     std::vector<std::string> markers;                       // marker tasks, in Field::Markers order
     std::vector<std::string> plateBodies;                   // per plate
     std::vector<std::string> actuators;                     // static optimisation's: muscles, then reserves (none: off)
+    std::vector<std::string> orientations;                  // orientation tasks (IMUs), in Field::Orientations order
     std::vector<std::string> stamps;                        // FrameHeader::stamps
 
     int findCoordinate(const std::string& name) const;  // -1 if absent
