@@ -233,6 +233,23 @@ TEST(ImuCommands, PlaceThenTrack) {
     std::filesystem::remove_all(dir);
 }
 
+// The static phase's average: q and -q are the same rotation; rotations
+// symmetric about one give it back; the spread is the largest angle away.
+TEST(QuaternionMean, EigenvectorMeanOfAStaticPhase) {
+    const Eigen::Quaterniond centre(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()));
+    std::vector<Eigen::Quaterniond> samples;
+    for (double a : {-0.02, -0.01, 0.01, 0.02}) {
+        Eigen::Quaterniond q = centre * Eigen::Quaterniond(Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY()));
+        if (a > 0) q.coeffs() = -q.coeffs();  // the same rotations, the other sign
+        samples.push_back(q);
+    }
+    double spread = 0;
+    const Eigen::Quaterniond mean = calcQuaternionMean(samples, &spread);
+    EXPECT_LT(mean.angularDistance(centre), 1e-12);
+    EXPECT_NEAR(spread, 0.02, 1e-12);
+    EXPECT_LT(calcQuaternionMean({centre}).angularDistance(centre), 1e-15);
+}
+
 // The ABI boundary: a driver's orientations are normalised when nearly unit,
 // a non-rotation becomes "no orientation" (counted), a missing array refuses
 // the sample.

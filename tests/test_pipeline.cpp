@@ -199,6 +199,48 @@ TEST(PipelineImu, OrientationReplayEqualsOfflineImuIk) {
     EXPECT_LT(worst, 1e-6);
 }
 
+// The static phase: an uncalibrated model, the driver's first samples
+// calibrate it (imu.calibrate_frames), the calibrated model is written and
+// is the model the IK tracks with. With one static sample the placement is
+// exactly the offline IMU placer's on that row.
+TEST(PipelineImu, StaticPhaseCalibratesAsTheImuPlacer) {
+    const std::string dir = tempDir("imucal");
+    const std::string instance = "imc" + std::to_string(getpid());
+    const std::string model = data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim");
+    const std::string orientations = data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto");
+    auto writeRun = [&](int frames) {
+        const std::string config = dir + "/pipeline" + std::to_string(frames) + ".toml";
+        std::ofstream(config) << "instance = \"" << instance << frames << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = 1\n"
+                              << "[imu]\nsensor_to_opensim = [-1.5707963267948966, 0, 0]\ncalibrate_frames = " << frames
+                              << "\nbase_imu = \"torso_imu\"\nheading_axis = \"z\"\n[driver]\nplugin = \"" PLUGIN_DIR
+                              << "/rtmsk_driver_orientation_replay.so\"\n[driver.options]\nfile = \"" << orientations
+                              << "\"\nend_time = 0.5\nspeed = \"0\"\n[output]\ndirectory = \"" << dir << "/out" << frames << "\"\n";
+        return runPipeline(config);
+    };
+    const RunResult one = writeRun(1);
+    ASSERT_EQ(one.exitCode, 0) << one.output;
+    EXPECT_NE(one.output.find("IMU calibration from 1 static samples: 8 IMUs placed"), std::string::npos) << one.output;
+    const Model calibrated = loadOsimModel(dir + "/out1/calibrated_model.osim");
+    ImuPlacerSetup setup;
+    setup.orientationsFile = orientations;
+    setup.sensorToOpenSim = {-M_PI / 2, 0, 0};
+    setup.baseImuLabel = "torso_imu";
+    setup.baseHeadingAxis = "z";
+    const ImuPlacerResult offline = runImuPlacer(loadOsimModel(model), setup);
+    ASSERT_EQ(calibrated.imus.size(), offline.imus.size());
+    double worst = 0;
+    for (const Imu& imu : offline.imus)
+        for (const Imu& live : calibrated.imus)
+            if (live.name == imu.name) worst = std::max(worst, Eigen::AngleAxisd(live.X_BS.R.transpose() * imu.X_BS.R).angle());
+    EXPECT_LT(worst, 1e-12);
+    EXPECT_GT(readTable(dir + "/out1/ik.mot").time.size(), 40);  // then IK streams
+    const RunResult twenty = writeRun(20);
+    ASSERT_EQ(twenty.exitCode, 0) << twenty.output;
+    EXPECT_NE(twenty.output.find("IMU calibration from 20 static samples"), std::string::npos) << twenty.output;
+    EXPECT_NE(twenty.output.find("spread (largest angle from each sensor's mean, deg): torso_imu"), std::string::npos) << twenty.output;
+    std::printf("static phase: 1 sample places the IMUs as the offline placer to %.1e rad\n", worst);
+}
+
 TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted) {
     const std::string dir = tempDir("kill");
     const std::string instance = "pk" + std::to_string(getpid());

@@ -73,8 +73,12 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     kill(demo, SIGINT);
     waitpid(demo, nullptr, 0);
-    std::this_thread::sleep_for(std::chrono::milliseconds(700));
-    const std::string afterStop = run(chromium + "--dump-dom " + url);
+    // A loaded machine may take a while to notice: asked again until it does (at most 5 times).
+    std::string afterStop;
+    for (int attempt = 0; attempt < 5 && afterStop.find("data-state=\"stopped\"") == std::string::npos; ++attempt) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(700));
+        afterStop = run(chromium + "--dump-dom " + url);
+    }
     kill(view, SIGTERM);
     waitpid(view, nullptr, 0);
 

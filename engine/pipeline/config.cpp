@@ -149,6 +149,17 @@ PipelineConfig readPipelineConfig(const std::string& path) {
             c.imuSensorToOpenSim[k] = *v;
         }
     }
+    std::int64_t calibrateFrames = c.imuCalibrateFrames;
+    integer("imu.calibrate_frames", calibrateFrames, 0, 100000);
+    c.imuCalibrateFrames = static_cast<int>(calibrateFrames);
+    str("imu.base_imu", c.imuBase, false, false);
+    str("imu.heading_axis", c.imuHeadingAxis, false, false);
+    if (c.imuBase.empty() != c.imuHeadingAxis.empty()) throw fail(c.imuBase.empty() ? "imu.heading_axis" : "imu.base_imu", "needs imu.base_imu and imu.heading_axis together");
+    if (!c.imuHeadingAxis.empty()) {
+        std::string axis = c.imuHeadingAxis;
+        if (axis.front() == '-' || axis.front() == '+') axis.erase(0, 1);
+        if (axis != "x" && axis != "y" && axis != "z") throw fail("imu.heading_axis", "must be x, y or z, optionally signed");
+    }
     str("output.directory", c.outputDirectory, false, true);
     str("output.joint_loads", c.jointLoadsNormalize, false, false);
     num("output.height_m", c.heightM, 0.3, 3.0);

@@ -52,6 +52,13 @@ struct PipelineConfig {
     // space-fixed X, Y, Z angles (rad) taking the sensors' world frame to
     // OpenSim's ground, as OpenSense's sensor_to_opensim_rotations.
     std::array<double, 3> imuSensorToOpenSim{0, 0, 0};
+    // imu.calibrate_frames: a static phase of this many samples before IK
+    // streams (0: the model is calibrated already). Each sensor's mean
+    // orientation places it, as OpenSense's IMUPlacer does, with heading
+    // correction from imu.base_imu along imu.heading_axis (both or neither);
+    // the calibrated model (<output>/calibrated_model.osim) is what every stage loads.
+    int imuCalibrateFrames = 0;
+    std::string imuBase, imuHeadingAxis;
     std::string outputDirectory = "rtmsk-out";
     std::string jointLoadsNormalize = "none";  // output.joint_loads: none, mass, mass-height (tools/id_tool.hpp)
     double heightM = 0;                        // output.height_m, for mass-height

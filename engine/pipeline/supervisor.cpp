@@ -10,9 +10,12 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <set>
 #include <vector>
@@ -23,10 +26,12 @@
 #include "pipeline/recording.hpp"
 #include "pipeline/registry.hpp"
 #include "plugins/host/driver_host.hpp"
+#include "plugins/host/sample_check.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
 #include "shm/work_queue.hpp"
+#include "tools/imu_tool.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -82,13 +87,71 @@ DriverShape probeDriver(const PipelineConfig& c) {
     return shape;
 }
 
+// The static phase (imu.calibrate_frames): the driver's first samples, each
+// sensor's orientations averaged (eigenvector mean) and placed on the model
+// as OpenSense's IMUPlacer does; the calibrated model is written to the
+// output folder and becomes the model of every stage. Reports the spread.
+std::string calibrateImus(const PipelineConfig& c, const Model& model, bool quiet) {
+    plugins::DriverHost driver(c.driverPlugin);
+    for (const auto& [k, v] : c.driverOptions) driver.configure(k, v);
+    const rtmsk_driver_info& info = driver.start();
+    const std::vector<std::string> sensors = driver.getOrientationNames();
+    if (sensors.empty()) throw Error(c.file + ": 'imu.calibrate_frames': driver plugin " + c.driverPlugin + " delivers no orientations");
+    plugins::SampleCheck check(info.num_markers, info.num_plates, info.num_orientations);
+    std::vector<std::vector<Eigen::Quaterniond>> samples(sensors.size());
+    rtmsk_driver_sample sample{};
+    int frames = 0;
+    const std::uint64_t deadline = monotonicNanos() + static_cast<std::uint64_t>(1e9 * (10.0 + c.imuCalibrateFrames / std::max(1.0, info.nominal_rate_hz)));
+    while (frames < c.imuCalibrateFrames) {
+        if (monotonicNanos() > deadline)
+            throw Error(c.file + ": 'imu.calibrate_frames': only " + std::to_string(frames) + " of " + std::to_string(c.imuCalibrateFrames) +
+                        " static samples arrived from " + c.driverPlugin);
+        const int rc = driver.read(sample, 100'000'000);
+        if (rc == RTMSK_READ_END) break;
+        if (rc != RTMSK_READ_SAMPLE || !check.accept(sample)) continue;
+        for (std::size_t k = 0; k < sensors.size(); ++k) {
+            const double* q = check.getOrientations() + 4 * k;
+            if (!std::isnan(q[0])) samples[k].emplace_back(q[0], q[1], q[2], q[3]);
+        }
+        ++frames;
+    }
+    driver.stop();
+    if (frames == 0) throw Error(c.file + ": 'imu.calibrate_frames': the driver delivered no sample to calibrate from");
+    const Eigen::Matrix3d R_GW = makeSensorToOpenSim({c.imuSensorToOpenSim[0], c.imuSensorToOpenSim[1], c.imuSensorToOpenSim[2]});
+    std::vector<Eigen::Matrix3d> mean(sensors.size(), Eigen::Matrix3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+    std::string spreads;
+    double worst = 0;
+    for (std::size_t k = 0; k < sensors.size(); ++k) {
+        if (samples[k].empty()) continue;  // placeImus names a sensor it needs without data
+        double spread = 0;
+        mean[k] = R_GW * calcQuaternionMean(samples[k], &spread).toRotationMatrix();
+        worst = std::max(worst, spread);
+        char item[96];
+        std::snprintf(item, sizeof item, " %s %.2f", sensors[k].c_str(), spread * 180 / M_PI);
+        spreads += item;
+    }
+    const ImuPlacerResult placed = placeImus(model, sensors, mean, c.imuBase, c.imuHeadingAxis);
+    const std::string file = (std::filesystem::path(c.outputDirectory) / "calibrated_model.osim").string();
+    writeCalibratedModel(c.modelFile, placed.imus, model, file);
+    if (!quiet) {
+        std::fprintf(stderr, "rtmsk run: IMU calibration from %d static samples: %zu IMUs placed", frames, placed.imus.size());
+        if (!c.imuBase.empty()) std::fprintf(stderr, ", heading correction %.2f deg", placed.headingCorrection * 180 / M_PI);
+        std::fprintf(stderr, "; spread (largest angle from each sensor's mean, deg):%s; wrote %s\n", spreads.c_str(), file.c_str());
+        if (worst > 5 * M_PI / 180)
+            std::fprintf(stderr, "rtmsk run: warning: an IMU moved %.1f deg during the static phase; the calibration may be poor\n", worst * 180 / M_PI);
+    }
+    return file;
+}
+
 // The labels and sizes of every frame: from the model and the driver.
-Labels makeLabels(const PipelineConfig& c) {
-    const Model model = loadOsimModel(c.modelFile);
+Labels makeLabels(const PipelineConfig& c, bool quiet) {
+    std::string modelFile = c.modelFile;
+    if (c.imuCalibrateFrames > 0) modelFile = calibrateImus(c, loadOsimModel(c.modelFile), quiet);
+    const Model model = loadOsimModel(modelFile);
     const DriverShape driver = probeDriver(c);
     Labels l;
     l.modelName = model.name;
-    l.modelFile = c.modelFile;
+    l.modelFile = modelFile;
     const std::vector<std::string> forces = getGeneralizedForceLabels(model);
     for (std::size_t i = 0; i < model.coordinates.size(); ++i) {
         const auto type = model.coordinates[i].motionType;
@@ -252,7 +315,7 @@ bool mustBeReadyFirst(const StageSpec& s) { return s.input && findChannel(s.inpu
 
 RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     refuseLiveStages(c);
-    const Labels labels = makeLabels(c);
+    const Labels labels = makeLabels(c, quiet);
     checkMemory(c, labels.getCounts());
     if (c.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "rtmsk run: warning: mlockall not permitted (%s)\n", std::strerror(errno));

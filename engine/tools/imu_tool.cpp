@@ -1,5 +1,6 @@
 #include "tools/imu_tool.hpp"
 
+#include <Eigen/Eigenvalues>
 #include <tinyxml2.h>
 
 #include <algorithm>
@@ -73,11 +74,7 @@ XMLElement* childOrNew(tinyxml2::XMLDocument& doc, XMLElement* parent, const cha
 
 }  // namespace
 
-double calcHeadingCorrection(const Model& model, const GroundOrientations& g, const std::string& baseImu, const std::string& axisName) {
-    const int s = findSensor(g, baseImu);
-    if (s < 0) throw Error("no column for the base IMU '" + baseImu + "' in the orientations");
-    const Eigen::Matrix3d& R = g.at(0, static_cast<std::size_t>(s));
-    if (R.hasNaN()) throw Error("the base IMU '" + baseImu + "' has no orientation in the first row");
+double calcHeadingCorrection(const Model& model, const Eigen::Matrix3d& R, const std::string& axisName) {
     std::string axis = axisName;
     const double sign = axis.front() == '-' ? -1.0 : 1.0;
     if (axis.front() == '-' || axis.front() == '+') axis.erase(0, 1);
@@ -89,38 +86,66 @@ double calcHeadingCorrection(const Model& model, const GroundOrientations& g, co
     return angle;
 }
 
-ImuPlacerResult runImuPlacer(const Model& model, const ImuPlacerSetup& setup) {
-    const QuaternionTable table = readQuaternionTable(setup.orientationsFile);
-    GroundOrientations g = toGroundOrientations(table, makeSensorToOpenSim(setup.sensorToOpenSim));
+Eigen::Quaterniond calcQuaternionMean(const std::vector<Eigen::Quaterniond>& samples, double* spread) {
+    if (samples.empty()) throw Error("no orientation to average");
+    Eigen::Matrix4d M = Eigen::Matrix4d::Zero();
+    for (const auto& q : samples) M += q.coeffs() * q.coeffs().transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(M);
+    Eigen::Quaterniond mean;
+    mean.coeffs() = eig.eigenvectors().col(3).normalized();  // eigenvalues ascending
+    if (mean.w() < 0) mean.coeffs() = -mean.coeffs();
+    if (spread) {
+        *spread = 0;
+        for (const auto& q : samples) *spread = std::max(*spread, 2 * std::acos(std::min(1.0, std::abs(mean.coeffs().dot(q.coeffs())))));
+    }
+    return mean;
+}
+
+ImuPlacerResult placeImus(const Model& model, const std::vector<std::string>& sensors, std::vector<Eigen::Matrix3d> R_GS,
+                          const std::string& baseImu, const std::string& headingAxis) {
     ImuPlacerResult result;
-    if (!setup.baseImuLabel.empty() && !setup.baseHeadingAxis.empty()) {
-        result.headingCorrection = calcHeadingCorrection(model, g, setup.baseImuLabel, setup.baseHeadingAxis);
+    if (!baseImu.empty() && !headingAxis.empty()) {
+        const auto base = std::find(sensors.begin(), sensors.end(), baseImu);
+        if (base == sensors.end()) throw Error("no orientation for the base IMU '" + baseImu + "'");
+        const Eigen::Matrix3d& R = R_GS[static_cast<std::size_t>(base - sensors.begin())];
+        if (R.hasNaN()) throw Error("the base IMU '" + baseImu + "' has no orientation to calibrate from");
+        result.headingCorrection = calcHeadingCorrection(model, R, headingAxis);
         const Eigen::Matrix3d turn = Eigen::AngleAxisd(result.headingCorrection, Eigen::Vector3d::UnitY()).toRotationMatrix();
-        for (auto& R : g.R_GS) R = turn * R;
+        for (auto& r : R_GS) r = turn * r;
     }
     const KinematicsData pose = calcDefaultPose(model);
-    for (std::size_t s = 0; s < g.sensors.size(); ++s) {
-        const std::string& name = g.sensors[s];
+    for (std::size_t s = 0; s < sensors.size(); ++s) {
+        const std::string& name = sensors[s];
         const auto suffix = name.rfind("_imu");
         const int body = suffix == std::string::npos ? -1 : model.findBody(name.substr(0, suffix));
         if (body <= 0) {
             result.unmatched.push_back(name);
             continue;
         }
-        const Eigen::Matrix3d& R_GS = g.at(0, s);
-        if (R_GS.hasNaN()) throw makeError(setup.orientationsFile, table.table.rowLines.at(0), "IMU '" + name + "' has no orientation in the calibration row");
+        if (R_GS[s].hasNaN()) throw Error("IMU '" + name + "' has no orientation to calibrate from");
         Imu imu;
         imu.name = name;
         imu.body = body;
         imu.X_BS.p = model.bodies[static_cast<std::size_t>(body)].massCenter;
         for (const auto& existing : model.imus)
             if (existing.name == name && existing.body == body) imu.X_BS.p = existing.X_BS.p;
-        imu.X_BS.R = pose.X_GB[static_cast<std::size_t>(body)].R.transpose() * R_GS;
+        imu.X_BS.R = pose.X_GB[static_cast<std::size_t>(body)].R.transpose() * R_GS[s];
         result.imus.push_back(imu);
     }
-    if (result.imus.empty())
-        throw makeError(setup.orientationsFile, 0, "no column names a body of " + model.sourceFile + " as <body>_imu");
+    if (result.imus.empty()) throw Error("no sensor names a body of " + model.sourceFile + " as <body>_imu");
     return result;
+}
+
+ImuPlacerResult runImuPlacer(const Model& model, const ImuPlacerSetup& setup) {
+    const QuaternionTable table = readQuaternionTable(setup.orientationsFile);
+    const GroundOrientations g = toGroundOrientations(table, makeSensorToOpenSim(setup.sensorToOpenSim));
+    std::vector<Eigen::Matrix3d> first(g.sensors.size());
+    for (std::size_t s = 0; s < g.sensors.size(); ++s) first[s] = g.at(0, s);
+    try {
+        return placeImus(model, g.sensors, first, setup.baseImuLabel, setup.baseHeadingAxis);
+    } catch (const Error& e) {
+        throw makeError(setup.orientationsFile, table.table.rowLines.at(0), std::string("calibration row: ") + e.what());
+    }
 }
 
 void writeCalibratedModel(const std::string& modelFile, const std::vector<Imu>& imus, const Model& model, const std::string& outputFile) {

@@ -32,16 +32,26 @@ struct GroundOrientations {
 };
 GroundOrientations toGroundOrientations(const QuaternionTable& table, const Eigen::Matrix3d& R_GW);
 
-// OpenSense's heading correction (rad, about ground Y) from the first row's
-// base IMU; `axis` is x, y or z, optionally with a sign.
-double calcHeadingCorrection(const Model& model, const GroundOrientations& orientations, const std::string& baseImu,
-                             const std::string& axis);
+// OpenSense's heading correction (rad, about ground Y) from the base IMU's
+// orientation in ground; `axis` is x, y or z, optionally with a sign.
+double calcHeadingCorrection(const Model& model, const Eigen::Matrix3d& baseImu, const std::string& axis);
 
 struct ImuPlacerResult {
     std::vector<Imu> imus;     // placed: body, X_BS (the body's mass centre, R_GB^T R_GS)
     double headingCorrection = 0;  // rad
     std::vector<std::string> unmatched;  // columns naming no <body>_imu
 };
+
+// The average orientation of a static phase: the unit quaternion q
+// maximising sum (q . q_i)^2, the principal eigenvector of sum q_i q_i^T
+// (so q and -q count alike). spread: the largest angle of any sample from it.
+Eigen::Quaterniond calcQuaternionMean(const std::vector<Eigen::Quaterniond>& samples, double* spread = nullptr);
+
+// The placement itself, from one orientation per sensor in ground (R_GS,
+// after the sensor-to-OpenSim rotation): heading correction when baseImu
+// and headingAxis are given, then each "<body>_imu" placed as below.
+ImuPlacerResult placeImus(const Model& model, const std::vector<std::string>& sensors, std::vector<Eigen::Matrix3d> R_GS,
+                          const std::string& baseImu, const std::string& headingAxis);
 
 // The IMUPlacer: every column "<frame>_imu" whose frame is a body of the
 // model is placed at that body's mass centre (or keeps the translation of

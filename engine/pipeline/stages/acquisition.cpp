@@ -30,7 +30,7 @@ public:
           layout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)), stats_(c_, "acquisition", -1) {
         for (const auto& [k, v] : c_.driverOptions) driver_.configure(k, v);
         const rtmsk_driver_info& info = driver_.start();
-        const Model model = loadOsimModel(c_.modelFile);
+        const Model model = loadOsimModel(ctx.startup.labels.modelFile);
         const IkTrialBinding bind = bindDriverMarkers(c_, model, driver_.getMarkerNames());
         // The supervisor sized every frame from the driver as it was then; a
         // device that changed since must not be read into those frames.

@@ -39,7 +39,7 @@ constexpr double kContactN = 50, kReleaseN = 20;
 class Dynamics final : public Stage {
 public:
     explicit Dynamics(const StageContext& ctx)
-        : c_(ctx.config), model_(loadOsimModel(c_.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
+        : c_(ctx.config), model_(loadOsimModel(ctx.startup.labels.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
           layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "dynamics", -1), q_(nq_), qd_(nq_), qdd_(nq_) {
         for (const auto& b : ctx.startup.labels.plateBodies) {
             if (b == kAutoPlateBody) {

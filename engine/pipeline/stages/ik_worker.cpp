@@ -21,7 +21,7 @@ namespace {
 class IkWorker final : public Stage {
 public:
     explicit IkWorker(const StageContext& ctx)
-        : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(c_.modelFile)),
+        : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(ctx.startup.labels.modelFile)),
           bind_(bindDriverMarkers(c_, model_, ctx.startup.labels.markers)), sensors_(bindDriverOrientations(c_, model_, ctx.startup.labels.orientations)),
           problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_), sensors_.tasks),
           ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)),

@@ -42,7 +42,7 @@ public:
           tau_(dir_ + "tau.sto", "Inverse Dynamics Generalized Forces", labels_.forces, false),
           latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false),
           errors_(dir_ + "ik_marker_errors.sto", "Model Marker Errors from IK", getMarkerErrorLabels(), false),
-          model_(loadOsimModel(c_.modelFile)), jointScale_(makeJointLoadScale(model_, c_.jointLoadsNormalize, c_.heightM)),
+          model_(loadOsimModel(ctx.startup.labels.modelFile)), jointScale_(makeJointLoadScale(model_, c_.jointLoadsNormalize, c_.heightM)),
           jointLoads_(dir_ + "joint_loads.sto", "Joint Loads", getJointLoadLabels(model_), false), jointLoadScale_(getJointLoadColumnScales(jointScale_, model_.joints.size())),
           errorScale_(kMarkerErrorValues, 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
         if (!labels_.actuators.empty()) {  // [muscles]: OpenSim's static optimisation tables
