@@ -165,7 +165,26 @@ TEST(PipelineImu, OrientationReplayEqualsOfflineImuIk) {
     const std::string dir = tempDir("imu");
     const std::string instance = "imu" + std::to_string(getpid());
     const std::string model = data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim");
-    const std::string orientations = data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto");
+    // The walk with a sensor missing now and then (every 7th row, the 3rd column): tracked without it, counted.
+    const std::string orientations = dir + "/walking_with_dropouts.sto";
+    {
+        std::istringstream in(readText(data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto")));
+        std::ofstream out(orientations);
+        bool body = false;
+        int row = 0;
+        for (std::string line; std::getline(in, line);) {
+            if (body && ++row % 7 == 0) {
+                std::vector<std::string> cells;
+                std::stringstream fields(line);
+                for (std::string cell; std::getline(fields, cell, '\t');) cells.push_back(cell);
+                cells.at(3) = "nan,nan,nan,nan";
+                line.clear();
+                for (std::size_t k = 0; k < cells.size(); ++k) line += (k ? "\t" : "") + cells[k];
+            }
+            if (line.rfind("time", 0) == 0) body = true;
+            out << line << "\n";
+        }
+    }
     const std::string config = dir + "/pipeline.toml";
     std::ofstream(config) << "instance = \"" << instance << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = 1\naccuracy = 1e-5\n"
                           << "[imu]\nsensor_to_opensim = [-1.5707963267948966, 0, 0]\n[driver]\nplugin = \"" PLUGIN_DIR
@@ -184,6 +203,7 @@ TEST(PipelineImu, OrientationReplayEqualsOfflineImuIk) {
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
     EXPECT_EQ(sensors.size(), 8u) << "the reader saw no frame";
+    EXPECT_NE(run.output.find("IMU orientations missing (sensor-frames; IK tracked the other sensors) 21 of 1200"), std::string::npos) << run.output;
     const Table ik = readTable(dir + "/out/ik.mot");
     ImuIkSetup setup;
     setup.orientationsFile = orientations;

@@ -507,6 +507,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         if (c.musclesEnabled)
             std::printf("  static optimisation (%zu muscles and reserves): frames not converged (flagged, kept) %llu\n", labels.actuators.size(),
                         n(faults.soFailures));
+        if (!labels.orientations.empty())
+            std::printf("  IMU orientations missing (sensor-frames; IK tracked the other sensors) %llu of %llu\n", n(acq.imuDropouts),
+                        n(acq.framesOut * labels.orientations.size()));
         const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");

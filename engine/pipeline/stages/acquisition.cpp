@@ -94,8 +94,10 @@ public:
             double* plates = layout_.upd(*f, Field::Plates);
             for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = check_->getPlates()[k];
             double* orientations = layout_.upd(*f, Field::Orientations);
-            for (std::size_t i = 0; i < sensorSource_.size(); ++i)
+            for (std::size_t i = 0; i < sensorSource_.size(); ++i) {
                 for (std::size_t a = 0; a < 4; ++a) orientations[4 * i + a] = check_->getOrientations()[4 * static_cast<std::size_t>(sensorSource_[i]) + a];
+                if (std::isnan(orientations[4 * i])) ++stats_.upd().imuDropouts;
+            }
             queue_->publish();
             ++stats_.upd().framesOut;
         } else {
