@@ -93,6 +93,17 @@ public:
         waitUntil(c.changed, w, deadlineNs, [&] { return c.sequence.load(std::memory_order_acquire) / 2 > seen; }, segment_.isReadOnly());
         return read(out);
     }
+    // ---- as a doorbell ----------------------------------------------------------
+    // Several processes may ring (each after publishing on a channel of its
+    // own); the one waiter sleeps on one futex for all of them instead of
+    // polling each channel. No value is written.
+    void ring() { notify(control().changed); }
+    // Until ready() or the deadline (monotonic ns); woken by ring() or a write.
+    template <class Ready>
+    bool waitForRing(WaitStrategy w, std::uint64_t deadlineNs, Ready ready) {
+        return waitUntil(control().changed, w, deadlineNs, ready, segment_.isReadOnly());
+    }
+
     Segment& updSegment() { return segment_; }
     std::uint32_t getFrameBytes() const { return frameBytes_; }
 

@@ -144,3 +144,35 @@ TEST(Doctor, ChecksThePcAndRefusesSpinningStagesSharingACore) {
     EXPECT_NE(spin.text.find("CPU 0 runs acquisition, ik with realtime.wait = \"spin\""), std::string::npos) << spin.text;
     EXPECT_NE(spin.text.find("give each its own core"), std::string::npos) << spin.text;
 }
+
+// rtmsk latency on the demo's pipeline (the synthetic driver), two rates,
+// interleaved with a second file: every run reported with its floor and
+// ratio, the CSV holds every span of every run, a histogram per run; a rate
+// for a driver without one is refused by name.
+TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_latency_" + std::to_string(getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const Output demo = runCommand(exe() + " demo --seconds 0.5 --instance lt" + std::to_string(getpid()) + " --out-dir " + (dir / "demo").string());
+    ASSERT_EQ(demo.exitCode, 0) << demo.text;
+    const std::string config = (dir / "demo" / "pipeline.toml").string();
+    fs::copy_file(config, dir / "other.toml");
+    const Output o = runCommand(exe() + " latency " + config + " --rate 200,500 --seconds 1 --compare " + (dir / "other.toml").string() +
+                                " --readers 1 --report " + (dir / "report").string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    for (const char* run : {"pipeline at 200 Hz", "other at 200 Hz", "pipeline at 500 Hz", "other at 500 Hz"})
+        EXPECT_NE(o.text.find(run), std::string::npos) << run << "\n" << o.text;
+    EXPECT_NE(o.text.find("end-to-end p50 is"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("dropped 0, lost 0"), std::string::npos) << o.text;
+    const std::string csv = readText((dir / "report" / "latency.csv").string());
+    long rows = 0;
+    for (char ch : csv) rows += ch == '\n';
+    EXPECT_EQ(rows, 1 + 4 * (8 + 2)) << csv;  // header; per run 8 spans, the wake hop and the floor
+    for (const char* run : {"pipeline_200hz", "other_200hz", "pipeline_500hz", "other_500hz"})
+        EXPECT_TRUE(fs::exists(dir / "report" / run / "end_to_end.svg")) << run;
+    std::ofstream(dir / "replay.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \"walk.trc\"\n";
+    const Output refused = runCommand(exe() + " latency " + (dir / "replay.toml").string() + " --rate 200 --report " + (dir / "r2").string());
+    EXPECT_NE(refused.exitCode, 0);
+    EXPECT_NE(refused.text.find("--rate needs a driver with a 'rate' option"), std::string::npos) << refused.text;
+    fs::remove_all(dir);
+}

@@ -15,6 +15,7 @@
 #include "io/c3d_io.hpp"
 #include "io/table_io.hpp"
 #include "pipeline/config.hpp"
+#include "pipeline/registry.hpp"
 #include "pipeline_support.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
@@ -199,6 +200,27 @@ TEST(LivePipeline, ExternalLoadsGiveThePlateBodies) {
     const pipeline::PipelineConfig c = pipeline::readPipelineConfig(dir + "/p.toml");
     EXPECT_EQ(c.plateBodies, (std::vector<std::string>{"calcn_r", "calcn_l"}));
     EXPECT_FALSE(c.autoPlateBodies);
+}
+
+// realtime.fifo_priority grades the priorities along the path: each stage
+// above the one before it, the recorder (off the critical path) below all.
+TEST(LivePipeline, FifoPrioritiesAreGradedAlongThePath) {
+    pipeline::PipelineConfig c;
+    for (const auto& spec : pipeline::getStageRegistry()) EXPECT_EQ(pipeline::getFifoPriority(c, spec), 0) << spec.role;  // off
+    c.fifoPriority = 50;
+    int previous = 0;
+    for (const auto& spec : pipeline::getStageRegistry()) {
+        const int p = pipeline::getFifoPriority(c, spec);
+        if (!spec.output) {
+            EXPECT_EQ(p, 49) << spec.role;
+            continue;
+        }
+        EXPECT_GT(p, previous) << spec.role;
+        EXPECT_LE(p, 99);
+        previous = p;
+    }
+    c.fifoPriority = 99;
+    EXPECT_EQ(pipeline::getFifoPriority(c, pipeline::getSourceStage()), 99);  // capped
 }
 
 }  // namespace

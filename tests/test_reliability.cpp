@@ -263,7 +263,8 @@ TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
     });
     std::printf("worker died as the stop began: stopped in %.0f ms, exit %d\n", stopMs, run.exitCode);
     EXPECT_LT(stopMs, 2500.0);
-    // Restarted before the stop was seen (exit 0), or failed during it (exit 1, named).
+    // Restarted before the stop was seen (exit 0; a replacement started as the stop
+    // began drains like the others), or failed during it (exit 1, named).
     if (run.exitCode != 0) {
         EXPECT_NE(run.output.find("FAILED: ik 1 stopped with signal 9"), std::string::npos) << run.output;
     }

@@ -68,6 +68,7 @@ int runConvert(int argc, char** argv);
 int runScale(int argc, char** argv);
 int runSo(int argc, char** argv);
 int runImu(int argc, char** argv);
+int runLatency(int argc, char** argv);
 int runAnalyze(int argc, char** argv);
 int runDoctor(int argc, char** argv);
 int runDemo(int argc, char** argv);

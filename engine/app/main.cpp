@@ -111,6 +111,13 @@ const Command kCommands[] = {
      "  --model     the generic model, instead of the setup's model_file\n"
      "  --static    the static trial (TRC), instead of the setup's marker_file\n"
      "  --quiet     no per-measurement lines"},
+    {"latency",
+     "rtmsk latency pipeline.toml [--rate 200,1000,2000] [--seconds 10] [--compare other.toml] [--readers N] [--report DIR]\n"
+     "  the latency benchmark of this machine: runs the pipeline file (its pinning, real-time settings and driver;\n"
+     "  --rate needs the synthetic driver) at each rate, interleaved with --compare's file, with N feedback readers;\n"
+     "  prints every span's p50/p99/p99.9/max, dropped and lost frames, and the floor (4 hand-offs x the one-way wake\n"
+     "  of a sleeping process measured here at that rate, + the IK solve) with end-to-end's ratio to it; writes\n"
+     "  DIR/latency.csv and an end_to_end.svg histogram per run (default DIR: rtmsk-latency)"},
     {"imu",
      "rtmsk imu place --setup <imuPlacer.xml> [--model m.osim] [--orientations calib.sto] [--output calibrated.osim] [--quiet]\n"
      "  OpenSense's IMUPlacer: each orientation column <body>_imu is placed on that body (at its mass centre) so that\n"
@@ -227,6 +234,7 @@ int main(int argc, char** argv) {
         if (command == "so") return rtmsk::cli::runSo(argc - 2, argv + 2);
         if (command == "scale") return rtmsk::cli::runScale(argc - 2, argv + 2);
         if (command == "imu") return rtmsk::cli::runImu(argc - 2, argv + 2);
+        if (command == "latency") return rtmsk::cli::runLatency(argc - 2, argv + 2);
         if (command == "convert") return rtmsk::cli::runConvert(argc - 2, argv + 2);
         if (command == "analyze") return rtmsk::cli::runAnalyze(argc - 2, argv + 2);
         if (command == "doctor") return rtmsk::cli::runDoctor(argc - 2, argv + 2);

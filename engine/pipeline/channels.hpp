@@ -17,6 +17,7 @@ inline constexpr const char* kSequenced = "sequenced";  // sequencer -> filter, 
 inline constexpr const char* kFiltered = "filtered";    // filter -> dynamics
 inline constexpr const char* kOutput = "output";        // dynamics -> recorder and every feedback reader
 inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start
+inline constexpr const char* kIkDoorbell = "ik-doorbell";  // rung by every IK worker after it publishes; the sequencer waits on it
 }  // namespace channel
 
 struct ChannelSpec {

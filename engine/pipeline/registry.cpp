@@ -5,6 +5,7 @@
 #include <sys/prctl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -51,6 +52,7 @@ std::vector<std::string> listRunSegments(const PipelineConfig& c) {
     for (const StageSpec& spec : getStageRegistry())
         for (int i = 0; i < countInstances(spec, c); ++i) names.push_back(getStatsChannelName(spec, i));
     names.emplace_back(channel::kInfo);
+    names.emplace_back(channel::kIkDoorbell);
     return names;
 }
 
@@ -111,6 +113,10 @@ int runStage(const std::string& role, const PipelineConfig& config, int index, p
     // the check after it covers a supervisor that died before the prctl.
     prctl(PR_SET_PDEATHSIG, SIGTERM);
     signal(SIGTERM, onTerm);
+    sigset_t term;  // blocked by the supervisor until now (see spawn): a stop that came early is handled here
+    sigemptyset(&term);
+    sigaddset(&term, SIGTERM);
+    sigprocmask(SIG_UNBLOCK, &term, nullptr);
     signal(SIGINT, SIG_IGN);  // the supervisor decides when to stop
     const auto isSupervisorGone = [&] { return supervisor > 0 && getppid() != supervisor; };
     if (isSupervisorGone()) gStop.store(true);
@@ -148,6 +154,18 @@ int runStage(const std::string& role, const PipelineConfig& config, int index, p
         }
         upstreamFinished = isUpstreamFinished(upstream);
     }
+}
+
+int getFifoPriority(const PipelineConfig& c, const StageSpec& spec) {
+    if (c.fifoPriority <= 0) return 0;
+    if (!spec.output) return std::max(1, c.fifoPriority - 1);
+    const auto& stages = getStageRegistry();
+    int position = 0;
+    for (const StageSpec& s : stages) {
+        if (&s == &spec) break;
+        ++position;
+    }
+    return std::min(99, c.fifoPriority + position);
 }
 
 }  // namespace rtmsk::pipeline

@@ -31,6 +31,12 @@ const StageSpec& findStage(const std::string& role);
 // The role of the stage without input.
 const StageSpec& getSourceStage();
 int countInstances(const StageSpec& spec, const PipelineConfig& config);
+// With realtime.fifo_priority = p: SCHED_FIFO priorities graded along the
+// path, p for the source and one more for each stage after it, so a stage
+// further along (holding a frame that is nearly done) preempts one that
+// would start a new frame; the sink (the recorder, off the critical path)
+// one below p. 0 when fifo_priority is off.
+int getFifoPriority(const PipelineConfig& config, const StageSpec& spec);
 int countInstances(const ChannelSpec& spec, const PipelineConfig& config);
 // "stats-<role>" or, for a per-worker stage, "stats-<role><instance>".
 std::string getStatsChannelName(const StageSpec& spec, int instance);

@@ -185,9 +185,11 @@ struct Segments {
     std::vector<BroadcastRing<FrameHeader>> broadcasts;
     std::vector<LatestValue<StageStats>> stats;
     std::optional<LatestValue<PipelineInfo>> info;
+    std::optional<LatestValue<std::uint64_t>> ikDoorbell;
 
     // Only what this run created: a name another run or user holds is never removed.
     void unlinkAll() {
+        if (ikDoorbell) ikDoorbell->updSegment().unlink();
         for (auto& q : queues) q.updSegment().unlink();
         for (auto& r : rings) r.updSegment().unlink();
         for (auto& b : broadcasts) b.updSegment().unlink();
@@ -256,6 +258,7 @@ void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments
             }
         }
     }
+    out.ikDoorbell.emplace(LatestValue<std::uint64_t>::create(c.instance, channel::kIkDoorbell));
 }
 
 void publishInfo(const PipelineConfig& c, const Labels& labels, Segments& out) {
@@ -287,21 +290,28 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
             CPU_SET(ch.cpu, &set);
             sched_setaffinity(0, sizeof set, &set);
         }
-        if (c.fifoPriority > 0) {
+        if (const int priority = getFifoPriority(c, *ch.spec); priority > 0) {
             sched_param p{};
-            p.sched_priority = c.fifoPriority;
+            p.sched_priority = priority;
             sched_setscheduler(0, SCHED_FIFO, &p);  // failure is reported by the supervisor
         }
+        // The stop signal waits (blocked, inherited through exec) until the
+        // stage has its handler: a stage restarted just as a stop begins must
+        // drain like the others, not die half-started.
+        sigset_t term;
+        sigemptyset(&term);
+        sigaddset(&term, SIGTERM);
+        sigprocmask(SIG_BLOCK, &term, nullptr);
         const std::string index = std::to_string(ch.index), supervisor = std::to_string(getppid());
         execl("/proc/self/exe", "rtmsk", "__stage", ch.spec->role, c.file.c_str(), index.c_str(), supervisor.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
-    if (c.fifoPriority > 0 && !fifoWarned) {
+    if (const int priority = getFifoPriority(c, *ch.spec); priority > 0 && !fifoWarned) {
         sched_param p{};
-        p.sched_priority = c.fifoPriority;
+        p.sched_priority = priority;
         if (sched_setscheduler(pid, SCHED_FIFO, &p) != 0) {
             std::fprintf(stderr, "rtmsk run: warning: SCHED_FIFO priority %d not permitted (%s); stages run with normal scheduling\n",
-                         c.fifoPriority, std::strerror(errno));
+                         priority, std::strerror(errno));
             fifoWarned = true;
         }
     }

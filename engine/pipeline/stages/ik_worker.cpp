@@ -2,6 +2,7 @@
 // worker), solves IK warm-started from its own previous frame, and hands the
 // pose to the sequencer on its own ring. Stateless across crashes: the
 // supervisor restarts a dead worker, and the frame it held is counted lost.
+#include <cmath>
 #include <cstdio>
 #include <limits>
 #include <optional>
@@ -9,6 +10,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "tools/imu_tool.hpp"
 #include "pipeline/registry.hpp"
+#include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
 #include "shm/work_queue.hpp"
 
@@ -34,6 +36,7 @@ public:
             targets_[static_cast<Eigen::Index>(j)] = model_.coordinates[static_cast<std::size_t>(bind_.coordinateTasks[j].coordinate)].defaultValue;
         queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, inLayout_.frameBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, index_), outLayout_.frameBytes));
+        doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
     }
 
     ~IkWorker() override {
@@ -87,7 +90,10 @@ public:
             f->iterations = static_cast<std::uint32_t>(r.iterations);
             f->markersUsed = static_cast<std::uint32_t>(r.markersUsed);
             f->markersRejected = static_cast<std::uint32_t>(r.outliers);
-            if (r.markersUsed < minMarkers_) {  // the solver's guess, not a pose: withheld
+            int sensorsUsed = 0;
+            for (Eigen::Index i = 0; i < r.orientationError.size(); ++i) sensorsUsed += std::isfinite(r.orientationError[i]) ? 1 : 0;
+            const bool nothingObserved = bind_.markerTasks.empty() && sensorsUsed == 0;  // an IMU-only frame with every sensor missing
+            if (r.markersUsed < minMarkers_ || nothingObserved) {  // the solver's guess, not a pose: withheld
                 f->flags |= kInvalidPose;
                 std::fill(q, q + model_.getNumCoordinates(), std::numeric_limits<double>::quiet_NaN());
                 ++stats_.upd().invalidPoses;
@@ -99,6 +105,7 @@ public:
         // Publish before giving the queue slot back: a worker killed in between
         // leaves its frame either delivered or still owned (reclaimed, counted).
         out_->publish();
+        doorbell_->ring();  // the sequencer sleeps on all workers' rings at once
         queue_->finish(taken);
         return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
     }
@@ -135,6 +142,7 @@ private:
                                                         : getDefaultMinMarkers(static_cast<int>(bind_.markerTasks.size()));
     std::optional<WorkQueue<FrameHeader>> queue_;
     std::optional<SpscRing<FrameHeader>> out_;
+    std::optional<LatestValue<std::uint64_t>> doorbell_;
 };
 
 }  // namespace

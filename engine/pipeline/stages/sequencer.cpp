@@ -1,13 +1,12 @@
 // sequencer: merges the IK workers' rings back into acquisition order. A
 // frame still missing after sequencer.wait_ms while a later one is ready is
 // declared lost and counted, never silently skipped.
-#include <time.h>
-
 #include <algorithm>
 #include <cstring>
 #include <vector>
 
 #include "pipeline/registry.hpp"
+#include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
 
 namespace rtmsk::pipeline {
@@ -24,6 +23,7 @@ public:
         const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
         for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, layout_.frameBytes));
+        doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
     }
 
     Step step() override {
@@ -79,9 +79,18 @@ public:
             }
         }
         stats_.publishIfDue();
-        // Several input rings cannot share one futex; nap briefly instead of burning a core.
-        const timespec nap{0, 20000};
-        nanosleep(&nap, nullptr);
+        // Every worker rings one doorbell after it publishes: sleep on it (no
+        // polling), until a frame arrives, the missing frame's wait is over or
+        // the poll interval passes (heartbeat, stop).
+        const std::uint64_t now = monotonicNanos();
+        std::uint64_t deadline = now + kPollNs;
+        if (missingSince_) deadline = std::min(deadline, missingSince_ + waitNs_ + 1);
+        doorbell_->waitForRing(getHotWait(c_), deadline, [&] {
+            if (stop_.load(std::memory_order_relaxed)) return true;
+            for (auto& r : in_)  // a frame ahead of next_ is no reason to wake: its worker cannot hold next_
+                if (const FrameHeader* f = r.tryPeek(); f && ((f->flags & kEndOfStream) || f->sequence <= next_)) return true;
+            return false;
+        });
         return Step::Idle;
     }
 
@@ -105,6 +114,7 @@ private:
     const std::uint64_t waitNs_;
     std::vector<SpscRing<FrameHeader>> in_;
     std::optional<SpscRing<FrameHeader>> out_;
+    std::optional<LatestValue<std::uint64_t>> doorbell_;
     std::vector<char> ended_;
     int endedCount_ = 0;
     std::uint64_t next_ = 0, missingSince_ = 0, endSequence_ = 0;

@@ -1,0 +1,272 @@
+// rtmsk latency: the user's latency benchmark. Runs the pipeline file (its
+// pinning, real-time settings and driver) at each rate, interleaved with a
+// second file when --compare is given, and reports what each frame's
+// latency was made of, against the floor this machine can offer: the same
+// number of cross-process wake-ups, measured here at the same rate, plus the
+// IK solve. Writes a CSV of every span's percentiles and an SVG histogram of
+// end-to-end latency per run.
+#include <sys/mman.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include <toml++/toml.h>
+
+#include "cli.hpp"
+#include "common/error.hpp"
+#include "common/text.hpp"
+#include "io/table_io.hpp"
+#include "pipeline/config.hpp"
+#include "pipeline/supervisor.hpp"
+#include "rtmsk/reader.hpp"
+#include "shm/wait.hpp"
+
+namespace rtmsk::cli {
+
+namespace {
+
+// The critical path's hand-offs between processes: acquisition -> IK -> sequencer -> filter -> ID.
+constexpr int kHops = 4;
+
+struct Percentiles {
+    double p50 = 0, p99 = 0, p999 = 0, max = 0;
+};
+
+Percentiles calcPercentiles(std::vector<double> v) {
+    Percentiles p;
+    if (v.empty()) return p;
+    std::sort(v.begin(), v.end());
+    auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]; };
+    p.p50 = at(0.5), p.p99 = at(0.99), p.p999 = at(0.999), p.max = v.back();
+    return p;
+}
+
+// One-way latency of waking a sleeping process, as the pipeline's stages
+// wake each other (a process-shared futex word, the config's wait
+// strategy), pinged at the pipeline's rate: the floor of one hand-off.
+Percentiles measureWakeLatency(double rateHz, int pings, shm::WaitStrategy strategy) {
+    struct Shared {
+        shm::WakeBlock ping, pong;
+        std::atomic<std::uint64_t> sentNs{0}, seen{0};
+    };
+    void* memory = mmap(nullptr, sizeof(Shared), PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (memory == MAP_FAILED) throw Error("rtmsk latency: cannot map shared memory for the wake measurement");
+    auto* s = new (memory) Shared{};
+    const pid_t child = fork();
+    if (child == 0) {
+        for (int i = 0; i < pings; ++i) {
+            const std::uint32_t want = static_cast<std::uint32_t>(i + 1);
+            shm::waitUntil(s->ping, strategy, shm::monotonicNanos() + 2'000'000'000ull,
+                           [&] { return s->ping.word.load(std::memory_order_acquire) >= want; });
+            s->seen.store(shm::monotonicNanos() - s->sentNs.load(std::memory_order_acquire), std::memory_order_release);
+            shm::notify(s->pong);
+        }
+        _exit(0);
+    }
+    std::vector<double> oneWay;
+    const auto period = std::chrono::nanoseconds(static_cast<std::int64_t>(1e9 / rateHz));
+    for (int i = 0; i < pings; ++i) {
+        std::this_thread::sleep_for(period);
+        s->sentNs.store(shm::monotonicNanos(), std::memory_order_release);
+        shm::notify(s->ping);
+        const std::uint32_t want = static_cast<std::uint32_t>(i + 1);
+        shm::waitUntil(s->pong, strategy, shm::monotonicNanos() + 2'000'000'000ull,
+                       [&] { return s->pong.word.load(std::memory_order_acquire) >= want; });
+        oneWay.push_back(1e-3 * static_cast<double>(s->seen.load(std::memory_order_acquire)));
+    }
+    waitpid(child, nullptr, 0);
+    munmap(memory, sizeof(Shared));
+    return calcPercentiles(oneWay);
+}
+
+struct RunResult {
+    std::string config;
+    double rate = 0;
+    pipeline::RunSummary summary;
+    std::vector<std::string> spans;
+    std::vector<Percentiles> percentiles;  // per span
+    std::vector<double> endToEnd;          // us, every frame
+    Percentiles wake;                      // the floor's one hop
+    double floorUs = 0;
+};
+
+void writeHistogram(const std::string& path, const RunResult& r) {
+    const Percentiles& e = r.percentiles.back();
+    const double top = std::max(1.0, e.p999 * 1.05);
+    constexpr int kBins = 60;
+    std::vector<int> counts(kBins, 0);
+    int beyond = 0;
+    for (double v : r.endToEnd) {
+        const int b = static_cast<int>(v / top * kBins);
+        if (b >= kBins) ++beyond;
+        else ++counts[static_cast<std::size_t>(std::max(0, b))];
+    }
+    const int most = std::max(1, *std::max_element(counts.begin(), counts.end()));
+    std::ofstream f(path);
+    const int w = 720, h = 320, left = 60, bottom = 270;
+    f << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << h << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"" << left << "\" y=\"20\">end-to-end latency, " << r.config << " at "
+      << r.rate << " Hz: p50 " << e.p50 << " us, p99 " << e.p99 << " us; floor " << r.floorUs << " us (" << beyond << " frames beyond the axis)</text>\n";
+    const double bw = static_cast<double>(w - left - 20) / kBins;
+    for (int b = 0; b < kBins; ++b) {
+        const double bh = 230.0 * counts[static_cast<std::size_t>(b)] / most;
+        f << "<rect x=\"" << left + b * bw << "\" y=\"" << bottom - bh << "\" width=\"" << bw * 0.9 << "\" height=\"" << bh << "\" fill=\"#4a78b0\"/>\n";
+    }
+    auto xline = [&](double v, const char* colour, const char* label) {
+        const double x = left + v / top * (w - left - 20);
+        f << "<line x1=\"" << x << "\" y1=\"40\" x2=\"" << x << "\" y2=\"" << bottom << "\" stroke=\"" << colour << "\"/>\n<text x=\"" << x + 3
+          << "\" y=\"52\" fill=\"" << colour << "\">" << label << "</text>\n";
+    };
+    xline(r.floorUs, "#2a8a2a", "floor");
+    xline(e.p50, "#222", "p50");
+    xline(e.p99, "#b03030", "p99");
+    f << "<line x1=\"" << left << "\" y1=\"" << bottom << "\" x2=\"" << w - 20 << "\" y2=\"" << bottom << "\" stroke=\"black\"/>\n";
+    for (int t = 0; t <= 4; ++t)
+        f << "<text x=\"" << left + t * (w - left - 20) / 4.0 - 10 << "\" y=\"" << bottom + 16 << "\">" << static_cast<int>(top * t / 4) << "</text>\n";
+    f << "<text x=\"" << w / 2 - 40 << "\" y=\"" << bottom + 34 << "\">latency (us)</text>\n</svg>\n";
+}
+
+// The user's file for one run: its own instance, output folder and rate, its
+// paths made absolute (the copy lives in the report folder); everything else
+// (pinning, real-time settings, stages) as the user wrote it.
+std::string writeRunConfig(const std::string& file, double rate, double seconds, const std::string& instance, const std::string& outDir) {
+    const pipeline::PipelineConfig resolved = readConfig(file);
+    toml::table t = toml::parse_file(file);
+    t.insert_or_assign("instance", instance);
+    auto section = [&](const char* name) -> toml::table& {
+        if (!t[name].is_table()) t.insert_or_assign(name, toml::table{});
+        return *t[name].as_table();
+    };
+    section("model").insert_or_assign("file", resolved.modelFile);
+    section("driver").insert_or_assign("plugin", resolved.driverPlugin);
+    toml::table options;
+    for (const auto& [k, v] : resolved.driverOptions) options.insert_or_assign(k, v);
+    if (rate > 0) {
+        if (!resolved.driverOptions.count("rate"))
+            throw Error(file + ": --rate needs a driver with a 'rate' option (the synthetic driver); this one runs at its own rate");
+        char text[32];
+        std::snprintf(text, sizeof text, "%g", rate);
+        options.insert_or_assign("rate", std::string(text));
+    }
+    if (resolved.driverOptions.count("duration")) options.insert_or_assign("duration", std::to_string(seconds));
+    section("driver").insert_or_assign("options", options);
+    if (!resolved.ikTasksFile.empty()) section("ik").insert_or_assign("tasks", resolved.ikTasksFile);
+    if (!resolved.reservesFile.empty()) section("muscles").insert_or_assign("reserves", resolved.reservesFile);
+    section("output").insert_or_assign("directory", outDir);
+    std::filesystem::create_directories(outDir);
+    const std::string path = outDir + "/pipeline.toml";
+    std::ofstream(path) << t << "\n";
+    return path;
+}
+
+RunResult runOnce(const std::string& file, double rate, double seconds, int readers, const std::string& report, int run) {
+    RunResult r;
+    r.config = std::filesystem::path(file).stem().string();
+    r.rate = rate;
+    const std::string outDir = (std::filesystem::path(report) / (r.config + "_" + (rate > 0 ? std::to_string(static_cast<int>(rate)) + "hz" : "own_rate"))).string();
+    const pipeline::PipelineConfig c = readConfig(writeRunConfig(file, rate, seconds, "latency" + std::to_string(getpid()) + "_" + std::to_string(run), outDir));
+    // Feedback readers, as a lab's would be: each takes every frame it can.
+    std::atomic<bool> done{false};
+    std::vector<std::thread> threads;
+    for (int k = 0; k < readers; ++k)
+        threads.emplace_back([&] {
+            while (!done.load()) {
+                try {
+                    client::Reader reader(c.instance);
+                    while (!done.load()) reader.waitNext(std::chrono::milliseconds(50));
+                } catch (const std::exception&) {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(5));  // not started yet, or gone
+                }
+            }
+        });
+    r.summary = pipeline::runPipeline(c, true);
+    done = true;
+    for (auto& t : threads) t.join();
+    const Table t = readTable(c.outputDirectory + "/latency.sto");
+    r.spans = t.labels;
+    for (Eigen::Index col = 0; col < t.data.cols(); ++col) {
+        std::vector<double> v(t.data.col(col).data(), t.data.col(col).data() + t.data.rows());
+        r.percentiles.push_back(calcPercentiles(v));
+        if (col + 1 == t.data.cols()) r.endToEnd = v;
+    }
+    r.wake = measureWakeLatency(rate > 0 ? rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
+    const int ik = t.findColumn("ik_start_to_ik_end_us");
+    r.floorUs = kHops * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
+    writeHistogram(c.outputDirectory + "/end_to_end.svg", r);
+    return r;
+}
+
+std::vector<double> parseRates(const std::string& list) {
+    std::vector<double> rates;
+    std::string spaced = list;
+    std::replace(spaced.begin(), spaced.end(), ',', ' ');
+    for (const auto& item : text::splitWhitespace(spaced)) {
+        double v;
+        if (!text::parseDoubleToken(item, v) || !(v > 0) || v > 100000) throw Error("--rate takes rates in Hz, e.g. 200,1000,2000; not '" + item + "'");
+        rates.push_back(v);
+    }
+    return rates;
+}
+
+}  // namespace
+
+int runLatency(int argc, char** argv) {
+    if (argc < 1 || argv[0][0] == '-')
+        throw Error("give a pipeline file: rtmsk latency pipeline.toml [--rate 200,1000] [--seconds 10] [--compare other.toml] [--readers N] [--report DIR]");
+    const std::string file = argv[0];
+    const Flags flags = parseFlags(argc - 1, argv + 1, {"rate", "seconds", "compare", "readers", "report"}, {});
+    const std::vector<double> rates = flags.has("rate") ? parseRates(flags.get("rate")) : std::vector<double>{0};
+    double seconds = 10;
+    if (flags.has("seconds") && (!text::parseDoubleToken(flags.get("seconds"), seconds) || !(seconds > 0)))
+        throw Error("--seconds needs a positive number");
+    double readersValue = 0;
+    if (flags.has("readers") && (!text::parseDoubleToken(flags.get("readers"), readersValue) || readersValue < 0 || readersValue > 64))
+        throw Error("--readers needs a count from 0 to 64");
+    const int readers = static_cast<int>(readersValue);
+    const std::string report = std::filesystem::absolute(flags.get("report", "rtmsk-latency")).string();
+    std::vector<std::string> files{file};
+    if (flags.has("compare")) files.push_back(flags.get("compare"));
+
+    std::vector<RunResult> results;
+    int run = 0;
+    for (double rate : rates)
+        for (const auto& f : files) {  // interleaved: each rate, every file in turn, so drift hits all alike
+            std::fprintf(stderr, "rtmsk latency: %s at %s, %.0f s, %d reader(s)\n", f.c_str(), rate > 0 ? (std::to_string(static_cast<int>(rate)) + " Hz").c_str() : "its own rate",
+                         seconds, readers);
+            results.push_back(runOnce(f, rate, seconds, readers, report, run++));
+        }
+
+    std::filesystem::create_directories(report);
+    std::ofstream csv(report + "/latency.csv");
+    csv << "config,rate_hz,span,p50_us,p99_us,p999_us,max_us\n";
+    for (const RunResult& r : results) {
+        std::printf("\n%s at %g Hz: acquired %llu, dropped %llu, lost %llu, recorded %llu\n", r.config.c_str(), r.rate,
+                    static_cast<unsigned long long>(r.summary.acquired), static_cast<unsigned long long>(r.summary.dropped),
+                    static_cast<unsigned long long>(r.summary.lost), static_cast<unsigned long long>(r.summary.recorded));
+        std::printf("  %-28s %9s %9s %9s %9s\n", "span (us)", "p50", "p99", "p99.9", "max");
+        for (std::size_t k = 0; k < r.spans.size(); ++k) {
+            const Percentiles& p = r.percentiles[k];
+            std::printf("  %-28s %9.1f %9.1f %9.1f %9.1f\n", r.spans[k].c_str(), p.p50, p.p99, p.p999, p.max);
+            csv << r.config << "," << r.rate << "," << r.spans[k] << "," << p.p50 << "," << p.p99 << "," << p.p999 << "," << p.max << "\n";
+        }
+        const Percentiles& e = r.percentiles.back();
+        std::printf("  floor: %d hand-offs x %.1f us (a sleeping process woken at this rate, p50) + the IK solve = %.1f us; "
+                    "end-to-end p50 is %.2f x the floor, p99 %.2f x\n",
+                    kHops, r.wake.p50, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
+        csv << r.config << "," << r.rate << ",wake_one_hop," << r.wake.p50 << "," << r.wake.p99 << "," << r.wake.p999 << "," << r.wake.max << "\n";
+        csv << r.config << "," << r.rate << ",floor," << r.floorUs << ",,,\n";
+    }
+    std::printf("\nwrote %s/latency.csv and an end_to_end.svg per run under %s\n", report.c_str(), report.c_str());
+    return 0;
+}
+
+}  // namespace rtmsk::cli
