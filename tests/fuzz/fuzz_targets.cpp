@@ -17,6 +17,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
 #include "parsers/setup/id_setup.hpp"
+#include "parsers/setup/imu_setup.hpp"
 #include "parsers/setup/ik_setup.hpp"
 #include "parsers/setup/scale_setup.hpp"
 #include "parsers/setup/so_setup.hpp"
@@ -43,7 +44,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 #if defined(FUZZ_TRC)
         rtmsk::readTrc(writeInput(data, size, ".trc"));
 #elif defined(FUZZ_TABLE)
-        rtmsk::readTable(writeInput(data, size, ".sto")).requireIncreasingTime();
+        const std::string path = writeInput(data, size, ".sto");
+        try { rtmsk::readQuaternionTable(path); } catch (const std::exception&) {}
+        rtmsk::readTable(path).requireIncreasingTime();
 #elif defined(FUZZ_C3D)
         rtmsk::readC3d(writeInput(data, size, ".c3d"));
 #elif defined(FUZZ_OSIM)
@@ -57,6 +60,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         try { rtmsk::readScaleSet(path); } catch (const std::exception&) {}
         try { rtmsk::readStaticOptimizationSetup(path); } catch (const std::exception&) {}
         try { rtmsk::readActuators(path); } catch (const std::exception&) {}
+        try { rtmsk::readImuPlacerSetup(path); } catch (const std::exception&) {}
+        try { rtmsk::readImuIkSetup(path); } catch (const std::exception&) {}
         rtmsk::readExternalLoads(path);
 #elif defined(FUZZ_TOML)
         rtmsk::pipeline::readPipelineConfig(writeInput(data, size, ".toml"));
@@ -64,17 +69,25 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         // A driver's sample: 2 markers and 1 plate, then the time, from the bytes.
         double values[16] = {};
         std::memcpy(values, data, std::min(size, sizeof values));
-        rtmsk::plugins::SampleCheck check(2, 1);
+        // The same bytes' values as 2 orientations (values 6..13, overlapping the plate: any bytes).
+        rtmsk::plugins::SampleCheck check(2, 1, 2);
         rtmsk_driver_sample s{};
         s.struct_size = sizeof s;
         s.device_time_s = values[15];
         s.markers = size > 1 && (data[0] & 1) ? values : nullptr;
         s.plates = size > 1 && (data[0] & 2) ? values + 6 : nullptr;
+        s.orientations = size > 1 && (data[0] & 4) ? values + 6 : nullptr;
         for (int k = 0; k < 3; ++k)
-            if (check.accept(s))
+            if (check.accept(s)) {
                 for (int i = 0; i < 6; ++i)
                     if (!(std::isnan(check.getMarkers()[i]) || std::abs(check.getMarkers()[i]) <= rtmsk::plugins::SampleCheck::kAbsurdCoordinate))
                         __builtin_trap();  // an absurd value got through
+                for (int q = 0; q < 2; ++q) {
+                    const double* o = check.getOrientations() + 4 * q;
+                    const double norm = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2] + o[3] * o[3]);
+                    if (!std::isnan(o[0]) && !(std::abs(norm - 1) < 1e-12)) __builtin_trap();  // a non-rotation got through
+                }
+            }
 #elif defined(FUZZ_QTM)
         // A QTM data packet's payload, and the same bytes as parameter XML.
         static rtmsk::qtm::Frame frame;

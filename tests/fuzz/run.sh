@@ -21,12 +21,13 @@ cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
 seeds() {  # real files of that kind, a few of each
   case "$1" in
     trc) find "$data" -name '*.trc' | head -5 ;;
-    table) find "$data" -name '*.mot' -size -300k | head -5 ;;
+    table) find "$data" -name '*.mot' -size -300k | head -5; find "$data" -name 'imuOrientations.sto' -o -name 'placement_orientations.sto' ;;
     c3d) find "$data" -name '*.c3d' -size -2M | head -3 ;;
     osim) find "$data" -name '*.osim' -size -300k | head -3 ;;
     setup) find "$data" -name '*Setup*.xml' | head -5; find "$data" -name '*grf*.xml' | head -2
            find "$data" -name '*Setup_Scale.xml' | head -1; find "$data" -name '*Setup_SO.xml' | head -1
-           find "$data" -name '*Actuators*.xml' | head -1; find "$data" -name '*scaleSet_applied.xml' | head -1 ;;
+           find "$data" -name '*Actuators*.xml' | head -1; find "$data" -name '*scaleSet_applied.xml' | head -1
+           find "$data" -name 'imuPlacer*.xml' | head -1; find "$data" -name 'imuInverseKinematics_Setup.xml' | head -1 ;;
     toml) find models -name '*.toml' | head -3 ;;
     qtm) find "$data/devices/qualisys/cpp_sdk_test_data" -name '*.h' | head -4 ;;
     natnet) find "$data/devices/natnet" -name '*_v3.bin' ;;
