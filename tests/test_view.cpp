@@ -1,5 +1,6 @@
 // rtmsk view in headless Chromium (Debian's `chromium`): the page connects to
-// a running demo pipeline and shows values that update; the server reports
+// a running demo pipeline and shows values that update (and, with muscles on,
+// a bar per muscle and reserve); the server reports
 // how fast it pushed frames to the page (asked: 30 Hz or more). The page's
 // screenshot is kept as build/tests/view_screenshot.png.
 #include <gtest/gtest.h>
@@ -15,6 +16,7 @@
 #include <sstream>
 #include <thread>
 
+#include "pipeline_support.hpp"
 #include "test_support.hpp"
 
 using rtmsk::test::readText;
@@ -109,4 +111,36 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
         rest = m.suffix();
     }
     EXPECT_GE(best, 30.0) << log;
+}
+
+// With [muscles] on (case J's gait2392 with its reserves, replayed in a loop),
+// the page draws a bar per muscle and reserve: its canvas shows, and says how
+// many bars it drew.
+TEST(View, ShowsAMuscleActivationBarPerActuator) {
+    ASSERT_EQ(std::system("command -v chromium > /dev/null"), 0) << "Debian's chromium is required (installed by .ci/setup)";
+    const std::string dir = rtmsk::test::tempDir("view_muscles");
+    const std::string instance = "vm" + std::to_string(getpid()), port = std::to_string(20000 + (getpid() + 7919) % 20000);
+    const std::string reserves = rtmsk::test::data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
+    const std::string config = rtmsk::test::writeConfig(dir, instance, 2, "1", "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n",
+                                                        "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\n");
+    const pid_t pipeline = spawn({RTMSK_EXE, "run", config}, dir + "/run.log");
+    const std::string viewLog = dir + "/view.log";
+    const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (readText(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    std::string dom;
+    for (int attempt = 0; attempt < 4 && attribute(dom, "data-bars") < 0; ++attempt)
+        dom = run("timeout 60 chromium --headless --no-sandbox --disable-gpu --virtual-time-budget=4000 --dump-dom http://127.0.0.1:" + port + "/");
+    kill(pipeline, SIGINT);
+    waitpid(pipeline, nullptr, 0);
+    kill(view, SIGTERM);
+    waitpid(view, nullptr, 0);
+    EXPECT_EQ(attribute(dom, "data-bars"), 92 + 23) << dom.substr(0, 3000) << readText(dir + "/run.log");
+    const auto canvas = dom.find("id=\"muscles\"");
+    ASSERT_NE(canvas, std::string::npos);
+    const std::string tag = dom.substr(canvas, dom.find('>', canvas) - canvas);
+    EXPECT_EQ(tag.find("none"), std::string::npos) << "the bars are hidden: " << tag;
+    std::filesystem::remove_all(dir);
 }
