@@ -222,7 +222,10 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     EXPECT_TRUE(a.balances()) << run.output;
     EXPECT_EQ(a.takenFromWorkers, 1u);
     EXPECT_EQ(a.dropped, 0u) << "the queue stopped behind the frozen worker";
-    EXPECT_EQ(a.lost, 1u) << "exactly the frame it held";
+    // Exactly the frame it held is lost; or, when it was caught between
+    // publishing the frame and giving the slot back, that frame is delivered
+    // and none is lost (the slot is still taken back).
+    EXPECT_TRUE(a.lost == 1u || (a.lost == 0u && a.recorded == a.acquired)) << run.output;
     EXPECT_NE(run.output.find("ik 1 stopped reporting"), std::string::npos) << run.output;
 }
 
