@@ -99,11 +99,7 @@ void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
         assembler.adoptAssemblyGoal(new SimTK::QValue(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), targets[j]),
                                     bind.coordinateTasks[j].weight);
     }
-    for (int c = 0; c < model.getNumCoordinates(); ++c) {
-        const auto& co = model.coordinates[c];
-        if (co.locked) assembler.lockQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c));
-        else if (co.clamped) assembler.restrictQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), co.rangeMin, co.rangeMax);
-    }
+    sys.restrictAssembler(assembler);
     assembler.initialize(state);
     SimTK::Array_<SimTK::Vec3> observations(static_cast<unsigned>(nm));
     auto loadAssembler = [&](int f) {

@@ -89,11 +89,7 @@ int main(int argc, char** argv) {
         }
         assembler.adoptAssemblyGoal(sensors);
         sensors->defineObservationOrder(names);
-        for (int c = 0; c < model.getNumCoordinates(); ++c) {
-            const auto& co = model.coordinates[c];
-            if (co.locked) assembler.lockQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c));
-            else if (co.clamped) assembler.restrictQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), co.rangeMin, co.rangeMax);
-        }
+        sys.restrictAssembler(assembler);
         assembler.initialize(state);
         SimTK::Array_<SimTK::Rotation> observations(static_cast<unsigned>(tasks.size()));
         auto loadAssembler = [&](int f) {

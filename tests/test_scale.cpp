@@ -158,12 +158,7 @@ Eigen::VectorXd solveWithOpenSimsAssembler(const Model& model, const ScaleSetup&
         assembler.adoptAssemblyGoal(new SimTK::QValue(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), target),
                                     bind.coordinateTasks[j].weight);
     }
-    // As OpenSim's AssemblySolver: locked coordinates held, clamped ones within their range.
-    for (int c = 0; c < model.getNumCoordinates(); ++c) {
-        const auto& co = model.coordinates[static_cast<std::size_t>(c)];
-        if (co.locked) assembler.lockQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c));
-        else if (co.clamped) assembler.restrictQ(sys.getCoordinateMobilizer(c), sys.getCoordinateQIndex(c), co.rangeMin, co.rangeMax);
-    }
+    sys.restrictAssembler(assembler);
     assembler.initialize(state);
     markers->moveAllObservations(observations);
     assembler.assemble();

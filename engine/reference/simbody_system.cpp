@@ -126,6 +126,14 @@ void SimbodySystem::setQ(SimTK::State& state, const Eigen::VectorXd& q) const {
         matter_.getMobilizedBody(coordinateMobod_[c]).setOneQ(state, coordinateQ_[c], q[c]);
 }
 
+void SimbodySystem::restrictAssembler(SimTK::Assembler& assembler) const {
+    for (int c = 0; c < model_.getNumCoordinates(); ++c) {
+        const auto& co = model_.coordinates[static_cast<std::size_t>(c)];
+        if (co.locked) assembler.lockQ(getCoordinateMobilizer(c), getCoordinateQIndex(c));
+        else if (co.clamped) assembler.restrictQ(getCoordinateMobilizer(c), getCoordinateQIndex(c), co.rangeMin, co.rangeMax);
+    }
+}
+
 Eigen::VectorXd SimbodySystem::getQ(const SimTK::State& state) const {
     Eigen::VectorXd q(model_.getNumCoordinates());
     for (int c = 0; c < model_.getNumCoordinates(); ++c) q[c] = matter_.getMobilizedBody(coordinateMobod_[c]).getOneQ(state, coordinateQ_[c]);

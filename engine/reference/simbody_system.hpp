@@ -29,6 +29,9 @@ public:
     SimTK::MobilizerQIndex getCoordinateQIndex(int c) const { return coordinateQ_[c]; }
 
     void setQ(SimTK::State& state, const Eigen::VectorXd& q) const;
+    // As OpenSim's AssemblySolver sets up an Assembler: locked coordinates
+    // held, clamped ones kept within their range.
+    void restrictAssembler(SimTK::Assembler& assembler) const;
     Eigen::VectorXd getQ(const SimTK::State& state) const;
 
 private:
