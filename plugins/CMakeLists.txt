@@ -6,9 +6,15 @@ target_include_directories(rtmsk_driver_sdk INTERFACE $<BUILD_INTERFACE:${CMAKE_
 add_library(rtmsk::driver_sdk ALIAS rtmsk_driver_sdk)
 set_target_properties(rtmsk_driver_sdk PROPERTIES EXPORT_NAME driver_sdk)
 
-add_library(rtmsk_driver_host host/driver_host.cpp host/sample_check.cpp host/clock_alignment.cpp)
+# A device clock mapped to the host's: the host's and the drivers' that
+# align several device clocks themselves (x-IMU3).
+add_library(rtmsk_clock_alignment STATIC host/clock_alignment.cpp)
+target_include_directories(rtmsk_clock_alignment PUBLIC ${CMAKE_SOURCE_DIR})
+set_target_properties(rtmsk_clock_alignment PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+add_library(rtmsk_driver_host host/driver_host.cpp host/sample_check.cpp)
 target_include_directories(rtmsk_driver_host PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(rtmsk_driver_host PUBLIC rtmsk_driver_sdk dl)
+target_link_libraries(rtmsk_driver_host PUBLIC rtmsk_driver_sdk rtmsk_clock_alignment dl)
 
 function(rtmsk_driver name)
   add_library(${name} MODULE ${ARGN})
@@ -54,6 +60,15 @@ rtmsk_driver(rtmsk_driver_natnet natnet/natnet_driver.cpp)
 target_link_libraries(rtmsk_driver_natnet PRIVATE rtmsk_natnet_protocol Eigen3::Eigen)
 add_library(rtmsk_natnet_simulator STATIC natnet/natnet_simulator.cpp)
 target_link_libraries(rtmsk_natnet_simulator PUBLIC rtmsk_natnet_protocol rtmsk_io)
+
+add_library(rtmsk_ximu3_protocol STATIC ximu3/ximu3_protocol.cpp)
+target_include_directories(rtmsk_ximu3_protocol PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rtmsk_ximu3_protocol PUBLIC rtmsk_net)
+set_target_properties(rtmsk_ximu3_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
+rtmsk_driver(rtmsk_driver_ximu3 ximu3/ximu3_driver.cpp)
+target_link_libraries(rtmsk_driver_ximu3 PRIVATE rtmsk_ximu3_protocol rtmsk_clock_alignment Eigen3::Eigen)
+add_library(rtmsk_ximu3_simulator STATIC ximu3/ximu3_simulator.cpp)
+target_link_libraries(rtmsk_ximu3_simulator PUBLIC rtmsk_ximu3_protocol rtmsk_io)
 
 # Drivers on a vendor's SDK that Debian does not package: each behind an
 # option that is off by default, its SDK found by cmake/Find<SDK>.cmake.

@@ -276,6 +276,30 @@ TEST(DriverOrientations, CheckedAtTheBoundary) {
     EXPECT_EQ(check.getFaults().badSamples, 1u);
 }
 
+// ABI 1.3's inertial readings: passed when plausible, NaN per sensor when
+// not delivered, missing, non-finite or absurd (counted as replaced).
+TEST(DriverOrientations, InertialReadingsCheckedPerSensor) {
+    plugins::SampleCheck check(0, 0, 3);
+    const double orientations[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+    rtmsk_driver_sample s{};
+    s.struct_size = sizeof s;
+    s.orientations = orientations;
+    ASSERT_TRUE(check.accept(s));  // a driver without them: NaN throughout, not a fault
+    for (int k = 0; k < 9; ++k) EXPECT_TRUE(std::isnan(check.getAngularVelocities()[k]) && std::isnan(check.getAccelerations()[k])) << k;
+    EXPECT_EQ(check.getFaults().badValues, 0u);
+    const double omega[9] = {0.1, -2, 30, NAN, 0, 0, 1e4, 0, 0};          // rad/s: fine, missing, absurd
+    const double accel[9] = {0, 0, 9.81, 0, 0, 9.81, 0, INFINITY, 9.81};  // m/s^2: fine, fine, not finite
+    s.angular_velocities = omega;
+    s.accelerations = accel;
+    s.device_time_s = 0.01;
+    ASSERT_TRUE(check.accept(s));
+    EXPECT_EQ(check.getAngularVelocities()[2], 30);
+    EXPECT_EQ(check.getAccelerations()[5], 9.81);
+    for (int k = 3; k < 9; ++k) EXPECT_TRUE(std::isnan(check.getAngularVelocities()[k])) << k;
+    for (int k = 6; k < 9; ++k) EXPECT_TRUE(std::isnan(check.getAccelerations()[k])) << k;
+    EXPECT_EQ(check.getFaults().badValues, 1u);  // one sample with values replaced
+}
+
 // The quaternion reader: the cell layout, NaN sensors, and what is refused.
 TEST(QuaternionTable, ReadsCellsAndRefusesBadOnes) {
     const auto dir = std::filesystem::temp_directory_path() / ("rtmsk_quat_" + std::to_string(getpid()));

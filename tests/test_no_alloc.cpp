@@ -18,6 +18,7 @@
 #include "plugins/host/driver_host.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
+#include "plugins/ximu3/ximu3_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
 #include "io/c3d_io.hpp"
 #include "multibody/geometry_path.hpp"
@@ -353,6 +354,59 @@ TEST(NoAllocation, QualisysDriverReadPerFrame) {
     o.rate = 1000;
     EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"force", "Force"}})), 0);
     EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"udp_port", std::to_string(40000 + getpid() % 20000)}})), 0);
+}
+
+// Eight x-IMU3s with their own clocks, ASCII and binary, one dropping
+// samples (so the status line changes while streaming): decoding, per-sensor
+// alignment, slerp and the status are allocation-free.
+TEST(NoAllocation, XImu3DriverReadPerFrame) {
+    const QuaternionTable walk = readQuaternionTable(data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto"));
+    ximu3::SimulatorOptions o;
+    for (std::size_t k = 0; k < walk.table.labels.size(); ++k) {
+        const net::Fd probe = net::openUdp(net::resolve("127.0.0.1", 0));
+        o.ports.push_back(net::getLocalPort(probe.get()));
+    }
+    o.speed = 10;
+    o.asciiSensors = {1};
+    o.dropEvery = 5;
+    o.dropSensor = 2;
+    o.phaseS = {0, 0, 0, 0, 0.0004};
+    ximu3::Simulator sim(walk, o);
+    struct Serving {
+        std::atomic<bool> stop{false};
+        std::thread thread;
+        ~Serving() {
+            stop = true;
+            thread.join();
+        }
+    } serving;
+    plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/rtmsk_driver_ximu3.so");
+    driver.configure("sensors", sim.getSensorsOption());
+    driver.configure("address", "127.0.0.1");
+    const rtmsk_driver_info& info = driver.start();
+    serving.thread = std::thread([&] {
+        tNotCounted = true;
+        sim.run(serving.stop);
+    });
+    plugins::SampleCheck check(info.num_markers, info.num_plates, info.num_orientations);
+    plugins::ClockAlignment clock;
+    rtmsk_driver_sample s{};
+    long before = 0;
+    int got = 0;
+    const int warmUp = 100, frames = 1000;
+    for (int tries = 0; tries < 200 && got < warmUp + frames; ++tries) {
+        if (got == warmUp) before = gAllocations.load();
+        if (driver.read(s, 100'000'000) != RTMSK_READ_SAMPLE) continue;
+        if (check.accept(s)) clock.update(s.device_time_s, s.arrival_ns);
+        driver.getStatus();
+        ++got;
+        tries = 0;
+    }
+    const long allocations = gAllocations.load() - before;
+    driver.stop();
+    EXPECT_EQ(got, warmUp + frames);
+    std::printf("rtmsk_driver_ximu3.so: %ld allocations over %d frames after %d of warm-up; %s\n", allocations, frames, warmUp, driver.getStatus());
+    EXPECT_EQ(allocations, 0);
 }
 
 TEST(NoAllocation, NatNetDriverReadPerFrame) {

@@ -1,15 +1,19 @@
-// rtmsk simulate qtm|natnet: a recorded trial served as the vendor's server
-// would stream it live, for tests, demos and labs without the hardware.
+// rtmsk simulate qtm|natnet|ximu3: a recorded trial served as the vendor's
+// server (or devices) would stream it live, for tests, demos and labs
+// without the hardware.
 #include <csignal>
 #include <cstdio>
 #include <thread>
+#include <type_traits>
 
 #include "cli.hpp"
 #include "common/error.hpp"
 #include "common/text.hpp"
 #include "io/c3d_io.hpp"
+#include "io/table_io.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
+#include "plugins/ximu3/ximu3_simulator.hpp"
 
 namespace rtmsk::cli {
 
@@ -44,18 +48,40 @@ int serveUntilStopped(Server& server, double seconds) {
         });
     server.run(gStop);
     if (timer.joinable()) timer.join();
-    std::fprintf(stderr, "simulate: stopped after serving %llu frames\n", static_cast<unsigned long long>(server.getFramesServed()));
+    if constexpr (std::is_same_v<Server, ximu3::Simulator>)
+        std::fprintf(stderr, "simulate: stopped after sending %llu samples per sensor\n", static_cast<unsigned long long>(server.getSamplesServed()));
+    else
+        std::fprintf(stderr, "simulate: stopped after serving %llu frames\n", static_cast<unsigned long long>(server.getFramesServed()));
     return 0;
 }
 }  // namespace
 
 int runSimulate(int argc, char** argv) {
-    if (argc < 1) throw Error("rtmsk simulate needs a device: qtm or natnet (rtmsk simulate --help)");
+    if (argc < 1) throw Error("rtmsk simulate needs a device: qtm, natnet or ximu3 (rtmsk simulate --help)");
     const std::string device = argv[0];
-    const Flags f = parseFlags(argc - 1, argv + 1, {"c3d", "host", "port", "rate", "seconds", "multicast", "version"}, {"no-loop"});
+    const Flags f = parseFlags(argc - 1, argv + 1, {"c3d", "orientations", "host", "port", "rate", "seconds", "multicast", "version", "speed"},
+                               {"no-loop", "ascii"});
+    const double seconds = f.has("seconds") ? parsePositive(f, "seconds", 0) : 0;
+    if (device == "ximu3") {
+        if (!f.has("orientations")) throw Error("rtmsk simulate ximu3 needs --orientations <quaternion .sto> (one x-IMU3 per column)");
+        const QuaternionTable table = readQuaternionTable(f.get("orientations"));
+        ximu3::SimulatorOptions o;
+        o.host = f.get("host", o.host);
+        o.firstPort = parsePort(f, o.firstPort);
+        o.speed = f.has("speed") ? parsePositive(f, "speed", 1) : 1;
+        o.loop = !f.has("no-loop");
+        if (f.has("ascii"))
+            for (std::size_t k = 0; k < table.table.labels.size(); ++k) o.asciiSensors.push_back(static_cast<int>(k));
+        ximu3::Simulator devices(table, o);
+        std::fprintf(stderr,
+                     "simulate: %zu x-IMU3s sending %s to %s, %s messages, %g Hz%s, each with its own clock; Ctrl-C stops\n"
+                     "  driver: plugin = \"ximu3\", options sensors = \"%s\"\n",
+                     devices.getNumSensors(), f.get("orientations").c_str(), o.host.c_str(), f.has("ascii") ? "ASCII" : "binary",
+                     devices.getRate() * o.speed, o.loop ? ", looped" : "", devices.getSensorsOption().c_str());
+        return serveUntilStopped(devices, seconds);
+    }
     if (!f.has("c3d")) throw Error("rtmsk simulate " + device + " needs --c3d <trial.c3d>");
     const C3dTrial trial = readC3d(f.get("c3d"));
-    const double seconds = f.has("seconds") ? parsePositive(f, "seconds", 0) : 0;
     if (device == "qtm") {
         qtm::SimulatorOptions o;
         o.host = f.get("host", o.host);
@@ -83,7 +109,7 @@ int runSimulate(int argc, char** argv) {
                      server.getRate(), o.loop ? ", looped" : "");
         return serveUntilStopped(server, seconds);
     }
-    throw Error("rtmsk simulate: unknown device '" + device + "' (known: qtm, natnet)");
+    throw Error("rtmsk simulate: unknown device '" + device + "' (known: qtm, natnet, ximu3)");
 }
 
 }  // namespace rtmsk::cli

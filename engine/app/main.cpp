@@ -157,7 +157,7 @@ const Command kCommands[] = {
      "rtmsk probe --plugin <driver> [--option key=value]... [--frames N] [--seconds S] [--trc out.trc] [--grf out.mot] [--quiet]\n"
      "  is my camera streaming? connects a driver plugin and prints the rate and its jitter, the markers present\n"
      "  and missing, plate loads and lost device frames; records what arrived as a TRC and a GRF .mot\n"
-     "  --plugin  qualisys, natnet, c3d-replay, file-replay, synthetic, or a .so path\n"
+     "  --plugin  qualisys, natnet, ximu3, c3d-replay, file-replay, orientation-replay, synthetic, or a .so path\n"
      "  --option  a driver option (repeat), e.g. --option host=10.0.0.2\n"
      "  --frames  stop after N frames;  --seconds  stop after S seconds (default 10 when neither is given)\n"
      "  --trc     write the markers (m, model axes)\n"
@@ -165,16 +165,21 @@ const Command kCommands[] = {
     {"simulate",
      "rtmsk simulate qtm|natnet --c3d <trial.c3d> [--host 127.0.0.1] [--port P] [--rate Hz] [--no-loop] [--seconds S]\n"
      "                 [--multicast 239.255.42.99] [--version 3.0]\n"
+     "rtmsk simulate ximu3 --orientations <quaternion .sto> [--host 127.0.0.1] [--port 9000] [--speed 1] [--ascii] [--no-loop]\n"
+     "                 [--seconds S]\n"
      "  serves a recorded trial as the vendor's real-time server would stream it live, for tests, demos and\n"
      "  labs without the cameras\n"
      "  qtm       Qualisys Track Manager RT protocol on TCP (default port 22223), UDP streaming on request\n"
      "  natnet    OptiTrack Motive: commands on UDP (default port 1510), frames to port 1511 (unicast to each\n"
      "            connected client, or to --multicast group)\n"
+     "  ximu3     one x-io x-IMU3 per column of an OpenSense orientation file, each sending its Quaternion and\n"
+     "            Inertial messages over UDP to --host, port --port + column, stamped by a clock of its own\n"
      "  --host    address to serve on (default loopback only)\n"
      "  --rate    frames per second (default: the trial's)\n"
      "  --no-loop end the measurement after the last frame (QTM sends NoMoreData)\n"
      "  --seconds stop serving after this long\n"
-     "  --version the NatNet version to speak (3.0, 3.1, 4.0, 4.1)"},
+     "  --version the NatNet version to speak (3.0, 3.1, 4.0, 4.1)\n"
+     "  --speed   ximu3: times the file's own rate;  --ascii  ximu3: ASCII messages instead of binary"},
     {"top",
      "rtmsk top [instance] [--once]\n"
      "  live view of a running pipeline: stage rates, ring fill, drops, latency percentiles\n"

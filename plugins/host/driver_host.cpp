@@ -67,6 +67,8 @@ int DriverHost::read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) {
     sample.arrival_ns = 0;  // what a 1.0 driver, which does not know these fields, reports
     sample.lost_frames = 0;
     sample.orientations = nullptr;
+    sample.angular_velocities = nullptr;  // 1.3
+    sample.accelerations = nullptr;
     const int rc = driver_->read(instance_, &sample, timeoutNs, error_, sizeof error_);
     if (rc == RTMSK_READ_ERROR) fail(std::string("read failed: ") + error_);
     return rc;

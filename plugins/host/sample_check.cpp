@@ -7,7 +7,27 @@ namespace rtmsk::plugins {
 
 SampleCheck::SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std::uint32_t numOrientations)
     : numMarkers_(numMarkers), numPlates_(numPlates), numOrientations_(numOrientations), markers_(3 * std::size_t{numMarkers}),
-      plates_(9 * std::size_t{numPlates}), orientations_(4 * std::size_t{numOrientations}) {}
+      plates_(9 * std::size_t{numPlates}), orientations_(4 * std::size_t{numOrientations}),
+      angularVelocities_(3 * std::size_t{numOrientations}), accelerations_(3 * std::size_t{numOrientations}) {}
+
+namespace {
+// A sensor's 3-vectors, or NaN for each sensor without one; true if a present value was refused.
+bool copySensorVectors(const double* in, std::uint32_t sensors, double absurd, double* out) {
+    bool refused = false;
+    for (std::uint32_t k = 0; k < sensors; ++k) {
+        bool missing = !in, bad = false;
+        for (int a = 0; a < 3 && in; ++a) {
+            const double v = in[3 * std::size_t{k} + static_cast<std::size_t>(a)];
+            missing = missing || std::isnan(v);
+            bad = bad || !(std::abs(v) <= absurd);
+        }
+        for (int a = 0; a < 3; ++a)
+            out[3 * std::size_t{k} + static_cast<std::size_t>(a)] = missing || bad ? std::numeric_limits<double>::quiet_NaN() : in[3 * std::size_t{k} + static_cast<std::size_t>(a)];
+        refused = refused || (bad && !missing);
+    }
+    return refused;
+}
+}  // namespace
 
 bool SampleCheck::accept(const rtmsk_driver_sample& s) {
     if ((numMarkers_ > 0 && !s.markers) || (numPlates_ > 0 && !s.plates) || (numOrientations_ > 0 && !s.orientations) ||
@@ -44,6 +64,8 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         for (int a = 0; a < 4; ++a) out[a] = rotation ? in[a] / norm : std::numeric_limits<double>::quiet_NaN();
         replaced = replaced || (!rotation && !missing);
     }
+    if (copySensorVectors(s.angular_velocities, numOrientations_, kAbsurdAngularVelocity, angularVelocities_.data())) replaced = true;
+    if (copySensorVectors(s.accelerations, numOrientations_, kAbsurdAcceleration, accelerations_.data())) replaced = true;
     if (replaced) ++faults_.badValues;
     if (hasTime_ && !(s.device_time_s > lastTime_)) ++faults_.timeFaults;
     lastTime_ = s.device_time_s;

@@ -8,6 +8,9 @@
 //     carries no load in this sample;
 //   - an orientation whose norm is not within kRotationNormTolerance of 1:
 //     that sensor has no orientation in this sample (the others are normalised);
+//   - an angular velocity or acceleration (ABI 1.3) that is not finite or
+//     beyond kAbsurdAngularVelocity / kAbsurdAcceleration: none for that
+//     sensor this sample (NaN); a driver that delivers none gives NaN throughout;
 //   - a time that does not increase: passed on (the filter re-initialises),
 //     but counted.
 // Each is counted; none is fatal. Allocates nothing after construction.
@@ -29,6 +32,8 @@ public:
     static constexpr double kAbsurdCoordinate = 1e3;  // m: no lab is a kilometre wide
     static constexpr double kAbsurdLoad = 1e6;        // N, m or N m: far beyond any force plate's range
     static constexpr double kRotationNormTolerance = 0.1;  // a quaternion further from unit norm is no rotation
+    static constexpr double kAbsurdAngularVelocity = 1e3;  // rad/s: 160 turns a second; gyroscopes saturate far below
+    static constexpr double kAbsurdAcceleration = 1e4;     // m/s^2: 1000 g; high-g accelerometers stop at a few hundred
 
     SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std::uint32_t numOrientations = 0);
     // True if the sample is usable; then getMarkers() and getPlates() hold its
@@ -37,11 +42,13 @@ public:
     const double* getMarkers() const { return markers_.data(); }
     const double* getPlates() const { return plates_.data(); }
     const double* getOrientations() const { return orientations_.data(); }  // 4 per sensor, w x y z
+    const double* getAngularVelocities() const { return angularVelocities_.data(); }  // 3 per sensor, rad/s, sensor frame
+    const double* getAccelerations() const { return accelerations_.data(); }          // 3 per sensor, m/s^2, sensor frame
     const SampleFaults& getFaults() const { return faults_; }
 
 private:
     std::uint32_t numMarkers_, numPlates_, numOrientations_;
-    std::vector<double> markers_, plates_, orientations_;
+    std::vector<double> markers_, plates_, orientations_, angularVelocities_, accelerations_;
     double lastTime_ = 0;
     bool hasTime_ = false;
     SampleFaults faults_;

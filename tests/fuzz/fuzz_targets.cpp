@@ -5,8 +5,10 @@
 // a sanitizer report, a hang) is a bug.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <string>
@@ -25,8 +27,9 @@
 #include "plugins/host/sample_check.hpp"
 #include "plugins/natnet/natnet_protocol.hpp"
 #include "plugins/qualisys/qtm_protocol.hpp"
+#include "plugins/ximu3/ximu3_protocol.hpp"
 
-#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE) && !defined(FUZZ_QTM) && !defined(FUZZ_NATNET)
+#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE) && !defined(FUZZ_QTM) && !defined(FUZZ_NATNET) && !defined(FUZZ_XIMU3)
 namespace {
 // The readers take paths: the input goes to a per-process temporary file.
 std::string writeInput(const std::uint8_t* data, std::size_t size, const char* suffix) {
@@ -104,6 +107,18 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         }
         rtmsk::natnet::ServerInfo info;
         rtmsk::natnet::decodeServerInfo(data, size, info);
+#elif defined(FUZZ_XIMU3)
+        // x-IMU3 bytes as UDP datagrams of every size the first byte picks, through one decoder
+        // (messages span datagrams), and each value decoded must be what a float can be.
+        static rtmsk::ximu3::Decoder decoder;
+        decoder.reset();
+        const std::size_t chunk = size ? 1 + data[0] % 64 : 1;
+        std::size_t decoded = 0;
+        for (std::size_t at = 0; at < size; at += chunk)
+            decoder.process(data + at, std::min(chunk, size - at), [&](const rtmsk::ximu3::Message&) { ++decoded; }, [](const char* why) {
+                if (!why || !*why) std::abort();  // a refusal always says why
+            });
+        if (decoded > size) std::abort();  // every message needs at least its terminator
 #endif
     } catch (const std::exception&) {
     }

@@ -1,4 +1,4 @@
-/* rtmsk driver plugin ABI, version 1.2.
+/* rtmsk driver plugin ABI, version 1.3.
  *
  * A driver is a shared library that exports exactly one C symbol,
  *     const rtmsk_driver* rtmsk_driver_entry(void);
@@ -27,6 +27,12 @@
  * the sensor frame S in the sensors' own world frame W (R_WS; Hamilton,
  * active); the pipeline turns W into OpenSim's ground with its configured
  * sensor-to-OpenSim rotation. NaN in any part: no orientation this sample.
+ *
+ * 1.3 appended the IMUs' inertial readings: rtmsk_driver_sample.angular_velocities
+ * and .accelerations, per sensor 3 values in the sensor frame S, SI units
+ * (rad/s; m/s^2 of specific force, as an accelerometer measures it: +9.81
+ * along the sensor's up axis at rest). NULL: the driver delivers none; NaN:
+ * none for that sensor this sample. The host zeroes them before each read().
  */
 #ifndef RTMSK_DRIVER_H
 #define RTMSK_DRIVER_H
@@ -39,7 +45,7 @@ extern "C" {
 #endif
 
 #define RTMSK_DRIVER_ABI_MAJOR 1u
-#define RTMSK_DRIVER_ABI_MINOR 2u
+#define RTMSK_DRIVER_ABI_MINOR 3u
 #define RTMSK_DRIVER_ENTRY_SYMBOL "rtmsk_driver_entry"
 
 /* What the driver delivers; valid after start(). */
@@ -69,6 +75,9 @@ typedef struct rtmsk_driver_sample {
                                 frame numbers, packets refused as broken */
     /* 1.2 */
     const double* orientations; /* num_orientations * 4: w, x, y, z (see above); NULL only when there are none */
+    /* 1.3 */
+    const double* angular_velocities; /* num_orientations * 3, rad/s, sensor frame; NULL when not delivered */
+    const double* accelerations;      /* num_orientations * 3, m/s^2 (specific force), sensor frame; NULL when not delivered */
 } rtmsk_driver_sample;
 
 enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };
