@@ -61,14 +61,18 @@ target_link_libraries(rtmsk_driver_natnet PRIVATE rtmsk_natnet_protocol Eigen3::
 add_library(rtmsk_natnet_simulator STATIC natnet/natnet_simulator.cpp)
 target_link_libraries(rtmsk_natnet_simulator PUBLIC rtmsk_natnet_protocol rtmsk_io)
 
-add_library(rtmsk_ximu3_protocol STATIC ximu3/ximu3_protocol.cpp)
-target_include_directories(rtmsk_ximu3_protocol PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(rtmsk_ximu3_protocol PUBLIC rtmsk_net)
-set_target_properties(rtmsk_ximu3_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Wireless IMUs over UDP, one device per sensor: each protocol's codec, its
+# driver on the shared UDP IMU driver (imu_udp/), and the simulated devices.
+add_library(rtmsk_imu_protocols STATIC ximu3/ximu3_protocol.cpp ngimu/ngimu_protocol.cpp)
+target_include_directories(rtmsk_imu_protocols PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(rtmsk_imu_protocols PUBLIC rtmsk_net)
+set_target_properties(rtmsk_imu_protocols PROPERTIES POSITION_INDEPENDENT_CODE ON)
 rtmsk_driver(rtmsk_driver_ximu3 ximu3/ximu3_driver.cpp)
-target_link_libraries(rtmsk_driver_ximu3 PRIVATE rtmsk_ximu3_protocol rtmsk_clock_alignment Eigen3::Eigen)
-add_library(rtmsk_ximu3_simulator STATIC ximu3/ximu3_simulator.cpp)
-target_link_libraries(rtmsk_ximu3_simulator PUBLIC rtmsk_ximu3_protocol rtmsk_io)
+target_link_libraries(rtmsk_driver_ximu3 PRIVATE rtmsk_imu_protocols rtmsk_clock_alignment Eigen3::Eigen)
+rtmsk_driver(rtmsk_driver_ngimu ngimu/ngimu_driver.cpp)
+target_link_libraries(rtmsk_driver_ngimu PRIVATE rtmsk_imu_protocols rtmsk_clock_alignment Eigen3::Eigen)
+add_library(rtmsk_imu_simulator STATIC imu_udp/imu_simulator.cpp)
+target_link_libraries(rtmsk_imu_simulator PUBLIC rtmsk_imu_protocols rtmsk_io)
 
 # Drivers on a vendor's SDK that Debian does not package: each behind an
 # option that is off by default, its SDK found by cmake/Find<SDK>.cmake.

@@ -18,7 +18,7 @@
 #include "plugins/host/driver_host.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
-#include "plugins/ximu3/ximu3_simulator.hpp"
+#include "plugins/imu_udp/imu_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
 #include "io/c3d_io.hpp"
 #include "multibody/geometry_path.hpp"
@@ -356,12 +356,15 @@ TEST(NoAllocation, QualisysDriverReadPerFrame) {
     EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"udp_port", std::to_string(40000 + getpid() % 20000)}})), 0);
 }
 
-// Eight x-IMU3s with their own clocks, ASCII and binary, one dropping
-// samples (so the status line changes while streaming): decoding, per-sensor
-// alignment, slerp and the status are allocation-free.
-TEST(NoAllocation, XImu3DriverReadPerFrame) {
+// Eight wireless IMUs with their own clocks (x-IMU3: ASCII and binary; NGIMU:
+// OSC bundles), one dropping samples (so the status line changes while
+// streaming): decoding, per-sensor alignment, slerp and the status are
+// allocation-free.
+namespace {
+long allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol protocol, const std::string& plugin) {
     const QuaternionTable walk = readQuaternionTable(data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto"));
-    ximu3::SimulatorOptions o;
+    plugins::ImuSimulatorOptions o;
+    o.protocol = protocol;
     for (std::size_t k = 0; k < walk.table.labels.size(); ++k) {
         const net::Fd probe = net::openUdp(net::resolve("127.0.0.1", 0));
         o.ports.push_back(net::getLocalPort(probe.get()));
@@ -371,16 +374,16 @@ TEST(NoAllocation, XImu3DriverReadPerFrame) {
     o.dropEvery = 5;
     o.dropSensor = 2;
     o.phaseS = {0, 0, 0, 0, 0.0004};
-    ximu3::Simulator sim(walk, o);
+    plugins::ImuSimulator sim(walk, o);
     struct Serving {
         std::atomic<bool> stop{false};
         std::thread thread;
         ~Serving() {
             stop = true;
-            thread.join();
+            if (thread.joinable()) thread.join();
         }
     } serving;
-    plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/rtmsk_driver_ximu3.so");
+    plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/" + plugin);
     driver.configure("sensors", sim.getSensorsOption());
     driver.configure("address", "127.0.0.1");
     const rtmsk_driver_info& info = driver.start();
@@ -405,8 +408,14 @@ TEST(NoAllocation, XImu3DriverReadPerFrame) {
     const long allocations = gAllocations.load() - before;
     driver.stop();
     EXPECT_EQ(got, warmUp + frames);
-    std::printf("rtmsk_driver_ximu3.so: %ld allocations over %d frames after %d of warm-up; %s\n", allocations, frames, warmUp, driver.getStatus());
-    EXPECT_EQ(allocations, 0);
+    std::printf("%s: %ld allocations over %d frames after %d of warm-up; %s\n", plugin.c_str(), allocations, frames, warmUp, driver.getStatus());
+    return allocations;
+}
+}  // namespace
+
+TEST(NoAllocation, WirelessImuDriversReadPerFrame) {
+    EXPECT_EQ(allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol::XImu3, "rtmsk_driver_ximu3.so"), 0);
+    EXPECT_EQ(allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol::Ngimu, "rtmsk_driver_ngimu.so"), 0);
 }
 
 TEST(NoAllocation, NatNetDriverReadPerFrame) {

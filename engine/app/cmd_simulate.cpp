@@ -1,4 +1,4 @@
-// rtmsk simulate qtm|natnet|ximu3: a recorded trial served as the vendor's
+// rtmsk simulate qtm|natnet|ximu3|ngimu: a recorded trial served as the vendor's
 // server (or devices) would stream it live, for tests, demos and labs
 // without the hardware.
 #include <csignal>
@@ -13,7 +13,7 @@
 #include "io/table_io.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
-#include "plugins/ximu3/ximu3_simulator.hpp"
+#include "plugins/imu_udp/imu_simulator.hpp"
 
 namespace rtmsk::cli {
 
@@ -48,7 +48,7 @@ int serveUntilStopped(Server& server, double seconds) {
         });
     server.run(gStop);
     if (timer.joinable()) timer.join();
-    if constexpr (std::is_same_v<Server, ximu3::Simulator>)
+    if constexpr (std::is_same_v<Server, plugins::ImuSimulator>)
         std::fprintf(stderr, "simulate: stopped after sending %llu samples per sensor\n", static_cast<unsigned long long>(server.getSamplesServed()));
     else
         std::fprintf(stderr, "simulate: stopped after serving %llu frames\n", static_cast<unsigned long long>(server.getFramesServed()));
@@ -57,27 +57,32 @@ int serveUntilStopped(Server& server, double seconds) {
 }  // namespace
 
 int runSimulate(int argc, char** argv) {
-    if (argc < 1) throw Error("rtmsk simulate needs a device: qtm, natnet or ximu3 (rtmsk simulate --help)");
+    if (argc < 1) throw Error("rtmsk simulate needs a device: qtm, natnet, ximu3 or ngimu (rtmsk simulate --help)");
     const std::string device = argv[0];
     const Flags f = parseFlags(argc - 1, argv + 1, {"c3d", "orientations", "host", "port", "rate", "seconds", "multicast", "version", "speed"},
                                {"no-loop", "ascii"});
     const double seconds = f.has("seconds") ? parsePositive(f, "seconds", 0) : 0;
-    if (device == "ximu3") {
-        if (!f.has("orientations")) throw Error("rtmsk simulate ximu3 needs --orientations <quaternion .sto> (one x-IMU3 per column)");
+    if (device == "ximu3" || device == "ngimu") {
+        const bool ngimu = device == "ngimu";
+        const char* name = ngimu ? "NGIMU" : "x-IMU3";
+        if (!f.has("orientations")) throw Error("rtmsk simulate " + device + " needs --orientations <quaternion .sto> (one " + name + " per column)");
+        if (ngimu && f.has("ascii")) throw Error("--ascii applies to ximu3 (an NGIMU speaks OSC)");
         const QuaternionTable table = readQuaternionTable(f.get("orientations"));
-        ximu3::SimulatorOptions o;
+        plugins::ImuSimulatorOptions o;
+        o.protocol = ngimu ? plugins::ImuSimulatorOptions::Protocol::Ngimu : plugins::ImuSimulatorOptions::Protocol::XImu3;
         o.host = f.get("host", o.host);
         o.firstPort = parsePort(f, o.firstPort);
         o.speed = f.has("speed") ? parsePositive(f, "speed", 1) : 1;
         o.loop = !f.has("no-loop");
         if (f.has("ascii"))
             for (std::size_t k = 0; k < table.table.labels.size(); ++k) o.asciiSensors.push_back(static_cast<int>(k));
-        ximu3::Simulator devices(table, o);
+        plugins::ImuSimulator devices(table, o);
         std::fprintf(stderr,
-                     "simulate: %zu x-IMU3s sending %s to %s, %s messages, %g Hz%s, each with its own clock; Ctrl-C stops\n"
-                     "  driver: plugin = \"ximu3\", options sensors = \"%s\"\n",
-                     devices.getNumSensors(), f.get("orientations").c_str(), o.host.c_str(), f.has("ascii") ? "ASCII" : "binary",
-                     devices.getRate() * o.speed, o.loop ? ", looped" : "", devices.getSensorsOption().c_str());
+                     "simulate: %zu %ss sending %s to %s, %s, %g Hz%s, each with its own clock; Ctrl-C stops\n"
+                     "  driver: plugin = \"%s\", options sensors = \"%s\"\n",
+                     devices.getNumSensors(), name, f.get("orientations").c_str(), o.host.c_str(),
+                     ngimu ? "OSC bundles" : f.has("ascii") ? "ASCII messages" : "binary messages", devices.getRate() * o.speed,
+                     o.loop ? ", looped" : "", device.c_str(), devices.getSensorsOption().c_str());
         return serveUntilStopped(devices, seconds);
     }
     if (!f.has("c3d")) throw Error("rtmsk simulate " + device + " needs --c3d <trial.c3d>");
@@ -109,7 +114,7 @@ int runSimulate(int argc, char** argv) {
                      server.getRate(), o.loop ? ", looped" : "");
         return serveUntilStopped(server, seconds);
     }
-    throw Error("rtmsk simulate: unknown device '" + device + "' (known: qtm, natnet, ximu3)");
+    throw Error("rtmsk simulate: unknown device '" + device + "' (known: qtm, natnet, ximu3, ngimu)");
 }
 
 }  // namespace rtmsk::cli

@@ -26,10 +26,11 @@
 #include "pipeline/config.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "plugins/natnet/natnet_protocol.hpp"
+#include "plugins/ngimu/ngimu_protocol.hpp"
 #include "plugins/qualisys/qtm_protocol.hpp"
 #include "plugins/ximu3/ximu3_protocol.hpp"
 
-#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE) && !defined(FUZZ_QTM) && !defined(FUZZ_NATNET) && !defined(FUZZ_XIMU3)
+#if !defined(FUZZ_OSIM) && !defined(FUZZ_SAMPLE) && !defined(FUZZ_QTM) && !defined(FUZZ_NATNET) && !defined(FUZZ_XIMU3) && !defined(FUZZ_NGIMU)
 namespace {
 // The readers take paths: the input goes to a per-process temporary file.
 std::string writeInput(const std::uint8_t* data, std::size_t size, const char* suffix) {
@@ -119,6 +120,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
                 if (!why || !*why) std::abort();  // a refusal always says why
             });
         if (decoded > size) std::abort();  // every message needs at least its terminator
+#elif defined(FUZZ_NGIMU)
+        // An NGIMU datagram: an OSC packet, bundles nested as they come.
+        std::size_t decoded = 0;
+        rtmsk::ngimu::decodePacket(data, size, [&](const rtmsk::ngimu::Message&) { ++decoded; });
+        if (decoded > size / 4) std::abort();  // every message needs at least its 4-byte address
 #endif
     } catch (const std::exception&) {
     }

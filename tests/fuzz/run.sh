@@ -16,7 +16,7 @@ flags="-fsanitize=address,undefined -fno-sanitize-recover=undefined -fsanitize=f
 cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang \
   -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DRTMSK_FUZZ=ON \
   -DRTMSK_BUILD_TESTS=OFF -DRTMSK_BUILD_BENCH=OFF -DRTMSK_BUILD_PYTHON=OFF -DRTMSK_BUILD_VIEW=OFF >/dev/null
-targets=(trc table c3d osim setup toml sample qtm natnet ximu3)
+targets=(trc table c3d osim setup toml sample qtm natnet ximu3 ngimu)
 cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
 seeds() {  # real files of that kind, a few of each
   case "$1" in
@@ -31,7 +31,7 @@ seeds() {  # real files of that kind, a few of each
     toml) find models -name '*.toml' | head -3 ;;
     qtm) find "$data/devices/qualisys/cpp_sdk_test_data" -name '*.h' | head -4 ;;
     natnet) find "$data/devices/natnet" -name '*_v3.bin' ;;
-    ximu3) ;;  # its seeds are in tests/fuzz/corpus/ximu3/: no x-IMU3 capture is in the shared data
+    ximu3|ngimu) ;;  # their seeds are in tests/fuzz/corpus/: no capture of these devices is in the shared data
   esac
 }
 status=0

@@ -1,8 +1,10 @@
-// x-IMU3: the message codec against byte sequences written out from x-io's
-// protocol description (ximu3_protocol.hpp), and the driver against eight
-// simulated devices that stream the OpenSense tutorial's walk with clocks of
-// their own (offsets of minutes, drifts of ±105 ppm), ASCII and binary
-// messages mixed, and a sensor that drops every 7th sample.
+// Wireless IMUs over UDP. The x-IMU3 codec against byte sequences written
+// out from x-io's protocol description (ximu3_protocol.hpp); the NGIMU's OSC
+// codec against oscpack (Debian's liboscpack, code nobody here wrote) both
+// ways; and both drivers against eight simulated devices that stream the
+// OpenSense tutorial's walk with clocks of their own (offsets of minutes,
+// drifts of ±105 ppm), one sampling 4 ms late, one dropping every 7th sample
+// (x-IMU3: ASCII and binary messages mixed), alone and through the pipeline.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
@@ -13,8 +15,12 @@
 #include "io/table_io.hpp"
 #include "plugins/host/driver_host.hpp"
 #include "plugins/net/socket.hpp"
+#include <osc/OscOutboundPacketStream.h>
+#include <osc/OscReceivedElements.h>
+
+#include "plugins/imu_udp/imu_simulator.hpp"
+#include "plugins/ngimu/ngimu_protocol.hpp"
 #include "plugins/ximu3/ximu3_protocol.hpp"
-#include "plugins/ximu3/ximu3_simulator.hpp"
 #include "pipeline_support.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "tools/imu_tool.hpp"
@@ -147,7 +153,6 @@ TEST(XImu3Protocol, BrokenMessagesAreRefusedAndTheStreamRecovers) {
 
 // ---- the driver against simulated devices ----
 
-const std::string kDriver = std::string(PLUGIN_DIR) + "/rtmsk_driver_ximu3.so";
 
 const std::string kWalk = "opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto";
 
@@ -171,20 +176,27 @@ std::vector<std::uint16_t> freePorts(std::size_t n) {
     return ports;
 }
 
-TEST(XImu3Driver, EightDevicesWithTheirOwnClocksDeliverTheWalkTimeAligned) {
+using Protocol = plugins::ImuSimulatorOptions::Protocol;
+std::string pluginOf(Protocol p) { return std::string(PLUGIN_DIR) + (p == Protocol::Ngimu ? "/rtmsk_driver_ngimu.so" : "/rtmsk_driver_ximu3.so"); }
+std::string nameOf(const ::testing::TestParamInfo<Protocol>& p) { return p.param == Protocol::Ngimu ? "NGIMU" : "XImu3"; }
+
+class WirelessImus : public ::testing::TestWithParam<Protocol> {};
+
+TEST_P(WirelessImus, EightDevicesWithTheirOwnClocksDeliverTheWalkTimeAligned) {
     const QuaternionTable walk = someRows(readQuaternionTable(test::data(kWalk)), 0, 400);
     const std::size_t n = walk.table.labels.size();
     ASSERT_EQ(n, 8u);
-    ximu3::SimulatorOptions o;
+    plugins::ImuSimulatorOptions o;
+    o.protocol = GetParam();
     o.ports = freePorts(n);
     o.asciiSensors = {2, 5};
     o.dropEvery = 7;
     o.dropSensor = 3;
     o.phaseS = {0, 0, 0, 0, 0, 0, 0.004};  // sensor 6 samples 4 ms after the others: slerped to their instant
     o.loop = false;
-    ximu3::Simulator devices(walk, o);
+    plugins::ImuSimulator devices(walk, o);
 
-    plugins::DriverHost driver(kDriver);
+    plugins::DriverHost driver(pluginOf(GetParam()));
     driver.configure("sensors", devices.getSensorsOption());
     driver.configure("address", "127.0.0.1");
     // Long enough for a dropped sample's successor (a period later) and for
@@ -250,9 +262,9 @@ TEST(XImu3Driver, EightDevicesWithTheirOwnClocksDeliverTheWalkTimeAligned) {
     stop = true;
     serve.join();
     const std::string status = driver.getStatus() ? driver.getStatus() : "";
-    std::printf("x-IMU3: %d frames; sensor-frames at the same instant %d (worst %.2e rad), interpolated %d (worst %.2e rad), missing %d; "
+    std::printf("%s: %d frames; sensor-frames at the same instant %d (worst %.2e rad), interpolated %d (worst %.2e rad), missing %d; "
                 "dropped samples: missing %d, slerped %d within %.2e rad; inertial (%d): gyro %.2e rad/s, accel %.2e m/s^2\n%s\n",
-                frames, exact, worst, interpolated, worstInterpolated, missing, missingDropped, slerpedDropped, worstDropped, inertialChecked, worstGyro, worstAccel, status.c_str());
+                nameOf({GetParam(), 0}).c_str(), frames, exact, worst, interpolated, worstInterpolated, missing, missingDropped, slerpedDropped, worstDropped, inertialChecked, worstGyro, worstAccel, status.c_str());
     EXPECT_GE(frames, 390);
     // Every sensor's stamps aligned to the reference's instant: the sample
     // sent for the same row, to float precision (a loaded machine's delays
@@ -284,7 +296,7 @@ TEST(XImu3Driver, EightDevicesWithTheirOwnClocksDeliverTheWalkTimeAligned) {
 // sensors not heard from, and refused messages count as lost.
 TEST(XImu3Driver, StatusNamesSilentSensorsAndBrokenMessagesCount) {
     const auto ports = freePorts(2);
-    plugins::DriverHost driver(kDriver);
+    plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/rtmsk_driver_ximu3.so");
     EXPECT_THROW(driver.configure("sensors", "a=1,a=2"), std::runtime_error);
     EXPECT_THROW(driver.configure("sensors", "a=1,b=1"), std::runtime_error);
     EXPECT_THROW(driver.configure("sensors", "a:1"), std::runtime_error);
@@ -317,21 +329,22 @@ TEST(XImu3Driver, StatusNamesSilentSensorsAndBrokenMessagesCount) {
 // pose is the offline IMU IK's of the same row of the file (the device sends
 // float32: within 1e-4 rad), and the dropped samples are exactly the
 // orientations the summary counts as missing, beyond the first frames'.
-TEST(XImu3Pipeline, LiveImuIkFromDevicesEqualsOfflineImuIk) {
+TEST_P(WirelessImus, LiveImuIkFromDevicesEqualsOfflineImuIk) {
     const std::string dir = test::tempDir("ximu3");
     const std::string instance = "xi" + std::to_string(getpid());
     const std::string model = test::data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim");
     const QuaternionTable part = someRows(readQuaternionTable(test::data(kWalk)), 1050, 300);  // 10.5 s to 13.49 s
-    ximu3::SimulatorOptions o;
+    plugins::ImuSimulatorOptions o;
+    o.protocol = GetParam();
     o.ports = freePorts(part.table.labels.size());
     o.dropEvery = 9;
     o.dropSensor = 4;
-    ximu3::Simulator devices(part, o);
+    plugins::ImuSimulator devices(part, o);
     const int frames = 250;
     const std::string config = dir + "/pipeline.toml";
     std::ofstream(config) << "instance = \"" << instance << "\"\n[model]\nfile = \"" << model << "\"\n[ik]\nworkers = 1\naccuracy = 1e-5\n"
                           << "[imu]\nsensor_to_opensim = [-1.5707963267948966, 0, 0]\n[driver]\nplugin = \"" PLUGIN_DIR
-                          << "/rtmsk_driver_ximu3.so\"\n[driver.options]\nsensors = \"" << devices.getSensorsOption()
+                          << (GetParam() == Protocol::Ngimu ? "/rtmsk_driver_ngimu.so" : "/rtmsk_driver_ximu3.so") << "\"\n[driver.options]\nsensors = \"" << devices.getSensorsOption()
                           << "\"\naddress = \"127.0.0.1\"\nmax_frames = \"" << frames << "\"\n[output]\ndirectory = \"" << dir << "/out\"\n";
     std::atomic<bool> stop{false};
     std::thread serve;
@@ -364,11 +377,116 @@ TEST(XImu3Pipeline, LiveImuIkFromDevicesEqualsOfflineImuIk) {
     const auto at = run.output.find("IMU orientations missing (sensor-frames; IK tracked the other sensors) ");
     ASSERT_NE(at, std::string::npos) << run.output;
     const std::uint64_t missing = std::stoull(run.output.substr(at + 71));
-    std::printf("x-IMU3 -> pipeline: %d frames, worst |q| difference from offline IMU IK %.2e; dropped samples %llu, missing orientations %llu\n",
-                frames, worst, static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(missing));
+    std::printf("%s -> pipeline: %d frames, worst |q| difference from offline IMU IK %.2e; dropped samples %llu, missing orientations %llu\n",
+                nameOf({GetParam(), 0}).c_str(), frames, worst, static_cast<unsigned long long>(dropped), static_cast<unsigned long long>(missing));
     EXPECT_LT(worst, 1e-4);
     EXPECT_GE(missing, dropped);
     EXPECT_LE(missing, dropped + 16);  // and the first frames', before every device had sent
+}
+
+INSTANTIATE_TEST_SUITE_P(Protocols, WirelessImus, ::testing::Values(Protocol::XImu3, Protocol::Ngimu), nameOf);
+
+// ---- NGIMU's OSC against oscpack ----
+
+ngimu::Message decodeOne(const std::uint8_t* data, std::size_t size, std::vector<ngimu::Message>& all, const char*& why) {
+    all.clear();
+    why = ngimu::decodePacket(data, size, [&](const ngimu::Message& m) { all.push_back(m); });
+    return all.empty() ? ngimu::Message{} : all.back();
+}
+
+// What oscpack writes, we read: a bundle stamped 3.25 s with /sensors and
+// /quaternion, beside messages of other types in a nested bundle.
+TEST(NgimuOsc, ReadsWhatOscpackWrites) {
+    char buffer[1024];
+    osc::OutboundPacketStream p(buffer, sizeof buffer);
+    const osc::uint64 tag = (osc::uint64{3} << 32) | 0x40000000u;  // 3.25 s
+    p << osc::BeginBundle(tag);
+    p << osc::BeginMessage("/battery") << 97.5f << std::int32_t{3600} << "charged" << osc::EndMessage;
+    p << osc::BeginMessage("/sensors") << 1.5f << -2.25f << 30.0f << 0.01f << -0.02f << 0.98f << 20.0f << -5.0f << 40.0f << 1013.25f << osc::EndMessage;
+    p << osc::BeginBundle(tag + 1) << osc::BeginMessage("/quaternion") << 0.5f << 0.5f << -0.5f << 0.5f << osc::EndMessage << osc::EndBundle;
+    p << osc::EndBundle;
+    std::vector<ngimu::Message> all;
+    const char* why = nullptr;
+    decodeOne(reinterpret_cast<const std::uint8_t*>(p.Data()), p.Size(), all, why);
+    ASSERT_EQ(why, nullptr) << why;
+    ASSERT_EQ(all.size(), 3u);
+    EXPECT_EQ(all[0].kind, ngimu::Message::Kind::Other);
+    ASSERT_EQ(all[1].kind, ngimu::Message::Kind::Sensors);
+    EXPECT_EQ(all[1].sensors.timeTag, tag);
+    EXPECT_EQ(ngimu::calcTimeTagSeconds(all[1].sensors.timeTag), 3.25);
+    EXPECT_EQ(all[1].sensors.gyroscopeDegPerS[1], -2.25f);
+    EXPECT_EQ(all[1].sensors.accelerometerG[2], 0.98f);
+    EXPECT_EQ(all[1].sensors.magnetometerUt[2], 40.0f);
+    EXPECT_EQ(all[1].sensors.barometerHpa, 1013.25f);
+    ASSERT_EQ(all[2].kind, ngimu::Message::Kind::Quaternion);
+    EXPECT_EQ(all[2].quaternion.timeTag, tag + 1);  // the inner bundle's
+    EXPECT_EQ(all[2].quaternion.q[2], -0.5f);
+}
+
+// What we write (the simulated NGIMU), oscpack reads.
+TEST(NgimuOsc, OscpackReadsWhatWeWrite) {
+    std::vector<std::uint8_t> out;
+    ngimu::SensorsMessage sensors{0, {1, 2, 3}, {0.1f, 0.2f, 0.3f}, {4, 5, 6}, 1000};
+    ngimu::appendBundle(out, 0x0000'0007'8000'0000ULL, &sensors, {0, {0.25f, -0.5f, 0.75f, 0.125f}});
+    const osc::ReceivedPacket packet(reinterpret_cast<const char*>(out.data()), static_cast<osc::osc_bundle_element_size_t>(out.size()));
+    ASSERT_TRUE(packet.IsBundle());
+    const osc::ReceivedBundle bundle(packet);
+    EXPECT_EQ(bundle.TimeTag(), 0x0000'0007'8000'0000ULL);
+    ASSERT_EQ(bundle.ElementCount(), 2u);
+    auto element = bundle.ElementsBegin();
+    const osc::ReceivedMessage first(*element++);
+    EXPECT_STREQ(first.AddressPattern(), "/sensors");
+    EXPECT_STREQ(first.TypeTags(), "ffffffffff");
+    auto a = first.ArgumentsBegin();
+    for (float expected : {1.f, 2.f, 3.f, 0.1f, 0.2f, 0.3f, 4.f, 5.f, 6.f, 1000.f}) EXPECT_EQ((a++)->AsFloat(), expected);
+    const osc::ReceivedMessage second(*element);
+    EXPECT_STREQ(second.AddressPattern(), "/quaternion");
+    auto q = second.ArgumentsBegin();
+    for (float expected : {0.25f, -0.5f, 0.75f, 0.125f}) EXPECT_EQ((q++)->AsFloat(), expected);
+}
+
+// Malformed packets are refused with a reason, never read past their end.
+TEST(NgimuOsc, MalformedPacketsAreRefused) {
+    std::vector<std::uint8_t> good;
+    ngimu::appendBundle(good, 1ULL << 32, nullptr, {0, {1, 0, 0, 0}});
+    std::vector<ngimu::Message> all;
+    const char* why = nullptr;
+    decodeOne(good.data(), good.size(), all, why);
+    ASSERT_EQ(why, nullptr);
+    ASSERT_EQ(all.size(), 1u);
+    struct Case {
+        std::vector<std::uint8_t> bytes;
+        const char* error;
+    };
+    std::vector<Case> cases;
+    cases.push_back({std::vector<std::uint8_t>(good.begin(), good.end() - 4), "longer than its bundle"});
+    cases.push_back({std::vector<std::uint8_t>(good.begin(), good.end() - 1), "multiple of 4"});
+    std::vector<std::uint8_t> bare(good.begin() + 20, good.end());  // the message without its bundle
+    cases.push_back({bare, "outside a bundle"});
+    std::vector<std::uint8_t> immediately = good;
+    immediately[15] = 1, immediately[11] = 0;  // time tag 1: OSC's "immediately", no device time
+    cases.push_back({immediately, "immediately"});
+    std::vector<std::uint8_t> threeFloats = good;
+    threeFloats[20 + 12 + 4] = 'i';  // ",ffff" -> ",fffi"
+    cases.push_back({threeFloats, "not of 4 floats"});
+    std::vector<std::uint8_t> unterminated = {'/', 'q', 'u', 'a'};
+    cases.push_back({unterminated, "not terminated"});
+    std::vector<std::uint8_t> deep;
+    for (int k = 0; k < 12; ++k) {  // bundles in bundles
+        std::vector<std::uint8_t> outer = {'#', 'b', 'u', 'n', 'd', 'l', 'e', 0, 0, 0, 0, 1, 0, 0, 0, 0};
+        const auto n = static_cast<std::uint32_t>(deep.size());
+        if (!deep.empty()) {
+            for (int s = 24; s >= 0; s -= 8) outer.push_back(static_cast<std::uint8_t>(n >> s));
+            outer.insert(outer.end(), deep.begin(), deep.end());
+        }
+        deep = outer;
+    }
+    cases.push_back({deep, "nested too deep"});
+    for (const Case& c : cases) {
+        decodeOne(c.bytes.data(), c.bytes.size(), all, why);
+        ASSERT_NE(why, nullptr) << c.error;
+        EXPECT_NE(std::string(why).find(c.error), std::string::npos) << why;
+    }
 }
 
 }  // namespace

@@ -1,18 +1,20 @@
 #pragma once
-// x-IMU3 devices for tests, demos and labs without the sensors: an OpenSense
-// orientation file (DataType=Quaternion .sto) served as one x-IMU3 per
-// column, each sending to its own UDP port from its own socket, as the
-// devices stream over Wi-Fi (ximu3_protocol.hpp).
+// Wireless IMUs for tests, demos and labs without the sensors: an OpenSense
+// orientation file (DataType=Quaternion .sto) served as one device per
+// column, x-IMU3s (ximu3_protocol.hpp) or NGIMUs (ngimu_protocol.hpp), each
+// sending to its own UDP port from its own socket, as they stream over Wi-Fi.
 //
 // What a real set of sensors does to a receiver, it does on purpose:
 //   - each device's clock has its own origin and rate: sensor k stamps time
-//     t of the file as (offset_k + t (1 + drift_k 1e-6)) s, in microseconds;
-//   - binary or ASCII messages (per sensor, `asciiSensors`);
+//     t of the file as (offset_k + t (1 + drift_k 1e-6)) s (x-IMU3: in
+//     microseconds; NGIMU: as the bundle's 32.32 time tag);
+//   - x-IMU3: binary or ASCII messages (per sensor, `asciiSensors`);
 //   - sampling instants of its own (`phaseS`), as unsynchronised devices have;
-//   - an Inertial message (gyroscope from consecutive orientations, deg/s;
+//   - the inertial readings (gyroscope from consecutive orientations, deg/s;
 //     accelerometer = gravity in the sensor frame, g; the file's world frame
 //     is taken as z up, as the devices' Earth frame is) before each
-//     Quaternion message, in one datagram;
+//     orientation, in one datagram (x-IMU3: an Inertial message, then the
+//     Quaternion message; NGIMU: one bundle of /sensors and /quaternion);
 //   - dropouts: every dropEvery-th sample of one sensor is not sent; a
 //     missing (NaN) cell of the file is never sent either.
 #include <atomic>
@@ -23,9 +25,10 @@
 #include "io/table_io.hpp"
 #include "plugins/net/socket.hpp"
 
-namespace rtmsk::ximu3 {
+namespace rtmsk::plugins {
 
-struct SimulatorOptions {
+struct ImuSimulatorOptions {
+    enum class Protocol { XImu3, Ngimu } protocol = Protocol::XImu3;
     std::string host = "127.0.0.1";  // where the devices send (the PC running rtmsk)
     std::uint16_t firstPort = 9000;   // sensor k sends to firstPort + k ...
     std::vector<std::uint16_t> ports;  // ... unless its port is given here
@@ -33,29 +36,29 @@ struct SimulatorOptions {
     bool loop = true;
     std::vector<double> clockOffsetS;  // per sensor; missing entries: 1000 + 37.25 k s
     std::vector<double> driftPpm;      // per sensor; missing entries: 30 (k - 3.5) ppm
-    std::vector<int> asciiSensors;     // these send ASCII, the others binary
+    std::vector<int> asciiSensors;     // x-IMU3: these send ASCII, the others binary
     std::vector<double> phaseS;        // per sensor, from 0 to under a period: it samples (and sends) this much
                                        // after each row, the orientation slerped between the rows; missing: 0
     int dropEvery = 0;                 // 0: no dropouts
     int dropSensor = -1;
 };
 
-class Simulator {
+class ImuSimulator {
 public:
-    Simulator(const QuaternionTable& table, const SimulatorOptions& options);
+    ImuSimulator(const QuaternionTable& table, const ImuSimulatorOptions& options);
     void run(const std::atomic<bool>& stop);
     // The driver option that listens to these devices: "name=port,...".
     std::string getSensorsOption() const;
     std::size_t getNumSensors() const { return table_.table.labels.size(); }
     double getRate() const { return rate_; }
     std::uint64_t getSamplesServed() const { return served_.load(); }  // rows sent (whole laps included)
-    // Sensor k's stamp for time t of the file (s since its first row), microseconds.
-    std::uint64_t calcTimestampUs(std::size_t sensor, double t) const;
+    // Sensor k's clock at time t of the file (s since its first row).
+    double calcDeviceSeconds(std::size_t sensor, double t) const;
     bool isDropped(std::size_t sensor, std::uint64_t sample) const;
 
 private:
     const QuaternionTable& table_;
-    SimulatorOptions options_;
+    ImuSimulatorOptions options_;
     double rate_ = 100, lapSeconds_ = 0;
     std::vector<net::Fd> sockets_;
     std::vector<net::Endpoint> targets_;
@@ -63,4 +66,4 @@ private:
     std::atomic<std::uint64_t> served_{0};
 };
 
-}  // namespace rtmsk::ximu3
+}  // namespace rtmsk::plugins

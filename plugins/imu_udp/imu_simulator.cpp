@@ -1,4 +1,4 @@
-#include "plugins/ximu3/ximu3_simulator.hpp"
+#include "plugins/imu_udp/imu_simulator.hpp"
 
 #include <sys/socket.h>
 
@@ -8,17 +8,18 @@
 #include <stdexcept>
 #include <thread>
 
+#include "plugins/ngimu/ngimu_protocol.hpp"
 #include "plugins/ximu3/ximu3_protocol.hpp"
 
-namespace rtmsk::ximu3 {
+namespace rtmsk::plugins {
 
-Simulator::Simulator(const QuaternionTable& table, const SimulatorOptions& options) : table_(table), options_(options) {
+ImuSimulator::ImuSimulator(const QuaternionTable& table, const ImuSimulatorOptions& options) : table_(table), options_(options) {
     const Eigen::Index rows = table.table.time.size();
     if (rows == 0 || table.table.labels.empty()) throw std::runtime_error(table.table.file + ": no orientations to serve");
     for (std::size_t k = 0; k < table.table.labels.size(); ++k) {
         const std::size_t port = k < options.ports.size() ? options.ports[k] : options.firstPort + k;
         if (port == 0 || port > 65535)
-            throw std::invalid_argument("x-IMU3 simulator: no port for sensor " + table.table.labels[k] + " (ports from " +
+            throw std::invalid_argument("IMU simulator: no port for sensor " + table.table.labels[k] + " (ports from " +
                                         std::to_string(options.firstPort) + " do not fit " + std::to_string(table.table.labels.size()) + " sensors)");
         ports_.push_back(static_cast<std::uint16_t>(port));
     }
@@ -31,24 +32,24 @@ Simulator::Simulator(const QuaternionTable& table, const SimulatorOptions& optio
     }
 }
 
-std::string Simulator::getSensorsOption() const {
+std::string ImuSimulator::getSensorsOption() const {
     std::string text;
     for (std::size_t k = 0; k < table_.table.labels.size(); ++k)
         text += (k ? "," : "") + table_.table.labels[k] + "=" + std::to_string(ports_[k]);
     return text;
 }
 
-std::uint64_t Simulator::calcTimestampUs(std::size_t sensor, double t) const {
+double ImuSimulator::calcDeviceSeconds(std::size_t sensor, double t) const {
     const double offset = sensor < options_.clockOffsetS.size() ? options_.clockOffsetS[sensor] : 1000 + 37.25 * static_cast<double>(sensor);
     const double drift = sensor < options_.driftPpm.size() ? options_.driftPpm[sensor] : 30 * (static_cast<double>(sensor) - 3.5);
-    return static_cast<std::uint64_t>(std::llround((offset + t * (1 + drift * 1e-6)) * 1e6));
+    return offset + t * (1 + drift * 1e-6);
 }
 
-bool Simulator::isDropped(std::size_t sensor, std::uint64_t sample) const {
+bool ImuSimulator::isDropped(std::size_t sensor, std::uint64_t sample) const {
     return options_.dropEvery > 0 && static_cast<int>(sensor) == options_.dropSensor && sample % static_cast<std::uint64_t>(options_.dropEvery) == 0;
 }
 
-void Simulator::run(const std::atomic<bool>& stop) {
+void ImuSimulator::run(const std::atomic<bool>& stop) {
     const auto rows = static_cast<std::uint64_t>(table_.table.time.size());
     const std::size_t sensors = table_.table.labels.size();
     const double first = table_.table.time[0];
@@ -85,23 +86,38 @@ void Simulator::run(const std::atomic<bool>& stop) {
             const bool hasAfter = std::isfinite(after.w()) && nextRow != row;
             if (phase[k] > 0 && !hasAfter) continue;  // nothing to sample between
             const Eigen::Quaterniond q = phase[k] > 0 ? at.slerp(phase[k] / dt, after) : at;
-            const std::uint64_t stamp = calcTimestampUs(k, t + phase[k]);
-            out.clear();
-            InertialMessage inertial;
-            inertial.timestampUs = stamp;
+            const double deviceS = calcDeviceSeconds(k, t + phase[k]);
+            Eigen::Vector3d gyroscope = Eigen::Vector3d::Zero();  // deg/s, sensor frame
             if (hasAfter) {
-                const Eigen::AngleAxisd turn(at.conjugate() * after);  // in the sensor frame
-                const Eigen::Vector3d omega = turn.axis() * turn.angle() / dt * 180 / M_PI;
-                for (int a = 0; a < 3; ++a) inertial.gyroscopeDegPerS[static_cast<std::size_t>(a)] = static_cast<float>(omega[a]);
+                const Eigen::AngleAxisd turn(at.conjugate() * after);
+                gyroscope = turn.axis() * turn.angle() / dt * 180 / M_PI;
             }
             const Eigen::Vector3d up = q.conjugate() * Eigen::Vector3d::UnitZ();  // specific force at rest: 1 g up, sensor frame
-            for (int a = 0; a < 3; ++a) inertial.accelerometerG[static_cast<std::size_t>(a)] = static_cast<float>(up[a]);
-            appendInertial(out, inertial, !ascii[k]);
-            appendQuaternion(out, {stamp, static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())}, !ascii[k]);
+            out.clear();
+            if (options_.protocol == ImuSimulatorOptions::Protocol::Ngimu) {
+                ngimu::SensorsMessage sensors;
+                for (int a = 0; a < 3; ++a) {
+                    sensors.gyroscopeDegPerS[static_cast<std::size_t>(a)] = static_cast<float>(gyroscope[a]);
+                    sensors.accelerometerG[static_cast<std::size_t>(a)] = static_cast<float>(up[a]);
+                }
+                sensors.barometerHpa = 1013.25f;
+                const ngimu::QuaternionMessage quaternion{0, {static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())}};
+                ngimu::appendBundle(out, static_cast<std::uint64_t>(std::llround(deviceS * 4294967296.0)), &sensors, quaternion);
+            } else {
+                const auto stamp = static_cast<std::uint64_t>(std::llround(deviceS * 1e6));
+                ximu3::InertialMessage inertial;
+                inertial.timestampUs = stamp;
+                for (int a = 0; a < 3; ++a) {
+                    inertial.gyroscopeDegPerS[static_cast<std::size_t>(a)] = static_cast<float>(gyroscope[a]);
+                    inertial.accelerometerG[static_cast<std::size_t>(a)] = static_cast<float>(up[a]);
+                }
+                ximu3::appendInertial(out, inertial, !ascii[k]);
+                ximu3::appendQuaternion(out, {stamp, static_cast<float>(q.w()), static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())}, !ascii[k]);
+            }
             ::sendto(sockets_[k].get(), out.data(), out.size(), 0, reinterpret_cast<const sockaddr*>(&targets_[k].address), sizeof targets_[k].address);
         }
         ++served_;
     }
 }
 
-}  // namespace rtmsk::ximu3
+}  // namespace rtmsk::plugins
