@@ -111,6 +111,7 @@ TEST(IkSetupFile, ReadsOpenSimSetupWithExternalTaskSet) {
 }
 
 #include <clocale>
+#include <cstring>
 #include <cmath>
 
 #include "common/text.hpp"
@@ -143,4 +144,30 @@ TEST(NumberTokens, ParseAsTheFilesNeedWhateverTheLocale) {
     for (const char* bad : {"", "+", "++1", "1.5x", "abc", "1,5", " 1", "1 ", "--1"})
         EXPECT_FALSE(rtmsk::text::parseDoubleToken(bad, v)) << "'" << bad << "'";
     if (german) std::setlocale(LC_NUMERIC, "C");
+}
+
+// The writers' number formatting (std::to_chars) against printf, which OpenSim
+// files were written with: "%16.8f" character for character, and the
+// shortest form reading back as exactly the value, as "%.17g" does.
+TEST(NumberTokens, FormattingMatchesPrintfAndRoundTrips) {
+    std::vector<double> values = {0.0, -0.0, 1.0, -1.0, 0.1, 1e-9, -1e-9, 123456789.123456789, 1e300, -1e300, 5e-324, 0.5e-8,
+                                  0.15e-7, 2.5, 1e16, M_PI, -M_E, INFINITY, -INFINITY, NAN};
+    std::uint64_t bits = 0x9E3779B97F4A7C15ull;
+    for (int k = 0; k < 20000; ++k) {
+        bits ^= bits << 13, bits ^= bits >> 7, bits ^= bits << 17;
+        double v;
+        std::memcpy(&v, &bits, 8);
+        values.push_back(std::isfinite(v) && std::abs(v) < 1e30 ? v : static_cast<double>(static_cast<std::int64_t>(bits)) * 1e-12);
+    }
+    char ours[rtmsk::text::kMaxNumberChars + 1], theirs[rtmsk::text::kMaxNumberChars + 1];
+    for (double v : values) {
+        *rtmsk::text::formatFixed(ours, v, 8, 16) = '\0';
+        std::snprintf(theirs, sizeof theirs, "%16.8f", v);
+        ASSERT_STREQ(ours, theirs) << v;
+        *rtmsk::text::formatShortest(ours, v) = '\0';
+        double back = 0;
+        ASSERT_TRUE(rtmsk::text::parseDoubleToken(ours, back)) << ours;
+        if (std::isnan(v)) EXPECT_TRUE(std::isnan(back));
+        else EXPECT_EQ(std::memcmp(&back, &v, 8), 0) << ours;  // bit for bit, the sign of zero too
+    }
 }

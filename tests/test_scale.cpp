@@ -58,7 +58,7 @@ struct CaseQ : ::testing::Test {
     static inline fs::path out;
     static void SetUpTestSuite() {
         out = freshDir("q");
-        result = runScaleTool(readScaleSetup(data(kCaseQ + "subject01_Setup_Scale.xml")), {out.string(), "", ""});
+        result = runScaleTool(readScaleSetup(data(kCaseQ + "subject01_Setup_Scale.xml")), {out.string(), "", "", {}});
     }
 };
 
@@ -300,7 +300,7 @@ TEST(ScaleGait2392Pipeline, ScaledModelFitsTheWalkAsWellAsOpenSims) {
     const fs::path out = freshDir("gait2392");
     const ScaleSetup setup = readScaleSetup(data(kGait2392 + "subject01_Setup_Scale.xml"));
     const ScaleToolResult r = runScaleTool(
-        setup, {out.string(), data("opensim-models/Models/Gait2392_Simbody/gait2392_thelen2003muscle.osim"), ""});
+        setup, {out.string(), data("opensim-models/Models/Gait2392_Simbody/gait2392_thelen2003muscle.osim"), "", {}});
     EXPECT_EQ(r.musclesRescaled, 92);
     const IkSetup ik = readIkSetup(data(kGait2392 + "subject01_Setup_IK.xml"));
     const MarkerTrajectories trc = readTrc(data(kGait2392 + "subject01_walk1.trc"));

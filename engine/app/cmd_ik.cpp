@@ -112,6 +112,7 @@ int runIk(int argc, char** argv) {
     options.settings.constraintWeight = setup.constraintWeight;
     options.timeRange = setup.timeRange;
     options.tasks = setup.tasks;
+    options.markerLocations = setup.reportMarkerLocations;
     if (flags.has("min-markers")) {
         const double v = number("min-markers");
         if (!(v >= 0 && v == static_cast<int>(v))) throw Error("--min-markers needs a whole number of markers");

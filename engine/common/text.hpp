@@ -2,6 +2,8 @@
 // Text helpers shared by every reader: trimming, number tokens, tab splitting.
 #include <cctype>
 #include <charconv>
+#include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <limits>
 #include <string>
@@ -17,6 +19,25 @@ inline std::string trim(const std::string& s) {
     const auto last = s.find_last_not_of(" \t\r\n");
     return s.substr(first, last - first + 1);
 }
+
+// Number formatting for the tables we write, without printf's cost (it is
+// most of a long trial's writing time): std::to_chars, no locale, no
+// allocation. Each writes into out (kMaxNumberChars at least) and returns
+// the end.
+inline constexpr std::size_t kMaxNumberChars = 400;  // "%.8f" of 1e308 and its padding
+// As printf("%*.*f", width, precision, v): fixed, right-aligned (inf, nan alike).
+inline char* formatFixed(char* out, double v, int precision, int width) {
+    char digits[kMaxNumberChars];
+    const auto [end, ec] = std::to_chars(digits, digits + sizeof digits, v, std::chars_format::fixed, precision);
+    const std::size_t n = ec == std::errc() ? static_cast<std::size_t>(end - digits)
+                                            : static_cast<std::size_t>(std::snprintf(digits, sizeof digits, "%.*f", precision, v));
+    const std::size_t pad = static_cast<std::size_t>(width) > n ? static_cast<std::size_t>(width) - n : 0;
+    std::memset(out, ' ', pad);
+    std::memcpy(out + pad, digits, n);
+    return out + pad + n;
+}
+// The shortest text that reads back as exactly v (what "%.17g" promises, shorter).
+inline char* formatShortest(char* out, double v) { return std::to_chars(out, out + kMaxNumberChars, v).ptr; }
 
 // The whole token as a number: decimal or exponent form, inf, infinity or
 // nan in any case, an optional sign. std::from_chars: no allocation and no

@@ -140,10 +140,16 @@ void writeTable(const std::string& path, const Table& t) {
                  "are in degrees (yes) or radians (no).\n\nendheader\ntime");
     for (const auto& l : t.labels) std::fprintf(f, "\t%s", l.c_str());
     std::fprintf(f, "\n");
+    // Each row formatted into one buffer and written at once: "%16.8f" per cell, as OpenSim's tools write.
+    std::vector<char> row((static_cast<std::size_t>(t.data.cols()) + 1) * (text::kMaxNumberChars + 1) + 1);
     for (Eigen::Index r = 0; r < t.data.rows(); ++r) {
-        std::fprintf(f, "%16.8f", t.time[r]);
-        for (Eigen::Index c = 0; c < t.data.cols(); ++c) std::fprintf(f, "\t%16.8f", t.data(r, c));
-        std::fprintf(f, "\n");
+        char* at = text::formatFixed(row.data(), t.time[r], 8, 16);
+        for (Eigen::Index c = 0; c < t.data.cols(); ++c) {
+            *at++ = '\t';
+            at = text::formatFixed(at, t.data(r, c), 8, 16);
+        }
+        *at++ = '\n';
+        std::fwrite(row.data(), 1, static_cast<std::size_t>(at - row.data()), f);
     }
     if (std::fclose(f) != 0) throw makeError(path, 0, "write failed (disk full?)");
 }

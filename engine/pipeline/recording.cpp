@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -48,7 +49,7 @@ void prepareOutputDirectory(const std::string& dir) {
 }
 
 StreamingTable::StreamingTable(std::string path, const std::string& title, const std::vector<std::string>& labels, bool inDegrees)
-    : path_(std::move(path)), numValues_(labels.size()) {
+    : path_(std::move(path)), numValues_(labels.size()), row_((labels.size() + 1) * (text::kMaxNumberChars + 1) + 1), buffer_(256 * 1024) {
     const std::string partial = path_ + kPartial;
     unlink(partial.c_str());  // a leftover (or a planted link): removed, never followed
     const int fd = open(partial.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
@@ -58,6 +59,7 @@ StreamingTable::StreamingTable(std::string path, const std::string& title, const
         close(fd);
         throw Error(partial + ": cannot write (" + why() + ")");
     }
+    std::setvbuf(file_, buffer_.data(), _IOFBF, buffer_.size());  // before any output, as setvbuf requires
     std::fprintf(file_, "%s\nversion=1\nnRows=", title.c_str());
     rowsFieldOffset_ = std::ftell(file_);
     std::fprintf(file_, "%-*d\nnColumns=%zu\ninDegrees=%s\nendheader\ntime", kRowsFieldWidth, 0, labels.size() + 1, inDegrees ? "yes" : "no");
@@ -71,13 +73,19 @@ StreamingTable::~StreamingTable() {
 }
 
 void StreamingTable::append(double time, const double* values, const std::vector<double>& scale) {
-    // Full precision, so files can be compared with offline runs to rounding.
-    std::fprintf(file_, "%.17g", time);
-    for (std::size_t i = 0; i < numValues_; ++i) std::fprintf(file_, "\t%.17g", values[i] * scale[i]);
-    std::fprintf(file_, "\n");
+    // Full precision (the shortest text that reads back exactly), so files can
+    // be compared with offline runs to rounding; one write per row.
+    char* at = text::formatShortest(row_.data(), time);
+    for (std::size_t i = 0; i < numValues_; ++i) {
+        *at++ = '\t';
+        at = text::formatShortest(at, values[i] * scale[i]);
+    }
+    *at++ = '\n';
+    std::fwrite(row_.data(), 1, static_cast<std::size_t>(at - row_.data()), file_);
     ++rows_;
-    if ((rows_ & 63) == 0) std::fflush(file_);
 }
+
+void StreamingTable::flush() { std::fflush(file_); }
 
 void StreamingTable::finish() {
     writeRowCount(file_, rowsFieldOffset_, rows_);

@@ -8,6 +8,10 @@
 // .partial files, which finishRecording() completes: every table is cut to
 // the last time all of them hold whole (the motion tables skip frames
 // without a pose, so rows agree by time), and nRows says exactly that.
+// Rows reach the disk when the recorder flushes all its tables together
+// (every 0.1 s): each table buffers more than that between flushes, so the
+// tables a killed recorder leaves end at the same frame, and at most the
+// last 0.1 s is lost.
 //
 // Another user of the PC must not redirect the writes: the folder must be
 // the writer's own, files are created with O_EXCL | O_NOFOLLOW (a planted
@@ -30,6 +34,7 @@ public:
     StreamingTable& operator=(const StreamingTable&) = delete;
     ~StreamingTable();
     void append(double time, const double* values, const std::vector<double>& scale);
+    void flush();
     void finish();
 
 private:
@@ -38,6 +43,8 @@ private:
     std::FILE* file_ = nullptr;
     long rowsFieldOffset_ = 0;
     std::size_t rows_ = 0;
+    std::vector<char> row_;     // one row's text, sized for the widest numbers
+    std::vector<char> buffer_;  // the FILE's: rows between flushes stay here, not half on disk
 };
 
 // Completes every .partial table in dir (see above); returns the rows kept

@@ -106,7 +106,7 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
     r.time.resize(nf);
     r.q.resize(nf, model.getNumCoordinates());
     r.markerError.resize(nf, nm);
-    r.markerLocations.resize(nf, 3 * nm);
+    if (options.markerLocations) r.markerLocations.resize(nf, 3 * nm);
     r.rmsError.resize(nf);
     r.maxError.resize(nf);
     r.weightedSquaredError.resize(nf);
@@ -141,9 +141,11 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
         r.markersRejected[f] = res.outliers;
         r.iterations[f] = res.iterations;
         r.converged[f] = res.converged;
-        calcPositionKinematics(model, kin, res.q, false);
-        for (int i = 0; i < nm; ++i)
-            r.markerLocations.block<1, 3>(f, 3 * i) = calcMarkerLocation(model, kin, bind.markerTasks[i].marker).transpose();
+        if (options.markerLocations) {
+            calcPositionKinematics(model, kin, res.q, false);
+            for (int i = 0; i < nm; ++i)
+                r.markerLocations.block<1, 3>(f, 3 * i) = calcMarkerLocation(model, kin, bind.markerTasks[i].marker).transpose();
+        }
         if (progress) progress(f + 1, nf);
     }
     r.solveSeconds = seconds;

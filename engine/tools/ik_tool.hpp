@@ -20,6 +20,7 @@ struct IkTrialOptions {
     std::vector<IkTaskSpec> tasks;    // empty: every marker in both model and TRC, weight 1
     const Table* coordinateFile = nullptr;  // for value_type from_file
     int minMarkers = -1;  // a frame with fewer is flagged invalid; -1: getDefaultMinMarkers
+    bool markerLocations = true;  // fill IkTrialResult::markerLocations (one more kinematics pass per frame)
 };
 
 // Which TRC column feeds each marker task, plus the coordinate-task targets.
@@ -38,7 +39,7 @@ struct IkTrialResult {
     Eigen::VectorXd time;
     Eigen::MatrixXd q;                 // frames x coordinates (model units)
     Eigen::MatrixXd markerError;       // frames x marker tasks (m, NaN if missing)
-    Eigen::MatrixXd markerLocations;   // frames x 3*marker tasks, ground (m)
+    Eigen::MatrixXd markerLocations;   // frames x 3*marker tasks, ground (m); empty unless options.markerLocations
     Eigen::VectorXd rmsError, maxError, weightedSquaredError, totalSquaredError;
     Eigen::VectorXi iterations, markersUsed, markersRejected;
     std::vector<char> converged;

@@ -265,9 +265,11 @@ struct IkAlgorithm {
         ws.hessian_.triangularView<Eigen::StrictlyUpper>() = ws.hessian_.transpose().triangularView<Eigen::StrictlyUpper>();
     }
 
+    // The errors at the solution, from its linearization: marker i's residual
+    // is s_i (p_i - x_i) and an orientation's is s theta, so no kinematics
+    // pass is needed (it was one in seven of a frame's).
     void fillMarkerErrors(IkFrameResult& res) {
-        const Model& model = *p.model_;
-        calcPositionKinematics(model, ws.kin_, res.q, false);
+        const Linearization& at = ws.current_;
         double sumSq = 0, weighted = 0, maxErr = 0;
         int used = 0;
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
@@ -276,7 +278,7 @@ struct IkAlgorithm {
                 res.markerError[idx] = std::numeric_limits<double>::quiet_NaN();
                 continue;
             }
-            const double e = (calcMarkerLocation(model, ws.kin_, p.markerTasks_[i].marker) - obs.col(idx)).norm();
+            const double e = at.markerResidual[i].norm() / std::sqrt(p.markerTasks_[i].weight / weightTotal);
             res.markerError[idx] = e;
             sumSq += e * e;
             weighted += p.markerTasks_[i].weight * e * e;
@@ -288,13 +290,10 @@ struct IkAlgorithm {
         res.maxError = used ? maxErr : std::numeric_limits<double>::quiet_NaN();
         res.totalSquaredError = sumSq;
         res.weightedSquaredError = weighted;
-        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i) {
-            const Imu& imu = model.imus[static_cast<std::size_t>(p.orientationTasks_[i].imu)];
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
             res.orientationError[static_cast<Eigen::Index>(i)] =
-                ws.orientationPresent_[i]
-                    ? Eigen::AngleAxisd((*orientations)[i].transpose() * ws.kin_.X_GB[static_cast<std::size_t>(imu.body)].R * imu.X_BS.R).angle()
-                    : std::numeric_limits<double>::quiet_NaN();
-        }
+                ws.orientationPresent_[i] ? at.orientationResidual[i].norm() / std::sqrt(p.orientationTasks_[i].weight / orientationWeightTotal)
+                                          : std::numeric_limits<double>::quiet_NaN();
     }
 
     const IkFrameResult& run() {

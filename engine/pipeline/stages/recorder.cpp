@@ -57,6 +57,7 @@ public:
     Step step() override {
         FrameHeader& f = frame_[0];
         if (!in_->read(f, WaitStrategy::Blocking, soon())) {
+            flushIfDue();  // rows held through a pause reach the disk too
             stats_.publish();
             return Step::Idle;
         }
@@ -90,6 +91,7 @@ public:
             us[k] = 1e-3 * static_cast<double>(span);
         }
         latency_.append(f.time, us, one_);
+        flushIfDue();
         if (!stats_.upd().firstAcquiredNs) stats_.upd().firstAcquiredNs = f.stamps[0];
         stats_.upd().lastDoneNs = f.stamps[kNumStamps - 1];
         ++stats_.upd().framesIn;
@@ -110,6 +112,14 @@ private:
         std::vector<double> s;
         for (const auto& unit : l.coordinateUnits) s.push_back(unit == "rad" ? 180.0 / M_PI : 1.0);
         return s;
+    }
+    // All tables at once, so a killed recorder leaves them ending at the same frame.
+    void flushIfDue() {
+        const std::uint64_t now = monotonicNanos();
+        if (now - lastFlushNs_ < kFlushEveryNs) return;
+        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_}) t->flush();
+        if (activation_) activation_->flush(), actuatorForce_->flush();
+        lastFlushNs_ = now;
     }
     void updatePercentiles() {
         for (std::uint32_t k = 0; k < kNumSpans; ++k) {
@@ -142,6 +152,8 @@ private:
     const std::vector<double> jointLoadScale_;  // per column of joint_loads.sto
     const std::vector<double> errorScale_;
     std::optional<StreamingTable> activation_, actuatorForce_;  // [muscles] enabled only
+    static constexpr std::uint64_t kFlushEveryNs = 100'000'000;
+    std::uint64_t lastFlushNs_ = 0;
     std::vector<double> actuatorScale_;
     double rmsSum_ = 0;
     int rmsCount_ = 0;
