@@ -301,12 +301,12 @@ TEST(NoAllocation, C3dPlateSamplePerAnalogRow) {
 }
 
 namespace {
-// Reads `frames` samples after `warmUp` through what acquisition does per
-// sample (driver read, ABI check, clock alignment) and counts allocations.
-template <class Simulator, class Options>
-long allocationsWhileStreaming(const Options& options, const std::string& plugin, const std::vector<std::pair<std::string, std::string>>& config) {
-    const C3dTrial trial = readC3d(data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
-    Simulator sim(trial, options);
+// Serves `sim` from a thread the counter ignores, starts `plugin` with
+// `config`, then reads `frames` samples after `warmUp` through what
+// acquisition does per sample (driver read, ABI check, clock alignment) and
+// counts allocations.
+template <class Simulator>
+long allocationsWhileStreaming(Simulator& sim, const std::string& plugin, const std::vector<std::pair<std::string, std::string>>& config) {
     struct Serving {
         std::atomic<bool> stop{false};
         std::thread thread;
@@ -321,76 +321,9 @@ long allocationsWhileStreaming(const Options& options, const std::string& plugin
     });
     plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/" + plugin);
     for (const auto& [k, v] : config) driver.configure(k, v);
-    if constexpr (std::is_same_v<Simulator, qtm::Simulator>) driver.configure("port", std::to_string(sim.getPort()));
-    else driver.configure("command_port", std::to_string(sim.getCommandPort()));
     const long beforeStart = gAllocations.load();
     const rtmsk_driver_info& info = driver.start();
     EXPECT_GT(gAllocations.load() - beforeStart, 0) << "the counter must see the plugin's own allocations (its start() allocates)";
-    plugins::SampleCheck check(info.num_markers, info.num_plates);
-    plugins::ClockAlignment clock;
-    rtmsk_driver_sample s{};
-    long before = 0;
-    int got = 0;
-    const int warmUp = 100, frames = 1000;
-    for (int tries = 0; tries < 200 && got < warmUp + frames; ++tries) {
-        if (got == warmUp) before = gAllocations.load();
-        if (driver.read(s, 100'000'000) != RTMSK_READ_SAMPLE) continue;
-        if (check.accept(s)) clock.update(s.device_time_s, s.arrival_ns);
-        driver.getStatus();
-        ++got;
-        tries = 0;
-    }
-    const long allocations = gAllocations.load() - before;
-    driver.stop();
-    EXPECT_EQ(got, warmUp + frames);
-    std::printf("%s: %ld allocations over %d frames after %d of warm-up\n", plugin.c_str(), allocations, frames, warmUp);
-    return allocations;
-}
-}  // namespace
-
-TEST(NoAllocation, QualisysDriverReadPerFrame) {
-    qtm::SimulatorOptions o;
-    o.port = 0;
-    o.rate = 1000;
-    EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"force", "Force"}})), 0);
-    EXPECT_EQ((allocationsWhileStreaming<qtm::Simulator>(o, "rtmsk_driver_qualisys.so", {{"udp_port", std::to_string(40000 + getpid() % 20000)}})), 0);
-}
-
-// Eight wireless IMUs with their own clocks (x-IMU3: ASCII and binary; NGIMU:
-// OSC bundles), one dropping samples (so the status line changes while
-// streaming): decoding, per-sensor alignment, slerp and the status are
-// allocation-free.
-namespace {
-long allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol protocol, const std::string& plugin) {
-    const QuaternionTable walk = readQuaternionTable(data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto"));
-    plugins::ImuSimulatorOptions o;
-    o.protocol = protocol;
-    for (std::size_t k = 0; k < walk.table.labels.size(); ++k) {
-        const net::Fd probe = net::openUdp(net::resolve("127.0.0.1", 0));
-        o.ports.push_back(net::getLocalPort(probe.get()));
-    }
-    o.speed = 10;
-    o.asciiSensors = {1};
-    o.dropEvery = 5;
-    o.dropSensor = 2;
-    o.phaseS = {0, 0, 0, 0, 0.0004};
-    plugins::ImuSimulator sim(walk, o);
-    struct Serving {
-        std::atomic<bool> stop{false};
-        std::thread thread;
-        ~Serving() {
-            stop = true;
-            if (thread.joinable()) thread.join();
-        }
-    } serving;
-    plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/" + plugin);
-    driver.configure("sensors", sim.getSensorsOption());
-    driver.configure("address", "127.0.0.1");
-    const rtmsk_driver_info& info = driver.start();
-    serving.thread = std::thread([&] {
-        tNotCounted = true;
-        sim.run(serving.stop);
-    });
     plugins::SampleCheck check(info.num_markers, info.num_plates, info.num_orientations);
     plugins::ClockAlignment clock;
     rtmsk_driver_sample s{};
@@ -408,22 +341,58 @@ long allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol protoc
     const long allocations = gAllocations.load() - before;
     driver.stop();
     EXPECT_EQ(got, warmUp + frames);
-    std::printf("%s: %ld allocations over %d frames after %d of warm-up; %s\n", plugin.c_str(), allocations, frames, warmUp, driver.getStatus());
+    const char* status = driver.getStatus();
+    std::printf("%s: %ld allocations over %d frames after %d of warm-up%s%s\n", plugin.c_str(), allocations, frames, warmUp, status ? "; " : "",
+                status ? status : "");
     return allocations;
 }
 }  // namespace
 
-TEST(NoAllocation, WirelessImuDriversReadPerFrame) {
-    EXPECT_EQ(allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol::XImu3, "rtmsk_driver_ximu3.so"), 0);
-    EXPECT_EQ(allocationsWhileStreamingImus(plugins::ImuSimulatorOptions::Protocol::Ngimu, "rtmsk_driver_ngimu.so"), 0);
+TEST(NoAllocation, QualisysDriverReadPerFrame) {
+    const C3dTrial trial = readC3d(data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    qtm::SimulatorOptions o;
+    o.port = 0;
+    o.rate = 1000;
+    for (const auto& option : std::vector<std::pair<std::string, std::string>>{{"force", "Force"}, {"udp_port", std::to_string(40000 + getpid() % 20000)}}) {
+        qtm::Simulator sim(trial, o);
+        EXPECT_EQ(allocationsWhileStreaming(sim, "rtmsk_driver_qualisys.so", {option, {"port", std::to_string(sim.getPort())}}), 0);
+    }
 }
 
 TEST(NoAllocation, NatNetDriverReadPerFrame) {
+    const C3dTrial trial = readC3d(data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
     for (const char* version : {"3.0", "4.1"}) {
         natnet::SimulatorOptions o;
         o.commandPort = 0;
         o.rate = 1000;
         o.version = version;
-        EXPECT_EQ((allocationsWhileStreaming<natnet::Simulator>(o, "rtmsk_driver_natnet.so", {{"connection", "unicast"}})), 0) << version;
+        natnet::Simulator sim(trial, o);
+        EXPECT_EQ(allocationsWhileStreaming(sim, "rtmsk_driver_natnet.so", {{"connection", "unicast"}, {"command_port", std::to_string(sim.getCommandPort())}}), 0)
+            << version;
     }
 }
+
+// Eight wireless IMUs with their own clocks (x-IMU3: ASCII and binary; NGIMU:
+// OSC bundles), one dropping samples (so the status line changes while
+// streaming): decoding, per-sensor alignment, slerp and the status are
+// allocation-free.
+TEST(NoAllocation, WirelessImuDriversReadPerFrame) {
+    const QuaternionTable walk = readQuaternionTable(data("opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/walking_orientations.sto"));
+    using Protocol = plugins::ImuSimulatorOptions::Protocol;
+    for (const auto& [protocol, plugin] : {std::pair{Protocol::XImu3, "rtmsk_driver_ximu3.so"}, std::pair{Protocol::Ngimu, "rtmsk_driver_ngimu.so"}}) {
+        plugins::ImuSimulatorOptions o;
+        o.protocol = protocol;
+        for (std::size_t k = 0; k < walk.table.labels.size(); ++k) {
+            const net::Fd probe = net::openUdp(net::resolve("127.0.0.1", 0));
+            o.ports.push_back(net::getLocalPort(probe.get()));
+        }
+        o.speed = 10;
+        o.asciiSensors = {1};
+        o.dropEvery = 5;
+        o.dropSensor = 2;
+        o.phaseS = {0, 0, 0, 0, 0.0004};
+        plugins::ImuSimulator sim(walk, o);
+        EXPECT_EQ(allocationsWhileStreaming(sim, plugin, {{"sensors", sim.getSensorsOption()}, {"address", "127.0.0.1"}}), 0) << plugin;
+    }
+}
+
