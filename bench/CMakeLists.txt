@@ -12,9 +12,9 @@ target_link_libraries(bench_shm PRIVATE rtmsk_shm pthread)
 target_include_directories(bench_shm PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 add_executable(bench_pipeline bench_pipeline.cpp)
-target_compile_definitions(bench_pipeline PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_EXE="$<TARGET_FILE:rtmsk>" C_READER_EXE="$<TARGET_FILE:c_reader>"
+target_compile_definitions(bench_pipeline PRIVATE RTMSK_DEFAULT_DATA="${RTMSK_DEFAULT_DATA}" RTMSK_EXE="$<TARGET_FILE:rtmsk>"
                            RTMSK_PLUGIN_DIR="${RTMSK_PLUGIN_BUILD_DIR}")
-add_dependencies(bench_pipeline rtmsk c_reader)
+add_dependencies(bench_pipeline rtmsk)
 
 add_executable(bench_live bench_live.cpp)
 target_link_libraries(bench_live PRIVATE rtmsk_qtm_simulator rtmsk_natnet_protocol)

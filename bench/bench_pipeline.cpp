@@ -3,7 +3,10 @@
 //      possible (the RTOSIM Figure 4 experiment), gait2392 (case J) and the
 //      Rajagopal model with patella couplers (case L);
 //  (b) end-to-end latency, acquisition stamp to ID done, with gait2392 replayed
-//      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x).
+//      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x),
+//      through `rtmsk latency`, which measures in the same run the floor: 4
+//      hand-offs x the one-way wake of a sleeping process at that rate, plus
+//      the IK solve; the ratio to it is the figure to quote.
 //   bench_pipeline [--seconds 10] [--max-workers 4] [--soak-minutes 0]
 //                  [--only throughput|latency] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
 //                  [--readers 4]
@@ -12,8 +15,8 @@
 // IK worker 1, sequencer, filter, dynamics, recorder (the list wraps round);
 // --wait spin makes the stages on the latency path busy-spin (realtime.wait),
 // which only pays on dedicated cores.
-// --readers N repeats the latency runs with N feedback readers (the C API
-// example, each taking every frame) attached, beside the runs with none.
+// --readers N repeats the latency runs with N feedback readers (each taking
+// every frame) attached, beside the runs with none.
 // The replay source is paced by the wall clock and never waits for the
 // pipeline (a full queue drops, counted), so latency is not understated by
 // coordinated omission; dropped frames are reported beside it.
@@ -31,13 +34,13 @@
 
 namespace {
 
-// `readers` feedback processes attach as soon as the pipeline's segments exist.
-std::string run(const std::string& config, int readers = 0, const std::string& instance = "") {
-    std::string cmd;
-    for (int r = 0; r < readers; ++r)
-        cmd += "(for i in $(seq 500); do " + std::string(C_READER_EXE) + " " + instance +
-               " 100000000 > /dev/null 2>&1 && break; sleep 0.01; done) & ";
-    return rtmsk::bench::runCapturingOutput(cmd + std::string(RTMSK_EXE) + " run " + config + " 2>&1; wait");
+std::string run(const std::string& config) { return rtmsk::bench::runCapturingOutput(std::string(RTMSK_EXE) + " run " + config + " 2>&1"); }
+
+// The user's latency tool on `config` at its own rate, with `readers` feedback readers.
+std::string measureLatency(const std::string& config, double seconds, int readers) {
+    char args[128];
+    std::snprintf(args, sizeof args, " --seconds %g --readers %d --report /tmp/rtmsk_bench_latency", seconds, readers);
+    return rtmsk::bench::runCapturingOutput(std::string(RTMSK_EXE) + " latency " + config + args + " 2>&1");
 }
 
 struct Placement {
@@ -114,12 +117,15 @@ int main(int argc, char** argv) {
         for (double rate : {200.0, 2000.0}) {
             const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
             const std::string out =
-                run(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement), attached, "benchlat");
-            const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end");
+                measureLatency(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement), secs, attached);
+            const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
             std::printf("  %6.0f Hz, %5.0f s, %d readers: p50 %8.1f us  p99 %8.1f us  p99.9 %8.1f us  max %8.1f us", rate, secs, attached,
                         e2e.p50, e2e.p99, e2e.p999, e2e.max);
-            std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", rtmsk::bench::findNumber(out, "frames acquired ([0-9]+)"),
-                        rtmsk::bench::findNumber(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"), rtmsk::bench::findNumber(out, "lost in the pipeline ([0-9]+)"),
+            std::printf("  floor %6.1f us (hop %5.1f us): p50 %.2fx, p99 %.2fx", rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
+                        rtmsk::bench::findNumber(out, "hand-offs x ([0-9.]+) us"), rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"),
+                        rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"));
+            std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", rtmsk::bench::findNumber(out, "acquired ([0-9]+),"),
+                        rtmsk::bench::findNumber(out, "dropped ([0-9]+),"), rtmsk::bench::findNumber(out, "lost ([0-9]+),"),
                         rtmsk::bench::findNumber(out, "recorded ([0-9]+)"));
             std::fflush(stdout);
         }

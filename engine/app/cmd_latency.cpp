@@ -198,7 +198,10 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
         r.percentiles.push_back(calcPercentiles(v));
         if (col + 1 == t.data.cols()) r.endToEnd = v;
     }
-    r.wake = measureWakeLatency(rate > 0 ? rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
+    // At its own rate (a replay's speed, a device): the rate the frames came at.
+    if (rate <= 0 && t.time.size() > 1 && t.time[t.time.size() - 1] > t.time[0])
+        r.rate = static_cast<double>(t.time.size() - 1) / (t.time[t.time.size() - 1] - t.time[0]);
+    r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
     const int ik = t.findColumn("ik_start_to_ik_end_us");
     r.floorUs = kHops * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
     writeHistogram(c.outputDirectory + "/end_to_end.svg", r);
@@ -249,7 +252,7 @@ int runLatency(int argc, char** argv) {
     std::ofstream csv(report + "/latency.csv");
     csv << "config,rate_hz,span,p50_us,p99_us,p999_us,max_us\n";
     for (const RunResult& r : results) {
-        std::printf("\n%s at %g Hz: acquired %llu, dropped %llu, lost %llu, recorded %llu\n", r.config.c_str(), r.rate,
+        std::printf("\n%s at %.4g Hz: acquired %llu, dropped %llu, lost %llu, recorded %llu\n", r.config.c_str(), r.rate,
                     static_cast<unsigned long long>(r.summary.acquired), static_cast<unsigned long long>(r.summary.dropped),
                     static_cast<unsigned long long>(r.summary.lost), static_cast<unsigned long long>(r.summary.recorded));
         std::printf("  %-28s %9s %9s %9s %9s\n", "span (us)", "p50", "p99", "p99.9", "max");
