@@ -192,3 +192,53 @@ TEST(IkLegacyCases, HAndILoadSolveAndReport) {
     printTable("case I vs legacy OutputReference/subject01_walk1_ik.mot (T2, report only)",
                compareToReference(i, data("opensim-models/Pipelines/Gait2354_Simbody/OutputReference/subject01_walk1_ik.mot")));
 }
+
+// The extrapolated start (IkSettings::extrapolateStart) changes where each
+// frame starts, not where it ends: on cases J and L, every frame solved both
+// ways in the same run, the objectives agree and the start saves iterations.
+TEST(IkWarmStart, ExtrapolatedStartReachesTheSameOptimumInFewerIterations) {
+    for (const Case* c : {&kCaseJ, &kCaseL}) {
+        Solved s{Model{}, readIkSetup(data(c->setup)), {}, {}, {}};
+        s.model = loadOsimModel(data(c->model));
+        s.trc = readTrc(s.setup.markerFile);
+        s.options.tasks = s.setup.tasks;
+        const IkTrialBinding bind = bindIkTrial(s.model, s.trc, s.options);
+        const std::vector<int> frames = selectFrames(s.trc.time, s.setup.timeRange, s.trc.sourceFile);
+        IkSettings settings;
+        settings.accuracy = s.setup.accuracy;
+        settings.constraintWeight = s.setup.constraintWeight;
+        std::vector<double> objective[2];
+        long iterations[2] = {0, 0};
+        for (int extrapolate = 0; extrapolate < 2; ++extrapolate) {
+            settings.extrapolateStart = extrapolate == 1;
+            const IkProblem problem(s.model, bind.markerTasks, bind.coordinateTasks, settings);
+            IkWorkspace ws(problem);
+            Eigen::Matrix3Xd obs(3, static_cast<Eigen::Index>(bind.markerTasks.size()));
+            Eigen::VectorXd targets = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
+            for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j)
+                targets[static_cast<Eigen::Index>(j)] = s.model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
+            for (int row : frames) {
+                for (std::size_t i = 0; i < bind.markerTasks.size(); ++i)
+                    obs.col(static_cast<Eigen::Index>(i)) = s.trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+                ws.setFrameTime(s.trc.time[row]);
+                const IkFrameResult& r = solveIkFrame(problem, ws, obs, targets);
+                EXPECT_TRUE(r.converged) << c->letter << " row " << row;
+                objective[extrapolate].push_back(r.objective);
+                iterations[extrapolate] += r.iterations;
+            }
+        }
+        double worst = 0, worstBetter = 0;
+        for (std::size_t f = 1; f < frames.size(); ++f) {  // the first frame is the same cold start either way
+            const double relative = (objective[1][f] - objective[0][f]) / objective[0][f];
+            worst = std::max(worst, relative);
+            worstBetter = std::min(worstBetter, relative);
+        }
+        const double n = static_cast<double>(frames.size());
+        std::printf("case %s, %zu frames: iterations per frame %.2f -> %.2f with the extrapolated start; objective relative to the plain "
+                    "warm start from %+.1e to %+.1e\n",
+                    c->letter, frames.size(), iterations[0] / n, iterations[1] / n, worstBetter, worst);
+        // Both stop at a last step under the accuracy (1e-5 rad or m, 1e-4 for L): their optima agree to what that leaves.
+        EXPECT_LT(worst, 1e-7) << c->letter;
+        EXPECT_LT(iterations[1], iterations[0]) << c->letter;
+    }
+}

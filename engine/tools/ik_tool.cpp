@@ -128,6 +128,7 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
             targets[static_cast<Eigen::Index>(j)] =
                 coordinateTarget(model, bind.coordinateTaskSpecs[j], bind.coordinateTasks[j].coordinate, options.coordinateFile, t);
         const auto start = std::chrono::steady_clock::now();
+        ws.setFrameTime(t);
         const IkFrameResult& res = solveIkFrame(problem, ws, obs, targets);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         r.time[f] = t;

@@ -235,6 +235,7 @@ ImuIkResult runImuIk(const Model& model, const ImuIkSetup& setup, std::vector<st
     for (Eigen::Index f = 0; f < frames; ++f) {
         for (std::size_t k = 0; k < tasks.size(); ++k) measured[k] = g.at(rows[static_cast<std::size_t>(f)], column[k]);
         const auto t0 = std::chrono::steady_clock::now();
+        ws.setFrameTime(g.time[rows[static_cast<std::size_t>(f)]]);
         const IkFrameResult& res = solveIkFrame(problem, ws, noMarkers, noTargets, measured);
         r.solveSeconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         r.time[f] = g.time[rows[static_cast<std::size_t>(f)]];

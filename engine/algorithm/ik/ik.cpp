@@ -88,6 +88,7 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       markerPresent_(p.getMarkerTasks().size(), 0),
       orientationPresent_(p.getOrientationTasks().size(), 0),
       startQ_(p.getModel().getDefaultQ()),
+      previousQ_(p.getModel().getDefaultQ()),
       defaultQ_(p.getModel().getDefaultQ()),
       residuals_(p.getMarkerTasks().size(), 0.0),
       outlierCounts_(p.getMarkerTasks().size(), 0) {
@@ -305,7 +306,17 @@ struct IkAlgorithm {
             ws.orientationPresent_[i] = (*orientations)[i].allFinite() && p.orientationTasks_[i].weight > 0;
         const IkSettings& set = p.settings_;
         const bool hadWarmStart = ws.hasWarmStart_;
-        ws.startQ_ = ws.current_.q;
+        if (hadWarmStart && ws.hasPrevious_ && set.extrapolateStart) {
+            ws.startQ_ = ws.current_.q + calcExtrapolationRatio() * (ws.current_.q - ws.previousQ_);  // sized alike: no allocation
+        } else {
+            ws.startQ_ = ws.current_.q;
+        }
+        ws.previousQ_ = ws.current_.q;
+        ws.hasPrevious_ = hadWarmStart;
+        ws.previousTime_ = ws.lastTime_;
+        ws.lastTime_ = ws.frameTime_;
+        ws.frameTime_ = std::numeric_limits<double>::quiet_NaN();
+        ws.current_.q = ws.startQ_;
         solve();
         const bool rejecting = std::isfinite(set.outlierDistance) || set.outlierMedianFactor > 0;
         int outliers = 0;
@@ -336,7 +347,18 @@ struct IkAlgorithm {
         }
         ws.result_.outliers = outliers;
         ws.result_.reset = reset;
+        if (reset) ws.hasPrevious_ = false;  // no line through a diverged frame
         return ws.result_;
+    }
+
+    // How far along the line through the last two solutions this frame lies:
+    // (t - t1) / (t1 - t0), or 1 (equal spacing) without three increasing
+    // times; never beyond 3 intervals, so one odd time stamp cannot fling
+    // the start away.
+    double calcExtrapolationRatio() const {
+        const double t = ws.frameTime_, t1 = ws.lastTime_, t0 = ws.previousTime_;
+        if (!(std::isfinite(t) && std::isfinite(t1) && std::isfinite(t0) && t1 > t0 && t > t1)) return 1.0;
+        return std::min((t - t1) / (t1 - t0), 3.0);
     }
 
     // The residual above which a marker is an outlier in the current solution.

@@ -47,6 +47,11 @@ struct IkSettings {
     double constraintWeight = std::numeric_limits<double>::infinity();
     int maxIterations = 200;
     int maxIterationsFirstFrame = 2000;
+    // Start each frame from the line through the last two solutions, at the
+    // frame's time (IkWorkspace::setFrameTime; equal spacing without times):
+    // a start one frame's acceleration away instead of one frame's speed,
+    // which saves the solver an iteration or so at the same optimum.
+    bool extrapolateStart = true;
     // Robustness, for live data. A marker whose residual after the solve
     // exceeds the outlier threshold is an outlier (a swapped, ghost or
     // jumping marker): the worst one is dropped and the frame solved again,
@@ -133,6 +138,10 @@ class IkWorkspace {
 public:
     explicit IkWorkspace(const IkProblem& problem);
     const IkFrameResult& getResult() const { return result_; }
+    // The time of the next frame solved (s), for the extrapolated start: a
+    // worker that takes every other frame, or a trial with gaps, extrapolates
+    // by the real intervals. Without it the frames count as equally spaced.
+    void setFrameTime(double t) { frameTime_ = t; }
     // Per marker task: frames in which it was rejected as an outlier.
     const std::vector<std::uint64_t>& getOutlierCounts() const { return outlierCounts_; }
 
@@ -160,6 +169,9 @@ private:
     IkFrameResult result_;
     bool hasWarmStart_ = false;
     Eigen::VectorXd startQ_;    // the frame's warm start, to solve again from after a rejection
+    Eigen::VectorXd previousQ_;  // the solution before the last, at previousTime_
+    bool hasPrevious_ = false;
+    double frameTime_ = std::numeric_limits<double>::quiet_NaN(), lastTime_ = frameTime_, previousTime_ = frameTime_;
     Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
     std::vector<double> residuals_;  // scratch for the median residual
     std::vector<std::uint64_t> outlierCounts_;

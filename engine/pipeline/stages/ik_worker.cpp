@@ -80,6 +80,7 @@ public:
                 queue_->finish(taken);
                 return Step::Progress;
             }
+            ws_.setFrameTime(in.time);  // this worker's frames are not every frame: extrapolate by their times
             const IkFrameResult& r = solveIkFrame(problem_, ws_, observed_, targets_, orientations_);
             double* q = outLayout_.upd(*f, Field::QIk);
             for (int i = 0; i < model_.getNumCoordinates(); ++i) q[i] = r.q[i];
