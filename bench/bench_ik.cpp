@@ -17,6 +17,7 @@
 #include "tools/ik_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_system.hpp"
+#include "assembler_tracking.hpp"
 #include "bench_support.hpp"
 #include "machine_info.hpp"
 
@@ -107,28 +108,14 @@ void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
         for (int i = 0; i < nm; ++i) observations[i] = SimTK::Vec3(obs(0, i), obs(1, i), obs(2, i));
         markers->moveAllObservations(observations);
     };
-    loadAssembler(0);
-    assembler.assemble();
-    std::vector<double> theirs;
-    double maxDiff = 0;
-    for (int f = 1; f <= assemblerFrames; ++f) {
-        loadAssembler(f);
-        const auto t0 = Clock::now();
-        assembler.track(static_cast<double>(f));
-        theirs.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
-        assembler.updateFromInternalState(state);
-        const Eigen::VectorXd qa = sys.getQ(state);
-        for (int c = 0; c < model.getNumCoordinates(); ++c)
-            if (model.coordinates[c].motionType == MotionType::Rotational)
-                maxDiff = std::max(maxDiff, std::abs(qa[c] - oursQ[static_cast<std::size_t>(f - 1)][c]) * 180 / M_PI);
-    }
-    const bench::Stats a = bench::summarize(ours), b = bench::summarize(theirs);
+    const bench::AssemblerRun baseline = bench::trackAssembler(assembler, sys, state, model, assemblerFrames, oursQ, loadAssembler);
+    const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds);
     std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  (%d not converged)\n",
                 trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, unconverged);
     std::printf("%-28s %3d markers | Assembler %4d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s\n", trial.name, nm, b.n,
                 b.median, b.p99, 1e6 / b.mean);
     std::printf("%-28s %3d markers | speed-up (median) %.1fx, (mean) %.1fx; max |q_rtmsk - q_Assembler| %.3f deg\n\n", trial.name, nm,
-                b.median / a.median, b.mean / a.mean, maxDiff);
+                b.median / a.median, b.mean / a.mean, baseline.maxDifferenceDeg);
     std::fflush(stdout);
 }
 

@@ -13,6 +13,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_system.hpp"
 #include "tools/imu_tool.hpp"
+#include "assembler_tracking.hpp"
 #include "bench_support.hpp"
 #include "machine_info.hpp"
 
@@ -97,27 +98,13 @@ int main(int argc, char** argv) {
             for (std::size_t k = 0; k < tasks.size(); ++k) observations[static_cast<unsigned>(k)] = toSimTK(measured[k]);
             sensors->moveAllObservations(observations);
         };
-        loadAssembler(0);
-        assembler.assemble();
-        std::vector<double> theirs;
-        double maxDiff = 0;
-        for (int f = 1; f <= assemblerFrames; ++f) {
-            loadAssembler(f);
-            const auto t0 = Clock::now();
-            assembler.track(static_cast<double>(f));
-            theirs.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
-            assembler.updateFromInternalState(state);
-            const Eigen::VectorXd qa = sys.getQ(state);
-            for (int c = 0; c < model.getNumCoordinates(); ++c)
-                if (model.coordinates[c].motionType == MotionType::Rotational && !model.coordinates[c].locked)
-                    maxDiff = std::max(maxDiff, std::abs(qa[c] - oursQ[static_cast<std::size_t>(f - 1)][c]) * 180 / M_PI);
-        }
-        const bench::Stats a = bench::summarize(ours), b = bench::summarize(theirs);
+        const bench::AssemblerRun baseline = bench::trackAssembler(assembler, sys, state, model, assemblerFrames, oursQ, loadAssembler);
+        const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds);
         std::printf("\nIMU IK, Rajagopal OpenSense, %zu IMUs, accuracy %g\n", tasks.size(), setup.accuracy);
         std::printf("  rtmsk      %6d frames  median %7.1f us  p99 %7.1f us  %8.0f frames/s  (%d not converged)\n", a.n, a.median, a.p99,
                     1e6 / a.mean, unconverged);
         std::printf("  Assembler  %6d frames  median %7.1f us  p99 %7.1f us  %8.0f frames/s\n", b.n, b.median, b.p99, 1e6 / b.mean);
-        std::printf("  speed-up (median) %.1fx, (mean) %.1fx; max |q_rtmsk - q_Assembler| %.3f deg\n", b.median / a.median, b.mean / a.mean, maxDiff);
+        std::printf("  speed-up (median) %.1fx, (mean) %.1fx; max |q_rtmsk - q_Assembler| %.3f deg\n", b.median / a.median, b.mean / a.mean, baseline.maxDifferenceDeg);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_imu: %s\n", e.what());
         return 1;
