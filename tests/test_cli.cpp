@@ -158,8 +158,9 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     const std::string config = (dir / "demo" / "pipeline.toml").string();
     fs::copy_file(config, dir / "other.toml");
     const Output o = runCommand(exe() + " latency " + config + " --rate 200,500 --seconds 1 --compare " + (dir / "other.toml").string() +
-                                " --readers 1 --report " + (dir / "report").string());
+                                " --readers 1 --reader-cpus 0 --report " + (dir / "report").string());
     ASSERT_EQ(o.exitCode, 0) << o.text;
+    EXPECT_NE(o.text.find("1 reader(s), pinned to CPUs 0"), std::string::npos) << o.text;
     for (const char* run : {"pipeline at 200 Hz", "other at 200 Hz", "pipeline at 500 Hz", "other at 500 Hz"})
         EXPECT_NE(o.text.find(run), std::string::npos) << run << "\n" << o.text;
     EXPECT_NE(o.text.find("end-to-end p50 is"), std::string::npos) << o.text;
@@ -174,5 +175,8 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     const Output refused = runCommand(exe() + " latency " + (dir / "replay.toml").string() + " --rate 200 --report " + (dir / "r2").string());
     EXPECT_NE(refused.exitCode, 0);
     EXPECT_NE(refused.text.find("--rate needs a driver with a 'rate' option"), std::string::npos) << refused.text;
+    const Output noSuchCpu = runCommand(exe() + " latency " + config + " --readers 1 --reader-cpus 4096");
+    EXPECT_NE(noSuchCpu.exitCode, 0);
+    EXPECT_NE(noSuchCpu.text.find("--reader-cpus takes CPU numbers of this machine"), std::string::npos) << noSuchCpu.text;
     fs::remove_all(dir);
 }

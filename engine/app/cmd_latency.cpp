@@ -5,6 +5,8 @@
 // number of cross-process wake-ups, measured here at the same rate, plus the
 // IK solve. Writes a CSV of every span's percentiles and an SVG histogram of
 // end-to-end latency per run.
+#include <pthread.h>
+#include <sched.h>
 #include <sys/mman.h>
 #include <sys/wait.h>
 #include <time.h>
@@ -168,7 +170,8 @@ std::string writeRunConfig(const std::string& file, double rate, double seconds,
     return path;
 }
 
-RunResult runOnce(const std::string& file, double rate, double seconds, int readers, const std::string& report, int run) {
+RunResult runOnce(const std::string& file, double rate, double seconds, int readers, const std::vector<int>& readerCpus, const std::string& report,
+                  int run) {
     RunResult r;
     r.config = std::filesystem::path(file).stem().string();
     r.rate = rate;
@@ -178,7 +181,14 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
     std::atomic<bool> done{false};
     std::vector<std::thread> threads;
     for (int k = 0; k < readers; ++k)
-        threads.emplace_back([&] {
+        threads.emplace_back([&, k] {
+            // Pinned as a lab would pin its feedback process, off the pipeline's cores.
+            if (!readerCpus.empty()) {
+                cpu_set_t set;
+                CPU_ZERO(&set);
+                CPU_SET(readerCpus[static_cast<std::size_t>(k) % readerCpus.size()], &set);
+                pthread_setaffinity_np(pthread_self(), sizeof set, &set);
+            }
             while (!done.load()) {
                 try {
                     client::Reader reader(c.instance);
@@ -224,9 +234,10 @@ std::vector<double> parseRates(const std::string& list) {
 
 int runLatency(int argc, char** argv) {
     if (argc < 1 || argv[0][0] == '-')
-        throw Error("give a pipeline file: rtmsk latency pipeline.toml [--rate 200,1000] [--seconds 10] [--compare other.toml] [--readers N] [--report DIR]");
+        throw Error("give a pipeline file: rtmsk latency pipeline.toml [--rate 200,1000] [--seconds 10] [--compare other.toml] [--readers N] "
+                    "[--reader-cpus 0,1] [--report DIR]");
     const std::string file = argv[0];
-    const Flags flags = parseFlags(argc - 1, argv + 1, {"rate", "seconds", "compare", "readers", "report"}, {});
+    const Flags flags = parseFlags(argc - 1, argv + 1, {"rate", "seconds", "compare", "readers", "reader-cpus", "report"}, {});
     const std::vector<double> rates = flags.has("rate") ? parseRates(flags.get("rate")) : std::vector<double>{0};
     double seconds = 10;
     if (flags.has("seconds") && (!text::parseDoubleToken(flags.get("seconds"), seconds) || !(seconds > 0)))
@@ -235,6 +246,19 @@ int runLatency(int argc, char** argv) {
     if (flags.has("readers") && (!text::parseDoubleToken(flags.get("readers"), readersValue) || readersValue < 0 || readersValue > 64))
         throw Error("--readers needs a count from 0 to 64");
     const int readers = static_cast<int>(readersValue);
+    std::vector<int> readerCpus;
+    if (flags.has("reader-cpus")) {
+        std::string spaced = flags.get("reader-cpus");
+        std::replace(spaced.begin(), spaced.end(), ',', ' ');
+        const long cores = sysconf(_SC_NPROCESSORS_ONLN);
+        for (const auto& item : text::splitWhitespace(spaced)) {
+            double v = -1;
+            if (!text::parseDoubleToken(item, v) || v < 0 || v != static_cast<int>(v) || v >= static_cast<double>(cores))
+                throw Error("--reader-cpus takes CPU numbers of this machine (0-" + std::to_string(cores - 1) + "), e.g. 0,1; not '" + item + "'");
+            readerCpus.push_back(static_cast<int>(v));
+        }
+        if (readers == 0) throw Error("--reader-cpus pins the readers: give --readers N too");
+    }
     const std::string report = std::filesystem::absolute(flags.get("report", "rtmsk-latency")).string();
     std::vector<std::string> files{file};
     if (flags.has("compare")) files.push_back(flags.get("compare"));
@@ -243,9 +267,10 @@ int runLatency(int argc, char** argv) {
     int run = 0;
     for (double rate : rates)
         for (const auto& f : files) {  // interleaved: each rate, every file in turn, so drift hits all alike
-            std::fprintf(stderr, "rtmsk latency: %s at %s, %.0f s, %d reader(s)\n", f.c_str(), rate > 0 ? (std::to_string(static_cast<int>(rate)) + " Hz").c_str() : "its own rate",
-                         seconds, readers);
-            results.push_back(runOnce(f, rate, seconds, readers, report, run++));
+            std::fprintf(stderr, "rtmsk latency: %s at %s, %.0f s, %d reader(s)%s\n", f.c_str(),
+                         rate > 0 ? (std::to_string(static_cast<int>(rate)) + " Hz").c_str() : "its own rate", seconds, readers,
+                         readerCpus.empty() ? "" : (", pinned to CPUs " + flags.get("reader-cpus")).c_str());
+            results.push_back(runOnce(f, rate, seconds, readers, readerCpus, report, run++));
         }
 
     std::filesystem::create_directories(report);

@@ -112,9 +112,11 @@ const Command kCommands[] = {
      "  --static    the static trial (TRC), instead of the setup's marker_file\n"
      "  --quiet     no per-measurement lines"},
     {"latency",
-     "rtmsk latency pipeline.toml [--rate 200,1000,2000] [--seconds 10] [--compare other.toml] [--readers N] [--report DIR]\n"
+     "rtmsk latency pipeline.toml [--rate 200,1000,2000] [--seconds 10] [--compare other.toml] [--readers N]\n"
+     "              [--reader-cpus 0,1] [--report DIR]\n"
      "  the latency benchmark of this machine: runs the pipeline file (its pinning, real-time settings and driver;\n"
-     "  --rate needs the synthetic driver) at each rate, interleaved with --compare's file, with N feedback readers;\n"
+     "  --rate needs the synthetic driver) at each rate, interleaved with --compare's file, with N feedback readers\n"
+     "  (--reader-cpus pins them, in turn, to those CPUs);\n"
      "  prints every span's p50/p99/p99.9/max, dropped and lost frames, and the floor (4 hand-offs x the one-way wake\n"
      "  of a sleeping process measured here at that rate, + the IK solve) with end-to-end's ratio to it; writes\n"
      "  DIR/latency.csv and an end_to_end.svg histogram per run (default DIR: rtmsk-latency)"},
