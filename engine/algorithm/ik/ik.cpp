@@ -89,6 +89,8 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       orientationPresent_(p.getOrientationTasks().size(), 0),
       startQ_(p.getModel().getDefaultQ()),
       previousQ_(p.getModel().getDefaultQ()),
+      lastPresent_(p.getMarkerTasks().size() + p.getOrientationTasks().size(), 0),
+      previousPresent_(lastPresent_),
       defaultQ_(p.getModel().getDefaultQ()),
       residuals_(p.getMarkerTasks().size(), 0.0),
       outlierCounts_(p.getMarkerTasks().size(), 0) {
@@ -306,13 +308,22 @@ struct IkAlgorithm {
             ws.orientationPresent_[i] = (*orientations)[i].allFinite() && p.orientationTasks_[i].weight > 0;
         const IkSettings& set = p.settings_;
         const bool hadWarmStart = ws.hasWarmStart_;
-        if (hadWarmStart && ws.hasPrevious_ && set.extrapolateStart) {
-            ws.startQ_ = ws.current_.q + calcExtrapolationRatio() * (ws.current_.q - ws.previousQ_);  // sized alike: no allocation
+        // The same tasks now as in the two frames the line runs through.
+        const std::size_t nm = p.markerTasks_.size();
+        bool sameTasks = std::equal(ws.lastPresent_.begin(), ws.lastPresent_.end(), ws.previousPresent_.begin());
+        for (std::size_t i = 0; i < ws.lastPresent_.size() && sameTasks; ++i)
+            sameTasks = ws.lastPresent_[i] == (i < nm ? ws.markerPresent_[i] : ws.orientationPresent_[i - nm]);
+        std::copy(ws.lastPresent_.begin(), ws.lastPresent_.end(), ws.previousPresent_.begin());
+        for (std::size_t i = 0; i < ws.lastPresent_.size(); ++i) ws.lastPresent_[i] = i < nm ? ws.markerPresent_[i] : ws.orientationPresent_[i - nm];
+        double ratio = 0;
+        if (hadWarmStart && ws.hasPrevious_ && sameTasks && set.extrapolateStart && findExtrapolationRatio(ratio)) {
+            ws.startQ_ = ws.current_.q + ratio * (ws.current_.q - ws.previousQ_);  // sized alike: no allocation
         } else {
             ws.startQ_ = ws.current_.q;
         }
         ws.previousQ_ = ws.current_.q;
         ws.hasPrevious_ = hadWarmStart;
+        if (ws.frameTime_ > ws.lastTime_) ws.shortestInterval_ = std::min(ws.shortestInterval_, ws.frameTime_ - ws.lastTime_);  // false for NaN
         ws.previousTime_ = ws.lastTime_;
         ws.lastTime_ = ws.frameTime_;
         ws.frameTime_ = std::numeric_limits<double>::quiet_NaN();
@@ -347,18 +358,25 @@ struct IkAlgorithm {
         }
         ws.result_.outliers = outliers;
         ws.result_.reset = reset;
-        if (reset) ws.hasPrevious_ = false;  // no line through a diverged frame
+        if (reset || outliers > 0) ws.hasPrevious_ = false;  // no line through a frame that solved other tasks, or diverged
         return ws.result_;
     }
 
-    // How far along the line through the last two solutions this frame lies:
-    // (t - t1) / (t1 - t0), or 1 (equal spacing) without three increasing
-    // times; never beyond 3 intervals, so one odd time stamp cannot fling
-    // the start away.
-    double calcExtrapolationRatio() const {
+    // How far along the line through the last two solutions this frame lies,
+    // (t - t1) / (t1 - t0); 1 without times (frames taken as consecutive).
+    // False unless both intervals are a frame's: each within 1.5 of the
+    // shortest interval this workspace has seen.
+    bool findExtrapolationRatio(double& ratio) const {
         const double t = ws.frameTime_, t1 = ws.lastTime_, t0 = ws.previousTime_;
-        if (!(std::isfinite(t) && std::isfinite(t1) && std::isfinite(t0) && t1 > t0 && t > t1)) return 1.0;
-        return std::min((t - t1) / (t1 - t0), 3.0);
+        if (!(std::isfinite(t) && std::isfinite(t1) && std::isfinite(t0))) {
+            ratio = 1;
+            return !std::isfinite(t);  // no times at all: consecutive by assumption
+        }
+        if (!(t1 > t0 && t > t1)) return false;
+        const double shortest = std::min({ws.shortestInterval_, t - t1, t1 - t0});
+        if (t - t1 > 1.5 * shortest || t1 - t0 > 1.5 * shortest) return false;
+        ratio = (t - t1) / (t1 - t0);
+        return true;
     }
 
     // The residual above which a marker is an outlier in the current solution.

@@ -50,7 +50,14 @@ struct IkSettings {
     // Start each frame from the line through the last two solutions, at the
     // frame's time (IkWorkspace::setFrameTime; equal spacing without times):
     // a start one frame's acceleration away instead of one frame's speed,
-    // which saves the solver an iteration or so at the same optimum.
+    // which saves the solver an iteration or so at the same optimum. Only
+    // through frames that solved the same tasks as this one (the same markers
+    // and sensors present, no outlier dropped, no restart): a frame missing a
+    // sensor has another optimum, and a line through it points elsewhere.
+    // And only over consecutive frames (each interval within 1.5 of the
+    // shortest seen): a worker handed frames far apart (four workers, say)
+    // would extrapolate a line over several frames, which can start it in
+    // another basin (seen: a pose 22 degrees off at the hip).
     bool extrapolateStart = true;
     // Robustness, for live data. A marker whose residual after the solve
     // exceeds the outlier threshold is an outlier (a swapped, ghost or
@@ -171,7 +178,9 @@ private:
     Eigen::VectorXd startQ_;    // the frame's warm start, to solve again from after a rejection
     Eigen::VectorXd previousQ_;  // the solution before the last, at previousTime_
     bool hasPrevious_ = false;
+    std::vector<char> lastPresent_, previousPresent_;  // the tasks (markers, then sensors) the last two frames solved
     double frameTime_ = std::numeric_limits<double>::quiet_NaN(), lastTime_ = frameTime_, previousTime_ = frameTime_;
+    double shortestInterval_ = std::numeric_limits<double>::infinity();
     Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
     std::vector<double> residuals_;  // scratch for the median residual
     std::vector<std::uint64_t> outlierCounts_;
