@@ -25,6 +25,13 @@ struct Flags {
 
 Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFlags, const std::vector<std::string>& switches);
 
+// A sample's p50, p99, p99.9 and maximum (nearest rank: the value at q n,
+// so p99.9 of fewer than 1,000 values is the largest); all 0 when empty.
+struct Percentiles {
+    double p50 = 0, p99 = 0, p999 = 0, max = 0;
+};
+Percentiles calcPercentiles(std::vector<double> values);
+
 // --time-range 't0,t1', if given.
 std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags);
 

@@ -39,19 +39,6 @@ namespace {
 // The critical path's hand-offs between processes: acquisition -> IK -> sequencer -> filter -> ID.
 constexpr int kHops = 4;
 
-struct Percentiles {
-    double p50 = 0, p99 = 0, p999 = 0, max = 0;
-};
-
-Percentiles calcPercentiles(std::vector<double> v) {
-    Percentiles p;
-    if (v.empty()) return p;
-    std::sort(v.begin(), v.end());
-    auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]; };
-    p.p50 = at(0.5), p.p99 = at(0.99), p.p999 = at(0.999), p.max = v.back();
-    return p;
-}
-
 // One-way latency of waking a sleeping process, as the pipeline's stages
 // wake each other (a process-shared futex word, the config's wait
 // strategy), pinged at the pipeline's rate: the floor of one hand-off.

@@ -24,11 +24,6 @@ namespace {
 std::atomic<bool> gProbeStop{false};
 void onProbeSignal(int) { gProbeStop = true; }
 
-double percentile(std::vector<double> v, double q) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
-}
 }  // namespace
 
 int runProbe(int argc, char** argv) {
@@ -117,15 +112,14 @@ int runProbe(int argc, char** argv) {
     std::printf("\nprobe summary: %llu frames", static_cast<unsigned long long>(frames));
     if (span > 0) std::printf(" at %.2f Hz (arrivals)", static_cast<double>(arrivals.size() - 1) / span);
     if (times.size() > 1 && times.back() > times.front()) std::printf(", %.2f Hz (device clock)", static_cast<double>(times.size() - 1) / (times.back() - times.front()));
-    std::printf("\n  interval between arrivals (ms): p50 %.3f  p99 %.3f  max %.3f  (jitter p99 - p50 %.3f)\n", percentile(intervals, 0.5),
-                percentile(intervals, 0.99), intervals.empty() ? 0.0 : *std::max_element(intervals.begin(), intervals.end()),
-                percentile(intervals, 0.99) - percentile(intervals, 0.5));
-    if (!latencyUs.empty()) std::printf("  packet arrival to delivery (us): p50 %.1f  p99 %.1f\n", percentile(latencyUs, 0.5), percentile(latencyUs, 0.99));
+    const Percentiles interval = calcPercentiles(intervals), delivery = calcPercentiles(latencyUs), late = calcPercentiles(lateUs);
+    std::printf("\n  interval between arrivals (ms): p50 %.3f  p99 %.3f  max %.3f  (jitter p99 - p50 %.3f)\n", interval.p50, interval.p99,
+                interval.max, interval.p99 - interval.p50);
+    if (!latencyUs.empty()) std::printf("  packet arrival to delivery (us): p50 %.1f  p99 %.1f\n", delivery.p50, delivery.p99);
     if (!lateUs.empty())
         std::printf("  device clock: %+.1f ppm against this host, %llu restarts; arrival after the scheduled time (us): p50 %.1f  p99 %.1f  "
                     "max %.1f\n",
-                    clock.getDriftPpm(), static_cast<unsigned long long>(clock.getResets()), percentile(lateUs, 0.5), percentile(lateUs, 0.99),
-                    *std::max_element(lateUs.begin(), lateUs.end()));
+                    clock.getDriftPpm(), static_cast<unsigned long long>(clock.getResets()), late.p50, late.p99, late.max);
     std::printf("  device frames lost: %llu\n  markers (%zu):", static_cast<unsigned long long>(lost), names.size());
     for (std::size_t m = 0; m < names.size(); ++m) std::printf(" %s", names[m].c_str());
     std::printf("\n  missing in some frames:");

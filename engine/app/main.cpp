@@ -4,11 +4,22 @@
 #include <exception>
 #include <string>
 
+#include <algorithm>
+
 #include "cli.hpp"
 #include "common/error.hpp"
 #include "parsers/xml_util.hpp"
 
 namespace rtmsk::cli {
+
+Percentiles calcPercentiles(std::vector<double> v) {
+    Percentiles p;
+    if (v.empty()) return p;
+    std::sort(v.begin(), v.end());
+    const auto at = [&](double q) { return v[std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())))]; };
+    p.p50 = at(0.5), p.p99 = at(0.99), p.p999 = at(0.999), p.max = v.back();
+    return p;
+}
 
 Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFlags, const std::vector<std::string>& switches) {
     Flags f;

@@ -74,6 +74,24 @@ std::vector<std::string> readHeaderAndLabels(std::ifstream& in, const std::strin
     return labels;
 }
 
+// The data rows after the labels: each non-blank line split into exactly
+// ncol whitespace-separated fields and handed to onRow(fields); a row with
+// another count is refused, naming the file and line (`what` the fields are).
+template <class OnRow>
+void forEachDataRow(std::istream& in, const std::string& path, int& lineNo, std::size_t ncol, const char* what, OnRow&& onRow) {
+    std::string line;
+    std::vector<std::string_view> fields;  // reused: no allocation per row
+    while (std::getline(in, line)) {
+        ++lineNo;
+        text::stripCarriageReturn(line);
+        if (text::isBlank(line)) continue;
+        text::splitWhitespaceFields(line, fields);
+        if (fields.size() != ncol)
+            throw makeError(path, lineNo, "row has " + std::to_string(fields.size()) + " " + what + ", the header names " + std::to_string(ncol) + " columns");
+        onRow(fields);
+    }
+}
+
 }  // namespace
 
 
@@ -85,19 +103,9 @@ Table readTable(const std::string& path) {
     int lineNo = 0;
     const std::vector<std::string> labels = readHeaderAndLabels(in, path, lineNo, t);
     const std::size_t ncol = labels.size();
-    std::string line;
-
     std::vector<double> values;
     std::size_t rows = 0;
-    std::vector<std::string_view> fields;  // reused: no allocation per row
-    while (std::getline(in, line)) {
-        ++lineNo;
-        text::stripCarriageReturn(line);
-        if (text::isBlank(line)) continue;
-        text::splitWhitespaceFields(line, fields);
-        if (fields.size() != ncol)
-            throw makeError(path, lineNo, "row has " + std::to_string(fields.size()) + " values, the header names " +
-                                              std::to_string(ncol) + " columns");
+    forEachDataRow(in, path, lineNo, ncol, "values", [&](const std::vector<std::string_view>& fields) {
         for (const auto& f : fields) {
             double v;
             if (!text::parseDoubleToken(f, v)) throw makeError(path, lineNo, "'" + std::string(f) + "' is not a number");
@@ -108,7 +116,7 @@ Table readTable(const std::string& path) {
         }
         t.rowLines.push_back(lineNo);
         ++rows;
-    }
+    });
     t.time.resize(static_cast<Eigen::Index>(rows));
     t.data.resize(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(ncol - 1));
     for (std::size_t r = 0; r < rows; ++r) {
@@ -165,16 +173,8 @@ QuaternionTable readQuaternionTable(const std::string& path) {
     if (const auto it = t.header.find("DataType"); it != t.header.end() && it->second != "Quaternion")
         throw makeError(path, 0, "DataType is '" + it->second + "', not Quaternion");
     const std::size_t ncol = labels.size();
-    std::string line;
-    std::vector<std::string_view> fields;
     std::vector<double> times;
-    while (std::getline(in, line)) {
-        ++lineNo;
-        text::stripCarriageReturn(line);
-        if (text::isBlank(line)) continue;
-        text::splitWhitespaceFields(line, fields);
-        if (fields.size() != ncol)
-            throw makeError(path, lineNo, "row has " + std::to_string(fields.size()) + " cells, the header names " + std::to_string(ncol) + " columns");
+    forEachDataRow(in, path, lineNo, ncol, "cells", [&](const std::vector<std::string_view>& fields) {
         double time;
         if (!text::parseDoubleToken(fields[0], time) || !std::isfinite(time)) throw makeError(path, lineNo, "'" + std::string(fields[0]) + "' is not a time");
         if (!times.empty() && !(time > times.back()))
@@ -205,7 +205,7 @@ QuaternionTable readQuaternionTable(const std::string& path) {
             q.orientations.push_back(quaternion);
         }
         t.rowLines.push_back(lineNo);
-    }
+    });
     if (times.empty()) throw makeError(path, lineNo, "no rows");
     t.time = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
     return q;
