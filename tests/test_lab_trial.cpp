@@ -201,10 +201,7 @@ TEST(Convert, IkAndIdTakeTheC3dDirectly) {
     const double idWorst = (c.data - d.data).cwiseAbs().maxCoeff(), idLargest = d.data.cwiseAbs().maxCoeff();
     std::printf("ik --c3d vs --trc of the conversion: worst %.2e deg; id --c3d vs --external-loads: worst %.2e (largest %.0f)\n", ikWorst,
                 idWorst, idLargest);
-    // The TRC holds 9 digits: the two solves start a hair's breadth apart and
-    // stop where the last step is under the accuracy (1e-5 rad = 5.7e-4 deg),
-    // which may be an iteration apart.
-    EXPECT_LT(ikWorst, 5.8e-4);
+    EXPECT_LT(ikWorst, 1e-4);  // the TRC holds 9 digits: the solver starts from a hair's breadth away
     // The .mot's 8 decimals: a point rounded by 5e-9 m under ~1 kN moves a moment by 5e-6 N m.
     EXPECT_LT(idWorst, 1e-5);
 }

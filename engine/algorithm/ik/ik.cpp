@@ -90,7 +90,6 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       startQ_(p.getModel().getDefaultQ()),
       previousQ_(p.getModel().getDefaultQ()),
       lastPresent_(p.getMarkerTasks().size() + p.getOrientationTasks().size(), 0),
-      previousPresent_(lastPresent_),
       defaultQ_(p.getModel().getDefaultQ()),
       residuals_(p.getMarkerTasks().size(), 0.0),
       outlierCounts_(p.getMarkerTasks().size(), 0) {
@@ -308,21 +307,19 @@ struct IkAlgorithm {
             ws.orientationPresent_[i] = (*orientations)[i].allFinite() && p.orientationTasks_[i].weight > 0;
         const IkSettings& set = p.settings_;
         const bool hadWarmStart = ws.hasWarmStart_;
-        // The same tasks now as in the two frames the line runs through.
-        const std::size_t nm = p.markerTasks_.size();
-        bool sameTasks = std::equal(ws.lastPresent_.begin(), ws.lastPresent_.end(), ws.previousPresent_.begin());
-        for (std::size_t i = 0; i < ws.lastPresent_.size() && sameTasks; ++i)
-            sameTasks = ws.lastPresent_[i] == (i < nm ? ws.markerPresent_[i] : ws.orientationPresent_[i - nm]);
-        std::copy(ws.lastPresent_.begin(), ws.lastPresent_.end(), ws.previousPresent_.begin());
-        for (std::size_t i = 0; i < ws.lastPresent_.size(); ++i) ws.lastPresent_[i] = i < nm ? ws.markerPresent_[i] : ws.orientationPresent_[i - nm];
+        // The same tasks now as in the two frames the line runs through (the
+        // last of them solved from a warm start, so it is no cold guess).
+        bool matchesLast = hadWarmStart;
+        for (std::size_t i = 0; i < ws.lastPresent_.size(); ++i) matchesLast = matchesLast && ws.lastPresent_[i] == isTaskPresent(i);
+        const bool sameTasks = matchesLast && ws.lastMatchedPrevious_;
+        ws.lastMatchedPrevious_ = matchesLast;
         double ratio = 0;
-        if (hadWarmStart && ws.hasPrevious_ && sameTasks && set.extrapolateStart && findExtrapolationRatio(ratio)) {
-            ws.startQ_ = ws.current_.q + ratio * (ws.current_.q - ws.previousQ_);  // sized alike: no allocation
+        if (sameTasks && set.extrapolateStart && findExtrapolationRatio(ratio)) {
+            ws.startQ_ = ws.current_.q + kExtrapolationDamping * ratio * (ws.current_.q - ws.previousQ_);  // sized alike: no allocation
         } else {
             ws.startQ_ = ws.current_.q;
         }
         ws.previousQ_ = ws.current_.q;
-        ws.hasPrevious_ = hadWarmStart;
         if (ws.frameTime_ > ws.lastTime_) ws.shortestInterval_ = std::min(ws.shortestInterval_, ws.frameTime_ - ws.lastTime_);  // false for NaN
         ws.previousTime_ = ws.lastTime_;
         ws.lastTime_ = ws.frameTime_;
@@ -358,8 +355,16 @@ struct IkAlgorithm {
         }
         ws.result_.outliers = outliers;
         ws.result_.reset = reset;
-        if (reset || outliers > 0) ws.hasPrevious_ = false;  // no line through a frame that solved other tasks, or diverged
+        // What this frame solved (outliers dropped), for the next frame's line; none through a frame that diverged.
+        for (std::size_t i = 0; i < ws.lastPresent_.size(); ++i) ws.lastPresent_[i] = isTaskPresent(i);
+        if (reset) ws.lastMatchedPrevious_ = false;
         return ws.result_;
+    }
+
+    // Marker task i, then orientation task i - (marker tasks), in this frame.
+    char isTaskPresent(std::size_t i) const {
+        const std::size_t nm = p.markerTasks_.size();
+        return i < nm ? ws.markerPresent_[i] : ws.orientationPresent_[i - nm];
     }
 
     // How far along the line through the last two solutions this frame lies,

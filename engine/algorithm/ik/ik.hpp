@@ -52,12 +52,18 @@ struct IkSettings {
     // a start one frame's acceleration away instead of one frame's speed,
     // which saves the solver an iteration or so at the same optimum. Only
     // through frames that solved the same tasks as this one (the same markers
-    // and sensors present, no outlier dropped, no restart): a frame missing a
-    // sensor has another optimum, and a line through it points elsewhere.
+    // and sensors, after outliers were dropped; from a warm start, not a
+    // restart): a frame missing a sensor has another optimum, and a line
+    // through it points elsewhere.
     // And only over consecutive frames (each interval within 1.5 of the
     // shortest seen): a worker handed frames far apart (four workers, say)
     // would extrapolate a line over several frames, which can start it in
-    // another basin (seen: a pose 22 degrees off at the hip).
+    // another basin (seen: a pose 22 degrees off at the hip). The line's
+    // slope is damped (kExtrapolationDamping): a direction the data barely
+    // determines keeps whatever start it is given, so an undamped line would
+    // carry its speed on frame after frame and drift (seen: the same trial
+    // from a C3D and from its 9-digit TRC drifting 2.7e-4 deg apart in lumbar
+    // rotation over 100 frames); damped, the speed dies out.
     bool extrapolateStart = true;
     // Robustness, for live data. A marker whose residual after the solve
     // exceeds the outlier threshold is an outlier (a swapped, ghost or
@@ -73,6 +79,10 @@ struct IkSettings {
     double outlierMedianFactor = 0;  // 0: off
     int maxOutliersPerFrame = 3;
 };
+
+// The extrapolated start's slope factor (IkSettings::extrapolateStart): below 1,
+// so speed in an undetermined direction decays as 0.8^n instead of drifting.
+inline constexpr double kExtrapolationDamping = 0.8;
 
 // A marker coordinate beyond this (m) is no measurement at all: the marker is
 // treated as missing in the frame.
@@ -177,8 +187,8 @@ private:
     bool hasWarmStart_ = false;
     Eigen::VectorXd startQ_;    // the frame's warm start, to solve again from after a rejection
     Eigen::VectorXd previousQ_;  // the solution before the last, at previousTime_
-    bool hasPrevious_ = false;
-    std::vector<char> lastPresent_, previousPresent_;  // the tasks (markers, then sensors) the last two frames solved
+    std::vector<char> lastPresent_;    // the tasks (markers, then sensors) the last frame solved
+    bool lastMatchedPrevious_ = false;  // and they were the frame before's, from a warm start
     double frameTime_ = std::numeric_limits<double>::quiet_NaN(), lastTime_ = frameTime_, previousTime_ = frameTime_;
     double shortestInterval_ = std::numeric_limits<double>::infinity();
     Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
