@@ -205,16 +205,19 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
     return r;
 }
 
-std::vector<double> parseRates(const std::string& list) {
-    std::vector<double> rates;
+// A flag's list ("200,1000" or "200 1000"), each item a number `valid` accepts;
+// the first that is not is refused with `expected` saying what was wanted.
+template <class Valid>
+std::vector<double> parseNumberList(const std::string& list, Valid valid, const std::string& expected) {
+    std::vector<double> values;
     std::string spaced = list;
     std::replace(spaced.begin(), spaced.end(), ',', ' ');
     for (const auto& item : text::splitWhitespace(spaced)) {
         double v;
-        if (!text::parseDoubleToken(item, v) || !(v > 0) || v > 100000) throw Error("--rate takes rates in Hz, e.g. 200,1000,2000; not '" + item + "'");
-        rates.push_back(v);
+        if (!text::parseDoubleToken(item, v) || !valid(v)) throw Error(expected + "; not '" + item + "'");
+        values.push_back(v);
     }
-    return rates;
+    return values;
 }
 
 }  // namespace
@@ -225,7 +228,9 @@ int runLatency(int argc, char** argv) {
                     "[--reader-cpus 0,1] [--report DIR]");
     const std::string file = argv[0];
     const Flags flags = parseFlags(argc - 1, argv + 1, {"rate", "seconds", "compare", "readers", "reader-cpus", "report"}, {});
-    const std::vector<double> rates = flags.has("rate") ? parseRates(flags.get("rate")) : std::vector<double>{0};
+    const std::vector<double> rates =
+        flags.has("rate") ? parseNumberList(flags.get("rate"), [](double v) { return v > 0 && v <= 100000; }, "--rate takes rates in Hz, e.g. 200,1000,2000")
+                          : std::vector<double>{0};
     double seconds = 10;
     if (flags.has("seconds") && (!text::parseDoubleToken(flags.get("seconds"), seconds) || !(seconds > 0)))
         throw Error("--seconds needs a positive number");
@@ -235,15 +240,10 @@ int runLatency(int argc, char** argv) {
     const int readers = static_cast<int>(readersValue);
     std::vector<int> readerCpus;
     if (flags.has("reader-cpus")) {
-        std::string spaced = flags.get("reader-cpus");
-        std::replace(spaced.begin(), spaced.end(), ',', ' ');
         const long cores = sysconf(_SC_NPROCESSORS_ONLN);
-        for (const auto& item : text::splitWhitespace(spaced)) {
-            double v = -1;
-            if (!text::parseDoubleToken(item, v) || v < 0 || v != static_cast<int>(v) || v >= static_cast<double>(cores))
-                throw Error("--reader-cpus takes CPU numbers of this machine (0-" + std::to_string(cores - 1) + "), e.g. 0,1; not '" + item + "'");
+        for (double v : parseNumberList(flags.get("reader-cpus"), [&](double c) { return c >= 0 && c == static_cast<int>(c) && c < static_cast<double>(cores); },
+                                        "--reader-cpus takes CPU numbers of this machine (0-" + std::to_string(cores - 1) + "), e.g. 0,1"))
             readerCpus.push_back(static_cast<int>(v));
-        }
         if (readers == 0) throw Error("--reader-cpus pins the readers: give --readers N too");
     }
     const std::string report = std::filesystem::absolute(flags.get("report", "rtmsk-latency")).string();

@@ -11,18 +11,19 @@ SampleCheck::SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std:
       angularVelocities_(3 * std::size_t{numOrientations}), accelerations_(3 * std::size_t{numOrientations}) {}
 
 namespace {
-// A sensor's 3-vectors, or NaN for each sensor without one; true if a present value was refused.
-bool copySensorVectors(const double* in, std::uint32_t sensors, double absurd, double* out) {
+// `count` 3-vectors (markers, a sensor's rates): each copied, or NaN where
+// any part is NaN (missing), not finite or beyond `absurd` (refused); all NaN
+// when `in` is NULL (not delivered). True if a present vector was refused.
+bool checkVectors(const double* in, std::uint32_t count, double absurd, double* out) {
     bool refused = false;
-    for (std::uint32_t k = 0; k < sensors; ++k) {
-        bool missing = !in, bad = false;
-        for (int a = 0; a < 3 && in; ++a) {
-            const double v = in[3 * std::size_t{k} + static_cast<std::size_t>(a)];
-            missing = missing || std::isnan(v);
-            bad = bad || !(std::abs(v) <= absurd);
+    for (std::uint32_t k = 0; k < count; ++k) {
+        const double* v = in ? in + 3 * std::size_t{k} : nullptr;
+        bool missing = !v, bad = false;
+        for (int a = 0; a < 3 && v; ++a) {
+            missing = missing || std::isnan(v[a]);
+            bad = bad || !(std::abs(v[a]) <= absurd);
         }
-        for (int a = 0; a < 3; ++a)
-            out[3 * std::size_t{k} + static_cast<std::size_t>(a)] = missing || bad ? std::numeric_limits<double>::quiet_NaN() : in[3 * std::size_t{k} + static_cast<std::size_t>(a)];
+        for (int a = 0; a < 3; ++a) out[3 * std::size_t{k} + static_cast<std::size_t>(a)] = missing || bad ? std::numeric_limits<double>::quiet_NaN() : v[a];
         refused = refused || (bad && !missing);
     }
     return refused;
@@ -35,18 +36,7 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         ++faults_.badSamples;
         return false;
     }
-    bool replaced = false;
-    for (std::uint32_t m = 0; m < numMarkers_; ++m) {
-        const double* in = s.markers + 3 * std::size_t{m};
-        double* out = markers_.data() + 3 * std::size_t{m};
-        bool missing = false, absurd = false;
-        for (int a = 0; a < 3; ++a) {
-            missing = missing || std::isnan(in[a]);
-            absurd = absurd || std::isinf(in[a]) || std::abs(in[a]) > kAbsurdCoordinate;
-        }
-        for (int a = 0; a < 3; ++a) out[a] = missing || absurd ? std::numeric_limits<double>::quiet_NaN() : in[a];
-        replaced = replaced || (absurd && !missing);
-    }
+    bool replaced = checkVectors(s.markers, numMarkers_, kAbsurdCoordinate, markers_.data());
     for (std::uint32_t p = 0; p < numPlates_; ++p) {
         const double* in = s.plates + 9 * std::size_t{p};
         double* out = plates_.data() + 9 * std::size_t{p};
@@ -64,8 +54,8 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         for (int a = 0; a < 4; ++a) out[a] = rotation ? in[a] / norm : std::numeric_limits<double>::quiet_NaN();
         replaced = replaced || (!rotation && !missing);
     }
-    if (copySensorVectors(s.angular_velocities, numOrientations_, kAbsurdAngularVelocity, angularVelocities_.data())) replaced = true;
-    if (copySensorVectors(s.accelerations, numOrientations_, kAbsurdAcceleration, accelerations_.data())) replaced = true;
+    if (checkVectors(s.angular_velocities, numOrientations_, kAbsurdAngularVelocity, angularVelocities_.data())) replaced = true;
+    if (checkVectors(s.accelerations, numOrientations_, kAbsurdAcceleration, accelerations_.data())) replaced = true;
     if (replaced) ++faults_.badValues;
     if (hasTime_ && !(s.device_time_s > lastTime_)) ++faults_.timeFaults;
     lastTime_ = s.device_time_s;

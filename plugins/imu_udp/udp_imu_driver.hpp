@@ -90,19 +90,18 @@ class PeriodEstimate {
 public:
     void add(double interval) {
         if (!(interval > 0 && interval < 1)) return;
-        intervals_[static_cast<std::size_t>(next_)] = interval;
-        next_ = (next_ + 1) % kCount;
-        count_ = std::min(count_ + 1, kCount);
-        std::array<double, kCount> sorted = intervals_;
-        std::nth_element(sorted.begin(), sorted.begin() + count_ / 2, sorted.begin() + count_);
-        median_ = sorted[static_cast<std::size_t>(count_ / 2)];
+        recent_.push(interval);
+        std::array<double, kCount> sorted{};
+        const int n = recent_.size();
+        for (int i = 0; i < n; ++i) sorted[static_cast<std::size_t>(i)] = recent_.get(i);
+        std::nth_element(sorted.begin(), sorted.begin() + n / 2, sorted.begin() + n);
+        median_ = sorted[static_cast<std::size_t>(n / 2)];
     }
     double get() const { return median_; }  // 0 until an interval is in
 
 private:
     static constexpr int kCount = 15;
-    std::array<double, kCount> intervals_{};
-    int next_ = 0, count_ = 0;
+    History<double, kCount> recent_;
     double median_ = 0;
 };
 
