@@ -55,10 +55,10 @@ int main(int argc, char** argv) {
                 q = qf;
                 q[c] += h;
                 calcPositionKinematics(model, kf, q, false);
-                for (Eigen::Index p = 0; p < np; ++p) lp[p] = calcStraightPathLength(model.paths[static_cast<std::size_t>(p)], kf, q);
+                for (Eigen::Index p = 0; p < np; ++p) lp[p] = calcPathLength(model, model.paths[static_cast<std::size_t>(p)], kf, q);
                 q[c] -= 2 * h;
                 calcPositionKinematics(model, kf, q, false);
-                for (Eigen::Index p = 0; p < np; ++p) lm[p] = calcStraightPathLength(model.paths[static_cast<std::size_t>(p)], kf, q);
+                for (Eigen::Index p = 0; p < np; ++p) lm[p] = calcPathLength(model, model.paths[static_cast<std::size_t>(p)], kf, q);
                 rfd.row(c) = -(lp - lm).transpose() / (2 * h);
             }
             differences.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());

@@ -7,7 +7,7 @@ add_library(rtmsk_common INTERFACE)
 target_include_directories(rtmsk_common INTERFACE ${ENGINE_DIR})
 
 # Model, joint functions, kinematics, loads.
-add_library(rtmsk_multibody multibody/function.cpp multibody/model.cpp multibody/kinematics.cpp multibody/geometry_path.cpp multibody/muscle_model.cpp multibody/bezier_curve.cpp multibody/passive_force.cpp
+add_library(rtmsk_multibody multibody/function.cpp multibody/model.cpp multibody/kinematics.cpp multibody/geometry_path.cpp multibody/wrapping.cpp multibody/muscle_model.cpp multibody/bezier_curve.cpp multibody/passive_force.cpp
             multibody/loads.cpp)
 target_link_libraries(rtmsk_multibody PUBLIC rtmsk_common Eigen3::Eigen)
 

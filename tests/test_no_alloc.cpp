@@ -222,30 +222,36 @@ TEST(NoAllocation, OrientationIkPerFrame) {
     EXPECT_EQ(allocations, 0);
 }
 
+// Paths per frame: gait2392's 92 straight ones, and arm26's over its
+// cylinders and ellipsoids (wrapping keeps its current path on the stack).
 TEST(NoAllocation, MusclePathsPerFrame) {
-    const Model model = loadOsimModel(data(kCaseJ.model));
-    ASSERT_EQ(model.paths.size(), 92u);
-    const Table ik = readTable(data(kCaseJ.opensim46Ik));
-    const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
-    KinematicsData k(model);
-    const int n = model.getNumCoordinates();
-    Eigen::VectorXd q(n), qd(n), qdd(n);
-    Eigen::MatrixXd momentArms(n, static_cast<Eigen::Index>(model.paths.size()));
-    Eigen::VectorXd lengths(static_cast<Eigen::Index>(model.paths.size()));
-    auto frame = [&](double t) {
-        traj.calc(model, t, q, qd, qdd);
-        calcPositionKinematics(model, k, q, true);
-        for (std::size_t p = 0; p < model.paths.size(); ++p)
-            lengths[static_cast<Eigen::Index>(p)] =
-                calcPathLengthAndMomentArms(model, model.paths[p], k, q, momentArms.col(static_cast<Eigen::Index>(p)));
-    };
-    frame(0.5);
-    const long before = gAllocations.load();
-    for (int i = 0; i < 100; ++i) frame(0.5 + 0.01 * i);
-    const long perFrame = (gAllocations.load() - before) / 100;
-    std::printf("muscle paths: %ld allocations per frame\n", perFrame);
-    EXPECT_EQ(perFrame, 0);
-    EXPECT_GT(lengths.minCoeff(), 0.0);
+    const std::string arm26 = "opensim-core/Applications/Analyze/tests/resources/arm26";
+    for (const auto& [modelFile, ikFile] : {std::pair{std::string(kCaseJ.model), std::string(kCaseJ.opensim46Ik)},
+                                            std::pair{arm26 + ".osim", arm26 + "_InverseKinematics.mot"}}) {
+        const Model model = loadOsimModel(data(modelFile));
+        ASSERT_FALSE(model.paths.empty());
+        const Table ik = readTable(data(ikFile));
+        const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, ikFile);
+        KinematicsData k(model);
+        const int n = model.getNumCoordinates();
+        Eigen::VectorXd q(n), qd(n), qdd(n);
+        Eigen::MatrixXd momentArms(n, static_cast<Eigen::Index>(model.paths.size()));
+        Eigen::VectorXd lengths(static_cast<Eigen::Index>(model.paths.size()));
+        auto frame = [&](double t) {
+            traj.calc(model, t, q, qd, qdd);
+            calcPositionKinematics(model, k, q, true);
+            for (std::size_t p = 0; p < model.paths.size(); ++p)
+                lengths[static_cast<Eigen::Index>(p)] =
+                    calcPathLengthAndMomentArms(model, model.paths[p], k, q, momentArms.col(static_cast<Eigen::Index>(p)));
+        };
+        frame(0.2);
+        const long before = gAllocations.load();
+        for (int i = 0; i < 100; ++i) frame(0.2 + 0.007 * i);
+        const long perFrame = (gAllocations.load() - before) / 100;
+        std::printf("muscle paths of %s (%zu wrap objects): %ld allocations per frame\n", model.name.c_str(), model.wrapObjects.size(), perFrame);
+        EXPECT_EQ(perFrame, 0) << modelFile;
+        EXPECT_GT(lengths.minCoeff(), 0.0) << modelFile;
+    }
 }
 
 // Static optimisation per frame: paths, muscle capacities, the dual Newton

@@ -360,8 +360,57 @@ TEST(CoordinateLimitForceModel, ForceIsMinusTheEnergysSlope) {
     EXPECT_GT(largest, 10.0);  // the ankle is past its 5 degree limit here
 }
 
+// Case O: opensim-core's testArm26, both setups unmodified, with the muscle
+// class swapped as upstream's test swaps it (Object::renameType: the
+// <Thelen2003Muscle> elements read as the other class, its own parameters at
+// their defaults). Six muscles over two cylinders and two ellipsoids, no
+// reserves. Upstream's tolerances (RMS per column): Thelen2003Muscle 0.025
+// and 4 N, Millard2012EquilibriumMuscle 0.04 and 5 N.
+struct CaseOSo : ::testing::TestWithParam<const char*> {};
+
+TEST_P(CaseOSo, ActivationsAndForcesAgreeWithOpenSimWithAndWithoutBounds) {
+    const std::string muscleClass = GetParam();
+    const bool thelen = muscleClass == "Thelen2003Muscle";
+    for (const std::string name : {"arm26", "arm26_bounds"}) {
+        StaticOptimizationSetup setup = readStaticOptimizationSetup(data(kAnalyze + name + "_Setup_StaticOptimization.xml"));
+        std::string text = test::readText(setup.modelFile);
+        for (std::size_t at = 0; (at = text.find("Thelen2003Muscle", at)) != std::string::npos; at += muscleClass.size())
+            text.replace(at, 16, muscleClass);
+        const Model model = loadOsimModelFromString(text, setup.modelFile);
+        ASSERT_EQ(model.muscles.size(), 6u);
+        ASSERT_EQ(model.wrapObjects.size(), 4u);
+        const StaticOptimizationRun run = runStaticOptimizationTool(model, setup);
+        EXPECT_EQ(run.countUnconverged(), 0) << name;
+        const std::string std = kAnalyze + "std_" + muscleClass + "_" + name + "_StaticOptimization_";
+        const Table a = readTable(data(std + "activation.sto")), f = readTable(data(std + "force.sto"));
+        // OpenSim's standards hold every frame of the trial; ours are the setup's range.
+        Table aa = a, ff = f;
+        aa.time.resize(run.time.size());
+        aa.data.resize(run.time.size(), a.data.cols());
+        ff.time = aa.time;
+        ff.data.resize(run.time.size(), f.data.cols());
+        for (Eigen::Index r = 0; r < run.time.size(); ++r) {
+            Eigen::Index best = 0;
+            for (Eigen::Index k = 1; k < a.time.size(); ++k)
+                if (std::abs(a.time[k] - run.time[r]) < std::abs(a.time[best] - run.time[r])) best = k;
+            ASSERT_LT(std::abs(a.time[best] - run.time[r]), 1e-6) << name;
+            aa.time[r] = a.time[best];
+            aa.data.row(r) = a.data.row(best);
+            ff.data.row(r) = f.data.row(best);
+        }
+        const auto wa = test::compareColumns(aa, run.actuators, run.activation);
+        const auto wf = test::compareColumns(ff, run.actuators, run.force);
+        std::printf("case O %s %s: activation worst RMS %s %.4f (max %.4f), force worst RMS %s %.2f N (max %.2f)\n", muscleClass.c_str(),
+                    name.c_str(), wa[0].name.c_str(), wa[0].rms, wa[0].max, wf[0].name.c_str(), wf[0].rms, wf[0].max);
+        for (const auto& w : wa) EXPECT_LE(w.rms, thelen ? 0.025 : 0.04) << name << " " << w.name;
+        for (const auto& w : wf) EXPECT_LE(w.rms, thelen ? 4.0 : 5.0) << name << " " << w.name;
+    }
+}
+
+INSTANTIATE_TEST_SUITE_P(UpstreamMuscleClasses, CaseOSo, ::testing::Values("Thelen2003Muscle", "Millard2012EquilibriumMuscle"));
+
 // What the muscle model cannot do yet is refused by name, never approximated.
-TEST(StaticOptimizationRefuses, WrappingOtherMuscleClassesAndCouplers) {
+TEST(StaticOptimizationRefuses, OtherMuscleClassesAndCouplers) {
     const std::string analyze = "opensim-core/Applications/Analyze/tests/resources/";
     auto refusal = [](const Model& model) {
         try {
@@ -371,8 +420,6 @@ TEST(StaticOptimizationRefuses, WrappingOtherMuscleClassesAndCouplers) {
         }
         return std::string("no error");
     };
-    const std::string arm = refusal(loadOsimModel(data(analyze + "arm26.osim")));
-    EXPECT_NE(arm.find("wraps over"), std::string::npos) << arm;
     std::string text = test::readText(data(analyze + "subject01_adjusted_spring.osim"));
     for (std::size_t at; (at = text.find("Millard2012EquilibriumMuscle")) != std::string::npos;) text.replace(at, 28, "Millard2012AccelerationMuscle");
     const std::string other = refusal(loadOsimModelFromString(text, "acceleration_muscles.osim"));

@@ -33,11 +33,6 @@ StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::ve
         if (settings_.useMusclePhysiology && m.type != "Thelen2003Muscle" && m.type != "Millard2012EquilibriumMuscle")
             throw Error("muscle '" + m.name + "' is a " + m.type + ": static optimisation with use_muscle_physiology supports " +
                         "Thelen2003Muscle and Millard2012EquilibriumMuscle only so far (" + model.sourceFile + ")");
-        const GeometryPath& path = model.paths[static_cast<std::size_t>(m.path)];
-        if (path.wrapCount > 0)
-            throw Error("muscle '" + m.name + "' wraps over " + std::to_string(path.wrapCount) +
-                        " wrap object(s); wrapping is not computed yet, so its length and moment arms would be wrong (" +
-                        model.sourceFile + ")");
     }
     for (int c = 0; c < model.getNumCoordinates(); ++c)
         if (!model.coordinates[static_cast<std::size_t>(c)].locked) rows_.push_back(c);
@@ -164,8 +159,20 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
     const Eigen::VectorXd& target = ws.target;
 
     StaticOptimizationSolver solver{ws, p.getSettings().activationExponent};
-    if (!ws.warm) ws.lambda.setZero();
     const double scale = std::max(1.0, target.cwiseAbs().maxCoeff());
+    if (!ws.warm) {
+        // Cold: start from the multipliers of the problem without bounds and
+        // with exponent 2 (B B^T lambda / 2 = target), not from zero: there
+        // every muscle sits at its minimum, the dual has no curvature along a
+        // coordinate no reserve serves (arm26 has none), and Newton's first
+        // step is unbounded.
+        ws.H.setZero();
+        for (Eigen::Index j = 0; j < ws.x.size(); ++j) ws.H.selfadjointView<Eigen::Lower>().rankUpdate(ws.B.col(j), 0.5);
+        ws.H.diagonal().array() += 1e-12 * std::max(1.0, ws.H.diagonal().maxCoeff());
+        ws.factor.compute(ws.H.selfadjointView<Eigen::Lower>());
+        ws.lambda = ws.factor.solve(target);
+        if (!ws.lambda.allFinite()) ws.lambda.setZero();
+    }
     StaticOptimizationStatus status;
     for (status.iterations = 0;; ++status.iterations) {
         solver.updatePrimal(ws.lambda);

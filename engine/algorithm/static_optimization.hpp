@@ -14,7 +14,7 @@
 // OpenSim 4, passive fibre force is not applied (SO overrides each muscle's
 // force with x_i * F_i). Refused, by name: muscles of other classes than
 // Thelen2003Muscle and Millard2012EquilibriumMuscle when muscle physiology
-// is on, paths over wrap objects, coordinate couplers (not computed yet).
+// is on, coordinate couplers (not computed yet).
 //
 // Solver: the problem is separable and strictly convex in x, so its dual in
 // the multipliers lambda (one per coordinate) is concave and smooth; each

@@ -1,5 +1,11 @@
 #include "multibody/geometry_path.hpp"
 
+#include <array>
+#include <cmath>
+#include <limits>
+
+#include "multibody/wrapping.hpp"
+
 namespace rtmsk {
 
 bool isPathPointActive(const PathPoint& point, const Eigen::VectorXd& q) {
@@ -20,59 +26,189 @@ Eigen::Vector3d calcPathPointLocationInBody(const PathPoint& point, const Eigen:
 
 namespace {
 
-// The active points' ground positions, visited in path order.
-template <class Fn>
-void forEachActivePoint(const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q, Fn&& fn) {
-    for (const PathPoint& p : path.points)
-        if (isPathPointActive(p, q)) fn(p, data.X_GB[static_cast<std::size_t>(p.body)] * calcPathPointLocationInBody(p, q));
-}
+// One point of the path in the pose: an active path point, or a tangent
+// point of a wrap (OpenSim's PathWrapPoint), fixed on the wrap object's body.
+struct PathStop {
+    const PathPoint* point = nullptr;  // null for a tangent point
+    int wrap = -1;                     // the tangent point's PathWrap, in path.wraps
+    int wrapObject = -1;
+    bool first = false;                // r1 (else r2) of its wrap
+    int body = 0;
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();  // in ground
+    double surfaceLength = 0;          // r2: over the surface from r1
+};
+
+// The path in the pose, on the stack: calcPathLength runs per frame.
+class CurrentPath {
+public:
+    CurrentPath(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q) {
+        for (const PathPoint& p : path.points)
+            if (isPathPointActive(p, q)) {
+                PathStop& s = stops_[static_cast<std::size_t>(size_++)];
+                s.point = &p;
+                s.body = p.body;
+                s.x = data.X_GB[static_cast<std::size_t>(p.body)] * calcPathPointLocationInBody(p, q);
+            }
+        applyWraps(model, path, data, q);
+    }
+    int size() const { return size_; }
+    const PathStop& operator[](int i) const { return stops_[static_cast<std::size_t>(i)]; }
+
+    // OpenSim's calcPathLength: straight segments, and the surface between a
+    // wrap object's two tangent points.
+    double calcLength() const {
+        double length = 0;
+        for (int i = 1; i < size_; ++i) {
+            const PathStop &a = (*this)[i - 1], &b = (*this)[i];
+            length += (a.wrapObject >= 0 && a.wrapObject == b.wrapObject) ? b.surfaceLength : (b.x - a.x).norm();
+        }
+        return length;
+    }
+
+private:
+    static constexpr int kMaxWraps = kMaxPathStops / 2;
+
+    void erase(int i) {
+        for (int k = i; k + 1 < size_; ++k) stops_[static_cast<std::size_t>(k)] = stops_[static_cast<std::size_t>(k + 1)];
+        --size_;
+    }
+    void insert(int i, const PathStop& s) {
+        for (int k = size_; k > i; --k) stops_[static_cast<std::size_t>(k)] = stops_[static_cast<std::size_t>(k - 1)];
+        stops_[static_cast<std::size_t>(i)] = s;
+        ++size_;
+    }
+    void removeTangentPoints(int wrap) {
+        for (int j = 0; j < size_; ++j)
+            if ((*this)[j].wrap == wrap) {
+                erase(j);
+                erase(j);
+                return;
+            }
+    }
+    int find(const PathPoint* p) const {
+        for (int j = 0; j < size_; ++j)
+            if ((*this)[j].point == p) return j;
+        return -1;
+    }
+
+    // OpenSim's GeometryPath::applyWrapObjects, step for step.
+    void applyWraps(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q) {
+        const int numWraps = static_cast<int>(path.wraps.size());
+        if (numWraps < 1) return;
+        std::array<int, kMaxWraps> order{};
+        std::array<WrapOutcome, kMaxWraps> result{};
+        for (int i = 0; i < numWraps; ++i) order[static_cast<std::size_t>(i)] = i;
+        const int numPoints = static_cast<int>(path.points.size());
+        const int maxPasses = numWraps < 2 ? 1 : 8;
+        double lastLength = std::numeric_limits<double>::infinity();
+        for (int pass = 0; pass < maxPasses; ++pass) {
+            for (int i = 0; i < numWraps; ++i) {
+                const int w = order[static_cast<std::size_t>(i)];
+                result[static_cast<std::size_t>(i)] = WrapOutcome::NoWrap;
+                const PathWrap& pw = path.wraps[static_cast<std::size_t>(w)];
+                const WrapObject& wo = model.wrapObjects[static_cast<std::size_t>(pw.wrapObject)];
+                removeTangentPoints(w);
+                if (!wo.active) continue;
+                // The range's first and last active points, then their places in the current path.
+                const int wrapStart = pw.startPoint < 1 ? 0 : pw.startPoint - 1;
+                const int wrapEnd = pw.endPoint < 1 ? numPoints - 1 : pw.endPoint - 1;
+                int first = wrapStart, last = wrapEnd;
+                while (first <= wrapEnd && !isPathPointActive(path.points[static_cast<std::size_t>(first)], q)) ++first;
+                if (first > wrapEnd) return;
+                while (last >= wrapStart && !isPathPointActive(path.points[static_cast<std::size_t>(last)], q)) --last;
+                if (last < wrapStart) return;
+                const int start = find(&path.points[static_cast<std::size_t>(first)]), end = find(&path.points[static_cast<std::size_t>(last)]);
+                if (start < 0 || end < 0) return;
+
+                const Transform X_GW = data.X_GB[static_cast<std::size_t>(wo.body)] * wo.X_BW, X_WG = X_GW.inverse();
+                SegmentWrap best;
+                int bestEnd = -1;
+                double leastChange = std::numeric_limits<double>::infinity();
+                for (int pt1 = start; pt1 < end; ++pt1) {
+                    const PathStop &a = (*this)[pt1], &b = (*this)[pt1 + 1];
+                    if (a.wrapObject >= 0 && b.wrapObject >= 0 && a.wrapObject == b.wrapObject) continue;
+                    const Eigen::Vector3d p1 = X_WG * a.x, p2 = X_WG * b.x;
+                    SegmentWrap wr;
+                    const WrapOutcome outcome = calcSegmentWrap(wo, pw.method, numWraps == 1, p1, p2, wr);
+                    result[static_cast<std::size_t>(i)] = outcome;
+                    if (outcome == WrapOutcome::MandatoryWrap) {
+                        best = wr;
+                        bestEnd = pt1 + 1;
+                        break;
+                    }
+                    if (outcome == WrapOutcome::Wrapped) {
+                        const double change = (p1 - wr.r1).norm() + wr.surfaceLength + (wr.r2 - p2).norm() - (p2 - p1).norm();
+                        if (change < leastChange) {
+                            best = wr;
+                            bestEnd = pt1 + 1;
+                            leastChange = change;
+                        }
+                    }
+                }
+                if (bestEnd < 0) continue;
+                PathStop r1, r2;
+                r1.wrap = r2.wrap = w;
+                r1.wrapObject = r2.wrapObject = pw.wrapObject;
+                r1.body = r2.body = wo.body;
+                r1.first = true;
+                r1.x = X_GW * best.r1;
+                r2.x = X_GW * best.r2;
+                r2.surfaceLength = best.surfaceLength;
+                insert(bestEnd, r1);
+                insert(bestEnd + 1, r2);
+            }
+            const double length = calcLength();
+            if (std::abs(length - lastLength) < 0.0005) break;
+            lastLength = length;
+            // The first wrap missed and the second had a point inside it: try them the other way round.
+            if (pass == 0 && numWraps > 1 && result[0] == WrapOutcome::NoWrap && result[1] == WrapOutcome::InsideRadius) {
+                order[0] = 1;
+                order[1] = 0;
+                removeTangentPoints(0);
+            }
+        }
+    }
+
+    std::array<PathStop, kMaxPathStops> stops_{};
+    int size_ = 0;
+};
 
 }  // namespace
 
-double calcStraightPathLength(const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q) {
-    double length = 0;
-    bool havePrevious = false;
-    Eigen::Vector3d previous;
-    forEachActivePoint(path, data, q, [&](const PathPoint&, const Eigen::Vector3d& x) {
-        if (havePrevious) length += (x - previous).norm();
-        previous = x;
-        havePrevious = true;
-    });
-    return length;
+double calcPathLength(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q) {
+    return CurrentPath(model, path, data, q).calcLength();
 }
 
 double calcPathLengthAndMomentArms(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q,
                                    Eigen::Ref<Eigen::VectorXd> momentArms) {
     momentArms.setZero();
+    const CurrentPath current(model, path, data, q);
     // dL/dx_i = e_(i-1) - e_i for the unit vectors e of the segments into and
-    // out of point i, so each point adds (e_(i-1) - e_i) . dx_i/dq. Done one
-    // point behind, once the segment out of it is known.
-    const PathPoint* previous = nullptr;
-    Eigen::Vector3d previousX = Eigen::Vector3d::Zero(), previousIn = Eigen::Vector3d::Zero();
-    double length = 0;
-    auto addPoint = [&](const PathPoint& p, const Eigen::Vector3d& x, const Eigen::Vector3d& dLdx) {
-        model.forEachCoordinateMoving(p.body, [&](int c) { momentArms[c] -= dLdx.dot(calcStationRate(data, c, x)); });
-        if (p.kind != PathPoint::Kind::Moving) return;
+    // out of stop i, so each stop adds (e_(i-1) - e_i) . dx_i/dq. Between a
+    // wrap's tangent points the chord stands in for the surface: both ends
+    // are fixed on one body, so its terms cancel, as the tension's do.
+    auto addStop = [&](const PathStop& s, const Eigen::Vector3d& dLdx) {
+        model.forEachCoordinateMoving(s.body, [&](int c) { momentArms[c] -= dLdx.dot(calcStationRate(data, c, s.x)); });
+        if (!s.point || s.point->kind != PathPoint::Kind::Moving) return;
+        const PathPoint& p = *s.point;
         const Eigen::Matrix3d R = data.X_GB[static_cast<std::size_t>(p.body)].R * p.X_BF.R;
         for (int k = 0; k < 3; ++k) {
             const int c = p.locationCoordinate[k];
             if (c >= 0) momentArms[c] -= dLdx.dot(R.col(k)) * p.locationFunction[k].calc(q[c]).df;
         }
     };
-    forEachActivePoint(path, data, q, [&](const PathPoint& p, const Eigen::Vector3d& x) {
-        if (previous) {
-            const Eigen::Vector3d d = x - previousX;
+    Eigen::Vector3d in = Eigen::Vector3d::Zero();
+    for (int i = 0; i < current.size(); ++i) {
+        Eigen::Vector3d out = Eigen::Vector3d::Zero();
+        if (i + 1 < current.size()) {
+            const Eigen::Vector3d d = current[i + 1].x - current[i].x;
             const double segment = d.norm();
-            const Eigen::Vector3d out = segment > 0 ? Eigen::Vector3d(d / segment) : Eigen::Vector3d::Zero();
-            length += segment;
-            addPoint(*previous, previousX, previousIn - out);
-            previousIn = out;
+            if (segment > 0) out = d / segment;
         }
-        previous = &p;
-        previousX = x;
-    });
-    if (previous) addPoint(*previous, previousX, previousIn);
-    return length;
+        addStop(current[i], in - out);
+        in = out;
+    }
+    return current.calcLength();
 }
 
 }  // namespace rtmsk

@@ -1,15 +1,19 @@
 #pragma once
 // Path geometry of the model's muscles, ligaments and path springs: where
-// each path point is and which are active in a pose, the length of the
-// straight-line path through them, and its moment arms. Wrapping over wrap
-// objects is not yet computed (GeometryPath::wrapCount says where it would
-// matter).
+// each path point is and which are active in a pose, the path over its wrap
+// objects as OpenSim's GeometryPath computes it (applyWrapObjects: each
+// PathWrap wraps the segment of its range that it lengthens least, or must
+// wrap; with two or more, up to 8 passes until the length settles), its
+// length and its moment arms.
 //
 // Moment arm, as OpenSim defines it: the generalized force on a coordinate
 // per unit of path tension, r_c = -dL/dq_c, with the other coordinates held.
 // It includes what a MovingPathPoint adds by moving on its body (OpenSim's
 // GeometryPath applies that as a generalized force too), so a quadriceps
 // over the moving patella points of gait2392 gets its full knee moment arm.
+// Over a wrap, the tension acts at the tangent points, fixed on the wrap
+// object's body for the instant (OpenSim's PathWrapPoints): for a wrap that
+// is the shortest path over its surface this is exactly -dL/dq.
 #include <Eigen/Core>
 
 #include "multibody/kinematics.hpp"
@@ -20,13 +24,17 @@ namespace rtmsk {
 // OpenSim's ConditionalPathPoint counts a coordinate this close outside its
 // range as inside it.
 inline constexpr double kConditionalRangeSlack = 1e-5;
+// The most points a path may hold once wrapped (its points and two per
+// PathWrap), so that computing it needs no allocation; the loader refuses more.
+inline constexpr int kMaxPathStops = 64;
 
 bool isPathPointActive(const PathPoint& point, const Eigen::VectorXd& q);
 // The point in its body's frame.
 Eigen::Vector3d calcPathPointLocationInBody(const PathPoint& point, const Eigen::VectorXd& q);
-// Sum of the distances between consecutive active points; data must hold the
-// body poses for q (calcPositionKinematics).
-double calcStraightPathLength(const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q);
+
+// [rt] The path's length in the pose; data must hold the body poses for q
+// (calcPositionKinematics). Allocates nothing.
+double calcPathLength(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q);
 
 // [rt] The length, and r_c = -dL/dq_c for every coordinate into momentArms
 // (size: the model's coordinates). data must hold the poses and the

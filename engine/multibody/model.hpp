@@ -100,12 +100,38 @@ struct PathPoint {
     ScalarFunction locationFunction[3] = {ScalarFunction::constant(0), ScalarFunction::constant(0), ScalarFunction::constant(0)};
 };
 
+// A wrap object of a body's WrapObjectSet: the surface a path wraps over,
+// in its frame W on the body. OpenSim's quadrant ("x", "-y", "all") keeps the
+// wrap on one side of an axis: wrapAxis and wrapSign (0: either side).
+struct WrapObject {
+    enum class Shape { Sphere, Cylinder, Ellipsoid };
+    std::string name;
+    Shape shape = Shape::Sphere;
+    int body = 0;
+    Transform X_BW;
+    bool active = true;
+    int wrapAxis = 0, wrapSign = 0;
+    double radius = 0;                                    // Sphere, Cylinder
+    double length = 0;                                    // Cylinder, along W's z
+    Eigen::Vector3d radii = Eigen::Vector3d::Zero();      // Ellipsoid
+};
+
+// A PathWrap of a path's PathWrapSet: which wrap object, how an ellipsoid
+// finds its wrapping plane, and the range of path points (1-based, as the
+// file gives it; -1: the first or the last point) whose segments may wrap.
+struct PathWrap {
+    enum class Method { Hybrid, Midpoint, Axial };
+    int wrapObject = -1;  // index into Model::wrapObjects
+    Method method = Method::Hybrid;
+    int startPoint = -1, endPoint = -1;
+};
+
 // The GeometryPath of one force of the model's ForceSet.
 struct GeometryPath {
     std::string force;      // the owning force's name
     std::string forceType;  // its element, e.g. Thelen2003Muscle
     std::vector<PathPoint> points;
-    int wrapCount = 0;      // PathWraps listed: their wrapping is not yet computed
+    std::vector<PathWrap> wraps;  // in the file's order, which is the order they are applied in
 };
 
 // A muscle of the ForceSet, with what static optimisation needs of it: its
@@ -156,6 +182,7 @@ struct Model {
     std::vector<Coordinate> coordinates; // in file order: the column order OpenSim writes
     std::vector<Marker> markers;
     std::vector<CoordinateCoupler> couplers;
+    std::vector<WrapObject> wrapObjects; // every body's, in file order
     std::vector<GeometryPath> paths;     // the ForceSet's paths, in file order
     std::vector<Muscle> muscles;         // the ForceSet's muscles that apply force, in file order
     std::vector<Imu> imus;               // OpenSense's IMU components, in file order

@@ -526,7 +526,7 @@ int rescalePathLengths(ModelDocument& md, const Model& before, const Model& afte
         const std::string name = xml::name(force);
         const int p0 = before.findPath(name), p1 = after.findPath(name);
         if (p0 < 0 || p1 < 0) return;
-        const double l0 = calcStraightPathLength(before.paths[p0], k0, q0), l1 = calcStraightPathLength(after.paths[p1], k1, q1);
+        const double l0 = calcPathLength(before, before.paths[p0], k0, q0), l1 = calcPathLength(after, after.paths[p1], k1, q1);
         if (!(l0 > 0)) return;
         const double ratio = l1 / l0;
         bool changed = false;
@@ -536,7 +536,6 @@ int rescalePathLengths(ModelDocument& md, const Model& before, const Model& afte
                 changed = true;
             }
         if (changed) ++count;
-        if (changed && before.paths[p0].wrapCount > 0) result.pathsWithWrapping.push_back(name);
     });
     return count;
 }
@@ -758,10 +757,6 @@ ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& op
         scaleDocument(md, factors, setup.preserveMassDistribution, setup.mass, inertials, result.warnings);
         const Model afterGeometry = md.load();
         result.musclesRescaled = rescalePathLengths(md, generic, afterGeometry, result);
-        if (!result.pathsWithWrapping.empty())
-            result.warnings.push_back(std::to_string(result.pathsWithWrapping.size()) +
-                                      " path(s) have wrap objects: their fibre/tendon lengths were scaled by the change of the straight-line "
-                                      "path (wrapping is not yet computed)");
         scaled = md.load();
         for (const auto& f : md.getOffsetFrameNames()) scales.push_back({f, Eigen::Vector3d::Ones(), true});
         result.appliedScales = scales;

@@ -52,7 +52,6 @@ struct ScaleToolResult {
     std::vector<MeasurementResult> measurements;
     double genericMass = 0, scaledMass = 0;
     int musclesRescaled = 0;
-    std::vector<std::string> pathsWithWrapping;  // their length change ignores the wrapping
     bool markersPlaced = false;
     int markersMoved = 0;
     double placementRms = 0, placementMax = 0;  // m, the static pose's marker errors before the markers moved

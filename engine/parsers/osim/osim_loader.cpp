@@ -11,6 +11,7 @@
 #include <tuple>
 
 #include "common/error.hpp"
+#include "multibody/geometry_path.hpp"
 #include "parsers/xml_util.hpp"
 
 namespace rtmsk {
@@ -91,6 +92,10 @@ public:
 
         loadConstraints(child(sets, "ConstraintSet"));
         loadImus(modelEl);
+        if (const XMLElement* ground = child(modelEl, "Ground"); ground && objects(child(ground, "WrapObjectSet")))
+            for (const XMLElement* w = objects(child(ground, "WrapObjectSet"))->FirstChildElement(); w; w = w->NextSiblingElement())
+                bodyWraps_.push_back({"ground", w});
+        loadWrapObjects();
         loadPaths(child(modelEl, "ForceSet"));
         loadLimitForces(child(modelEl, "ForceSet"));
         model_.finalize();
@@ -165,8 +170,8 @@ private:
         repairInertia(b, el);
         for (const XMLElement* c = el->FirstChildElement(); c; c = c->NextSiblingElement()) {
             const std::string tag = c->Name();
-            if (tag == "WrapObjectSet" && objects(c) && objects(c)->FirstChildElement())
-                warnOnce("WrapObjectSet", "wrap objects only shape muscle paths", c);
+            if (tag == "WrapObjectSet" && objects(c))
+                for (const XMLElement* w = objects(c)->FirstChildElement(); w; w = w->NextSiblingElement()) bodyWraps_.push_back({b.name, w});
             if (tag == "attached_geometry" || tag == "VisibleObject")
                 warnOnce("geometry", "display geometry is not used by kinematics", c);
             if (tag == "components")
@@ -483,6 +488,64 @@ private:
     }
     std::vector<std::pair<std::string, const XMLElement*>> pendingFrames_;
     std::vector<std::pair<std::string, const XMLElement*>> bodyFrames_;  // (body, its PhysicalOffsetFrame)
+    std::vector<std::pair<std::string, const XMLElement*>> bodyWraps_;   // (body, one of its wrap objects)
+    std::set<std::string> unsupportedWraps_;                              // wrap objects of shapes we do not compute
+
+    // The bodies' WrapObjectSets. Shapes we do not compute (WrapTorus, the
+    // Obst classes) are remembered, and a path that wraps over one is left out.
+    void loadWrapObjects() {
+        for (const auto& [bodyName, el] : bodyWraps_) {
+            const std::string tag = el->Name(), name = xml::name(el);
+            WrapObject w;
+            w.name = name;
+            if (tag == "WrapSphere") w.shape = WrapObject::Shape::Sphere;
+            else if (tag == "WrapCylinder") w.shape = WrapObject::Shape::Cylinder;
+            else if (tag == "WrapEllipsoid") w.shape = WrapObject::Shape::Ellipsoid;
+            else {
+                warnOnce("wrap:" + tag, "wrap object shape not supported; the paths wrapping over one are left out", el);
+                unsupportedWraps_.insert(name);
+                continue;
+            }
+            if (findWrapObject(name) >= 0) throw errorAt(src_, el, "a second wrap object named '" + name + "'");
+            w.body = findBody(bodyName);
+            w.X_BW = offset(xml::childVec3(src_, el, "translation"), xml::childVec3(src_, el, "xyz_body_rotation"));
+            w.active = xml::boolean(src_, child(el, "active"), true);
+            const std::string quadrant = childText(el, "quadrant");
+            if (quadrant.empty() || quadrant == "all" || quadrant == "ALL" || quadrant == "All" || quadrant == "Unassigned") {
+                w.wrapSign = 0;
+            } else {
+                std::string q = quadrant;
+                int sign = 1;
+                if (q[0] == '-' || q[0] == '+') {
+                    sign = q[0] == '-' ? -1 : 1;
+                    q = q.substr(1);
+                }
+                if (q != "x" && q != "X" && q != "y" && q != "Y" && q != "z" && q != "Z")
+                    throw errorAt(src_, child(el, "quadrant"), "wrap object '" + name + "': quadrant '" + quadrant + "' is not one of x, -x, y, -y, z, -z, all");
+                w.wrapAxis = (q == "x" || q == "X") ? 0 : (q == "y" || q == "Y") ? 1 : 2;
+                w.wrapSign = sign;
+            }
+            auto positive = [&](const char* what, double v) {
+                if (!(v > 0) || !std::isfinite(v))
+                    throw errorAt(src_, el, "wrap object '" + name + "': its " + what + " must be a positive number");
+                return v;
+            };
+            if (w.shape == WrapObject::Shape::Ellipsoid) {
+                w.radii = xml::childVec3(src_, el, "dimensions");
+                for (int k = 0; k < 3; ++k) positive("dimensions", w.radii[k]);
+            } else {
+                w.radius = positive("radius", xml::childNumber(src_, el, "radius", 1.0));
+                if (w.shape == WrapObject::Shape::Cylinder) w.length = positive("length", xml::childNumber(src_, el, "length", 1.0));
+            }
+            model_.wrapObjects.push_back(w);
+        }
+    }
+
+    int findWrapObject(const std::string& name) const {
+        for (std::size_t i = 0; i < model_.wrapObjects.size(); ++i)
+            if (model_.wrapObjects[i].name == name) return static_cast<int>(i);
+        return -1;
+    }
 
     // Offset frames owned by bodies: "/bodyset/<body>/<frame>".
     void resolveBodyFrames() {
@@ -559,6 +622,8 @@ private:
             if (bn == "ground") {
                 model_.bodies[0].name = "ground";
                 bodyByName_["ground"] = 0;
+                if (const auto* wraps = objects(child(b, "WrapObjectSet")))
+                    for (const XMLElement* w = wraps->FirstChildElement(); w; w = w->NextSiblingElement()) bodyWraps_.push_back({"ground", w});
                 continue;
             }
             if (findBody(bn) >= 0) throw errorAt(src_, b, "body '" + bn + "' is defined twice");
@@ -650,9 +715,35 @@ private:
                 }
                 path.points.push_back(std::move(point));
             }
+            if (const auto* wraps = supported ? objects(child(gp, "PathWrapSet")) : nullptr)
+                for (const XMLElement* w = wraps->FirstChildElement(); w; w = w->NextSiblingElement()) {
+                    const std::string objectName = childText(w, "wrap_object");
+                    if (unsupportedWraps_.count(objectName)) {
+                        supported = false;
+                        break;
+                    }
+                    PathWrap pw;
+                    pw.wrapObject = findWrapObject(objectName);
+                    if (pw.wrapObject < 0)
+                        throw errorAt(src_, w, "path of '" + path.force + "' wraps over '" + objectName + "', which no body's WrapObjectSet holds");
+                    const std::string method = childText(w, "method");
+                    if (method.empty() || method == "hybrid" || method == "Hybrid") pw.method = PathWrap::Method::Hybrid;
+                    else if (method == "midpoint" || method == "Midpoint") pw.method = PathWrap::Method::Midpoint;
+                    else if (method == "axial" || method == "Axial") pw.method = PathWrap::Method::Axial;
+                    else throw errorAt(src_, child(w, "method"), "path of '" + path.force + "': wrap method '" + method + "' is not hybrid, midpoint or axial");
+                    if (const XMLElement* range = child(w, "range")) {
+                        const auto r = xml::doubles(src_, range);
+                        if (r.size() != 2) throw errorAt(src_, range, "path of '" + path.force + "': a PathWrap's <range> needs 2 numbers");
+                        pw.startPoint = static_cast<int>(r[0]);
+                        pw.endPoint = static_cast<int>(r[1]);
+                    }
+                    path.wraps.push_back(pw);
+                }
             if (!supported) continue;
-            if (const auto* wraps = objects(child(gp, "PathWrapSet")))
-                for (const XMLElement* w = wraps->FirstChildElement(); w; w = w->NextSiblingElement()) ++path.wrapCount;
+            if (static_cast<int>(path.points.size() + 2 * path.wraps.size()) > kMaxPathStops)
+                throw errorAt(src_, gp, "path of '" + path.force + "' has " + std::to_string(path.points.size()) + " points and " +
+                                            std::to_string(path.wraps.size()) + " wraps; at most " + std::to_string(kMaxPathStops) +
+                                            " points once wrapped are supported");
             model_.paths.push_back(std::move(path));
             if (model_.paths.back().forceType.find("Muscle") != std::string::npos) readMuscle(f, static_cast<int>(model_.paths.size()) - 1);
         }
