@@ -1,6 +1,7 @@
 #include "multibody/wrapping.hpp"
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 

@@ -525,7 +525,12 @@ int rescalePathLengths(ModelDocument& md, const Model& before, const Model& afte
     forEachChild(objectsOf(firstChild(md.updModel(), "ForceSet")), [&](XMLElement* force) {
         const std::string name = xml::name(force);
         const int p0 = before.findPath(name), p1 = after.findPath(name);
-        if (p0 < 0 || p1 < 0) return;
+        if (p0 < 0 || p1 < 0) {
+            // A path the loader left out (a wrap shape or path point we do not compute) keeps its lengths: say so.
+            if (force->FirstChildElement("GeometryPath"))
+                result.warnings.push_back("'" + name + "': its path is not computed (see the load warnings), so its fibre and tendon lengths were not rescaled");
+            return;
+        }
         const double l0 = calcPathLength(before, before.paths[p0], k0, q0), l1 = calcPathLength(after, after.paths[p1], k1, q1);
         if (!(l0 > 0)) return;
         const double ratio = l1 / l0;

@@ -16,6 +16,8 @@
 #include "io/c3d_io.hpp"
 #include "io/table_io.hpp"
 #include "io/trc_io.hpp"
+#include "multibody/geometry_path.hpp"
+#include "multibody/kinematics.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
 #include "parsers/setup/id_setup.hpp"
@@ -54,7 +56,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 #elif defined(FUZZ_C3D)
         rtmsk::readC3d(writeInput(data, size, ".c3d"));
 #elif defined(FUZZ_OSIM)
-        rtmsk::loadOsimModelFromString(std::string(reinterpret_cast<const char*>(data), size), "fuzz.osim");
+        // Loaded, then every path (wraps included) in the default pose: what a
+        // model file says about wrap objects reaches the wrapping geometry.
+        const rtmsk::Model model = rtmsk::loadOsimModelFromString(std::string(reinterpret_cast<const char*>(data), size), "fuzz.osim");
+        rtmsk::KinematicsData kinematics(model);
+        const Eigen::VectorXd q = model.getDefaultQ();
+        rtmsk::calcPositionKinematics(model, kinematics, q, false);
+        for (const auto& path : model.paths) (void)rtmsk::calcPathLength(model, path, kinematics, q);
 #elif defined(FUZZ_SETUP)
         const std::string path = writeInput(data, size, ".xml");
         try { rtmsk::readIkSetup(path); } catch (const std::exception&) {}

@@ -23,7 +23,7 @@ seeds() {  # real files of that kind, a few of each
     trc) find "$data" -name '*.trc' | head -5 ;;
     table) find "$data" -name '*.mot' -size -300k | head -5; find "$data" -name 'imuOrientations.sto' -o -name 'placement_orientations.sto' ;;
     c3d) find "$data" -name '*.c3d' -size -2M | head -3 ;;
-    osim) find "$data" -name '*.osim' -size -300k | head -3 ;;
+    osim) find "$data" -name '*.osim' -size -300k | head -3; find "$data" -path '*Analyze/tests/resources/arm26.osim' ;;  # arm26: wrap objects
     setup) find "$data" -name '*Setup*.xml' | head -5; find "$data" -name '*grf*.xml' | head -2
            find "$data" -name '*Setup_Scale.xml' | head -1; find "$data" -name '*Setup_SO.xml' | head -1
            find "$data" -name '*Actuators*.xml' | head -1; find "$data" -name '*scaleSet_applied.xml' | head -1

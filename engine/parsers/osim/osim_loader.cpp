@@ -494,7 +494,9 @@ private:
     // The bodies' WrapObjectSets. Shapes we do not compute (WrapTorus, the
     // Obst classes) are remembered, and a path that wraps over one is left out.
     void loadWrapObjects() {
-        for (const auto& [bodyName, el] : bodyWraps_) {
+        for (const auto& wrap : bodyWraps_) {
+            const XMLElement* el = wrap.second;  // not a structured binding: the lambda below captures it
+            const std::string& bodyName = wrap.first;
             const std::string tag = el->Name(), name = xml::name(el);
             WrapObject w;
             w.name = name;

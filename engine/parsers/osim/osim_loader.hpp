@@ -11,7 +11,7 @@ namespace rtmsk {
 
 struct LoadReport {
     // One line per kind of element that was read but does not affect
-    // kinematics (geometry, muscles, wrap objects, contact, ...).
+    // kinematics (geometry, muscles, contact, ...), or that is left out.
     std::vector<std::string> warnings;
 };
 
