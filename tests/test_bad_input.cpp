@@ -97,6 +97,40 @@ TEST(BadOsim, UnknownBodyReferenceIsNamed) {
     EXPECT_NE(msg.find("unknown body 'pelvsi'"), std::string::npos) << msg;
 }
 
+// Wrap objects and PathWraps: each mistake is refused with the file's line
+// and the element's name, a shape we do not compute leaves its paths out with a warning.
+TEST(BadOsim, WrapObjectsAndPathWrapsNameWhatIsWrong) {
+    const std::string full = readText(data("opensim-core/Applications/Analyze/tests/resources/arm26.osim"));
+    auto refusal = [&](const std::string& name, const std::string& from, const std::string& to, const std::string& expected) {
+        const std::string bad = replaceOnce(full, from, to);
+        const std::string path = writeTemp(name, bad);
+        const std::string msg = errorOf([&] { loadOsimModel(path); });
+        EXPECT_NE(msg.find(expected), std::string::npos) << msg;
+        EXPECT_NE(msg.find(path + ":"), std::string::npos) << msg;
+    };
+    refusal("wrap_quadrant.osim", "<quadrant>-y</quadrant>", "<quadrant>up</quadrant>", "wrap object 'BIClonghh': quadrant 'up'");
+    refusal("wrap_radius.osim", "<radius>0.016</radius>", "<radius>-0.016</radius>", "wrap object 'TRI': its radius must be a positive number");
+    refusal("wrap_dimensions.osim", "<dimensions> 0.035 0.02 0.02</dimensions>", "<dimensions> 0.035 0 0.02</dimensions>",
+            "wrap object 'TRIlonghh': its dimensions must be a positive number");
+    refusal("wrap_reference.osim", "<wrap_object>BIClonghh</wrap_object>", "<wrap_object>BIClong_hh</wrap_object>",
+            "path of 'BIClong' wraps over 'BIClong_hh', which no body's WrapObjectSet holds");
+    refusal("wrap_method.osim", "<method>hybrid</method>", "<method>fastest</method>", "wrap method 'fastest' is not hybrid, midpoint or axial");
+    refusal("wrap_range.osim", "<range> 2 3</range>", "<range> 2</range>", "a PathWrap's <range> needs 2 numbers");
+    refusal("wrap_twice.osim", "<WrapCylinder name=\"TRI\">", "<WrapCylinder name=\"TRIlongglen\">", "a second wrap object named 'TRIlongglen'");
+    // A shape we do not compute: the paths over it are left out, with a warning naming it.
+    std::string obst = replaceOnce(full, "<WrapCylinder name=\"TRI\">", "<WrapCylinderObst name=\"TRI\">");
+    const auto end = obst.find("</WrapCylinder>", obst.find("<WrapCylinderObst name=\"TRI\">"));
+    ASSERT_NE(end, std::string::npos);
+    obst.replace(end, 15, "</WrapCylinderObst>");
+    LoadReport report;
+    const Model model = loadOsimModelFromString(obst, "obst.osim", &report);
+    EXPECT_LT(model.findPath("TRIlat"), 0);
+    EXPECT_GE(model.findPath("BIClong"), 0);
+    bool warned = false;
+    for (const auto& w : report.warnings) warned |= w.find("WrapCylinderObst") != std::string::npos;
+    EXPECT_TRUE(warned);
+}
+
 TEST(BadOsim, NonKinematicElementsWarnOnce) {
     LoadReport report;
     loadOsimModel(data(kCaseJ.model), &report);

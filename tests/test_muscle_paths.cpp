@@ -145,7 +145,7 @@ double shortestOverCircle(double radius, const Eigen::Vector3d& p1, const Eigen:
     return std::sqrt(d1 * d1 - radius * radius) + std::sqrt(d2 * d2 - radius * radius) + radius * arc;
 }
 
-TEST(WrappedPaths, SegmentsOverSpheresCylindersAndRoundEllipsoidsAreShortest) {
+TEST(WrappedPaths, SegmentsOverSpheresCylindersToriAndRoundEllipsoidsAreShortest) {
     WrapObject sphere, cylinder, ellipsoid;
     sphere.shape = WrapObject::Shape::Sphere;
     sphere.radius = 0.03;
@@ -203,6 +203,28 @@ TEST(WrappedPaths, SegmentsOverSpheresCylindersAndRoundEllipsoidsAreShortest) {
     EXPECT_GT(w.r1.y(), 0);
     EXPECT_GT(w.r2.y(), 0);
     EXPECT_GT((below1 - w.r1).norm() + w.surfaceLength + (w.r2 - below2).norm(), shortestOverCircle(0.03, below1, below2));
+
+    // A torus (centre circle 5 cm about z, tube 1 cm): a segment through the
+    // hole that cuts the tube wraps round the tube's inner side, in the plane
+    // of the segment and the torus' axis; one that clears the tube does not wrap.
+    WrapObject torus;
+    torus.shape = WrapObject::Shape::Torus;
+    torus.radius = 0.01;
+    torus.outerRadius = 0.05;
+    double worstTorus = 0;
+    for (double x0 : {0.041, 0.043, 0.045, 0.047, 0.049})
+        for (double heading : {0.0, 1.0, 2.5, -2.0}) {
+            const Eigen::Matrix3d Rz = Eigen::AngleAxisd(heading, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+            const Eigen::Vector3d t1 = Rz * Eigen::Vector3d(x0, 0, -0.08), t2 = Rz * Eigen::Vector3d(x0, 0, 0.06);
+            ASSERT_EQ(calcSegmentWrap(torus, PathWrap::Method::Hybrid, true, t1, t2, w), WrapOutcome::Wrapped) << x0;
+            const Eigen::Vector3d centre = Rz * Eigen::Vector3d(0.05, 0, 0);
+            const double exact = shortestOverCircle(0.01, t1 - centre, t2 - centre);
+            worstTorus = std::max(worstTorus, std::abs((t1 - w.r1).norm() + w.surfaceLength + (w.r2 - t2).norm() - exact));
+            EXPECT_LT((Rz.transpose() * w.r1).x(), 0.05);  // the hole's side of the tube
+        }
+    std::printf("torus: length vs the shortest path over its tube %.2e m\n", worstTorus);
+    EXPECT_LT(worstTorus, 1e-12);
+    EXPECT_EQ(calcSegmentWrap(torus, PathWrap::Method::Hybrid, true, {0.02, 0, -0.08}, {0.02, 0, 0.06}, w), WrapOutcome::NoWrap);
 }
 
 // Case O's arm26: six muscles over two cylinders and two ellipsoids (one

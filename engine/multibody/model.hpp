@@ -104,15 +104,16 @@ struct PathPoint {
 // in its frame W on the body. OpenSim's quadrant ("x", "-y", "all") keeps the
 // wrap on one side of an axis: wrapAxis and wrapSign (0: either side).
 struct WrapObject {
-    enum class Shape { Sphere, Cylinder, Ellipsoid };
+    enum class Shape { Sphere, Cylinder, Ellipsoid, Torus };
     std::string name;
     Shape shape = Shape::Sphere;
     int body = 0;
     Transform X_BW;
     bool active = true;
     int wrapAxis = 0, wrapSign = 0;
-    double radius = 0;                                    // Sphere, Cylinder
+    double radius = 0;                                    // Sphere, Cylinder; Torus: its tube's (inner_radius)
     double length = 0;                                    // Cylinder, along W's z
+    double outerRadius = 0;                               // Torus: its centre circle's, about W's z
     Eigen::Vector3d radii = Eigen::Vector3d::Zero();      // Ellipsoid
 };
 

@@ -286,6 +286,73 @@ WrapOutcome wrapCylinder(const WrapObject& w, bool onlyWrapOfPath, const Vector3
     return outcome;
 }
 
+// ----------------------------------------------------------------- torus ---
+// OpenSim's WrapTorus: a path through the torus' hole wraps over a cylinder
+// of the tube's radius laid along the centre circle at the circle's point
+// nearest the segment, constrained to the side facing the hole.
+
+// The point of the centre circle (radius, about z, in z = 0) nearest the
+// segment, as OpenSim finds it: from each end, the root along the line of
+// its residual (which is the derivative of the squared distance to a circle
+// of twice the radius: OpenSim's, kept), scaled onto the circle; the nearer,
+// or the one on the quadrant's side. False when neither is on that side.
+bool closestPointOnCentreCircle(double radius, const Vector3d& p1, const Vector3d& p2, int wrapSign, int wrapAxis, Vector3d& c) {
+    auto fromEnd = [&](const Vector3d& from, const Vector3d& to) {
+        const Vector3d n = unitOrZero(to - from);
+        const double c2 = 2 * from.dot(n), c3 = from.x() * n.x() + from.y() * n.y(), c4 = n.x() * n.x() + n.y() * n.y(),
+                     c5 = from.x() * from.x() + from.y() * from.y();
+        double u = 0;
+        for (int i = 0; i < 100; ++i) {
+            const double s = std::sqrt(u * u * c4 + 2 * c3 * u + c5);
+            if (!(s > 0)) break;
+            const double residual = c2 + 2 * u - 2 * radius * (2 * c4 * u + 2 * c3) / s;
+            const double slope = 2 - 4 * radius * (c4 / s - (c4 * u + c3) * (c4 * u + c3) / (s * s * s));
+            if (!(std::abs(slope) > 0)) break;
+            const double step = residual / slope;
+            u -= step;
+            if (std::abs(step) < 1e-12 * (1 + std::abs(u))) break;
+        }
+        return Vector3d(from + u * n);
+    };
+    const Vector3d a1 = fromEnd(p1, p2), a2 = fromEnd(p2, p1);
+    auto distance = [&](const Vector3d& x) { return std::sqrt(std::max(0.0, x.squaredNorm() + radius * radius - 2 * radius * x.head<2>().norm())); };
+    bool first = distance(a1) < distance(a2);
+    if (wrapSign != 0) {
+        const bool on1 = signOf(a1[wrapAxis]) == wrapSign, on2 = signOf(a2[wrapAxis]) == wrapSign;
+        if (!on1 && !on2) return false;
+        if (on1 != on2) first = on1;
+    }
+    const Vector3d& a = first ? a1 : a2;
+    const double planar = a.head<2>().norm();
+    c = Vector3d(a.x() * radius / planar, a.y() * radius / planar, 0);
+    return planar > 0;
+}
+
+WrapOutcome wrapTorus(const WrapObject& w, bool onlyWrapOfPath, const Vector3d& p1, const Vector3d& p2, SegmentWrap& out) {
+    Vector3d c;
+    if (!closestPointOnCentreCircle(w.outerRadius, p1, p2, w.wrapSign, w.wrapAxis, c)) return WrapOutcome::NoWrap;
+    // The cylinder's frame: x towards the torus' centre, y along -z, its axis z along the circle.
+    WrapObject tube;
+    tube.shape = WrapObject::Shape::Cylinder;
+    tube.radius = w.radius;
+    tube.length = 10000;
+    tube.wrapAxis = 0;
+    tube.wrapSign = 1;
+    Eigen::Matrix3d R;
+    R.row(0) = unitOrZero(-c);
+    R.row(1) = Vector3d(0, 0, -1);
+    R.row(2) = Vector3d(R.row(0)).cross(Vector3d(R.row(1)));
+    SegmentWrap inTube;
+    const WrapOutcome outcome = wrapCylinder(tube, onlyWrapOfPath, R * (p1 - c), R * (p2 - c), inTube);
+    // OpenSim reports "wrapped" even when its cylinder did not wrap, with the
+    // previous tangent points; a miss is a miss here.
+    if (outcome == WrapOutcome::NoWrap || outcome == WrapOutcome::InsideRadius) return outcome;
+    out.r1 = R.transpose() * inTube.r1 + c;
+    out.r2 = R.transpose() * inTube.r2 + c;
+    out.surfaceLength = inTube.surfaceLength;
+    return WrapOutcome::Wrapped;
+}
+
 // ------------------------------------------------------------- ellipsoid ---
 // In coordinates scaled by `factor` (3 / the sum of the radii), as OpenSim's
 // algorithm works best with numbers near 1; the centre is the origin.
@@ -595,6 +662,7 @@ WrapOutcome calcSegmentWrap(const WrapObject& object, PathWrap::Method method, b
         case WrapObject::Shape::Sphere: return wrapSphere(object, p1, p2, result);
         case WrapObject::Shape::Cylinder: return wrapCylinder(object, onlyWrapOfPath, p1, p2, result);
         case WrapObject::Shape::Ellipsoid: return wrapEllipsoid(object, method, p1, p2, result);
+        case WrapObject::Shape::Torus: return wrapTorus(object, onlyWrapOfPath, p1, p2, result);
     }
     return WrapOutcome::NoWrap;
 }

@@ -1,6 +1,6 @@
 #pragma once
 // One straight path segment over one wrap object, as OpenSim's wrap objects
-// compute it (WrapSphere, WrapCylinder, WrapEllipsoid::wrapLine): whether the
+// compute it (WrapSphere, WrapCylinder, WrapEllipsoid, WrapTorus::wrapLine): whether the
 // segment wraps, its two tangent points and the length over the surface
 // between them. Everything is in the wrap object's own frame W.
 //
@@ -11,7 +11,10 @@
 // does), and the ellipsoid's path is the 1 mm polyline in its wrapping plane,
 // found by the "fan" or "Frans" technique. Where OpenSim is plainly wrong we
 // are not: a sphere's far-side wrap has a positive length here (OpenSim 4.5
-// returns its negative).
+// returns its negative), and a torus whose cylinder misses reports no wrap
+// (OpenSim reports a wrap with the previous frame's tangent points). Its
+// nearest point on the centre circle is the root OpenSim's MINPACK call
+// looks for, found by Newton's method to 1e-12 rather than to MINPACK's 1e-4.
 //
 // OpenSim's wrap objects also read the previous frame's wrap (PathWrap's
 // previousWrap), but only where an iteration failed to converge, and then

@@ -491,8 +491,8 @@ private:
     std::vector<std::pair<std::string, const XMLElement*>> bodyWraps_;   // (body, one of its wrap objects)
     std::set<std::string> unsupportedWraps_;                              // wrap objects of shapes we do not compute
 
-    // The bodies' WrapObjectSets. Shapes we do not compute (WrapTorus, the
-    // Obst classes) are remembered, and a path that wraps over one is left out.
+    // The bodies' WrapObjectSets. Shapes we do not compute (the Obst
+    // classes) are remembered, and a path that wraps over one is left out.
     void loadWrapObjects() {
         for (const auto& wrap : bodyWraps_) {
             const XMLElement* el = wrap.second;  // not a structured binding: the lambda below captures it
@@ -503,6 +503,7 @@ private:
             if (tag == "WrapSphere") w.shape = WrapObject::Shape::Sphere;
             else if (tag == "WrapCylinder") w.shape = WrapObject::Shape::Cylinder;
             else if (tag == "WrapEllipsoid") w.shape = WrapObject::Shape::Ellipsoid;
+            else if (tag == "WrapTorus") w.shape = WrapObject::Shape::Torus;
             else {
                 warnOnce("wrap:" + tag, "wrap object shape not supported; the paths wrapping over one are left out", el);
                 unsupportedWraps_.insert(name);
@@ -535,6 +536,11 @@ private:
             if (w.shape == WrapObject::Shape::Ellipsoid) {
                 w.radii = xml::childVec3(src_, el, "dimensions");
                 for (int k = 0; k < 3; ++k) positive("dimensions", w.radii[k]);
+            } else if (w.shape == WrapObject::Shape::Torus) {
+                w.radius = positive("inner_radius", xml::childNumber(src_, el, "inner_radius", -1.0));
+                w.outerRadius = positive("outer_radius", xml::childNumber(src_, el, "outer_radius", -1.0));
+                if (w.outerRadius <= w.radius)
+                    throw errorAt(src_, el, "wrap torus '" + name + "': its outer_radius must exceed its inner_radius");
             } else {
                 w.radius = positive("radius", xml::childNumber(src_, el, "radius", 1.0));
                 if (w.shape == WrapObject::Shape::Cylinder) w.length = positive("length", xml::childNumber(src_, el, "length", 1.0));
