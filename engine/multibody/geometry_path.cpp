@@ -28,14 +28,14 @@ namespace {
 
 // One point of the path in the pose: an active path point, or a tangent
 // point of a wrap (OpenSim's PathWrapPoint), fixed on the wrap object's body.
+// Trivially constructible, so the stack array of them costs nothing until filled.
 struct PathStop {
-    const PathPoint* point = nullptr;  // null for a tangent point
-    int wrap = -1;                     // the tangent point's PathWrap, in path.wraps
-    int wrapObject = -1;
-    bool first = false;                // r1 (else r2) of its wrap
-    int body = 0;
-    Eigen::Vector3d x = Eigen::Vector3d::Zero();  // in ground
-    double surfaceLength = 0;          // r2: over the surface from r1
+    const PathPoint* point;  // null for a tangent point
+    int wrap;                // the tangent point's PathWrap, in path.wraps; -1 for a path point
+    int wrapObject;          // -1 for a path point
+    int body;
+    Eigen::Vector3d x;       // in ground
+    double surfaceLength;    // r2: over the surface from r1
 };
 
 // The path in the pose, on the stack: calcPathLength runs per frame.
@@ -44,10 +44,7 @@ public:
     CurrentPath(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q) {
         for (const PathPoint& p : path.points)
             if (isPathPointActive(p, q)) {
-                PathStop& s = stops_[static_cast<std::size_t>(size_++)];
-                s.point = &p;
-                s.body = p.body;
-                s.x = data.X_GB[static_cast<std::size_t>(p.body)] * calcPathPointLocationInBody(p, q);
+                stops_[static_cast<std::size_t>(size_++)] = {&p, -1, -1, p.body, data.X_GB[static_cast<std::size_t>(p.body)] * calcPathPointLocationInBody(p, q), 0};
             }
         applyWraps(model, path, data, q);
     }
@@ -146,16 +143,8 @@ private:
                     }
                 }
                 if (bestEnd < 0) continue;
-                PathStop r1, r2;
-                r1.wrap = r2.wrap = w;
-                r1.wrapObject = r2.wrapObject = pw.wrapObject;
-                r1.body = r2.body = wo.body;
-                r1.first = true;
-                r1.x = X_GW * best.r1;
-                r2.x = X_GW * best.r2;
-                r2.surfaceLength = best.surfaceLength;
-                insert(bestEnd, r1);
-                insert(bestEnd + 1, r2);
+                insert(bestEnd, {nullptr, w, pw.wrapObject, wo.body, X_GW * best.r1, 0});
+                insert(bestEnd + 1, {nullptr, w, pw.wrapObject, wo.body, X_GW * best.r2, best.surfaceLength});
             }
             const double length = calcLength();
             if (std::abs(length - lastLength) < 0.0005) break;
@@ -169,7 +158,7 @@ private:
         }
     }
 
-    std::array<PathStop, kMaxPathStops> stops_{};
+    std::array<PathStop, kMaxPathStops> stops_;  // the first size_ are filled
     int size_ = 0;
 };
 
