@@ -404,6 +404,31 @@ TEST_P(CaseOSo, ActivationsAndForcesAgreeWithOpenSimWithAndWithoutBounds) {
                     name.c_str(), wa[0].name.c_str(), wa[0].rms, wa[0].max, wf[0].name.c_str(), wf[0].rms, wf[0].max);
         for (const auto& w : wa) EXPECT_LE(w.rms, thelen ? 0.025 : 0.04) << name << " " << w.name;
         for (const auto& w : wf) EXPECT_LE(w.rms, thelen ? 4.0 : 5.0) << name << " " << w.name;
+        // Each Thelen muscle's capacity (force / activation) is OpenSim's: it
+        // depends on the wrapped length (BIClong over its ellipsoid, TRIlat
+        // and TRImed over their cylinder) through the force-length curve, so
+        // this checks the wrapping against OpenSim's. Millard's capacities
+        // here are not OpenSim's (up to 34 % apart on BIClong's descending
+        // limb, where case P's agree to 2.4e-6): printed, not asserted.
+        // Thelen: within 9e-6 everywhere but BRA's first two frames of the
+        // bounds setup (3.7e-4, its cylinder wrap engaged; not explained yet).
+        double worst = 0;
+        int checked = 0;
+        for (std::size_t j = 0; j < 6; ++j) {
+            const int ca = aa.requireColumn(run.actuators[j], a.file), cf = ff.requireColumn(run.actuators[j], f.file);
+            for (Eigen::Index r = 0; r < run.time.size(); ++r) {
+                const auto jj = static_cast<Eigen::Index>(j);
+                if (!(aa.data(r, ca) > 1e-3) || !(run.activation(r, jj) > 1e-3)) continue;
+                worst = std::max(worst, std::abs((run.force(r, jj) / run.activation(r, jj)) / (ff.data(r, cf) / aa.data(r, ca)) - 1));
+                ++checked;
+            }
+        }
+        std::printf("case O %s %s capacities vs OpenSim's force / activation: %d samples, worst relative %.2e\n", muscleClass.c_str(),
+                    name.c_str(), checked, worst);
+        if (thelen) {
+            EXPECT_GT(checked, 100) << name;
+            EXPECT_LT(worst, name == "arm26" ? 1e-5 : 1e-3) << name;
+        }
     }
 }
 
