@@ -7,8 +7,12 @@
 //      through `rtmsk latency`, which measures in the same run the floor: 4
 //      hand-offs x the one-way wake of a sleeping process at that rate, plus
 //      the IK solve; the ratio to it is the figure to quote.
+//  (c) paced throughput: the replay paced at rising rates (2 IK workers,
+//      gait2392 with plates, the recorder writing every frame), each for
+//      --seconds, the dropped and lost frames counted: the highest rate
+//      without a drop is the pipeline's sustained throughput.
 //   bench_pipeline [--seconds 10] [--max-workers 4] [--soak-minutes 0]
-//                  [--only throughput|latency] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
+//                  [--only throughput|latency|paced] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
 //                  [--readers 4]
 // --soak-minutes 10 runs the 2 kHz case for that long (the no-loss soak).
 // --cpus pins the latency run's stages, in the order acquisition, IK worker 0,
@@ -95,6 +99,24 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--soak-minutes")) soakMinutes = std::atof(argv[i + 1]);
     }
     rtmsk::bench::printMachine();
+    if (only == "paced") {
+        std::printf("\n(c) paced throughput, gait2392 with 2 plates, 2 IK workers, %g s per rate, the recorder writing every frame\n", seconds);
+        double sustained = 0;
+        for (double rate : {2000.0, 4000.0, 6000.0, 8000.0, 10000.0, 12000.0, 14000.0, 16000.0}) {
+            const std::string out = run(writeConfig("paced", false, 2, rate / 60.0, static_cast<long long>(rate * seconds), placement));
+            const double acquired = rtmsk::bench::findNumber(out, "frames acquired ([0-9]+)"),
+                         dropped = rtmsk::bench::findNumber(out, "dropped at acquisition \\(IK behind\\) ([0-9]+)"),
+                         lost = rtmsk::bench::findNumber(out, "lost in the pipeline ([0-9]+)"), recorded = rtmsk::bench::findNumber(out, "recorded ([0-9]+)"),
+                         lapped = rtmsk::bench::findNumber(out, "recorder lapped ([0-9]+)");
+            std::printf("  %6.0f frames/s: acquired %8.0f  dropped %7.0f  lost %5.0f  recorder lapped %5.0f  recorded %8.0f\n", rate, acquired, dropped,
+                        lost, lapped, recorded);
+            std::fflush(stdout);
+            if (dropped == 0 && lost == 0 && lapped == 0 && recorded == acquired && acquired > 0) sustained = rate;
+            else break;
+        }
+        std::printf("  sustained without a drop: %.0f frames/s\n", sustained);
+        return 0;
+    }
     if (only != "latency") {
         std::printf("\n(a) throughput, replay as fast as possible (frames/s, first acquired to last ID done)\n");
         std::printf("  %-34s", "model \\ IK workers");
