@@ -62,7 +62,8 @@ StaticOptimizationWorkspace::StaticOptimizationWorkspace(const StaticOptimizatio
     trialLambda.setZero(n);
     momentArms.setZero(p.getModel().getNumCoordinates());
     H.setZero(n, n);
-    factor = Eigen::LDLT<Eigen::MatrixXd>(n);
+    // Sized by a first factorisation (LDLT(n) would leave its status unset, and copying it reads that).
+    factor.compute(Eigen::MatrixXd::Identity(n, n));
     const auto& muscles = p.getModel().muscles;
     for (std::size_t i = 0; i < muscles.size(); ++i) {
         lower[static_cast<Eigen::Index>(i)] = muscles[i].minControl;
