@@ -408,8 +408,10 @@ TEST_P(CaseOSo, ActivationsAndForcesAgreeWithOpenSimWithAndWithoutBounds) {
         // depends on the wrapped length (BIClong over its ellipsoid, TRIlat
         // and TRImed over their cylinder) through the force-length curve, so
         // this checks the wrapping against OpenSim's. Millard's capacities
-        // here are not OpenSim's (up to 34 % apart on BIClong's descending
-        // limb, where case P's agree to 2.4e-6): printed, not asserted.
+        // here are not the standard's (up to 34 % apart on BIClong's
+        // descending limb, where case P's agree to 2.4e-6; the standards look
+        // older than OpenSim 4's default active force-length curve, see the
+        // README): printed, not asserted.
         // Thelen: within 9e-6 everywhere but BRA's first two frames of the
         // bounds setup (3.7e-4, its cylinder wrap engaged; not explained yet).
         double worst = 0;
