@@ -101,6 +101,16 @@ struct StaticOptimizationSolver {
         }
     }
 
+    // ws.factor := LDLT of the dual's generalized Hessian B diag(slope) B^T,
+    // regularised by 1e-14 of its largest diagonal.
+    void factorDualHessian() {
+        ws.H.setZero();
+        for (Eigen::Index j = 0; j < ws.x.size(); ++j)
+            if (ws.slope[j] > 0) ws.H.selfadjointView<Eigen::Lower>().rankUpdate(ws.B.col(j), ws.slope[j]);
+        ws.H.diagonal().array() += 1e-14 * std::max(1.0, ws.H.diagonal().maxCoeff());
+        ws.factor.compute(ws.H.selfadjointView<Eigen::Lower>());
+    }
+
     double calcObjective() const {
         double f = 0;
         for (Eigen::Index i = 0; i < ws.x.size(); ++i) f += exponent == 2 ? ws.x[i] * ws.x[i] : std::pow(std::abs(ws.x[i]), exponent);
@@ -167,10 +177,8 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
         // every muscle sits at its minimum, the dual has no curvature along a
         // coordinate no reserve serves (arm26 has none), and Newton's first
         // step is unbounded.
-        ws.H.setZero();
-        for (Eigen::Index j = 0; j < ws.x.size(); ++j) ws.H.selfadjointView<Eigen::Lower>().rankUpdate(ws.B.col(j), 0.5);
-        ws.H.diagonal().array() += 1e-12 * std::max(1.0, ws.H.diagonal().maxCoeff());
-        ws.factor.compute(ws.H.selfadjointView<Eigen::Lower>());
+        ws.slope.setConstant(0.5);  // dx/dy of every actuator there; updatePrimal overwrites it
+        solver.factorDualHessian();
         ws.lambda = ws.factor.solve(target);
         if (!ws.lambda.allFinite()) ws.lambda.setZero();
     }
@@ -184,11 +192,7 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
             break;
         }
         if (status.iterations >= p.getSettings().maxIterations) break;
-        ws.H.setZero();
-        for (Eigen::Index j = 0; j < ws.x.size(); ++j)
-            if (ws.slope[j] > 0) ws.H.selfadjointView<Eigen::Lower>().rankUpdate(ws.B.col(j), ws.slope[j]);
-        ws.H.diagonal().array() += 1e-14 * std::max(1.0, ws.H.diagonal().maxCoeff());
-        ws.factor.compute(ws.H.selfadjointView<Eigen::Lower>());
+        solver.factorDualHessian();
         // Armijo backtracking on the concave dual; the direction solves H d = residual.
         const double dual0 = solver.calcDual(ws.lambda, target);
         ws.direction = ws.factor.solve(ws.residual);
