@@ -116,6 +116,9 @@ TEST(BadOsim, WrapObjectsAndPathWrapsNameWhatIsWrong) {
             "path of 'BIClong' wraps over 'BIClong_hh', which no body's WrapObjectSet holds");
     refusal("wrap_method.osim", "<method>hybrid</method>", "<method>fastest</method>", "wrap method 'fastest' is not hybrid, midpoint or axial");
     refusal("wrap_range.osim", "<range> 2 3</range>", "<range> 2</range>", "a PathWrap's <range> needs 2 numbers");
+    refusal("wrap_range_far.osim", "<range> 2 3</range>", "<range> 2 30</range>", "PathWrap <range> 2 30 is not two point numbers of its 9 points");
+    refusal("wrap_range_huge.osim", "<range> 2 3</range>", "<range> 2 1e300</range>", "is not two point numbers");
+    refusal("wrap_range_fraction.osim", "<range> 2 3</range>", "<range> 2 2.5</range>", "is not two point numbers");
     refusal("wrap_twice.osim", "<WrapCylinder name=\"TRI\">", "<WrapCylinder name=\"TRIlongglen\">", "a second wrap object named 'TRIlongglen'");
     // A shape we do not compute: the paths over it are left out, with a warning naming it.
     std::string obst = replaceOnce(full, "<WrapCylinder name=\"TRI\">", "<WrapCylinderObst name=\"TRI\">");

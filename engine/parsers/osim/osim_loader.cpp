@@ -742,6 +742,12 @@ private:
                     if (const XMLElement* range = child(w, "range")) {
                         const auto r = xml::doubles(src_, range);
                         if (r.size() != 2) throw errorAt(src_, range, "path of '" + path.force + "': a PathWrap's <range> needs 2 numbers");
+                        // 1-based point numbers, or below 1 for the first / the last point.
+                        const double n = static_cast<double>(path.points.size());
+                        for (double v : r)
+                            if (!(v == std::floor(v) && v <= n && v >= -n))
+                                throw errorAt(src_, range, "path of '" + path.force + "': PathWrap <range> " + xml::text(range) +
+                                                               " is not two point numbers of its " + std::to_string(path.points.size()) + " points");
                         pw.startPoint = static_cast<int>(r[0]);
                         pw.endPoint = static_cast<int>(r[1]);
                     }
