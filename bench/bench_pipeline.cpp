@@ -4,9 +4,11 @@
 //      Rajagopal model with patella couplers (case L);
 //  (b) end-to-end latency, acquisition stamp to ID done, with gait2392 replayed
 //      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x),
-//      through `rtmsk latency`, which measures in the same run the floor: 4
-//      hand-offs x the one-way wake of a sleeping process at that rate, plus
-//      the IK solve; the ratio to it is the figure to quote.
+//      through `rtmsk latency`, for each layout of stages per process
+//      (isolated, fused, fused_with_recorder) in turn, which measures in the
+//      same run the floor: the layout's hand-offs x the one-way wake of a
+//      sleeping process at that rate, plus the IK solve; the ratio to it is
+//      the figure to quote, beside the stages' CPU use.
 //  (c) paced throughput: the replay paced at rising rates (2 IK workers,
 //      gait2392 with plates, the recorder writing every frame), each for
 //      --seconds, the dropped and lost frames counted: the highest rate
@@ -52,8 +54,9 @@ struct Placement {
     bool spin = false;
 };
 
+// layout: layout.processes' name ("isolated", "fused", "fused_with_recorder"); empty: the default.
 std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames,
-                        const Placement& placement = {}) {
+                        const Placement& placement = {}, const std::string& layout = "") {
     const std::string d = rtmsk::bench::findDataDir();
     const std::string g = d + "/opensim-models/Pipelines/Gait2392_Simbody/";
     const std::string r = d + "/opensim-models_c71a184/Pipelines/Rajagopal/";
@@ -67,14 +70,17 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
     if (!rajagopal) f << "external_loads = \"" << g << "subject01_walk1_grf.xml\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n";
     f << "[filter]\ncutoff_hz = 6\n[channels]\ncapacity = 4096\n[output]\ndirectory = \"/tmp/rtmsk_bench_" << name << "_out\"\n";
     if (placement.spin) f << "[realtime]\nwait = \"spin\"\n";
+    if (!layout.empty()) f << "[layout]\nprocesses = \"" << layout << "\"\n";
     if (!placement.cpus.empty()) {
         const auto& c = placement.cpus;
         const auto at = [&](std::size_t i) { return c[i % c.size()]; };
         f << "[cpus]\nacquisition = " << at(0) << "\nik = [";
         for (int w = 0; w < workers; ++w) f << (w ? ", " : "") << at(1 + static_cast<std::size_t>(w));
         const std::size_t next = 1 + static_cast<std::size_t>(workers);
-        f << "]\nsequencer = " << at(next) << "\nfilter = " << at(next + 1) << "\ndynamics = " << at(next + 2)
-          << "\nrecorder = " << at(next + 3) << "\n";
+        // Stages that share a process share its CPU: the chain takes the first's.
+        const bool fused = layout.rfind("fused", 0) == 0, withRecorder = layout == "fused_with_recorder";
+        f << "]\nsequencer = " << at(next) << "\nfilter = " << at(fused ? next : next + 1) << "\ndynamics = " << at(fused ? next : next + 2)
+          << "\nrecorder = " << at(withRecorder ? next : next + 3) << "\n";
     }
     return path;
 }
@@ -133,23 +139,25 @@ int main(int argc, char** argv) {
         }
     }
     if (only == "throughput") return 0;
-    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers, %s, waits: %s\n",
+    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers, %s, waits: %s;\n"
+                "    each layout of stages per process (layout.processes) in turn at each rate; the floor is the layout's hand-offs x the\n"
+                "    one-way wake of a sleeping process measured in the same run, + the IK solve; CPU: the stages' CPU time / wall time\n",
                 placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
+    std::printf("  %-20s %6s %3s %8s %8s %8s %8s %8s %7s %7s %6s %8s\n", "layout", "Hz", "rd", "p50 us", "p99 us", "p99.9 us", "max us", "floor us",
+                "p50/fl", "p99/fl", "CPU", "drop/lost");
     for (int attached : readers > 0 ? std::vector<int>{0, readers} : std::vector<int>{0})
-        for (double rate : {200.0, 2000.0}) {
-            const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
-            const std::string out =
-                measureLatency(writeConfig("lat", false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement), secs, attached);
-            const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
-            std::printf("  %6.0f Hz, %5.0f s, %d readers: p50 %8.1f us  p99 %8.1f us  p99.9 %8.1f us  max %8.1f us", rate, secs, attached,
-                        e2e.p50, e2e.p99, e2e.p999, e2e.max);
-            std::printf("  floor %6.1f us (hop %5.1f us): p50 %.2fx, p99 %.2fx", rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
-                        rtmsk::bench::findNumber(out, "hand-offs x ([0-9.]+) us"), rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"),
-                        rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"));
-            std::printf("  acquired %.0f, dropped %.0f, lost %.0f, recorded %.0f\n", rtmsk::bench::findNumber(out, "acquired ([0-9]+),"),
-                        rtmsk::bench::findNumber(out, "dropped ([0-9]+),"), rtmsk::bench::findNumber(out, "lost ([0-9]+),"),
-                        rtmsk::bench::findNumber(out, "recorded ([0-9]+)"));
-            std::fflush(stdout);
-        }
+        for (double rate : {200.0, 2000.0})
+            for (const char* layout : {"isolated", "fused", "fused_with_recorder"}) {
+                const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
+                const std::string out = measureLatency(
+                    writeConfig(std::string("lat_") + layout, false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement, layout), secs, attached);
+                const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
+                std::printf("  %-20s %6.0f %3d %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %6.2f %4.0f/%.0f\n", layout, rate, attached, e2e.p50, e2e.p99,
+                            e2e.p999, e2e.max, rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
+                            rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"), rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"),
+                            rtmsk::bench::findNumber(out, "stages' CPU ([0-9.]+) cores"), rtmsk::bench::findNumber(out, "dropped ([0-9]+),"),
+                            rtmsk::bench::findNumber(out, "lost ([0-9]+),"));
+                std::fflush(stdout);
+            }
     return 0;
 }

@@ -157,6 +157,7 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     ASSERT_EQ(demo.exitCode, 0) << demo.text;
     const std::string config = (dir / "demo" / "pipeline.toml").string();
     fs::copy_file(config, dir / "other.toml");
+    std::ofstream(dir / "other.toml", std::ios::app) << "[layout]\nprocesses = \"isolated\"\n";  // compared with the default layout
     const Output o = runCommand(exe() + " latency " + config + " --rate 200,500 --seconds 1 --compare " + (dir / "other.toml").string() +
                                 " --readers 1 --reader-cpus 0 --report " + (dir / "report").string());
     ASSERT_EQ(o.exitCode, 0) << o.text;
@@ -164,11 +165,17 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     for (const char* run : {"pipeline at 200 Hz", "other at 200 Hz", "pipeline at 500 Hz", "other at 500 Hz"})
         EXPECT_NE(o.text.find(run), std::string::npos) << run << "\n" << o.text;
     EXPECT_NE(o.text.find("end-to-end p50 is"), std::string::npos) << o.text;
+    // The floor counts the layout's hand-offs: 2 fused, 4 isolated.
+    EXPECT_NE(o.text.find("pipeline at 200 Hz (layout fused)"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("other at 200 Hz (layout isolated)"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("floor: 2 hand-offs"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("floor: 4 hand-offs"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("stages' CPU "), std::string::npos) << o.text;
     EXPECT_NE(o.text.find("dropped 0, lost 0"), std::string::npos) << o.text;
     const std::string csv = readText((dir / "report" / "latency.csv").string());
     long rows = 0;
     for (char ch : csv) rows += ch == '\n';
-    EXPECT_EQ(rows, 1 + 4 * (8 + 2)) << csv;  // header; per run 8 spans, the wake hop and the floor
+    EXPECT_EQ(rows, 1 + 4 * (8 + 3)) << csv;  // header; per run 8 spans, the wake hop, the floor and the stages' CPU
     for (const char* run : {"pipeline_200hz", "other_200hz", "pipeline_500hz", "other_500hz"})
         EXPECT_TRUE(fs::exists(dir / "report" / run / "end_to_end.svg")) << run;
     std::ofstream(dir / "replay.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \"walk.trc\"\n";

@@ -101,6 +101,32 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
 
 INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline, ::testing::Values(1, 2, 4));
 
+// layout.processes: which stages share a process changes nothing of what is
+// computed. With one IK worker (a deterministic warm start) every layout
+// records the same bytes, and each runs the processes it names.
+TEST(PipelineLayouts, EveryLayoutRecordsTheSameTables) {
+    const struct {
+        const char* layout;
+        int processes;  // with one IK worker
+    } layouts[] = {{"\"isolated\"", 6}, {"\"fused\"", 4}, {"\"fused_with_recorder\"", 3}, {"[\"filter+dynamics\"]", 5}};
+    const char* const tables[] = {"ik.mot", "q.mot", "qdot.sto", "qddot.sto", "tau.sto", "joint_loads.sto", "ik_marker_errors.sto"};
+    std::string reference;
+    for (const auto& l : layouts) {
+        const std::string dir = tempDir("layout" + std::to_string(l.processes));
+        const RunResult run = runPipeline(writeConfig(dir, "pl" + std::to_string(getpid()) + "n" + std::to_string(l.processes), 1, "0",
+                                                      std::string("[layout]\nprocesses = ") + l.layout + "\n"));
+        ASSERT_EQ(run.exitCode, 0) << run.output;
+        EXPECT_NE(run.output.find(std::to_string(l.processes) + " processes (layout "), std::string::npos) << l.layout << "\n" << run.output;
+        const FrameAccount account = readAccount(run.output);
+        EXPECT_EQ(account.recorded, 151u) << run.output;
+        EXPECT_TRUE(account.balances()) << run.output;
+        std::string recorded;
+        for (const char* t : tables) recorded += readText(dir + "/out/" + t);
+        if (reference.empty()) reference = recorded;
+        EXPECT_EQ(recorded, reference) << "layout " << l.layout << " recorded other values than the isolated layout";
+    }
+}
+
 // [muscles]: static optimisation in the pipeline, frame by frame, must be the
 // offline solver's on the pipeline's own filtered motion and moments
 // (activations to 1e-6; the problem is strictly convex, so warm or cold

@@ -15,6 +15,8 @@
 #include <thread>
 
 #include "io/table_io.hpp"
+#include "pipeline/config.hpp"
+#include "pipeline/registry.hpp"
 #include "rtmsk/frame_layout.hpp"
 #include "shm/work_queue.hpp"
 #include "pipeline_support.hpp"
@@ -38,14 +40,16 @@ std::string hostile(const std::string& fault, int from = 20, int samples = 5, in
 
 std::vector<pid_t> findStages(const std::string& config) {
     std::vector<pid_t> pids;
-    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z]+ " + config + " '").c_str(), "r");
+    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z+]+ " + config + " '").c_str(), "r");
     int pid;
     while (p && std::fscanf(p, "%d", &pid) == 1) pids.push_back(pid);
     if (p) pclose(p);
     return pids;
 }
+// The process that runs `role` (a stage, or a chain such as "sequencer+filter+dynamics").
 pid_t findStage(const std::string& config, const std::string& role, int index = -1) {
-    FILE* p = popen(("pgrep -f -x 'rtmsk __stage " + role + " " + config + " " + std::to_string(index) + " [0-9]+'").c_str(), "r");
+    const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+");
+    FILE* p = popen(("pgrep -f -x 'rtmsk __stage " + pattern + " " + config + " " + std::to_string(index) + " [0-9]+'").c_str(), "r");
     int pid = -1;
     if (p && std::fscanf(p, "%d", &pid) != 1) pid = -1;
     if (p) pclose(p);
@@ -88,10 +92,26 @@ void waitFor(const std::function<bool()>& done, std::chrono::milliseconds limit)
     while (!done() && std::chrono::steady_clock::now() < end) std::this_thread::sleep_for(5ms);
 }
 
-// A 2.5 s real-rate run in which `role` is killed 0.7 s after all seven stages run.
+// How many processes the run of this configuration has (its layout).
+std::size_t countProcesses(const std::string& config) {
+    const pipeline::PipelineConfig c = pipeline::readPipelineConfig(config);
+    std::size_t n = 0;
+    for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(c)) n += static_cast<std::size_t>(pipeline::countInstances(p.getHead(), c));
+    return n;
+}
+void waitForEveryProcess(const std::string& config) {
+    const std::size_t n = countProcesses(config);
+    waitFor([&] { return findStages(config).size() == n; }, 5s);
+}
+// Every stage in a process of its own, so that one stage can be killed.
+const std::string kIsolated = "[layout]\nprocesses = \"isolated\"\n";
+// The layout a kill test runs: a chain's name is killed in the default layout.
+std::string layoutToKill(const std::string& process) { return process.find('+') != std::string::npos ? "" : kIsolated; }
+
+// A 2.5 s real-rate run in which `role` is killed 0.7 s after every process runs.
 RunResult runKillingStage(const std::string& config, const std::string& role) {
     return runPipeline(config, [&] {
-        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        waitForEveryProcess(config);
         std::this_thread::sleep_for(700ms);
         signalProcess(findStage(config, role), SIGKILL);
     });
@@ -107,7 +127,7 @@ TEST(SupervisorKilled, StagesDrainStopAndCleanUpAndANewRunIsRefusedWhileOneLives
     double noticedMs = -1;
     std::string second;
     const RunResult run = runPipeline(config, [&](pid_t supervisor) {
-        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        waitForEveryProcess(config);
         std::this_thread::sleep_for(800ms);
         const pid_t recorder = findStage(config, "recorder");
         ASSERT_GT(recorder, 0);
@@ -136,7 +156,7 @@ class StageCrash : public ::testing::TestWithParam<const char*> {};
 TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
     const std::string role = GetParam();
     const std::string dir = tempDir("crash_" + role);
-    const RunResult run = runKillingStage(writeConfig(dir, "rc" + std::to_string(getpid()) + role, 2, "1"), role);
+    const RunResult run = runKillingStage(writeConfig(dir, "rc" + std::to_string(getpid()) + role, 2, "1", layoutToKill(role)), role);
     EXPECT_EQ(run.exitCode, 1) << run.output;
     EXPECT_NE(run.output.find("FAILED: " + role + " stopped with signal 9"), std::string::npos) << run.output;
     const FrameAccount a = readAccount(run.output);
@@ -146,18 +166,22 @@ TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
     EXPECT_EQ(static_cast<std::uint64_t>(rows), a.recorded) << run.output;
     std::printf("%s killed: %ld rows recorded and complete, exit %d\n", role.c_str(), rows, run.exitCode);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "sequencer", "recorder"));
+INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "recorder"));
 
-// Filter and dynamics are restarted; the replacement continues after the last
-// frame its predecessor passed on, so nothing is lost or duplicated.
+// Sequencer, filter and dynamics are restarted, alone or as the default
+// layout's chain; the replacement continues after the last frame its
+// predecessor passed on, so nothing is lost or duplicated.
 class StageRestart : public ::testing::TestWithParam<const char*> {};
 TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     const std::string role = GetParam();
-    const std::string dir = tempDir("restart_" + role);
-    const RunResult run = runKillingStage(writeConfig(dir, "rr" + std::to_string(getpid()) + role, 2, "1"), role);
+    const std::string plain = std::regex_replace(role, std::regex("\\+"), "_");  // paths and names stay free of regex characters
+    const std::string dir = tempDir("restart_" + plain);
+    const std::string instance = "rr" + std::to_string(getpid()) + plain;
+    const RunResult run = runKillingStage(writeConfig(dir, instance, 2, "1", layoutToKill(role)), role);
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(run.output, m, std::regex(role + " died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
+    const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+");
+    ASSERT_TRUE(std::regex_search(run.output, m, std::regex(pattern + " died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
     const FrameAccount a = readAccount(run.output);
     EXPECT_EQ(a.acquired, 151u);
     EXPECT_EQ(a.restarts, 1u);
@@ -168,7 +192,8 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     std::printf("%s killed: restarted in %s ms, %llu of 151 recorded, %llu lost\n", role.c_str(), m[1].str().c_str(),
                 (unsigned long long)a.recorded, (unsigned long long)a.lost);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("filter", "dynamics"));
+INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics"),
+                         [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
 // Issue 11, item 3.
 TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
@@ -180,7 +205,7 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 256, kReplay,
                                            "loop = true\nmax_frames = \"3000\"\n");
     const RunResult run = runPipeline(config, [&] {
-        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        waitForEveryProcess(config);
         std::this_thread::sleep_for(500ms);
         const pid_t worker = findStage(config, "ik", 1);
         // Freeze it while it holds a frame: its entry in the queue's registry names one.
@@ -255,7 +280,7 @@ TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
     const std::string config = writeConfig(dir, "rd" + std::to_string(getpid()), 2, "1");
     double stopMs = 0;
     const RunResult run = runPipeline(config, [&](pid_t supervisor) {
-        waitFor([&] { return findStages(config).size() == 7; }, 5s);
+        waitForEveryProcess(config);
         std::this_thread::sleep_for(700ms);
         const pid_t worker = findStage(config, "ik", 1);
         signalProcess(worker, SIGKILL);
@@ -366,6 +391,13 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
         {"[realtime]\nfifo_priority = 1.5\n", "", "'realtime.fifo_priority': must be a whole number (an integer), not the number 1.5"},
         {"[sequencer]\nwait_ms = \"fast\"\n", "", "'sequencer.wait_ms': must be a number, not the string \"fast\""},
         {"[cpus]\nik = \"all\"\n", "", "'cpus.ik': must be a CPU number or a list of them, not the string \"all\""},
+        {"[layout]\nprocesses = \"fast\"\n", "", "'layout.processes': no layout named \"fast\""},
+        {"[layout]\nprocesses = 3\n", "", "'layout.processes': must be a layout's name or a list of chains, not the integer 3"},
+        {"[layout]\nprocesses = [\"ik+sequencer\"]\n", "", "ik runs one process per IK worker (ik.workers) and cannot share a process"},
+        {"[layout]\nprocesses = [\"filter+sequencer\"]\n", "", "sequencer does not follow filter on the path"},
+        {"[layout]\nprocesses = [\"filter+dynamic\"]\n", "", "'layout.processes': unknown pipeline stage 'dynamic'"},
+        {"[layout]\nprocesses = [\"sequencer+filter\", \"filter+dynamics\"]\n", "", "names stage filter in two chains"},
+        {"[cpus]\nfilter = 0\ndynamics = 1\n", "", "'cpus.dynamics': pins dynamics to CPU 1 but it shares a process with filter"},
     };
     for (const auto& k : cases) {
         const std::string dir = tempDir("config");

@@ -8,6 +8,7 @@
 #include <pthread.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -28,6 +29,7 @@
 #include "common/text.hpp"
 #include "io/table_io.hpp"
 #include "pipeline/config.hpp"
+#include "pipeline/registry.hpp"
 #include "pipeline/supervisor.hpp"
 #include "rtmsk/reader.hpp"
 #include "shm/wait.hpp"
@@ -36,8 +38,23 @@ namespace rtmsk::cli {
 
 namespace {
 
-// The critical path's hand-offs between processes: acquisition -> IK -> sequencer -> filter -> ID.
-constexpr int kHops = 4;
+// The critical path's hand-offs between processes: one fewer than the
+// processes hosting its stages (every stage but the sink, the recorder):
+// 4 in the isolated layout (acquisition -> IK -> sequencer -> filter -> ID),
+// 2 in the fused one (acquisition -> IK -> sequencer+filter+ID).
+int countHandOffs(const pipeline::PipelineConfig& c) {
+    int processes = 0;
+    for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(c))
+        if (p.getHead().output) ++processes;
+    return processes - 1;
+}
+
+// CPU seconds used by this process's children that have ended (the stages).
+double getChildrenCpuSeconds() {
+    rusage u{};
+    getrusage(RUSAGE_CHILDREN, &u);
+    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
 
 // One-way latency of waking a sleeping process, as the pipeline's stages
 // wake each other (a process-shared futex word, the config's wait
@@ -85,7 +102,10 @@ struct RunResult {
     std::vector<Percentiles> percentiles;  // per span
     std::vector<double> endToEnd;          // us, every frame
     Percentiles wake;                      // the floor's one hop
+    int handOffs = 0;
     double floorUs = 0;
+    double cpuCores = 0;  // the stages' CPU time over the run's wall time: cores kept busy
+    std::string layout;
 };
 
 void writeHistogram(const std::string& path, const RunResult& r) {
@@ -185,7 +205,12 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
                 }
             }
         });
+    const double cpuBefore = getChildrenCpuSeconds();
+    const auto wallStart = std::chrono::steady_clock::now();
     r.summary = pipeline::runPipeline(c, true);
+    r.cpuCores = (getChildrenCpuSeconds() - cpuBefore) / std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
+    r.layout = c.layoutName;
+    r.handOffs = countHandOffs(c);
     done = true;
     for (auto& t : threads) t.join();
     const Table t = readTable(c.outputDirectory + "/latency.sto");
@@ -200,7 +225,7 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
         r.rate = static_cast<double>(t.time.size() - 1) / (t.time[t.time.size() - 1] - t.time[0]);
     r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
     const int ik = t.findColumn("ik_start_to_ik_end_us");
-    r.floorUs = kHops * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
+    r.floorUs = r.handOffs * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
     writeHistogram(c.outputDirectory + "/end_to_end.svg", r);
     return r;
 }
@@ -264,9 +289,9 @@ int runLatency(int argc, char** argv) {
     std::ofstream csv(report + "/latency.csv");
     csv << "config,rate_hz,span,p50_us,p99_us,p999_us,max_us\n";
     for (const RunResult& r : results) {
-        std::printf("\n%s at %.4g Hz: acquired %llu, dropped %llu, lost %llu, recorded %llu\n", r.config.c_str(), r.rate,
-                    static_cast<unsigned long long>(r.summary.acquired), static_cast<unsigned long long>(r.summary.dropped),
-                    static_cast<unsigned long long>(r.summary.lost), static_cast<unsigned long long>(r.summary.recorded));
+        std::printf("\n%s at %.4g Hz (layout %s): acquired %llu, dropped %llu, lost %llu, recorded %llu; stages' CPU %.2f cores\n", r.config.c_str(),
+                    r.rate, r.layout.c_str(), static_cast<unsigned long long>(r.summary.acquired), static_cast<unsigned long long>(r.summary.dropped),
+                    static_cast<unsigned long long>(r.summary.lost), static_cast<unsigned long long>(r.summary.recorded), r.cpuCores);
         std::printf("  %-28s %9s %9s %9s %9s\n", "span (us)", "p50", "p99", "p99.9", "max");
         for (std::size_t k = 0; k < r.spans.size(); ++k) {
             const Percentiles& p = r.percentiles[k];
@@ -276,9 +301,10 @@ int runLatency(int argc, char** argv) {
         const Percentiles& e = r.percentiles.back();
         std::printf("  floor: %d hand-offs x %.1f us (a sleeping process woken at this rate, p50) + the IK solve = %.1f us; "
                     "end-to-end p50 is %.2f x the floor, p99 %.2f x\n",
-                    kHops, r.wake.p50, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
+                    r.handOffs, r.wake.p50, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
         csv << r.config << "," << r.rate << ",wake_one_hop," << r.wake.p50 << "," << r.wake.p99 << "," << r.wake.p999 << "," << r.wake.max << "\n";
         csv << r.config << "," << r.rate << ",floor," << r.floorUs << ",,,\n";
+        csv << r.config << "," << r.rate << ",cpu_cores," << r.cpuCores << ",,,\n";
     }
     std::printf("\nwrote %s/latency.csv and an end_to_end.svg per run under %s\n", report.c_str(), report.c_str());
     return 0;

@@ -184,6 +184,46 @@ PipelineConfig readPipelineConfig(const std::string& path) {
             list.push_back(cpu(key, *node.node()));
         }
     }
+    c.chains = getNamedLayout(c.layoutName);
+    if (const auto node = at("layout.processes")) {
+        const auto refuse = [&](const std::string& why) { return fail("layout.processes", why); };
+        // The registry's reasons (an unknown stage, a chain out of path order), under this key.
+        const auto parse = [&](auto&& f) {
+            try {
+                return f();
+            } catch (const Error& e) {
+                throw refuse(e.what());
+            }
+        };
+        if (const auto name = node.value<std::string>()) {
+            c.layoutName = *name;
+            c.chains = parse([&] { return getNamedLayout(*name); });
+        } else if (const auto* list = node.as_array()) {
+            c.layoutName = "custom";
+            c.chains.clear();
+            for (const auto& entry : *list) {
+                if (!entry.is_string()) throw refuse("each chain is a string of stages joined by '+', such as \"sequencer+filter+dynamics\"");
+                c.chains.push_back(parse([&] { return parseProcessName(**entry.as_string()).getRoles(); }));
+            }
+        } else {
+            throw refuse("must be a layout's name or a list of chains, not " + describe(*node.node()));
+        }
+        std::set<std::string> placed;
+        for (const auto& chain : c.chains)
+            for (const std::string& role : chain)
+                if (!placed.insert(role).second) throw refuse("names stage " + role + " in two chains; a stage runs in one process");
+    }
+    for (const auto& chain : c.chains) {
+        int pinned = -1;
+        std::string pinnedBy;
+        for (const std::string& role : chain)
+            if (const int cpu = c.getCpu(role, 0); cpu >= 0) {
+                if (pinned >= 0 && cpu != pinned)
+                    throw fail("cpus." + role, "pins " + role + " to CPU " + std::to_string(cpu) + " but it shares a process with " + pinnedBy +
+                                                   " (layout.processes), pinned to CPU " + std::to_string(pinned));
+                pinned = cpu, pinnedBy = role;
+            }
+    }
     std::int64_t prio = 0;
     integer("realtime.fifo_priority", prio, 0, 99);
     c.fifoPriority = static_cast<int>(prio);

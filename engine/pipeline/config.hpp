@@ -62,6 +62,13 @@ struct PipelineConfig {
     std::string outputDirectory = "rtmsk-out";
     std::string jointLoadsNormalize = "none";  // output.joint_loads: none, mass, mass-height (tools/id_tool.hpp)
     double heightM = 0;                        // output.height_m, for mass-height
+    // layout.processes: the chains of consecutive stages that share a process
+    // (registry.hpp ProcessSpec); every stage not named runs alone. A name
+    // ("isolated", "fused", "fused_with_recorder") or a list such as
+    // ["sequencer+filter+dynamics"]. The default is the README's measured best.
+    std::string layoutName = kDefaultLayout;  // the name, or "custom" for a list
+    std::vector<std::vector<std::string>> chains;
+    static constexpr const char* kDefaultLayout = "fused";
     std::uint32_t channelCapacity = 1024;
     double sequencerWaitMs = 100;  // a frame still missing after this is declared lost
     // Pinning, per stage role (`cpus.<role>`): a stage with several instances

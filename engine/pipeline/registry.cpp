@@ -18,7 +18,7 @@ const std::vector<StageSpec>& getStageRegistry() {
     static const std::vector<StageSpec> registry = {
         {"acquisition", nullptr, channel::kMarkers, Stamp::Count, Stamp::Acquired, false, false, &makeAcquisition},
         {"ik", channel::kMarkers, channel::kIk, Stamp::IkStart, Stamp::IkEnd, true, true, &makeIkWorker},
-        {"sequencer", channel::kIk, channel::kSequenced, Stamp::Count, Stamp::Sequenced, false, false, &makeSequencer},
+        {"sequencer", channel::kIk, channel::kSequenced, Stamp::Count, Stamp::Sequenced, false, true, &makeSequencer},
         {"filter", channel::kSequenced, channel::kFiltered, Stamp::Count, Stamp::Filtered, false, true, &makeFilter},
         {"dynamics", channel::kFiltered, channel::kOutput, Stamp::Count, Stamp::IdDone, false, true, &makeDynamics},
         {"recorder", channel::kOutput, nullptr, Stamp::Count, Stamp::Count, false, false, &makeRecorder},
@@ -39,6 +39,86 @@ const StageSpec& getSourceStage() {
     for (const StageSpec& s : getStageRegistry())
         if (!s.input) return s;
     throw Error("the stage registry has no source");
+}
+
+namespace {
+std::size_t getPathPosition(const StageSpec& spec) { return static_cast<std::size_t>(&spec - getStageRegistry().data()); }
+}  // namespace
+
+std::string ProcessSpec::getName() const {
+    std::string name;
+    for (const StageSpec* s : stages) name += (name.empty() ? "" : "+") + std::string(s->role);
+    return name;
+}
+std::vector<std::string> ProcessSpec::getRoles() const {
+    std::vector<std::string> roles;
+    for (const StageSpec* s : stages) roles.emplace_back(s->role);
+    return roles;
+}
+
+bool ProcessSpec::isRestartedOnCrash() const {
+    return std::all_of(stages.begin(), stages.end(), [](const StageSpec* s) { return s->restartOnCrash; });
+}
+
+int ProcessSpec::getCpu(const PipelineConfig& c, int index) const {
+    for (const StageSpec* s : stages)
+        if (const int cpu = c.getCpu(s->role, index); cpu >= 0) return cpu;
+    return -1;
+}
+
+std::vector<std::vector<std::string>> getNamedLayout(const std::string& name) {
+    if (name == "isolated") return {};
+    if (name == "fused") return {{"sequencer", "filter", "dynamics"}};
+    if (name == "fused_with_recorder") return {{"sequencer", "filter", "dynamics", "recorder"}};
+    throw Error("no layout named \"" + name + "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", or a list of chains such as "
+                "[\"sequencer+filter+dynamics\"])");
+}
+
+void checkChain(const std::vector<std::string>& roles) {
+    std::string chain;
+    for (const std::string& r : roles) chain += (chain.empty() ? "" : "+") + r;
+    if (roles.empty() || roles.front().empty()) throw Error("an empty chain of stages");
+    const StageSpec* previous = nullptr;
+    for (const std::string& role : roles) {
+        const StageSpec& spec = findStage(role);
+        if (spec.perWorker && roles.size() > 1)
+            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers) and cannot share a process");
+        if (previous && getPathPosition(spec) != getPathPosition(*previous) + 1)
+            throw Error("chain \"" + chain + "\": " + role + " does not follow " + previous->role +
+                        " on the path; a process hosts consecutive stages, in path order");
+        previous = &spec;
+    }
+}
+
+ProcessSpec parseProcessName(const std::string& name) {
+    ProcessSpec p;
+    std::vector<std::string> roles;
+    for (std::size_t begin = 0;;) {
+        const std::size_t plus = name.find('+', begin);
+        roles.push_back(name.substr(begin, plus == std::string::npos ? std::string::npos : plus - begin));
+        if (plus == std::string::npos) break;
+        begin = plus + 1;
+    }
+    checkChain(roles);
+    for (const std::string& role : roles) p.stages.push_back(&findStage(role));
+    return p;
+}
+
+std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& c) {
+    std::vector<ProcessSpec> layout;
+    for (const StageSpec& spec : getStageRegistry()) {
+        const auto chain = std::find_if(c.chains.begin(), c.chains.end(), [&](const std::vector<std::string>& roles) {
+            return std::find(roles.begin(), roles.end(), spec.role) != roles.end();
+        });
+        if (chain == c.chains.end()) {
+            layout.push_back(ProcessSpec{{&spec}});
+        } else if (chain->front() == spec.role) {  // the rest of the chain is in this process
+            ProcessSpec p;
+            for (const std::string& role : *chain) p.stages.push_back(&findStage(role));
+            layout.push_back(std::move(p));
+        }
+    }
+    return layout;
 }
 
 int countInstances(const StageSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
@@ -107,8 +187,10 @@ void cleanUpAfterSupervisor(const PipelineConfig& c) {
 }
 }  // namespace
 
-int runStage(const std::string& role, const PipelineConfig& config, int index, pid_t supervisor) {
-    const StageSpec& spec = findStage(role);
+int runStage(const std::string& name, const PipelineConfig& config, int index, pid_t supervisor) {
+    const ProcessSpec process = parseProcessName(name);
+    const StageSpec& head = process.getHead();
+    const bool hasSink = !process.stages.back()->output;
     // A dead supervisor must stop us: the kernel sends SIGTERM when it dies;
     // the check after it covers a supervisor that died before the prctl.
     prctl(PR_SET_PDEATHSIG, SIGTERM);
@@ -121,21 +203,53 @@ int runStage(const std::string& role, const PipelineConfig& config, int index, p
     const auto isSupervisorGone = [&] { return supervisor > 0 && getppid() != supervisor; };
     if (isSupervisorGone()) gStop.store(true);
     if (config.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
-        std::fprintf(stderr, "rtmsk %s: warning: mlockall failed (%s); memory may page\n", role.c_str(), std::strerror(errno));
+        std::fprintf(stderr, "rtmsk %s: warning: mlockall failed (%s); memory may page\n", name.c_str(), std::strerror(errno));
     const StartupInfo startup = readStartupInfo(config);
-    const StageContext context{config, startup, spec.perWorker ? index : -1, gStop};
-    const std::unique_ptr<Stage> stage = spec.make(context);
-    auto upstream = attachUpstreamStats(spec, config);
+    std::vector<std::unique_ptr<Stage>> stages;
+    for (std::size_t k = 0; k < process.stages.size(); ++k) {
+        const StageSpec& spec = *process.stages[k];
+        stages.push_back(spec.make(StageContext{config, startup, spec.perWorker ? index : -1, gStop, k > 0}));
+    }
+    std::vector<char> ended(stages.size(), 0);
     const auto finishAfterSupervisor = [&] {
-        if (!spec.output && isSupervisorGone()) cleanUpAfterSupervisor(config);
+        if (hasSink && isSupervisorGone()) cleanUpAfterSupervisor(config);
     };
+    // [rt] Stage k and everything after it in the chain, until stage k is
+    // idle: each frame a stage hands on goes through the rest of the chain at
+    // once (depth first), so the frame before is done before the next begins.
+    const auto passOn = [&](auto& self, std::size_t k) -> void {
+        if (k >= stages.size() || ended[k]) return;
+        for (;;) {
+            const Stage::Step step = stages[k]->step();
+            if (step == Stage::Step::Ended) {
+                ended[k] = 1;
+                self(self, k + 1);  // the end of the stream, on its way through the chain
+                return;
+            }
+            if (step == Stage::Step::Idle) {
+                // Its feeder in this process has finished (or stopped without
+                // passing the end on) and it is drained: it finishes too.
+                if (ended[k - 1]) {
+                    stages[k]->finishWithoutEndFrame();
+                    ended[k] = 1;
+                    self(self, k + 1);
+                }
+                return;
+            }
+            self(self, k + 1);
+        }
+    };
+    const auto isEnded = [&] { return std::all_of(ended.begin(), ended.end(), [](char e) { return e != 0; }); };
+    auto upstream = attachUpstreamStats(head, config);
     // A stop drains: the source ends the stream; every other stage goes on
     // until its input is empty and everything upstream has finished.
     bool upstreamFinished = false;
     std::uint64_t nextCheckNs = 0;
     for (;;) {
-        const Stage::Step step = stage->step();
-        if (step == Stage::Step::Ended) {
+        const Stage::Step step = stages[0]->step();  // waits (bounded) for input
+        if (step == Stage::Step::Ended) ended[0] = 1;
+        passOn(passOn, 1);
+        if (isEnded()) {
             finishAfterSupervisor();
             return 0;
         }
@@ -145,10 +259,12 @@ int runStage(const std::string& role, const PipelineConfig& config, int index, p
             nextCheckNs = shm::monotonicNanos() + kPollNs;
             if (isSupervisorGone()) gStop.store(true);
         }
-        if (!gStop.load() || !spec.input) continue;
+        if (!gStop.load() || !head.input) continue;
         // Finished upstream, then one more idle step: nothing arrived in between.
         if (upstreamFinished) {
-            stage->finishWithoutEndFrame();
+            stages[0]->finishWithoutEndFrame();
+            ended[0] = 1;
+            passOn(passOn, 1);
             finishAfterSupervisor();
             return 0;
         }
@@ -166,6 +282,13 @@ int getFifoPriority(const PipelineConfig& c, const StageSpec& spec) {
         ++position;
     }
     return std::min(99, c.fifoPriority + position);
+}
+
+
+int getFifoPriority(const PipelineConfig& c, const ProcessSpec& process) {
+    int priority = 0;
+    for (const StageSpec* s : process.stages) priority = std::max(priority, getFifoPriority(c, *s));
+    return priority;
 }
 
 }  // namespace rtmsk::pipeline

@@ -21,11 +21,40 @@ struct StageSpec {
     Stamp doneStamp;          // stamped when it hands a frame on (Stamp::Count: none)
     bool perWorker;           // one instance per IK worker (ik.workers)
     bool restartOnCrash;      // the supervisor restarts it after a crash (IK: its frame is counted lost;
-                              // filter, dynamics: the replacement continues after their last output)
+                              // sequencer, filter, dynamics: the replacement continues after their last output)
     std::unique_ptr<Stage> (*make)(const StageContext&);
 };
 
 const std::vector<StageSpec>& getStageRegistry();
+
+// One process of a run: a chain of consecutive stages (layout.processes) or a
+// single stage. The process steps its first stage, which waits for input, and
+// passes each frame it hands on through the rest of the chain at once, by
+// direct call, in the same thread: no wake-up between them. The frame still
+// goes through the shm channel between two chained stages (one copy, well
+// under a microsecond), so a restarted chain resumes exactly as a restarted
+// stage does and `rtmsk top` counts each stage as in the isolated layout.
+struct ProcessSpec {
+    std::vector<const StageSpec*> stages;  // in path order
+    // "sequencer+filter+dynamics": `rtmsk __stage <name>`, and the name in messages.
+    std::string getName() const;
+    std::vector<std::string> getRoles() const;
+    const StageSpec& getHead() const { return *stages.front(); }
+    // Restarted after a crash as a unit, when every stage in it may be.
+    bool isRestartedOnCrash() const;
+    // Pinned where any of its stages is (config validation refuses two different CPUs).
+    int getCpu(const PipelineConfig& config, int index) const;
+};
+// Every process of the run, in path order, each chain as layout.processes names it.
+std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& config);
+// The process `rtmsk __stage <name>` runs; throws naming the known roles.
+ProcessSpec parseProcessName(const std::string& name);
+// The stages layout.processes = <name> fuses ("isolated", "fused",
+// "fused_with_recorder"), each chain a list of roles; throws for another name.
+std::vector<std::vector<std::string>> getNamedLayout(const std::string& name);
+// Refuses (an Error naming the chain and why) a chain of stages that cannot
+// share one process: unknown, per-worker, out of path order or not consecutive.
+void checkChain(const std::vector<std::string>& roles);
 // Throws naming the known roles when there is no such stage.
 const StageSpec& findStage(const std::string& role);
 // The role of the stage without input.
@@ -37,6 +66,8 @@ int countInstances(const StageSpec& spec, const PipelineConfig& config);
 // would start a new frame; the sink (the recorder, off the critical path)
 // one below p. 0 when fifo_priority is off.
 int getFifoPriority(const PipelineConfig& config, const StageSpec& spec);
+// A chain runs at the highest priority of its stages.
+int getFifoPriority(const PipelineConfig& config, const ProcessSpec& process);
 int countInstances(const ChannelSpec& spec, const PipelineConfig& config);
 // "stats-<role>" or, for a per-worker stage, "stats-<role><instance>".
 std::string getStatsChannelName(const StageSpec& spec, int instance);
@@ -48,10 +79,10 @@ std::unique_ptr<Stage> makeFilter(const StageContext&);
 std::unique_ptr<Stage> makeDynamics(const StageContext&);
 std::unique_ptr<Stage> makeRecorder(const StageContext&);
 
-// The body of `rtmsk __stage <role> <config> <index> <supervisor pid>`:
-// builds the stage and steps it until the stream ends or, after a stop (or
-// the supervisor's death), until its input is drained.
-int runStage(const std::string& role, const PipelineConfig& config, int index, pid_t supervisor);
+// The body of `rtmsk __stage <process> <config> <index> <supervisor pid>`:
+// builds the process's stages and steps them until the stream ends or, after
+// a stop (or the supervisor's death), until their input is drained.
+int runStage(const std::string& process, const PipelineConfig& config, int index, pid_t supervisor);
 
 // Every segment name of one run (channels, statistics, info), and their removal.
 std::vector<std::string> listRunSegments(const PipelineConfig& config);

@@ -1,8 +1,9 @@
 #pragma once
 // A pipeline stage: an object built once (it loads the model, attaches its
 // channels, sizes every buffer) whose step() then handles at most one frame
-// and allocates nothing. Which process runs which stages is the runner's
-// business (today: one stage per process), not the stage's.
+// and allocates nothing. Which process runs which stages is configuration
+// (layout.processes, registry.hpp ProcessSpec), not the stage's business:
+// a stage only learns whether its feeder runs in its own process.
 #include <atomic>
 #include <memory>
 #include <string>
@@ -32,6 +33,10 @@ struct StageContext {
     const StartupInfo& startup;
     int index;                             // instance of a per-worker stage, else -1
     const std::atomic<bool>& stopRequested;  // the process was asked to stop (only the source acts on it)
+    // The stage before it runs in the same process and steps it right after
+    // handing a frame on: its step() must not wait for input (nothing can
+    // arrive while it waits), and an idle step is no moment for a heartbeat.
+    bool fedInProcess = false;
 };
 
 class Stage {
@@ -88,6 +93,14 @@ private:
     shm::LatestValue<StageStats> slot_;
     StageStats s_{};
 };
+
+// An idle step's heartbeat: a stage that waited for input publishes at once
+// (its wait timed out, kPollNs); a stage fed in its own process is idle after
+// every frame and publishes only when due.
+inline void idleBeat(Stats& stats, bool fedInProcess) {
+    if (fedInProcess) stats.publishIfDue();
+    else stats.publish();
+}
 
 // The marker tasks the driver's markers feed, identical in acquisition and
 // every IK worker; refuses a marker set that does not match the model.

@@ -27,6 +27,7 @@ struct alignas(64) StageStats {
     std::uint64_t soFailures;    // dynamics: frames whose static optimisation did not converge (kStaticOptimizationFailed)
     std::uint64_t markerRmsNm;   // recorder: mean marker RMS error of the valid frames of the last 64, in nm (for rtmsk top)
     std::uint64_t imuDropouts;   // acquisition: sensor-frames without an orientation (IK tracks the others that frame)
+    std::uint64_t resumeSequence;  // sequencer: the next frame it forwards (where a replacement resumes)
     // Latency percentiles (ns) the recorder measured, per span (see kNumSpans).
     std::uint64_t p50[kNumSpans], p99[kNumSpans], p999[kNumSpans], max[kNumSpans];
     std::uint64_t firstAcquiredNs, lastDoneNs;  // recorder: the span of the run, for throughput

@@ -270,14 +270,20 @@ void publishInfo(const PipelineConfig& c, const Labels& labels, Segments& out) {
     out.info->write(aligned[0]);
 }
 
+// One process of the run (a stage, or a chain of them: layout.processes).
 struct Child {
-    const StageSpec* spec;
-    int index;
+    ProcessSpec process;
+    int index;  // instance of a per-worker stage, else -1
     int cpu;
-    std::size_t statsSlot;  // into Segments::stats
+    std::vector<std::size_t> statsSlots;  // into Segments::stats, one per stage of the process
     pid_t pid = -1;
+    std::uint64_t startedNs = 0;
+    int quickDeaths = 0;  // deaths in a row within kQuickDeathNs of starting
     bool finished = false, killed = false, stallReported = false;
-    std::string getName() const { return spec->role + (spec->perWorker ? " " + std::to_string(index) : std::string()); }
+    const StageSpec& getHead() const { return process.getHead(); }
+    bool isSource() const { return !getHead().input; }
+    bool hasSink() const { return !process.stages.back()->output; }
+    std::string getName() const { return process.getName() + (getHead().perWorker ? " " + std::to_string(index) : std::string()); }
 };
 
 pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
@@ -290,7 +296,7 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
             CPU_SET(ch.cpu, &set);
             sched_setaffinity(0, sizeof set, &set);
         }
-        if (const int priority = getFifoPriority(c, *ch.spec); priority > 0) {
+        if (const int priority = getFifoPriority(c, ch.process); priority > 0) {
             sched_param p{};
             p.sched_priority = priority;
             sched_setscheduler(0, SCHED_FIFO, &p);  // failure is reported by the supervisor
@@ -303,10 +309,11 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
         sigaddset(&term, SIGTERM);
         sigprocmask(SIG_BLOCK, &term, nullptr);
         const std::string index = std::to_string(ch.index), supervisor = std::to_string(getppid());
-        execl("/proc/self/exe", "rtmsk", "__stage", ch.spec->role, c.file.c_str(), index.c_str(), supervisor.c_str(), static_cast<char*>(nullptr));
+        const std::string name = ch.process.getName();
+        execl("/proc/self/exe", "rtmsk", "__stage", name.c_str(), c.file.c_str(), index.c_str(), supervisor.c_str(), static_cast<char*>(nullptr));
         _exit(127);
     }
-    if (const int priority = getFifoPriority(c, *ch.spec); priority > 0 && !fifoWarned) {
+    if (const int priority = getFifoPriority(c, ch.process); priority > 0 && !fifoWarned) {
         sched_param p{};
         p.sched_priority = priority;
         if (sched_setscheduler(pid, SCHED_FIFO, &p) != 0) {
@@ -334,10 +341,14 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     try {
         createChannels(c, labels.getCounts(), segments);
         publishInfo(c, labels, segments);
-        for (const StageSpec& spec : getStageRegistry())
-            for (int i = 0; i < countInstances(spec, c); ++i) {
-                children.push_back({&spec, spec.perWorker ? i : -1, c.getCpu(spec.role, i), segments.stats.size()});
-                segments.stats.push_back(LatestValue<StageStats>::create(c.instance, getStatsChannelName(spec, i)));
+        for (const ProcessSpec& process : getProcessLayout(c))
+            for (int i = 0; i < countInstances(process.getHead(), c); ++i) {
+                Child child{process, process.getHead().perWorker ? i : -1, process.getCpu(c, i), {}};
+                for (const StageSpec* spec : process.stages) {
+                    child.statsSlots.push_back(segments.stats.size());
+                    segments.stats.push_back(LatestValue<StageStats>::create(c.instance, getStatsChannelName(*spec, i)));
+                }
+                children.push_back(std::move(child));
             }
     } catch (...) {
         segments.unlinkAll();
@@ -345,9 +356,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     }
 
     // The supervisor created every stage's statistics slot and keeps it mapped.
-    const auto statsOf = [&](const Child& ch) {
+    const auto statsOf = [&](std::size_t slot) {
         StageStats st{};
-        segments.stats[ch.statsSlot].read(st);
+        segments.stats[slot].read(st);
         return st;
     };
     struct sigaction sa{};
@@ -358,19 +369,21 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     RunSummary summary;
     // Downstream first, the source last, once every broadcast reader is attached.
     for (auto it = children.rbegin(); it != children.rend(); ++it) {
-        if (!it->spec->input) {
+        if (it->isSource()) {
             const auto deadline = monotonicNanos() + 10'000'000'000ull;
             for (const Child& ch : children)
-                if (mustBeReadyFirst(*ch.spec))
-                    while (statsOf(ch).heartbeatNs == 0 && monotonicNanos() < deadline) usleep(1000);
+                for (std::size_t k = 0; k < ch.process.stages.size(); ++k)
+                    if (mustBeReadyFirst(*ch.process.stages[k]))
+                        while (statsOf(ch.statsSlots[k]).heartbeatNs == 0 && monotonicNanos() < deadline) usleep(1000);
         }
         it->pid = spawn(c, *it, fifoWarned);
+        it->startedNs = monotonicNanos();
     }
     if (!quiet)
         std::fprintf(stderr,
-                     "rtmsk run: instance '%s', %d IK worker(s), %zu processes; frames sized for %zu coordinates, %zu marker tasks, %zu orientation "
-                     "tasks, %d plates, %zu joints\n",
-                     c.instance.c_str(), c.ikWorkers, children.size(), labels.coordinates.size(), labels.markers.size(), labels.orientations.size(),
+                     "rtmsk run: instance '%s', %d IK worker(s), %zu processes (layout %s); frames sized for %zu coordinates, %zu marker tasks, "
+                     "%zu orientation tasks, %d plates, %zu joints\n",
+                     c.instance.c_str(), c.ikWorkers, children.size(), c.layoutName.c_str(), labels.coordinates.size(), labels.markers.size(), labels.orientations.size(),
                      labels.getNumPlates(), labels.joints.size());
 
     // A stop tells every stage at once; each drains what reaches it (the
@@ -396,7 +409,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         const std::uint64_t now = monotonicNanos();
         if (stopping) {
             for (auto& ch : children) {
-                const bool late = (!ch.spec->input && now - stopStartNs > kSourceStopNs) || now - stopStartNs > kStopNs;
+                const bool late = (ch.isSource() && now - stopStartNs > kSourceStopNs) || now - stopStartNs > kStopNs;
                 if (isLive(ch) && late && !ch.killed) {
                     std::fprintf(stderr, "rtmsk run: %s did not stop within %.0f s; killing it\n", ch.getName().c_str(),
                                  (now - stopStartNs) * 1e-9);
@@ -413,11 +426,11 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             nextHeartbeatCheckNs = now + 200'000'000ull;
             for (auto& ch : children) {
                 if (!isLive(ch)) continue;
-                const StageStats st = statsOf(ch);
+                const StageStats st = statsOf(ch.statsSlots.front());  // the head waits; the rest of a chain beats when it steps them
                 const bool stalled = st.heartbeatNs && !st.done && now > st.heartbeatNs && now - st.heartbeatNs > kStallNs;
                 if (stalled && !ch.stallReported) {
                     const std::string what = ch.getName() + " stopped reporting for " + std::to_string((now - st.heartbeatNs) / 1'000'000) +
-                                             " ms" + (!ch.spec->input ? " (is the driver's read() hanging?)" : "");
+                                             " ms" + (ch.isSource() ? " (is the driver's read() hanging?)" : "");
                     std::fprintf(stderr, "rtmsk run: warning: %s\n", what.c_str());
                     stalls.push_back(what);
                 }
@@ -435,16 +448,26 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             if (ch.pid != pid) continue;
             const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
             const std::string how = WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) : "exit code " + std::to_string(WEXITSTATUS(status));
-            if (!clean && ch.spec->restartOnCrash && !stopping) {
+            // A process that keeps dying as soon as it starts (it cannot load
+            // its model, a broken install) is not restarted for ever.
+            constexpr std::uint64_t kQuickDeathNs = 1'000'000'000ull;
+            constexpr int kMaxQuickDeaths = 3;
+            ch.quickDeaths = monotonicNanos() - ch.startedNs < kQuickDeathNs ? ch.quickDeaths + 1 : 0;
+            const bool restartable = !clean && ch.process.isRestartedOnCrash() && !stopping;
+            if (restartable && ch.quickDeaths >= kMaxQuickDeaths)
+                std::fprintf(stderr, "rtmsk run: %s died %d times in a row within %.0f s of starting; not restarting it\n", ch.getName().c_str(),
+                             ch.quickDeaths, kQuickDeathNs * 1e-9);
+            if (restartable && ch.quickDeaths < kMaxQuickDeaths) {
                 const auto t0 = std::chrono::steady_clock::now();
                 ch.pid = spawn(c, ch, fifoWarned);
+                ch.startedNs = monotonicNanos();
                 ++summary.restarts;
                 std::fprintf(stderr, "rtmsk run: %s died (%s); restarted in %.1f ms\n", ch.getName().c_str(), how.c_str(),
                              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
                 break;
             }
             ch.finished = true;
-            if (!ch.spec->output && !clean) recorderDied = true;
+            if (ch.hasSink() && !clean) recorderDied = true;
             if (!clean && !ch.killed && !failed) {
                 failed = true;
                 failure = ch.getName() + " stopped with " + how;
@@ -466,19 +489,23 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     // Every stage's final counts, read once.
     std::vector<StageStats> finalStats;
     StageStats acq{}, seq{}, rec{}, faults{};
-    for (const Child& ch : children) {
-        finalStats.push_back(statsOf(ch));
-        const StageStats& st = finalStats.back();
-        const std::string role = ch.spec->role;
-        if (!ch.spec->input) acq = st;
-        if (!ch.spec->output) rec = st;
-        if (role == "sequencer") seq = st;
-        if (role == "filter") faults.timeFaults += st.timeFaults;
-        faults.outliers += st.outliers;
-        faults.resets += st.resets;
-        faults.invalidPoses += st.invalidPoses;
-        faults.soFailures += st.soFailures;
-    }
+    std::vector<std::string> stageNames;
+    for (const Child& ch : children)
+        for (std::size_t k = 0; k < ch.process.stages.size(); ++k) {
+            const StageSpec& spec = *ch.process.stages[k];
+            finalStats.push_back(statsOf(ch.statsSlots[k]));
+            stageNames.push_back(spec.role + (ch.index >= 0 ? std::to_string(ch.index) : std::string()));
+            const StageStats& st = finalStats.back();
+            const std::string role = spec.role;
+            if (!spec.input) acq = st;
+            if (!spec.output) rec = st;
+            if (role == "sequencer") seq = st;
+            if (role == "filter") faults.timeFaults += st.timeFaults;
+            faults.outliers += st.outliers;
+            faults.resets += st.resets;
+            faults.invalidPoses += st.invalidPoses;
+            faults.soFailures += st.soFailures;
+        }
     summary.acquired = acq.framesIn;
     summary.refused = acq.badSamples;
     summary.deviceLost = acq.deviceLost;
@@ -523,9 +550,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
         std::printf("  frames through each stage:");
-        for (std::size_t k = 0; k < children.size(); ++k)
-            std::printf(" %s%s %llu/%llu", children[k].spec->role, children[k].index >= 0 ? std::to_string(children[k].index).c_str() : "",
-                        n(finalStats[k].framesIn), n(finalStats[k].framesOut));
+        for (std::size_t k = 0; k < stageNames.size(); ++k)
+            std::printf(" %s %llu/%llu", stageNames[k].c_str(), n(finalStats[k].framesIn), n(finalStats[k].framesOut));
         std::printf(" (in/out)\n");
         std::printf("  latency per span (us):                 p50      p99    p99.9      max\n");
         for (std::uint32_t k = 0; k < kNumSpans; ++k)

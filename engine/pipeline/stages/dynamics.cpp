@@ -39,7 +39,7 @@ constexpr double kContactN = 50, kReleaseN = 20;
 class Dynamics final : public Stage {
 public:
     explicit Dynamics(const StageContext& ctx)
-        : c_(ctx.config), model_(loadOsimModel(ctx.startup.labels.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), model_(loadOsimModel(ctx.startup.labels.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
           layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "dynamics", -1), q_(nq_), qd_(nq_), qdd_(nq_) {
         for (const auto& b : ctx.startup.labels.plateBodies) {
             if (b == kAutoPlateBody) {
@@ -73,9 +73,9 @@ public:
     }
 
     Step step() override {
-        const FrameHeader* f = in_->peek(getHotWait(c_), soon());
+        const FrameHeader* f = fedInProcess_ ? in_->tryPeek() : in_->peek(getHotWait(c_), soon());
         if (!f) {
-            stats_.publish();
+            idleBeat(stats_, fedInProcess_);
             return Step::Idle;
         }
         if (!(f->flags & kEndOfStream) && f->sequence < published_) {  // published by the stage this one replaced
@@ -154,6 +154,7 @@ private:
     }
 
     const PipelineConfig& c_;
+    const bool fedInProcess_;
     const Model model_;
     const int nq_;
     InverseDynamicsData id_;

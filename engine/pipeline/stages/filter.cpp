@@ -20,7 +20,7 @@ namespace {
 class Filter final : public Stage {
 public:
     explicit Filter(const StageContext& ctx)
-        : c_(ctx.config), stop_(ctx.stopRequested), nq_(static_cast<int>(ctx.startup.counts.coordinates)), np_(static_cast<int>(ctx.startup.counts.plates)),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), stop_(ctx.stopRequested), nq_(static_cast<int>(ctx.startup.counts.coordinates)), np_(static_cast<int>(ctx.startup.counts.plates)),
           inLayout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)),
           outLayout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "filter", -1), qFilter_(nq_, c_.cutoffHz),
           loadFilter_(6 * np_, c_.cutoffHz), q_(nq_), loads_(6 * np_) {
@@ -35,9 +35,9 @@ public:
     }
 
     Step step() override {
-        const FrameHeader* f = in_->peek(getHotWait(c_), soon());
+        const FrameHeader* f = fedInProcess_ ? in_->tryPeek() : in_->peek(getHotWait(c_), soon());
         if (!f) {
-            stats_.publish();
+            idleBeat(stats_, fedInProcess_);
             return Step::Idle;
         }
         if (!(f->flags & kEndOfStream) && f->sequence < published_) {  // passed on by the stage this one replaced
@@ -108,6 +108,7 @@ private:
     // Longer than any sampling interval (a 2 Hz device at the slowest): a gap.
     static constexpr double kMaxGapSeconds = 0.5;
     const PipelineConfig& c_;
+    const bool fedInProcess_;
     const std::atomic<bool>& stop_;
     const int nq_, np_;
     const FrameLayout inLayout_, outLayout_;

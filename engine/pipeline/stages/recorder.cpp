@@ -34,7 +34,7 @@ std::vector<std::string> spanLabels() {
 class Recorder final : public Stage {
 public:
     explicit Recorder(const StageContext& ctx)
-        : c_(ctx.config), labels_(ctx.startup.labels), layout_(makeChannelLayout(channel::kOutput, ctx.startup.counts)),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), labels_(ctx.startup.labels), layout_(makeChannelLayout(channel::kOutput, ctx.startup.counts)),
           stats_(c_, "recorder", -1), dir_((prepareOutputDirectory(c_.outputDirectory), c_.outputDirectory + "/")),
           toDegrees_(scaleToDegrees(labels_)), unit_(labels_.coordinates.size(), 1.0), one_(kNumSpans, 1.0),
           ik_(dir_ + "ik.mot", "Coordinates", labels_.coordinates, true), q_(dir_ + "q.mot", "Coordinates", labels_.coordinates, true),
@@ -56,9 +56,9 @@ public:
 
     Step step() override {
         FrameHeader& f = frame_[0];
-        if (!in_->read(f, WaitStrategy::Blocking, soon())) {
+        if (fedInProcess_ ? in_->tryRead(f) != ReadStatus::Ok : !in_->read(f, WaitStrategy::Blocking, soon())) {
             flushIfDue();  // rows held through a pause reach the disk too
-            stats_.publish();
+            idleBeat(stats_, fedInProcess_);
             return Step::Idle;
         }
         if (f.flags & kEndOfStream) return finish();
@@ -140,6 +140,7 @@ private:
     }
 
     const PipelineConfig& c_;
+    const bool fedInProcess_;
     const Labels labels_;
     const FrameLayout layout_;
     Stats stats_;

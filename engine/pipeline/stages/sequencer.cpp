@@ -1,6 +1,10 @@
 // sequencer: merges the IK workers' rings back into acquisition order. A
 // frame still missing after sequencer.wait_ms while a later one is ready is
 // declared lost and counted, never silently skipped.
+// Restarted after a crash: the replacement resumes after the last frame in
+// its output or the last it declared lost, whichever is later (a loss is
+// published at once, with the sequence to resume from), and finds the
+// workers' end-of-stream frames where they were: it leaves them in the rings.
 #include <algorithm>
 #include <cstring>
 #include <vector>
@@ -24,6 +28,10 @@ public:
         for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, layout_.frameBytes));
         doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
+        if (const FrameHeader* last = out_->getLastPublished()) {
+            next_ = std::max(last->sequence + 1, stats_.upd().resumeSequence);
+            stats_.upd().resumeSequence = next_;
+        }
     }
 
     Step step() override {
@@ -44,11 +52,12 @@ public:
                 if (!ended_[w]) anyMayHoldNext = true;
                 continue;
             }
-            if (f->flags & kEndOfStream) {
-                if (!ended_[w]) ended_[w] = 1, ++endedCount_;
-                endSequence_ = std::max(endSequence_, f->sequence);
-                in_[w].release();
-                progressed = true;
+            if (f->flags & kEndOfStream) {  // the worker's last frame: left in its ring (see the top)
+                if (!ended_[w]) {
+                    ended_[w] = 1, ++endedCount_;
+                    endSequence_ = std::max(endSequence_, f->sequence);
+                    progressed = true;
+                }
             } else if (f->sequence < next_) {  // already declared lost: too late
                 in_[w].release();
                 ++stats_.upd().framesIn;
@@ -57,7 +66,7 @@ public:
                 ++stats_.upd().framesIn;
                 forward(*f);
                 in_[w].release();
-                ++next_;
+                stats_.upd().resumeSequence = ++next_;
                 missingSince_ = 0;
                 progressed = true;
             }
@@ -73,8 +82,9 @@ public:
             if (!missingSince_) missingSince_ = now;
             if (!anyMayHoldNext || now - missingSince_ > waitNs_ || stop_.load()) {
                 ++stats_.upd().lost;
-                ++next_;
+                stats_.upd().resumeSequence = ++next_;
                 missingSince_ = 0;
+                stats_.publish();  // at once: a replacement must not declare it lost again
                 return Step::Progress;
             }
         }
@@ -87,8 +97,8 @@ public:
         if (missingSince_) deadline = std::min(deadline, missingSince_ + waitNs_ + 1);
         doorbell_->waitForRing(getHotWait(c_), deadline, [&] {
             if (stop_.load(std::memory_order_relaxed)) return true;
-            for (auto& r : in_)  // a frame ahead of next_ is no reason to wake: its worker cannot hold next_
-                if (const FrameHeader* f = r.tryPeek(); f && ((f->flags & kEndOfStream) || f->sequence <= next_)) return true;
+            for (std::size_t w = 0; w < in_.size(); ++w)  // a frame ahead of next_ is no reason to wake: its worker cannot hold next_
+                if (const FrameHeader* f = in_[w].tryPeek(); f && ((f->flags & kEndOfStream) ? !ended_[w] : f->sequence <= next_)) return true;
             return false;
         });
         return Step::Idle;
