@@ -175,7 +175,7 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     const std::string csv = readText((dir / "report" / "latency.csv").string());
     long rows = 0;
     for (char ch : csv) rows += ch == '\n';
-    EXPECT_EQ(rows, 1 + 4 * (8 + 3)) << csv;  // header; per run 8 spans, the wake hop, the floor and the stages' CPU
+    EXPECT_EQ(rows, 1 + 4 * (9 + 3)) << csv;  // header; per run 9 spans, the wake hop, the floor and the stages' CPU
     for (const char* run : {"pipeline_200hz", "other_200hz", "pipeline_500hz", "other_500hz"})
         EXPECT_TRUE(fs::exists(dir / "report" / run / "end_to_end.svg")) << run;
     std::ofstream(dir / "replay.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \"walk.trc\"\n";

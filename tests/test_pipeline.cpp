@@ -181,6 +181,33 @@ TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion
     std::printf("live static optimisation vs offline on the pipeline's motion: worst activation %.2e, force %.2e N\n", worst, worstForce);
     EXPECT_LT(worst, 1e-6);
     EXPECT_LT(worstForce, 1e-3);
+    // The muscles are a stage of their own, after dynamics (its own span in
+    // every frame's latency), in the default layout's process.
+    std::smatch through;
+    ASSERT_TRUE(std::regex_search(run.output, through, std::regex("dynamics ([0-9]+)/[0-9]+ muscles ([0-9]+)/([0-9]+) recorder"))) << run.output;
+    EXPECT_EQ(through[1], through[2]);
+    EXPECT_EQ(through[2], through[3]);
+    EXPECT_NE(run.output.find("processes (layout fused)"), std::string::npos) << run.output;
+    const Table latency = readTable(dir + "/out/latency.sto");
+    const int span = latency.requireColumn("id_done_to_muscles_done_us", latency.file);
+    EXPECT_GT(latency.data.col(span).minCoeff(), 0.0) << "a frame did not pass through the muscles stage";
+}
+
+// The muscles stage in a process of its own records what it records fused.
+TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
+    const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
+    std::string reference;
+    for (const char* layout : {"fused", "isolated"}) {
+        const std::string dir = tempDir(std::string("muscles_") + layout);
+        const RunResult run = runPipeline(writeConfig(dir, "ml" + std::to_string(getpid()) + layout, 1, "0",
+                                                      "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = \"" + layout + "\"\n"));
+        ASSERT_EQ(run.exitCode, 0) << run.output;
+        EXPECT_NE(run.output.find(std::string(layout == std::string("fused") ? "4" : "7") + " processes (layout " + layout + ")"), std::string::npos)
+            << run.output;
+        const std::string recorded = readText(dir + "/out/StaticOptimization_activation.sto") + readText(dir + "/out/StaticOptimization_force.sto");
+        if (reference.empty()) reference = recorded;
+        EXPECT_EQ(recorded, reference) << layout;
+    }
 }
 
 // IMUs: the orientation-replay driver (ABI 1.2) on the OpenSense tutorial's

@@ -177,7 +177,8 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     const std::string plain = std::regex_replace(role, std::regex("\\+"), "_");  // paths and names stay free of regex characters
     const std::string dir = tempDir("restart_" + plain);
     const std::string instance = "rr" + std::to_string(getpid()) + plain;
-    const RunResult run = runKillingStage(writeConfig(dir, instance, 2, "1", layoutToKill(role)), role);
+    const std::string muscles = role == "muscles" ? "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") + "\"\n" : "";
+    const RunResult run = runKillingStage(writeConfig(dir, instance, 2, "1", layoutToKill(role) + muscles), role);
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
     const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+");
@@ -192,7 +193,7 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     std::printf("%s killed: restarted in %s ms, %llu of 151 recorded, %llu lost\n", role.c_str(), m[1].str().c_str(),
                 (unsigned long long)a.recorded, (unsigned long long)a.lost);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics"),
+INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", "muscles"),
                          [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
 // Issue 11, item 3.
@@ -397,6 +398,7 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
         {"[layout]\nprocesses = [\"filter+sequencer\"]\n", "", "sequencer does not follow filter on the path"},
         {"[layout]\nprocesses = [\"filter+dynamic\"]\n", "", "'layout.processes': unknown pipeline stage 'dynamic'"},
         {"[layout]\nprocesses = [\"sequencer+filter\", \"filter+dynamics\"]\n", "", "names stage filter in two chains"},
+        {"[layout]\nprocesses = [\"dynamics+muscles\"]\n", "", "muscles does not run in this configuration"},
         {"[cpus]\nfilter = 0\ndynamics = 1\n", "", "'cpus.dynamics': pins dynamics to CPU 1 but it shares a process with filter"},
     };
     for (const auto& k : cases) {

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <map>
 #include <set>
 #include <string>
@@ -122,6 +123,8 @@ int runTop(int argc, char** argv) {
         std::printf("\n  ring fill:");
         for (const ChannelSpec& ch : kChannels) {
             if (ch.perWorker || (ch.kind != ChannelKind::WorkQueue && ch.kind != ChannelKind::Spsc)) continue;
+            if (std::string(ch.name) == channel::kDynamics && !std::filesystem::exists("/dev/shm" + Segment::nameFor(instance, ch.name)))
+                continue;  // without [muscles] dynamics writes the output itself
             try {
                 const Segment seg = Segment::attachUnchecked(instance, ch.name, ch.kind, Access::ReadOnly);
                 const std::uint64_t fill = ch.kind == ChannelKind::WorkQueue

@@ -15,7 +15,8 @@ inline constexpr const char* kMarkers = "markers";      // acquisition -> IK wor
 inline constexpr const char* kIk = "ik";                // IK worker w -> sequencer, as "ik<w>"
 inline constexpr const char* kSequenced = "sequenced";  // sequencer -> filter, in acquisition order
 inline constexpr const char* kFiltered = "filtered";    // filter -> dynamics
-inline constexpr const char* kOutput = "output";        // dynamics -> recorder and every feedback reader
+inline constexpr const char* kDynamics = "dynamics";    // dynamics -> muscles (with [muscles] only)
+inline constexpr const char* kOutput = "output";        // dynamics or muscles -> recorder and every feedback reader
 inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start
 inline constexpr const char* kIkDoorbell = "ik-doorbell";  // rung by every IK worker after it publishes; the sequencer waits on it
 }  // namespace channel
@@ -37,6 +38,7 @@ inline constexpr ChannelSpec kChannels[] = {
     {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
     {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
     {channel::kFiltered, shm::ChannelKind::Spsc, false, kOutputFields, 1},
+    {channel::kDynamics, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     // Readers of the output may lag: a longer ring gives them more slack before they are lapped.
     {channel::kOutput, shm::ChannelKind::Broadcast, false, kOutputFields, 4},
 };

@@ -184,7 +184,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
             list.push_back(cpu(key, *node.node()));
         }
     }
-    c.chains = getNamedLayout(c.layoutName);
+    c.chains = getNamedLayout(c.layoutName, c);
     if (const auto node = at("layout.processes")) {
         const auto refuse = [&](const std::string& why) { return fail("layout.processes", why); };
         // The registry's reasons (an unknown stage, a chain out of path order), under this key.
@@ -197,13 +197,13 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         };
         if (const auto name = node.value<std::string>()) {
             c.layoutName = *name;
-            c.chains = parse([&] { return getNamedLayout(*name); });
+            c.chains = parse([&] { return getNamedLayout(*name, c); });
         } else if (const auto* list = node.as_array()) {
             c.layoutName = "custom";
             c.chains.clear();
             for (const auto& entry : *list) {
                 if (!entry.is_string()) throw refuse("each chain is a string of stages joined by '+', such as \"sequencer+filter+dynamics\"");
-                c.chains.push_back(parse([&] { return parseProcessName(**entry.as_string()).getRoles(); }));
+                c.chains.push_back(parse([&] { return parseProcessName(**entry.as_string(), c).getRoles(); }));
             }
         } else {
             throw refuse("must be a layout's name or a list of chains, not " + describe(*node.node()));

@@ -20,10 +20,29 @@ const std::vector<StageSpec>& getStageRegistry() {
         {"ik", channel::kMarkers, channel::kIk, Stamp::IkStart, Stamp::IkEnd, true, true, &makeIkWorker},
         {"sequencer", channel::kIk, channel::kSequenced, Stamp::Count, Stamp::Sequenced, false, true, &makeSequencer},
         {"filter", channel::kSequenced, channel::kFiltered, Stamp::Count, Stamp::Filtered, false, true, &makeFilter},
-        {"dynamics", channel::kFiltered, channel::kOutput, Stamp::Count, Stamp::IdDone, false, true, &makeDynamics},
+        {"dynamics", channel::kFiltered, channel::kDynamics, Stamp::Count, Stamp::IdDone, false, true, &makeDynamics},
+        {"muscles", channel::kDynamics, channel::kOutput, Stamp::Count, Stamp::MusclesDone, false, true, &makeMuscles,
+         [](const PipelineConfig& c) { return c.musclesEnabled; }},
         {"recorder", channel::kOutput, nullptr, Stamp::Count, Stamp::Count, false, false, &makeRecorder},
     };
     return registry;
+}
+
+bool isStageEnabled(const StageSpec& spec, const PipelineConfig& c) { return !spec.isEnabled || spec.isEnabled(c); }
+
+const char* getOutput(const StageSpec& spec, const PipelineConfig& c) {
+    const auto& registry = getStageRegistry();
+    const char* output = spec.output;
+    for (std::size_t k = static_cast<std::size_t>(&spec - registry.data()) + 1; k < registry.size() && !isStageEnabled(registry[k], c); ++k)
+        output = registry[k].output;
+    return output;
+}
+
+std::vector<const StageSpec*> getEnabledStages(const PipelineConfig& c) {
+    std::vector<const StageSpec*> stages;
+    for (const StageSpec& s : getStageRegistry())
+        if (isStageEnabled(s, c)) stages.push_back(&s);
+    return stages;
 }
 
 const StageSpec& findStage(const std::string& role) {
@@ -66,15 +85,19 @@ int ProcessSpec::getCpu(const PipelineConfig& c, int index) const {
     return -1;
 }
 
-std::vector<std::vector<std::string>> getNamedLayout(const std::string& name) {
+std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& c) {
+    const auto running = [&](std::vector<std::string> roles) {
+        roles.erase(std::remove_if(roles.begin(), roles.end(), [&](const std::string& r) { return !isStageEnabled(findStage(r), c); }), roles.end());
+        return std::vector<std::vector<std::string>>{roles};
+    };
     if (name == "isolated") return {};
-    if (name == "fused") return {{"sequencer", "filter", "dynamics"}};
-    if (name == "fused_with_recorder") return {{"sequencer", "filter", "dynamics", "recorder"}};
+    if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles"});
+    if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "recorder"});
     throw Error("no layout named \"" + name + "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", or a list of chains such as "
                 "[\"sequencer+filter+dynamics\"])");
 }
 
-void checkChain(const std::vector<std::string>& roles) {
+void checkChain(const std::vector<std::string>& roles, const PipelineConfig& c) {
     std::string chain;
     for (const std::string& r : roles) chain += (chain.empty() ? "" : "+") + r;
     if (roles.empty() || roles.front().empty()) throw Error("an empty chain of stages");
@@ -83,14 +106,18 @@ void checkChain(const std::vector<std::string>& roles) {
         const StageSpec& spec = findStage(role);
         if (spec.perWorker && roles.size() > 1)
             throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers) and cannot share a process");
-        if (previous && getPathPosition(spec) != getPathPosition(*previous) + 1)
+        if (!isStageEnabled(spec, c)) throw Error("chain \"" + chain + "\": " + role + " does not run in this configuration");
+        const auto& registry = getStageRegistry();
+        std::size_t expected = previous ? getPathPosition(*previous) + 1 : 0;
+        while (previous && expected < registry.size() && !isStageEnabled(registry[expected], c)) ++expected;  // left out: skipped
+        if (previous && getPathPosition(spec) != expected)
             throw Error("chain \"" + chain + "\": " + role + " does not follow " + previous->role +
                         " on the path; a process hosts consecutive stages, in path order");
         previous = &spec;
     }
 }
 
-ProcessSpec parseProcessName(const std::string& name) {
+ProcessSpec parseProcessName(const std::string& name, const PipelineConfig& c) {
     ProcessSpec p;
     std::vector<std::string> roles;
     for (std::size_t begin = 0;;) {
@@ -99,14 +126,15 @@ ProcessSpec parseProcessName(const std::string& name) {
         if (plus == std::string::npos) break;
         begin = plus + 1;
     }
-    checkChain(roles);
+    checkChain(roles, c);
     for (const std::string& role : roles) p.stages.push_back(&findStage(role));
     return p;
 }
 
 std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& c) {
     std::vector<ProcessSpec> layout;
-    for (const StageSpec& spec : getStageRegistry()) {
+    for (const StageSpec* stage : getEnabledStages(c)) {
+        const StageSpec& spec = *stage;
         const auto chain = std::find_if(c.chains.begin(), c.chains.end(), [&](const std::vector<std::string>& roles) {
             return std::find(roles.begin(), roles.end(), spec.role) != roles.end();
         });
@@ -123,6 +151,11 @@ std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& c) {
 
 int countInstances(const StageSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
 int countInstances(const ChannelSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
+bool isChannelUsed(const ChannelSpec& spec, const PipelineConfig& c) {
+    for (const StageSpec* s : getEnabledStages(c))
+        if (s->input && std::string(s->input) == spec.name) return true;
+    return false;
+}
 std::string getStatsChannelName(const StageSpec& spec, int instance) { return getStatsChannelName(spec.role, spec.perWorker ? instance : -1); }
 
 std::vector<std::string> listRunSegments(const PipelineConfig& c) {
@@ -152,10 +185,10 @@ void onTerm(int) { gStop.store(true); }
 std::vector<shm::LatestValue<StageStats>> attachUpstreamStats(const StageSpec& spec, const PipelineConfig& c) {
     std::vector<shm::LatestValue<StageStats>> up;
     if (!spec.input) return up;
-    for (const StageSpec& s : getStageRegistry())
-        if (s.output && std::string(s.output) == spec.input)
-            for (int i = 0; i < countInstances(s, c); ++i)
-                up.push_back(shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(s, i)));
+    for (const StageSpec* s : getEnabledStages(c))
+        if (const char* output = getOutput(*s, c); output && std::string(output) == spec.input)
+            for (int i = 0; i < countInstances(*s, c); ++i)
+                up.push_back(shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(*s, i)));
     return up;
 }
 
@@ -173,8 +206,9 @@ bool isUpstreamFinished(std::vector<shm::LatestValue<StageStats>>& upstream) {
 // stages to exit, then removes the run's segments, since nobody else will.
 void cleanUpAfterSupervisor(const PipelineConfig& c) {
     const std::uint64_t deadline = shm::monotonicNanos() + 2'000'000'000ull;
-    for (const StageSpec& spec : getStageRegistry())
-        for (int i = 0; i < countInstances(spec, c); ++i) {
+    for (const StageSpec* stage : getEnabledStages(c))
+        for (int i = 0; i < countInstances(*stage, c); ++i) {
+            const StageSpec& spec = *stage;
             if (!spec.output) continue;  // ourselves
             try {
                 auto slot = shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec, i));
@@ -188,7 +222,7 @@ void cleanUpAfterSupervisor(const PipelineConfig& c) {
 }  // namespace
 
 int runStage(const std::string& name, const PipelineConfig& config, int index, pid_t supervisor) {
-    const ProcessSpec process = parseProcessName(name);
+    const ProcessSpec process = parseProcessName(name, config);
     const StageSpec& head = process.getHead();
     const bool hasSink = !process.stages.back()->output;
     // A dead supervisor must stop us: the kernel sends SIGTERM when it dies;

@@ -21,11 +21,21 @@ struct StageSpec {
     Stamp doneStamp;          // stamped when it hands a frame on (Stamp::Count: none)
     bool perWorker;           // one instance per IK worker (ik.workers)
     bool restartOnCrash;      // the supervisor restarts it after a crash (IK: its frame is counted lost;
-                              // sequencer, filter, dynamics: the replacement continues after their last output)
+                              // sequencer, filter, dynamics, muscles: the replacement continues after their last output)
     std::unique_ptr<Stage> (*make)(const StageContext&);
+    // A stage the configuration may leave out (nullptr: always runs). Left
+    // out, the stage before it produces what it would have (getOutput).
+    bool (*isEnabled)(const PipelineConfig&) = nullptr;
 };
 
 const std::vector<StageSpec>& getStageRegistry();
+bool isStageEnabled(const StageSpec& spec, const PipelineConfig& config);
+// The channel the stage produces in this configuration: its own output, or,
+// where the stages after it are left out, the last of theirs (dynamics
+// writes the output ring itself without [muscles]); nullptr for the sink.
+const char* getOutput(const StageSpec& spec, const PipelineConfig& config);
+// The stages of this configuration, in path order.
+std::vector<const StageSpec*> getEnabledStages(const PipelineConfig& config);
 
 // One process of a run: a chain of consecutive stages (layout.processes) or a
 // single stage. The process steps its first stage, which waits for input, and
@@ -48,13 +58,15 @@ struct ProcessSpec {
 // Every process of the run, in path order, each chain as layout.processes names it.
 std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& config);
 // The process `rtmsk __stage <name>` runs; throws naming the known roles.
-ProcessSpec parseProcessName(const std::string& name);
+ProcessSpec parseProcessName(const std::string& name, const PipelineConfig& config);
 // The stages layout.processes = <name> fuses ("isolated", "fused",
-// "fused_with_recorder"), each chain a list of roles; throws for another name.
-std::vector<std::vector<std::string>> getNamedLayout(const std::string& name);
+// "fused_with_recorder") in this configuration (a stage it leaves out is
+// left out of the chain), each chain a list of roles; throws for another name.
+std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& config);
 // Refuses (an Error naming the chain and why) a chain of stages that cannot
-// share one process: unknown, per-worker, out of path order or not consecutive.
-void checkChain(const std::vector<std::string>& roles);
+// share one process: unknown, per-worker, left out by the configuration, out
+// of path order or not consecutive among the stages that run.
+void checkChain(const std::vector<std::string>& roles, const PipelineConfig& config);
 // Throws naming the known roles when there is no such stage.
 const StageSpec& findStage(const std::string& role);
 // The role of the stage without input.
@@ -69,6 +81,9 @@ int getFifoPriority(const PipelineConfig& config, const StageSpec& spec);
 // A chain runs at the highest priority of its stages.
 int getFifoPriority(const PipelineConfig& config, const ProcessSpec& process);
 int countInstances(const ChannelSpec& spec, const PipelineConfig& config);
+// A channel some stage of this configuration reads (the dynamics-to-muscles
+// ring exists only with [muscles]).
+bool isChannelUsed(const ChannelSpec& spec, const PipelineConfig& config);
 // "stats-<role>" or, for a per-worker stage, "stats-<role><instance>".
 std::string getStatsChannelName(const StageSpec& spec, int instance);
 
@@ -77,6 +92,7 @@ std::unique_ptr<Stage> makeIkWorker(const StageContext&);
 std::unique_ptr<Stage> makeSequencer(const StageContext&);
 std::unique_ptr<Stage> makeFilter(const StageContext&);
 std::unique_ptr<Stage> makeDynamics(const StageContext&);
+std::unique_ptr<Stage> makeMuscles(const StageContext&);
 std::unique_ptr<Stage> makeRecorder(const StageContext&);
 
 // The body of `rtmsk __stage <process> <config> <index> <supervisor pid>`:

@@ -231,6 +231,7 @@ std::uint64_t readMemInfoBytes(const std::string& key) {
 void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
     std::uint64_t need = 0;
     for (const ChannelSpec& spec : kChannels) {
+        if (!isChannelUsed(spec, c)) continue;
         const std::uint64_t frame = FrameLayout::make(counts, spec.fields).frameBytes;
         // Header page, control block and slots (a cache line of slot head at most, then the frame).
         need += countInstances(spec, c) * (8192 + std::uint64_t{c.channelCapacity} * spec.capacityFactor * (64 + roundUpToCacheLine(frame)));
@@ -247,6 +248,7 @@ void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
 
 void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments& out) {
     for (const ChannelSpec& spec : kChannels) {
+        if (!isChannelUsed(spec, c)) continue;
         const std::uint32_t bytes = FrameLayout::make(counts, spec.fields).frameBytes, capacity = c.channelCapacity * spec.capacityFactor;
         for (int w = 0; w < countInstances(spec, c); ++w) {
             const std::string name = getChannelName(spec, w);

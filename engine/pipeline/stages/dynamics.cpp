@@ -1,9 +1,8 @@
 // dynamics: inverse dynamics on the filtered motion and plate loads, joint
-// loads on the way, then, with [muscles] enabled, static optimisation of the
-// muscles and reserves against those generalized forces (its activations
-// and forces in the frame; a frame that does not converge is flagged
-// kStaticOptimizationFailed and counted), into the output ring that the
-// recorder and every feedback reader share. The broadcast writer never waits for its readers.
+// loads on the way, into the output ring that the recorder and every
+// feedback reader share (the broadcast writer never waits for its readers),
+// or, with [muscles] enabled, to the muscles stage (muscles.cpp), which
+// writes the output ring.
 // Stateless across frames: the supervisor restarts it after a crash, and the
 // replacement continues after the last frame in the output. (With
 // loads.bodies = "auto" each plate's foot is held through a contact; a
@@ -39,7 +38,7 @@ constexpr double kContactN = 50, kReleaseN = 20;
 class Dynamics final : public Stage {
 public:
     explicit Dynamics(const StageContext& ctx)
-        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), model_(loadOsimModel(ctx.startup.labels.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), stop_(ctx.stopRequested), model_(loadOsimModel(ctx.startup.labels.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
           layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "dynamics", -1), q_(nq_), qd_(nq_), qdd_(nq_) {
         for (const auto& b : ctx.startup.labels.plateBodies) {
             if (b == kAutoPlateBody) {
@@ -59,17 +58,18 @@ public:
             latched_.assign(plateBody_.size(), false);
         }
         up_ = -model_.gravity.normalized();
-        if (c_.musclesEnabled) {
-            muscles_.emplace(makeMuscleProblem(c_, model_));
-            musclesWs_.emplace(*muscles_);
-            activation_.setZero(muscles_->getNumActuators());
-            actuatorForce_.setZero(muscles_->getNumActuators());
-        }
         loads_.resize(plateBody_.size());
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
-        out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
+        const FrameHeader* last = nullptr;
+        if (c_.musclesEnabled) {
+            toMuscles_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kDynamics, layout_.frameBytes));
+            last = toMuscles_->getLastPublished();
+        } else {
+            out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
+            last = out_->getLastPublished();
+        }
         // Restarted after a crash: a frame it published but had not released yet comes again; skip it.
-        if (const FrameHeader* last = out_->getLastPublished()) published_ = last->sequence + 1;
+        if (last) published_ = last->sequence + 1;
     }
 
     Step step() override {
@@ -82,7 +82,12 @@ public:
             in_->release();
             return Step::Progress;
         }
-        FrameHeader& o = out_->claim();
+        FrameHeader* claimed = toMuscles_ ? claimUnlessStopping(*toMuscles_, getHotWait(c_), stop_) : &out_->claim();
+        if (!claimed) {  // stopping, and the muscles stage reads no more
+            in_->release();
+            return Step::Progress;
+        }
+        FrameHeader& o = *claimed;
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
         const bool end = f->flags & kEndOfStream;
         if (!end && (f->flags & kInvalidPose)) {
@@ -90,7 +95,7 @@ public:
                 double* v = layout_.upd(o, field);
                 std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
             }
-            o.stamp(Stamp::IdDone) = monotonicNanos();
+            stampDone(o);
         } else if (!end) {
             const double *q = layout_.get(*f, Field::Q), *qd = layout_.get(*f, Field::Qd), *qdd = layout_.get(*f, Field::Qdd);
             for (int i = 0; i < nq_; ++i) q_[i] = q[i], qd_[i] = qd[i], qdd_[i] = qdd[i];
@@ -113,10 +118,10 @@ public:
                     center[3 * j + static_cast<std::size_t>(a)] = joints[j].centerInGround[a];
                 }
             packJointLoads(joints, layout_.upd(o, Field::JointLoads));
-            if (muscles_) solveMuscles(o, tau);
-            o.stamp(Stamp::IdDone) = monotonicNanos();
+            stampDone(o);
         }
-        out_->publish();
+        if (toMuscles_) toMuscles_->publish();
+        else out_->publish();
         in_->release();
         return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
     }
@@ -124,15 +129,10 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
-    // [rt] Static optimisation against this frame's generalized forces.
-    void solveMuscles(FrameHeader& o, const Eigen::VectorXd& tau) {
-        const StaticOptimizationStatus s = solveStaticOptimization(*muscles_, *musclesWs_, q_, qd_, tau, activation_, actuatorForce_);
-        std::copy(activation_.data(), activation_.data() + activation_.size(), layout_.upd(o, Field::Activation));
-        std::copy(actuatorForce_.data(), actuatorForce_.data() + actuatorForce_.size(), layout_.upd(o, Field::ActuatorForce));
-        if (!s.converged) {
-            o.flags |= kStaticOptimizationFailed;
-            ++stats_.upd().soFailures;
-        }
+    // Without a muscles stage, its stamp is this one's: a zero span.
+    void stampDone(FrameHeader& o) const {
+        o.stamp(Stamp::IdDone) = monotonicNanos();
+        if (!toMuscles_) o.stamp(Stamp::MusclesDone) = o.getStamp(Stamp::IdDone);
     }
 
     // [rt] The foot plate p's load acts on this frame; moment is about the ground origin.
@@ -155,6 +155,7 @@ private:
 
     const PipelineConfig& c_;
     const bool fedInProcess_;
+    const std::atomic<bool>& stop_;
     const Model model_;
     const int nq_;
     InverseDynamicsData id_;
@@ -167,11 +168,9 @@ private:
     Eigen::Vector3d up_;
     std::vector<AppliedLoad> loads_;
     Eigen::VectorXd q_, qd_, qdd_;
-    std::optional<StaticOptimizationProblem> muscles_;  // [muscles] enabled only
-    std::optional<StaticOptimizationWorkspace> musclesWs_;
-    Eigen::VectorXd activation_, actuatorForce_;
     std::optional<SpscRing<FrameHeader>> in_;
-    std::optional<BroadcastRing<FrameHeader>> out_;
+    std::optional<SpscRing<FrameHeader>> toMuscles_;  // [muscles] enabled
+    std::optional<BroadcastRing<FrameHeader>> out_;   // otherwise
     std::uint64_t published_ = 0;  // frames below this sequence are already in the output
 };
 

@@ -18,10 +18,12 @@ namespace rtmsk::pipeline {
 // so end-to-end latency counts the jitter a late packet suffered. Arrived is
 // when the driver says the data reached this host (a packet's arrival). A
 // file replay has neither: both are stamped at Acquired.
-enum class Stamp : std::uint32_t { Scheduled, Arrived, Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, Count };
+// MusclesDone is the muscles stage's (static optimisation); without
+// [muscles] the dynamics stage stamps it with IdDone (a zero span).
+enum class Stamp : std::uint32_t { Scheduled, Arrived, Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, MusclesDone, Count };
 inline constexpr std::uint32_t kNumStamps = static_cast<std::uint32_t>(Stamp::Count);
-inline constexpr const char* kStampNames[kNumStamps] = {"scheduled", "arrived",  "acquired", "ik_start",
-                                                        "ik_end",    "sequenced", "filtered", "id_done"};
+inline constexpr const char* kStampNames[kNumStamps] = {"scheduled", "arrived",  "acquired", "ik_start",    "ik_end",
+                                                        "sequenced", "filtered", "id_done",  "muscles_done"};
 // Latency spans: each stamp to the next, then first to last (end to end).
 inline constexpr std::uint32_t kNumSpans = kNumStamps;
 
@@ -145,7 +147,7 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // orientation task its sensor's name; per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 6;
+    static constexpr std::uint32_t kLayoutVersion = 7;  // 7: the muscles_done stamp
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;
