@@ -210,6 +210,40 @@ TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
     }
 }
 
+#ifdef RTMSK_ALLOC_PROBE
+// The real-time path allocates nothing after warm-up, in every process of
+// the pipeline: each counts its allocations (the probe, preloaded, counts
+// every call of the C allocator, which operator new ends in) over its steady
+// frames and reports them when it stops. Muscles on, both layouts, a replay
+// looped to 600 frames at 600 frames/s.
+TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
+    const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
+    for (const char* layout : {"fused", "isolated"}) {
+        const std::string dir = tempDir(std::string("alloc_") + layout);
+        const std::string config = writeConfig(dir, "pa" + std::to_string(getpid()) + layout, 2, "10",
+                                               "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = \"" + layout + "\"\n",
+                                               "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"600\"\n");
+        setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
+        const RunResult run = runPipeline(config);
+        unsetenv("LD_PRELOAD");
+        ASSERT_EQ(run.exitCode, 0) << run.output;
+        EXPECT_EQ(readAccount(run.output).recorded, 600u) << run.output;
+        const std::regex line("rtmsk ([a-z+]+( [0-9]+)?): allocations after warm-up: ([0-9]+) in ([0-9]+) steady frames \\(([0-9]+) before\\)");
+        int processes = 0;
+        for (auto it = std::sregex_iterator(run.output.begin(), run.output.end(), line); it != std::sregex_iterator(); ++it) {
+            const std::smatch& m = *it;
+            ++processes;
+            std::printf("%s, %s: %s allocations in %s steady frames (%s before)\n", layout, m[1].str().c_str(), m[3].str().c_str(), m[4].str().c_str(),
+                        m[5].str().c_str());
+            EXPECT_EQ(m[3], "0") << layout << ": " << m[1] << " allocates on its real-time path";
+            EXPECT_GT(std::stoi(m[4]), 150) << m[1] << ": too few steady frames to tell";
+            EXPECT_GT(std::stoll(m[5]), 100) << m[1] << ": the probe counted nothing at start-up; is it loaded?";
+        }
+        EXPECT_EQ(processes, std::string(layout) == "fused" ? 5 : 8) << run.output;
+    }
+}
+#endif
+
 // IMUs: the orientation-replay driver (ABI 1.2) on the OpenSense tutorial's
 // walk, the calibrated Rajagopal model, one IK worker: every frame's pose is
 // the offline IMU IK's (the same solver on the same frames in the same

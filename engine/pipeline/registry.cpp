@@ -1,5 +1,6 @@
 #include "pipeline/registry.hpp"
 
+#include <dlfcn.h>
 #include <signal.h>
 #include <sys/mman.h>
 #include <sys/prctl.h>
@@ -221,6 +222,45 @@ void cleanUpAfterSupervisor(const PipelineConfig& c) {
 }
 }  // namespace
 
+namespace {
+// With tests/alloc_probe.cpp preloaded, the process's allocation count
+// (nullptr otherwise): runStage reports what its steady frames allocated.
+using AllocationCount = unsigned long long (*)();
+AllocationCount findAllocationProbe() { return reinterpret_cast<AllocationCount>(dlsym(RTLD_DEFAULT, "rtmsk_alloc_probe_count")); }
+// Frames a process handles before its allocations count: first-touch work
+// (stdio buffers, a driver's first packets) is start-up, not the real-time path.
+constexpr std::uint64_t kWarmUpFrames = 50;
+
+// Counts a process's allocations over its steady frames: after warm-up,
+// until the stream ends or a stop begins (finishing files allocates).
+class SteadyAllocations {
+public:
+    explicit SteadyAllocations(const std::string& process) : probe_(findAllocationProbe()), process_(process) {}
+    // [rt] After each step of the head; `steady`: nothing ended and no stop requested.
+    void afterStep(bool progressed, bool steady) {
+        if (!probe_ || frozen_) return;
+        if (!steady) {  // what this step allocated was ending or stopping: the count stays the last steady step's
+            frozen_ = true;
+            return;
+        }
+        if (progressed && ++frames_ == kWarmUpFrames) base_ = probe_(), counting_ = true;
+        if (counting_) allocations_ = probe_() - base_, steadyFrames_ = progressed ? steadyFrames_ + 1 : steadyFrames_;
+    }
+    void report() const {
+        if (probe_)
+            std::fprintf(stderr, "rtmsk %s: allocations after warm-up: %llu in %llu steady frames (%llu before)\n", process_.c_str(), allocations_,
+                         static_cast<unsigned long long>(steadyFrames_), base_);
+    }
+
+private:
+    const AllocationCount probe_;
+    const std::string process_;
+    std::uint64_t frames_ = 0, steadyFrames_ = 0;
+    unsigned long long base_ = 0, allocations_ = 0;
+    bool counting_ = false, frozen_ = false;
+};
+}  // namespace
+
 int runStage(const std::string& name, const PipelineConfig& config, int index, pid_t supervisor) {
     const ProcessSpec process = parseProcessName(name, config);
     const StageSpec& head = process.getHead();
@@ -275,6 +315,7 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
     };
     const auto isEnded = [&] { return std::all_of(ended.begin(), ended.end(), [](char e) { return e != 0; }); };
     auto upstream = attachUpstreamStats(head, config);
+    SteadyAllocations allocations(head.perWorker ? name + " " + std::to_string(index) : name);
     // A stop drains: the source ends the stream; every other stage goes on
     // until its input is empty and everything upstream has finished.
     bool upstreamFinished = false;
@@ -283,7 +324,10 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
         const Stage::Step step = stages[0]->step();  // waits (bounded) for input
         if (step == Stage::Step::Ended) ended[0] = 1;
         passOn(passOn, 1);
+        allocations.afterStep(step == Stage::Step::Progress,
+                              !gStop.load() && std::none_of(ended.begin(), ended.end(), [](char e) { return e != 0; }));
         if (isEnded()) {
+            allocations.report();
             finishAfterSupervisor();
             return 0;
         }
@@ -299,6 +343,7 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
             stages[0]->finishWithoutEndFrame();
             ended[0] = 1;
             passOn(passOn, 1);
+            allocations.report();
             finishAfterSupervisor();
             return 0;
         }
