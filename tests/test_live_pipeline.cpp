@@ -219,6 +219,14 @@ TEST(LivePipeline, FifoPrioritiesAreGradedAlongThePath) {
         EXPECT_LE(p, 99);
         previous = p;
     }
+    // A chain runs at its highest stage's priority: the fused process at dynamics', above the filter's.
+    c.chains = pipeline::getNamedLayout("fused", c);
+    for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(c))
+        if (p.stages.size() > 1) {
+            EXPECT_EQ(p.getName(), "sequencer+filter+dynamics");
+            EXPECT_EQ(pipeline::getFifoPriority(c, p), pipeline::getFifoPriority(c, pipeline::findStage("dynamics")));
+            EXPECT_GT(pipeline::getFifoPriority(c, p), pipeline::getFifoPriority(c, pipeline::findStage("filter")));
+        }
     c.fifoPriority = 99;
     EXPECT_EQ(pipeline::getFifoPriority(c, pipeline::getSourceStage()), 99);  // capped
 }

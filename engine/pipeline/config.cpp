@@ -184,6 +184,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
             list.push_back(cpu(key, *node.node()));
         }
     }
+    c.layoutName = PipelineConfig::kDefaultLayout;
     c.chains = getNamedLayout(c.layoutName, c);
     if (const auto node = at("layout.processes")) {
         const auto refuse = [&](const std::string& why) { return fail("layout.processes", why); };

@@ -65,8 +65,10 @@ struct PipelineConfig {
     // layout.processes: the chains of consecutive stages that share a process
     // (registry.hpp ProcessSpec); every stage not named runs alone. A name
     // ("isolated", "fused", "fused_with_recorder") or a list such as
-    // ["sequencer+filter+dynamics"]. The default is the README's measured best.
-    std::string layoutName = kDefaultLayout;  // the name, or "custom" for a list
+    // ["sequencer+filter+dynamics"]. A file without the key gets
+    // kDefaultLayout, the README's measured best; a configuration built in
+    // code starts isolated (no chains) until it names chains.
+    std::string layoutName = "isolated";  // the name, or "custom" for a list
     std::vector<std::vector<std::string>> chains;
     static constexpr const char* kDefaultLayout = "fused";
     std::uint32_t channelCapacity = 1024;

@@ -17,14 +17,14 @@ namespace rtmsk::pipeline {
 
 const std::vector<StageSpec>& getStageRegistry() {
     static const std::vector<StageSpec> registry = {
-        {"acquisition", nullptr, channel::kMarkers, Stamp::Count, Stamp::Acquired, false, false, &makeAcquisition},
-        {"ik", channel::kMarkers, channel::kIk, Stamp::IkStart, Stamp::IkEnd, true, true, &makeIkWorker},
-        {"sequencer", channel::kIk, channel::kSequenced, Stamp::Count, Stamp::Sequenced, false, true, &makeSequencer},
-        {"filter", channel::kSequenced, channel::kFiltered, Stamp::Count, Stamp::Filtered, false, true, &makeFilter},
-        {"dynamics", channel::kFiltered, channel::kDynamics, Stamp::Count, Stamp::IdDone, false, true, &makeDynamics},
-        {"muscles", channel::kDynamics, channel::kOutput, Stamp::Count, Stamp::MusclesDone, false, true, &makeMuscles,
+        {"acquisition", nullptr, channel::kMarkers, false, false, &makeAcquisition},
+        {"ik", channel::kMarkers, channel::kIk, true, true, &makeIkWorker},
+        {"sequencer", channel::kIk, channel::kSequenced, false, true, &makeSequencer},
+        {"filter", channel::kSequenced, channel::kFiltered, false, true, &makeFilter},
+        {"dynamics", channel::kFiltered, channel::kDynamics, false, true, &makeDynamics},
+        {"muscles", channel::kDynamics, channel::kOutput, false, true, &makeMuscles,
          [](const PipelineConfig& c) { return c.musclesEnabled; }},
-        {"recorder", channel::kOutput, nullptr, Stamp::Count, Stamp::Count, false, false, &makeRecorder},
+        {"recorder", channel::kOutput, nullptr, false, false, &makeRecorder},
     };
     return registry;
 }

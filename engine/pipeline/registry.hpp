@@ -1,8 +1,9 @@
 #pragma once
 // The pipeline's stages as data, in path order. The supervisor's children,
 // their start order, pinning keys, statistics and clean-up, the config's
-// `cpus.*` keys and the latency spans all derive from this table: adding a
-// stage is one entry here and one file in stages/.
+// `cpus.*` keys, the processes of each layout and the FIFO priorities all
+// derive from this table: adding a stage is one entry here, one file in
+// stages/ and, if it stamps frames, one Stamp (rtmsk/frame_layout.hpp).
 #include <sys/types.h>
 
 #include <memory>
@@ -17,8 +18,6 @@ struct StageSpec {
     const char* role;         // `rtmsk __stage <role>`, stats "stats-<role>", config key cpus.<role>
     const char* input;        // channel it consumes (channels.hpp), nullptr for the source
     const char* output;       // channel it produces, nullptr for the sink
-    Stamp startStamp;         // stamped when it starts on a frame (Stamp::Count: none)
-    Stamp doneStamp;          // stamped when it hands a frame on (Stamp::Count: none)
     bool perWorker;           // one instance per IK worker (ik.workers)
     bool restartOnCrash;      // the supervisor restarts it after a crash (IK: its frame is counted lost;
                               // sequencer, filter, dynamics, muscles: the replacement continues after their last output)
