@@ -106,7 +106,10 @@ void waitForEveryProcess(const std::string& config) {
 // Every stage in a process of its own, so that one stage can be killed.
 const std::string kIsolated = "[layout]\nprocesses = \"isolated\"\n";
 // The layout a kill test runs: a chain's name is killed in the default layout.
-std::string layoutToKill(const std::string& process) { return process.find('+') != std::string::npos ? "" : kIsolated; }
+std::string layoutToKill(const std::string& process) {
+    if (process == "sequencer+filter+dynamics+recorder") return "[layout]\nprocesses = \"fused_with_recorder\"\n";
+    return process.find('+') != std::string::npos ? "" : kIsolated;
+}
 
 // A 2.5 s real-rate run in which `role` is killed 0.7 s after every process runs.
 RunResult runKillingStage(const std::string& config, const std::string& role) {
@@ -155,8 +158,9 @@ TEST(SupervisorKilled, StagesDrainStopAndCleanUpAndANewRunIsRefusedWhileOneLives
 class StageCrash : public ::testing::TestWithParam<const char*> {};
 TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
     const std::string role = GetParam();
-    const std::string dir = tempDir("crash_" + role);
-    const RunResult run = runKillingStage(writeConfig(dir, "rc" + std::to_string(getpid()) + role, 2, "1", layoutToKill(role)), role);
+    const std::string plain = std::regex_replace(role, std::regex("\\+"), "_");  // paths and names stay free of regex characters
+    const std::string dir = tempDir("crash_" + plain);
+    const RunResult run = runKillingStage(writeConfig(dir, "rc" + std::to_string(getpid()) + plain, 2, "1", layoutToKill(role)), role);
     EXPECT_EQ(run.exitCode, 1) << run.output;
     EXPECT_NE(run.output.find("FAILED: " + role + " stopped with signal 9"), std::string::npos) << run.output;
     const FrameAccount a = readAccount(run.output);
@@ -166,7 +170,9 @@ TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
     EXPECT_EQ(static_cast<std::uint64_t>(rows), a.recorded) << run.output;
     std::printf("%s killed: %ld rows recorded and complete, exit %d\n", role.c_str(), rows, run.exitCode);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "recorder"));
+// A chain with the recorder is not restarted (its files): it stops the run as the recorder alone does.
+INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "recorder", "sequencer+filter+dynamics+recorder"),
+                         [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
 // Sequencer, filter and dynamics are restarted, alone or as the default
 // layout's chain; the replacement continues after the last frame its
