@@ -41,6 +41,15 @@ inline void notify(WakeBlock& w) {
     if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 0x7fffffff);
 }
 
+// As notify(), for a queue whose every item one consumer takes: waking the
+// others would only have them find nothing and sleep again (on two shared
+// cores they would also take the CPU from the one that does the work).
+inline void notifyOne(WakeBlock& w) {
+    // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
+    w.word.fetch_add(1, std::memory_order_release);
+    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 1);
+}
+
 // How long SpinThenFutex spins before it sleeps: long enough to catch a peer
 // that publishes within a hop (a busy-spin hop is 0.25 us), short enough that
 // a stage woken onto the same CPU does not wait behind the spin (2000 pauses,

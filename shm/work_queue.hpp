@@ -138,7 +138,7 @@ public:
         // SYNC POINT: release pairs with the consumer's acquire of the sequence in tryTake().
         headAt(pos).sequence.store(pos + 1, std::memory_order_release);
         c.enqueuePos.store(pos + 1, std::memory_order_relaxed);
-        notify(c.dataReady);
+        notifyOne(c.dataReady);  // each frame is one worker's
     }
 
     // ---- consumers -------------------------------------------------------------

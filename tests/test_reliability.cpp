@@ -211,11 +211,15 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     // still going however long catching the worker took on a loaded machine.
     const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 256, kReplay,
                                            "loop = true\nmax_frames = \"3000\"\n");
+    int frozenIndex = -1;
     const RunResult run = runPipeline(config, [&] {
         waitForEveryProcess(config);
         std::this_thread::sleep_for(500ms);
-        const pid_t worker = findStage(config, "ik", 1);
-        // Freeze it while it holds a frame: its entry in the queue's registry names one.
+        // Freeze a worker while it holds a frame: its entry in the queue's
+        // registry names one. Either worker: the queue wakes one sleeping
+        // worker per frame, so at this rate one may take most of them.
+        const pid_t workers[2] = {findStage(config, "ik", 0), findStage(config, "ik", 1)};
+        pid_t worker = workers[0];
         const shm::Segment seg = shm::Segment::attachUnchecked(instanceOf(config), "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly);
         const auto& control = *static_cast<const shm::WorkQueue<pipeline::FrameHeader>::Control*>(seg.getPayload());
         using Queue = shm::WorkQueue<pipeline::FrameHeader>;
@@ -236,6 +240,8 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
             return false;
         };
         for (int attempt = 0; attempt < 2000; ++attempt) {
+            worker = workers[attempt % 2];
+            frozenIndex = attempt % 2;
             signalProcess(worker, SIGSTOP);
             usleep(5000);  // the stop takes effect, and a frame the other worker took is finished
             if (isHolding()) break;
@@ -258,7 +264,7 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     // publishing the frame and giving the slot back, that frame is delivered
     // and none is lost (the slot is still taken back).
     EXPECT_TRUE(a.lost == 1u || (a.lost == 0u && a.recorded == a.acquired)) << run.output;
-    EXPECT_NE(run.output.find("ik 1 stopped reporting"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find("ik " + std::to_string(frozenIndex) + " stopped reporting"), std::string::npos) << run.output;
 }
 
 // Issue 11, item 4.
