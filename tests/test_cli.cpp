@@ -137,11 +137,13 @@ TEST(Doctor, ChecksThePcAndRefusesSpinningStagesSharingACore) {
     EXPECT_EQ(plain.exitCode, plain.text.find("  FAIL  ") != std::string::npos ? 1 : 0) << plain.text;
     const fs::path dir = fs::temp_directory_path() / ("rtmsk_doctor_" + std::to_string(getpid()));
     fs::create_directories(dir);
+    // The fused process's three stages on CPU 1 are one process: not a collision.
     std::ofstream(dir / "spin.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"synthetic\"\n[cpus]\nacquisition = 0\nik = [0]\n"
-                                        "[realtime]\nwait = \"spin\"\n";
+                                        "sequencer = 1\nfilter = 1\ndynamics = 1\n[realtime]\nwait = \"spin\"\n";
     const Output spin = runCommand(exe() + " doctor " + (dir / "spin.toml").string());
     EXPECT_EQ(spin.exitCode, 1) << spin.text;
-    EXPECT_NE(spin.text.find("CPU 0 runs acquisition, ik with realtime.wait = \"spin\""), std::string::npos) << spin.text;
+    EXPECT_NE(spin.text.find("CPU 0 runs acquisition, ik 0 with realtime.wait = \"spin\""), std::string::npos) << spin.text;
+    EXPECT_EQ(spin.text.find("CPU 1 runs"), std::string::npos) << spin.text;
     EXPECT_NE(spin.text.find("give each its own core"), std::string::npos) << spin.text;
 }
 

@@ -17,6 +17,7 @@
 
 #include "cli.hpp"
 #include "common/error.hpp"
+#include "pipeline/registry.hpp"
 
 namespace rtmsk::cli {
 
@@ -166,9 +167,12 @@ int runDoctor(int argc, char** argv) {
 
     if (config) {
         std::printf("\nplacement in %s\n", config->file.c_str());
+        // Per process (a chain of stages shares one: layout.processes), not per stage.
         std::map<int, std::vector<std::string>> onCpu;
-        for (const auto& [role, cpus] : config->cpus)
-            for (int c : cpus) onCpu[c].push_back(role);
+        for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(*config))
+            for (int i = 0; i < pipeline::countInstances(p.getHead(), *config); ++i)
+                if (const int c = p.getCpu(*config, i); c >= 0)
+                    onCpu[c].push_back(p.getName() + (p.getHead().perWorker ? " " + std::to_string(i) : std::string()));
         if (onCpu.empty()) r.warn("no [cpus] pinning", "pin acquisition, the IK workers, sequencer, filter and dynamics to isolated cores; the recorder and readers elsewhere");
         for (const auto& [cpu, roles] : onCpu) {
             std::string names;
