@@ -50,11 +50,20 @@ inline void notifyOne(WakeBlock& w) {
     if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 1);
 }
 
-// How long SpinThenFutex spins before it sleeps: long enough to catch a peer
-// that publishes within a hop (a busy-spin hop is 0.25 us), short enough that
-// a stage woken onto the same CPU does not wait behind the spin (2000 pauses,
-// about 40 us, did).
-inline constexpr std::uint64_t kSpinBudgetNs = 2000;
+// How long SpinThenFutex spins before it sleeps, per process, set by the
+// process for the core it runs on (setSpinBudget). On a shared core: long
+// enough to catch a peer that publishes within a hop (a busy-spin hop is
+// 0.25 us), short enough that a stage woken onto the same CPU does not wait
+// behind the spin (2000 pauses, about 40 us, did). On a core of its own
+// (isolated), nothing else wants the CPU: spinning longer catches more
+// hand-offs without a wake-up and costs only power.
+inline constexpr std::uint64_t kSharedCoreSpinNs = 2000, kOwnCoreSpinNs = 50000;
+inline std::atomic<std::uint64_t>& updSpinBudget() {
+    static std::atomic<std::uint64_t> budgetNs{kSharedCoreSpinNs};
+    return budgetNs;
+}
+inline void setSpinBudget(std::uint64_t ns) { updSpinBudget().store(ns, std::memory_order_relaxed); }
+inline std::uint64_t getSpinBudget() { return updSpinBudget().load(std::memory_order_relaxed); }
 
 inline void cpuRelax() { __builtin_ia32_pause(); }
 
@@ -73,7 +82,7 @@ bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Re
             }
         } else if (strategy == WaitStrategy::SpinThenFutex) {
             // Bounded by time, not by a count of pauses (whose length differs tenfold between CPUs).
-            const std::uint64_t spinUntil = monotonicNanos() + kSpinBudgetNs;
+            const std::uint64_t spinUntil = monotonicNanos() + getSpinBudget();
             for (int i = 1;; ++i) {
                 if (ready()) return true;
                 cpuRelax();

@@ -202,6 +202,20 @@ TEST(LivePipeline, ExternalLoadsGiveThePlateBodies) {
     EXPECT_FALSE(c.autoPlateBodies);
 }
 
+// A process spins longer before it sleeps on a core of its own (pinned to
+// an isolated CPU) than on a shared one; realtime.spin_us decides when set.
+TEST(LivePipeline, SpinBudgetsFollowTheCore) {
+    pipeline::PipelineConfig c;
+    EXPECT_EQ(pipeline::getSpinBudgetNs(c, -1, {}), shm::kSharedCoreSpinNs);     // not pinned
+    EXPECT_EQ(pipeline::getSpinBudgetNs(c, 3, {2}), shm::kSharedCoreSpinNs);     // pinned, shared core
+    EXPECT_EQ(pipeline::getSpinBudgetNs(c, 3, {2, 3}), shm::kOwnCoreSpinNs);     // pinned, isolated core
+    EXPECT_GT(shm::kOwnCoreSpinNs, shm::kSharedCoreSpinNs);
+    c.spinUs = 10;
+    EXPECT_EQ(pipeline::getSpinBudgetNs(c, 3, {2, 3}), 10000u);
+    c.spinUs = 0;
+    EXPECT_EQ(pipeline::getSpinBudgetNs(c, -1, {}), 0u);
+}
+
 // realtime.fifo_priority grades the priorities along the path: each stage
 // above the one before it, the recorder (off the critical path) below all.
 TEST(LivePipeline, FifoPrioritiesAreGradedAlongThePath) {

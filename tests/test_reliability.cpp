@@ -411,6 +411,7 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
         {"[layout]\nprocesses = [\"filter+dynamic\"]\n", "", "'layout.processes': unknown pipeline stage 'dynamic'"},
         {"[layout]\nprocesses = [\"sequencer+filter\", \"filter+dynamics\"]\n", "", "names stage filter in two chains"},
         {"[layout]\nprocesses = [\"dynamics+muscles\"]\n", "", "muscles does not run in this configuration"},
+        {"[realtime]\nspin_us = -3\n", "", "'realtime.spin_us': must be between 0"},
         {"[cpus]\nfilter = 0\ndynamics = 1\n", "", "'cpus.dynamics': pins dynamics to CPU 1 but it shares a process with filter"},
     };
     for (const auto& k : cases) {

@@ -16,35 +16,13 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "common/cpus.hpp"
 #include "common/error.hpp"
 #include "pipeline/registry.hpp"
 
 namespace rtmsk::cli {
 
 namespace {
-
-std::string readFirstLine(const std::string& path) {
-    std::ifstream in(path);
-    std::string line;
-    std::getline(in, line);
-    return line;
-}
-
-// "0-3,8,10-11" -> {0,1,2,3,8,10,11}
-std::set<int> parseCpuList(const std::string& list) {
-    std::set<int> cpus;
-    std::stringstream in(list);
-    for (std::string item; std::getline(in, item, ',');) {
-        if (item.empty()) continue;
-        const auto dash = item.find('-');
-        try {
-            const int a = std::stoi(item.substr(0, dash)), b = dash == std::string::npos ? a : std::stoi(item.substr(dash + 1));
-            for (int c = a; c <= b; ++c) cpus.insert(c);
-        } catch (const std::exception&) {
-        }
-    }
-    return cpus;
-}
 
 std::string kernelParameter(const std::string& cmdline, const std::string& key) {
     std::stringstream in(cmdline);
@@ -99,7 +77,7 @@ int runDoctor(int argc, char** argv) {
     Report r;
     const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
     const std::string cmdline = readFirstLine("/proc/cmdline");
-    const std::set<int> isolated = parseCpuList(readFirstLine("/sys/devices/system/cpu/isolated"));
+    const std::set<int> isolated = getIsolatedCpus();
     std::string relevant;
     for (const char* key : {"isolcpus", "nohz_full", "rcu_nocbs", "clocksource", "tsc", "mitigations"})
         if (const std::string v = kernelParameter(cmdline, key); !v.empty()) relevant += std::string(" ") + key + "=" + v;

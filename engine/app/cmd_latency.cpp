@@ -223,6 +223,7 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
     // At its own rate (a replay's speed, a device): the rate the frames came at.
     if (rate <= 0 && t.time.size() > 1 && t.time[t.time.size() - 1] > t.time[0])
         r.rate = static_cast<double>(t.time.size() - 1) / (t.time[t.time.size() - 1] - t.time[0]);
+    shm::setSpinBudget(pipeline::getSpinBudgetNs(c, -1, {}));  // the floor's hop waits as an unpinned stage of this file
     r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
     const int ik = t.findColumn("ik_start_to_ik_end_us");
     r.floorUs = r.handOffs * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);

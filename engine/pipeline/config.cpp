@@ -237,6 +237,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         if (!mode || (*mode != "sleep" && *mode != "spin")) throw fail("realtime.wait", "must be \"sleep\" or \"spin\"");
         c.busySpin = *mode == "spin";
     }
+    num("realtime.spin_us", c.spinUs, 0, 10000);
     for (const auto& [section, node] : t) {
         const std::string name(section.str());
         const auto refuseUnread = [&](const std::string& key) {

@@ -83,6 +83,9 @@ struct PipelineConfig {
     // machines); "spin" never sleeps, for stages pinned to dedicated cores,
     // where it removes the wake-up latency from every hop.
     bool busySpin = false;
+    // realtime.spin_us: how long "sleep" spins before it sleeps; -1: by the
+    // core (registry.hpp getSpinBudgetNs).
+    double spinUs = -1;
 };
 
 PipelineConfig readPipelineConfig(const std::string& path);

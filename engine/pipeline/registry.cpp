@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 
+#include "common/cpus.hpp"
 #include "common/error.hpp"
 
 namespace rtmsk::pipeline {
@@ -278,6 +279,7 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
     if (isSupervisorGone()) gStop.store(true);
     if (config.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "rtmsk %s: warning: mlockall failed (%s); memory may page\n", name.c_str(), std::strerror(errno));
+    shm::setSpinBudget(getSpinBudgetNs(config, process.getCpu(config, index), getIsolatedCpus()));
     const StartupInfo startup = readStartupInfo(config);
     std::vector<std::unique_ptr<Stage>> stages;
     for (std::size_t k = 0; k < process.stages.size(); ++k) {
@@ -363,6 +365,11 @@ int getFifoPriority(const PipelineConfig& c, const StageSpec& spec) {
     return std::min(99, c.fifoPriority + position);
 }
 
+
+std::uint64_t getSpinBudgetNs(const PipelineConfig& c, int cpu, const std::set<int>& isolated) {
+    if (c.spinUs >= 0) return static_cast<std::uint64_t>(c.spinUs * 1000);
+    return cpu >= 0 && isolated.count(cpu) ? shm::kOwnCoreSpinNs : shm::kSharedCoreSpinNs;
+}
 
 int getFifoPriority(const PipelineConfig& c, const ProcessSpec& process) {
     int priority = 0;

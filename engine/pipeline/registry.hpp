@@ -7,6 +7,7 @@
 #include <sys/types.h>
 
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -77,6 +78,10 @@ int countInstances(const StageSpec& spec, const PipelineConfig& config);
 // would start a new frame; the sink (the recorder, off the critical path)
 // one below p. 0 when fifo_priority is off.
 int getFifoPriority(const PipelineConfig& config, const StageSpec& spec);
+// How long a process spins (realtime.wait = "sleep") before it sleeps:
+// realtime.spin_us if set; else longer on a core of its own (pinned to an
+// isolated CPU: shm::kOwnCoreSpinNs) than on a shared one (kSharedCoreSpinNs).
+std::uint64_t getSpinBudgetNs(const PipelineConfig& config, int cpu, const std::set<int>& isolatedCpus);
 // A chain runs at the highest priority of its stages.
 int getFifoPriority(const PipelineConfig& config, const ProcessSpec& process);
 int countInstances(const ChannelSpec& spec, const PipelineConfig& config);
