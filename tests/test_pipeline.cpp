@@ -495,6 +495,15 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     std::smatch m;
     ASSERT_TRUE(std::regex_search(topOutput, m, std::regex("acquisition +[0-9]+ +[0-9]+ +([0-9]+)"))) << topOutput;
     EXPECT_NEAR(std::stod(m[1]), 60.0, 25.0);
+    // The default layout shows in the process column: sequencer, filter and dynamics share one pid, the recorder has its own.
+    const auto pidOf = [&](const std::string& stage) {
+        std::smatch row;
+        return std::regex_search(topOutput, row, std::regex("\n  " + stage + " +[0-9]+ +[0-9]+ +[0-9]+ +[0-9]+ +[0-9]+ +([0-9]+) ")) ? row[1].str() : "none";
+    };
+    EXPECT_NE(pidOf("sequencer"), "none") << topOutput;
+    EXPECT_EQ(pidOf("sequencer"), pidOf("filter")) << topOutput;
+    EXPECT_EQ(pidOf("filter"), pidOf("dynamics")) << topOutput;
+    EXPECT_NE(pidOf("dynamics"), pidOf("recorder")) << topOutput;
     FILE* p = popen((std::string(RTMSK_EXE) + " top nosuchpipeline --once 2>&1").c_str(), "r");
     std::string none;
     char buf[512];

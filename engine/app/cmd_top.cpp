@@ -107,8 +107,9 @@ int runTop(int argc, char** argv) {
             continue;
         }
         if (!once) std::printf("\033[H\033[J");
-        std::printf("rtmsk top — pipeline '%s'\n\n  %-12s %10s %10s %10s %8s %8s %10s\n", instance.c_str(), "stage", "frames in", "frames out",
-                    "rate /s", "dropped", "lost", "heartbeat");
+        // The process column shows the layout: stages of one chain (layout.processes) share a pid.
+        std::printf("rtmsk top — pipeline '%s'\n\n  %-12s %10s %10s %10s %8s %8s %8s %10s\n", instance.c_str(), "stage", "frames in", "frames out",
+                    "rate /s", "dropped", "lost", "process", "heartbeat");
         const std::uint64_t nowNs = monotonicNanos();
         for (const auto& st : stages) {
             const StageStats& s = current[st];
@@ -116,8 +117,9 @@ int runTop(int argc, char** argv) {
             // A stage reports at least every 100 ms while it runs: older than a second is a stall (a hung driver read, a frozen worker).
             const double ageMs = s.heartbeatNs && nowNs > s.heartbeatNs ? (nowNs - s.heartbeatNs) * 1e-6 : 0.0;
             const char* state = s.done ? "  (done)" : ageMs > 1000 ? "  STALLED" : "";
-            std::printf("  %-12s %10llu %10llu %10.0f %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn,
-                        (unsigned long long)s.framesOut, rate, (unsigned long long)s.dropped, (unsigned long long)s.lost, ageMs, state);
+            std::printf("  %-12s %10llu %10llu %10.0f %8llu %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn,
+                        (unsigned long long)s.framesOut, rate, (unsigned long long)s.dropped, (unsigned long long)s.lost, (unsigned long long)s.pid,
+                        ageMs, state);
         }
         // Ring fill, read from the channels' control blocks through read-only mappings.
         std::printf("\n  ring fill:");
