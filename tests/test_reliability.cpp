@@ -288,6 +288,27 @@ TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
     EXPECT_EQ(expectCompleteTables(dir + "/out"), 30);
 }
 
+// A process that dies as soon as it is restarted (here: every stage re-reads
+// the pipeline file, which is now broken) is restarted at most three times,
+// then the run stops, naming it, with complete files.
+TEST(RestartLoop, AProcessThatDiesAtEveryStartIsGivenUp) {
+    const std::string dir = tempDir("restartloop");
+    const std::string config = writeConfig(dir, "rl" + std::to_string(getpid()) + "loop", 2, "1", kIsolated, "subject01_walk1.trc", 1024, kReplay,
+                                           "loop = true\nmax_frames = \"300\"\n");  // 5 s: the kill comes well within the run
+    const RunResult run = runPipeline(config, [&] {
+        waitForEveryProcess(config);
+        std::this_thread::sleep_for(1200ms);  // the kill itself is not a death just after a start
+        std::ofstream(config) << "this is not TOML [\n";
+        signalProcess(findStage(config, "ik", 0), SIGKILL);
+    });
+    EXPECT_EQ(run.exitCode, 1) << run.output;
+    EXPECT_NE(run.output.find("ik 0 died 3 times in a row within 1 s of starting; not restarting it"), std::string::npos) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_EQ(a.restarts, 3u) << run.output;
+    EXPECT_TRUE(a.balances()) << run.output;
+    EXPECT_GT(expectCompleteTables(dir + "/out"), 10);
+}
+
 TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
     const std::string dir = tempDir("stopdeath");
     const std::string config = writeConfig(dir, "rd" + std::to_string(getpid()), 2, "1");

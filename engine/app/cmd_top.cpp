@@ -125,8 +125,9 @@ int runTop(int argc, char** argv) {
         std::printf("\n  ring fill:");
         for (const ChannelSpec& ch : kChannels) {
             if (ch.perWorker || (ch.kind != ChannelKind::WorkQueue && ch.kind != ChannelKind::Spsc)) continue;
-            if (std::string(ch.name) == channel::kDynamics && !std::filesystem::exists("/dev/shm" + Segment::nameFor(instance, ch.name)))
-                continue;  // without [muscles] dynamics writes the output itself
+            // The supervisor creates every channel of a run before it starts; one
+            // that does not exist is not this run's (without [muscles]: the dynamics ring).
+            if (!std::filesystem::exists("/dev/shm" + Segment::nameFor(instance, ch.name))) continue;
             try {
                 const Segment seg = Segment::attachUnchecked(instance, ch.name, ch.kind, Access::ReadOnly);
                 const std::uint64_t fill = ch.kind == ChannelKind::WorkQueue

@@ -30,12 +30,22 @@ const std::vector<StageSpec>& getStageRegistry() {
     return registry;
 }
 
+namespace {
+std::size_t getPathPosition(const StageSpec& spec) { return static_cast<std::size_t>(&spec - getStageRegistry().data()); }
+// "sequencer+filter+dynamics": a process's name, `rtmsk __stage <name>`.
+std::string joinRoles(const std::vector<std::string>& roles) {
+    std::string name;
+    for (const std::string& r : roles) name += (name.empty() ? "" : "+") + r;
+    return name;
+}
+}  // namespace
+
 bool isStageEnabled(const StageSpec& spec, const PipelineConfig& c) { return !spec.isEnabled || spec.isEnabled(c); }
 
 const char* getOutput(const StageSpec& spec, const PipelineConfig& c) {
     const auto& registry = getStageRegistry();
     const char* output = spec.output;
-    for (std::size_t k = static_cast<std::size_t>(&spec - registry.data()) + 1; k < registry.size() && !isStageEnabled(registry[k], c); ++k)
+    for (std::size_t k = getPathPosition(spec) + 1; k < registry.size() && !isStageEnabled(registry[k], c); ++k)
         output = registry[k].output;
     return output;
 }
@@ -62,15 +72,7 @@ const StageSpec& getSourceStage() {
     throw Error("the stage registry has no source");
 }
 
-namespace {
-std::size_t getPathPosition(const StageSpec& spec) { return static_cast<std::size_t>(&spec - getStageRegistry().data()); }
-}  // namespace
-
-std::string ProcessSpec::getName() const {
-    std::string name;
-    for (const StageSpec* s : stages) name += (name.empty() ? "" : "+") + std::string(s->role);
-    return name;
-}
+std::string ProcessSpec::getName() const { return joinRoles(getRoles()); }
 std::vector<std::string> ProcessSpec::getRoles() const {
     std::vector<std::string> roles;
     for (const StageSpec* s : stages) roles.emplace_back(s->role);
@@ -100,8 +102,7 @@ std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, co
 }
 
 void checkChain(const std::vector<std::string>& roles, const PipelineConfig& c) {
-    std::string chain;
-    for (const std::string& r : roles) chain += (chain.empty() ? "" : "+") + r;
+    const std::string chain = joinRoles(roles);
     if (roles.empty() || roles.front().empty()) throw Error("an empty chain of stages");
     const StageSpec* previous = nullptr;
     for (const std::string& role : roles) {
@@ -356,15 +357,8 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
 int getFifoPriority(const PipelineConfig& c, const StageSpec& spec) {
     if (c.fifoPriority <= 0) return 0;
     if (!spec.output) return std::max(1, c.fifoPriority - 1);
-    const auto& stages = getStageRegistry();
-    int position = 0;
-    for (const StageSpec& s : stages) {
-        if (&s == &spec) break;
-        ++position;
-    }
-    return std::min(99, c.fifoPriority + position);
+    return std::min(99, c.fifoPriority + static_cast<int>(getPathPosition(spec)));
 }
-
 
 std::uint64_t getSpinBudgetNs(const PipelineConfig& c, int cpu, const std::set<int>& isolated) {
     if (c.spinUs >= 0) return static_cast<std::uint64_t>(c.spinUs * 1000);

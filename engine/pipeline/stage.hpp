@@ -14,6 +14,7 @@
 #include "pipeline/stats.hpp"
 #include "rtmsk/pipeline_info.hpp"
 #include "shm/latest_value.hpp"
+#include "shm/spsc_ring.hpp"
 #include "shm/wait.hpp"
 #include "algorithm/static_optimization.hpp"
 #include "tools/ik_tool.hpp"
@@ -100,6 +101,28 @@ private:
 inline void idleBeat(Stats& stats, bool fedInProcess) {
     if (fedInProcess) stats.publishIfDue();
     else stats.publish();
+}
+
+// [rt] The next frame of a one-to-one stage's input ring (filter, dynamics,
+// muscles), left in the ring for the caller to release: it waits (bounded)
+// unless the stage is fed in its own process. No frame: `step` is Idle,
+// after the heartbeat. A frame the stage this one replaced already passed
+// on (sequence below `passedOn`, after a restart): released, `step` is Progress.
+struct InputFrame {
+    const FrameHeader* frame;  // nullptr: return `step`
+    Stage::Step step;
+};
+inline InputFrame peekInput(shm::SpscRing<FrameHeader>& in, shm::WaitStrategy wait, bool fedInProcess, Stats& stats, std::uint64_t passedOn) {
+    const FrameHeader* f = fedInProcess ? in.tryPeek() : in.peek(wait, soon());
+    if (!f) {
+        idleBeat(stats, fedInProcess);
+        return {nullptr, Stage::Step::Idle};
+    }
+    if (!(f->flags & kEndOfStream) && f->sequence < passedOn) {
+        in.release();
+        return {nullptr, Stage::Step::Progress};
+    }
+    return {f, Stage::Step::Progress};
 }
 
 // The marker tasks the driver's markers feed, identical in acquisition and

@@ -73,15 +73,9 @@ public:
     }
 
     Step step() override {
-        const FrameHeader* f = fedInProcess_ ? in_->tryPeek() : in_->peek(getHotWait(c_), soon());
-        if (!f) {
-            idleBeat(stats_, fedInProcess_);
-            return Step::Idle;
-        }
-        if (!(f->flags & kEndOfStream) && f->sequence < published_) {  // published by the stage this one replaced
-            in_->release();
-            return Step::Progress;
-        }
+        const InputFrame input = peekInput(*in_, getHotWait(c_), fedInProcess_, stats_, published_);
+        if (!input.frame) return input.step;
+        const FrameHeader* f = input.frame;
         FrameHeader* claimed = toMuscles_ ? claimUnlessStopping(*toMuscles_, getHotWait(c_), stop_) : &out_->claim();
         if (!claimed) {  // stopping, and the muscles stage reads no more
             in_->release();

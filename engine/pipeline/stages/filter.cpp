@@ -35,15 +35,9 @@ public:
     }
 
     Step step() override {
-        const FrameHeader* f = fedInProcess_ ? in_->tryPeek() : in_->peek(getHotWait(c_), soon());
-        if (!f) {
-            idleBeat(stats_, fedInProcess_);
-            return Step::Idle;
-        }
-        if (!(f->flags & kEndOfStream) && f->sequence < published_) {  // passed on by the stage this one replaced
-            in_->release();
-            return Step::Progress;
-        }
+        const InputFrame input = peekInput(*in_, getHotWait(c_), fedInProcess_, stats_, published_);
+        if (!input.frame) return input.step;
+        const FrameHeader* f = input.frame;
         FrameHeader* o = claimUnlessStopping(*out_, getHotWait(c_), stop_);
         if (!o) {  // stopping, and dynamics reads no more
             in_->release();
