@@ -2,6 +2,11 @@
 // Assembler with a Markers goal (the solver inside OpenSim's IK tool), on the
 // same frames at the same accuracy, measured in the same run.
 //   bench_ik [--frames 10000] [--assembler-frames 1000] [--pin CPU]
+//            [--objectives-out FILE] [--objectives-check FILE]
+// --objectives-out writes every timed frame's objective; --objectives-check
+// reads such a file (from another build, the same frames) and reports the
+// worst relative excess of this build's objective over it, failing (exit 2)
+// beyond 1e-9: a faster solver must reach the same optimum.
 // Subsets of 14 or 32 markers leave some coordinates unobservable, so the
 // two solvers may settle on different angles there; all-marker rows compare the same optimum.
 #include <sched.h>
@@ -11,6 +16,10 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <map>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -32,7 +41,27 @@ struct Trial {
     const char* model;
 };
 
-void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrames) {
+// Per-frame objectives by case ("gait2392 (case J) 31"), for --objectives-out/-check.
+using Objectives = std::map<std::string, std::vector<double>>;
+
+Objectives readObjectives(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) throw std::runtime_error("cannot read objectives file " + path);
+    Objectives all;
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto tab = line.rfind('\t');
+        if (tab == std::string::npos) throw std::runtime_error(path + ": a line without a tab: " + line);
+        all[line.substr(0, tab)].push_back(std::stod(line.substr(tab + 1)));
+    }
+    return all;
+}
+
+// The objective a build may exceed another's by, relative, and still be at the same optimum.
+constexpr double kObjectiveTolerance = 1e-9;
+
+bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrames, std::ofstream* objectivesOut,
+             const Objectives* reference) {
     const std::string dir = rtmsk::bench::findDataDir();
     IkSetup setup = readIkSetup(dir + "/" + trial.setup);
     const Model model = loadOsimModel(dir + "/" + trial.model);
@@ -69,13 +98,17 @@ void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     solveIkFrame(problem, ws, obs, targets);
     std::vector<double> ours;
     std::vector<Eigen::VectorXd> oursQ;
+    std::vector<double> objectives;
     int unconverged = 0;
+    long iterations = 0;
     for (int f = 1; f <= frames; ++f) {
         load(f);
         const auto t0 = Clock::now();
         const IkFrameResult& r = solveIkFrame(problem, ws, obs, targets);
         ours.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
         unconverged += !r.converged;
+        iterations += r.iterations;
+        objectives.push_back(r.objective);
         if (f <= assemblerFrames) oursQ.push_back(r.q);
     }
 
@@ -110,21 +143,47 @@ void runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     };
     const bench::AssemblerRun baseline = bench::trackAssembler(assembler, sys, state, model, assemblerFrames, oursQ, loadAssembler);
     const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds);
-    std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  (%d not converged)\n",
-                trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, unconverged);
+    std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  (%d not converged)\n",
+                trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, static_cast<double>(iterations) / frames, unconverged);
+    const std::string key = std::string(trial.name) + " " + std::to_string(nm);
+    if (objectivesOut)
+        for (double f : objectives) *objectivesOut << key << '\t' << std::setprecision(17) << f << '\n';
+    bool same = true;
+    if (reference) {
+        const auto it = reference->find(key);
+        if (it == reference->end() || it->second.size() != objectives.size()) {
+            std::printf("%-28s %3d markers | objectives: the reference has no %d frames of this case\n", trial.name, nm, frames);
+            same = false;
+        } else {
+            double worst = -1e300, best = 1e300;
+            int worstFrame = 0;
+            for (std::size_t f = 0; f < objectives.size(); ++f) {
+                const double excess = (objectives[f] - it->second[f]) / std::abs(it->second[f]);
+                if (excess > worst) worst = excess, worstFrame = static_cast<int>(f) + 1;
+                best = std::min(best, excess);
+            }
+            same = worst <= kObjectiveTolerance;
+            std::printf("%-28s %3d markers | objective vs reference: worst excess %.2e (frame %d), best %.2e relative: %s\n", trial.name,
+                        nm, worst, worstFrame, best, same ? "same optimum" : "WORSE than the reference");
+        }
+    }
     std::printf("%-28s %3d markers | Assembler %4d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s\n", trial.name, nm, b.n,
                 b.median, b.p99, 1e6 / b.mean);
     std::printf("%-28s %3d markers | speed-up (median) %.1fx, (mean) %.1fx; max |q_rtmsk - q_Assembler| %.3f deg\n\n", trial.name, nm,
                 b.median / a.median, b.mean / a.mean, baseline.maxDifferenceDeg);
     std::fflush(stdout);
+    return same;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
     int frames = 10000, assemblerFrames = 1000, pin = -1;
+    std::string objectivesOut, objectivesCheck;
     for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
+        if (!std::strcmp(argv[i], "--objectives-out")) objectivesOut = argv[i + 1];
+        else if (!std::strcmp(argv[i], "--objectives-check")) objectivesCheck = argv[i + 1];
+        else if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--assembler-frames")) assemblerFrames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
     }
@@ -136,12 +195,21 @@ int main(int argc, char** argv) {
                          "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"};
     const Trial rajagopal{"Rajagopal couplers (case L)", "opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
                           "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim"};
+    bool same = true;
     try {
-        for (int n : {14, 1000}) runCase(gait2392, n, frames, assemblerFrames);  // 1000: all 31 markers
-        for (int n : {14, 32, 1000}) runCase(rajagopal, n, frames, std::max(1, assemblerFrames / 5));
+        std::ofstream out;
+        if (!objectivesOut.empty()) {
+            out.open(objectivesOut);
+            if (!out) throw std::runtime_error("cannot write " + objectivesOut);
+        }
+        const Objectives reference = objectivesCheck.empty() ? Objectives{} : readObjectives(objectivesCheck);
+        std::ofstream* o = objectivesOut.empty() ? nullptr : &out;
+        const Objectives* r = objectivesCheck.empty() ? nullptr : &reference;
+        for (int n : {14, 1000}) same = runCase(gait2392, n, frames, assemblerFrames, o, r) && same;  // 1000: all 31 markers
+        for (int n : {14, 32, 1000}) same = runCase(rajagopal, n, frames, std::max(1, assemblerFrames / 5), o, r) && same;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "bench_ik: %s\n", e.what());
         return 1;
     }
-    return 0;
+    return same ? 0 : 2;
 }

@@ -18,6 +18,7 @@ rtmsk_test(test_io unit test_io.cpp)
 rtmsk_test(test_c3d reference test_c3d.cpp)
 rtmsk_test(test_kinematics reference test_kinematics.cpp)
 rtmsk_test(test_ik_opensim reference test_ik_opensim.cpp)
+rtmsk_test(test_ik_numerics reference test_ik_numerics.cpp)
 rtmsk_test(test_bad_input unit test_bad_input.cpp)
 # Replaces malloc and operator new to count them: not with a sanitizer's allocator.
 if(NOT RTMSK_SANITIZE)

@@ -125,10 +125,10 @@ int ScalarFunction::findInterval(double x) const {
     return std::clamp(k, 0, static_cast<int>(x_.size()) - 2);
 }
 
-FunctionValue ScalarFunction::calc(double x) const {
+FunctionValue ScalarFunction::calcVarying(double x) const {
     FunctionValue v;
     switch (kind_) {
-        case Kind::Constant:
+        case Kind::Constant:  // calc's inline case; here for completeness
             v.f = poly_[0];
             break;
         case Kind::Linear:

@@ -27,7 +27,7 @@ public:
     // MultiplierFunction: scale * inner(x). Nested multipliers compose.
     ScalarFunction scaled(double factor) const;
 
-    FunctionValue calc(double x) const;
+    FunctionValue calc(double x) const { return kind_ == Kind::Constant ? FunctionValue{scale_ * poly_[0], 0, 0} : calcVarying(x); }
     double calcValue(double x) const { return calc(x).f; }
 
     // True when f(x) = a*x + b with a != 0 (used to classify coordinate motion type).
@@ -40,6 +40,7 @@ private:
     std::vector<double> x_, y_, b_, c_, d_;  // knots and per-interval cubic coefficients
     std::vector<double> poly_;               // polynomial / linear / constant coefficients
     int findInterval(double x) const;
+    FunctionValue calcVarying(double x) const;  // every kind but Constant
 };
 
 }  // namespace rtmsk

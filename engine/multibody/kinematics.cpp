@@ -1,5 +1,7 @@
 #include "multibody/kinematics.hpp"
 
+#include <cmath>
+
 namespace rtmsk {
 
 KinematicsData::KinematicsData(const Model& model)
@@ -14,17 +16,41 @@ inline FunctionValue evalAxis(const TransformAxis& a, const Eigen::VectorXd& q) 
     return a.function.calc(a.coordinate >= 0 ? q[a.coordinate] : 0.0);
 }
 
+// R := R Rot(axis, angle), without forming Rot: with u = R axis, Rodrigues'
+// formula turns each column into c R_j + (1 - c) axis_j u + s (u x R_j).
+// Half the work of building the rotation and multiplying by it, which in IK
+// (a few hundred joint transforms per frame) is worth having.
+inline void rotateBy(Eigen::Matrix3d& R, const Eigen::Vector3d& axis, const Eigen::Vector3d& u, double angle) {
+    const double c = std::cos(angle), s = std::sin(angle);
+    for (int j = 0; j < 3; ++j) {
+        const Eigen::Vector3d column = R.col(j);
+        R.col(j) = c * column + ((1 - c) * axis[j]) * u + s * u.cross(column);
+    }
+}
+
 // X_FM = Rot(f0,a0) Rot(f1,a1) Rot(f2,a2), translated by sum f_i a_i in F.
 // With derivatives, accumulates per-coordinate angular and linear rates in F.
+// Axes whose angle is zero (a joint's unused rotations) cost nothing.
 template <bool kDerivatives>
 Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, KinematicsData* data) {
     Transform X;
+    bool rotated = false;
     for (const TransformAxis& a : joint.axes) {
         const FunctionValue fv = evalAxis(a, q);
         if (a.isRotation) {
-            if constexpr (kDerivatives)
-                if (a.coordinate >= 0) data->axis.col(a.coordinate) += fv.df * (X.R * a.axis);
-            if (fv.f != 0.0) X.R = X.R * Eigen::AngleAxisd(fv.f, a.axis).toRotationMatrix();
+            if (!rotated) {
+                if constexpr (kDerivatives)
+                    if (a.coordinate >= 0) data->axis.col(a.coordinate) += fv.df * a.axis;
+                if (fv.f != 0.0) {
+                    X.R = Eigen::AngleAxisd(fv.f, a.axis).toRotationMatrix();
+                    rotated = true;
+                }
+            } else {
+                const Eigen::Vector3d u = X.R * a.axis;
+                if constexpr (kDerivatives)
+                    if (a.coordinate >= 0) data->axis.col(a.coordinate) += fv.df * u;
+                if (fv.f != 0.0) rotateBy(X.R, a.axis, u, fv.f);
+            }
         } else {
             X.p += fv.f * a.axis;
             if constexpr (kDerivatives)
@@ -32,6 +58,12 @@ Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, Kinematic
         }
     }
     return X;
+}
+
+// X_GB = X_GM X_BM^-1, without forming the inverse.
+inline Transform calcBodyPose(const Transform& X_GM, const Transform& X_BM) {
+    const Eigen::Matrix3d R = X_GM.R * X_BM.R.transpose();
+    return {R, X_GM.p - R * X_BM.p};
 }
 
 }  // namespace
@@ -55,10 +87,10 @@ void calcPositionKinematics(const Model& model, KinematicsData& data, const Eige
                 data.linear.col(c) = X_GF.R * data.linear.col(c);
                 data.origin.col(c) = X_GM.p;
             }
-            data.X_GB[joint.childBody] = X_GM * joint.X_BM.inverse();
+            data.X_GB[joint.childBody] = calcBodyPose(X_GM, joint.X_BM);
         } else {
             X_FM = jointTransform<false>(joint, q, nullptr);
-            data.X_GB[joint.childBody] = X_GF * X_FM * joint.X_BM.inverse();
+            data.X_GB[joint.childBody] = calcBodyPose(X_GF * X_FM, joint.X_BM);
         }
     }
 }

@@ -42,27 +42,42 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
 
     for (const auto& t : orientationTasks_)
         if (t.imu < 0 || t.imu >= static_cast<int>(model.imus.size()) || !(t.weight >= 0)) throw Error("invalid orientation task");
-    for (const auto& t : markerTasks_) markerColumns_.push_back(calcColumnSources(model.markers[t.marker].body));
-    for (const auto& t : orientationTasks_) orientationColumns_.push_back(calcColumnSources(model.imus[t.imu].body));
-}
-
-// The free variables that move `body`, directly or through an exact coupler.
-std::vector<IkProblem::ColumnSource> IkProblem::calcColumnSources(int body) const {
-    std::vector<int> moving;
-    model_->forEachCoordinateMoving(body, [&](int c) { moving.push_back(c); });
-    auto moves = [&](int c) { return std::find(moving.begin(), moving.end(), c) != moving.end(); };
-    std::vector<ColumnSource> cols;
-    for (int v = 0; v < getNumVariables(); ++v) {
-        ColumnSource src;
-        src.variable = v;
-        if (moves(variableCoordinate_[v])) src.directCoordinate = variableCoordinate_[v];
-        for (int k : exactCouplers_) {
-            const auto& cc = model_->couplers[k];
-            if (cc.independent == variableCoordinate_[v] && moves(cc.dependent)) src.viaCoupler.push_back({k, cc.dependent});
-        }
-        if (src.directCoordinate >= 0 || !src.viaCoupler.empty()) cols.push_back(src);
+    coordinateSource_.assign(nq, {-1, -1});
+    coordinateBody_.assign(nq, 0);
+    for (int c = 0; c < nq; ++c) {
+        if (const auto d = derivativeOf(c); !d.empty()) coordinateSource_[c] = d.front();
+        coordinateBody_[c] = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)].childBody;
     }
-    return cols;
+    for (int c = 0; c < nq; ++c) {
+        if (coordinateSource_[c].variable < 0) continue;
+        const Joint& own = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)];
+        for (int a : own.coordinates) {
+            if (a == c) break;  // the same joint's earlier coordinates: each such pair once
+            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c});
+        }
+        model.forEachCoordinateMoving(own.parentBody, [&](int a) {
+            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c});
+        });
+        coordinatePairs_.push_back({c, c});
+    }
+    const int nVar = getNumVariables();
+    hessianPattern_.assign(static_cast<std::size_t>(nVar), std::vector<char>(static_cast<std::size_t>(nVar), 0));
+    const auto couple = [&](int a, int b) {
+        hessianPattern_[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)] = 1;
+        hessianPattern_[static_cast<std::size_t>(b)][static_cast<std::size_t>(a)] = 1;
+    };
+    for (int v = 0; v < nVar; ++v) couple(v, v);
+    for (const auto& [a, c] : coordinatePairs_) couple(coordinateSource_[a].variable, coordinateSource_[c].variable);
+    for (int k : penaltyCouplers_)
+        for (const auto& a : derivativeOf(model.couplers[k].dependent))
+            for (const auto& b : derivativeOf(model.couplers[k].independent)) couple(a.variable, b.variable);
+    std::vector<int> depth(model.bodies.size(), 0);
+    for (int j : model.jointOrder)
+        depth[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(j)].childBody)] =
+            depth[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(j)].parentBody)] + 1;
+    const auto variableDepth = [&](int v) { return depth[static_cast<std::size_t>(coordinateBody_[static_cast<std::size_t>(variableCoordinate_[static_cast<std::size_t>(v)])])]; };
+    for (int v = 0; v < nVar; ++v) eliminationOrder_.push_back(v);
+    std::stable_sort(eliminationOrder_.begin(), eliminationOrder_.end(), [&](int a, int b) { return variableDepth(a) > variableDepth(b); });
 }
 
 std::vector<IkProblem::ScalarRowEntry> IkProblem::derivativeOf(int coordinate) const {
@@ -75,15 +90,19 @@ std::vector<IkProblem::ScalarRowEntry> IkProblem::derivativeOf(int coordinate) c
 }
 
 IkWorkspace::IkWorkspace(const IkProblem& p)
-    : kin_(p.getModel()),
+    : current_(p.getModel()),
+      trial_(p.getModel()),
+      bodySums_(p.getModel().bodies.size()),
+      twistAngular_(3, p.getModel().getNumCoordinates()),
+      twistLinear_(3, p.getModel().getNumCoordinates()),
       x_(p.getNumVariables()),
       xTrial_(p.getNumVariables()),
       gradient_(p.getNumVariables()),
       step_(p.getNumVariables()),
       hessianStep_(p.getNumVariables()),
       hessian_(p.getNumVariables(), p.getNumVariables()),
-      damped_(p.getNumVariables(), p.getNumVariables()),
-      llt_(p.getNumVariables()),
+      damping_(p.getNumVariables()),
+      cholesky_(p.hessianPattern_, p.eliminationOrder_),
       atBound_(p.getNumVariables(), 0),
       markerPresent_(p.getMarkerTasks().size(), 0),
       orientationPresent_(p.getOrientationTasks().size(), 0),
@@ -92,6 +111,7 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       lastPresent_(p.getMarkerTasks().size() + p.getOrientationTasks().size(), 0),
       defaultQ_(p.getModel().getDefaultQ()),
       residuals_(p.getMarkerTasks().size(), 0.0),
+      markerScale_(p.getMarkerTasks().size(), 0.0),
       outlierCounts_(p.getMarkerTasks().size(), 0) {
     for (const auto& t : p.getCoordinateTasks()) {
         scalarRows_.push_back(p.derivativeOf(t.coordinate));
@@ -105,10 +125,10 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
         scalarRows_.push_back(row);
     }
     for (Linearization* lin : {&current_, &trial_}) {
+        lin->markerPosition.assign(p.getMarkerTasks().size(), Eigen::Vector3d::Zero());
         lin->markerResidual.assign(p.getMarkerTasks().size(), Eigen::Vector3d::Zero());
-        for (const auto& cols : p.markerColumns_) lin->markerJacobian.emplace_back(3, static_cast<Eigen::Index>(cols.size()));
         lin->orientationResidual.assign(p.getOrientationTasks().size(), Eigen::Vector3d::Zero());
-        for (const auto& cols : p.orientationColumns_) lin->orientationJacobian.emplace_back(3, static_cast<Eigen::Index>(cols.size()));
+        lin->orientationToError.assign(p.getOrientationTasks().size(), Eigen::Matrix3d::Zero());
         lin->scalarResidual.resize(static_cast<Eigen::Index>(scalarRows_.size()));
         lin->scalarCoefficient.assign(scalarRows_.size(), {0.0, 0.0});
         lin->q = p.getModel().getDefaultQ();
@@ -134,6 +154,21 @@ void calcRotationLog(const Eigen::Matrix3d& R, Eigen::Vector3d& theta, Eigen::Ma
 }
 
 }  // namespace
+
+// A Gauss-Newton Hessian J^T J depends on the pose only, and changes by the
+// order of the distance moved; in a frame's last iterations, each moving the
+// pose by 1e-4 rad or less, the factor of one a few iterations back steers as
+// well (the iteration converges to the same point, where the gradient
+// vanishes, at a rate that differs by that relative change) and saves forming
+// and factoring one. Only while the damping is Gauss-Newton's (kReuseLambda).
+constexpr double kReuseDistance = 1e-3;  // rad or m, summed over the steps since the factor was formed
+constexpr double kReuseLambda = 1e-6;
+constexpr double kReuseContraction = 0.25;  // the step an old factor gives, at most, relative to the step before
+// And only where the markers determine every variable: a direction they
+// barely do (the smallest pivot ratio of the factor, about 1e-9 with 14 of
+// Rajagopal's markers, 1e-2 with all of them or any of gait2392's) turns a
+// little change of the Hessian into a large one of the step.
+constexpr double kReuseDetermined = 1e-5;
 
 struct IkAlgorithm {
     using Linearization = IkWorkspace::Linearization;
@@ -168,28 +203,20 @@ struct IkAlgorithm {
         return e.coupler < 0 ? 1.0 : lin.couplerSlope[e.coupler];
     }
 
-    // Residuals and Jacobian blocks at x; returns 1/2 |r|^2.
+    // Residuals at x and what their Jacobian is made of; returns 1/2 |r|^2.
     double linearize(const Eigen::VectorXd& x, Linearization& lin) {
         const Model& model = *p.model_;
         expand(x, lin);
-        calcPositionKinematics(model, ws.kin_, lin.q, true);
-        const auto& K = ws.kin_;
+        calcPositionKinematics(model, lin.kin, lin.q, true);
+        const auto& K = lin.kin;
         double cost = 0;
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
             if (!ws.markerPresent_[i]) continue;
             const MarkerTask& task = p.markerTasks_[i];
-            const double s = std::sqrt(task.weight / weightTotal);
-            const Eigen::Vector3d pos = calcMarkerLocation(model, K, task.marker);
-            lin.markerResidual[i] = s * (pos - obs.col(static_cast<Eigen::Index>(i)));
+            const double s = ws.markerScale_[i];
+            lin.markerPosition[i] = calcMarkerLocation(model, K, task.marker);
+            lin.markerResidual[i] = s * (lin.markerPosition[i] - obs.col(static_cast<Eigen::Index>(i)));
             cost += lin.markerResidual[i].squaredNorm();
-            const auto& cols = p.markerColumns_[i];
-            Eigen::Matrix3Xd& J = lin.markerJacobian[i];
-            for (std::size_t j = 0; j < cols.size(); ++j) {
-                Eigen::Vector3d col = Eigen::Vector3d::Zero();
-                if (const int c = cols[j].directCoordinate; c >= 0) col = calcStationRate(K, c, pos);
-                for (const auto& [k, dep] : cols[j].viaCoupler) col += lin.couplerSlope[k] * calcStationRate(K, dep, pos);
-                J.col(static_cast<Eigen::Index>(j)) = s * col;
-            }
         }
         for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i) {
             if (!ws.orientationPresent_[i]) continue;
@@ -203,15 +230,7 @@ struct IkAlgorithm {
             lin.orientationResidual[i] = s * theta;
             cost += lin.orientationResidual[i].squaredNorm();
             // A rotation rate w (ground) of the body turns the error by R_model^T w on the right.
-            const Eigen::Matrix3d toError = s * Jinv * R_model.transpose();
-            const auto& cols = p.orientationColumns_[i];
-            Eigen::Matrix3Xd& J = lin.orientationJacobian[i];
-            for (std::size_t j = 0; j < cols.size(); ++j) {
-                Eigen::Vector3d w = Eigen::Vector3d::Zero();
-                if (const int c = cols[j].directCoordinate; c >= 0) w = K.axis.col(c);
-                for (const auto& [k, dep] : cols[j].viaCoupler) w += lin.couplerSlope[k] * K.axis.col(dep);
-                J.col(static_cast<Eigen::Index>(j)) = toError * w;
-            }
+            lin.orientationToError[i] = s * Jinv * R_model.transpose();
         }
         Eigen::Index row = 0;
         for (std::size_t j = 0; j < p.coordinateTasks_.size(); ++j, ++row) {
@@ -238,33 +257,129 @@ struct IkAlgorithm {
         return 0.5 * cost;
     }
 
-    // Gauss-Newton Hessian J^T J and gradient J^T r, accumulated block by block.
-    void formNormalEquations(const Linearization& lin) {
-        ws.hessian_.setZero();
-        ws.gradient_.setZero();
-        const auto addBlock = [&](const std::vector<IkProblem::ColumnSource>& cols, const Eigen::Matrix3Xd& J, const Eigen::Vector3d& r) {
-            for (std::size_t a = 0; a < cols.size(); ++a) {
-                const int va = cols[a].variable;
-                ws.gradient_[va] += J.col(static_cast<Eigen::Index>(a)).dot(r);
-                for (std::size_t b = 0; b <= a; ++b)
-                    ws.hessian_(va, cols[b].variable) += J.col(static_cast<Eigen::Index>(a)).dot(J.col(static_cast<Eigen::Index>(b)));
+    // Gauss-Newton Hessian J^T J and gradient J^T r, formed over the tree
+    // (as the composite-rigid-body algorithm forms a mass matrix) instead of
+    // marker by marker: marker i's Jacobian column for coordinate c is
+    // s_i (w_c x p_i + v_c), with (w_c, v_c) c's twist about a point o and
+    // p_i the marker's position from o, so
+    //   (J^T J)(a, c) = sum over the markers moved by both of twist_a^T G_i twist_c,
+    //   G_i = s_i^2 [ |p|^2 I - p p^T, [p]x ; [p]x^T, I ],
+    // and (J^T r)(c) = twist_c . sum_i s_i (p_i x r_i, r_i). Summed per body
+    // and then over each subtree, a pair costs one 6-vector dot product, and
+    // no Jacobian is formed. A sensor adds A^T A to its body's rotational
+    // block and A^T r to its torque (A: the map from a body rotation to its
+    // error).
+    // Each body's sums are about its own origin, and a child's are shifted to
+    // its parent's origin as they are added: so the sums for coordinate c are
+    // about a point at c's joint, and each term is as large as the lever arms
+    // really are. About one point for all (the pelvis), a foot marker's
+    // |p|^2 ~ 1 m^2 would cancel down to the ankle's 0.01 m^2 and cost two
+    // digits, enough to move a direction the markers barely determine
+    // (measured: 40x the C3D-vs-TRC difference of test_lab_trial).
+    void formNormalEquations(const Linearization& lin, bool withHessian) {
+        const Model& model = *p.model_;
+        const auto& K = lin.kin;
+        for (auto& b : ws.bodySums_) {
+            b.rotational.setZero();
+            b.moment.setZero();
+            b.torque.setZero();
+            b.force.setZero();
+            b.weight = 0;
+        }
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
+            if (!ws.markerPresent_[i]) continue;
+            const int body = model.markers[p.markerTasks_[i].marker].body;
+            IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(body)];
+            const double s = ws.markerScale_[i], w = s * s;
+            const Eigen::Vector3d r = lin.markerResidual[i], x = lin.markerPosition[i] - K.X_GB[static_cast<std::size_t>(body)].p;
+            if (withHessian) {
+                b.rotational.noalias() -= w * x * x.transpose();
+                b.rotational.diagonal().array() += w * x.squaredNorm();
+                b.moment += w * x;
+                b.weight += w;
             }
-        };
-        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
-            if (ws.markerPresent_[i]) addBlock(p.markerColumns_[i], lin.markerJacobian[i], lin.markerResidual[i]);
-        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
-            if (ws.orientationPresent_[i]) addBlock(p.orientationColumns_[i], lin.orientationJacobian[i], lin.orientationResidual[i]);
-        for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row) {
-            const auto& entries = ws.scalarRows_[row];
-            for (std::size_t a = 0; a < entries.size(); ++a) {
-                ws.gradient_[entries[a].variable] += lin.scalarCoefficient[row][a] * lin.scalarResidual[static_cast<Eigen::Index>(row)];
-                for (std::size_t b = 0; b < entries.size(); ++b)
-                    if (entries[b].variable <= entries[a].variable)
-                        ws.hessian_(entries[a].variable, entries[b].variable) += lin.scalarCoefficient[row][a] * lin.scalarCoefficient[row][b];
+            b.torque += s * x.cross(r);
+            b.force += s * r;
+        }
+        for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i) {
+            if (!ws.orientationPresent_[i]) continue;
+            IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(model.imus[static_cast<std::size_t>(p.orientationTasks_[i].imu)].body)];
+            const Eigen::Matrix3d& A = lin.orientationToError[i];
+            if (withHessian) b.rotational.noalias() += A.transpose() * A;
+            b.torque.noalias() += A.transpose() * lin.orientationResidual[i];
+        }
+        for (auto it = model.jointOrder.rbegin(); it != model.jointOrder.rend(); ++it) {  // children before parents
+            const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
+            if (joint.parentBody <= 0) continue;
+            const IkWorkspace::BodySums& child = ws.bodySums_[static_cast<std::size_t>(joint.childBody)];
+            IkWorkspace::BodySums& parent = ws.bodySums_[static_cast<std::size_t>(joint.parentBody)];
+            // From the child's origin to the parent's: x' = x + d.
+            const Eigen::Vector3d d = K.X_GB[static_cast<std::size_t>(joint.childBody)].p - K.X_GB[static_cast<std::size_t>(joint.parentBody)].p;
+            if (withHessian) {
+                // sum w x'x'^T = S + m_x d^T + d m_x^T + W d d^T, and rotational = tr(S) I - S.
+                const Eigen::Matrix3d shift = child.moment * d.transpose() + d * child.moment.transpose() + child.weight * d * d.transpose();
+                parent.rotational += child.rotational - shift;
+                parent.rotational.diagonal().array() += shift.trace();
+                parent.moment += child.moment + child.weight * d;
+                parent.weight += child.weight;
+            }
+            parent.torque += child.torque + d.cross(child.force);
+            parent.force += child.force;
+        }
+        // Coordinate c's twist about the origin of the body its joint moves
+        // (a point x moves by axis x (x - origin) + linear), scaled by
+        // d(coordinate)/d(its variable): the variable's own twist.
+        for (int c = 0; c < model.getNumCoordinates(); ++c) {
+            const IkProblem::ScalarRowEntry& source = p.coordinateSource_[c];
+            if (source.variable < 0) continue;
+            const double t = coefficient(source, lin);
+            const Eigen::Vector3d& at = K.X_GB[static_cast<std::size_t>(p.coordinateBody_[c])].p;
+            ws.twistAngular_.col(c) = t * K.axis.col(c);
+            ws.twistLinear_.col(c) = t * (K.linear.col(c) + K.axis.col(c).cross(at - K.origin.col(c)));
+        }
+        ws.gradient_.setZero();
+        for (int c = 0; c < model.getNumCoordinates(); ++c) {
+            const int variable = p.coordinateSource_[c].variable;
+            if (variable < 0) continue;
+            const IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(p.coordinateBody_[c])];
+            ws.gradient_[variable] += ws.twistAngular_.col(c).dot(b.torque) + ws.twistLinear_.col(c).dot(b.force);
+        }
+        if (withHessian) {
+            ws.hessian_.setZero();
+            int lastCoordinate = -1, variableC = -1;
+            Eigen::Vector3d pushAngular = Eigen::Vector3d::Zero(), pushLinear = Eigen::Vector3d::Zero();  // G_subtree twist_c for the pairs' c
+            Eigen::Vector3d at = Eigen::Vector3d::Zero();  // the origin of c's body, about which both twists are taken
+            for (const auto& [a, c] : p.coordinatePairs_) {
+                if (c != lastCoordinate) {
+                    lastCoordinate = c;
+                    const int body = p.coordinateBody_[c];
+                    const IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(body)];
+                    const auto w = ws.twistAngular_.col(c), v = ws.twistLinear_.col(c);
+                    pushAngular.noalias() = b.rotational * w;
+                    pushAngular += b.moment.cross(v);
+                    pushLinear = b.weight * v - b.moment.cross(w);
+                    variableC = p.coordinateSource_[c].variable;
+                    at = K.X_GB[static_cast<std::size_t>(body)].p;
+                }
+                const int variableA = p.coordinateSource_[a].variable;
+                // a's twist moved from its own body's origin to c's: v + w x (at - there).
+                const auto wa = ws.twistAngular_.col(a);
+                const Eigen::Vector3d va =
+                    ws.twistLinear_.col(a) + wa.cross(at - K.X_GB[static_cast<std::size_t>(p.coordinateBody_[a])].p);
+                const double h = wa.dot(pushAngular) + va.dot(pushLinear);
+                ws.hessian_(variableA, variableC) += h;
+                if (a != c) ws.hessian_(variableC, variableA) += h;
             }
         }
-        // Columns were listed in variable order, so only the lower triangle was filled.
-        ws.hessian_.triangularView<Eigen::StrictlyUpper>() = ws.hessian_.transpose().triangularView<Eigen::StrictlyUpper>();
+        for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row) {
+            const auto& entries = ws.scalarRows_[row];
+            for (std::size_t e = 0; e < entries.size(); ++e) {
+                ws.gradient_[entries[e].variable] += lin.scalarCoefficient[row][e] * lin.scalarResidual[static_cast<Eigen::Index>(row)];
+                if (withHessian)
+                    for (std::size_t f = 0; f < entries.size(); ++f)
+                    ws.hessian_(entries[e].variable, entries[f].variable) += lin.scalarCoefficient[row][e] * lin.scalarCoefficient[row][f];
+            }
+        }
     }
 
     // The errors at the solution, from its linearization: marker i's residual
@@ -280,7 +395,7 @@ struct IkAlgorithm {
                 res.markerError[idx] = std::numeric_limits<double>::quiet_NaN();
                 continue;
             }
-            const double e = at.markerResidual[i].norm() / std::sqrt(p.markerTasks_[i].weight / weightTotal);
+            const double e = at.markerResidual[i].norm() / ws.markerScale_[i];
             res.markerError[idx] = e;
             sumSq += e * e;
             weighted += p.markerTasks_[i].weight * e * e;
@@ -413,6 +528,7 @@ struct IkAlgorithm {
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
             if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
         if (weightTotal <= 0) weightTotal = 1;  // no marker this frame: only coordinate tasks act
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) ws.markerScale_[i] = std::sqrt(p.markerTasks_[i].weight / weightTotal);
         orientationWeightTotal = 0;
         for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
             if (ws.orientationPresent_[i]) orientationWeightTotal += p.orientationTasks_[i].weight;
@@ -426,25 +542,36 @@ struct IkAlgorithm {
         const int maxIter = firstFrame ? set.maxIterationsFirstFrame : set.maxIterations;
         bool converged = nVar == 0;
         int iter = 0;
+        // The factor of the last Hessian formed, and how far the solution has
+        // moved since: see kReuseDistance.
+        bool factorUsable = false;
+        double movedSinceFactor = 0, lastStepMax = 0;
         while (!converged && iter < maxIter) {
             ++iter;
-            formNormalEquations(ws.current_);
-            ws.damped_ = ws.hessian_;
+            const bool reuse = factorUsable && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
+            formNormalEquations(ws.current_, !reuse);
+            bool boundsChanged = false;
             for (int v = 0; v < nVar; ++v) {
                 // A clamped coordinate sitting on its bound and pushed outward stays there this step.
-                ws.atBound_[v] = (ws.x_[v] <= lower(v) && ws.gradient_[v] > 0) || (ws.x_[v] >= upper(v) && ws.gradient_[v] < 0);
-                ws.damped_(v, v) += lambda * std::max(ws.hessian_(v, v), 1e-12) + 1e-14;
+                const char held = (ws.x_[v] <= lower(v) && ws.gradient_[v] > 0) || (ws.x_[v] >= upper(v) && ws.gradient_[v] < 0);
+                boundsChanged = boundsChanged || held != ws.atBound_[v];
+                ws.atBound_[v] = held;
+                ws.step_[v] = held ? 0.0 : -ws.gradient_[v];
             }
-            ws.step_ = -ws.gradient_;
-            for (int v = 0; v < nVar; ++v)
-                if (ws.atBound_[v]) {
-                    ws.damped_.row(v).setZero();
-                    ws.damped_.col(v).setZero();
-                    ws.damped_(v, v) = 1;
-                    ws.step_[v] = 0;
+            if (!reuse || boundsChanged) {
+                if (reuse) formNormalEquations(ws.current_, true);
+                for (int v = 0; v < nVar; ++v) ws.damping_[v] = lambda * std::max(ws.hessian_(v, v), 1e-12) + 1e-14;
+                const bool factored = ws.cholesky_.factorize(ws.hessian_, ws.damping_, ws.atBound_);
+                factorUsable = factored && ws.cholesky_.getSmallestPivotRatio() >= kReuseDetermined;
+                movedSinceFactor = 0;
+                if (!factored) {  // not positive definite to rounding: damp harder
+                    lambda *= nu;
+                    nu *= 2;
+                    if (lambda > 1e16) break;
+                    continue;
                 }
-            ws.llt_.compute(ws.damped_);
-            ws.llt_.solveInPlace(ws.step_);
+            }
+            ws.cholesky_.solveInPlace(ws.step_);
             for (int v = 0; v < nVar; ++v) ws.xTrial_[v] = std::clamp(ws.x_[v] + ws.step_[v], lower(v), upper(v));
             ws.step_ = ws.xTrial_ - ws.x_;
             const double stepMax = ws.step_.lpNorm<Eigen::Infinity>();
@@ -458,10 +585,18 @@ struct IkAlgorithm {
                 cost = trialCost;
                 lambda = std::max(lambda * std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)), 1e-12);
                 nu = 2;
-                if (stepMax < set.accuracy) converged = true;
+                movedSinceFactor += stepMax;
+                // An old factor must still contract the steps as Gauss-Newton's does
+                // (it may not where the markers barely determine a direction); if not,
+                // neither its step nor its convergence counts, and the next is fresh.
+                const bool contracting = !reuse || stepMax <= kReuseContraction * lastStepMax;
+                if (!contracting) factorUsable = false;
+                if (stepMax < set.accuracy && contracting) converged = true;
+                lastStepMax = stepMax;
             } else {
                 // No decrease: at the optimum to rounding, or the step was too long.
                 if (stepMax < 1e-3 * set.accuracy) converged = true;
+                factorUsable = false;
                 lambda *= nu;
                 nu *= 2;
                 if (lambda > 1e16) break;

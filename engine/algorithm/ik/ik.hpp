@@ -15,12 +15,12 @@
 //
 // Solver: Levenberg-Marquardt on the dense normal equations with analytic
 // Jacobians. Each frame warm-starts from the previous solution.
-#include <Eigen/Cholesky>
 #include <array>
 #include <Eigen/Core>
 #include <limits>
 #include <vector>
 
+#include "algorithm/ik/sparse_cholesky.hpp"
 #include "multibody/kinematics.hpp"
 #include "multibody/model.hpp"
 
@@ -107,13 +107,8 @@ public:
 private:
     friend class IkWorkspace;
     friend struct IkAlgorithm;
-    // The sparsity of the problem, fixed at construction so a frame only does
-    // arithmetic: which free variables move each marker, and how.
-    struct ColumnSource {
-        int variable = -1;
-        int directCoordinate = -1;                   // the variable's own coordinate moves the marker, or -1
-        std::vector<std::pair<int, int>> viaCoupler;  // (coupler, dependent coordinate) that move the marker
-    };
+    // How a coordinate moves with the variables: the variable itself (coupler
+    // -1) or an exactly coupled coordinate's independent one (its slope).
     struct ScalarRowEntry {
         int variable;
         int coupler;  // -1: d/dx = 1; else d/dx = slope of that exact coupler
@@ -126,10 +121,18 @@ private:
     std::vector<int> coordinateVariable_;  // coordinate -> variable or -1
     std::vector<int> exactCouplers_;       // eliminated: q_dep set from q_ind
     std::vector<int> penaltyCouplers_;     // residual rows
-    std::vector<std::vector<ColumnSource>> markerColumns_;  // per marker task
     std::vector<OrientationTask> orientationTasks_;
-    std::vector<std::vector<ColumnSource>> orientationColumns_;  // per orientation task
-    std::vector<ColumnSource> calcColumnSources(int body) const;
+    // The tree, for the normal equations (IkAlgorithm::formNormalEquations):
+    // per coordinate, the variable that moves it (variable -1: none) and the
+    // body its joint moves; each pair (a, b) of moving coordinates where a
+    // also moves b's body (a's joint is b's or an ancestor), b's own pair last.
+    std::vector<ScalarRowEntry> coordinateSource_;
+    std::vector<int> coordinateBody_;
+    std::vector<std::pair<int, int>> coordinatePairs_;
+    // Where the normal equations may be non-zero (variable x variable), and
+    // the order that factors them with the least fill: deepest body first.
+    std::vector<std::vector<char>> hessianPattern_;
+    std::vector<int> eliminationOrder_;
 
     std::vector<ScalarRowEntry> derivativeOf(int coordinate) const;
 };
@@ -164,24 +167,38 @@ public:
 
 private:
     friend struct IkAlgorithm;
-    // Residuals and their Jacobian at one point, stored by sparsity: one 3 x k
-    // block per marker (k = variables that move it) and scalar rows for
+    // Residuals at one point and what their Jacobian is made of: the bodies'
+    // poses and the coordinates' screws (kin), the markers' positions, each
+    // sensor's map from a body rotation to its error, and the scalar rows of
     // coordinate tasks and penalty couplers.
     struct Linearization {
-        std::vector<Eigen::Vector3d> markerResidual, orientationResidual;
-        std::vector<Eigen::Matrix3Xd> markerJacobian, orientationJacobian;
+        explicit Linearization(const Model& model) : kin(model) {}
+        KinematicsData kin;
+        std::vector<Eigen::Vector3d> markerPosition, markerResidual, orientationResidual;
+        std::vector<Eigen::Matrix3d> orientationToError;
         Eigen::VectorXd scalarResidual;
         std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
         Eigen::VectorXd q;
         std::vector<double> couplerSlope;
     };
-    KinematicsData kin_;
+    // A body's share of the Gauss-Newton normal equations, summed over the
+    // markers and sensors on it and then over its subtree: the 6 x 6
+    // [rotational, [moment]x; [moment]x^T, weight I] and the wrench (torque, force)
+    // that the coordinates' twists project onto the Hessian and the gradient.
+    struct BodySums {
+        Eigen::Matrix3d rotational;
+        Eigen::Vector3d moment, torque, force;
+        double weight;
+    };
     Linearization current_, trial_;
+    std::vector<BodySums> bodySums_;
+    Eigen::Matrix3Xd twistAngular_, twistLinear_;  // per coordinate, about the origin of the body its joint moves
     std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
     std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
-    Eigen::MatrixXd hessian_, damped_;
-    Eigen::LLT<Eigen::MatrixXd> llt_;
+    Eigen::MatrixXd hessian_;
+    Eigen::VectorXd damping_;  // Levenberg-Marquardt's, per variable
+    SparseCholesky cholesky_;
     std::vector<char> atBound_, markerPresent_, orientationPresent_;
     IkFrameResult result_;
     bool hasWarmStart_ = false;
@@ -193,6 +210,7 @@ private:
     double shortestInterval_ = std::numeric_limits<double>::infinity();
     Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
     std::vector<double> residuals_;  // scratch for the median residual
+    std::vector<double> markerScale_;  // sqrt(w_i / sum w) over the frame's markers: residual i is s_i (p_i - x_i)
     std::vector<std::uint64_t> outlierCounts_;
 };
 

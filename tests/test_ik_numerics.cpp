@@ -1,0 +1,152 @@
+// The IK solver's numerics against references nobody here wrote: its
+// tree-pattern Cholesky against Eigen's dense one, and its optimum against
+// central finite differences of the objective, evaluated from the kinematics
+// alone (no Jacobian, no normal equations: whatever the solver forms them from,
+// a wrong Hessian or gradient would leave a frame off the stationary point).
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <random>
+
+#include "algorithm/ik/ik.hpp"
+#include "algorithm/ik/sparse_cholesky.hpp"
+#include "multibody/kinematics.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "parsers/setup/ik_setup.hpp"
+#include "tools/ik_tool.hpp"
+#include "test_support.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+
+namespace {
+
+// A skeleton-shaped pattern: a 3-variable root, then two chains hanging off
+// it (4 and 5 variables). Variable v's ancestors: the chain above it and the root.
+std::vector<std::vector<int>> makeAncestors() {
+    std::vector<std::vector<int>> up(12);
+    for (int v = 1; v < 3; ++v)
+        for (int a = 0; a < v; ++a) up[v].push_back(a);
+    for (int chainStart : {3, 7})
+        for (int v = chainStart; v < (chainStart == 3 ? 7 : 12); ++v) {
+            up[v] = {0, 1, 2};
+            for (int a = chainStart; a < v; ++a) up[v].push_back(a);
+        }
+    return up;
+}
+
+}  // namespace
+
+TEST(SparseCholesky, SolvesAsEigensDenseFactorWithShiftAndHeldVariables) {
+    const auto up = makeAncestors();
+    const int n = static_cast<int>(up.size());
+    std::mt19937 rng(7);
+    std::normal_distribution<double> normal;
+    // J^T J of rows that each touch one variable and its ancestors, as a marker does.
+    Eigen::MatrixXd J = Eigen::MatrixXd::Zero(60, n);
+    for (int r = 0; r < 60; ++r) {
+        const int v = r % n;
+        J(r, v) = normal(rng);
+        for (int a : up[static_cast<std::size_t>(v)]) J(r, a) = normal(rng);
+    }
+    const Eigen::MatrixXd A = J.transpose() * J;
+    std::vector<std::vector<char>> pattern(n, std::vector<char>(n, 0));
+    int below = 0;
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < n; ++k) {
+            pattern[i][k] = A(i, k) != 0;
+            below += i > k && A(i, k) != 0;
+        }
+    std::vector<int> order;  // deepest first, as IkProblem orders them
+    for (int v = n - 1; v >= 0; --v) order.push_back(v);
+    SparseCholesky cholesky(pattern, order);
+    EXPECT_EQ(cholesky.getNumFactorEntries(), below) << "a tree eliminated leaves first fills in nothing";
+
+    Eigen::VectorXd shift = Eigen::VectorXd::Constant(n, 1e-3);
+    std::vector<char> held(n, 0);
+    held[4] = held[9] = 1;
+    Eigen::MatrixXd reference = A;
+    reference.diagonal() += shift;
+    for (int v = 0; v < n; ++v)
+        if (held[v]) {
+            reference.row(v).setZero();
+            reference.col(v).setZero();
+            reference(v, v) = 1;
+        }
+    const Eigen::VectorXd b = Eigen::VectorXd::NullaryExpr(n, [&] { return normal(rng); });
+    const Eigen::VectorXd expected = reference.llt().solve(b);
+    ASSERT_TRUE(cholesky.factorize(A, shift, held));
+    Eigen::VectorXd x = b;
+    cholesky.solveInPlace(x);
+    EXPECT_LT((x - expected).norm(), 1e-12 * expected.norm());
+    EXPECT_GT(cholesky.getSmallestPivotRatio(), 0);
+    EXPECT_LE(cholesky.getSmallestPivotRatio(), 1);
+
+    // A direction the matrix does not determine (two variables that move
+    // every row alike, as two coordinates no marker tells apart) shows as a
+    // pivot ratio near 0.
+    Eigen::MatrixXd alike = J;
+    alike.col(10) = alike.col(11);
+    const Eigen::MatrixXd singular = alike.transpose() * alike;
+    ASSERT_TRUE(cholesky.factorize(singular, Eigen::VectorXd::Constant(n, 1e-14), std::vector<char>(n, 0)));
+    EXPECT_LT(cholesky.getSmallestPivotRatio(), 1e-6);
+    // Not positive definite: refused, not a factor of garbage.
+    EXPECT_FALSE(cholesky.factorize(-A, Eigen::VectorXd::Zero(n), std::vector<char>(n, 0)));
+}
+
+TEST(IkOptimum, EveryFrameIsAStationaryPointByFiniteDifferences) {
+    // gait2392 with its 31 markers, case J's first 40 frames, warm-started as live IK is.
+    const IkSetup setup = readIkSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml"));
+    const Model model = loadOsimModel(data("opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"));
+    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    IkTrialOptions options;
+    options.tasks = setup.tasks;
+    const IkTrialBinding bind = bindIkTrial(model, trc, options);
+    IkSettings settings;
+    settings.accuracy = 1e-9;  // far below the finite differences' resolution
+    const IkProblem problem(model, bind.markerTasks, {}, settings);
+    IkWorkspace ws(problem);
+    const int nm = static_cast<int>(bind.markerTasks.size());
+    double weightTotal = 0;
+    for (const auto& t : bind.markerTasks) weightTotal += t.weight;
+    Eigen::Matrix3Xd obs(3, nm);
+    KinematicsData kin(model);
+    const auto objective = [&](const Eigen::VectorXd& q) {
+        calcPositionKinematics(model, kin, q, false);
+        double f = 0;
+        for (int i = 0; i < nm; ++i)
+            f += bind.markerTasks[i].weight * (calcMarkerLocation(model, kin, bind.markerTasks[i].marker) - obs.col(i)).squaredNorm();
+        return 0.5 * f / weightTotal;
+    };
+    double worst = 0;
+    for (int frame = 0; frame < 40; ++frame) {
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.trcMarker[i]).transpose();
+        const IkFrameResult& r = solveIkFrame(problem, ws, obs, Eigen::VectorXd());
+        ASSERT_TRUE(r.converged) << "frame " << frame;
+        EXPECT_NEAR(r.objective, objective(r.q), 1e-12 * objective(r.q)) << "frame " << frame;
+        // Central differences, step h: truncation error ~h^2 f''' and rounding
+        // ~eps f / h, both far below the gradient one step of 1e-3 away has.
+        for (int c = 0; c < model.getNumCoordinates(); ++c) {
+            const Coordinate& coordinate = model.coordinates[c];
+            if (coordinate.locked) continue;
+            const double h = 1e-6;
+            Eigen::VectorXd plus = r.q, minus = r.q;
+            plus[c] += h;
+            minus[c] -= h;
+            if (coordinate.clamped && (plus[c] > coordinate.rangeMax || minus[c] < coordinate.rangeMin)) continue;  // on a bound
+            const double gradient = (objective(plus) - objective(minus)) / (2 * h);
+            Eigen::VectorXd away = r.q;
+            away[c] += 1e-3;
+            plus = away, minus = away;
+            plus[c] += h;
+            minus[c] -= h;
+            const double gradientAway = (objective(plus) - objective(minus)) / (2 * h);
+            if (gradientAway == 0) continue;  // no marker moves it (the toes' mtp angles)
+            const double relative = std::abs(gradient) / std::abs(gradientAway);
+            worst = std::max(worst, relative);
+            EXPECT_LT(relative, 1e-4) << "frame " << frame << " coordinate " << coordinate.name << ": gradient " << gradient
+                                      << " at the solution, " << gradientAway << " 1e-3 away";
+        }
+    }
+    std::printf("worst |gradient| at the solution / 1e-3 away: %.2e\n", worst);
+}
