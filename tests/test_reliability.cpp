@@ -403,6 +403,8 @@ TEST_P(Outlier, IsRejectedAndIkRecoversAtTheNextGoodFrame) {
     EXPECT_LT(worstAfter, 1e-3);  // and the next good frame as if nothing happened
     if (fault == "jump_marker") {
         EXPECT_EQ(findCount(run.output, "marker outliers rejected"), 5u) << run.output;
+        // and which marker: the one that jumped, 5 frames, no other
+        EXPECT_TRUE(std::regex_search(run.output, std::regex("marker outliers by marker \\(frames\\): [A-Za-z0-9_.]+ 5\n"))) << run.output;
     }
     EXPECT_NE(run.output.find(fault == "jump_marker" ? "rejected markers as outliers" : "driver values replaced 5"), std::string::npos) << run.output;
 }

@@ -7,6 +7,10 @@
 
 namespace rtmsk::pipeline {
 
+// Markers whose outliers are counted one by one (IK worker stats); a model
+// with more has the rest counted only in StageStats::outliers.
+inline constexpr int kMaxOutlierMarkers = 128;
+
 struct alignas(64) StageStats {
     std::uint64_t framesIn, framesOut, dropped, lost, restarts;
     std::uint64_t heartbeatNs;  // non-zero once the stage is ready; refreshed while it runs
@@ -22,6 +26,7 @@ struct alignas(64) StageStats {
     std::uint64_t badValues;   // acquisition: marker or plate values refused (NaN/Inf plates, Inf or absurd markers)
     std::uint64_t timeFaults;  // acquisition: time stamps not increasing; filter: re-initialised after a jump
     std::uint64_t outliers;    // IK: markers rejected by their residual
+    std::uint64_t outliersByMarker[kMaxOutlierMarkers];  // IK: the same, per marker (in the pipeline's marker order)
     std::uint64_t resets;      // IK: frames that diverged and were solved again from the default pose
     std::uint64_t invalidPoses;  // IK: frames with too few markers to determine the model (kInvalidPose)
     std::uint64_t soFailures;    // dynamics: frames whose static optimisation did not converge (kStaticOptimizationFailed)

@@ -504,6 +504,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             if (role == "sequencer") seq = st;
             if (role == "filter") faults.timeFaults += st.timeFaults;
             faults.outliers += st.outliers;
+            if (role == "ik")
+                for (int i = 0; i < kMaxOutlierMarkers; ++i) faults.outliersByMarker[i] += st.outliersByMarker[i];
             faults.resets += st.resets;
             faults.invalidPoses += st.invalidPoses;
             faults.soFailures += st.soFailures;
@@ -541,6 +543,12 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "
                     "marker outliers rejected %llu, IK restarts from the default pose %llu\n",
                     n(acq.badValues), n(acq.timeFaults), n(faults.timeFaults), n(faults.outliers), n(faults.resets));
+        if (faults.outliers) {
+            std::string byMarker;
+            for (std::size_t i = 0; i < labels.markers.size() && i < static_cast<std::size_t>(kMaxOutlierMarkers); ++i)
+                if (faults.outliersByMarker[i]) byMarker += " " + labels.markers[i] + " " + std::to_string(faults.outliersByMarker[i]);
+            std::printf("  marker outliers by marker (frames):%s\n", byMarker.c_str());
+        }
         std::printf("  frames without a pose (fewer markers than ik.min_markers; flagged, NaN, not in the motion tables) %llu\n",
                     n(faults.invalidPoses));
         if (c.musclesEnabled)

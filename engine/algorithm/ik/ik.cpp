@@ -346,27 +346,32 @@ struct IkAlgorithm {
         }
         if (withHessian) {
             ws.hessian_.setZero();
-            int lastCoordinate = -1, variableC = -1;
-            Eigen::Vector3d pushAngular = Eigen::Vector3d::Zero(), pushLinear = Eigen::Vector3d::Zero();  // G_subtree twist_c for the pairs' c
-            Eigen::Vector3d at = Eigen::Vector3d::Zero();  // the origin of c's body, about which both twists are taken
+            int lastCoordinate = -1, variableC = -1, lastBodyA = -1;
+            // G_subtree twist_c for the pairs' c: a wrench about the origin of
+            // c's body (at), and the same wrench moved to the origin of a's
+            // body, about which a's twist is taken. Pairs list c's ancestors
+            // joint by joint, so it moves once per body, not once per pair.
+            Eigen::Vector3d pushTorque = Eigen::Vector3d::Zero(), pushForce = Eigen::Vector3d::Zero(), at = Eigen::Vector3d::Zero();
+            Eigen::Vector3d movedTorque = Eigen::Vector3d::Zero();
             for (const auto& [a, c] : p.coordinatePairs_) {
                 if (c != lastCoordinate) {
                     lastCoordinate = c;
+                    lastBodyA = -1;
                     const int body = p.coordinateBody_[c];
                     const IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(body)];
                     const auto w = ws.twistAngular_.col(c), v = ws.twistLinear_.col(c);
-                    pushAngular.noalias() = b.rotational * w;
-                    pushAngular += b.moment.cross(v);
-                    pushLinear = b.weight * v - b.moment.cross(w);
+                    pushTorque.noalias() = b.rotational * w;
+                    pushTorque += b.moment.cross(v);
+                    pushForce = b.weight * v - b.moment.cross(w);
                     variableC = p.coordinateSource_[c].variable;
                     at = K.X_GB[static_cast<std::size_t>(body)].p;
                 }
+                if (const int bodyA = p.coordinateBody_[a]; bodyA != lastBodyA) {
+                    lastBodyA = bodyA;
+                    movedTorque = pushTorque + (at - K.X_GB[static_cast<std::size_t>(bodyA)].p).cross(pushForce);
+                }
                 const int variableA = p.coordinateSource_[a].variable;
-                // a's twist moved from its own body's origin to c's: v + w x (at - there).
-                const auto wa = ws.twistAngular_.col(a);
-                const Eigen::Vector3d va =
-                    ws.twistLinear_.col(a) + wa.cross(at - K.X_GB[static_cast<std::size_t>(p.coordinateBody_[a])].p);
-                const double h = wa.dot(pushAngular) + va.dot(pushLinear);
+                const double h = ws.twistAngular_.col(a).dot(movedTorque) + ws.twistLinear_.col(a).dot(pushForce);
                 ws.hessian_(variableA, variableC) += h;
                 if (a != c) ws.hessian_(variableC, variableA) += h;
             }

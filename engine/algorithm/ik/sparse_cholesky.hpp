@@ -8,11 +8,11 @@
 // (their ancestors)^2 / 2: about a third for gait2392's 23.
 //
 // The pattern and the order are fixed at construction (the symbolic step,
-// which adds whatever fill the order does cause); factorize and solveInPlace
-// then only do arithmetic on storage sized once, and allocate nothing. The
-// matrices are 20-40 wide: a dense n x n store indexed through per-column row
-// lists is simpler and faster here than a compressed one, and far below the
-// size where CHOLMOD's set-up would pay for itself.
+// which adds whatever fill the order does cause, and lists where every
+// update of the numeric step lands); factorize and solveInPlace then only do
+// arithmetic on storage sized once, and allocate nothing. Each column's
+// entries are contiguous, its diagonal first. The matrices are 20-40 wide,
+// far below the size where CHOLMOD's set-up would pay for itself.
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -27,30 +27,43 @@ public:
     // diagonal is always); order[position] = the row eliminated at that position.
     SparseCholesky(const std::vector<std::vector<char>>& pattern, const std::vector<int>& order) : order_(order) {
         const int n = static_cast<int>(order.size());
+        const auto at = [](auto& v, int i) -> auto& { return v[static_cast<std::size_t>(i)]; };
         std::vector<std::vector<char>> filled(static_cast<std::size_t>(n), std::vector<char>(static_cast<std::size_t>(n), 0));
         for (int i = 0; i < n; ++i)
-            for (int k = 0; k < n; ++k)
-                filled[static_cast<std::size_t>(i)][static_cast<std::size_t>(k)] =
-                    pattern[static_cast<std::size_t>(order[static_cast<std::size_t>(i)])][static_cast<std::size_t>(order[static_cast<std::size_t>(k)])];
-        columnStart_.push_back(0);
+            for (int k = 0; k < n; ++k) at(at(filled, i), k) = at(at(pattern, at(order, i)), at(order, k));
+        // Symbolic: column j's rows, in elimination positions, fill included.
+        std::vector<std::vector<int>> rows(static_cast<std::size_t>(n));
         for (int j = 0; j < n; ++j) {
-            const auto& column = filled[static_cast<std::size_t>(j)];
             for (int i = j + 1; i < n; ++i)
-                if (column[static_cast<std::size_t>(i)]) rows_.push_back(i);
-            const int begin = columnStart_.back(), end = static_cast<int>(rows_.size());
-            columnStart_.push_back(end);
+                if (at(at(filled, j), i)) at(rows, j).push_back(i);
             // Eliminating j couples every pair of its later neighbours: that is the fill.
-            for (int a = begin; a < end; ++a)
-                for (int b = begin; b < end; ++b) filled[static_cast<std::size_t>(rows_[static_cast<std::size_t>(a)])][static_cast<std::size_t>(rows_[static_cast<std::size_t>(b)])] = 1;
+            for (int a : at(rows, j))
+                for (int b : at(rows, j)) at(at(filled, a), b) = 1;
         }
-        factor_.setZero(n, n);
+        // Storage: column j at columnStart_[j], its diagonal, then its rows in order.
+        std::vector<std::vector<int>> slot(static_cast<std::size_t>(n), std::vector<int>(static_cast<std::size_t>(n), -1));  // (row, column) -> index
+        for (int j = 0; j < n; ++j) {
+            columnStart_.push_back(static_cast<int>(row_.size()));
+            at(at(slot, j), j) = static_cast<int>(row_.size());
+            row_.push_back(j);
+            for (int i : at(rows, j)) {
+                at(at(slot, i), j) = static_cast<int>(row_.size());
+                row_.push_back(i);
+            }
+        }
+        columnStart_.push_back(static_cast<int>(row_.size()));
+        for (int j = 0; j < n; ++j)
+            for (int b = 0; b < static_cast<int>(at(rows, j).size()); ++b)
+                for (int a = b; a < static_cast<int>(at(rows, j).size()); ++a) update_.push_back(at(at(slot, at(at(rows, j), a)), at(at(rows, j), b)));
+        for (int e = 0; e < static_cast<int>(row_.size()); ++e) originalRow_.push_back(at(order_, at(row_, e)));
+        value_.assign(row_.size(), 0.0);
         permuted_.setZero(n);
         inversePivot_.setZero(n);
     }
 
     int getSize() const { return static_cast<int>(order_.size()); }
     // Entries below the diagonal of the factor, fill included (for tests and reports).
-    int getNumFactorEntries() const { return static_cast<int>(rows_.size()); }
+    int getNumFactorEntries() const { return static_cast<int>(row_.size()) - getSize(); }
 
     // Factors A + diag(shift) with the rows and columns of the `held`
     // variables replaced by the identity's (only A's pattern entries are
@@ -59,34 +72,32 @@ public:
     bool factorize(const Eigen::MatrixXd& A, const Eigen::VectorXd& shift, const std::vector<char>& held) {
         const int n = getSize();
         for (int j = 0; j < n; ++j) {
-            const int oj = order_[static_cast<std::size_t>(j)];
+            const int begin = columnStart_[static_cast<std::size_t>(j)], end = columnStart_[static_cast<std::size_t>(j) + 1];
+            const int oj = originalRow_[static_cast<std::size_t>(begin)];
             const bool heldColumn = held[static_cast<std::size_t>(oj)];
-            factor_(j, j) = heldColumn ? 1.0 : A(oj, oj) + shift[oj];
-            for (int a = columnStart_[j]; a < columnStart_[j + 1]; ++a) {
-                const int i = rows_[static_cast<std::size_t>(a)];
-                const int oi = order_[static_cast<std::size_t>(i)];
-                factor_(i, j) = heldColumn || held[static_cast<std::size_t>(oi)] ? 0.0 : A(oi, oj);
+            value_[static_cast<std::size_t>(begin)] = heldColumn ? 1.0 : A(oj, oj) + shift[oj];
+            for (int e = begin + 1; e < end; ++e) {
+                const int oi = originalRow_[static_cast<std::size_t>(e)];
+                value_[static_cast<std::size_t>(e)] = heldColumn || held[static_cast<std::size_t>(oi)] ? 0.0 : A(oi, oj);
             }
         }
         // Right-looking: column j scales, then updates the later columns its rows reach.
         smallestPivotRatio_ = 1;
+        const int* target = update_.data();
+        double* v = value_.data();
         for (int j = 0; j < n; ++j) {
-            const double d = factor_(j, j);
+            const int begin = columnStart_[static_cast<std::size_t>(j)], end = columnStart_[static_cast<std::size_t>(j) + 1];
+            const double d = v[begin];
             if (!(d > 0) || !std::isfinite(d)) return false;
-            const int oj = order_[static_cast<std::size_t>(j)];
+            const int oj = originalRow_[static_cast<std::size_t>(begin)];
             if (!held[static_cast<std::size_t>(oj)]) smallestPivotRatio_ = std::min(smallestPivotRatio_, d / (A(oj, oj) + shift[oj]));
             const double pivot = std::sqrt(d), inverse = 1 / pivot;
-            factor_(j, j) = pivot;
+            v[begin] = pivot;
             inversePivot_[j] = inverse;
-            const int begin = columnStart_[j], end = columnStart_[j + 1];
-            for (int a = begin; a < end; ++a) factor_(rows_[static_cast<std::size_t>(a)], j) *= inverse;
-            for (int b = begin; b < end; ++b) {
-                const int k = rows_[static_cast<std::size_t>(b)];
-                const double lkj = factor_(k, j);
-                for (int a = b; a < end; ++a) {
-                    const int i = rows_[static_cast<std::size_t>(a)];
-                    factor_(i, k) -= factor_(i, j) * lkj;
-                }
+            for (int e = begin + 1; e < end; ++e) v[e] *= inverse;
+            for (int b = begin + 1; b < end; ++b) {
+                const double lkj = v[b];
+                for (int a = b; a < end; ++a) v[*target++] -= v[a] * lkj;
             }
         }
         return true;
@@ -104,17 +115,13 @@ public:
         for (int j = 0; j < n; ++j) permuted_[j] = b[order_[static_cast<std::size_t>(j)]];
         for (int j = 0; j < n; ++j) {
             const double y = permuted_[j] *= inversePivot_[j];
-            for (int a = columnStart_[j]; a < columnStart_[j + 1]; ++a) {
-                const int i = rows_[static_cast<std::size_t>(a)];
-                permuted_[i] -= factor_(i, j) * y;
-            }
+            for (int e = columnStart_[static_cast<std::size_t>(j)] + 1; e < columnStart_[static_cast<std::size_t>(j) + 1]; ++e)
+                permuted_[row_[static_cast<std::size_t>(e)]] -= value_[static_cast<std::size_t>(e)] * y;
         }
         for (int j = n - 1; j >= 0; --j) {
             double y = permuted_[j];
-            for (int a = columnStart_[j]; a < columnStart_[j + 1]; ++a) {
-                const int i = rows_[static_cast<std::size_t>(a)];
-                y -= factor_(i, j) * permuted_[i];
-            }
+            for (int e = columnStart_[static_cast<std::size_t>(j)] + 1; e < columnStart_[static_cast<std::size_t>(j) + 1]; ++e)
+                y -= value_[static_cast<std::size_t>(e)] * permuted_[row_[static_cast<std::size_t>(e)]];
             permuted_[j] = y * inversePivot_[j];
         }
         for (int j = 0; j < n; ++j) b[order_[static_cast<std::size_t>(j)]] = permuted_[j];
@@ -122,9 +129,11 @@ public:
 
 private:
     std::vector<int> order_;
-    std::vector<int> columnStart_;  // column j's rows below the diagonal: rows_[columnStart_[j] .. columnStart_[j + 1])
-    std::vector<int> rows_;
-    Eigen::MatrixXd factor_;  // L in elimination positions, lower triangle at the pattern's entries
+    std::vector<int> columnStart_;  // column j: entries columnStart_[j] (its diagonal) .. columnStart_[j + 1]
+    std::vector<int> row_;          // per entry: its row, in elimination positions
+    std::vector<int> originalRow_;  // per entry: its row in the matrix factored
+    std::vector<int> update_;       // per update of the numeric step, in its order: the entry it lands on
+    std::vector<double> value_;     // L, entry by entry
     Eigen::VectorXd permuted_, inversePivot_;
     double smallestPivotRatio_ = 1;
 };

@@ -100,6 +100,11 @@ public:
                 ++stats_.upd().invalidPoses;
             }
             stats_.upd().outliers += static_cast<std::uint64_t>(r.outliers);
+            if (r.outliers) {  // the workspace counts since this process started; the slot, since the run did
+                const auto& counts = ws_.getOutlierCounts();
+                for (std::size_t i = 0; i < counts.size() && i < static_cast<std::size_t>(kMaxOutlierMarkers); ++i)
+                    stats_.upd().outliersByMarker[i] = outliersBefore_[i] + counts[i];
+            }
             stats_.upd().resets += r.reset ? 1 : 0;
             f->stamp(Stamp::IkEnd) = monotonicNanos();
         }
@@ -133,6 +138,8 @@ private:
     IkWorkspace ws_;
     const FrameLayout inLayout_, outLayout_;
     Stats stats_;
+    // Per marker: the rejections counted before this process (a predecessor's, after a restart).
+    const std::vector<std::uint64_t> outliersBefore_{std::begin(stats_.upd().outliersByMarker), std::end(stats_.upd().outliersByMarker)};
     Eigen::Matrix3Xd observed_;
     Eigen::VectorXd targets_;
     std::vector<Eigen::Matrix3d> orientations_;  // per orientation task, R_GS
