@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 
 #include "cases.hpp"
@@ -184,6 +185,17 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     const Output refused = runCommand(exe() + " latency " + (dir / "replay.toml").string() + " --rate 200 --report " + (dir / "r2").string());
     EXPECT_NE(refused.exitCode, 0);
     EXPECT_NE(refused.text.find("--rate needs a driver with a 'rate' option"), std::string::npos) << refused.text;
+    // A replay at its own pace (3.33x a 60 Hz trial) is reported, and its
+    // floor measured, at the rate its frames came at on this host: 200 Hz.
+    const std::string gait = data("opensim-models/Pipelines/Gait2392_Simbody/");
+    std::ofstream(dir / "paced.toml") << "instance = \"lp" << getpid() << "\"\n[model]\nfile = \"" << gait
+                                      << "OutputReference/subject01_simbody.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \""
+                                      << gait << "subject01_walk1.trc\"\nspeed = \"3.3333333\"\nloop = \"1\"\nmax_frames = \"300\"\n";
+    const Output paced = runCommand(exe() + " latency " + (dir / "paced.toml").string() + " --report " + (dir / "r3").string());
+    ASSERT_EQ(paced.exitCode, 0) << paced.text;
+    std::smatch rate;
+    ASSERT_TRUE(std::regex_search(paced.text, rate, std::regex("paced at ([0-9.]+) Hz"))) << paced.text;
+    EXPECT_NEAR(std::stod(rate[1]), 200, 10) << paced.text;
     const Output noSuchCpu = runCommand(exe() + " latency " + config + " --readers 1 --reader-cpus 4096");
     EXPECT_NE(noSuchCpu.exitCode, 0);
     EXPECT_NE(noSuchCpu.text.find("--reader-cpus takes CPU numbers of this machine"), std::string::npos) << noSuchCpu.text;

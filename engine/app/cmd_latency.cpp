@@ -220,9 +220,10 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
         r.percentiles.push_back(calcPercentiles(v));
         if (col + 1 == t.data.cols()) r.endToEnd = v;
     }
-    // At its own rate (a replay's speed, a device): the rate the frames came at.
-    if (rate <= 0 && t.time.size() > 1 && t.time[t.time.size() - 1] > t.time[0])
-        r.rate = static_cast<double>(t.time.size() - 1) / (t.time[t.time.size() - 1] - t.time[0]);
+    // At its own rate (a replay's speed, a device): the rate the frames came
+    // at on this host's clock (not the trial's: a replay at 3.33x speed of a
+    // 60 Hz trial runs at 200 Hz).
+    if (rate <= 0) r.rate = r.summary.framesPerSecond;
     shm::setSpinBudget(pipeline::getSpinBudgetNs(c, -1, {}));  // the floor's hop waits as an unpinned stage of this file
     r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
     const int ik = t.findColumn("ik_start_to_ik_end_us");

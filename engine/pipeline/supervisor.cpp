@@ -526,6 +526,8 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     const std::uint64_t accounted = summary.refused + summary.dropped + summary.lost + summary.recorded + summary.lappedRecorder;
     summary.inFlight = summary.acquired > accounted ? summary.acquired - accounted : 0;
     summary.exitCode = failed || timedOut ? 1 : 0;
+    const double span = rec.lastDoneNs > rec.firstAcquiredNs ? static_cast<double>(rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
+    summary.framesPerSecond = span > 0 && rec.framesIn > 1 ? static_cast<double>(rec.framesIn - 1) / span : 0;
     if (!quiet) {
         const auto n = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
         std::printf("\npipeline summary (instance %s)\n", c.instance.c_str());
@@ -557,8 +559,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         if (!labels.orientations.empty())
             std::printf("  IMU orientations missing (sensor-frames; IK tracked the other sensors) %llu of %llu\n", n(acq.imuDropouts),
                         n(acq.framesOut * labels.orientations.size()));
-        const double span = rec.lastDoneNs > rec.firstAcquiredNs ? (rec.lastDoneNs - rec.firstAcquiredNs) * 1e-9 : 0;
-        std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", span > 0 ? (rec.framesIn - 1) / span : 0.0);
+        std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", summary.framesPerSecond);
         std::printf("  frames through each stage:");
         for (std::size_t k = 0; k < stageNames.size(); ++k)
             std::printf(" %s %llu/%llu", stageNames[k].c_str(), n(finalStats[k].framesIn), n(finalStats[k].framesOut));
