@@ -13,8 +13,11 @@
 // coordinate is eliminated, q_dep = f(q_ind), so they hold to rounding.
 // Clamped coordinates are bounds, locked coordinates stay at their default.
 //
-// Solver: Levenberg-Marquardt on the dense normal equations with analytic
-// Jacobians. Each frame warm-starts from the previous solution.
+// Solver: Levenberg-Marquardt on the Gauss-Newton normal equations, formed
+// over the skeleton's tree from per-body sums (no Jacobian is formed; see
+// IkAlgorithm::formNormalEquations) and factored by a Cholesky that knows the
+// tree's zeros (sparse_cholesky.hpp). Each frame warm-starts from the
+// previous solution.
 #include <array>
 #include <Eigen/Core>
 #include <limits>
