@@ -13,11 +13,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -49,10 +51,13 @@ Objectives readObjectives(const std::string& path) {
     if (!in) throw std::runtime_error("cannot read objectives file " + path);
     Objectives all;
     std::string line;
-    while (std::getline(in, line)) {
+    for (int number = 1; std::getline(in, line); ++number) {
         const auto tab = line.rfind('\t');
-        if (tab == std::string::npos) throw std::runtime_error(path + ": a line without a tab: " + line);
-        all[line.substr(0, tab)].push_back(std::stod(line.substr(tab + 1)));
+        char* end = nullptr;
+        const double value = tab == std::string::npos ? 0 : std::strtod(line.c_str() + tab + 1, &end);
+        if (tab == std::string::npos || end == line.c_str() + tab + 1 || *end != '\0')
+            throw std::runtime_error(path + ":" + std::to_string(number) + ": not \"case<TAB>objective\": " + line);
+        all[line.substr(0, tab)].push_back(value);
     }
     return all;
 }
@@ -158,7 +163,8 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
             double worst = -1e300, best = 1e300;
             int worstFrame = 0;
             for (std::size_t f = 0; f < objectives.size(); ++f) {
-                const double excess = (objectives[f] - it->second[f]) / std::abs(it->second[f]);
+                double excess = (objectives[f] - it->second[f]) / std::abs(it->second[f]);
+                if (!std::isfinite(excess)) excess = std::numeric_limits<double>::infinity();  // a NaN objective is no optimum
                 if (excess > worst) worst = excess, worstFrame = static_cast<int>(f) + 1;
                 best = std::min(best, excess);
             }

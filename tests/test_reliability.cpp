@@ -406,7 +406,7 @@ TEST_P(Outlier, IsRejectedAndIkRecoversAtTheNextGoodFrame) {
         // and which marker: the one that jumped, 5 frames, no other
         EXPECT_TRUE(std::regex_search(run.output, std::regex("marker outliers by marker \\(frames\\): [A-Za-z0-9_.]+ 5\n"))) << run.output;
     }
-    EXPECT_NE(run.output.find(fault == "jump_marker" ? "rejected markers as outliers" : "driver values replaced 5"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find(fault == "jump_marker" ? "marker outliers by marker (frames): " : "driver values replaced 5"), std::string::npos) << run.output;
 }
 INSTANTIATE_TEST_SUITE_P(Markers, Outlier, ::testing::Values("jump_marker", "absurd_marker"));
 

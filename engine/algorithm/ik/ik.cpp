@@ -177,7 +177,7 @@ struct IkAlgorithm {
     const Eigen::Matrix3Xd& obs;
     const Eigen::VectorXd& targets;
     const std::vector<Eigen::Matrix3d>* orientations;  // per orientation task
-    double weightTotal = 0, orientationWeightTotal = 0;
+    double orientationWeightTotal = 0;
 
     double lower(int v) const {
         const auto& c = p.model_->coordinates[p.variableCoordinate_[v]];
@@ -271,11 +271,11 @@ struct IkAlgorithm {
     // error).
     // Each body's sums are about its own origin, and a child's are shifted to
     // its parent's origin as they are added: so the sums for coordinate c are
-    // about a point at c's joint, and each term is as large as the lever arms
-    // really are. About one point for all (the pelvis), a foot marker's
+    // about a point near c's joint, and each term is as large as the lever
+    // arms really are. About one point for all (the pelvis), a foot marker's
     // |p|^2 ~ 1 m^2 would cancel down to the ankle's 0.01 m^2 and cost two
     // digits, enough to move a direction the markers barely determine
-    // (measured: 40x the C3D-vs-TRC difference of test_lab_trial).
+    // (test_lab_trial's C3D-vs-TRC difference: 2.2e-4 deg so, 6.0e-5 per body).
     void formNormalEquations(const Linearization& lin, bool withHessian) {
         const Model& model = *p.model_;
         const auto& K = lin.kin;
@@ -328,21 +328,18 @@ struct IkAlgorithm {
         }
         // Coordinate c's twist about the origin of the body its joint moves
         // (a point x moves by axis x (x - origin) + linear), scaled by
-        // d(coordinate)/d(its variable): the variable's own twist.
+        // d(coordinate)/d(its variable): the variable's own twist; projected
+        // onto the subtree's wrench, its share of the gradient.
+        ws.gradient_.setZero();
         for (int c = 0; c < model.getNumCoordinates(); ++c) {
             const IkProblem::ScalarRowEntry& source = p.coordinateSource_[c];
             if (source.variable < 0) continue;
             const double t = coefficient(source, lin);
-            const Eigen::Vector3d& at = K.X_GB[static_cast<std::size_t>(p.coordinateBody_[c])].p;
+            const int body = p.coordinateBody_[c];
             ws.twistAngular_.col(c) = t * K.axis.col(c);
-            ws.twistLinear_.col(c) = t * (K.linear.col(c) + K.axis.col(c).cross(at - K.origin.col(c)));
-        }
-        ws.gradient_.setZero();
-        for (int c = 0; c < model.getNumCoordinates(); ++c) {
-            const int variable = p.coordinateSource_[c].variable;
-            if (variable < 0) continue;
-            const IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(p.coordinateBody_[c])];
-            ws.gradient_[variable] += ws.twistAngular_.col(c).dot(b.torque) + ws.twistLinear_.col(c).dot(b.force);
+            ws.twistLinear_.col(c) = t * (K.linear.col(c) + K.axis.col(c).cross(K.X_GB[static_cast<std::size_t>(body)].p - K.origin.col(c)));
+            const IkWorkspace::BodySums& b = ws.bodySums_[static_cast<std::size_t>(body)];
+            ws.gradient_[source.variable] += ws.twistAngular_.col(c).dot(b.torque) + ws.twistLinear_.col(c).dot(b.force);
         }
         if (withHessian) {
             ws.hessian_.setZero();
@@ -382,7 +379,7 @@ struct IkAlgorithm {
                 ws.gradient_[entries[e].variable] += lin.scalarCoefficient[row][e] * lin.scalarResidual[static_cast<Eigen::Index>(row)];
                 if (withHessian)
                     for (std::size_t f = 0; f < entries.size(); ++f)
-                    ws.hessian_(entries[e].variable, entries[f].variable) += lin.scalarCoefficient[row][e] * lin.scalarCoefficient[row][f];
+                        ws.hessian_(entries[e].variable, entries[f].variable) += lin.scalarCoefficient[row][e] * lin.scalarCoefficient[row][f];
             }
         }
     }
@@ -529,7 +526,7 @@ struct IkAlgorithm {
     void solve() {
         const int nVar = p.getNumVariables();
         const IkSettings& set = p.settings_;
-        weightTotal = 0;
+        double weightTotal = 0;
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
             if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
         if (weightTotal <= 0) weightTotal = 1;  // no marker this frame: only coordinate tasks act

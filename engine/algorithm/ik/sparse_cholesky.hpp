@@ -22,7 +22,6 @@ namespace rtmsk {
 
 class SparseCholesky {
 public:
-    SparseCholesky() = default;
     // pattern(i, j) != 0 where the matrix may be non-zero (symmetric; the
     // diagonal is always); order[position] = the row eliminated at that position.
     SparseCholesky(const std::vector<std::vector<char>>& pattern, const std::vector<int>& order) : order_(order) {

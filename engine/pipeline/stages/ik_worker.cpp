@@ -39,14 +39,6 @@ public:
         doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
     }
 
-    ~IkWorker() override {
-        std::string rejected;
-        for (std::size_t i = 0; i < ws_.getOutlierCounts().size(); ++i)
-            if (const std::uint64_t n = ws_.getOutlierCounts()[i])
-                rejected += " " + model_.markers[static_cast<std::size_t>(bind_.markerTasks[i].marker)].name + " " + std::to_string(n);
-        if (!rejected.empty()) std::fprintf(stderr, "rtmsk run: ik %d rejected markers as outliers (frames):%s\n", index_, rejected.c_str());
-    }
-
     Step step() override {
         const auto taken = queue_->take(getHotWait(c_), soon());
         if (!taken.frame) {
