@@ -324,7 +324,7 @@ TEST(XImu3Driver, StatusNamesSilentSensorsAndBrokenMessagesCount) {
 }
 
 // The whole chain: eight simulated x-IMU3s (their own clocks, one dropping
-// every 9th sample) -> the driver -> the pipeline's IMU IK (calibrated
+// two of every 9 samples) -> the driver -> the pipeline's IMU IK (calibrated
 // Rajagopal, as PipelineImu's orientation replay) -> ik.mot. Each recorded
 // pose is the offline IMU IK's of the same row of the file (the device sends
 // float32: within 1e-4 rad), and the dropped samples are exactly the
@@ -337,7 +337,12 @@ TEST_P(WirelessImus, LiveImuIkFromDevicesEqualsOfflineImuIk) {
     plugins::ImuSimulatorOptions o;
     o.protocol = GetParam();
     o.ports = freePorts(part.table.labels.size());
+    // Two in a row: the gap (three periods) is wider than the driver slerps
+    // across (2.5), so each dropped sample is missing however late the
+    // driver reads its sockets; one alone would be slerped whenever the
+    // sample after it was already there.
     o.dropEvery = 9;
+    o.dropRun = 2;
     o.dropSensor = 4;
     plugins::ImuSimulator devices(part, o);
     const int frames = 250;

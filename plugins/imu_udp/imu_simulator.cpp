@@ -16,6 +16,9 @@ namespace rtmsk::plugins {
 ImuSimulator::ImuSimulator(const QuaternionTable& table, const ImuSimulatorOptions& options) : table_(table), options_(options) {
     const Eigen::Index rows = table.table.time.size();
     if (rows == 0 || table.table.labels.empty()) throw std::runtime_error(table.table.file + ": no orientations to serve");
+    if (options.dropEvery > 0 && (options.dropRun < 1 || options.dropRun > options.dropEvery))
+        throw std::invalid_argument("IMU simulator: dropRun " + std::to_string(options.dropRun) + " is not from 1 to dropEvery (" +
+                                    std::to_string(options.dropEvery) + ")");
     for (std::size_t k = 0; k < table.table.labels.size(); ++k) {
         const std::size_t port = k < options.ports.size() ? options.ports[k] : options.firstPort + k;
         if (port == 0 || port > 65535)
@@ -46,7 +49,7 @@ double ImuSimulator::calcDeviceSeconds(std::size_t sensor, double t) const {
 }
 
 bool ImuSimulator::isDropped(std::size_t sensor, std::uint64_t sample) const {
-    return options_.dropEvery > 0 && static_cast<int>(sensor) == options_.dropSensor && sample % static_cast<std::uint64_t>(options_.dropEvery) == 0;
+    return options_.dropEvery > 0 && static_cast<int>(sensor) == options_.dropSensor && sample % static_cast<std::uint64_t>(options_.dropEvery) < static_cast<std::uint64_t>(options_.dropRun);
 }
 
 void ImuSimulator::run(const std::atomic<bool>& stop) {

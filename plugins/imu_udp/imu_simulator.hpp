@@ -15,8 +15,9 @@
 //     is taken as z up, as the devices' Earth frame is) before each
 //     orientation, in one datagram (x-IMU3: an Inertial message, then the
 //     Quaternion message; NGIMU: one bundle of /sensors and /quaternion);
-//   - dropouts: every dropEvery-th sample of one sensor is not sent; a
-//     missing (NaN) cell of the file is never sent either.
+//   - dropouts: from every dropEvery-th sample of one sensor, dropRun
+//     samples in a row are not sent; a missing (NaN) cell of the file is
+//     never sent either.
 #include <atomic>
 #include <cstdint>
 #include <string>
@@ -40,6 +41,7 @@ struct ImuSimulatorOptions {
     std::vector<double> phaseS;        // per sensor, from 0 to under a period: it samples (and sends) this much
                                        // after each row, the orientation slerped between the rows; missing: 0
     int dropEvery = 0;                 // 0: no dropouts
+    int dropRun = 1;                   // consecutive samples lost at each dropout (at most dropEvery)
     int dropSensor = -1;
 };
 
