@@ -5,7 +5,8 @@
 //  (b) end-to-end latency, acquisition stamp to ID done, with gait2392 replayed
 //      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x),
 //      through `rtmsk latency`, for each layout of stages per process
-//      (isolated, fused, fused_with_recorder) in turn, which measures in the
+//      (isolated, fused, fused_with_recorder with 2 IK workers; fused and
+//      fused_with_ik with one) in turn, which measures in the
 //      same run the floor: the layout's hand-offs x the one-way wake of a
 //      sleeping process at that rate, plus the IK solve; the ratio to it is
 //      the figure to quote, beside the stages' CPU use.
@@ -54,7 +55,7 @@ struct Placement {
     bool spin = false;
 };
 
-// layout: layout.processes' name ("isolated", "fused", "fused_with_recorder"); empty: the default.
+// layout: layout.processes' name ("isolated", "fused", "fused_with_recorder", "fused_with_ik"); empty: the default.
 std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames,
                         const Placement& placement = {}, const std::string& layout = "") {
     const std::string d = rtmsk::bench::findDataDir();
@@ -79,8 +80,9 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
         const std::size_t next = 1 + static_cast<std::size_t>(workers);
         // Stages that share a process share its CPU: the chain takes the first's.
         const bool fused = layout.rfind("fused", 0) == 0, withRecorder = layout == "fused_with_recorder";
-        f << "]\nsequencer = " << at(next) << "\nfilter = " << at(fused ? next : next + 1) << "\ndynamics = " << at(fused ? next : next + 2)
-          << "\nrecorder = " << at(withRecorder ? next : next + 3) << "\n";
+        const std::size_t sequencer = layout == "fused_with_ik" ? 1 : next;  // the one worker's
+        f << "]\nsequencer = " << at(sequencer) << "\nfilter = " << at(fused ? sequencer : next + 1)
+          << "\ndynamics = " << at(fused ? sequencer : next + 2) << "\nrecorder = " << at(withRecorder ? next : next + 3) << "\n";
     }
     return path;
 }
@@ -139,20 +141,27 @@ int main(int argc, char** argv) {
         }
     }
     if (only == "throughput") return 0;
-    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, 2 IK workers, %s, waits: %s;\n"
-                "    each layout of stages per process (layout.processes) in turn at each rate; the floor is the layout's hand-offs x the\n"
-                "    one-way wake of a sleeping process measured in the same run, + the IK solve; CPU: the stages' CPU time / wall time\n",
+    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, %s, waits: %s;\n"
+                "    each layout of stages per process (layout.processes) and number of IK workers (w) in turn at each rate; the floor is\n"
+                "    the layout's hand-offs x the one-way wake of a sleeping process measured in the same run, + the IK solve; CPU: the\n"
+                "    stages' CPU time / wall time\n",
                 placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
-    std::printf("  %-20s %6s %3s %8s %8s %8s %8s %8s %7s %7s %6s %8s\n", "layout", "Hz", "rd", "p50 us", "p99 us", "p99.9 us", "max us", "floor us",
-                "p50/fl", "p99/fl", "CPU", "drop/lost");
+    std::printf("  %-20s %2s %6s %3s %8s %8s %8s %8s %8s %7s %7s %6s %8s\n", "layout", "w", "Hz", "rd", "p50 us", "p99 us", "p99.9 us", "max us",
+                "floor us", "p50/fl", "p99/fl", "CPU", "drop/lost");
+    const struct {
+        const char* name;
+        int workers;
+    } layouts[] = {{"isolated", 2}, {"fused", 2}, {"fused_with_recorder", 2}, {"fused", 1}, {"fused_with_ik", 1}};
     for (int attached : readers > 0 ? std::vector<int>{0, readers} : std::vector<int>{0})
         for (double rate : {200.0, 2000.0})
-            for (const char* layout : {"isolated", "fused", "fused_with_recorder"}) {
+            for (const auto& l : layouts) {
+                const std::string layout = l.name;
                 const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
-                const std::string out = measureLatency(
-                    writeConfig(std::string("lat_") + layout, false, 2, rate / 60.0, static_cast<long long>(rate * secs), placement, layout), secs, attached);
+                const std::string out = measureLatency(writeConfig("lat_" + layout + std::to_string(l.workers), false, l.workers, rate / 60.0,
+                                                                   static_cast<long long>(rate * secs), placement, layout),
+                                                       secs, attached);
                 const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
-                std::printf("  %-20s %6.0f %3d %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %6.2f %4.0f/%.0f\n", layout, rate, attached, e2e.p50, e2e.p99,
+                std::printf("  %-20s %2d %6.0f %3d %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %6.2f %4.0f/%.0f\n", l.name, l.workers, rate, attached, e2e.p50, e2e.p99,
                             e2e.p999, e2e.max, rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
                             rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"), rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"),
                             rtmsk::bench::findNumber(out, "stages' CPU ([0-9.]+) cores"), rtmsk::bench::findNumber(out, "dropped ([0-9]+),"),

@@ -22,6 +22,7 @@
 #include "tools/imu_tool.hpp"
 #include "tools/so_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "pipeline/registry.hpp"
 #include "rtmsk/reader.hpp"
 #include "pipeline_support.hpp"
 #include "test_support.hpp"
@@ -103,12 +104,14 @@ INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline, ::testing::Values(1, 2, 4
 
 // layout.processes: which stages share a process changes nothing of what is
 // computed. With one IK worker (a deterministic warm start) every layout
-// records the same bytes, and each runs the processes it names.
+// records the same bytes, and each runs the processes it names; the one
+// worker may go on with its frame itself (ik+sequencer+...).
 TEST(PipelineLayouts, EveryLayoutRecordsTheSameTables) {
     const struct {
         const char* layout;
         int processes;  // with one IK worker
-    } layouts[] = {{"\"isolated\"", 6}, {"\"fused\"", 4}, {"\"fused_with_recorder\"", 3}, {"[\"filter+dynamics\"]", 5}};
+    } layouts[] = {{"\"isolated\"", 6}, {"\"fused\"", 4}, {"\"fused_with_recorder\"", 3}, {"[\"filter+dynamics\"]", 5},
+                   {"\"fused_with_ik\"", 3}, {"[\"ik+sequencer+filter+dynamics+recorder\"]", 2}};
     const char* const tables[] = {"ik.mot", "q.mot", "qdot.sto", "qddot.sto", "tau.sto", "joint_loads.sto", "ik_marker_errors.sto"};
     std::string reference;
     for (const auto& l : layouts) {
@@ -124,6 +127,59 @@ TEST(PipelineLayouts, EveryLayoutRecordsTheSameTables) {
         for (const char* t : tables) recorded += readText(dir + "/out/" + t);
         if (reference.empty()) reference = recorded;
         EXPECT_EQ(recorded, reference) << "layout " << l.layout << " recorded other values than the isolated layout";
+    }
+}
+
+// Without layout.processes: the one worker goes on with its frame (the
+// README's table: the lowest latency), unless [cpus] puts the stages after
+// it elsewhere; several workers get the fused chain.
+TEST(PipelineLayouts, TheDefaultFusesIntoTheOneWorkerUnlessPinnedApart) {
+    const struct {
+        int workers;
+        const char* extra;
+        const char* layout;
+    } cases[] = {{1, "", "fused_with_ik"},
+                 {2, "", "fused"},
+                 {1, "[cpus]\nik = [0]\n", "fused_with_ik"},
+                 {1, "[cpus]\nik = [0]\nfilter = 0\n", "fused_with_ik"},
+                 {1, "[cpus]\nik = [0]\nsequencer = 1\n", "fused"},
+                 {1, "[cpus]\ndynamics = 1\n", "fused"}};
+    for (const auto& k : cases) {
+        const std::string dir = tempDir("default_layout");
+        const pipeline::PipelineConfig c = pipeline::readPipelineConfig(writeConfig(dir, "dl" + std::to_string(getpid()), k.workers, "0", k.extra));
+        EXPECT_EQ(c.layoutName, k.layout) << k.workers << " worker(s), " << k.extra;
+    }
+}
+
+// With several workers the stages after IK are shared by all of them: no
+// worker's process may host them, and IK never follows another stage.
+TEST(PipelineLayouts, AnIkWorkerHeadsAChainOnlyWhenItIsTheOnlyOne) {
+    pipeline::PipelineConfig c;
+    c.ikWorkers = 2;
+    const auto refusal = [&](const std::vector<std::string>& roles) {
+        try {
+            pipeline::checkChain(roles, c);
+        } catch (const std::exception& e) {
+            return std::string(e.what());
+        }
+        return std::string("accepted");
+    };
+    EXPECT_EQ(refusal({"ik", "sequencer"}),
+              "chain \"ik+sequencer\": ik runs one process per IK worker (ik.workers = 2); it can head a chain only with ik.workers = 1");
+    c.ikWorkers = 1;
+    EXPECT_EQ(refusal({"ik", "sequencer"}), "accepted");
+    EXPECT_EQ(refusal({"acquisition", "ik"}), "chain \"acquisition+ik\": ik runs one process per IK worker and cannot follow another stage in a chain");
+    EXPECT_EQ(refusal({"ik", "filter"}), "chain \"ik+filter\": filter does not follow ik on the path; a process hosts consecutive stages, in path order");
+    // The named layout is checked as a list is.
+    const std::string dir = tempDir("fused_with_ik");
+    const std::string config = writeConfig(dir, "fi" + std::to_string(getpid()), 2, "0", "[layout]\nprocesses = \"fused_with_ik\"\n");
+    try {
+        pipeline::readPipelineConfig(config);
+        ADD_FAILURE() << "fused_with_ik accepted with two IK workers";
+    } catch (const std::exception& e) {
+        EXPECT_NE(std::string(e.what()).find(config + ": 'layout.processes': chain \"ik+sequencer+filter+dynamics\": ik runs one process per IK worker (ik.workers = 2)"),
+                  std::string::npos)
+            << e.what();
     }
 }
 
@@ -214,14 +270,21 @@ TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
 // The real-time path allocates nothing after warm-up, in every process of
 // the pipeline: each counts its allocations (the probe, preloaded, counts
 // every call of the C allocator, which operator new ends in) over its steady
-// frames and reports them when it stops. Muscles on, both layouts, a replay
-// looped to 600 frames at 600 frames/s.
+// frames and reports them when it stops. Muscles on, the named layouts with
+// two workers and one worker's chain, a replay looped to 600 frames at 600
+// frames/s.
 TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
     const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
-    for (const char* layout : {"fused", "isolated"}) {
-        const std::string dir = tempDir(std::string("alloc_") + layout);
-        const std::string config = writeConfig(dir, "pa" + std::to_string(getpid()) + layout, 2, "10",
-                                               "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = \"" + layout + "\"\n",
+    const struct {
+        const char* name;
+        const char* processes;  // layout.processes
+        int workers, expected;  // processes
+    } layouts[] = {{"fused", "\"fused\"", 2, 5}, {"isolated", "\"isolated\"", 2, 8}, {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3}};
+    for (const auto& l : layouts) {
+        const std::string layout = l.name;
+        const std::string dir = tempDir("alloc_" + layout);
+        const std::string config = writeConfig(dir, "pa" + std::to_string(getpid()) + layout, l.workers, "10",
+                                               "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = " + l.processes + "\n",
                                                "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"600\"\n");
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
         const RunResult run = runPipeline(config);
@@ -233,13 +296,13 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
         for (auto it = std::sregex_iterator(run.output.begin(), run.output.end(), line); it != std::sregex_iterator(); ++it) {
             const std::smatch& m = *it;
             ++processes;
-            std::printf("%s, %s: %s allocations in %s steady frames (%s before)\n", layout, m[1].str().c_str(), m[3].str().c_str(), m[4].str().c_str(),
+            std::printf("%s, %s: %s allocations in %s steady frames (%s before)\n", l.name, m[1].str().c_str(), m[3].str().c_str(), m[4].str().c_str(),
                         m[5].str().c_str());
             EXPECT_EQ(m[3], "0") << layout << ": " << m[1] << " allocates on its real-time path";
             EXPECT_GT(std::stoi(m[4]), 150) << m[1] << ": too few steady frames to tell";
             EXPECT_GT(std::stoll(m[5]), 100) << m[1] << ": the probe counted nothing at start-up; is it loaded?";
         }
-        EXPECT_EQ(processes, std::string(layout) == "fused" ? 5 : 8) << run.output;
+        EXPECT_EQ(processes, l.expected) << run.output;
     }
 }
 #endif

@@ -103,11 +103,14 @@ void waitForEveryProcess(const std::string& config) {
     const std::size_t n = countProcesses(config);
     waitFor([&] { return findStages(config).size() == n; }, 5s);
 }
+// The one IK worker's process going on with the frame it solved (ik.workers = 1).
+constexpr const char* kIkChain = "ik+sequencer+filter+dynamics";
 // Every stage in a process of its own, so that one stage can be killed.
 const std::string kIsolated = "[layout]\nprocesses = \"isolated\"\n";
 // The layout a kill test runs: a chain's name is killed in the default layout.
 std::string layoutToKill(const std::string& process) {
     if (process == "sequencer+filter+dynamics+recorder") return "[layout]\nprocesses = \"fused_with_recorder\"\n";
+    if (process == kIkChain) return "[layout]\nprocesses = [\"" + std::string(kIkChain) + "\"]\n";
     return process.find('+') != std::string::npos ? "" : kIsolated;
 }
 
@@ -116,7 +119,7 @@ RunResult runKillingStage(const std::string& config, const std::string& role) {
     return runPipeline(config, [&] {
         waitForEveryProcess(config);
         std::this_thread::sleep_for(700ms);
-        signalProcess(findStage(config, role), SIGKILL);
+        signalProcess(findStage(config, role, role == kIkChain ? 0 : -1), SIGKILL);
     });
 }
 
@@ -174,9 +177,10 @@ TEST_P(StageCrash, StopsCleanlyWithCompleteFilesAndANonZeroExit) {
 INSTANTIATE_TEST_SUITE_P(Stages, StageCrash, ::testing::Values("acquisition", "recorder", "sequencer+filter+dynamics+recorder"),
                          [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
-// Sequencer, filter and dynamics are restarted, alone or as the default
-// layout's chain; the replacement continues after the last frame its
-// predecessor passed on, so nothing is lost or duplicated.
+// Sequencer, filter and dynamics are restarted, alone, as the default
+// layout's chain or in the one IK worker's chain; the replacement continues
+// after the last frame its predecessor passed on, so nothing is duplicated
+// and nothing is lost but the frame a killed IK worker held.
 class StageRestart : public ::testing::TestWithParam<const char*> {};
 TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     const std::string role = GetParam();
@@ -184,22 +188,24 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     const std::string dir = tempDir("restart_" + plain);
     const std::string instance = "rr" + std::to_string(getpid()) + plain;
     const std::string muscles = role == "muscles" ? "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") + "\"\n" : "";
-    const RunResult run = runKillingStage(writeConfig(dir, instance, 2, "1", layoutToKill(role) + muscles), role);
+    const bool ikChain = role == kIkChain;
+    const RunResult run = runKillingStage(writeConfig(dir, instance, ikChain ? 1 : 2, "1", layoutToKill(role) + muscles), role);
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
-    const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+");
+    const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+") + (ikChain ? " 0" : "");
     ASSERT_TRUE(std::regex_search(run.output, m, std::regex(pattern + " died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
     const FrameAccount a = readAccount(run.output);
     EXPECT_EQ(a.acquired, 151u);
     EXPECT_EQ(a.restarts, 1u);
     EXPECT_TRUE(a.balances()) << run.output;
+    EXPECT_LE(a.lost, ikChain ? 1u : 0u) << run.output;
     EXPECT_EQ(expectCompleteTables(dir + "/out"), static_cast<long>(a.recorded));
     const Table ik = readTable(dir + "/out/ik.mot");
     for (Eigen::Index f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "duplicated or out of order at row " << f;
     std::printf("%s killed: restarted in %s ms, %llu of 151 recorded, %llu lost\n", role.c_str(), m[1].str().c_str(),
                 (unsigned long long)a.recorded, (unsigned long long)a.lost);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", "muscles"),
+INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", kIkChain, "muscles"),
                          [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
 // Issue 11, item 3.
@@ -429,7 +435,7 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
         {"[cpus]\nik = \"all\"\n", "", "'cpus.ik': must be a CPU number or a list of them, not the string \"all\""},
         {"[layout]\nprocesses = \"fast\"\n", "", "'layout.processes': no layout named \"fast\""},
         {"[layout]\nprocesses = 3\n", "", "'layout.processes': must be a layout's name or a list of chains, not the integer 3"},
-        {"[layout]\nprocesses = [\"ik+sequencer\"]\n", "", "ik runs one process per IK worker (ik.workers) and cannot share a process"},
+        {"[layout]\nprocesses = [\"acquisition+ik\"]\n", "", "ik runs one process per IK worker and cannot follow another stage in a chain"},
         {"[layout]\nprocesses = [\"filter+sequencer\"]\n", "", "sequencer does not follow filter on the path"},
         {"[layout]\nprocesses = [\"filter+dynamic\"]\n", "", "'layout.processes': unknown pipeline stage 'dynamic'"},
         {"[layout]\nprocesses = [\"sequencer+filter\", \"filter+dynamics\"]\n", "", "names stage filter in two chains"},

@@ -70,10 +70,15 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
 
     const std::string url = "http://127.0.0.1:" + port + "/";
     const std::string chromium = "timeout 60 chromium --headless --no-sandbox --disable-gpu --virtual-time-budget=4000 ";
-    // A page load that a loaded machine (ctest -j2) starves of its first
-    // seconds is asked again, at most three times: the stream is what is tested.
+    // Headless Chromium dumps the page when its virtual time budget is spent,
+    // and a WebSocket does not hold virtual time: a load may be dumped after a
+    // tenth of a second of real streaming (7 frames seen, 1 run in 6, at the
+    // commit before), so a page load is asked again, for up to 30 s: the
+    // stream is what is tested, and one load must count 10 frames.
     std::string dom;
-    for (int attempt = 0; attempt < 3 && (dom.empty() || attribute(dom, "data-frames") < 10); ++attempt) dom = run(chromium + "--dump-dom " + url);
+    const auto giveUpAt = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    for (int attempt = 0; attempt < 12 && (dom.empty() || attribute(dom, "data-frames") < 10) && std::chrono::steady_clock::now() < giveUpAt; ++attempt)
+        dom = run(chromium + "--dump-dom " + url);
     run(chromium + "--window-size=1000,900 --screenshot=" SCREENSHOT_PATH " " + url);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));
     kill(demo, SIGINT);

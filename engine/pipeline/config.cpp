@@ -184,7 +184,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
             list.push_back(cpu(key, *node.node()));
         }
     }
-    c.layoutName = PipelineConfig::kDefaultLayout;
+    c.layoutName = PipelineConfig::getDefaultLayout(c);
     c.chains = getNamedLayout(c.layoutName, c);
     if (const auto node = at("layout.processes")) {
         const auto refuse = [&](const std::string& why) { return fail("layout.processes", why); };
@@ -199,6 +199,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         if (const auto name = node.value<std::string>()) {
             c.layoutName = *name;
             c.chains = parse([&] { return getNamedLayout(*name, c); });
+            for (const auto& chain : c.chains) parse([&] { return checkChain(chain, c), 0; });  // fused_with_ik wants one worker
         } else if (const auto* list = node.as_array()) {
             c.layoutName = "custom";
             c.chains.clear();
@@ -250,6 +251,14 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         }
     }
     return c;
+}
+
+const char* PipelineConfig::getDefaultLayout(const PipelineConfig& c) {
+    if (c.ikWorkers != 1) return "fused";
+    const int ik = c.getCpu("ik", 0);
+    for (const char* role : {"sequencer", "filter", "dynamics", "muscles"})
+        if (const int cpu = c.getCpu(role, 0); cpu >= 0 && cpu != ik) return "fused";  // pinned where the worker is not
+    return "fused_with_ik";
 }
 
 int PipelineConfig::getCpu(const std::string& role, int index) const {

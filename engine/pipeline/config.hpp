@@ -64,13 +64,16 @@ struct PipelineConfig {
     double heightM = 0;                        // output.height_m, for mass-height
     // layout.processes: the chains of consecutive stages that share a process
     // (registry.hpp ProcessSpec); every stage not named runs alone. A name
-    // ("isolated", "fused", "fused_with_recorder") or a list such as
+    // ("isolated", "fused", "fused_with_recorder", "fused_with_ik") or a list such as
     // ["sequencer+filter+dynamics"]. A file without the key gets
-    // kDefaultLayout, the README's measured best; a configuration built in
+    // getDefaultLayout(), the README's measured best; a configuration built in
     // code starts isolated (no chains) until it names chains.
     std::string layoutName = "isolated";  // the name, or "custom" for a list
     std::vector<std::vector<std::string>> chains;
-    static constexpr const char* kDefaultLayout = "fused";
+    // One worker goes on with its frame itself (one hand-off fewer), unless
+    // [cpus] pins it apart from the stages after it; more workers share those
+    // stages in a process of their own.
+    static const char* getDefaultLayout(const PipelineConfig& c);
     std::uint32_t channelCapacity = 1024;
     double sequencerWaitMs = 100;  // a frame still missing after this is declared lost
     // Pinning, per stage role (`cpus.<role>`): a stage with several instances

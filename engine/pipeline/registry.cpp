@@ -97,7 +97,8 @@ std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, co
     if (name == "isolated") return {};
     if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles"});
     if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "recorder"});
-    throw Error("no layout named \"" + name + "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", or a list of chains such as "
+    if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles"});  // checkChain: one worker only
+    throw Error("no layout named \"" + name + "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", \"fused_with_ik\", or a list of chains such as "
                 "[\"sequencer+filter+dynamics\"])");
 }
 
@@ -107,8 +108,14 @@ void checkChain(const std::vector<std::string>& roles, const PipelineConfig& c) 
     const StageSpec* previous = nullptr;
     for (const std::string& role : roles) {
         const StageSpec& spec = findStage(role);
-        if (spec.perWorker && roles.size() > 1)
-            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers) and cannot share a process");
+        // With one worker, the worker's process may go on with the frame it
+        // solved (no hand-off to the sequencer); with more, each is a process
+        // of its own and the stages after it are shared by all.
+        if (spec.perWorker && previous)
+            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker and cannot follow another stage in a chain");
+        if (spec.perWorker && roles.size() > 1 && c.ikWorkers != 1)
+            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers = " + std::to_string(c.ikWorkers) +
+                        "); it can head a chain only with ik.workers = 1");
         if (!isStageEnabled(spec, c)) throw Error("chain \"" + chain + "\": " + role + " does not run in this configuration");
         const auto& registry = getStageRegistry();
         std::size_t expected = previous ? getPathPosition(*previous) + 1 : 0;

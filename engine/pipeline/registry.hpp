@@ -60,7 +60,8 @@ std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& config);
 // The process `rtmsk __stage <name>` runs; throws naming the known roles.
 ProcessSpec parseProcessName(const std::string& name, const PipelineConfig& config);
 // The stages layout.processes = <name> fuses ("isolated", "fused",
-// "fused_with_recorder") in this configuration (a stage it leaves out is
+// "fused_with_recorder", "fused_with_ik": the one IK worker's process goes
+// on with the frame, ik.workers = 1) in this configuration (a stage it leaves out is
 // left out of the chain), each chain a list of roles; throws for another name.
 std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& config);
 // Refuses (an Error naming the chain and why) a chain of stages that cannot

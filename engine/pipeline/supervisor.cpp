@@ -496,7 +496,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         for (std::size_t k = 0; k < ch.process.stages.size(); ++k) {
             const StageSpec& spec = *ch.process.stages[k];
             finalStats.push_back(statsOf(ch.statsSlots[k]));
-            stageNames.push_back(spec.role + (ch.index >= 0 ? std::to_string(ch.index) : std::string()));
+            stageNames.push_back(spec.role + (spec.perWorker ? std::to_string(ch.index) : std::string()));
             const StageStats& st = finalStats.back();
             const std::string role = spec.role;
             if (!spec.input) acq = st;

@@ -22,7 +22,7 @@ namespace {
 class Sequencer final : public Stage {
 public:
     explicit Sequencer(const StageContext& ctx)
-        : c_(ctx.config), stop_(ctx.stopRequested), layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)), stats_(c_, "sequencer", -1),
+        : c_(ctx.config), stop_(ctx.stopRequested), fedInProcess_(ctx.fedInProcess), layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)), stats_(c_, "sequencer", -1),
           waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)), ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
         const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
         for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
@@ -89,6 +89,7 @@ public:
             }
         }
         stats_.publishIfDue();
+        if (fedInProcess_) return Step::Idle;  // its one worker runs in this process: nothing can arrive while it waits
         // Every worker rings one doorbell after it publishes: sleep on it (no
         // polling), until a frame arrives, the missing frame's wait is over or
         // the poll interval passes (heartbeat, stop).
@@ -119,6 +120,7 @@ private:
 
     const PipelineConfig& c_;
     const std::atomic<bool>& stop_;
+    const bool fedInProcess_;
     const FrameLayout layout_;
     Stats stats_;
     const std::uint64_t waitNs_;
