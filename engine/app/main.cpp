@@ -128,9 +128,10 @@ const Command kCommands[] = {
      "  the latency benchmark of this machine: runs the pipeline file (its pinning, real-time settings and driver;\n"
      "  --rate needs the synthetic driver) at each rate, interleaved with --compare's file, with N feedback readers\n"
      "  (--reader-cpus pins them, in turn, to those CPUs);\n"
-     "  prints every span's p50/p99/p99.9/max, dropped and lost frames, and the floor (4 hand-offs x the one-way wake\n"
-     "  of a sleeping process measured here at that rate, + the IK solve) with end-to-end's ratio to it; writes\n"
-     "  DIR/latency.csv and an end_to_end.svg histogram per run (default DIR: rtmsk-latency)"},
+     "  prints every span's p50/p99/p99.9/max, dropped and lost frames, and the floor (the layout's hand-offs between\n"
+     "  processes x the one-way wake of a sleeping process measured here at that rate, + the IK solve) with\n"
+     "  end-to-end's ratio to it; writes DIR/latency.csv and an end_to_end.svg histogram per run (default DIR:\n"
+     "  rtmsk-latency)"},
     {"imu",
      "rtmsk imu place --setup <imuPlacer.xml> [--model m.osim] [--orientations calib.sto] [--output calibrated.osim] [--quiet]\n"
      "  OpenSense's IMUPlacer: each orientation column <body>_imu is placed on that body (at its mass centre) so that\n"
