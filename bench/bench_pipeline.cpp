@@ -141,13 +141,14 @@ int main(int argc, char** argv) {
         }
     }
     if (only == "throughput") return 0;
-    std::printf("\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, %s, waits: %s;\n"
-                "    each layout of stages per process (layout.processes) and number of IK workers (w) in turn at each rate; the floor is\n"
-                "    the layout's hand-offs x the one-way wake of a sleeping process measured in the same run, + the IK solve; CPU: the\n"
-                "    stages' CPU time / wall time\n",
-                placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
-    std::printf("  %-20s %2s %6s %3s %8s %8s %8s %8s %8s %7s %7s %6s %8s\n", "layout", "w", "Hz", "rd", "p50 us", "p99 us", "p99.9 us", "max us",
-                "floor us", "p50/fl", "p99/fl", "CPU", "drop/lost");
+    std::printf(
+        "\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, %s, waits: %s;\n"
+        "    each layout of stages per process (layout.processes) and number of IK workers (w) in turn at each rate; the floor is\n"
+        "    the layout's hand-offs x the one-way wake of a sleeping process measured in the same run, + the IK solve; CPU: the\n"
+        "    stages' CPU time / wall time\n",
+        placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
+    std::printf("  %-20s %2s %6s %3s %8s %8s %8s %8s %8s %7s %7s %6s %8s\n", "layout", "w", "Hz", "rd", "p50 us", "p99 us", "p99.9 us",
+                "max us", "floor us", "p50/fl", "p99/fl", "CPU", "drop/lost");
     const struct {
         const char* name;
         int workers;
@@ -157,15 +158,16 @@ int main(int argc, char** argv) {
             for (const auto& l : layouts) {
                 const std::string layout = l.name;
                 const double secs = soakMinutes > 0 && rate == 2000.0 ? soakMinutes * 60 : seconds;
-                const std::string out = measureLatency(writeConfig("lat_" + layout + std::to_string(l.workers), false, l.workers, rate / 60.0,
-                                                                   static_cast<long long>(rate * secs), placement, layout),
+                const std::string out = measureLatency(writeConfig("lat_" + layout + std::to_string(l.workers), false, l.workers,
+                                                                   rate / 60.0, static_cast<long long>(rate * secs), placement, layout),
                                                        secs, attached);
                 const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
-                std::printf("  %-20s %2d %6.0f %3d %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %6.2f %4.0f/%.0f\n", l.name, l.workers, rate, attached, e2e.p50, e2e.p99,
-                            e2e.p999, e2e.max, rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
-                            rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"), rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"),
-                            rtmsk::bench::findNumber(out, "stages' CPU ([0-9.]+) cores"), rtmsk::bench::findNumber(out, "dropped ([0-9]+),"),
-                            rtmsk::bench::findNumber(out, "lost ([0-9]+),"));
+                std::printf("  %-20s %2d %6.0f %3d %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %6.2f %4.0f/%.0f\n", l.name, l.workers, rate,
+                            attached, e2e.p50, e2e.p99, e2e.p999, e2e.max, rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
+                            rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"),
+                            rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"),
+                            rtmsk::bench::findNumber(out, "stages' CPU ([0-9.]+) cores"),
+                            rtmsk::bench::findNumber(out, "dropped ([0-9]+),"), rtmsk::bench::findNumber(out, "lost ([0-9]+),"));
                 std::fflush(stdout);
             }
     return 0;

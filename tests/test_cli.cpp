@@ -189,10 +189,11 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     // floor measured, at the rate its frames came at on this host: 200 Hz.
     // One worker whose process goes on with the frame: one hand-off.
     const std::string gait = data("opensim-models/Pipelines/Gait2392_Simbody/");
-    std::ofstream(dir / "paced.toml") << "instance = \"lp" << getpid() << "\"\n[model]\nfile = \"" << gait
-                                      << "OutputReference/subject01_simbody.osim\"\n[ik]\nworkers = 1\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \""
-                                      << gait << "subject01_walk1.trc\"\nspeed = \"3.3333333\"\nloop = \"1\"\nmax_frames = \"300\"\n"
-                                      << "[layout]\nprocesses = \"fused_with_ik\"\n";
+    std::ofstream(dir / "paced.toml")
+        << "instance = \"lp" << getpid() << "\"\n[model]\nfile = \"" << gait
+        << "OutputReference/subject01_simbody.osim\"\n[ik]\nworkers = 1\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \""
+        << gait << "subject01_walk1.trc\"\nspeed = \"3.3333333\"\nloop = \"1\"\nmax_frames = \"300\"\n"
+        << "[layout]\nprocesses = \"fused_with_ik\"\n";
     const Output paced = runCommand(exe() + " latency " + (dir / "paced.toml").string() + " --report " + (dir / "r3").string());
     ASSERT_EQ(paced.exitCode, 0) << paced.text;
     EXPECT_NE(paced.text.find("(layout fused_with_ik)"), std::string::npos) << paced.text;

@@ -110,8 +110,8 @@ TEST(PipelineLayouts, EveryLayoutRecordsTheSameTables) {
     const struct {
         const char* layout;
         int processes;  // with one IK worker
-    } layouts[] = {{"\"isolated\"", 6}, {"\"fused\"", 4}, {"\"fused_with_recorder\"", 3}, {"[\"filter+dynamics\"]", 5},
-                   {"\"fused_with_ik\"", 3}, {"[\"ik+sequencer+filter+dynamics+recorder\"]", 2}};
+    } layouts[] = {{"\"isolated\"", 6},          {"\"fused\"", 4},         {"\"fused_with_recorder\"", 3},
+                   {"[\"filter+dynamics\"]", 5}, {"\"fused_with_ik\"", 3}, {"[\"ik+sequencer+filter+dynamics+recorder\"]", 2}};
     const char* const tables[] = {"ik.mot", "q.mot", "qdot.sto", "qddot.sto", "tau.sto", "joint_loads.sto", "ik_marker_errors.sto"};
     std::string reference;
     for (const auto& l : layouts) {
@@ -146,7 +146,8 @@ TEST(PipelineLayouts, TheDefaultFusesIntoTheOneWorkerUnlessPinnedApart) {
                  {1, "[cpus]\ndynamics = 1\n", "fused"}};
     for (const auto& k : cases) {
         const std::string dir = tempDir("default_layout");
-        const pipeline::PipelineConfig c = pipeline::readPipelineConfig(writeConfig(dir, "dl" + std::to_string(getpid()), k.workers, "0", k.extra));
+        const pipeline::PipelineConfig c =
+            pipeline::readPipelineConfig(writeConfig(dir, "dl" + std::to_string(getpid()), k.workers, "0", k.extra));
         EXPECT_EQ(c.layoutName, k.layout) << k.workers << " worker(s), " << k.extra;
     }
 }
@@ -168,8 +169,10 @@ TEST(PipelineLayouts, AnIkWorkerHeadsAChainOnlyWhenItIsTheOnlyOne) {
               "chain \"ik+sequencer\": ik runs one process per IK worker (ik.workers = 2); it can head a chain only with ik.workers = 1");
     c.ikWorkers = 1;
     EXPECT_EQ(refusal({"ik", "sequencer"}), "accepted");
-    EXPECT_EQ(refusal({"acquisition", "ik"}), "chain \"acquisition+ik\": ik runs one process per IK worker and cannot follow another stage in a chain");
-    EXPECT_EQ(refusal({"ik", "filter"}), "chain \"ik+filter\": filter does not follow ik on the path; a process hosts consecutive stages, in path order");
+    EXPECT_EQ(refusal({"acquisition", "ik"}),
+              "chain \"acquisition+ik\": ik runs one process per IK worker and cannot follow another stage in a chain");
+    EXPECT_EQ(refusal({"ik", "filter"}),
+              "chain \"ik+filter\": filter does not follow ik on the path; a process hosts consecutive stages, in path order");
     // The named layout is checked as a list is.
     const std::string dir = tempDir("fused_with_ik");
     const std::string config = writeConfig(dir, "fi" + std::to_string(getpid()), 2, "0", "[layout]\nprocesses = \"fused_with_ik\"\n");
@@ -177,7 +180,9 @@ TEST(PipelineLayouts, AnIkWorkerHeadsAChainOnlyWhenItIsTheOnlyOne) {
         pipeline::readPipelineConfig(config);
         ADD_FAILURE() << "fused_with_ik accepted with two IK workers";
     } catch (const std::exception& e) {
-        EXPECT_NE(std::string(e.what()).find(config + ": 'layout.processes': chain \"ik+sequencer+filter+dynamics\": ik runs one process per IK worker (ik.workers = 2)"),
+        EXPECT_NE(std::string(e.what()).find(
+                      config +
+                      ": 'layout.processes': chain \"ik+sequencer+filter+dynamics\": ik runs one process per IK worker (ik.workers = 2)"),
                   std::string::npos)
             << e.what();
     }
@@ -279,13 +284,15 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
         const char* name;
         const char* processes;  // layout.processes
         int workers, expected;  // processes
-    } layouts[] = {{"fused", "\"fused\"", 2, 5}, {"isolated", "\"isolated\"", 2, 8}, {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3}};
+    } layouts[] = {
+        {"fused", "\"fused\"", 2, 5}, {"isolated", "\"isolated\"", 2, 8}, {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3}};
     for (const auto& l : layouts) {
         const std::string layout = l.name;
         const std::string dir = tempDir("alloc_" + layout);
-        const std::string config = writeConfig(dir, "pa" + std::to_string(getpid()) + layout, l.workers, "10",
-                                               "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = " + l.processes + "\n",
-                                               "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"600\"\n");
+        const std::string config =
+            writeConfig(dir, "pa" + std::to_string(getpid()) + layout, l.workers, "10",
+                        "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = " + l.processes + "\n",
+                        "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"600\"\n");
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
         const RunResult run = runPipeline(config);
         unsetenv("LD_PRELOAD");
@@ -296,8 +303,8 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
         for (auto it = std::sregex_iterator(run.output.begin(), run.output.end(), line); it != std::sregex_iterator(); ++it) {
             const std::smatch& m = *it;
             ++processes;
-            std::printf("%s, %s: %s allocations in %s steady frames (%s before)\n", l.name, m[1].str().c_str(), m[3].str().c_str(), m[4].str().c_str(),
-                        m[5].str().c_str());
+            std::printf("%s, %s: %s allocations in %s steady frames (%s before)\n", l.name, m[1].str().c_str(), m[3].str().c_str(),
+                        m[4].str().c_str(), m[5].str().c_str());
             EXPECT_EQ(m[3], "0") << layout << ": " << m[1] << " allocates on its real-time path";
             EXPECT_GT(std::stoi(m[4]), 150) << m[1] << ": too few steady frames to tell";
             EXPECT_GT(std::stoll(m[5]), 100) << m[1] << ": the probe counted nothing at start-up; is it loaded?";

@@ -205,7 +205,8 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     std::printf("%s killed: restarted in %s ms, %llu of 151 recorded, %llu lost\n", role.c_str(), m[1].str().c_str(),
                 (unsigned long long)a.recorded, (unsigned long long)a.lost);
 }
-INSTANTIATE_TEST_SUITE_P(Stages, StageRestart, ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", kIkChain, "muscles"),
+INSTANTIATE_TEST_SUITE_P(Stages, StageRestart,
+                         ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", kIkChain, "muscles"),
                          [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
 // Issue 11, item 3.
@@ -435,7 +436,8 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
         {"[cpus]\nik = \"all\"\n", "", "'cpus.ik': must be a CPU number or a list of them, not the string \"all\""},
         {"[layout]\nprocesses = \"fast\"\n", "", "'layout.processes': no layout named \"fast\""},
         {"[layout]\nprocesses = 3\n", "", "'layout.processes': must be a layout's name or a list of chains, not the integer 3"},
-        {"[layout]\nprocesses = [\"acquisition+ik\"]\n", "", "ik runs one process per IK worker and cannot follow another stage in a chain"},
+        {"[layout]\nprocesses = [\"acquisition+ik\"]\n", "",
+         "ik runs one process per IK worker and cannot follow another stage in a chain"},
         {"[layout]\nprocesses = [\"filter+sequencer\"]\n", "", "sequencer does not follow filter on the path"},
         {"[layout]\nprocesses = [\"filter+dynamic\"]\n", "", "'layout.processes': unknown pipeline stage 'dynamic'"},
         {"[layout]\nprocesses = [\"sequencer+filter\", \"filter+dynamics\"]\n", "", "names stage filter in two chains"},

@@ -77,7 +77,8 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
     // stream is what is tested, and one load must count 10 frames.
     std::string dom;
     const auto giveUpAt = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-    for (int attempt = 0; attempt < 12 && (dom.empty() || attribute(dom, "data-frames") < 10) && std::chrono::steady_clock::now() < giveUpAt; ++attempt)
+    for (int attempt = 0;
+         attempt < 12 && (dom.empty() || attribute(dom, "data-frames") < 10) && std::chrono::steady_clock::now() < giveUpAt; ++attempt)
         dom = run(chromium + "--dump-dom " + url);
     run(chromium + "--window-size=1000,900 --screenshot=" SCREENSHOT_PATH " " + url);
     std::this_thread::sleep_for(std::chrono::milliseconds(300));

@@ -301,9 +301,10 @@ int runLatency(int argc, char** argv) {
             csv << r.config << "," << r.rate << "," << r.spans[k] << "," << p.p50 << "," << p.p99 << "," << p.p999 << "," << p.max << "\n";
         }
         const Percentiles& e = r.percentiles.back();
-        std::printf("  floor: %d hand-off%s x %.1f us (a sleeping process woken at this rate, p50) + the IK solve = %.1f us; "
-                    "end-to-end p50 is %.2f x the floor, p99 %.2f x\n",
-                    r.handOffs, r.handOffs == 1 ? "" : "s", r.wake.p50, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
+        std::printf(
+            "  floor: %d hand-off%s x %.1f us (a sleeping process woken at this rate, p50) + the IK solve = %.1f us; "
+            "end-to-end p50 is %.2f x the floor, p99 %.2f x\n",
+            r.handOffs, r.handOffs == 1 ? "" : "s", r.wake.p50, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
         csv << r.config << "," << r.rate << ",wake_one_hop," << r.wake.p50 << "," << r.wake.p99 << "," << r.wake.p999 << "," << r.wake.max << "\n";
         csv << r.config << "," << r.rate << ",floor," << r.floorUs << ",,,\n";
         csv << r.config << "," << r.rate << ",cpu_cores," << r.cpuCores << ",,,\n";

@@ -98,7 +98,8 @@ std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, co
     if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles"});
     if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "recorder"});
     if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles"});  // checkChain: one worker only
-    throw Error("no layout named \"" + name + "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", \"fused_with_ik\", or a list of chains such as "
+    throw Error("no layout named \"" + name +
+                "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", \"fused_with_ik\", or a list of chains such as "
                 "[\"sequencer+filter+dynamics\"])");
 }
 
@@ -114,8 +115,8 @@ void checkChain(const std::vector<std::string>& roles, const PipelineConfig& c) 
         if (spec.perWorker && previous)
             throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker and cannot follow another stage in a chain");
         if (spec.perWorker && roles.size() > 1 && c.ikWorkers != 1)
-            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers = " + std::to_string(c.ikWorkers) +
-                        "); it can head a chain only with ik.workers = 1");
+            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers = " +
+                        std::to_string(c.ikWorkers) + "); it can head a chain only with ik.workers = 1");
         if (!isStageEnabled(spec, c)) throw Error("chain \"" + chain + "\": " + role + " does not run in this configuration");
         const auto& registry = getStageRegistry();
         std::size_t expected = previous ? getPathPosition(*previous) + 1 : 0;

@@ -49,7 +49,8 @@ double ImuSimulator::calcDeviceSeconds(std::size_t sensor, double t) const {
 }
 
 bool ImuSimulator::isDropped(std::size_t sensor, std::uint64_t sample) const {
-    return options_.dropEvery > 0 && static_cast<int>(sensor) == options_.dropSensor && sample % static_cast<std::uint64_t>(options_.dropEvery) < static_cast<std::uint64_t>(options_.dropRun);
+    return options_.dropEvery > 0 && static_cast<int>(sensor) == options_.dropSensor &&
+           sample % static_cast<std::uint64_t>(options_.dropEvery) < static_cast<std::uint64_t>(options_.dropRun);
 }
 
 void ImuSimulator::run(const std::atomic<bool>& stop) {

@@ -22,8 +22,13 @@ namespace {
 class Sequencer final : public Stage {
 public:
     explicit Sequencer(const StageContext& ctx)
-        : c_(ctx.config), stop_(ctx.stopRequested), fedInProcess_(ctx.fedInProcess), layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)), stats_(c_, "sequencer", -1),
-          waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)), ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
+        : c_(ctx.config),
+          stop_(ctx.stopRequested),
+          fedInProcess_(ctx.fedInProcess),
+          layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)),
+          stats_(c_, "sequencer", -1),
+          waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)),
+          ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
         const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
         for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, layout_.frameBytes));
