@@ -199,7 +199,6 @@ PipelineConfig readPipelineConfig(const std::string& path) {
         if (const auto name = node.value<std::string>()) {
             c.layoutName = *name;
             c.chains = parse([&] { return getNamedLayout(*name, c); });
-            for (const auto& chain : c.chains) parse([&] { return checkChain(chain, c), 0; });  // fused_with_ik wants one worker
         } else if (const auto* list = node.as_array()) {
             c.layoutName = "custom";
             c.chains.clear();
@@ -256,8 +255,9 @@ PipelineConfig readPipelineConfig(const std::string& path) {
 const char* PipelineConfig::getDefaultLayout(const PipelineConfig& c) {
     if (c.ikWorkers != 1) return "fused";
     const int ik = c.getCpu("ik", 0);
-    for (const char* role : {"sequencer", "filter", "dynamics", "muscles"})
-        if (const int cpu = c.getCpu(role, 0); cpu >= 0 && cpu != ik) return "fused";  // pinned where the worker is not
+    for (const auto& chain : getNamedLayout("fused_with_ik", c))
+        for (const std::string& role : chain)
+            if (const int cpu = c.getCpu(role, 0); cpu >= 0 && cpu != ik) return "fused";  // pinned where the worker is not
     return "fused_with_ik";
 }
 

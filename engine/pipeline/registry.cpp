@@ -90,14 +90,16 @@ int ProcessSpec::getCpu(const PipelineConfig& c, int index) const {
 }
 
 std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& c) {
+    // Checked as a list in the file is (fused_with_ik: one worker only).
     const auto running = [&](std::vector<std::string> roles) {
         roles.erase(std::remove_if(roles.begin(), roles.end(), [&](const std::string& r) { return !isStageEnabled(findStage(r), c); }), roles.end());
+        checkChain(roles, c);
         return std::vector<std::vector<std::string>>{roles};
     };
     if (name == "isolated") return {};
     if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles"});
     if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "recorder"});
-    if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles"});  // checkChain: one worker only
+    if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles"});
     throw Error("no layout named \"" + name +
                 "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", \"fused_with_ik\", or a list of chains such as "
                 "[\"sequencer+filter+dynamics\"])");

@@ -62,7 +62,8 @@ ProcessSpec parseProcessName(const std::string& name, const PipelineConfig& conf
 // The stages layout.processes = <name> fuses ("isolated", "fused",
 // "fused_with_recorder", "fused_with_ik": the one IK worker's process goes
 // on with the frame, ik.workers = 1) in this configuration (a stage it leaves out is
-// left out of the chain), each chain a list of roles; throws for another name.
+// left out of the chain), each chain a list of roles; throws for another
+// name, or for a chain checkChain refuses.
 std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& config);
 // Refuses (an Error naming the chain and why) a chain of stages that cannot
 // share one process: unknown, per-worker, left out by the configuration, out
