@@ -65,6 +65,8 @@ Objectives readObjectives(const std::string& path) {
 // The objective a build may exceed another's by, relative, and still be at the same optimum.
 constexpr double kObjectiveTolerance = 1e-9;
 
+bool gNewton = true;  // --hessian
+
 bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrames, std::ofstream* objectivesOut,
              const Objectives* reference) {
     const std::string dir = rtmsk::bench::findDataDir();
@@ -83,6 +85,7 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     IkSettings settings;
     settings.accuracy = setup.accuracy;
     settings.constraintWeight = setup.constraintWeight;
+    settings.newtonHessian = gNewton;
     const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, settings);
     IkWorkspace ws(problem);
     const std::vector<int> rows = selectFrames(trc.time, setup.timeRange, trc.sourceFile);
@@ -192,6 +195,7 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--assembler-frames")) assemblerFrames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--hessian")) gNewton = std::strcmp(argv[i + 1], "gauss-newton") != 0;
     }
     assemblerFrames = std::min(assemblerFrames, frames);
     bench::printMachine();

@@ -150,3 +150,129 @@ TEST(IkOptimum, EveryFrameIsAStationaryPointByFiniteDifferences) {
     }
     std::printf("worst |gradient| at the solution / 1e-3 away: %.2e\n", worst);
 }
+
+namespace {
+
+// The IK objective at the solver variables x, from the kinematics and the
+// couplers' functions alone (as IkProblem's comment writes it), for finite differences.
+struct ObjectiveByKinematics {
+    const Model& model;
+    const IkProblem& problem;
+    const Eigen::Matrix3Xd& obs;
+    const Eigen::VectorXd& targets;
+    KinematicsData kin{model};
+
+    double operator()(const Eigen::VectorXd& x) {
+        Eigen::VectorXd q = model.getDefaultQ();
+        const auto& variables = problem.getVariableCoordinates();
+        for (std::size_t v = 0; v < variables.size(); ++v) q[variables[v]] = x[static_cast<Eigen::Index>(v)];
+        const double constraintWeight = problem.getSettings().constraintWeight;
+        if (std::isinf(constraintWeight))
+            for (const auto& c : model.couplers) q[c.dependent] = c.function.calcValue(q[c.independent]);
+        calcPositionKinematics(model, kin, q, false);
+        double weighted = 0, weightTotal = 0;
+        const auto& tasks = problem.getMarkerTasks();
+        for (std::size_t i = 0; i < tasks.size(); ++i) {
+            weighted += tasks[i].weight * (calcMarkerLocation(model, kin, tasks[i].marker) - obs.col(static_cast<Eigen::Index>(i))).squaredNorm();
+            weightTotal += tasks[i].weight;
+        }
+        double f = 0.5 * weighted / weightTotal;
+        const auto& coordinateTasks = problem.getCoordinateTasks();
+        for (std::size_t j = 0; j < coordinateTasks.size(); ++j) {
+            const double e = q[coordinateTasks[j].coordinate] - targets[static_cast<Eigen::Index>(j)];
+            f += 0.5 * coordinateTasks[j].weight * e * e;
+        }
+        if (!std::isinf(constraintWeight))
+            for (const auto& c : model.couplers) {
+                const double e = q[c.dependent] - c.function.calcValue(q[c.independent]);
+                f += 0.5 * constraintWeight * e * e;
+            }
+        return f;
+    }
+};
+
+// Newton's Hessian (and the gradient) at poses near a trial's frames against
+// second central differences of ObjectiveByKinematics; Gauss-Newton's must
+// differ from it by more than the check resolves, or the check would not
+// see the curvature term at all.
+void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* modelFile, double constraintWeight, bool withCoordinateTasks) {
+    const IkSetup setup = readIkSetup(data(setupFile));
+    const Model model = loadOsimModel(data(modelFile));
+    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    IkTrialOptions options;
+    options.tasks = setup.tasks;
+    const IkTrialBinding bind = bindIkTrial(model, trc, options);
+    IkSettings settings;
+    settings.constraintWeight = constraintWeight;
+    const IkProblem problem(model, bind.markerTasks, withCoordinateTasks ? bind.coordinateTasks : std::vector<CoordinateTask>{}, settings);
+    ASSERT_GT(problem.getNumVariables(), 10);
+    IkWorkspace ws(problem);
+    const int nm = static_cast<int>(bind.markerTasks.size());
+    Eigen::Matrix3Xd obs(3, nm);
+    Eigen::VectorXd targets(static_cast<Eigen::Index>(problem.getCoordinateTasks().size()));
+    for (Eigen::Index j = 0; j < targets.size(); ++j) targets[j] = 0.1 * static_cast<double>(j % 3);  // away from the solution: rows with residuals
+    ObjectiveByKinematics objective{model, problem, obs, targets};
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> jitter(-0.05, 0.05);
+    const int n = problem.getNumVariables();
+    constexpr double kTolerance = 1e-7;  // of the Hessian's largest entry
+    double worstNewton = 0, worstGradient = 0, gaussNewtonGap = 0;
+    for (int frame = 0; frame < 60; frame += 20) {
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.trcMarker[i]).transpose();
+        solveIkFrame(problem, ws, obs, targets);
+        // Off the optimum by a few degrees (and centimetres): larger residuals, a larger curvature term.
+        Eigen::VectorXd x(n);
+        for (int v = 0; v < n; ++v) {
+            const Coordinate& c = model.coordinates[problem.getVariableCoordinates()[v]];
+            x[v] = std::clamp(ws.getResult().q[problem.getVariableCoordinates()[v]] + jitter(rng), c.rangeMin + 0.01, c.rangeMax - 0.01);
+        }
+        const IkDerivatives d = calcIkDerivatives(problem, ws, obs, targets, x);
+        EXPECT_NEAR(d.objective, objective(x), 1e-12 * objective(x));
+        // Truncation ~h^2 f'''' and rounding ~eps f / h^2: at h = 1e-4 both far below kTolerance of the Hessian's scale.
+        const double h = 1e-4;
+        Eigen::MatrixXd fd(n, n);
+        Eigen::VectorXd fdGradient(n);
+        for (int a = 0; a < n; ++a) {
+            Eigen::VectorXd e = Eigen::VectorXd::Zero(n);
+            e[a] = h;
+            fdGradient[a] = (objective(x + e) - objective(x - e)) / (2 * h);
+            for (int b = 0; b <= a; ++b) {
+                Eigen::VectorXd f = Eigen::VectorXd::Zero(n);
+                f[b] = h;
+                fd(a, b) = fd(b, a) = (objective(x + e + f) - objective(x + e - f) - objective(x - e + f) + objective(x - e - f)) / (4 * h * h);
+            }
+        }
+        const double scale = fd.cwiseAbs().maxCoeff();
+        worstNewton = std::max(worstNewton, (d.newtonHessian - fd).cwiseAbs().maxCoeff() / scale);
+        gaussNewtonGap = std::max(gaussNewtonGap, (d.gaussNewtonHessian - fd).cwiseAbs().maxCoeff() / scale);
+        worstGradient = std::max(worstGradient, (d.gradient - fdGradient).cwiseAbs().maxCoeff() / fdGradient.cwiseAbs().maxCoeff());
+        for (int a = 0; a < n; ++a)
+            for (int b = 0; b < n; ++b)
+                EXPECT_NEAR(d.newtonHessian(a, b), fd(a, b), kTolerance * scale)
+                    << model.coordinates[problem.getVariableCoordinates()[a]].name << " x " << model.coordinates[problem.getVariableCoordinates()[b]].name
+                    << " (Gauss-Newton " << d.gaussNewtonHessian(a, b) << "), frame " << frame;
+    }
+    std::printf("%s: worst |Newton - FD| %.1e, |Gauss-Newton - FD| %.1e of the Hessian's largest entry; gradient %.1e\n", modelFile,
+                worstNewton, gaussNewtonGap, worstGradient);
+    EXPECT_LT(worstGradient, 1e-7);
+    EXPECT_GT(gaussNewtonGap, 10 * kTolerance) << "the curvature term is too small here to be checked";
+}
+
+}  // namespace
+
+// gait2392: CustomJoints with three rotations, knees that translate along splines of the angle.
+TEST(IkNewtonHessian, EqualsSecondDifferencesOnGait2392) {
+    checkNewtonHessianByFiniteDifferences("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
+                                          "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim",
+                                          std::numeric_limits<double>::infinity(), true);
+}
+
+// Rajagopal: walker knees (rotations and translations all splines of one
+// angle) and exact couplers; then the same couplers as penalties.
+TEST(IkNewtonHessian, EqualsSecondDifferencesOnRajagopalWithCouplers) {
+    checkNewtonHessianByFiniteDifferences("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
+                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim",
+                                          std::numeric_limits<double>::infinity(), true);
+    checkNewtonHessianByFiniteDifferences("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
+                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 20.0, true);
+}

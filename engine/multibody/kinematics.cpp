@@ -8,7 +8,12 @@ KinematicsData::KinematicsData(const Model& model)
     : X_GB(model.bodies.size()),
       axis(3, model.getNumCoordinates()),
       origin(3, model.getNumCoordinates()),
-      linear(3, model.getNumCoordinates()) {}
+      linear(3, model.getNumCoordinates()) {
+    for (const Joint& joint : model.joints) {
+        axisStart.push_back(static_cast<int>(axisRate.size()));
+        axisRate.resize(axisRate.size() + joint.axes.size());
+    }
+}
 
 namespace {
 
@@ -31,16 +36,21 @@ inline void rotateBy(Eigen::Matrix3d& R, const Eigen::Vector3d& axis, const Eige
 // X_FM = Rot(f0,a0) Rot(f1,a1) Rot(f2,a2), translated by sum f_i a_i in F.
 // With derivatives, accumulates per-coordinate angular and linear rates in F.
 // Axes whose angle is zero (a joint's unused rotations) cost nothing.
+// With derivatives, also each axis's rate (where rates is given), its direction still in F.
 template <bool kDerivatives>
-Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, KinematicsData* data) {
+Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, KinematicsData::AxisRate* rates, KinematicsData* data) {
     Transform X;
     bool rotated = false;
-    for (const TransformAxis& a : joint.axes) {
+    for (std::size_t i = 0; i < joint.axes.size(); ++i) {
+        const TransformAxis& a = joint.axes[i];
         const FunctionValue fv = evalAxis(a, q);
         if (a.isRotation) {
             if (!rotated) {
                 if constexpr (kDerivatives)
-                    if (a.coordinate >= 0) data->axis.col(a.coordinate) += fv.df * a.axis;
+                    if (a.coordinate >= 0) {
+                        data->axis.col(a.coordinate) += fv.df * a.axis;
+                        if (rates) rates[i] = {a.axis, fv.df, fv.ddf};
+                    }
                 if (fv.f != 0.0) {
                     X.R = Eigen::AngleAxisd(fv.f, a.axis).toRotationMatrix();
                     rotated = true;
@@ -48,13 +58,19 @@ Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, Kinematic
             } else {
                 const Eigen::Vector3d u = X.R * a.axis;
                 if constexpr (kDerivatives)
-                    if (a.coordinate >= 0) data->axis.col(a.coordinate) += fv.df * u;
+                    if (a.coordinate >= 0) {
+                        data->axis.col(a.coordinate) += fv.df * u;
+                        if (rates) rates[i] = {u, fv.df, fv.ddf};
+                    }
                 if (fv.f != 0.0) rotateBy(X.R, a.axis, u, fv.f);
             }
         } else {
             X.p += fv.f * a.axis;
             if constexpr (kDerivatives)
-                if (a.coordinate >= 0) data->linear.col(a.coordinate) += fv.df * a.axis;
+                if (a.coordinate >= 0) {
+                    data->linear.col(a.coordinate) += fv.df * a.axis;
+                    if (rates) rates[i] = {a.axis, fv.df, fv.ddf};
+                }
         }
     }
     return X;
@@ -79,7 +95,8 @@ void calcPositionKinematics(const Model& model, KinematicsData& data, const Eige
         const Transform X_GF = data.X_GB[joint.parentBody] * joint.X_PF;
         Transform X_FM;
         if (withDerivatives) {
-            X_FM = jointTransform<true>(joint, q, &data);
+            KinematicsData::AxisRate* rates = data.recordAxisRates ? data.axisRate.data() + data.axisStart[static_cast<std::size_t>(j)] : nullptr;
+            X_FM = jointTransform<true>(joint, q, rates, &data);
             // Rates were accumulated in F; the rotation acts about M's origin.
             const Transform X_GM = X_GF * X_FM;
             for (int c : joint.coordinates) {
@@ -87,9 +104,12 @@ void calcPositionKinematics(const Model& model, KinematicsData& data, const Eige
                 data.linear.col(c) = X_GF.R * data.linear.col(c);
                 data.origin.col(c) = X_GM.p;
             }
+            if (rates)
+                for (std::size_t i = 0; i < joint.axes.size(); ++i)
+                    if (joint.axes[i].coordinate >= 0) rates[i].direction = X_GF.R * rates[i].direction;
             data.X_GB[joint.childBody] = calcBodyPose(X_GM, joint.X_BM);
         } else {
-            X_FM = jointTransform<false>(joint, q, nullptr);
+            X_FM = jointTransform<false>(joint, q, nullptr, nullptr);
             data.X_GB[joint.childBody] = calcBodyPose(X_GF * X_FM, joint.X_BM);
         }
     }

@@ -17,9 +17,21 @@ struct KinematicsData {
     // in ground: a point x on such a body moves by
     //   dx/dq_c = axis_c x (x - origin_c) + linear_c.
     Eigen::Matrix3Xd axis, origin, linear;
+    // Per transform axis of every joint (axisStart[j] + i for joint j's axis
+    // i), for second derivatives (IK's Newton step): its direction in ground
+    // (a rotation's after the joint's earlier rotations) and its function's
+    // slope and curvature in its coordinate. Zero where the axis is constant.
+    struct AxisRate {
+        Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+        double df = 0, ddf = 0;
+    };
+    std::vector<int> axisStart;
+    std::vector<AxisRate> axisRate;
+    bool recordAxisRates = false;  // axisRate is filled (with derivatives) only when asked: most callers never read it
 };
 
-// Fills X_GB; with withDerivatives also the per-coordinate screws for Jacobians.
+// Fills X_GB; with withDerivatives also the per-coordinate screws for Jacobians
+// (and the per-axis rates where data.recordAxisRates).
 void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives);
 
 inline Eigen::Vector3d calcMarkerLocation(const Model& model, const KinematicsData& data, int marker) {

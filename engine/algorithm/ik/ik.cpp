@@ -53,12 +53,26 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         const Joint& own = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)];
         for (int a : own.coordinates) {
             if (a == c) break;  // the same joint's earlier coordinates: each such pair once
-            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c});
+            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c}), pairInOneJoint_.push_back(1);
         }
         model.forEachCoordinateMoving(own.parentBody, [&](int a) {
-            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c});
+            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c}), pairInOneJoint_.push_back(0);
         });
-        coordinatePairs_.push_back({c, c});
+        coordinatePairs_.push_back({c, c}), pairInOneJoint_.push_back(1);
+    }
+    const auto moves = [&](int coordinate) { return coordinate >= 0 && coordinateSource_[coordinate].variable >= 0; };
+    for (int j = 0; j < static_cast<int>(model.joints.size()); ++j) {
+        const auto& axes = model.joints[static_cast<std::size_t>(j)].axes;
+        for (int k = 0; k < static_cast<int>(axes.size()); ++k) {
+            const TransformAxis& axisK = axes[static_cast<std::size_t>(k)];
+            if (!moves(axisK.coordinate)) continue;
+            movingAxes_.push_back({j, k, axisK.coordinate});
+            if (!axisK.isRotation) continue;
+            for (int i = k; i < static_cast<int>(axes.size()); ++i) {
+                const TransformAxis& axisI = axes[static_cast<std::size_t>(i)];
+                if (axisI.isRotation && moves(axisI.coordinate)) jointAxisPairs_.push_back({j, k, i, axisK.coordinate, axisI.coordinate});
+            }
+        }
     }
     const int nVar = getNumVariables();
     hessianPattern_.assign(static_cast<std::size_t>(nVar), std::vector<char>(static_cast<std::size_t>(nVar), 0));
@@ -101,6 +115,8 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       step_(p.getNumVariables()),
       hessianStep_(p.getNumVariables()),
       hessian_(p.getNumVariables(), p.getNumVariables()),
+      curvature_(p.getNumVariables(), p.getNumVariables()),
+      newtonHessian_(p.getNumVariables(), p.getNumVariables()),
       damping_(p.getNumVariables()),
       cholesky_(p.hessianPattern_, p.eliminationOrder_),
       atBound_(p.getNumVariables(), 0),
@@ -131,8 +147,10 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
         lin->orientationToError.assign(p.getOrientationTasks().size(), Eigen::Matrix3d::Zero());
         lin->scalarResidual.resize(static_cast<Eigen::Index>(scalarRows_.size()));
         lin->scalarCoefficient.assign(scalarRows_.size(), {0.0, 0.0});
+        lin->scalarCurvature.assign(scalarRows_.size(), {-1, 0.0});
         lin->q = p.getModel().getDefaultQ();
         lin->couplerSlope.assign(p.getModel().couplers.size(), 0.0);
+        lin->couplerCurvature.assign(p.getModel().couplers.size(), 0.0);
     }
     result_.q = current_.q;
     result_.markerError.resize(static_cast<Eigen::Index>(p.getMarkerTasks().size()));
@@ -178,6 +196,8 @@ struct IkAlgorithm {
     const Eigen::VectorXd& targets;
     const std::vector<Eigen::Matrix3d>* orientations;  // per orientation task
     double orientationWeightTotal = 0;
+    // This frame may take Newton steps, and one was refused (see IkSettings::newtonHessian).
+    bool newtonAllowed = false, newtonRefused = false;
 
     double lower(int v) const {
         const auto& c = p.model_->coordinates[p.variableCoordinate_[v]];
@@ -196,6 +216,7 @@ struct IkAlgorithm {
             const FunctionValue fv = c.function.calc(lin.q[c.independent]);
             lin.q[c.dependent] = fv.f;
             lin.couplerSlope[k] = fv.df;
+            lin.couplerCurvature[k] = fv.ddf;
         }
     }
 
@@ -207,6 +228,7 @@ struct IkAlgorithm {
     double linearize(const Eigen::VectorXd& x, Linearization& lin) {
         const Model& model = *p.model_;
         expand(x, lin);
+        lin.kin.recordAxisRates = newtonAllowed && !newtonRefused;  // what addResidualCurvature reads
         calcPositionKinematics(model, lin.kin, lin.q, true);
         const auto& K = lin.kin;
         double cost = 0;
@@ -239,6 +261,9 @@ struct IkAlgorithm {
             lin.scalarResidual[row] = s * (lin.q[t.coordinate] - targets[static_cast<Eigen::Index>(j)]);
             const auto& entries = ws.scalarRows_[row];
             for (std::size_t e = 0; e < entries.size(); ++e) lin.scalarCoefficient[row][e] = s * coefficient(entries[e], lin);
+            // q = g(x) through an exact coupler curves in x: d2(row)/dx2 = s g''.
+            lin.scalarCurvature[row] = {entries.empty() ? -1 : entries[0].variable,
+                                        entries.empty() || entries[0].coupler < 0 ? 0.0 : s * lin.couplerCurvature[entries[0].coupler]};
         }
         for (int k : p.penaltyCouplers_) {
             const auto& c = model.couplers[k];
@@ -247,9 +272,13 @@ struct IkAlgorithm {
             lin.scalarResidual[row] = s * (lin.q[c.dependent] - fv.f);
             // Entries: derivative of the dependent (first) and of the independent (after it).
             const auto& entries = ws.scalarRows_[row];
+            lin.scalarCurvature[row] = {-1, 0.0};
             for (std::size_t e = 0; e < entries.size(); ++e) {
                 const bool isDependent = static_cast<int>(e) < ws.dependentEntries_[row];
                 lin.scalarCoefficient[row][e] = isDependent ? s * coefficient(entries[e], lin) : -s * fv.df * coefficient(entries[e], lin);
+                // Penalty couplers leave both coordinates free (no exact coupler
+                // exists then), so only f(q_ind) curves: d2(row)/dq_ind2 = -s f''.
+                if (!isDependent) lin.scalarCurvature[row] = {entries[e].variable, -s * fv.ddf};
             }
             ++row;
         }
@@ -276,11 +305,16 @@ struct IkAlgorithm {
     // |p|^2 ~ 1 m^2 would cancel down to the ankle's 0.01 m^2 and cost two
     // digits, enough to move a direction the markers barely determine
     // (test_lab_trial's C3D-vs-TRC difference: 2.2e-4 deg so, 6.0e-5 per body).
-    void formNormalEquations(const Linearization& lin, bool withHessian) {
+    // withCurvature: also the part of the residuals' curvature that couples
+    // coordinates of different joints, into curvature_ (withHessian only; the
+    // rest is addResidualCurvature's).
+    void formNormalEquations(const Linearization& lin, bool withHessian, bool withCurvature = false) {
         const Model& model = *p.model_;
         const auto& K = lin.kin;
+        withCurvature = withCurvature && withHessian;
         for (auto& b : ws.bodySums_) {
             b.rotational.setZero();
+            b.residualMoment.setZero();
             b.moment.setZero();
             b.torque.setZero();
             b.force.setZero();
@@ -298,6 +332,7 @@ struct IkAlgorithm {
                 b.moment += w * x;
                 b.weight += w;
             }
+            if (withCurvature) b.residualMoment.noalias() += (s * x) * r.transpose();
             b.torque += s * x.cross(r);
             b.force += s * r;
         }
@@ -323,6 +358,7 @@ struct IkAlgorithm {
                 parent.moment += child.moment + child.weight * d;
                 parent.weight += child.weight;
             }
+            if (withCurvature) parent.residualMoment.noalias() += child.residualMoment + d * child.force.transpose();
             parent.torque += child.torque + d.cross(child.force);
             parent.force += child.force;
         }
@@ -343,6 +379,7 @@ struct IkAlgorithm {
         }
         if (withHessian) {
             ws.hessian_.setZero();
+            if (withCurvature) ws.curvature_.setZero();
             int lastCoordinate = -1, variableC = -1, lastBodyA = -1;
             // G_subtree twist_c for the pairs' c: a wrench about the origin of
             // c's body (at), and the same wrench moved to the origin of a's
@@ -350,7 +387,14 @@ struct IkAlgorithm {
             // joint by joint, so it moves once per body, not once per pair.
             Eigen::Vector3d pushTorque = Eigen::Vector3d::Zero(), pushForce = Eigen::Vector3d::Zero(), at = Eigen::Vector3d::Zero();
             Eigen::Vector3d movedTorque = Eigen::Vector3d::Zero();
-            for (const auto& [a, c] : p.coordinatePairs_) {
+            // The curvature's share for a pair (a, c) where a's joint is an
+            // ancestor of c's: moving a turns everything c moves, so
+            // d2x/dq_a dq_c = w_a x (dx/dq_c) and, summed over c's subtree's
+            // residuals, w_a . (M w_c - tr(M) w_c + v_c x F) with M = sum s x r^T
+            // and F = sum s r about c's body's origin (curvedTorque).
+            Eigen::Vector3d curvedTorque = Eigen::Vector3d::Zero();
+            for (std::size_t pair = 0; pair < p.coordinatePairs_.size(); ++pair) {
+                const auto [a, c] = p.coordinatePairs_[pair];
                 if (c != lastCoordinate) {
                     lastCoordinate = c;
                     lastBodyA = -1;
@@ -362,6 +406,7 @@ struct IkAlgorithm {
                     pushForce = b.weight * v - b.moment.cross(w);
                     variableC = p.coordinateSource_[c].variable;
                     at = K.X_GB[static_cast<std::size_t>(body)].p;
+                    if (withCurvature) curvedTorque.noalias() = b.residualMoment * w - b.residualMoment.trace() * w + v.cross(b.force);
                 }
                 if (const int bodyA = p.coordinateBody_[a]; bodyA != lastBodyA) {
                     lastBodyA = bodyA;
@@ -371,6 +416,11 @@ struct IkAlgorithm {
                 const double h = ws.twistAngular_.col(a).dot(movedTorque) + ws.twistLinear_.col(a).dot(pushForce);
                 ws.hessian_(variableA, variableC) += h;
                 if (a != c) ws.hessian_(variableC, variableA) += h;
+                if (withCurvature && !p.pairInOneJoint_[pair]) {
+                    const double curved = ws.twistAngular_.col(a).dot(curvedTorque);
+                    ws.curvature_(variableA, variableC) += curved;
+                    ws.curvature_(variableC, variableA) += curved;
+                }
             }
         }
         for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row) {
@@ -382,6 +432,79 @@ struct IkAlgorithm {
                         ws.hessian_(entries[e].variable, entries[f].variable) += lin.scalarCoefficient[row][e] * lin.scalarCoefficient[row][f];
             }
         }
+    }
+
+    // The rest of the residuals' curvature (formNormalEquations with
+    // withCurvature first): within each joint, where its rotations compose
+    // in order and its translations act in the parent's frame, so an earlier
+    // rotation turns a later one (d2x/dtheta_k dtheta_i = u_k x (u_i x (x - o)),
+    // o the joint's origin) and a translation turns nothing; each axis
+    // function's own curvature f'' (a knee's splines); an exact coupler's g'';
+    // and the scalar rows'.
+    void addResidualCurvature(const Linearization& lin) {
+        const Model& model = *p.model_;
+        const auto& K = lin.kin;
+        const auto slope = [&](int coordinate) { return coefficient(p.coordinateSource_[static_cast<std::size_t>(coordinate)], lin); };
+        const auto variable = [&](int coordinate) { return p.coordinateSource_[static_cast<std::size_t>(coordinate)].variable; };
+        // From the joint's child body's origin (where its subtree's sums are) to the joint's origin o.
+        const auto offset = [&](int joint, int coordinate) -> Eigen::Vector3d {
+            return K.X_GB[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(joint)].childBody)].p - K.origin.col(coordinate);
+        };
+        const auto sumsOf = [&](int joint) -> const IkWorkspace::BodySums& {
+            return ws.bodySums_[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(joint)].childBody)];
+        };
+        const auto rateOf = [&](int joint, int axis) -> const KinematicsData::AxisRate& {
+            return K.axisRate[static_cast<std::size_t>(K.axisStart[static_cast<std::size_t>(joint)] + axis)];
+        };
+        for (const IkProblem::AxisPair& e : p.jointAxisPairs_) {
+            const IkWorkspace::BodySums& b = sumsOf(e.joint);
+            const Eigen::Vector3d d = offset(e.joint, e.coordinateK);
+            const auto& rk = rateOf(e.joint, e.axisK);
+            const auto& ri = rateOf(e.joint, e.axisI);
+            // sum s r . (u_k x (u_i x y)) = u_k^T M u_i - (u_k . u_i) tr M, with M about o: M + d F^T.
+            const double uMu = rk.direction.dot(b.residualMoment * ri.direction) + rk.direction.dot(d) * b.force.dot(ri.direction);
+            const double trace = b.residualMoment.trace() + d.dot(b.force);
+            const double value = (uMu - rk.direction.dot(ri.direction) * trace) * rk.df * ri.df * slope(e.coordinateK) * slope(e.coordinateI);
+            ws.curvature_(variable(e.coordinateK), variable(e.coordinateI)) += value;
+            if (e.axisK != e.axisI) ws.curvature_(variable(e.coordinateI), variable(e.coordinateK)) += value;
+        }
+        for (const IkProblem::MovingAxis& e : p.movingAxes_) {
+            const auto& rate = rateOf(e.joint, e.axis);
+            if (rate.ddf == 0) continue;
+            const IkWorkspace::BodySums& b = sumsOf(e.joint);
+            const bool rotation = model.joints[static_cast<std::size_t>(e.joint)].axes[static_cast<std::size_t>(e.axis)].isRotation;
+            // sum s r . (unit axis's motion of x): u . (torque about o), or t . F.
+            const double projected =
+                rotation ? rate.direction.dot(b.torque + offset(e.joint, e.coordinate).cross(b.force)) : rate.direction.dot(b.force);
+            const double t = slope(e.coordinate);
+            ws.curvature_(variable(e.coordinate), variable(e.coordinate)) += rate.ddf * projected * t * t;
+        }
+        for (int c = 0; c < model.getNumCoordinates(); ++c) {
+            const IkProblem::ScalarRowEntry& source = p.coordinateSource_[static_cast<std::size_t>(c)];
+            if (source.variable < 0 || source.coupler < 0 || lin.couplerCurvature[static_cast<std::size_t>(source.coupler)] == 0) continue;
+            const int joint = model.coordinates[static_cast<std::size_t>(c)].joint;
+            const IkWorkspace::BodySums& b = sumsOf(joint);
+            const double projected = K.axis.col(c).dot(b.torque + offset(joint, c).cross(b.force)) + K.linear.col(c).dot(b.force);
+            ws.curvature_(source.variable, source.variable) += lin.couplerCurvature[static_cast<std::size_t>(source.coupler)] * projected;
+        }
+        for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row)
+            if (const auto [v, curvature] = lin.scalarCurvature[row]; v >= 0)
+                ws.curvature_(v, v) += lin.scalarResidual[static_cast<Eigen::Index>(row)] * curvature;
+    }
+
+    // calcIkDerivatives: in the trial linearization, so the warm start stays.
+    IkDerivatives calcDerivatives(const Eigen::VectorXd& x) {
+        findPresentTasks();
+        setTaskScales();
+        newtonAllowed = true;
+        IkDerivatives d;
+        d.objective = linearize(x, ws.trial_);
+        formNormalEquations(ws.trial_, true, true);
+        addResidualCurvature(ws.trial_);
+        d.gradient = ws.gradient_;
+        d.gaussNewtonHessian = ws.hessian_;
+        d.newtonHessian = ws.hessian_ + ws.curvature_;
+        return d;
     }
 
     // The errors at the solution, from its linearization: marker i's residual
@@ -415,14 +538,23 @@ struct IkAlgorithm {
                                           : std::numeric_limits<double>::quiet_NaN();
     }
 
-    const IkFrameResult& run() {
+    void findPresentTasks() {
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
             const auto col = obs.col(static_cast<Eigen::Index>(i));
             ws.markerPresent_[i] = col.allFinite() && col.cwiseAbs().maxCoeff() < kAbsurdMarkerCoordinate && p.markerTasks_[i].weight > 0;
         }
         for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
             ws.orientationPresent_[i] = (*orientations)[i].allFinite() && p.orientationTasks_[i].weight > 0;
+    }
+
+    const IkFrameResult& run() {
+        findPresentTasks();
         const IkSettings& set = p.settings_;
+        // After Newton was refused, Gauss-Newton for a pause that doubles with
+        // each refusal (to 64 frames): a subject whose markers leave a
+        // direction undetermined does not pay a refused factor every frame.
+        newtonAllowed = set.newtonHessian && p.orientationTasks_.empty() && ws.newtonPause_ == 0;
+        if (ws.newtonPause_ > 0) --ws.newtonPause_;
         const bool hadWarmStart = ws.hasWarmStart_;
         // The same tasks now as in the two frames the line runs through (the
         // last of them solved from a warm start, so it is no cold guess).
@@ -469,6 +601,10 @@ struct IkAlgorithm {
             solve();
             reset = true;
             if (!ws.result_.q.allFinite()) restart(ws.defaultQ_, false);  // never a warm start from garbage
+        }
+        if (newtonAllowed) {
+            ws.newtonPauseLength_ = newtonRefused ? std::min(std::max(1, 2 * ws.newtonPauseLength_), 64) : 0;
+            ws.newtonPause_ = ws.newtonPauseLength_;
         }
         ws.result_.outliers = outliers;
         ws.result_.reset = reset;
@@ -523,9 +659,8 @@ struct IkAlgorithm {
         ws.hasWarmStart_ = warm;
     }
 
-    void solve() {
-        const int nVar = p.getNumVariables();
-        const IkSettings& set = p.settings_;
+    // The frame's task weights: each marker's share of those present, each sensor's of the sensors present.
+    void setTaskScales() {
         double weightTotal = 0;
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
             if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
@@ -535,7 +670,12 @@ struct IkAlgorithm {
         for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
             if (ws.orientationPresent_[i]) orientationWeightTotal += p.orientationTasks_[i].weight;
         if (orientationWeightTotal <= 0) orientationWeightTotal = 1;
+    }
 
+    void solve() {
+        const int nVar = p.getNumVariables();
+        const IkSettings& set = p.settings_;
+        setTaskScales();
         const bool firstFrame = !ws.hasWarmStart_;
         for (int v = 0; v < nVar; ++v) ws.x_[v] = std::clamp(ws.current_.q[p.variableCoordinate_[v]], lower(v), upper(v));
         double cost = linearize(ws.x_, ws.current_);
@@ -548,10 +688,13 @@ struct IkAlgorithm {
         // moved since: see kReuseDistance.
         bool factorUsable = false;
         double movedSinceFactor = 0, lastStepMax = 0;
+        // The Hessian the step was solved with: Newton's, or Gauss-Newton's.
+        const Eigen::MatrixXd* stepHessian = &ws.hessian_;
         while (!converged && iter < maxIter) {
             ++iter;
+            const bool newton = newtonAllowed && !newtonRefused;
             const bool reuse = factorUsable && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
-            formNormalEquations(ws.current_, !reuse);
+            formNormalEquations(ws.current_, !reuse, newton);
             bool boundsChanged = false;
             for (int v = 0; v < nVar; ++v) {
                 // A clamped coordinate sitting on its bound and pushed outward stays there this step.
@@ -561,9 +704,20 @@ struct IkAlgorithm {
                 ws.step_[v] = held ? 0.0 : -ws.gradient_[v];
             }
             if (!reuse || boundsChanged) {
-                if (reuse) formNormalEquations(ws.current_, true);
-                for (int v = 0; v < nVar; ++v) ws.damping_[v] = lambda * std::max(ws.hessian_(v, v), 1e-12) + 1e-14;
-                const bool factored = ws.cholesky_.factorize(ws.hessian_, ws.damping_, ws.atBound_);
+                if (reuse) formNormalEquations(ws.current_, true, newton);
+                const auto factor = [&](const Eigen::MatrixXd& H) {
+                    for (int v = 0; v < nVar; ++v) ws.damping_[v] = lambda * std::max(H(v, v), 1e-12) + 1e-14;
+                    stepHessian = &H;
+                    return ws.cholesky_.factorize(H, ws.damping_, ws.atBound_);
+                };
+                bool factored = false;
+                if (newton) {
+                    addResidualCurvature(ws.current_);
+                    ws.newtonHessian_ = ws.hessian_ + ws.curvature_;  // sized alike: no allocation
+                    factored = factor(ws.newtonHessian_) && ws.cholesky_.getSmallestPivotRatio() >= kNewtonDetermined;
+                    newtonRefused = !factored;
+                }
+                if (!factored) factored = factor(ws.hessian_);
                 factorUsable = factored && ws.cholesky_.getSmallestPivotRatio() >= kReuseDetermined;
                 movedSinceFactor = 0;
                 if (!factored) {  // not positive definite to rounding: damp harder
@@ -579,7 +733,7 @@ struct IkAlgorithm {
             const double stepMax = ws.step_.lpNorm<Eigen::Infinity>();
             const double trialCost = linearize(ws.xTrial_, ws.trial_);
             if (trialCost <= cost) {
-                ws.hessianStep_.noalias() = ws.hessian_ * ws.step_;  // into the workspace: a product temporary would allocate
+                ws.hessianStep_.noalias() = *stepHessian * ws.step_;  // into the workspace: a product temporary would allocate
                 const double predicted = -(ws.gradient_.dot(ws.step_) + 0.5 * ws.step_.dot(ws.hessianStep_));
                 const double rho = predicted > 0 ? (cost - trialCost) / predicted : 1.0;
                 ws.x_.swap(ws.xTrial_);
@@ -639,6 +793,17 @@ const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, con
                     std::to_string(problem.getOrientationTasks().size()) + " orientation tasks");
     IkAlgorithm algo{problem, ws, observations, coordinateTargets, &orientations};
     return algo.run();
+}
+
+IkDerivatives calcIkDerivatives(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                const Eigen::VectorXd& coordinateTargets, const Eigen::VectorXd& x) {
+    if (!problem.getOrientationTasks().empty()) throw Error("IK derivatives: orientation tasks have no Newton Hessian");
+    if (observations.cols() != static_cast<Eigen::Index>(problem.getMarkerTasks().size()) ||
+        coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()) || x.size() != problem.getNumVariables())
+        throw Error("IK derivatives: the markers, targets or variables do not match the problem");
+    static const std::vector<Eigen::Matrix3d> kNone;
+    IkAlgorithm algo{problem, ws, observations, coordinateTargets, &kNone};
+    return algo.calcDerivatives(x);
 }
 
 }  // namespace rtmsk

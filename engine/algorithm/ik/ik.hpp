@@ -68,6 +68,18 @@ struct IkSettings {
     // from a C3D and from its 9-digit TRC drifting 2.7e-4 deg apart in lumbar
     // rotation over 100 frames); damped, the speed dies out.
     bool extrapolateStart = true;
+    // Newton's Hessian instead of Gauss-Newton's: J^T J plus the residuals'
+    // curvature, sum_k r_k d2r_k/dq2 (exact, over the tree, as the normal
+    // equations are; IkAlgorithm::addResidualCurvature). Gauss-Newton
+    // converges only linearly, at the rate that curvature sets (each step
+    // about a tenth of the last on gait2392), Newton quadratically: a frame
+    // takes about 3.3 iterations instead of 5.4 at the same optimum. Used only
+    // where it is positive definite with every direction determined (the
+    // smallest pivot ratio at least kNewtonDetermined): elsewhere, far from
+    // the optimum or with too few markers, the frame goes on with Gauss-Newton,
+    // and so do the next frames for a while (IkWorkspace::newtonPause_).
+    // Orientation tasks (IMU IK) always use Gauss-Newton.
+    bool newtonHessian = true;
     // Robustness, for live data. A marker whose residual after the solve
     // exceeds the outlier threshold is an outlier (a swapped, ghost or
     // jumping marker): the worst one is dropped and the frame solved again,
@@ -90,6 +102,10 @@ inline constexpr double kExtrapolationDamping = 0.8;
 // A marker coordinate beyond this (m) is no measurement at all: the marker is
 // treated as missing in the frame.
 inline constexpr double kAbsurdMarkerCoordinate = 1e3;
+// The smallest pivot ratio (SparseCholesky::getSmallestPivotRatio) a Newton
+// Hessian's factor must have to steer: below it the curvature term decides a
+// direction the markers barely determine, where it may point anywhere.
+inline constexpr double kNewtonDetermined = 1e-3;
 // A relative outlier threshold never goes below this (m): a near-perfect fit
 // must not make ordinary soft-tissue motion an outlier.
 inline constexpr double kMinRelativeOutlier = 0.1;
@@ -106,6 +122,8 @@ public:
     const std::vector<OrientationTask>& getOrientationTasks() const { return orientationTasks_; }
     const IkSettings& getSettings() const { return settings_; }
     int getNumVariables() const { return static_cast<int>(variableCoordinate_.size()); }
+    // The coordinate each solver variable is (the others are locked or follow a coupler).
+    const std::vector<int>& getVariableCoordinates() const { return variableCoordinate_; }
 
 private:
     friend class IkWorkspace;
@@ -132,6 +150,18 @@ private:
     std::vector<ScalarRowEntry> coordinateSource_;
     std::vector<int> coordinateBody_;
     std::vector<std::pair<int, int>> coordinatePairs_;
+    std::vector<char> pairInOneJoint_;  // per pair: a and c are the same joint's
+    // The residuals' curvature within a joint (IkAlgorithm::addResidualCurvature):
+    // each pair of its rotation axes k <= i (in the joint's order) whose
+    // coordinates move, and each moving axis's own function curvature.
+    struct AxisPair {
+        int joint, axisK, axisI, coordinateK, coordinateI;
+    };
+    struct MovingAxis {
+        int joint, axis, coordinate;
+    };
+    std::vector<AxisPair> jointAxisPairs_;
+    std::vector<MovingAxis> movingAxes_;
     // Where the normal equations may be non-zero (variable x variable), and
     // the order that factors them with the least fill: deepest body first.
     std::vector<std::vector<char>> hessianPattern_;
@@ -181,15 +211,17 @@ private:
         std::vector<Eigen::Matrix3d> orientationToError;
         Eigen::VectorXd scalarResidual;
         std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
+        std::vector<std::pair<int, double>> scalarCurvature;  // per scalar row: the variable and d2(row)/d(variable)2
         Eigen::VectorXd q;
-        std::vector<double> couplerSlope;
+        std::vector<double> couplerSlope, couplerCurvature;
     };
     // A body's share of the Gauss-Newton normal equations, summed over the
     // markers and sensors on it and then over its subtree: the 6 x 6
     // [rotational, [moment]x; [moment]x^T, weight I] and the wrench (torque, force)
     // that the coordinates' twists project onto the Hessian and the gradient.
+    // For Newton's Hessian also sum s_i x_i r_i^T (x_i from the body's origin).
     struct BodySums {
-        Eigen::Matrix3d rotational;
+        Eigen::Matrix3d rotational, residualMoment;
         Eigen::Vector3d moment, torque, force;
         double weight;
     };
@@ -199,7 +231,9 @@ private:
     std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
     std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
-    Eigen::MatrixXd hessian_;
+    Eigen::MatrixXd hessian_;  // Gauss-Newton's J^T J
+    Eigen::MatrixXd curvature_, newtonHessian_;  // sum_k r_k d2r_k/dx2, and J^T J plus it
+    int newtonPause_ = 0, newtonPauseLength_ = 0;  // frames left on Gauss-Newton after Newton failed, and the next pause
     Eigen::VectorXd damping_;  // Levenberg-Marquardt's, per variable
     SparseCholesky cholesky_;
     std::vector<char> atBound_, markerPresent_, orientationPresent_;
@@ -222,6 +256,17 @@ private:
 // (may be empty when there are none). Allocates nothing.
 const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                   const Eigen::VectorXd& coordinateTargets);
+// The objective's gradient and Hessians at the solver variables x (one per
+// getVariableCoordinates() entry), as the solver forms them: Gauss-Newton's
+// J^T J and Newton's, J^T J plus the residuals' curvature. For tests and
+// diagnostics (marker and coordinate tasks; not orientation tasks).
+struct IkDerivatives {
+    double objective = 0;
+    Eigen::VectorXd gradient;
+    Eigen::MatrixXd gaussNewtonHessian, newtonHessian;
+};
+IkDerivatives calcIkDerivatives(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                const Eigen::VectorXd& coordinateTargets, const Eigen::VectorXd& x);
 // With orientation tasks: `orientations` holds the measured R_GS of each
 // (a NaN matrix for a sensor missing this frame). Allocates nothing.
 const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
