@@ -2,7 +2,13 @@
 // Assembler with a Markers goal (the solver inside OpenSim's IK tool), on the
 // same frames at the same accuracy, measured in the same run.
 //   bench_ik [--frames 10000] [--assembler-frames 1000] [--pin CPU]
-//            [--objectives-out FILE] [--objectives-check FILE]
+//            [--objectives-out FILE] [--objectives-check FILE] [--hessian newton|gauss-newton]
+// Each case also solves every frame with Gauss-Newton's Hessian (the solver
+// before Newton's), in turn with the timed solver frame by frame (the order
+// alternating), and prints its row and the ratio: a baseline from the same
+// run, which this shared machine's drift cannot tilt. --hessian gauss-newton
+// times Gauss-Newton in both rows (the ratio then reads about 1: the check
+// that the comparison is fair).
 // --objectives-out writes every timed frame's objective; --objectives-check
 // reads such a file (from another build, the same frames) and reports the
 // worst relative excess of this build's objective over it, failing (exit 2)
@@ -88,6 +94,11 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     settings.newtonHessian = gNewton;
     const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, settings);
     IkWorkspace ws(problem);
+    // The baseline in the same run, frame by frame in turn (which first alternates): Gauss-Newton's Hessian.
+    IkSettings gaussNewtonSettings = settings;
+    gaussNewtonSettings.newtonHessian = false;
+    const IkProblem gaussNewton(model, bind.markerTasks, bind.coordinateTasks, gaussNewtonSettings);
+    IkWorkspace gaussNewtonWs(gaussNewton);
     const std::vector<int> rows = selectFrames(trc.time, setup.timeRange, trc.sourceFile);
     Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
     for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
@@ -104,16 +115,25 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     // rtmsk: the first frame assembles from the default pose and is not timed.
     load(0);
     solveIkFrame(problem, ws, obs, targets);
-    std::vector<double> ours;
+    solveIkFrame(gaussNewton, gaussNewtonWs, obs, targets);
+    std::vector<double> ours, theirs;
+    long gaussNewtonIterations = 0;
+    const auto solveGaussNewton = [&] {
+        const auto t0 = Clock::now();
+        gaussNewtonIterations += solveIkFrame(gaussNewton, gaussNewtonWs, obs, targets).iterations;
+        theirs.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+    };
     std::vector<Eigen::VectorXd> oursQ;
     std::vector<double> objectives;
     int unconverged = 0;
     long iterations = 0;
     for (int f = 1; f <= frames; ++f) {
         load(f);
+        if (f % 2) solveGaussNewton();
         const auto t0 = Clock::now();
         const IkFrameResult& r = solveIkFrame(problem, ws, obs, targets);
         ours.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+        if (!(f % 2)) solveGaussNewton();
         unconverged += !r.converged;
         iterations += r.iterations;
         objectives.push_back(r.objective);
@@ -150,9 +170,12 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
         markers->moveAllObservations(observations);
     };
     const bench::AssemblerRun baseline = bench::trackAssembler(assembler, sys, state, model, assemblerFrames, oursQ, loadAssembler);
-    const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds);
+    const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds), g = bench::summarize(theirs);
     std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  (%d not converged)\n",
                 trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, static_cast<double>(iterations) / frames, unconverged);
+    std::printf("%-28s %3d markers | G-N     %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  ratio median %.3f p99 %.3f mean %.3f\n",
+                trial.name, nm, g.n, g.median, g.p99, 1e6 / g.mean, static_cast<double>(gaussNewtonIterations) / frames, a.median / g.median,
+                a.p99 / g.p99, a.mean / g.mean);
     const std::string key = std::string(trial.name) + " " + std::to_string(nm);
     if (objectivesOut)
         for (double f : objectives) *objectivesOut << key << '\t' << std::setprecision(17) << f << '\n';

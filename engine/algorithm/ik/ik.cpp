@@ -115,8 +115,6 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       step_(p.getNumVariables()),
       hessianStep_(p.getNumVariables()),
       hessian_(p.getNumVariables(), p.getNumVariables()),
-      curvature_(p.getNumVariables(), p.getNumVariables()),
-      newtonHessian_(p.getNumVariables(), p.getNumVariables()),
       damping_(p.getNumVariables()),
       cholesky_(p.hessianPattern_, p.eliminationOrder_),
       atBound_(p.getNumVariables(), 0),
@@ -305,9 +303,9 @@ struct IkAlgorithm {
     // |p|^2 ~ 1 m^2 would cancel down to the ankle's 0.01 m^2 and cost two
     // digits, enough to move a direction the markers barely determine
     // (test_lab_trial's C3D-vs-TRC difference: 2.2e-4 deg so, 6.0e-5 per body).
-    // withCurvature: also the part of the residuals' curvature that couples
-    // coordinates of different joints, into curvature_ (withHessian only; the
-    // rest is addResidualCurvature's).
+    // withCurvature: the Hessian also takes the part of the residuals'
+    // curvature that couples coordinates of different joints (withHessian
+    // only; addResidualCurvature then adds the rest, making it Newton's).
     void formNormalEquations(const Linearization& lin, bool withHessian, bool withCurvature = false) {
         const Model& model = *p.model_;
         const auto& K = lin.kin;
@@ -379,7 +377,6 @@ struct IkAlgorithm {
         }
         if (withHessian) {
             ws.hessian_.setZero();
-            if (withCurvature) ws.curvature_.setZero();
             int lastCoordinate = -1, variableC = -1, lastBodyA = -1;
             // G_subtree twist_c for the pairs' c: a wrench about the origin of
             // c's body (at), and the same wrench moved to the origin of a's
@@ -413,14 +410,10 @@ struct IkAlgorithm {
                     movedTorque = pushTorque + (at - K.X_GB[static_cast<std::size_t>(bodyA)].p).cross(pushForce);
                 }
                 const int variableA = p.coordinateSource_[a].variable;
-                const double h = ws.twistAngular_.col(a).dot(movedTorque) + ws.twistLinear_.col(a).dot(pushForce);
+                double h = ws.twistAngular_.col(a).dot(movedTorque) + ws.twistLinear_.col(a).dot(pushForce);
+                if (withCurvature && !p.pairInOneJoint_[pair]) h += ws.twistAngular_.col(a).dot(curvedTorque);
                 ws.hessian_(variableA, variableC) += h;
                 if (a != c) ws.hessian_(variableC, variableA) += h;
-                if (withCurvature && !p.pairInOneJoint_[pair]) {
-                    const double curved = ws.twistAngular_.col(a).dot(curvedTorque);
-                    ws.curvature_(variableA, variableC) += curved;
-                    ws.curvature_(variableC, variableA) += curved;
-                }
             }
         }
         for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row) {
@@ -456,17 +449,24 @@ struct IkAlgorithm {
         const auto rateOf = [&](int joint, int axis) -> const KinematicsData::AxisRate& {
             return K.axisRate[static_cast<std::size_t>(K.axisStart[static_cast<std::size_t>(joint)] + axis)];
         };
+        // sum s r . (u_k x (u_i x y)) = u_k^T M u_i - (u_k . u_i) tr M, with M about o (M + d F^T), once per joint.
+        Eigen::Matrix3d momentAboutJoint = Eigen::Matrix3d::Zero();
+        double trace = 0;
+        int lastJoint = -1;
         for (const IkProblem::AxisPair& e : p.jointAxisPairs_) {
-            const IkWorkspace::BodySums& b = sumsOf(e.joint);
-            const Eigen::Vector3d d = offset(e.joint, e.coordinateK);
+            if (e.joint != lastJoint) {
+                lastJoint = e.joint;
+                const IkWorkspace::BodySums& b = sumsOf(e.joint);
+                const Eigen::Vector3d d = offset(e.joint, e.coordinateK);
+                momentAboutJoint.noalias() = b.residualMoment + d * b.force.transpose();
+                trace = momentAboutJoint.trace();
+            }
             const auto& rk = rateOf(e.joint, e.axisK);
             const auto& ri = rateOf(e.joint, e.axisI);
-            // sum s r . (u_k x (u_i x y)) = u_k^T M u_i - (u_k . u_i) tr M, with M about o: M + d F^T.
-            const double uMu = rk.direction.dot(b.residualMoment * ri.direction) + rk.direction.dot(d) * b.force.dot(ri.direction);
-            const double trace = b.residualMoment.trace() + d.dot(b.force);
-            const double value = (uMu - rk.direction.dot(ri.direction) * trace) * rk.df * ri.df * slope(e.coordinateK) * slope(e.coordinateI);
-            ws.curvature_(variable(e.coordinateK), variable(e.coordinateI)) += value;
-            if (e.axisK != e.axisI) ws.curvature_(variable(e.coordinateI), variable(e.coordinateK)) += value;
+            const double value = (rk.direction.dot(momentAboutJoint * ri.direction) - rk.direction.dot(ri.direction) * trace) * rk.df * ri.df *
+                                 slope(e.coordinateK) * slope(e.coordinateI);
+            ws.hessian_(variable(e.coordinateK), variable(e.coordinateI)) += value;
+            if (e.axisK != e.axisI) ws.hessian_(variable(e.coordinateI), variable(e.coordinateK)) += value;
         }
         for (const IkProblem::MovingAxis& e : p.movingAxes_) {
             const auto& rate = rateOf(e.joint, e.axis);
@@ -477,7 +477,7 @@ struct IkAlgorithm {
             const double projected =
                 rotation ? rate.direction.dot(b.torque + offset(e.joint, e.coordinate).cross(b.force)) : rate.direction.dot(b.force);
             const double t = slope(e.coordinate);
-            ws.curvature_(variable(e.coordinate), variable(e.coordinate)) += rate.ddf * projected * t * t;
+            ws.hessian_(variable(e.coordinate), variable(e.coordinate)) += rate.ddf * projected * t * t;
         }
         for (int c = 0; c < model.getNumCoordinates(); ++c) {
             const IkProblem::ScalarRowEntry& source = p.coordinateSource_[static_cast<std::size_t>(c)];
@@ -485,11 +485,11 @@ struct IkAlgorithm {
             const int joint = model.coordinates[static_cast<std::size_t>(c)].joint;
             const IkWorkspace::BodySums& b = sumsOf(joint);
             const double projected = K.axis.col(c).dot(b.torque + offset(joint, c).cross(b.force)) + K.linear.col(c).dot(b.force);
-            ws.curvature_(source.variable, source.variable) += lin.couplerCurvature[static_cast<std::size_t>(source.coupler)] * projected;
+            ws.hessian_(source.variable, source.variable) += lin.couplerCurvature[static_cast<std::size_t>(source.coupler)] * projected;
         }
         for (std::size_t row = 0; row < ws.scalarRows_.size(); ++row)
             if (const auto [v, curvature] = lin.scalarCurvature[row]; v >= 0)
-                ws.curvature_(v, v) += lin.scalarResidual[static_cast<Eigen::Index>(row)] * curvature;
+                ws.hessian_(v, v) += lin.scalarResidual[static_cast<Eigen::Index>(row)] * curvature;
     }
 
     // calcIkDerivatives: in the trial linearization, so the warm start stays.
@@ -499,11 +499,12 @@ struct IkAlgorithm {
         newtonAllowed = true;
         IkDerivatives d;
         d.objective = linearize(x, ws.trial_);
-        formNormalEquations(ws.trial_, true, true);
-        addResidualCurvature(ws.trial_);
+        formNormalEquations(ws.trial_, true);
         d.gradient = ws.gradient_;
         d.gaussNewtonHessian = ws.hessian_;
-        d.newtonHessian = ws.hessian_ + ws.curvature_;
+        formNormalEquations(ws.trial_, true, true);
+        addResidualCurvature(ws.trial_);
+        d.newtonHessian = ws.hessian_;
         return d;
     }
 
@@ -686,14 +687,15 @@ struct IkAlgorithm {
         int iter = 0;
         // The factor of the last Hessian formed, and how far the solution has
         // moved since: see kReuseDistance.
-        bool factorUsable = false;
+        bool factorUsable = false, factorIsNewton = false;
         double movedSinceFactor = 0, lastStepMax = 0;
-        // The Hessian the step was solved with: Newton's, or Gauss-Newton's.
-        const Eigen::MatrixXd* stepHessian = &ws.hessian_;
         while (!converged && iter < maxIter) {
             ++iter;
-            const bool newton = newtonAllowed && !newtonRefused;
-            const bool reuse = factorUsable && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
+            // A frame's first step is Gauss-Newton's (from a warm start it gets as
+            // close as Newton's would for the next to converge, and costs less).
+            const bool newton = newtonAllowed && !newtonRefused && iter > 1;
+            // Only a factor of the Hessian this step wants: Gauss-Newton's would slow Newton's steps to its rate.
+            const bool reuse = factorUsable && factorIsNewton == newton && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
             formNormalEquations(ws.current_, !reuse, newton);
             bool boundsChanged = false;
             for (int v = 0; v < nVar; ++v) {
@@ -705,19 +707,19 @@ struct IkAlgorithm {
             }
             if (!reuse || boundsChanged) {
                 if (reuse) formNormalEquations(ws.current_, true, newton);
-                const auto factor = [&](const Eigen::MatrixXd& H) {
-                    for (int v = 0; v < nVar; ++v) ws.damping_[v] = lambda * std::max(H(v, v), 1e-12) + 1e-14;
-                    stepHessian = &H;
-                    return ws.cholesky_.factorize(H, ws.damping_, ws.atBound_);
+                const auto factor = [&] {
+                    for (int v = 0; v < nVar; ++v) ws.damping_[v] = lambda * std::max(ws.hessian_(v, v), 1e-12) + 1e-14;
+                    return ws.cholesky_.factorize(ws.hessian_, ws.damping_, ws.atBound_);
                 };
                 bool factored = false;
                 if (newton) {
                     addResidualCurvature(ws.current_);
-                    ws.newtonHessian_ = ws.hessian_ + ws.curvature_;  // sized alike: no allocation
-                    factored = factor(ws.newtonHessian_) && ws.cholesky_.getSmallestPivotRatio() >= kNewtonDetermined;
+                    factored = factor() && ws.cholesky_.getSmallestPivotRatio() >= kNewtonDetermined;
                     newtonRefused = !factored;
+                    factorIsNewton = factored;
+                    if (newtonRefused) formNormalEquations(ws.current_, true);  // back to Gauss-Newton's
                 }
-                if (!factored) factored = factor(ws.hessian_);
+                if (!factored) factored = factor(), factorIsNewton = false;
                 factorUsable = factored && ws.cholesky_.getSmallestPivotRatio() >= kReuseDetermined;
                 movedSinceFactor = 0;
                 if (!factored) {  // not positive definite to rounding: damp harder
@@ -733,7 +735,7 @@ struct IkAlgorithm {
             const double stepMax = ws.step_.lpNorm<Eigen::Infinity>();
             const double trialCost = linearize(ws.xTrial_, ws.trial_);
             if (trialCost <= cost) {
-                ws.hessianStep_.noalias() = *stepHessian * ws.step_;  // into the workspace: a product temporary would allocate
+                ws.hessianStep_.noalias() = ws.hessian_ * ws.step_;  // into the workspace: a product temporary would allocate
                 const double predicted = -(ws.gradient_.dot(ws.step_) + 0.5 * ws.step_.dot(ws.hessianStep_));
                 const double rho = predicted > 0 ? (cost - trialCost) / predicted : 1.0;
                 ws.x_.swap(ws.xTrial_);

@@ -68,17 +68,20 @@ struct IkSettings {
     // from a C3D and from its 9-digit TRC drifting 2.7e-4 deg apart in lumbar
     // rotation over 100 frames); damped, the speed dies out.
     bool extrapolateStart = true;
-    // Newton's Hessian instead of Gauss-Newton's: J^T J plus the residuals'
-    // curvature, sum_k r_k d2r_k/dq2 (exact, over the tree, as the normal
-    // equations are; IkAlgorithm::addResidualCurvature). Gauss-Newton
-    // converges only linearly, at the rate that curvature sets (each step
-    // about a tenth of the last on gait2392), Newton quadratically: a frame
-    // takes about 3.3 iterations instead of 5.4 at the same optimum. Used only
-    // where it is positive definite with every direction determined (the
-    // smallest pivot ratio at least kNewtonDetermined): elsewhere, far from
-    // the optimum or with too few markers, the frame goes on with Gauss-Newton,
-    // and so do the next frames for a while (IkWorkspace::newtonPause_).
-    // Orientation tasks (IMU IK) always use Gauss-Newton.
+    // Newton's Hessian instead of Gauss-Newton's after a frame's first step:
+    // J^T J plus the residuals' curvature, sum_k r_k d2r_k/dq2 (exact, over
+    // the tree, as the normal equations are; IkAlgorithm::addResidualCurvature).
+    // Gauss-Newton converges only linearly, at the rate that curvature sets
+    // (each step about a tenth of the last on gait2392), Newton quadratically:
+    // gait2392's 31 markers take 3.3 iterations a frame instead of 5.4, to the
+    // same optimum. The first step stays Gauss-Newton's (from a warm start it
+    // lands as close as Newton's would for the next to converge, and costs
+    // less). Used only where Newton's Hessian is positive definite with every
+    // direction determined (smallest pivot ratio at least kNewtonDetermined):
+    // elsewhere, far from the optimum or with too few markers, the frame goes
+    // on with Gauss-Newton, and so do the next frames for a while
+    // (IkWorkspace::newtonPause_). Orientation tasks (IMU IK) always use
+    // Gauss-Newton.
     bool newtonHessian = true;
     // Robustness, for live data. A marker whose residual after the solve
     // exceeds the outlier threshold is an outlier (a swapped, ghost or
@@ -231,8 +234,7 @@ private:
     std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
     std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
-    Eigen::MatrixXd hessian_;  // Gauss-Newton's J^T J
-    Eigen::MatrixXd curvature_, newtonHessian_;  // sum_k r_k d2r_k/dx2, and J^T J plus it
+    Eigen::MatrixXd hessian_;  // Gauss-Newton's J^T J, or Newton's: J^T J plus sum_k r_k d2r_k/dx2
     int newtonPause_ = 0, newtonPauseLength_ = 0;  // frames left on Gauss-Newton after Newton failed, and the next pause
     Eigen::VectorXd damping_;  // Levenberg-Marquardt's, per variable
     SparseCholesky cholesky_;
