@@ -276,3 +276,66 @@ TEST(IkNewtonHessian, EqualsSecondDifferencesOnRajagopalWithCouplers) {
     checkNewtonHessianByFiniteDifferences("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
                                           "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 20.0, true);
 }
+
+namespace {
+
+// Newton's steps and Gauss-Newton's, frame by frame on the same trial, from
+// the same warm starts: every frame's objective as low (to 1e-9 relative, the
+// bench's gate), in fewer iterations where Newton is taken. With 14 markers
+// Rajagopal leaves directions undetermined, Newton is refused and the frames
+// go on with Gauss-Newton: still the same optimum.
+void checkNewtonReachesGaussNewtonsOptimum(const char* setupFile, const char* modelFile, int markerLimit, bool expectFewerIterations) {
+    const IkSetup setup = readIkSetup(data(setupFile));
+    const Model model = loadOsimModel(data(modelFile));
+    const MarkerTrajectories trc = readTrc(setup.markerFile);
+    IkTrialOptions options;
+    options.tasks = setup.tasks;
+    IkTrialBinding bind = bindIkTrial(model, trc, options);
+    if (markerLimit < static_cast<int>(bind.markerTasks.size())) {
+        bind.markerTasks.resize(static_cast<std::size_t>(markerLimit));
+        bind.trcMarker.resize(static_cast<std::size_t>(markerLimit));
+    }
+    IkSettings settings;
+    settings.accuracy = setup.accuracy;
+    settings.constraintWeight = setup.constraintWeight;
+    const IkProblem newton(model, bind.markerTasks, bind.coordinateTasks, settings);
+    settings.newtonHessian = false;
+    const IkProblem gaussNewton(model, bind.markerTasks, bind.coordinateTasks, settings);
+    IkWorkspace newtonWs(newton), gaussNewtonWs(gaussNewton);
+    const int nm = static_cast<int>(bind.markerTasks.size());
+    Eigen::Matrix3Xd obs(3, nm);
+    Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
+    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j)
+        targets[static_cast<Eigen::Index>(j)] =
+            model.coordinates[static_cast<std::size_t>(bind.coordinateTasks[j].coordinate)].defaultValue;
+    long newtonIterations = 0, gaussNewtonIterations = 0;
+    double worstExcess = -1;
+    const int frames = std::min(150, static_cast<int>(trc.time.size()));
+    for (int frame = 0; frame < frames; ++frame) {
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.trcMarker[static_cast<std::size_t>(i)]).transpose();
+        const IkFrameResult& a = solveIkFrame(newton, newtonWs, obs, targets);
+        const IkFrameResult& b = solveIkFrame(gaussNewton, gaussNewtonWs, obs, targets);
+        ASSERT_TRUE(a.converged && b.converged) << "frame " << frame;
+        const double excess = (a.objective - b.objective) / b.objective;
+        worstExcess = std::max(worstExcess, excess);
+        EXPECT_LT(excess, 1e-9) << "frame " << frame;
+        if (frame > 0)
+            newtonIterations += a.iterations, gaussNewtonIterations += b.iterations;  // the first assembles from the default pose
+    }
+    std::printf("%s, %d markers: worst objective excess %.1e, iterations per frame %.2f (Newton) vs %.2f\n", modelFile, nm, worstExcess,
+                static_cast<double>(newtonIterations) / (frames - 1), static_cast<double>(gaussNewtonIterations) / (frames - 1));
+    if (expectFewerIterations) EXPECT_LT(newtonIterations, gaussNewtonIterations * 0.85);
+}
+
+}  // namespace
+
+TEST(IkNewtonSteps, ReachGaussNewtonsOptimumInFewerIterations) {
+    checkNewtonReachesGaussNewtonsOptimum("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
+                                          "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim", 1000, true);
+    checkNewtonReachesGaussNewtonsOptimum("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
+                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 1000,
+                                          true);
+    checkNewtonReachesGaussNewtonsOptimum("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
+                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 14,
+                                          false);
+}
