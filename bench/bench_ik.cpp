@@ -173,9 +173,11 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds), g = bench::summarize(theirs);
     std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  (%d not converged)\n",
                 trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, static_cast<double>(iterations) / frames, unconverged);
-    std::printf("%-28s %3d markers | G-N     %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  ratio median %.3f p99 %.3f mean %.3f\n",
-                trial.name, nm, g.n, g.median, g.p99, 1e6 / g.mean, static_cast<double>(gaussNewtonIterations) / frames, a.median / g.median,
-                a.p99 / g.p99, a.mean / g.mean);
+    std::printf(
+        "%-28s %3d markers | G-N     %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  ratio median %.3f "
+        "p99 %.3f mean %.3f\n",
+        trial.name, nm, g.n, g.median, g.p99, 1e6 / g.mean, static_cast<double>(gaussNewtonIterations) / frames, a.median / g.median,
+        a.p99 / g.p99, a.mean / g.mean);
     const std::string key = std::string(trial.name) + " " + std::to_string(nm);
     if (objectivesOut)
         for (double f : objectives) *objectivesOut << key << '\t' << std::setprecision(17) << f << '\n';
@@ -218,7 +220,8 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--assembler-frames")) assemblerFrames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--hessian")) gNewton = std::strcmp(argv[i + 1], "gauss-newton") != 0;
+        else if (!std::strcmp(argv[i], "--hessian"))
+            gNewton = std::strcmp(argv[i + 1], "gauss-newton") != 0;
     }
     assemblerFrames = std::min(assemblerFrames, frames);
     bench::printMachine();

@@ -173,7 +173,8 @@ struct ObjectiveByKinematics {
         double weighted = 0, weightTotal = 0;
         const auto& tasks = problem.getMarkerTasks();
         for (std::size_t i = 0; i < tasks.size(); ++i) {
-            weighted += tasks[i].weight * (calcMarkerLocation(model, kin, tasks[i].marker) - obs.col(static_cast<Eigen::Index>(i))).squaredNorm();
+            weighted +=
+                tasks[i].weight * (calcMarkerLocation(model, kin, tasks[i].marker) - obs.col(static_cast<Eigen::Index>(i))).squaredNorm();
             weightTotal += tasks[i].weight;
         }
         double f = 0.5 * weighted / weightTotal;
@@ -195,7 +196,8 @@ struct ObjectiveByKinematics {
 // second central differences of ObjectiveByKinematics; Gauss-Newton's must
 // differ from it by more than the check resolves, or the check would not
 // see the curvature term at all.
-void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* modelFile, double constraintWeight, bool withCoordinateTasks) {
+void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* modelFile, double constraintWeight,
+                                           bool withCoordinateTasks) {
     const IkSetup setup = readIkSetup(data(setupFile));
     const Model model = loadOsimModel(data(modelFile));
     const MarkerTrajectories trc = readTrc(setup.markerFile);
@@ -210,7 +212,8 @@ void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* mo
     const int nm = static_cast<int>(bind.markerTasks.size());
     Eigen::Matrix3Xd obs(3, nm);
     Eigen::VectorXd targets(static_cast<Eigen::Index>(problem.getCoordinateTasks().size()));
-    for (Eigen::Index j = 0; j < targets.size(); ++j) targets[j] = 0.1 * static_cast<double>(j % 3);  // away from the solution: rows with residuals
+    for (Eigen::Index j = 0; j < targets.size(); ++j)
+        targets[j] = 0.1 * static_cast<double>(j % 3);  // away from the solution: rows with residuals
     ObjectiveByKinematics objective{model, problem, obs, targets};
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> jitter(-0.05, 0.05);
@@ -239,7 +242,8 @@ void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* mo
             for (int b = 0; b <= a; ++b) {
                 Eigen::VectorXd f = Eigen::VectorXd::Zero(n);
                 f[b] = h;
-                fd(a, b) = fd(b, a) = (objective(x + e + f) - objective(x + e - f) - objective(x - e + f) + objective(x - e - f)) / (4 * h * h);
+                fd(a, b) = fd(b, a) =
+                    (objective(x + e + f) - objective(x + e - f) - objective(x - e + f) + objective(x - e - f)) / (4 * h * h);
             }
         }
         const double scale = fd.cwiseAbs().maxCoeff();
@@ -249,8 +253,9 @@ void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* mo
         for (int a = 0; a < n; ++a)
             for (int b = 0; b < n; ++b)
                 EXPECT_NEAR(d.newtonHessian(a, b), fd(a, b), kTolerance * scale)
-                    << model.coordinates[problem.getVariableCoordinates()[a]].name << " x " << model.coordinates[problem.getVariableCoordinates()[b]].name
-                    << " (Gauss-Newton " << d.gaussNewtonHessian(a, b) << "), frame " << frame;
+                    << model.coordinates[problem.getVariableCoordinates()[a]].name << " x "
+                    << model.coordinates[problem.getVariableCoordinates()[b]].name << " (Gauss-Newton " << d.gaussNewtonHessian(a, b)
+                    << "), frame " << frame;
     }
     std::printf("%s: worst |Newton - FD| %.1e, |Gauss-Newton - FD| %.1e of the Hessian's largest entry; gradient %.1e\n", modelFile,
                 worstNewton, gaussNewtonGap, worstGradient);
@@ -274,7 +279,8 @@ TEST(IkNewtonHessian, EqualsSecondDifferencesOnRajagopalWithCouplers) {
                                           "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim",
                                           std::numeric_limits<double>::infinity(), true);
     checkNewtonHessianByFiniteDifferences("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
-                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 20.0, true);
+                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 20.0,
+                                          true);
 }
 
 namespace {

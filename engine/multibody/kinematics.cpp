@@ -95,7 +95,8 @@ void calcPositionKinematics(const Model& model, KinematicsData& data, const Eige
         const Transform X_GF = data.X_GB[joint.parentBody] * joint.X_PF;
         Transform X_FM;
         if (withDerivatives) {
-            KinematicsData::AxisRate* rates = data.recordAxisRates ? data.axisRate.data() + data.axisStart[static_cast<std::size_t>(j)] : nullptr;
+            KinematicsData::AxisRate* rates =
+                data.recordAxisRates ? data.axisRate.data() + data.axisStart[static_cast<std::size_t>(j)] : nullptr;
             X_FM = jointTransform<true>(joint, q, rates, &data);
             // Rates were accumulated in F; the rotation acts about M's origin.
             const Transform X_GM = X_GF * X_FM;

@@ -470,8 +470,8 @@ struct IkAlgorithm {
             }
             const auto& rk = rateOf(e.joint, e.axisK);
             const auto& ri = rateOf(e.joint, e.axisI);
-            const double value = (rk.direction.dot(momentAboutJoint * ri.direction) - rk.direction.dot(ri.direction) * trace) * rk.df * ri.df *
-                                 slope(e.coordinateK) * slope(e.coordinateI);
+            const double value = (rk.direction.dot(momentAboutJoint * ri.direction) - rk.direction.dot(ri.direction) * trace) * rk.df *
+                                 ri.df * slope(e.coordinateK) * slope(e.coordinateI);
             ws.hessian_(variable(e.coordinateK), variable(e.coordinateI)) += value;
             if (e.axisK != e.axisI) ws.hessian_(variable(e.coordinateI), variable(e.coordinateK)) += value;
         }

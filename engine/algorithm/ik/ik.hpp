@@ -214,7 +214,7 @@ private:
         std::vector<Eigen::Matrix3d> orientationToError;
         Eigen::VectorXd scalarResidual;
         std::vector<std::array<double, 2>> scalarCoefficient;  // matches scalarRows_ entries
-        std::vector<std::pair<int, double>> scalarCurvature;  // per scalar row: the variable and d2(row)/d(variable)2
+        std::vector<std::pair<int, double>> scalarCurvature;   // per scalar row: the variable and d2(row)/d(variable)2
         Eigen::VectorXd q;
         std::vector<double> couplerSlope, couplerCurvature;
     };
@@ -234,7 +234,7 @@ private:
     std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
     std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
-    Eigen::MatrixXd hessian_;  // Gauss-Newton's J^T J, or Newton's: J^T J plus sum_k r_k d2r_k/dx2
+    Eigen::MatrixXd hessian_;                                     // Gauss-Newton's J^T J, or Newton's: J^T J plus sum_k r_k d2r_k/dx2
     int newtonPause_ = 0, newtonPauseLength_ = 0;
     bool factorCarried_ = false;  // the last solve converged with a usable Newton factor (of hessian_), for the next frame's first step  //
                                   // frames left on Gauss-Newton after Newton failed, and the next pause
