@@ -178,11 +178,6 @@ void calcRotationLog(const Eigen::Matrix3d& R, Eigen::Vector3d& theta, Eigen::Ma
 // vanishes, at a rate that differs by that relative change) and saves forming
 // and factoring one. Only while the damping is Gauss-Newton's (kReuseLambda).
 constexpr double kReuseDistance = 1e-3;  // rad or m, summed over the steps since the factor was formed
-// Newton's factor steers well farther (its steps shrink quadratically, so a
-// stale factor's error, proportional to the distance times the step, stays
-// below the next step's): 3e-3 saves a factor in most of gait2392's frames;
-// 1e-2 left Rajagopal's objectives up to 5e-8 worse (bench_ik's gate).
-constexpr double kNewtonReuseDistance = 3e-3;
 constexpr double kReuseLambda = 1e-6;
 constexpr double kReuseContraction = 0.25;  // the step an old factor gives, at most, relative to the step before
 // And only where the markers determine every variable: a direction they
@@ -201,8 +196,6 @@ struct IkAlgorithm {
     double orientationWeightTotal = 0;
     // This frame may take Newton steps, and one was refused (see IkSettings::newtonHessian).
     bool newtonAllowed = false, newtonRefused = false;
-    // The next solve's first step uses the last frame's factor (see run()).
-    bool carryFactor = false;
 
     double lower(int v) const {
         const auto& c = p.model_->coordinates[p.variableCoordinate_[v]];
@@ -504,7 +497,6 @@ struct IkAlgorithm {
         findPresentTasks();
         setTaskScales();
         newtonAllowed = true;
-        ws.factorCarried_ = false;  // the Hessian below is no longer the factor's
         IkDerivatives d;
         d.objective = linearize(x, ws.trial_);
         formNormalEquations(ws.trial_, true);
@@ -583,15 +575,7 @@ struct IkAlgorithm {
         ws.lastTime_ = ws.frameTime_;
         ws.frameTime_ = std::numeric_limits<double>::quiet_NaN();
         ws.current_.q = ws.startQ_;
-        // The first step from the last frame's factor, where this frame solves
-        // the same tasks and Newton's steps finish it: a chord step lands about
-        // as close as a fresh Gauss-Newton one (the pose moved a frame's worth,
-        // the Hessian by as little), and saves forming and factoring one; the
-        // Newton steps after it converge as fast. (Under Gauss-Newton alone the
-        // chord's error lingered: objectives up to 3.3e-9 worse.)
-        carryFactor = newtonAllowed && matchesLast && ws.factorCarried_;
         solve();
-        carryFactor = false;
         const bool rejecting = std::isfinite(set.outlierDistance) || set.outlierMedianFactor > 0;
         int outliers = 0;
         for (; outliers < set.maxOutliersPerFrame && rejecting; ++outliers) {
@@ -705,15 +689,14 @@ struct IkAlgorithm {
         // moved since: see kReuseDistance.
         bool factorUsable = false, factorIsNewton = false;
         double movedSinceFactor = 0, lastStepMax = 0;
-        const bool carried = carryFactor;
         while (!converged && iter < maxIter) {
             ++iter;
             // A frame's first step is Gauss-Newton's (from a warm start it gets as
             // close as Newton's would for the next to converge, and costs less).
             const bool newton = newtonAllowed && !newtonRefused && iter > 1;
             // Only a factor of the Hessian this step wants: Gauss-Newton's would slow Newton's steps to its rate.
-            const bool reuse = (iter == 1 && carried) || (factorUsable && factorIsNewton == newton && lambda <= kReuseLambda &&
-                                                          movedSinceFactor < (newton ? kNewtonReuseDistance : kReuseDistance));
+            const bool reuse =
+                factorUsable && factorIsNewton == newton && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
             formNormalEquations(ws.current_, !reuse, newton);
             bool boundsChanged = false;
             for (int v = 0; v < nVar; ++v) {
@@ -782,7 +765,6 @@ struct IkAlgorithm {
         res.q = ws.current_.q;
         res.iterations = iter;
         res.converged = converged;
-        ws.factorCarried_ = converged && factorUsable && factorIsNewton;
         res.objective = cost;
         fillMarkerErrors(res);
         ws.hasWarmStart_ = true;
