@@ -695,8 +695,7 @@ struct IkAlgorithm {
             // close as Newton's would for the next to converge, and costs less).
             const bool newton = newtonAllowed && !newtonRefused && iter > 1;
             // Only a factor of the Hessian this step wants: Gauss-Newton's would slow Newton's steps to its rate.
-            const bool reuse =
-                factorUsable && factorIsNewton == newton && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
+            const bool reuse = factorUsable && factorIsNewton == newton && lambda <= kReuseLambda && movedSinceFactor < kReuseDistance;
             formNormalEquations(ws.current_, !reuse, newton);
             bool boundsChanged = false;
             for (int v = 0; v < nVar; ++v) {

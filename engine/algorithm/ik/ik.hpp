@@ -236,7 +236,7 @@ private:
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
     Eigen::MatrixXd hessian_;                                     // Gauss-Newton's J^T J, or Newton's: J^T J plus sum_k r_k d2r_k/dx2
     int newtonPause_ = 0, newtonPauseLength_ = 0;
-                                  // frames left on Gauss-Newton after Newton failed, and the next pause
+    // frames left on Gauss-Newton after Newton failed, and the next pause
     Eigen::VectorXd damping_;  // Levenberg-Marquardt's, per variable
     SparseCholesky cholesky_;
     std::vector<char> atBound_, markerPresent_, orientationPresent_;
