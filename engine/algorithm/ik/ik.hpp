@@ -13,7 +13,8 @@
 // coordinate is eliminated, q_dep = f(q_ind), so they hold to rounding.
 // Clamped coordinates are bounds, locked coordinates stay at their default.
 //
-// Solver: Levenberg-Marquardt on the Gauss-Newton normal equations, formed
+// Solver: Levenberg-Marquardt on the normal equations, Gauss-Newton's for a
+// frame's first step and Newton's after it (IkSettings::newtonHessian), formed
 // over the skeleton's tree from per-body sums (no Jacobian is formed; see
 // IkAlgorithm::formNormalEquations) and factored by a Cholesky that knows the
 // tree's zeros (sparse_cholesky.hpp). Each frame warm-starts from the
@@ -234,9 +235,10 @@ private:
     std::vector<std::vector<IkProblem::ScalarRowEntry>> scalarRows_;
     std::vector<int> dependentEntries_;  // per scalar row: leading entries that differentiate q_dep (penalty couplers)
     Eigen::VectorXd x_, xTrial_, gradient_, step_, hessianStep_;  // hessianStep_ = H step, kept to avoid a temporary
-    Eigen::MatrixXd hessian_;                                     // Gauss-Newton's J^T J, or Newton's: J^T J plus sum_k r_k d2r_k/dx2
+    // Gauss-Newton's J^T J, or Newton's: J^T J plus sum_k r_k d2r_k/dx2 (the one last factored).
+    Eigen::MatrixXd hessian_;
+    // Frames left on Gauss-Newton after Newton was refused, and the next such pause.
     int newtonPause_ = 0, newtonPauseLength_ = 0;
-    // frames left on Gauss-Newton after Newton failed, and the next pause
     Eigen::VectorXd damping_;  // Levenberg-Marquardt's, per variable
     SparseCholesky cholesky_;
     std::vector<char> atBound_, markerPresent_, orientationPresent_;
@@ -259,6 +261,11 @@ private:
 // (may be empty when there are none). Allocates nothing.
 const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                   const Eigen::VectorXd& coordinateTargets);
+// With orientation tasks: `orientations` holds the measured R_GS of each
+// (a NaN matrix for a sensor missing this frame). Allocates nothing.
+const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                                  const Eigen::VectorXd& coordinateTargets, const std::vector<Eigen::Matrix3d>& orientations);
+
 // The objective's gradient and Hessians at the solver variables x (one per
 // getVariableCoordinates() entry), as the solver forms them: Gauss-Newton's
 // J^T J and Newton's, J^T J plus the residuals' curvature. For tests and
@@ -270,9 +277,5 @@ struct IkDerivatives {
 };
 IkDerivatives calcIkDerivatives(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                 const Eigen::VectorXd& coordinateTargets, const Eigen::VectorXd& x);
-// With orientation tasks: `orientations` holds the measured R_GS of each
-// (a NaN matrix for a sensor missing this frame). Allocates nothing.
-const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
-                                  const Eigen::VectorXd& coordinateTargets, const std::vector<Eigen::Matrix3d>& orientations);
 
 }  // namespace rtmsk
