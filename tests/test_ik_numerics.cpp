@@ -35,6 +35,31 @@ std::vector<std::vector<int>> makeAncestors() {
     return up;
 }
 
+const char* const kGait2392Setup = "opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml";
+const char* const kGait2392Model = "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim";
+const char* const kRajagopalSetup = "opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml";
+const char* const kRajagopalModel = "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim";
+
+// A trial as its IK setup names it, bound to the model's markers (the first markerLimit of them).
+struct IkTrial {
+    IkSetup setup;
+    Model model;
+    MarkerTrajectories trc;
+    IkTrialBinding bind;
+};
+IkTrial loadIkTrial(const char* setupFile, const char* modelFile, int markerLimit = std::numeric_limits<int>::max()) {
+    IkTrial t{readIkSetup(data(setupFile)), loadOsimModel(data(modelFile)), {}, {}};
+    t.trc = readTrc(t.setup.markerFile);
+    IkTrialOptions options;
+    options.tasks = t.setup.tasks;
+    t.bind = bindIkTrial(t.model, t.trc, options);
+    if (markerLimit < static_cast<int>(t.bind.markerTasks.size())) {
+        t.bind.markerTasks.resize(static_cast<std::size_t>(markerLimit));
+        t.bind.trcMarker.resize(static_cast<std::size_t>(markerLimit));
+    }
+    return t;
+}
+
 }  // namespace
 
 TEST(SparseCholesky, SolvesAsEigensDenseFactorWithShiftAndHeldVariables) {
@@ -96,12 +121,10 @@ TEST(SparseCholesky, SolvesAsEigensDenseFactorWithShiftAndHeldVariables) {
 
 TEST(IkOptimum, EveryFrameIsAStationaryPointByFiniteDifferences) {
     // gait2392 with its 31 markers, case J's first 40 frames, warm-started as live IK is.
-    const IkSetup setup = readIkSetup(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml"));
-    const Model model = loadOsimModel(data("opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"));
-    const MarkerTrajectories trc = readTrc(setup.markerFile);
-    IkTrialOptions options;
-    options.tasks = setup.tasks;
-    const IkTrialBinding bind = bindIkTrial(model, trc, options);
+    const IkTrial trial = loadIkTrial(kGait2392Setup, kGait2392Model);
+    const Model& model = trial.model;
+    const MarkerTrajectories& trc = trial.trc;
+    const IkTrialBinding& bind = trial.bind;
     IkSettings settings;
     settings.accuracy = 1e-9;  // far below the finite differences' resolution
     const IkProblem problem(model, bind.markerTasks, {}, settings);
@@ -198,12 +221,10 @@ struct ObjectiveByKinematics {
 // see the curvature term at all.
 void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* modelFile, double constraintWeight,
                                            bool withCoordinateTasks) {
-    const IkSetup setup = readIkSetup(data(setupFile));
-    const Model model = loadOsimModel(data(modelFile));
-    const MarkerTrajectories trc = readTrc(setup.markerFile);
-    IkTrialOptions options;
-    options.tasks = setup.tasks;
-    const IkTrialBinding bind = bindIkTrial(model, trc, options);
+    const IkTrial trial = loadIkTrial(setupFile, modelFile);
+    const Model& model = trial.model;
+    const MarkerTrajectories& trc = trial.trc;
+    const IkTrialBinding& bind = trial.bind;
     IkSettings settings;
     settings.constraintWeight = constraintWeight;
     const IkProblem problem(model, bind.markerTasks, withCoordinateTasks ? bind.coordinateTasks : std::vector<CoordinateTask>{}, settings);
@@ -267,19 +288,16 @@ void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* mo
 
 // gait2392: CustomJoints with three rotations, knees that translate along splines of the angle.
 TEST(IkNewtonHessian, EqualsSecondDifferencesOnGait2392) {
-    checkNewtonHessianByFiniteDifferences("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
-                                          "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim",
+    checkNewtonHessianByFiniteDifferences(kGait2392Setup, kGait2392Model,
                                           std::numeric_limits<double>::infinity(), true);
 }
 
 // Rajagopal: walker knees (rotations and translations all splines of one
 // angle) and exact couplers; then the same couplers as penalties.
 TEST(IkNewtonHessian, EqualsSecondDifferencesOnRajagopalWithCouplers) {
-    checkNewtonHessianByFiniteDifferences("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
-                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim",
+    checkNewtonHessianByFiniteDifferences(kRajagopalSetup, kRajagopalModel,
                                           std::numeric_limits<double>::infinity(), true);
-    checkNewtonHessianByFiniteDifferences("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
-                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 20.0,
+    checkNewtonHessianByFiniteDifferences(kRajagopalSetup, kRajagopalModel, 20.0,
                                           true);
 }
 
@@ -291,19 +309,13 @@ namespace {
 // Rajagopal leaves directions undetermined, Newton is refused and the frames
 // go on with Gauss-Newton: still the same optimum.
 void checkNewtonReachesGaussNewtonsOptimum(const char* setupFile, const char* modelFile, int markerLimit, bool expectFewerIterations) {
-    const IkSetup setup = readIkSetup(data(setupFile));
-    const Model model = loadOsimModel(data(modelFile));
-    const MarkerTrajectories trc = readTrc(setup.markerFile);
-    IkTrialOptions options;
-    options.tasks = setup.tasks;
-    IkTrialBinding bind = bindIkTrial(model, trc, options);
-    if (markerLimit < static_cast<int>(bind.markerTasks.size())) {
-        bind.markerTasks.resize(static_cast<std::size_t>(markerLimit));
-        bind.trcMarker.resize(static_cast<std::size_t>(markerLimit));
-    }
+    const IkTrial trial = loadIkTrial(setupFile, modelFile, markerLimit);
+    const Model& model = trial.model;
+    const MarkerTrajectories& trc = trial.trc;
+    const IkTrialBinding& bind = trial.bind;
     IkSettings settings;
-    settings.accuracy = setup.accuracy;
-    settings.constraintWeight = setup.constraintWeight;
+    settings.accuracy = trial.setup.accuracy;
+    settings.constraintWeight = trial.setup.constraintWeight;
     const IkProblem newton(model, bind.markerTasks, bind.coordinateTasks, settings);
     settings.newtonHessian = false;
     const IkProblem gaussNewton(model, bind.markerTasks, bind.coordinateTasks, settings);
@@ -330,18 +342,17 @@ void checkNewtonReachesGaussNewtonsOptimum(const char* setupFile, const char* mo
     }
     std::printf("%s, %d markers: worst objective excess %.1e, iterations per frame %.2f (Newton) vs %.2f\n", modelFile, nm, worstExcess,
                 static_cast<double>(newtonIterations) / (frames - 1), static_cast<double>(gaussNewtonIterations) / (frames - 1));
-    if (expectFewerIterations) EXPECT_LT(newtonIterations, gaussNewtonIterations * 0.85);
+    if (expectFewerIterations) {
+        EXPECT_LT(newtonIterations, gaussNewtonIterations * 0.85);
+    }
 }
 
 }  // namespace
 
 TEST(IkNewtonSteps, ReachGaussNewtonsOptimumInFewerIterations) {
-    checkNewtonReachesGaussNewtonsOptimum("opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
-                                          "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim", 1000, true);
-    checkNewtonReachesGaussNewtonsOptimum("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
-                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 1000,
+    checkNewtonReachesGaussNewtonsOptimum(kGait2392Setup, kGait2392Model, 1000, true);
+    checkNewtonReachesGaussNewtonsOptimum(kRajagopalSetup, kRajagopalModel, 1000,
                                           true);
-    checkNewtonReachesGaussNewtonsOptimum("opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
-                                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim", 14,
+    checkNewtonReachesGaussNewtonsOptimum(kRajagopalSetup, kRajagopalModel, 14,
                                           false);
 }

@@ -53,12 +53,12 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         const Joint& own = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)];
         for (int a : own.coordinates) {
             if (a == c) break;  // the same joint's earlier coordinates: each such pair once
-            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c}), pairInOneJoint_.push_back(1);
+            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c, true});
         }
         model.forEachCoordinateMoving(own.parentBody, [&](int a) {
-            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c}), pairInOneJoint_.push_back(0);
+            if (coordinateSource_[a].variable >= 0) coordinatePairs_.push_back({a, c, false});
         });
-        coordinatePairs_.push_back({c, c}), pairInOneJoint_.push_back(1);
+        coordinatePairs_.push_back({c, c, true});
     }
     const auto moves = [&](int coordinate) { return coordinate >= 0 && coordinateSource_[coordinate].variable >= 0; };
     for (int j = 0; j < static_cast<int>(model.joints.size()); ++j) {
@@ -81,7 +81,7 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         hessianPattern_[static_cast<std::size_t>(b)][static_cast<std::size_t>(a)] = 1;
     };
     for (int v = 0; v < nVar; ++v) couple(v, v);
-    for (const auto& [a, c] : coordinatePairs_) couple(coordinateSource_[a].variable, coordinateSource_[c].variable);
+    for (const auto& [a, c, inOneJoint] : coordinatePairs_) couple(coordinateSource_[a].variable, coordinateSource_[c].variable);
     for (int k : penaltyCouplers_)
         for (const auto& a : derivativeOf(model.couplers[k].dependent))
             for (const auto& b : derivativeOf(model.couplers[k].independent)) couple(a.variable, b.variable);
@@ -390,8 +390,7 @@ struct IkAlgorithm {
             // residuals, w_a . (M w_c - tr(M) w_c + v_c x F) with M = sum s x r^T
             // and F = sum s r about c's body's origin (curvedTorque).
             Eigen::Vector3d curvedTorque = Eigen::Vector3d::Zero();
-            for (std::size_t pair = 0; pair < p.coordinatePairs_.size(); ++pair) {
-                const auto [a, c] = p.coordinatePairs_[pair];
+            for (const auto& [a, c, inOneJoint] : p.coordinatePairs_) {
                 if (c != lastCoordinate) {
                     lastCoordinate = c;
                     lastBodyA = -1;
@@ -411,7 +410,7 @@ struct IkAlgorithm {
                 }
                 const int variableA = p.coordinateSource_[a].variable;
                 double h = ws.twistAngular_.col(a).dot(movedTorque) + ws.twistLinear_.col(a).dot(pushForce);
-                if (withCurvature && !p.pairInOneJoint_[pair]) h += ws.twistAngular_.col(a).dot(curvedTorque);
+                if (withCurvature && !inOneJoint) h += ws.twistAngular_.col(a).dot(curvedTorque);
                 ws.hessian_(variableA, variableC) += h;
                 if (a != c) ws.hessian_(variableC, variableA) += h;
             }

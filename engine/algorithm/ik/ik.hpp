@@ -153,8 +153,11 @@ private:
     // also moves b's body (a's joint is b's or an ancestor), b's own pair last.
     std::vector<ScalarRowEntry> coordinateSource_;
     std::vector<int> coordinateBody_;
-    std::vector<std::pair<int, int>> coordinatePairs_;
-    std::vector<char> pairInOneJoint_;  // per pair: a and c are the same joint's
+    struct CoordinatePair {
+        int a, c;
+        bool inOneJoint;  // a is an earlier coordinate of c's own joint (or c itself), not an ancestor joint's
+    };
+    std::vector<CoordinatePair> coordinatePairs_;
     // The residuals' curvature within a joint (IkAlgorithm::addResidualCurvature):
     // each pair of its rotation axes k <= i (in the joint's order) whose
     // coordinates move, and each moving axis's own function curvature.
