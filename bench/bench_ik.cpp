@@ -3,6 +3,7 @@
 // same frames at the same accuracy, measured in the same run.
 //   bench_ik [--frames 10000] [--assembler-frames 1000] [--pin CPU]
 //            [--objectives-out FILE] [--objectives-check FILE] [--hessian newton|gauss-newton]
+//            [--only TEXT]
 // Each case also solves every frame with Gauss-Newton's Hessian (the solver
 // before Newton's), in turn with the timed solver frame by frame (the order
 // alternating), and prints its row and the ratio: a baseline from the same
@@ -13,6 +14,8 @@
 // reads such a file (from another build, the same frames) and reports the
 // worst relative excess of this build's objective over it, failing (exit 2)
 // beyond 1e-9: a faster solver must reach the same optimum.
+// --only runs the cases whose label contains TEXT ("gait2392 (case J) 31",
+// "Rajagopal couplers (case L) 41", ...), for a profiler.
 // Subsets of 14 or 32 markers leave some coordinates unobservable, so the
 // two solvers may settle on different angles there; all-marker rows compare the same optimum.
 #include <sched.h>
@@ -72,6 +75,7 @@ Objectives readObjectives(const std::string& path) {
 constexpr double kObjectiveTolerance = 1e-9;
 
 bool gNewton = true;  // --hessian
+std::string gOnly;    // --only
 
 bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrames, std::ofstream* objectivesOut,
              const Objectives* reference) {
@@ -88,6 +92,8 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
         bind.trcMarker.resize(markerLimit);
     }
     const int nm = static_cast<int>(bind.markerTasks.size());
+    const std::string key = std::string(trial.name) + " " + std::to_string(nm);
+    if (key.find(gOnly) == std::string::npos) return true;
     IkSettings settings;
     settings.accuracy = setup.accuracy;
     settings.constraintWeight = setup.constraintWeight;
@@ -178,7 +184,6 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
         "p99 %.3f mean %.3f\n",
         trial.name, nm, g.n, g.median, g.p99, 1e6 / g.mean, static_cast<double>(gaussNewtonIterations) / frames, a.median / g.median,
         a.p99 / g.p99, a.mean / g.mean);
-    const std::string key = std::string(trial.name) + " " + std::to_string(nm);
     if (objectivesOut)
         for (double f : objectives) *objectivesOut << key << '\t' << std::setprecision(17) << f << '\n';
     bool same = true;
@@ -220,6 +225,8 @@ int main(int argc, char** argv) {
         else if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--assembler-frames")) assemblerFrames = std::atoi(argv[i + 1]);
         else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
+        else if (!std::strcmp(argv[i], "--only"))
+            gOnly = argv[i + 1];
         else if (!std::strcmp(argv[i], "--hessian"))
             gNewton = std::strcmp(argv[i + 1], "gauss-newton") != 0;
     }

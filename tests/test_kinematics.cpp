@@ -4,6 +4,7 @@
 // The analytic Jacobian is checked against central finite differences.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "cases.hpp"
@@ -78,6 +79,49 @@ void checkJacobian(const Case& c) {
 TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseA) { checkForwardKinematics(kCaseA); }
 TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseJ) { checkForwardKinematics(kCaseJ); }
 TEST(ForwardKinematics, MatchesOpenSim46MarkersCaseL) { checkForwardKinematics(kCaseL); }
+
+// A pass over some joints (IK skips subtrees no task observes) computes
+// exactly what the full pass does for those joints' bodies and coordinates,
+// and leaves every other body's pose as it was and its screws zero.
+TEST(PartialKinematics, ListedJointsMatchTheFullPassExactly) {
+    const Model model = loadOsimModel(data(kCaseL.model));
+    const Table q = readTable(data(kCaseL.opensim46Ik));
+    const Eigen::VectorXd q0 = qFromRow(model, q, static_cast<int>(q.time.size() / 2));
+    KinematicsData full(model), partial(model);
+    calcPositionKinematics(model, full, q0, true);
+    // The pelvis and the right leg down to the tibia: a subset closed under parents, in model order.
+    std::vector<int> joints;
+    std::vector<char> listedBody(model.bodies.size(), 0);
+    listedBody[0] = 1;
+    for (int j : model.jointOrder) {
+        const Joint& joint = model.joints[static_cast<std::size_t>(j)];
+        if (listedBody[static_cast<std::size_t>(joint.parentBody)] &&
+            (joint.name == "ground_pelvis" || joint.name == "hip_r" || joint.name == "walker_knee_r")) {
+            joints.push_back(j);
+            listedBody[static_cast<std::size_t>(joint.childBody)] = 1;
+        }
+    }
+    ASSERT_EQ(joints.size(), 3u);
+    calcPositionKinematics(model, partial, q0, true, joints);
+    const Transform untouched;
+    int comparedCoordinates = 0;
+    for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+        const Transform& expected = listedBody[b] ? full.X_GB[b] : untouched;
+        EXPECT_EQ(partial.X_GB[b].R, expected.R) << model.bodies[b].name;
+        EXPECT_EQ(partial.X_GB[b].p, expected.p) << model.bodies[b].name;
+    }
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const int joint = model.coordinates[static_cast<std::size_t>(c)].joint;
+        const bool listed = std::find(joints.begin(), joints.end(), joint) != joints.end();
+        comparedCoordinates += listed;
+        EXPECT_EQ(partial.axis.col(c), listed ? Eigen::Vector3d(full.axis.col(c)) : Eigen::Vector3d::Zero().eval())
+            << model.coordinates[static_cast<std::size_t>(c)].name;
+        EXPECT_EQ(partial.linear.col(c), listed ? Eigen::Vector3d(full.linear.col(c)) : Eigen::Vector3d::Zero().eval())
+            << model.coordinates[static_cast<std::size_t>(c)].name;
+        if (listed) EXPECT_EQ(partial.origin.col(c), full.origin.col(c)) << model.coordinates[static_cast<std::size_t>(c)].name;
+    }
+    EXPECT_EQ(comparedCoordinates, 10);  // pelvis 6, hip 3, knee 1
+}
 
 TEST(MarkerJacobian, MatchesFiniteDifferencesGait2392) { checkJacobian(kCaseJ); }
 TEST(MarkerJacobian, MatchesFiniteDifferencesRajagopal) { checkJacobian(kCaseL); }

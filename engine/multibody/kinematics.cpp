@@ -9,6 +9,10 @@ KinematicsData::KinematicsData(const Model& model)
       axis(3, model.getNumCoordinates()),
       origin(3, model.getNumCoordinates()),
       linear(3, model.getNumCoordinates()) {
+    // Set for the coordinates of joints a pass over some joints skips: their screws then read zero, not garbage.
+    axis.setZero();
+    origin.setZero();
+    linear.setZero();
     for (const Joint& joint : model.joints) {
         axisStart.push_back(static_cast<int>(axisRate.size()));
         axisRate.resize(axisRate.size() + joint.axes.size());
@@ -85,12 +89,17 @@ inline Transform calcBodyPose(const Transform& X_GM, const Transform& X_BM) {
 }  // namespace
 
 void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives) {
+    calcPositionKinematics(model, data, q, withDerivatives, model.jointOrder);
+}
+
+void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives,
+                            const std::vector<int>& joints) {
     data.X_GB[0] = Transform{};
     if (withDerivatives) {
         data.axis.setZero();
         data.linear.setZero();
     }
-    for (int j : model.jointOrder) {
+    for (int j : joints) {
         const Joint& joint = model.joints[j];
         const Transform X_GF = data.X_GB[joint.parentBody] * joint.X_PF;
         Transform X_FM;

@@ -33,6 +33,12 @@ struct KinematicsData {
 // Fills X_GB; with withDerivatives also the per-coordinate screws for Jacobians
 // (and the per-axis rates where data.recordAxisRates).
 void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives);
+// The same over some joints only: `joints` in model.jointOrder's order, each
+// joint's parent body's own joint listed too. The other bodies keep their
+// poses and their coordinates' screws read zero (a solver that needs no pose
+// of a body nothing observes skips its joint; see IkProblem).
+void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives,
+                            const std::vector<int>& joints);
 
 inline Eigen::Vector3d calcMarkerLocation(const Model& model, const KinematicsData& data, int marker) {
     const Marker& m = model.markers[marker];

@@ -48,8 +48,26 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         if (const auto d = derivativeOf(c); !d.empty()) coordinateSource_[c] = d.front();
         coordinateBody_[c] = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)].childBody;
     }
+    std::vector<char> bodyObserved(model.bodies.size(), 0);
+    for (const auto& t : markerTasks_)
+        if (t.weight > 0) bodyObserved[static_cast<std::size_t>(model.markers[static_cast<std::size_t>(t.marker)].body)] = 1;
+    for (const auto& t : orientationTasks_)
+        if (t.weight > 0) bodyObserved[static_cast<std::size_t>(model.imus[static_cast<std::size_t>(t.imu)].body)] = 1;
+    for (auto it = model.jointOrder.rbegin(); it != model.jointOrder.rend(); ++it) {  // children before parents
+        const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
+        if (bodyObserved[static_cast<std::size_t>(joint.childBody)]) bodyObserved[static_cast<std::size_t>(joint.parentBody)] = 1;
+    }
+    jointObserved_.assign(model.joints.size(), 0);
+    for (int j : model.jointOrder)
+        if (bodyObserved[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(j)].childBody)]) {
+            observedJoints_.push_back(j);
+            jointObserved_[static_cast<std::size_t>(j)] = 1;
+        }
+    const auto isObserved = [&](int coordinate) {
+        return jointObserved_[static_cast<std::size_t>(model.coordinates[static_cast<std::size_t>(coordinate)].joint)] != 0;
+    };
     for (int c = 0; c < nq; ++c) {
-        if (coordinateSource_[c].variable < 0) continue;
+        if (coordinateSource_[c].variable < 0 || !isObserved(c)) continue;
         const Joint& own = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)];
         for (int a : own.coordinates) {
             if (a == c) break;  // the same joint's earlier coordinates: each such pair once
@@ -62,6 +80,7 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
     }
     const auto moves = [&](int coordinate) { return coordinate >= 0 && coordinateSource_[coordinate].variable >= 0; };
     for (int j = 0; j < static_cast<int>(model.joints.size()); ++j) {
+        if (!jointObserved_[static_cast<std::size_t>(j)]) continue;
         const auto& axes = model.joints[static_cast<std::size_t>(j)].axes;
         for (int k = 0; k < static_cast<int>(axes.size()); ++k) {
             const TransformAxis& axisK = axes[static_cast<std::size_t>(k)];
@@ -227,7 +246,7 @@ struct IkAlgorithm {
         const Model& model = *p.model_;
         expand(x, lin);
         lin.kin.recordAxisRates = newtonAllowed && !newtonRefused;  // what addResidualCurvature reads
-        calcPositionKinematics(model, lin.kin, lin.q, true);
+        calcPositionKinematics(model, lin.kin, lin.q, true, p.observedJoints_);
         const auto& K = lin.kin;
         double cost = 0;
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) {
@@ -341,7 +360,7 @@ struct IkAlgorithm {
             if (withHessian) b.rotational.noalias() += A.transpose() * A;
             b.torque.noalias() += A.transpose() * lin.orientationResidual[i];
         }
-        for (auto it = model.jointOrder.rbegin(); it != model.jointOrder.rend(); ++it) {  // children before parents
+        for (auto it = p.observedJoints_.rbegin(); it != p.observedJoints_.rend(); ++it) {  // children before parents
             const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
             if (joint.parentBody <= 0) continue;
             const IkWorkspace::BodySums& child = ws.bodySums_[static_cast<std::size_t>(joint.childBody)];

@@ -153,6 +153,12 @@ private:
     // also moves b's body (a's joint is b's or an ancestor), b's own pair last.
     std::vector<ScalarRowEntry> coordinateSource_;
     std::vector<int> coordinateBody_;
+    // The joints, in model order, whose subtree holds a body some marker or
+    // orientation task observes: the only poses the objective reads. A
+    // subtree nothing observes (Rajagopal's patellae, toes and hands) adds
+    // nothing to any sum, so its kinematics and its pairs below are skipped.
+    std::vector<int> observedJoints_;
+    std::vector<char> jointObserved_;  // per joint
     struct CoordinatePair {
         int a, c;
         bool inOneJoint;  // a is an earlier coordinate of c's own joint (or c itself), not an ancestor joint's
