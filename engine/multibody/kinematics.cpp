@@ -25,12 +25,27 @@ inline FunctionValue evalAxis(const TransformAxis& a, const Eigen::VectorXd& q) 
     return a.function.calc(a.coordinate >= 0 ? q[a.coordinate] : 0.0);
 }
 
+// Rot(axis, angle) for a unit axis, from s = sin(angle) and c = cos(angle):
+// c I + (1 - c) axis axis^T + s [axis]x, as Eigen's AngleAxis forms it (to the
+// bit), but with one sincos instead of separate sin and cos calls.
+inline Eigen::Matrix3d calcRotation(const Eigen::Vector3d& axis, double s, double c) {
+    const Eigen::Vector3d sinAxis = s * axis, cos1Axis = (1 - c) * axis;
+    Eigen::Matrix3d R;
+    R(0, 1) = cos1Axis.x() * axis.y() - sinAxis.z();
+    R(1, 0) = cos1Axis.x() * axis.y() + sinAxis.z();
+    R(0, 2) = cos1Axis.x() * axis.z() + sinAxis.y();
+    R(2, 0) = cos1Axis.x() * axis.z() - sinAxis.y();
+    R(1, 2) = cos1Axis.y() * axis.z() - sinAxis.x();
+    R(2, 1) = cos1Axis.y() * axis.z() + sinAxis.x();
+    R.diagonal() = cos1Axis.cwiseProduct(axis).array() + c;
+    return R;
+}
+
 // R := R Rot(axis, angle), without forming Rot: with u = R axis, Rodrigues'
 // formula turns each column into c R_j + (1 - c) axis_j u + s (u x R_j).
 // Half the work of building the rotation and multiplying by it, which in IK
 // (a few hundred joint transforms per frame) is worth having.
-inline void rotateBy(Eigen::Matrix3d& R, const Eigen::Vector3d& axis, const Eigen::Vector3d& u, double angle) {
-    const double c = std::cos(angle), s = std::sin(angle);
+inline void rotateBy(Eigen::Matrix3d& R, const Eigen::Vector3d& axis, const Eigen::Vector3d& u, double s, double c) {  // s, c: of the angle
     for (int j = 0; j < 3; ++j) {
         const Eigen::Vector3d column = R.col(j);
         R.col(j) = c * column + ((1 - c) * axis[j]) * u + s * u.cross(column);
@@ -48,6 +63,7 @@ Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, Kinematic
     for (std::size_t i = 0; i < joint.axes.size(); ++i) {
         const TransformAxis& a = joint.axes[i];
         const FunctionValue fv = evalAxis(a, q);
+        if (a.coordinate < 0 && fv.f == 0.0) continue;  // a constant zero: no motion, no rate
         if (a.isRotation) {
             if (!rotated) {
                 if constexpr (kDerivatives)
@@ -56,7 +72,7 @@ Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, Kinematic
                         if (rates) rates[i] = {a.axis, fv.df, fv.ddf};
                     }
                 if (fv.f != 0.0) {
-                    X.R = Eigen::AngleAxisd(fv.f, a.axis).toRotationMatrix();
+                    X.R = calcRotation(a.axis, std::sin(fv.f), std::cos(fv.f));
                     rotated = true;
                 }
             } else {
@@ -66,7 +82,7 @@ Transform jointTransform(const Joint& joint, const Eigen::VectorXd& q, Kinematic
                         data->axis.col(a.coordinate) += fv.df * u;
                         if (rates) rates[i] = {u, fv.df, fv.ddf};
                     }
-                if (fv.f != 0.0) rotateBy(X.R, a.axis, u, fv.f);
+                if (fv.f != 0.0) rotateBy(X.R, a.axis, u, std::sin(fv.f), std::cos(fv.f));
             }
         } else {
             X.p += fv.f * a.axis;
