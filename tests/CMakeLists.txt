@@ -152,6 +152,12 @@ target_link_libraries(test_live_imus PRIVATE rtmsk_driver_host rtmsk_imu_simulat
 target_include_directories(test_live_imus PRIVATE ${OSCPACK_INCLUDE_DIR})
 target_compile_definitions(test_live_imus PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" RTMSK_EXE="$<TARGET_FILE:rtmsk>")
 add_dependencies(test_live_imus rtmsk rtmsk_driver_ximu3 rtmsk_driver_ngimu)
+# Alone: eight simulated devices stream in real time and the driver aligns
+# their clocks from arrival times; with both of CI's cores busy with other
+# tests, a starved sender delivered one sample late enough to be taken for
+# its neighbour (0.04 rad at one frame, seen once), which says nothing of the
+# IK the test compares.
+set_tests_properties(test_live_imus PROPERTIES RUN_SERIAL TRUE)
 rtmsk_test(test_live_pipeline process test_live_pipeline.cpp)
 target_link_libraries(test_live_pipeline PRIVATE rtmsk_qtm_simulator rtmsk_natnet_simulator rtmsk_pipeline)
 target_compile_definitions(test_live_pipeline PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" RTMSK_EXE="$<TARGET_FILE:rtmsk>")
