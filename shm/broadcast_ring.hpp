@@ -75,6 +75,7 @@ public:
         // SYNC POINT: release pairs with the reader's acquire load of head.
         control().head.store(writePos_, std::memory_order_release);
         notify(control().dataReady);
+        warmSlot(slotAt(writePos_), slotBytes_);
     }
     // Writer: the frame it published last (nullptr before the first); a
     // restarted writer learns from it where its predecessor stopped.

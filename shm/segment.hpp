@@ -57,6 +57,23 @@ AbiFingerprint makeFingerprint(std::uint32_t frameBytes, std::uint32_t slotBytes
 // two slots share a line.
 inline std::uint32_t roundUpToCacheLine(std::uint64_t bytes) { return static_cast<std::uint32_t>((bytes + 63) / 64 * 64); }
 
+// A writer's next slot, brought into this core's TLB and cache as it
+// publishes the last one (after the reader's wake-up, so off the frame's
+// path). A ring hands every frame a slot of its own, so with thousands of
+// slots each was last touched seconds ago: its page's translation is gone
+// too, and under a hypervisor's nested paging that walk, not the copy, is
+// what a frame's write waited for (at 200 Hz, 4096 slots x 4, the ID stage
+// writing the output ring took 27 us instead of 7; `rtmsk latency`). A load
+// per page does the walk (a prefetch alone may not), a prefetch per line
+// fetches the rest; nothing is written, so a slot a reader still holds is
+// safe to touch.
+inline void warmSlot(const void* slot, std::uint32_t bytes) {
+    const char* p = static_cast<const char*>(slot);
+    for (std::uint32_t offset = 0; offset < bytes; offset += 4096) (void)*static_cast<const volatile char*>(p + offset);
+    (void)*static_cast<const volatile char*>(p + bytes - 1);
+    for (std::uint32_t offset = 0; offset < bytes; offset += 64) __builtin_prefetch(p + offset, 1, 3);
+}
+
 // Refuses a frame size a channel of T cannot carry.
 template <class T>
 std::uint32_t checkFrameBytes(std::uint32_t frameBytes) {

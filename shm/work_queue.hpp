@@ -139,6 +139,7 @@ public:
         headAt(pos).sequence.store(pos + 1, std::memory_order_release);
         c.enqueuePos.store(pos + 1, std::memory_order_relaxed);
         notifyOne(c.dataReady);  // each frame is one worker's
+        warmSlot(slotAt(pos + 1), slotBytes_);
     }
 
     // ---- consumers -------------------------------------------------------------

@@ -43,6 +43,21 @@ inline constexpr ChannelSpec kChannels[] = {
     {channel::kOutput, shm::ChannelKind::Broadcast, false, kOutputFields, 4},
 };
 
+// Slots of the channel: channels.capacity (times its factor) for the markers
+// queue and the output ring, whose slack is what a burst or a lagging reader
+// needs; at most kStageRingCapacity for the rings between stages (below).
+std::uint32_t getChannelCapacity(const ChannelSpec& spec, std::uint32_t configuredCapacity);
+// A ring between two stages needs no depth: when its reader stalls, the
+// writer waits for room and the stall backs up into the markers queue, which
+// holds channels.capacity frames, so nothing is dropped sooner. And it must
+// stay short: each frame takes the next slot, and a slot last touched
+// thousands of frames ago has lost its cache lines and its page's TLB entry
+// (at 200 Hz with 4096 slots the filter took 21 us a frame instead of 5;
+// `rtmsk latency`). The queue and the output ring keep their depth and warm
+// their next slot instead (shm::warmSlot); a ring between stages of one
+// process could not, its next stage running right after the publish.
+inline constexpr std::uint32_t kStageRingCapacity = 16;
+
 const ChannelSpec& findChannel(const std::string& name);
 // The segment's channel name: "ik3" for worker 3 of a per-worker channel.
 std::string getChannelName(const ChannelSpec& spec, int worker = -1);

@@ -2,6 +2,7 @@
 // marker binding, the muscles problem.
 #include <unistd.h>
 
+#include <algorithm>
 #include <memory>
 
 #include "common/error.hpp"
@@ -18,6 +19,10 @@ const ChannelSpec& findChannel(const std::string& name) {
     for (const ChannelSpec& c : kChannels)
         if (name == c.name) return c;
     throw Error("no pipeline channel '" + name + "'");
+}
+std::uint32_t getChannelCapacity(const ChannelSpec& spec, std::uint32_t configuredCapacity) {
+    const std::uint32_t capacity = configuredCapacity * spec.capacityFactor;
+    return spec.kind == ChannelKind::Spsc ? std::min(capacity, kStageRingCapacity) : capacity;
 }
 std::string getChannelName(const ChannelSpec& spec, int worker) { return spec.perWorker ? spec.name + std::to_string(worker) : spec.name; }
 std::string getChannelName(const std::string& name, int worker) { return getChannelName(findChannel(name), worker); }
