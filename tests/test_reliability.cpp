@@ -274,6 +274,41 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     EXPECT_NE(run.output.find("ik " + std::to_string(frozenIndex) + " stopped reporting"), std::string::npos) << run.output;
 }
 
+// The rings between stages hold 16 frames (pipeline/channels.hpp): a stage
+// that stalls backs the stream up through them into the markers queue, and
+// nothing is dropped or lost until that queue is full. The filter is stopped
+// for 0.3 s at 600 frames/s: 180 frames, more than the rings between it and
+// acquisition hold (16 + 2 x 16), fewer than the queue's 256.
+TEST(StalledStage, BacksUpIntoTheMarkersQueueAndNothingIsLost) {
+    const std::string dir = tempDir("stalled");
+    const std::string config = writeConfig(dir, "rs" + std::to_string(getpid()), 2, "10", kIsolated, "subject01_walk1.trc", 256, kReplay,
+                                           "loop = true\nmax_frames = \"1800\"\n");
+    std::uint64_t deepest = 0;
+    const RunResult run = runPipeline(config, [&] {
+        waitForEveryProcess(config);
+        std::this_thread::sleep_for(500ms);
+        const shm::Segment seg = shm::Segment::attachUnchecked(instanceOf(config), "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly);
+        const auto& control = *static_cast<const shm::WorkQueue<pipeline::FrameHeader>::Control*>(seg.getPayload());
+        const pid_t filter = findStage(config, "filter");
+        signalProcess(filter, SIGSTOP);
+        for (int i = 0; i < 300; ++i) {
+            deepest = std::max(deepest, control.enqueuePos.load() - control.dequeuePos.load());
+            std::this_thread::sleep_for(1ms);
+        }
+        signalProcess(filter, SIGCONT);
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    std::printf("filter stopped 0.3 s: markers queue %llu deep at most; acquired %llu, dropped %llu, lost %llu, recorded %llu\n",
+                (unsigned long long)deepest, (unsigned long long)a.acquired, (unsigned long long)a.dropped, (unsigned long long)a.lost,
+                (unsigned long long)a.recorded);
+    EXPECT_GT(deepest, 48u) << "the stall never reached the markers queue";
+    EXPECT_EQ(a.acquired, 1800u);
+    EXPECT_EQ(a.dropped, 0u);
+    EXPECT_EQ(a.lost, 0u);
+    EXPECT_EQ(a.recorded, a.acquired) << run.output;
+}
+
 // Issue 11, item 4.
 TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
     const std::string dir = tempDir("hung");
