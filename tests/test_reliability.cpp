@@ -287,7 +287,8 @@ TEST(StalledStage, BacksUpIntoTheMarkersQueueAndNothingIsLost) {
     const RunResult run = runPipeline(config, [&] {
         waitForEveryProcess(config);
         std::this_thread::sleep_for(500ms);
-        const shm::Segment seg = shm::Segment::attachUnchecked(instanceOf(config), "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly);
+        const shm::Segment seg =
+            shm::Segment::attachUnchecked(instanceOf(config), "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly);
         const auto& control = *static_cast<const shm::WorkQueue<pipeline::FrameHeader>::Control*>(seg.getPayload());
         const pid_t filter = findStage(config, "filter");
         signalProcess(filter, SIGSTOP);

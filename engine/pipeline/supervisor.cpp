@@ -234,7 +234,8 @@ void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
         if (!isChannelUsed(spec, c)) continue;
         const std::uint64_t frame = FrameLayout::make(counts, spec.fields).frameBytes;
         // Header page, control block and slots (a cache line of slot head at most, then the frame).
-        need += countInstances(spec, c) * (8192 + std::uint64_t{getChannelCapacity(spec, c.channelCapacity)} * (64 + roundUpToCacheLine(frame)));
+        need += countInstances(spec, c) *
+                (8192 + std::uint64_t{getChannelCapacity(spec, c.channelCapacity)} * (64 + roundUpToCacheLine(frame)));
     }
     struct statvfs fs{};
     const std::uint64_t shmFree = statvfs("/dev/shm", &fs) == 0 ? std::uint64_t{fs.f_bavail} * fs.f_frsize : 0;
@@ -249,7 +250,8 @@ void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
 void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments& out) {
     for (const ChannelSpec& spec : kChannels) {
         if (!isChannelUsed(spec, c)) continue;
-        const std::uint32_t bytes = FrameLayout::make(counts, spec.fields).frameBytes, capacity = getChannelCapacity(spec, c.channelCapacity);
+        const std::uint32_t bytes = FrameLayout::make(counts, spec.fields).frameBytes,
+                            capacity = getChannelCapacity(spec, c.channelCapacity);
         for (int w = 0; w < countInstances(spec, c); ++w) {
             const std::string name = getChannelName(spec, w);
             switch (spec.kind) {
