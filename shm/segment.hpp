@@ -62,10 +62,10 @@ inline std::uint32_t roundUpToCacheLine(std::uint64_t bytes) { return static_cas
 // path). A ring hands every frame a slot of its own, so with thousands of
 // slots each was last touched seconds ago: its page's translation is gone
 // too, and under a hypervisor's nested paging that walk, not the copy, is
-// what a frame's write waited for (at 200 Hz, 4096 slots x 4, the ID stage
-// writing the output ring took 27 us instead of 7; `rtmsk latency`). A load
-// per page does the walk (a prefetch alone may not), a prefetch per line
-// fetches the rest; nothing is written, so a slot a reader still holds is
+// what the next frame's write would wait for (tens of microseconds for a
+// few-kB frame at 200 frames/s). A load per page does the walk (a prefetch
+// alone may not), a prefetch per line fetches the rest; nothing is written,
+// and the loads' values are discarded, so a slot a reader still holds is
 // safe to touch.
 inline void warmSlot(const void* slot, std::uint32_t bytes) {
     const char* p = static_cast<const char*>(slot);
