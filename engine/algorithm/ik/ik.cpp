@@ -57,15 +57,12 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
         const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
         if (bodyObserved[static_cast<std::size_t>(joint.childBody)]) bodyObserved[static_cast<std::size_t>(joint.parentBody)] = 1;
     }
-    jointObserved_.assign(model.joints.size(), 0);
-    for (int j : model.jointOrder)
-        if (bodyObserved[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(j)].childBody)]) {
-            observedJoints_.push_back(j);
-            jointObserved_[static_cast<std::size_t>(j)] = 1;
-        }
-    const auto isObserved = [&](int coordinate) {
-        return jointObserved_[static_cast<std::size_t>(model.coordinates[static_cast<std::size_t>(coordinate)].joint)] != 0;
+    const auto isJointObserved = [&](int joint) {
+        return bodyObserved[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(joint)].childBody)] != 0;
     };
+    for (int j : model.jointOrder)
+        if (isJointObserved(j)) observedJoints_.push_back(j);
+    const auto isObserved = [&](int coordinate) { return isJointObserved(model.coordinates[static_cast<std::size_t>(coordinate)].joint); };
     for (int c = 0; c < nq; ++c) {
         if (coordinateSource_[c].variable < 0 || !isObserved(c)) continue;
         const Joint& own = model.joints[static_cast<std::size_t>(model.coordinates[c].joint)];
@@ -80,7 +77,7 @@ IkProblem::IkProblem(const Model& model, std::vector<MarkerTask> markerTasks, st
     }
     const auto moves = [&](int coordinate) { return coordinate >= 0 && coordinateSource_[coordinate].variable >= 0; };
     for (int j = 0; j < static_cast<int>(model.joints.size()); ++j) {
-        if (!jointObserved_[static_cast<std::size_t>(j)]) continue;
+        if (!isJointObserved(j)) continue;
         const auto& axes = model.joints[static_cast<std::size_t>(j)].axes;
         for (int k = 0; k < static_cast<int>(axes.size()); ++k) {
             const TransformAxis& axisK = axes[static_cast<std::size_t>(k)];

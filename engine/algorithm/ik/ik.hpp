@@ -158,7 +158,6 @@ private:
     // subtree nothing observes (Rajagopal's patellae, toes and hands) adds
     // nothing to any sum, so its kinematics and its pairs below are skipped.
     std::vector<int> observedJoints_;
-    std::vector<char> jointObserved_;  // per joint
     struct CoordinatePair {
         int a, c;
         bool inOneJoint;  // a is an earlier coordinate of c's own joint (or c itself), not an ancestor joint's
