@@ -5,8 +5,8 @@
 //  (b) end-to-end latency, acquisition stamp to ID done, with gait2392 replayed
 //      at 200 Hz and at 2 kHz (the file replayed at 200/60x and 2000/60x),
 //      through `rtmsk latency`, for each layout of stages per process
-//      (isolated, fused, fused_with_recorder with 2 IK workers; fused and
-//      fused_with_ik with one) in turn, which measures in the
+//      (isolated, fused, fused_with_recorder, fused_with_ik with 2 IK
+//      workers; fused and fused_with_ik with one) in turn, which measures in the
 //      same run the floor: the layout's hand-offs x the one-way wake of a
 //      sleeping process at that rate, plus the IK solve; the ratio to it is
 //      the figure to quote, beside the stages' CPU use.
@@ -80,8 +80,13 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
         const std::size_t next = 1 + static_cast<std::size_t>(workers);
         // Stages that share a process share its CPU: the chain takes the first's.
         const bool fused = layout.rfind("fused", 0) == 0, withRecorder = layout == "fused_with_recorder";
+        f << "]\n";
+        if (layout == "fused_with_ik" && workers > 1) {  // the stages after IK run on whichever worker holds the baton
+            f << "recorder = " << at(next) << "\n";
+            return path;
+        }
         const std::size_t sequencer = layout == "fused_with_ik" ? 1 : next;  // the one worker's
-        f << "]\nsequencer = " << at(sequencer) << "\nfilter = " << at(fused ? sequencer : next + 1)
+        f << "sequencer = " << at(sequencer) << "\nfilter = " << at(fused ? sequencer : next + 1)
           << "\ndynamics = " << at(fused ? sequencer : next + 2) << "\nrecorder = " << at(withRecorder ? next : next + 3) << "\n";
     }
     return path;
@@ -130,15 +135,19 @@ int main(int argc, char** argv) {
         std::printf("  %-34s", "model \\ IK workers");
         for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
         std::printf("\n");
-        for (bool raj : {false, true}) {
-            std::printf("  %-34s", raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 markers, 2 plates");
-            for (int w = 1; w <= maxWorkers; ++w) {
-                const std::string out = run(writeConfig("tp", raj, w, 0, 20000));
-                std::printf(" %9.0f", rtmsk::bench::findNumber(out, "throughput ([0-9.]+) frames/s"));
-                std::fflush(stdout);
+        // The default layout (fused_with_ik with one worker, fused with more),
+        // then the workers running the stages after IK themselves (fused_with_ik).
+        for (bool raj : {false, true})
+            for (const char* layout : {"", "fused_with_ik"}) {
+                const std::string model = raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 mk, 2 plates";
+                std::printf("  %-34s", (model + (*layout ? ", fused_with_ik" : "")).c_str());
+                for (int w = 1; w <= maxWorkers; ++w) {
+                    const std::string out = run(writeConfig("tp", raj, w, 0, 20000, {}, layout));
+                    std::printf(" %9.0f", rtmsk::bench::findNumber(out, "throughput ([0-9.]+) frames/s"));
+                    std::fflush(stdout);
+                }
+                std::printf("\n");
             }
-            std::printf("\n");
-        }
     }
     if (only == "throughput") return 0;
     std::printf(
@@ -152,7 +161,7 @@ int main(int argc, char** argv) {
     const struct {
         const char* name;
         int workers;
-    } layouts[] = {{"isolated", 2}, {"fused", 2}, {"fused_with_recorder", 2}, {"fused", 1}, {"fused_with_ik", 1}};
+    } layouts[] = {{"isolated", 2}, {"fused", 2}, {"fused_with_recorder", 2}, {"fused_with_ik", 2}, {"fused", 1}, {"fused_with_ik", 1}};
     for (int attached : readers > 0 ? std::vector<int>{0, readers} : std::vector<int>{0})
         for (double rate : {200.0, 2000.0})
             for (const auto& l : layouts) {

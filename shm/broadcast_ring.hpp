@@ -77,6 +77,12 @@ public:
         notify(control().dataReady);
         warmSlot(slotAt(writePos_), slotBytes_);
     }
+    // Writer: another process wrote since this one last did (the writer's
+    // job moved between processes, baton.hpp): continue from the published head.
+    void continueAfterOtherWriter() {
+        // SYNC POINT: acquire pairs with the other writer's release store of head in publish().
+        writePos_ = control().head.load(std::memory_order_acquire);
+    }
     // Writer: the frame it published last (nullptr before the first); a
     // restarted writer learns from it where its predecessor stopped.
     const T* getLastPublished() { return writePos_ ? &frameAt(writePos_ - 1) : nullptr; }

@@ -30,6 +30,7 @@ const char* toString(ChannelKind kind) {
         case ChannelKind::Broadcast: return "broadcast ring";
         case ChannelKind::WorkQueue: return "work-distribution queue";
         case ChannelKind::LatestValue: return "latest-value slot";
+        case ChannelKind::Baton: return "baton";
     }
     return "unknown channel";
 }

@@ -31,14 +31,24 @@ using namespace rtmsk;
 using namespace rtmsk::test;
 namespace fs = std::filesystem;
 
-
-class ReplayEqualsOffline : public ::testing::TestWithParam<int> {};
+// Workers, and whether they run the stages after IK themselves (the
+// baton's holder, the filter's state carried between their processes):
+// the moments must still be one causal filter's over the whole motion.
+class ReplayEqualsOffline : public ::testing::TestWithParam<std::tuple<int, bool>> {};
 
 TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
-    const int workers = GetParam();
-    const std::string dir = tempDir("replay" + std::to_string(workers));
-    const RunResult run = runPipeline(writeConfig(dir, "rp" + std::to_string(getpid()) + "w" + std::to_string(workers), workers, "0"));
+    const auto [workers, handedOver] = GetParam();
+    const std::string name = std::to_string(workers) + (handedOver ? "h" : "");
+    const std::string dir = tempDir("replay" + name);
+    const RunResult run = runPipeline(writeConfig(dir, "rp" + std::to_string(getpid()) + "w" + name, workers, "0",
+                                                  handedOver ? "[layout]\nprocesses = \"fused_with_ik\"\n" : ""));
     ASSERT_EQ(run.exitCode, 0) << run.output;
+    if (handedOver) {
+        EXPECT_NE(run.output.find(std::to_string(workers + 2) + " processes (layout fused_with_ik)"), std::string::npos) << run.output;
+        std::smatch moves;  // replayed as fast as it goes, the workers finish in turn: the state moved
+        ASSERT_TRUE(std::regex_search(run.output, moves, std::regex("taken over from another worker ([0-9]+) times"))) << run.output;
+        EXPECT_GT(std::stoul(moves[1]), 0u) << run.output;
+    }
     const FrameAccount account = readAccount(run.output);
     EXPECT_EQ(account.acquired, 151u) << run.output;
     EXPECT_EQ(account.recorded, 151u) << run.output;
@@ -100,7 +110,12 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
     EXPECT_LT(worstTau, 1e-6);
 }
 
-INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline, ::testing::Values(1, 2, 4));
+INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline,
+                         ::testing::Values(std::make_tuple(1, false), std::make_tuple(2, false), std::make_tuple(4, false),
+                                           std::make_tuple(2, true), std::make_tuple(4, true)),
+                         [](const auto& info) {
+                             return std::to_string(std::get<0>(info.param)) + (std::get<1>(info.param) ? "HandedOver" : "");
+                         });
 
 // layout.processes: which stages share a process changes nothing of what is
 // computed. With one IK worker (a deterministic warm start) every layout
@@ -152,9 +167,11 @@ TEST(PipelineLayouts, TheDefaultFusesIntoTheOneWorkerUnlessPinnedApart) {
     }
 }
 
-// With several workers the stages after IK are shared by all of them: no
-// worker's process may host them, and IK never follows another stage.
-TEST(PipelineLayouts, AnIkWorkerHeadsAChainOnlyWhenItIsTheOnlyOne) {
+// IK heads a chain with one worker or several: with several, the stages
+// after it pass between the workers' processes (whichever holds the baton
+// runs them), so only stages whose state can move may follow, and none of
+// them is pinned apart. IK never follows another stage.
+TEST(PipelineLayouts, AChainOfSeveralWorkersHoldsOnlyStagesWhoseStateMoves) {
     pipeline::PipelineConfig c;
     c.ikWorkers = 2;
     const auto refusal = [&](const std::vector<std::string>& roles) {
@@ -165,24 +182,35 @@ TEST(PipelineLayouts, AnIkWorkerHeadsAChainOnlyWhenItIsTheOnlyOne) {
         }
         return std::string("accepted");
     };
-    EXPECT_EQ(refusal({"ik", "sequencer"}),
-              "chain \"ik+sequencer\": ik runs one process per IK worker (ik.workers = 2); it can head a chain only with ik.workers = 1");
+    EXPECT_EQ(refusal({"ik", "sequencer", "filter", "dynamics"}), "accepted");
+    EXPECT_EQ(
+        refusal({"ik", "sequencer", "filter", "dynamics", "recorder"}),
+        "chain \"ik+sequencer+filter+dynamics+recorder\": with ik.workers = 2 the stages after IK pass between the workers' processes, and "
+        "recorder writes its files from one process: run it in a process of its own");
+    c.musclesEnabled = true;
+    EXPECT_EQ(
+        refusal({"ik", "sequencer", "filter", "dynamics", "muscles"}),
+        "chain \"ik+sequencer+filter+dynamics+muscles\": with ik.workers = 2 the stages after IK pass between the workers' processes, and "
+        "muscles keeps its solver's warm start in its process: run it in a process of its own");
+    // The named layout leaves muscles a process of its own.
+    EXPECT_EQ(pipeline::getNamedLayout("fused_with_ik", c),
+              (std::vector<std::vector<std::string>>{{"ik", "sequencer", "filter", "dynamics"}}));
     c.ikWorkers = 1;
-    EXPECT_EQ(refusal({"ik", "sequencer"}), "accepted");
+    EXPECT_EQ(refusal({"ik", "sequencer", "filter", "dynamics", "muscles", "recorder"}), "accepted");
     EXPECT_EQ(refusal({"acquisition", "ik"}),
               "chain \"acquisition+ik\": ik runs one process per IK worker and cannot follow another stage in a chain");
     EXPECT_EQ(refusal({"ik", "filter"}),
               "chain \"ik+filter\": filter does not follow ik on the path; a process hosts consecutive stages, in path order");
-    // The named layout is checked as a list is.
+    // With two workers a stage after IK runs on whichever worker's CPU holds the baton: pinning it is refused.
     const std::string dir = tempDir("fused_with_ik");
-    const std::string config = writeConfig(dir, "fi" + std::to_string(getpid()), 2, "0", "[layout]\nprocesses = \"fused_with_ik\"\n");
+    const std::string config = writeConfig(dir, "fi" + std::to_string(getpid()), 2, "0",
+                                           "[layout]\nprocesses = \"fused_with_ik\"\n[cpus]\nik = [0, 1]\nfilter = 0\n");
     try {
         pipeline::readPipelineConfig(config);
-        ADD_FAILURE() << "fused_with_ik accepted with two IK workers";
+        ADD_FAILURE() << "cpus.filter accepted in a chain handed over between two workers";
     } catch (const std::exception& e) {
         EXPECT_NE(std::string(e.what()).find(
-                      config +
-                      ": 'layout.processes': chain \"ik+sequencer+filter+dynamics\": ik runs one process per IK worker (ik.workers = 2)"),
+                      config + ": 'cpus.filter': pins filter, which runs in whichever IK worker's process holds the chain's baton"),
                   std::string::npos)
             << e.what();
     }
@@ -277,15 +305,17 @@ TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
 // every call of the C allocator, which operator new ends in) over its steady
 // frames and reports them when it stops. Muscles on, the named layouts with
 // two workers and one worker's chain, a replay looped to 600 frames at 600
-// frames/s.
+// frames/s. (Handed over, the baton and the state it carries allocate nothing either.)
 TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
     const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
     const struct {
         const char* name;
         const char* processes;  // layout.processes
         int workers, expected;  // processes
-    } layouts[] = {
-        {"fused", "\"fused\"", 2, 5}, {"isolated", "\"isolated\"", 2, 8}, {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3}};
+    } layouts[] = {{"fused", "\"fused\"", 2, 5},
+                   {"isolated", "\"isolated\"", 2, 8},
+                   {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3},
+                   {"handed_over", "\"fused_with_ik\"", 2, 5}};  // the workers run the stages after IK in turn; muscles alone
     for (const auto& l : layouts) {
         const std::string layout = l.name;
         const std::string dir = tempDir("alloc_" + layout);

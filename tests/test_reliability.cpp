@@ -18,6 +18,7 @@
 #include "pipeline/config.hpp"
 #include "pipeline/registry.hpp"
 #include "rtmsk/frame_layout.hpp"
+#include "shm/baton.hpp"
 #include "shm/work_queue.hpp"
 #include "pipeline_support.hpp"
 #include "test_support.hpp"
@@ -308,6 +309,55 @@ TEST(StalledStage, BacksUpIntoTheMarkersQueueAndNothingIsLost) {
     EXPECT_EQ(a.dropped, 0u);
     EXPECT_EQ(a.lost, 0u);
     EXPECT_EQ(a.recorded, a.acquired) << run.output;
+}
+
+// Two workers running the stages after IK in turn (fused_with_ik): one
+// killed while it holds the chain's baton. The supervisor reclaims the baton,
+// the other worker takes the stages over, the filter starting afresh
+// (counted), and every frame is recorded or counted, in order.
+TEST(HandedOverChain, AWorkerKilledHoldingTheBatonIsReclaimedAndTheOtherGoesOn) {
+    const std::string dir = tempDir("baton_kill");
+    const std::string config = writeConfig(dir, "rb" + std::to_string(getpid()), 2, "10", "[layout]\nprocesses = \"fused_with_ik\"\n",
+                                           "subject01_walk1.trc", 1024, kReplay, "loop = true\nmax_frames = \"1800\"\n");
+    bool killedHolding = false;
+    const RunResult run = runPipeline(config, [&] {
+        waitForEveryProcess(config);
+        std::this_thread::sleep_for(300ms);
+        const pid_t worker = findStage(config, kIkChain, 1);
+        ASSERT_GT(worker, 0);
+        const shm::Segment seg =
+            shm::Segment::attachUnchecked(instanceOf(config), "chain-baton", shm::ChannelKind::Baton, shm::Access::ReadOnly);
+        const auto& baton = *static_cast<const shm::Baton::Control*>(seg.getPayload());
+        // Caught holding it: stopped, checked again (it cannot let go while stopped), then killed.
+        for (auto until = std::chrono::steady_clock::now() + 2s; !killedHolding && std::chrono::steady_clock::now() < until;) {
+            if (baton.holder.load() != worker) continue;
+            kill(worker, SIGSTOP);
+            if (baton.holder.load() == worker) {
+                kill(worker, SIGKILL);
+                killedHolding = true;
+            }
+            kill(worker, SIGCONT);
+        }
+    });
+    ASSERT_TRUE(killedHolding) << "worker 1 never held the baton in 2 s\n" << run.output;
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_NE(run.output.find("ik+sequencer+filter+dynamics 1 died running the stages after IK; the next worker takes them over"),
+              std::string::npos)
+        << run.output;
+    EXPECT_NE(run.output.find("ik+sequencer+filter+dynamics 1 died (signal 9); restarted"), std::string::npos) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_EQ(a.acquired, 1800u);
+    EXPECT_EQ(a.restarts, 1u);
+    EXPECT_TRUE(a.balances()) << run.output;
+    EXPECT_LE(a.lost, 1u) << run.output;
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(run.output, m, std::regex("filter restarts ([0-9]+)"))) << run.output;
+    EXPECT_GE(std::stoul(m[1]), 1u) << "the filter went on from a state its dead holder may have left half-done";
+    EXPECT_EQ(expectCompleteTables(dir + "/out"), static_cast<long>(a.recorded));
+    const Table ik = readTable(dir + "/out/ik.mot");
+    for (Eigen::Index f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "duplicated or out of order at row " << f;
+    std::printf("baton holder killed: %llu of 1800 recorded, %llu lost, filter restarts %s\n", (unsigned long long)a.recorded,
+                (unsigned long long)a.lost, m[1].str().c_str());
 }
 
 // Issue 11, item 4.

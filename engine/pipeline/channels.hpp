@@ -19,6 +19,8 @@ inline constexpr const char* kDynamics = "dynamics";    // dynamics -> muscles (
 inline constexpr const char* kOutput = "output";        // dynamics or muscles -> recorder and every feedback reader
 inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start
 inline constexpr const char* kIkDoorbell = "ik-doorbell";  // rung by every IK worker after it publishes; the sequencer waits on it
+inline constexpr const char* kChainBaton =
+    "chain-baton";  // with several workers heading a chain: who runs the stages after IK, and their state
 }  // namespace channel
 
 struct ChannelSpec {

@@ -217,8 +217,14 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     for (const auto& chain : c.chains) {
         int pinned = -1;
         std::string pinnedBy;
+        const bool handedOver = findStage(chain.front()).perWorker && c.ikWorkers > 1;
         for (const std::string& role : chain)
             if (const int cpu = c.getCpu(role, 0); cpu >= 0) {
+                if (handedOver && role != chain.front())
+                    throw fail("cpus." + role,
+                               "pins " + role +
+                                   ", which runs in whichever IK worker's process holds the chain's baton (layout.processes, " +
+                                   std::to_string(c.ikWorkers) + " workers): pin the workers (cpus.ik) instead");
                 if (pinned >= 0 && cpu != pinned)
                     throw fail("cpus." + role, "pins " + role + " to CPU " + std::to_string(cpu) + " but it shares a process with " + pinnedBy +
                                                    " (layout.processes), pinned to CPU " + std::to_string(pinned));

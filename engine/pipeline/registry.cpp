@@ -10,9 +10,11 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 
 #include "common/cpus.hpp"
 #include "common/error.hpp"
+#include "shm/baton.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -90,7 +92,7 @@ int ProcessSpec::getCpu(const PipelineConfig& c, int index) const {
 }
 
 std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& c) {
-    // Checked as a list in the file is (fused_with_ik: one worker only).
+    // Checked as a list in the file is.
     const auto running = [&](std::vector<std::string> roles) {
         roles.erase(std::remove_if(roles.begin(), roles.end(), [&](const std::string& r) { return !isStageEnabled(findStage(r), c); }), roles.end());
         checkChain(roles, c);
@@ -99,6 +101,7 @@ std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, co
     if (name == "isolated") return {};
     if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles"});
     if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "recorder"});
+    if (name == "fused_with_ik" && c.ikWorkers > 1) return running({"ik", "sequencer", "filter", "dynamics"});
     if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles"});
     throw Error("no layout named \"" + name +
                 "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", \"fused_with_ik\", or a list of chains such as "
@@ -111,14 +114,18 @@ void checkChain(const std::vector<std::string>& roles, const PipelineConfig& c) 
     const StageSpec* previous = nullptr;
     for (const std::string& role : roles) {
         const StageSpec& spec = findStage(role);
-        // With one worker, the worker's process may go on with the frame it
-        // solved (no hand-off to the sequencer); with more, each is a process
-        // of its own and the stages after it are shared by all.
+        // The worker's process may go on with the frame it solved (no
+        // hand-off to the sequencer); with several, the stages after IK pass
+        // between their processes (isHandedOver), and only state that can
+        // move may be among them.
         if (spec.perWorker && previous)
             throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker and cannot follow another stage in a chain");
-        if (spec.perWorker && roles.size() > 1 && c.ikWorkers != 1)
-            throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker (ik.workers = " +
-                        std::to_string(c.ikWorkers) + "); it can head a chain only with ik.workers = 1");
+        const bool handedOver = previous && findStage(roles.front()).perWorker && c.ikWorkers > 1;
+        if (handedOver && (!spec.output || std::string(spec.role) == "muscles"))
+            throw Error("chain \"" + chain + "\": with ik.workers = " + std::to_string(c.ikWorkers) +
+                        " the stages after IK pass between the workers' processes, and " + role +
+                        (spec.output ? " keeps its solver's warm start in its process" : " writes its files from one process") +
+                        ": run it in a process of its own");
         if (!isStageEnabled(spec, c)) throw Error("chain \"" + chain + "\": " + role + " does not run in this configuration");
         const auto& registry = getStageRegistry();
         std::size_t expected = previous ? getPathPosition(*previous) + 1 : 0;
@@ -162,6 +169,11 @@ std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& c) {
     return layout;
 }
 
+bool isHandedOver(const ProcessSpec& p, const PipelineConfig& c) { return p.getHead().perWorker && p.stages.size() > 1 && c.ikWorkers > 1; }
+std::uint32_t getHandoverStateBytes(const ProcessSpec& p) {
+    return kHandoverRegionBytes * static_cast<std::uint32_t>(p.stages.size());  // the header takes the head's region
+}
+
 int countInstances(const StageSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
 int countInstances(const ChannelSpec& spec, const PipelineConfig& config) { return spec.perWorker ? config.ikWorkers : 1; }
 bool isChannelUsed(const ChannelSpec& spec, const PipelineConfig& c) {
@@ -179,6 +191,7 @@ std::vector<std::string> listRunSegments(const PipelineConfig& c) {
         for (int i = 0; i < countInstances(spec, c); ++i) names.push_back(getStatsChannelName(spec, i));
     names.emplace_back(channel::kInfo);
     names.emplace_back(channel::kIkDoorbell);
+    names.emplace_back(channel::kChainBaton);
     return names;
 }
 
@@ -273,6 +286,64 @@ private:
 };
 }  // namespace
 
+namespace {
+// A handed-over chain's stages after the head (isHandedOver), run by the
+// worker holding the baton. A worker that finished a frame takes it, steps
+// the rest of the chain (the sequencer forwards whatever is next in order,
+// from any worker's ring) and lets it go; one that finds it held goes on
+// with its next frame, and the holder re-checks after letting go, so no
+// frame waits for a wake-up, nor for a worker that has nothing to do.
+class ChainHandover {
+public:
+    ChainHandover(const PipelineConfig& c, const ProcessSpec& process, std::vector<std::unique_ptr<Stage>>& stages)
+        : baton_(shm::Baton::attach(c.instance, channel::kChainBaton, getHandoverStateBytes(process))), stages_(stages) {
+        for (std::size_t k = 1; k < stages_.size(); ++k)
+            if (stages_[k]->getHandoverBytes() > kHandoverRegionBytes)
+                throw Error(std::string(process.stages[k]->role) + " carries " + std::to_string(stages_[k]->getHandoverBytes()) +
+                            " bytes of state between the IK workers' processes, more than the " + std::to_string(kHandoverRegionBytes) +
+                            " it has: run it in a process of its own (layout.processes)");
+    }
+    // [rt] If this process gets the baton: steps(), which steps the stages
+    // after the head until they are idle, and again while work is left.
+    template <class Steps>
+    void run(Steps steps) {
+        for (;;) {
+            const shm::Baton::Taken taken = baton_.tryAcquire();
+            if (taken == shm::Baton::Taken::No) return;
+            Header& h = header();
+            if (h.ended.load(std::memory_order_relaxed)) {
+                baton_.release();
+                return;
+            }
+            if (taken != shm::Baton::Taken::Same) {
+                const bool saved = taken == shm::Baton::Taken::Moved && h.saves.load(std::memory_order_relaxed) > 0;
+                for (std::size_t k = 1; k < stages_.size(); ++k)
+                    stages_[k]->takeOver(saved ? region(k) : nullptr, taken == shm::Baton::Taken::Lost);
+            }
+            const bool ended = steps();
+            for (std::size_t k = 1; k < stages_.size(); ++k) stages_[k]->handOver(region(k));
+            h.saves.fetch_add(1, std::memory_order_relaxed);
+            if (ended) h.ended.store(1, std::memory_order_relaxed);
+            baton_.release();
+            if (ended || !stages_[1]->hasInput()) return;
+        }
+    }
+    // The chain passed the end of the stream on, in whichever process.
+    bool isEnded() { return header().ended.load(std::memory_order_relaxed) != 0; }
+
+private:
+    struct Header {
+        std::atomic<std::uint64_t> saves;  // handOver()s so far: 0, nothing to take over yet
+        std::atomic<std::uint64_t> ended;
+    };
+    static_assert(sizeof(Header) <= kHandoverRegionBytes && std::atomic<std::uint64_t>::is_always_lock_free);
+    Header& header() { return *reinterpret_cast<Header*>(baton_.updState()); }
+    std::byte* region(std::size_t k) { return baton_.updState() + k * kHandoverRegionBytes; }
+    shm::Baton baton_;
+    std::vector<std::unique_ptr<Stage>>& stages_;
+};
+}  // namespace
+
 int runStage(const std::string& name, const PipelineConfig& config, int index, pid_t supervisor) {
     const ProcessSpec process = parseProcessName(name, config);
     const StageSpec& head = process.getHead();
@@ -292,11 +363,17 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
         std::fprintf(stderr, "rtmsk %s: warning: mlockall failed (%s); memory may page\n", name.c_str(), std::strerror(errno));
     shm::setSpinBudget(getSpinBudgetNs(config, process.getCpu(config, index), getIsolatedCpus()));
     const StartupInfo startup = readStartupInfo(config);
+    const bool handedOver = isHandedOver(process, config);
     std::vector<std::unique_ptr<Stage>> stages;
     for (std::size_t k = 0; k < process.stages.size(); ++k) {
         const StageSpec& spec = *process.stages[k];
-        stages.push_back(spec.make(StageContext{config, startup, spec.perWorker ? index : -1, gStop, k > 0}));
+        stages.push_back(spec.make(StageContext{config, startup, spec.perWorker ? index : -1, gStop, k > 0, handedOver && k > 0}));
     }
+    std::optional<ChainHandover> handover;
+    if (handedOver) handover.emplace(config, process, stages);
+    // Handed over, the head's end is not the chain's: the chain ends with the
+    // last worker's end frame, or is finished without one (finishChain).
+    bool finishingChain = false;
     std::vector<char> ended(stages.size(), 0);
     const auto finishAfterSupervisor = [&] {
         if (hasSink && isSupervisorGone()) cleanUpAfterSupervisor(config);
@@ -316,7 +393,7 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
             if (step == Stage::Step::Idle) {
                 // Its feeder in this process has finished (or stopped without
                 // passing the end on) and it is drained: it finishes too.
-                if (ended[k - 1]) {
+                if (k == 1 && handover ? finishingChain : ended[k - 1]) {
                     stages[k]->finishWithoutEndFrame();
                     ended[k] = 1;
                     self(self, k + 1);
@@ -326,8 +403,44 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
             self(self, k + 1);
         }
     };
-    const auto isEnded = [&] { return std::all_of(ended.begin(), ended.end(), [](char e) { return e != 0; }); };
+    // [rt] The stages after the head, with each frame it handed on (and, handed over, when idle too:
+    // a missing frame's wait, frames a worker left while another held the baton).
+    const auto runChain = [&] {
+        if (!handover) return passOn(passOn, 1);
+        handover->run([&] {
+            passOn(passOn, 1);
+            return ended.back() != 0;
+        });
+    };
+    const auto isEnded = [&] {
+        if (handover) return handover->isEnded();
+        return std::all_of(ended.begin(), ended.end(), [](char e) { return e != 0; });
+    };
     auto upstream = attachUpstreamStats(head, config);
+    // Handed over: every worker, so that a worker whose input ended can tell
+    // when the rest have too (then the chain finishes even without an end frame).
+    std::vector<shm::LatestValue<StageStats>> workers;
+    if (handover)
+        for (int i = 0; i < config.ikWorkers; ++i)
+            workers.push_back(shm::LatestValue<StageStats>::attach(config.instance, getStatsChannelName(head, i)));
+    // Handed over, once this worker's input ended: it stays until the chain
+    // has ended (the recorder's upstream is whoever last ran dynamics), running
+    // it while the baton is free; when every worker has ended or died, the
+    // frames left are passed on and the chain finished, end frame or not.
+    const auto finishChain = [&] {
+        while (!handover->isEnded()) {
+            const bool everyWorkerDone = isUpstreamFinished(workers);
+            handover->run([&] {
+                passOn(passOn, 1);
+                if (!ended.back() && everyWorkerDone) {
+                    finishingChain = true;
+                    passOn(passOn, 1);
+                }
+                return ended.back() != 0;
+            });
+            if (!handover->isEnded()) usleep(1000);
+        }
+    };
     SteadyAllocations allocations(head.perWorker ? name + " " + std::to_string(index) : name);
     // A stop drains: the source ends the stream; every other stage goes on
     // until its input is empty and everything upstream has finished.
@@ -336,9 +449,10 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
     for (;;) {
         const Stage::Step step = stages[0]->step();  // waits (bounded) for input
         if (step == Stage::Step::Ended) ended[0] = 1;
-        passOn(passOn, 1);
+        runChain();
         allocations.afterStep(step == Stage::Step::Progress,
                               !gStop.load() && std::none_of(ended.begin(), ended.end(), [](char e) { return e != 0; }));
+        if (handover && ended[0]) finishChain();
         if (isEnded()) {
             allocations.report();
             finishAfterSupervisor();
@@ -355,7 +469,10 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
         if (upstreamFinished) {
             stages[0]->finishWithoutEndFrame();
             ended[0] = 1;
-            passOn(passOn, 1);
+            if (handover)
+                finishChain();
+            else
+                passOn(passOn, 1);
             allocations.report();
             finishAfterSupervisor();
             return 0;

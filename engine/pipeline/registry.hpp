@@ -55,19 +55,31 @@ struct ProcessSpec {
     // Pinned where any of its stages is (config validation refuses two different CPUs).
     int getCpu(const PipelineConfig& config, int index) const;
 };
+// A chain headed by IK with several workers: each worker's process hosts
+// the stages after IK too, and whichever worker finished the next frame in
+// order runs them, holding the chain's baton (shm/baton.hpp; channel
+// kChainBaton), their state passed on with it (Stage::takeOver).
+bool isHandedOver(const ProcessSpec& process, const PipelineConfig& config);
+// The baton's state block: a header (ChainHandover in registry.cpp), then a
+// region of kHandoverRegionBytes for each stage after the head.
+inline constexpr std::uint32_t kHandoverRegionBytes = 64 * 1024;
+std::uint32_t getHandoverStateBytes(const ProcessSpec& process);
 // Every process of the run, in path order, each chain as layout.processes names it.
 std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& config);
 // The process `rtmsk __stage <name>` runs; throws naming the known roles.
 ProcessSpec parseProcessName(const std::string& name, const PipelineConfig& config);
 // The stages layout.processes = <name> fuses ("isolated", "fused",
-// "fused_with_recorder", "fused_with_ik": the one IK worker's process goes
-// on with the frame, ik.workers = 1) in this configuration (a stage it leaves out is
-// left out of the chain), each chain a list of roles; throws for another
-// name, or for a chain checkChain refuses.
+// "fused_with_recorder", "fused_with_ik": the IK worker's process goes on
+// with the frame, with several workers the one holding the baton, the
+// muscles stage then a process of its own) in this configuration (a stage
+// it leaves out is left out of the chain), each chain a list of roles;
+// throws for another name, or for a chain checkChain refuses.
 std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, const PipelineConfig& config);
 // Refuses (an Error naming the chain and why) a chain of stages that cannot
-// share one process: unknown, per-worker, left out by the configuration, out
-// of path order or not consecutive among the stages that run.
+// share one process: unknown, per-worker but not at its head, left out by
+// the configuration, out of path order or not consecutive among the stages
+// that run, or, handed over between several workers, a stage whose state
+// cannot move (muscles, recorder).
 void checkChain(const std::vector<std::string>& roles, const PipelineConfig& config);
 // Throws naming the known roles when there is no such stage.
 const StageSpec& findStage(const std::string& role);

@@ -5,6 +5,7 @@
 // (layout.processes, registry.hpp ProcessSpec), not the stage's business:
 // a stage only learns whether its feeder runs in its own process.
 #include <atomic>
+#include <cstddef>
 #include <memory>
 #include <string>
 #include <vector>
@@ -38,6 +39,11 @@ struct StageContext {
     // handing a frame on: its step() must not wait for input (nothing can
     // arrive while it waits), and an idle step is no moment for a heartbeat.
     bool fedInProcess = false;
+    // The stage runs in every IK worker's process in turn (several workers
+    // heading one chain, registry.hpp isHandedOver): whichever worker holds
+    // the chain's baton steps it. Its constructor touches nothing shared (no
+    // restart bookkeeping, no counters published); takeOver() picks it up.
+    bool handedOver = false;
 };
 
 class Stage {
@@ -50,6 +56,21 @@ public:
     // or was killed during a stop) and the input is drained: finish what this
     // stage owns (the recorder writes complete files).
     virtual void finishWithoutEndFrame() {}
+
+    // A handed-over stage (StageContext::handedOver). The bytes of state it
+    // carries to the next process, fixed once it is built.
+    virtual std::size_t getHandoverBytes() const { return 0; }
+    // [rt] This process takes the stage over from another: it continues after
+    // the last frame in its output, from `state` (what the last holder's
+    // handOver wrote), or afresh (nullptr: nobody ran it yet, or, `lost`,
+    // its last holder died with it: counted as after a restart).
+    virtual void takeOver(const std::byte* /*state*/, bool /*lost*/) {}
+    // [rt] Before this process lets the stage go: its state, getHandoverBytes() bytes.
+    virtual void handOver(std::byte* /*state*/) {}
+    // [rt] A handed-over chain's first stage: whether a step now would find
+    // input (a holder re-checks after letting the baton go, for frames that
+    // a worker which found it held left behind).
+    virtual bool hasInput() { return false; }
 };
 
 // Waits wake at least this often, so a stage notices a stop request.
@@ -80,7 +101,10 @@ class Stats {
 public:
     // Continues a predecessor's counts (a restarted worker) and announces this
     // process's pid at once, before the stage is ready.
-    Stats(const PipelineConfig& c, const std::string& role, int index);
+    // announce = false (a handed-over stage): nothing is written until takeOver().
+    Stats(const PipelineConfig& c, const std::string& role, int index, bool announce = true);
+    // [rt] Continues the counts the last process to run the stage published (handed over).
+    void takeOver();
     StageStats& upd() { return s_; }
     void publish();
     // Publishes when the last publication is older than kBeatNs.
@@ -92,6 +116,7 @@ public:
 
 private:
     shm::LatestValue<StageStats> slot_;
+    const std::uint64_t pid_, pidStartTime_;  // read once: takeOver() makes no syscall
     StageStats s_{};
 };
 

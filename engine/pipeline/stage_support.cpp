@@ -41,12 +41,20 @@ const char* getSpanName(std::uint32_t span) {
 
 std::uint64_t soon() { return monotonicNanos() + kPollNs; }
 
-Stats::Stats(const PipelineConfig& c, const std::string& role, int index)
-    : slot_(LatestValue<StageStats>::attach(c.instance, getStatsChannelName(role, index), Access::ReadWrite)) {
+Stats::Stats(const PipelineConfig& c, const std::string& role, int index, bool announce)
+    : slot_(LatestValue<StageStats>::attach(c.instance, getStatsChannelName(role, index), Access::ReadWrite)),
+      pid_(static_cast<std::uint64_t>(getpid())),
+      pidStartTime_(processStartTime(getpid())) {
+    if (!announce) return;
     slot_.read(s_);  // a restarted worker continues its predecessor's counts
-    s_.pid = static_cast<std::uint64_t>(getpid());
-    s_.pidStartTime = processStartTime(getpid());
+    s_.pid = pid_;
+    s_.pidStartTime = pidStartTime_;
     slot_.write(s_);  // heartbeat unchanged: not ready yet
+}
+void Stats::takeOver() {
+    slot_.read(s_);
+    s_.pid = pid_;
+    s_.pidStartTime = pidStartTime_;
 }
 void Stats::publish() {
     s_.heartbeatNs = monotonicNanos();

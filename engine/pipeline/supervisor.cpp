@@ -27,6 +27,7 @@
 #include "pipeline/registry.hpp"
 #include "plugins/host/driver_host.hpp"
 #include "plugins/host/sample_check.hpp"
+#include "shm/baton.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
@@ -186,10 +187,12 @@ struct Segments {
     std::vector<LatestValue<StageStats>> stats;
     std::optional<LatestValue<PipelineInfo>> info;
     std::optional<LatestValue<std::uint64_t>> ikDoorbell;
+    std::optional<Baton> chainBaton;  // a chain handed over between several workers (isHandedOver)
 
     // Only what this run created: a name another run or user holds is never removed.
     void unlinkAll() {
         if (ikDoorbell) ikDoorbell->updSegment().unlink();
+        if (chainBaton) chainBaton->updSegment().unlink();
         for (auto& q : queues) q.updSegment().unlink();
         for (auto& r : rings) r.updSegment().unlink();
         for (auto& b : broadcasts) b.updSegment().unlink();
@@ -258,11 +261,15 @@ void createChannels(const PipelineConfig& c, const FrameCounts& counts, Segments
                 case ChannelKind::WorkQueue: out.queues.push_back(WorkQueue<FrameHeader>::create(c.instance, name, capacity, bytes)); break;
                 case ChannelKind::Spsc: out.rings.push_back(SpscRing<FrameHeader>::create(c.instance, name, capacity, bytes)); break;
                 case ChannelKind::Broadcast: out.broadcasts.push_back(BroadcastRing<FrameHeader>::create(c.instance, name, capacity, bytes)); break;
-                case ChannelKind::LatestValue: throw Error("channel " + name + ": latest-value channels carry no frames");
+                case ChannelKind::LatestValue:
+                case ChannelKind::Baton: throw Error("channel " + name + ": " + toString(spec.kind) + " channels carry no frames");
             }
         }
     }
     out.ikDoorbell.emplace(LatestValue<std::uint64_t>::create(c.instance, channel::kIkDoorbell));
+    for (const ProcessSpec& process : getProcessLayout(c))
+        if (isHandedOver(process, c))
+            out.chainBaton.emplace(Baton::create(c.instance, channel::kChainBaton, getHandoverStateBytes(process)));
 }
 
 void publishInfo(const PipelineConfig& c, const Labels& labels, Segments& out) {
@@ -329,6 +336,12 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
     return pid;
 }
 
+// A stage of a handed-over chain after IK, in a worker's process other than
+// worker 0's: the same stage as worker 0's (one statistics slot, counted once).
+bool isSharedWithWorkerZero(const Child& ch, const StageSpec& spec, const PipelineConfig& c) {
+    return ch.index > 0 && !spec.perWorker && isHandedOver(ch.process, c);
+}
+
 // A stage that reads a broadcast ring must be attached before the first frame exists.
 bool mustBeReadyFirst(const StageSpec& s) { return s.input && findChannel(s.input).kind == ChannelKind::Broadcast; }
 
@@ -348,9 +361,16 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         for (const ProcessSpec& process : getProcessLayout(c))
             for (int i = 0; i < countInstances(process.getHead(), c); ++i) {
                 Child child{process, process.getHead().perWorker ? i : -1, process.getCpu(c, i), {}};
-                for (const StageSpec* spec : process.stages) {
+                for (std::size_t k = 0; k < process.stages.size(); ++k) {
+                    const StageSpec& spec = *process.stages[k];
+                    // Handed over, the stages after IK are one each, whichever worker runs them: worker 0's slots.
+                    if (isSharedWithWorkerZero(child, spec, c)) {
+                        child.statsSlots.push_back(
+                            children[children.size() - static_cast<std::size_t>(i)].statsSlots[k]);  // pushed i children ago
+                        continue;
+                    }
                     child.statsSlots.push_back(segments.stats.size());
-                    segments.stats.push_back(LatestValue<StageStats>::create(c.instance, getStatsChannelName(*spec, i)));
+                    segments.stats.push_back(LatestValue<StageStats>::create(c.instance, getStatsChannelName(spec, i)));
                 }
                 children.push_back(std::move(child));
             }
@@ -451,6 +471,11 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
         for (auto& ch : children) {
             if (ch.pid != pid) continue;
             const bool clean = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+            // A worker that died holding the chain's baton: freed, and its
+            // stages' state marked lost (the next holder starts it afresh).
+            if (segments.chainBaton && segments.chainBaton->reclaimFrom(pid))
+                std::fprintf(stderr, "rtmsk run: %s died running the stages after IK; the next worker takes them over, the filter afresh\n",
+                             ch.getName().c_str());
             const std::string how = WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) : "exit code " + std::to_string(WEXITSTATUS(status));
             // A process that keeps dying as soon as it starts (it cannot load
             // its model, a broken install) is not restarted for ever.
@@ -497,6 +522,7 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     for (const Child& ch : children)
         for (std::size_t k = 0; k < ch.process.stages.size(); ++k) {
             const StageSpec& spec = *ch.process.stages[k];
+            if (isSharedWithWorkerZero(ch, spec, c)) continue;
             finalStats.push_back(statsOf(ch.statsSlots[k]));
             stageNames.push_back(spec.role + (spec.perWorker ? std::to_string(ch.index) : std::string()));
             const StageStats& st = finalStats.back();
@@ -562,6 +588,9 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
             std::printf("  IMU orientations missing (sensor-frames; IK tracked the other sensors) %llu of %llu\n", n(acq.imuDropouts),
                         n(acq.framesOut * labels.orientations.size()));
         std::printf("  throughput %.0f frames/s (first frame acquired to last frame done)\n", summary.framesPerSecond);
+        if (segments.chainBaton)
+            std::printf("  stages after IK run by the worker that finished the frame: taken over from another worker %llu times\n",
+                        n(segments.chainBaton->getMoves()));
         std::printf("  frames through each stage:");
         for (std::size_t k = 0; k < stageNames.size(); ++k)
             std::printf(" %s %llu/%llu", stageNames[k].c_str(), n(finalStats[k].framesIn), n(finalStats[k].framesOut));

@@ -1,6 +1,7 @@
 #include "signal/filters.hpp"
 
 #include <unsupported/Eigen/MatrixFunctions>
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -63,6 +64,27 @@ void RealtimeLowpass::discretize(double dt) {
     gamma_ = E.block<2, 1>(0, 2);
     lambda_ = E.block<2, 1>(0, 3);
     lastDt_ = dt;
+}
+
+void RealtimeLowpass::saveState(double* to) const {
+    for (const Eigen::VectorXd* v : {&y_, &dy_, &ddy_, &uPrev_}) to = std::copy(v->data(), v->data() + v->size(), to);
+    to = std::copy(phi_.data(), phi_.data() + 4, to);
+    to = std::copy(gamma_.data(), gamma_.data() + 2, to);
+    to = std::copy(lambda_.data(), lambda_.data() + 2, to);
+    to[0] = lastDt_;
+    to[1] = started_ ? 1 : 0;
+}
+
+void RealtimeLowpass::restoreState(const double* from) {
+    for (Eigen::VectorXd* v : {&y_, &dy_, &ddy_, &uPrev_}) {
+        std::copy(from, from + v->size(), v->data());
+        from += v->size();
+    }
+    std::copy(from, from + 4, phi_.data());
+    std::copy(from + 4, from + 6, gamma_.data());
+    std::copy(from + 6, from + 8, lambda_.data());
+    lastDt_ = from[8];
+    started_ = from[9] != 0;
 }
 
 void RealtimeLowpass::update(double dt, const Eigen::VectorXd& u) {

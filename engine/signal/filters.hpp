@@ -35,6 +35,13 @@ public:
     const Eigen::VectorXd& getAcceleration() const { return ddy_; }
     double getCutoffHz() const { return cutoffHz_; }
     bool isStarted() const { return started_; }
+    // The whole state as getStateSize() doubles, to carry the filter to
+    // another process; restored, it continues bit for bit.
+    std::size_t getStateSize() const { return 4 * static_cast<std::size_t>(y_.size()) + kScalarState; }
+    void saveState(double* to) const;
+    void restoreState(const double* from);
+    // Not started: the next update starts at rest on its input.
+    void clear() { started_ = false; }
 
 private:
     double cutoffHz_, omega_;
@@ -42,6 +49,7 @@ private:
     // exp of the augmented system over the last dt: [Phi Gamma Lambda].
     Eigen::Matrix2d phi_;
     Eigen::Vector2d gamma_, lambda_;
+    static constexpr std::size_t kScalarState = 4 + 2 + 2 + 2;  // phi, gamma, lambda, lastDt and started
     double lastDt_ = -1;
     bool started_ = false;
     void discretize(double dt);

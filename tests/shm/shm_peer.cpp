@@ -10,6 +10,7 @@
 #include <cstring>
 #include <string>
 
+#include "shm/baton.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
@@ -114,6 +115,35 @@ int main(int argc, char** argv) {
             std::printf("count=%llu sum=%llu sumsq=%llu bad=%llu\n", (unsigned long long)n, (unsigned long long)sum,
                         (unsigned long long)sumSq, (unsigned long long)bad);
             return 0;
+        }
+        if (role == "baton-count") {
+            // Adds 1 to the count the baton carries, `count` times, each time
+            // holding it: its own copy while it held it last (Taken::Same),
+            // else the one in the state block. Checks no one else is inside.
+            auto baton = Baton::attach(inst, chan, 64);
+            auto* block = reinterpret_cast<std::atomic<std::uint64_t>*>(baton.updState());  // [0] the count, [1] someone inside
+            std::uint64_t mine = 0, same = 0, moved = 0, overlaps = 0;
+            for (std::uint64_t done = 0; done < count;) {
+                const Baton::Taken t = baton.tryAcquire();
+                if (t == Baton::Taken::No) continue;
+                if (block[1].exchange(1, std::memory_order_relaxed)) ++overlaps;
+                if (t == Baton::Taken::Same)
+                    ++same;
+                else
+                    mine = block[0].load(std::memory_order_relaxed), ++moved;
+                ++mine, ++done;
+                block[0].store(mine, std::memory_order_relaxed);
+                block[1].store(0, std::memory_order_relaxed);
+                baton.release();
+            }
+            std::printf("same=%llu moved=%llu overlaps=%llu\n", (unsigned long long)same, (unsigned long long)moved,
+                        (unsigned long long)overlaps);
+            return 0;
+        }
+        if (role == "baton-hold-die") {
+            auto baton = Baton::attach(inst, chan, 64);
+            if (baton.tryAcquire() == Baton::Taken::No) return fail("the baton was held");
+            raise(SIGKILL);
         }
         if (role == "latest-read") {
             auto slot = LatestValue<TestFrame>::attach(inst, chan);

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "shm/baton.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latency_histogram.hpp"
 #include "shm/latest_value.hpp"
@@ -271,6 +272,47 @@ TEST(ShmCrash, ConsumerKilledHoldingAFrameDoesNotWedgeTheOthers) {
     // The doomed worker finished 10 frames, lost 1 (reclaimed and counted), the rest went to a and b.
     EXPECT_EQ(q.getReclaimed(), 1u);
     EXPECT_EQ(ra.values.at("count") + rb.values.at("count") + 10 + q.getReclaimed(), frames);
+}
+
+// The baton across processes: three take turns adding to the count it
+// carries, each reading the state block only when another held it since; a
+// lost turn, two holders at once or a stale copy would show in the count.
+TEST(ShmStress, BatonCarriesItsStateExactlyBetweenThreeProcesses) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "baton")}};
+    auto baton = Baton::create(inst, "baton", 64);
+    constexpr std::uint64_t kTurns = 200000;
+    std::vector<Peer> peers;
+    for (int i = 0; i < 3; ++i) peers.push_back(startPeer({"baton-count", inst, "baton", std::to_string(kTurns)}));
+    std::uint64_t same = 0, moved = 0;
+    for (const Peer& p : peers) {
+        const PeerResult r = waitPeer(p);
+        ASSERT_EQ(r.exitCode, 0);
+        EXPECT_EQ(r.values.at("overlaps"), 0u) << "two holders at once";
+        same += r.values.at("same"), moved += r.values.at("moved");
+    }
+    EXPECT_EQ(reinterpret_cast<std::atomic<std::uint64_t>*>(baton.updState())[0].load(), 3 * kTurns);
+    EXPECT_EQ(same + moved, 3 * kTurns);
+    EXPECT_EQ(baton.getMoves(), moved);
+    std::printf("baton: %llu turns, %llu taken over from another process\n", (unsigned long long)(same + moved), (unsigned long long)moved);
+}
+
+// A holder that dies keeps the baton until whoever reaps it reclaims it;
+// the next holder is told the state was lost.
+TEST(ShmCrash, BatonOfADeadHolderIsReclaimedAndItsStateMarkedLost) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "baton")}};
+    auto baton = Baton::create(inst, "baton", 64);
+    const Peer holder = startPeer({"baton-hold-die", inst, "baton", "0"});
+    EXPECT_EQ(waitPeer(holder).signal, SIGKILL);
+    EXPECT_EQ(baton.getHolder(), holder.pid);
+    EXPECT_EQ(baton.tryAcquire(), Baton::Taken::No);
+    EXPECT_FALSE(baton.reclaimFrom(getpid())) << "reclaimed from a process that does not hold it";
+    EXPECT_TRUE(baton.reclaimFrom(holder.pid));
+    EXPECT_EQ(baton.tryAcquire(), Baton::Taken::Lost);
+    baton.release();
+    EXPECT_EQ(baton.tryAcquire(), Baton::Taken::Same);
+    baton.release();
 }
 
 TEST(ShmCrash, SpscReaderKilledIsDetectedAndTheWriterDoesNotBlock) {

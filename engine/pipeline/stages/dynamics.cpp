@@ -38,8 +38,17 @@ constexpr double kContactN = 50, kReleaseN = 20;
 class Dynamics final : public Stage {
 public:
     explicit Dynamics(const StageContext& ctx)
-        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), stop_(ctx.stopRequested), model_(loadOsimModel(ctx.startup.labels.modelFile)), nq_(model_.getNumCoordinates()), id_(model_),
-          layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "dynamics", -1), q_(nq_), qd_(nq_), qdd_(nq_) {
+        : c_(ctx.config),
+          fedInProcess_(ctx.fedInProcess),
+          stop_(ctx.stopRequested),
+          model_(loadOsimModel(ctx.startup.labels.modelFile)),
+          nq_(model_.getNumCoordinates()),
+          id_(model_),
+          layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)),
+          stats_(c_, "dynamics", -1, !ctx.handedOver),
+          q_(nq_),
+          qd_(nq_),
+          qdd_(nq_) {
         for (const auto& b : ctx.startup.labels.plateBodies) {
             if (b == kAutoPlateBody) {
                 plateBody_.push_back(-1);
@@ -69,7 +78,31 @@ public:
             last = out_->getLastPublished();
         }
         // Restarted after a crash: a frame it published but had not released yet comes again; skip it.
-        if (last) published_ = last->sequence + 1;
+        if (last && !ctx.handedOver) published_ = last->sequence + 1;
+    }
+
+    // Handed over: each plate's foot and whether a contact holds it (loads.bodies = "auto").
+    std::size_t getHandoverBytes() const override { return 2 * sizeof(std::int32_t) * plateBody_.size(); }
+    void takeOver(const std::byte* state, bool) override {
+        stats_.takeOver();
+        if (out_) out_->continueAfterOtherWriter();
+        const FrameHeader* last = toMuscles_ ? toMuscles_->getLastPublished() : out_->getLastPublished();
+        published_ = last ? last->sequence + 1 : 0;
+        for (std::size_t p = 0; p < plateBody_.size(); ++p) {
+            std::int32_t foot[2];
+            if (state) std::memcpy(foot, state + sizeof foot * p, sizeof foot);
+            if (!feet_.empty()) {  // afresh: as the constructor chose
+                plateBody_[p] = state ? foot[0] : feet_[0].body;
+                latched_[p] = state ? foot[1] != 0 : false;
+            }
+        }
+    }
+    void handOver(std::byte* state) override {
+        for (std::size_t p = 0; p < plateBody_.size(); ++p) {
+            const std::int32_t foot[2] = {plateBody_[p], !feet_.empty() && latched_[p] ? 1 : 0};
+            std::memcpy(state + sizeof foot * p, foot, sizeof foot);
+        }
+        stats_.publish();
     }
 
     Step step() override {

@@ -20,18 +20,55 @@ namespace {
 class Filter final : public Stage {
 public:
     explicit Filter(const StageContext& ctx)
-        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), stop_(ctx.stopRequested), nq_(static_cast<int>(ctx.startup.counts.coordinates)), np_(static_cast<int>(ctx.startup.counts.plates)),
+        : c_(ctx.config),
+          fedInProcess_(ctx.fedInProcess),
+          stop_(ctx.stopRequested),
+          nq_(static_cast<int>(ctx.startup.counts.coordinates)),
+          np_(static_cast<int>(ctx.startup.counts.plates)),
           inLayout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)),
-          outLayout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)), stats_(c_, "filter", -1), qFilter_(nq_, c_.cutoffHz),
-          loadFilter_(6 * np_, c_.cutoffHz), q_(nq_), loads_(6 * np_) {
+          outLayout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)),
+          stats_(c_, "filter", -1, !ctx.handedOver),
+          qFilter_(nq_, c_.cutoffHz),
+          loadFilter_(6 * np_, c_.cutoffHz),
+          q_(nq_),
+          loads_(6 * np_) {
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, inLayout_.frameBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, outLayout_.frameBytes));
         // Restarted after a crash: skip what the stage it replaces already passed on;
         // the filter itself starts afresh at the next frame (counted as a restart).
+        if (ctx.handedOver) return;  // takeOver() does this
         if (const FrameHeader* last = out_->getLastPublished()) {
             published_ = last->sequence + 1;
             ++stats_.upd().timeFaults;
         }
+    }
+
+    // Handed over: the two filters' states and what decides the next frame's
+    // treatment, so the next process continues bit for bit.
+    std::size_t getHandoverBytes() const override { return sizeof(double) * (2 + qFilter_.getStateSize() + loadFilter_.getStateSize()); }
+    void takeOver(const std::byte* state, bool lost) override {
+        stats_.takeOver();
+        const FrameHeader* last = out_->getLastPublished();
+        published_ = last ? last->sequence + 1 : 0;
+        if (!state) {  // afresh at the next frame, as after a restart
+            qFilter_.clear();
+            loadFilter_.clear();
+            if (lost) ++stats_.upd().timeFaults;
+            return;
+        }
+        const double* d = reinterpret_cast<const double*>(state);
+        lastTime_ = d[0];
+        restartAtNextPose_ = d[1] != 0;
+        qFilter_.restoreState(d + 2);
+        loadFilter_.restoreState(d + 2 + qFilter_.getStateSize());
+    }
+    void handOver(std::byte* state) override {
+        double* d = reinterpret_cast<double*>(state);
+        d[0] = lastTime_;
+        d[1] = restartAtNextPose_ ? 1 : 0;
+        qFilter_.saveState(d + 2);
+        loadFilter_.saveState(d + 2 + qFilter_.getStateSize());
+        stats_.publish();
     }
 
     Step step() override {

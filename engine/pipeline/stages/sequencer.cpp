@@ -26,17 +26,38 @@ public:
           stop_(ctx.stopRequested),
           fedInProcess_(ctx.fedInProcess),
           layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)),
-          stats_(c_, "sequencer", -1),
+          stats_(c_, "sequencer", -1, !ctx.handedOver),
           waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)),
           ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
         const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
         for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, layout_.frameBytes));
         doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
-        if (const FrameHeader* last = out_->getLastPublished()) {
-            next_ = std::max(last->sequence + 1, stats_.upd().resumeSequence);
-            stats_.upd().resumeSequence = next_;
-        }
+        if (ctx.handedOver) return;  // takeOver() resumes
+        if (out_->getLastPublished()) resume();
+    }
+
+    // Handed over: where to resume is in the output and the counters (as
+    // after a restart), the workers' end frames are found again in their
+    // rings; only the wait for a missing frame travels.
+    std::size_t getHandoverBytes() const override { return sizeof(std::uint64_t); }
+    void takeOver(const std::byte* state, bool) override {
+        stats_.takeOver();
+        resume();
+        std::fill(ended_.begin(), ended_.end(), 0);
+        endedCount_ = 0;
+        endSequence_ = 0;
+        missingSince_ = 0;
+        if (state) std::memcpy(&missingSince_, state, sizeof missingSince_);
+    }
+    void handOver(std::byte* state) override {
+        std::memcpy(state, &missingSince_, sizeof missingSince_);
+        stats_.publish();
+    }
+    bool hasInput() override {
+        for (std::size_t w = 0; w < in_.size(); ++w)
+            if (const FrameHeader* f = in_[w].tryPeek(); f && ((f->flags & kEndOfStream) ? !ended_[w] : f->sequence <= next_)) return true;
+        return missingSince_ && monotonicNanos() - missingSince_ > waitNs_;
     }
 
     Step step() override {
@@ -112,6 +133,13 @@ public:
 
 private:
     void finishWithoutEndFrame() override { stats_.finish(); }
+
+    // After the last frame in the output or the last declared lost, whichever is later.
+    void resume() {
+        const FrameHeader* last = out_->getLastPublished();
+        next_ = std::max(last ? last->sequence + 1 : 0, stats_.upd().resumeSequence);
+        stats_.upd().resumeSequence = next_;
+    }
 
     void forward(const FrameHeader& f) {
         FrameHeader* o = claimUnlessStopping(*out_, getHotWait(c_), stop_);
