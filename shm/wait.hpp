@@ -21,6 +21,7 @@ enum class WaitStrategy { BusySpin, SpinThenFutex, Blocking };
 struct alignas(64) WakeBlock {
     std::atomic<std::uint32_t> word{0};
     std::atomic<std::uint32_t> sleepers{0};
+    std::atomic<std::uint32_t> asleepMask{0};  // a queue's consumers asleep, by their bit (notifyLowestSleeper)
 };
 static_assert(std::atomic<std::uint32_t>::is_always_lock_free);
 
@@ -34,6 +35,16 @@ inline void futexWake(std::atomic<std::uint32_t>& word, int count) {
     syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE, count, nullptr, nullptr, 0);
 }
 
+// A waiter that only a wake naming one of its bits (or a plain futexWake) wakes; untilNs: absolute, CLOCK_MONOTONIC.
+inline void futexWaitBitset(std::atomic<std::uint32_t>& word, std::uint32_t expected, std::uint64_t untilNs, std::uint32_t bitset) {
+    timespec ts{static_cast<time_t>(untilNs / 1000000000ull), static_cast<long>(untilNs % 1000000000ull)};
+    syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAIT_BITSET, expected, &ts, nullptr, bitset);
+}
+// How many waiters it woke.
+inline long futexWakeBitset(std::atomic<std::uint32_t>& word, int count, std::uint32_t bitset) {
+    return syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_BITSET, count, nullptr, nullptr, bitset);
+}
+
 // Writer side: after publishing. A syscall only when somebody sleeps.
 inline void notify(WakeBlock& w) {
     // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
@@ -41,13 +52,19 @@ inline void notify(WakeBlock& w) {
     if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 0x7fffffff);
 }
 
-// As notify(), for a queue whose every item one consumer takes: waking the
-// others would only have them find nothing and sleep again (on two shared
-// cores they would also take the CPU from the one that does the work).
-inline void notifyOne(WakeBlock& w) {
+// As notify(), for a queue whose every item one consumer takes: wakes one
+// sleeping consumer, the lowest-numbered one asleep. Waking the others would
+// only have them find nothing and sleep again (on two shared cores taking
+// the CPU from the one that does the work); and while the first consumer
+// keeps up, every item is its own, so its caches and its warm start stay
+// with the stream. An item that comes while it works wakes the next.
+inline void notifyLowestSleeper(WakeBlock& w) {
     // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
     w.word.fetch_add(1, std::memory_order_release);
-    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 1);
+    // A consumer that set its bit but is already waking (or not yet asleep)
+    // wakes no one: try the next; each re-checks before it sleeps again.
+    for (std::uint32_t asleep = w.asleepMask.load(std::memory_order_seq_cst); asleep; asleep &= asleep - 1)
+        if (futexWakeBitset(w.word, 1, asleep & (~asleep + 1)) > 0) return;
 }
 
 // How long SpinThenFutex spins before it sleeps, per process, set by the
@@ -71,8 +88,10 @@ inline void cpuRelax() { __builtin_ia32_pause(); }
 // consume what it finds (take a frame): once it returns true it is not called again.
 // A read-only observer cannot announce itself as a sleeper (its mapping is
 // read-only), so it sleeps in bounded 2 ms slices and re-checks.
+// consumer >= 0: the waiter is that consumer of a queue (0..31), woken on
+// its own by notifyLowestSleeper.
 template <class Ready>
-bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Ready ready, bool readOnly = false) {
+bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Ready ready, bool readOnly = false, int consumer = -1) {
     for (;;) {
         if (strategy == WaitStrategy::BusySpin) {
             for (int i = 0; i < (1 << 30); ++i) {
@@ -94,16 +113,20 @@ bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Re
         if (deadlineNs && now >= deadlineNs) return false;
         if (strategy == WaitStrategy::BusySpin) continue;
         const std::uint32_t seen = w.word.load(std::memory_order_acquire);
-        if (!readOnly) w.sleepers.fetch_add(1, std::memory_order_seq_cst);
+        const std::uint32_t bit = consumer >= 0 ? 1u << consumer : 0;
+        if (bit) w.asleepMask.fetch_or(bit, std::memory_order_seq_cst);
+        else if (!readOnly) w.sleepers.fetch_add(1, std::memory_order_seq_cst);
         // Re-check after announcing ourselves, so a publish in between is not
         // missed. ready() may consume (take a frame), so a true here must be returned.
         const bool readyNow = ready();
         if (!readyNow) {
             std::uint64_t slice = 2000000;  // 2 ms: bounded, so a dead peer cannot strand us
             if (deadlineNs && deadlineNs - now < slice) slice = deadlineNs - now;
-            futexWait(w.word, seen, slice);
+            if (bit) futexWaitBitset(w.word, seen, now + slice, bit);
+            else futexWait(w.word, seen, slice);
         }
-        if (!readOnly) w.sleepers.fetch_sub(1, std::memory_order_seq_cst);
+        if (bit) w.asleepMask.fetch_and(~bit, std::memory_order_seq_cst);
+        else if (!readOnly) w.sleepers.fetch_sub(1, std::memory_order_seq_cst);
         if (readyNow) return true;
     }
 }

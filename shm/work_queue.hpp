@@ -138,7 +138,7 @@ public:
         // SYNC POINT: release pairs with the consumer's acquire of the sequence in tryTake().
         headAt(pos).sequence.store(pos + 1, std::memory_order_release);
         c.enqueuePos.store(pos + 1, std::memory_order_relaxed);
-        notifyOne(c.dataReady);  // each frame is one worker's
+        notifyLowestSleeper(c.dataReady);  // each frame is one worker's
         warmSlot(slotAt(pos + 1), slotBytes_);
     }
 
@@ -179,7 +179,7 @@ public:
     }
     Taken take(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         Taken t;
-        waitUntil(control().dataReady, w, deadlineNs, [&] { return (t = tryTake()).frame != nullptr; });
+        waitUntil(control().dataReady, w, deadlineNs, [&] { return (t = tryTake()).frame != nullptr; }, false, me_);
         return t;
     }
     // Gives the slot back; false if the producer took it back first (held past its deadline).

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -24,6 +25,8 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/registry.hpp"
 #include "rtmsk/reader.hpp"
+#include "shm/baton.hpp"
+#include "shm/work_queue.hpp"
 #include "pipeline_support.hpp"
 #include "test_support.hpp"
 
@@ -300,34 +303,75 @@ TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
 }
 
 #ifdef RTMSK_ALLOC_PROBE
+// The worker the markers queue prefers (the first in its registry: the
+// queue wakes the lowest-numbered sleeping worker, so at a rate it keeps up
+// with it takes every frame) stopped for `seconds` while it is idle: holding
+// no frame (its registry entry names none) and not the chain's baton, so
+// nothing is lost or held up, and the frames in between are the next worker's.
+void pauseThePreferredWorker(const std::string& instance, bool handedOver, double seconds) {
+    using Queue = shm::WorkQueue<pipeline::FrameHeader>;
+    std::optional<shm::Segment> queue;
+    for (int i = 0; i < 5000 && !queue; ++i, usleep(1000)) try {
+            queue.emplace(shm::Segment::attachUnchecked(instance, "markers", shm::ChannelKind::WorkQueue, shm::Access::ReadOnly));
+        } catch (const std::exception&) {
+        }
+    ASSERT_TRUE(queue) << "the run never created its markers queue";
+    std::this_thread::sleep_for(std::chrono::milliseconds(800));
+    const auto& control = *static_cast<const Queue::Control*>(queue->getPayload());
+    const pid_t worker = control.consumers[0].pid.load();
+    ASSERT_GT(worker, 0) << "no worker attached to the markers queue";
+    std::optional<shm::Segment> baton;
+    if (handedOver) baton.emplace(shm::Segment::attachUnchecked(instance, "chain-baton", shm::ChannelKind::Baton, shm::Access::ReadOnly));
+    const auto isIdle = [&] {
+        if (baton && static_cast<const shm::Baton::Control*>(baton->getPayload())->holder.load() == worker) return false;
+        return control.consumers[0].taking.load() == Queue::kNoPosition;
+    };
+    for (int attempt = 0;; ++attempt) {
+        ASSERT_LT(attempt, 2000) << "never caught the worker idle";
+        kill(worker, SIGSTOP);
+        usleep(2000);  // stopped for sure
+        if (isIdle()) break;
+        kill(worker, SIGCONT);
+        usleep(300);
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(seconds));
+    kill(worker, SIGCONT);
+}
+
 // The real-time path allocates nothing after warm-up, in every process of
 // the pipeline: each counts its allocations (the probe, preloaded, counts
 // every call of the C allocator, which operator new ends in) over its steady
 // frames and reports them when it stops. Muscles on, the named layouts with
-// two workers and one worker's chain, a replay looped to 600 frames at 600
-// frames/s. (Handed over, the baton and the state it carries allocate nothing either.)
+// two workers and one worker's chain, a replay looped to 1800 frames at 600
+// frames/s; with two workers, the one that takes the frames is paused for
+// 0.8 s on the way, so that the other has steady frames too. Handed over, the baton and the
+// state it carries allocate nothing either.
 TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
     const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
     const struct {
         const char* name;
         const char* processes;  // layout.processes
         int workers, expected;  // processes
-    } layouts[] = {{"fused", "\"fused\"", 2, 5},
-                   {"isolated", "\"isolated\"", 2, 8},
-                   {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3},
-                   {"handed_over", "\"fused_with_ik\"", 2, 5}};  // the workers run the stages after IK in turn; muscles alone
+        bool handedOver;
+    } layouts[] = {{"fused", "\"fused\"", 2, 5, false},
+                   {"isolated", "\"isolated\"", 2, 8, false},
+                   {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3, false},
+                   {"handed_over", "\"fused_with_ik\"", 2, 5, true}};  // the workers run the stages after IK in turn; muscles alone
     for (const auto& l : layouts) {
         const std::string layout = l.name;
         const std::string dir = tempDir("alloc_" + layout);
+        const std::string instance = "pa" + std::to_string(getpid()) + layout;
         const std::string config =
-            writeConfig(dir, "pa" + std::to_string(getpid()) + layout, l.workers, "10",
+            writeConfig(dir, instance, l.workers, "10",
                         "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = " + l.processes + "\n",
-                        "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"600\"\n");
+                        "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"1800\"\n");
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
-        const RunResult run = runPipeline(config);
+        const RunResult run = runPipeline(config, [&] {
+            if (l.workers > 1) pauseThePreferredWorker(instance, l.handedOver, 0.8);
+        });
         unsetenv("LD_PRELOAD");
         ASSERT_EQ(run.exitCode, 0) << run.output;
-        EXPECT_EQ(readAccount(run.output).recorded, 600u) << run.output;
+        EXPECT_EQ(readAccount(run.output).recorded, 1800u) << run.output;
         const std::regex line("rtmsk ([a-z+]+( [0-9]+)?): allocations after warm-up: ([0-9]+) in ([0-9]+) steady frames \\(([0-9]+) before\\)");
         int processes = 0;
         for (auto it = std::sregex_iterator(run.output.begin(), run.output.end(), line); it != std::sregex_iterator(); ++it) {
