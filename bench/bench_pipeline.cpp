@@ -132,7 +132,7 @@ int main(int argc, char** argv) {
     }
     if (only != "latency") {
         std::printf("\n(a) throughput, replay as fast as possible (frames/s, first acquired to last ID done)\n");
-        std::printf("  %-34s", "model \\ IK workers");
+        std::printf("  %-46s", "model \\ IK workers (layout: the default)");
         for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
         std::printf("\n");
         // The default layout (fused_with_ik with one worker, fused with more),
@@ -140,7 +140,7 @@ int main(int argc, char** argv) {
         for (bool raj : {false, true})
             for (const char* layout : {"", "fused_with_ik"}) {
                 const std::string model = raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 mk, 2 plates";
-                std::printf("  %-34s", (model + (*layout ? ", fused_with_ik" : "")).c_str());
+                std::printf("  %-46s", (model + (*layout ? ", fused_with_ik" : "")).c_str());
                 for (int w = 1; w <= maxWorkers; ++w) {
                     const std::string out = run(writeConfig("tp", raj, w, 0, 20000, {}, layout));
                     std::printf(" %9.0f", rtmsk::bench::findNumber(out, "throughput ([0-9.]+) frames/s"));
