@@ -274,6 +274,40 @@ TEST(ShmCrash, ConsumerKilledHoldingAFrameDoesNotWedgeTheOthers) {
     EXPECT_EQ(ra.values.at("count") + rb.values.at("count") + 10 + q.getReclaimed(), frames);
 }
 
+// One frame at a time, each after the last was taken: the queue wakes the
+// lowest-numbered sleeping consumer, so the first to attach takes nearly all
+// (the kernel's oldest-sleeper-first would deal them out in turn). The
+// other takes one only when its 2 ms sleep slice ends just then.
+TEST(ShmWait, AQueueWakesItsFirstSleepingConsumerSoOneTakesTheFramesWhileItKeepsUp) {
+    const std::string inst = instance();
+    Cleanup clean{{Segment::nameFor(inst, "work")}};
+    auto q = WorkQueue<TestFrame>::create(inst, "work", 64);
+    const auto& control = *static_cast<const WorkQueue<TestFrame>::Control*>(q.updSegment().getPayload());
+    const auto waitAsleep = [&](std::uint32_t bit) {
+        for (int i = 0; i < 5000 && !(control.dataReady.asleepMask.load() & bit); ++i) usleep(1000);
+        ASSERT_TRUE(control.dataReady.asleepMask.load() & bit) << "consumer " << bit << " never slept";
+    };
+    const Peer first = startPeer({"work-consume", inst, "work", "0"});
+    waitAsleep(1);
+    const Peer second = startPeer({"work-consume", inst, "work", "0"});
+    waitAsleep(2);
+    constexpr std::uint64_t kFrames = 200;
+    for (std::uint64_t i = 0; i < kFrames + 2; ++i) {
+        TestFrame* f = q.claim(WaitStrategy::SpinThenFutex, monotonicNanos() + 10'000'000'000ull);
+        ASSERT_NE(f, nullptr);
+        fill(*f, i < kFrames ? i : kEnd);
+        q.publish();
+        usleep(2000);
+    }
+    const PeerResult a = waitPeer(first), b = waitPeer(second);
+    ASSERT_EQ(a.exitCode, 0);
+    ASSERT_EQ(b.exitCode, 0);
+    EXPECT_EQ(a.values.at("count") + b.values.at("count"), kFrames);
+    EXPECT_GE(a.values.at("count"), kFrames * 8 / 10) << "the second consumer took " << b.values.at("count");
+    std::printf("first consumer %llu frames, second %llu\n", (unsigned long long)a.values.at("count"),
+                (unsigned long long)b.values.at("count"));
+}
+
 // The baton across processes: three take turns adding to the count it
 // carries, each reading the state block only when another held it since; a
 // lost turn, two holders at once or a stale copy would show in the count.
