@@ -360,6 +360,22 @@ TEST(HandedOverChain, AWorkerKilledHoldingTheBatonIsReclaimedAndTheOtherGoesOn) 
                 (unsigned long long)a.lost, m[1].str().c_str());
 }
 
+// The same two workers when the source dies: no end frame comes, so the
+// workers, once both have finished, pass on what is left and finish the
+// chain without one; the files are complete.
+TEST(HandedOverChain, TheSourceKilledStopsCleanlyWithCompleteFiles) {
+    const std::string dir = tempDir("baton_source");
+    const std::string config = writeConfig(dir, "rbs" + std::to_string(getpid()), 2, "1", "[layout]\nprocesses = \"fused_with_ik\"\n");
+    const RunResult run = runKillingStage(config, "acquisition");
+    EXPECT_EQ(run.exitCode, 1) << run.output;
+    EXPECT_NE(run.output.find("FAILED: acquisition stopped with signal 9"), std::string::npos) << run.output;
+    const FrameAccount a = readAccount(run.output);
+    EXPECT_TRUE(a.balances()) << run.output;
+    const long rows = expectCompleteTables(dir + "/out");
+    EXPECT_GT(rows, 10);
+    EXPECT_EQ(static_cast<std::uint64_t>(rows), a.recorded) << run.output;
+}
+
 // Issue 11, item 4.
 TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
     const std::string dir = tempDir("hung");

@@ -393,7 +393,7 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
             if (step == Stage::Step::Idle) {
                 // Its feeder in this process has finished (or stopped without
                 // passing the end on) and it is drained: it finishes too.
-                if (k == 1 && handover ? finishingChain : ended[k - 1]) {
+                if ((k == 1 && handover) ? finishingChain : ended[k - 1]) {
                     stages[k]->finishWithoutEndFrame();
                     ended[k] = 1;
                     self(self, k + 1);
