@@ -312,42 +312,51 @@ TEST(StalledStage, BacksUpIntoTheMarkersQueueAndNothingIsLost) {
 }
 
 // Two workers running the stages after IK in turn (fused_with_ik): one
-// killed while it holds the chain's baton. The supervisor reclaims the baton,
-// the other worker takes the stages over, the filter starting afresh
-// (counted), and every frame is recorded or counted, in order.
-TEST(HandedOverChain, AWorkerKilledHoldingTheBatonIsReclaimedAndTheOtherGoesOn) {
-    const std::string dir = tempDir("baton_kill");
-    const std::string config = writeConfig(dir, "rb" + std::to_string(getpid()), 2, "10", "[layout]\nprocesses = \"fused_with_ik\"\n",
-                                           "subject01_walk1.trc", 1024, kReplay, "loop = true\nmax_frames = \"1800\"\n");
-    bool killedHolding = false;
+// killed, or stopped (SIGSTOP), while it holds the chain's baton. Killed, the
+// supervisor reclaims the baton; stopped, the supervisor kills it after
+// ik.deadline_ms (it would hold every frame up until it resumed) and reclaims
+// it. Either way the other worker takes the stages over, the filter starting
+// afresh (counted), and every frame is recorded or counted, in order.
+class HandedOverChain : public ::testing::TestWithParam<int> {};
+TEST_P(HandedOverChain, AWorkerKilledOrStoppedHoldingTheBatonIsReclaimedAndTheOtherGoesOn) {
+    const int signal = GetParam();
+    const std::string dir = tempDir("baton_" + std::to_string(signal));
+    const std::string config = writeConfig(dir, "rb" + std::to_string(getpid()) + "s" + std::to_string(signal), 2, "10",
+                                           "[layout]\nprocesses = \"fused_with_ik\"\n", "subject01_walk1.trc", 1024, kReplay,
+                                           "loop = true\nmax_frames = \"1800\"\n");
+    bool caught = false;
+    pid_t worker = -1;
     const RunResult run = runPipeline(config, [&] {
         waitForEveryProcess(config);
         std::this_thread::sleep_for(300ms);
-        const pid_t worker = findStage(config, kIkChain, 1);
-        ASSERT_GT(worker, 0);
-        const shm::Segment seg =
-            shm::Segment::attachUnchecked(instanceOf(config), "chain-baton", shm::ChannelKind::Baton, shm::Access::ReadOnly);
+        // Either worker: the queue gives one of them nearly every frame at this rate.
+        const shm::Segment seg = shm::Segment::attachUnchecked(instanceOf(config), "chain-baton", shm::ChannelKind::Baton, shm::Access::ReadOnly);
         const auto& baton = *static_cast<const shm::Baton::Control*>(seg.getPayload());
-        // Caught holding it: stopped, checked again (it cannot let go while stopped), then killed.
-        for (auto until = std::chrono::steady_clock::now() + 2s; !killedHolding && std::chrono::steady_clock::now() < until;) {
-            if (baton.holder.load() != worker) continue;
-            kill(worker, SIGSTOP);
-            if (baton.holder.load() == worker) {
-                kill(worker, SIGKILL);
-                killedHolding = true;
+        const pid_t workers[2] = {findStage(config, kIkChain, 0), findStage(config, kIkChain, 1)};
+        // Caught holding it: stopped, checked again (it cannot let go while stopped), then signalled.
+        for (auto until = std::chrono::steady_clock::now() + 2s; !caught && std::chrono::steady_clock::now() < until;) {
+            const pid_t holder = baton.holder.load();
+            if (holder != workers[0] && holder != workers[1]) continue;
+            kill(holder, SIGSTOP);
+            if (baton.holder.load() == holder) {
+                caught = true, worker = holder;
+                if (signal == SIGKILL) kill(holder, SIGKILL);
+                else std::this_thread::sleep_for(600ms);  // killed by the supervisor meanwhile
             }
-            kill(worker, SIGCONT);
+            kill(holder, SIGCONT);
         }
     });
-    ASSERT_TRUE(killedHolding) << "worker 1 never held the baton in 2 s\n" << run.output;
+    ASSERT_TRUE(caught) << "no worker held the baton in 2 s\n" << run.output;
     ASSERT_EQ(run.exitCode, 0) << run.output;
-    EXPECT_NE(run.output.find("ik+sequencer+filter+dynamics 1 died running the stages after IK; the next worker takes them over"),
-              std::string::npos)
-        << run.output;
-    EXPECT_NE(run.output.find("ik+sequencer+filter+dynamics 1 died (signal 9); restarted"), std::string::npos) << run.output;
+    const std::string name = "ik\\+sequencer\\+filter\\+dynamics [01]";
+    if (signal == SIGSTOP)
+        EXPECT_TRUE(std::regex_search(run.output, std::regex(name + " was stopped for [0-9]+ ms holding the stages after IK; killing it"))) << run.output;
+    EXPECT_TRUE(std::regex_search(run.output, std::regex(name + " died running the stages after IK; the next worker takes them over"))) << run.output;
+    EXPECT_TRUE(std::regex_search(run.output, std::regex(name + " died \\(signal 9\\); restarted"))) << run.output;
     const FrameAccount a = readAccount(run.output);
     EXPECT_EQ(a.acquired, 1800u);
     EXPECT_EQ(a.restarts, 1u);
+    EXPECT_EQ(a.dropped, 0u) << run.output;
     EXPECT_TRUE(a.balances()) << run.output;
     EXPECT_LE(a.lost, 1u) << run.output;
     std::smatch m;
@@ -356,14 +365,16 @@ TEST(HandedOverChain, AWorkerKilledHoldingTheBatonIsReclaimedAndTheOtherGoesOn) 
     EXPECT_EQ(expectCompleteTables(dir + "/out"), static_cast<long>(a.recorded));
     const Table ik = readTable(dir + "/out/ik.mot");
     for (Eigen::Index f = 1; f < ik.time.size(); ++f) EXPECT_GT(ik.time[f], ik.time[f - 1]) << "duplicated or out of order at row " << f;
-    std::printf("baton holder killed: %llu of 1800 recorded, %llu lost, filter restarts %s\n", (unsigned long long)a.recorded,
-                (unsigned long long)a.lost, m[1].str().c_str());
+    std::printf("baton holder %s: %llu of 1800 recorded, %llu lost, filter restarts %s\n", signal == SIGKILL ? "killed" : "stopped",
+                (unsigned long long)a.recorded, (unsigned long long)a.lost, m[1].str().c_str());
 }
+INSTANTIATE_TEST_SUITE_P(Signals, HandedOverChain, ::testing::Values(SIGKILL, SIGSTOP),
+                         [](const auto& info) { return std::string(info.param == SIGKILL ? "Killed" : "Stopped"); });
 
 // The same two workers when the source dies: no end frame comes, so the
 // workers, once both have finished, pass on what is left and finish the
 // chain without one; the files are complete.
-TEST(HandedOverChain, TheSourceKilledStopsCleanlyWithCompleteFiles) {
+TEST(HandedOverSource, KilledStopsCleanlyWithCompleteFiles) {
     const std::string dir = tempDir("baton_source");
     const std::string config = writeConfig(dir, "rbs" + std::to_string(getpid()), 2, "1", "[layout]\nprocesses = \"fused_with_ik\"\n");
     const RunResult run = runKillingStage(config, "acquisition");

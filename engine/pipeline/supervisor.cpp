@@ -336,6 +336,15 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
     return pid;
 }
 
+// Stopped by a signal or a tracer (state T or t in /proc/<pid>/stat).
+bool isProcessStopped(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat;
+    if (!std::getline(in, stat)) return false;
+    const auto close = stat.rfind(')');  // the state follows the command name
+    return close != std::string::npos && close + 2 < stat.size() && (stat[close + 2] == 'T' || stat[close + 2] == 't');
+}
+
 // A stage of a handed-over chain after IK, in a worker's process other than
 // worker 0's: the same stage as worker 0's (one statistics slot, counted once).
 bool isSharedWithWorkerZero(const Child& ch, const StageSpec& spec, const PipelineConfig& c) {
@@ -420,6 +429,11 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
     std::string failure;
     std::vector<std::string> stalls;
     std::uint64_t stopStartNs = 0, nextHeartbeatCheckNs = 0;
+    // A worker stopped (SIGSTOP, a debugger) while it holds the chain's baton
+    // would hold every frame up until it resumes: after ik.deadline_ms it is
+    // killed, as if it had crashed there (reclaimed, restarted, the filter afresh).
+    pid_t stoppedHolder = 0;
+    std::uint64_t stoppedHolderSinceNs = 0;
     const auto beginStop = [&] {
         if (stopping) return;
         stopping = true;
@@ -442,6 +456,24 @@ RunSummary runPipeline(const PipelineConfig& c, bool quiet) {
                     ch.killed = true;
                     timedOut = true;
                 }
+            }
+        }
+        if (segments.chainBaton && !stopping) {
+            const pid_t holder = segments.chainBaton->getHolder();
+            if (holder <= 0 || !isProcessStopped(holder)) {
+                stoppedHolder = 0;
+            } else if (holder != stoppedHolder) {
+                stoppedHolder = holder, stoppedHolderSinceNs = now;
+            } else if (now - stoppedHolderSinceNs > static_cast<std::uint64_t>(c.ikDeadlineMs * 1e6)) {
+                for (const Child& ch : children)
+                    if (ch.pid == holder && isLive(ch)) {  // only a process of this run, never a pid the segment merely names
+                        std::fprintf(stderr,
+                                     "rtmsk run: %s was stopped for %.0f ms holding the stages after IK; killing it so that the other "
+                                     "workers take them over\n",
+                                     ch.getName().c_str(), (now - stoppedHolderSinceNs) * 1e-6);
+                        kill(holder, SIGKILL);
+                    }
+                stoppedHolder = 0;
             }
         }
         // A stage whose heartbeat stops (a driver read() that hangs, a frozen
