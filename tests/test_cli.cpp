@@ -168,10 +168,10 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     for (const char* run : {"pipeline at 200 Hz", "other at 200 Hz", "pipeline at 500 Hz", "other at 500 Hz"})
         EXPECT_NE(o.text.find(run), std::string::npos) << run << "\n" << o.text;
     EXPECT_NE(o.text.find("end-to-end p50 is"), std::string::npos) << o.text;
-    // The floor counts the layout's hand-offs: 2 fused, 4 isolated.
-    EXPECT_NE(o.text.find("pipeline at 200 Hz (layout fused)"), std::string::npos) << o.text;
+    // The floor counts the layout's hand-offs: 1 with the workers going on with their frames (the default), 4 isolated.
+    EXPECT_NE(o.text.find("pipeline at 200 Hz (layout fused_with_ik)"), std::string::npos) << o.text;
     EXPECT_NE(o.text.find("other at 200 Hz (layout isolated)"), std::string::npos) << o.text;
-    EXPECT_NE(o.text.find("floor: 2 hand-offs"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("floor: 1 hand-off x"), std::string::npos) << o.text;
     EXPECT_NE(o.text.find("floor: 4 hand-offs"), std::string::npos) << o.text;
     EXPECT_NE(o.text.find("stages' CPU "), std::string::npos) << o.text;
     EXPECT_NE(o.text.find("dropped 0, lost 0"), std::string::npos) << o.text;

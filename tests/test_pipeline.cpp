@@ -158,16 +158,18 @@ TEST(PipelineLayouts, EveryLayoutRecordsTheSameTables) {
     }
 }
 
-// Without layout.processes: the one worker goes on with its frame (the
-// README's table: the lowest latency), unless [cpus] puts the stages after
-// it elsewhere; several workers get the fused chain.
-TEST(PipelineLayouts, TheDefaultFusesIntoTheOneWorkerUnlessPinnedApart) {
+// Without layout.processes: the worker goes on with its frame (the README's
+// table: the lowest latency; with several, the one holding the baton),
+// unless [cpus] puts the stages after it elsewhere.
+TEST(PipelineLayouts, TheDefaultFusesIntoTheWorkersUnlessPinnedApart) {
     const struct {
         int workers;
         const char* extra;
         const char* layout;
     } cases[] = {{1, "", "fused_with_ik"},
-                 {2, "", "fused"},
+                 {2, "", "fused_with_ik"},
+                 {2, "[cpus]\nik = [0, 1]\n", "fused_with_ik"},
+                 {2, "[cpus]\nik = [0, 1]\ndynamics = 0\n", "fused"},
                  {1, "[cpus]\nik = [0]\n", "fused_with_ik"},
                  {1, "[cpus]\nik = [0]\nfilter = 0\n", "fused_with_ik"},
                  {1, "[cpus]\nik = [0]\nsequencer = 1\n", "fused"},
@@ -284,12 +286,14 @@ TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion
     EXPECT_LT(worst, 1e-6);
     EXPECT_LT(worstForce, 1e-3);
     // The muscles are a stage of their own, after dynamics (its own span in
-    // every frame's latency), in the default layout's process.
-    std::smatch through;
-    ASSERT_TRUE(std::regex_search(run.output, through, std::regex("dynamics ([0-9]+)/[0-9]+ muscles ([0-9]+)/([0-9]+) recorder"))) << run.output;
-    EXPECT_EQ(through[1], through[2]);
-    EXPECT_EQ(through[2], through[3]);
-    EXPECT_NE(run.output.find("processes (layout fused)"), std::string::npos) << run.output;
+    // every frame's latency); with two workers in the default layout, which
+    // hands the stages after IK between the workers, a process of its own.
+    std::smatch dynamics, muscles;
+    ASSERT_TRUE(std::regex_search(run.output, dynamics, std::regex(" dynamics ([0-9]+)/[0-9]+ "))) << run.output;
+    ASSERT_TRUE(std::regex_search(run.output, muscles, std::regex(" muscles ([0-9]+)/([0-9]+) "))) << run.output;
+    EXPECT_EQ(dynamics[1], muscles[1]);
+    EXPECT_EQ(muscles[1], muscles[2]);
+    EXPECT_NE(run.output.find("5 processes (layout fused_with_ik)"), std::string::npos) << run.output;
     const Table latency = readTable(dir + "/out/latency.sto");
     const int span = latency.requireColumn("id_done_to_muscles_done_us", latency.file);
     EXPECT_GT(latency.data.col(span).minCoeff(), 0.0) << "a frame did not pass through the muscles stage";
@@ -512,13 +516,15 @@ TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted)
         const std::string seg = "/dev/shm/rtmsk." + instance + ".stats-recorder";
         for (int i = 0; i < 10000 && !fs::exists(seg); ++i) usleep(1000);
         std::this_thread::sleep_for(std::chrono::milliseconds(600));
-        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik " + config + " 1 [0-9]+'";
+        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik(\\+sequencer\\+filter\\+dynamics)? " + config + " 1 [0-9]+'";
         EXPECT_EQ(std::system(cmd.c_str()), 0) << "no IK worker to kill";
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
-    ASSERT_TRUE(std::regex_search(run.output, m, std::regex("ik 1 died \\(signal 9\\); restarted in ([0-9.]+) ms"))) << run.output;
-    EXPECT_LT(std::stod(m[1]), 100.0);
+    ASSERT_TRUE(std::regex_search(run.output, m,
+                                  std::regex("ik(\\+sequencer\\+filter\\+dynamics)? 1 died \\(signal 9\\); restarted in ([0-9.]+) ms")))
+        << run.output;
+    EXPECT_LT(std::stod(m[2]), 100.0);
     const FrameAccount a = readAccount(run.output);
     std::printf("killed worker: acquired %llu, recorded %llu, dropped %llu, lost %llu (taken from the worker %llu)\n",
                 (unsigned long long)a.acquired, (unsigned long long)a.recorded, (unsigned long long)a.dropped, (unsigned long long)a.lost,

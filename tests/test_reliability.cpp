@@ -104,15 +104,17 @@ void waitForEveryProcess(const std::string& config) {
     const std::size_t n = countProcesses(config);
     waitFor([&] { return findStages(config).size() == n; }, 5s);
 }
-// The one IK worker's process going on with the frame it solved (ik.workers = 1).
+// An IK worker's process going on with the frame it solved (the default layout).
 constexpr const char* kIkChain = "ik+sequencer+filter+dynamics";
 // Every stage in a process of its own, so that one stage can be killed.
 const std::string kIsolated = "[layout]\nprocesses = \"isolated\"\n";
-// The layout a kill test runs: a chain's name is killed in the default layout.
+// The IK workers alone, the stages after them in one process.
+const std::string kFused = "[layout]\nprocesses = \"fused\"\n";
+// The layout a kill test runs: one with a process of that name.
 std::string layoutToKill(const std::string& process) {
     if (process == "sequencer+filter+dynamics+recorder") return "[layout]\nprocesses = \"fused_with_recorder\"\n";
     if (process == kIkChain) return "[layout]\nprocesses = [\"" + std::string(kIkChain) + "\"]\n";
-    return process.find('+') != std::string::npos ? "" : kIsolated;
+    return process.find('+') != std::string::npos ? kFused : kIsolated;
 }
 
 // A 2.5 s real-rate run in which `role` is killed 0.7 s after every process runs.
@@ -217,7 +219,7 @@ TEST(FrozenWorker, ItsFrameIsTakenBackAtTheDeadlineAndTheOthersGoOn) {
     // worker's slot 0.43 s after the freeze: after the 200 ms deadline (so
     // nothing is dropped while it waits), and early enough that the run is
     // still going however long catching the worker took on a loaded machine.
-    const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", "", "subject01_walk1.trc", 256, kReplay,
+    const std::string config = writeConfig(dir, "rf" + std::to_string(getpid()), 2, "10", kFused, "subject01_walk1.trc", 256, kReplay,
                                            "loop = true\nmax_frames = \"3000\"\n");
     int frozenIndex = -1;
     const RunResult run = runPipeline(config, [&] {
@@ -436,7 +438,7 @@ TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
     const RunResult run = runPipeline(config, [&](pid_t supervisor) {
         waitForEveryProcess(config);
         std::this_thread::sleep_for(700ms);
-        const pid_t worker = findStage(config, "ik", 1);
+        const pid_t worker = findStage(config, kIkChain, 1);  // the default layout's worker
         signalProcess(worker, SIGKILL);
         signalProcess(supervisor, SIGINT);
         const auto s0 = std::chrono::steady_clock::now();
@@ -448,7 +450,7 @@ TEST(WorkerDiesAsTheStopBegins, NoStallAndCompleteFiles) {
     // Restarted before the stop was seen (exit 0; a replacement started as the stop
     // began drains like the others), or failed during it (exit 1, named).
     if (run.exitCode != 0) {
-        EXPECT_NE(run.output.find("FAILED: ik 1 stopped with signal 9"), std::string::npos) << run.output;
+        EXPECT_NE(run.output.find("FAILED: " + std::string(kIkChain) + " 1 stopped with signal 9"), std::string::npos) << run.output;
     }
     EXPECT_TRUE(readAccount(run.output).balances()) << run.output;
     expectCompleteTables(dir + "/out");

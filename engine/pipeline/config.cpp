@@ -259,11 +259,11 @@ PipelineConfig readPipelineConfig(const std::string& path) {
 }
 
 const char* PipelineConfig::getDefaultLayout(const PipelineConfig& c) {
-    if (c.ikWorkers != 1) return "fused";
     const int ik = c.getCpu("ik", 0);
     for (const auto& chain : getNamedLayout("fused_with_ik", c))
         for (const std::string& role : chain)
-            if (const int cpu = c.getCpu(role, 0); cpu >= 0 && cpu != ik) return "fused";  // pinned where the worker is not
+            // Pinned where the one worker is not, or at all with several (the stages after IK go with the baton).
+            if (const int cpu = c.getCpu(role, 0); role != "ik" && cpu >= 0 && (c.ikWorkers > 1 || cpu != ik)) return "fused";
     return "fused_with_ik";
 }
 

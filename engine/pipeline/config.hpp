@@ -70,9 +70,9 @@ struct PipelineConfig {
     // code starts isolated (no chains) until it names chains.
     std::string layoutName = "isolated";  // the name, or "custom" for a list
     std::vector<std::vector<std::string>> chains;
-    // One worker goes on with its frame itself (one hand-off fewer), unless
-    // [cpus] pins it apart from the stages after it; more workers share those
-    // stages in a process of their own.
+    // The worker goes on with its frame itself (one hand-off fewer; with
+    // several, the one that finished the next frame), unless [cpus] pins
+    // the stages after it apart ("fused": they share a process of their own).
     static const char* getDefaultLayout(const PipelineConfig& c);
     std::uint32_t channelCapacity = 1024;
     double sequencerWaitMs = 100;  // a frame still missing after this is declared lost

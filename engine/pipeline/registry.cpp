@@ -425,11 +425,14 @@ int runStage(const std::string& name, const PipelineConfig& config, int index, p
             workers.push_back(shm::LatestValue<StageStats>::attach(config.instance, getStatsChannelName(head, i)));
     // Handed over, once this worker's input ended: it stays until the chain
     // has ended (the recorder's upstream is whoever last ran dynamics), running
-    // it while the baton is free; when every worker has ended or died, the
-    // frames left are passed on and the chain finished, end frame or not.
+    // it while the baton is free. The chain ends with the last worker's end
+    // frame; only in a stop (as a stage alone would), once every worker has
+    // ended or died, are the frames left passed on and the chain finished
+    // without one. Not before: a worker that has not started yet, or is
+    // being restarted, reads as gone, and its end frame is still to come.
     const auto finishChain = [&] {
         while (!handover->isEnded()) {
-            const bool everyWorkerDone = isUpstreamFinished(workers);
+            const bool everyWorkerDone = gStop.load() && isUpstreamFinished(workers);
             handover->run([&] {
                 passOn(passOn, 1);
                 if (!ended.back() && everyWorkerDone) {
