@@ -135,12 +135,12 @@ int main(int argc, char** argv) {
         std::printf("  %-46s", "model \\ IK workers (layout: the default)");
         for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
         std::printf("\n");
-        // The default layout (fused_with_ik with one worker, fused with more),
-        // then the workers running the stages after IK themselves (fused_with_ik).
+        // The default layout (fused_with_ik: the workers run the stages after
+        // IK themselves), then those stages in a process of their own (fused).
         for (bool raj : {false, true})
-            for (const char* layout : {"", "fused_with_ik"}) {
+            for (const char* layout : {"", "fused"}) {
                 const std::string model = raj ? "Rajagopal + couplers (L), 41 mk" : "gait2392 (J), 31 mk, 2 plates";
-                std::printf("  %-46s", (model + (*layout ? ", fused_with_ik" : "")).c_str());
+                std::printf("  %-46s", (model + (*layout ? ", fused" : "")).c_str());
                 for (int w = 1; w <= maxWorkers; ++w) {
                     const std::string out = run(writeConfig("tp", raj, w, 0, 20000, {}, layout));
                     std::printf(" %9.0f", rtmsk::bench::findNumber(out, "throughput ([0-9.]+) frames/s"));
