@@ -130,3 +130,43 @@ TEST(RealtimeLowpass, GainPhaseAndDerivativesMatchTheTransferFunction) {
         }
     }
 }
+
+// The state carried between processes (the pipeline's stages after IK, run by
+// whichever IK worker holds the baton): a filter restored from another's
+// saved state continues bit for bit, across jittered steps and a step of a
+// new length right after the restore (its discretisation travels too).
+TEST(RealtimeLowpass, ARestoredFilterContinuesBitForBit) {
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> jitter(0.7, 1.3), value(-1, 1);
+    RealtimeLowpass original(3, 6.0), moved(3, 6.0);
+    Eigen::VectorXd u(3);
+    const auto sample = [&] {
+        for (int i = 0; i < 3; ++i) u[i] = value(rng);
+    };
+    sample();
+    original.reset(u);
+    for (int i = 0; i < 500; ++i) sample(), original.update(1e-2 * jitter(rng), u);
+    std::vector<double> state(original.getStateSize());
+    original.saveState(state.data());
+    moved.restoreState(state.data());
+    ASSERT_TRUE(moved.isStarted());
+    for (int i = 0; i < 500; ++i) {
+        sample();
+        const double dt = i == 0 ? 0.0123 : 1e-2 * jitter(rng);
+        original.update(dt, u);
+        moved.update(dt, u);
+        for (int k = 0; k < 3; ++k) {
+            ASSERT_EQ(moved.getValue()[k], original.getValue()[k]) << "step " << i;
+            ASSERT_EQ(moved.getRate()[k], original.getRate()[k]) << "step " << i;
+            ASSERT_EQ(moved.getAcceleration()[k], original.getAcceleration()[k]) << "step " << i;
+        }
+    }
+    // Cleared, it starts again at rest on its next input, as a new filter does.
+    moved.clear();
+    RealtimeLowpass fresh(3, 6.0);
+    sample();
+    moved.update(0.01, u);
+    fresh.update(0.01, u);
+    EXPECT_EQ(moved.getValue(), fresh.getValue());
+    EXPECT_EQ(moved.getRate(), fresh.getRate());
+}
