@@ -47,16 +47,29 @@ std::string AbiFingerprint::describe() const {
     return s.str();
 }
 
+namespace {
+// The state letter in /proc/<pid>/stat, after the command name (which may
+// itself hold a ')'); 0 without such a process, '?' when unreadable.
+char readProcessState(pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat;
+    if (!std::getline(in, stat)) return 0;
+    const auto close = stat.rfind(')');
+    if (close == std::string::npos || close + 2 >= stat.size()) return '?';
+    return stat[close + 2];
+}
+}  // namespace
+
 bool isProcessAlive(pid_t pid) {
     if (pid <= 0) return false;
     if (kill(pid, 0) != 0 && errno == ESRCH) return false;
-    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-    std::string stat;
-    if (!std::getline(in, stat)) return false;
-    const auto close = stat.rfind(')');
-    if (close == std::string::npos || close + 2 >= stat.size()) return true;
-    const char state = stat[close + 2];
-    return state != 'Z' && state != 'X';
+    const char state = readProcessState(pid);
+    return state != 0 && state != 'Z' && state != 'X';
+}
+
+bool isProcessStopped(pid_t pid) {
+    const char state = pid > 0 ? readProcessState(pid) : 0;
+    return state == 'T' || state == 't';
 }
 
 std::uint64_t processStartTime(pid_t pid) {

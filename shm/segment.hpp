@@ -175,6 +175,8 @@ private:
 
 // False once pid has exited, also while it is an unreaped zombie.
 bool isProcessAlive(pid_t pid);
+// Stopped by a signal or a tracer (SIGSTOP, a debugger): alive, but runs nothing.
+bool isProcessStopped(pid_t pid);
 
 // Start time of a process from /proc, 0 if unknown.
 std::uint64_t processStartTime(pid_t pid);

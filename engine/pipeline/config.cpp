@@ -217,7 +217,7 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     for (const auto& chain : c.chains) {
         int pinned = -1;
         std::string pinnedBy;
-        const bool handedOver = findStage(chain.front()).perWorker && c.ikWorkers > 1;
+        const bool handedOver = handsOverWhatFollows(findStage(chain.front()), c);
         for (const std::string& role : chain)
             if (const int cpu = c.getCpu(role, 0); cpu >= 0) {
                 if (handedOver && role != chain.front())

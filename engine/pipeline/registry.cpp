@@ -120,7 +120,7 @@ void checkChain(const std::vector<std::string>& roles, const PipelineConfig& c) 
         // move may be among them.
         if (spec.perWorker && previous)
             throw Error("chain \"" + chain + "\": " + role + " runs one process per IK worker and cannot follow another stage in a chain");
-        const bool handedOver = previous && findStage(roles.front()).perWorker && c.ikWorkers > 1;
+        const bool handedOver = previous && handsOverWhatFollows(findStage(roles.front()), c);
         if (handedOver && (!spec.output || std::string(spec.role) == "muscles"))
             throw Error("chain \"" + chain + "\": with ik.workers = " + std::to_string(c.ikWorkers) +
                         " the stages after IK pass between the workers' processes, and " + role +
@@ -169,7 +169,8 @@ std::vector<ProcessSpec> getProcessLayout(const PipelineConfig& c) {
     return layout;
 }
 
-bool isHandedOver(const ProcessSpec& p, const PipelineConfig& c) { return p.getHead().perWorker && p.stages.size() > 1 && c.ikWorkers > 1; }
+bool handsOverWhatFollows(const StageSpec& head, const PipelineConfig& c) { return head.perWorker && c.ikWorkers > 1; }
+bool isHandedOver(const ProcessSpec& p, const PipelineConfig& c) { return p.stages.size() > 1 && handsOverWhatFollows(p.getHead(), c); }
 std::uint32_t getHandoverStateBytes(const ProcessSpec& p) {
     return kHandoverRegionBytes * static_cast<std::uint32_t>(p.stages.size());  // the header takes the head's region
 }

@@ -60,6 +60,9 @@ struct ProcessSpec {
 // order runs them, holding the chain's baton (shm/baton.hpp; channel
 // kChainBaton), their state passed on with it (Stage::takeOver).
 bool isHandedOver(const ProcessSpec& process, const PipelineConfig& config);
+// The rule under it: the stages after `head` in its chain are handed over
+// (a per-worker head, with several workers).
+bool handsOverWhatFollows(const StageSpec& head, const PipelineConfig& config);
 // The baton's state block: a header (ChainHandover in registry.cpp), then a
 // region of kHandoverRegionBytes for each stage after the head.
 inline constexpr std::uint32_t kHandoverRegionBytes = 64 * 1024;

@@ -46,9 +46,7 @@ Stats::Stats(const PipelineConfig& c, const std::string& role, int index, bool a
       pid_(static_cast<std::uint64_t>(getpid())),
       pidStartTime_(processStartTime(getpid())) {
     if (!announce) return;
-    slot_.read(s_);  // a restarted worker continues its predecessor's counts
-    s_.pid = pid_;
-    s_.pidStartTime = pidStartTime_;
+    takeOver();       // a restarted worker continues its predecessor's counts
     slot_.write(s_);  // heartbeat unchanged: not ready yet
 }
 void Stats::takeOver() {

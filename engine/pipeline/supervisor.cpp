@@ -336,15 +336,6 @@ pid_t spawn(const PipelineConfig& c, const Child& ch, bool& fifoWarned) {
     return pid;
 }
 
-// Stopped by a signal or a tracer (state T or t in /proc/<pid>/stat).
-bool isProcessStopped(pid_t pid) {
-    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
-    std::string stat;
-    if (!std::getline(in, stat)) return false;
-    const auto close = stat.rfind(')');  // the state follows the command name
-    return close != std::string::npos && close + 2 < stat.size() && (stat[close + 2] == 'T' || stat[close + 2] == 't');
-}
-
 // A stage of a handed-over chain after IK, in a worker's process other than
 // worker 0's: the same stage as worker 0's (one statistics slot, counted once).
 bool isSharedWithWorkerZero(const Child& ch, const StageSpec& spec, const PipelineConfig& c) {

@@ -81,25 +81,24 @@ public:
         if (last && !ctx.handedOver) published_ = last->sequence + 1;
     }
 
-    // Handed over: each plate's foot and whether a contact holds it (loads.bodies = "auto").
-    std::size_t getHandoverBytes() const override { return 2 * sizeof(std::int32_t) * plateBody_.size(); }
+    // Handed over: with loads.bodies = "auto", each plate's foot and whether
+    // a contact holds it (named bodies never change).
+    std::size_t getHandoverBytes() const override { return feet_.empty() ? 0 : 2 * sizeof(std::int32_t) * plateBody_.size(); }
     void takeOver(const std::byte* state, bool) override {
         stats_.takeOver();
         if (out_) out_->continueAfterOtherWriter();
         const FrameHeader* last = toMuscles_ ? toMuscles_->getLastPublished() : out_->getLastPublished();
         published_ = last ? last->sequence + 1 : 0;
-        for (std::size_t p = 0; p < plateBody_.size(); ++p) {
-            std::int32_t foot[2];
+        for (std::size_t p = 0; p < plateBody_.size() && !feet_.empty(); ++p) {
+            std::int32_t foot[2] = {feet_[0].body, 0};  // afresh: as the constructor chose
             if (state) std::memcpy(foot, state + sizeof foot * p, sizeof foot);
-            if (!feet_.empty()) {  // afresh: as the constructor chose
-                plateBody_[p] = state ? foot[0] : feet_[0].body;
-                latched_[p] = state ? foot[1] != 0 : false;
-            }
+            plateBody_[p] = foot[0];
+            latched_[p] = foot[1] != 0;
         }
     }
     void handOver(std::byte* state) override {
-        for (std::size_t p = 0; p < plateBody_.size(); ++p) {
-            const std::int32_t foot[2] = {plateBody_[p], !feet_.empty() && latched_[p] ? 1 : 0};
+        for (std::size_t p = 0; p < plateBody_.size() && !feet_.empty(); ++p) {
+            const std::int32_t foot[2] = {plateBody_[p], latched_[p] ? 1 : 0};
             std::memcpy(state + sizeof foot * p, foot, sizeof foot);
         }
         stats_.publish();
