@@ -86,10 +86,10 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     IkTrialOptions options;
     options.tasks = setup.tasks;
     options.timeRange = setup.timeRange;
-    IkTrialBinding bind = bindIkTrial(model, trc, options);
+    IkTaskBinding bind = bindIkTrial(model, trc, options);
     if (markerLimit < static_cast<int>(bind.markerTasks.size())) {
         bind.markerTasks.resize(markerLimit);
-        bind.trcMarker.resize(markerLimit);
+        bind.sourceMarker.resize(markerLimit);
     }
     const int nm = static_cast<int>(bind.markerTasks.size());
     const std::string key = std::string(trial.name) + " " + std::to_string(nm);
@@ -115,7 +115,7 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
         const int n = static_cast<int>(rows.size()), period = std::max(1, 2 * (n - 1));
         const int m = f % period;
         const int row = rows[static_cast<std::size_t>(m < n ? m : period - m)];
-        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.sourceMarker[i]).transpose();
     };
 
     // rtmsk: the first frame assembles from the default pose and is not timed.

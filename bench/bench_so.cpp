@@ -22,7 +22,7 @@
 #include "multibody/geometry_path.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "tools/id_tool.hpp"
 #include "tools/so_tool.hpp"
 #include "bench_support.hpp"
@@ -83,7 +83,7 @@ int main(int argc, char** argv) {
         const ExternalLoadsSpec spec = readExternalLoads(dir + "/opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml");
         const ExternalLoads loads(&model, spec, readTable(spec.dataFile));
         const StaticOptimizationProblem problem(
-            model, bindReserves(model, readActuators(dir + "/opensim46/caseJ_so/subject01_SO_Actuators.xml")), {});
+            model, bindActuators(model, readActuators(dir + "/opensim46/caseJ_so/subject01_SO_Actuators.xml")), {});
         const int n = model.getNumCoordinates(), m = problem.getNumActuators();
         // Case J's frames: the AnalyzeTool samples from 0.492 to 1.596 s.
         std::vector<Eigen::VectorXd> Q, QD, TAU;

@@ -8,7 +8,7 @@ target_include_directories(rtmsk_common INTERFACE ${ENGINE_DIR})
 
 # Model, joint functions, kinematics, loads.
 add_library(rtmsk_multibody multibody/function.cpp multibody/model.cpp multibody/kinematics.cpp multibody/geometry_path.cpp multibody/wrapping.cpp multibody/muscle_model.cpp multibody/bezier_curve.cpp multibody/passive_force.cpp
-            multibody/loads.cpp)
+            multibody/loads.cpp multibody/actuator.cpp)
 target_link_libraries(rtmsk_multibody PUBLIC rtmsk_common Eigen3::Eigen)
 
 # Filters and splines.
@@ -20,7 +20,7 @@ add_library(rtmsk_io io/table_io.cpp io/trc_io.cpp io/c3d_io.cpp)
 target_link_libraries(rtmsk_io PUBLIC rtmsk_common Eigen3::Eigen)
 
 # OpenSim's model and setup files.
-add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/setup/ik_setup.cpp parsers/setup/id_setup.cpp parsers/setup/scale_setup.cpp parsers/setup/so_setup.cpp parsers/setup/imu_setup.cpp
+add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/osim/osim_document.cpp parsers/setup/ik_setup.cpp parsers/setup/id_setup.cpp parsers/setup/scale_setup.cpp parsers/setup/so_setup.cpp parsers/setup/imu_setup.cpp
             parsers/setup/external_loads_setup.cpp)
 target_link_libraries(rtmsk_parsers PUBLIC rtmsk_multibody tinyxml2::tinyxml2)
 
@@ -28,10 +28,17 @@ target_link_libraries(rtmsk_parsers PUBLIC rtmsk_multibody tinyxml2::tinyxml2)
 add_library(rtmsk_algorithm algorithm/ik/ik.cpp algorithm/inverse_dynamics.cpp algorithm/static_optimization.cpp)
 target_link_libraries(rtmsk_algorithm PUBLIC rtmsk_multibody)
 
-# The OpenSim-equivalent offline chains.
-add_library(rtmsk_tools tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/imu_tool.cpp tools/external_loads.cpp tools/lab_trial.cpp tools/delay_analysis.cpp)
+# What the batch tools and the live stages share about a trial: external
+# loads, the lab trial (C3D plates, feet), IK task binding and the fit
+# report, the joint-load layout, IMU placement, the SO problem. Below
+# pipeline/ and the drivers, so neither needs a batch tool.
+add_library(rtmsk_trial trial/external_loads.cpp trial/lab_trial.cpp trial/ik_tasks.cpp trial/joint_loads.cpp trial/imu_placement.cpp trial/so_problem.cpp)
 # rtmsk_driver_sdk: header-only, for the lab-axes and plate-load conventions every driver shares.
-target_link_libraries(rtmsk_tools PUBLIC rtmsk_algorithm rtmsk_parsers rtmsk_io rtmsk_signal PRIVATE rtmsk_driver_sdk)
+target_link_libraries(rtmsk_trial PUBLIC rtmsk_algorithm rtmsk_parsers rtmsk_io rtmsk_signal PRIVATE rtmsk_driver_sdk)
+
+# The OpenSim-equivalent offline chains (the batch tools).
+add_library(rtmsk_tools tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/imu_tool.cpp tools/delay_analysis.cpp)
+target_link_libraries(rtmsk_tools PUBLIC rtmsk_trial)
 
 # Synthetic trials with known answers.
 add_library(rtmsk_synthetic synthetic/synthetic_gait.cpp)

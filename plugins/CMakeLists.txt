@@ -26,7 +26,7 @@ function(rtmsk_driver name)
 endfunction()
 
 rtmsk_driver(rtmsk_driver_file_replay file_replay/file_replay.cpp)
-target_link_libraries(rtmsk_driver_file_replay PRIVATE rtmsk_tools)
+target_link_libraries(rtmsk_driver_file_replay PRIVATE rtmsk_trial)
 rtmsk_driver(rtmsk_driver_synthetic synthetic/synthetic.cpp)
 target_link_libraries(rtmsk_driver_synthetic PRIVATE rtmsk_synthetic rtmsk_parsers)
 rtmsk_driver(rtmsk_driver_orientation_replay orientation_replay/orientation_replay.cpp)

@@ -30,6 +30,7 @@ endif()
 rtmsk_test(test_filters reference test_filters.cpp)
 rtmsk_test(test_id_opensim reference test_id_opensim.cpp)
 rtmsk_test(test_id_identities reference test_id_identities.cpp)
+target_link_libraries(test_id_identities PRIVATE rtmsk_driver_sdk)
 rtmsk_test(test_filter_delay reference test_filter_delay.cpp)
 rtmsk_test(test_demo reference test_demo.cpp)
 
@@ -179,3 +180,8 @@ rtmsk_test(test_imu reference test_imu.cpp)
 target_link_libraries(test_imu PRIVATE rtmsk_driver_host)
 target_compile_definitions(test_imu PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>")
 add_dependencies(test_imu rtmsk)
+
+# The tree's own rules, checked as tests: no script of CI or the tests ends a
+# pipe early under pipefail (tests/lint/check_scripts.sh says why).
+add_test(NAME lint_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_scripts.sh ${CMAKE_SOURCE_DIR})
+set_tests_properties(lint_scripts PROPERTIES TIMEOUT 60 LABELS unit)

@@ -30,7 +30,7 @@ target_link_libraries(c_reader PRIVATE rtmsk::client)
 CMAKE
 cmake -S "$work/lab" -B "$work/lab/build" -DCMAKE_PREFIX_PATH="$prefix" >/dev/null
 cmake --build "$work/lab/build" >/dev/null
-"$work/lab/build/c_reader" --help | grep -q usage
+grep -q usage <<<"$("$work/lab/build/c_reader" --help)"
 said=$("$work/lab/build/c_reader" "nothing$$" 2>&1 || true)
 grep -q "no rtmsk pipeline" <<<"$said" || { echo "install_check: c_reader did not say no pipeline runs: $said" >&2; exit 1; }
 echo "install_check: a program outside the tree found rtmsk::client with find_package(rtmsk)"

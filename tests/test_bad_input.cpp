@@ -211,7 +211,7 @@ TEST(NanMarkers, DropOutOfTheirFrameOnly) {
 }
 
 // ---- inverse dynamics inputs -------------------------------------------------
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "tools/id_tool.hpp"
 
 namespace {

@@ -10,6 +10,7 @@
 
 #include <memory>
 
+#include "rtmsk/driver_lab.hpp"
 #include "cases.hpp"
 #include "tools/id_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
@@ -17,6 +18,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_inverse_dynamics.hpp"
 #include "reference/simbody_system.hpp"
+#include "rtmsk/driver_lab.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -212,10 +214,11 @@ TEST(PlateLoads, RawPlateOutputEqualsCenterOfPressureForm) {
             const Eigen::Vector3d momentAboutOrigin = (l.point - origin).cross(l.force) + l.torque;
             plateForm.push_back(makePlateLoad(l.body, origin, l.force, momentAboutOrigin));
             if (l.force.y() > 50) {
-                const CenterOfPressure cop = calcCenterOfPressure(origin, l.force, momentAboutOrigin, 20.0, {});
-                EXPECT_TRUE(cop.valid);
+                // The drivers' plate load (rtmsk/driver_lab.hpp), from a horizontal plate's reading at that origin.
+                double load[9];
+                plugins::calcPlateLoad({l.force, momentAboutOrigin, origin, Eigen::Vector3d::UnitY()}, Eigen::Matrix3d::Identity(), 20.0, load);
                 // The file's torque is a free torque about the vertical: the COP comes back exactly.
-                worstCop = std::max(worstCop, (cop.point - l.point).norm());
+                worstCop = std::max(worstCop, (Eigen::Vector3d(load + 3) - l.point).norm());
                 ++copsChecked;
             }
         }
@@ -230,17 +233,22 @@ TEST(PlateLoads, RawPlateOutputEqualsCenterOfPressureForm) {
     EXPECT_LT(worstCop, 1e-9);
 }
 
-TEST(PlateLoads, CenterOfPressureHoldsWhenTheFootIsOff) {
-    const Eigen::Vector3d origin(0, 0, 0);
-    CenterOfPressure cop = calcCenterOfPressure(origin, {10, 600, 5}, {-0.6 * 600, 2.0, 0.2 * 600}, 20.0, {});
-    ASSERT_TRUE(cop.valid);
-    EXPECT_NEAR(cop.point.x(), 0.2, 1e-12);
-    EXPECT_NEAR(cop.point.z(), 0.6, 1e-12);
-    // Nearly unloaded plate with a tiny noisy moment: the naive COP is metres away.
-    const CenterOfPressure held = calcCenterOfPressure(origin, {0.1, 0.5, 0.0}, {0.4, 0, 0.3}, 20.0, cop);
-    EXPECT_FALSE(held.valid);
-    EXPECT_EQ(held.point, cop.point);
-    EXPECT_EQ(held.freeTorque, 0.0);
-    const CenterOfPressure first = calcCenterOfPressure(origin, {0, 1, 0}, {1, 0, 1}, 20.0, {});
-    EXPECT_EQ(first.point, origin);
+TEST(PlateLoads, AnUnloadedPlateReportsItsCentreAndTheWrenchStaysExact) {
+    const Eigen::Vector3d center(0.1, 0, -0.3), up = Eigen::Vector3d::UnitY();
+    const auto momentAbout = [](const double* load, const Eigen::Vector3d& x) -> Eigen::Vector3d {  // a value, not an expression of temporaries
+        return Eigen::Vector3d(load + 6) + (Eigen::Vector3d(load + 3) - x).cross(Eigen::Vector3d(load));
+    };
+    const Eigen::Vector3d force(10, 600, 5), moment(-0.6 * 600, 2.0, 0.2 * 600);
+    double load[9];
+    plugins::calcPlateLoad({force, moment, center, up}, Eigen::Matrix3d::Identity(), 20.0, load);
+    EXPECT_NEAR(load[3], center.x() + 0.2, 1e-12);
+    EXPECT_NEAR(load[5], center.z() + 0.6, 1e-12);
+    EXPECT_NEAR(load[6], 0, 1e-12);  // at the COP the torque is free: about the normal only
+    EXPECT_NEAR(load[8], 0, 1e-12);
+    EXPECT_LT((momentAbout(load, center) - moment).norm(), 1e-12);
+    // Nearly unloaded, with a tiny noisy moment: the naive COP would be metres away; the centre is reported.
+    const Eigen::Vector3d lightForce(0.1, 0.5, 0.0), lightMoment(0.4, 0, 0.3);
+    plugins::calcPlateLoad({lightForce, lightMoment, center, up}, Eigen::Matrix3d::Identity(), 20.0, load);
+    EXPECT_EQ(Eigen::Vector3d(load + 3), center);
+    EXPECT_LT((momentAbout(load, center) - lightMoment).norm(), 1e-15);
 }

@@ -45,7 +45,7 @@ struct IkTrial {
     IkSetup setup;
     Model model;
     MarkerTrajectories trc;
-    IkTrialBinding bind;
+    IkTaskBinding bind;
 };
 IkTrial loadIkTrial(const char* setupFile, const char* modelFile, int markerLimit = std::numeric_limits<int>::max()) {
     IkTrial t{readIkSetup(data(setupFile)), loadOsimModel(data(modelFile)), {}, {}};
@@ -55,7 +55,7 @@ IkTrial loadIkTrial(const char* setupFile, const char* modelFile, int markerLimi
     t.bind = bindIkTrial(t.model, t.trc, options);
     if (markerLimit < static_cast<int>(t.bind.markerTasks.size())) {
         t.bind.markerTasks.resize(static_cast<std::size_t>(markerLimit));
-        t.bind.trcMarker.resize(static_cast<std::size_t>(markerLimit));
+        t.bind.sourceMarker.resize(static_cast<std::size_t>(markerLimit));
     }
     return t;
 }
@@ -124,7 +124,7 @@ TEST(IkOptimum, EveryFrameIsAStationaryPointByFiniteDifferences) {
     const IkTrial trial = loadIkTrial(kGait2392Setup, kGait2392Model);
     const Model& model = trial.model;
     const MarkerTrajectories& trc = trial.trc;
-    const IkTrialBinding& bind = trial.bind;
+    const IkTaskBinding& bind = trial.bind;
     IkSettings settings;
     settings.accuracy = 1e-9;  // far below the finite differences' resolution
     const IkProblem problem(model, bind.markerTasks, {}, settings);
@@ -143,7 +143,7 @@ TEST(IkOptimum, EveryFrameIsAStationaryPointByFiniteDifferences) {
     };
     double worst = 0;
     for (int frame = 0; frame < 40; ++frame) {
-        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.trcMarker[i]).transpose();
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.sourceMarker[i]).transpose();
         const IkFrameResult& r = solveIkFrame(problem, ws, obs, Eigen::VectorXd());
         ASSERT_TRUE(r.converged) << "frame " << frame;
         EXPECT_NEAR(r.objective, objective(r.q), 1e-12 * objective(r.q)) << "frame " << frame;
@@ -224,7 +224,7 @@ void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* mo
     const IkTrial trial = loadIkTrial(setupFile, modelFile);
     const Model& model = trial.model;
     const MarkerTrajectories& trc = trial.trc;
-    const IkTrialBinding& bind = trial.bind;
+    const IkTaskBinding& bind = trial.bind;
     IkSettings settings;
     settings.constraintWeight = constraintWeight;
     const IkProblem problem(model, bind.markerTasks, withCoordinateTasks ? bind.coordinateTasks : std::vector<CoordinateTask>{}, settings);
@@ -242,7 +242,7 @@ void checkNewtonHessianByFiniteDifferences(const char* setupFile, const char* mo
     constexpr double kTolerance = 1e-7;  // of the Hessian's largest entry
     double worstNewton = 0, worstGradient = 0, gaussNewtonGap = 0;
     for (int frame = 0; frame < 60; frame += 20) {
-        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.trcMarker[i]).transpose();
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.sourceMarker[i]).transpose();
         solveIkFrame(problem, ws, obs, targets);
         // Off the optimum by a few degrees (and centimetres): larger residuals, a larger curvature term.
         Eigen::VectorXd x(n);
@@ -312,7 +312,7 @@ void checkNewtonReachesGaussNewtonsOptimum(const char* setupFile, const char* mo
     const IkTrial trial = loadIkTrial(setupFile, modelFile, markerLimit);
     const Model& model = trial.model;
     const MarkerTrajectories& trc = trial.trc;
-    const IkTrialBinding& bind = trial.bind;
+    const IkTaskBinding& bind = trial.bind;
     IkSettings settings;
     settings.accuracy = trial.setup.accuracy;
     settings.constraintWeight = trial.setup.constraintWeight;
@@ -330,7 +330,7 @@ void checkNewtonReachesGaussNewtonsOptimum(const char* setupFile, const char* mo
     double worstExcess = -1;
     const int frames = std::min(150, static_cast<int>(trc.time.size()));
     for (int frame = 0; frame < frames; ++frame) {
-        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.trcMarker[static_cast<std::size_t>(i)]).transpose();
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(frame, 3 * bind.sourceMarker[static_cast<std::size_t>(i)]).transpose();
         const IkFrameResult& a = solveIkFrame(newton, newtonWs, obs, targets);
         const IkFrameResult& b = solveIkFrame(gaussNewton, gaussNewtonWs, obs, targets);
         ASSERT_TRUE(a.converged && b.converged) << "frame " << frame;

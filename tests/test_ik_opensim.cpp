@@ -78,11 +78,11 @@ void printTable(const char* title, const std::vector<CoordinateDiff>& diffs) {
 
 // The IK objective (as OpenSim's Assembler defines it) for given marker
 // locations and q: 1/2 sum w|p-x|^2 / sum w + 1/2 sum w_c (q_c - target)^2.
-double objective(const Solved& s, const IkTrialBinding& bind, int frameRow, const Eigen::MatrixXd& locations, int locRow,
+double objective(const Solved& s, const IkTaskBinding& bind, int frameRow, const Eigen::MatrixXd& locations, int locRow,
                  const Eigen::VectorXd& q, double* markerPart) {
     double sw = 0, sum = 0;
     for (std::size_t i = 0; i < bind.markerTasks.size(); ++i) {
-        const Eigen::Vector3d x = s.trc.xyz.block<1, 3>(frameRow, 3 * bind.trcMarker[i]).transpose();
+        const Eigen::Vector3d x = s.trc.xyz.block<1, 3>(frameRow, 3 * bind.sourceMarker[i]).transpose();
         if (!x.allFinite()) continue;
         const Eigen::Vector3d p = locations.block<1, 3>(locRow, 3 * static_cast<Eigen::Index>(i)).transpose();
         sum += bind.markerTasks[i].weight * (p - x).squaredNorm();
@@ -101,7 +101,7 @@ double objective(const Solved& s, const IkTrialBinding& bind, int frameRow, cons
 // Our optimum against OpenSim 4.6's on every frame, using OpenSim's own
 // reported marker locations for its side.
 void checkOptimumNoWorseThanOpenSim(const Solved& s, const Case& c) {
-    const IkTrialBinding bind = bindIkTrial(s.model, s.trc, s.options);
+    const IkTaskBinding bind = bindIkTrial(s.model, s.trc, s.options);
     for (const auto& spec : bind.coordinateTaskSpecs) ASSERT_EQ(spec.valueType, IkTaskSpec::ValueType::DefaultValue);
     const Table osimQ = readTable(data(c.opensim46Ik));
     const Table osimLoc = readTable(data(c.opensim46Markers));
@@ -202,7 +202,7 @@ TEST(IkWarmStart, ExtrapolatedStartReachesTheSameOptimumInFewerIterations) {
         s.model = loadOsimModel(data(c->model));
         s.trc = readTrc(s.setup.markerFile);
         s.options.tasks = s.setup.tasks;
-        const IkTrialBinding bind = bindIkTrial(s.model, s.trc, s.options);
+        const IkTaskBinding bind = bindIkTrial(s.model, s.trc, s.options);
         const std::vector<int> frames = selectFrames(s.trc.time, s.setup.timeRange, s.trc.sourceFile);
         IkSettings settings;
         settings.accuracy = s.setup.accuracy;
@@ -219,7 +219,7 @@ TEST(IkWarmStart, ExtrapolatedStartReachesTheSameOptimumInFewerIterations) {
                 targets[static_cast<Eigen::Index>(j)] = s.model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
             for (int row : frames) {
                 for (std::size_t i = 0; i < bind.markerTasks.size(); ++i)
-                    obs.col(static_cast<Eigen::Index>(i)) = s.trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+                    obs.col(static_cast<Eigen::Index>(i)) = s.trc.xyz.block<1, 3>(row, 3 * bind.sourceMarker[i]).transpose();
                 ws.setFrameTime(s.trc.time[row]);
                 const IkFrameResult& r = solveIkFrame(problem, ws, obs, targets);
                 EXPECT_TRUE(r.converged) << c->letter << " row " << row;

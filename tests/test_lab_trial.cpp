@@ -19,7 +19,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
 #include "test_support.hpp"
-#include "tools/lab_trial.hpp"
+#include "trial/lab_trial.hpp"
 
 namespace rtmsk {
 namespace {

@@ -94,7 +94,7 @@ long allocationsWhileSolving(const Case& c, double constraintWeight, bool robust
     const MarkerTrajectories trc = readTrc(setup.markerFile);
     IkTrialOptions options;
     options.tasks = setup.tasks;
-    const IkTrialBinding bind = bindIkTrial(model, trc, options);
+    const IkTaskBinding bind = bindIkTrial(model, trc, options);
     IkSettings settings;
     settings.accuracy = setup.accuracy;
     settings.constraintWeight = constraintWeight;
@@ -106,7 +106,7 @@ long allocationsWhileSolving(const Case& c, double constraintWeight, bool robust
     Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
     for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
     auto load = [&](int row) {
-        for (Eigen::Index i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+        for (Eigen::Index i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.sourceMarker[i]).transpose();
     };
     load(0);
     solveIkFrame(problem, ws, obs, targets);  // warm-up
@@ -260,17 +260,17 @@ TEST(NoAllocation, StaticOptimizationPerFrame) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     const Table ik = readTable(data(kCaseJ.opensim46Ik));
     const CoordinateTrajectories traj = prepareCoordinates(model, ik, 6.0, "caseJ");
-    std::vector<ReserveActuator> reserves;
+    std::vector<Actuator> reserves;
     for (int c = 0; c < model.getNumCoordinates(); ++c) {
-        ReserveActuator r;
+        Actuator r;
         r.name = "reserve_" + model.coordinates[c].name;
         r.coordinate = c;
         r.optimalForce = c < 6 ? 100.0 : 1.0;
         reserves.push_back(r);
     }
-    ReserveActuator fx, mz;  // a point and a torque reserve, as residual actuator files have them
-    fx.kind = ReserveActuator::Kind::Point, fx.name = "FX", fx.body = model.findBody("pelvis"), fx.point = {-0.03, 0, 0}, fx.forceIsGlobal = true;
-    mz.kind = ReserveActuator::Kind::Torque, mz.name = "MZ", mz.body = model.findBody("pelvis"), mz.direction = Eigen::Vector3d::UnitZ();
+    Actuator fx, mz;  // a point and a torque reserve, as residual actuator files have them
+    fx.kind = Actuator::Kind::Point, fx.name = "FX", fx.body = model.findBody("pelvis"), fx.point = {-0.03, 0, 0}, fx.forceIsGlobal = true;
+    mz.kind = Actuator::Kind::Torque, mz.name = "MZ", mz.body = model.findBody("pelvis"), mz.direction = Eigen::Vector3d::UnitZ(), mz.bodyB = 0;
     reserves.push_back(fx);
     reserves.push_back(mz);
     const StaticOptimizationProblem problem(model, reserves, {});

@@ -14,7 +14,7 @@
 #include <sstream>
 #include <thread>
 
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "cases.hpp"
 #include "signal/filters.hpp"
 #include "tools/ik_tool.hpp"
@@ -264,7 +264,7 @@ TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion
     EXPECT_EQ(seen.size(), 115u);
 
     const Model model = loadOsimModel(data(kCaseJ.model));
-    const StaticOptimizationProblem problem(model, bindReserves(model, readActuators(reserves)), {});
+    const StaticOptimizationProblem problem(model, bindActuators(model, readActuators(reserves)), {});
     StaticOptimizationWorkspace ws(problem);
     const Table q = readTable(dir + "/out/q.mot"), qd = readTable(dir + "/out/qdot.sto"), tau = readTable(dir + "/out/tau.sto");
     const Table activation = readTable(dir + "/out/StaticOptimization_activation.sto");

@@ -131,7 +131,7 @@ double calcPlacerObjective(const Model& model, const ScaleSetup& setup, const Ma
 Eigen::VectorXd solveWithOpenSimsAssembler(const Model& model, const ScaleSetup& setup, const MarkerTrajectories& pose) {
     IkTrialOptions options;
     options.tasks = setup.placerTasks;
-    const IkTrialBinding bind = bindIkTrial(model, pose, options);
+    const IkTaskBinding bind = bindIkTrial(model, pose, options);
     SimbodySystem sys(model);
     SimTK::State state = sys.updDefaultState();
     sys.setQ(state, model.getDefaultQ());
@@ -146,7 +146,7 @@ Eigen::VectorXd solveWithOpenSimsAssembler(const Model& model, const ScaleSetup&
         markers->addMarker(m.name, sys.getMobilizedBodyIndex(m.body), SimTK::Vec3(m.location.x(), m.location.y(), m.location.z()),
                            bind.markerTasks[i].weight);
         names.push_back(m.name);
-        const Eigen::Vector3d x = pose.xyz.row(0).segment<3>(3 * bind.trcMarker[i]).transpose();
+        const Eigen::Vector3d x = pose.xyz.row(0).segment<3>(3 * bind.sourceMarker[i]).transpose();
         observations.push_back(SimTK::Vec3(x.x(), x.y(), x.z()));
     }
     assembler.adoptAssemblyGoal(markers);

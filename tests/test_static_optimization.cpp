@@ -19,7 +19,7 @@
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "tools/id_tool.hpp"
 #include "test_support.hpp"
 #include "tools/so_tool.hpp"
@@ -157,7 +157,7 @@ TEST(StaticOptimizationReserves, PointAndTorqueActuatorsActAsInverseDynamicsSays
     const Model model = loadOsimModel(data(test::kCaseJ.model));
     const auto specs = readActuators(data("opensim-core/Applications/Analyze/tests/resources/gait10dof_Actuators_weak.xml"));
     ASSERT_EQ(specs.size(), 10u);
-    const std::vector<ReserveActuator> reserves = bindReserves(model, specs);
+    const std::vector<Actuator> reserves = bindActuators(model, specs);
     const StaticOptimizationProblem problem(model, reserves, {});
     StaticOptimizationWorkspace ws(problem);
     InverseDynamicsData id(model);
@@ -175,12 +175,12 @@ TEST(StaticOptimizationReserves, PointAndTorqueActuatorsActAsInverseDynamicsSays
         calcPositionKinematics(model, k, q, false);
         const Eigen::VectorXd none = calcInverseDynamics(model, id, q, zero, zero, {});
         for (std::size_t r = 0; r < reserves.size(); ++r) {
-            const ReserveActuator& a = reserves[r];
-            if (a.kind == ReserveActuator::Kind::Coordinate) continue;
+            const Actuator& a = reserves[r];
+            if (a.kind == Actuator::Kind::Coordinate) continue;
             AppliedLoad load;
             load.body = a.body;
             const Transform& X = k.X_GB[static_cast<std::size_t>(a.body)];
-            if (a.kind == ReserveActuator::Kind::Point) {
+            if (a.kind == Actuator::Kind::Point) {
                 load.force = a.optimalForce * (a.forceIsGlobal ? a.direction : Eigen::Vector3d(X.R * a.direction));
                 load.hasPoint = true;
                 load.point = a.pointIsGlobal ? a.point : X * a.point;

@@ -10,7 +10,7 @@
 
 namespace rtmsk {
 
-StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::vector<ReserveActuator> reserves,
+StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::vector<Actuator> reserves,
                                                      StaticOptimizationSettings settings)
     : model_(&model), reserves_(std::move(reserves)), settings_(settings) {
     if (!(settings_.activationExponent > 1))
@@ -20,9 +20,10 @@ StaticOptimizationProblem::StaticOptimizationProblem(const Model& model, std::ve
         throw Error("static optimisation of a model with coordinate couplers is not supported yet (" + model.sourceFile + ")");
     for (const auto& r : reserves_) {
         const int nb = static_cast<int>(model.bodies.size());
-        if (r.kind == ReserveActuator::Kind::Coordinate && (r.coordinate < 0 || r.coordinate >= model.getNumCoordinates()))
+        if (r.kind == Actuator::Kind::Coordinate && (r.coordinate < 0 || r.coordinate >= model.getNumCoordinates()))
             throw Error("coordinate actuator '" + r.name + "' has no coordinate");
-        if (r.kind != ReserveActuator::Kind::Coordinate && (r.body < 0 || r.body >= nb || r.bodyB < 0 || r.bodyB >= nb))
+        const bool bodiesBound = r.body >= 0 && r.body < nb && (r.kind != Actuator::Kind::Torque || (r.bodyB >= 0 && r.bodyB < nb));
+        if (r.kind != Actuator::Kind::Coordinate && !bodiesBound)
             throw Error("actuator '" + r.name + "' names a body the model does not have");
         if (!(r.optimalForce > 0)) throw Error("actuator '" + r.name + "' needs a positive optimal force");
         if (r.minControl > r.maxControl) throw Error("actuator '" + r.name + "': min_control exceeds max_control");
@@ -142,25 +143,13 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
         for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * ws.momentArms[rows[static_cast<std::size_t>(r)]];
     }
     for (std::size_t k = 0; k < p.getReserves().size(); ++k) {
-        const ReserveActuator& a = p.getReserves()[k];
+        const Actuator& a = p.getReserves()[k];
         const auto j = nm + static_cast<Eigen::Index>(k);
         ws.unitForce[j] = a.optimalForce;
         // The reserve's generalized force per unit control, into momentArms' storage.
         Eigen::VectorXd& g = ws.momentArms;
         g.setZero();
-        const auto& X = ws.kinematics.X_GB;
-        if (a.kind == ReserveActuator::Kind::Coordinate) {
-            g[a.coordinate] = 1;
-        } else if (a.kind == ReserveActuator::Kind::Point) {
-            const Transform& body = X[static_cast<std::size_t>(a.body)];
-            const Eigen::Vector3d x = a.pointIsGlobal ? a.point : body * a.point;
-            const Eigen::Vector3d d = a.forceIsGlobal ? a.direction : body.R * a.direction;
-            model.forEachCoordinateMoving(a.body, [&](int c) { g[c] += d.dot(calcStationRate(ws.kinematics, c, x)); });
-        } else {
-            const Eigen::Vector3d t = a.torqueIsGlobal ? a.direction : X[static_cast<std::size_t>(a.body)].R * a.direction;
-            model.forEachCoordinateMoving(a.body, [&](int c) { g[c] += t.dot(ws.kinematics.axis.col(c)); });
-            model.forEachCoordinateMoving(a.bodyB, [&](int c) { g[c] -= t.dot(ws.kinematics.axis.col(c)); });
-        }
+        addActuatorGeneralizedForce(model, ws.kinematics, a, 1.0, g);
         for (Eigen::Index r = 0; r < n; ++r) ws.B(r, j) = ws.unitForce[j] * g[rows[static_cast<std::size_t>(r)]];
     }
     // What the actuators must supply: the model's own passive forces act too.

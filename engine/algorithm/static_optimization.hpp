@@ -28,30 +28,11 @@
 #include <string>
 #include <vector>
 
+#include "multibody/actuator.hpp"
 #include "multibody/kinematics.hpp"
 #include "multibody/model.hpp"
 
 namespace rtmsk {
-
-// A reserve, as OpenSim's actuators define them, per unit control times
-// optimal_force: CoordinateActuator, a generalized force on one coordinate;
-// PointActuator, a force along `direction` (in ground if forceIsGlobal, else
-// in the body) at `point` of the body (given in ground if pointIsGlobal);
-// TorqueActuator, a torque about `axis` (in ground if torqueIsGlobal, else
-// in body A) on body A and its opposite on body B.
-struct ReserveActuator {
-    enum class Kind { Coordinate, Point, Torque };
-    Kind kind = Kind::Coordinate;
-    std::string name;
-    int coordinate = -1;
-    int body = -1;  // Point; Torque: body A
-    int bodyB = 0;  // Torque
-    Eigen::Vector3d point = Eigen::Vector3d::Zero(), direction = Eigen::Vector3d::UnitX();  // direction and axis: unit
-    bool pointIsGlobal = false, forceIsGlobal = false, torqueIsGlobal = true;
-    double optimalForce = 1;
-    double minControl = -std::numeric_limits<double>::infinity();
-    double maxControl = std::numeric_limits<double>::infinity();
-};
 
 struct StaticOptimizationSettings {
     double activationExponent = 2;
@@ -63,9 +44,10 @@ struct StaticOptimizationSettings {
 // Immutable: shared by every worker.
 class StaticOptimizationProblem {
 public:
-    StaticOptimizationProblem(const Model& model, std::vector<ReserveActuator> reserves, StaticOptimizationSettings settings);
+    // The reserves bound to the model (bindActuator).
+    StaticOptimizationProblem(const Model& model, std::vector<Actuator> reserves, StaticOptimizationSettings settings);
     const Model& getModel() const { return *model_; }
-    const std::vector<ReserveActuator>& getReserves() const { return reserves_; }
+    const std::vector<Actuator>& getReserves() const { return reserves_; }
     const StaticOptimizationSettings& getSettings() const { return settings_; }
     int getNumActuators() const { return static_cast<int>(model_->muscles.size() + reserves_.size()); }
     // Muscles, then reserves: the order of x and of OpenSim's output columns.
@@ -74,7 +56,7 @@ public:
 
 private:
     const Model* model_;
-    std::vector<ReserveActuator> reserves_;
+    std::vector<Actuator> reserves_;
     StaticOptimizationSettings settings_;
     std::vector<int> rows_;  // coordinates whose generalized force is matched (not locked)
     friend class StaticOptimizationWorkspace;

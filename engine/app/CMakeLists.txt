@@ -10,7 +10,7 @@ if(RTMSK_BUILD_VIEW)
   list(APPEND APP_SOURCES cmd_view.cpp ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
 endif()
 add_executable(rtmsk ${APP_SOURCES})
-target_link_libraries(rtmsk PRIVATE rtmsk_pipeline rtmsk_synthetic rtmsk_client rtmsk_qtm_simulator rtmsk_natnet_simulator rtmsk_imu_simulator rtmsk_driver_host pthread)
+target_link_libraries(rtmsk PRIVATE rtmsk_pipeline rtmsk_tools rtmsk_synthetic rtmsk_client rtmsk_qtm_simulator rtmsk_natnet_simulator rtmsk_imu_simulator rtmsk_driver_host pthread)
 target_compile_definitions(rtmsk PRIVATE RTMSK_PLUGIN_SUBDIR="${RTMSK_INSTALL_PLUGIN_DIR}" RTMSK_MODELS_SUBDIR="${RTMSK_INSTALL_MODELS_DIR}"
                            $<$<BOOL:${RTMSK_BUILD_VIEW}>:RTMSK_WITH_VIEW>)
 set_target_properties(rtmsk PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)

@@ -9,7 +9,7 @@
 #include "multibody/model.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/config.hpp"
-#include "tools/lab_trial.hpp"
+#include "trial/lab_trial.hpp"
 
 namespace rtmsk::cli {
 

@@ -1,6 +1,7 @@
 #pragma once
 // Loads applied to the model's bodies, and a force plate's raw output turned
-// into one, for inverse dynamics on and off the real-time path.
+// into one, for inverse dynamics on and off the real-time path. (A plate's
+// centre of pressure is the drivers' business: rtmsk/driver_lab.hpp.)
 #include <Eigen/Core>
 
 namespace rtmsk {
@@ -22,19 +23,5 @@ struct AppliedLoad {
 // forming the (noisy, undefined at low load) centre of pressure.
 AppliedLoad makePlateLoad(int body, const Eigen::Vector3d& plateOriginG, const Eigen::Vector3d& forceG,
                           const Eigen::Vector3d& momentAboutOriginG);
-
-// Centre of pressure of a horizontal plate (normal +y, surface through the
-// plate origin) from its force and its moment about the origin, all in ground.
-// Below `minVerticalForce` (N) the COP is undefined (at heel strike and toe-off
-// it shoots off to infinity): it then holds the last valid value, or the plate
-// origin before any, the free torque is zero and `valid` is false.
-struct CenterOfPressure {
-    Eigen::Vector3d point = Eigen::Vector3d::Zero();
-    double freeTorque = 0;  // about the vertical, N m
-    bool valid = false;
-};
-CenterOfPressure calcCenterOfPressure(const Eigen::Vector3d& plateOriginG, const Eigen::Vector3d& forceG,
-                                      const Eigen::Vector3d& momentAboutOriginG, double minVerticalForce,
-                                      const CenterOfPressure& previous);
 
 }  // namespace rtmsk

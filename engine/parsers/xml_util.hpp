@@ -130,10 +130,14 @@ inline std::string childReference(const tinyxml2::XMLElement* el, const std::str
 }
 
 // A file named in a setup, relative to the setup's folder; "" or OpenSim's
-// "Unassigned" mean none.
+// "Unassigned" mean none. Setups written on Windows separate folders with
+// '\\' (the gait2392 joint-reaction tutorial's forces_file): read as '/'.
 inline std::string resolveFile(const std::filesystem::path& base, const std::string& file) {
-    if (file.empty() || file == "Unassigned") return {};
-    const std::filesystem::path p(file);
+    std::string named = trim(file);
+    if (named.empty() || named == "Unassigned") return {};
+    for (char& c : named)
+        if (c == '\\') c = '/';
+    const std::filesystem::path p(named);
     return (p.is_absolute() ? p : base / p).lexically_normal().string();
 }
 
@@ -148,5 +152,26 @@ inline const tinyxml2::XMLElement& loadDocument(tinyxml2::XMLDocument& doc, cons
         throw makeError(path, doc.ErrorLineNum(), std::string("malformed XML: ") + doc.ErrorStr());
     return getRoot(doc, path);
 }
+
+// ---- editing a document (parsers/osim/osim_document.hpp) ----
+inline tinyxml2::XMLElement* firstChild(tinyxml2::XMLElement* el, const char* name) { return el ? el->FirstChildElement(name) : nullptr; }
+// An OpenSim set's <objects>.
+inline tinyxml2::XMLElement* objectsOf(tinyxml2::XMLElement* set) { return firstChild(set, "objects"); }
+template <class Fn>
+void forEachChild(tinyxml2::XMLElement* parent, Fn&& fn) {
+    for (tinyxml2::XMLElement* c = parent ? parent->FirstChildElement() : nullptr; c; c = c->NextSiblingElement()) fn(c);
+}
+inline tinyxml2::XMLElement* childOrNew(tinyxml2::XMLDocument& doc, tinyxml2::XMLElement* parent, const char* tag) {
+    if (tinyxml2::XMLElement* c = parent->FirstChildElement(tag)) return c;
+    return parent->InsertEndChild(doc.NewElement(tag))->ToElement();
+}
+// Numbers written as the shortest text that reads back to the same double.
+inline void setNumbers(tinyxml2::XMLElement* el, const double* v, int n) {
+    std::string s;
+    for (int i = 0; i < n; ++i) s += (i ? " " : "") + text::formatShortest(v[i]);
+    el->SetText(s.c_str());
+}
+inline void setVec3(tinyxml2::XMLElement* el, const Eigen::Vector3d& v) { setNumbers(el, v.data(), 3); }
+inline void setNumber(tinyxml2::XMLElement* el, double v) { setNumbers(el, &v, 1); }
 
 }  // namespace rtmsk::xml

@@ -18,7 +18,7 @@
 #include "shm/spsc_ring.hpp"
 #include "shm/wait.hpp"
 #include "algorithm/static_optimization.hpp"
-#include "tools/ik_tool.hpp"
+#include "trial/ik_tasks.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -152,7 +152,7 @@ inline InputFrame peekInput(shm::SpscRing<FrameHeader>& in, shm::WaitStrategy wa
 
 // The marker tasks the driver's markers feed, identical in acquisition and
 // every IK worker; refuses a marker set that does not match the model.
-IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers);
+IkTaskBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers);
 // The orientation tasks of a driver's sensors: each driver sensor the model
 // has an IMU of that name for, in driver order (weight 1), and where each
 // comes from in the driver's array. Throws when the driver delivers

@@ -9,7 +9,8 @@
 #include "pipeline/registry.hpp"
 #include "pipeline/stage.hpp"
 #include "shm/clock.hpp"
-#include "tools/so_tool.hpp"
+#include "trial/so_problem.hpp"
+#include "parsers/setup/ik_setup.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -86,14 +87,9 @@ StartupInfo readStartupInfo(const PipelineConfig& c) {
     return s;
 }
 
-IkTrialBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers) {
+IkTaskBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers) {
     if (driverMarkers.empty()) return {};  // an IMU-only driver: orientation tasks alone
-    MarkerTrajectories m;
-    m.sourceFile = "driver " + c.driverPlugin;
-    m.names = driverMarkers;
-    IkTrialOptions o;
-    if (!c.ikTasksFile.empty()) o.tasks = readIkTaskSet(c.ikTasksFile);
-    return bindIkTrial(model, m, o);
+    return bindIkTasks(model, driverMarkers, "driver " + c.driverPlugin, c.ikTasksFile.empty() ? std::vector<IkTaskSpec>{} : readIkTaskSet(c.ikTasksFile));
 }
 
 OrientationBinding bindDriverOrientations(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverSensors) {

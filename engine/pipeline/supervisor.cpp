@@ -32,7 +32,7 @@
 #include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
 #include "shm/work_queue.hpp"
-#include "tools/imu_tool.hpp"
+#include "trial/imu_placement.hpp"
 
 namespace rtmsk::pipeline {
 

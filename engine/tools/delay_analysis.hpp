@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "multibody/model.hpp"
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "tools/ik_tool.hpp"
 
 namespace rtmsk {

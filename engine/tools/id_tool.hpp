@@ -13,7 +13,8 @@
 
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/setup/id_setup.hpp"
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
+#include "trial/joint_loads.hpp"
 #include "multibody/model.hpp"
 #include "signal/natural_spline.hpp"
 #include "io/table_io.hpp"
@@ -55,27 +56,7 @@ Table makeGeneralizedForcesTable(const Model& model, const IdResult& r);
 // in file order within a depth, each joint's coordinates as listed.
 std::vector<int> getOpenSimCoordinateOrder(const Model& model);
 
-// Joint loads labelled as OpenSim's JointReaction labels them: for each joint,
-// what the parent applies to the child through it, about the joint centre,
-// in the child's frame, then the parent's, then the centre in ground:
-//   <joint>_on_<child>_in_<child>_{fx,fy,fz,mx,my,mz}
-//   <joint>_on_<child>_in_<parent>_{fx,fy,fz,mx,my,mz}
-//   <joint>_on_<child>_in_ground_{px,py,pz}
-// The knee adduction moment is knee_<side>_on_tibia_<side>_in_tibia_<side>_mx
-// in the gait models (the tibia's x points forwards).
-inline constexpr int kJointLoadValues = 15;  // as the pipeline's Field::JointLoads
-std::vector<std::string> getJointLoadLabels(const Model& model);
-// [rt] One frame's values in that layout (kJointLoadValues per joint), into out.
-void packJointLoads(const std::vector<JointLoad>& loads, double* out);
-// Normalisation: "none", "mass" (forces and moments per kg of body mass) or
-// "mass-height" (forces per kg, moments per kg and metre of height).
-struct JointLoadScale {
-    double force = 1, moment = 1;
-    std::string description = "N, N m";
-};
-JointLoadScale makeJointLoadScale(const Model& model, const std::string& normalize, double heightM);
-// Per column of the joint-load layout: the factor for that value (the centre is not scaled).
-std::vector<double> getJointLoadColumnScales(const JointLoadScale& scale, std::size_t joints);
+// <out stem>_joint_loads.sto: the joint-load layout (trial/joint_loads.hpp), scaled.
 Table makeJointLoadsTable(const Model& model, const IdResult& r, const JointLoadScale& scale);
 
 }  // namespace rtmsk

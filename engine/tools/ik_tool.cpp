@@ -16,46 +16,6 @@ int IkTrialResult::countUnconverged() const {
     return n;
 }
 
-IkTrialBinding bindIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options) {
-    IkTrialBinding b;
-    auto addMarker = [&](const std::string& name, double weight) {
-        const int mm = model.findMarker(name);
-        const int tm = trc.findMarker(name);
-        if (mm < 0) {
-            b.warnings.push_back("IK task for marker '" + name + "' ignored: the model has no such marker");
-            return;
-        }
-        if (tm < 0) {
-            b.warnings.push_back("IK task for marker '" + name + "' ignored: " + trc.sourceFile + " has no such marker");
-            return;
-        }
-        b.markerTasks.push_back({mm, weight});
-        b.trcMarker.push_back(tm);
-    };
-    bool anyMarkerTask = false;
-    for (const auto& t : options.tasks) {
-        if (t.kind == IkTaskSpec::Kind::Marker) {
-            anyMarkerTask = true;
-            if (t.apply) addMarker(t.name, t.weight);
-            continue;
-        }
-        if (!t.apply) continue;
-        const int c = model.findCoordinate(t.name);
-        if (c < 0) throw Error("IK coordinate task '" + t.name + "': the model has no such coordinate");
-        if (t.valueType == IkTaskSpec::ValueType::FromFile && !options.coordinateFile)
-            throw Error("IK coordinate task '" + t.name + "' takes its value from_file, but no coordinate_file is given");
-        b.coordinateTasks.push_back({c, t.weight});
-        b.coordinateTaskSpecs.push_back(t);
-    }
-    if (!anyMarkerTask)
-        for (const auto& m : model.markers)
-            if (trc.findMarker(m.name) >= 0) addMarker(m.name, 1.0);
-    if (b.markerTasks.empty())
-        throw Error("no marker is both in the model (" + model.sourceFile + ") and in " + trc.sourceFile +
-                    " with an applied IK task: check that the marker set matches the model");
-    return b;
-}
-
 std::vector<int> selectFrames(const Eigen::VectorXd& time, const std::optional<std::pair<double, double>>& range,
                               const std::string& file) {
     std::vector<int> frames;
@@ -92,7 +52,7 @@ double coordinateTarget(const Model& model, const IkTaskSpec& spec, int coordina
 
 IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options,
                          const ProgressCallback& progress, std::vector<std::string>* warnings) {
-    IkTrialBinding bind = bindIkTrial(model, trc, options);
+    IkTaskBinding bind = bindIkTrial(model, trc, options);
     if (warnings) warnings->insert(warnings->end(), bind.warnings.begin(), bind.warnings.end());
     const IkProblem problem(model, bind.markerTasks, bind.coordinateTasks, options.settings);
     IkWorkspace ws(problem);
@@ -123,7 +83,7 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
     for (int f = 0; f < nf; ++f) {
         const int row = frames[f];
         const double t = trc.time[row];
-        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.trcMarker[i]).transpose();
+        for (int i = 0; i < nm; ++i) obs.col(i) = trc.xyz.block<1, 3>(row, 3 * bind.sourceMarker[i]).transpose();
         for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j)
             targets[static_cast<Eigen::Index>(j)] =
                 coordinateTarget(model, bind.coordinateTaskSpecs[j], bind.coordinateTasks[j].coordinate, options.coordinateFile, t);
@@ -165,20 +125,6 @@ Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, cons
     }
     return t;
 }
-
-std::vector<std::string> getMarkerErrorLabels() {
-    return {"total_squared_error", "marker_error_RMS", "marker_error_max", "converged", "markers_used", "markers_rejected", "valid"};
-}
-
-void fillMarkerErrorRow(double totalSquaredError, double rmsError, double maxError, bool converged, int markersUsed, int markersRejected,
-                        bool valid, double out[kMarkerErrorValues]) {
-    const auto orZero = [](double v) { return std::isfinite(v) ? v : 0.0; };
-    const double row[kMarkerErrorValues] = {orZero(totalSquaredError), orZero(rmsError), orZero(maxError), converged ? 1.0 : 0.0,
-                                            static_cast<double>(markersUsed), static_cast<double>(markersRejected), valid ? 1.0 : 0.0};
-    std::copy(row, row + kMarkerErrorValues, out);
-}
-
-int getDefaultMinMarkers(int markerTasks) { return std::max(3, (markerTasks + 1) / 2); }
 
 Table makeMarkerErrorsTable(const IkTrialResult& r) {
     Table t;

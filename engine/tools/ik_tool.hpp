@@ -8,9 +8,10 @@
 #include <vector>
 
 #include "algorithm/ik/ik.hpp"
-#include "parsers/setup/ik_setup.hpp"
 #include "io/table_io.hpp"
 #include "io/trc_io.hpp"
+#include "parsers/setup/ik_setup.hpp"
+#include "trial/ik_tasks.hpp"
 
 namespace rtmsk {
 
@@ -23,16 +24,10 @@ struct IkTrialOptions {
     bool markerLocations = true;  // fill IkTrialResult::markerLocations (one more kinematics pass per frame)
 };
 
-// Which TRC column feeds each marker task, plus the coordinate-task targets.
-struct IkTrialBinding {
-    std::vector<MarkerTask> markerTasks;
-    std::vector<int> trcMarker;  // per marker task: marker index in the TRC
-    std::vector<CoordinateTask> coordinateTasks;
-    std::vector<IkTaskSpec> coordinateTaskSpecs;
-    std::vector<std::string> warnings;
-};
-
-IkTrialBinding bindIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options);
+// The trial's markers bound to the options' tasks (trial/ik_tasks.hpp).
+inline IkTaskBinding bindIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options) {
+    return bindIkTasks(model, trc.names, trc.sourceFile, options.tasks, options.coordinateFile != nullptr);
+}
 
 struct IkTrialResult {
     std::vector<std::string> markerNames;  // per marker task
@@ -57,19 +52,8 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
 
 // OpenSim's output layouts.
 Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, const Eigen::MatrixXd& q);
-// OpenSim's _ik_marker_errors.sto columns (total_squared_error,
-// marker_error_RMS, marker_error_max), then per-frame flags: converged,
-// markers_used, markers_rejected (outliers) and valid (enough markers to
-// determine the model).
-std::vector<std::string> getMarkerErrorLabels();
-// [rt] One row in that order. No marker, no error: 0 (never NaN, which would
-// make the table unreadable), the frame flagged valid = 0.
-inline constexpr int kMarkerErrorValues = 7;
-void fillMarkerErrorRow(double totalSquaredError, double rmsError, double maxError, bool converged, int markersUsed, int markersRejected,
-                        bool valid, double out[kMarkerErrorValues]);
+// OpenSim's _ik_marker_errors.sto (getMarkerErrorLabels' columns).
 Table makeMarkerErrorsTable(const IkTrialResult& r);
-// Fewer markers than this leave the model undetermined: half the marker tasks, at least 3.
-int getDefaultMinMarkers(int markerTasks);
 Table makeMarkerLocationsTable(const IkTrialResult& r);
 
 // Rows of a TRC within an inclusive time range (1e-6 s slack for rounded stamps).

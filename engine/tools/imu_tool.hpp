@@ -15,10 +15,9 @@
 #include "io/table_io.hpp"
 #include "multibody/model.hpp"
 #include "parsers/setup/imu_setup.hpp"
+#include "trial/imu_placement.hpp"
 
 namespace rtmsk {
-
-Eigen::Matrix3d makeSensorToOpenSim(const Eigen::Vector3d& spaceFixedXYZ);
 
 // Orientations in ground, per row and sensor (NaN where missing), after the
 // sensor-to-OpenSim rotation.
@@ -32,37 +31,11 @@ struct GroundOrientations {
 };
 GroundOrientations toGroundOrientations(const QuaternionTable& table, const Eigen::Matrix3d& R_GW);
 
-// OpenSense's heading correction (rad, about ground Y) from the base IMU's
-// orientation in ground; `axis` is x, y or z, optionally with a sign.
-double calcHeadingCorrection(const Model& model, const Eigen::Matrix3d& baseImu, const std::string& axis);
-
-struct ImuPlacerResult {
-    std::vector<Imu> imus;     // placed: body, X_BS (the body's mass centre, R_GB^T R_GS)
-    double headingCorrection = 0;  // rad
-    std::vector<std::string> unmatched;  // columns naming no <body>_imu
-};
-
-// The average orientation of a static phase: the unit quaternion q
-// maximising sum (q . q_i)^2, the principal eigenvector of sum q_i q_i^T
-// (so q and -q count alike). spread: the largest angle of any sample from it.
-Eigen::Quaterniond calcQuaternionMean(const std::vector<Eigen::Quaterniond>& samples, double* spread = nullptr);
-
-// The placement itself, from one orientation per sensor in ground (R_GS,
-// after the sensor-to-OpenSim rotation): heading correction when baseImu
-// and headingAxis are given, then each "<body>_imu" placed as below.
-ImuPlacerResult placeImus(const Model& model, const std::vector<std::string>& sensors, std::vector<Eigen::Matrix3d> R_GS,
-                          const std::string& baseImu, const std::string& headingAxis);
-
 // The IMUPlacer: every column "<frame>_imu" whose frame is a body of the
 // model is placed at that body's mass centre (or keeps the translation of
 // the model's IMU of that name), rotated so that in the model's default pose
 // it reads the first row's orientation.
 ImuPlacerResult runImuPlacer(const Model& model, const ImuPlacerSetup& setup);
-
-// The model file with the IMUs' offset frames (in each body's <components>)
-// and IMU components (ComponentSet) added or updated, as OpenSim writes them:
-// both OpenSim and rtmsk load it. 4.x files only.
-void writeCalibratedModel(const std::string& modelFile, const std::vector<Imu>& imus, const Model& model, const std::string& outputFile);
 
 struct ImuIkResult {
     std::vector<std::string> sensors;  // per orientation task (the model's IMUs with a column), in body order

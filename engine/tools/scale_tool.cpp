@@ -13,6 +13,7 @@
 #include "io/trc_io.hpp"
 #include "multibody/geometry_path.hpp"
 #include "multibody/kinematics.hpp"
+#include "parsers/osim/osim_document.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/xml_util.hpp"
 #include "tools/ik_tool.hpp"
@@ -20,188 +21,15 @@
 namespace rtmsk {
 
 using tinyxml2::XMLElement;
+using xml::firstChild;
+using xml::forEachChild;
+using xml::objectsOf;
+using xml::setNumber;
+using xml::setNumbers;
+using xml::setVec3;
 namespace fs = std::filesystem;
 
 namespace {
-
-XMLElement* firstChild(XMLElement* el, const char* name) { return el ? el->FirstChildElement(name) : nullptr; }
-XMLElement* objectsOf(XMLElement* set) { return firstChild(set, "objects"); }
-
-template <class Fn>
-void forEachChild(XMLElement* parent, Fn&& fn) {
-    for (XMLElement* c = parent ? parent->FirstChildElement() : nullptr; c; c = c->NextSiblingElement()) fn(c);
-}
-
-void setNumbers(XMLElement* el, const double* v, int n) {
-    std::string s;
-    for (int i = 0; i < n; ++i) s += (i ? " " : "") + text::formatShortest(v[i]);
-    el->SetText(s.c_str());
-}
-void setVec3(XMLElement* el, const Eigen::Vector3d& v) { setNumbers(el, v.data(), 3); }
-void setNumber(XMLElement* el, double v) { setNumbers(el, &v, 1); }
-
-// The model's XML document with the verbs the tool needs on it.
-class ModelDocument {
-public:
-    explicit ModelDocument(const std::string& file) : src_{file} {
-        const XMLElement* root = &xml::loadDocument(doc_, file);
-        XMLElement* r = doc_.RootElement();
-        model_ = std::string(root->Name()) == "Model" ? r : r->FirstChildElement("Model");
-        if (!model_) throw makeError(file, root->GetLineNum(), "no <Model> element: not an OpenSim model file");
-        if (firstChild(model_, "SimbodyEngine") || firstChild(model_, "DynamicsEngine"))
-            throw makeError(file, model_->GetLineNum(),
-                            "this model's format (before 20302: sets inside <SimbodyEngine>) cannot be scaled; open and save it in "
-                            "OpenSim 4 first");
-        modern_ = firstChild(model_, "JointSet") != nullptr;
-        indexFrames();
-    }
-
-    const xml::Source& getSource() const { return src_; }
-    tinyxml2::XMLDocument& upd() { return doc_; }
-    XMLElement* updModel() { return model_; }
-    bool isModern() const { return modern_; }
-
-    Model load(LoadReport* report = nullptr) const {
-        tinyxml2::XMLPrinter printer;
-        doc_.Print(&printer);
-        return loadOsimModelFromString(printer.CStr(), src_.file, report);
-    }
-
-    void save(const std::string& path) {
-        if (const fs::path dir = fs::path(path).parent_path(); !dir.empty()) fs::create_directories(dir);
-        if (doc_.SaveFile(path.c_str()) != tinyxml2::XML_SUCCESS) throw makeError(path, 0, "cannot write the model");
-    }
-
-    XMLElement* updSetObjects(const char* setName, bool create) {
-        XMLElement* set = firstChild(model_, setName);
-        if (!set && create) {
-            set = doc_.NewElement(setName);
-            set->SetAttribute("name", "");
-            model_->InsertEndChild(set);
-        }
-        XMLElement* objs = objectsOf(set);
-        if (!objs && set && create) objs = static_cast<XMLElement*>(set->InsertFirstChild(doc_.NewElement("objects")));
-        return objs;
-    }
-
-    // The body a frame reference ends on: a body's name, "/bodyset/x",
-    // "/ground", or a joint's offset frame ("/jointset/j/f", or "f" inside
-    // joint j), followed through the offset frames' parents.
-    std::string findBaseBody(const std::string& reference, const std::string& owningJoint = "") const {
-        std::string ref = xml::trim(reference);
-        std::string joint = owningJoint;
-        for (int depth = 0; depth < 64; ++depth) {
-            std::string key;
-            if (const auto js = ref.find("jointset/"); js != std::string::npos) key = ref.substr(js + 9);
-            else if (!joint.empty()) key = joint + "/" + xml::lastPathComponent(ref);
-            const auto it = key.empty() ? frames_.end() : frames_.find(key);
-            if (it == frames_.end()) return xml::lastPathComponent(ref);
-            joint = key.substr(0, key.find('/'));
-            ref = it->second;
-        }
-        throw makeError(src_.file, 0, "offset frames form a cycle at '" + reference + "'");
-    }
-
-    // The body of an element that names one (<body>) or a frame (<socket_parent_frame>).
-    std::string findElementBody(const XMLElement* el) const {
-        if (const auto* b = el->FirstChildElement("body")) return xml::text(b);
-        if (const auto* f = el->FirstChildElement("socket_parent_frame")) return findBaseBody(xml::text(f));
-        if (const auto* f = el->FirstChildElement("socket_frame")) return findBaseBody(xml::text(f));
-        return {};
-    }
-
-    // Offset frame names in the order OpenSim lists its physical frames.
-    std::vector<std::string> getOffsetFrameNames() {
-        std::vector<std::string> names;
-        if (modern_) {
-            forEachChild(objectsOf(firstChild(model_, "JointSet")), [&](XMLElement* j) {
-                forEachChild(firstChild(j, "frames"), [&](XMLElement* f) { names.push_back(xml::name(f)); });
-            });
-        } else {
-            // OpenSim's upgrade of the nested layout makes "<parent>_offset" and "<child>_offset" per joint.
-            forEachChild(objectsOf(firstChild(model_, "BodySet")), [&](XMLElement* b) {
-                const XMLElement* wrapper = firstChild(b, "Joint");
-                const XMLElement* j = wrapper ? wrapper->FirstChildElement() : nullptr;
-                if (!j) return;
-                names.push_back(xml::childText(j, "parent_body") + "_offset");
-                names.push_back(xml::name(b) + "_offset");
-            });
-        }
-        return names;
-    }
-
-private:
-    tinyxml2::XMLDocument doc_;
-    xml::Source src_;
-    XMLElement* model_ = nullptr;
-    bool modern_ = false;
-    std::map<std::string, std::string> frames_;  // "joint/frame" -> its socket_parent
-
-    void indexFrames() {
-        if (!modern_) return;
-        forEachChild(objectsOf(firstChild(model_, "JointSet")), [&](XMLElement* j) {
-            forEachChild(firstChild(j, "frames"),
-                         [&](XMLElement* f) { frames_[xml::name(j) + "/" + xml::name(f)] = xml::childText(f, "socket_parent"); });
-        });
-    }
-};
-
-// ---- the marker set (GenericModelMaker) ----------------------------------------
-struct MarkerSpec {
-    std::string name, body;
-    Eigen::Vector3d location = Eigen::Vector3d::Zero();
-    bool fixed = false;
-};
-
-std::vector<MarkerSpec> readMarkerSetFile(const std::string& path) {
-    tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
-    if (std::string(root->Name()) == "OpenSimDocument") root = root->FirstChildElement("MarkerSet");
-    if (!root || std::string(root->Name()) != "MarkerSet") throw makeError(path, 1, "no <MarkerSet> element: not a marker set file");
-    const xml::Source src{path};
-    std::vector<MarkerSpec> markers;
-    const XMLElement* objs = root->FirstChildElement("objects");
-    for (const XMLElement* m = objs ? objs->FirstChildElement("Marker") : nullptr; m; m = m->NextSiblingElement("Marker")) {
-        MarkerSpec spec;
-        spec.name = xml::name(m);
-        if (const auto* b = m->FirstChildElement("body")) spec.body = xml::text(b);
-        else spec.body = xml::lastPathComponent(xml::childText(m, "socket_parent_frame"));
-        if (spec.name.empty() || spec.body.empty()) throw xml::errorAt(src, m, "<Marker> needs a name and a body");
-        spec.location = xml::childVec3(src, m, "location");
-        spec.fixed = xml::boolean(src, m->FirstChildElement("fixed"), false);
-        markers.push_back(spec);
-    }
-    return markers;
-}
-
-XMLElement* makeMarkerElement(ModelDocument& md, const MarkerSpec& m) {
-    auto& doc = md.upd();
-    XMLElement* el = doc.NewElement("Marker");
-    el->SetAttribute("name", m.name.c_str());
-    XMLElement* frame = doc.NewElement(md.isModern() ? "socket_parent_frame" : "body");
-    frame->SetText(md.isModern() ? (m.body == "ground" ? "/ground" : ("/bodyset/" + m.body).c_str()) : m.body.c_str());
-    el->InsertEndChild(frame);
-    XMLElement* loc = doc.NewElement("location");
-    setVec3(loc, m.location);
-    el->InsertEndChild(loc);
-    XMLElement* fixed = doc.NewElement("fixed");
-    fixed->SetText(m.fixed ? "true" : "false");
-    el->InsertEndChild(fixed);
-    return el;
-}
-
-// OpenSim's Model::updateMarkerSet: a marker of the same name is replaced, a new one appended.
-void mergeMarkerSet(ModelDocument& md, const std::vector<MarkerSpec>& markers) {
-    XMLElement* objs = md.updSetObjects("MarkerSet", true);
-    for (const auto& m : markers) {
-        for (XMLElement* e = objs->FirstChildElement("Marker"); e; e = e->NextSiblingElement("Marker"))
-            if (xml::name(e) == m.name) {
-                objs->DeleteChild(e);
-                break;
-            }
-        objs->InsertEndChild(makeMarkerElement(md, m));
-    }
-}
 
 // ---- static trials -----------------------------------------------------------------
 // OpenSim's MarkerData::findFrameRange: from the last frame at or before the
@@ -450,7 +278,7 @@ void scaleGeometry(const xml::Source& src, XMLElement* owner, const Eigen::Vecto
                  [&](XMLElement* g) { scaleVectorElement(src, g->FirstChildElement("scale_factors"), s); });
 }
 
-void scaleDocument(ModelDocument& md, const FactorMap& factors, bool preserveMassDistribution, double subjectMass,
+void scaleDocument(OsimDocument& md, const FactorMap& factors, bool preserveMassDistribution, double subjectMass,
                    std::vector<BodyInertial>& inertials, std::vector<std::string>& warnings) {
     const xml::Source& src = md.getSource();
     auto& doc = md.upd();
@@ -515,7 +343,7 @@ void scaleDocument(ModelDocument& md, const FactorMap& factors, bool preserveMas
 
 // Muscle::postScale and its kin: the path's length change in the default pose
 // scales the lengths that are properties of the path.
-int rescalePathLengths(ModelDocument& md, const Model& before, const Model& after, ScaleToolResult& result) {
+int rescalePathLengths(OsimDocument& md, const Model& before, const Model& after, ScaleToolResult& result) {
     const Eigen::VectorXd q0 = getAssembledDefaultQ(before), q1 = getAssembledDefaultQ(after);
     KinematicsData k0(before), k1(after);
     calcPositionKinematics(before, k0, q0, false);
@@ -551,7 +379,7 @@ std::string outputPath(const ScaleToolOptions& options, const std::string& fromS
 }
 
 // ---- marker placement (MarkerPlacer) ----------------------------------------------------
-void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, ModelDocument& md, ScaleToolResult& result) {
+void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, OsimDocument& md, ScaleToolResult& result) {
     const std::string trialFile = options.staticTrialFile.empty() ? setup.placerMarkerFile : options.staticTrialFile;
     if (trialFile.empty()) throw makeError(setup.setupFile, 0, "<MarkerPlacer> is applied but names no <marker_file>");
     const MarkerTrajectories trial = readTrc(trialFile);
@@ -630,13 +458,13 @@ void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, Mode
     result.staticPose = q.row(0).transpose();
     {
         // The fit before the markers move, over the placer's marker tasks.
-        const IkTrialBinding binding = bindIkTrial(model, pose, ik);
+        const IkTaskBinding binding = bindIkTrial(model, pose, ik);
         KinematicsData kin(model);
         calcPositionKinematics(model, kin, result.staticPose, false);
         double sum = 0;
         int n = 0;
         for (std::size_t t = 0; t < binding.markerTasks.size(); ++t) {
-            const Eigen::Vector3d x = pose.xyz.row(0).segment<3>(3 * binding.trcMarker[t]).transpose();
+            const Eigen::Vector3d x = pose.xyz.row(0).segment<3>(3 * binding.sourceMarker[t]).transpose();
             if (!x.allFinite()) continue;
             const double e = (calcMarkerLocation(model, kin, binding.markerTasks[t].marker) - x).norm();
             sum += e * e;
@@ -681,30 +509,14 @@ void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, Mode
     }
 }
 
-void writeMarkerSet(const std::string& path, ModelDocument& md) {
-    tinyxml2::XMLDocument out;
-    out.InsertEndChild(out.NewDeclaration());
-    XMLElement* root = out.NewElement("OpenSimDocument");
-    root->SetAttribute("Version", md.upd().RootElement()->IntAttribute("Version", 40000));
-    out.InsertEndChild(root);
-    XMLElement* set = out.NewElement("MarkerSet");
-    set->SetAttribute("name", "");
-    root->InsertEndChild(set);
-    XMLElement* objs = out.NewElement("objects");
-    set->InsertEndChild(objs);
-    forEachChild(md.updSetObjects("MarkerSet", false), [&](XMLElement* m) { objs->InsertEndChild(m->DeepClone(&out)); });
-    if (const fs::path dir = fs::path(path).parent_path(); !dir.empty()) fs::create_directories(dir);
-    if (out.SaveFile(path.c_str()) != tinyxml2::XML_SUCCESS) throw makeError(path, 0, "cannot write the marker set");
-}
-
 }  // namespace
 
 ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& options) {
     ScaleToolResult result;
     // 1. GenericModelMaker
     const std::string modelFile = options.modelFile.empty() ? setup.modelFile : options.modelFile;
-    ModelDocument md(modelFile);
-    if (!setup.markerSetFile.empty()) mergeMarkerSet(md, readMarkerSetFile(setup.markerSetFile));
+    OsimDocument md(modelFile);
+    if (!setup.markerSetFile.empty()) md.mergeMarkerSet(readMarkerSetFile(setup.markerSetFile));
     if (!setup.toolName.empty()) md.updModel()->SetAttribute("name", setup.toolName.c_str());
     const Model generic = md.load();
     for (std::size_t b = 1; b < generic.bodies.size(); ++b) result.genericMass += generic.bodies[b].mass;
@@ -785,7 +597,7 @@ ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& op
             result.written.push_back(f);
         }
         if (const std::string f = outputPath(options, setup.placedMarkerFile); !f.empty()) {
-            writeMarkerSet(f, md);
+            md.writeMarkerSet(f);
             result.written.push_back(f);
         }
     }

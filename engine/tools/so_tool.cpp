@@ -6,7 +6,7 @@
 #include "multibody/passive_force.hpp"
 #include "signal/natural_spline.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "tools/id_tool.hpp"
 
 namespace rtmsk {
@@ -15,61 +15,6 @@ int StaticOptimizationRun::countUnconverged() const {
     int n = 0;
     for (const auto& s : status) n += s.converged ? 0 : 1;
     return n;
-}
-
-std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<ActuatorSpec>& specs) {
-    std::vector<ReserveActuator> out;
-    const auto body = [&](const ActuatorSpec& s, const std::string& name) {
-        const int b = model.findBody(name);
-        if (b < 0) throw Error("actuator '" + s.name + "' names body '" + name + "', which " + model.sourceFile + " does not have");
-        return b;
-    };
-    for (const auto& s : specs) {
-        ReserveActuator a;
-        a.name = s.name;
-        a.optimalForce = s.optimalForce;
-        a.minControl = s.minControl;
-        a.maxControl = s.maxControl;
-        if (s.kind == ActuatorSpec::Kind::Coordinate) {
-            a.coordinate = model.findCoordinate(s.coordinate);
-            if (a.coordinate < 0)
-                throw Error("coordinate actuator '" + s.name + "' names coordinate '" + s.coordinate + "', which " + model.sourceFile + " does not have");
-        } else if (s.kind == ActuatorSpec::Kind::Point) {
-            a.kind = ReserveActuator::Kind::Point;
-            a.body = body(s, s.body);
-            a.point = s.point;
-            a.pointIsGlobal = s.pointIsGlobal;
-            a.direction = s.direction.normalized();
-            a.forceIsGlobal = s.forceIsGlobal;
-        } else {
-            a.kind = ReserveActuator::Kind::Torque;
-            a.body = body(s, s.bodyA);
-            a.bodyB = body(s, s.bodyB);
-            a.direction = s.axis.normalized();
-            a.torqueIsGlobal = s.torqueIsGlobal;
-        }
-        out.push_back(a);
-    }
-    return out;
-}
-
-StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
-                                                        const StaticOptimizationSettings& settings, std::vector<std::string>* warnings) {
-    std::vector<ActuatorSpec> specs = readActuators(model.sourceFile);
-    const auto isTaken = [&](const std::string& name) {
-        for (const auto& m : model.muscles)
-            if (m.name == name) return true;
-        for (const auto& s : specs)
-            if (s.name == name) return true;
-        return false;
-    };
-    for (const auto& f : actuatorFiles)
-        for (const auto& spec : readActuators(f)) {
-            if (!isTaken(spec.name)) specs.push_back(spec);
-            else if (warnings) warnings->push_back(f + ": actuator '" + spec.name + "' is already in the model; the model's is kept (as OpenSim does)");
-        }
-    if (model.muscles.empty() && specs.empty()) throw Error(model.sourceFile + " has no muscles and no actuators are given");
-    return StaticOptimizationProblem(model, bindReserves(model, specs), settings);
 }
 
 AnalyzeStates prepareAnalyzeStates(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {

@@ -14,6 +14,7 @@
 #include "algorithm/static_optimization.hpp"
 #include "io/table_io.hpp"
 #include "parsers/setup/so_setup.hpp"
+#include "trial/so_problem.hpp"
 
 namespace rtmsk {
 
@@ -29,17 +30,6 @@ struct StaticOptimizationRun {
     double solveSeconds = 0;  // muscle paths and the optimisation, not ID or file work
     int countUnconverged() const;
 };
-
-std::vector<ReserveActuator> bindReserves(const Model& model, const std::vector<ActuatorSpec>& specs);
-
-// The model's muscles, with the reserves of the model's own ForceSet and of
-// `actuatorFiles`, as OpenSim's StaticOptimization assembles them (offline
-// and in the pipeline alike): a file's actuator whose name the model already
-// has is skipped, as OpenSim's ForceSet::append skips it (reported in
-// `warnings`). Throws naming what cannot be modelled, or an empty problem.
-StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
-                                                        const StaticOptimizationSettings& settings,
-                                                        std::vector<std::string>* warnings = nullptr);
 
 // The frames and states OpenSim's AnalyzeTool hands StaticOptimization:
 // q, q' and q'' of every model coordinate (model units), frames x coordinates.

@@ -66,18 +66,14 @@ public:
 
     int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
         const int f = schedule_.next([this](int i) { return trial_.getFrameTime(i); }, timeoutNs);
-        if (f == rtmsk::plugins::ReplaySchedule::kEnd) return RTMSK_READ_END;
-        if (f == rtmsk::plugins::ReplaySchedule::kNotDue) return RTMSK_READ_TIMEOUT;
+        if (f < 0) return rtmsk::plugins::ReplaySchedule::toReadResult(f);
         for (std::size_t m = 0; m < trial_.markerNames.size(); ++m) {
             const Eigen::Vector3d lab = trial_.markers.block<1, 3>(f, static_cast<Eigen::Index>(3 * m)).transpose();
             const Eigen::Vector3d model = labToModel_ * lab * toMetres_;  // NaN stays NaN
             for (int a = 0; a < 3; ++a) markers_[3 * m + static_cast<std::size_t>(a)] = model[a];
         }
         for (std::size_t p = 0; p < trial_.plates.size(); ++p) fillPlate(p, f);
-        s.frame_number = schedule_.getFrameNumber();
-        s.device_time_s = schedule_.getDeviceTime();
-        s.markers = markers_.data();
-        s.plates = plates_.empty() ? nullptr : plates_.data();
+        schedule_.fillSample(s, markers_, plates_);
         return RTMSK_READ_SAMPLE;
     }
 

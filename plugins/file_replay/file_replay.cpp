@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 #include "io/trc_io.hpp"
 #include "rtmsk/driver_sdk.hpp"
 #include "rtmsk/driver_pacing.hpp"
@@ -47,8 +47,7 @@ public:
 
     int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
         const int f = schedule_.next([this](int i) { return trc_.time[i]; }, timeoutNs);
-        if (f == rtmsk::plugins::ReplaySchedule::kEnd) return RTMSK_READ_END;
-        if (f == rtmsk::plugins::ReplaySchedule::kNotDue) return RTMSK_READ_TIMEOUT;
+        if (f < 0) return rtmsk::plugins::ReplaySchedule::toReadResult(f);
         const double t = trc_.time[f];
         for (std::size_t k = 0; k < markers_.size(); ++k) markers_[k] = trc_.xyz(f, static_cast<Eigen::Index>(k));
         if (loads_) {
@@ -60,10 +59,7 @@ public:
                     plates_[9 * p + 6 + a] = applied_[p].torque[a];
                 }
         }
-        s.frame_number = schedule_.getFrameNumber();
-        s.device_time_s = schedule_.getDeviceTime();
-        s.markers = markers_.data();
-        s.plates = plates_.empty() ? nullptr : plates_.data();
+        schedule_.fillSample(s, markers_, plates_);
         return RTMSK_READ_SAMPLE;
     }
 

@@ -52,17 +52,12 @@ public:
 
     int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
         const int f = schedule_.next([this](int i) { return table_.table.time[rows_[static_cast<std::size_t>(i)]]; }, timeoutNs);
-        if (f == rtmsk::plugins::ReplaySchedule::kEnd) return RTMSK_READ_END;
-        if (f == rtmsk::plugins::ReplaySchedule::kNotDue) return RTMSK_READ_TIMEOUT;
+        if (f < 0) return rtmsk::plugins::ReplaySchedule::toReadResult(f);
         for (std::size_t k = 0; k < names_.size(); ++k) {
             const Eigen::Quaterniond& q = table_.at(rows_[static_cast<std::size_t>(f)], k);
             values_[4 * k] = q.w(), values_[4 * k + 1] = q.x(), values_[4 * k + 2] = q.y(), values_[4 * k + 3] = q.z();
         }
-        s.frame_number = schedule_.getFrameNumber();
-        s.device_time_s = schedule_.getDeviceTime();
-        s.markers = nullptr;
-        s.plates = nullptr;
-        s.orientations = values_.data();
+        schedule_.fillSample(s, {}, {}, values_);
         return RTMSK_READ_SAMPLE;
     }
 

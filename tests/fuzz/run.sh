@@ -18,18 +18,22 @@ cmake -S . -B build-fuzz -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_
   -DRTMSK_BUILD_TESTS=OFF -DRTMSK_BUILD_BENCH=OFF -DRTMSK_BUILD_PYTHON=OFF -DRTMSK_BUILD_VIEW=OFF >/dev/null
 targets=(trc table c3d osim setup toml sample qtm natnet ximu3 ngimu)
 cmake --build build-fuzz -j "$(nproc)" --target "${targets[@]/#/fuzz_}"
+# The first N lines of its input, in sorted order, reading all of it: `head`
+# would close the pipe early, and under pipefail the writer's SIGPIPE (exit
+# 141) would fail the script whenever find's output passes one pipe write.
+first() { sort | awk -v n="$1" 'NR <= n'; }
 seeds() {  # real files of that kind, a few of each
   case "$1" in
-    trc) find "$data" -name '*.trc' | head -5 ;;
-    table) find "$data" -name '*.mot' -size -300k | head -5; find "$data" -name 'imuOrientations.sto' -o -name 'placement_orientations.sto' ;;
-    c3d) find "$data" -name '*.c3d' -size -2M | head -3 ;;
-    osim) find "$data" -name '*.osim' -size -300k | head -3; find "$data" -path '*Analyze/tests/resources/arm26.osim' ;;  # arm26: wrap objects
-    setup) find "$data" -name '*Setup*.xml' | head -5; find "$data" -name '*grf*.xml' | head -2
-           find "$data" -name '*Setup_Scale.xml' | head -1; find "$data" -name '*Setup_SO.xml' | head -1
-           find "$data" -name '*Actuators*.xml' | head -1; find "$data" -name '*scaleSet_applied.xml' | head -1
-           find "$data" -name 'imuPlacer*.xml' | head -1; find "$data" -name 'imuInverseKinematics_Setup.xml' | head -1 ;;
-    toml) find models -name '*.toml' | head -3 ;;
-    qtm) find "$data/devices/qualisys/cpp_sdk_test_data" -name '*.h' | head -4 ;;
+    trc) find "$data" -name '*.trc' | first 5 ;;
+    table) find "$data" -name '*.mot' -size -300k | first 5; find "$data" -name 'imuOrientations.sto' -o -name 'placement_orientations.sto' ;;
+    c3d) find "$data" -name '*.c3d' -size -2M | first 3 ;;
+    osim) find "$data" -name '*.osim' -size -300k | first 3; find "$data" -path '*Analyze/tests/resources/arm26.osim' ;;  # arm26: wrap objects
+    setup) find "$data" -name '*Setup*.xml' | first 5; find "$data" -name '*grf*.xml' | first 2
+           find "$data" -name '*Setup_Scale.xml' | first 1; find "$data" -name '*Setup_SO.xml' | first 1
+           find "$data" -name '*Actuators*.xml' | first 1; find "$data" -name '*scaleSet_applied.xml' | first 1
+           find "$data" -name 'imuPlacer*.xml' | first 1; find "$data" -name 'imuInverseKinematics_Setup.xml' | first 1 ;;
+    toml) find models -name '*.toml' | first 3 ;;
+    qtm) find "$data/devices/qualisys/cpp_sdk_test_data" -name '*.h' | first 4 ;;
     natnet) find "$data/devices/natnet" -name '*_v3.bin' ;;
     ximu3|ngimu) ;;  # their seeds are in tests/fuzz/corpus/: no capture of these devices is in the shared data
   esac

@@ -51,7 +51,7 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
     return s;
 }
 
-std::vector<ActuatorSpec> readActuators(const std::string& path) {
+std::vector<Actuator> readActuators(const std::string& path) {
     tinyxml2::XMLDocument doc;
     const XMLElement* root = &xml::loadDocument(doc, path);
     const xml::Source src{path};
@@ -59,7 +59,7 @@ std::vector<ActuatorSpec> readActuators(const std::string& path) {
     if (std::string(set->Name()) == "OpenSimDocument") set = set->FirstChildElement();
     if (set && std::string(set->Name()) == "Model") set = set->FirstChildElement("ForceSet");
     if (!set || std::string(set->Name()) != "ForceSet") throw makeError(path, root->GetLineNum(), "no <ForceSet> element");
-    std::vector<ActuatorSpec> out;
+    std::vector<Actuator> out;
     const XMLElement* objs = set->FirstChildElement("objects");
     for (const XMLElement* f = objs ? objs->FirstChildElement() : nullptr; f; f = f->NextSiblingElement()) {
         const std::string type = f->Name();
@@ -68,26 +68,26 @@ std::vector<ActuatorSpec> readActuators(const std::string& path) {
                                                                     "(CoordinateActuator, PointActuator and TorqueActuator are)");
         if (type != "CoordinateActuator" && type != "PointActuator" && type != "TorqueActuator") continue;
         if (xml::boolean(src, xml::child(f, "isDisabled"), false) || !xml::boolean(src, xml::child(f, "appliesForce"), true)) continue;
-        ActuatorSpec a;
+        Actuator a;
         a.name = xml::name(f);
         const auto named = [&](const char* tag) { return xml::childReference(f, tag); };
         if (type == "CoordinateActuator") {
-            a.coordinate = named("coordinate");
+            a.coordinateName = named("coordinate");
         } else if (type == "PointActuator") {
-            a.kind = ActuatorSpec::Kind::Point;
-            a.body = named("body");
+            a.kind = Actuator::Kind::Point;
+            a.bodyName = named("body");
             a.point = xml::childVec3(src, f, "point");
             a.pointIsGlobal = xml::boolean(src, xml::child(f, "point_is_global"), false);
             a.direction = xml::childVec3(src, f, "direction", Eigen::Vector3d::UnitX());
             a.forceIsGlobal = xml::boolean(src, xml::child(f, "force_is_global"), false);
             if (!(a.direction.norm() > 0)) throw xml::errorAt(src, f, "PointActuator '" + a.name + "' has a zero <direction>");
         } else {
-            a.kind = ActuatorSpec::Kind::Torque;
-            a.bodyA = named("bodyA");
-            a.bodyB = named("bodyB");
-            a.axis = xml::childVec3(src, f, "axis", Eigen::Vector3d::UnitZ());
+            a.kind = Actuator::Kind::Torque;
+            a.bodyName = named("bodyA");
+            a.bodyBName = named("bodyB");
+            a.direction = xml::childVec3(src, f, "axis", Eigen::Vector3d::UnitZ());
             a.torqueIsGlobal = xml::boolean(src, xml::child(f, "torque_is_global"), true);
-            if (!(a.axis.norm() > 0)) throw xml::errorAt(src, f, "TorqueActuator '" + a.name + "' has a zero <axis>");
+            if (!(a.direction.norm() > 0)) throw xml::errorAt(src, f, "TorqueActuator '" + a.name + "' has a zero <axis>");
         }
         a.optimalForce = xml::childNumber(src, f, "optimal_force", 1.0);
         if (const auto* e = xml::child(f, "min_control"); e && !xml::text(e).empty()) a.minControl = xml::number(src, e, xml::NonFinite::InfinityAllowed);

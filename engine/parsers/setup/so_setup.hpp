@@ -7,28 +7,9 @@
 #include <string>
 #include <vector>
 
-namespace rtmsk {
+#include "multibody/actuator.hpp"
 
-// OpenSim's reserve actuators: CoordinateActuator (a generalized force on a
-// coordinate), PointActuator (a force at a point of a body) and
-// TorqueActuator (a torque on body A, its opposite on body B).
-struct ActuatorSpec {
-    enum class Kind { Coordinate, Point, Torque };
-    Kind kind = Kind::Coordinate;
-    std::string name;
-    std::string coordinate;                         // Coordinate
-    std::string body;                               // Point
-    Eigen::Vector3d point = Eigen::Vector3d::Zero();
-    bool pointIsGlobal = false;
-    Eigen::Vector3d direction = Eigen::Vector3d::UnitX();
-    bool forceIsGlobal = false;
-    std::string bodyA, bodyB;                       // Torque
-    Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
-    bool torqueIsGlobal = true;
-    double optimalForce = 1;
-    double minControl = -std::numeric_limits<double>::infinity();
-    double maxControl = std::numeric_limits<double>::infinity();
-};
+namespace rtmsk {
 
 struct StaticOptimizationSetup {
     std::string setupFile, toolName, modelFile;
@@ -48,8 +29,10 @@ struct StaticOptimizationSetup {
 
 StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path);
 
-// The reserve actuators of a force set file (or of a model's ForceSet).
-// Other actuator types (a PathActuator) are refused by name.
-std::vector<ActuatorSpec> readActuators(const std::string& path);
+// The actuators of a force set file (or of a model's ForceSet) that act on
+// the skeleton directly (multibody/actuator.hpp), as the file names them:
+// not bound to a model yet. Other actuator types (a PathActuator) are
+// refused by name.
+std::vector<Actuator> readActuators(const std::string& path);
 
 }  // namespace rtmsk

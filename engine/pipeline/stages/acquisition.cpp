@@ -31,7 +31,7 @@ public:
         for (const auto& [k, v] : c_.driverOptions) driver_.configure(k, v);
         const rtmsk_driver_info& info = driver_.start();
         const Model model = loadOsimModel(ctx.startup.labels.modelFile);
-        const IkTrialBinding bind = bindDriverMarkers(c_, model, driver_.getMarkerNames());
+        const IkTaskBinding bind = bindDriverMarkers(c_, model, driver_.getMarkerNames());
         // The supervisor sized every frame from the driver as it was then; a
         // device that changed since must not be read into those frames.
         std::vector<std::string> tasks;
@@ -43,7 +43,7 @@ public:
                         " orientations, but the pipeline was sized for " + std::to_string(ctx.startup.labels.markers.size()) + ", " +
                         std::to_string(ctx.startup.counts.plates) + " and " + std::to_string(ctx.startup.labels.orientations.size()) +
                         " when it started");
-        source_ = bind.trcMarker;
+        source_ = bind.sourceMarker;
         sensorSource_ = sensors.driverSensor;
         numPlateValues_ = 9 * info.num_plates;
         check_.emplace(info.num_markers, info.num_plates, info.num_orientations);

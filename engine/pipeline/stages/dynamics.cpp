@@ -9,7 +9,7 @@
 // restart picks it again from the kinematics at the next frame.)
 //
 // loads.bodies = "auto": a plate pushing up by more than kContactN has its
-// load applied to the foot (tools/lab_trial.hpp findFeet: a calcn* body and
+// load applied to the foot (trial/lab_trial.hpp findFeet: a calcn* body and
 // the toes it carries) whose body origins lie nearest the load's line of
 // action, chosen when the contact starts and kept until the load falls
 // below kReleaseN; between contacts the nearest foot each frame.
@@ -24,8 +24,8 @@
 #include "pipeline/registry.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/spsc_ring.hpp"
-#include "tools/id_tool.hpp"
-#include "tools/lab_trial.hpp"
+#include "trial/joint_loads.hpp"
+#include "trial/lab_trial.hpp"
 
 namespace rtmsk::pipeline {
 

@@ -8,7 +8,7 @@
 #include <optional>
 
 #include "parsers/osim/osim_loader.hpp"
-#include "tools/imu_tool.hpp"
+#include "trial/imu_placement.hpp"
 #include "pipeline/registry.hpp"
 #include "shm/latest_value.hpp"
 #include "shm/spsc_ring.hpp"
@@ -124,7 +124,7 @@ private:
     const std::atomic<bool>& stop_;
     const int index_;
     const Model model_;
-    const IkTrialBinding bind_;
+    const IkTaskBinding bind_;
     const OrientationBinding sensors_;
     const IkProblem problem_;
     IkWorkspace ws_;

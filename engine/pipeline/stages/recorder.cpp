@@ -14,8 +14,8 @@
 #include "pipeline/recording.hpp"
 #include "pipeline/registry.hpp"
 #include "parsers/osim/osim_loader.hpp"
-#include "tools/id_tool.hpp"
-#include "tools/ik_tool.hpp"
+#include "trial/joint_loads.hpp"
+#include "trial/ik_tasks.hpp"
 #include "shm/broadcast_ring.hpp"
 #include "shm/latency_histogram.hpp"
 

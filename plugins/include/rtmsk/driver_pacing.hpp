@@ -7,6 +7,8 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
 #include "rtmsk/driver_sdk.hpp"
 
 namespace rtmsk::plugins {
@@ -97,6 +99,20 @@ public:
 
     std::uint64_t getFrameNumber() const { return frameNumber_; }
     double getDeviceTime() const { return deviceTime_; }
+
+    // What read() returns when next() gave no frame (kEnd or kNotDue).
+    static int toReadResult(int next) { return next == kEnd ? RTMSK_READ_END : RTMSK_READ_TIMEOUT; }
+    // The sample of the frame next() just gave: its number and device time,
+    // and the driver's filled buffers (an empty one is no array: nullptr).
+    void fillSample(rtmsk_driver_sample& s, const std::vector<double>& markers, const std::vector<double>& plates,
+                    const std::vector<double>& orientations = {}) const {
+        const auto arrayOf = [](const std::vector<double>& v) { return v.empty() ? nullptr : v.data(); };
+        s.frame_number = frameNumber_;
+        s.device_time_s = deviceTime_;
+        s.markers = arrayOf(markers);
+        s.plates = arrayOf(plates);
+        s.orientations = arrayOf(orientations);
+    }
 
 private:
     Pacer pacer_;

@@ -1,4 +1,4 @@
-#include "tools/lab_trial.hpp"
+#include "trial/lab_trial.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "tools/external_loads.hpp"
+#include "trial/external_loads.hpp"
 
 #include "common/error.hpp"
 
