@@ -20,7 +20,9 @@ add_library(rtmsk_io io/table_io.cpp io/trc_io.cpp io/c3d_io.cpp)
 target_link_libraries(rtmsk_io PUBLIC rtmsk_common Eigen3::Eigen)
 
 # OpenSim's model and setup files.
-add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/osim/osim_document.cpp parsers/setup/ik_setup.cpp parsers/setup/id_setup.cpp parsers/setup/scale_setup.cpp parsers/setup/so_setup.cpp parsers/setup/imu_setup.cpp
+add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/osim/osim_bodies_joints.cpp parsers/osim/osim_layout_4x.cpp
+            parsers/osim/osim_layout_legacy.cpp parsers/osim/osim_wrap_objects.cpp parsers/osim/osim_paths_muscles.cpp
+            parsers/osim/osim_constraints.cpp parsers/osim/osim_document.cpp parsers/setup/ik_setup.cpp parsers/setup/id_setup.cpp parsers/setup/scale_setup.cpp parsers/setup/so_setup.cpp parsers/setup/imu_setup.cpp
             parsers/setup/external_loads_setup.cpp)
 target_link_libraries(rtmsk_parsers PUBLIC rtmsk_multibody tinyxml2::tinyxml2)
 

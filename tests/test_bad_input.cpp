@@ -134,12 +134,25 @@ TEST(BadOsim, WrapObjectsAndPathWrapsNameWhatIsWrong) {
     EXPECT_TRUE(warned);
 }
 
-TEST(BadOsim, NonKinematicElementsWarnOnce) {
+TEST(BadOsim, ForceWarningsNameWhatIsNotModelledOncePerType) {
+    // gait2392's ForceSet holds muscles only: all of it is modelled, so nothing is said.
+    LoadReport plain;
+    loadOsimModel(data(kCaseJ.model), &plain);
+    for (const auto& w : plain.warnings) EXPECT_EQ(w.find("force:"), std::string::npos) << w;
+    // Two forces of a type rtmsk does not model: named once, with what it means.
+    const std::string full = readText(data(kCaseJ.model));
+    const std::string extra = "<objects><HuntCrossleyForce name=\"heel_contact\"/><HuntCrossleyForce name=\"toe_contact\"/>";
+    const std::string withContact = replaceOnce(full, "<ForceSet name=\"forceset\">\n\t\t\t<objects>", "<ForceSet name=\"forceset\">\n\t\t\t" + extra);
     LoadReport report;
-    loadOsimModel(data(kCaseJ.model), &report);
-    int forceWarnings = 0;
-    for (const auto& w : report.warnings) forceWarnings += w.find("<ForceSet>") != std::string::npos;
-    EXPECT_EQ(forceWarnings, 1);
+    loadOsimModelFromString(withContact, "contact.osim", &report);
+    int contactWarnings = 0;
+    for (const auto& w : report.warnings)
+        if (w.find("HuntCrossleyForce") != std::string::npos) {
+            ++contactWarnings;
+            EXPECT_NE(w.find("'heel_contact'"), std::string::npos) << w;
+            EXPECT_NE(w.find("inverse dynamics and static optimisation do without it"), std::string::npos) << w;
+        }
+    EXPECT_EQ(contactWarnings, 1);
 }
 
 TEST(BadTrc, WrongColumnCountNamesLine) {
