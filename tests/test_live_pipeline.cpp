@@ -15,6 +15,7 @@
 #include "io/c3d_io.hpp"
 #include "io/table_io.hpp"
 #include "pipeline/config.hpp"
+#include "pipeline/config_resolution.hpp"
 #include "pipeline/registry.hpp"
 #include "pipeline_support.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
@@ -197,9 +198,11 @@ TEST(LivePipeline, ExternalLoadsGiveThePlateBodies) {
     const std::string dir = test::tempDir("loads_from_xml");
     std::ofstream(dir + "/p.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"x.so\"\n[driver.options]\nexternal_loads = \""
                                    << test::data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml") << "\"\n";
-    const pipeline::PipelineConfig c = pipeline::readPipelineConfig(dir + "/p.toml");
-    EXPECT_EQ(c.plateBodies, (std::vector<std::string>{"calcn_r", "calcn_l"}));
-    EXPECT_FALSE(c.autoPlateBodies);
+    pipeline::PipelineConfig c = pipeline::readPipelineConfig(dir + "/p.toml");
+    EXPECT_TRUE(c.loads.bodies.empty());  // not the parser's business
+    pipeline::resolvePipelineConfig(c, PLUGIN_DIR);
+    EXPECT_EQ(c.loads.bodies, (std::vector<std::string>{"calcn_r", "calcn_l"}));
+    EXPECT_FALSE(c.loads.autoBodies);
 }
 
 // A process spins longer before it sleeps on a core of its own (pinned to
@@ -210,9 +213,9 @@ TEST(LivePipeline, SpinBudgetsFollowTheCore) {
     EXPECT_EQ(pipeline::getSpinBudgetNs(c, 3, {2}), shm::kSharedCoreSpinNs);     // pinned, shared core
     EXPECT_EQ(pipeline::getSpinBudgetNs(c, 3, {2, 3}), shm::kOwnCoreSpinNs);     // pinned, isolated core
     EXPECT_GT(shm::kOwnCoreSpinNs, shm::kSharedCoreSpinNs);
-    c.spinUs = 10;
+    c.realtime.spinUs = 10;
     EXPECT_EQ(pipeline::getSpinBudgetNs(c, 3, {2, 3}), 10000u);
-    c.spinUs = 0;
+    c.realtime.spinUs = 0;
     EXPECT_EQ(pipeline::getSpinBudgetNs(c, -1, {}), 0u);
 }
 
@@ -221,7 +224,7 @@ TEST(LivePipeline, SpinBudgetsFollowTheCore) {
 TEST(LivePipeline, FifoPrioritiesAreGradedAlongThePath) {
     pipeline::PipelineConfig c;
     for (const auto& spec : pipeline::getStageRegistry()) EXPECT_EQ(pipeline::getFifoPriority(c, spec), 0) << spec.role;  // off
-    c.fifoPriority = 50;
+    c.realtime.fifoPriority = 50;
     int previous = 0;
     for (const auto& spec : pipeline::getStageRegistry()) {
         const int p = pipeline::getFifoPriority(c, spec);
@@ -234,14 +237,14 @@ TEST(LivePipeline, FifoPrioritiesAreGradedAlongThePath) {
         previous = p;
     }
     // A chain runs at its highest stage's priority: the fused process at dynamics', above the filter's.
-    c.chains = pipeline::getNamedLayout("fused", c);
+    c.layout.chains = pipeline::getNamedLayout("fused", c);
     for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(c))
         if (p.stages.size() > 1) {
             EXPECT_EQ(p.getName(), "sequencer+filter+dynamics");
             EXPECT_EQ(pipeline::getFifoPriority(c, p), pipeline::getFifoPriority(c, pipeline::findStage("dynamics")));
             EXPECT_GT(pipeline::getFifoPriority(c, p), pipeline::getFifoPriority(c, pipeline::findStage("filter")));
         }
-    c.fifoPriority = 99;
+    c.realtime.fifoPriority = 99;
     EXPECT_EQ(pipeline::getFifoPriority(c, pipeline::getSourceStage()), 99);  // capped
 }
 

@@ -23,6 +23,7 @@
 #include "tools/imu_tool.hpp"
 #include "tools/so_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "pipeline/config_resolution.hpp"
 #include "pipeline/registry.hpp"
 #include "rtmsk/reader.hpp"
 #include "shm/baton.hpp"
@@ -176,9 +177,10 @@ TEST(PipelineLayouts, TheDefaultFusesIntoTheWorkersUnlessPinnedApart) {
                  {1, "[cpus]\ndynamics = 1\n", "fused"}};
     for (const auto& k : cases) {
         const std::string dir = tempDir("default_layout");
-        const pipeline::PipelineConfig c =
-            pipeline::readPipelineConfig(writeConfig(dir, "dl" + std::to_string(getpid()), k.workers, "0", k.extra));
-        EXPECT_EQ(c.layoutName, k.layout) << k.workers << " worker(s), " << k.extra;
+        pipeline::PipelineConfig c = pipeline::readPipelineConfig(writeConfig(dir, "dl" + std::to_string(getpid()), k.workers, "0", k.extra));
+        EXPECT_EQ(c.layout.requestedName, pipeline::LayoutSection::kDefaultLayout);
+        pipeline::resolvePipelineConfig(c, PLUGIN_DIR);
+        EXPECT_EQ(c.layout.name, k.layout) << k.workers << " worker(s), " << k.extra;
     }
 }
 
@@ -188,7 +190,7 @@ TEST(PipelineLayouts, TheDefaultFusesIntoTheWorkersUnlessPinnedApart) {
 // them is pinned apart. IK never follows another stage.
 TEST(PipelineLayouts, AChainOfSeveralWorkersHoldsOnlyStagesWhoseStateMoves) {
     pipeline::PipelineConfig c;
-    c.ikWorkers = 2;
+    c.ik.workers = 2;
     const auto refusal = [&](const std::vector<std::string>& roles) {
         try {
             pipeline::checkChain(roles, c);
@@ -202,7 +204,7 @@ TEST(PipelineLayouts, AChainOfSeveralWorkersHoldsOnlyStagesWhoseStateMoves) {
         refusal({"ik", "sequencer", "filter", "dynamics", "recorder"}),
         "chain \"ik+sequencer+filter+dynamics+recorder\": with ik.workers = 2 the stages after IK pass between the workers' processes, and "
         "recorder writes its files from one process: run it in a process of its own");
-    c.musclesEnabled = true;
+    c.muscles.enabled = true;
     EXPECT_EQ(
         refusal({"ik", "sequencer", "filter", "dynamics", "muscles"}),
         "chain \"ik+sequencer+filter+dynamics+muscles\": with ik.workers = 2 the stages after IK pass between the workers' processes, and "
@@ -210,7 +212,7 @@ TEST(PipelineLayouts, AChainOfSeveralWorkersHoldsOnlyStagesWhoseStateMoves) {
     // The named layout leaves muscles a process of its own.
     EXPECT_EQ(pipeline::getNamedLayout("fused_with_ik", c),
               (std::vector<std::vector<std::string>>{{"ik", "sequencer", "filter", "dynamics"}}));
-    c.ikWorkers = 1;
+    c.ik.workers = 1;
     EXPECT_EQ(refusal({"ik", "sequencer", "filter", "dynamics", "muscles", "recorder"}), "accepted");
     EXPECT_EQ(refusal({"acquisition", "ik"}),
               "chain \"acquisition+ik\": ik runs one process per IK worker and cannot follow another stage in a chain");
@@ -221,7 +223,8 @@ TEST(PipelineLayouts, AChainOfSeveralWorkersHoldsOnlyStagesWhoseStateMoves) {
     const std::string config = writeConfig(dir, "fi" + std::to_string(getpid()), 2, "0",
                                            "[layout]\nprocesses = \"fused_with_ik\"\n[cpus]\nik = [0, 1]\nfilter = 0\n");
     try {
-        pipeline::readPipelineConfig(config);
+        pipeline::PipelineConfig parsed = pipeline::readPipelineConfig(config);
+        pipeline::resolvePipelineConfig(parsed, PLUGIN_DIR);
         ADD_FAILURE() << "cpus.filter accepted in a chain handed over between two workers";
     } catch (const std::exception& e) {
         EXPECT_NE(std::string(e.what()).find(
@@ -516,7 +519,7 @@ TEST(PipelineFaults, KilledIkWorkerIsRestartedAndEveryFrameIsDeliveredOrCounted)
         const std::string seg = "/dev/shm/rtmsk." + instance + ".stats-recorder";
         for (int i = 0; i < 10000 && !fs::exists(seg); ++i) usleep(1000);
         std::this_thread::sleep_for(std::chrono::milliseconds(600));
-        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik(\\+sequencer\\+filter\\+dynamics)? " + config + " 1 [0-9]+'";
+        const std::string cmd = "pkill -9 -f -x 'rtmsk __stage ik(\\+sequencer\\+filter\\+dynamics)? " + instance + " 1 [0-9]+'";
         EXPECT_EQ(std::system(cmd.c_str()), 0) << "no IK worker to kill";
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;

@@ -16,6 +16,7 @@
 
 #include "io/table_io.hpp"
 #include "pipeline/config.hpp"
+#include "pipeline/config_resolution.hpp"
 #include "pipeline/registry.hpp"
 #include "rtmsk/frame_layout.hpp"
 #include "shm/baton.hpp"
@@ -39,9 +40,10 @@ std::string hostile(const std::string& fault, int from = 20, int samples = 5, in
            std::to_string(samples) + "\"\nfault_marker = \"" + std::to_string(marker) + "\"\n";
 }
 
+std::string instanceOf(const std::string& config);
 std::vector<pid_t> findStages(const std::string& config) {
     std::vector<pid_t> pids;
-    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z+]+ " + config + " '").c_str(), "r");
+    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z+]+ " + instanceOf(config) + " '").c_str(), "r");
     int pid;
     while (p && std::fscanf(p, "%d", &pid) == 1) pids.push_back(pid);
     if (p) pclose(p);
@@ -50,7 +52,7 @@ std::vector<pid_t> findStages(const std::string& config) {
 // The process that runs `role` (a stage, or a chain such as "sequencer+filter+dynamics").
 pid_t findStage(const std::string& config, const std::string& role, int index = -1) {
     const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+");
-    FILE* p = popen(("pgrep -f -x 'rtmsk __stage " + pattern + " " + config + " " + std::to_string(index) + " [0-9]+'").c_str(), "r");
+    FILE* p = popen(("pgrep -f -x 'rtmsk __stage " + pattern + " " + instanceOf(config) + " " + std::to_string(index) + " [0-9]+'").c_str(), "r");
     int pid = -1;
     if (p && std::fscanf(p, "%d", &pid) != 1) pid = -1;
     if (p) pclose(p);
@@ -61,6 +63,7 @@ void signalProcess(pid_t pid, int sig) {
     ASSERT_GT(pid, 0) << "no such stage";
     kill(pid, sig);
 }
+// A stage process's command line names its instance (`rtmsk __stage <process> <instance> <index> <supervisor>`).
 std::string instanceOf(const std::string& config) {
     std::smatch m;
     const std::string text = readText(config);
@@ -95,7 +98,8 @@ void waitFor(const std::function<bool()>& done, std::chrono::milliseconds limit)
 
 // How many processes the run of this configuration has (its layout).
 std::size_t countProcesses(const std::string& config) {
-    const pipeline::PipelineConfig c = pipeline::readPipelineConfig(config);
+    pipeline::PipelineConfig c = pipeline::readPipelineConfig(config);
+    pipeline::resolvePipelineConfig(c, PLUGIN_DIR);
     std::size_t n = 0;
     for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(c)) n += static_cast<std::size_t>(pipeline::countInstances(p.getHead(), c));
     return n;
@@ -410,9 +414,9 @@ TEST(HungDriver, IsReportedAndTheStopStillCompletesTheFiles) {
     EXPECT_EQ(expectCompleteTables(dir + "/out"), 30);
 }
 
-// A process that dies as soon as it is restarted (here: every stage re-reads
-// the pipeline file, which is now broken) is restarted at most three times,
-// then the run stops, naming it, with complete files.
+// A process that dies as soon as it is restarted (here: an IK worker reads
+// its task set at start, and the file is now broken) is restarted at most
+// three times, then the run stops, naming it, with complete files.
 TEST(RestartLoop, AProcessThatDiesAtEveryStartIsGivenUp) {
     const std::string dir = tempDir("restartloop");
     const std::string config = writeConfig(dir, "rl" + std::to_string(getpid()) + "loop", 2, "1", kIsolated, "subject01_walk1.trc", 1024, kReplay,
@@ -420,7 +424,7 @@ TEST(RestartLoop, AProcessThatDiesAtEveryStartIsGivenUp) {
     const RunResult run = runPipeline(config, [&] {
         waitForEveryProcess(config);
         std::this_thread::sleep_for(1200ms);  // the kill itself is not a death just after a start
-        std::ofstream(config) << "this is not TOML [\n";
+        std::ofstream(dir + "/tasks.xml") << "this is not an IK task set <\n";
         signalProcess(findStage(config, "ik", 0), SIGKILL);
     });
     EXPECT_EQ(run.exitCode, 1) << run.output;

@@ -109,7 +109,7 @@ int runDoctor(int argc, char** argv) {
     getrlimit(RLIMIT_RTPRIO, &rt);
     getrlimit(RLIMIT_MEMLOCK, &lock);
     const bool sysNice = hasCapability(kCapSysNice), ipcLock = hasCapability(kCapIpcLock);
-    const int wantedPriority = config ? config->fifoPriority : 0;
+    const int wantedPriority = config ? config->realtime.fifoPriority : 0;
     const auto rtLimit = rt.rlim_cur == RLIM_INFINITY ? 99 : static_cast<long>(rt.rlim_cur);
     if (sysNice || rtLimit >= 1)
         r.ok(std::string("SCHED_FIFO allowed") + (sysNice ? " (CAP_SYS_NICE)" : " up to priority " + std::to_string(rtLimit)));
@@ -119,7 +119,7 @@ int runDoctor(int argc, char** argv) {
     else if (!sysNice && rtLimit < 1)
         r.warn("SCHED_FIFO not allowed (RLIMIT_RTPRIO 0, no CAP_SYS_NICE)", "add '<user> - rtprio 99' to /etc/security/limits.d/rtmsk.conf");
     const bool lockUnlimited = lock.rlim_cur == RLIM_INFINITY || ipcLock;
-    if (config && config->lockMemory && !lockUnlimited)
+    if (config && config->realtime.lockMemory && !lockUnlimited)
         r.fail("realtime.lock_memory = true but RLIMIT_MEMLOCK is " + std::to_string(lock.rlim_cur / 1024) + " KiB",
                "add '<user> - memlock unlimited' to /etc/security/limits.d/rtmsk.conf (or LimitMEMLOCK=infinity in the unit)");
     else if (lockUnlimited) r.ok("memory locking unlimited");
@@ -155,7 +155,7 @@ int runDoctor(int argc, char** argv) {
         for (const auto& [cpu, roles] : onCpu) {
             std::string names;
             for (const auto& n : roles) names += (names.empty() ? "" : ", ") + n;
-            if (config->busySpin && roles.size() > 1)
+            if (config->realtime.busySpin && roles.size() > 1)
                 r.fail("CPU " + std::to_string(cpu) + " runs " + names + " with realtime.wait = \"spin\"",
                        "spinning stages never yield: give each its own core, or use wait = \"sleep\"");
             if (!isolated.empty() && !isolated.count(cpu) && roles.front() != "recorder")

@@ -155,21 +155,21 @@ std::string writeRunConfig(const std::string& file, double rate, double seconds,
         if (!t[name].is_table()) t.insert_or_assign(name, toml::table{});
         return *t[name].as_table();
     };
-    section("model").insert_or_assign("file", resolved.modelFile);
-    section("driver").insert_or_assign("plugin", resolved.driverPlugin);
+    section("model").insert_or_assign("file", resolved.model.file);
+    section("driver").insert_or_assign("plugin", resolved.driver.plugin);
     toml::table options;
-    for (const auto& [k, v] : resolved.driverOptions) options.insert_or_assign(k, v);
+    for (const auto& [k, v] : resolved.driver.options) options.insert_or_assign(k, v);
     if (rate > 0) {
-        if (!resolved.driverOptions.count("rate"))
+        if (!resolved.driver.options.count("rate"))
             throw Error(file + ": --rate needs a driver with a 'rate' option (the synthetic driver); this one runs at its own rate");
         char text[32];
         std::snprintf(text, sizeof text, "%g", rate);
         options.insert_or_assign("rate", std::string(text));
     }
-    if (resolved.driverOptions.count("duration")) options.insert_or_assign("duration", std::to_string(seconds));
+    if (resolved.driver.options.count("duration")) options.insert_or_assign("duration", std::to_string(seconds));
     section("driver").insert_or_assign("options", options);
-    if (!resolved.ikTasksFile.empty()) section("ik").insert_or_assign("tasks", resolved.ikTasksFile);
-    if (!resolved.reservesFile.empty()) section("muscles").insert_or_assign("reserves", resolved.reservesFile);
+    if (!resolved.ik.tasksFile.empty()) section("ik").insert_or_assign("tasks", resolved.ik.tasksFile);
+    if (!resolved.muscles.reservesFile.empty()) section("muscles").insert_or_assign("reserves", resolved.muscles.reservesFile);
     section("output").insert_or_assign("directory", outDir);
     std::filesystem::create_directories(outDir);
     const std::string path = outDir + "/pipeline.toml";
@@ -209,11 +209,11 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
     const auto wallStart = std::chrono::steady_clock::now();
     r.summary = pipeline::runPipeline(c, true);
     r.cpuCores = (getChildrenCpuSeconds() - cpuBefore) / std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
-    r.layout = c.layoutName;
+    r.layout = c.layout.name;
     r.handOffs = countHandOffs(c);
     done = true;
     for (auto& t : threads) t.join();
-    const Table t = readTable(c.outputDirectory + "/latency.sto");
+    const Table t = readTable(c.output.directory + "/latency.sto");
     r.spans = t.labels;
     for (Eigen::Index col = 0; col < t.data.cols(); ++col) {
         std::vector<double> v(t.data.col(col).data(), t.data.col(col).data() + t.data.rows());
@@ -225,10 +225,10 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
     // 60 Hz trial runs at 200 Hz).
     if (rate <= 0) r.rate = r.summary.framesPerSecond;
     shm::setSpinBudget(pipeline::getSpinBudgetNs(c, -1, {}));  // the floor's hop waits as an unpinned stage of this file
-    r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
+    r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.realtime.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
     const int ik = t.findColumn("ik_start_to_ik_end_us");
     r.floorUs = r.handOffs * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
-    writeHistogram(c.outputDirectory + "/end_to_end.svg", r);
+    writeHistogram(c.output.directory + "/end_to_end.svg", r);
     return r;
 }
 

@@ -6,7 +6,7 @@
 #include "cli.hpp"
 #include "common/error.hpp"
 #include "pipeline/config.hpp"
-#include "pipeline/registry.hpp"
+#include "pipeline/stage_runtime.hpp"
 #include "pipeline/supervisor.hpp"
 
 namespace rtmsk::cli {
@@ -18,10 +18,9 @@ int runPipelineCommand(int argc, char** argv) {
 }
 
 int runStageCommand(int argc, char** argv) {
-    if (argc < 3) throw Error("usage: rtmsk __stage <role> <pipeline.toml> <index>");
-    const auto config = readConfig(argv[1]);
+    if (argc < 3) throw Error("usage: rtmsk __stage <process> <instance> <index> [<supervisor pid>] (started by rtmsk run)");
     try {
-        return pipeline::runStage(argv[0], config, std::stoi(argv[2]), argc > 3 ? std::stoi(argv[3]) : 0);
+        return pipeline::runStage(argv[0], argv[1], std::stoi(argv[2]), argc > 3 ? std::stoi(argv[3]) : 0);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "rtmsk %s: error: %s\n", argv[0], e.what());
         return 1;

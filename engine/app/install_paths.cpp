@@ -8,6 +8,7 @@
 
 #include "cli.hpp"
 #include "common/error.hpp"
+#include "pipeline/config_resolution.hpp"
 
 namespace rtmsk::cli {
 
@@ -24,17 +25,11 @@ std::filesystem::path findBesideBinary(const char* subdir, const char* what) {
 }  // namespace
 
 std::string getPluginDir() { return findBesideBinary(RTMSK_PLUGIN_SUBDIR, "driver plugins").string(); }
-std::string findDriverPlugin(const std::string& name) {
-    if (name.find('/') != std::string::npos) return name;
-    if (name.size() > 3 && name.compare(name.size() - 3, 3, ".so") == 0) return getPluginDir() + "/" + name;
-    std::string file = name;
-    std::replace(file.begin(), file.end(), '-', '_');
-    return getPluginDir() + "/rtmsk_driver_" + file + ".so";
-}
+std::string findDriverPlugin(const std::string& name) { return pipeline::findDriverPlugin(name, getPluginDir()); }
 
 pipeline::PipelineConfig readConfig(const std::string& path) {
     pipeline::PipelineConfig c = pipeline::readPipelineConfig(path);
-    c.driverPlugin = findDriverPlugin(c.driverPlugin);
+    pipeline::resolvePipelineConfig(c, getPluginDir());
     return c;
 }
 

@@ -17,7 +17,8 @@ inline constexpr const char* kSequenced = "sequenced";  // sequencer -> filter, 
 inline constexpr const char* kFiltered = "filtered";    // filter -> dynamics
 inline constexpr const char* kDynamics = "dynamics";    // dynamics -> muscles (with [muscles] only)
 inline constexpr const char* kOutput = "output";        // dynamics or muscles -> recorder and every feedback reader
-inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start
+inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start (every reader reads it)
+inline constexpr const char* kPlan = "plan";            // the resolved configuration, written once at start (stages read it: run_plan.hpp)
 inline constexpr const char* kIkDoorbell = "ik-doorbell";  // rung by every IK worker after it publishes; the sequencer waits on it
 inline constexpr const char* kChainBaton =
     "chain-baton";  // with several workers heading a chain: who runs the stages after IK, and their state

@@ -1,4 +1,4 @@
-#include "config.hpp"
+#include "pipeline/config.hpp"
 
 #include <unistd.h>
 
@@ -6,19 +6,24 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <limits>
+#include <functional>
 #include <set>
 #include <toml++/toml.h>
 
 #include "common/error.hpp"
-#include "parsers/setup/external_loads_setup.hpp"
-#include "pipeline/registry.hpp"
 
 namespace rtmsk::pipeline {
 
 namespace fs = std::filesystem;
 
+int CpusSection::get(const std::string& role, int index) const {
+    const auto it = byRole.find(role);
+    if (it == byRole.end() || it->second.empty()) return -1;
+    return it->second[static_cast<std::size_t>(std::max(index, 0)) % it->second.size()];
+}
+
 namespace {
+
 // What a TOML value is, for messages: "the string \"x\"", "the number 1.7".
 std::string describe(const toml::node& n) {
     if (const auto* v = n.as_string()) return "the string \"" + **v + "\"";
@@ -35,242 +40,255 @@ std::string formatNumber(double v) {
     std::snprintf(buf, sizeof buf, "%.17g", v);
     return buf;
 }
-}  // namespace
 
-PipelineConfig readPipelineConfig(const std::string& path) {
-    toml::table t;
-    try {
-        t = toml::parse_file(path);
-    } catch (const toml::parse_error& e) {
-        throw makeError(path, static_cast<int>(e.source().begin.line), std::string("invalid TOML: ") + std::string(e.description()));
+// The parsed file and the typed reads every section makes of it. Every key
+// read is noted, so that any other key (a typo) can be refused at the end.
+class ConfigReader {
+public:
+    explicit ConfigReader(const std::string& path) : path_(path), base_(fs::absolute(path).parent_path()) {
+        try {
+            table_ = toml::parse_file(path);
+        } catch (const toml::parse_error& e) {
+            throw makeError(path, static_cast<int>(e.source().begin.line), std::string("invalid TOML: ") + std::string(e.description()));
+        }
     }
-    PipelineConfig c;
-    c.file = path;
-    const fs::path base = fs::absolute(path).parent_path();
-    // Every key this function reads is noted, so any other key (a typo) can be refused.
-    std::set<std::string> consulted;
-    auto at = [&](const std::string& key) {
-        consulted.insert(key);
-        return t.at_path(key);
-    };
-    auto fail = [&](const std::string& key, const std::string& why) -> Error { return makeError(path, 0, "'" + key + "': " + why); };
-    auto resolve = [&](const std::string& p) { return fs::path(p).is_absolute() ? p : (base / p).lexically_normal().string(); };
-    auto str = [&](const char* key, std::string& out, bool required, bool isPath) {
+
+    Error fail(const std::string& key, const std::string& why) const { return makeError(path_, 0, "'" + key + "': " + why); }
+    toml::node_view<const toml::node> at(const std::string& key) {
+        consulted_.insert(key);
+        return std::as_const(table_).at_path(key);
+    }
+    std::string resolvePath(const std::string& p) const { return fs::path(p).is_absolute() ? p : (base_ / p).lexically_normal().string(); }
+
+    void text(const char* key, std::string& out, bool required = false) {
         const auto node = at(key);
         if (!node) {
             if (required) throw fail(key, "is required");
             return;
         }
-        if (!node.is_string()) throw fail(key, "must be a string");
-        out = isPath ? resolve(**node.as_string()) : **node.as_string();
-    };
-    auto num = [&](const char* key, double& out, double lo, double hi) {
+        if (!node.is_string()) throw fail(key, "must be a string, not " + describe(*node.node()));
+        out = **node.as_string();
+    }
+    void path(const char* key, std::string& out, bool required = false) {
+        std::string p;
+        text(key, p, required);
+        if (!p.empty()) out = resolvePath(p);
+    }
+    void number(const char* key, double& out, double lo, double hi) {
         const auto node = at(key);
         if (!node) return;
         if (!node.is_number()) throw fail(key, "must be a number, not " + describe(*node.node()));
         out = node.value<double>().value();
-        if (!(out >= lo && out <= hi)) throw fail(key, "must be between " + std::to_string(lo) + " and " + std::to_string(hi));
-    };
+        if (!(out >= lo && out <= hi)) throw fail(key, "must be between " + formatNumber(lo) + " and " + formatNumber(hi));
+    }
     // Whole numbers must be TOML integers: 1.7 workers is a mistake, not 1.
-    auto integer = [&](const char* key, std::int64_t& out, std::int64_t lo, std::int64_t hi) {
+    template <class Int>
+    void integer(const char* key, Int& out, std::int64_t lo, std::int64_t hi) {
         const auto node = at(key);
         if (!node) return;
         if (!node.is_integer()) throw fail(key, "must be a whole number (an integer), not " + describe(*node.node()));
-        out = node.value<std::int64_t>().value();
-        if (out < lo || out > hi) throw fail(key, std::to_string(out) + " is out of range: must be from " + std::to_string(lo) + " to " + std::to_string(hi));
-    };
-    const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
-    auto cpu = [&](const std::string& key, const toml::node& node) {
-        if (!node.is_integer()) throw fail(key, "must be a CPU number, not " + describe(node));
         const std::int64_t v = node.value<std::int64_t>().value();  // range-checked before any narrowing
-        if (v < 0 || v >= cores) throw fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
-        return static_cast<int>(v);
-    };
-    str("instance", c.instance, false, false);
-    str("model.file", c.modelFile, true, true);
-    str("ik.tasks", c.ikTasksFile, false, true);
-    num("ik.accuracy", c.ikAccuracy, 1e-12, 1.0);
-    num("ik.constraint_weight", c.ikConstraintWeight, 0, std::numeric_limits<double>::infinity());  // TOML spells infinity `inf`
-    std::int64_t workers = c.ikWorkers;
-    integer("ik.workers", workers, 1, kMaxIkWorkers);
-    c.ikWorkers = static_cast<int>(workers);
-    num("ik.outlier_distance_m", c.ikOutlierDistance, 0.001, std::numeric_limits<double>::infinity());
-    num("ik.outlier_median_factor", c.ikOutlierMedianFactor, 0, 1e6);
-    num("ik.deadline_ms", c.ikDeadlineMs, 1, 60000);
-    std::int64_t minMarkers = c.ikMinMarkers;
-    integer("ik.min_markers", minMarkers, 0, kMaxMarkers);
-    c.ikMinMarkers = static_cast<int>(minMarkers);
-    num("filter.cutoff_hz", c.cutoffHz, 0.01, 1e4);
-    // A bare name ("qualisys", "rtmsk_driver_qualisys.so") is a plugin of this install: the CLI finds it.
-    str("driver.plugin", c.driverPlugin, true, false);
-    if (c.driverPlugin.find('/') != std::string::npos) c.driverPlugin = resolve(c.driverPlugin);
-    if (const auto node = at("driver.options"); node && !node.is_table()) throw fail("driver.options", "must be a table of options, not " + describe(*node.node()));
-    if (const auto* opts = at("driver.options").as_table())
-        for (const auto& [k, v] : *opts) {
-            if (v.is_string()) c.driverOptions[std::string(k.str())] = **v.as_string();
-            else if (v.is_integer()) c.driverOptions[std::string(k.str())] = std::to_string(v.value<std::int64_t>().value());
-            else if (v.is_boolean()) c.driverOptions[std::string(k.str())] = v.value<bool>().value() ? "1" : "0";
-            else if (v.is_number()) c.driverOptions[std::string(k.str())] = formatNumber(v.value<double>().value());
-            else throw fail("driver.options." + std::string(k.str()), "must be a string, a number or true/false");
+        if (v < lo || v > hi) throw fail(key, std::to_string(v) + " is out of range: must be from " + std::to_string(lo) + " to " + std::to_string(hi));
+        out = static_cast<Int>(v);
+    }
+    void boolean(const char* key, bool& out) {
+        const auto node = at(key);
+        if (!node) return;
+        if (!node.is_boolean()) throw fail(key, "must be true or false, not " + describe(*node.node()));
+        out = node.value<bool>().value();
+    }
+    // Each key of a table section whose keys are the user's (driver.options, cpus).
+    void forEachEntry(const char* section, const std::function<void(const std::string& key, const toml::node&)>& fn) {
+        const auto node = at(section);
+        if (!node) return;
+        if (!node.is_table()) throw fail(section, "must be a table, not " + describe(*node.node()));
+        for (const auto& [k, v] : *node.as_table()) fn(std::string(section) + "." + std::string(k.str()), v);
+    }
+
+    // Refuses every key no section read.
+    void refuseUnknownKeys() const {
+        for (const auto& [section, node] : table_) {
+            const std::string name(section.str());
+            const auto refuseUnread = [&](const std::string& key) {
+                if (!consulted_.count(key)) throw fail(key, "is not a known setting (see doc/config.md)");
+            };
+            if (const auto* sub = node.as_table(); sub && !consulted_.count(name)) {
+                for (const auto& [k, v] : *sub) refuseUnread(name + "." + std::string(k.str()));
+            } else {
+                refuseUnread(name);
+            }
         }
-    for (const char* pathKey : {"trc", "external_loads", "model", "file"})
-        if (auto it = c.driverOptions.find(pathKey); it != c.driverOptions.end()) it->second = resolve(it->second);
-    const auto bodiesNode = at("loads.bodies");
-    if (bodiesNode && bodiesNode.is_string() && **bodiesNode.as_string() == "auto") {
-        c.autoPlateBodies = true;
-    } else if (bodiesNode && !bodiesNode.is_array()) {
-        throw fail("loads.bodies", "must be \"auto\" or a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*bodiesNode.node()));
-    } else if (const auto* bodies = bodiesNode.as_array()) {
+    }
+
+private:
+    std::string path_;
+    fs::path base_;
+    toml::table table_;
+    std::set<std::string> consulted_;
+};
+
+void readModel(ConfigReader& r, ModelSection& s) { r.path("model.file", s.file, true); }
+
+void readIk(ConfigReader& r, IkSection& s) {
+    r.path("ik.tasks", s.tasksFile);
+    r.number("ik.accuracy", s.solver.accuracy, 1e-12, 1.0);
+    r.number("ik.constraint_weight", s.solver.constraintWeight, 0, std::numeric_limits<double>::infinity());  // TOML spells infinity `inf`
+    r.integer("ik.workers", s.workers, 1, kMaxIkWorkers);
+    r.number("ik.outlier_distance_m", s.solver.outlierDistance, 0.001, std::numeric_limits<double>::infinity());
+    r.number("ik.outlier_median_factor", s.solver.outlierMedianFactor, 0, 1e6);
+    r.number("ik.deadline_ms", s.deadlineMs, 1, 60000);
+    r.integer("ik.min_markers", s.minMarkers, 0, 100000);
+}
+
+void readFilter(ConfigReader& r, FilterSection& s) { r.number("filter.cutoff_hz", s.cutoffHz, 0.01, 1e4); }
+
+void readDriver(ConfigReader& r, DriverSection& s) {
+    r.text("driver.plugin", s.plugin, true);
+    if (s.plugin.find('/') != std::string::npos) s.plugin = r.resolvePath(s.plugin);
+    r.forEachEntry("driver.options", [&](const std::string& key, const toml::node& v) {
+        const std::string option = key.substr(key.find('.', 7) + 1);
+        if (v.is_string()) s.options[option] = **v.as_string();
+        else if (v.is_integer()) s.options[option] = std::to_string(v.value<std::int64_t>().value());
+        else if (v.is_boolean()) s.options[option] = v.value<bool>().value() ? "1" : "0";
+        else if (v.is_number()) s.options[option] = formatNumber(v.value<double>().value());
+        else throw r.fail(key, "must be a string, a number or true/false");
+    });
+    // The replay drivers' file options, relative to the pipeline file's folder.
+    for (const char* pathKey : {"trc", "external_loads", "model", "file", "orientations"})
+        if (auto it = s.options.find(pathKey); it != s.options.end()) it->second = r.resolvePath(it->second);
+}
+
+void readLoads(ConfigReader& r, LoadsSection& s) {
+    const auto node = r.at("loads.bodies");
+    if (node && node.is_string() && **node.as_string() == kAutoPlateBody) {
+        s.autoBodies = true;
+    } else if (node && !node.is_array()) {
+        throw r.fail("loads.bodies", "must be \"auto\" or a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*node.node()));
+    } else if (const auto* bodies = node.as_array()) {
         for (const auto& b : *bodies) {
-            if (!b.is_string()) throw fail("loads.bodies", "must be a list of body names");
-            c.plateBodies.push_back(**b.as_string());
+            if (!b.is_string()) throw r.fail("loads.bodies", "must be a list of body names");
+            s.bodies.push_back(**b.as_string());
         }
-    } else if (const auto it = c.driverOptions.find("external_loads"); it != c.driverOptions.end()) {
-        // The replay's ExternalLoads already says which body each of its loads acts on.
-        for (const ExternalForceSpec& f : readExternalLoads(it->second).forces) c.plateBodies.push_back(f.appliedToBody);
     }
-    num("loads.min_load_n", c.minPlateLoadN, 0, 1e5);
-    if (const auto node = at("muscles.enabled"); node) {
-        if (!node.is_boolean()) throw fail("muscles.enabled", "must be true or false");
-        c.musclesEnabled = node.value<bool>().value();
-    }
-    str("muscles.reserves", c.reservesFile, false, true);
-    num("muscles.activation_exponent", c.activationExponent, 1.000001, 100);
-    if (const auto node = at("muscles.use_muscle_physiology"); node) {
-        if (!node.is_boolean()) throw fail("muscles.use_muscle_physiology", "must be true or false");
-        c.useMusclePhysiology = node.value<bool>().value();
-    }
-    if (const auto node = at("imu.sensor_to_opensim"); node) {
+    r.number("loads.min_load_n", s.minLoadN, 0, 1e5);
+}
+
+void readMuscles(ConfigReader& r, MusclesSection& s) {
+    r.boolean("muscles.enabled", s.enabled);
+    r.path("muscles.reserves", s.reservesFile);
+    r.number("muscles.activation_exponent", s.solver.activationExponent, 1.000001, 100);
+    r.boolean("muscles.use_muscle_physiology", s.solver.useMusclePhysiology);
+}
+
+void readImu(ConfigReader& r, ImuSection& s) {
+    if (const auto node = r.at("imu.sensor_to_opensim"); node) {
         const auto* angles = node.as_array();
-        if (!angles || angles->size() != 3) throw fail("imu.sensor_to_opensim", "must be three angles in radians, e.g. [-1.5707963267948966, 0, 0]");
+        if (!angles || angles->size() != 3) throw r.fail("imu.sensor_to_opensim", "must be three angles in radians, e.g. [-1.5707963267948966, 0, 0]");
         for (std::size_t k = 0; k < 3; ++k) {
             const auto v = (*angles)[k].value<double>();
-            if (!v || !std::isfinite(*v) || std::abs(*v) > 7) throw fail("imu.sensor_to_opensim", "must be three angles in radians");
-            c.imuSensorToOpenSim[k] = *v;
+            if (!v || !std::isfinite(*v) || std::abs(*v) > 7) throw r.fail("imu.sensor_to_opensim", "must be three angles in radians");
+            s.sensorToOpenSim[k] = *v;
         }
     }
-    std::int64_t calibrateFrames = c.imuCalibrateFrames;
-    integer("imu.calibrate_frames", calibrateFrames, 0, 100000);
-    c.imuCalibrateFrames = static_cast<int>(calibrateFrames);
-    str("imu.base_imu", c.imuBase, false, false);
-    str("imu.heading_axis", c.imuHeadingAxis, false, false);
-    if (c.imuBase.empty() != c.imuHeadingAxis.empty()) throw fail(c.imuBase.empty() ? "imu.heading_axis" : "imu.base_imu", "needs imu.base_imu and imu.heading_axis together");
-    if (!c.imuHeadingAxis.empty()) {
-        std::string axis = c.imuHeadingAxis;
+    r.integer("imu.calibrate_frames", s.calibrateFrames, 0, 100000);
+    r.text("imu.base_imu", s.baseImu);
+    r.text("imu.heading_axis", s.headingAxis);
+    if (s.baseImu.empty() != s.headingAxis.empty())
+        throw r.fail(s.baseImu.empty() ? "imu.heading_axis" : "imu.base_imu", "needs imu.base_imu and imu.heading_axis together");
+    if (!s.headingAxis.empty()) {
+        std::string axis = s.headingAxis;
         if (axis.front() == '-' || axis.front() == '+') axis.erase(0, 1);
-        if (axis != "x" && axis != "y" && axis != "z") throw fail("imu.heading_axis", "must be x, y or z, optionally signed");
+        if (axis != "x" && axis != "y" && axis != "z") throw r.fail("imu.heading_axis", "must be x, y or z, optionally signed");
     }
-    str("output.directory", c.outputDirectory, false, true);
-    str("output.joint_loads", c.jointLoadsNormalize, false, false);
-    num("output.height_m", c.heightM, 0.3, 3.0);
-    if (c.jointLoadsNormalize != "none" && c.jointLoadsNormalize != "mass" && c.jointLoadsNormalize != "mass-height")
-        throw fail("output.joint_loads", "must be \"none\", \"mass\" or \"mass-height\", not \"" + c.jointLoadsNormalize + "\"");
-    if (c.jointLoadsNormalize == "mass-height" && c.heightM == 0) throw fail("output.joint_loads", "\"mass-height\" needs output.height_m");
-    std::int64_t cap = c.channelCapacity;
-    integer("channels.capacity", cap, 16, 1 << 20);
-    c.channelCapacity = static_cast<std::uint32_t>(cap);
-    if (c.channelCapacity & (c.channelCapacity - 1)) throw fail("channels.capacity", "must be a power of two");
-    num("sequencer.wait_ms", c.sequencerWaitMs, 1, 60000);
-    for (const StageSpec& stage : getStageRegistry()) {
-        const std::string key = std::string("cpus.") + stage.role;
-        const auto node = at(key);
-        if (!node) continue;
-        std::vector<int>& list = c.cpus[stage.role];
-        if (!node.is_array() && !node.is_integer()) throw fail(key, "must be a CPU number or a list of them, not " + describe(*node.node()));
+}
+
+void readOutput(ConfigReader& r, OutputSection& s) {
+    r.path("output.directory", s.directory);
+    r.text("output.joint_loads", s.jointLoads);
+    r.number("output.height_m", s.heightM, 0.3, 3.0);
+    if (s.jointLoads != "none" && s.jointLoads != "mass" && s.jointLoads != "mass-height")
+        throw r.fail("output.joint_loads", "must be \"none\", \"mass\" or \"mass-height\", not \"" + s.jointLoads + "\"");
+    if (s.jointLoads == "mass-height" && s.heightM == 0) throw r.fail("output.joint_loads", "\"mass-height\" needs output.height_m");
+}
+
+void readLayout(ConfigReader& r, LayoutSection& s) {
+    s.requestedName = LayoutSection::kDefaultLayout;
+    const auto node = r.at("layout.processes");
+    if (!node) return;
+    if (const auto name = node.value<std::string>()) {
+        s.requestedName = *name;
+    } else if (const auto* list = node.as_array()) {
+        s.requestedName = "custom";
+        for (const auto& entry : *list) {
+            if (!entry.is_string())
+                throw r.fail("layout.processes", "each chain is a string of stages joined by '+', such as \"sequencer+filter+dynamics\"");
+            s.requestedChains.push_back(**entry.as_string());
+        }
+    } else {
+        throw r.fail("layout.processes", "must be a layout's name or a list of chains, not " + describe(*node.node()));
+    }
+}
+
+void readChannels(ConfigReader& r, ChannelsSection& s) {
+    r.integer("channels.capacity", s.capacity, 16, 1 << 20);
+    if (s.capacity & (s.capacity - 1)) throw r.fail("channels.capacity", "must be a power of two");
+}
+
+void readSequencer(ConfigReader& r, SequencerSection& s) { r.number("sequencer.wait_ms", s.waitMs, 1, 60000); }
+
+void readCpus(ConfigReader& r, CpusSection& s) {
+    const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
+    const auto cpu = [&](const std::string& key, const toml::node& node) {
+        if (!node.is_integer()) throw r.fail(key, "must be a CPU number, not " + describe(node));
+        const std::int64_t v = node.value<std::int64_t>().value();  // range-checked before any narrowing
+        if (v < 0 || v >= cores) throw r.fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
+        return static_cast<int>(v);
+    };
+    r.forEachEntry("cpus", [&](const std::string& key, const toml::node& node) {
+        std::vector<int>& list = s.byRole[key.substr(5)];
         if (const auto* many = node.as_array()) {
-            if (!stage.perWorker) throw fail(key, "takes one CPU number: there is one " + std::string(stage.role) + " stage");
             for (std::size_t i = 0; i < many->size(); ++i) list.push_back(cpu(key + "[" + std::to_string(i) + "]", *many->get(i)));
+        } else if (node.is_integer()) {
+            list.push_back(cpu(key, node));
         } else {
-            list.push_back(cpu(key, *node.node()));
+            throw r.fail(key, "must be a CPU number or a list of them, not " + describe(node));
         }
-    }
-    c.layoutName = PipelineConfig::getDefaultLayout(c);
-    c.chains = getNamedLayout(c.layoutName, c);
-    if (const auto node = at("layout.processes")) {
-        const auto refuse = [&](const std::string& why) { return fail("layout.processes", why); };
-        // The registry's reasons (an unknown stage, a chain out of path order), under this key.
-        const auto parse = [&](auto&& f) {
-            try {
-                return f();
-            } catch (const Error& e) {
-                throw refuse(e.what());
-            }
-        };
-        if (const auto name = node.value<std::string>()) {
-            c.layoutName = *name;
-            c.chains = parse([&] { return getNamedLayout(*name, c); });
-        } else if (const auto* list = node.as_array()) {
-            c.layoutName = "custom";
-            c.chains.clear();
-            for (const auto& entry : *list) {
-                if (!entry.is_string()) throw refuse("each chain is a string of stages joined by '+', such as \"sequencer+filter+dynamics\"");
-                c.chains.push_back(parse([&] { return parseProcessName(**entry.as_string(), c).getRoles(); }));
-            }
-        } else {
-            throw refuse("must be a layout's name or a list of chains, not " + describe(*node.node()));
-        }
-        std::set<std::string> placed;
-        for (const auto& chain : c.chains)
-            for (const std::string& role : chain)
-                if (!placed.insert(role).second) throw refuse("names stage " + role + " in two chains; a stage runs in one process");
-    }
-    for (const auto& chain : c.chains) {
-        int pinned = -1;
-        std::string pinnedBy;
-        const bool handedOver = handsOverWhatFollows(findStage(chain.front()), c);
-        for (const std::string& role : chain)
-            if (const int cpu = c.getCpu(role, 0); cpu >= 0) {
-                if (handedOver && role != chain.front())
-                    throw fail("cpus." + role,
-                               "pins " + role +
-                                   ", which runs in whichever IK worker's process holds the chain's baton (layout.processes, " +
-                                   std::to_string(c.ikWorkers) + " workers): pin the workers (cpus.ik) instead");
-                if (pinned >= 0 && cpu != pinned)
-                    throw fail("cpus." + role, "pins " + role + " to CPU " + std::to_string(cpu) + " but it shares a process with " + pinnedBy +
-                                                   " (layout.processes), pinned to CPU " + std::to_string(pinned));
-                pinned = cpu, pinnedBy = role;
-            }
-    }
-    std::int64_t prio = 0;
-    integer("realtime.fifo_priority", prio, 0, 99);
-    c.fifoPriority = static_cast<int>(prio);
-    if (const auto node = at("realtime.lock_memory")) {
-        if (!node.is_boolean()) throw fail("realtime.lock_memory", "must be true or false");
-        c.lockMemory = node.value<bool>().value();
-    }
-    if (const auto node = at("realtime.wait")) {
+    });
+}
+
+void readRealtime(ConfigReader& r, RealtimeSection& s) {
+    r.integer("realtime.fifo_priority", s.fifoPriority, 0, 99);
+    r.boolean("realtime.lock_memory", s.lockMemory);
+    if (const auto node = r.at("realtime.wait")) {
         const auto mode = node.value<std::string>();
-        if (!mode || (*mode != "sleep" && *mode != "spin")) throw fail("realtime.wait", "must be \"sleep\" or \"spin\"");
-        c.busySpin = *mode == "spin";
+        if (!mode || (*mode != "sleep" && *mode != "spin")) throw r.fail("realtime.wait", "must be \"sleep\" or \"spin\"");
+        s.busySpin = *mode == "spin";
     }
-    num("realtime.spin_us", c.spinUs, 0, 10000);
-    for (const auto& [section, node] : t) {
-        const std::string name(section.str());
-        const auto refuseUnread = [&](const std::string& key) {
-            if (!consulted.count(key)) throw fail(key, "is not a known setting (see the README's configuration section)");
-        };
-        if (const auto* sub = node.as_table(); sub && !consulted.count(name)) {
-            for (const auto& [k, v] : *sub) refuseUnread(name + "." + std::string(k.str()));
-        } else {
-            refuseUnread(name);
-        }
-    }
+    r.number("realtime.spin_us", s.spinUs, 0, 10000);
+}
+
+}  // namespace
+
+PipelineConfig readPipelineConfig(const std::string& path) {
+    ConfigReader r(path);
+    PipelineConfig c;
+    c.file = path;
+    r.text("instance", c.instance);
+    readModel(r, c.model);
+    readIk(r, c.ik);
+    readFilter(r, c.filter);
+    readDriver(r, c.driver);
+    readLoads(r, c.loads);
+    readMuscles(r, c.muscles);
+    readImu(r, c.imu);
+    readOutput(r, c.output);
+    readLayout(r, c.layout);
+    readChannels(r, c.channels);
+    readSequencer(r, c.sequencer);
+    readCpus(r, c.cpus);
+    readRealtime(r, c.realtime);
+    r.refuseUnknownKeys();
     return c;
-}
-
-const char* PipelineConfig::getDefaultLayout(const PipelineConfig& c) {
-    const int ik = c.getCpu("ik", 0);
-    for (const auto& chain : getNamedLayout("fused_with_ik", c))
-        for (const std::string& role : chain)
-            // Pinned where the one worker is not, or at all with several (the stages after IK go with the baton).
-            if (const int cpu = c.getCpu(role, 0); role != "ik" && cpu >= 0 && (c.ikWorkers > 1 || cpu != ik)) return "fused";
-    return "fused_with_ik";
-}
-
-int PipelineConfig::getCpu(const std::string& role, int index) const {
-    const auto it = cpus.find(role);
-    if (it == cpus.end() || it->second.empty()) return -1;
-    return it->second[static_cast<std::size_t>(std::max(index, 0)) % it->second.size()];
 }
 
 }  // namespace rtmsk::pipeline

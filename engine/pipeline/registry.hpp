@@ -116,15 +116,4 @@ std::unique_ptr<Stage> makeDynamics(const StageContext&);
 std::unique_ptr<Stage> makeMuscles(const StageContext&);
 std::unique_ptr<Stage> makeRecorder(const StageContext&);
 
-// The body of `rtmsk __stage <process> <config> <index> <supervisor pid>`:
-// builds the process's stages and steps them until the stream ends or, after
-// a stop (or the supervisor's death), until their input is drained.
-int runStage(const std::string& process, const PipelineConfig& config, int index, pid_t supervisor);
-
-// Every segment name of one run (channels, statistics, info), and their removal.
-std::vector<std::string> listRunSegments(const PipelineConfig& config);
-void unlinkRunSegments(const PipelineConfig& config);
-// The process a stage's statistics name still runs (same pid, same start time).
-bool isStageProcessAlive(const StageStats& stats);
-
 }  // namespace rtmsk::pipeline

@@ -12,6 +12,7 @@
 
 #include "pipeline/channels.hpp"
 #include "pipeline/config.hpp"
+#include "pipeline/run_plan.hpp"
 #include "pipeline/stats.hpp"
 #include "rtmsk/pipeline_info.hpp"
 #include "shm/latest_value.hpp"
@@ -22,17 +23,11 @@
 
 namespace rtmsk::pipeline {
 
-// What every stage knows at start: the configuration and the frame sizes and
-// labels the supervisor fixed and published in the info segment.
-struct StartupInfo {
-    Labels labels;
-    FrameCounts counts;  // labels.markers are the marker tasks, in Field::Markers order
-};
-StartupInfo readStartupInfo(const PipelineConfig& config);
-
+// What every stage knows at start: the run plan the supervisor published
+// (its configuration, labels and frame sizes, the one model file).
 struct StageContext {
-    const PipelineConfig& config;
-    const StartupInfo& startup;
+    const RunPlan& plan;
+    const PipelineConfig& config;  // plan.config
     int index;                             // instance of a per-worker stage, else -1
     const std::atomic<bool>& stopRequested;  // the process was asked to stop (only the source acts on it)
     // The stage before it runs in the same process and steps it right after
@@ -94,7 +89,7 @@ auto claimUnlessStopping(Channel& channel, shm::WaitStrategy wait, const std::at
     }
 }
 // How a stage on the latency path waits for its next frame or a free slot.
-inline shm::WaitStrategy getHotWait(const PipelineConfig& c) { return c.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex; }
+inline shm::WaitStrategy getHotWait(const PipelineConfig& c) { return c.realtime.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex; }
 
 // A stage's counters, published so the supervisor and `rtmsk top` see them.
 class Stats {
@@ -152,7 +147,7 @@ inline InputFrame peekInput(shm::SpscRing<FrameHeader>& in, shm::WaitStrategy wa
 
 // The marker tasks the driver's markers feed, identical in acquisition and
 // every IK worker; refuses a marker set that does not match the model.
-IkTaskBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers);
+IkTaskBinding bindDriverMarkers(const RunPlan& plan, const Model& model, const std::vector<std::string>& driverMarkers);
 // The orientation tasks of a driver's sensors: each driver sensor the model
 // has an IMU of that name for, in driver order (weight 1), and where each
 // comes from in the driver's array. Throws when the driver delivers
@@ -162,10 +157,10 @@ struct OrientationBinding {
     std::vector<int> driverSensor;  // per task
     std::vector<std::string> names;  // per task
 };
-OrientationBinding bindDriverOrientations(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverSensors);
+OrientationBinding bindDriverOrientations(const RunPlan& plan, const Model& model, const std::vector<std::string>& driverSensors);
 
 // [muscles]: the model's muscles and actuators and the reserves file's, with
 // the file's settings; refuses (naming it) what static optimisation cannot model.
-StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model);
+StaticOptimizationProblem makeMuscleProblem(const RunPlan& plan, const Model& model);
 
 }  // namespace rtmsk::pipeline

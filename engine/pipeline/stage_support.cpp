@@ -1,5 +1,4 @@
-// What every stage shares: channel names, counters, the start-up info, the
-// marker binding, the muscles problem.
+// What every stage shares: counters, the marker and sensor binding, the muscles problem.
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,20 +14,6 @@
 namespace rtmsk::pipeline {
 
 using namespace rtmsk::shm;
-
-const ChannelSpec& findChannel(const std::string& name) {
-    for (const ChannelSpec& c : kChannels)
-        if (name == c.name) return c;
-    throw Error("no pipeline channel '" + name + "'");
-}
-std::uint32_t getChannelCapacity(const ChannelSpec& spec, std::uint32_t configuredCapacity) {
-    const std::uint32_t capacity = configuredCapacity * spec.capacityFactor;
-    return spec.kind == ChannelKind::Spsc ? std::min(capacity, kStageRingCapacity) : capacity;
-}
-std::string getChannelName(const ChannelSpec& spec, int worker) { return spec.perWorker ? spec.name + std::to_string(worker) : spec.name; }
-std::string getChannelName(const std::string& name, int worker) { return getChannelName(findChannel(name), worker); }
-FrameLayout makeChannelLayout(const std::string& name, const FrameCounts& counts) { return FrameLayout::make(counts, findChannel(name).fields); }
-std::string getStatsChannelName(const std::string& role, int index) { return "stats-" + role + (index >= 0 ? std::to_string(index) : std::string()); }
 
 const char* getSpanName(std::uint32_t span) {
     static const std::vector<std::string> names = [] {
@@ -76,23 +61,14 @@ void Stats::finish() {
     publish();
 }
 
-StartupInfo readStartupInfo(const PipelineConfig& c) {
-    auto slot = LatestValue<PipelineInfo>::attachAnySize(c.instance, channel::kInfo, Access::ReadOnly);
-    const std::size_t bytes = slot.getFrameBytes();
-    const auto info = allocateSized<PipelineInfo>(bytes);
-    if (slot.read(info[0]) == 0) throw Error("the supervisor has not published the pipeline's layout");
-    StartupInfo s;
-    s.labels = decodePipelineInfo(info[0], bytes);
-    s.counts = info[0].counts;
-    return s;
-}
-
-IkTaskBinding bindDriverMarkers(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverMarkers) {
+IkTaskBinding bindDriverMarkers(const RunPlan& plan, const Model& model, const std::vector<std::string>& driverMarkers) {
+    const PipelineConfig& c = plan.config;
     if (driverMarkers.empty()) return {};  // an IMU-only driver: orientation tasks alone
-    return bindIkTasks(model, driverMarkers, "driver " + c.driverPlugin, c.ikTasksFile.empty() ? std::vector<IkTaskSpec>{} : readIkTaskSet(c.ikTasksFile));
+    return bindIkTasks(model, driverMarkers, "driver " + c.driver.plugin, c.ik.tasksFile.empty() ? std::vector<IkTaskSpec>{} : readIkTaskSet(c.ik.tasksFile));
 }
 
-OrientationBinding bindDriverOrientations(const PipelineConfig& c, const Model& model, const std::vector<std::string>& driverSensors) {
+OrientationBinding bindDriverOrientations(const RunPlan& plan, const Model& model, const std::vector<std::string>& driverSensors) {
+    const PipelineConfig& c = plan.config;
     OrientationBinding b;
     for (std::size_t s = 0; s < driverSensors.size(); ++s)
         for (std::size_t i = 0; i < model.imus.size(); ++i)
@@ -102,21 +78,23 @@ OrientationBinding bindDriverOrientations(const PipelineConfig& c, const Model& 
                 b.names.push_back(driverSensors[s]);
             }
     if (!driverSensors.empty() && b.tasks.empty())
-        throw Error("driver plugin " + c.driverPlugin + " delivers " + std::to_string(driverSensors.size()) + " orientations (" + driverSensors.front() +
-                    ", ...) but " + c.modelFile + (model.imus.empty() ? " has no IMUs: calibrate it first (rtmsk imu place)" : " has no IMU of those names"));
+        throw Error("driver plugin " + c.driver.plugin + " delivers " + std::to_string(driverSensors.size()) + " orientations (" + driverSensors.front() +
+                    ", ...) but " + plan.getModelFile() + (model.imus.empty() ? " has no IMUs: calibrate it first (rtmsk imu place)" : " has no IMU of those names"));
     return b;
 }
 
-StaticOptimizationProblem makeMuscleProblem(const PipelineConfig& c, const Model& model) {
-    StaticOptimizationSettings settings;
-    settings.activationExponent = c.activationExponent;
-    settings.useMusclePhysiology = c.useMusclePhysiology;
+StaticOptimizationProblem makeMuscleProblem(const RunPlan& plan, const Model& model) {
+    const PipelineConfig& c = plan.config;
     try {
-        return makeStaticOptimizationProblem(model, c.reservesFile.empty() ? std::vector<std::string>{} : std::vector<std::string>{c.reservesFile},
-                                             settings);
+        return makeStaticOptimizationProblem(model, c.muscles.reservesFile.empty() ? std::vector<std::string>{} : std::vector<std::string>{c.muscles.reservesFile},
+                                             c.muscles.solver);
     } catch (const Error& e) {
         throw Error(c.file + ": 'muscles.enabled': " + e.what());
     }
+}
+
+bool isStageProcessAlive(const StageStats& s) {
+    return s.pid > 0 && shm::isProcessAlive(static_cast<pid_t>(s.pid)) && shm::processStartTime(static_cast<pid_t>(s.pid)) == s.pidStartTime;
 }
 
 }  // namespace rtmsk::pipeline

@@ -38,6 +38,9 @@ struct alignas(64) StageStats {
     std::uint64_t firstAcquiredNs, lastDoneNs;  // recorder: the span of the run, for throughput
 };
 
+// The process a stage's statistics name still runs (same pid, same start time).
+bool isStageProcessAlive(const StageStats& stats);
+
 // "acquired_to_ik_start", ..., and "end_to_end": the latency spans' names.
 const char* getSpanName(std::uint32_t span);
 

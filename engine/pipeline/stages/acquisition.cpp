@@ -26,29 +26,29 @@ namespace {
 class Acquisition final : public Stage {
 public:
     explicit Acquisition(const StageContext& ctx)
-        : c_(ctx.config), stop_(ctx.stopRequested), driver_(c_.driverPlugin),
-          layout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)), stats_(c_, "acquisition", -1) {
-        for (const auto& [k, v] : c_.driverOptions) driver_.configure(k, v);
+        : c_(ctx.config), stop_(ctx.stopRequested), driver_(c_.driver.plugin),
+          layout_(makeChannelLayout(channel::kMarkers, ctx.plan.counts)), stats_(c_, "acquisition", -1) {
+        for (const auto& [k, v] : c_.driver.options) driver_.configure(k, v);
         const rtmsk_driver_info& info = driver_.start();
-        const Model model = loadOsimModel(ctx.startup.labels.modelFile);
-        const IkTaskBinding bind = bindDriverMarkers(c_, model, driver_.getMarkerNames());
+        const Model model = loadOsimModel(ctx.plan.getModelFile());
+        const IkTaskBinding bind = bindDriverMarkers(ctx.plan, model, driver_.getMarkerNames());
         // The supervisor sized every frame from the driver as it was then; a
         // device that changed since must not be read into those frames.
         std::vector<std::string> tasks;
         for (const auto& t : bind.markerTasks) tasks.push_back(model.markers[static_cast<std::size_t>(t.marker)].name);
-        const OrientationBinding sensors = bindDriverOrientations(c_, model, driver_.getOrientationNames());
-        if (tasks != ctx.startup.labels.markers || info.num_plates != ctx.startup.counts.plates || sensors.names != ctx.startup.labels.orientations)
-            throw Error("driver plugin " + c_.driverPlugin + " now delivers " + std::to_string(tasks.size()) + " marker tasks, " +
+        const OrientationBinding sensors = bindDriverOrientations(ctx.plan, model, driver_.getOrientationNames());
+        if (tasks != ctx.plan.labels.markers || info.num_plates != ctx.plan.counts.plates || sensors.names != ctx.plan.labels.orientations)
+            throw Error("driver plugin " + c_.driver.plugin + " now delivers " + std::to_string(tasks.size()) + " marker tasks, " +
                         std::to_string(info.num_plates) + " plates and " + std::to_string(sensors.names.size()) +
-                        " orientations, but the pipeline was sized for " + std::to_string(ctx.startup.labels.markers.size()) + ", " +
-                        std::to_string(ctx.startup.counts.plates) + " and " + std::to_string(ctx.startup.labels.orientations.size()) +
+                        " orientations, but the pipeline was sized for " + std::to_string(ctx.plan.labels.markers.size()) + ", " +
+                        std::to_string(ctx.plan.counts.plates) + " and " + std::to_string(ctx.plan.labels.orientations.size()) +
                         " when it started");
         source_ = bind.sourceMarker;
         sensorSource_ = sensors.driverSensor;
         numPlateValues_ = 9 * info.num_plates;
         check_.emplace(info.num_markers, info.num_plates, info.num_orientations);
         queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, layout_.frameBytes));
-        queue_->setHoldDeadline(static_cast<std::uint64_t>(c_.ikDeadlineMs * 1e6));
+        queue_->setHoldDeadline(static_cast<std::uint64_t>(c_.ik.deadlineMs * 1e6));
     }
 
     Step step() override {
@@ -121,7 +121,7 @@ private:
     // One end-of-stream frame per worker: each worker stops after taking one.
     Step sendEnd() {
         driver_.stop();
-        for (int w = 0; w < c_.ikWorkers; ++w) {
+        for (int w = 0; w < c_.ik.workers; ++w) {
             FrameHeader* f = claimUnlessStopping(*queue_, getHotWait(c_), stop_);
             if (!f) break;  // no worker takes frames any more: they end when they see us gone
             *f = FrameHeader{};

@@ -41,15 +41,15 @@ public:
         : c_(ctx.config),
           fedInProcess_(ctx.fedInProcess),
           stop_(ctx.stopRequested),
-          model_(loadOsimModel(ctx.startup.labels.modelFile)),
+          model_(loadOsimModel(ctx.plan.getModelFile())),
           nq_(model_.getNumCoordinates()),
           id_(model_),
-          layout_(makeChannelLayout(channel::kFiltered, ctx.startup.counts)),
+          layout_(makeChannelLayout(channel::kFiltered, ctx.plan.counts)),
           stats_(c_, "dynamics", -1, !ctx.handedOver),
           q_(nq_),
           qd_(nq_),
           qdd_(nq_) {
-        for (const auto& b : ctx.startup.labels.plateBodies) {
+        for (const auto& b : ctx.plan.labels.plateBodies) {
             if (b == kAutoPlateBody) {
                 plateBody_.push_back(-1);
                 continue;
@@ -58,10 +58,10 @@ public:
             if (idx < 0) throw Error(c_.file + ": 'loads.bodies': the model has no body '" + b + "'");
             plateBody_.push_back(idx);
         }
-        if (c_.autoPlateBodies) {
+        if (c_.loads.autoBodies) {
             feet_ = findFeet(model_);
             if (feet_.size() < 2)
-                throw Error(c_.file + ": 'loads.bodies' = \"auto\" needs a model with two feet (bodies named calcn*); " + c_.modelFile +
+                throw Error(c_.file + ": 'loads.bodies' = \"auto\" needs a model with two feet (bodies named calcn*); " + c_.model.file +
                             " has " + std::to_string(feet_.size()) + ": name the bodies instead");
             for (int& b : plateBody_) b = feet_[0].body;
             latched_.assign(plateBody_.size(), false);
@@ -70,7 +70,7 @@ public:
         loads_.resize(plateBody_.size());
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
         const FrameHeader* last = nullptr;
-        if (c_.musclesEnabled) {
+        if (c_.muscles.enabled) {
             toMuscles_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kDynamics, layout_.frameBytes));
             last = toMuscles_->getLastPublished();
         } else {
@@ -131,7 +131,7 @@ public:
                 Eigen::Vector3d force(plates + 6 * p), moment(plates + 6 * p + 3);
                 const double pushUp = force.dot(up_);
                 if (!feet_.empty()) plateBody_[p] = chooseFoot(p, force, moment, pushUp);
-                if (c_.minPlateLoadN > 0 && pushUp < c_.minPlateLoadN) force.setZero(), moment.setZero();
+                if (c_.loads.minLoadN > 0 && pushUp < c_.loads.minLoadN) force.setZero(), moment.setZero();
                 loads_[p] = makePlateLoad(plateBody_[p], Eigen::Vector3d::Zero(), force, moment);
             }
             const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, loads_);

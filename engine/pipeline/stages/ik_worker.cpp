@@ -23,14 +23,14 @@ namespace {
 class IkWorker final : public Stage {
 public:
     explicit IkWorker(const StageContext& ctx)
-        : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(ctx.startup.labels.modelFile)),
-          bind_(bindDriverMarkers(c_, model_, ctx.startup.labels.markers)), sensors_(bindDriverOrientations(c_, model_, ctx.startup.labels.orientations)),
+        : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(ctx.plan.getModelFile())),
+          bind_(bindDriverMarkers(ctx.plan, model_, ctx.plan.labels.markers)), sensors_(bindDriverOrientations(ctx.plan, model_, ctx.plan.labels.orientations)),
           problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_), sensors_.tasks),
-          ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.startup.counts)),
-          outLayout_(makeChannelLayout(channel::kIk, ctx.startup.counts)), stats_(c_, "ik", index_) {
+          ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.plan.counts)),
+          outLayout_(makeChannelLayout(channel::kIk, ctx.plan.counts)), stats_(c_, "ik", index_) {
         observed_.resize(3, static_cast<Eigen::Index>(bind_.markerTasks.size()));
         orientations_.resize(sensors_.tasks.size());
-        sensorToGround_ = makeSensorToOpenSim({c_.imuSensorToOpenSim[0], c_.imuSensorToOpenSim[1], c_.imuSensorToOpenSim[2]});
+        sensorToGround_ = makeSensorToOpenSim({c_.imu.sensorToOpenSim[0], c_.imu.sensorToOpenSim[1], c_.imu.sensorToOpenSim[2]});
         targets_.resize(static_cast<Eigen::Index>(bind_.coordinateTasks.size()));
         for (std::size_t j = 0; j < bind_.coordinateTasks.size(); ++j)
             targets_[static_cast<Eigen::Index>(j)] = model_.coordinates[static_cast<std::size_t>(bind_.coordinateTasks[j].coordinate)].defaultValue;
@@ -113,10 +113,10 @@ public:
 private:
     static IkSettings settings(const PipelineConfig& c) {
         IkSettings s;
-        s.accuracy = c.ikAccuracy;
-        s.constraintWeight = c.ikConstraintWeight;
-        s.outlierDistance = c.ikOutlierDistance;
-        s.outlierMedianFactor = c.ikOutlierMedianFactor;
+        s.accuracy = c.ik.solver.accuracy;
+        s.constraintWeight = c.ik.solver.constraintWeight;
+        s.outlierDistance = c.ik.solver.outlierDistance;
+        s.outlierMedianFactor = c.ik.solver.outlierMedianFactor;
         return s;
     }
 
@@ -137,7 +137,7 @@ private:
     std::vector<Eigen::Matrix3d> orientations_;  // per orientation task, R_GS
     Eigen::Matrix3d sensorToGround_;
     // With IMUs and no markers, the orientations alone determine the pose.
-    const int minMarkers_ = c_.ikMinMarkers >= 0        ? c_.ikMinMarkers
+    const int minMarkers_ = c_.ik.minMarkers >= 0        ? c_.ik.minMarkers
                             : bind_.markerTasks.empty() ? 0
                                                         : getDefaultMinMarkers(static_cast<int>(bind_.markerTasks.size()));
     std::optional<WorkQueue<FrameHeader>> queue_;

@@ -29,14 +29,14 @@ namespace {
 class Muscles final : public Stage {
 public:
     explicit Muscles(const StageContext& ctx)
-        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), model_(loadOsimModel(ctx.startup.labels.modelFile)),
-          problem_(makeMuscleProblem(c_, model_)), workspace_(problem_), nq_(model_.getNumCoordinates()),
-          layout_(makeChannelLayout(channel::kOutput, ctx.startup.counts)), stats_(c_, "muscles", -1), q_(nq_), qd_(nq_), tau_(nq_),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), model_(loadOsimModel(ctx.plan.getModelFile())),
+          problem_(makeMuscleProblem(ctx.plan, model_)), workspace_(problem_), nq_(model_.getNumCoordinates()),
+          layout_(makeChannelLayout(channel::kOutput, ctx.plan.counts)), stats_(c_, "muscles", -1), q_(nq_), qd_(nq_), tau_(nq_),
           activation_(Eigen::VectorXd::Zero(problem_.getNumActuators())), actuatorForce_(Eigen::VectorXd::Zero(problem_.getNumActuators())) {
-        if (static_cast<std::uint32_t>(problem_.getNumActuators()) != ctx.startup.counts.actuators)
+        if (static_cast<std::uint32_t>(problem_.getNumActuators()) != ctx.plan.counts.actuators)
             throw Error("the muscles stage finds " + std::to_string(problem_.getNumActuators()) + " actuators but the pipeline's frames carry " +
-                        std::to_string(ctx.startup.counts.actuators));
-        in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kDynamics, makeChannelLayout(channel::kDynamics, ctx.startup.counts).frameBytes));
+                        std::to_string(ctx.plan.counts.actuators));
+        in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kDynamics, makeChannelLayout(channel::kDynamics, ctx.plan.counts).frameBytes));
         out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
         // Restarted after a crash: a frame it published but had not released yet comes again; skip it.
         if (const FrameHeader* last = out_->getLastPublished()) published_ = last->sequence + 1;

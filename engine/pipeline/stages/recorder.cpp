@@ -34,15 +34,15 @@ std::vector<std::string> spanLabels() {
 class Recorder final : public Stage {
 public:
     explicit Recorder(const StageContext& ctx)
-        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), labels_(ctx.startup.labels), layout_(makeChannelLayout(channel::kOutput, ctx.startup.counts)),
-          stats_(c_, "recorder", -1), dir_((prepareOutputDirectory(c_.outputDirectory), c_.outputDirectory + "/")),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), labels_(ctx.plan.labels), layout_(makeChannelLayout(channel::kOutput, ctx.plan.counts)),
+          stats_(c_, "recorder", -1), dir_((prepareOutputDirectory(c_.output.directory), c_.output.directory + "/")),
           toDegrees_(scaleToDegrees(labels_)), unit_(labels_.coordinates.size(), 1.0), one_(kNumSpans, 1.0),
           ik_(dir_ + "ik.mot", "Coordinates", labels_.coordinates, true), q_(dir_ + "q.mot", "Coordinates", labels_.coordinates, true),
           qd_(dir_ + "qdot.sto", "Speeds", labels_.coordinates, true), qdd_(dir_ + "qddot.sto", "Accelerations", labels_.coordinates, true),
           tau_(dir_ + "tau.sto", "Inverse Dynamics Generalized Forces", labels_.forces, false),
           latency_(dir_ + "latency.sto", "Stage latencies", spanLabels(), false),
           errors_(dir_ + "ik_marker_errors.sto", "Model Marker Errors from IK", getMarkerErrorLabels(), false),
-          model_(loadOsimModel(ctx.startup.labels.modelFile)), jointScale_(makeJointLoadScale(model_, c_.jointLoadsNormalize, c_.heightM)),
+          model_(loadOsimModel(ctx.plan.getModelFile())), jointScale_(makeJointLoadScale(model_, c_.output.jointLoads, c_.output.heightM)),
           jointLoads_(dir_ + "joint_loads.sto", "Joint Loads", getJointLoadLabels(model_), false), jointLoadScale_(getJointLoadColumnScales(jointScale_, model_.joints.size())),
           errorScale_(kMarkerErrorValues, 1.0), frame_(allocateSized<FrameHeader>(layout_.frameBytes)) {
         if (!labels_.actuators.empty()) {  // [muscles]: OpenSim's static optimisation tables

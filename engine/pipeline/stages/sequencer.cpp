@@ -25,12 +25,12 @@ public:
         : c_(ctx.config),
           stop_(ctx.stopRequested),
           fedInProcess_(ctx.fedInProcess),
-          layout_(makeChannelLayout(channel::kSequenced, ctx.startup.counts)),
+          layout_(makeChannelLayout(channel::kSequenced, ctx.plan.counts)),
           stats_(c_, "sequencer", -1, !ctx.handedOver),
-          waitNs_(static_cast<std::uint64_t>(c_.sequencerWaitMs * 1e6)),
-          ended_(static_cast<std::size_t>(c_.ikWorkers), 0) {
-        const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.startup.counts).frameBytes;
-        for (int w = 0; w < c_.ikWorkers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
+          waitNs_(static_cast<std::uint64_t>(c_.sequencer.waitMs * 1e6)),
+          ended_(static_cast<std::size_t>(c_.ik.workers), 0) {
+        const std::uint32_t inBytes = makeChannelLayout(channel::kIk, ctx.plan.counts).frameBytes;
+        for (int w = 0; w < c_.ik.workers; ++w) in_.push_back(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, w), inBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kSequenced, layout_.frameBytes));
         doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
         if (ctx.handedOver) return;  // takeOver() resumes
@@ -61,7 +61,7 @@ public:
     }
 
     Step step() override {
-        if (endedCount_ == c_.ikWorkers) {
+        if (endedCount_ == c_.ik.workers) {
             // Frames queued but never delivered (their worker died at the end): lost.
             if (endSequence_ > next_) stats_.upd().lost += endSequence_ - next_, next_ = endSequence_;
             FrameHeader end{};
