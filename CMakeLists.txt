@@ -85,11 +85,19 @@ configure_package_config_file(cmake/rtmsk-config.cmake.in ${CMAKE_BINARY_DIR}/rt
 write_basic_package_version_file(${CMAKE_BINARY_DIR}/rtmsk-config-version.cmake COMPATIBILITY SameMinorVersion)
 install(FILES ${CMAKE_BINARY_DIR}/rtmsk-config.cmake ${CMAKE_BINARY_DIR}/rtmsk-config-version.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/rtmsk COMPONENT dev)
 
+# The documentation beside the binary: the README and doc/ (the systemd unit
+# and the man page point there).
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
+install(DIRECTORY doc/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/doc COMPONENT runtime)
+
 set(CPACK_GENERATOR DEB)
 set(CPACK_PACKAGE_NAME rtmsk)
 set(CPACK_PACKAGE_CONTACT "rtmsk developers")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Real-time musculoskeletal engine: IK, ID over shared memory, pinned processes")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+# What dpkg-shlibdeps cannot see: the Python module's own imports.
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "man-db")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 include(CPack)

@@ -17,6 +17,7 @@
 #include "common/error.hpp"
 #include "parsers/setup/id_setup.hpp"
 #include "parsers/setup/ik_setup.hpp"
+#include "tools/ik_tool.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -30,6 +31,40 @@ using Output = CommandOutput;
 std::string exe() { return RTMSK_EXE; }
 
 }  // namespace
+
+// One command table: `rtmsk`, `rtmsk help`, each --help, the parser and the
+// man page agree; --version names the version and the commit.
+TEST(Cli, OneCommandTableForUsageHelpParserAndManPage) {
+    const Output version = runCommand(exe() + " --version");
+    EXPECT_EQ(version.exitCode, 0) << version.text;
+    EXPECT_TRUE(std::regex_search(version.text, std::regex("^rtmsk [0-9]+\\.[0-9]+\\.[0-9]+ \\(git [0-9a-f]{7,}(-dirty)?\\)"))) << version.text;
+    const Output help = runCommand(exe() + " help");
+    EXPECT_EQ(help.exitCode, 0);
+    const Output man = runCommand(exe() + " __man");
+    EXPECT_EQ(man.exitCode, 0);
+    EXPECT_NE(man.text.find(".TH RTMSK 1"), std::string::npos);
+    const std::vector<std::string> commands = {"demo", "ik", "id", "so", "scale", "imu", "convert", "analyze", "doctor", "run", "latency",
+                                               "probe", "simulate", "top", "view", "help", "version"};
+    for (const std::string& c : commands) {
+        EXPECT_TRUE(std::regex_search(help.text, std::regex("\n  " + c + " +\\S"))) << c << " missing from rtmsk help:\n" << help.text;
+        EXPECT_NE(man.text.find(".SS " + c + "\n"), std::string::npos) << c << " missing from the man page";
+        const Output h = runCommand(exe() + " " + c + " --help");
+        EXPECT_EQ(h.exitCode, 0) << c;
+        EXPECT_EQ(h.text.rfind("rtmsk " + c, 0), 0u) << c << ": " << h.text;
+        // Every option --help lists is one the parser takes, and the man page lists it too.
+        const std::regex listed("\n  (--[a-z-]+)");
+        for (auto it = std::sregex_iterator(h.text.begin(), h.text.end(), listed); it != std::sregex_iterator(); ++it) {
+            const std::string name = (*it)[1];
+            EXPECT_NE(man.text.find(".B \\-\\-" + std::regex_replace(name.substr(2), std::regex("-"), "\\-")), std::string::npos)
+                << c << " " << name << " missing from the man page";
+        }
+    }
+    const Output unknown = runCommand(exe() + " ik --no-such-option");
+    EXPECT_EQ(unknown.exitCode, 1);
+    EXPECT_NE(unknown.text.find("unknown option '--no-such-option' for rtmsk ik (rtmsk ik --help lists its options)"), std::string::npos) << unknown.text;
+    const Output stray = runCommand(exe() + " ik stray.trc");
+    EXPECT_NE(stray.text.find("unexpected arguments ('stray.trc'); usage:"), std::string::npos) << stray.text;
+}
 
 TEST(Cli, HelpOnEverySubcommandListsItsOptions) {
     const std::vector<std::pair<std::string, std::vector<std::string>>> expected = {
@@ -75,8 +110,15 @@ TEST(SetupPaths, EverySharedSetupResolvesAgainstItsOwnFolder) {
         };
         if (text.find("<InverseKinematicsTool") != std::string::npos || text.find("<InverseKinemtaticsTool") != std::string::npos) {
             SCOPED_TRACE(entry.path().string());
-            if (element("model_file").empty()) {  // upstream's no-model case: refused by name, not run
-                EXPECT_THROW(readIkSetup(entry.path().string()), Error);
+            if (element("model_file").empty()) {  // upstream's no-model case (the GUI's workflow): --model supplies it
+                const IkSetup s = readIkSetup(entry.path().string());
+                EXPECT_TRUE(s.modelFile.empty());
+                try {
+                    runIkTool(s);
+                    ADD_FAILURE() << "ran without a model";
+                } catch (const Error& e) {
+                    EXPECT_NE(std::string(e.what()).find("names no <model_file>: give the model with --model <file.osim>"), std::string::npos) << e.what();
+                }
                 continue;
             }
             const IkSetup s = readIkSetup(entry.path().string());

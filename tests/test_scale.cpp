@@ -58,7 +58,9 @@ struct CaseQ : ::testing::Test {
     static inline fs::path out;
     static void SetUpTestSuite() {
         out = freshDir("q");
-        result = runScaleTool(readScaleSetup(data(kCaseQ + "subject01_Setup_Scale.xml")), {out.string(), "", "", {}});
+        const ScaleSetup setup = readScaleSetup(data(kCaseQ + "subject01_Setup_Scale.xml"));
+        result = runScaleTool(setup, {out.string(), "", "", {}});
+        writeScaleOutputs(result, setup, {out.string(), "", "", {}});
     }
 };
 
@@ -208,7 +210,7 @@ TEST_F(CaseQ, MarkersEqualOpenSimsWithOpenSimsSolverAndOurPoseFitsAtLeastAsWell)
     ScaleToolOptions options;
     options.outputDirectory = again.string();
     options.staticPose = assembled;
-    runScaleTool(setup, options);
+    writeScaleOutputs(runScaleTool(setup, options), setup, options);
     const Model placed = loadOsimModel((again / "subject01_simbody.osim").string());
     const Model ours = loadOsimModel((out / "subject01_simbody.osim").string());
     ASSERT_EQ(placed.markers.size(), standard.markers.size());
@@ -299,8 +301,9 @@ TEST_F(CaseQ, PlacementIsReportedAndEveryOutputWritten) {
 TEST(ScaleGait2392Pipeline, ScaledModelFitsTheWalkAsWellAsOpenSims) {
     const fs::path out = freshDir("gait2392");
     const ScaleSetup setup = readScaleSetup(data(kGait2392 + "subject01_Setup_Scale.xml"));
-    const ScaleToolResult r = runScaleTool(
-        setup, {out.string(), data("opensim-models/Models/Gait2392_Simbody/gait2392_thelen2003muscle.osim"), "", {}});
+    const ScaleToolOptions scaleOptions{out.string(), data("opensim-models/Models/Gait2392_Simbody/gait2392_thelen2003muscle.osim"), "", {}};
+    const ScaleToolResult r = runScaleTool(setup, scaleOptions);
+    writeScaleOutputs(r, setup, scaleOptions);
     EXPECT_EQ(r.musclesRescaled, 92);
     const IkSetup ik = readIkSetup(data(kGait2392 + "subject01_Setup_IK.xml"));
     const MarkerTrajectories trc = readTrc(data(kGait2392 + "subject01_walk1.trc"));

@@ -199,6 +199,37 @@ TEST(StaticOptimizationReserves, PointAndTorqueActuatorsActAsInverseDynamicsSays
     std::printf("point and torque reserves vs inverse dynamics of the same load: %d columns, worst %.2e\n", checked, worst);
 }
 
+// The force file is OpenSim's to the column: the same labels in the same
+// order (the actuators, then the applied external loads, which a downstream
+// OpenSim tool reads back), and the loads' values: force and torque in
+// ground, the point in the body it acts on (from our own kinematics).
+TEST_F(CaseJSo, TheForceFileHasOpenSimsColumnsInItsOrderWithTheExternalLoads) {
+    const Table theirs = readTable(data(kSo + "subject01_walk1_StaticOptimization_force.sto"));
+    const Table ours = makeStaticOptimizationTable(run, true);
+    ASSERT_EQ(ours.labels, theirs.labels);
+    EXPECT_EQ(ours.title, "ModelForces");
+    ASSERT_EQ(run.externalLabels.size(), 18u);
+    double force = 0, point = 0;
+    for (std::size_t k = 0; k < run.externalLabels.size(); ++k) {
+        const int c = theirs.requireColumn(run.externalLabels[k], theirs.file);
+        const double rms = std::sqrt((run.external.col(static_cast<Eigen::Index>(k)) - theirs.data.col(c)).squaredNorm() / static_cast<double>(run.time.size()));
+        const bool isPoint = run.externalLabels[k].find("_p") != std::string::npos;
+        (isPoint ? point : force) = std::max(isPoint ? point : force, rms);
+    }
+    std::printf("case J SO external-load columns vs OpenSim 4.6: forces and torques %.2e N (N m) RMS, points %.2e m RMS\n", force, point);
+    EXPECT_LT(force, 1e-6);  // the same spline of the same GRF file
+    EXPECT_LT(point, 1e-6);  // the point in the foot's frame, through each side's kinematics
+}
+
+// Case P: the model's ForceSet lists the spring between the muscles and the
+// reserves, and so does OpenSim's force file.
+TEST(StaticOptimizationForceFile, ColumnsFollowTheModelsForceSetOrder) {
+    const StaticOptimizationSetup setup = readStaticOptimizationSetup(data("opensim-core/Applications/Analyze/tests/resources/staticoptimization_spring_Setup.xml"));
+    const SoToolRun tool = runSoTool(setup);
+    const Table theirs = readTable(data("opensim-core/Applications/Analyze/tests/resources/std_walk_subject01_ankle_spring_StaticOptimization_force.sto"));
+    EXPECT_EQ(makeStaticOptimizationTable(tool.result, true).labels, theirs.labels);
+}
+
 // rtmsk so runs the setup with its files overridden and writes OpenSim's two tables.
 TEST_F(CaseJSo, CommandWritesOpenSimsTables) {
     const auto dir = std::filesystem::temp_directory_path() / ("rtmsk_so_" + std::to_string(getpid()));
@@ -212,7 +243,9 @@ TEST_F(CaseJSo, CommandWritesOpenSimsTables) {
     const Table f = readTable((dir / "subject01_walk1_StaticOptimization_force.sto").string());
     ASSERT_EQ(a.labels, run.actuators);
     EXPECT_LT((a.data - run.activation).cwiseAbs().maxCoeff(), 1e-7);
-    EXPECT_LT((f.data - run.force).cwiseAbs().maxCoeff(), 1e-5);
+    EXPECT_LT((f.data.leftCols(run.force.cols()) - run.force).cwiseAbs().maxCoeff(), 1e-5);
+    // The setup's MuscleAnalysis is named, not skipped silently.
+    EXPECT_NE(r.text.find("MuscleAnalysis 'MuscleAnalysis' is not run"), std::string::npos) << r.text;
     std::filesystem::remove_all(dir);
 }
 

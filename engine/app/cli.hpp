@@ -9,21 +9,35 @@
 #include "multibody/model.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/config.hpp"
-#include "trial/lab_trial.hpp"
+#include "tools/c3d_input.hpp"
 
 namespace rtmsk::cli {
 
-// --key value pairs and bare --switches; anything else is an error.
+// A command line checked against its command's options (commands.hpp):
+// --key value pairs, --switches ("1") and the operands (the words that are
+// not options: a file, a subcommand, an instance).
 struct Flags {
-    std::map<std::string, std::string> values;
+    std::vector<std::string> operands;
+    std::map<std::string, std::vector<std::string>> values;
     bool has(const std::string& k) const { return values.count(k) > 0; }
     std::string get(const std::string& k, const std::string& fallback = {}) const {
         const auto it = values.find(k);
-        return it == values.end() ? fallback : it->second;
+        return it == values.end() ? fallback : it->second.back();
     }
+    // Every value of a repeatable option, in order.
+    std::vector<std::string> getAll(const std::string& k) const {
+        const auto it = values.find(k);
+        return it == values.end() ? std::vector<std::string>{} : it->second;
+    }
+    // An operand, or `fallback` when there are fewer.
+    std::string getOperand(std::size_t i, const std::string& fallback = {}) const { return i < operands.size() ? operands[i] : fallback; }
 };
 
-Flags parseFlags(int argc, char** argv, const std::vector<std::string>& valueFlags, const std::vector<std::string>& switches);
+// --key's value as a number; throws naming the option when it is not one.
+double getNumber(const Flags& flags, const std::string& key);
+// Warnings for the user: a tool's own ("warning: ..."); the model loader's
+// (already "file:line: warning: ...") only unless quiet.
+void printWarnings(const std::vector<std::string>& warnings, bool quiet);
 
 // A sample's p50, p99, p99.9 and maximum (nearest rank: the value at q n,
 // so p99.9 of fewer than 1,000 values is the largest); all 0 when empty.
@@ -57,34 +71,27 @@ std::string findDriverPlugin(const std::string& name);
 pipeline::PipelineConfig readConfig(const std::string& path);
 std::string getModelsDir();
 
-// A C3D as `rtmsk convert`, `ik` and `id` take it: --c3d, --axes, --min-load
-// (N: below it a plate's point is its centre), --bodies (the body of each
-// plate; else, with a model, the foot nearest each plate's centre of
-// pressure, printed unless quiet).
-struct C3dInput {
-    C3dTrial trial;
-    Eigen::Matrix3d labToModel;
-    MarkerTrajectories markers;    // metres, model axes
-    Table grf;                     // makeGroundReactionTable
-    std::vector<std::string> plateBodies;  // per plate; "" = left out; empty = unknown
-};
+// A C3D as `rtmsk convert`, `ik`, `id` and `analyze delay` take it (tools/c3d_input.hpp):
+// --c3d, --axes, --min-load, --bodies.
+C3dInputOptions getC3dInputOptions(const Flags& flags);
+// Read, the feet chosen for the plates printed unless quiet.
 C3dInput readC3dInput(const Flags& flags, const Model* model, bool quiet);
 
-int runIk(int argc, char** argv);
-int runConvert(int argc, char** argv);
-int runScale(int argc, char** argv);
-int runSo(int argc, char** argv);
-int runImu(int argc, char** argv);
-int runLatency(int argc, char** argv);
-int runAnalyze(int argc, char** argv);
-int runDoctor(int argc, char** argv);
-int runDemo(int argc, char** argv);
-int runId(int argc, char** argv);
-int runPipelineCommand(int argc, char** argv);
-int runStageCommand(int argc, char** argv);
-int runTop(int argc, char** argv);
-int runSimulate(int argc, char** argv);
-int runProbe(int argc, char** argv);
-int runView(int argc, char** argv);
+int runIk(const Flags& flags);
+int runConvert(const Flags& flags);
+int runScale(const Flags& flags);
+int runSo(const Flags& flags);
+int runImu(const Flags& flags);
+int runLatency(const Flags& flags);
+int runAnalyze(const Flags& flags);
+int runDoctor(const Flags& flags);
+int runDemo(const Flags& flags);
+int runId(const Flags& flags);
+int runPipelineCommand(const Flags& flags);
+int runStageCommand(const Flags& flags);
+int runTop(const Flags& flags);
+int runSimulate(const Flags& flags);
+int runProbe(const Flags& flags);
+int runView(const Flags& flags);
 
 }  // namespace rtmsk::cli

@@ -21,8 +21,7 @@
 
 namespace rtmsk::cli {
 
-int runDemo(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"out-dir", "seconds", "noise-mm", "workers", "instance"}, {});
+int runDemo(const Flags& flags) {
     auto number = [&](const std::string& key, double fallback) {
         if (!flags.has(key)) return fallback;
         double v;

@@ -71,9 +71,9 @@ std::string join(const std::set<int>& cpus) {
 
 }  // namespace
 
-int runDoctor(int argc, char** argv) {
+int runDoctor(const Flags& flags) {
     std::optional<pipeline::PipelineConfig> config;
-    if (argc >= 1) config = readConfig(argv[0]);
+    if (!flags.operands.empty()) config = readConfig(flags.operands[0]);
     Report r;
     const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
     const std::string cmdline = readFirstLine("/proc/cmdline");

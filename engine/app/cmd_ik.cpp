@@ -41,35 +41,19 @@ int runImuIkSetup(const Flags& flags) {
     if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
     if (flags.has("out")) setup.outputMotionFile = flags.get("out");
     if (flags.has("orientations")) setup.orientationsFile = flags.get("orientations");
-    if (setup.modelFile.empty()) throw Error(setup.setupFile + " names no <model_file>; give --model (a calibrated model)");
-    const Model model = loadOsimModel(setup.modelFile);
-    std::vector<std::string> warnings;
-    const ImuIkResult r = runImuIk(model, setup, &warnings);
-    for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    const ImuIkToolRun run = runImuIkTool(setup);
+    printWarnings(run.warnings, flags.has("quiet"));
+    const ImuIkResult& r = run.result;
     std::printf("IMU IK: %zu sensors, %d frames (%.3f to %.3f s); %.1f us per frame, %d not converged\n", r.sensors.size(),
                 static_cast<int>(r.time.size()), r.time[0], r.time[r.time.size() - 1], 1e6 * r.solveSeconds / static_cast<double>(r.time.size()),
                 r.unconverged);
-    const std::filesystem::path dir = setup.resultsDirectory.empty() ? std::filesystem::path(".") : std::filesystem::path(setup.resultsDirectory);
-    std::filesystem::create_directories(dir);
-    const std::string name = setup.outputMotionFile.empty() ? "ik_" + std::filesystem::path(setup.orientationsFile).stem().string() + ".mot"
-                                                            : setup.outputMotionFile;
-    const std::string motion = (dir / name).string();
-    writeTable(motion, makeCoordinatesTable(model, r.time, r.q));
-    std::printf("wrote %s\n", motion.c_str());
-    if (setup.reportErrors) {
-        const std::string errors = (dir / (std::filesystem::path(name).stem().string() + "_orientationErrors.sto")).string();
-        writeTable(errors, makeOrientationErrorsTable(r));
-        std::printf("wrote %s\n", errors.c_str());
-    }
+    for (const std::string& w : writeImuIkOutputs(run, setup)) std::printf("wrote %s\n", w.c_str());
     return r.unconverged > 0 ? 3 : 0;
 }
 
 }  // namespace
 
-int runIk(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"setup", "model", "trc", "c3d", "axes", "tasks", "out", "results-dir", "accuracy",
-                                                "constraint-weight", "time-range", "min-markers", "orientations"},
-                                   {"report-errors", "report-marker-locations", "quiet"});
+int runIk(const Flags& flags) {
     if (flags.has("c3d") && flags.has("trc")) throw Error("give --trc or --c3d, not both");
     if (flags.has("axes") && !flags.has("c3d")) throw Error("--axes applies to --c3d input (a TRC is read in the model's axes)");
     if (flags.has("setup") && isImuIkSetup(flags.get("setup"))) return runImuIkSetup(flags);
@@ -88,67 +72,32 @@ int runIk(int argc, char** argv) {
     if (flags.has("out")) setup.outputMotionFile = flags.get("out");
     if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
     if (flags.has("tasks")) setup.tasks = readIkTaskSet(flags.get("tasks"));
-    auto number = [&](const std::string& key) {
-        double v;
-        if (!text::parseDoubleToken(flags.get(key), v)) throw Error("--" + key + " needs a number, got '" + flags.get(key) + "'");
-        return v;
-    };
-    if (flags.has("accuracy")) setup.accuracy = number("accuracy");
-    if (flags.has("constraint-weight")) setup.constraintWeight = number("constraint-weight");
+    if (flags.has("accuracy")) setup.accuracy = getNumber(flags, "accuracy");
+    if (flags.has("constraint-weight")) setup.constraintWeight = getNumber(flags, "constraint-weight");
     if (const auto tr = parseTimeRange(flags)) setup.timeRange = tr;
     if (flags.has("report-errors")) setup.reportErrors = true;
     if (flags.has("report-marker-locations")) setup.reportMarkerLocations = true;
     if (setup.outputMotionFile.empty()) throw Error("no output file: give --out or <output_motion_file> in the setup");
     const bool quiet = flags.has("quiet");
 
-    LoadReport report;
-    const Model model = loadOsimModel(setup.modelFile, &report);
-    if (!quiet)
-        for (const auto& w : report.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    const MarkerTrajectories trc = flags.has("c3d") ? readC3dInput(flags, nullptr, quiet).markers : readTrc(setup.markerFile);
-    Table coordinateFile;
-    IkTrialOptions options;
-    options.settings.accuracy = setup.accuracy;
-    options.settings.constraintWeight = setup.constraintWeight;
-    options.timeRange = setup.timeRange;
-    options.tasks = setup.tasks;
-    options.markerLocations = setup.reportMarkerLocations;
+    IkToolOptions options;
+    if (flags.has("c3d")) options.c3d = getC3dInputOptions(flags);
     if (flags.has("min-markers")) {
-        const double v = number("min-markers");
+        const double v = getNumber(flags, "min-markers");
         if (!(v >= 0 && v == static_cast<int>(v))) throw Error("--min-markers needs a whole number of markers");
         options.minMarkers = static_cast<int>(v);
     }
-    if (!setup.coordinateFile.empty()) {
-        coordinateFile = readTable(setup.coordinateFile);
-        options.coordinateFile = &coordinateFile;
-    }
-    std::fprintf(stderr, "model %s: %zu bodies, %d coordinates, %zu markers, %zu couplers (%s)\n", model.name.c_str(),
-                 model.bodies.size() - 1, model.getNumCoordinates(), model.markers.size(), model.couplers.size(),
-                 std::isinf(setup.constraintWeight) ? "exact" : "penalty");
     ProgressBar bar("ik");
-    std::vector<std::string> warnings;
-    const IkTrialResult result = runIkTrial(model, trc, options, quiet ? ProgressCallback{} : [&](int d, int t) { bar.update(d, t); },
-                                            &warnings);
+    if (!quiet) options.progress = [&](int d, int t) { bar.update(d, t); };
+    const IkToolRun run = runIkTool(setup, options);
     if (!quiet) bar.finish();
-    for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
+    const Model& model = run.model;
+    printWarnings(run.warnings, quiet);
+    std::fprintf(stderr, "model %s: %zu bodies, %d coordinates, %zu markers, %zu couplers (%s)\n", model.name.c_str(), model.bodies.size() - 1,
+                 model.getNumCoordinates(), model.markers.size(), model.couplers.size(), std::isinf(setup.constraintWeight) ? "exact" : "penalty");
+    const std::vector<std::string> written = writeIkOutputs(run, setup);
 
-    namespace fs = std::filesystem;
-    // Folders are created as OpenSim's tool creates them, before anything is written.
-    if (const fs::path dir = fs::path(setup.outputMotionFile).parent_path(); !dir.empty()) fs::create_directories(dir);
-    writeTable(setup.outputMotionFile, makeCoordinatesTable(model, result.time, result.q));
-    const std::string prefix = setup.toolName.empty() ? fs::path(setup.outputMotionFile).stem().string() : setup.toolName;
-    const fs::path results = setup.resultsDirectory.empty() ? fs::path(setup.outputMotionFile).parent_path() : fs::path(setup.resultsDirectory);
-    if ((setup.reportErrors || setup.reportMarkerLocations) && !results.empty()) fs::create_directories(results);
-    std::vector<std::string> written = {setup.outputMotionFile};
-    if (setup.reportErrors) {
-        written.push_back((results / (prefix + "_ik_marker_errors.sto")).string());
-        writeTable(written.back(), makeMarkerErrorsTable(result));
-    }
-    if (setup.reportMarkerLocations) {
-        written.push_back((results / (prefix + "_ik_model_marker_locations.sto")).string());
-        writeTable(written.back(), makeMarkerLocationsTable(result));
-    }
-
+    const IkTrialResult& result = run.result;
     const int nf = result.getNumFrames();
     double rmsMean = 0, maxAll = 0;
     long iterations = 0;

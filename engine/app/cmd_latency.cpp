@@ -249,12 +249,8 @@ std::vector<double> parseNumberList(const std::string& list, Valid valid, const 
 
 }  // namespace
 
-int runLatency(int argc, char** argv) {
-    if (argc < 1 || argv[0][0] == '-')
-        throw Error("give a pipeline file: rtmsk latency pipeline.toml [--rate 200,1000] [--seconds 10] [--compare other.toml] [--readers N] "
-                    "[--reader-cpus 0,1] [--report DIR]");
-    const std::string file = argv[0];
-    const Flags flags = parseFlags(argc - 1, argv + 1, {"rate", "seconds", "compare", "readers", "reader-cpus", "report"}, {});
+int runLatency(const Flags& flags) {
+    const std::string file = flags.getOperand(0);
     const std::vector<double> rates =
         flags.has("rate") ? parseNumberList(flags.get("rate"), [](double v) { return v > 0 && v <= 100000; }, "--rate takes rates in Hz, e.g. 200,1000,2000")
                           : std::vector<double>{0};

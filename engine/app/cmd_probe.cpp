@@ -26,21 +26,13 @@ void onProbeSignal(int) { gProbeStop = true; }
 
 }  // namespace
 
-int runProbe(int argc, char** argv) {
+int runProbe(const Flags& f) {
     std::vector<std::pair<std::string, std::string>> options;
-    std::vector<char*> rest;
-    for (int i = 0; i < argc; ++i) {
-        if (std::string(argv[i]) == "--option") {
-            if (i + 1 >= argc) throw Error("--option needs key=value");
-            const std::string kv = argv[++i];
-            const auto eq = kv.find('=');
-            if (eq == std::string::npos || eq == 0) throw Error("--option needs key=value, got '" + kv + "'");
-            options.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
-        } else {
-            rest.push_back(argv[i]);
-        }
+    for (const std::string& kv : f.getAll("option")) {
+        const auto eq = kv.find('=');
+        if (eq == std::string::npos || eq == 0) throw Error("--option needs key=value, got '" + kv + "'");
+        options.emplace_back(kv.substr(0, eq), kv.substr(eq + 1));
     }
-    const Flags f = parseFlags(static_cast<int>(rest.size()), rest.data(), {"plugin", "frames", "seconds", "trc", "grf"}, {"quiet"});
     if (!f.has("plugin")) throw Error("rtmsk probe needs --plugin <driver> (for example qualisys, natnet, c3d-replay, or a .so path)");
     double maxFrames = 0, seconds = 0;
     if (f.has("frames") && (!text::parseDoubleToken(f.get("frames"), maxFrames) || maxFrames < 1)) throw Error("--frames needs a positive count");

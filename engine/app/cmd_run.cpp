@@ -11,18 +11,17 @@
 
 namespace rtmsk::cli {
 
-int runPipelineCommand(int argc, char** argv) {
-    if (argc < 1) throw Error("usage: rtmsk run <pipeline.toml>");
-    const auto config = readConfig(argv[0]);
+int runPipelineCommand(const Flags& flags) {
+    const auto config = readConfig(flags.getOperand(0));
     return pipeline::runPipeline(config).exitCode;
 }
 
-int runStageCommand(int argc, char** argv) {
-    if (argc < 3) throw Error("usage: rtmsk __stage <process> <instance> <index> [<supervisor pid>] (started by rtmsk run)");
+int runStageCommand(const Flags& flags) {
+    const std::string& process = flags.operands[0];
     try {
-        return pipeline::runStage(argv[0], argv[1], std::stoi(argv[2]), argc > 3 ? std::stoi(argv[3]) : 0);
+        return pipeline::runStage(process, flags.operands[1], std::stoi(flags.operands[2]), std::stoi(flags.getOperand(3, "0")));
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "rtmsk %s: error: %s\n", argv[0], e.what());
+        std::fprintf(stderr, "rtmsk %s: error: %s\n", process.c_str(), e.what());
         return 1;
     }
 }

@@ -7,8 +7,7 @@
 
 namespace rtmsk::cli {
 
-int runScale(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"setup", "out-dir", "model", "static"}, {"quiet"});
+int runScale(const Flags& flags) {
     if (!flags.has("setup")) throw Error("give --setup <scale_setup.xml> (an OpenSim ScaleTool setup)");
     const ScaleSetup setup = readScaleSetup(flags.get("setup"));
     ScaleToolOptions options;
@@ -41,7 +40,7 @@ int runScale(int argc, char** argv) {
     if (r.markersPlaced)
         std::printf("markers placed: %d moved; static-pose IK marker error RMS %.2f mm, max %.2f mm (%s)\n", r.markersMoved,
                     1e3 * r.placementRms, 1e3 * r.placementMax, r.placementWorstMarker.c_str());
-    for (const auto& w : r.written) std::printf("wrote %s\n", w.c_str());
+    for (const auto& w : writeScaleOutputs(r, setup, options)) std::printf("wrote %s\n", w.c_str());
     return 0;
 }
 

@@ -56,11 +56,8 @@ int serveUntilStopped(Server& server, double seconds) {
 }
 }  // namespace
 
-int runSimulate(int argc, char** argv) {
-    if (argc < 1) throw Error("rtmsk simulate needs a device: qtm, natnet, ximu3 or ngimu (rtmsk simulate --help)");
-    const std::string device = argv[0];
-    const Flags f = parseFlags(argc - 1, argv + 1, {"c3d", "orientations", "host", "port", "rate", "seconds", "multicast", "version", "speed"},
-                               {"no-loop", "ascii"});
+int runSimulate(const Flags& f) {
+    const std::string device = f.getOperand(0);
     const double seconds = f.has("seconds") ? parsePositive(f, "seconds", 0) : 0;
     if (device == "ximu3" || device == "ngimu") {
         const bool ngimu = device == "ngimu";

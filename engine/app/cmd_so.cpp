@@ -9,8 +9,7 @@
 
 namespace rtmsk::cli {
 
-int runSo(int argc, char** argv) {
-    const Flags flags = parseFlags(argc, argv, {"setup", "model", "coordinates", "external-loads", "results-dir"}, {"quiet"});
+int runSo(const Flags& flags) {
     if (!flags.has("setup")) throw Error("give --setup <analyze_setup.xml> (an OpenSim AnalyzeTool setup with a StaticOptimization)");
     StaticOptimizationSetup setup = readStaticOptimizationSetup(flags.get("setup"));
     if (flags.has("model")) setup.modelFile = flags.get("model");
@@ -19,21 +18,14 @@ int runSo(int argc, char** argv) {
     if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
     const bool quiet = flags.has("quiet");
 
-    LoadReport report;
-    const Model model = loadOsimModel(setup.modelFile, &report);
-    if (!quiet)
-        for (const auto& w : report.warnings) std::fprintf(stderr, "%s\n", w.c_str());
-    std::vector<std::string> warnings;
-    const StaticOptimizationRun run = runStaticOptimizationTool(model, setup, &warnings);
-    for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
-
-    namespace fs = std::filesystem;
-    fs::create_directories(setup.resultsDirectory);
-    const fs::path dir(setup.resultsDirectory);
-    const std::string activation = (dir / (setup.toolName + "_StaticOptimization_activation.sto")).string();
-    const std::string force = (dir / (setup.toolName + "_StaticOptimization_force.sto")).string();
-    writeTable(activation, makeStaticOptimizationTable(run, false));
-    writeTable(force, makeStaticOptimizationTable(run, true));
+    for (const std::string& other : setup.otherAnalyses)
+        std::fprintf(stderr, "note: %s's %s is not run: rtmsk so runs its StaticOptimization (rtmsk analyze --setup runs the analyses rtmsk has)\n",
+                     setup.setupFile.c_str(), other.c_str());
+    const SoToolRun tool = runSoTool(setup);
+    printWarnings(tool.warnings, quiet);
+    const std::vector<std::string> written = writeSoOutputs(tool, setup);
+    const Model& model = tool.model;
+    const StaticOptimizationRun& run = tool.result;
 
     const int frames = static_cast<int>(run.time.size());
     int maxIterations = 0;
@@ -51,7 +43,7 @@ int runSo(int argc, char** argv) {
             if (!run.status[static_cast<std::size_t>(f)].converged) std::printf(" t=%.3f", run.time[f]), ++shown;
         std::printf("\n");
     }
-    std::printf("wrote %s\nwrote %s\n", activation.c_str(), force.c_str());
+    for (const std::string& w : written) std::printf("wrote %s\n", w.c_str());
     return unconverged > 0 ? 3 : 0;
 }
 

@@ -52,15 +52,9 @@ const Control& controlOf(const Segment& s) {
 
 }  // namespace
 
-int runTop(int argc, char** argv) {
-    std::string instance;
-    bool once = false;
-    for (int i = 0; i < argc; ++i) {
-        const std::string a = argv[i];
-        if (a == "--once") once = true;
-        else if (a.rfind("--", 0) == 0) throw Error("unknown option '" + a + "' (usage: rtmsk top [instance] [--once])");
-        else instance = a;
-    }
+int runTop(const Flags& flags) {
+    std::string instance = flags.getOperand(0);
+    const bool once = flags.has("once");
     auto instances = findInstances();
     if (instance.empty()) {
         if (instances.empty()) throw Error("no pipeline is running (no /dev/shm/rtmsk.*.stats-* segments)");

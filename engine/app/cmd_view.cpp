@@ -236,19 +236,9 @@ void serveConnection(tcp::socket socket, Feed& feed) {
 
 }  // namespace
 
-int runView(int argc, char** argv) {
-    std::string instance = "rtmsk", address = "127.0.0.1";
-    int port = 8080;
-    for (int i = 0; i < argc; ++i) {
-        const std::string a = argv[i];
-        if ((a == "--port" || a == "--address") && i + 1 < argc) {
-            (a == "--port" ? port = std::atoi(argv[++i]) : (address = argv[++i], 0));
-        } else if (a.rfind("--", 0) == 0) {
-            throw Error("unknown option '" + a + "' (usage: rtmsk view [instance] [--port 8080] [--address 127.0.0.1])");
-        } else {
-            instance = a;
-        }
-    }
+int runView(const Flags& flags) {
+    const std::string instance = flags.getOperand(0, "rtmsk"), address = flags.get("address", "127.0.0.1");
+    const int port = std::atoi(flags.get("port", "8080").c_str());
     if (port <= 0 || port > 65535) throw Error("rtmsk view: --port needs a TCP port number");
     std::signal(SIGINT, onStop);
     std::signal(SIGTERM, onStop);

@@ -1,5 +1,8 @@
 #include "io/table_io.hpp"
 
+#include <filesystem>
+#include <cstring>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -209,6 +212,14 @@ QuaternionTable readQuaternionTable(const std::string& path) {
     if (times.empty()) throw makeError(path, lineNo, "no rows");
     t.time = Eigen::Map<const Eigen::VectorXd>(times.data(), static_cast<Eigen::Index>(times.size()));
     return q;
+}
+
+void writeTextFile(const std::string& path, const std::string& text) {
+    if (const auto dir = std::filesystem::path(path).parent_path(); !dir.empty()) std::filesystem::create_directories(dir);
+    std::FILE* f = std::fopen(path.c_str(), "wb");
+    if (!f) throw makeError(path, 0, std::string("cannot write: ") + std::strerror(errno));
+    const bool written = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    if (std::fclose(f) != 0 || !written) throw makeError(path, 0, std::string("cannot write (disk full?): ") + std::strerror(errno));
 }
 
 }  // namespace rtmsk

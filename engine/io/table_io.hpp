@@ -45,4 +45,7 @@ QuaternionTable readQuaternionTable(const std::string& path);
 // Writes the OpenSim 4 "version=1" layout that OpenSim's readers accept.
 void writeTable(const std::string& path, const Table& table);
 
+// Writes `text` to `path`, creating its folder; throws naming the file when it cannot.
+void writeTextFile(const std::string& path, const std::string& text);
+
 }  // namespace rtmsk

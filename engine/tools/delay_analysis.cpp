@@ -1,10 +1,13 @@
 #include "tools/delay_analysis.hpp"
 
+#include "parsers/setup/external_loads_setup.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <sstream>
 
 #include "algorithm/inverse_dynamics.hpp"
@@ -259,6 +262,49 @@ void writeDelayAnalysis(const DelayAnalysis& a, const std::string& dir, const st
         << polyline([](const DelayPoint& p) { return p.rmse; }, maxE, "#d62728")
         << polyline([](const DelayPoint& p) { return p.alignedRmse; }, maxE, "#2ca02c")
         << polyline([](const DelayPoint& p) { return 1e3 * p.delaySeconds; }, maxD, "#1f77b4") << "</svg>\n";
+}
+
+DelayToolRun runDelayTool(const IkSetup& setup, const DelayToolOptions& options) {
+    DelayToolRun run;
+    run.model = loadToolModel(setup.setupFile, setup.modelFile, "", &run.warnings);
+    const Model& model = run.model;
+    run.inputs = {setup.setupFile, model.sourceFile};
+    MarkerTrajectories markers;
+    std::unique_ptr<ExternalLoads> loads;
+    if (options.c3d) {
+        const C3dInput in = readC3dInput(*options.c3d, &model);
+        run.notes = describeFootAssignments(in);
+        if (in.trial.plates.empty()) throw Error(options.c3d->file + " has no force plates: the analysis compares joint moments");
+        markers = in.markers;
+        loads = std::make_unique<ExternalLoads>(&model, makeC3dExternalLoads(in), in.grf);
+        run.inputs.push_back(options.c3d->file);
+    } else {
+        if (setup.markerFile.empty()) throw Error("give the markers: --setup, --trc or --c3d");
+        if (options.externalLoadsFile.empty()) throw Error("give --external-loads <xml> (or --c3d): the analysis compares joint moments");
+        markers = readTrc(setup.markerFile);
+        const ExternalLoadsSpec spec = readExternalLoads(options.externalLoadsFile);
+        loads = std::make_unique<ExternalLoads>(&model, spec, readTable(spec.dataFile));
+        run.inputs.insert(run.inputs.end(), {setup.markerFile, options.externalLoadsFile, spec.dataFile});
+    }
+    run.trialName = std::filesystem::path(markers.sourceFile).stem().string();
+    IkTrialOptions ik;
+    ik.settings.accuracy = setup.accuracy;
+    ik.settings.constraintWeight = setup.constraintWeight;
+    ik.tasks = setup.tasks;
+    ik.timeRange = setup.timeRange;
+    run.ik = runIkTrial(model, markers, ik, options.progress, &run.warnings);
+    run.analysis = analyzeFilterDelay(model, run.ik, *loads, options.analysis);
+    return run;
+}
+
+std::vector<std::string> writeDelayOutputs(const DelayToolRun& run, const std::string& dir) {
+    namespace fs = std::filesystem;
+    const fs::path d = dir.empty() ? fs::path(run.trialName + "_delay") : fs::path(dir);
+    std::vector<std::string> outputs;
+    for (const char* f : {"delay_analysis.csv", "delay_analysis_per_dof.csv", "delay_analysis.txt", "delay_analysis.svg"}) outputs.push_back((d / f).string());
+    refuseOutputsOverInputs(outputs, run.inputs);
+    writeDelayAnalysis(run.analysis, d.string(), run.trialName);
+    return outputs;
 }
 
 }  // namespace rtmsk

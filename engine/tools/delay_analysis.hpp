@@ -24,6 +24,7 @@
 
 #include "multibody/model.hpp"
 #include "trial/external_loads.hpp"
+#include "tools/c3d_input.hpp"
 #include "tools/ik_tool.hpp"
 
 namespace rtmsk {
@@ -57,5 +58,24 @@ DelayAnalysis analyzeFilterDelay(const Model& model, const IkTrialResult& ik, co
 // .txt (the summary, with the per-DOF table at both bounds) in dir.
 void writeDelayAnalysis(const DelayAnalysis& a, const std::string& dir, const std::string& trialName);
 std::string makeDelaySummary(const DelayAnalysis& a, const std::string& trialName);
+
+// rtmsk analyze delay (tools/tool_support.hpp's contract): IK of the setup's
+// trial once, then the analysis against its ground loads.
+struct DelayToolOptions {
+    std::optional<C3dInputOptions> c3d;  // markers and plates from a C3D, instead of the setup's TRC and externalLoadsFile
+    std::string externalLoadsFile;
+    DelayAnalysisOptions analysis;
+    ProgressCallback progress;  // of the IK
+};
+struct DelayToolRun {
+    Model model;
+    IkTrialResult ik;
+    DelayAnalysis analysis;
+    std::string trialName;  // the markers' file stem
+    std::vector<std::string> notes, warnings, inputs;
+};
+DelayToolRun runDelayTool(const IkSetup& setup, const DelayToolOptions& options);
+// writeDelayAnalysis's files in dir ("": <trial>_delay); returns the paths.
+std::vector<std::string> writeDelayOutputs(const DelayToolRun& run, const std::string& dir);
 
 }  // namespace rtmsk

@@ -5,11 +5,13 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 
 #include "common/error.hpp"
 #include "multibody/passive_force.hpp"
 #include "signal/filters.hpp"
 #include "algorithm/inverse_dynamics.hpp"
+#include "parsers/setup/external_loads_setup.hpp"
 #include "parsers/xml_util.hpp"
 
 namespace rtmsk {
@@ -187,6 +189,46 @@ Table makeJointLoadsTable(const Model& model, const IdResult& r, const JointLoad
     const std::vector<double> columnScale = getJointLoadColumnScales(scale, model.joints.size());
     for (Eigen::Index c = 0; c < t.data.cols(); ++c) t.data.col(c) *= columnScale[static_cast<std::size_t>(c)];
     return t;
+}
+
+IdToolRun runIdTool(const IdSetup& setup, const IdToolOptions& options) {
+    IdToolRun run;
+    run.model = loadToolModel(setup.setupFile, setup.modelFile, "", &run.warnings);
+    const Model& model = run.model;
+    run.inputs = {setup.setupFile, model.sourceFile, setup.coordinatesFile};
+    if (setup.coordinatesFile.empty()) throw makeError(setup.setupFile, 0, "names no <coordinates_file>; give --coordinates");
+    Table coordinates = readTable(setup.coordinatesFile);
+    if (!coordinates.header.count("inDegrees") && setup.coordinatesInDegrees) coordinates.inDegrees = *setup.coordinatesInDegrees;
+    std::unique_ptr<ExternalLoads> loads;
+    if (options.c3d) {
+        const C3dInput in = readC3dInput(*options.c3d, &model);
+        run.inputs.push_back(options.c3d->file);
+        run.notes = describeFootAssignments(in);
+        if (!in.trial.plates.empty()) {
+            loads = std::make_unique<ExternalLoads>(&model, makeC3dExternalLoads(in), in.grf);
+            run.loadsDescription = std::to_string(loads->getNumLoads()) + " plate(s) of " + options.c3d->file;
+        }
+    } else if (!setup.externalLoadsFile.empty()) {
+        const ExternalLoadsSpec spec = readExternalLoads(setup.externalLoadsFile);
+        loads = std::make_unique<ExternalLoads>(&model, spec, readTable(spec.dataFile));
+        run.inputs.push_back(setup.externalLoadsFile);
+        run.inputs.push_back(spec.dataFile);
+        run.loadsDescription = std::to_string(loads->getNumLoads()) + " from " + spec.dataFile;
+    }
+    run.jointLoadScale = makeJointLoadScale(model, options.normalize, options.heightM);
+    run.result = runInverseDynamicsTool(model, coordinates, loads.get(), setup.cutoffHz, setup.timeRange, setup.coordinatesFile, &run.warnings,
+                                        setup.forcesToExclude);
+    return run;
+}
+
+std::vector<std::string> writeIdOutputs(const IdToolRun& run, const IdSetup& setup) {
+    if (setup.outputFile.empty()) throw makeError(setup.setupFile, 0, "no output file: give --out or <output_gen_force_file> in the setup");
+    const fs::path out(setup.outputFile);
+    const std::vector<std::string> outputs = {setup.outputFile, (out.parent_path() / (out.stem().string() + "_joint_loads.sto")).string()};
+    refuseOutputsOverInputs(outputs, run.inputs);
+    writeToolTable(outputs[0], makeGeneralizedForcesTable(run.model, run.result));
+    writeToolTable(outputs[1], makeJointLoadsTable(run.model, run.result, run.jointLoadScale));
+    return outputs;
 }
 
 }  // namespace rtmsk

@@ -14,6 +14,8 @@
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/setup/id_setup.hpp"
 #include "trial/external_loads.hpp"
+#include "tools/c3d_input.hpp"
+#include "tools/tool_support.hpp"
 #include "trial/joint_loads.hpp"
 #include "multibody/model.hpp"
 #include "signal/natural_spline.hpp"
@@ -58,5 +60,24 @@ std::vector<int> getOpenSimCoordinateOrder(const Model& model);
 
 // <out stem>_joint_loads.sto: the joint-load layout (trial/joint_loads.hpp), scaled.
 Table makeJointLoadsTable(const Model& model, const IdResult& r, const JointLoadScale& scale);
+
+// rtmsk id: OpenSim's InverseDynamicsTool, from its setup (tools/tool_support.hpp's contract).
+struct IdToolOptions {
+    std::optional<C3dInputOptions> c3d;  // the plates of a C3D instead of the setup's external loads
+    std::string normalize = "none";      // the joint loads' normalisation (makeJointLoadScale)
+    double heightM = 0;
+};
+struct IdToolRun {
+    Model model;
+    IdResult result;
+    JointLoadScale jointLoadScale;
+    std::string loadsDescription;       // "2 plate(s) of walk.c3d", "2 from grf.mot", "" (none)
+    std::vector<std::string> notes;     // which foot each C3D plate went to
+    std::vector<std::string> warnings;  // the loader's and the tool's
+    std::vector<std::string> inputs;    // the files read
+};
+IdToolRun runIdTool(const IdSetup& setup, const IdToolOptions& options = {});
+// The setup's output (OpenSim's columns) and <out stem>_joint_loads.sto beside it.
+std::vector<std::string> writeIdOutputs(const IdToolRun& run, const IdSetup& setup);
 
 }  // namespace rtmsk

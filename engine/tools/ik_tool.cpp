@@ -3,6 +3,7 @@
 #include <chrono>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 
 #include "common/error.hpp"
 
@@ -149,6 +150,55 @@ Table makeMarkerLocationsTable(const IkTrialResult& r) {
         for (const char* axis : {"_tx", "_ty", "_tz"}) t.labels.push_back(n + axis);
     t.data = r.markerLocations;
     return t;
+}
+
+IkToolRun runIkTool(const IkSetup& setup, const IkToolOptions& options) {
+    IkToolRun run;
+    run.model = loadToolModel(setup.setupFile, setup.modelFile, "", &run.warnings);
+    run.inputs = {setup.setupFile, run.model.sourceFile, setup.coordinateFile};
+    MarkerTrajectories markers;
+    if (options.c3d) {
+        markers = readC3dInput(*options.c3d, nullptr).markers;
+        run.inputs.push_back(options.c3d->file);
+    } else {
+        if (setup.markerFile.empty()) throw makeError(setup.setupFile, 0, "names no <marker_file>; give the markers with --trc or --c3d");
+        markers = readTrc(setup.markerFile);
+        run.inputs.push_back(setup.markerFile);
+    }
+    Table coordinateFile;
+    IkTrialOptions o;
+    o.settings.accuracy = setup.accuracy;
+    o.settings.constraintWeight = setup.constraintWeight;
+    o.timeRange = setup.timeRange;
+    o.tasks = setup.tasks;
+    o.markerLocations = setup.reportMarkerLocations;
+    o.minMarkers = options.minMarkers;
+    if (!setup.coordinateFile.empty()) {
+        coordinateFile = readTable(setup.coordinateFile);
+        o.coordinateFile = &coordinateFile;
+    }
+    run.result = runIkTrial(run.model, markers, o, options.progress, &run.warnings);
+    return run;
+}
+
+std::vector<std::string> writeIkOutputs(const IkToolRun& run, const IkSetup& setup) {
+    namespace fs = std::filesystem;
+    if (setup.outputMotionFile.empty()) throw makeError(setup.setupFile, 0, "no output file: give --out or <output_motion_file> in the setup");
+    std::string name = setup.toolName;
+    if (name.empty()) {
+        name = fs::path(setup.outputMotionFile).stem().string();
+        if (name.size() > 3 && name.compare(name.size() - 3, 3, "_ik") == 0) name.erase(name.size() - 3);
+    }
+    const fs::path results = setup.resultsDirectory.empty() ? fs::path(setup.outputMotionFile).parent_path() : fs::path(setup.resultsDirectory);
+    std::vector<std::string> outputs = {setup.outputMotionFile};
+    if (setup.reportErrors) outputs.push_back((results / (name + "_ik_marker_errors.sto")).string());
+    if (setup.reportMarkerLocations) outputs.push_back((results / (name + "_ik_model_marker_locations.sto")).string());
+    refuseOutputsOverInputs(outputs, run.inputs);
+    writeToolTable(outputs[0], makeCoordinatesTable(run.model, run.result.time, run.result.q));
+    std::size_t k = 1;
+    if (setup.reportErrors) writeToolTable(outputs[k++], makeMarkerErrorsTable(run.result));
+    if (setup.reportMarkerLocations) writeToolTable(outputs[k++], makeMarkerLocationsTable(run.result));
+    return outputs;
 }
 
 }  // namespace rtmsk

@@ -11,6 +11,8 @@
 #include "io/table_io.hpp"
 #include "io/trc_io.hpp"
 #include "parsers/setup/ik_setup.hpp"
+#include "tools/c3d_input.hpp"
+#include "tools/tool_support.hpp"
 #include "trial/ik_tasks.hpp"
 
 namespace rtmsk {
@@ -45,8 +47,6 @@ struct IkTrialResult {
     int countInvalid() const;  // frames with fewer than minMarkers markers used
 };
 
-using ProgressCallback = std::function<void(int framesDone, int framesTotal)>;
-
 IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, const IkTrialOptions& options,
                          const ProgressCallback& progress = {}, std::vector<std::string>* warnings = nullptr);
 
@@ -55,6 +55,25 @@ Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, cons
 // OpenSim's _ik_marker_errors.sto (getMarkerErrorLabels' columns).
 Table makeMarkerErrorsTable(const IkTrialResult& r);
 Table makeMarkerLocationsTable(const IkTrialResult& r);
+
+// rtmsk ik: OpenSim's InverseKinematicsTool, from its setup (tools/tool_support.hpp's contract).
+struct IkToolOptions {
+    std::optional<C3dInputOptions> c3d;  // a C3D's markers instead of the setup's <marker_file>
+    int minMarkers = -1;                          // IkTrialOptions::minMarkers
+    ProgressCallback progress;
+};
+struct IkToolRun {
+    Model model;
+    IkTrialResult result;
+    std::vector<std::string> warnings;  // the model loader's, then the task binding's
+    std::vector<std::string> inputs;    // the files read
+};
+IkToolRun runIkTool(const IkSetup& setup, const IkToolOptions& options = {});
+// OpenSim's names: the setup's output motion, and as it asks
+// <name>_ik_marker_errors.sto and <name>_ik_model_marker_locations.sto in
+// its results directory (else beside the motion), <name> being the tool's
+// name, else the motion's stem without a trailing "_ik". Returns the paths.
+std::vector<std::string> writeIkOutputs(const IkToolRun& run, const IkSetup& setup);
 
 // Rows of a TRC within an inclusive time range (1e-6 s slack for rounded stamps).
 std::vector<int> selectFrames(const Eigen::VectorXd& time, const std::optional<std::pair<double, double>>& range,

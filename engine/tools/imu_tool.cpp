@@ -12,6 +12,7 @@
 #include "common/error.hpp"
 #include "multibody/kinematics.hpp"
 #include "parsers/xml_util.hpp"
+#include "tools/ik_tool.hpp"
 
 namespace rtmsk {
 
@@ -115,6 +116,47 @@ Table makeOrientationErrorsTable(const ImuIkResult& r) {
     t.time = r.time;
     t.data = r.orientationError;
     return t;
+}
+
+ImuPlaceToolRun runImuPlaceTool(const ImuPlacerSetup& setup) {
+    ImuPlaceToolRun run;
+    run.model = loadToolModel(setup.setupFile, setup.modelFile, "", &run.warnings);
+    run.inputs = {setup.setupFile, run.model.sourceFile, setup.orientationsFile};
+    run.placed = runImuPlacer(run.model, setup);
+    for (const auto& u : run.placed.unmatched) run.warnings.push_back("column '" + u + "' names no body of the model (<body>_imu); not placed");
+    return run;
+}
+
+std::string getCalibratedModelFile(const ImuPlacerSetup& setup) {
+    if (!setup.outputModelFile.empty()) return setup.outputModelFile;
+    return "calibrated_" + std::filesystem::path(setup.modelFile).filename().string();
+}
+
+std::vector<std::string> writeImuPlaceOutputs(const ImuPlaceToolRun& run, const ImuPlacerSetup& setup) {
+    const std::vector<std::string> outputs = {getCalibratedModelFile(setup)};
+    refuseOutputsOverInputs(outputs, run.inputs);
+    writeCalibratedModel(run.model.sourceFile, run.placed.imus, run.model, outputs[0]);
+    return outputs;
+}
+
+ImuIkToolRun runImuIkTool(const ImuIkSetup& setup) {
+    ImuIkToolRun run;
+    run.model = loadToolModel(setup.setupFile, setup.modelFile, "", &run.warnings);
+    run.inputs = {setup.setupFile, run.model.sourceFile, setup.orientationsFile};
+    run.result = runImuIk(run.model, setup, &run.warnings);
+    return run;
+}
+
+std::vector<std::string> writeImuIkOutputs(const ImuIkToolRun& run, const ImuIkSetup& setup) {
+    namespace fs = std::filesystem;
+    const fs::path dir = setup.resultsDirectory.empty() ? fs::path(".") : fs::path(setup.resultsDirectory);
+    const std::string name = setup.outputMotionFile.empty() ? "ik_" + fs::path(setup.orientationsFile).stem().string() + ".mot" : setup.outputMotionFile;
+    std::vector<std::string> outputs = {(dir / name).string()};
+    if (setup.reportErrors) outputs.push_back((dir / (fs::path(name).stem().string() + "_orientationErrors.sto")).string());
+    refuseOutputsOverInputs(outputs, run.inputs);
+    writeToolTable(outputs[0], makeCoordinatesTable(run.model, run.result.time, run.result.q));
+    if (setup.reportErrors) writeToolTable(outputs[1], makeOrientationErrorsTable(run.result));
+    return outputs;
 }
 
 }  // namespace rtmsk

@@ -15,6 +15,7 @@
 #include "io/table_io.hpp"
 #include "multibody/model.hpp"
 #include "parsers/setup/imu_setup.hpp"
+#include "tools/tool_support.hpp"
 #include "trial/imu_placement.hpp"
 
 namespace rtmsk {
@@ -55,5 +56,28 @@ ImuIkResult runImuIk(const Model& model, const ImuIkSetup& setup, std::vector<st
 
 // OpenSim's _orientationErrors.sto.
 Table makeOrientationErrorsTable(const ImuIkResult& result);
+
+// rtmsk imu place: OpenSense's IMUPlacer (tools/tool_support.hpp's contract).
+struct ImuPlaceToolRun {
+    Model model;
+    ImuPlacerResult placed;
+    std::vector<std::string> warnings, inputs;
+};
+ImuPlaceToolRun runImuPlaceTool(const ImuPlacerSetup& setup);
+// The calibrated model: the setup's output_model_file, else
+// calibrated_<model's file name> in the current folder (OpenSense's name).
+std::string getCalibratedModelFile(const ImuPlacerSetup& setup);
+std::vector<std::string> writeImuPlaceOutputs(const ImuPlaceToolRun& run, const ImuPlacerSetup& setup);
+
+// rtmsk ik with an IMUInverseKinematicsTool setup.
+struct ImuIkToolRun {
+    Model model;
+    ImuIkResult result;
+    std::vector<std::string> warnings, inputs;
+};
+ImuIkToolRun runImuIkTool(const ImuIkSetup& setup);
+// The motion (the setup's output_motion_file, else ik_<orientations>.mot) in
+// the results directory, and <motion stem>_orientationErrors.sto as asked.
+std::vector<std::string> writeImuIkOutputs(const ImuIkToolRun& run, const ImuIkSetup& setup);
 
 }  // namespace rtmsk

@@ -17,6 +17,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/xml_util.hpp"
 #include "tools/ik_tool.hpp"
+#include "tools/tool_support.hpp"
 
 namespace rtmsk {
 
@@ -499,14 +500,8 @@ void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, Osim
     });
     result.markersPlaced = true;
 
-    const std::string motionFile = outputPath(options, setup.placedMotionFile);
-    if (!motionFile.empty()) {
-        if (const fs::path dir = fs::path(motionFile).parent_path(); !dir.empty()) fs::create_directories(dir);
-        Table t = makeCoordinatesTable(model, pose.time, q);
-        t.title = "static pose";
-        writeTable(motionFile, t);
-        result.written.push_back(motionFile);
-    }
+    result.staticPoseMotion = makeCoordinatesTable(model, pose.time, q);
+    result.staticPoseMotion.title = "static pose";
 }
 
 }  // namespace
@@ -514,7 +509,10 @@ void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, Osim
 ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& options) {
     ScaleToolResult result;
     // 1. GenericModelMaker
-    const std::string modelFile = options.modelFile.empty() ? setup.modelFile : options.modelFile;
+    const std::string modelFile = findToolModelFile(setup.setupFile, setup.modelFile, options.modelFile);
+    result.inputs = {setup.setupFile, modelFile, setup.markerSetFile,
+                     options.staticTrialFile.empty() ? setup.scalerMarkerFile : options.staticTrialFile,
+                     options.staticTrialFile.empty() ? setup.placerMarkerFile : options.staticTrialFile, setup.placerCoordinateFile};
     OsimDocument md(modelFile);
     if (!setup.markerSetFile.empty()) md.mergeMarkerSet(readMarkerSetFile(setup.markerSetFile));
     if (!setup.toolName.empty()) md.updModel()->SetAttribute("name", setup.toolName.c_str());
@@ -577,31 +575,43 @@ ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& op
         scaled = md.load();
         for (const auto& f : md.getOffsetFrameNames()) scales.push_back({f, Eigen::Vector3d::Ones(), true});
         result.appliedScales = scales;
-        if (const std::string f = outputPath(options, setup.scaledModelFile); !f.empty()) {
-            md.save(f);
-            result.written.push_back(f);
-        }
-        if (const std::string f = outputPath(options, setup.scaleSetFile); !f.empty()) {
-            if (const fs::path dir = fs::path(f).parent_path(); !dir.empty()) fs::create_directories(dir);
-            writeScaleSet(f, scales);
-            result.written.push_back(f);
-        }
+        result.scaledModel = md.print();
     }
     for (std::size_t b = 1; b < scaled.bodies.size(); ++b) result.scaledMass += scaled.bodies[b].mass;
 
     // 3. MarkerPlacer
     if (setup.placerApply) {
         placeMarkers(setup, options, md, result);
-        if (const std::string f = outputPath(options, setup.placedModelFile); !f.empty()) {
-            md.save(f);
-            result.written.push_back(f);
-        }
-        if (const std::string f = outputPath(options, setup.placedMarkerFile); !f.empty()) {
-            md.writeMarkerSet(f);
-            result.written.push_back(f);
-        }
+        result.placedModel = md.print();
+        result.markerSet = md.printMarkerSet();
     }
     return result;
+}
+
+std::vector<std::string> writeScaleOutputs(const ScaleToolResult& r, const ScaleSetup& setup, const ScaleToolOptions& options) {
+    const struct {
+        std::string path;
+        bool made;
+    } outputs[] = {{outputPath(options, setup.scaledModelFile), !r.scaledModel.empty()},
+                   {outputPath(options, setup.scaleSetFile), !r.appliedScales.empty()},
+                   {outputPath(options, setup.placedModelFile), !r.placedModel.empty()},
+                   {outputPath(options, setup.placedMotionFile), r.staticPoseMotion.time.size() > 0},
+                   {outputPath(options, setup.placedMarkerFile), !r.markerSet.empty()}};
+    std::vector<std::string> paths;
+    for (const auto& o : outputs)
+        if (o.made && !o.path.empty()) paths.push_back(o.path);
+    refuseOutputsOverInputs(paths, r.inputs);
+    std::vector<std::string> written;
+    const auto wanted = [&](std::size_t k) { return outputs[k].made && !outputs[k].path.empty() ? (written.push_back(outputs[k].path), true) : false; };
+    if (wanted(0)) writeTextFile(outputs[0].path, r.scaledModel);
+    if (wanted(1)) {
+        if (const fs::path dir = fs::path(outputs[1].path).parent_path(); !dir.empty()) fs::create_directories(dir);
+        writeScaleSet(outputs[1].path, r.appliedScales);
+    }
+    if (wanted(2)) writeTextFile(outputs[2].path, r.placedModel);
+    if (wanted(3)) writeToolTable(outputs[3].path, r.staticPoseMotion);
+    if (wanted(4)) writeTextFile(outputs[4].path, r.markerSet);
+    return written;
 }
 
 }  // namespace rtmsk

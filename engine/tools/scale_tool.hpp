@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 
+#include "io/table_io.hpp"
 #include "parsers/setup/scale_setup.hpp"
 
 namespace rtmsk {
@@ -57,10 +58,18 @@ struct ScaleToolResult {
     double placementRms = 0, placementMax = 0;  // m, the static pose's marker errors before the markers moved
     std::string placementWorstMarker;
     Eigen::VectorXd staticPose;  // model units
-    std::vector<std::string> written;
     std::vector<std::string> warnings;
+    std::vector<std::string> inputs;  // the files read
+    // What writeScaleOutputs writes, where the setup asks for it (empty: nothing to write).
+    std::string scaledModel, placedModel, markerSet;  // OpenSim model and marker set files, as text
+    Table staticPoseMotion;                            // time empty: none
 };
 
+// The work; writes nothing.
 ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& options = {});
+// The setup's outputs (in options.outputDirectory when given): scaled model,
+// applied scale set, placed model, static-pose motion, marker set. Refuses
+// one that would overwrite an input. Returns the paths written.
+std::vector<std::string> writeScaleOutputs(const ScaleToolResult& result, const ScaleSetup& setup, const ScaleToolOptions& options = {});
 
 }  // namespace rtmsk

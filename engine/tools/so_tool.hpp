@@ -14,6 +14,7 @@
 #include "algorithm/static_optimization.hpp"
 #include "io/table_io.hpp"
 #include "parsers/setup/so_setup.hpp"
+#include "tools/tool_support.hpp"
 #include "trial/so_problem.hpp"
 
 namespace rtmsk {
@@ -26,6 +27,16 @@ struct StaticOptimizationRun {
     // the actuators: per CoordinateLimitForce its force and PotentialEnergy.
     std::vector<std::string> passiveLabels;
     Eigen::MatrixXd passive;  // frames x passiveLabels
+    // The external loads as OpenSim's force file records them, per
+    // ExternalForce: <body>_<name>_{Fx,Fy,Fz} (in ground), _{px,py,pz} (in
+    // the body it acts on), _{Tx,Ty,Tz} (in ground).
+    std::vector<std::string> externalLabels;
+    Eigen::MatrixXd external;  // frames x externalLabels
+    // The force file's columns in OpenSim's order: the model's ForceSet as
+    // listed (muscles, passive forces, its own actuators), then the force set
+    // files' actuators, then the external loads. Each an index into
+    // actuators, then passiveLabels, then externalLabels.
+    std::vector<int> forceColumns;
     std::vector<StaticOptimizationStatus> status;
     double solveSeconds = 0;  // muscle paths and the optimisation, not ID or file work
     int countUnconverged() const;
@@ -44,5 +55,16 @@ StaticOptimizationRun runStaticOptimizationTool(const Model& model, const Static
 
 // OpenSim's <name>_StaticOptimization_activation.sto and _force.sto.
 Table makeStaticOptimizationTable(const StaticOptimizationRun& run, bool forces);
+
+// rtmsk so: an AnalyzeTool setup's StaticOptimization (tools/tool_support.hpp's contract).
+struct SoToolRun {
+    Model model;
+    StaticOptimizationRun result;
+    std::vector<std::string> warnings;  // the loader's and the tool's
+    std::vector<std::string> inputs;
+};
+SoToolRun runSoTool(const StaticOptimizationSetup& setup);
+// <name>_StaticOptimization_activation.sto and _force.sto in the results directory.
+std::vector<std::string> writeSoOutputs(const SoToolRun& run, const StaticOptimizationSetup& setup);
 
 }  // namespace rtmsk

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "common/error.hpp"
+#include "io/table_io.hpp"
 #include "multibody/kinematics.hpp"
 #include "parsers/osim/osim_document.hpp"
 
@@ -101,7 +102,7 @@ ImuPlacerResult placeImus(const Model& model, const std::vector<std::string>& se
 void writeCalibratedModel(const std::string& modelFile, const std::vector<Imu>& imus, const Model& model, const std::string& outputFile) {
     OsimDocument document(modelFile);
     document.addImus(imus, model);
-    document.save(outputFile);
+    writeTextFile(outputFile, document.print());
 }
 
 }  // namespace rtmsk

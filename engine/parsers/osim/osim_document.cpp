@@ -1,7 +1,6 @@
 #include "parsers/osim/osim_document.hpp"
 
 #include <cmath>
-#include <filesystem>
 
 #include "common/error.hpp"
 
@@ -11,7 +10,6 @@ using tinyxml2::XMLElement;
 using xml::firstChild;
 using xml::forEachChild;
 using xml::objectsOf;
-namespace fs = std::filesystem;
 
 namespace {
 
@@ -36,10 +34,6 @@ XMLElement* makeMarkerElement(tinyxml2::XMLDocument& doc, bool modern, const Mar
 Eigen::Vector3d toBodyFixedXYZ(const Eigen::Matrix3d& R) {
     const double b = std::asin(std::clamp(R(0, 2), -1.0, 1.0));
     return {std::atan2(-R(1, 2), R(2, 2)), b, std::atan2(-R(0, 1), R(0, 0))};
-}
-
-void createParentFolder(const std::string& path) {
-    if (const fs::path dir = fs::path(path).parent_path(); !dir.empty()) fs::create_directories(dir);
 }
 
 }  // namespace
@@ -78,15 +72,12 @@ OsimDocument::OsimDocument(const std::string& file) : src_{file} {
     indexFrames();
 }
 
-Model OsimDocument::load(LoadReport* report) const {
+Model OsimDocument::load(LoadReport* report) const { return loadOsimModelFromString(print(), src_.file, report); }
+
+std::string OsimDocument::print() const {
     tinyxml2::XMLPrinter printer;
     doc_.Print(&printer);
-    return loadOsimModelFromString(printer.CStr(), src_.file, report);
-}
-
-void OsimDocument::save(const std::string& path) {
-    createParentFolder(path);
-    if (doc_.SaveFile(path.c_str()) != tinyxml2::XML_SUCCESS) throw makeError(path, 0, "cannot write the model");
+    return printer.CStr();
 }
 
 XMLElement* OsimDocument::updSetObjects(const char* setName, bool create) {
@@ -162,7 +153,7 @@ void OsimDocument::mergeMarkerSet(const std::vector<MarkerSpec>& markers) {
     }
 }
 
-void OsimDocument::writeMarkerSet(const std::string& path) {
+std::string OsimDocument::printMarkerSet() {
     tinyxml2::XMLDocument out;
     out.InsertEndChild(out.NewDeclaration());
     XMLElement* root = out.NewElement("OpenSimDocument");
@@ -174,8 +165,9 @@ void OsimDocument::writeMarkerSet(const std::string& path) {
     XMLElement* objs = out.NewElement("objects");
     set->InsertEndChild(objs);
     forEachChild(updSetObjects("MarkerSet", false), [&](XMLElement* m) { objs->InsertEndChild(m->DeepClone(&out)); });
-    createParentFolder(path);
-    if (out.SaveFile(path.c_str()) != tinyxml2::XML_SUCCESS) throw makeError(path, 0, "cannot write the marker set");
+    tinyxml2::XMLPrinter printer;
+    out.Print(&printer);
+    return printer.CStr();
 }
 
 void OsimDocument::addImus(const std::vector<Imu>& imus, const Model& model) {

@@ -40,8 +40,8 @@ public:
 
     // The document as the loader reads it now.
     Model load(LoadReport* report = nullptr) const;
-    // Writes the document (creating the folder).
-    void save(const std::string& path);
+    // The document as text, as it would be saved.
+    std::string print() const;
 
     // The <objects> of the model's set <setName>, created (with the set) when asked.
     tinyxml2::XMLElement* updSetObjects(const char* setName, bool create);
@@ -57,8 +57,8 @@ public:
 
     // OpenSim's Model::updateMarkerSet: a marker of the same name is replaced, a new one appended.
     void mergeMarkerSet(const std::vector<MarkerSpec>& markers);
-    // The model's markers as a MarkerSet file of the document's version.
-    void writeMarkerSet(const std::string& path);
+    // The model's markers as a MarkerSet file of the document's version (its text).
+    std::string printMarkerSet();
 
     // Each IMU's offset frame (in its body's <components>) and IMU component
     // (ComponentSet) added or updated, as OpenSim's IMUPlacer writes them.

@@ -41,7 +41,6 @@ IdSetup readIdSetup(const std::string& path) {
         std::istringstream words(e->GetText());
         for (std::string w; words >> w;) s.forcesToExclude.push_back(w);
     }
-    if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file>");
     if (s.coordinatesFile.empty()) throw makeError(path, tool->GetLineNum(), "no <coordinates_file>");
     return s;
 }

@@ -97,7 +97,6 @@ IkSetup readIkSetup(const std::string& path) {
             s.tasks = readTasks(src, ts);
         }
     }
-    if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file>");
     if (s.markerFile.empty()) throw makeError(path, tool->GetLineNum(), "no <marker_file>");
     return s;
 }

@@ -151,7 +151,6 @@ ScaleSetup readScaleSetup(const std::string& path) {
     } else {
         s.placerApply = false;
     }
-    if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file> in <GenericModelMaker>");
     return s;
 }
 

@@ -38,6 +38,9 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
         for (const XMLElement* a = objs->FirstChildElement("StaticOptimization"); a && !so; a = a->NextSiblingElement("StaticOptimization"))
             if (xml::boolean(src, xml::child(a, "on"), true)) so = a;
     if (!so) throw makeError(path, tool->GetLineNum(), "the AnalysisSet holds no StaticOptimization that is on");
+    if (const auto* objs = xml::child(xml::child(tool, "AnalysisSet"), "objects"))
+        for (const XMLElement* a = objs->FirstChildElement(); a; a = a->NextSiblingElement())
+            if (a != so && xml::boolean(src, xml::child(a, "on"), true)) s.otherAnalyses.push_back(std::string(a->Name()) + " '" + xml::name(a) + "'");
     s.startTime = xml::childNumber(src, so, "start_time", s.initialTime);
     s.endTime = xml::childNumber(src, so, "end_time", s.finalTime);
     s.stepInterval = static_cast<int>(xml::childNumber(src, so, "step_interval", 1.0));
@@ -46,19 +49,35 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
     if (!(s.activationExponent > 1)) throw xml::errorAt(src, xml::child(so, "activation_exponent"), "<activation_exponent> must exceed 1");
     s.useMusclePhysiology = xml::boolean(src, xml::child(so, "use_muscle_physiology"), true);
     s.useModelForceSet = xml::boolean(src, xml::child(so, "use_model_force_set"), true);
-    if (s.modelFile.empty()) throw makeError(path, tool->GetLineNum(), "no <model_file>");
     if (s.coordinatesFile.empty()) throw makeError(path, tool->GetLineNum(), "no <coordinates_file>");
     return s;
+}
+
+namespace {
+// The ForceSet of a model file or of a force set file.
+const XMLElement* findForceSet(const XMLElement* root, const std::string& path) {
+    const XMLElement* set = root;
+    if (std::string(set->Name()) == "OpenSimDocument") set = set->FirstChildElement();
+    if (set && std::string(set->Name()) == "Model") set = set->FirstChildElement("ForceSet");
+    if (!set || std::string(set->Name()) != "ForceSet") throw makeError(path, root->GetLineNum(), "no <ForceSet> element");
+    return set;
+}
+}  // namespace
+
+std::vector<std::string> readForceSetNames(const std::string& path) {
+    tinyxml2::XMLDocument doc;
+    const XMLElement* set = findForceSet(&xml::loadDocument(doc, path), path);
+    std::vector<std::string> names;
+    const XMLElement* objs = set->FirstChildElement("objects");
+    for (const XMLElement* f = objs ? objs->FirstChildElement() : nullptr; f; f = f->NextSiblingElement()) names.push_back(xml::name(f));
+    return names;
 }
 
 std::vector<Actuator> readActuators(const std::string& path) {
     tinyxml2::XMLDocument doc;
     const XMLElement* root = &xml::loadDocument(doc, path);
     const xml::Source src{path};
-    const XMLElement* set = root;
-    if (std::string(set->Name()) == "OpenSimDocument") set = set->FirstChildElement();
-    if (set && std::string(set->Name()) == "Model") set = set->FirstChildElement("ForceSet");
-    if (!set || std::string(set->Name()) != "ForceSet") throw makeError(path, root->GetLineNum(), "no <ForceSet> element");
+    const XMLElement* set = findForceSet(root, path);
     std::vector<Actuator> out;
     const XMLElement* objs = set->FirstChildElement("objects");
     for (const XMLElement* f = objs ? objs->FirstChildElement() : nullptr; f; f = f->NextSiblingElement()) {

@@ -24,6 +24,8 @@ struct StaticOptimizationSetup {
     double activationExponent = 2;
     bool useMusclePhysiology = true;
     bool useModelForceSet = true;
+    // The AnalysisSet's other analyses that are on ("MuscleAnalysis 'MuscleAnalysis'"): not static optimisation's business.
+    std::vector<std::string> otherAnalyses;
     // optimizer_convergence_criterion and _max_iterations are IPOPT's: ours solves to rounding, in its own bounded steps.
 };
 
@@ -34,5 +36,7 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path);
 // not bound to a model yet. Other actuator types (a PathActuator) are
 // refused by name.
 std::vector<Actuator> readActuators(const std::string& path);
+// The names of a model's (or force set file's) ForceSet members, in the file's order.
+std::vector<std::string> readForceSetNames(const std::string& path);
 
 }  // namespace rtmsk

@@ -98,11 +98,14 @@ public:
                 for (std::size_t a = 0; a < 4; ++a) orientations[4 * i + a] = check_->getOrientations()[4 * static_cast<std::size_t>(sensorSource_[i]) + a];
                 if (std::isnan(orientations[4 * i])) ++stats_.upd().imuDropouts;
             }
-            queue_->publish();
             ++stats_.upd().framesOut;
-        } else {
-            ++stats_.upd().dropped;
+            // Counted before it is handed on: killed in between, the frame is
+            // in flight (counted, never recorded), never recorded uncounted.
+            stats_.publish();
+            queue_->publish();
+            return Step::Progress;
         }
+        ++stats_.upd().dropped;
         // Every frame: if this stage dies, its counts are what the summary balances against.
         stats_.publish();
         return Step::Progress;
