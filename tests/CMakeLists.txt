@@ -185,3 +185,6 @@ add_dependencies(test_imu rtmsk)
 # pipe early under pipefail (tests/lint/check_scripts.sh says why).
 add_test(NAME lint_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_scripts.sh ${CMAKE_SOURCE_DIR})
 set_tests_properties(lint_scripts PROPERTIES TIMEOUT 60 LABELS unit)
+# No #include runs against the layer order of doc/design/layers.md.
+add_test(NAME lint_layers COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layers.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(lint_layers PROPERTIES TIMEOUT 60 LABELS unit)

@@ -270,7 +270,24 @@ TEST(BadId, TimeRangeOutsideTheData) {
     grf.data.conservativeResize(keep, Eigen::NoChange);
     const ExternalLoads shortLoads(&model, spec, grf);
     const std::string msg2 = errorOf([&] { runInverseDynamicsTool(model, ik, &shortLoads, 6.0, std::pair{0.4, 1.6}, "ik.mot"); });
-    EXPECT_NE(msg2.find("external loads cover"), std::string::npos) << msg2;
+    EXPECT_NE(msg2.find("the external loads [0, 0.4983] s, but inverse dynamics needs loads at every frame it solves"), std::string::npos) << msg2;
+}
+
+// The filter's padding is the tool's business: without a time range the
+// data's own range is solved, and loads that cover less are named by the
+// unpadded ranges and their overlap, with the --time-range that works.
+TEST(BadId, LoadsShorterThanTheCoordinatesNameTheOverlapNotThePadding) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const Table ik = readTable(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_ik.mot"));  // 0.5-4.0 s
+    const ExternalLoads loads(&model, readExternalLoads(data(kGrfXml)), readTable(data(kGrfMot)));     // 0-2.5 s
+    const std::string msg = errorOf([&] { runInverseDynamicsTool(model, ik, &loads, 6.0, std::nullopt, "ik.mot"); });
+    EXPECT_NE(msg.find("the coordinates cover [0.5, 4] s and the external loads [0, 2.5] s"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("give --time-range 0.5,2.5 (their overlap)"), std::string::npos) << msg;
+    EXPECT_EQ(msg.find("-1.2"), std::string::npos) << "names a padded range: " << msg;
+    // And with that range it runs, every frame within the data.
+    const IdResult r = runInverseDynamicsTool(model, ik, &loads, 6.0, std::pair{0.5, 2.5}, "ik.mot");
+    EXPECT_GE(r.time[0], 0.5 - 1e-6);
+    EXPECT_LE(r.time[r.time.size() - 1], 2.5 + 1e-6);
 }
 
 // ---- Issue 11, items 8-11 and 14: files that once crashed or passed as garbage.

@@ -638,6 +638,27 @@ TEST(PipelineSetup, BadSetupsAreRefusedWithAMessage) {
     }
 }
 
+// A second run into a folder that holds a recording is refused, naming it,
+// and the first session's tables are untouched; --overwrite replaces them.
+TEST(PipelineSessions, ARecordingIsNeverOverwrittenByAccident) {
+    const std::string dir = tempDir("sessions");
+    const std::string config = writeConfig(dir, "ps" + std::to_string(getpid()), 1, "0");
+    ASSERT_EQ(runPipeline(config).exitCode, 0);
+    const Table first = readTable(dir + "/out/ik.mot");
+    const auto firstWritten = fs::last_write_time(dir + "/out/ik.mot");
+    const RunResult second = runPipeline(config);
+    EXPECT_EQ(second.exitCode, 1) << second.output;
+    EXPECT_NE(second.output.find("output directory " + dir + "/out already holds a recording (ik.mot, ik_marker_errors.sto, joint_loads.sto, latency.sto, ...): "
+                                 "choose another output.directory, or replace it with rtmsk run --overwrite"),
+              std::string::npos)
+        << second.output;
+    EXPECT_EQ(fs::last_write_time(dir + "/out/ik.mot"), firstWritten);
+    EXPECT_EQ(readTable(dir + "/out/ik.mot").time.size(), first.time.size());
+    const CommandOutput replaced = runCommand(std::string(RTMSK_EXE) + " run " + config + " --overwrite");
+    EXPECT_EQ(replaced.exitCode, 0) << replaced.text;
+    EXPECT_NE(fs::last_write_time(dir + "/out/ik.mot"), firstWritten);
+}
+
 TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     const std::string dir = tempDir("top");
     const std::string instance = "pt" + std::to_string(getpid());
@@ -661,11 +682,12 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     // The default layout shows in the process column: sequencer, filter and dynamics share one pid, the recorder has its own.
     const auto pidOf = [&](const std::string& stage) {
         std::smatch row;
-        return std::regex_search(topOutput, row, std::regex("\n  " + stage + " +[0-9]+ +[0-9]+ +[0-9]+ +[0-9]+ +[0-9]+ +([0-9]+) ")) ? row[1].str() : "none";
+        return std::regex_search(topOutput, row, std::regex("\n  " + stage + " +[0-9]+ +([0-9]+|-) +[0-9]+ +[0-9]+ +[0-9]+ +([0-9]+) ")) ? row[2].str() : "none";
     };
     EXPECT_NE(pidOf("sequencer"), "none") << topOutput;
     EXPECT_EQ(pidOf("sequencer"), pidOf("filter")) << topOutput;
     EXPECT_EQ(pidOf("filter"), pidOf("dynamics")) << topOutput;
+    EXPECT_NE(pidOf("recorder"), "none") << topOutput;
     EXPECT_NE(pidOf("dynamics"), pidOf("recorder")) << topOutput;
     FILE* p = popen((std::string(RTMSK_EXE) + " top nosuchpipeline --once 2>&1").c_str(), "r");
     std::string none;

@@ -31,7 +31,7 @@ int runAnalyze(const Flags& flags) {
     options.externalLoadsFile = flags.get("external-loads");
     ProgressBar bar("ik");
     if (!quiet) options.progress = [&](int d, int t) { bar.update(d, t); };
-    if (!quiet) std::fprintf(stderr, "IK once, then the real-time cut-off from %g to %g Hz ...\n", o.firstHz, o.lastHz);
+    if (!quiet) std::fprintf(stderr, "IK of the trial once, then each real-time cut-off against the offline chain\n");
     const DelayToolRun run = runDelayTool(setup, options);
     if (!quiet) bar.finish();
     if (!quiet)
@@ -39,9 +39,14 @@ int runAnalyze(const Flags& flags) {
     printWarnings(run.warnings, quiet);
     const std::vector<std::string> written = writeDelayOutputs(run, flags.get("out-dir"));
     const DelayAnalysis& a = run.analysis;
+    if (!a.points.empty())
+        std::printf("cut-offs %g to %g Hz%s\n", a.points.front().cutoffHz, a.points.back().cutoffHz,
+                    a.points.back().cutoffHz + o.stepHz <= o.lastHz
+                        ? (" (--to " + text::formatShortest(o.lastHz) + " asked; above a quarter of the " + text::formatShortest(a.frameRateHz) +
+                           " Hz frame rate a cut-off is not measured)")
+                              .c_str()
+                        : "");
     std::printf("%s", makeDelaySummary(a, run.trialName).c_str());
-    if (!a.points.empty() && a.points.back().cutoffHz + o.stepHz <= o.lastHz)
-        std::printf("  (cut-offs above %.0f Hz, a quarter of the frame rate, were skipped)\n", a.points.back().cutoffHz);
     for (const std::string& w : written) std::printf("wrote %s\n", w.c_str());
     return 0;
 }

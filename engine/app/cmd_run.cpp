@@ -12,7 +12,8 @@
 namespace rtmsk::cli {
 
 int runPipelineCommand(const Flags& flags) {
-    const auto config = readConfig(flags.getOperand(0));
+    auto config = readConfig(flags.getOperand(0));
+    if (flags.has("overwrite")) config.output.overwrite = true;
     return pipeline::runPipeline(config).exitCode;
 }
 

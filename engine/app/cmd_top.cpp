@@ -15,6 +15,7 @@
 #include "cli.hpp"
 #include "common/error.hpp"
 #include "pipeline/channels.hpp"
+#include "pipeline/config.hpp"
 #include "pipeline/registry.hpp"
 #include "pipeline/stats.hpp"
 #include "shm/latest_value.hpp"
@@ -55,17 +56,31 @@ const Control& controlOf(const Segment& s) {
 int runTop(const Flags& flags) {
     std::string instance = flags.getOperand(0);
     const bool once = flags.has("once");
+    // A pipeline just started (rtmsk run ... &) may not be up yet: --wait gives it that long.
+    const double waitSeconds = flags.has("wait") ? getNumber(flags, "wait") : 0;
     auto instances = findInstances();
+    std::string names;
+    for (const auto& [k, v] : instances) names += " " + k;
     if (instance.empty()) {
-        if (instances.empty()) throw Error("no pipeline is running (no /dev/shm/rtmsk.*.stats-* segments)");
-        if (instances.size() > 1) {
-            std::string names;
-            for (const auto& [k, v] : instances) names += " " + k;
-            throw Error("several pipelines are running; name one:" + names);
+        for (const double until = monotonicNanos() * 1e-9 + waitSeconds; instances.empty() && monotonicNanos() * 1e-9 < until;) {
+            usleep(100000);
+            instances = findInstances();
         }
-        instance = instances.begin()->first;
+        names.clear();
+        for (const auto& [k, v] : instances) names += " " + k;
+        if (instances.empty()) throw Error("no pipeline is running (no /dev/shm/rtmsk.*.stats-* segments)");
+        // The default instance, every reader's, when it is one of them.
+        if (instances.size() > 1 && !instances.count(kDefaultInstance))
+            throw Error("several pipelines are running; name one (rtmsk top <instance>):" + names);
+        instance = instances.size() > 1 ? kDefaultInstance : instances.begin()->first;
+        if (instances.size() > 1) std::fprintf(stderr, "rtmsk top: pipelines running:%s; showing '%s' (rtmsk top <instance> for another)\n", names.c_str(), instance.c_str());
     }
-    if (!instances.count(instance)) throw Error("no pipeline named '" + instance + "' is running");
+    for (const double until = monotonicNanos() * 1e-9 + waitSeconds; !instances.count(instance) && monotonicNanos() * 1e-9 < until;) {
+        usleep(100000);
+        instances = findInstances();
+    }
+    if (!instances.count(instance))
+        throw Error("no pipeline named '" + instance + "' is running" + (names.empty() ? std::string() : " (running:" + names + ")"));
     std::vector<std::string> stages = instances[instance];
     // Pipeline order (the registry's), not directory order.
     auto rank = [](const std::string& s) {
@@ -107,13 +122,16 @@ int runTop(const Flags& flags) {
         const std::uint64_t nowNs = monotonicNanos();
         for (const auto& st : stages) {
             const StageStats& s = current[st];
-            const double rate = round > 0 && now > previousTime ? (s.framesOut - previous[st].framesOut) / (now - previousTime) : 0.0;
+            // The recorder hands nothing on: its rate is what it records, and it has no "frames out".
+            const bool sink = st == "recorder";
+            const auto passed = [&](const StageStats& t) { return sink ? t.framesIn : t.framesOut; };
+            const double rate = round > 0 && now > previousTime ? (passed(s) - passed(previous[st])) / (now - previousTime) : 0.0;
             // A stage reports at least every 100 ms while it runs: older than a second is a stall (a hung driver read, a frozen worker).
             const double ageMs = s.heartbeatNs && nowNs > s.heartbeatNs ? (nowNs - s.heartbeatNs) * 1e-6 : 0.0;
             const char* state = s.done ? "  (done)" : ageMs > 1000 ? "  STALLED" : "";
-            std::printf("  %-12s %10llu %10llu %10.0f %8llu %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn,
-                        (unsigned long long)s.framesOut, rate, (unsigned long long)s.dropped, (unsigned long long)s.lost, (unsigned long long)s.pid,
-                        ageMs, state);
+            const std::string out = sink ? "-" : std::to_string(s.framesOut);
+            std::printf("  %-12s %10llu %10s %10.0f %8llu %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn, out.c_str(), rate,
+                        (unsigned long long)s.dropped, (unsigned long long)s.lost, (unsigned long long)s.pid, ageMs, state);
         }
         // Ring fill, read from the channels' control blocks through read-only mappings.
         std::printf("\n  ring fill:");
@@ -138,11 +156,22 @@ int runTop(const Flags& flags) {
             const StageStats& r = current["recorder"];
             std::uint64_t invalid = 0;
             for (const auto& st : stages) invalid += current[st].invalidPoses;
-            std::printf("\n\n  marker RMS error %.1f mm (valid frames among the last 64 recorded); frames without a pose %llu\n",
-                        r.markerRmsNm * 1e-6, (unsigned long long)invalid);
+            char rms[32] = "n/a (no valid frame)";
+            if (r.markerRmsNm != kNoMarkerRms && r.framesIn >= 64) std::snprintf(rms, sizeof rms, "%.1f mm", r.markerRmsNm * 1e-6);
+            std::printf("\n\n  marker RMS error %s (valid frames among the last 64 recorded); frames without a pose %llu\n", rms,
+                        (unsigned long long)invalid);
             std::printf("\n  latency (us)                      p50      p99    p99.9      max\n");
-            for (std::uint32_t k = 0; k < kNumSpans; ++k)
+            // A span that is always 0 in this run (scheduled_to_arrived for a
+            // file, id_done_to_muscles_done without muscles) is named, not tabled.
+            std::string zero;
+            for (std::uint32_t k = 0; k < kNumSpans; ++k) {
+                if (r.max[k] == 0 && r.framesIn > 0) {
+                    zero += std::string(zero.empty() ? "" : ", ") + getSpanName(k);
+                    continue;
+                }
                 std::printf("  %-28s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);
+            }
+            if (!zero.empty()) std::printf("  (always 0 in this run: %s)\n", zero.c_str());
         }
         std::fflush(stdout);
         if (once) return 0;

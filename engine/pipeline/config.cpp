@@ -206,6 +206,7 @@ void readOutput(ConfigReader& r, OutputSection& s) {
     r.path("output.directory", s.directory);
     r.text("output.joint_loads", s.jointLoads);
     r.number("output.height_m", s.heightM, 0.3, 3.0);
+    r.boolean("output.overwrite", s.overwrite);
     if (s.jointLoads != "none" && s.jointLoads != "mass" && s.jointLoads != "mass-height")
         throw r.fail("output.joint_loads", "must be \"none\", \"mass\" or \"mass-height\", not \"" + s.jointLoads + "\"");
     if (s.jointLoads == "mass-height" && s.heightM == 0) throw r.fail("output.joint_loads", "\"mass-height\" needs output.height_m");

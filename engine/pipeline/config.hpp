@@ -21,6 +21,8 @@ namespace rtmsk::pipeline {
 
 inline constexpr int kMaxIkWorkers = 16;
 inline constexpr const char* kAutoPlateBody = "auto";
+// The instance a pipeline runs as, and every reader reads, unless named.
+inline constexpr const char* kDefaultInstance = "rtmsk";
 
 // [model]
 struct ModelSection {
@@ -101,6 +103,7 @@ struct OutputSection {
     std::string directory = "rtmsk-out";
     std::string jointLoads = "none";  // output.joint_loads: none, mass, mass-height (trial/joint_loads.hpp)
     double heightM = 0;               // output.height_m, for mass-height
+    bool overwrite = false;           // output.overwrite (rtmsk run --overwrite): replace a recording already in the folder
 };
 
 // [layout]: which consecutive stages share a process (registry.hpp ProcessSpec).
@@ -151,7 +154,7 @@ struct RealtimeSection {
 
 struct PipelineConfig {
     std::string file;  // the TOML file, for messages
-    std::string instance = "rtmsk";
+    std::string instance = kDefaultInstance;
     ModelSection model;
     IkSection ik;
     FilterSection filter;

@@ -46,6 +46,56 @@ void prepareOutputDirectory(const std::string& dir) {
                     "): its owner could replace the recording's files. Record into a directory of your own (output.directory)");
     if ((st.st_mode & S_IWOTH) && !(st.st_mode & S_ISVTX))
         throw Error("output directory " + dir + " is writable by every user: record into a directory only you can write");
+    // Writable in fact (a read-only mount, /proc): found now, not when the recorder starts.
+    const std::string probe = (fs::path(dir) / (".rtmsk-write-check." + std::to_string(getpid()))).string();
+    const int fd = open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0600);
+    if (fd < 0) throw Error("output directory " + dir + ": cannot create files there (" + why() + ")");
+    close(fd);
+    unlink(probe.c_str());
+}
+
+namespace {
+// What a run records into its folder (the recorder's tables, the live calibration's model).
+bool isRecordingFile(const fs::path& file) {
+    const std::string name = file.filename().string(), ext = file.extension().string();
+    return ext == ".mot" || ext == ".sto" || ext == kPartial || name == "calibrated_model.osim";
+}
+}  // namespace
+
+void claimSessionDirectory(const std::string& dir, bool overwrite) {
+    // Its owner and permissions first, before anything else runs (a folder the
+    // recorder could not use would otherwise be found only when it starts).
+    prepareOutputDirectory(dir);
+    std::error_code ec;
+    std::vector<fs::path> held;
+    // Files only: a link planted in the folder is no recording (the recorder replaces it, never follows it).
+    for (const auto& entry : fs::directory_iterator(dir, ec))
+        if (entry.symlink_status(ec).type() == fs::file_type::regular && isRecordingFile(entry.path())) held.push_back(entry.path());
+    if (held.empty()) return;
+    if (!overwrite) {
+        std::sort(held.begin(), held.end());
+        std::string names;
+        for (std::size_t k = 0; k < held.size() && k < 4; ++k) names += (k ? ", " : "") + held[k].filename().string();
+        if (held.size() > 4) names += ", ...";
+        throw Error("output directory " + dir + " already holds a recording (" + names + "): choose another output.directory, or replace it "
+                    "with rtmsk run --overwrite");
+    }
+    for (const fs::path& f : held)
+        if (!fs::remove(f, ec) && ec) throw Error("cannot replace " + f.string() + ": " + ec.message());
+}
+
+std::string checkRecordingSpace(const std::string& dir, double bytesPerSecond) {
+    std::error_code ec;
+    fs::path existing = fs::absolute(dir, ec);
+    while (!existing.empty() && !fs::exists(existing, ec)) existing = existing.parent_path();
+    const fs::space_info space = fs::space(existing, ec);
+    if (ec || !(bytesPerSecond > 0)) return {};
+    const double minutes = static_cast<double>(space.available) / bytesPerSecond / 60;
+    if (minutes >= kRecordingMarginMinutes) return {};
+    char text[256];
+    std::snprintf(text, sizeof text, "the disk holding %s has room for %.1f minutes of recording at this rate (%.0f MB free, %.1f MB/min)", dir.c_str(),
+                  minutes, static_cast<double>(space.available) / 1e6, bytesPerSecond * 60 / 1e6);
+    return text;
 }
 
 StreamingTable::StreamingTable(std::string path, const std::string& title, const std::vector<std::string>& labels, bool inDegrees)

@@ -27,6 +27,18 @@ namespace rtmsk::pipeline {
 // Creates the folder if needed; refuses one another user owns or may write into.
 void prepareOutputDirectory(const std::string& dir);
 
+// A session is never overwritten by accident: before a run, the folder is
+// prepared (prepareOutputDirectory), and a folder that
+// already holds a recording (any table rtmsk records, finished or .partial,
+// or a calibrated model) is refused, naming it and what it holds, unless
+// `overwrite` (rtmsk run --overwrite, output.overwrite), which removes
+// those files first.
+void claimSessionDirectory(const std::string& dir, bool overwrite);
+// A warning ("" when there is room) when the disk holding dir has room for
+// less than kRecordingMarginMinutes of recording at bytesPerSecond.
+inline constexpr double kRecordingMarginMinutes = 30;
+std::string checkRecordingSpace(const std::string& dir, double bytesPerSecond);
+
 class StreamingTable {
 public:
     StreamingTable(std::string path, const std::string& title, const std::vector<std::string>& labels, bool inDegrees);

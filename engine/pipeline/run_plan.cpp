@@ -1,6 +1,7 @@
 #include "pipeline/run_plan.hpp"
 
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <set>
 #include <stdexcept>
@@ -35,7 +36,7 @@ void describeConfig(PipelineConfig& c, Field&& field) {
     field(c.muscles.enabled), field(c.muscles.reservesFile), field(so.activationExponent), field(so.useMusclePhysiology), field(so.maxIterations),
         field(so.tolerance);
     field(c.imu.sensorToOpenSim), field(c.imu.calibrateFrames), field(c.imu.baseImu), field(c.imu.headingAxis);
-    field(c.output.directory), field(c.output.jointLoads), field(c.output.heightM);
+    field(c.output.directory), field(c.output.jointLoads), field(c.output.heightM), field(c.output.overwrite);
     field(c.layout.requestedName), field(c.layout.requestedChains), field(c.layout.name), field(c.layout.chains);
     field(c.channels.capacity), field(c.sequencer.waitMs), field(c.cpus.byRole);
     field(c.realtime.fifoPriority), field(c.realtime.lockMemory), field(c.realtime.busySpin), field(c.realtime.spinUs);
@@ -127,6 +128,7 @@ struct DriverShape {
     std::vector<std::string> markers;
     std::uint32_t plates = 0;
     std::vector<std::string> orientations;
+    double rateHz = 0;
 };
 
 DriverShape probeDriver(const PipelineConfig& c) {
@@ -147,6 +149,7 @@ DriverShape probeDriver(const PipelineConfig& c) {
         shape.markers.emplace_back(name);
     }
     shape.plates = info.num_plates;
+    shape.rateHz = std::isfinite(info.nominal_rate_hz) && info.nominal_rate_hz > 0 ? info.nominal_rate_hz : 0;
     if (info.num_orientations > kMaxOrientations)
         throw refuse("reports " + std::to_string(info.num_orientations) + " orientations, more than it can deliver (at most " +
                      std::to_string(kMaxOrientations) + ")");
@@ -216,6 +219,7 @@ RunPlan makeRunPlan(const PipelineConfig& c, bool quiet) {
     if (c.muscles.enabled) l.actuators = makeMuscleProblem(plan, model).getActuatorNames();
     for (const char* s : kStampNames) l.stamps.emplace_back(s);
     plan.counts = l.getCounts();
+    plan.driverRateHz = driver.rateHz;
     return plan;
 }
 

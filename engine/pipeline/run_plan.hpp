@@ -23,6 +23,7 @@ struct RunPlan {
     PipelineConfig config;  // resolved
     Labels labels;          // labels.modelFile: the model every stage loads
     FrameCounts counts;     // labels.markers are the marker tasks, in Field::Markers order
+    double driverRateHz = 0;  // the driver's nominal rate (0: it does not say)
     const std::string& getModelFile() const { return labels.modelFile; }
 };
 

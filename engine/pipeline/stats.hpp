@@ -11,6 +11,9 @@ namespace rtmsk::pipeline {
 // with more has the rest counted only in StageStats::outliers.
 inline constexpr int kMaxOutlierMarkers = 128;
 
+// StageStats::markerRmsNm when none of the frames it covers had a pose.
+inline constexpr std::uint64_t kNoMarkerRms = ~std::uint64_t{0};
+
 struct alignas(64) StageStats {
     std::uint64_t framesIn, framesOut, dropped, lost, restarts;
     std::uint64_t heartbeatNs;  // non-zero once the stage is ready; refreshed while it runs
@@ -30,7 +33,7 @@ struct alignas(64) StageStats {
     std::uint64_t resets;      // IK: frames that diverged and were solved again from the default pose
     std::uint64_t invalidPoses;  // IK: frames with too few markers to determine the model (kInvalidPose)
     std::uint64_t soFailures;    // dynamics: frames whose static optimisation did not converge (kStaticOptimizationFailed)
-    std::uint64_t markerRmsNm;   // recorder: mean marker RMS error of the valid frames of the last 64, in nm (for rtmsk top)
+    std::uint64_t markerRmsNm;   // recorder: mean marker RMS error of the valid frames of the last 64, in nm (for rtmsk top); kNoMarkerRms: none valid
     std::uint64_t imuDropouts;   // acquisition: sensor-frames without an orientation (IK tracks the others that frame)
     std::uint64_t resumeSequence;  // sequencer: the next frame it forwards (where a replacement resumes)
     // Latency percentiles (ns) the recorder measured, per span (see kNumSpans).

@@ -20,6 +20,8 @@
 #include "pipeline/registry.hpp"
 #include "pipeline/run_plan.hpp"
 #include "pipeline/segments.hpp"
+#include "trial/ik_tasks.hpp"
+#include "trial/joint_loads.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -336,8 +338,14 @@ RunSummary runPipeline(const PipelineConfig& config, bool quiet) {
     PipelineConfig resolved = config;
     resolvePipelineConfig(resolved, "");
     refuseLiveStages(resolved);
+    claimSessionDirectory(resolved.output.directory, resolved.output.overwrite);
     const RunPlan plan = makeRunPlan(resolved, quiet);
     checkMemory(plan.config, plan.counts);
+    // Every frame's rows, as text (about 13 bytes a number): a disk that will not hold half an hour is said at once.
+    const FrameCounts& n = plan.counts;
+    const double rowBytes = 13.0 * (5 * n.coordinates + kJointLoadValues * n.joints + kMarkerErrorValues + kNumSpans + 2 * n.actuators + 8);
+    if (const std::string space = checkRecordingSpace(plan.config.output.directory, plan.driverRateHz * rowBytes); !space.empty() && !quiet)
+        std::fprintf(stderr, "rtmsk run: warning: %s\n", space.c_str());
     if (plan.config.realtime.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "rtmsk run: warning: mlockall not permitted (%s)\n", std::strerror(errno));
     SegmentsOfThisRun run;

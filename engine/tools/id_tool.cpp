@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 #include "multibody/passive_force.hpp"
 #include "signal/filters.hpp"
 #include "algorithm/inverse_dynamics.hpp"
@@ -101,11 +102,15 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, cutoffHz, file, warnings);
     const Eigen::VectorXd& t = traj.time;
     const double first = t[0], last = t[t.size() - 1];
-    const double start = timeRange ? std::max(first, timeRange->first) : first;
-    const double final = timeRange ? std::min(last, timeRange->second) : last;
+    // The data's own range: the filter's padding is the tool's business, not
+    // a range the user asked for. Without a time range, that is what is solved;
+    // a time range is clamped to the padded data, as OpenSim's tool clamps it.
+    const double dataFirst = coordinates.time[0], dataLast = coordinates.time[coordinates.time.size() - 1];
+    const double start = timeRange ? std::max(first, timeRange->first) : dataFirst;
+    const double final = timeRange ? std::min(last, timeRange->second) : dataLast;
     if (timeRange && (timeRange->first > last || timeRange->second < first))
-        throw makeError(file, 0, "time range [" + std::to_string(timeRange->first) + ", " + std::to_string(timeRange->second) +
-                                     "] lies outside the coordinate data [" + std::to_string(first) + ", " + std::to_string(last) + "]");
+        throw makeError(file, 0, "time range [" + text::formatShortest(timeRange->first) + ", " + text::formatShortest(timeRange->second) +
+                                     "] lies outside the coordinate data [" + text::formatShortest(dataFirst) + ", " + text::formatShortest(dataLast) + "]");
     // OpenSim's Storage::findIndex: the last sample at or before the time.
     auto findIndex = [&](double time) {
         int i = 0;
@@ -113,9 +118,17 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
         return std::max(i - 1, 0);
     };
     const int i0 = findIndex(start), i1 = findIndex(final);
-    if (loads && (t[i0] < loads->getFirstTime() - 1e-6 || t[i1] > loads->getLastTime() + 1e-6))
-        throw Error("the external loads cover [" + std::to_string(loads->getFirstTime()) + ", " + std::to_string(loads->getLastTime()) +
-                    "] s but inverse dynamics needs [" + std::to_string(t[i0]) + ", " + std::to_string(t[i1]) + "] s");
+    if (loads && (t[i0] < loads->getFirstTime() - 1e-6 || t[i1] > loads->getLastTime() + 1e-6)) {
+        const double overlapFirst = std::max(dataFirst, loads->getFirstTime()), overlapLast = std::min(dataLast, loads->getLastTime());
+        const auto range = [](double a, double b) { return "[" + text::formatShortest(a) + ", " + text::formatShortest(b) + "] s"; };
+        std::string why = "the coordinates cover " + range(dataFirst, dataLast) + " and the external loads " +
+                          range(loads->getFirstTime(), loads->getLastTime()) + ", but inverse dynamics needs loads at every frame it solves";
+        if (timeRange) why += " (" + range(timeRange->first, timeRange->second) + " asked)";
+        why += overlapFirst < overlapLast ? ": give --time-range " + text::formatShortest(overlapFirst) + "," + text::formatShortest(overlapLast) +
+                                                " (their overlap)"
+                                          : ": they do not overlap at all (is it the right loads file?)";
+        throw makeError(file, 0, why);
+    }
     std::vector<const CoordinateLimitForce*> springs;
     bool excludeAll = false;
     for (const auto& name : forcesToExclude) {

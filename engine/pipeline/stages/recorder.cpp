@@ -97,7 +97,7 @@ public:
         ++stats_.upd().framesIn;
         if ((stats_.upd().framesIn & 63) == 0) {  // live figures for rtmsk top
             updatePercentiles();
-            stats_.upd().markerRmsNm = rmsCount_ ? static_cast<std::uint64_t>(1e9 * rmsSum_ / rmsCount_) : 0;
+            stats_.upd().markerRmsNm = rmsCount_ ? static_cast<std::uint64_t>(1e9 * rmsSum_ / rmsCount_) : kNoMarkerRms;
             rmsSum_ = 0;
             rmsCount_ = 0;
         }
