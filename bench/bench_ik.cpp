@@ -107,7 +107,8 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     IkWorkspace gaussNewtonWs(gaussNewton);
     const std::vector<int> rows = selectFrames(trc.time, setup.timeRange, trc.sourceFile);
     Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
-    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j) targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
+    for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j)
+        targets[j] = model.coordinates[bind.coordinateTasks[j].coordinate].defaultValue;
     Eigen::Matrix3Xd obs(3, nm);
     // Frames run forwards then backwards through the trial (ping-pong), so
     // 10,000 frames never jump from the last frame back to the first.
@@ -177,8 +178,10 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
     };
     const bench::AssemblerRun baseline = bench::trackAssembler(assembler, sys, state, model, assemblerFrames, oursQ, loadAssembler);
     const bench::Stats a = bench::summarize(ours), b = bench::summarize(baseline.microseconds), g = bench::summarize(theirs);
-    std::printf("%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  (%d not converged)\n",
-                trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, static_cast<double>(iterations) / frames, unconverged);
+    std::printf(
+        "%-28s %3d markers | rtmsk   %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  (%d not "
+        "converged)\n",
+        trial.name, nm, a.n, a.median, a.p99, 1e6 / a.mean, static_cast<double>(iterations) / frames, unconverged);
     std::printf(
         "%-28s %3d markers | G-N     %6d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s  %.2f iterations/frame  ratio median %.3f "
         "p99 %.3f mean %.3f\n",
@@ -206,8 +209,8 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
                         nm, worst, worstFrame, best, same ? "same optimum" : "WORSE than the reference");
         }
     }
-    std::printf("%-28s %3d markers | Assembler %4d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s\n", trial.name, nm, b.n,
-                b.median, b.p99, 1e6 / b.mean);
+    std::printf("%-28s %3d markers | Assembler %4d frames  median %8.1f us  p99 %8.1f us  %9.0f frames/s\n", trial.name, nm, b.n, b.median,
+                b.p99, 1e6 / b.mean);
     std::printf("%-28s %3d markers | speed-up (median) %.1fx, (mean) %.1fx; max |q_rtmsk - q_Assembler| %.3f deg\n\n", trial.name, nm,
                 b.median / a.median, b.mean / a.mean, baseline.maxDifferenceDeg);
     std::fflush(stdout);
@@ -217,42 +220,36 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
 }  // namespace
 
 int main(int argc, char** argv) {
-    int frames = 10000, assemblerFrames = 1000, pin = -1;
-    std::string objectivesOut, objectivesCheck;
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--objectives-out")) objectivesOut = argv[i + 1];
-        else if (!std::strcmp(argv[i], "--objectives-check")) objectivesCheck = argv[i + 1];
-        else if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--assembler-frames")) assemblerFrames = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--pin")) pin = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--only"))
-            gOnly = argv[i + 1];
-        else if (!std::strcmp(argv[i], "--hessian"))
-            gNewton = std::strcmp(argv[i + 1], "gauss-newton") != 0;
-    }
-    assemblerFrames = std::min(assemblerFrames, frames);
-    bench::printMachine();
-    bench::pinTo(pin);
-    std::printf("one core, warm-started tracking, timing excludes the first (assembled) frame\n\n");
-    const Trial gait2392{"gait2392 (case J)", "opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
-                         "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"};
-    const Trial rajagopal{"Rajagopal couplers (case L)", "opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
-                          "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim"};
-    bool same = true;
-    try {
-        std::ofstream out;
-        if (!objectivesOut.empty()) {
-            out.open(objectivesOut);
-            if (!out) throw std::runtime_error("cannot write " + objectivesOut);
-        }
-        const Objectives reference = objectivesCheck.empty() ? Objectives{} : readObjectives(objectivesCheck);
-        std::ofstream* o = objectivesOut.empty() ? nullptr : &out;
-        const Objectives* r = objectivesCheck.empty() ? nullptr : &reference;
-        for (int n : {14, 1000}) same = runCase(gait2392, n, frames, assemblerFrames, o, r) && same;  // 1000: all 31 markers
-        for (int n : {14, 32, 1000}) same = runCase(rajagopal, n, frames, std::max(1, assemblerFrames / 5), o, r) && same;
-    } catch (const std::exception& e) {
-        std::fprintf(stderr, "bench_ik: %s\n", e.what());
-        return 1;
-    }
-    return same ? 0 : 2;
+    return bench::runBenchmark(
+        argc, argv, "marker IK, gait2392 (case J) and Rajagopal (case L) with 14, 32 and all markers, against Simbody's Assembler",
+        {{"--frames", "10000", "frames timed per case"},
+         {"--assembler-frames", "1000", "frames the Assembler solves, the same ones (at most --frames)"},
+         bench::kPinOption,
+         {"--only", "", "run only the cases whose name contains this"},
+         {"--hessian", "newton", "newton or gauss-newton: the timed solver's steps"},
+         {"--objectives-out", "", "write every frame's objective here (a build's record)"},
+         {"--objectives-check", "", "compare every frame's objective with a record; exit 2 beyond 1e-9 relative"}},
+        [&](const bench::CommandLine& args) {
+            const int frames = args.getInt("--frames"), assemblerFrames = std::min(args.getInt("--assembler-frames"), frames);
+            const std::string objectivesOut = args.getText("--objectives-out"), objectivesCheck = args.getText("--objectives-check");
+            gOnly = args.getText("--only");
+            gNewton = args.getChoice("--hessian", {"newton", "gauss-newton"}) == "newton";
+            std::printf("one core, warm-started tracking, timing excludes the first (assembled) frame\n\n");
+            const Trial gait2392{"gait2392 (case J)", "opensim-models/Pipelines/Gait2392_Simbody/subject01_Setup_IK.xml",
+                                 "opensim-models/Pipelines/Gait2392_Simbody/OutputReference/subject01_simbody.osim"};
+            const Trial rajagopal{"Rajagopal couplers (case L)", "opensim-models_c71a184/Pipelines/Rajagopal/Setup_IK.xml",
+                                  "opensim-models_c71a184/Pipelines/Rajagopal/outputReference/subject01_registered.osim"};
+            bool same = true;
+            std::ofstream out;
+            if (!objectivesOut.empty()) {
+                out.open(objectivesOut);
+                if (!out) throw std::runtime_error("cannot write " + objectivesOut);
+            }
+            const Objectives reference = objectivesCheck.empty() ? Objectives{} : readObjectives(objectivesCheck);
+            std::ofstream* o = objectivesOut.empty() ? nullptr : &out;
+            const Objectives* r = objectivesCheck.empty() ? nullptr : &reference;
+            for (int n : {14, 1000}) same = runCase(gait2392, n, frames, assemblerFrames, o, r) && same;  // 1000: all 31 markers
+            for (int n : {14, 32, 1000}) same = runCase(rajagopal, n, frames, std::max(1, assemblerFrames / 5), o, r) && same;
+            return same ? 0 : 2;
+        });
 }

@@ -134,8 +134,9 @@ void runLatency(const std::string& data, double seconds) {
                                       (driver == "qualisys" ? " --option port=" : " --option connection=unicast --option command_port=") +
                                       std::to_string(port) + " 2>&1; ";
             const auto frames = static_cast<long long>(rate * seconds);
-            const std::string out = rtmsk::bench::runCapturingOutput(serve + probe + std::string(RTMSK_EXE) + " run " +
-                                                                     writeLiveConfig(data, driver, port, frames) + " 2>&1; wait");
+            // The simulator in the background, the probe alone, then the pipeline on the same stream (its status is the line's).
+            const std::string out = rtmsk::bench::runOrExit(serve + probe + std::string(RTMSK_EXE) + " run " +
+                                                            writeLiveConfig(data, driver, port, frames) + " --overwrite; status=$?; wait; exit $status");
             const rtmsk::bench::SpanRow queue = rtmsk::bench::findSpan(out, "arrived_to_acquired");
             const rtmsk::bench::SpanRow late = rtmsk::bench::findSpan(out, "scheduled_to_arrived");
             const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end");
@@ -156,13 +157,11 @@ void runLatency(const std::string& data, double seconds) {
 }  // namespace
 
 int main(int argc, char** argv) {
-    double seconds = 10;
-    std::string only;
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
-    }
-    rtmsk::bench::printMachine();
+    const rtmsk::bench::CommandLine args(argc, argv, "the live drivers: packet decoding, and packet arrival to the IK queue inside rtmsk run",
+                                         {{"--seconds", "10", "seconds per latency run"}, {"--only", "", "decode or latency (none: both)"}});
+    const double seconds = args.getNumber("--seconds");
+    const std::string only = args.getChoice("--only", {"", "decode", "latency"});
+    args.begin();
     const std::string data = rtmsk::bench::findDataDir();
     if (only != "latency") runDecode(data);
     if (only != "decode") runLatency(data, seconds);

@@ -41,13 +41,14 @@
 
 namespace {
 
-std::string run(const std::string& config) { return rtmsk::bench::runCapturingOutput(std::string(RTMSK_EXE) + " run " + config + " 2>&1"); }
+// Each run replaces the last one's recording (the bench's own scratch folder).
+std::string run(const std::string& config) { return rtmsk::bench::runOrExit(std::string(RTMSK_EXE) + " run " + config + " --overwrite"); }
 
 // The user's latency tool on `config` at its own rate, with `readers` feedback readers.
 std::string measureLatency(const std::string& config, double seconds, int readers) {
     char args[128];
-    std::snprintf(args, sizeof args, " --seconds %g --readers %d --report /tmp/rtmsk_bench_latency", seconds, readers);
-    return rtmsk::bench::runCapturingOutput(std::string(RTMSK_EXE) + " latency " + config + args + " 2>&1");
+    std::snprintf(args, sizeof args, " --seconds %g --readers %d --report /tmp/rtmsk_bench_latency --overwrite", seconds, readers);
+    return rtmsk::bench::runOrExit(std::string(RTMSK_EXE) + " latency " + config + args);
 }
 
 struct Placement {
@@ -95,23 +96,27 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
 }  // namespace
 
 int main(int argc, char** argv) {
-    double seconds = 10, soakMinutes = 0;
-    int maxWorkers = 4;
-    std::string only;
+    const rtmsk::bench::CommandLine args(
+        argc, argv, "the pipeline: throughput per layout and workers, latency against its floor, paced throughput, a soak",
+        {{"--seconds", "10", "seconds per run"},
+         {"--max-workers", "4", "throughput with 1 to this many IK workers"},
+         {"--soak-minutes", "0", "a soak at 200 Hz this long after the rest, 0 for none"},
+         {"--only", "", "throughput, latency or paced (none: all)"},
+         {"--cpus", "", "pin the stages to these CPUs, a comma-separated list (none: not pinned)"},
+         {"--wait", "sleep", "sleep or spin: realtime.wait for the runs"},
+         {"--readers", "0", "feedback readers taking every frame in the latency runs"}});
+    const double seconds = args.getNumber("--seconds"), soakMinutes = args.getNumber("--soak-minutes");
+    const int maxWorkers = args.getInt("--max-workers"), readers = args.getInt("--readers");
+    const std::string only = args.getChoice("--only", {"", "throughput", "latency", "paced"});
     Placement placement;
-    int readers = 0;
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--only")) only = argv[i + 1];
-        else if (!std::strcmp(argv[i], "--readers")) readers = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--wait")) placement.spin = !std::strcmp(argv[i + 1], "spin");
-        else if (!std::strcmp(argv[i], "--cpus")) {
-            std::stringstream list(argv[i + 1]);
-            for (std::string item; std::getline(list, item, ',');) placement.cpus.push_back(std::stoi(item));
-        } else if (!std::strcmp(argv[i], "--seconds")) seconds = std::atof(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--max-workers")) maxWorkers = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--soak-minutes")) soakMinutes = std::atof(argv[i + 1]);
+    placement.spin = args.getChoice("--wait", {"sleep", "spin"}) == "spin";
+    if (!std::regex_match(args.getText("--cpus"), std::regex("([0-9]+(,[0-9]+)*)?"))) {
+        std::fprintf(stderr, "bench_pipeline: --cpus takes CPU numbers separated by commas, not '%s'\n", args.getText("--cpus").c_str());
+        return 2;
     }
-    rtmsk::bench::printMachine();
+    std::stringstream list(args.getText("--cpus"));
+    for (std::string item; std::getline(list, item, ',');) placement.cpus.push_back(std::stoi(item));
+    args.begin();
     if (only == "paced") {
         std::printf("\n(c) paced throughput, gait2392 with 2 plates, 2 IK workers, %g s per rate, the recorder writing every frame\n", seconds);
         double sustained = 0;

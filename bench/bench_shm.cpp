@@ -16,6 +16,7 @@
 #include <cstring>
 #include <string>
 
+#include "bench_support.hpp"
 #include "machine_info.hpp"
 #include "shm/latency_histogram.hpp"
 #include "shm/spsc_ring.hpp"
@@ -25,8 +26,9 @@ namespace bip = boost::interprocess;
 
 namespace {
 
-int gWriterCpu = 0, gReaderCpu = 1, gSamples = 100000;
+int gWriterCpu = 0, gReaderCpu = 1, gSamples = 0;  // from the command line
 
+// The writer's and the reader's processes each on a CPU of its own.
 void pin(int cpu) {
     cpu_set_t set;
     CPU_ZERO(&set);
@@ -92,7 +94,7 @@ Result benchRing() {
             }
             const std::uint64_t t0 = monotonicNanos();
             for (int i = 0; i < kThroughputFrames; ++i) {
-                r.peek(WaitStrategy::BusySpin);
+                if (!r.peek(WaitStrategy::BusySpin)) std::abort();  // busy-spin without a deadline always returns a frame
                 r.release();
             }
             fps = kThroughputFrames / ((monotonicNanos() - t0) * 1e-9);
@@ -203,12 +205,12 @@ void benchSize() {
 }  // namespace
 
 int main(int argc, char** argv) {
-    for (int i = 1; i + 1 < argc; i += 2) {
-        if (!std::strcmp(argv[i], "--samples")) gSamples = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--writer-cpu")) gWriterCpu = std::atoi(argv[i + 1]);
-        else if (!std::strcmp(argv[i], "--reader-cpu")) gReaderCpu = std::atoi(argv[i + 1]);
-    }
-    rtmsk::bench::printMachine();
+    const rtmsk::bench::CommandLine args(argc, argv, "the shared-memory ring against Boost's message_queue and a UNIX socket: one-way latency and throughput",
+                                         {{"--samples", "100000", "latency samples"},
+                                          {"--writer-cpu", "0", "the writer's CPU"},
+                                          {"--reader-cpu", "1", "the reader's CPU"}});
+    gSamples = args.getInt("--samples"), gWriterCpu = args.getInt("--writer-cpu"), gReaderCpu = args.getInt("--reader-cpu");
+    args.begin();
     std::printf("writer on CPU %d, reader on CPU %d, %d latency samples at one per 20 us, %d frames for throughput\n\n", gWriterCpu,
                 gReaderCpu, gSamples, kThroughputFrames);
     benchSize<64>();

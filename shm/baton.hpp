@@ -54,7 +54,7 @@ public:
     }
 
     // [rt] Takes the baton if it is free; never waits.
-    Taken tryAcquire() {
+    [[nodiscard]] Taken tryAcquire() {
         Control& c = control();
         // SYNC POINT: seq_cst fence, pairs with the one in release(): what this
         // process published before trying (a frame in its ring) is seen by a

@@ -97,7 +97,7 @@ public:
     // Copies the next frame into out. Lapping is handled inside: lost frames
     // are added to getLost() and reading continues at the oldest valid frame.
     // out: getFrameBytes() bytes.
-    ReadStatus tryRead(T& out) {
+    [[nodiscard]] ReadStatus tryRead(T& out) {
         // Bounded: an honest writer laps a reader a few times at most; a ring
         // scribbled on by a broken process must not hang its readers.
         for (int attempt = 0; attempt < kMaxRetries; ++attempt) {
@@ -121,7 +121,7 @@ public:
         }
         return ReadStatus::Empty;
     }
-    bool read(T& out, WaitStrategy w, std::uint64_t deadlineNs = 0) {
+    [[nodiscard]] bool read(T& out, WaitStrategy w, std::uint64_t deadlineNs = 0) {
         bool got = false;
         waitUntil(control().dataReady, w, deadlineNs, [&] { return got = tryRead(out) == ReadStatus::Ok; }, segment_.isReadOnly());
         return got;
@@ -130,7 +130,7 @@ public:
     // The writer reuses the slot one ring later, so whoever keeps the pointer
     // checks isIntact(position) after using what it read (a seqlock read
     // spread over the caller's own code).
-    const T* tryPeek(std::uint64_t& position) {
+    [[nodiscard]] const T* tryPeek(std::uint64_t& position) {
         // Bounded: an honest writer laps a reader a few times at most; a ring
         // scribbled on by a broken process must not hang its readers.
         for (int attempt = 0; attempt < kMaxRetries; ++attempt) {

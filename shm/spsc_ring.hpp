@@ -50,14 +50,19 @@ public:
     }
 
     // ---- writer --------------------------------------------------------------
-    T* tryClaim() {
+    [[nodiscard]] T* tryClaim() {
         Control& c = control();
         const std::uint64_t head = c.head.load(std::memory_order_relaxed);
-        // SYNC POINT: acquire pairs with the reader's release of tail in release().
-        if (head - c.tail.load(std::memory_order_acquire) >= capacity_) return nullptr;
+        // The reader's tail as last seen (rigtorp's cached index): the shared
+        // cache line is read only when the ring looks full by it, not on every claim.
+        if (head - seenTail_ >= capacity_) {
+            // SYNC POINT: acquire pairs with the reader's release of tail in release().
+            seenTail_ = c.tail.load(std::memory_order_acquire);
+            if (head - seenTail_ >= capacity_) return nullptr;
+        }
         return slotAt(head);
     }
-    T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
+    [[nodiscard]] T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         T* slot = nullptr;
         waitUntil(control().spaceFree, w, deadlineNs, [&] { return (slot = tryClaim()) != nullptr; });
         return slot;
@@ -70,14 +75,19 @@ public:
     }
 
     // ---- reader --------------------------------------------------------------
-    const T* tryPeek() {
+    [[nodiscard]] const T* tryPeek() {
         Control& c = control();
         const std::uint64_t tail = c.tail.load(std::memory_order_relaxed);
-        // SYNC POINT: acquire pairs with the writer's release of head in publish().
-        if (tail == c.head.load(std::memory_order_acquire)) return nullptr;
+        // The writer's head as last seen: frames below it were published (the
+        // acquire that read it made them visible), so only an empty-looking ring reloads it.
+        if (seenHead_ <= tail) {  // "<": a restarted reader's view starts at 0, below its tail
+            // SYNC POINT: acquire pairs with the writer's release of head in publish().
+            seenHead_ = c.head.load(std::memory_order_acquire);
+            if (seenHead_ <= tail) return nullptr;
+        }
         return slotAt(tail);
     }
-    const T* peek(WaitStrategy w, std::uint64_t deadlineNs = 0) {
+    [[nodiscard]] const T* peek(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         const T* f = nullptr;
         waitUntil(control().dataReady, w, deadlineNs, [&] { return (f = tryPeek()) != nullptr; });
         return f;
@@ -113,6 +123,11 @@ private:
     }
     Segment segment_;
     std::uint32_t capacity_, mask_, slotBytes_;
+    // This process's view of the other side's index (never in shared memory):
+    // the writer's of tail, the reader's of head. Stale only towards "full" or
+    // "empty", which a reload corrects; a restarted process starts from 0,
+    // which reads as full or empty, and reloads.
+    std::uint64_t seenTail_ = 0, seenHead_ = 0;
 };
 
 }  // namespace rtmsk::shm

@@ -82,7 +82,7 @@ public:
     }
 
     // ---- producer --------------------------------------------------------------
-    T* tryClaim() {
+    [[nodiscard]] T* tryClaim() {
         Control& c = control();
         const std::uint64_t pos = c.enqueuePos.load(std::memory_order_relaxed);
         SlotHead& s = headAt(pos);
@@ -127,7 +127,7 @@ public:
     }
     // Producer: a frame a consumer holds longer than this is taken back (0: never).
     void setHoldDeadline(std::uint64_t ns) { holdDeadlineNs_ = ns; }
-    T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
+    [[nodiscard]] T* claim(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         T* slot = nullptr;
         waitUntil(control().spaceFree, w, deadlineNs, [&] { return (slot = tryClaim()) != nullptr; });
         return slot;
@@ -148,7 +148,7 @@ public:
         std::uint64_t position = 0;
     };
     // Takes one frame or returns {nullptr}. The frame stays valid until finish().
-    Taken tryTake() {
+    [[nodiscard]] Taken tryTake() {
         Control& c = control();
         ConsumerEntry& mine = c.consumers[me_];
         std::uint64_t pos = c.dequeuePos.load(std::memory_order_relaxed);
@@ -177,7 +177,7 @@ public:
         }
         return {};
     }
-    Taken take(WaitStrategy w, std::uint64_t deadlineNs = 0) {
+    [[nodiscard]] Taken take(WaitStrategy w, std::uint64_t deadlineNs = 0) {
         Taken t;
         waitUntil(control().dataReady, w, deadlineNs, [&] { return (t = tryTake()).frame != nullptr; }, false, me_);
         return t;

@@ -188,3 +188,12 @@ set_tests_properties(lint_scripts PROPERTIES TIMEOUT 60 LABELS unit)
 # No #include runs against the layer order of doc/design/layers.md.
 add_test(NAME lint_layers COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_layers.py ${CMAKE_SOURCE_DIR})
 set_tests_properties(lint_layers PROPERTIES TIMEOUT 60 LABELS unit)
+# Every key of the pipeline file is in doc/config.md, and nothing else is.
+add_test(NAME lint_config_doc COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/lint/check_config_doc.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(lint_config_doc PROPERTIES TIMEOUT 60 LABELS unit)
+# Every command the README and doc/ quote runs (```sh blocks, in a scratch
+# folder per page) or is checked (```sh lab-pc, ```sh bench): a documented
+# command that fails fails the suite.
+add_test(NAME doc_commands COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/doc/run_doc_commands.py ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}
+                                   ${RTMSK_DEFAULT_DATA})
+set_tests_properties(doc_commands PROPERTIES TIMEOUT 1800 LABELS process)

@@ -8,6 +8,9 @@
 
 #include "cases.hpp"
 #include "common/error.hpp"
+#include "algorithm/inverse_dynamics.hpp"
+#include "algorithm/static_optimization.hpp"
+#include "multibody/geometry_path.hpp"
 #include "tools/ik_tool.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "test_support.hpp"
@@ -399,4 +402,35 @@ TEST(ModelLoading, ScalesLinearlyWithTheNumberOfBodies) {
     const double a = bestLoadSeconds(makeChain(small), small), b = bestLoadSeconds(makeChain(large), large);
     std::printf("chain of %d bodies: %.3f s; %d bodies: %.3f s; ratio %.1f (linear 8, quadratic 64)\n", small, a, large, b, b / a);
     EXPECT_LT(b / a, 20.0);
+}
+
+// Every public calc*/solve* checks its arguments' sizes at entry
+// (common/check.hpp): a vector made for another model is refused, naming the
+// function, the argument and both sizes, before anything is read past it.
+TEST(BadArguments, WrongSizesAtAnAlgorithmsEntryAreNamed) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const int nq = model.getNumCoordinates();
+    const Eigen::VectorXd q = model.getDefaultQ(), shortQ = Eigen::VectorXd::Zero(nq - 1);
+    KinematicsData kin(model);
+    EXPECT_EQ(errorOf([&] { calcPositionKinematics(model, kin, shortQ, false); }),
+              "calcPositionKinematics: q has " + std::to_string(nq - 1) + " entries where " + std::to_string(nq) +
+                  " are expected (it was made for another model or problem?)");
+    InverseDynamicsData id(model);
+    EXPECT_NE(errorOf([&] { calcInverseDynamics(model, id, q, shortQ, q, {}); }).find("calcInverseDynamics: qdot has"), std::string::npos);
+    calcPositionKinematics(model, kin, q, true);
+    Eigen::VectorXd momentArms(nq + 2);
+    EXPECT_NE(errorOf([&] { calcPathLengthAndMomentArms(model, model.paths.front(), kin, q, momentArms); }).find("calcPathLengthAndMomentArms: momentArms has"),
+              std::string::npos);
+    Eigen::Matrix3Xd J(3, nq - 1);
+    EXPECT_NE(errorOf([&] { calcStationJacobian(model, kin, 1, Eigen::Vector3d::Zero(), J); }).find("calcStationJacobian: J (columns)"), std::string::npos);
+    std::vector<MarkerTask> tasks;
+    for (int m = 0; m < 5; ++m) tasks.push_back({m, 1.0});
+    const IkProblem problem(model, tasks, {}, IkSettings{});
+    IkWorkspace ws(problem);
+    EXPECT_NE(errorOf([&] { solveIkFrame(problem, ws, Eigen::Matrix3Xd::Zero(3, 4), Eigen::VectorXd()); }).find("solveIkFrame: observations"),
+              std::string::npos);
+    const StaticOptimizationProblem so(model, {}, {});
+    StaticOptimizationWorkspace sows(so);
+    Eigen::VectorXd x(so.getNumActuators()), forces(so.getNumActuators());
+    EXPECT_NE(errorOf([&] { solveStaticOptimization(so, sows, q, q, shortQ, x, forces); }).find("solveStaticOptimization: tau has"), std::string::npos);
 }

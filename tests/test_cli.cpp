@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <regex>
@@ -190,6 +191,27 @@ TEST(Doctor, ChecksThePcAndRefusesSpinningStagesSharingACore) {
     EXPECT_NE(spin.text.find("give each its own core"), std::string::npos) << spin.text;
 }
 
+// A pipeline file with several problems: doctor names each of them (a run
+// names them all at once), goes on to check the PC, and says how kernel
+// parameters are set, not only which.
+TEST(Doctor, ReportsEveryProblemOfAPipelineFileAndHowToSetKernelParameters) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_doctor_all_" + std::to_string(getpid()));
+    fs::create_directories(dir);
+    std::ofstream(dir / "bad.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"synthetic\"\n[filter]\ncutoff_hz = -3\n"
+                                       "[cpus]\nacquisition = 4096\nsequencer = \"one\"\n[ik]\nworkers = 0\n";
+    const Output doctor = runCommand(exe() + " doctor " + (dir / "bad.toml").string());
+    EXPECT_EQ(doctor.exitCode, 1) << doctor.text;
+    for (const char* finding : {"'filter.cutoff_hz'", "'cpus.acquisition': CPU 4096 does not exist", "'cpus.sequencer'", "'ik.workers'"})
+        EXPECT_NE(doctor.text.find(std::string("FAIL  ") + finding), std::string::npos) << finding << "\n" << doctor.text;
+    EXPECT_NE(doctor.text.find("\nmemory and clocks\n"), std::string::npos) << doctor.text;
+    const Output run = runCommand(exe() + " run --check " + (dir / "bad.toml").string());
+    EXPECT_EQ(run.exitCode, 1);
+    EXPECT_NE(run.text.find("4 problems:"), std::string::npos) << run.text;
+    if (doctor.text.find("no isolated cores") != std::string::npos)
+        EXPECT_NE(doctor.text.find("GRUB_CMDLINE_LINUX in /etc/default/grub, run 'sudo update-grub', reboot"), std::string::npos) << doctor.text;
+    fs::remove_all(dir);
+}
+
 // rtmsk latency on the demo's pipeline (the synthetic driver), two rates,
 // interleaved with a second file: every run reported with its floor and
 // ratio, the CSV holds every span of every run, a histogram per run; a rate
@@ -246,5 +268,42 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     const Output noSuchCpu = runCommand(exe() + " latency " + config + " --readers 1 --reader-cpus 4096");
     EXPECT_NE(noSuchCpu.exitCode, 0);
     EXPECT_NE(noSuchCpu.text.find("--reader-cpus takes CPU numbers of this machine"), std::string::npos) << noSuchCpu.text;
+    fs::remove_all(dir);
+}
+
+// A looped replay never ends by itself: each run still lasts --seconds. The
+// report is the figures (the runs' recordings removed unless asked for), a
+// verdict says what to do next, and an earlier report is not replaced
+// without --overwrite.
+TEST(Latency, HonoursSecondsForEveryDriverAndKeepsTheReportSmall) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_latency_loop_" + std::to_string(getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const std::string gait = data("opensim-models/Pipelines/Gait2392_Simbody/");
+    std::ofstream(dir / "loop.toml") << "instance = \"ll" << getpid() << "\"\n[model]\nfile = \"" << gait
+                                     << "OutputReference/subject01_simbody.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \""
+                                     << gait << "subject01_walk1.trc\"\nloop = \"true\"\n";
+    const std::string command = exe() + " latency " + (dir / "loop.toml").string() + " --seconds 2 --report " + (dir / "report").string();
+    const auto started = std::chrono::steady_clock::now();
+    const Output o = runCommand(command);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    EXPECT_LT(wall, 20.0) << "a 2 s run took " << wall << " s";
+    std::smatch acquired;
+    ASSERT_TRUE(std::regex_search(o.text, acquired, std::regex("acquired ([0-9]+),"))) << o.text;
+    EXPECT_GT(std::stoi(acquired[1]), 60) << o.text;  // 60 Hz for about 2 s, past the trial's 151 frames or not
+    EXPECT_LT(std::stoi(acquired[1]), 60 * 6) << o.text;
+    for (const char* line : {"\nverdict\n", "loop at ", "\nnext:\n  - "}) EXPECT_NE(o.text.find(line), std::string::npos) << line << "\n" << o.text;
+    std::uintmax_t bytes = 0;
+    for (const auto& f : fs::recursive_directory_iterator(dir / "report"))
+        if (f.is_regular_file()) bytes += f.file_size();
+    EXPECT_LT(bytes, 200'000u) << "the report holds more than the figures";
+    EXPECT_FALSE(fs::exists(dir / "report" / "loop_own_rate" / "recording"));
+    const Output again = runCommand(command);
+    EXPECT_EQ(again.exitCode, 1);
+    EXPECT_NE(again.text.find("holds an earlier latency report: choose another --report, or replace it with --overwrite"), std::string::npos) << again.text;
+    const Output kept = runCommand(command + " --overwrite --keep-recordings");
+    ASSERT_EQ(kept.exitCode, 0) << kept.text;
+    EXPECT_TRUE(fs::exists(dir / "report" / "loop_own_rate" / "recording" / "ik.mot"));
     fs::remove_all(dir);
 }

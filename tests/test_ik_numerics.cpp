@@ -356,3 +356,57 @@ TEST(IkNewtonSteps, ReachGaussNewtonsOptimumInFewerIterations) {
     checkNewtonReachesGaussNewtonsOptimum(kRajagopalSetup, kRajagopalModel, 14,
                                           false);
 }
+
+// A worker that took frame 0 and then nothing while the others went on
+// (starved, or one of many) solves frame k from its own pose of frame 0
+// unless it is offered a newer one (IkWorkspace::offerWarmStart): offered
+// the pose of frame k-1, it lands where sequential IK does, to the accuracy.
+TEST(IkWarmStart, AWorkerOfferedAnotherWorkersPoseSolvesAsSequentialIk) {
+    const IkTrial trial = loadIkTrial(kGait2392Setup, kGait2392Model);
+    const Model& model = trial.model;
+    const IkTaskBinding& bind = trial.bind;
+    IkSettings settings;
+    settings.outlierMedianFactor = 10;  // as live IK (pipeline [ik])
+    const IkProblem problem(model, bind.markerTasks, {}, settings);
+    const int nm = static_cast<int>(bind.markerTasks.size()), frames = trial.trc.getNumFrames();
+    Eigen::Matrix3Xd obs(3, nm);
+    const auto observe = [&](int frame) {
+        for (int i = 0; i < nm; ++i) obs.col(i) = trial.trc.xyz.block<1, 3>(frame, 3 * bind.sourceMarker[i]).transpose();
+    };
+    IkWorkspace sequential(problem);
+    Eigen::MatrixXd reference(frames, model.getNumCoordinates());
+    for (int f = 0; f < frames; ++f) {
+        observe(f);
+        sequential.setFrameTime(trial.trc.time[f]);
+        reference.row(f) = solveIkFrame(problem, sequential, obs, Eigen::VectorXd()).q.transpose();
+    }
+    const auto worstDegrees = [&](const Eigen::VectorXd& q, int f) {
+        double worst = 0;
+        for (int c = 0; c < model.getNumCoordinates(); ++c)
+            if (model.coordinates[c].motionType != MotionType::Translational) worst = std::max(worst, std::abs(q[c] - reference(f, c)) * 180 / M_PI);
+        return worst;
+    };
+    double worstStale = 0, worstOffered = 0;
+    for (int k = 10; k < frames; k += 10) {
+        IkWorkspace stale(problem), offered(problem);
+        for (IkWorkspace* ws : {&stale, &offered}) {
+            observe(0);
+            ws->setFrameTime(trial.trc.time[0]);
+            solveIkFrame(problem, *ws, obs, Eigen::VectorXd());
+            observe(k);
+            ws->setFrameTime(trial.trc.time[k]);
+        }
+        const Eigen::VectorXd previous = reference.row(k - 1).transpose();
+        EXPECT_TRUE(offered.offerWarmStart(previous.data(), trial.trc.time[k - 1]));
+        worstStale = std::max(worstStale, worstDegrees(solveIkFrame(problem, stale, obs, Eigen::VectorXd()).q, k));
+        const double d = worstDegrees(solveIkFrame(problem, offered, obs, Eigen::VectorXd()).q, k);
+        worstOffered = std::max(worstOffered, d);
+        EXPECT_LT(d, 1e-2) << "frame " << k;
+        // An older pose, or one after the frame, is not taken.
+        const Eigen::VectorXd older = reference.row(0).transpose(), later = reference.row(std::min(k + 1, frames - 1)).transpose();
+        offered.setFrameTime(trial.trc.time[k]);
+        EXPECT_FALSE(offered.offerWarmStart(older.data(), trial.trc.time[0]));
+        EXPECT_FALSE(offered.offerWarmStart(later.data(), trial.trc.time[k] + 1));
+    }
+    std::printf("frame k from frame 0's pose: worst %.4f deg off sequential IK; from frame k-1's (offered): %.6f deg\n", worstStale, worstOffered);
+}

@@ -79,18 +79,22 @@ TEST_P(ReplayEqualsOffline, CaseJThroughNWorkers) {
     const Table ik = readTable(dir + "/out/ik.mot");
     ASSERT_EQ(ik.time.size(), offline.getNumFrames());
     double worstDeg = 0, worstMm = 0;
+    std::string worstAt;  // where, should it ever fail: the frame, the coordinate, both values
     for (int f = 0; f < offline.getNumFrames(); ++f) {
         EXPECT_DOUBLE_EQ(ik.time[f], offline.time[f]) << "out of order or duplicated at row " << f;
         const Eigen::VectorXd q = qFromRow(model, ik, f);
         for (int c = 0; c < model.getNumCoordinates(); ++c) {
             const double d = std::abs(q[c] - offline.q(f, c));
-            if (isTranslation(model, c)) worstMm = std::max(worstMm, 1e3 * d);
-            else worstDeg = std::max(worstDeg, d * 180 / M_PI);
+            double& worst = isTranslation(model, c) ? worstMm : worstDeg;
+            const double scaled = isTranslation(model, c) ? 1e3 * d : d * 180 / M_PI;
+            if (scaled > worst)
+                worst = scaled, worstAt = "frame " + std::to_string(f) + " " + model.coordinates[c].name + ": " + std::to_string(q[c]) + " vs " +
+                                          std::to_string(offline.q(f, c));
         }
     }
     std::printf("%d worker(s): pipeline IK vs offline rtmsk ik: worst %.5f deg, %.5f mm\n", workers, worstDeg, worstMm);
-    EXPECT_LT(worstDeg, 0.01);
-    EXPECT_LT(worstMm, 0.01);
+    EXPECT_LT(worstDeg, 0.01) << worstAt << "\n" << run.output;
+    EXPECT_LT(worstMm, 0.01) << worstAt << "\n" << run.output;
 
     // The moments equal an offline causal run of the same filter and ID on the pipeline's own IK.
     const ExternalLoadsSpec spec = readExternalLoads(data(kGait + "subject01_walk1_grf.xml"));
@@ -659,6 +663,30 @@ TEST(PipelineSessions, ARecordingIsNeverOverwrittenByAccident) {
     EXPECT_NE(fs::last_write_time(dir + "/out/ik.mot"), firstWritten);
 }
 
+// output.new_session: each run records into a folder of its own under
+// output.directory, named by the date and time, and the summary names it;
+// two runs in the same second get two folders.
+TEST(PipelineSessions, NewSessionGivesEveryRunAFolderOfItsOwn) {
+    const std::string dir = tempDir("new_session");
+    const std::string config = writeConfig(dir, "ns" + std::to_string(getpid()), 1, "0", "new_session = true\n");
+    const RunResult first = runPipeline(config), second = runPipeline(config);
+    ASSERT_EQ(first.exitCode, 0) << first.output;
+    ASSERT_EQ(second.exitCode, 0) << second.output;
+    std::vector<fs::path> sessions;
+    for (const auto& e : fs::directory_iterator(dir + "/out")) sessions.push_back(e.path());
+    ASSERT_EQ(sessions.size(), 2u);
+    for (const fs::path& s : sessions) {
+        EXPECT_TRUE(std::regex_match(s.filename().string(), std::regex("[0-9]{4}-[0-9]{2}-[0-9]{2}_[0-9]{2}-[0-9]{2}-[0-9]{2}(_[0-9]+)?"))) << s;
+        EXPECT_EQ(readTable((s / "ik.mot").string()).time.size(), 151) << s;
+        EXPECT_TRUE(first.output.find("output: " + s.string()) != std::string::npos || second.output.find("output: " + s.string()) != std::string::npos)
+            << s << "\n" << first.output;
+    }
+    std::ofstream(config, std::ios::app) << "overwrite = true\n";
+    const RunResult both = runPipeline(config);
+    EXPECT_EQ(both.exitCode, 1);
+    EXPECT_NE(both.output.find("'output.overwrite': means nothing with output.new_session"), std::string::npos) << both.output;
+}
+
 TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     const std::string dir = tempDir("top");
     const std::string instance = "pt" + std::to_string(getpid());
@@ -666,11 +694,15 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     const RunResult run = runPipeline(writeConfig(dir, instance, 2, "1"), [&] {
         const std::string seg = "/dev/shm/rtmsk." + instance + ".stats-recorder";
         for (int i = 0; i < 2000 && !fs::exists(seg); ++i) usleep(1000);
-        usleep(500000);
-        FILE* p = popen((std::string(RTMSK_EXE) + " top " + instance + " --once 2>&1").c_str(), "r");
-        char buf[4096];
-        while (p && std::fgets(buf, sizeof buf, p)) topOutput += buf;
-        if (p) pclose(p);
+        // Latency shows once 64 frames are recorded (about 1.1 s at 60 Hz).
+        for (int attempt = 0; attempt < 40 && topOutput.find("end_to_end") == std::string::npos; ++attempt) {
+            usleep(100000);
+            topOutput.clear();
+            FILE* p = popen((std::string(RTMSK_EXE) + " top " + instance + " --once 2>&1").c_str(), "r");
+            char buf[4096];
+            while (p && std::fgets(buf, sizeof buf, p)) topOutput += buf;
+            if (p) pclose(p);
+        }
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
     for (const char* what : {"acquisition", "ik0", "ik1", "sequencer", "filter", "dynamics", "recorder", "rate /s", "ring fill: markers", "end_to_end"})

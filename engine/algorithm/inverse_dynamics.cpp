@@ -1,5 +1,6 @@
 #include "algorithm/inverse_dynamics.hpp"
 
+#include "common/check.hpp"
 #include "common/error.hpp"
 
 namespace rtmsk {
@@ -17,11 +18,12 @@ std::vector<std::string> getGeneralizedForceLabels(const Model& model) {
 const Eigen::VectorXd& calcInverseDynamics(const Model& m, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                            const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads) {
     const auto nq = static_cast<Eigen::Index>(m.getNumCoordinates());
-    if (q.size() != nq || qd.size() != nq || qdd.size() != nq)
-        throw Error("inverse dynamics of " + m.name + ": q, q' and q'' have " + std::to_string(q.size()) + ", " + std::to_string(qd.size()) +
-                    " and " + std::to_string(qdd.size()) + " values; the model has " + std::to_string(nq) + " coordinates");
-    if (data.w_.size() != m.bodies.size() || data.jointLoads_.size() != m.joints.size() || data.tau_.size() != nq)
-        throw Error("inverse dynamics of " + m.name + ": the workspace was made for another model");
+    checkSize("calcInverseDynamics", "q", q.size(), nq);
+    checkSize("calcInverseDynamics", "qdot", qd.size(), nq);
+    checkSize("calcInverseDynamics", "qddot", qdd.size(), nq);
+    checkSize("calcInverseDynamics", "the workspace's bodies", data.w_.size(), m.bodies.size());
+    checkSize("calcInverseDynamics", "the workspace's joints", data.jointLoads_.size(), m.joints.size());
+    checkSize("calcInverseDynamics", "the workspace's coordinates", data.tau_.size(), nq);
     for (const AppliedLoad& l : loads)
         if (l.body < 0 || l.body >= static_cast<int>(m.bodies.size()) || l.forceFrame < 0 || l.forceFrame >= static_cast<int>(m.bodies.size()) ||
             l.pointFrame < 0 || l.pointFrame >= static_cast<int>(m.bodies.size()))

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/check.hpp"
 #include "common/error.hpp"
 #include "multibody/geometry_path.hpp"
 #include "multibody/muscle_model.hpp"
@@ -128,6 +129,13 @@ StaticOptimizationStatus solveStaticOptimization(const StaticOptimizationProblem
                                                  const Eigen::VectorXd& qdot, const Eigen::VectorXd& tauAll, Eigen::Ref<Eigen::VectorXd> x,
                                                  Eigen::Ref<Eigen::VectorXd> forces) {
     const Model& model = p.getModel();
+    const int nq = model.getNumCoordinates();
+    checkSize("solveStaticOptimization", "q", q.size(), nq);
+    checkSize("solveStaticOptimization", "qdot", qdot.size(), nq);
+    checkSize("solveStaticOptimization", "tau", tauAll.size(), nq);
+    checkSize("solveStaticOptimization", "x", x.size(), p.getNumActuators());
+    checkSize("solveStaticOptimization", "forces", forces.size(), p.getNumActuators());
+    checkSize("solveStaticOptimization", "the workspace's actuators", ws.x.size(), p.getNumActuators());
     const auto& rows = p.getConstrainedCoordinates();
     const auto n = static_cast<Eigen::Index>(rows.size());
     const auto nm = static_cast<Eigen::Index>(model.muscles.size());

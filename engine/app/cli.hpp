@@ -35,6 +35,8 @@ struct Flags {
 
 // --key's value as a number; throws naming the option when it is not one.
 double getNumber(const Flags& flags, const std::string& key);
+// A finite number within [lowest, highest], else an error naming the flag and the range.
+double getNumber(const Flags& flags, const std::string& key, double lowest, double highest);
 // Warnings for the user: a tool's own ("warning: ..."); the model loader's
 // (already "file:line: warning: ...") only unless quiet.
 void printWarnings(const std::vector<std::string>& warnings, bool quiet);

@@ -18,6 +18,7 @@
 #include "cli.hpp"
 #include "common/cpus.hpp"
 #include "common/error.hpp"
+#include "pipeline/config_resolution.hpp"
 #include "pipeline/registry.hpp"
 
 namespace rtmsk::cli {
@@ -69,11 +70,34 @@ std::string join(const std::set<int>& cpus) {
     return s.empty() ? "none" : s;
 }
 
+// The pipeline file, read so that every problem it has is a finding of its
+// own (a run stops at the first reading, listing them all; here they sit
+// beside the PC's). What could be read is still checked for placement.
+std::optional<pipeline::PipelineConfig> readConfigFindings(const std::string& path, Report& r) {
+    std::printf("pipeline file %s\n", path.c_str());
+    std::vector<std::string> findings;
+    std::optional<pipeline::PipelineConfig> config;
+    try {
+        config = pipeline::readPipelineConfig(path, &findings);
+        pipeline::resolvePipelineConfig(*config, getPluginDir());
+    } catch (const Error& e) {
+        findings.push_back(e.what());
+        if (config && !config->resolved) config.reset();  // placement needs the resolved layout
+    }
+    for (const std::string& f : findings) r.fail(f, "fix it in " + path + " (doc/config.md lists every key)");
+    if (findings.empty()) r.ok("every key is known and valid");
+    std::printf("\n");
+    return config;
+}
+
+// How a kernel parameter gets set: Debian boots through GRUB.
+constexpr const char* kHowToSetKernelParameters =
+    "\n           (append to GRUB_CMDLINE_LINUX in /etc/default/grub, run 'sudo update-grub', reboot;"
+    "\n            'cat /proc/cmdline' then shows them)";
+
 }  // namespace
 
 int runDoctor(const Flags& flags) {
-    std::optional<pipeline::PipelineConfig> config;
-    if (!flags.operands.empty()) config = readConfig(flags.operands[0]);
     Report r;
     const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
     const std::string cmdline = readFirstLine("/proc/cmdline");
@@ -81,15 +105,19 @@ int runDoctor(const Flags& flags) {
     std::string relevant;
     for (const char* key : {"isolcpus", "nohz_full", "rcu_nocbs", "clocksource", "tsc", "mitigations"})
         if (const std::string v = kernelParameter(cmdline, key); !v.empty()) relevant += std::string(" ") + key + "=" + v;
-    std::printf("rtmsk doctor: %d CPUs; kernel parameters that matter here:%s\n\ncores\n", cores, relevant.empty() ? " none" : relevant.c_str());
+    std::printf("rtmsk doctor: %d CPUs; kernel parameters that matter here:%s\n\n", cores, relevant.empty() ? " none" : relevant.c_str());
+    std::optional<pipeline::PipelineConfig> config;
+    if (!flags.operands.empty()) config = readConfigFindings(flags.operands[0], r);
+    std::printf("cores\n");
     if (isolated.empty())
         r.warn("no isolated cores",
-               "for a lab PC, boot with isolcpus=<cores> nohz_full=<cores> rcu_nocbs=<cores> (say 2-5 of 0-7) and pin the latency path there");
+               std::string("for a lab PC, boot with isolcpus=<cores> nohz_full=<cores> rcu_nocbs=<cores> (say 2-5 of 0-7) and pin the latency path there") +
+                   kHowToSetKernelParameters);
     else
         r.ok("isolated cores " + join(isolated));
     for (const char* key : {"nohz_full", "rcu_nocbs"})
         if (!isolated.empty() && kernelParameter(cmdline, key).empty())
-            r.warn(std::string(key) + " is not set", std::string("add ") + key + "=" + join(isolated) + " so the isolated cores take no timer ticks or RCU callbacks");
+            r.warn(std::string(key) + " is not set", std::string("add ") + key + "=" + join(isolated) + " so the isolated cores take no timer ticks or RCU callbacks" + kHowToSetKernelParameters);
 
     std::printf("\nfrequency\n");
     std::map<std::string, std::set<int>> governors;
@@ -136,10 +164,11 @@ int runDoctor(const Flags& flags) {
     while (std::getline(swaps, line)) ++swapDevices;
     if (swapDevices > 0) r.warn("swap is on", "swapoff -a on a dedicated lab PC, or set realtime.lock_memory = true");
     else r.ok("no swap");
-    const std::string clock = readFirstLine("/sys/devices/system/clocksource/clocksource0/current_clocksource");
+    const std::string clock = getClocksource();
     if (clock == "tsc") r.ok("clocksource tsc");
-    else if (clock == "kvm-clock" || clock == "hyperv_clocksource_tsc_page") r.warn("clocksource " + clock + " (a virtual machine)", "latency on a VM includes the hypervisor's: measure on the lab PC itself");
-    else r.warn("clocksource " + clock, "boot with clocksource=tsc tsc=reliable if the CPU's TSC is invariant (every time stamp reads the clock)");
+    else if (isVirtualMachineClock(clock)) r.warn("clocksource " + clock + " (a virtual machine)", "latency on a VM includes the hypervisor's: measure on the lab PC itself");
+    else r.warn("clocksource " + clock,
+                std::string("boot with clocksource=tsc tsc=reliable if the CPU's TSC is invariant (every time stamp reads the clock)") + kHowToSetKernelParameters);
     if (isProcessRunning("irqbalance") && !isolated.empty())
         r.warn("irqbalance runs and may move interrupts onto the isolated cores", "set IRQBALANCE_BANNED_CPULIST=" + join(isolated) + " in /etc/default/irqbalance");
 

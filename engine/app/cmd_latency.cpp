@@ -25,6 +25,7 @@
 #include <toml++/toml.h>
 
 #include "cli.hpp"
+#include "common/cpus.hpp"
 #include "common/error.hpp"
 #include "common/text.hpp"
 #include "io/table_io.hpp"
@@ -147,7 +148,7 @@ void writeHistogram(const std::string& path, const RunResult& r) {
 // The user's file for one run: its own instance, output folder and rate, its
 // paths made absolute (the copy lives in the report folder); everything else
 // (pinning, real-time settings, stages) as the user wrote it.
-std::string writeRunConfig(const std::string& file, double rate, double seconds, const std::string& instance, const std::string& outDir) {
+std::string writeRunConfig(const std::string& file, double rate, double seconds, const std::string& instance, const std::string& runDir) {
     const pipeline::PipelineConfig resolved = readConfig(file);
     toml::table t = toml::parse_file(file);
     t.insert_or_assign("instance", instance);
@@ -170,20 +171,31 @@ std::string writeRunConfig(const std::string& file, double rate, double seconds,
     section("driver").insert_or_assign("options", options);
     if (!resolved.ik.tasksFile.empty()) section("ik").insert_or_assign("tasks", resolved.ik.tasksFile);
     if (!resolved.muscles.reservesFile.empty()) section("muscles").insert_or_assign("reserves", resolved.muscles.reservesFile);
-    section("output").insert_or_assign("directory", outDir);
-    std::filesystem::create_directories(outDir);
-    const std::string path = outDir + "/pipeline.toml";
+    section("output").insert_or_assign("directory", runDir + "/recording");
+    section("output").erase("new_session");
+    section("output").insert_or_assign("overwrite", true);  // the report folder is the tool's (an earlier report refused before any run)
+    std::filesystem::create_directories(runDir);
+    const std::string path = runDir + "/pipeline.toml";
     std::ofstream(path) << t << "\n";
     return path;
 }
 
-RunResult runOnce(const std::string& file, double rate, double seconds, int readers, const std::vector<int>& readerCpus, const std::string& report,
-                  int run) {
+struct LatencyOptions {
+    double seconds = 10;
+    int readers = 0;
+    std::vector<int> readerCpus;
+    std::string report;
+    bool keepRecordings = false;
+};
+
+RunResult runOnce(const std::string& file, double rate, const LatencyOptions& o, int run) {
     RunResult r;
     r.config = std::filesystem::path(file).stem().string();
     r.rate = rate;
-    const std::string outDir = (std::filesystem::path(report) / (r.config + "_" + (rate > 0 ? std::to_string(static_cast<int>(rate)) + "hz" : "own_rate"))).string();
-    const pipeline::PipelineConfig c = readConfig(writeRunConfig(file, rate, seconds, "latency" + std::to_string(getpid()) + "_" + std::to_string(run), outDir));
+    const std::string runDir = (std::filesystem::path(o.report) / (r.config + "_" + (rate > 0 ? std::to_string(static_cast<int>(rate)) + "hz" : "own_rate"))).string();
+    const pipeline::PipelineConfig c = readConfig(writeRunConfig(file, rate, o.seconds, "latency" + std::to_string(getpid()) + "_" + std::to_string(run), runDir));
+    const int readers = o.readers;
+    const std::vector<int>& readerCpus = o.readerCpus;
     // Feedback readers, as a lab's would be: each takes every frame it can.
     std::atomic<bool> done{false};
     std::vector<std::thread> threads;
@@ -207,7 +219,10 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
         });
     const double cpuBefore = getChildrenCpuSeconds();
     const auto wallStart = std::chrono::steady_clock::now();
-    r.summary = pipeline::runPipeline(c, true);
+    pipeline::RunOptions options;
+    options.quiet = true;
+    options.seconds = o.seconds;  // whatever the driver: a looped replay or a device never ends by itself
+    r.summary = pipeline::runPipeline(c, options);
     r.cpuCores = (getChildrenCpuSeconds() - cpuBefore) / std::chrono::duration<double>(std::chrono::steady_clock::now() - wallStart).count();
     r.layout = c.layout.name;
     r.handOffs = countHandOffs(c);
@@ -228,8 +243,47 @@ RunResult runOnce(const std::string& file, double rate, double seconds, int read
     r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.realtime.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
     const int ik = t.findColumn("ik_start_to_ik_end_us");
     r.floorUs = r.handOffs * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
-    writeHistogram(c.output.directory + "/end_to_end.svg", r);
+    writeHistogram(runDir + "/end_to_end.svg", r);
+    // A run's tables are large (every frame of every stage) and the report is what was asked for.
+    if (!o.keepRecordings) std::filesystem::remove_all(c.output.directory);
     return r;
+}
+
+// What the figures mean for this machine and file, and what to try next.
+// The thresholds: within 1.5 x the floor at p50 the hand-offs cost little
+// beyond waking a process at all; a p99 beyond 4 x the floor is the
+// scheduler's tail (a stage waiting for its CPU), which pinning to isolated
+// cores removes.
+void printVerdict(const std::vector<RunResult>& results, const std::string& file) {
+    std::printf("\nverdict\n");
+    bool tail = false, slowMedian = false, dropped = false;
+    for (const RunResult& r : results) {
+        const Percentiles& e = r.percentiles.back();
+        const double p50 = e.p50 / r.floorUs, p99 = e.p99 / r.floorUs;
+        std::string what = p50 <= 1.5 ? "the pipeline adds little to the floor" : "the pipeline adds to the floor beyond the wake-ups";
+        if (p99 > 4) what += "; the tail (p99) is the scheduler's";
+        if (r.summary.dropped || r.summary.lost) what += "; frames were dropped or lost";
+        std::printf("  %s at %.4g Hz: end to end p50 %.0f us, p99 %.0f us (%.2f x and %.2f x the floor of %.0f us): %s\n", r.config.c_str(), r.rate,
+                    e.p50, e.p99, p50, p99, r.floorUs, what.c_str());
+        tail = tail || p99 > 4;
+        slowMedian = slowMedian || p50 > 1.5;
+        dropped = dropped || r.summary.dropped || r.summary.lost;
+    }
+    std::printf("next:\n");
+    if (dropped)
+        std::printf("  - dropped frames: the IK workers did not keep up; add one (ik.workers) or lower the rate. Lost frames: a stage died or "
+                    "stalled, and rtmsk run's summary names it\n");
+    if (tail)
+        std::printf("  - the tail: pin the latency path's stages to isolated cores and keep the recorder and readers off them ([cpus]; "
+                    "'rtmsk doctor %s' checks the PC and the file, and says how to isolate cores)\n", file.c_str());
+    if (slowMedian)
+        std::printf("  - the median: fewer processes on the path (layout.processes = \"fused_with_ik\", the default) or realtime.wait = \"spin\" "
+                    "on dedicated cores removes wake-ups\n");
+    if (!tail && !slowMedian && !dropped)
+        std::printf("  - nothing to fix here: what is left is the IK solve (ik_start_to_ik_end) and this machine's wake-up; compare another "
+                    "file with --compare\n");
+    if (const std::string clock = getClocksource(); isVirtualMachineClock(clock))
+        std::printf("  - this is a virtual machine (clocksource %s): its figures include the hypervisor's; measure on the lab PC itself\n", clock.c_str());
 }
 
 // A flag's list ("200,1000" or "200 1000"), each item a number `valid` accepts;
@@ -254,22 +308,25 @@ int runLatency(const Flags& flags) {
     const std::vector<double> rates =
         flags.has("rate") ? parseNumberList(flags.get("rate"), [](double v) { return v > 0 && v <= 100000; }, "--rate takes rates in Hz, e.g. 200,1000,2000")
                           : std::vector<double>{0};
-    double seconds = 10;
-    if (flags.has("seconds") && (!text::parseDoubleToken(flags.get("seconds"), seconds) || !(seconds > 0)))
-        throw Error("--seconds needs a positive number");
+    LatencyOptions o;
+    if (flags.has("seconds")) o.seconds = getNumber(flags, "seconds", 0.1, 86400);
     double readersValue = 0;
     if (flags.has("readers") && (!text::parseDoubleToken(flags.get("readers"), readersValue) || readersValue < 0 || readersValue > 64))
         throw Error("--readers needs a count from 0 to 64");
-    const int readers = static_cast<int>(readersValue);
-    std::vector<int> readerCpus;
+    o.readers = static_cast<int>(readersValue);
+    std::vector<int>& readerCpus = o.readerCpus;
     if (flags.has("reader-cpus")) {
         const long cores = sysconf(_SC_NPROCESSORS_ONLN);
         for (double v : parseNumberList(flags.get("reader-cpus"), [&](double c) { return c >= 0 && c == static_cast<int>(c) && c < static_cast<double>(cores); },
                                         "--reader-cpus takes CPU numbers of this machine (0-" + std::to_string(cores - 1) + "), e.g. 0,1"))
             readerCpus.push_back(static_cast<int>(v));
-        if (readers == 0) throw Error("--reader-cpus pins the readers: give --readers N too");
+        if (o.readers == 0) throw Error("--reader-cpus pins the readers: give --readers N too");
     }
-    const std::string report = std::filesystem::absolute(flags.get("report", "rtmsk-latency")).string();
+    o.report = std::filesystem::absolute(flags.get("report", "rtmsk-latency")).string();
+    o.keepRecordings = flags.has("keep-recordings");
+    const std::string& report = o.report;
+    if (std::filesystem::exists(report + "/latency.csv") && !flags.has("overwrite"))
+        throw Error(report + " holds an earlier latency report: choose another --report, or replace it with --overwrite");
     std::vector<std::string> files{file};
     if (flags.has("compare")) files.push_back(flags.get("compare"));
 
@@ -277,10 +334,10 @@ int runLatency(const Flags& flags) {
     int run = 0;
     for (double rate : rates)
         for (const auto& f : files) {  // interleaved: each rate, every file in turn, so drift hits all alike
-            std::fprintf(stderr, "rtmsk latency: %s at %s, %.0f s, %d reader(s)%s\n", f.c_str(),
-                         rate > 0 ? (std::to_string(static_cast<int>(rate)) + " Hz").c_str() : "its own rate", seconds, readers,
+            std::fprintf(stderr, "rtmsk latency: %s at %s, %g s, %d reader(s)%s\n", f.c_str(),
+                         rate > 0 ? (std::to_string(static_cast<int>(rate)) + " Hz").c_str() : "its own rate", o.seconds, o.readers,
                          readerCpus.empty() ? "" : (", pinned to CPUs " + flags.get("reader-cpus")).c_str());
-            results.push_back(runOnce(f, rate, seconds, readers, readerCpus, report, run++));
+            results.push_back(runOnce(f, rate, o, run++));
         }
 
     std::filesystem::create_directories(report);
@@ -305,7 +362,9 @@ int runLatency(const Flags& flags) {
         csv << r.config << "," << r.rate << ",floor," << r.floorUs << ",,,\n";
         csv << r.config << "," << r.rate << ",cpu_cores," << r.cpuCores << ",,,\n";
     }
-    std::printf("\nwrote %s/latency.csv and an end_to_end.svg per run under %s\n", report.c_str(), report.c_str());
+    printVerdict(results, file);
+    std::printf("\nwrote %s/latency.csv and an end_to_end.svg per run under %s%s\n", report.c_str(), report.c_str(),
+                o.keepRecordings ? ", with each run's recording" : "");
     return 0;
 }
 

@@ -6,6 +6,7 @@
 #include "cli.hpp"
 #include "common/error.hpp"
 #include "pipeline/config.hpp"
+#include "pipeline/run_plan.hpp"
 #include "pipeline/stage_runtime.hpp"
 #include "pipeline/supervisor.hpp"
 
@@ -14,7 +15,18 @@ namespace rtmsk::cli {
 int runPipelineCommand(const Flags& flags) {
     auto config = readConfig(flags.getOperand(0));
     if (flags.has("overwrite")) config.output.overwrite = true;
-    return pipeline::runPipeline(config).exitCode;
+    if (flags.has("check")) {
+        const pipeline::RunPlan plan = pipeline::makeRunPlan(config, false, false);  // the IMU calibration, if any, is the run's
+        std::printf("%s: ready: model %s (%zu coordinates), driver %s (%zu marker tasks, %zu orientation tasks, %d plates), layout %s, "
+                    "%d IK worker(s)%s; recording into %s\n",
+                    config.file.c_str(), plan.getModelFile().c_str(), plan.labels.coordinates.size(), config.driver.plugin.c_str(),
+                    plan.labels.markers.size(), plan.labels.orientations.size(), plan.labels.getNumPlates(), config.layout.name.c_str(),
+                    config.ik.workers, config.muscles.enabled ? ", static optimisation on" : "", config.output.directory.c_str());
+        return 0;
+    }
+    pipeline::RunOptions options;
+    if (flags.has("seconds")) options.seconds = getNumber(flags, "seconds", 1e-3, 1e7);
+    return pipeline::runPipeline(config, options).exitCode;
 }
 
 int runStageCommand(const Flags& flags) {

@@ -156,8 +156,19 @@ int runTop(const Flags& flags) {
             const StageStats& r = current["recorder"];
             std::uint64_t invalid = 0;
             for (const auto& st : stages) invalid += current[st].invalidPoses;
+            // The recorder publishes these every 64 frames: before that there is nothing to show.
+            constexpr std::uint64_t kPublished = 64;
+            if (r.framesIn < kPublished) {
+                std::printf("\n\n  marker RMS error and latency: after the first %llu frames recorded\n", (unsigned long long)kPublished);
+                std::fflush(stdout);
+                if (once) return 0;
+                previous = current;
+                previousTime = now;
+                usleep(1000000);
+                continue;
+            }
             char rms[32] = "n/a (no valid frame)";
-            if (r.markerRmsNm != kNoMarkerRms && r.framesIn >= 64) std::snprintf(rms, sizeof rms, "%.1f mm", r.markerRmsNm * 1e-6);
+            if (r.markerRmsNm != kNoMarkerRms) std::snprintf(rms, sizeof rms, "%.1f mm", r.markerRmsNm * 1e-6);
             std::printf("\n\n  marker RMS error %s (valid frames among the last 64 recorded); frames without a pose %llu\n", rms,
                         (unsigned long long)invalid);
             std::printf("\n  latency (us)                      p50      p99    p99.9      max\n");
@@ -165,7 +176,7 @@ int runTop(const Flags& flags) {
             // file, id_done_to_muscles_done without muscles) is named, not tabled.
             std::string zero;
             for (std::uint32_t k = 0; k < kNumSpans; ++k) {
-                if (r.max[k] == 0 && r.framesIn > 0) {
+                if (r.max[k] == 0) {
                     zero += std::string(zero.empty() ? "" : ", ") + getSpanName(k);
                     continue;
                 }

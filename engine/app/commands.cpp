@@ -169,26 +169,33 @@ std::vector<CommandSpec> makeCommands() {
          0,
          1},
         {"run", "the real-time pipeline on your model and driver",
-         {"run <pipeline.toml> [--overwrite]"},
+         {"run <pipeline.toml> [--seconds S] [--overwrite] [--check]"},
          "Acquisition, IK workers, sequencer, filter, inverse dynamics, [muscles] and recorder as isolated, pinned processes "
          "over shared memory; Ctrl-C stops it cleanly. The file's keys: doc/config.md. An output folder that already holds a "
          "recording is refused, so a session is never overwritten by accident.",
-         {{"overwrite", nullptr, "replace the recording already in the output folder"}},
+         {{"seconds", "<s>", "stop after this long, as Ctrl-C would (a looped replay, a live device); default: when the driver ends"},
+          {"overwrite", nullptr, "replace the recording already in the output folder"},
+          {"check", nullptr, "check the file (every key, the model, the driver's markers and plates against the model), run nothing"}},
          &runPipelineCommand,
          1,
          1},
         {"latency", "the latency benchmark of this machine",
-         {"latency <pipeline.toml> [--rate 200,1000,2000] [--seconds 10] [--compare other.toml] [--readers N] [--reader-cpus 0,1] [--report DIR]"},
+         {"latency <pipeline.toml> [--rate 200,1000,2000] [--seconds 10] [--compare other.toml] [--readers N] [--reader-cpus 0,1] [--report DIR] "
+          "[--keep-recordings] [--overwrite]"},
          "Runs the pipeline file (its pinning, real-time settings and driver) at each rate, interleaved with --compare's file, "
          "with N feedback readers, and prints every span's p50/p99/p99.9/max, dropped and lost frames, and the floor (the "
          "layout's hand-offs between processes x the one-way wake of a sleeping process measured here at that rate, + the IK "
-         "solve) with end-to-end's ratio to it; writes DIR/latency.csv and an end_to_end.svg histogram per run.",
+         "solve) with end-to-end's ratio to it, then a verdict and what to try next; writes DIR/latency.csv and an "
+         "end_to_end.svg histogram per run. Each run lasts --seconds whatever the driver; its recording is removed after it "
+         "is read, unless --keep-recordings.",
          {{"rate", "<Hz,...>", "the rates (the synthetic driver only)"},
-          {"seconds", "<s>", "the length of each run"},
+          {"seconds", "<s>", "the length of each run (default 10)"},
           {"compare", "<other.toml>", "a second pipeline file, run interleaved"},
           {"readers", "<n>", "feedback readers attached to each run"},
           {"reader-cpus", "<cpu,...>", "the readers' CPUs, in turn"},
-          {"report", "<dir>", "where the report goes (default rtmsk-latency)"}},
+          {"report", "<dir>", "where the report goes (default rtmsk-latency)"},
+          {"keep-recordings", nullptr, "keep each run's recording (its tables) in the report"},
+          {"overwrite", nullptr, "replace an earlier report in the same folder"}},
          &runLatency,
          1,
          1},

@@ -29,6 +29,13 @@ double getNumber(const Flags& flags, const std::string& key) {
     return v;
 }
 
+double getNumber(const Flags& flags, const std::string& key, double lowest, double highest) {
+    const double v = getNumber(flags, key);
+    if (!(v >= lowest && v <= highest))
+        throw Error("--" + key + " takes a number from " + text::formatShortest(lowest) + " to " + text::formatShortest(highest) + ", not '" + flags.get(key) + "'");
+    return v;
+}
+
 void printWarnings(const std::vector<std::string>& warnings, bool quiet) {
     for (const std::string& w : warnings) {
         const bool fromLoader = w.find(": warning: ") != std::string::npos;

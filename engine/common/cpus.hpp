@@ -34,4 +34,11 @@ inline std::set<int> parseCpuList(const std::string& list) {
 // The cores booted with isolcpus= (the scheduler puts nothing else there).
 inline std::set<int> getIsolatedCpus() { return parseCpuList(readFirstLine("/sys/devices/system/cpu/isolated")); }
 
+// The clock every time stamp reads, and whether it is a hypervisor's (then
+// every latency measured includes the hypervisor's).
+inline std::string getClocksource() { return readFirstLine("/sys/devices/system/clocksource/clocksource0/current_clocksource"); }
+inline bool isVirtualMachineClock(const std::string& clocksource) {
+    return clocksource == "kvm-clock" || clocksource == "hyperv_clocksource_tsc_page" || clocksource == "xen";
+}
+
 }  // namespace rtmsk

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "common/check.hpp"
 #include "multibody/wrapping.hpp"
 
 namespace rtmsk {
@@ -165,11 +166,16 @@ private:
 }  // namespace
 
 double calcPathLength(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q) {
+    checkSize("calcPathLength", "q", q.size(), model.getNumCoordinates());
+    checkSize("calcPathLength", "the poses' bodies", data.X_GB.size(), model.bodies.size());
     return CurrentPath(model, path, data, q).calcLength();
 }
 
 double calcPathLengthAndMomentArms(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q,
                                    Eigen::Ref<Eigen::VectorXd> momentArms) {
+    checkSize("calcPathLengthAndMomentArms", "q", q.size(), model.getNumCoordinates());
+    checkSize("calcPathLengthAndMomentArms", "momentArms", momentArms.size(), model.getNumCoordinates());
+    checkSize("calcPathLengthAndMomentArms", "the poses' bodies", data.X_GB.size(), model.bodies.size());
     momentArms.setZero();
     const CurrentPath current(model, path, data, q);
     // dL/dx_i = e_(i-1) - e_i for the unit vectors e of the segments into and

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "common/check.hpp"
+
 namespace rtmsk {
 
 KinematicsData::KinematicsData(const Model& model)
@@ -110,6 +112,9 @@ void calcPositionKinematics(const Model& model, KinematicsData& data, const Eige
 
 void calcPositionKinematics(const Model& model, KinematicsData& data, const Eigen::VectorXd& q, bool withDerivatives,
                             const std::vector<int>& joints) {
+    checkSize("calcPositionKinematics", "q", q.size(), model.getNumCoordinates());
+    checkSize("calcPositionKinematics", "the workspace's bodies", data.X_GB.size(), model.bodies.size());
+    checkSize("calcPositionKinematics", "the workspace's coordinates", data.axis.cols(), model.getNumCoordinates());
     data.X_GB[0] = Transform{};
     if (withDerivatives) {
         data.axis.setZero();

@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <vector>
 
+#include "common/check.hpp"
 #include "multibody/model.hpp"
 
 namespace rtmsk {
@@ -55,6 +56,8 @@ inline Eigen::Vector3d calcStationRate(const KinematicsData& data, int c, const 
 template <class Derived>
 void calcStationJacobian(const Model& model, const KinematicsData& data, int body, const Eigen::Vector3d& pointG,
                          Eigen::MatrixBase<Derived>& J) {
+    checkSize("calcStationJacobian", "J (columns)", J.cols(), model.getNumCoordinates());
+    checkSize("calcStationJacobian", "J (rows)", J.rows(), 3);
     model.forEachCoordinateMoving(body, [&](int c) { J.col(c) = calcStationRate(data, c, pointG); });
 }
 

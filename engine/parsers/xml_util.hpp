@@ -153,6 +153,20 @@ inline const tinyxml2::XMLElement& loadDocument(tinyxml2::XMLDocument& doc, cons
     return getRoot(doc, path);
 }
 
+// The document's element `tag`: the root itself, or a child of it (OpenSim
+// wraps its objects in <OpenSimDocument>); else an error naming the file and
+// what it should have been ("an ID setup file").
+inline const tinyxml2::XMLElement& findDocumentElement(const tinyxml2::XMLElement& root, const std::string& path, const char* tag,
+                                                        const char* what) {
+    if (std::string(root.Name()) == tag) return root;
+    if (const tinyxml2::XMLElement* el = root.FirstChildElement(tag)) return *el;
+    throw makeError(path, root.GetLineNum(), std::string("no <") + tag + "> element: not " + what);
+}
+// A setup file's tool element (<InverseDynamicsTool>, <AnalyzeTool>, ...), loaded.
+inline const tinyxml2::XMLElement& loadToolElement(tinyxml2::XMLDocument& doc, const std::string& path, const char* tag, const char* what) {
+    return findDocumentElement(loadDocument(doc, path), path, tag, what);
+}
+
 // ---- editing a document (parsers/osim/osim_document.hpp) ----
 inline tinyxml2::XMLElement* firstChild(tinyxml2::XMLElement* el, const char* name) { return el ? el->FirstChildElement(name) : nullptr; }
 // An OpenSim set's <objects>.

@@ -20,9 +20,22 @@ inline constexpr const char* kOutput = "output";        // dynamics or muscles -
 inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start (every reader reads it)
 inline constexpr const char* kPlan = "plan";            // the resolved configuration, written once at start (stages read it: run_plan.hpp)
 inline constexpr const char* kIkDoorbell = "ik-doorbell";  // rung by every IK worker after it publishes; the sequencer waits on it
+inline constexpr const char* kIkPose = "ik-pose";  // IK worker w's latest solution, as "ik-pose<w>": the others' warm start (several workers)
 inline constexpr const char* kChainBaton =
     "chain-baton";  // with several workers heading a chain: who runs the stages after IK, and their state
 }  // namespace channel
+
+// An IK worker's latest valid solution: its frame's time (s), then every
+// coordinate (model units). One writer each (a seqlock is single-writer);
+// a worker about to solve a frame starts from the newest of them that is
+// not after its frame (IkWorkspace::offerWarmStart).
+struct IkPose {
+    double time;
+    // followed by the coordinates
+    static std::uint32_t getBytes(std::uint32_t coordinates) { return 8 * (1 + coordinates); }
+    const double* getQ() const { return &time + 1; }
+    double* updQ() { return &time + 1; }
+};
 
 struct ChannelSpec {
     const char* name;

@@ -53,7 +53,18 @@ public:
         }
     }
 
-    Error fail(const std::string& key, const std::string& why) const { return makeError(path_, 0, "'" + key + "': " + why); }
+    // A value that cannot be used: recorded, and reading goes on, so that one
+    // reading of the file names every problem it has (refuseAll() then throws).
+    void refuse(const std::string& key, const std::string& why) { findings_.push_back("'" + key + "': " + why); }
+    const std::vector<std::string>& getFindings() const { return findings_; }
+    // Every finding at once: "file: 'key': why", one a line.
+    void refuseAll() const {
+        if (findings_.empty()) return;
+        std::string message = findings_.size() == 1 ? findings_.front() : std::to_string(findings_.size()) + " problems:";
+        if (findings_.size() > 1)
+            for (const std::string& f : findings_) message += "\n  " + f;
+        throw makeError(path_, 0, message);
+    }
     toml::node_view<const toml::node> at(const std::string& key) {
         consulted_.insert(key);
         return std::as_const(table_).at_path(key);
@@ -63,10 +74,10 @@ public:
     void text(const char* key, std::string& out, bool required = false) {
         const auto node = at(key);
         if (!node) {
-            if (required) throw fail(key, "is required");
+            if (required) refuse(key, "is required");
             return;
         }
-        if (!node.is_string()) throw fail(key, "must be a string, not " + describe(*node.node()));
+        if (!node.is_string()) return refuse(key, "must be a string, not " + describe(*node.node()));
         out = **node.as_string();
     }
     void path(const char* key, std::string& out, bool required = false) {
@@ -77,40 +88,42 @@ public:
     void number(const char* key, double& out, double lo, double hi) {
         const auto node = at(key);
         if (!node) return;
-        if (!node.is_number()) throw fail(key, "must be a number, not " + describe(*node.node()));
-        out = node.value<double>().value();
-        if (!(out >= lo && out <= hi)) throw fail(key, "must be between " + formatNumber(lo) + " and " + formatNumber(hi));
+        if (!node.is_number()) return refuse(key, "must be a number, not " + describe(*node.node()));
+        const double v = node.value<double>().value();
+        if (!(v >= lo && v <= hi)) return refuse(key, "must be between " + formatNumber(lo) + " and " + formatNumber(hi) + ", not " + formatNumber(v));
+        out = v;
     }
     // Whole numbers must be TOML integers: 1.7 workers is a mistake, not 1.
     template <class Int>
     void integer(const char* key, Int& out, std::int64_t lo, std::int64_t hi) {
         const auto node = at(key);
         if (!node) return;
-        if (!node.is_integer()) throw fail(key, "must be a whole number (an integer), not " + describe(*node.node()));
+        if (!node.is_integer()) return refuse(key, "must be a whole number (an integer), not " + describe(*node.node()));
         const std::int64_t v = node.value<std::int64_t>().value();  // range-checked before any narrowing
-        if (v < lo || v > hi) throw fail(key, std::to_string(v) + " is out of range: must be from " + std::to_string(lo) + " to " + std::to_string(hi));
+        if (v < lo || v > hi)
+            return refuse(key, std::to_string(v) + " is out of range: must be from " + std::to_string(lo) + " to " + std::to_string(hi));
         out = static_cast<Int>(v);
     }
     void boolean(const char* key, bool& out) {
         const auto node = at(key);
         if (!node) return;
-        if (!node.is_boolean()) throw fail(key, "must be true or false, not " + describe(*node.node()));
+        if (!node.is_boolean()) return refuse(key, "must be true or false, not " + describe(*node.node()));
         out = node.value<bool>().value();
     }
     // Each key of a table section whose keys are the user's (driver.options, cpus).
     void forEachEntry(const char* section, const std::function<void(const std::string& key, const toml::node&)>& fn) {
         const auto node = at(section);
         if (!node) return;
-        if (!node.is_table()) throw fail(section, "must be a table, not " + describe(*node.node()));
+        if (!node.is_table()) return refuse(section, "must be a table, not " + describe(*node.node()));
         for (const auto& [k, v] : *node.as_table()) fn(std::string(section) + "." + std::string(k.str()), v);
     }
 
     // Refuses every key no section read.
-    void refuseUnknownKeys() const {
+    void refuseUnknownKeys() {
         for (const auto& [section, node] : table_) {
             const std::string name(section.str());
             const auto refuseUnread = [&](const std::string& key) {
-                if (!consulted_.count(key)) throw fail(key, "is not a known setting (see doc/config.md)");
+                if (!consulted_.count(key)) refuse(key, "is not a known setting (see doc/config.md)");
             };
             if (const auto* sub = node.as_table(); sub && !consulted_.count(name)) {
                 for (const auto& [k, v] : *sub) refuseUnread(name + "." + std::string(k.str()));
@@ -125,6 +138,7 @@ private:
     fs::path base_;
     toml::table table_;
     std::set<std::string> consulted_;
+    std::vector<std::string> findings_;
 };
 
 void readModel(ConfigReader& r, ModelSection& s) { r.path("model.file", s.file, true); }
@@ -151,7 +165,7 @@ void readDriver(ConfigReader& r, DriverSection& s) {
         else if (v.is_integer()) s.options[option] = std::to_string(v.value<std::int64_t>().value());
         else if (v.is_boolean()) s.options[option] = v.value<bool>().value() ? "1" : "0";
         else if (v.is_number()) s.options[option] = formatNumber(v.value<double>().value());
-        else throw r.fail(key, "must be a string, a number or true/false");
+        else r.refuse(key, "must be a string, a number or true/false");
     });
     // The replay drivers' file options, relative to the pipeline file's folder.
     for (const char* pathKey : {"trc", "external_loads", "model", "file", "orientations"})
@@ -163,10 +177,10 @@ void readLoads(ConfigReader& r, LoadsSection& s) {
     if (node && node.is_string() && **node.as_string() == kAutoPlateBody) {
         s.autoBodies = true;
     } else if (node && !node.is_array()) {
-        throw r.fail("loads.bodies", "must be \"auto\" or a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*node.node()));
+        r.refuse("loads.bodies", "must be \"auto\" or a list of body names such as [\"calcn_r\", \"calcn_l\"], not " + describe(*node.node()));
     } else if (const auto* bodies = node.as_array()) {
         for (const auto& b : *bodies) {
-            if (!b.is_string()) throw r.fail("loads.bodies", "must be a list of body names");
+            if (!b.is_string()) return r.refuse("loads.bodies", "must be a list of body names");
             s.bodies.push_back(**b.as_string());
         }
     }
@@ -183,22 +197,28 @@ void readMuscles(ConfigReader& r, MusclesSection& s) {
 void readImu(ConfigReader& r, ImuSection& s) {
     if (const auto node = r.at("imu.sensor_to_opensim"); node) {
         const auto* angles = node.as_array();
-        if (!angles || angles->size() != 3) throw r.fail("imu.sensor_to_opensim", "must be three angles in radians, e.g. [-1.5707963267948966, 0, 0]");
-        for (std::size_t k = 0; k < 3; ++k) {
-            const auto v = (*angles)[k].value<double>();
-            if (!v || !std::isfinite(*v) || std::abs(*v) > 7) throw r.fail("imu.sensor_to_opensim", "must be three angles in radians");
-            s.sensorToOpenSim[k] = *v;
+        if (!angles || angles->size() != 3) {
+            r.refuse("imu.sensor_to_opensim", "must be three angles in radians, e.g. [-1.5707963267948966, 0, 0]");
+        } else {
+            for (std::size_t k = 0; k < 3; ++k) {
+                const auto v = (*angles)[k].value<double>();
+                if (!v || !std::isfinite(*v) || std::abs(*v) > 7) {
+                    r.refuse("imu.sensor_to_opensim", "must be three angles in radians");
+                    break;
+                }
+                s.sensorToOpenSim[k] = *v;
+            }
         }
     }
     r.integer("imu.calibrate_frames", s.calibrateFrames, 0, 100000);
     r.text("imu.base_imu", s.baseImu);
     r.text("imu.heading_axis", s.headingAxis);
     if (s.baseImu.empty() != s.headingAxis.empty())
-        throw r.fail(s.baseImu.empty() ? "imu.heading_axis" : "imu.base_imu", "needs imu.base_imu and imu.heading_axis together");
+        r.refuse(s.baseImu.empty() ? "imu.heading_axis" : "imu.base_imu", "needs imu.base_imu and imu.heading_axis together");
     if (!s.headingAxis.empty()) {
         std::string axis = s.headingAxis;
         if (axis.front() == '-' || axis.front() == '+') axis.erase(0, 1);
-        if (axis != "x" && axis != "y" && axis != "z") throw r.fail("imu.heading_axis", "must be x, y or z, optionally signed");
+        if (axis != "x" && axis != "y" && axis != "z") r.refuse("imu.heading_axis", "must be x, y or z, optionally signed");
     }
 }
 
@@ -207,9 +227,11 @@ void readOutput(ConfigReader& r, OutputSection& s) {
     r.text("output.joint_loads", s.jointLoads);
     r.number("output.height_m", s.heightM, 0.3, 3.0);
     r.boolean("output.overwrite", s.overwrite);
+    r.boolean("output.new_session", s.newSession);
+    if (s.newSession && s.overwrite) r.refuse("output.overwrite", "means nothing with output.new_session: each run has a new folder");
     if (s.jointLoads != "none" && s.jointLoads != "mass" && s.jointLoads != "mass-height")
-        throw r.fail("output.joint_loads", "must be \"none\", \"mass\" or \"mass-height\", not \"" + s.jointLoads + "\"");
-    if (s.jointLoads == "mass-height" && s.heightM == 0) throw r.fail("output.joint_loads", "\"mass-height\" needs output.height_m");
+        r.refuse("output.joint_loads", "must be \"none\", \"mass\" or \"mass-height\", not \"" + s.jointLoads + "\"");
+    else if (s.jointLoads == "mass-height" && s.heightM == 0) r.refuse("output.joint_loads", "\"mass-height\" needs output.height_m");
 }
 
 void readLayout(ConfigReader& r, LayoutSection& s) {
@@ -222,37 +244,38 @@ void readLayout(ConfigReader& r, LayoutSection& s) {
         s.requestedName = "custom";
         for (const auto& entry : *list) {
             if (!entry.is_string())
-                throw r.fail("layout.processes", "each chain is a string of stages joined by '+', such as \"sequencer+filter+dynamics\"");
+                return r.refuse("layout.processes", "each chain is a string of stages joined by '+', such as \"sequencer+filter+dynamics\"");
             s.requestedChains.push_back(**entry.as_string());
         }
     } else {
-        throw r.fail("layout.processes", "must be a layout's name or a list of chains, not " + describe(*node.node()));
+        r.refuse("layout.processes", "must be a layout's name or a list of chains, not " + describe(*node.node()));
     }
 }
 
 void readChannels(ConfigReader& r, ChannelsSection& s) {
     r.integer("channels.capacity", s.capacity, 16, 1 << 20);
-    if (s.capacity & (s.capacity - 1)) throw r.fail("channels.capacity", "must be a power of two");
+    if (s.capacity & (s.capacity - 1)) r.refuse("channels.capacity", "must be a power of two, not " + std::to_string(s.capacity));
 }
 
 void readSequencer(ConfigReader& r, SequencerSection& s) { r.number("sequencer.wait_ms", s.waitMs, 1, 60000); }
 
 void readCpus(ConfigReader& r, CpusSection& s) {
     const int cores = static_cast<int>(sysconf(_SC_NPROCESSORS_ONLN));
-    const auto cpu = [&](const std::string& key, const toml::node& node) {
-        if (!node.is_integer()) throw r.fail(key, "must be a CPU number, not " + describe(node));
+    // A CPU that cannot be used is refused (and left out, so the other findings still come).
+    const auto cpu = [&](const std::string& key, const toml::node& node, std::vector<int>& list) {
+        if (!node.is_integer()) return r.refuse(key, "must be a CPU number, not " + describe(node));
         const std::int64_t v = node.value<std::int64_t>().value();  // range-checked before any narrowing
-        if (v < 0 || v >= cores) throw r.fail(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
-        return static_cast<int>(v);
+        if (v < 0 || v >= cores) return r.refuse(key, "CPU " + std::to_string(v) + " does not exist (this machine has CPUs 0-" + std::to_string(cores - 1) + ")");
+        list.push_back(static_cast<int>(v));
     };
     r.forEachEntry("cpus", [&](const std::string& key, const toml::node& node) {
         std::vector<int>& list = s.byRole[key.substr(5)];
         if (const auto* many = node.as_array()) {
-            for (std::size_t i = 0; i < many->size(); ++i) list.push_back(cpu(key + "[" + std::to_string(i) + "]", *many->get(i)));
+            for (std::size_t i = 0; i < many->size(); ++i) cpu(key + "[" + std::to_string(i) + "]", *many->get(i), list);
         } else if (node.is_integer()) {
-            list.push_back(cpu(key, node));
+            cpu(key, node, list);
         } else {
-            throw r.fail(key, "must be a CPU number or a list of them, not " + describe(node));
+            r.refuse(key, "must be a CPU number or a list of them, not " + describe(node));
         }
     });
 }
@@ -262,15 +285,15 @@ void readRealtime(ConfigReader& r, RealtimeSection& s) {
     r.boolean("realtime.lock_memory", s.lockMemory);
     if (const auto node = r.at("realtime.wait")) {
         const auto mode = node.value<std::string>();
-        if (!mode || (*mode != "sleep" && *mode != "spin")) throw r.fail("realtime.wait", "must be \"sleep\" or \"spin\"");
-        s.busySpin = *mode == "spin";
+        if (!mode || (*mode != "sleep" && *mode != "spin")) r.refuse("realtime.wait", "must be \"sleep\" or \"spin\"");
+        else s.busySpin = *mode == "spin";
     }
     r.number("realtime.spin_us", s.spinUs, 0, 10000);
 }
 
 }  // namespace
 
-PipelineConfig readPipelineConfig(const std::string& path) {
+PipelineConfig readPipelineConfig(const std::string& path, std::vector<std::string>* findings) {
     ConfigReader r(path);
     PipelineConfig c;
     c.file = path;
@@ -289,6 +312,8 @@ PipelineConfig readPipelineConfig(const std::string& path) {
     readCpus(r, c.cpus);
     readRealtime(r, c.realtime);
     r.refuseUnknownKeys();
+    if (findings) *findings = r.getFindings();
+    else r.refuseAll();
     return c;
 }
 

@@ -104,6 +104,9 @@ struct OutputSection {
     std::string jointLoads = "none";  // output.joint_loads: none, mass, mass-height (trial/joint_loads.hpp)
     double heightM = 0;               // output.height_m, for mass-height
     bool overwrite = false;           // output.overwrite (rtmsk run --overwrite): replace a recording already in the folder
+    // output.new_session: each run records into a new folder of its own,
+    // <directory>/<date>_<time> (a service that restarts, a lab's day of sessions).
+    bool newSession = false;
 };
 
 // [layout]: which consecutive stages share a process (registry.hpp ProcessSpec).
@@ -171,7 +174,10 @@ struct PipelineConfig {
     bool resolved = false;  // set by resolvePipelineConfig
 };
 
-// Parses the file; throws Error naming the file, the key and the reason.
-PipelineConfig readPipelineConfig(const std::string& path);
+// Parses the file; throws Error naming the file and, for every entry that
+// cannot be used, its key and the reason (all of them at once). With
+// `findings`, it throws only for a file that is not TOML and returns what
+// it could read, each finding ("'key': why") in `findings` (rtmsk doctor).
+PipelineConfig readPipelineConfig(const std::string& path, std::vector<std::string>* findings = nullptr);
 
 }  // namespace rtmsk::pipeline

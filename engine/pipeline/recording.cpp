@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -82,6 +83,21 @@ void claimSessionDirectory(const std::string& dir, bool overwrite) {
     }
     for (const fs::path& f : held)
         if (!fs::remove(f, ec) && ec) throw Error("cannot replace " + f.string() + ": " + ec.message());
+}
+
+std::string createSessionDirectory(const std::string& parent) {
+    prepareOutputDirectory(parent);
+    char stamp[32];
+    const std::time_t now = std::time(nullptr);
+    std::tm local{};
+    localtime_r(&now, &local);
+    std::strftime(stamp, sizeof stamp, "%Y-%m-%d_%H-%M-%S", &local);
+    for (int k = 1; k < 1000; ++k) {
+        const std::string dir = (fs::path(parent) / (std::string(stamp) + (k > 1 ? "_" + std::to_string(k) : ""))).string();
+        if (mkdir(dir.c_str(), 0755) == 0) return dir;  // created here, so no other run records into it
+        if (errno != EEXIST) throw Error("cannot create the session folder " + dir + ": " + std::strerror(errno));
+    }
+    throw Error("cannot create a session folder in " + parent + ": 999 sessions started in one second");
 }
 
 std::string checkRecordingSpace(const std::string& dir, double bytesPerSecond) {

@@ -34,6 +34,10 @@ void prepareOutputDirectory(const std::string& dir);
 // `overwrite` (rtmsk run --overwrite, output.overwrite), which removes
 // those files first.
 void claimSessionDirectory(const std::string& dir, bool overwrite);
+// output.new_session: a new folder under `parent` (prepared as above),
+// named by the local date and time (2026-12-23_16-58-02; "_2" and on when a
+// run in the same second has one). Returns its path.
+std::string createSessionDirectory(const std::string& parent);
 // A warning ("" when there is room) when the disk holding dir has room for
 // less than kRecordingMarginMinutes of recording at bytesPerSecond.
 inline constexpr double kRecordingMarginMinutes = 30;

@@ -186,13 +186,13 @@ PipelineConfig decodeConfig(const std::uint8_t* bytes, std::size_t size) {
     return c;
 }
 
-RunPlan makeRunPlan(const PipelineConfig& c, bool quiet) {
+RunPlan makeRunPlan(const PipelineConfig& c, bool quiet, bool calibrate) {
     if (!c.resolved) throw Error("internal: the pipeline's configuration was not resolved (resolvePipelineConfig) before planning the run");
     RunPlan plan;
     plan.config = c;
     Labels& l = plan.labels;
     l.modelFile = c.model.file;
-    if (c.imu.calibrateFrames > 0) l.modelFile = calibrateImus(c, loadOsimModel(c.model.file), quiet);
+    if (c.imu.calibrateFrames > 0 && calibrate) l.modelFile = calibrateImus(c, loadOsimModel(c.model.file), quiet);
     const Model model = loadOsimModel(l.modelFile);
     const DriverShape driver = probeDriver(c);
     l.modelName = model.name;

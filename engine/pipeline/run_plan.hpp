@@ -32,7 +32,9 @@ struct RunPlan {
 // the model, and checks what depends on them (plates against loads.bodies,
 // ik.min_markers against the marker tasks, the muscles' problem). Refuses,
 // naming the key or file, before anything is created.
-RunPlan makeRunPlan(const PipelineConfig& resolved, bool quiet);
+// With calibrate false (a check of the file), the IMUs are not calibrated
+// and the configured model stands in for the calibrated one.
+RunPlan makeRunPlan(const PipelineConfig& resolved, bool quiet, bool calibrate = true);
 
 // The plan segment's value: the encoded configuration's size, then its bytes.
 struct alignas(8) PlanBlob {

@@ -83,6 +83,8 @@ void createRunSegments(const RunPlan& plan, RunSegments& out) {
         }
     }
     out.ikDoorbell.emplace(LatestValue<std::uint64_t>::create(c.instance, channel::kIkDoorbell));
+    for (int w = 0; w < c.ik.workers && c.ik.workers > 1; ++w)
+        out.ikPoses.push_back(LatestValue<IkPose>::create(c.instance, channel::kIkPose + std::to_string(w), IkPose::getBytes(counts.coordinates)));
     for (const ProcessSpec& process : getProcessLayout(c))
         if (isHandedOver(process, c))
             out.chainBaton.emplace(Baton::create(c.instance, channel::kChainBaton, getHandoverStateBytes(process)));
@@ -110,6 +112,7 @@ std::vector<std::string> listRunSegments(const PipelineConfig& c) {
     names.emplace_back(channel::kInfo);
     names.emplace_back(channel::kPlan);
     names.emplace_back(channel::kIkDoorbell);
+    for (int w = 0; w < kMaxIkWorkers; ++w) names.push_back(channel::kIkPose + std::to_string(w));  // an old run may have had more workers
     names.emplace_back(channel::kChainBaton);
     return names;
 }

@@ -28,11 +28,13 @@ struct RunSegments {
     std::optional<shm::LatestValue<PipelineInfo>> info;
     std::optional<shm::LatestValue<PlanBlob>> plan;
     std::optional<shm::LatestValue<std::uint64_t>> ikDoorbell;
+    std::vector<shm::LatestValue<IkPose>> ikPoses;  // one per worker, with several
     std::optional<shm::Baton> chainBaton;  // a chain handed over between several workers (isHandedOver)
 
     // Only what this run created: a name another run or user holds is never removed.
     void unlinkAll() {
         if (ikDoorbell) ikDoorbell->updSegment().unlink();
+        for (auto& p : ikPoses) p.updSegment().unlink();
         if (chainBaton) chainBaton->updSegment().unlink();
         for (auto& q : queues) q.updSegment().unlink();
         for (auto& r : rings) r.updSegment().unlink();
@@ -49,7 +51,8 @@ void refuseLiveStages(const PipelineConfig& c);
 // The segments' size, refused before anything is created when the machine
 // cannot hold it (tmpfs would otherwise fail page by page, or the OOM killer).
 void checkMemory(const PipelineConfig& c, const FrameCounts& counts);
-// Every channel this configuration uses, the IK doorbell, the chain's baton
+// Every channel this configuration uses, the IK doorbell (and, with several
+// workers, their poses), the chain's baton
 // where one is handed over, and the plan and info segments, published.
 // Statistics slots are the supervisor's to add, one per stage process.
 void createRunSegments(const RunPlan& plan, RunSegments& out);

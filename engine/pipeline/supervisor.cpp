@@ -101,10 +101,11 @@ public:
 
     // Until every child has exited: a stop (signal, failure) reaches all of
     // them at once; crashed stages restart where the table allows.
-    void watch() {
+    // stopAtNs: a stop begins then (monotonic ns; 0: never by time).
+    void watch(std::uint64_t stopAtNs) {
         for (;;) {
-            if (gSignal.load()) beginStop();
-            const std::uint64_t now = monotonicNanos();
+            if (gSignal.load() || (stopAtNs && monotonicNanos() >= stopAtNs)) beginStop();
+            const std::uint64_t now = monotonicNanos();  // after a stop began: never before its start
             if (stopping_) killLateStages(now);
             else checkStoppedBatonHolder(now);
             if (now > nextHeartbeatCheckNs_) {
@@ -328,7 +329,8 @@ struct SegmentsOfThisRun {
 
 }  // namespace
 
-RunSummary runPipeline(const PipelineConfig& config, bool quiet) {
+RunSummary runPipeline(const PipelineConfig& config, const RunOptions& options) {
+    const bool quiet = options.quiet;
     // First, before anything is created: a Ctrl-C from here on is a stop,
     // never a death that leaves segments behind.
     struct sigaction sa{};
@@ -338,6 +340,7 @@ RunSummary runPipeline(const PipelineConfig& config, bool quiet) {
     PipelineConfig resolved = config;
     resolvePipelineConfig(resolved, "");
     refuseLiveStages(resolved);
+    if (resolved.output.newSession) resolved.output.directory = createSessionDirectory(resolved.output.directory);
     claimSessionDirectory(resolved.output.directory, resolved.output.overwrite);
     const RunPlan plan = makeRunPlan(resolved, quiet);
     checkMemory(plan.config, plan.counts);
@@ -353,7 +356,7 @@ RunSummary runPipeline(const PipelineConfig& config, bool quiet) {
     Supervisor supervisor(plan, run.segments, quiet);
     supervisor.createChildren();
     supervisor.startChildren();
-    supervisor.watch();
+    supervisor.watch(options.seconds > 0 ? monotonicNanos() + static_cast<std::uint64_t>(options.seconds * 1e9) : 0);
     return supervisor.finish();
 }
 

@@ -13,8 +13,16 @@
 
 namespace rtmsk::pipeline {
 
+struct RunOptions {
+    bool quiet = false;  // no summary printed (the caller reports)
+    // Stop (as Ctrl-C does: every stage drains, the recording completes)
+    // this long after the stages started; 0: when the source ends. A looped
+    // replay or a live device never ends by itself.
+    double seconds = 0;
+};
+
 // Resolves `config` if needed (bare plugin names are then refused: resolve
 // with the install's plugin folder first, as `rtmsk run` does).
-RunSummary runPipeline(const PipelineConfig& config, bool quiet = false);
+RunSummary runPipeline(const PipelineConfig& config, const RunOptions& options = {});
 
 }  // namespace rtmsk::pipeline

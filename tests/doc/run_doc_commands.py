@@ -16,9 +16,14 @@ Two other kinds of block:
   ```sh lab-pc  commands for a lab PC (root, the boot loader, the cameras'
                 network): checked for bash syntax, and every `rtmsk ...` line
                 for options its command knows (`rtmsk <command> --help`).
+  ```sh bench   a full benchmark (minutes, not for CI): checked the same way,
+                each bench_* for the options its --help lists; the page
+                runs each benchmark briefly in a ```sh block of its own.
 Other fences (```text, ```toml) are shown, not run.
 
     run_doc_commands.py <source dir> <build dir> <data dir> [page.md ...]
+
+$RTMSK_DATA, when set, names the data instead of <data dir> (as for the tests).
 """
 import os
 import re
@@ -30,6 +35,7 @@ import sys
 import time
 
 src, build, data = (os.path.abspath(a) for a in sys.argv[1:4])
+data = os.path.abspath(os.environ.get('RTMSK_DATA') or data)
 wanted = sys.argv[4:]
 os.chdir(src)
 pages = ['README.md'] + sorted('doc/' + f for f in os.listdir('doc') if f.endswith('.md')) + sorted(
@@ -56,30 +62,58 @@ def blocks(page):
 
 
 def options_of(command):
-    """The options `rtmsk <command> --help` lists."""
-    help_text = subprocess.run([rtmsk, command, '--help'], capture_output=True, text=True).stdout
-    return set(re.findall(r'^  (--[a-z-]+)', help_text, re.M)) | {'--help', '--version'}
+    """The options `rtmsk <command> --help` lists; None when rtmsk has no such command."""
+    if command in ('help', 'version', '--version', '--help'):
+        return {'--help', '--version'}
+    shown = subprocess.run([rtmsk, command, '--help'], capture_output=True, text=True)
+    if shown.returncode != 0:
+        return None
+    return set(re.findall(r'^  (--[a-z-]+)', shown.stdout, re.M)) | {'--help', '--version'}
+
+
+def at_command_position(words, i):
+    """Whether words[i] is run as a command: first, after a separator, or
+    after sudo, exec, time, nohup or `taskset -c CPUS` (not an argument that
+    happens to read rtmsk, such as a user's name)."""
+    if i == 0 or words[i - 1] in ('&&', '||', ';', '|', 'sudo', 'exec', 'time', 'nohup', 'then', 'do'):
+        return True
+    return i >= 3 and words[i - 3] == 'taskset' and words[i - 2] == '-c'
+
+
+def bench_options_of(name):
+    """The options a benchmark's --help lists; None when there is no such benchmark."""
+    path = os.path.join(build, 'bench', name)
+    if not os.access(path, os.X_OK):
+        return None
+    help_text = subprocess.run([path, '--help'], capture_output=True, text=True, timeout=30).stdout
+    return set(re.findall(r'^  (--[a-z-]+)', help_text, re.M)) | {'--help'}
 
 
 problems = []
 
 
-def check_lab_pc(page, start, text):
+def check_not_run(page, start, text):
+    """A block that is not run here: valid bash, and each rtmsk or bench_* line's options known."""
     syntax = subprocess.run(['bash', '-n'], input=text, capture_output=True, text=True)
     if syntax.returncode != 0:
         problems.append(f'{page}:{start}: not valid bash: {syntax.stderr.strip()}')
-    for offset, line in enumerate(text.splitlines()):
+    for offset, line in enumerate(text.replace('\\\n', ' ').splitlines()):
         words = shlex.split(line, comments=True) if line.strip() else []
         for i, w in enumerate(words):
-            if os.path.basename(w) != 'rtmsk' or i + 1 >= len(words):
+            name = os.path.basename(w)
+            if name.startswith('bench_'):
+                label, known, given = name, bench_options_of(name), words[i + 1:]
+                missing = f'there is no benchmark {name} in {build}/bench'
+            elif name == 'rtmsk' and i + 1 < len(words) and at_command_position(words, i):
+                label, known, given = f'rtmsk {words[i + 1]}', options_of(words[i + 1]), words[i + 2:]
+                missing = f'rtmsk has no command {words[i + 1]!r}'
+            else:
                 continue
-            command = words[i + 1]
-            known = options_of(command)
-            if len(known) <= 2 and command not in ('help', 'version', '--version'):
-                problems.append(f'{page}:{start + offset}: rtmsk has no command {command!r}')
-            for option in (x for x in words[i + 2:] if x.startswith('--')):
+            if known is None:
+                problems.append(f'{page}:{start + offset}: {missing}')
+            for option in (x for x in given if x.startswith('--') and known is not None):
                 if option not in known:
-                    problems.append(f'{page}:{start + offset}: rtmsk {command} has no option {option}')
+                    problems.append(f'{page}:{start + offset}: {label} has no option {option}')
             break
 
 
@@ -105,7 +139,7 @@ def run_page(page, runnable):
     # What the page left running stops as Ctrl-C would stop it: each must end by itself.
     script.append('for job in $(jobs -p); do kill -INT "$job" 2>/dev/null || true; done')
     script.append('for job in $(jobs -p); do wait "$job" || { echo "a background command of the page failed (exit $?)" >&2; exit 1; }; done')
-    env = dict(os.environ, PATH=os.path.join(build, 'bin') + os.pathsep + os.environ['PATH'], RTMSK_DATA=data, RTMSK_SOURCE=src)
+    env = dict(os.environ, PATH=os.path.join(build, 'bin') + os.pathsep + os.environ['PATH'], RTMSK_DATA=data, RTMSK_SOURCE=src, RTMSK_BUILD=build)
     started = time.monotonic()
     log_path = os.path.join(work, 'commands.log')
     with open(log_path, 'w') as log:
@@ -132,12 +166,12 @@ for page in pages:
     for kind, start, text in blocks(page):
         if kind == 'sh':
             runnable.append((start, text))
-        elif kind == 'sh lab-pc':
-            check_lab_pc(page, start, text)
+        elif kind in ('sh lab-pc', 'sh bench'):
+            check_not_run(page, start, text)
         elif kind == 'sh ci':
             check_ci(page, start, text)
         elif kind.startswith('sh'):
-            problems.append(f'{page}:{start}: unknown block kind ```{kind} (sh, sh ci, sh lab-pc)')
+            problems.append(f'{page}:{start}: unknown block kind ```{kind} (sh, sh ci, sh lab-pc, sh bench)')
     if runnable:
         run_page(page, runnable)
 for p in problems:

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/check.hpp"
 #include "common/error.hpp"
 
 namespace rtmsk {
@@ -169,6 +170,18 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
     result_.q = current_.q;
     result_.markerError.resize(static_cast<Eigen::Index>(p.getMarkerTasks().size()));
     result_.orientationError.resize(static_cast<Eigen::Index>(p.getOrientationTasks().size()));
+}
+
+bool IkWorkspace::offerWarmStart(const double* q, double time) {
+    if (!(time <= frameTime_)) return false;  // after the frame (or no frame time set): no start for it
+    // Its own last solution stays when it is the more recent, unless it lies after this frame (a looped replay began again).
+    if (hasWarmStart_ && !(time > lastTime_) && !(lastTime_ > frameTime_)) return false;
+    current_.q = Eigen::Map<const Eigen::VectorXd>(q, current_.q.size());  // sized alike: no allocation
+    hasWarmStart_ = true;
+    lastTime_ = time;
+    previousTime_ = std::numeric_limits<double>::quiet_NaN();  // no line through another solver's pose and this one's older
+    lastMatchedPrevious_ = false;
+    return true;
 }
 
 namespace {
@@ -785,39 +798,37 @@ struct IkAlgorithm {
     }
 };
 
+namespace {
+// One frame's arguments against the problem (and the workspace made for it).
+void checkFrameSizes(const char* function, const IkProblem& problem, const IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
+                     const Eigen::VectorXd& coordinateTargets, std::size_t orientations) {
+    checkSize(function, "observations (columns, one per marker task)", observations.cols(), problem.getMarkerTasks().size());
+    checkSize(function, "coordinateTargets", coordinateTargets.size(), problem.getCoordinateTasks().size());
+    checkSize(function, "orientations (one per orientation task)", orientations, problem.getOrientationTasks().size());
+    checkSize(function, "the workspace's variables", ws.getNumVariables(), problem.getNumVariables());
+}
+}  // namespace
+
 const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                   const Eigen::VectorXd& coordinateTargets) {
-    if (observations.cols() != static_cast<Eigen::Index>(problem.getMarkerTasks().size()))
-        throw Error("IK frame has " + std::to_string(observations.cols()) + " marker columns, the problem has " +
-                    std::to_string(problem.getMarkerTasks().size()) + " marker tasks");
-    if (coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()))
-        throw Error("IK frame has the wrong number of coordinate targets");
     static const std::vector<Eigen::Matrix3d> kNone;
-    if (!problem.getOrientationTasks().empty()) throw Error("IK frame has no orientations for the problem's orientation tasks");
+    checkFrameSizes("solveIkFrame", problem, ws, observations, coordinateTargets, kNone.size());
     IkAlgorithm algo{problem, ws, observations, coordinateTargets, &kNone};
     return algo.run();
 }
 
 const IkFrameResult& solveIkFrame(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                   const Eigen::VectorXd& coordinateTargets, const std::vector<Eigen::Matrix3d>& orientations) {
-    if (observations.cols() != static_cast<Eigen::Index>(problem.getMarkerTasks().size()))
-        throw Error("IK frame has " + std::to_string(observations.cols()) + " marker columns, the problem has " +
-                    std::to_string(problem.getMarkerTasks().size()) + " marker tasks");
-    if (coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()))
-        throw Error("IK frame has the wrong number of coordinate targets");
-    if (orientations.size() != problem.getOrientationTasks().size())
-        throw Error("IK frame has " + std::to_string(orientations.size()) + " orientations, the problem has " +
-                    std::to_string(problem.getOrientationTasks().size()) + " orientation tasks");
+    checkFrameSizes("solveIkFrame", problem, ws, observations, coordinateTargets, orientations.size());
     IkAlgorithm algo{problem, ws, observations, coordinateTargets, &orientations};
     return algo.run();
 }
 
 IkDerivatives calcIkDerivatives(const IkProblem& problem, IkWorkspace& ws, const Eigen::Matrix3Xd& observations,
                                 const Eigen::VectorXd& coordinateTargets, const Eigen::VectorXd& x) {
-    if (!problem.getOrientationTasks().empty()) throw Error("IK derivatives: orientation tasks have no Newton Hessian");
-    if (observations.cols() != static_cast<Eigen::Index>(problem.getMarkerTasks().size()) ||
-        coordinateTargets.size() != static_cast<Eigen::Index>(problem.getCoordinateTasks().size()) || x.size() != problem.getNumVariables())
-        throw Error("IK derivatives: the markers, targets or variables do not match the problem");
+    if (!problem.getOrientationTasks().empty()) throw Error("calcIkDerivatives: orientation tasks have no Newton Hessian");
+    checkFrameSizes("calcIkDerivatives", problem, ws, observations, coordinateTargets, 0);
+    checkSize("calcIkDerivatives", "x", x.size(), problem.getNumVariables());
     static const std::vector<Eigen::Matrix3d> kNone;
     IkAlgorithm algo{problem, ws, observations, coordinateTargets, &kNone};
     return algo.calcDerivatives(x);

@@ -203,10 +203,20 @@ class IkWorkspace {
 public:
     explicit IkWorkspace(const IkProblem& problem);
     const IkFrameResult& getResult() const { return result_; }
+    int getNumVariables() const { return static_cast<int>(x_.size()); }  // the problem's it was made for
     // The time of the next frame solved (s), for the extrapolated start: a
     // worker that takes every other frame, or a trial with gaps, extrapolates
     // by the real intervals. Without it the frames count as equally spaced.
     void setFrameTime(double t) { frameTime_ = t; }
+    // A solution another solver found (another IK worker's) at `time`: the
+    // next frame starts from it instead of this workspace's own last
+    // solution when it is the more recent of the two and not after the next
+    // frame (setFrameTime first). A worker that takes every Nth frame, or
+    // that was starved while the others went on, otherwise starts from a
+    // pose N or more frames old, which can lie in another basin (seen: a
+    // worker starting cold 40 frames in, 202 degrees off). No line is
+    // extrapolated through it. Returns whether it was taken.
+    bool offerWarmStart(const double* q, double time);
     // Per marker task: frames in which it was rejected as an outlier.
     const std::vector<std::uint64_t>& getOutlierCounts() const { return outlierCounts_; }
 

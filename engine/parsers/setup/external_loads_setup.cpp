@@ -12,9 +12,7 @@ using tinyxml2::XMLElement;
 
 ExternalLoadsSpec readExternalLoads(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
-    const XMLElement* el = std::string(root->Name()) == "ExternalLoads" ? root : root->FirstChildElement("ExternalLoads");
-    if (!el) throw makeError(path, root->GetLineNum(), "no <ExternalLoads> element");
+    const XMLElement* el = &xml::loadToolElement(doc, path, "ExternalLoads", "an ExternalLoads file");
     ExternalLoadsSpec spec;
     spec.file = path;
     const std::string data = xml::childText(el, "datafile");

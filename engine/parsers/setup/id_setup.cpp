@@ -13,10 +13,8 @@ namespace fs = std::filesystem;
 
 IdSetup readIdSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "InverseDynamicsTool", "an ID setup file");
     const xml::Source src{path};
-    const XMLElement* tool = std::string(root->Name()) == "InverseDynamicsTool" ? root : root->FirstChildElement("InverseDynamicsTool");
-    if (!tool) throw makeError(path, root->GetLineNum(), "no <InverseDynamicsTool> element: not an ID setup file");
     const fs::path base = fs::absolute(path).parent_path();
     const auto resolve = xml::resolveFile;
     IdSetup s;

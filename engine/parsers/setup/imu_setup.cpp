@@ -12,10 +12,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-const XMLElement* findTool(const XMLElement* root, const char* tag) {
-    return std::string(root->Name()) == tag ? root : root->FirstChildElement(tag);
-}
-
 Eigen::Vector3d readRotations(const xml::Source& src, const XMLElement* tool) {
     return xml::childVec3(src, tool, "sensor_to_opensim_rotations", Eigen::Vector3d::Zero());
 }
@@ -24,9 +20,7 @@ Eigen::Vector3d readRotations(const xml::Source& src, const XMLElement* tool) {
 
 ImuPlacerSetup readImuPlacerSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
-    const XMLElement* tool = findTool(root, "IMUPlacer");
-    if (!tool) throw makeError(path, root->GetLineNum(), "no <IMUPlacer> element: not an IMU placer setup file");
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "IMUPlacer", "an IMU placer setup file");
     const xml::Source src{path};
     const fs::path base = fs::absolute(fs::path(path)).parent_path();
     ImuPlacerSetup s;
@@ -49,9 +43,7 @@ ImuPlacerSetup readImuPlacerSetup(const std::string& path) {
 
 ImuIkSetup readImuIkSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
-    const XMLElement* tool = findTool(root, "IMUInverseKinematicsTool");
-    if (!tool) throw makeError(path, root->GetLineNum(), "no <IMUInverseKinematicsTool> element: not an IMU IK setup file");
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "IMUInverseKinematicsTool", "an IMU IK setup file");
     const xml::Source src{path};
     const fs::path base = fs::absolute(fs::path(path)).parent_path();
     ImuIkSetup s;
@@ -83,7 +75,8 @@ ImuIkSetup readImuIkSetup(const std::string& path) {
 
 bool isImuIkSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    return findTool(&xml::loadDocument(doc, path), "IMUInverseKinematicsTool") != nullptr;
+    const XMLElement& root = xml::loadDocument(doc, path);
+    return std::string(root.Name()) == "IMUInverseKinematicsTool" || root.FirstChildElement("IMUInverseKinematicsTool");
 }
 
 }  // namespace rtmsk

@@ -97,9 +97,7 @@ std::string outputFile(const fs::path& base, const XMLElement* parent, const cha
 
 ScaleSetup readScaleSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
-    const XMLElement* tool = std::string(root->Name()) == "ScaleTool" ? root : root->FirstChildElement("ScaleTool");
-    if (!tool) throw makeError(path, root->GetLineNum(), "no <ScaleTool> element: not a scale setup file");
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "ScaleTool", "a scale setup file");
     const xml::Source src{path};
     const fs::path base = fs::absolute(fs::path(path)).parent_path();
     ScaleSetup s;

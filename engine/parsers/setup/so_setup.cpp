@@ -12,9 +12,7 @@ namespace fs = std::filesystem;
 
 StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
     tinyxml2::XMLDocument doc;
-    const XMLElement* root = &xml::loadDocument(doc, path);
-    const XMLElement* tool = std::string(root->Name()) == "AnalyzeTool" ? root : root->FirstChildElement("AnalyzeTool");
-    if (!tool) throw makeError(path, root->GetLineNum(), "no <AnalyzeTool> element: not an analysis setup file");
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "AnalyzeTool", "an analysis setup file");
     const xml::Source src{path};
     const fs::path base = fs::absolute(fs::path(path)).parent_path();
     StaticOptimizationSetup s;

@@ -25,7 +25,7 @@ public:
     explicit IkWorker(const StageContext& ctx)
         : c_(ctx.config), stop_(ctx.stopRequested), index_(ctx.index), model_(loadOsimModel(ctx.plan.getModelFile())),
           bind_(bindDriverMarkers(ctx.plan, model_, ctx.plan.labels.markers)), sensors_(bindDriverOrientations(ctx.plan, model_, ctx.plan.labels.orientations)),
-          problem_(model_, bind_.markerTasks, bind_.coordinateTasks, settings(c_), sensors_.tasks),
+          problem_(model_, bind_.markerTasks, bind_.coordinateTasks, c_.ik.solver, sensors_.tasks),
           ws_(problem_), inLayout_(makeChannelLayout(channel::kMarkers, ctx.plan.counts)),
           outLayout_(makeChannelLayout(channel::kIk, ctx.plan.counts)), stats_(c_, "ik", index_) {
         observed_.resize(3, static_cast<Eigen::Index>(bind_.markerTasks.size()));
@@ -37,6 +37,9 @@ public:
         queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, inLayout_.frameBytes));
         out_.emplace(SpscRing<FrameHeader>::attach(c_.instance, getChannelName(channel::kIk, index_), outLayout_.frameBytes));
         doorbell_.emplace(LatestValue<std::uint64_t>::attach(c_.instance, channel::kIkDoorbell, Access::ReadWrite));
+        for (int w = 0; w < c_.ik.workers && c_.ik.workers > 1; ++w)
+            poses_.push_back(LatestValue<IkPose>::attach(c_.instance, channel::kIkPose + std::to_string(w), w == index_ ? Access::ReadWrite : Access::ReadOnly,
+                                                         IkPose::getBytes(ctx.plan.counts.coordinates)));
     }
 
     Step step() override {
@@ -73,6 +76,7 @@ public:
                 return Step::Progress;
             }
             ws_.setFrameTime(in.time);  // this worker's frames are not every frame: extrapolate by their times
+            offerOtherWorkersPoses(in.time);
             const IkFrameResult& r = solveIkFrame(problem_, ws_, observed_, targets_, orientations_);
             double* q = outLayout_.upd(*f, Field::QIk);
             for (int i = 0; i < model_.getNumCoordinates(); ++i) q[i] = r.q[i];
@@ -90,6 +94,8 @@ public:
                 f->flags |= kInvalidPose;
                 std::fill(q, q + model_.getNumCoordinates(), std::numeric_limits<double>::quiet_NaN());
                 ++stats_.upd().invalidPoses;
+            } else if (!poses_.empty()) {
+                publishPose(in.time, r.q);
             }
             stats_.upd().outliers += static_cast<std::uint64_t>(r.outliers);
             if (r.outliers) {  // the workspace counts since this process started; the slot, since the run did
@@ -111,13 +117,22 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
-    static IkSettings settings(const PipelineConfig& c) {
-        IkSettings s;
-        s.accuracy = c.ik.solver.accuracy;
-        s.constraintWeight = c.ik.solver.constraintWeight;
-        s.outlierDistance = c.ik.solver.outlierDistance;
-        s.outlierMedianFactor = c.ik.solver.outlierMedianFactor;
-        return s;
+    // The newest pose another worker solved before this frame, if newer than this worker's own.
+    void offerOtherWorkersPoses(double frameTime) {
+        const IkPose* newest = nullptr;
+        for (int w = 0; w < static_cast<int>(poses_.size()); ++w) {
+            if (w == index_) continue;
+            IkPose& candidate = *(newest == otherPose_.get() ? spare_ : otherPose_).get();
+            if (poses_[static_cast<std::size_t>(w)].read(candidate) == 0 || !(candidate.time <= frameTime)) continue;  // none yet, or after this frame
+            if (!newest || candidate.time > newest->time) newest = &candidate;
+        }
+        if (newest) ws_.offerWarmStart(newest->getQ(), newest->time);
+    }
+    void publishPose(double time, const Eigen::VectorXd& q) {
+        IkPose& p = poses_[static_cast<std::size_t>(index_)].beginWrite();
+        p.time = time;
+        std::copy(q.data(), q.data() + q.size(), p.updQ());
+        poses_[static_cast<std::size_t>(index_)].endWrite();
     }
 
     const PipelineConfig& c_;
@@ -135,6 +150,10 @@ private:
     Eigen::Matrix3Xd observed_;
     Eigen::VectorXd targets_;
     std::vector<Eigen::Matrix3d> orientations_;  // per orientation task, R_GS
+    // With several workers, each one's latest pose (this worker's own writable), and two buffers to read them into.
+    std::vector<LatestValue<IkPose>> poses_;
+    std::unique_ptr<IkPose[]> otherPose_ = allocateSized<IkPose>(IkPose::getBytes(static_cast<std::uint32_t>(model_.getNumCoordinates()))),
+                              spare_ = allocateSized<IkPose>(IkPose::getBytes(static_cast<std::uint32_t>(model_.getNumCoordinates())));
     Eigen::Matrix3d sensorToGround_;
     // With IMUs and no markers, the orientations alone determine the pose.
     const int minMarkers_ = c_.ik.minMarkers >= 0        ? c_.ik.minMarkers
