@@ -22,6 +22,7 @@
 #include "trial/external_loads.hpp"
 #include "tools/id_tool.hpp"
 #include "test_support.hpp"
+#include "tools/analyze_states.hpp"
 #include "tools/so_tool.hpp"
 
 namespace rtmsk {

@@ -124,4 +124,48 @@ const Eigen::VectorXd& calcInverseDynamics(const Model& m, InverseDynamicsData& 
     return tau;
 }
 
+namespace {
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+    Eigen::Matrix3d m;
+    m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+    return m;
+}
+// Coordinate c's twist per unit rate: angular velocity, and the velocity of
+// the moved body's point at the ground origin (dx/dq = axis x (x - origin) + linear at x = 0).
+Eigen::Matrix<double, 6, 1> getScrew(const KinematicsData& kin, int c) {
+    Eigen::Matrix<double, 6, 1> s;
+    s << kin.axis.col(c), kin.linear.col(c) + kin.origin.col(c).cross(kin.axis.col(c));
+    return s;
+}
+}  // namespace
+
+void calcMassMatrix(const Model& model, const KinematicsData& kin, std::vector<SpatialInertia>& composite, Eigen::MatrixXd& M) {
+    const int nq = model.getNumCoordinates();
+    checkSize("calcMassMatrix", "the kinematics' coordinates", kin.axis.cols(), nq);
+    composite.resize(model.bodies.size());
+    M.resize(nq, nq);
+    M.setZero();
+    for (std::size_t b = 0; b < model.bodies.size(); ++b) {
+        const Body& body = model.bodies[b];
+        const Eigen::Matrix3d R = kin.X_GB[b].R;
+        const Eigen::Vector3d com = kin.X_GB[b] * body.massCenter;
+        const Eigen::Matrix3d c = skew(com);
+        SpatialInertia& I = composite[b];
+        I.topLeftCorner<3, 3>() = R * body.inertia * R.transpose() - body.mass * c * c;
+        I.topRightCorner<3, 3>() = body.mass * c;
+        I.bottomLeftCorner<3, 3>() = -body.mass * c;
+        I.bottomRightCorner<3, 3>() = body.mass * Eigen::Matrix3d::Identity();
+    }
+    // Leaves first: each subtree's inertia into its parent's (all about one point, so they add).
+    for (auto it = model.jointOrder.rbegin(); it != model.jointOrder.rend(); ++it) {
+        const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
+        composite[static_cast<std::size_t>(joint.parentBody)] += composite[static_cast<std::size_t>(joint.childBody)];
+    }
+    for (int i = 0; i < nq; ++i) {
+        const int body = model.joints[static_cast<std::size_t>(model.coordinates[static_cast<std::size_t>(i)].joint)].childBody;
+        const Eigen::Matrix<double, 6, 1> force = composite[static_cast<std::size_t>(body)] * getScrew(kin, i);
+        model.forEachCoordinateMoving(body, [&](int j) { M(i, j) = M(j, i) = force.dot(getScrew(kin, j)); });
+    }
+}
+
 }  // namespace rtmsk

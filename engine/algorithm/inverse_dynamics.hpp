@@ -34,6 +34,8 @@ public:
     const Eigen::VectorXd& getTau() const { return tau_; }
     // Joint loads of the last calcInverseDynamics, one per joint (file order).
     const std::vector<JointLoad>& getJointLoads() const { return jointLoads_; }
+    // The poses and coordinate screws of the last call's q (calcPositionKinematics with derivatives).
+    const KinematicsData& getKinematics() const { return kin_; }
 
 private:
     friend const Eigen::VectorXd& calcInverseDynamics(const Model&, InverseDynamicsData&, const Eigen::VectorXd&, const Eigen::VectorXd&,
@@ -52,6 +54,20 @@ private:
 // rtmsk::Error saying which does not; allocates nothing otherwise.
 const Eigen::VectorXd& calcInverseDynamics(const Model& model, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                            const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads);
+
+// A body's spatial inertia about the ground origin, in ground: (angular,
+// linear) rows acting on a twist (angular velocity, velocity of the body
+// point at the ground origin).
+using SpatialInertia = Eigen::Matrix<double, 6, 6>;
+
+// M(q), the joint-space mass matrix (model coordinates), by the
+// composite-rigid-body algorithm over the coordinates' screws in ground:
+// each body's spatial inertia summed over its subtree, then
+// M_ij = s_i^T I_subtree s_j for every pair of coordinates moving one body.
+// kin: calcPositionKinematics with derivatives; composite: one per body
+// (resized here once; nothing allocated after). test_id_identities checks
+// M q'' = ID(q, 0, q'') - ID(q, 0, 0).
+void calcMassMatrix(const Model& model, const KinematicsData& kin, std::vector<SpatialInertia>& composite, Eigen::MatrixXd& M);
 
 // OpenSim's output labels: coordinate + "_moment" (rotational) or "_force".
 std::vector<std::string> getGeneralizedForceLabels(const Model& model);

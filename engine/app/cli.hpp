@@ -8,6 +8,7 @@
 
 #include "multibody/model.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "parsers/setup/analyze_setup.hpp"
 #include "pipeline/config.hpp"
 #include "tools/c3d_input.hpp"
 
@@ -83,6 +84,10 @@ int runIk(const Flags& flags);
 int runConvert(const Flags& flags);
 int runScale(const Flags& flags);
 int runSo(const Flags& flags);
+// An AnalyzeTool setup's inputs as the command line overrides them (--model, --coordinates, --external-loads, --results-dir).
+void applyAnalyzeOverrides(const Flags& flags, AnalyzeToolSetup& setup);
+// Runs, reports and writes a setup's StaticOptimization (rtmsk so, rtmsk analyze --setup); the exit status.
+int runStaticOptimizationSetup(const StaticOptimizationSetup& setup, bool quiet);
 int runImu(const Flags& flags);
 int runLatency(const Flags& flags);
 int runAnalyze(const Flags& flags);

@@ -8,10 +8,65 @@
 #include "common/error.hpp"
 #include "common/text.hpp"
 #include "tools/delay_analysis.hpp"
+#include "tools/joint_reaction_tool.hpp"
 
 namespace rtmsk::cli {
 
+namespace {
+
+// rtmsk analyze --setup: every analysis of an AnalyzeTool setup that is on,
+// in the AnalysisSet's order: those rtmsk implements run, each other one is
+// named and skipped (never silently).
+int runAnalyzeSetup(const Flags& flags) {
+    const std::string path = flags.get("setup");
+    const bool quiet = flags.has("quiet");
+    const AnalyzeToolSetup tool = readAnalyzeToolSetup(path);
+    int status = 0, ran = 0;
+    bool jointReactionDone = false, staticOptimizationDone = false;
+    for (const AnalysisEntry& a : tool.analyses) {
+        if (!a.on) continue;
+        if (a.type == "JointReaction" && !jointReactionDone) {
+            jointReactionDone = true, ++ran;
+            JointReactionSetup setup = readJointReactionSetup(path);
+            applyAnalyzeOverrides(flags, setup);
+            if (flags.has("forces")) setup.forcesFile = flags.get("forces");
+            if (flags.has("states")) setup.statesFile = flags.get("states"), setup.coordinatesFile.clear();
+            ProgressBar bar("joint reactions");
+            JointReactionToolOptions options;
+            if (!quiet) options.progress = [&](int d, int t) { bar.update(d, t); };
+            const JointReactionToolRun run = runJointReactionTool(setup, options);
+            if (!quiet) bar.finish();
+            printWarnings(run.warnings, quiet);
+            if (!quiet)
+                for (const std::string& n : run.notes) std::fprintf(stderr, "%s\n", n.c_str());
+            const std::vector<std::string> written = writeJointReactionOutputs(run, setup);
+            const Eigen::Index frames = run.result.time.size();
+            std::printf("joint reactions (%s '%s'): %zu reaction(s), %ld frames (%.3f to %.3f s), accelerations from forward dynamics\n",
+                        a.type.c_str(), a.name.c_str(), run.result.labels.size() / 9, static_cast<long>(frames), run.result.time[0],
+                        run.result.time[frames - 1]);
+            for (const std::string& w : written) std::printf("wrote %s\n", w.c_str());
+        } else if (a.type == "StaticOptimization" && !staticOptimizationDone) {
+            staticOptimizationDone = true, ++ran;
+            StaticOptimizationSetup setup = readStaticOptimizationSetup(path);
+            applyAnalyzeOverrides(flags, setup);
+            status = std::max(status, runStaticOptimizationSetup(setup, quiet));
+        } else {
+            const bool repeated = a.type == "JointReaction" || a.type == "StaticOptimization";
+            std::fprintf(stderr, "note: %s:%d: %s '%s' is skipped: %s\n", path.c_str(), a.line, a.type.c_str(), a.name.c_str(),
+                         repeated ? "rtmsk runs the first of each kind" : "rtmsk does not implement it (it runs JointReaction and StaticOptimization)");
+        }
+    }
+    if (ran == 0) throw Error(path + ": no analysis that rtmsk implements (JointReaction, StaticOptimization) is on in its AnalysisSet");
+    return status;
+}
+
+}  // namespace
+
 int runAnalyze(const Flags& flags) {
+    if (flags.operands.empty()) {
+        if (!flags.has("setup")) throw Error("give an OpenSim AnalyzeTool setup (--setup <setup.xml>), or an analysis: rtmsk analyze delay ...");
+        return runAnalyzeSetup(flags);
+    }
     if (flags.getOperand(0) != "delay") throw Error("unknown analysis '" + flags.getOperand(0) + "' (rtmsk analyze --help lists them)");
     const bool quiet = flags.has("quiet");
     IkSetup setup;

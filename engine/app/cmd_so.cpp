@@ -12,15 +12,21 @@ namespace rtmsk::cli {
 int runSo(const Flags& flags) {
     if (!flags.has("setup")) throw Error("give --setup <analyze_setup.xml> (an OpenSim AnalyzeTool setup with a StaticOptimization)");
     StaticOptimizationSetup setup = readStaticOptimizationSetup(flags.get("setup"));
-    if (flags.has("model")) setup.modelFile = flags.get("model");
-    if (flags.has("coordinates")) setup.coordinatesFile = flags.get("coordinates");
-    if (flags.has("external-loads")) setup.externalLoadsFile = flags.get("external-loads");
-    if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
-    const bool quiet = flags.has("quiet");
-
+    applyAnalyzeOverrides(flags, setup);
     for (const std::string& other : setup.otherAnalyses)
         std::fprintf(stderr, "note: %s's %s is not run: rtmsk so runs its StaticOptimization (rtmsk analyze --setup runs the analyses rtmsk has)\n",
                      setup.setupFile.c_str(), other.c_str());
+    return runStaticOptimizationSetup(setup, flags.has("quiet"));
+}
+
+void applyAnalyzeOverrides(const Flags& flags, AnalyzeToolSetup& setup) {
+    if (flags.has("model")) setup.modelFile = flags.get("model");
+    if (flags.has("coordinates")) setup.coordinatesFile = flags.get("coordinates"), setup.statesFile.clear();
+    if (flags.has("external-loads")) setup.externalLoadsFile = flags.get("external-loads");
+    if (flags.has("results-dir")) setup.resultsDirectory = flags.get("results-dir");
+}
+
+int runStaticOptimizationSetup(const StaticOptimizationSetup& setup, bool quiet) {
     const SoToolRun tool = runSoTool(setup);
     printWarnings(tool.warnings, quiet);
     const std::vector<std::string> written = writeSoOutputs(tool, setup);

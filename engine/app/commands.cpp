@@ -9,6 +9,11 @@
 
 namespace rtmsk::cli {
 
+#ifndef RTMSK_WITH_VIEW
+// A build without the view (RTMSK_BUILD_VIEW=OFF, as the sanitizer build): the command is listed and says so.
+int runView(const Flags&) { throw Error("this rtmsk was built without the view (RTMSK_BUILD_VIEW=OFF)"); }
+#endif
+
 namespace {
 
 int runHelpCommand(const Flags& flags);
@@ -135,13 +140,22 @@ std::vector<CommandSpec> makeCommands() {
          1,
          1},
         {"analyze", "analyses: the real-time cut-off (delay), and OpenSim AnalyzeTool setups",
-         {"analyze delay (--setup <ik_setup.xml> --external-loads <grf.xml> | --c3d <trial.c3d> --model <m.osim> [--axes x,z,-y]) [options]"},
+         {"analyze --setup <analyze_setup.xml> [--model <m.osim>] [--forces <force.sto>] [--results-dir <dir>]",
+          "analyze delay (--setup <ik_setup.xml> --external-loads <grf.xml> | --c3d <trial.c3d> --model <m.osim> [--axes x,z,-y]) [options]"},
+         "analyze --setup: an OpenSim AnalyzeTool setup, unmodified: each analysis of its AnalysisSet that is on, in order. "
+         "JointReaction (the loads each joint transmits, with every actuator of forces_file applied by name and the accelerations "
+         "of forward dynamics, as OpenSim's; <name>_JointReaction_ReactionLoads.sto) and StaticOptimization (as rtmsk so) run; "
+         "any other is named and skipped.\n"
          "analyze delay: which real-time filter cut-off to choose. IK once, then for each cut-off the pipeline's causal filter "
          "and ID against OpenSim's offline ID chain (zero-phase at --reference-cutoff): the delay by cross-correlation, and the "
          "joint-moment RMSE and time-aligned RMSE over gait cycles (from contact to contact of a ground load); the two minima "
          "bound the choice. Writes DIR/delay_analysis.csv, delay_analysis_per_dof.csv, .svg and .txt (default DIR: <trial>_delay).",
-         {{"setup", "<xml>", "an OpenSim IK setup (model, markers, tasks)"},
+         {{"setup", "<xml>", "an OpenSim AnalyzeTool setup; with delay, an IK setup (model, markers, tasks)"},
           {"model", "<m.osim>", "the model, instead of the setup's"},
+          {"forces", "<force.sto>", "JointReaction's forces_file, instead of the setup's"},
+          {"coordinates", "<ik.mot>", "the AnalyzeTool's coordinates, instead of its coordinates or states file"},
+          {"states", "<states.sto>", "the AnalyzeTool's states (q and <coordinate>_u), instead of its coordinates or states file"},
+          {"results-dir", "<dir>", "where an AnalyzeTool setup's results go, instead of its results_directory"},
           {"trc", "<markers.trc>", "the markers, instead of the setup's"},
           {"tasks", "<xml>", "an IKTaskSet"},
           {"external-loads", "<xml>", "the ground loads (an OpenSim ExternalLoads file)"},
@@ -156,7 +170,7 @@ std::vector<CommandSpec> makeCommands() {
           {"reference-cutoff", "<Hz>", "the offline chain's cut-off (default 6)"},
           kQuiet},
          &runAnalyze,
-         1,
+         0,
          1},
         {"doctor", "is this PC ready for real-time work",
          {"doctor [pipeline.toml]"},

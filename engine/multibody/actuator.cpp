@@ -49,4 +49,31 @@ void addActuatorGeneralizedForce(const Model& model, const KinematicsData& kin, 
     }
 }
 
+void addActuatorLoads(const Model& model, const KinematicsData& kin, const Actuator& a, double amount, std::vector<AppliedLoad>& loads,
+                      Eigen::Ref<Eigen::VectorXd> mobilityForces) {
+    const auto& X = kin.X_GB;
+    AppliedLoad l;  // in ground: forceFrame and pointFrame 0
+    switch (a.kind) {
+        case Actuator::Kind::Coordinate: mobilityForces[a.coordinate] += amount; return;
+        case Actuator::Kind::Point: {
+            const Transform& body = X[static_cast<std::size_t>(a.body)];
+            l.body = a.body;
+            l.hasPoint = true;
+            l.point = a.pointIsGlobal ? a.point : body * a.point;
+            l.force = amount * (a.forceIsGlobal ? a.direction : body.R * a.direction);
+            loads.push_back(l);
+            return;
+        }
+        case Actuator::Kind::Torque: {
+            l.torque = amount * (a.torqueIsGlobal ? a.direction : X[static_cast<std::size_t>(a.body)].R * a.direction);
+            l.body = a.body;
+            loads.push_back(l);
+            l.body = a.bodyB;
+            l.torque = -l.torque;
+            loads.push_back(l);
+            return;
+        }
+    }
+}
+
 }  // namespace rtmsk

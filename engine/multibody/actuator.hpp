@@ -9,7 +9,7 @@
 //                       torqueIsGlobal, else in body A) on body A and its
 //                       opposite on body B.
 // Each per unit control times optimal_force. A file names coordinates and
-// bodies (parsers/setup/so_setup.hpp readActuators); bindActuator() finds
+// bodies (parsers/setup/analyze_setup.hpp readActuators); bindActuator() finds
 // them in a model.
 #include <Eigen/Core>
 #include <limits>
@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "multibody/kinematics.hpp"
+#include "multibody/loads.hpp"
 #include "multibody/model.hpp"
 
 namespace rtmsk {
@@ -44,5 +45,13 @@ void bindActuator(const Model& model, Actuator& actuator);
 // (N or N m; optimalForce not applied) at the pose in `kin`
 // (calcPositionKinematics with derivatives), added into g (model coordinates).
 void addActuatorGeneralizedForce(const Model& model, const KinematicsData& kin, const Actuator& actuator, double amount, Eigen::Ref<Eigen::VectorXd> g);
+
+// [rt] The same force as what it applies to the skeleton: a CoordinateActuator
+// a generalized force (into mobilityForces), a PointActuator a force on its
+// body at its point, a TorqueActuator a torque on body A and its opposite on
+// body B (appended to loads, in ground). What a joint reaction needs: the
+// first passes through the joint, the others act on bodies.
+void addActuatorLoads(const Model& model, const KinematicsData& kin, const Actuator& actuator, double amount, std::vector<AppliedLoad>& loads,
+                      Eigen::Ref<Eigen::VectorXd> mobilityForces);
 
 }  // namespace rtmsk

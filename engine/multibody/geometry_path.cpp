@@ -206,4 +206,45 @@ double calcPathLengthAndMomentArms(const Model& model, const GeometryPath& path,
     return current.calcLength();
 }
 
+namespace {
+// d(point in ground)/dq_c of a moving path point, per coordinate it moves with: calls fn(c, derivative).
+template <class Fn>
+void forEachPointRate(const PathPoint& point, const KinematicsData& data, const Eigen::VectorXd& q, Fn&& fn) {
+    const Eigen::Matrix3d R = data.X_GB[static_cast<std::size_t>(point.body)].R * point.X_BF.R;
+    for (int k = 0; k < 3; ++k) {
+        const int c = point.locationCoordinate[k];
+        if (c < 0) continue;
+        const double slope = point.locationFunction[k].calc(q[c]).df;
+        if (slope != 0.0) fn(c, Eigen::Vector3d(slope * R.col(k)));
+    }
+}
+}  // namespace
+
+void addPathTensionLoads(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q, double tension,
+                         std::vector<AppliedLoad>& loads, Eigen::Ref<Eigen::VectorXd> mobilityForces) {
+    checkSize("addPathTensionLoads", "q", q.size(), model.getNumCoordinates());
+    checkSize("addPathTensionLoads", "mobilityForces", mobilityForces.size(), model.getNumCoordinates());
+    const CurrentPath current(model, path, data, q);
+    const auto pull = [&](const PathStop& at, const Eigen::Vector3d& force) {
+        AppliedLoad l;
+        l.body = at.body;
+        l.force = force;  // forceFrame and pointFrame 0: ground
+        l.hasPoint = true;
+        l.point = at.x;
+        loads.push_back(l);
+        if (at.point && at.point->kind == PathPoint::Kind::Moving)
+            forEachPointRate(*at.point, data, q, [&](int c, const Eigen::Vector3d& rate) { mobilityForces[c] += rate.dot(force); });
+    };
+    for (int i = 0; i + 1 < current.size(); ++i) {
+        const PathStop &a = current[i], &b = current[i + 1];
+        if (a.body == b.body) continue;  // within a body (a wrap's surface among them): internal
+        const Eigen::Vector3d d = b.x - a.x;
+        const double length = d.norm();
+        // Coincident stops (an infeasible wrap): no direction, as OpenSim's NaN, but never silently.
+        const Eigen::Vector3d direction = length > 0 ? Eigen::Vector3d(d / length) : Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+        pull(a, tension * direction);
+        pull(b, -tension * direction);
+    }
+}
+
 }  // namespace rtmsk

@@ -15,8 +15,10 @@
 // object's body for the instant (OpenSim's PathWrapPoints): for a wrap that
 // is the shortest path over its surface this is exactly -dL/dq.
 #include <Eigen/Core>
+#include <vector>
 
 #include "multibody/kinematics.hpp"
+#include "multibody/loads.hpp"
 #include "multibody/model.hpp"
 
 namespace rtmsk {
@@ -42,5 +44,19 @@ double calcPathLength(const Model& model, const GeometryPath& path, const Kinema
 // Allocates nothing. The lengthening speed is -momentArms.dot(qdot).
 double calcPathLengthAndMomentArms(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q,
                                    Eigen::Ref<Eigen::VectorXd> momentArms);
+
+// [rt] What a tension along the path applies to the skeleton, as OpenSim's
+// GeometryPath::addInEquivalentForces has it: at every pair of consecutive
+// stops on different bodies, the tension along the segment pulls each body
+// toward the other (a point force in ground at each stop, appended to
+// `loads`); over a wrap surface, between two tangent points on the wrap
+// object's body, nothing. A moving path point also transmits, through its
+// motion in its body, a generalized force on the coordinates it moves with
+// (added into `mobilityForces`, model coordinates; OpenSim takes only the x
+// function's coordinate, here every component's). Together they are
+// tension x the moment arms (test_muscle_paths checks it). Allocates nothing
+// while `loads` has room (at most 2 per stop: kMaxPathStops).
+void addPathTensionLoads(const Model& model, const GeometryPath& path, const KinematicsData& data, const Eigen::VectorXd& q, double tension,
+                         std::vector<AppliedLoad>& loads, Eigen::Ref<Eigen::VectorXd> mobilityForces);
 
 }  // namespace rtmsk

@@ -57,6 +57,11 @@ struct Joint {
     int childBody = -1;
     Transform X_PF;  // joint frame F in the parent body
     Transform X_BM;  // joint frame M in the child body
+    // The names OpenSim gives F and M (a report names a frame by them, e.g.
+    // JointReaction's express_in_frame "pin1/rod1_offset"): a 4.x file's own
+    // frame or body names; for older files, as OpenSim's upgrade names them,
+    // "<parent body>_offset" and "<child body>_offset".
+    std::string parentFrameName, childFrameName;
     std::vector<TransformAxis> axes;  // rotations first, then translations
     std::vector<int> coordinates;     // in the order the file lists them
 };

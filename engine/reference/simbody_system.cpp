@@ -54,10 +54,27 @@ private:
 
 }  // namespace
 
+// The caller's forces, added to whatever else acts (gravity).
+struct SimbodySystem::AppliedForces : SimTK::Force::Custom::Implementation {
+    SimTK::Vector_<SimTK::SpatialVec> body;
+    SimTK::Vector mobility;
+    void calcForce(const SimTK::State&, SimTK::Vector_<SimTK::SpatialVec>& bodyForces, SimTK::Vector_<SimTK::Vec3>&,
+                   SimTK::Vector& mobilityForces) const override {
+        if (body.size() == bodyForces.size()) bodyForces += body;
+        if (mobility.size() == mobilityForces.size()) mobilityForces += mobility;
+    }
+    SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
+};
+
+SimTK::Vector_<SimTK::SpatialVec>& SimbodySystem::updAppliedBodyForces() { return applied_->body; }
+SimTK::Vector& SimbodySystem::updAppliedMobilityForces() { return applied_->mobility; }
+
 SimbodySystem::SimbodySystem(const Model& model)
     : model_(model), matter_(system_), forces_(system_), mobodOfBody_(model.bodies.size()),
       coordinateMobod_(model.getNumCoordinates()), coordinateQ_(model.getNumCoordinates()) {
     SimTK::Force::UniformGravity(forces_, matter_, toVec3(model.gravity));
+    applied_ = new AppliedForces;
+    SimTK::Force::Custom(forces_, applied_);
     mobodOfBody_[0] = SimTK::GroundIndex;
     for (int j : model.jointOrder) {
         const Joint& joint = model.joints[j];
@@ -115,6 +132,10 @@ SimbodySystem::SimbodySystem(const Model& model)
         SimTK::Constraint::CoordinateCoupler(matter_, new CouplerFunction(c.function), mobods, qs);
     }
     state_ = system_.realizeTopology();
+    applied_->body.resize(matter_.getNumBodies());
+    applied_->body.setToZero();
+    applied_->mobility.resize(state_.getNU());
+    applied_->mobility.setToZero();
     // Ball and Free joints carry OpenSim's Euler-angle coordinates, not quaternions.
     matter_.setUseEulerAngles(state_, true);
     system_.realizeModel(state_);

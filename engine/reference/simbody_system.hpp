@@ -34,7 +34,15 @@ public:
     void restrictAssembler(SimTK::Assembler& assembler) const;
     Eigen::VectorXd getQ(const SimTK::State& state) const;
 
+    // Forces the caller sets before realizing Dynamics (a Force::Custom that
+    // adds them): body forces per mobilized body, mobility forces per u. Sized
+    // for this system. Realizing after a change needs the state invalidated
+    // from Dynamics on (a new q or u does that).
+    SimTK::Vector_<SimTK::SpatialVec>& updAppliedBodyForces();
+    SimTK::Vector& updAppliedMobilityForces();
+
 private:
+    struct AppliedForces;
     const Model& model_;
     SimTK::MultibodySystem system_;
     SimTK::SimbodyMatterSubsystem matter_;
@@ -43,6 +51,7 @@ private:
     std::vector<SimTK::MobilizedBodyIndex> coordinateMobod_;
     std::vector<SimTK::MobilizerQIndex> coordinateQ_;
     SimTK::State state_;
+    AppliedForces* applied_ = nullptr;  // owned by Simbody's force subsystem
 };
 
 }  // namespace rtmsk

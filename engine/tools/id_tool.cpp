@@ -48,12 +48,17 @@ CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, d
     std::vector<double> time(in.time.data(), in.time.data() + n);
     std::vector<std::vector<double>> cols;
     for (int col : used) cols.emplace_back(in.data.col(col).data(), in.data.col(col).data() + n);
-    // A repeated row (the same time and values, as some exported files end)
-    // is dropped; the same time with other values is ambiguous and refused.
+    // A repeated row (the same time and values, as some exported files end:
+    // OpenSim's forward tool writes its last state at 2.99999999999998 and
+    // again at 3) is dropped; a spline through two knots 1e-14 s apart rings
+    // across the whole trial. The same time with other values is ambiguous
+    // and refused.
+    constexpr double kSameTime = 1e-9, kSameValue = 1e-9;
     for (std::size_t i = time.size() - 1; i > 0; --i) {
-        if (time[i] != time[i - 1]) continue;
+        if (!(time[i] - time[i - 1] < kSameTime)) continue;
         for (const auto& c : cols)
-            if (c[i] != c[i - 1]) throw makeError(file, 0, "two rows at time " + std::to_string(time[i]) + " s with different values");
+            if (!(std::abs(c[i] - c[i - 1]) <= kSameValue * (1 + std::abs(c[i]))))
+                throw makeError(file, 0, "two rows at time " + std::to_string(time[i]) + " s with different values");
         time.erase(time.begin() + static_cast<std::ptrdiff_t>(i));
         for (auto& c : cols) c.erase(c.begin() + static_cast<std::ptrdiff_t>(i));
         if (warnings) warnings->push_back(file + ": a repeated row at time " + std::to_string(time[i - 1]) + " s is dropped");

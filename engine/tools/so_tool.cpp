@@ -9,6 +9,7 @@
 #include "signal/natural_spline.hpp"
 #include "parsers/setup/external_loads_setup.hpp"
 #include "trial/external_loads.hpp"
+#include "tools/analyze_states.hpp"
 #include "tools/id_tool.hpp"
 
 namespace rtmsk {
@@ -47,54 +48,6 @@ std::vector<int> orderForceColumns(const Model& model, const StaticOptimizationR
     return order;
 }
 }  // namespace
-
-AnalyzeStates prepareAnalyzeStates(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
-    const Table coordinates = readTable(setup.coordinatesFile);
-    const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, setup.cutoffHz, setup.coordinatesFile, warnings);
-    // The frames: begin() at the last sample at or before the start, step()
-    // at every later row whose index in the (padded) states storage is a
-    // multiple of step_interval, end() at the last sample at or before the end.
-    const double start = std::max(setup.startTime, setup.initialTime), end = std::min(setup.endTime, setup.finalTime);
-    constexpr double kSlack = 1e-9;
-    const auto ns = traj.time.size();
-    Eigen::Index first = 0, last = -1;
-    for (Eigen::Index i = 0; i < ns; ++i) {
-        if (traj.time[i] <= start + kSlack) first = i;
-        if (traj.time[i] <= end + kSlack) last = i;
-    }
-    std::vector<Eigen::Index> rows;
-    for (Eigen::Index i = first; i <= last; ++i)
-        if (i == first || i == last || i % setup.stepInterval == 0) rows.push_back(i);
-    if (rows.empty() || traj.time[last] < start - kSlack)
-        throw Error(setup.setupFile + ": no coordinate sample between " + std::to_string(start) + " and " + std::to_string(end) + " s");
-    // The states are q and the coordinate spline's rate at each sample;
-    // StaticOptimization takes accelerations from a second spline fitted
-    // through those rates (not the coordinate spline's second derivative,
-    // which is the ID tool's path).
-    const int nc = traj.spline->getNumColumns();
-    Eigen::MatrixXd rates(ns, nc);
-    for (Eigen::Index i = 0; i < ns; ++i)
-        for (int c = 0; c < nc; ++c) rates(i, c) = traj.spline->calc(c, 1, traj.time[i]);
-    const NaturalSpline rateSpline(5, traj.time, rates);
-    const int n = model.getNumCoordinates();
-    const auto frames = static_cast<Eigen::Index>(rows.size());
-    AnalyzeStates out;
-    out.time.resize(frames);
-    out.q.resize(frames, n);
-    out.qd.resize(frames, n);
-    out.qdd.resize(frames, n);
-    for (Eigen::Index r = 0; r < frames; ++r) {
-        const Eigen::Index sample = rows[static_cast<std::size_t>(r)];
-        const double t = out.time[r] = traj.time[sample];
-        for (int c = 0; c < n; ++c) {
-            const int col = traj.splineColumn[static_cast<std::size_t>(c)];
-            out.q(r, c) = col < 0 ? model.coordinates[static_cast<std::size_t>(c)].defaultValue : traj.spline->calc(col, 0, t);
-            out.qd(r, c) = col < 0 ? 0.0 : rates(sample, col);
-            out.qdd(r, c) = col < 0 ? 0.0 : rateSpline.calc(col, 1, t);
-        }
-    }
-    return out;
-}
 
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings) {
     if (setup.replaceForceSet || !setup.useModelForceSet)

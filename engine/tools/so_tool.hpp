@@ -13,7 +13,7 @@
 
 #include "algorithm/static_optimization.hpp"
 #include "io/table_io.hpp"
-#include "parsers/setup/so_setup.hpp"
+#include "parsers/setup/analyze_setup.hpp"
 #include "tools/tool_support.hpp"
 #include "trial/so_problem.hpp"
 
@@ -41,14 +41,6 @@ struct StaticOptimizationRun {
     double solveSeconds = 0;  // muscle paths and the optimisation, not ID or file work
     int countUnconverged() const;
 };
-
-// The frames and states OpenSim's AnalyzeTool hands StaticOptimization:
-// q, q' and q'' of every model coordinate (model units), frames x coordinates.
-struct AnalyzeStates {
-    Eigen::VectorXd time;
-    Eigen::MatrixXd q, qd, qdd;
-};
-AnalyzeStates prepareAnalyzeStates(const Model& model, const StaticOptimizationSetup& setup, std::vector<std::string>* warnings = nullptr);
 
 StaticOptimizationRun runStaticOptimizationTool(const Model& model, const StaticOptimizationSetup& setup,
                                                 std::vector<std::string>* warnings = nullptr);

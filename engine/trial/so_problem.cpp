@@ -1,7 +1,7 @@
 #include "trial/so_problem.hpp"
 
 #include "common/error.hpp"
-#include "parsers/setup/so_setup.hpp"
+#include "parsers/setup/analyze_setup.hpp"
 
 namespace rtmsk {
 
@@ -10,8 +10,7 @@ std::vector<Actuator> bindActuators(const Model& model, std::vector<Actuator> ac
     return actuators;
 }
 
-StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
-                                                        const StaticOptimizationSettings& settings, std::vector<std::string>* warnings) {
+std::vector<Actuator> collectActuators(const Model& model, const std::vector<std::string>& actuatorFiles, std::vector<std::string>* warnings) {
     std::vector<Actuator> specs = readActuators(model.sourceFile);
     const auto isTaken = [&](const std::string& name) {
         for (const auto& m : model.muscles)
@@ -25,8 +24,14 @@ StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, cons
             if (!isTaken(spec.name)) specs.push_back(spec);
             else if (warnings) warnings->push_back(f + ": actuator '" + spec.name + "' is already in the model; the model's is kept (as OpenSim does)");
         }
-    if (model.muscles.empty() && specs.empty()) throw Error(model.sourceFile + " has no muscles and no actuators are given");
-    return StaticOptimizationProblem(model, bindActuators(model, std::move(specs)), settings);
+    return bindActuators(model, std::move(specs));
+}
+
+StaticOptimizationProblem makeStaticOptimizationProblem(const Model& model, const std::vector<std::string>& actuatorFiles,
+                                                        const StaticOptimizationSettings& settings, std::vector<std::string>* warnings) {
+    std::vector<Actuator> actuators = collectActuators(model, actuatorFiles, warnings);
+    if (model.muscles.empty() && actuators.empty()) throw Error(model.sourceFile + " has no muscles and no actuators are given");
+    return StaticOptimizationProblem(model, std::move(actuators), settings);
 }
 
 }  // namespace rtmsk

@@ -24,7 +24,7 @@
 #include "parsers/setup/imu_setup.hpp"
 #include "parsers/setup/ik_setup.hpp"
 #include "parsers/setup/scale_setup.hpp"
-#include "parsers/setup/so_setup.hpp"
+#include "parsers/setup/analyze_setup.hpp"
 #include "pipeline/config.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "plugins/natnet/natnet_protocol.hpp"

@@ -44,6 +44,8 @@ void OsimReader::load4x(const XMLElement* modelEl) {
             joint.childBody = childBody;
             joint.X_PF = X_PF;
             joint.X_BM = X_BM;
+            joint.parentFrameName = xml::lastPathComponent(childText(j, "socket_parent_frame"));
+            joint.childFrameName = xml::lastPathComponent(childText(j, "socket_child_frame"));
             const XMLElement* coordList = child(j, "coordinates");
             if (!coordList) coordList = objects(child(j, "CoordinateSet"));
             readJointBody(j, joint, coordList);

@@ -39,6 +39,8 @@ void OsimReader::loadLegacy(const XMLElement* modelEl) {
         joint.parentBody = requireBody(childText(j, "parent_body"), child(j, "parent_body") ? child(j, "parent_body") : j);
         joint.X_PF = offset(xml::childVec3(src_, j, "location_in_parent"), xml::childVec3(src_, j, "orientation_in_parent"));
         joint.X_BM = offset(xml::childVec3(src_, j, "location"), xml::childVec3(src_, j, "orientation"));
+        joint.parentFrameName = model_.bodies[static_cast<std::size_t>(joint.parentBody)].name + "_offset";
+        joint.childFrameName = bn + "_offset";
         readJointBody(j, joint, objects(child(j, "CoordinateSet")));
         addJoint(std::move(joint));
     }

@@ -1,4 +1,4 @@
-#include "parsers/setup/so_setup.hpp"
+#include "parsers/setup/analyze_setup.hpp"
 
 #include <filesystem>
 
@@ -10,12 +10,13 @@ namespace rtmsk {
 using tinyxml2::XMLElement;
 namespace fs = std::filesystem;
 
-StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
-    tinyxml2::XMLDocument doc;
-    const XMLElement* tool = &xml::loadToolElement(doc, path, "AnalyzeTool", "an analysis setup file");
+namespace {
+
+// The tool's common part, the AnalysisSet listed, and the analysis of `type`
+// that is on (its element, or null when there is none and `type` is given).
+const XMLElement* readToolInto(const XMLElement* tool, const std::string& path, AnalyzeToolSetup& s, const char* type) {
     const xml::Source src{path};
     const fs::path base = fs::absolute(fs::path(path)).parent_path();
-    StaticOptimizationSetup s;
     s.setupFile = path;
     s.toolName = xml::name(tool);
     s.modelFile = xml::resolveFile(base, xml::childText(tool, "model_file"));
@@ -25,29 +26,73 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
     s.resultsDirectory = xml::resolveFile(base, xml::childText(tool, "results_directory"));
     if (s.resultsDirectory.empty()) s.resultsDirectory = base.lexically_normal().string();
     s.coordinatesFile = xml::resolveFile(base, xml::childText(tool, "coordinates_file"));
+    s.statesFile = xml::resolveFile(base, xml::childText(tool, "states_file"));
+    s.speedsFile = xml::resolveFile(base, xml::childText(tool, "speeds_file"));
     s.externalLoadsFile = xml::resolveFile(base, xml::childText(tool, "external_loads_file"));
     s.cutoffHz = xml::childNumber(src, tool, "lowpass_cutoff_frequency_for_coordinates", -1.0);
     s.initialTime = xml::childNumber(src, tool, "initial_time", s.initialTime);
     s.finalTime = xml::childNumber(src, tool, "final_time", s.finalTime);
-    if (!xml::childText(tool, "states_file").empty())
-        throw makeError(path, xml::child(tool, "states_file")->GetLineNum(), "a <states_file> is not supported; give <coordinates_file>");
-    const XMLElement* so = nullptr;
+    const XMLElement* chosen = nullptr;
     if (const auto* objs = xml::child(xml::child(tool, "AnalysisSet"), "objects"))
-        for (const XMLElement* a = objs->FirstChildElement("StaticOptimization"); a && !so; a = a->NextSiblingElement("StaticOptimization"))
-            if (xml::boolean(src, xml::child(a, "on"), true)) so = a;
-    if (!so) throw makeError(path, tool->GetLineNum(), "the AnalysisSet holds no StaticOptimization that is on");
-    if (const auto* objs = xml::child(xml::child(tool, "AnalysisSet"), "objects"))
-        for (const XMLElement* a = objs->FirstChildElement(); a; a = a->NextSiblingElement())
-            if (a != so && xml::boolean(src, xml::child(a, "on"), true)) s.otherAnalyses.push_back(std::string(a->Name()) + " '" + xml::name(a) + "'");
-    s.startTime = xml::childNumber(src, so, "start_time", s.initialTime);
-    s.endTime = xml::childNumber(src, so, "end_time", s.finalTime);
-    s.stepInterval = static_cast<int>(xml::childNumber(src, so, "step_interval", 1.0));
-    if (s.stepInterval < 1) throw xml::errorAt(src, xml::child(so, "step_interval"), "<step_interval> must be at least 1");
+        for (const XMLElement* a = objs->FirstChildElement(); a; a = a->NextSiblingElement()) {
+            const AnalysisEntry entry{a->Name(), xml::name(a), xml::boolean(src, xml::child(a, "on"), true), a->GetLineNum()};
+            if (type && !chosen && entry.on && entry.type == type) chosen = a;
+            s.analyses.push_back(entry);
+        }
+    if (type && !chosen) throw makeError(path, tool->GetLineNum(), std::string("the AnalysisSet holds no ") + type + " that is on");
+    if (chosen) {
+        s.startTime = xml::childNumber(src, chosen, "start_time", s.initialTime);
+        s.endTime = xml::childNumber(src, chosen, "end_time", s.finalTime);
+        s.stepInterval = static_cast<int>(xml::childNumber(src, chosen, "step_interval", 1.0));
+        if (s.stepInterval < 1) throw xml::errorAt(src, xml::child(chosen, "step_interval"), "<step_interval> must be at least 1");
+    }
+    if (s.coordinatesFile.empty() && s.statesFile.empty())
+        throw makeError(path, tool->GetLineNum(), "no <coordinates_file> and no <states_file>: the analysis has no motion");
+    return chosen;
+}
+
+}  // namespace
+
+AnalyzeToolSetup readAnalyzeToolSetup(const std::string& path) {
+    tinyxml2::XMLDocument doc;
+    AnalyzeToolSetup s;
+    readToolInto(&xml::loadToolElement(doc, path, "AnalyzeTool", "an analysis setup file"), path, s, nullptr);
+    return s;
+}
+
+StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
+    tinyxml2::XMLDocument doc;
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "AnalyzeTool", "an analysis setup file");
+    const xml::Source src{path};
+    StaticOptimizationSetup s;
+    const XMLElement* so = readToolInto(tool, path, s, "StaticOptimization");
+    if (!s.statesFile.empty())
+        throw makeError(path, xml::child(tool, "states_file")->GetLineNum(),
+                        "a <states_file> is not supported by static optimisation (it needs accelerations); give <coordinates_file>");
+    for (const AnalysisEntry& a : s.analyses)
+        if (a.on && !(a.type == "StaticOptimization" && a.line == so->GetLineNum())) s.otherAnalyses.push_back(a.type + " '" + a.name + "'");
     s.activationExponent = xml::childNumber(src, so, "activation_exponent", 2.0);
     if (!(s.activationExponent > 1)) throw xml::errorAt(src, xml::child(so, "activation_exponent"), "<activation_exponent> must exceed 1");
     s.useMusclePhysiology = xml::boolean(src, xml::child(so, "use_muscle_physiology"), true);
     s.useModelForceSet = xml::boolean(src, xml::child(so, "use_model_force_set"), true);
-    if (s.coordinatesFile.empty()) throw makeError(path, tool->GetLineNum(), "no <coordinates_file>");
+    return s;
+}
+
+JointReactionSetup readJointReactionSetup(const std::string& path) {
+    tinyxml2::XMLDocument doc;
+    const XMLElement* tool = &xml::loadToolElement(doc, path, "AnalyzeTool", "an analysis setup file");
+    JointReactionSetup s;
+    const XMLElement* jr = readToolInto(tool, path, s, "JointReaction");
+    s.analysisName = xml::name(jr);
+    if (s.analysisName.empty()) s.analysisName = "JointReaction";
+    s.forcesFile = xml::resolveFile(fs::absolute(fs::path(path)).parent_path(), xml::childText(jr, "forces_file"));
+    // Empty lists keep OpenSim's defaults (ALL, child, ground).
+    const auto list = [&](const char* tag, std::vector<std::string>& out) {
+        if (auto v = text::splitWhitespace(xml::childText(jr, tag)); !v.empty()) out = std::move(v);
+    };
+    list("joint_names", s.jointNames);
+    list("apply_on_bodies", s.onBodies);
+    list("express_in_frame", s.inFrames);
     return s;
 }
 
