@@ -18,7 +18,13 @@
 #include "tools/id_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "algorithm/joint_reaction.hpp"
+#include "multibody/geometry_path.hpp"
 #include "reference/simbody_inverse_dynamics.hpp"
+#include "reference/simbody_joint_reaction.hpp"
+#include "tools/analyze_states.hpp"
+#include "trial/joint_reactions.hpp"
+#include "trial/so_problem.hpp"
 #include "bench_support.hpp"
 #include "case_j.hpp"
 #include "machine_info.hpp"
@@ -26,9 +32,82 @@
 using namespace rtmsk;
 using Clock = std::chrono::steady_clock;
 
+namespace {
+
+// Joint reactions of every joint of the tutorial's gait2392 (case U), with
+// its static optimisation's forces: rtmsk's calcJointReactions (the muscles'
+// path loads, forward dynamics, the reactions) against Simbody given the
+// same body loads and generalized forces (its own forward dynamics, then
+// calcMobilizerReactionForces), frame by frame in the same run.
+void benchJointReactions(const std::string& dir, int frames) {
+    const std::string u = dir + "/opensim-models/Tutorials/Estimating_Joint_Reaction_Loads/";
+    JointReactionSetup setup = readJointReactionSetup(u + "setup_JointReaction.xml");
+    setup.modelFile = u + "subject01_simbody_adjusted_StaticOp.osim";
+    setup.forcesFile = u + "OutputReference/ResultsStaticOptimization/subject01_StaticOptimization_force.sto";
+    const Model model = loadOsimModel(setup.modelFile);
+    const AnalyzeStates states = prepareAnalyzeStates(model, setup);
+    const Table forces = readTable(setup.forcesFile);
+    const std::vector<Actuator> actuators = collectActuators(model, setup.forceSetFiles, nullptr);
+    const JointReactionProblem problem(model, actuators, bindJointReactions(model, {"ALL"}, {"child"}, {"ground"}, nullptr));
+    JointReactionData data(problem);
+    SimbodyJointReaction simbody(model);
+    std::vector<Eigen::VectorXd> Q, QD, MF, AF;
+    for (Eigen::Index r = 0; r < states.time.size(); ++r) {
+        Eigen::VectorXd muscles(static_cast<Eigen::Index>(model.muscles.size())), acts(static_cast<Eigen::Index>(actuators.size()));
+        for (std::size_t m = 0; m < model.muscles.size(); ++m) muscles[static_cast<Eigen::Index>(m)] = forces.data(r, forces.findColumn(model.muscles[m].name));
+        for (std::size_t a = 0; a < actuators.size(); ++a) acts[static_cast<Eigen::Index>(a)] = forces.data(r, forces.findColumn(actuators[a].name));
+        Q.push_back(states.q.row(r).transpose()), QD.push_back(states.qd.row(r).transpose()), MF.push_back(muscles), AF.push_back(acts);
+    }
+    std::vector<double> ours, paths, givenLoads, reference;
+    JointReactionData given(problem);
+    const Eigen::VectorXd noMuscles = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.muscles.size())),
+                          noActuators = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(actuators.size()));
+    std::vector<AppliedLoad> bodyLoads;
+    bodyLoads.reserve(64);
+    std::vector<SimbodyReaction> simbodyReactions;
+    Eigen::VectorXd qddot, mobility = Eigen::VectorXd::Zero(model.getNumCoordinates());
+    KinematicsData kin(model);
+    std::vector<AppliedLoad> pathLoads;
+    pathLoads.reserve(4096);
+    double worst = 0;
+    for (int f = 0; f < frames; ++f) {
+        const std::size_t k = static_cast<std::size_t>(f) % Q.size();
+        auto s = Clock::now();
+        calcJointReactions(problem, data, Q[k], QD[k], MF[k], AF[k], {});
+        ours.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+        // Of which the muscles' path loads alone (the poses, then every path).
+        s = Clock::now();
+        calcPositionKinematics(model, kin, Q[k], true);
+        pathLoads.clear();
+        for (std::size_t m = 0; m < model.muscles.size(); ++m)
+            addPathTensionLoads(model, model.paths[static_cast<std::size_t>(model.muscles[m].path)], kin, Q[k], MF[k][static_cast<Eigen::Index>(m)],
+                                pathLoads, mobility);
+        paths.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+        // Given the body loads as Simbody is given them (the muscles' and actuators' summed per body): forward dynamics and reactions alone.
+        bodyLoads.assign(data.getBodyLoads().begin(), data.getBodyLoads().end());
+        s = Clock::now();
+        calcJointReactions(problem, given, Q[k], QD[k], noMuscles, noActuators, bodyLoads);
+        givenLoads.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+        s = Clock::now();
+        simbody.calcReactions(Q[k], QD[k], data.getBodyLoads(), data.getMobilityForces(), simbodyReactions, qddot);
+        reference.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
+        for (std::size_t j = 0; j < model.joints.size(); ++j) worst = std::max(worst, (data.getJointLoads()[j].forceInGround - simbodyReactions[j].force).norm());
+    }
+    const bench::Stats a = bench::summarize(ours), p = bench::summarize(paths), g = bench::summarize(givenLoads), b = bench::summarize(reference);
+    std::printf("\njoint reactions, every joint of gait2392 (case U: 92 muscles, 6 residual actuators, the tutorial's forces), %d frames\n", frames);
+    std::printf("  rtmsk calcJointReactions (path loads, forward dynamics, reactions)  median %6.2f us  p99 %6.2f us\n", a.median, a.p99);
+    std::printf("    of which the muscles' path loads (poses and 92 paths)             median %6.2f us  p99 %6.2f us\n", p.median, p.p99);
+    std::printf("  rtmsk given the same body loads as Simbody (forward dynamics, reactions) median %6.2f us  p99 %6.2f us\n", g.median, g.p99);
+    std::printf("  Simbody: same loads, realize(Acceleration), calcMobilizerReactionForces  median %6.2f us  p99 %6.2f us\n", b.median, b.p99);
+    std::printf("  speed-up (median) %.1fx on the same loads, %.1fx with the path loads; largest |reaction force difference| %.2e N\n",
+                b.median / g.median, b.median / a.median, worst);
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
     return bench::runBenchmark(
-        argc, argv, "inverse dynamics of gait2392 (case J) against Simbody's residual forces, and the real-time filter",
+        argc, argv, "inverse dynamics of gait2392 (case J) against Simbody's residual forces, joint reactions (case U) against its mobilizer reactions, and the real-time filter",
         {{"--frames", "10000", "frames timed"}, bench::kPinOption}, [&](const bench::CommandLine& args) {
             const int frames = args.getInt("--frames");
             const std::string dir = bench::findDataDir();
@@ -71,6 +150,8 @@ int main(int argc, char** argv) {
             std::printf("  Simbody residual forces (OpenSim's way)  median %6.2f us  p99 %6.2f us  mean %6.2f us\n", sb.median, sb.p99,
                         sb.mean);
             std::printf("  speed-up (median) %.1fx; largest |tau difference| %.2e\n", sb.median / sa.median, maxDiff);
+
+            benchJointReactions(dir, frames);
 
             for (bool variable : {false, true}) {
                 const int channels = 23, samples = 200000;

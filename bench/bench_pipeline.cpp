@@ -10,12 +10,17 @@
 //      same run the floor: the layout's hand-offs x the one-way wake of a
 //      sleeping process at that rate, plus the IK solve; the ratio to it is
 //      the figure to quote, beside the stages' CPU use.
+//  (b2) the feedback chain: IK -> ID -> static optimisation -> joint
+//      reactions -> a reader, gait2392 at 200 Hz in the default layout with
+//      1 and 2 IK workers, against the floor rtmsk latency measures (the
+//      hand-offs' wakes + the IK solve + SO's and the reactions' own work);
+//      with --only latency after (b), or alone with --only chain.
 //  (c) paced throughput: the replay paced at rising rates (2 IK workers,
 //      gait2392 with plates, the recorder writing every frame), each for
 //      --seconds, the dropped and lost frames counted: the highest rate
 //      without a drop is the pipeline's sustained throughput.
 //   bench_pipeline [--seconds 10] [--max-workers 4] [--soak-minutes 0]
-//                  [--only throughput|latency|paced] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
+//                  [--only throughput|latency|chain|paced] [--cpus 2,3,4,5,6,7,8] [--wait sleep|spin]
 //                  [--readers 4]
 // --soak-minutes 10 runs the 2 kHz case for that long (the no-loss soak).
 // --cpus pins the latency run's stages, in the order acquisition, IK worker 0,
@@ -57,8 +62,9 @@ struct Placement {
 };
 
 // layout: layout.processes' name ("isolated", "fused", "fused_with_recorder", "fused_with_ik"); empty: the default.
+// extra: more sections, as TOML text.
 std::string writeConfig(const std::string& name, bool rajagopal, int workers, double speed, long long frames,
-                        const Placement& placement = {}, const std::string& layout = "") {
+                        const Placement& placement = {}, const std::string& layout = "", const std::string& extra = "") {
     const std::string d = rtmsk::bench::findDataDir();
     const std::string g = d + "/opensim-models/Pipelines/Gait2392_Simbody/";
     const std::string r = d + "/opensim-models_c71a184/Pipelines/Rajagopal/";
@@ -72,6 +78,7 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
     if (!rajagopal) f << "external_loads = \"" << g << "subject01_walk1_grf.xml\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n";
     f << "[filter]\ncutoff_hz = 6\n[channels]\ncapacity = 4096\n[output]\ndirectory = \"/tmp/rtmsk_bench_" << name << "_out\"\n";
     if (placement.spin) f << "[realtime]\nwait = \"spin\"\n";
+    f << extra;
     if (!layout.empty()) f << "[layout]\nprocesses = \"" << layout << "\"\n";
     if (!placement.cpus.empty()) {
         const auto& c = placement.cpus;
@@ -93,6 +100,9 @@ std::string writeConfig(const std::string& name, bool rajagopal, int workers, do
     return path;
 }
 
+void measureLayouts(const Placement& placement, double seconds, double soakMinutes, int readers);
+void measureFeedbackChain(const Placement& placement, double seconds, int readers);
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -101,13 +111,13 @@ int main(int argc, char** argv) {
         {{"--seconds", "10", "seconds per run"},
          {"--max-workers", "4", "throughput with 1 to this many IK workers"},
          {"--soak-minutes", "0", "a soak at 200 Hz this long after the rest, 0 for none"},
-         {"--only", "", "throughput, latency or paced (none: all)"},
+         {"--only", "", "throughput, latency, chain (the feedback chain's latency alone) or paced (none: all)"},
          {"--cpus", "", "pin the stages to these CPUs, a comma-separated list (none: not pinned)"},
          {"--wait", "sleep", "sleep or spin: realtime.wait for the runs"},
          {"--readers", "0", "feedback readers taking every frame in the latency runs"}});
     const double seconds = args.getNumber("--seconds"), soakMinutes = args.getNumber("--soak-minutes");
     const int maxWorkers = args.getInt("--max-workers"), readers = args.getInt("--readers");
-    const std::string only = args.getChoice("--only", {"", "throughput", "latency", "paced"});
+    const std::string only = args.getChoice("--only", {"", "throughput", "latency", "chain", "paced"});
     Placement placement;
     placement.spin = args.getChoice("--wait", {"sleep", "spin"}) == "spin";
     if (!std::regex_match(args.getText("--cpus"), std::regex("([0-9]+(,[0-9]+)*)?"))) {
@@ -135,7 +145,7 @@ int main(int argc, char** argv) {
         std::printf("  sustained without a drop: %.0f frames/s\n", sustained);
         return 0;
     }
-    if (only != "latency") {
+    if (only != "latency" && only != "chain") {
         std::printf("\n(a) throughput, replay as fast as possible (frames/s, first acquired to last ID done)\n");
         std::printf("  %-46s", "model \\ IK workers (layout: the default)");
         for (int w = 1; w <= maxWorkers; ++w) std::printf(" %9d", w);
@@ -155,10 +165,18 @@ int main(int argc, char** argv) {
             }
     }
     if (only == "throughput") return 0;
+    if (only != "chain") measureLayouts(placement, seconds, soakMinutes, readers);
+    measureFeedbackChain(placement, seconds, readers);
+    return 0;
+}
+
+namespace {
+
+void measureLayouts(const Placement& placement, double seconds, double soakMinutes, int readers) {
     std::printf(
         "\n(b) end-to-end latency, acquisition stamp -> ID done, gait2392 with 2 plates, %s, waits: %s;\n"
         "    each layout of stages per process (layout.processes) and number of IK workers (w) in turn at each rate; the floor is\n"
-        "    the layout's hand-offs x the one-way wake of a sleeping process measured in the same run, + the IK solve; CPU: the\n"
+        "    the layout's hand-offs x the one-way wake of a sleeping process measured in the same run, + the IK solve's p50; CPU: the\n"
         "    stages' CPU time / wall time\n",
         placement.cpus.empty() ? "not pinned" : "pinned", placement.spin ? "busy-spin" : "spin then futex");
     std::printf("  %-20s %2s %6s %3s %8s %8s %8s %8s %8s %7s %7s %6s %8s\n", "layout", "w", "Hz", "rd", "p50 us", "p99 us", "p99.9 us",
@@ -177,12 +195,42 @@ int main(int argc, char** argv) {
                                                        secs, attached);
                 const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
                 std::printf("  %-20s %2d %6.0f %3d %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %6.2f %4.0f/%.0f\n", l.name, l.workers, rate,
-                            attached, e2e.p50, e2e.p99, e2e.p999, e2e.max, rtmsk::bench::findNumber(out, "the IK solve = ([0-9.]+) us"),
+                            attached, e2e.p50, e2e.p99, e2e.p999, e2e.max, rtmsk::bench::findNumber(out, "= ([0-9.]+) us; end-to-end"),
                             rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"),
                             rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"),
                             rtmsk::bench::findNumber(out, "stages' CPU ([0-9.]+) cores"),
                             rtmsk::bench::findNumber(out, "dropped ([0-9]+),"), rtmsk::bench::findNumber(out, "lost ([0-9]+),"));
                 std::fflush(stdout);
             }
-    return 0;
 }
+
+// The feedback chain a lab runs for knee-load biofeedback: IK -> ID ->
+    // static optimisation -> joint reactions (every joint) and knee contact
+// -> a reader, in the default layout, at 200 Hz; the floor adds the
+// solvers' own work (rtmsk latency names each).
+void measureFeedbackChain(const Placement& placement, double seconds, int readers) {
+    std::printf("\n(b2) the feedback chain IK -> ID -> SO -> joint reactions -> %d reader(s), gait2392 with its 92 muscles and 23 reserves, "
+                "the default layout, 200 Hz\n", std::max(1, readers));
+    std::printf("  %2s %8s %8s %8s %8s %8s %8s %8s %8s %7s %7s %10s %10s %9s %6s %8s\n", "w", "p50 us", "p99 us", "p99.9 us", "max us", "IK us", "SO us",
+                "JR us", "floor us", "p50/fl", "p99/fl", "reader p50", "reader p99", "rd p50/fl", "CPU", "drop/lost");
+    const std::string reactions = "[muscles]\nenabled = true\nreserves = \"" + rtmsk::bench::findDataDir() +
+                                  "/opensim46/caseJ_so/subject01_SO_Actuators.xml\"\n[joint_reactions]\njoints = \"all\"\n"
+                                  "knee_contact = [\"knee_r\", \"knee_l\"]\n";
+    for (int workers : {1, 2}) {
+        const std::string out = measureLatency(writeConfig("chain" + std::to_string(workers), false, workers, 200.0 / 60.0,
+                                                           static_cast<long long>(200 * seconds), placement, "", reactions),
+                                               seconds, std::max(1, readers));
+        const rtmsk::bench::SpanRow e2e = rtmsk::bench::findSpan(out, "end_to_end_us");
+        std::printf("  %2d %8.1f %8.1f %8.1f %8.1f %8.1f %8.1f %8.1f %8.1f %7.2f %7.2f %10.1f %10.1f %9.2f %6.2f %4.0f/%.0f\n", workers, e2e.p50, e2e.p99, e2e.p999,
+                    e2e.max, rtmsk::bench::findNumber(out, "the IK solve ([0-9.]+) us"), rtmsk::bench::findNumber(out, "static optimisation ([0-9.]+) us"),
+                    rtmsk::bench::findNumber(out, "joint reactions ([0-9.]+) us"), rtmsk::bench::findNumber(out, "= ([0-9.]+) us; end-to-end"),
+                    rtmsk::bench::findNumber(out, "end-to-end p50 is ([0-9.]+) x"), rtmsk::bench::findNumber(out, "floor, p99 ([0-9.]+) x"),
+                    rtmsk::bench::findNumber(out, "frames\\): p50 ([0-9.]+) us"), rtmsk::bench::findNumber(out, "frames\\): p50 [0-9.]+ us, p99 ([0-9.]+) us"),
+                    rtmsk::bench::findNumber(out, "p50 ([0-9.]+) x the floor with the reader's hand-off"),
+                    rtmsk::bench::findNumber(out, "stages' CPU ([0-9.]+) cores"), rtmsk::bench::findNumber(out, "dropped ([0-9]+),"),
+                    rtmsk::bench::findNumber(out, "lost ([0-9]+),"));
+        std::fflush(stdout);
+    }
+}
+
+}  // namespace

@@ -6,9 +6,18 @@
 // a whole ring behind has been lapped: it skips to the oldest frame still
 // there and counts what it lost. A torn frame is never returned. Frames are T,
 // or T followed by arrays whose size is fixed when the ring is created.
+//
+// Readers that map the ring read-only cannot announce in its control block
+// that they sleep, so the ring has a companion segment,
+// "<channel>-asleep", one word its readers map read-write and count
+// themselves in while they sleep; the writer wakes them when it is non-zero.
+// It holds nothing else: a reader that scribbles on it costs the writer at
+// worst a futex wake per frame, or itself its prompt wake-up (it then polls
+// in 2 ms slices, as a reader does when the companion cannot be mapped).
 #include <atomic>
 #include <cstdint>
 #include <new>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -31,6 +40,11 @@ public:
         alignas(64) std::atomic<std::uint64_t> head{0};  // positions published so far
         WakeBlock dataReady;
     };
+    // The companion segment's one word: read-only readers asleep on dataReady.
+    struct alignas(64) ReadersAsleep {
+        std::atomic<std::uint32_t> count{0};
+    };
+    static std::string getAsleepChannel(const std::string& channel) { return channel + "-asleep"; }
 
     static BroadcastRing create(const std::string& instance, const std::string& channel, std::uint32_t capacity,
                                 std::uint32_t frameBytes = sizeof(T), const CreateOptions& o = {}) {
@@ -41,6 +55,11 @@ public:
         new (seg.updPayload()) Control{};
         BroadcastRing r(std::move(seg), frameBytes);
         for (std::uint32_t i = 0; i < capacity; ++i) new (&r.headAt(i)) SlotHead{};
+        Segment asleep = Segment::create(instance, getAsleepChannel(channel), Geometry{ChannelKind::ReadersAsleep, 1, sizeof(ReadersAsleep)},
+                                         asleepFingerprint(), o);
+        new (asleep.updPayload()) ReadersAsleep{};
+        asleep.publishLayout();
+        r.useAsleep(std::move(asleep));
         r.segment_.publishLayout();
         return r;
     }
@@ -49,14 +68,26 @@ public:
     static BroadcastRing attachWriter(const std::string& instance, const std::string& channel, std::uint32_t frameBytes = sizeof(T)) {
         BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, fingerprint(frameBytes), Access::ReadWrite), frameBytes);
         r.writePos_ = r.control().head.load(std::memory_order_acquire);
+        r.useAsleep(Segment::attach(instance, getAsleepChannel(channel), ChannelKind::ReadersAsleep, asleepFingerprint(), Access::ReadWrite));
         return r;
     }
     static BroadcastRing attachReader(const std::string& instance, const std::string& channel, Access access = Access::ReadOnly,
                                       std::uint32_t frameBytes = sizeof(T)) {
         BroadcastRing r(Segment::attach(instance, channel, ChannelKind::Broadcast, fingerprint(frameBytes), access), frameBytes);
         r.cursor_ = r.control().head.load(std::memory_order_acquire);  // start at the newest frame
+        if (access == Access::ReadOnly) try {
+                r.useAsleep(Segment::attach(instance, getAsleepChannel(channel), ChannelKind::ReadersAsleep, asleepFingerprint(), Access::ReadWrite));
+            } catch (const std::exception&) {
+                // No companion (removed, or not this user's to write): woken by polling instead.
+            }
         return r;
     }
+    // The creator's companion goes with it; the ring's own name its creator's owner removes (Segment::unlink).
+    ~BroadcastRing() {
+        if (asleep_ && asleep_->isCreator()) asleep_->unlink();
+    }
+    BroadcastRing(BroadcastRing&&) noexcept = default;
+    BroadcastRing& operator=(BroadcastRing&&) noexcept = default;
 
     // ---- writer (never waits) -------------------------------------------------
     T& claim() {
@@ -74,7 +105,7 @@ public:
         ++writePos_;
         // SYNC POINT: release pairs with the reader's acquire load of head.
         control().head.store(writePos_, std::memory_order_release);
-        notify(control().dataReady);
+        notify(control().dataReady, readersAsleep_);
         warmSlot(slotAt(writePos_), slotBytes_);
     }
     // Writer: another process wrote since this one last did (the writer's
@@ -123,8 +154,13 @@ public:
     }
     [[nodiscard]] bool read(T& out, WaitStrategy w, std::uint64_t deadlineNs = 0) {
         bool got = false;
-        waitUntil(control().dataReady, w, deadlineNs, [&] { return got = tryRead(out) == ReadStatus::Ok; }, segment_.isReadOnly());
+        waitForData(w, deadlineNs, [&] { return got = tryRead(out) == ReadStatus::Ok; });
         return got;
+    }
+    // Reader: waits until ready() (tryRead or tryPeek found a frame) or the deadline, as read() does.
+    template <class Ready>
+    bool waitForData(WaitStrategy w, std::uint64_t deadlineNs, Ready ready) {
+        return waitUntil(control().dataReady, w, deadlineNs, ready, segment_.isReadOnly(), -1, segment_.isReadOnly() ? readersAsleep_ : nullptr);
     }
     // Zero-copy form of tryRead: the next frame in place, and its position.
     // The writer reuses the slot one ring later, so whoever keeps the pointer
@@ -162,6 +198,8 @@ public:
         if (head > cursor_ + 1) cursor_ = head - 1;
     }
     WakeBlock& updDataReady() { return control().dataReady; }
+    // A read-only reader wakes as soon as a frame is published (else within 2 ms: the companion could not be mapped).
+    bool isWokenPromptly() const { return readersAsleep_ != nullptr; }
     std::uint64_t getLost() const { return lost_; }
     std::uint32_t getFrameBytes() const { return frameBytes_; }
     std::uint64_t getCursor() const { return cursor_; }
@@ -171,6 +209,12 @@ private:
     static constexpr int kMaxRetries = 64;
     static std::uint32_t slotBytesFor(std::uint32_t frameBytes) { return sizeof(SlotHead) + roundUpToCacheLine(frameBytes); }
     static AbiFingerprint fingerprint(std::uint32_t frameBytes) { return makeFingerprint<T>(frameBytes, slotBytesFor(frameBytes), 64); }
+    static AbiFingerprint asleepFingerprint() { return makeFingerprint<ReadersAsleep>(sizeof(ReadersAsleep), sizeof(ReadersAsleep), 64); }
+    void useAsleep(Segment s) {
+        checkGeometry(s.getName(), s.getHeader().geometry, sizeof(ReadersAsleep), 0, false);
+        asleep_ = std::make_unique<Segment>(std::move(s));
+        readersAsleep_ = &static_cast<ReadersAsleep*>(asleep_->updPayload())->count;
+    }
     BroadcastRing(Segment s, std::uint32_t frameBytes)
         : segment_(std::move(s)), capacity_(segment_.getHeader().geometry.capacity), mask_(capacity_ - 1), frameBytes_(frameBytes),
           slotBytes_(slotBytesFor(frameBytes)) {
@@ -187,6 +231,8 @@ private:
     SlotHead& headAt(std::uint64_t position) { return *reinterpret_cast<SlotHead*>(slotAt(position)); }
     T& frameAt(std::uint64_t position) { return *reinterpret_cast<T*>(slotAt(position) + sizeof(SlotHead)); }
     Segment segment_;
+    std::unique_ptr<Segment> asleep_;                       // the companion (none: a reader that polls; moved: the new owner's)
+    std::atomic<std::uint32_t>* readersAsleep_ = nullptr;  // its word, in its mapping
     std::uint32_t capacity_, mask_, frameBytes_, slotBytes_;
     std::uint64_t writePos_ = 0, cursor_ = 0, lost_ = 0;
 };

@@ -31,6 +31,7 @@ const char* toString(ChannelKind kind) {
         case ChannelKind::WorkQueue: return "work-distribution queue";
         case ChannelKind::LatestValue: return "latest-value slot";
         case ChannelKind::Baton: return "baton";
+        case ChannelKind::ReadersAsleep: return "broadcast readers' sleep count";
     }
     return "unknown channel";
 }

@@ -26,7 +26,7 @@ namespace rtmsk::shm {
 inline constexpr std::uint64_t kMagic = 0x6b736d7472746d72ull;  // "rmtrtmsk"
 inline constexpr std::uint32_t kLayoutVersion = 2;  // 2: a queue wakes its consumers by their bit (WakeBlock::asleepMask)
 
-enum class ChannelKind : std::uint32_t { Spsc = 1, Broadcast = 2, WorkQueue = 3, LatestValue = 4, Baton = 5 };
+enum class ChannelKind : std::uint32_t { Spsc = 1, Broadcast = 2, WorkQueue = 3, LatestValue = 4, Baton = 5, ReadersAsleep = 6 };
 const char* toString(ChannelKind kind);
 
 // What both sides must agree on, byte for byte, to share frames.

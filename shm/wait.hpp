@@ -45,11 +45,15 @@ inline long futexWakeBitset(std::atomic<std::uint32_t>& word, int count, std::ui
     return syscall(SYS_futex, reinterpret_cast<std::uint32_t*>(&word), FUTEX_WAKE_BITSET, count, nullptr, nullptr, bitset);
 }
 
-// Writer side: after publishing. A syscall only when somebody sleeps.
-inline void notify(WakeBlock& w) {
+// Writer side: after publishing. A syscall only when somebody sleeps: a
+// waiter of the channel itself, or one of the read-only waiters counted in
+// `readOnlySleepers` (which cannot write the channel's block).
+inline void notify(WakeBlock& w, const std::atomic<std::uint32_t>* readOnlySleepers = nullptr) {
     // SYNC POINT: release pairs with the acquire load of `word` in waitUntil.
     w.word.fetch_add(1, std::memory_order_release);
-    if (w.sleepers.load(std::memory_order_seq_cst) != 0) futexWake(w.word, 0x7fffffff);
+    // SYNC POINT: seq_cst pairs with the sleepers' seq_cst increments in waitUntil (each side sees the other's write or its effect).
+    if (w.sleepers.load(std::memory_order_seq_cst) != 0 || (readOnlySleepers && readOnlySleepers->load(std::memory_order_seq_cst) != 0))
+        futexWake(w.word, 0x7fffffff);
 }
 
 // As notify(), for a queue whose every item one consumer takes: wakes one
@@ -86,12 +90,15 @@ inline void cpuRelax() { __builtin_ia32_pause(); }
 
 // Waits until ready() or the deadline (monotonic ns; 0 = forever). ready() may
 // consume what it finds (take a frame): once it returns true it is not called again.
-// A read-only observer cannot announce itself as a sleeper (its mapping is
-// read-only), so it sleeps in bounded 2 ms slices and re-checks.
+// A read-only observer cannot announce itself in the block (its mapping is
+// read-only): it counts itself in `readOnlySleepers` (a word of its own
+// the writer reads, broadcast_ring.hpp), or without one sleeps in bounded
+// 2 ms slices and re-checks, seen up to 2 ms late.
 // consumer >= 0: the waiter is that consumer of a queue (0..31), woken on
 // its own by notifyLowestSleeper.
 template <class Ready>
-bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Ready ready, bool readOnly = false, int consumer = -1) {
+bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Ready ready, bool readOnly = false, int consumer = -1,
+               std::atomic<std::uint32_t>* readOnlySleepers = nullptr) {
     for (;;) {
         if (strategy == WaitStrategy::BusySpin) {
             for (int i = 0; i < (1 << 30); ++i) {
@@ -114,8 +121,9 @@ bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Re
         if (strategy == WaitStrategy::BusySpin) continue;
         const std::uint32_t seen = w.word.load(std::memory_order_acquire);
         const std::uint32_t bit = consumer >= 0 ? 1u << consumer : 0;
+        std::atomic<std::uint32_t>* const announced = readOnly ? readOnlySleepers : &w.sleepers;
         if (bit) w.asleepMask.fetch_or(bit, std::memory_order_seq_cst);
-        else if (!readOnly) w.sleepers.fetch_add(1, std::memory_order_seq_cst);
+        else if (announced) announced->fetch_add(1, std::memory_order_seq_cst);
         // Re-check after announcing ourselves, so a publish in between is not
         // missed. ready() may consume (take a frame), so a true here must be returned.
         const bool readyNow = ready();
@@ -126,7 +134,7 @@ bool waitUntil(WakeBlock& w, WaitStrategy strategy, std::uint64_t deadlineNs, Re
             else futexWait(w.word, seen, slice);
         }
         if (bit) w.asleepMask.fetch_and(~bit, std::memory_order_seq_cst);
-        else if (!readOnly) w.sleepers.fetch_sub(1, std::memory_order_seq_cst);
+        else if (announced) announced->fetch_sub(1, std::memory_order_seq_cst);
         if (readyNow) return true;
     }
 }

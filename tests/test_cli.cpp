@@ -242,7 +242,13 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
     const std::string csv = readText((dir / "report" / "latency.csv").string());
     long rows = 0;
     for (char ch : csv) rows += ch == '\n';
-    EXPECT_EQ(rows, 1 + 4 * (9 + 3)) << csv;  // header; per run 9 spans, the wake hop, the floor and the stages' CPU
+    EXPECT_EQ(rows, 1 + 4 * (10 + 4)) << csv;  // header; per run 10 spans, the reader's end to end, the wake hop, the floor and the stages' CPU
+    EXPECT_NE(csv.find("pipeline,200,reader_end_to_end_us,"), std::string::npos) << csv;
+    // The reader is woken when a frame is published: it holds each well within the 2 ms a polling reader would lose.
+    std::smatch reader;
+    ASSERT_TRUE(std::regex_search(o.text, reader, std::regex("at the readers \\(the first stamp to a feedback reader's wake-up with the frame, [0-9]+ frames\\): p50 ([0-9.]+) us")))
+        << o.text;
+    EXPECT_LT(std::stod(reader[1]), 1000.0) << o.text;
     for (const char* run : {"pipeline_200hz", "other_200hz", "pipeline_500hz", "other_500hz"})
         EXPECT_TRUE(fs::exists(dir / "report" / run / "end_to_end.svg")) << run;
     std::ofstream(dir / "replay.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \"walk.trc\"\n";

@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <optional>
@@ -59,12 +60,12 @@ std::vector<SeenFrame> readAll(Reader& reader) {
     return seen;
 }
 
-pid_t startPython(const std::string& instance, const std::string& out, double hold = 0) {
+pid_t startPython(const std::string& instance, const std::string& out, double hold = 0, const char* field = "q") {
     const pid_t pid = fork();
     if (pid == 0) {
         setenv("PYTHONPATH", PYTHON_MODULE_DIR, 1);
         const std::string holdText = std::to_string(hold);
-        execl(PYTHON_EXE, "python3", TEST_SOURCE_DIR "/client/python_reader.py", instance.c_str(), out.c_str(), holdText.c_str(),
+        execl(PYTHON_EXE, "python3", TEST_SOURCE_DIR "/client/python_reader.py", instance.c_str(), out.c_str(), holdText.c_str(), field,
               static_cast<char*>(nullptr));
         _exit(127);
     }
@@ -149,6 +150,82 @@ TEST(Client, CppAndPythonReadersSeeTheRecordersFramesInOrderWithLabels) {
     expectSameAsRecorder(pySeen, recorded, cppUnits, "Python reader");
     std::printf("recorder %lld frames; C++ reader saw %zu, Python reader saw %zu (from attaching to the end, none missed)\n",
                 static_cast<long long>(recorded.time.size()), cppSeen.size(), pySeen.size());
+}
+
+// [joint_reactions]: the C API and the Python reader see each frame's joint
+// reactions and knee contacts, by name, as the recorder wrote them.
+TEST(Client, CAndPythonReadersSeeJointReactionsAndKneeContactsByName) {
+    const std::string dir = tempDir("client_reactions");
+    const std::string instance = "cr" + std::to_string(getpid());
+    const std::string pythonOut = dir + "/python.txt";
+    struct CFrame {
+        double time;
+        std::vector<double> values;  // reactions, then contacts
+    };
+    std::vector<CFrame> cSeen;
+    std::vector<std::string> cNames;
+    int hipIndex = -2, lateralIndex = -2, absent = -2;
+    pid_t python = -1;
+    const std::string sections = "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") +
+                                 "\"\n[joint_reactions]\njoints = [\"hip_r\", \"knee_l\"]\nknee_contact = \"knee_l\"\n";
+    const RunResult run = runPipeline(writeConfig(dir, instance, 1, "1", sections), [&] {
+        python = startPython(instance, pythonOut, 0, "reactions");
+        char error[256] = {};
+        rtmsk_client* c = nullptr;
+        for (int i = 0; i < 10000 && !c; ++i)
+            if (!(c = rtmsk_client_open(instance.c_str(), error, sizeof error))) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        ASSERT_NE(c, nullptr) << error;
+        for (std::uint32_t r = 0; r < rtmsk_client_num_reactions(c); ++r) cNames.push_back(rtmsk_client_reaction_name(c, r));
+        for (std::uint32_t k = 0; k < rtmsk_client_num_contacts(c); ++k) cNames.push_back(rtmsk_client_contact_name(c, k));
+        EXPECT_EQ(rtmsk_client_reaction_name(c, rtmsk_client_num_reactions(c)), nullptr);
+        hipIndex = rtmsk_client_find_reaction(c, "hip_r_on_femur_r_in_ground");
+        lateralIndex = rtmsk_client_find_contact(c, "knee_l_lateral");
+        absent = rtmsk_client_find_reaction(c, "knee_r_on_tibia_r_in_ground");
+        rtmsk_client_frame f;
+        std::memset(&f, 0, sizeof f);
+        f.struct_size = sizeof f;
+        while (rtmsk_client_wait(c, &f, 5'000'000'000) == RTMSK_CLIENT_FRAME) {
+            if (f.end_of_stream) break;
+            CFrame seen{f.time, std::vector<double>(f.reactions, f.reactions + 9 * f.num_reactions)};
+            seen.values.insert(seen.values.end(), f.contacts, f.contacts + f.num_contacts);
+            cSeen.push_back(seen);
+        }
+        rtmsk_client_close(c);
+    });
+    int status = 0;
+    waitpid(python, &status, 0);
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "python reader failed";
+    const std::vector<std::string> expected = {"hip_r_on_femur_r_in_ground", "knee_l_on_tibia_l_in_ground", "knee_l_medial", "knee_l_lateral"};
+    EXPECT_EQ(cNames, expected);
+    EXPECT_EQ(hipIndex, 0);
+    EXPECT_EQ(lateralIndex, 1);
+    EXPECT_EQ(absent, -1);
+
+    Table recorded = readTable(dir + "/out/JointReaction_ReactionLoads.sto");
+    const Table contacts = readTable(dir + "/out/knee_contact.sto");
+    ASSERT_EQ(recorded.time.size(), contacts.time.size());
+    Eigen::MatrixXd both(recorded.data.rows(), recorded.data.cols() + contacts.data.cols());
+    both << recorded.data, contacts.data;
+    const auto compare = [&](const std::vector<CFrame>& seen, const char* who) {
+        ASSERT_GE(seen.size(), 100u) << who << " saw too few frames";
+        double worst = 0;
+        for (const CFrame& f : seen) {
+            const int row = nearestRow(recorded.time, f.time, 1e-9);
+            ASSERT_GE(row, 0) << who << ": t=" << f.time << " not recorded";
+            ASSERT_EQ(f.values.size(), static_cast<std::size_t>(both.cols())) << who;
+            for (Eigen::Index c = 0; c < both.cols(); ++c) worst = std::max(worst, std::abs(f.values[static_cast<std::size_t>(c)] - both(row, c)));
+        }
+        EXPECT_LT(worst, 1e-6) << who;  // N
+        std::printf("%s: %zu frames of joint reactions and knee contacts, worst against the recording %.1e\n", who, seen.size(), worst);
+    };
+    compare(cSeen, "C API reader");
+    std::vector<std::string> pyLabels;
+    std::uint64_t pyMissed = ~0ull;
+    std::vector<CFrame> pySeen;
+    for (const SeenFrame& f : parsePython(pythonOut, pyLabels, pyMissed)) pySeen.push_back({f.time, f.q});
+    EXPECT_EQ(pyLabels, expected);
+    compare(pySeen, "Python reader");
 }
 
 TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {

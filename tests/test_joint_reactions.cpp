@@ -186,7 +186,7 @@ TEST(JointReactionIdentities, MassMatrixEqualsInverseDynamicsColumns) {
     std::mt19937 rng(7);
     std::uniform_real_distribution<double> u(-1, 1);
     InverseDynamicsData id(model);
-    std::vector<SpatialInertia> composite;
+    MassMatrixData mass;
     Eigen::MatrixXd M;
     double worst = 0, scale = 0;
     for (int trial = 0; trial < 20; ++trial) {
@@ -194,7 +194,7 @@ TEST(JointReactionIdentities, MassMatrixEqualsInverseDynamicsColumns) {
         for (int c = 0; c < nq; ++c) q[c] += 0.3 * u(rng), qdd[c] = 5 * u(rng);
         const Eigen::VectorXd gravityOnly = calcInverseDynamics(model, id, q, zero, zero, {});
         const Eigen::VectorXd withAcceleration = calcInverseDynamics(model, id, q, zero, qdd, {});
-        calcMassMatrix(model, id.getKinematics(), composite, M);
+        calcMassMatrix(model, id.getKinematics(), mass, M);
         const Eigen::VectorXd expected = withAcceleration - gravityOnly;
         worst = std::max(worst, (M * qdd - expected).cwiseAbs().maxCoeff());
         scale = std::max(scale, expected.cwiseAbs().maxCoeff());
@@ -271,6 +271,66 @@ TEST(JointReactionIdentities, ProjectionOnTheJointsAxesIsTheForceAppliedThere) {
     }
     std::printf("S^T F against the generalized forces applied through each joint: worst %.2e (reactions up to %.0f N)\n", worst, largest);
     EXPECT_LT(worst, 1e-8 * largest);
+}
+
+// Knee contact (Winby et al. 2009): on the tutorial's frames and forces,
+// each knee's medial and lateral forces sum to the reaction's compressive
+// component, and as two forces at the condyles they give the reaction's
+// frontal moment about the knee centre, both to round-off; the reaction is
+// taken independently from the analysis' report of the knee on the tibia in
+// the tibia's frame. The right knee's lateral side is the tibia's +z, the
+// left's -z. No more is claimed: no implant data is here to check the
+// split's accuracy.
+TEST(KneeContact, CompartmentsSumToTheAxialReactionAndBalanceItsFrontalMoment) {
+    const JointReactionSetup setup = caseUSetup(data(kCaseU + "OutputReference/ResultsStaticOptimization/subject01_StaticOptimization_force.sto"));
+    const Model model = loadOsimModel(setup.modelFile);
+    const AnalyzeStates states = prepareAnalyzeStates(model, setup);
+    const std::vector<KneeContactSpec> knees = bindKneeContacts(model, {"knee_r", "knee_l"}, 0.04);
+    ASSERT_EQ(knees.size(), 2u);
+    EXPECT_EQ(knees[0].lateralSign, 1.0);
+    EXPECT_EQ(knees[1].lateralSign, -1.0);
+    const JointReactionProblem problem(model, collectActuators(model, setup.forceSetFiles, nullptr),
+                                       bindJointReactions(model, {"knee_r", "knee_l"}, {"child"}, {"child"}, nullptr));
+    ASSERT_EQ(problem.getReactionNames(), (std::vector<std::string>{"knee_r_on_tibia_r_in_tibia_r", "knee_l_on_tibia_l_in_tibia_l"}));
+    JointReactionData jr(problem);
+    const Table forces = readTable(setup.forcesFile);
+    Eigen::VectorXd muscles(static_cast<Eigen::Index>(model.muscles.size())), actuatorForces(static_cast<Eigen::Index>(problem.getActuators().size()));
+    double worstSum = 0, worstMoment = 0, peak = 0;
+    for (Eigen::Index r = 0; r < states.time.size(); r += 5) {
+        for (std::size_t m = 0; m < model.muscles.size(); ++m) muscles[static_cast<Eigen::Index>(m)] = forces.data(r, forces.findColumn(model.muscles[m].name));
+        for (std::size_t a = 0; a < problem.getActuators().size(); ++a)
+            actuatorForces[static_cast<Eigen::Index>(a)] = forces.data(r, forces.findColumn(problem.getActuators()[a].name));
+        const std::vector<ReactionLoad>& reactions =
+            calcJointReactions(problem, jr, states.q.row(r).transpose(), states.qd.row(r).transpose(), muscles, actuatorForces, {});
+        for (std::size_t k = 0; k < knees.size(); ++k) {
+            const KneeContact c = calcKneeContact(knees[k], jr.getJointLoads()[static_cast<std::size_t>(knees[k].joint)],
+                                                  jr.getPoses()[static_cast<std::size_t>(knees[k].tibia)]);
+            const ReactionLoad& knee = reactions[k];  // on the tibia, in its frame, at the knee centre
+            peak = std::max(peak, knee.force.norm());
+            worstSum = std::max(worstSum, std::abs(c.medial + c.lateral - (-knee.force.y())));
+            // The two contact forces push the tibia down its axis at the condyles, centre +- d/2 along z.
+            const Eigen::Vector3d lateralPoint(0, 0, knees[k].lateralSign * 0.02), medialPoint = -lateralPoint;
+            const Eigen::Vector3d moment = lateralPoint.cross(Eigen::Vector3d(0, -c.lateral, 0)) + medialPoint.cross(Eigen::Vector3d(0, -c.medial, 0));
+            worstMoment = std::max(worstMoment, std::abs(moment.x() - knee.moment.x()));
+        }
+    }
+    std::printf("knee contact: medial + lateral against the axial reaction: worst %.2e N; frontal moment balance: worst %.2e N m (reactions up to %.0f N)\n",
+                worstSum, worstMoment, peak);
+    EXPECT_GT(peak, 1000);
+    EXPECT_LT(worstSum, 1e-9 * peak);
+    EXPECT_LT(worstMoment, 1e-10 * peak);
+    try {
+        bindKneeContacts(model, {"knee"}, 0.04);
+        ADD_FAILURE() << "a joint the model lacks was accepted";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("'knee' is not a joint of"), std::string::npos) << e.what();
+    }
+    try {
+        bindKneeContacts(model, {"back"}, 0.04);
+        ADD_FAILURE() << "a joint on the mid-line was accepted as a knee";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("mid-line"), std::string::npos) << e.what();
+    }
 }
 
 // A forces file that lacks actuators names each of them; its other columns

@@ -19,9 +19,11 @@
 #include "signal/filters.hpp"
 #include "tools/ik_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
+#include "algorithm/joint_reaction.hpp"
 #include "algorithm/static_optimization.hpp"
 #include "tools/imu_tool.hpp"
 #include "tools/so_tool.hpp"
+#include "trial/joint_reactions.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/config_resolution.hpp"
 #include "pipeline/registry.hpp"
@@ -306,6 +308,157 @@ TEST(PipelineMuscles, LiveStaticOptimizationEqualsOfflineOnThePipelinesOwnMotion
     EXPECT_GT(latency.data.col(span).minCoeff(), 0.0) << "a frame did not pass through the muscles stage";
 }
 
+// [joint_reactions]: the stage's reactions and knee contacts, frame by
+// frame, equal the offline analysis (calcJointReactions, bound from the
+// same names) on the pipeline's own filtered motion, static optimisation's
+// forces (applied by name from the reader's labels, not by position) and
+// the plate loads as the dynamics stage applied them; a reader sees them by
+// name, the recorder writes OpenSim's table and the knee contacts, and the
+// stage has its span in every frame's latency. In the default layout with
+// two workers, muscles and joint reactions share a process of their own.
+TEST(PipelineJointReactions, LiveReactionsEqualOfflineOnThePipelinesOwnMotionAndForces) {
+    const std::string dir = tempDir("reactions");
+    const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
+    const std::string instance = "jr" + std::to_string(getpid());
+    struct Seen {
+        std::vector<double> q, qd, forces, plates, plateBodies, reactions, contacts;
+    };
+    std::vector<Seen> frames;
+    client::Labels labels;
+    const RunResult run = runPipeline(
+        writeConfig(dir, instance, 2, "2",
+                    "[muscles]\nenabled = true\nreserves = \"" + reserves +
+                        "\"\n[joint_reactions]\njoints = [\"ground_pelvis\", \"hip_r\", \"knee_r\", \"knee_l\"]\n"
+                        "express_in_frame = [\"ground\", \"child\", \"child\", \"parent\"]\nknee_contact = [\"knee_r\", \"knee_l\"]\n"),
+        [&] {
+            for (int attempt = 0; attempt < 400 && labels.reactions.empty(); ++attempt) {
+                try {
+                    client::Reader reader(instance);
+                    labels = reader.getLabels();
+                    const auto& layout = reader.getLayout();
+                    const auto copy = [&](const client::Frame& f, client::Field field) {
+                        const double* v = layout.get(f, field);
+                        return std::vector<double>(v, v + layout.getLength(field));
+                    };
+                    while (const client::Frame* f = reader.waitNext(std::chrono::seconds(5))) {
+                        if (f->flags & pipeline::kEndOfStream) break;
+                        frames.push_back({copy(*f, client::Field::Q), copy(*f, client::Field::Qd), copy(*f, client::Field::ActuatorForce),
+                                          copy(*f, client::Field::PlateLoads), copy(*f, client::Field::PlateBody), copy(*f, client::Field::Reactions),
+                                          copy(*f, client::Field::Contacts)});
+                    }
+                } catch (const client::NotRunning&) {
+                    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+                }
+            }
+        });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    const std::vector<std::string> names = {"ground_pelvis_on_pelvis_in_ground", "hip_r_on_femur_r_in_femur_r", "knee_r_on_tibia_r_in_tibia_r",
+                                            "knee_l_on_tibia_l_in_femur_l"};
+    ASSERT_EQ(labels.reactions, names);
+    ASSERT_EQ(labels.contacts, (std::vector<std::string>{"knee_r_medial", "knee_r_lateral", "knee_l_medial", "knee_l_lateral"}));
+    EXPECT_EQ(labels.findReaction("hip_r_on_femur_r_in_femur_r"), 1);
+    EXPECT_EQ(labels.findContact("knee_l_lateral"), 3);
+    ASSERT_GT(frames.size(), 100u) << "the reader saw too few frames\n" << run.output;
+
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const JointReactionProblem problem(model, bindActuators(model, readActuators(reserves)),
+                                       bindJointReactions(model, {"ground_pelvis", "hip_r", "knee_r", "knee_l"}, {"child"},
+                                                          {"ground", "child", "child", "parent"}, nullptr));
+    ASSERT_EQ(problem.getReactionNames(), names);
+    const std::vector<KneeContactSpec> knees = bindKneeContacts(model, {"knee_r", "knee_l"}, 0.04);
+    JointReactionData offline(problem);
+    const int nq = model.getNumCoordinates();
+    Eigen::VectorXd q(nq), qd(nq), muscles(static_cast<Eigen::Index>(model.muscles.size())),
+        actuators(static_cast<Eigen::Index>(problem.getActuators().size()));
+    double worst = 0, worstContact = 0, scale = 0;
+    int stance = 0;
+    for (const Seen& f : frames) {
+        for (int c = 0; c < nq; ++c) q[c] = f.q[static_cast<std::size_t>(c)], qd[c] = f.qd[static_cast<std::size_t>(c)];
+        for (std::size_t m = 0; m < model.muscles.size(); ++m)
+            muscles[static_cast<Eigen::Index>(m)] = f.forces[static_cast<std::size_t>(labels.findActuator(model.muscles[m].name))];
+        for (std::size_t a = 0; a < problem.getActuators().size(); ++a)
+            actuators[static_cast<Eigen::Index>(a)] = f.forces[static_cast<std::size_t>(labels.findActuator(problem.getActuators()[a].name))];
+        std::vector<AppliedLoad> plates;
+        for (std::size_t p = 0; p < f.plateBodies.size(); ++p)
+            if (f.plateBodies[p] > 0)
+                plates.push_back(makePlateLoad(static_cast<int>(f.plateBodies[p]), Eigen::Vector3d::Zero(), Eigen::Vector3d(&f.plates[6 * p]),
+                                               Eigen::Vector3d(&f.plates[6 * p + 3])));
+        for (std::size_t p = 0; p < f.plateBodies.size(); ++p)
+            if (f.plateBodies[p] > 0 && Eigen::Vector3d(&f.plates[6 * p]).norm() > 100) {
+                ++stance;
+                break;
+            }
+        const std::vector<ReactionLoad>& expected = calcJointReactions(problem, offline, q, qd, muscles, actuators, plates);
+        for (std::size_t k = 0; k < expected.size(); ++k)
+            for (int a = 0; a < 3; ++a) {
+                scale = std::max(scale, std::abs(expected[k].force[a]));
+                worst = std::max({worst, std::abs(f.reactions[9 * k + static_cast<std::size_t>(a)] - expected[k].force[a]),
+                                  std::abs(f.reactions[9 * k + 3 + static_cast<std::size_t>(a)] - expected[k].moment[a]),
+                                  std::abs(f.reactions[9 * k + 6 + static_cast<std::size_t>(a)] - expected[k].point[a])});
+            }
+        for (std::size_t k = 0; k < knees.size(); ++k) {
+            const KneeContact c = calcKneeContact(knees[k], offline.getJointLoads()[static_cast<std::size_t>(knees[k].joint)],
+                                                  offline.getPoses()[static_cast<std::size_t>(knees[k].tibia)]);
+            worstContact = std::max({worstContact, std::abs(f.contacts[2 * k] - c.medial), std::abs(f.contacts[2 * k + 1] - c.lateral)});
+        }
+        // The right knee's compartments carry its reaction's axial force (on the tibia, in its frame: column fy).
+        EXPECT_NEAR(f.contacts[0] + f.contacts[1], -f.reactions[9 * 2 + 1], 1e-9 * scale);
+    }
+    std::printf("live joint reactions vs offline on the pipeline's motion and forces (%zu frames, %d with a plate loaded): worst %.2e (loads up to %.0f N), "
+                "knee contact %.2e N\n", frames.size(), stance, worst, scale, worstContact);
+    EXPECT_GT(stance, 20) << "the replay's plates never loaded a foot";
+    EXPECT_GT(scale, 1000);
+    EXPECT_LT(worst, 1e-9 * scale);
+    EXPECT_LT(worstContact, 1e-9 * scale);
+
+    // Recorded: OpenSim's table (9 columns per reaction, in its order) and the knee contacts, every frame.
+    const Table recorded = readTable(dir + "/out/JointReaction_ReactionLoads.sto");
+    ASSERT_EQ(recorded.labels, problem.getColumnLabels());
+    EXPECT_EQ(recorded.time.size(), 151);
+    const Table contacts = readTable(dir + "/out/knee_contact.sto");
+    EXPECT_EQ(contacts.labels, labels.contacts);
+    EXPECT_EQ(contacts.time.size(), 151);
+    const Seen& last = frames.back();
+    for (Eigen::Index c = 0; c < recorded.data.cols(); ++c)
+        EXPECT_NEAR(recorded.data(recorded.time.size() - 1, c), last.reactions[static_cast<std::size_t>(c)], 1e-6 * scale) << recorded.labels[static_cast<std::size_t>(c)];
+    std::smatch muscleStage, reactionStage;
+    ASSERT_TRUE(std::regex_search(run.output, muscleStage, std::regex(" muscles ([0-9]+)/[0-9]+ "))) << run.output;
+    ASSERT_TRUE(std::regex_search(run.output, reactionStage, std::regex(" joint_reactions ([0-9]+)/([0-9]+) "))) << run.output;
+    EXPECT_EQ(muscleStage[1], reactionStage[1]);
+    EXPECT_EQ(reactionStage[1], reactionStage[2]);
+    EXPECT_NE(run.output.find("5 processes (layout fused_with_ik)"), std::string::npos) << run.output;
+    const Table latency = readTable(dir + "/out/latency.sto");
+    const int span = latency.requireColumn("muscles_done_to_reactions_done_us", latency.file);
+    EXPECT_GT(latency.data.col(span).minCoeff(), 0.0) << "a frame did not pass through the joint reactions stage";
+}
+
+// A [joint_reactions] section that does not fit the model is refused by key
+// and name before anything runs: a joint it lacks (offline a warning, as
+// OpenSim's; live a typo must not go unseen), a frame it lacks, a list of
+// the wrong length, a knee on the mid-line, and joint reactions without muscles.
+TEST(PipelineJointReactions, SectionsThatDoNotFitTheModelAreRefusedByName) {
+    const std::string dir = tempDir("reactions_bad");
+    const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
+    const std::string muscles = "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n";
+    const struct {
+        std::string section, expected;
+    } cases[] = {
+        {muscles + "[joint_reactions]\njoints = [\"hip_r\", \"kne_r\"]\n", "[joint_reactions]: joint_names: 'kne_r' is not a joint of"},
+        {muscles + "[joint_reactions]\njoints = \"hip_r\"\nexpress_in_frame = \"thigh\"\n", "express_in_frame 'thigh' (joint hip_r)"},
+        {muscles + "[joint_reactions]\njoints = [\"hip_r\", \"knee_r\", \"ankle_r\"]\napply_on_bodies = [\"child\", \"parent\"]\n",
+         "apply_on_bodies lists 2 entries for 3 joints"},
+        {muscles + "[joint_reactions]\nknee_contact = \"back\"\n", "'joint_reactions.knee_contact': knee_contact: back's centre lies on"},
+        {"[joint_reactions]\njoints = \"all\"\n", "'joint_reactions.joints': needs [muscles] enabled = true"},
+        {muscles + "[joint_reactions]\njoints = 3\n", "'joint_reactions.joints': must be a name or a list of names"},
+    };
+    for (const auto& c : cases) {
+        const std::string config = writeConfig(dir, "jb" + std::to_string(getpid()), 1, "0", c.section);
+        const CommandOutput o = runCommand(std::string(RTMSK_EXE) + " run " + config + " --check");
+        EXPECT_NE(o.exitCode, 0) << c.section;
+        EXPECT_NE(o.text.find(c.expected), std::string::npos) << c.section << "\n" << o.text;
+    }
+}
+
 // The muscles stage in a process of its own records what it records fused.
 TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
     const std::string reserves = data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
@@ -320,6 +473,31 @@ TEST(PipelineMuscles, IsolatedAndFusedRecordTheSameActivations) {
         const std::string recorded = readText(dir + "/out/StaticOptimization_activation.sto") + readText(dir + "/out/StaticOptimization_force.sto");
         if (reference.empty()) reference = recorded;
         EXPECT_EQ(recorded, reference) << layout;
+    }
+}
+
+// The joint reactions stage records the same reactions and knee contacts in
+// every layout: alone, fused after the muscles, in the one worker's chain,
+// and as a process of muscles and reactions.
+TEST(PipelineJointReactions, EveryLayoutRecordsTheSameReactions) {
+    const std::string sections = "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") +
+                                 "\"\n[joint_reactions]\njoints = \"all\"\nexpress_in_frame = \"child\"\nknee_contact = [\"knee_r\", \"knee_l\"]\n";
+    const struct {
+        const char* layout;
+        int processes;  // with one IK worker
+    } layouts[] = {{"\"isolated\"", 8}, {"\"fused\"", 4}, {"\"fused_with_ik\"", 3}, {"[\"muscles+joint_reactions\"]", 7}};
+    std::string reference;
+    for (const auto& l : layouts) {
+        const std::string dir = tempDir("jr_layout" + std::to_string(l.processes));
+        const RunResult run = runPipeline(writeConfig(dir, "jl" + std::to_string(getpid()) + "n" + std::to_string(l.processes), 1, "0",
+                                                      sections + "[layout]\nprocesses = " + l.layout + "\n"));
+        ASSERT_EQ(run.exitCode, 0) << run.output;
+        EXPECT_NE(run.output.find(std::to_string(l.processes) + " processes (layout "), std::string::npos) << l.layout << "\n" << run.output;
+        EXPECT_EQ(readAccount(run.output).recorded, 151u) << run.output;
+        const std::string recorded = readText(dir + "/out/JointReaction_ReactionLoads.sto") + readText(dir + "/out/knee_contact.sto");
+        EXPECT_GT(recorded.size(), 10000u);
+        if (reference.empty()) reference = recorded;
+        EXPECT_EQ(recorded, reference) << "layout " << l.layout << " recorded other reactions than the isolated layout";
     }
 }
 
@@ -362,7 +540,8 @@ void pauseThePreferredWorker(const std::string& instance, bool handedOver, doubl
 // The real-time path allocates nothing after warm-up, in every process of
 // the pipeline: each counts its allocations (the probe, preloaded, counts
 // every call of the C allocator, which operator new ends in) over its steady
-// frames and reports them when it stops. Muscles on, the named layouts with
+// frames and reports them when it stops. Muscles and joint reactions (every
+// joint, both knees' contacts) on, the named layouts with
 // two workers and one worker's chain, a replay looped to 1800 frames at 600
 // frames/s; with two workers, the one that takes the frames is paused for
 // 0.8 s on the way, so that the other has steady frames too. Handed over, the baton and the
@@ -375,16 +554,17 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
         int workers, expected;  // processes
         bool handedOver;
     } layouts[] = {{"fused", "\"fused\"", 2, 5, false},
-                   {"isolated", "\"isolated\"", 2, 8, false},
-                   {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles\"]", 1, 3, false},
-                   {"handed_over", "\"fused_with_ik\"", 2, 5, true}};  // the workers run the stages after IK in turn; muscles alone
+                   {"isolated", "\"isolated\"", 2, 9, false},
+                   {"ik_chain", "[\"ik+sequencer+filter+dynamics+muscles+joint_reactions\"]", 1, 3, false},
+                   {"handed_over", "\"fused_with_ik\"", 2, 5, true}};  // the workers run the stages after IK in turn; muscles+joint_reactions apart
     for (const auto& l : layouts) {
         const std::string layout = l.name;
         const std::string dir = tempDir("alloc_" + layout);
         const std::string instance = "pa" + std::to_string(getpid()) + layout;
         const std::string config =
             writeConfig(dir, instance, l.workers, "10",
-                        "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[layout]\nprocesses = " + l.processes + "\n",
+                        "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[joint_reactions]\njoints = \"all\"\n"
+                        "knee_contact = [\"knee_r\", \"knee_l\"]\n[layout]\nprocesses = " + l.processes + "\n",
                         "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"1800\"\n");
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
         const RunResult run = runPipeline(config, [&] {
@@ -393,7 +573,7 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
         unsetenv("LD_PRELOAD");
         ASSERT_EQ(run.exitCode, 0) << run.output;
         EXPECT_EQ(readAccount(run.output).recorded, 1800u) << run.output;
-        const std::regex line("rtmsk ([a-z+]+( [0-9]+)?): allocations after warm-up: ([0-9]+) in ([0-9]+) steady frames \\(([0-9]+) before\\)");
+        const std::regex line("rtmsk ([a-z_+]+( [0-9]+)?): allocations after warm-up: ([0-9]+) in ([0-9]+) steady frames \\(([0-9]+) before\\)");
         int processes = 0;
         for (auto it = std::sregex_iterator(run.output.begin(), run.output.end(), line); it != std::sregex_iterator(); ++it) {
             const std::smatch& m = *it;
@@ -691,7 +871,9 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     const std::string dir = tempDir("top");
     const std::string instance = "pt" + std::to_string(getpid());
     std::string topOutput;
-    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "1"), [&] {
+    const std::string reactions = "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") +
+                                  "\"\n[joint_reactions]\njoints = \"hip_r\"\nknee_contact = \"knee_r\"\n";
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "1", reactions), [&] {
         const std::string seg = "/dev/shm/rtmsk." + instance + ".stats-recorder";
         for (int i = 0; i < 2000 && !fs::exists(seg); ++i) usleep(1000);
         // Latency shows once 64 frames are recorded (about 1.1 s at 60 Hz).
@@ -705,7 +887,8 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
         }
     });
     ASSERT_EQ(run.exitCode, 0) << run.output;
-    for (const char* what : {"acquisition", "ik0", "ik1", "sequencer", "filter", "dynamics", "recorder", "rate /s", "ring fill: markers", "end_to_end"})
+    for (const char* what : {"acquisition", "ik0", "ik1", "sequencer", "filter", "dynamics", "muscles", "joint_reactions", "recorder", "rate /s",
+                             "ring fill: markers", "end_to_end", "muscles_done_to_reactions_done", "joint reactions at t = "})
         EXPECT_NE(topOutput.find(what), std::string::npos) << what << "\n" << topOutput;
     // The acquisition rate at real time is the file's 60 Hz.
     std::smatch m;
@@ -721,6 +904,10 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     EXPECT_EQ(pidOf("filter"), pidOf("dynamics")) << topOutput;
     EXPECT_NE(pidOf("recorder"), "none") << topOutput;
     EXPECT_NE(pidOf("dynamics"), pidOf("recorder")) << topOutput;
+    // The newest frame's loads: the hip's reaction (a few hundred to a few thousand newtons in walking) and the knee's compartments.
+    ASSERT_TRUE(std::regex_search(topOutput, m, std::regex("hip_r_on_femur_r_in_ground +([0-9]+) "))) << topOutput;
+    EXPECT_GT(std::stod(m[1]), 100.0) << topOutput;
+    EXPECT_TRUE(std::regex_search(topOutput, std::regex("knee contact knee_r +medial +-?[0-9]+ N +lateral +-?[0-9]+ N"))) << topOutput;
     FILE* p = popen((std::string(RTMSK_EXE) + " top nosuchpipeline --once 2>&1").c_str(), "r");
     std::string none;
     char buf[512];

@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -43,7 +44,7 @@ std::string hostile(const std::string& fault, int from = 20, int samples = 5, in
 std::string instanceOf(const std::string& config);
 std::vector<pid_t> findStages(const std::string& config) {
     std::vector<pid_t> pids;
-    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z+]+ " + instanceOf(config) + " '").c_str(), "r");
+    FILE* p = popen(("pgrep -f '^rtmsk __stage [a-z_+]+ " + instanceOf(config) + " '").c_str(), "r");
     int pid;
     while (p && std::fscanf(p, "%d", &pid) == 1) pids.push_back(pid);
     if (p) pclose(p);
@@ -76,10 +77,16 @@ std::vector<std::string> leftoverSegments(const std::string& instance) {
         if (e.path().filename().string().rfind("rtmsk." + instance + ".", 0) == 0) left.push_back(e.path().filename().string());
     return left;
 }
-// Every table is complete, OpenSim-readable, and all hold the same rows.
+// Every table is complete, OpenSim-readable, and all hold the same rows:
+// those of every run, and the others the run wrote (muscles, joint reactions).
 long expectCompleteTables(const std::string& out) {
     long rows = -1;
-    for (const char* t : kTables) {
+    std::vector<std::string> tables(std::begin(kTables), std::end(kTables));
+    for (const auto& e : fs::directory_iterator(out))
+        if (const std::string name = e.path().filename().string();
+            (e.path().extension() == ".sto" || e.path().extension() == ".mot") && std::find(tables.begin(), tables.end(), name) == tables.end())
+            tables.push_back(name);
+    for (const std::string& t : tables) {
         const std::string path = out + "/" + t;
         EXPECT_TRUE(fs::is_regular_file(path) && !fs::is_symlink(path)) << path;
         EXPECT_FALSE(fs::exists(path + ".partial")) << path;
@@ -118,6 +125,7 @@ const std::string kFused = "[layout]\nprocesses = \"fused\"\n";
 std::string layoutToKill(const std::string& process) {
     if (process == "sequencer+filter+dynamics+recorder") return "[layout]\nprocesses = \"fused_with_recorder\"\n";
     if (process == kIkChain) return "[layout]\nprocesses = [\"" + std::string(kIkChain) + "\"]\n";
+    if (process == "muscles+joint_reactions") return "[layout]\nprocesses = [\"muscles+joint_reactions\"]\n";
     return process.find('+') != std::string::npos ? kFused : kIsolated;
 }
 
@@ -194,7 +202,10 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
     const std::string plain = std::regex_replace(role, std::regex("\\+"), "_");  // paths and names stay free of regex characters
     const std::string dir = tempDir("restart_" + plain);
     const std::string instance = "rr" + std::to_string(getpid()) + plain;
-    const std::string muscles = role == "muscles" ? "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") + "\"\n" : "";
+    std::string muscles;
+    if (role.find("muscles") != std::string::npos || role.find("joint_reactions") != std::string::npos)
+        muscles = "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") + "\"\n";
+    if (role.find("joint_reactions") != std::string::npos) muscles += "[joint_reactions]\njoints = \"all\"\nknee_contact = [\"knee_r\", \"knee_l\"]\n";
     const bool ikChain = role == kIkChain;
     const RunResult run = runKillingStage(writeConfig(dir, instance, ikChain ? 1 : 2, "1", layoutToKill(role) + muscles), role);
     ASSERT_EQ(run.exitCode, 0) << run.output;
@@ -213,7 +224,8 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
                 (unsigned long long)a.recorded, (unsigned long long)a.lost);
 }
 INSTANTIATE_TEST_SUITE_P(Stages, StageRestart,
-                         ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", kIkChain, "muscles"),
+                         ::testing::Values("sequencer", "filter", "dynamics", "sequencer+filter+dynamics", kIkChain, "muscles", "joint_reactions",
+                                           "muscles+joint_reactions"),
                          [](const auto& info) { return std::regex_replace(std::string(info.param), std::regex("\\+"), "_"); });
 
 // Issue 11, item 3.
@@ -355,8 +367,9 @@ TEST_P(HandedOverChain, AWorkerKilledOrStoppedHoldingTheBatonIsReclaimedAndTheOt
     ASSERT_TRUE(caught) << "no worker held the baton in 2 s\n" << run.output;
     ASSERT_EQ(run.exitCode, 0) << run.output;
     const std::string name = "ik\\+sequencer\\+filter\\+dynamics [01]";
-    if (signal == SIGSTOP)
+    if (signal == SIGSTOP) {
         EXPECT_TRUE(std::regex_search(run.output, std::regex(name + " was stopped for [0-9]+ ms holding the stages after IK; killing it"))) << run.output;
+    }
     EXPECT_TRUE(std::regex_search(run.output, std::regex(name + " died running the stages after IK; the next worker takes them over"))) << run.output;
     EXPECT_TRUE(std::regex_search(run.output, std::regex(name + " died \\(signal 9\\); restarted"))) << run.output;
     const FrameAccount a = readAccount(run.output);

@@ -124,13 +124,15 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
 
 // With [muscles] on (case J's gait2392 with its reserves, replayed in a loop),
 // the page draws a bar per muscle and reserve: its canvas shows, and says how
-// many bars it drew.
-TEST(View, ShowsAMuscleActivationBarPerActuator) {
+// many bars it drew; with [joint_reactions], a panel of the reactions'
+// forces and the knee's compartments, a line each.
+TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
     ASSERT_EQ(std::system("command -v chromium > /dev/null"), 0) << "Debian's chromium is required (installed by .ci/setup)";
     const std::string dir = rtmsk::test::tempDir("view_muscles");
     const std::string instance = "vm" + std::to_string(getpid()), port = std::to_string(20000 + (getpid() + 7919) % 20000);
     const std::string reserves = rtmsk::test::data("opensim46/caseJ_so/subject01_SO_Actuators.xml");
-    const std::string config = rtmsk::test::writeConfig(dir, instance, 2, "1", "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n",
+    const std::string config = rtmsk::test::writeConfig(dir, instance, 2, "1", "[muscles]\nenabled = true\nreserves = \"" + reserves +
+                                                        "\"\n[joint_reactions]\njoints = [\"hip_r\", \"hip_l\"]\nknee_contact = [\"knee_r\", \"knee_l\"]\n",
                                                         "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\n");
     const pid_t pipeline = spawn({RTMSK_EXE, "run", config}, dir + "/run.log");
     const std::string viewLog = dir + "/view.log";
@@ -140,7 +142,7 @@ TEST(View, ShowsAMuscleActivationBarPerActuator) {
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
     std::this_thread::sleep_for(std::chrono::seconds(1));
     std::string dom;
-    for (int attempt = 0; attempt < 4 && attribute(dom, "data-bars") < 0; ++attempt)
+    for (int attempt = 0; attempt < 4 && (attribute(dom, "data-bars") < 0 || attribute(dom, "data-lines") < 0); ++attempt)
         dom = run("timeout 60 chromium --headless --no-sandbox --disable-gpu --virtual-time-budget=4000 --dump-dom http://127.0.0.1:" + port + "/");
     kill(pipeline, SIGINT);
     waitpid(pipeline, nullptr, 0);
@@ -151,5 +153,10 @@ TEST(View, ShowsAMuscleActivationBarPerActuator) {
     ASSERT_NE(canvas, std::string::npos);
     const std::string tag = dom.substr(canvas, dom.find('>', canvas) - canvas);
     EXPECT_EQ(tag.find("none"), std::string::npos) << "the bars are hidden: " << tag;
+    EXPECT_EQ(attribute(dom, "data-lines"), 2 + 4) << dom.substr(0, 3000);  // two hips, two knees' medial and lateral
+    const auto panel = dom.find("id=\"loads\"");
+    ASSERT_NE(panel, std::string::npos);
+    EXPECT_EQ(dom.substr(panel, dom.find('>', panel) - panel).find("none"), std::string::npos) << "the joint loads are hidden";
+    for (const char* row : {"hip_r_on_femur_r_in_ground", "knee_l_lateral"}) EXPECT_NE(dom.find(row), std::string::npos) << row;
     std::filesystem::remove_all(dir);
 }

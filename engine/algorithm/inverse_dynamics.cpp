@@ -7,7 +7,9 @@ namespace rtmsk {
 
 InverseDynamicsData::InverseDynamicsData(const Model& model)
     : kin_(model), w_(model.bodies.size()), dw_(w_), v_(w_), a_(w_), appliedF_(w_), appliedM_(w_), childF_(w_), childM_(w_),
-      jointLoads_(model.joints.size()), tau_(Eigen::VectorXd::Zero(model.getNumCoordinates())) {}
+      jointLoads_(model.joints.size()), tau_(Eigen::VectorXd::Zero(model.getNumCoordinates())) {
+    kin_.recordAxisRates = true;  // the forward pass reads the axes' rates rather than evaluate the joints' functions again
+}
 
 std::vector<std::string> getGeneralizedForceLabels(const Model& model) {
     std::vector<std::string> labels;
@@ -17,6 +19,13 @@ std::vector<std::string> getGeneralizedForceLabels(const Model& model) {
 
 const Eigen::VectorXd& calcInverseDynamics(const Model& m, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                            const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads) {
+    checkSize("calcInverseDynamics", "q", q.size(), m.getNumCoordinates());
+    calcPositionKinematics(m, data.kin_, q, true);
+    return calcInverseDynamicsOnPoses(m, data, q, qd, qdd, loads);
+}
+
+const Eigen::VectorXd& calcInverseDynamicsOnPoses(const Model& m, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                                  const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads) {
     const auto nq = static_cast<Eigen::Index>(m.getNumCoordinates());
     checkSize("calcInverseDynamics", "q", q.size(), nq);
     checkSize("calcInverseDynamics", "qdot", qd.size(), nq);
@@ -34,45 +43,42 @@ const Eigen::VectorXd& calcInverseDynamics(const Model& m, InverseDynamicsData& 
          &childF = data.childF_, &childM = data.childM_;
     auto& jointLoads = data.jointLoads_;
     Eigen::VectorXd& tau = data.tau_;
-    calcPositionKinematics(m, kin, q, true);
     const auto& X = kin.X_GB;
     w[0].setZero();
     dw[0].setZero();
     v[0].setZero();
     a[0].setZero();
 
-    // Forward pass: each joint's motion relative to its frame F, from its axes.
+    // Forward pass: each joint's motion relative to its frame F, from its
+    // axes' rates as the position pass recorded them (their directions in
+    // ground, each rotation's after the joint's earlier ones; their
+    // functions' slope and curvature), so no joint function is evaluated twice.
     for (int j : m.jointOrder) {
         const Joint& joint = m.joints[j];
         const int P = joint.parentBody, B = joint.childBody;
-        Eigen::Vector3d wRel = Eigen::Vector3d::Zero(), dwRel = Eigen::Vector3d::Zero();
-        Eigen::Vector3d vRel = Eigen::Vector3d::Zero(), aRel = Eigen::Vector3d::Zero();
-        Eigen::Vector3d wBefore = Eigen::Vector3d::Zero();  // angular velocity of the frames before this axis, in F
-        Eigen::Matrix3d Rbefore = Eigen::Matrix3d::Identity();
-        for (const TransformAxis& ax : joint.axes) {
-            const int c = ax.coordinate;
-            const FunctionValue fv = ax.function.calc(c >= 0 ? q[c] : 0.0);
-            const double rate = c >= 0 ? fv.df * qd[c] : 0.0;
-            const double accel = c >= 0 ? fv.ddf * qd[c] * qd[c] + fv.df * qdd[c] : 0.0;
-            if (ax.isRotation) {
-                const Eigen::Vector3d u = Rbefore * ax.axis;  // this rotation's axis, in F
-                wRel += rate * u;
-                dwRel += accel * u + rate * wBefore.cross(u);
-                wBefore += rate * u;
-                if (fv.f != 0.0) Rbefore = Rbefore * Eigen::AngleAxisd(fv.f, ax.axis).toRotationMatrix();
+        Eigen::Vector3d wG = Eigen::Vector3d::Zero(), dwRelG = Eigen::Vector3d::Zero();
+        Eigen::Vector3d vG = Eigen::Vector3d::Zero(), aRelG = Eigen::Vector3d::Zero();
+        const KinematicsData::AxisRate* rates = kin.axisRate.data() + kin.axisStart[static_cast<std::size_t>(j)];
+        for (std::size_t i = 0; i < joint.axes.size(); ++i) {
+            const int c = joint.axes[i].coordinate;
+            if (c < 0) continue;  // a constant: no rate
+            const KinematicsData::AxisRate& r = rates[i];
+            const double rate = r.df * qd[c], accel = r.ddf * qd[c] * qd[c] + r.df * qdd[c];
+            if (joint.axes[i].isRotation) {
+                // wG so far: the angular velocity of the frames before this axis, relative to F.
+                dwRelG += accel * r.direction + rate * wG.cross(r.direction);
+                wG += rate * r.direction;
             } else {
-                vRel += rate * ax.axis;
-                aRel += accel * ax.axis;
+                vG += rate * r.direction;
+                aRelG += accel * r.direction;
             }
         }
-        const Eigen::Matrix3d R_GF = X[P].R * joint.X_PF.R;
         const Eigen::Vector3d oM = X[B] * joint.X_BM.p;  // joint centre
         const Eigen::Vector3d r = oM - X[P].p;
-        const Eigen::Vector3d wG = R_GF * wRel, vG = R_GF * vRel;
         const Eigen::Vector3d vM = v[P] + w[P].cross(r) + vG;
-        const Eigen::Vector3d aM = a[P] + dw[P].cross(r) + w[P].cross(w[P].cross(r)) + R_GF * aRel + 2.0 * w[P].cross(vG);
+        const Eigen::Vector3d aM = a[P] + dw[P].cross(r) + w[P].cross(w[P].cross(r)) + aRelG + 2.0 * w[P].cross(vG);
         w[B] = w[P] + wG;
-        dw[B] = dw[P] + R_GF * dwRel + w[P].cross(wG);
+        dw[B] = dw[P] + dwRelG + w[P].cross(wG);
         const Eigen::Vector3d rb = X[B].p - oM;
         v[B] = vM + w[B].cross(rb);
         a[B] = aM + dw[B].cross(rb) + w[B].cross(w[B].cross(rb));
@@ -130,19 +136,14 @@ Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
     m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
     return m;
 }
-// Coordinate c's twist per unit rate: angular velocity, and the velocity of
-// the moved body's point at the ground origin (dx/dq = axis x (x - origin) + linear at x = 0).
-Eigen::Matrix<double, 6, 1> getScrew(const KinematicsData& kin, int c) {
-    Eigen::Matrix<double, 6, 1> s;
-    s << kin.axis.col(c), kin.linear.col(c) + kin.origin.col(c).cross(kin.axis.col(c));
-    return s;
-}
 }  // namespace
 
-void calcMassMatrix(const Model& model, const KinematicsData& kin, std::vector<SpatialInertia>& composite, Eigen::MatrixXd& M) {
+void calcMassMatrix(const Model& model, const KinematicsData& kin, MassMatrixData& data, Eigen::MatrixXd& M) {
     const int nq = model.getNumCoordinates();
     checkSize("calcMassMatrix", "the kinematics' coordinates", kin.axis.cols(), nq);
+    std::vector<SpatialInertia>& composite = data.composite;
     composite.resize(model.bodies.size());
+    data.screws.resize(6, nq);
     M.resize(nq, nq);
     M.setZero();
     for (std::size_t b = 0; b < model.bodies.size(); ++b) {
@@ -161,10 +162,14 @@ void calcMassMatrix(const Model& model, const KinematicsData& kin, std::vector<S
         const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
         composite[static_cast<std::size_t>(joint.parentBody)] += composite[static_cast<std::size_t>(joint.childBody)];
     }
+    for (int c = 0; c < nq; ++c) {
+        data.screws.col(c).head<3>() = kin.axis.col(c);
+        data.screws.col(c).tail<3>() = kin.linear.col(c) + kin.origin.col(c).cross(kin.axis.col(c));
+    }
     for (int i = 0; i < nq; ++i) {
         const int body = model.joints[static_cast<std::size_t>(model.coordinates[static_cast<std::size_t>(i)].joint)].childBody;
-        const Eigen::Matrix<double, 6, 1> force = composite[static_cast<std::size_t>(body)] * getScrew(kin, i);
-        model.forEachCoordinateMoving(body, [&](int j) { M(i, j) = M(j, i) = force.dot(getScrew(kin, j)); });
+        const Eigen::Matrix<double, 6, 1> force = composite[static_cast<std::size_t>(body)] * data.screws.col(i);
+        model.forEachCoordinateMoving(body, [&](int j) { M(i, j) = M(j, i) = force.dot(data.screws.col(j)); });
     }
 }
 

@@ -36,10 +36,14 @@ public:
     const std::vector<JointLoad>& getJointLoads() const { return jointLoads_; }
     // The poses and coordinate screws of the last call's q (calcPositionKinematics with derivatives).
     const KinematicsData& getKinematics() const { return kin_; }
+    // For calcInverseDynamicsOnPoses: the caller forms them here first.
+    KinematicsData& updKinematics() { return kin_; }
 
 private:
     friend const Eigen::VectorXd& calcInverseDynamics(const Model&, InverseDynamicsData&, const Eigen::VectorXd&, const Eigen::VectorXd&,
                                                       const Eigen::VectorXd&, const std::vector<AppliedLoad>&);
+    friend const Eigen::VectorXd& calcInverseDynamicsOnPoses(const Model&, InverseDynamicsData&, const Eigen::VectorXd&, const Eigen::VectorXd&,
+                                                             const Eigen::VectorXd&, const std::vector<AppliedLoad>&);
     KinematicsData kin_;
     // Per body, in ground: angular velocity and acceleration, velocity and
     // acceleration of the body origin, applied force and moment about the ground
@@ -54,20 +58,33 @@ private:
 // rtmsk::Error saying which does not; allocates nothing otherwise.
 const Eigen::VectorXd& calcInverseDynamics(const Model& model, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
                                            const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads);
+// The same on the poses already in data.updKinematics() for this q
+// (calcPositionKinematics with derivatives): a caller that needs the poses
+// first (joint reactions: the muscles' path loads) forms them once.
+const Eigen::VectorXd& calcInverseDynamicsOnPoses(const Model& model, InverseDynamicsData& data, const Eigen::VectorXd& q, const Eigen::VectorXd& qd,
+                                                  const Eigen::VectorXd& qdd, const std::vector<AppliedLoad>& loads);
 
 // A body's spatial inertia about the ground origin, in ground: (angular,
 // linear) rows acting on a twist (angular velocity, velocity of the body
 // point at the ground origin).
 using SpatialInertia = Eigen::Matrix<double, 6, 6>;
 
+// What calcMassMatrix leaves behind, sized once: each body's subtree
+// inertia, and each coordinate's screw (per unit rate: angular velocity, and
+// the velocity of the moved body's point at the ground origin).
+struct MassMatrixData {
+    std::vector<SpatialInertia> composite;
+    Eigen::Matrix<double, 6, Eigen::Dynamic> screws;
+};
+
 // M(q), the joint-space mass matrix (model coordinates), by the
 // composite-rigid-body algorithm over the coordinates' screws in ground:
 // each body's spatial inertia summed over its subtree, then
 // M_ij = s_i^T I_subtree s_j for every pair of coordinates moving one body.
-// kin: calcPositionKinematics with derivatives; composite: one per body
-// (resized here once; nothing allocated after). test_id_identities checks
+// kin: calcPositionKinematics with derivatives. Sizes `data` and M on the
+// first call; allocates nothing after. test_joint_reactions checks
 // M q'' = ID(q, 0, q'') - ID(q, 0, 0).
-void calcMassMatrix(const Model& model, const KinematicsData& kin, std::vector<SpatialInertia>& composite, Eigen::MatrixXd& M);
+void calcMassMatrix(const Model& model, const KinematicsData& kin, MassMatrixData& data, Eigen::MatrixXd& M);
 
 // OpenSim's output labels: coordinate + "_moment" (rotational) or "_force".
 std::vector<std::string> getGeneralizedForceLabels(const Model& model);

@@ -1,5 +1,6 @@
 #include "algorithm/joint_reaction.hpp"
 
+#include <algorithm>
 #include <limits>
 
 #include "common/check.hpp"
@@ -25,39 +26,108 @@ JointReactionProblem::JointReactionProblem(const Model& model, std::vector<Actua
                         ", which " + model.name + " does not have");
     // A coordinate that is locked is held where it is (its acceleration 0, its
     // constraint force whatever holds it); one no axis depends on moves nothing.
-    std::vector<char> moves(static_cast<std::size_t>(model.getNumCoordinates()), 0);
+    const int nq = model.getNumCoordinates();
+    held_.assign(static_cast<std::size_t>(nq), 1);
     for (const Joint& j : model.joints)
         for (const TransformAxis& ax : j.axes)
-            if (ax.coordinate >= 0 && !ax.function.isConstant()) moves[static_cast<std::size_t>(ax.coordinate)] = 1;
-    for (int c = 0; c < model.getNumCoordinates(); ++c)
-        if (moves[static_cast<std::size_t>(c)] && !model.coordinates[static_cast<std::size_t>(c)].locked) free_.push_back(c);
+            if (ax.coordinate >= 0 && !ax.function.isConstant()) held_[static_cast<std::size_t>(ax.coordinate)] = 0;
+    for (int c = 0; c < nq; ++c)
+        if (model.coordinates[static_cast<std::size_t>(c)].locked) held_[static_cast<std::size_t>(c)] = 1;
+    massPattern_.assign(static_cast<std::size_t>(nq), std::vector<char>(static_cast<std::size_t>(nq), 0));
+    std::vector<int> depth(model.bodies.size(), 0);
+    for (int j : model.jointOrder)
+        depth[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(j)].childBody)] =
+            depth[static_cast<std::size_t>(model.joints[static_cast<std::size_t>(j)].parentBody)] + 1;
+    const auto bodyOf = [&](int c) { return model.joints[static_cast<std::size_t>(model.coordinates[static_cast<std::size_t>(c)].joint)].childBody; };
+    for (int i = 0; i < nq; ++i)
+        model.forEachCoordinateMoving(bodyOf(i), [&](int j) {
+            massPattern_[static_cast<std::size_t>(i)][static_cast<std::size_t>(j)] = massPattern_[static_cast<std::size_t>(j)][static_cast<std::size_t>(i)] = 1;
+        });
+    for (int c = 0; c < nq; ++c) eliminationOrder_.push_back(c);
+    std::stable_sort(eliminationOrder_.begin(), eliminationOrder_.end(),
+                     [&](int a, int b) { return depth[static_cast<std::size_t>(bodyOf(a))] > depth[static_cast<std::size_t>(bodyOf(b))]; });
+}
+
+std::vector<std::string> JointReactionProblem::getReactionNames() const {
+    std::vector<std::string> names;
+    for (const JointReactionSpec& r : reactions_) names.push_back(model_->joints[static_cast<std::size_t>(r.joint)].name + "_on_" + r.appliedOnName + "_in_" + r.frameName);
+    return names;
 }
 
 std::vector<std::string> JointReactionProblem::getColumnLabels() const {
     std::vector<std::string> labels;
-    for (const JointReactionSpec& r : reactions_) {
-        const std::string root = model_->joints[static_cast<std::size_t>(r.joint)].name + "_on_" + r.appliedOnName + "_in_" + r.frameName;
-        for (const char* suffix : {"_fx", "_fy", "_fz", "_mx", "_my", "_mz", "_px", "_py", "_pz"}) labels.push_back(root + suffix);
-    }
+    for (const std::string& root : getReactionNames())
+        for (const char* suffix : kReactionColumnSuffixes) labels.push_back(root + suffix);
     return labels;
 }
 
 JointReactionData::JointReactionData(const JointReactionProblem& problem)
-    : kin_(problem.getModel()),
-      id_(problem.getModel()),
-      composite_(problem.getModel().bodies.size()),
-      massMatrix_(problem.getModel().getNumCoordinates(), problem.getModel().getNumCoordinates()),
-      freeMass_(static_cast<Eigen::Index>(problem.getFreeCoordinates().size()), static_cast<Eigen::Index>(problem.getFreeCoordinates().size())),
-      factor_(static_cast<Eigen::Index>(problem.getFreeCoordinates().size())),
+    : id_(problem.getModel()),
+      massMatrix_(Eigen::MatrixXd::Zero(problem.getModel().getNumCoordinates(), problem.getModel().getNumCoordinates())),
+      factor_(problem.massPattern_, problem.eliminationOrder_),
       mobility_(Eigen::VectorXd::Zero(problem.getModel().getNumCoordinates())),
       zero_(Eigen::VectorXd::Zero(problem.getModel().getNumCoordinates())),
       bias_(zero_),
-      freeRhs_(static_cast<Eigen::Index>(problem.getFreeCoordinates().size())),
       qddot_(zero_),
+      acceleration_(problem.getModel().bodies.size(), Eigen::Matrix<double, 6, 1>::Zero()),
+      outboard_(problem.getModel().bodies.size(), Eigen::Matrix<double, 6, 1>::Zero()),
+      jointLoads_(problem.getModel().joints.size()),
+      bodyForce_(problem.getModel().bodies.size()),
+      bodyTorque_(problem.getModel().bodies.size()),
       reactions_(problem.getReactions().size()) {
     const Model& model = problem.getModel();
     // Two per stop of every muscle's path at most, two per actuator, and the external loads.
     loads_.reserve(kMaxExternalLoads + 2 * problem.getActuators().size() + 2 * static_cast<std::size_t>(kMaxPathStops) * model.muscles.size());
+    bodyLoads_.reserve(model.bodies.size());
+    calcMassMatrix(model, id_.getKinematics(), mass_, massMatrix_);  // sizes its scratch once
+}
+
+void JointReactionData::sumLoadsPerBody(const Model& model) {
+    const auto& X = id_.getKinematics().X_GB;
+    for (std::size_t b = 0; b < model.bodies.size(); ++b) bodyForce_[b].setZero(), bodyTorque_[b].setZero();
+    for (const AppliedLoad& l : loads_) {
+        const auto b = static_cast<std::size_t>(l.body);
+        const Eigen::Matrix3d& R = X[static_cast<std::size_t>(l.forceFrame)].R;
+        const Eigen::Vector3d f = l.forceFrame ? Eigen::Vector3d(R * l.force) : l.force;
+        const Eigen::Vector3d p = !l.hasPoint ? X[b].p : l.pointFrame ? Eigen::Vector3d(X[static_cast<std::size_t>(l.pointFrame)] * l.point) : l.point;
+        bodyForce_[b] += f;
+        bodyTorque_[b] += (p - X[b].p).cross(f) + (l.forceFrame ? Eigen::Vector3d(R * l.torque) : l.torque);
+    }
+    bodyLoads_.clear();
+    for (std::size_t b = 1; b < model.bodies.size(); ++b) {  // ground's loads move nothing
+        AppliedLoad l;  // in ground, at the body's origin
+        l.body = static_cast<int>(b);
+        l.force = bodyForce_[b];
+        l.torque = bodyTorque_[b];
+        bodyLoads_.push_back(l);
+    }
+}
+
+void JointReactionData::updateJointLoads(const Model& model) {
+    JointReactionData& data = *this;
+    using Vec6 = Eigen::Matrix<double, 6, 1>;
+    const auto screw = [&](int c) { return data.mass_.screws.col(c); };
+    for (int j : model.jointOrder) {  // root first: each body's acceleration from its parent's
+        const Joint& joint = model.joints[static_cast<std::size_t>(j)];
+        Vec6& a = data.acceleration_[static_cast<std::size_t>(joint.childBody)];
+        a = data.acceleration_[static_cast<std::size_t>(joint.parentBody)];
+        for (int c : joint.coordinates) a += screw(c) * data.qddot_[c];
+        data.outboard_[static_cast<std::size_t>(joint.childBody)].setZero();
+    }
+    for (auto it = model.jointOrder.rbegin(); it != model.jointOrder.rend(); ++it) {  // leaves first
+        const Joint& joint = model.joints[static_cast<std::size_t>(*it)];
+        const auto b = static_cast<std::size_t>(joint.childBody);
+        const Vec6 delta = data.mass_.composite[b] * data.acceleration_[b] + data.outboard_[b];  // (moment about the ground origin, force)
+        // What this joint passes on to its parent's G: C_b times the part of a_b its own coordinates add.
+        Vec6 own = Vec6::Zero();
+        for (int c : joint.coordinates) own += screw(c) * data.qddot_[c];
+        data.outboard_[static_cast<std::size_t>(joint.parentBody)] += data.mass_.composite[b] * own + data.outboard_[b];
+        const JointLoad& atRest = data.id_.getJointLoads()[static_cast<std::size_t>(*it)];
+        JointLoad& out = data.jointLoads_[static_cast<std::size_t>(*it)];
+        out.centerInGround = atRest.centerInGround;
+        out.forceInGround = atRest.forceInGround + delta.tail<3>();
+        out.momentInGround = atRest.momentInGround + delta.head<3>() - atRest.centerInGround.cross(delta.tail<3>());
+    }
 }
 
 const std::vector<ReactionLoad>& calcJointReactions(const JointReactionProblem& problem, JointReactionData& data, const Eigen::VectorXd& q,
@@ -71,10 +141,10 @@ const std::vector<ReactionLoad>& calcJointReactions(const JointReactionProblem& 
     checkSize("calcJointReactions", "actuatorForces", actuatorForces.size(), problem.getActuators().size());
     checkSize("calcJointReactions", "the workspace's reactions", data.reactions_.size(), problem.getReactions().size());
 
-    // The poses and screws first (the forces need them; each recursion below
-    // forms them again from q), then every force as body loads or
-    // generalized forces applied through the joints.
-    KinematicsData& kin = data.kin_;
+    // The poses and screws first (the forces need them, and the recursion
+    // below reuses them), then every force as body loads or generalized
+    // forces applied through the joints.
+    KinematicsData& kin = data.id_.updKinematics();
     calcPositionKinematics(model, kin, q, true);
     data.loads_.assign(externalLoads.begin(), externalLoads.end());
     data.mobility_.setZero();
@@ -84,34 +154,32 @@ const std::vector<ReactionLoad>& calcJointReactions(const JointReactionProblem& 
     for (std::size_t a = 0; a < problem.getActuators().size(); ++a)
         addActuatorLoads(model, kin, problem.getActuators()[a], actuatorForces[static_cast<Eigen::Index>(a)], data.loads_, data.mobility_);
     for (const CoordinateLimitForce& f : model.limitForces) data.mobility_[f.coordinate] += calcCoordinateLimitForce(f, q[f.coordinate], qdot[f.coordinate]);
+    data.sumLoadsPerBody(model);
 
-    // Forward dynamics: M q'' = tau_applied - h, where h = ID(q, q', 0) with
-    // every body load applied (gravity, velocity terms, the loads' share).
-    calcMassMatrix(model, kin, data.composite_, data.massMatrix_);
-    data.bias_ = calcInverseDynamics(model, data.id_, q, qdot, data.zero_, data.loads_);
-    const std::vector<int>& free = problem.getFreeCoordinates();
-    const auto nf = static_cast<Eigen::Index>(free.size());
-    for (Eigen::Index i = 0; i < nf; ++i) {
-        const int ci = free[static_cast<std::size_t>(i)];
-        data.freeRhs_[i] = data.mobility_[ci] - data.bias_[ci];
-        for (Eigen::Index j = 0; j < nf; ++j) data.freeMass_(i, j) = data.massMatrix_(ci, free[static_cast<std::size_t>(j)]);
-    }
-    data.factor_.compute(data.freeMass_);
-    data.qddot_.setZero();
-    if (data.factor_.info() != Eigen::Success) {  // a chain without mass: no acceleration determined
+    // h = ID(q, q', 0) with every body load applied (gravity, velocity
+    // terms, the loads' share), and with it each joint's load at q'' = 0.
+    data.bias_ = calcInverseDynamicsOnPoses(model, data.id_, q, qdot, data.zero_, data.bodyLoads_);
+    // Forward dynamics: M q'' = tau_applied - h, the held coordinates' rows
+    // and columns the identity's (their acceleration 0).
+    calcMassMatrix(model, kin, data.mass_, data.massMatrix_);
+    const std::vector<char>& held = problem.getHeldCoordinates();
+    for (int c = 0; c < nq; ++c) data.qddot_[c] = held[static_cast<std::size_t>(c)] ? 0.0 : data.mobility_[c] - data.bias_[c];
+    if (!data.factor_.factorize(data.massMatrix_, data.zero_, held)) {  // a chain without mass: no acceleration determined
         for (ReactionLoad& r : data.reactions_) r.force = r.moment = r.point = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
         return data.reactions_;
     }
-    data.factor_.solveInPlace(data.freeRhs_);
-    for (Eigen::Index i = 0; i < nf; ++i) data.qddot_[free[static_cast<std::size_t>(i)]] = data.freeRhs_[i];
+    data.factor_.solveInPlace(data.qddot_);
 
-    // What each joint transmits to its child with those accelerations.
-    calcInverseDynamics(model, data.id_, q, qdot, data.qddot_, data.loads_);
-    const auto& X = data.id_.getKinematics().X_GB;
+    // Each joint's load is affine in q'': what it carries at q'' = 0 (above),
+    // plus sum over its subtree of I_k a_k, a_k = the part of body k's spatial
+    // acceleration linear in q''. With the subtree inertias C, that sum is
+    // C_b a_b + G_b, G_b = sum over b's child joints d of C_d s_d q''_d + G_d.
+    data.updateJointLoads(model);
+    const auto& X = kin.X_GB;
     for (std::size_t k = 0; k < problem.getReactions().size(); ++k) {
         const JointReactionSpec& spec = problem.getReactions()[k];
         const Joint& joint = model.joints[static_cast<std::size_t>(spec.joint)];
-        const JointLoad& load = data.id_.getJointLoads()[static_cast<std::size_t>(spec.joint)];
+        const JointLoad& load = data.jointLoads_[static_cast<std::size_t>(spec.joint)];
         Eigen::Vector3d force = load.forceInGround, moment = load.momentInGround, point = load.centerInGround;
         if (!spec.onChild) {  // equal and opposite on the parent, moved to F's origin
             const Eigen::Vector3d atF = X[static_cast<std::size_t>(joint.parentBody)] * joint.X_PF.p;

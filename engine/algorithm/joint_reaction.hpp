@@ -16,11 +16,11 @@
 // nothing per frame. Checked against OpenSim's own outputs (cases T and U)
 // and against Simbody's calcMobilizerReactionForces on the same state and
 // forces (test_joint_reactions).
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <string>
 #include <vector>
 
+#include "algorithm/ik/sparse_cholesky.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "multibody/actuator.hpp"
 #include "multibody/loads.hpp"
@@ -39,6 +39,9 @@ struct JointReactionSpec {
     std::string frameName;
 };
 
+// OpenSim's nine columns per reaction, in its order: <name>_fx ... _pz.
+inline constexpr const char* kReactionColumnSuffixes[9] = {"_fx", "_fy", "_fz", "_mx", "_my", "_mz", "_px", "_py", "_pz"};
+
 // A reaction in its spec's frame: the force and the moment (about `point`)
 // the joint applies to the body, and that point (the joint frame's origin on
 // the body), as OpenSim's columns _fx.._fz, _mx.._mz, _px.._pz give them.
@@ -56,16 +59,23 @@ public:
     const Model& getModel() const { return *model_; }
     const std::vector<Actuator>& getActuators() const { return actuators_; }
     const std::vector<JointReactionSpec>& getReactions() const { return reactions_; }
-    // The coordinates forward dynamics solves for (not locked, moving a body).
-    const std::vector<int>& getFreeCoordinates() const { return free_; }
-    // OpenSim's column labels, 9 per reaction: <joint>_on_<body>_in_<frame>_{fx,fy,fz,mx,my,mz,px,py,pz}.
+    // Per coordinate: held by forward dynamics (locked, or moving no body: no acceleration).
+    const std::vector<char>& getHeldCoordinates() const { return held_; }
+    // Each reaction's name, <joint>_on_<body>_in_<frame>, as OpenSim's columns start.
+    std::vector<std::string> getReactionNames() const;
+    // OpenSim's column labels, 9 per reaction: <name>_{fx,fy,fz,mx,my,mz,px,py,pz}.
     std::vector<std::string> getColumnLabels() const;
 
 private:
     const Model* model_;
     std::vector<Actuator> actuators_;
     std::vector<JointReactionSpec> reactions_;
-    std::vector<int> free_;
+    std::vector<char> held_;
+    // The mass matrix's tree pattern (two coordinates share an entry when
+    // one moves the other's body) and its elimination order, leaves first.
+    std::vector<std::vector<char>> massPattern_;
+    std::vector<int> eliminationOrder_;
+    friend class JointReactionData;
 };
 
 // One worker's scratch, sized once for its problem.
@@ -73,26 +83,36 @@ class JointReactionData {
 public:
     explicit JointReactionData(const JointReactionProblem& problem);
     const std::vector<ReactionLoad>& getReactions() const { return reactions_; }
+    // The bodies' poses of the last frame (in ground).
+    const std::vector<Transform>& getPoses() const { return id_.getKinematics().X_GB; }
     // The forward-dynamics accelerations of the last frame (model coordinates; 0 for held ones).
     const Eigen::VectorXd& getAccelerations() const { return qddot_; }
     // The generalized forces applied through the joints (actuators, passive forces, moving path points).
     const Eigen::VectorXd& getMobilityForces() const { return mobility_; }
-    // The body loads of the last frame: the external ones, then the muscles' and the actuators' (in ground).
-    const std::vector<AppliedLoad>& getBodyLoads() const { return loads_; }
+    // The body loads of the last frame, summed per body (in ground, about its origin): the external ones, the muscles', the actuators'.
+    const std::vector<AppliedLoad>& getBodyLoads() const { return bodyLoads_; }
     // Every joint's transmitted load of the last frame (in ground, about M's origin), one per joint.
-    const std::vector<JointLoad>& getJointLoads() const { return id_.getJointLoads(); }
+    const std::vector<JointLoad>& getJointLoads() const { return jointLoads_; }
 
 private:
     friend const std::vector<ReactionLoad>& calcJointReactions(const JointReactionProblem&, JointReactionData&, const Eigen::VectorXd&,
                                                                const Eigen::VectorXd&, const Eigen::VectorXd&, const Eigen::VectorXd&,
                                                                const std::vector<AppliedLoad>&);
-    KinematicsData kin_;
+    // Each joint's load at the forward-dynamics accelerations, from id_'s at q'' = 0.
+    void updateJointLoads(const Model& model);
+    // loads_ as one load per body (the recursion then reads a dozen, not a load per path stop).
+    void sumLoadsPerBody(const Model& model);
     InverseDynamicsData id_;
     std::vector<AppliedLoad> loads_;  // the frame's body loads: external, then muscles and actuators (capacity reserved)
-    std::vector<SpatialInertia> composite_;
-    Eigen::MatrixXd massMatrix_, freeMass_;
-    Eigen::LLT<Eigen::MatrixXd> factor_;
-    Eigen::VectorXd mobility_, zero_, bias_, freeRhs_, qddot_;
+    MassMatrixData mass_;
+    Eigen::MatrixXd massMatrix_;
+    SparseCholesky factor_;
+    Eigen::VectorXd mobility_, zero_, bias_, qddot_;
+    // Per body: the part of its spatial acceleration linear in q'', and what its subtree's joints pass inward (G).
+    std::vector<Eigen::Matrix<double, 6, 1>> acceleration_, outboard_;
+    std::vector<JointLoad> jointLoads_;
+    std::vector<Eigen::Vector3d> bodyForce_, bodyTorque_;
+    std::vector<AppliedLoad> bodyLoads_;
     std::vector<ReactionLoad> reactions_;
 };
 

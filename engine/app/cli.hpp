@@ -1,5 +1,6 @@
 #pragma once
 // Shared pieces of the rtmsk command line: flag parsing and the progress bar.
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <optional>
@@ -29,6 +30,17 @@ struct Flags {
     std::vector<std::string> getAll(const std::string& k) const {
         const auto it = values.find(k);
         return it == values.end() ? std::vector<std::string>{} : it->second;
+    }
+    // A comma-separated value as its items ("knee_r,knee_l"); none when absent.
+    std::vector<std::string> getList(const std::string& k) const {
+        std::vector<std::string> out;
+        const std::string v = get(k);
+        for (std::size_t start = 0; start < v.size();) {
+            const std::size_t comma = std::min(v.find(',', start), v.size());
+            out.push_back(v.substr(start, comma - start));
+            start = comma + 1;
+        }
+        return out;
     }
     // An operand, or `fallback` when there are fewer.
     std::string getOperand(std::size_t i, const std::string& fallback = {}) const { return i < operands.size() ? operands[i] : fallback; }

@@ -34,6 +34,10 @@ int runAnalyzeSetup(const Flags& flags) {
             ProgressBar bar("joint reactions");
             JointReactionToolOptions options;
             if (!quiet) options.progress = [&](int d, int t) { bar.update(d, t); };
+            if (flags.has("knee-contact")) options.kneeContact = flags.getList("knee-contact");
+            if (flags.has("intercondylar-distance")) options.intercondylarDistance = getNumber(flags, "intercondylar-distance");
+            if (!(options.intercondylarDistance >= 0.005 && options.intercondylarDistance <= 0.2))
+                throw Error("--intercondylar-distance must lie between 0.005 and 0.2 m (the condyles' centres, e.g. 0.04)");
             const JointReactionToolRun run = runJointReactionTool(setup, options);
             if (!quiet) bar.finish();
             printWarnings(run.warnings, quiet);

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <sstream>
+
 
 #include "cli.hpp"
 #include "common/error.hpp"
@@ -12,22 +12,13 @@
 
 namespace rtmsk::cli {
 
-namespace {
-std::vector<std::string> splitBodies(const std::string& list) {
-    std::vector<std::string> out;
-    std::stringstream in(list);
-    for (std::string item; std::getline(in, item, ',');) out.push_back(item == "-" || item == "none" ? "" : item);
-    return out;
-}
-}  // namespace
-
 C3dInputOptions getC3dInputOptions(const Flags& flags) {
     C3dInputOptions o;
     o.file = flags.get("c3d");
     o.axes = flags.get("axes");
     if (flags.has("min-load") && !((o.minLoadN = getNumber(flags, "min-load")) >= 0))
         throw Error("--min-load needs a force in newtons (0 or more), got '" + flags.get("min-load") + "'");
-    if (flags.has("bodies")) o.bodies = splitBodies(flags.get("bodies"));
+    for (const std::string& body : flags.getList("bodies")) o.bodies.push_back(body == "-" || body == "none" ? "" : body);
     return o;
 }
 

@@ -3,7 +3,8 @@
 // second file when --compare is given, and reports what each frame's
 // latency was made of, against the floor this machine can offer: the same
 // number of cross-process wake-ups, measured here at the same rate, plus the
-// IK solve. Writes a CSV of every span's percentiles and an SVG histogram of
+// solvers' own work (IK, and static optimisation and the joint reactions
+// where they run). Writes a CSV of every span's percentiles and an SVG histogram of
 // end-to-end latency per run.
 #include <pthread.h>
 #include <sched.h>
@@ -18,6 +19,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -48,6 +50,32 @@ int countHandOffs(const pipeline::PipelineConfig& c) {
     for (const pipeline::ProcessSpec& p : pipeline::getProcessLayout(c))
         if (p.getHead().output) ++processes;
     return processes - 1;
+}
+
+// The solvers' own work a frame waits for, p50 (us): the IK solve (its
+// span has a stamp at each end) and, where they run, the muscles' and the
+// joint reactions' spans, less the wake-up that feeds each from another
+// process (counted among the hand-offs already).
+struct SolverWork {
+    double ikUs = 0, musclesUs = 0, reactionsUs = 0;
+    double getTotal() const { return ikUs + musclesUs + reactionsUs; }
+};
+SolverWork calcSolverWork(const pipeline::PipelineConfig& c, const Table& spans, const std::vector<Percentiles>& p, double wakeUs) {
+    const auto headsAProcess = [&](const std::string& role) {
+        for (const pipeline::ProcessSpec& process : pipeline::getProcessLayout(c))
+            if (process.getHead().role == role) return true;
+        return false;
+    };
+    const auto p50 = [&](const char* span) {
+        const int col = spans.findColumn(span);
+        return col < 0 ? 0.0 : p[static_cast<std::size_t>(col)].p50;
+    };
+    const auto work = [&](const char* span, const char* role) { return std::max(0.0, p50(span) - (headsAProcess(role) ? wakeUs : 0.0)); };
+    SolverWork w;
+    w.ikUs = p50("ik_start_to_ik_end_us");  // stamped at the solve's start and end: the solve alone
+    if (c.muscles.enabled) w.musclesUs = work("id_done_to_muscles_done_us", "muscles");
+    if (c.jointReactions.enabled) w.reactionsUs = work("muscles_done_to_reactions_done_us", "joint_reactions");
+    return w;
 }
 
 // CPU seconds used by this process's children that have ended (the stages).
@@ -103,7 +131,10 @@ struct RunResult {
     std::vector<Percentiles> percentiles;  // per span
     std::vector<double> endToEnd;          // us, every frame
     Percentiles wake;                      // the floor's one hop
+    Percentiles atReader;                  // us, end to end as the feedback readers took the frames (with readers)
+    std::size_t readerFrames = 0;
     int handOffs = 0;
+    SolverWork solvers;
     double floorUs = 0;
     double cpuCores = 0;  // the stages' CPU time over the run's wall time: cores kept busy
     std::string layout;
@@ -199,8 +230,12 @@ RunResult runOnce(const std::string& file, double rate, const LatencyOptions& o,
     // Feedback readers, as a lab's would be: each takes every frame it can.
     std::atomic<bool> done{false};
     std::vector<std::thread> threads;
+    // Each reader's end to end per frame it took (us): the first stamp to its wake-up with the frame in hand.
+    std::vector<std::vector<double>> taken(static_cast<std::size_t>(readers));
+    for (auto& v : taken) v.reserve(static_cast<std::size_t>((rate > 0 ? rate : 2000) * o.seconds * 1.5) + 1024);
     for (int k = 0; k < readers; ++k)
         threads.emplace_back([&, k] {
+            std::vector<double>& mine = taken[static_cast<std::size_t>(k)];
             // Pinned as a lab would pin its feedback process, off the pipeline's cores.
             if (!readerCpus.empty()) {
                 cpu_set_t set;
@@ -211,7 +246,12 @@ RunResult runOnce(const std::string& file, double rate, const LatencyOptions& o,
             while (!done.load()) {
                 try {
                     client::Reader reader(c.instance);
-                    while (!done.load()) reader.waitNext(std::chrono::milliseconds(50));
+                    while (!done.load()) {
+                        const client::Frame* f = reader.waitNext(std::chrono::milliseconds(50));
+                        const std::uint64_t now = shm::monotonicNanos();
+                        if (!f || (f->flags & pipeline::kEndOfStream) || mine.size() == mine.capacity()) continue;
+                        if (const std::uint64_t first = f->getStamp(pipeline::Stamp::Scheduled); first > 0 && now > first) mine.push_back((now - first) * 1e-3);
+                    }
                 } catch (const std::exception&) {
                     std::this_thread::sleep_for(std::chrono::milliseconds(5));  // not started yet, or gone
                 }
@@ -228,6 +268,10 @@ RunResult runOnce(const std::string& file, double rate, const LatencyOptions& o,
     r.handOffs = countHandOffs(c);
     done = true;
     for (auto& t : threads) t.join();
+    std::vector<double> allTaken;
+    for (const auto& v : taken) allTaken.insert(allTaken.end(), v.begin(), v.end());
+    r.readerFrames = allTaken.size();
+    r.atReader = calcPercentiles(std::move(allTaken));
     const Table t = readTable(c.output.directory + "/latency.sto");
     r.spans = t.labels;
     for (Eigen::Index col = 0; col < t.data.cols(); ++col) {
@@ -241,8 +285,8 @@ RunResult runOnce(const std::string& file, double rate, const LatencyOptions& o,
     if (rate <= 0) r.rate = r.summary.framesPerSecond;
     shm::setSpinBudget(pipeline::getSpinBudgetNs(c, -1, {}));  // the floor's hop waits as an unpinned stage of this file
     r.wake = measureWakeLatency(r.rate > 0 ? r.rate : 200, 400, c.realtime.busySpin ? shm::WaitStrategy::BusySpin : shm::WaitStrategy::SpinThenFutex);
-    const int ik = t.findColumn("ik_start_to_ik_end_us");
-    r.floorUs = r.handOffs * r.wake.p50 + (ik >= 0 ? r.percentiles[static_cast<std::size_t>(ik)].p50 : 0);
+    r.solvers = calcSolverWork(c, t, r.percentiles, r.wake.p50);
+    r.floorUs = r.handOffs * r.wake.p50 + r.solvers.getTotal();
     writeHistogram(runDir + "/end_to_end.svg", r);
     // A run's tables are large (every frame of every stage) and the report is what was asked for.
     if (!o.keepRecordings) std::filesystem::remove_all(c.output.directory);
@@ -347,17 +391,32 @@ int runLatency(const Flags& flags) {
         std::printf("\n%s at %.4g Hz (layout %s): acquired %llu, dropped %llu, lost %llu, recorded %llu; stages' CPU %.2f cores\n", r.config.c_str(),
                     r.rate, r.layout.c_str(), static_cast<unsigned long long>(r.summary.acquired), static_cast<unsigned long long>(r.summary.dropped),
                     static_cast<unsigned long long>(r.summary.lost), static_cast<unsigned long long>(r.summary.recorded), r.cpuCores);
-        std::printf("  %-28s %9s %9s %9s %9s\n", "span (us)", "p50", "p99", "p99.9", "max");
+        std::printf("  %-34s %9s %9s %9s %9s\n", "span (us)", "p50", "p99", "p99.9", "max");
         for (std::size_t k = 0; k < r.spans.size(); ++k) {
             const Percentiles& p = r.percentiles[k];
-            std::printf("  %-28s %9.1f %9.1f %9.1f %9.1f\n", r.spans[k].c_str(), p.p50, p.p99, p.p999, p.max);
+            std::printf("  %-34s %9.1f %9.1f %9.1f %9.1f\n", r.spans[k].c_str(), p.p50, p.p99, p.p999, p.max);
             csv << r.config << "," << r.rate << "," << r.spans[k] << "," << p.p50 << "," << p.p99 << "," << p.p999 << "," << p.max << "\n";
         }
         const Percentiles& e = r.percentiles.back();
+        char solvers[160];
+        std::snprintf(solvers, sizeof solvers, "the IK solve %.1f us", r.solvers.ikUs);
+        if (r.solvers.musclesUs > 0)
+            std::snprintf(solvers + std::strlen(solvers), sizeof solvers - std::strlen(solvers), " + static optimisation %.1f us", r.solvers.musclesUs);
+        if (r.solvers.reactionsUs > 0)
+            std::snprintf(solvers + std::strlen(solvers), sizeof solvers - std::strlen(solvers), " + joint reactions %.1f us", r.solvers.reactionsUs);
         std::printf(
-            "  floor: %d hand-off%s x %.1f us (a sleeping process woken at this rate, p50) + the IK solve = %.1f us; "
+            "  floor: %d hand-off%s x %.1f us (a sleeping process woken at this rate, p50) + %s = %.1f us; "
             "end-to-end p50 is %.2f x the floor, p99 %.2f x\n",
-            r.handOffs, r.handOffs == 1 ? "" : "s", r.wake.p50, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
+            r.handOffs, r.handOffs == 1 ? "" : "s", r.wake.p50, solvers, r.floorUs, e.p50 / r.floorUs, e.p99 / r.floorUs);
+        if (r.readerFrames > 0) {
+            // The readers' floor: the pipeline's, and one hand-off more (theirs).
+            const double readerFloor = r.floorUs + r.wake.p50;
+            std::printf("  at the readers (the first stamp to a feedback reader's wake-up with the frame, %zu frames): p50 %.1f us, p99 %.1f us, "
+                        "p99.9 %.1f us, max %.1f us; p50 %.2f x the floor with the reader's hand-off (%.1f us)\n",
+                        r.readerFrames, r.atReader.p50, r.atReader.p99, r.atReader.p999, r.atReader.max, r.atReader.p50 / readerFloor, readerFloor);
+            csv << r.config << "," << r.rate << ",reader_end_to_end_us," << r.atReader.p50 << "," << r.atReader.p99 << "," << r.atReader.p999 << ","
+                << r.atReader.max << "\n";
+        }
         csv << r.config << "," << r.rate << ",wake_one_hop," << r.wake.p50 << "," << r.wake.p99 << "," << r.wake.p999 << "," << r.wake.max << "\n";
         csv << r.config << "," << r.rate << ",floor," << r.floorUs << ",,,\n";
         csv << r.config << "," << r.rate << ",cpu_cores," << r.cpuCores << ",,,\n";

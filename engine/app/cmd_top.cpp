@@ -5,7 +5,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <optional>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -13,6 +16,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "rtmsk/reader.hpp"
 #include "common/error.hpp"
 #include "pipeline/channels.hpp"
 #include "pipeline/config.hpp"
@@ -49,6 +53,33 @@ std::map<std::string, std::vector<std::string>> findInstances() {
 template <class Control>
 const Control& controlOf(const Segment& s) {
     return *static_cast<const Control*>(s.getPayload());
+}
+
+// [joint_reactions]: the newest frame's reactions (the force's size and
+// components in each reaction's frame) and knee contacts, through a
+// read-only feedback reader (it cannot slow the pipeline either).
+void printLatestReactions(const std::string& instance, std::optional<client::Reader>& reader) {
+    try {
+        if (!reader) reader.emplace(instance);
+        const client::Frame* f = reader->pollLatest();
+        if (!f) f = reader->waitNext(std::chrono::milliseconds(200));
+        if (!f || (f->flags & kEndOfStream)) return;
+        const client::Labels& l = reader->getLabels();
+        const double *reactions = reader->getLayout().get(*f, Field::Reactions), *contacts = reader->getLayout().get(*f, Field::Contacts);
+        std::printf("\n  joint reactions at t = %.3f s (the newest frame)%s\n    %-38s %7s %7s %7s %7s\n", f->time,
+                    f->flags & (kInvalidPose | kStaticOptimizationFailed) ? ": no pose or static optimisation failed, n/a" : "", "", "|F| N",
+                    "Fx", "Fy", "Fz");
+        for (std::size_t r = 0; r < l.reactions.size(); ++r) {
+            const double* v = reactions + 9 * r;
+            std::printf("    %-38s %7.0f %7.0f %7.0f %7.0f\n", l.reactions[r].c_str(), std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]), v[0], v[1], v[2]);
+        }
+        for (std::size_t k = 0; k + 1 < l.contacts.size(); k += 2)
+            std::printf("    knee contact %-25s medial %6.0f N  lateral %6.0f N\n", l.contacts[k].substr(0, l.contacts[k].rfind('_')).c_str(), contacts[k],
+                        contacts[k + 1]);
+    } catch (const std::exception& e) {
+        std::printf("\n  joint reactions: unavailable (%s)\n", e.what());
+        reader.reset();
+    }
 }
 
 }  // namespace
@@ -94,6 +125,7 @@ int runTop(const Flags& flags) {
     });
     std::map<std::string, StageStats> previous;
     double previousTime = 0;
+    std::optional<client::Reader> reactionsReader;  // [joint_reactions]: the latest frame's loads
     for (int round = 0;; ++round) {
         const double now = monotonicNanos() * 1e-9;
         std::map<std::string, StageStats> current;
@@ -117,7 +149,7 @@ int runTop(const Flags& flags) {
         }
         if (!once) std::printf("\033[H\033[J");
         // The process column shows the layout: stages of one chain (layout.processes) share a pid.
-        std::printf("rtmsk top — pipeline '%s'\n\n  %-12s %10s %10s %10s %8s %8s %8s %10s\n", instance.c_str(), "stage", "frames in", "frames out",
+        std::printf("rtmsk top — pipeline '%s'\n\n  %-15s %10s %10s %10s %8s %8s %8s %10s\n", instance.c_str(), "stage", "frames in", "frames out",
                     "rate /s", "dropped", "lost", "process", "heartbeat");
         const std::uint64_t nowNs = monotonicNanos();
         for (const auto& st : stages) {
@@ -130,7 +162,7 @@ int runTop(const Flags& flags) {
             const double ageMs = s.heartbeatNs && nowNs > s.heartbeatNs ? (nowNs - s.heartbeatNs) * 1e-6 : 0.0;
             const char* state = s.done ? "  (done)" : ageMs > 1000 ? "  STALLED" : "";
             const std::string out = sink ? "-" : std::to_string(s.framesOut);
-            std::printf("  %-12s %10llu %10s %10.0f %8llu %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn, out.c_str(), rate,
+            std::printf("  %-15s %10llu %10s %10.0f %8llu %8llu %8llu %7.0f ms%s\n", st.c_str(), (unsigned long long)s.framesIn, out.c_str(), rate,
                         (unsigned long long)s.dropped, (unsigned long long)s.lost, (unsigned long long)s.pid, ageMs, state);
         }
         // Ring fill, read from the channels' control blocks through read-only mappings.
@@ -171,7 +203,7 @@ int runTop(const Flags& flags) {
             if (r.markerRmsNm != kNoMarkerRms) std::snprintf(rms, sizeof rms, "%.1f mm", r.markerRmsNm * 1e-6);
             std::printf("\n\n  marker RMS error %s (valid frames among the last 64 recorded); frames without a pose %llu\n", rms,
                         (unsigned long long)invalid);
-            std::printf("\n  latency (us)                      p50      p99    p99.9      max\n");
+            std::printf("\n  latency (us)                          p50      p99    p99.9      max\n");
             // A span that is always 0 in this run (scheduled_to_arrived for a
             // file, id_done_to_muscles_done without muscles) is named, not tabled.
             std::string zero;
@@ -180,9 +212,10 @@ int runTop(const Flags& flags) {
                     zero += std::string(zero.empty() ? "" : ", ") + getSpanName(k);
                     continue;
                 }
-                std::printf("  %-28s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);
+                std::printf("  %-32s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), r.p50[k] / 1e3, r.p99[k] / 1e3, r.p999[k] / 1e3, r.max[k] / 1e3);
             }
             if (!zero.empty()) std::printf("  (always 0 in this run: %s)\n", zero.c_str());
+            if (current.count("joint_reactions")) printLatestReactions(instance, reactionsReader);
         }
         std::fflush(stdout);
         if (once) return 0;

@@ -146,7 +146,8 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             feed.setLabels("{\"labels\":{\"model\":" + quoted(l.modelName) + ",\"angles\":" + list(angleNames) + ",\"angleUnits\":" +
                            list(angleUnits) + ",\"moments\":" + list(momentNames) + ",\"momentUnits\":" + list(momentUnits) +
                            ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "],\"knees\":" + list(kneeNames) +
-                           ",\"actuators\":" + list(l.actuators) + ",\"mass\":" + std::to_string(mass) + "}}");
+                           ",\"actuators\":" + list(l.actuators) + ",\"reactions\":" + list(l.reactions) + ",\"contacts\":" + list(l.contacts) +
+                           ",\"mass\":" + std::to_string(mass) + "}}");
         }
         const client::Frame* f = reader->pollLatest();
         if (f && f->sequence == lastSequence) f = nullptr;  // nothing new
@@ -180,6 +181,11 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             const double* activation = layout.get(*f, client::Field::Activation);
             const std::size_t na = reader->getLabels().actuators.size();
             for (std::size_t a = 0; a < na; ++a) j << (a ? "," : "") << activation[a];
+            j << "],\"loads\":[";  // each reaction's |F|, then the knee contacts
+            const double *reaction = layout.get(*f, client::Field::Reactions), *contact = layout.get(*f, client::Field::Contacts);
+            const std::size_t nr = reader->getLabels().reactions.size(), nc = reader->getLabels().contacts.size();
+            for (std::size_t r = 0; r < nr; ++r) j << (r ? "," : "") << std::hypot(reaction[9 * r], reaction[9 * r + 1], reaction[9 * r + 2]);
+            for (std::size_t c = 0; c < nc; ++c) j << (nr + c ? "," : "") << contact[c];
             j << "],\"soFailed\":" << ((f->flags & pipeline::kStaticOptimizationFailed) ? 1 : 0) << "}";
             feed.setFrame(j.str());
         }

@@ -140,11 +140,12 @@ std::vector<CommandSpec> makeCommands() {
          1,
          1},
         {"analyze", "analyses: the real-time cut-off (delay), and OpenSim AnalyzeTool setups",
-         {"analyze --setup <analyze_setup.xml> [--model <m.osim>] [--forces <force.sto>] [--results-dir <dir>]",
+         {"analyze --setup <analyze_setup.xml> [--model <m.osim>] [--forces <force.sto>] [--knee-contact knee_r,knee_l] [--results-dir <dir>]",
           "analyze delay (--setup <ik_setup.xml> --external-loads <grf.xml> | --c3d <trial.c3d> --model <m.osim> [--axes x,z,-y]) [options]"},
          "analyze --setup: an OpenSim AnalyzeTool setup, unmodified: each analysis of its AnalysisSet that is on, in order. "
          "JointReaction (the loads each joint transmits, with every actuator of forces_file applied by name and the accelerations "
-         "of forward dynamics, as OpenSim's; <name>_JointReaction_ReactionLoads.sto) and StaticOptimization (as rtmsk so) run; "
+         "of forward dynamics, as OpenSim's; <name>_JointReaction_ReactionLoads.sto; with --knee-contact, the knees' medial and "
+         "lateral contact forces, <name>_JointReaction_KneeContact.sto) and StaticOptimization (as rtmsk so) run; "
          "any other is named and skipped.\n"
          "analyze delay: which real-time filter cut-off to choose. IK once, then for each cut-off the pipeline's causal filter "
          "and ID against OpenSim's offline ID chain (zero-phase at --reference-cutoff): the delay by cross-correlation, and the "
@@ -153,6 +154,8 @@ std::vector<CommandSpec> makeCommands() {
          {{"setup", "<xml>", "an OpenSim AnalyzeTool setup; with delay, an IK setup (model, markers, tasks)"},
           {"model", "<m.osim>", "the model, instead of the setup's"},
           {"forces", "<force.sto>", "JointReaction's forces_file, instead of the setup's"},
+          {"knee-contact", "<joint,...>", "JointReaction: split these knees' contact force medial and lateral (Winby et al. 2009)"},
+          {"intercondylar-distance", "<m>", "the distance between the condyles' contact points (default 0.04)"},
           {"coordinates", "<ik.mot>", "the AnalyzeTool's coordinates, instead of its coordinates or states file"},
           {"states", "<states.sto>", "the AnalyzeTool's states (q and <coordinate>_u), instead of its coordinates or states file"},
           {"results-dir", "<dir>", "where an AnalyzeTool setup's results go, instead of its results_directory"},
@@ -199,7 +202,8 @@ std::vector<CommandSpec> makeCommands() {
          "Runs the pipeline file (its pinning, real-time settings and driver) at each rate, interleaved with --compare's file, "
          "with N feedback readers, and prints every span's p50/p99/p99.9/max, dropped and lost frames, and the floor (the "
          "layout's hand-offs between processes x the one-way wake of a sleeping process measured here at that rate, + the IK "
-         "solve) with end-to-end's ratio to it, then a verdict and what to try next; writes DIR/latency.csv and an "
+         "solve, static optimisation's and the joint reactions' own work) with end-to-end's ratio to it, the readers' end to end "
+         "against the floor with their hand-off, then a verdict and what to try next; writes DIR/latency.csv and an "
          "end_to_end.svg histogram per run. Each run lasts --seconds whatever the driver; its recording is removed after it "
          "is read, unless --keep-recordings.",
          {{"rate", "<Hz,...>", "the rates (the synthetic driver only)"},

@@ -50,6 +50,14 @@ int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_fram
         out->activation = layout.get(*f, Field::Activation);
         out->actuator_force = layout.get(*f, Field::ActuatorForce);
     }
+    if (out->struct_size >= offsetof(rtmsk_client_frame, contacts) + sizeof(const double*)) {
+        out->num_reactions = static_cast<std::uint32_t>(l.reactions.size());
+        out->reactions = layout.get(*f, Field::Reactions);
+        out->num_contacts = static_cast<std::uint32_t>(l.contacts.size());
+        out->contacts = layout.get(*f, Field::Contacts);
+    }
+    if (out->struct_size >= offsetof(rtmsk_client_frame, end_of_stream) + sizeof(std::uint32_t))
+        out->end_of_stream = (f->flags & rtmsk::pipeline::kEndOfStream) ? 1 : 0;
     return RTMSK_CLIENT_FRAME;
 }
 }  // namespace
@@ -80,6 +88,12 @@ uint32_t rtmsk_client_num_plates(const rtmsk_client* c) { return static_cast<uin
 const char* rtmsk_client_plate_body(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().plateBodies, i); }
 uint32_t rtmsk_client_num_actuators(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().actuators.size()); }
 const char* rtmsk_client_actuator_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().actuators, i); }
+uint32_t rtmsk_client_num_reactions(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().reactions.size()); }
+const char* rtmsk_client_reaction_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().reactions, i); }
+int rtmsk_client_find_reaction(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findReaction(name ? name : ""); }
+uint32_t rtmsk_client_num_contacts(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().contacts.size()); }
+const char* rtmsk_client_contact_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().contacts, i); }
+int rtmsk_client_find_contact(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findContact(name ? name : ""); }
 int rtmsk_client_find_coordinate(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findCoordinate(name ? name : ""); }
 int rtmsk_client_find_joint(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findJoint(name ? name : ""); }
 

@@ -108,9 +108,7 @@ const Frame* Reader::peekNext(std::chrono::nanoseconds timeout, std::uint64_t& p
     for (;;) {
         const Frame* f = nullptr;
         const std::uint64_t slice = std::min<std::uint64_t>(deadline, monotonicNanos() + 100'000'000ull);
-        if (impl_->output)
-            waitUntil(impl_->output->updDataReady(), WaitStrategy::SpinThenFutex, slice,
-                      [&] { return (f = impl_->output->tryPeek(position)) != nullptr; }, true);
+        if (impl_->output) impl_->output->waitForData(WaitStrategy::SpinThenFutex, slice, [&] { return (f = impl_->output->tryPeek(position)) != nullptr; });
         if (f) return f;
         if (monotonicNanos() >= deadline) return nullptr;
         impl_->reattachIfGone();

@@ -27,6 +27,16 @@ struct Table {
     int requireColumn(const std::string& label, const std::string& fileForMessages) const;
 };
 
+// A table of OpenSim's kind from its parts: the title, the labels, a time per row and rows x labels of data.
+inline Table makeTable(std::string title, std::vector<std::string> labels, Eigen::VectorXd time, Eigen::MatrixXd data) {
+    Table t;
+    t.title = std::move(title);
+    t.labels = std::move(labels);
+    t.time = std::move(time);
+    t.data = std::move(data);
+    return t;
+}
+
 // Every cell must be a finite number: NaN or Inf is refused with file and line.
 Table readTable(const std::string& path);
 

@@ -4,5 +4,5 @@
 # file in stages/). They wire the core to shm/ and plugins/.
 add_library(rtmsk_pipeline config.cpp config_resolution.cpp run_plan.cpp imu_calibration.cpp segments.cpp supervisor.cpp run_summary.cpp
             registry.cpp channels.cpp stage_support.cpp stage_runtime.cpp recording.cpp
-            stages/acquisition.cpp stages/ik_worker.cpp stages/sequencer.cpp stages/filter.cpp stages/dynamics.cpp stages/muscles.cpp stages/recorder.cpp)
+            stages/acquisition.cpp stages/ik_worker.cpp stages/sequencer.cpp stages/filter.cpp stages/dynamics.cpp stages/muscles.cpp stages/joint_reactions.cpp stages/recorder.cpp)
 target_link_libraries(rtmsk_pipeline PUBLIC rtmsk_trial rtmsk_shm rtmsk_driver_host rtmsk_client tomlplusplus::tomlplusplus)

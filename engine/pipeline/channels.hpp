@@ -16,6 +16,7 @@ inline constexpr const char* kIk = "ik";                // IK worker w -> sequen
 inline constexpr const char* kSequenced = "sequenced";  // sequencer -> filter, in acquisition order
 inline constexpr const char* kFiltered = "filtered";    // filter -> dynamics
 inline constexpr const char* kDynamics = "dynamics";    // dynamics -> muscles (with [muscles] only)
+inline constexpr const char* kMuscles = "muscles";      // muscles -> joint reactions (with [joint_reactions] only)
 inline constexpr const char* kOutput = "output";        // dynamics or muscles -> recorder and every feedback reader
 inline constexpr const char* kInfo = "info";            // labels and layouts, written once at start (every reader reads it)
 inline constexpr const char* kPlan = "plan";            // the resolved configuration, written once at start (stages read it: run_plan.hpp)
@@ -48,13 +49,15 @@ struct ChannelSpec {
 inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(Field::Q) | fieldBit(Field::Qd) | fieldBit(Field::Qdd) |
                                                fieldBit(Field::Tau) | fieldBit(Field::PlateLoads) | fieldBit(Field::JointMoment) |
                                                fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads) | fieldBit(Field::Activation) |
-                                               fieldBit(Field::ActuatorForce);
+                                               fieldBit(Field::ActuatorForce) | fieldBit(Field::PlateBody) | fieldBit(Field::Reactions) |
+                                               fieldBit(Field::Contacts);
 inline constexpr ChannelSpec kChannels[] = {
     {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations), 1},
     {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
     {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
     {channel::kFiltered, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     {channel::kDynamics, shm::ChannelKind::Spsc, false, kOutputFields, 1},
+    {channel::kMuscles, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     // Readers of the output may lag: a longer ring gives them more slack before they are lapped.
     {channel::kOutput, shm::ChannelKind::Broadcast, false, kOutputFields, 4},
 };

@@ -110,6 +110,22 @@ public:
         if (!node.is_boolean()) return refuse(key, "must be true or false, not " + describe(*node.node()));
         out = node.value<bool>().value();
     }
+    // A list of names, or one name standing for a list of one.
+    void names(const char* key, std::vector<std::string>& out) {
+        const auto node = at(key);
+        if (!node) return;
+        if (node.is_string()) {
+            out = {**node.as_string()};
+            return;
+        }
+        const auto* list = node.as_array();
+        if (!list) return refuse(key, "must be a name or a list of names, not " + describe(*node.node()));
+        out.clear();
+        for (const auto& item : *list) {
+            if (!item.is_string()) return refuse(key, "must be a list of names, not one holding " + describe(item));
+            out.push_back(**item.as_string());
+        }
+    }
     // Each key of a table section whose keys are the user's (driver.options, cpus).
     void forEachEntry(const char* section, const std::function<void(const std::string& key, const toml::node&)>& fn) {
         const auto node = at(section);
@@ -192,6 +208,15 @@ void readMuscles(ConfigReader& r, MusclesSection& s) {
     r.path("muscles.reserves", s.reservesFile);
     r.number("muscles.activation_exponent", s.solver.activationExponent, 1.000001, 100);
     r.boolean("muscles.use_muscle_physiology", s.solver.useMusclePhysiology);
+}
+
+void readJointReactions(ConfigReader& r, JointReactionsSection& s) {
+    r.names("joint_reactions.joints", s.joints);
+    r.names("joint_reactions.apply_on_bodies", s.onBodies);
+    r.names("joint_reactions.express_in_frame", s.inFrames);
+    r.names("joint_reactions.knee_contact", s.kneeContact);
+    r.number("joint_reactions.intercondylar_distance_m", s.intercondylarDistanceM, 0.005, 0.2);
+    s.enabled = !s.joints.empty() || !s.kneeContact.empty();
 }
 
 void readImu(ConfigReader& r, ImuSection& s) {
@@ -304,6 +329,9 @@ PipelineConfig readPipelineConfig(const std::string& path, std::vector<std::stri
     readDriver(r, c.driver);
     readLoads(r, c.loads);
     readMuscles(r, c.muscles);
+    readJointReactions(r, c.jointReactions);
+    if (c.jointReactions.enabled && !c.muscles.enabled)
+        r.refuse("joint_reactions.joints", "needs [muscles] enabled = true: the reactions apply static optimisation's forces");
     readImu(r, c.imu);
     readOutput(r, c.output);
     readLayout(r, c.layout);

@@ -83,6 +83,18 @@ struct MusclesSection {
     StaticOptimizationSettings solver;    // muscles.activation_exponent, muscles.use_muscle_physiology
 };
 
+// [joint_reactions]: OpenSim's JointReaction after the muscles, each frame
+// (algorithm/joint_reaction.hpp; the lists as trial/joint_reactions.hpp
+// binds them), and the knee's medial and lateral contact forces.
+struct JointReactionsSection {
+    bool enabled = false;                          // joints or knee_contact given
+    std::vector<std::string> joints;               // joint_reactions.joints: names, or ["all"]
+    std::vector<std::string> onBodies{"child"};    // joint_reactions.apply_on_bodies
+    std::vector<std::string> inFrames{"ground"};   // joint_reactions.express_in_frame
+    std::vector<std::string> kneeContact;          // joint_reactions.knee_contact: knee joints to split medial and lateral
+    double intercondylarDistanceM = 0.04;          // joint_reactions.intercondylar_distance_m
+};
+
 // [imu]: a driver's orientations (ABI 1.2) are tracked by the model's IMUs
 // of the same names (a calibrated model: rtmsk imu place).
 struct ImuSection {
@@ -164,6 +176,7 @@ struct PipelineConfig {
     DriverSection driver;
     LoadsSection loads;
     MusclesSection muscles;
+    JointReactionsSection jointReactions;
     ImuSection imu;
     OutputSection output;
     LayoutSection layout;

@@ -25,8 +25,10 @@ const std::vector<StageSpec>& getStageRegistry() {
         {"sequencer", channel::kIk, channel::kSequenced, false, true, &makeSequencer},
         {"filter", channel::kSequenced, channel::kFiltered, false, true, &makeFilter},
         {"dynamics", channel::kFiltered, channel::kDynamics, false, true, &makeDynamics},
-        {"muscles", channel::kDynamics, channel::kOutput, false, true, &makeMuscles,
+        {"muscles", channel::kDynamics, channel::kMuscles, false, true, &makeMuscles,
          [](const PipelineConfig& c) { return c.muscles.enabled; }},
+        {"joint_reactions", channel::kMuscles, channel::kOutput, false, true, &makeJointReactions,
+         [](const PipelineConfig& c) { return c.jointReactions.enabled; }},
         {"recorder", channel::kOutput, nullptr, false, false, &makeRecorder},
     };
     return registry;
@@ -99,10 +101,15 @@ std::vector<std::vector<std::string>> getNamedLayout(const std::string& name, co
         return std::vector<std::vector<std::string>>{roles};
     };
     if (name == "isolated") return {};
-    if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles"});
-    if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "recorder"});
-    if (name == "fused_with_ik" && c.ik.workers > 1) return running({"ik", "sequencer", "filter", "dynamics"});
-    if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles"});
+    if (name == "fused") return running({"sequencer", "filter", "dynamics", "muscles", "joint_reactions"});
+    if (name == "fused_with_recorder") return running({"sequencer", "filter", "dynamics", "muscles", "joint_reactions", "recorder"});
+    if (name == "fused_with_ik" && c.ik.workers > 1) {
+        // The stages after IK pass between the workers' processes; muscles (its warm start) and what follows it stay in one process.
+        auto chains = running({"ik", "sequencer", "filter", "dynamics"});
+        if (c.muscles.enabled && c.jointReactions.enabled) chains.push_back(running({"muscles", "joint_reactions"}).front());
+        return chains;
+    }
+    if (name == "fused_with_ik") return running({"ik", "sequencer", "filter", "dynamics", "muscles", "joint_reactions"});
     throw Error("no layout named \"" + name +
                 "\" (layouts: \"isolated\", \"fused\", \"fused_with_recorder\", \"fused_with_ik\", or a list of chains such as "
                 "[\"sequencer+filter+dynamics\"])");

@@ -114,6 +114,7 @@ std::unique_ptr<Stage> makeSequencer(const StageContext&);
 std::unique_ptr<Stage> makeFilter(const StageContext&);
 std::unique_ptr<Stage> makeDynamics(const StageContext&);
 std::unique_ptr<Stage> makeMuscles(const StageContext&);
+std::unique_ptr<Stage> makeJointReactions(const StageContext&);
 std::unique_ptr<Stage> makeRecorder(const StageContext&);
 
 }  // namespace rtmsk::pipeline

@@ -35,8 +35,10 @@ void describeConfig(PipelineConfig& c, Field&& field) {
     StaticOptimizationSettings& so = c.muscles.solver;
     field(c.muscles.enabled), field(c.muscles.reservesFile), field(so.activationExponent), field(so.useMusclePhysiology), field(so.maxIterations),
         field(so.tolerance);
+    JointReactionsSection& jr = c.jointReactions;
+    field(jr.enabled), field(jr.joints), field(jr.onBodies), field(jr.inFrames), field(jr.kneeContact), field(jr.intercondylarDistanceM);
     field(c.imu.sensorToOpenSim), field(c.imu.calibrateFrames), field(c.imu.baseImu), field(c.imu.headingAxis);
-    field(c.output.directory), field(c.output.jointLoads), field(c.output.heightM), field(c.output.overwrite);
+    field(c.output.directory), field(c.output.jointLoads), field(c.output.heightM), field(c.output.overwrite), field(c.output.newSession);
     field(c.layout.requestedName), field(c.layout.requestedChains), field(c.layout.name), field(c.layout.chains);
     field(c.channels.capacity), field(c.sequencer.waitMs), field(c.cpus.byRole);
     field(c.realtime.fifoPriority), field(c.realtime.lockMemory), field(c.realtime.busySpin), field(c.realtime.spinUs);
@@ -217,6 +219,10 @@ RunPlan makeRunPlan(const PipelineConfig& c, bool quiet, bool calibrate) {
     if (c.loads.autoBodies) l.plateBodies.assign(driver.plates, kAutoPlateBody);
     // Refused here, by name, before any stage starts: a muscle the solver cannot model.
     if (c.muscles.enabled) l.actuators = makeMuscleProblem(plan, model).getActuatorNames();
+    if (c.jointReactions.enabled) {
+        l.reactions = makeJointReactionProblem(plan, model).getReactionNames();
+        for (const KneeContactSpec& k : makeKneeContacts(plan, model)) l.contacts.push_back(k.name + "_medial"), l.contacts.push_back(k.name + "_lateral");
+    }
     for (const char* s : kStampNames) l.stamps.emplace_back(s);
     plan.counts = l.getCounts();
     plan.driverRateHz = driver.rateHz;

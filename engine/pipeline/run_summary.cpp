@@ -85,9 +85,13 @@ RunSummary reportRun(const RunPlan& plan, const std::vector<StageReport>& stages
         std::printf("  latency per span (us):                 p50      p99    p99.9      max\n");
         for (std::uint32_t k = 0; k < kNumSpans; ++k)
             std::printf("    %-34s %8.1f %8.1f %8.1f %8.1f\n", getSpanName(k), rec.p50[k] / 1e3, rec.p99[k] / 1e3, rec.p999[k] / 1e3, rec.max[k] / 1e3);
+        std::string optional;
+        if (c.muscles.enabled) optional += ", StaticOptimization_activation.sto, StaticOptimization_force.sto";
+        if (!labels.reactions.empty()) optional += ", JointReaction_ReactionLoads.sto";
+        if (!labels.contacts.empty()) optional += ", knee_contact.sto";
         std::printf("  output: %s/{ik.mot (IK), q.mot, qdot.sto, qddot.sto (filtered), tau.sto, joint_loads.sto (frames with a pose), "
                     "ik_marker_errors.sto, latency.sto (every frame)%s}\n",
-                    c.output.directory.c_str(), c.muscles.enabled ? ", StaticOptimization_activation.sto, StaticOptimization_force.sto" : "");
+                    c.output.directory.c_str(), optional.c_str());
         for (const std::string& st : end.stalls) std::printf("  STALLED: %s\n", st.c_str());
         if (end.failed) std::printf("  FAILED: %s\n", end.failure.c_str());
         if (end.timedOut) std::printf("  FAILED: the stop timed out and a stage was killed\n");

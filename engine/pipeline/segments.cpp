@@ -78,7 +78,8 @@ void createRunSegments(const RunPlan& plan, RunSegments& out) {
                 case ChannelKind::Spsc: out.rings.push_back(SpscRing<FrameHeader>::create(c.instance, name, capacity, bytes)); break;
                 case ChannelKind::Broadcast: out.broadcasts.push_back(BroadcastRing<FrameHeader>::create(c.instance, name, capacity, bytes)); break;
                 case ChannelKind::LatestValue:
-                case ChannelKind::Baton: throw Error("channel " + name + ": " + toString(spec.kind) + " channels carry no frames");
+                case ChannelKind::Baton:
+                case ChannelKind::ReadersAsleep: throw Error("channel " + name + ": " + toString(spec.kind) + " channels carry no frames");
             }
         }
     }
@@ -106,7 +107,10 @@ void createRunSegments(const RunPlan& plan, RunSegments& out) {
 std::vector<std::string> listRunSegments(const PipelineConfig& c) {
     std::vector<std::string> names;
     for (const ChannelSpec& spec : kChannels)
-        for (int w = 0; w < countInstances(spec, c); ++w) names.push_back(getChannelName(spec, w));
+        for (int w = 0; w < countInstances(spec, c); ++w) {
+            names.push_back(getChannelName(spec, w));
+            if (spec.kind == ChannelKind::Broadcast) names.push_back(BroadcastRing<FrameHeader>::getAsleepChannel(getChannelName(spec, w)));
+        }
     for (const StageSpec& spec : getStageRegistry())
         for (int i = 0; i < countInstances(spec, c); ++i) names.push_back(getStatsChannelName(spec, i));
     names.emplace_back(channel::kInfo);

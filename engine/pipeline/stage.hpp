@@ -20,6 +20,7 @@
 #include "shm/wait.hpp"
 #include "algorithm/static_optimization.hpp"
 #include "trial/ik_tasks.hpp"
+#include "trial/joint_reactions.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -162,5 +163,17 @@ OrientationBinding bindDriverOrientations(const RunPlan& plan, const Model& mode
 // [muscles]: the model's muscles and actuators and the reserves file's, with
 // the file's settings; refuses (naming it) what static optimisation cannot model.
 StaticOptimizationProblem makeMuscleProblem(const RunPlan& plan, const Model& model);
+
+// [joint_reactions]: the reactions to report, bound to the model, with the
+// muscles stage's reserves applied by force; refuses (naming the key) what
+// does not fit the model.
+JointReactionProblem makeJointReactionProblem(const RunPlan& plan, const Model& model);
+std::vector<KneeContactSpec> makeKneeContacts(const RunPlan& plan, const Model& model);
+
+// [rt] Plate p's filtered load (6 values of Field::PlateLoads: force and
+// moment about the ground origin) as applied to `body`: zero below
+// loads.min_load_n of upward push. The dynamics stage's rule, and so every
+// stage after it that applies the plates (joint reactions).
+AppliedLoad makeAppliedPlateLoad(const PipelineConfig& c, int body, const double* plateLoad, const Eigen::Vector3d& up);
 
 }  // namespace rtmsk::pipeline

@@ -93,6 +93,34 @@ StaticOptimizationProblem makeMuscleProblem(const RunPlan& plan, const Model& mo
     }
 }
 
+JointReactionProblem makeJointReactionProblem(const RunPlan& plan, const Model& model) {
+    const JointReactionsSection& s = plan.config.jointReactions;
+    const StaticOptimizationProblem muscles = makeMuscleProblem(plan, model);
+    std::vector<JointReactionSpec> reactions;
+    try {
+        // Only knee contact asked for: no reactions reported (the contacts use every joint's load anyway).
+        if (!s.joints.empty()) reactions = bindJointReactions(model, s.joints, s.onBodies, s.inFrames, nullptr);
+    } catch (const Error& e) {
+        throw Error(plan.config.file + ": [joint_reactions]: " + e.what());
+    }
+    return JointReactionProblem(model, muscles.getReserves(), std::move(reactions));
+}
+
+std::vector<KneeContactSpec> makeKneeContacts(const RunPlan& plan, const Model& model) {
+    const JointReactionsSection& s = plan.config.jointReactions;
+    try {
+        return bindKneeContacts(model, s.kneeContact, s.intercondylarDistanceM);
+    } catch (const Error& e) {
+        throw Error(plan.config.file + ": 'joint_reactions.knee_contact': " + e.what());
+    }
+}
+
+AppliedLoad makeAppliedPlateLoad(const PipelineConfig& c, int body, const double* plateLoad, const Eigen::Vector3d& up) {
+    Eigen::Vector3d force(plateLoad), moment(plateLoad + 3);
+    if (c.loads.minLoadN > 0 && force.dot(up) < c.loads.minLoadN) force.setZero(), moment.setZero();
+    return makePlateLoad(body, Eigen::Vector3d::Zero(), force, moment);
+}
+
 bool isStageProcessAlive(const StageStats& s) {
     return s.pid > 0 && shm::isProcessAlive(static_cast<pid_t>(s.pid)) && shm::processStartTime(static_cast<pid_t>(s.pid)) == s.pidStartTime;
 }

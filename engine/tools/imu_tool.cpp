@@ -110,12 +110,7 @@ ImuIkResult runImuIk(const Model& model, const ImuIkSetup& setup, std::vector<st
 }
 
 Table makeOrientationErrorsTable(const ImuIkResult& r) {
-    Table t;
-    t.title = "OrientationErrors";
-    t.labels = r.sensors;
-    t.time = r.time;
-    t.data = r.orientationError;
-    return t;
+    return makeTable("OrientationErrors", r.sensors, r.time, r.orientationError);
 }
 
 ImuPlaceToolRun runImuPlaceTool(const ImuPlacerSetup& setup) {

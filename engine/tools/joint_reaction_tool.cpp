@@ -82,6 +82,7 @@ JointReactionToolRun runJointReactionTool(const JointReactionSetup& setup, const
     const std::vector<JointReactionSpec> specs = bindJointReactions(model, setup.jointNames, setup.onBodies, setup.inFrames, &run.warnings);
     if (specs.empty()) throw Error(setup.setupFile + ": none of joint_names is a joint of " + model.name);
     const AnalyzeStates states = prepareAnalyzeStates(model, setup, &run.warnings);
+    const std::vector<KneeContactSpec> knees = bindKneeContacts(model, options.kneeContact, options.intercondylarDistance);
 
     Table forces;
     ForceColumns columns;
@@ -120,6 +121,8 @@ JointReactionToolRun runJointReactionTool(const JointReactionSetup& setup, const
     const Eigen::Index frames = states.time.size();
     result.loads.resize(frames, static_cast<Eigen::Index>(result.labels.size()));
     result.accelerations.resize(frames, model.getNumCoordinates());
+    for (const KneeContactSpec& k : knees) result.contactLabels.push_back(k.name + "_medial"), result.contactLabels.push_back(k.name + "_lateral");
+    result.contacts.resize(frames, static_cast<Eigen::Index>(result.contactLabels.size()));
     Eigen::VectorXd q, qd, muscleForces = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.muscles.size())),
                        actuatorForces = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(problem.getActuators().size()));
     std::vector<AppliedLoad> applied;
@@ -140,24 +143,30 @@ JointReactionToolRun runJointReactionTool(const JointReactionSetup& setup, const
             result.loads.block<1, 3>(r, c + 6) = reactions[k].point.transpose();
         }
         result.accelerations.row(r) = data.getAccelerations().transpose();
+        for (std::size_t k = 0; k < knees.size(); ++k) {
+            const KneeContact c = calcKneeContact(knees[k], data.getJointLoads()[static_cast<std::size_t>(knees[k].joint)],
+                                                  data.getPoses()[static_cast<std::size_t>(knees[k].tibia)]);
+            result.contacts(r, static_cast<Eigen::Index>(2 * k)) = c.medial;
+            result.contacts(r, static_cast<Eigen::Index>(2 * k + 1)) = c.lateral;
+        }
         if (options.progress) options.progress(static_cast<int>(r + 1), static_cast<int>(frames));
     }
     return run;
 }
 
 Table makeJointReactionTable(const JointReactionRun& run) {
-    Table t;
-    t.title = "Joint Reaction Loads";  // as OpenSim titles it
-    t.labels = run.labels;
-    t.time = run.time;
-    t.data = run.loads;
-    return t;
+    return makeTable("Joint Reaction Loads", run.labels, run.time, run.loads);  // as OpenSim titles it
 }
 
+Table makeKneeContactTable(const JointReactionRun& run) { return makeTable("Knee Contact Forces", run.contactLabels, run.time, run.contacts); }
+
 std::vector<std::string> writeJointReactionOutputs(const JointReactionToolRun& run, const JointReactionSetup& setup) {
-    const std::vector<std::string> outputs = {(fs::path(setup.resultsDirectory) / (setup.toolName + "_" + setup.analysisName + "_ReactionLoads.sto")).string()};
+    const fs::path stem = fs::path(setup.resultsDirectory) / (setup.toolName + "_" + setup.analysisName);
+    std::vector<std::string> outputs = {stem.string() + "_ReactionLoads.sto"};
+    if (!run.result.contactLabels.empty()) outputs.push_back(stem.string() + "_KneeContact.sto");
     refuseOutputsOverInputs(outputs, run.inputs);
     writeToolTable(outputs[0], makeJointReactionTable(run.result));
+    if (outputs.size() > 1) writeToolTable(outputs[1], makeKneeContactTable(run.result));
     return outputs;
 }
 

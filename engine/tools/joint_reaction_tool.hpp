@@ -30,10 +30,16 @@ struct JointReactionRun {
     Eigen::VectorXd time;
     Eigen::MatrixXd loads;            // frames x labels
     Eigen::MatrixXd accelerations;    // frames x coordinates: forward dynamics' q''
+    std::vector<std::string> contactLabels;  // <knee>_medial, <knee>_lateral per knee asked for (none: not asked)
+    Eigen::MatrixXd contacts;                // frames x contactLabels, N, compressive positive
 };
 
 struct JointReactionToolOptions {
     ProgressCallback progress;
+    // Knee contact (trial/joint_reactions.hpp): these joints' reactions on
+    // their tibias split medial and lateral, the condyles this far apart (m).
+    std::vector<std::string> kneeContact;
+    double intercondylarDistance = 0.04;
 };
 
 // rtmsk analyze --setup: an AnalyzeTool setup's JointReaction (tools/tool_support.hpp's contract).
@@ -47,7 +53,10 @@ struct JointReactionToolRun {
 JointReactionToolRun runJointReactionTool(const JointReactionSetup& setup, const JointReactionToolOptions& options = {});
 // OpenSim's "Joint Reaction Loads" table.
 Table makeJointReactionTable(const JointReactionRun& run);
-// <tool>_<analysis>_ReactionLoads.sto in the results directory.
+// The medial and lateral knee contact forces ("Knee Contact Forces").
+Table makeKneeContactTable(const JointReactionRun& run);
+// <tool>_<analysis>_ReactionLoads.sto in the results directory, and with
+// knee contact asked for, <tool>_<analysis>_KneeContact.sto.
 std::vector<std::string> writeJointReactionOutputs(const JointReactionToolRun& run, const JointReactionSetup& setup);
 
 }  // namespace rtmsk

@@ -4,6 +4,7 @@
 #include <cctype>
 
 #include "common/error.hpp"
+#include "multibody/kinematics.hpp"
 
 namespace rtmsk {
 
@@ -72,14 +73,19 @@ std::vector<JointReactionSpec> bindJointReactions(const Model& model, const std:
     }
     if (onBodies.empty()) onBodies = {"child"};
     if (inFrames.empty()) inFrames = {"ground"};
+    // What OpenSim warns of and works around: said in `warnings`, or without them refused.
+    const auto doubt = [&](const std::string& problem, const std::string& workaround) {
+        if (!warnings) throw Error(problem);
+        warnings->push_back(problem + ": " + workaround + " (as OpenSim does)");
+    };
     if (onBodies.size() != 1 && onBodies.size() != names.size()) {
-        if (warnings) warnings->push_back("apply_on_bodies lists " + std::to_string(onBodies.size()) + " entries for " + std::to_string(names.size()) +
-                                          " joints: every reaction is reported on the child body (as OpenSim does)");
+        doubt("apply_on_bodies lists " + std::to_string(onBodies.size()) + " entries for " + std::to_string(names.size()) + " joints",
+              "every reaction is reported on the child body");
         onBodies = {"child"};
     }
     if (inFrames.size() != 1 && inFrames.size() != names.size()) {
-        if (warnings) warnings->push_back("express_in_frame lists " + std::to_string(inFrames.size()) + " entries for " + std::to_string(names.size()) +
-                                          " joints: every reaction is expressed in ground (as OpenSim does)");
+        doubt("express_in_frame lists " + std::to_string(inFrames.size()) + " entries for " + std::to_string(names.size()) + " joints",
+              "every reaction is expressed in ground");
         inFrames = {"ground"};
     }
     std::vector<JointReactionSpec> specs;
@@ -88,7 +94,7 @@ std::vector<JointReactionSpec> bindJointReactions(const Model& model, const std:
         for (std::size_t j = 0; j < model.joints.size() && joint < 0; ++j)
             if (model.joints[j].name == names[i]) joint = static_cast<int>(j);
         if (joint < 0) {
-            if (warnings) warnings->push_back("joint_names: '" + names[i] + "' is not a joint of " + model.name + "; skipped (as OpenSim does)");
+            doubt("joint_names: '" + names[i] + "' is not a joint of " + model.name, "skipped");
             continue;
         }
         const Joint& j = model.joints[static_cast<std::size_t>(joint)];
@@ -103,6 +109,46 @@ std::vector<JointReactionSpec> bindJointReactions(const Model& model, const std:
         specs.push_back(spec);
     }
     return specs;
+}
+
+std::vector<KneeContactSpec> bindKneeContacts(const Model& model, const std::vector<std::string>& joints, double intercondylarDistance) {
+    if (!(intercondylarDistance > 0)) throw Error("knee contact: the intercondylar distance must be positive");
+    KinematicsData kin(model);
+    calcPositionKinematics(model, kin, model.getDefaultQ(), false);
+    std::vector<KneeContactSpec> out;
+    for (const std::string& name : joints) {
+        const auto it = std::find_if(model.joints.begin(), model.joints.end(), [&](const Joint& j) { return j.name == name; });
+        if (it == model.joints.end()) throw Error("knee_contact: '" + name + "' is not a joint of " + model.name);
+        KneeContactSpec spec;
+        spec.joint = static_cast<int>(it - model.joints.begin());
+        spec.tibia = it->childBody;
+        spec.name = name;
+        spec.halfWidth = intercondylarDistance / 2;
+        // The side: the knee centre's z in the root's frame (the body ground's first joint moves).
+        int root = spec.tibia;
+        while (model.joints[static_cast<std::size_t>(model.bodies[static_cast<std::size_t>(root)].joint)].parentBody > 0)
+            root = model.joints[static_cast<std::size_t>(model.bodies[static_cast<std::size_t>(root)].joint)].parentBody;
+        const Eigen::Vector3d centre = kin.X_GB[static_cast<std::size_t>(spec.tibia)] * it->X_BM.p;
+        const double z = (kin.X_GB[static_cast<std::size_t>(root)].inverse() * centre).z();
+        if (std::abs(z) < 1e-3)
+            throw Error("knee_contact: " + name + "'s centre lies on " + model.name + "'s mid-line, so which side is lateral is not known");
+        spec.lateralSign = z > 0 ? 1 : -1;
+        out.push_back(spec);
+    }
+    return out;
+}
+
+KneeContact calcKneeContact(const KneeContactSpec& spec, const JointLoad& load, const Transform& tibia) {
+    // In the tibia's frame: x anterior, y along the shank (up), z medial-lateral.
+    const Eigen::Vector3d force = tibia.R.transpose() * load.forceInGround, moment = tibia.R.transpose() * load.momentInGround;
+    KneeContact c;
+    c.compressive = -force.y();  // the femur pressing the tibia down its long axis
+    c.frontalMoment = moment.x();
+    // (d / 2)(s_l F_l + s_m F_m) = M_x with s_l = lateralSign, s_m = -lateralSign.
+    const double difference = spec.lateralSign * c.frontalMoment / spec.halfWidth;  // F_l - F_m
+    c.lateral = (c.compressive + difference) / 2;
+    c.medial = (c.compressive - difference) / 2;
+    return c;
 }
 
 }  // namespace rtmsk

@@ -15,7 +15,7 @@ import sys
 
 src = sys.argv[1]
 code = open(f'{src}/engine/pipeline/config.cpp', encoding='utf-8').read()
-known = set(re.findall(r'\br\.(?:text|path|number|integer|boolean|numbers|at|list|forEachEntry|table)\("([a-z_]+(?:\.[a-z_]+)?)"', code))
+known = set(re.findall(r'\br\.(?:text|path|number|integer|boolean|numbers|names|at|list|forEachEntry|table)\("([a-z_]+(?:\.[a-z_]+)?)"', code))
 if '"instance"' in code:
     known.add('instance')
 known = {k for k in known if '.' in k or k == 'instance'} | {k for k in known if k in ('cpus',)}

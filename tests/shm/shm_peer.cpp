@@ -93,6 +93,24 @@ int main(int argc, char** argv) {
                         (unsigned long long)(lostAtLast - lostAtFirst));
             return 0;
         }
+        if (role == "bcast-wake") {
+            // A read-only reader that sleeps between frames: how late it wakes
+            // for each (payload[0]: the writer's publish time), until an end frame.
+            auto ring = BroadcastRing<TestFrame>::attachReader(inst, chan);
+            std::uint64_t frames = 0, within200us = 0, worst = 0;
+            TestFrame f;
+            for (;;) {
+                if (!ring.read(f, wait, monotonicNanos() + 20'000'000'000ull)) return fail("timed out");
+                const std::uint64_t late = monotonicNanos() - f.payload[0];
+                if (f.sequence == kEnd) break;
+                ++frames;
+                within200us += late < 200'000 ? 1 : 0;
+                worst = late > worst ? late : worst;
+            }
+            std::printf("frames=%llu within200us=%llu worstNs=%llu prompt=%d\n", (unsigned long long)frames, (unsigned long long)within200us,
+                        (unsigned long long)worst, ring.isWokenPromptly() ? 1 : 0);
+            return 0;
+        }
         if (role == "work-consume") {
             // Takes frames until an end frame; dies holding one if extra > 0 (after `extra` frames).
             auto q = WorkQueue<TestFrame>::attach(inst, chan);

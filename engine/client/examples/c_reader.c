@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
     memset(&f, 0, sizeof f);
     f.struct_size = sizeof f;
     for (int n = 0; n < frames && rtmsk_client_wait(c, &f, 2000000000) == RTMSK_CLIENT_FRAME;) {
-        if (f.num_coordinates == 0) continue;
+        if (f.end_of_stream) break;
         printf("%llu %.4f %s=%.3f\n", (unsigned long long)f.sequence, f.time, rtmsk_client_force_name(c, 0), f.tau[0]);
         ++n;
     }

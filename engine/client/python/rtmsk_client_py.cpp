@@ -92,6 +92,9 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("joint_loads", arrayProperty(Field::JointLoads, 15))
         .def_property_readonly("activation", arrayProperty(Field::Activation), "static optimisation: muscles, then reserves (empty: off)")
         .def_property_readonly("actuator_force", arrayProperty(Field::ActuatorForce))
+        .def_property_readonly("reactions", arrayProperty(Field::Reactions, 9),
+                               "joint reactions: per row force (N), moment (N m), point (m) in its frame (empty: off)")
+        .def_property_readonly("contacts", arrayProperty(Field::Contacts), "knee contact, N: <knee>_medial, <knee>_lateral")
         .def_property_readonly("muscles_converged",
                                [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kStaticOptimizationFailed) == 0; })
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
@@ -108,6 +111,8 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("markers", [](const Reader& r) { return r.getLabels().markers; })
         .def_property_readonly("plate_bodies", [](const Reader& r) { return r.getLabels().plateBodies; })
         .def_property_readonly("actuators", [](const Reader& r) { return r.getLabels().actuators; })
+        .def_property_readonly("reactions", [](const Reader& r) { return r.getLabels().reactions; })
+        .def_property_readonly("contacts", [](const Reader& r) { return r.getLabels().contacts; })
         .def_property_readonly("missed", &Reader::getMissed)
         .def_property_readonly("running", &Reader::isRunning)
         .def(

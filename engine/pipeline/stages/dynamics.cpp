@@ -117,7 +117,8 @@ public:
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);  // the output carries the filtered frame, then adds to it
         const bool end = f->flags & kEndOfStream;
         if (!end && (f->flags & kInvalidPose)) {
-            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter, Field::JointLoads, Field::Activation, Field::ActuatorForce}) {
+            for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter, Field::JointLoads, Field::Activation, Field::ActuatorForce,
+                                Field::PlateBody, Field::Reactions, Field::Contacts}) {
                 double* v = layout_.upd(o, field);
                 std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
             }
@@ -128,11 +129,10 @@ public:
             const double* plates = layout_.get(*f, Field::PlateLoads);
             if (!feet_.empty()) calcPositionKinematics(model_, kin_, q_, false);
             for (std::size_t p = 0; p < plateBody_.size(); ++p) {
-                Eigen::Vector3d force(plates + 6 * p), moment(plates + 6 * p + 3);
-                const double pushUp = force.dot(up_);
-                if (!feet_.empty()) plateBody_[p] = chooseFoot(p, force, moment, pushUp);
-                if (c_.loads.minLoadN > 0 && pushUp < c_.loads.minLoadN) force.setZero(), moment.setZero();
-                loads_[p] = makePlateLoad(plateBody_[p], Eigen::Vector3d::Zero(), force, moment);
+                const Eigen::Vector3d force(plates + 6 * p), moment(plates + 6 * p + 3);
+                if (!feet_.empty()) plateBody_[p] = chooseFoot(p, force, moment, force.dot(up_));
+                loads_[p] = makeAppliedPlateLoad(c_, plateBody_[p], plates + 6 * p, up_);
+                layout_.upd(o, Field::PlateBody)[p] = plateBody_[p];  // which body, for what follows (joint reactions) and readers
             }
             const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, loads_);
             std::copy(tau.data(), tau.data() + nq_, layout_.upd(o, Field::Tau));
@@ -155,10 +155,10 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
-    // Without a muscles stage, its stamp is this one's: a zero span.
+    // Without a muscles stage (and so without joint reactions), their stamps are this one's: zero spans.
     void stampDone(FrameHeader& o) const {
         o.stamp(Stamp::IdDone) = monotonicNanos();
-        if (!toMuscles_) o.stamp(Stamp::MusclesDone) = o.getStamp(Stamp::IdDone);
+        if (!toMuscles_) o.stamp(Stamp::MusclesDone) = o.stamp(Stamp::ReactionsDone) = o.getStamp(Stamp::IdDone);
     }
 
     // [rt] The foot plate p's load acts on this frame; moment is about the ground origin.

@@ -29,7 +29,7 @@ namespace {
 class Muscles final : public Stage {
 public:
     explicit Muscles(const StageContext& ctx)
-        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), model_(loadOsimModel(ctx.plan.getModelFile())),
+        : c_(ctx.config), fedInProcess_(ctx.fedInProcess), stop_(ctx.stopRequested), model_(loadOsimModel(ctx.plan.getModelFile())),
           problem_(makeMuscleProblem(ctx.plan, model_)), workspace_(problem_), nq_(model_.getNumCoordinates()),
           layout_(makeChannelLayout(channel::kOutput, ctx.plan.counts)), stats_(c_, "muscles", -1), q_(nq_), qd_(nq_), tau_(nq_),
           activation_(Eigen::VectorXd::Zero(problem_.getNumActuators())), actuatorForce_(Eigen::VectorXd::Zero(problem_.getNumActuators())) {
@@ -37,16 +37,28 @@ public:
             throw Error("the muscles stage finds " + std::to_string(problem_.getNumActuators()) + " actuators but the pipeline's frames carry " +
                         std::to_string(ctx.plan.counts.actuators));
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kDynamics, makeChannelLayout(channel::kDynamics, ctx.plan.counts).frameBytes));
-        out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
+        const FrameHeader* last = nullptr;
+        if (c_.jointReactions.enabled) {
+            toReactions_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kMuscles, layout_.frameBytes));
+            last = toReactions_->getLastPublished();
+        } else {
+            out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
+            last = out_->getLastPublished();
+        }
         // Restarted after a crash: a frame it published but had not released yet comes again; skip it.
-        if (const FrameHeader* last = out_->getLastPublished()) published_ = last->sequence + 1;
+        if (last) published_ = last->sequence + 1;
     }
 
     Step step() override {
         const InputFrame input = peekInput(*in_, getHotWait(c_), fedInProcess_, stats_, published_);
         if (!input.frame) return input.step;
         const FrameHeader* f = input.frame;
-        FrameHeader& o = out_->claim();
+        FrameHeader* claimed = toReactions_ ? claimUnlessStopping(*toReactions_, getHotWait(c_), stop_) : &out_->claim();
+        if (!claimed) {  // stopping, and the joint reactions stage reads no more
+            in_->release();
+            return Step::Progress;
+        }
+        FrameHeader& o = *claimed;
         std::memcpy(static_cast<void*>(&o), f, layout_.frameBytes);
         const bool end = f->flags & kEndOfStream;
         if (!end && (f->flags & kInvalidPose)) {
@@ -55,12 +67,13 @@ public:
                 std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
             }
             workspace_.warm = false;  // the motion after the gap is not continuous with the one before
-            o.stamp(Stamp::MusclesDone) = monotonicNanos();
+            stampDone(o);
         } else if (!end) {
             solve(o);
-            o.stamp(Stamp::MusclesDone) = monotonicNanos();
+            stampDone(o);
         }
-        out_->publish();
+        if (toReactions_) toReactions_->publish();
+        else out_->publish();
         in_->release();
         return stats_.countPassedOn(end) ? Step::Ended : Step::Progress;
     }
@@ -68,6 +81,12 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
+    // Without a joint reactions stage, its stamp is this one's: a zero span.
+    void stampDone(FrameHeader& o) const {
+        o.stamp(Stamp::MusclesDone) = monotonicNanos();
+        if (!toReactions_) o.stamp(Stamp::ReactionsDone) = o.getStamp(Stamp::MusclesDone);
+    }
+
     // [rt] Static optimisation against this frame's generalized forces.
     void solve(FrameHeader& o) {
         const double *q = layout_.get(o, Field::Q), *qd = layout_.get(o, Field::Qd), *tau = layout_.get(o, Field::Tau);
@@ -83,6 +102,7 @@ private:
 
     const PipelineConfig& c_;
     const bool fedInProcess_;
+    const std::atomic<bool>& stop_;
     const Model model_;
     const StaticOptimizationProblem problem_;
     StaticOptimizationWorkspace workspace_;
@@ -91,7 +111,8 @@ private:
     Stats stats_;
     Eigen::VectorXd q_, qd_, tau_, activation_, actuatorForce_;
     std::optional<SpscRing<FrameHeader>> in_;
-    std::optional<BroadcastRing<FrameHeader>> out_;
+    std::optional<SpscRing<FrameHeader>> toReactions_;  // [joint_reactions] given
+    std::optional<BroadcastRing<FrameHeader>> out_;     // otherwise
     std::uint64_t published_ = 0;  // frames below this sequence are already in the output
 };
 

@@ -12,6 +12,7 @@
 
 #include "common/error.hpp"
 #include "pipeline/recording.hpp"
+#include "algorithm/joint_reaction.hpp"
 #include "pipeline/registry.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "trial/joint_loads.hpp"
@@ -49,6 +50,20 @@ public:
             activation_.emplace(dir_ + "StaticOptimization_activation.sto", "Static Optimization", labels_.actuators, false);
             actuatorForce_.emplace(dir_ + "StaticOptimization_force.sto", "Static Optimization", labels_.actuators, false);
             actuatorScale_.assign(labels_.actuators.size(), 1.0);
+            tables_.push_back(&*activation_), tables_.push_back(&*actuatorForce_);
+        }
+        if (!labels_.reactions.empty()) {  // [joint_reactions]: OpenSim's JointReaction table
+            std::vector<std::string> columns;
+            for (const std::string& r : labels_.reactions)
+                for (const char* suffix : kReactionColumnSuffixes) columns.push_back(r + suffix);
+            reactions_.emplace(dir_ + "JointReaction_ReactionLoads.sto", "Joint Reaction Loads", columns, false);
+            reactionScale_.assign(columns.size(), 1.0);
+            tables_.push_back(&*reactions_);
+        }
+        if (!labels_.contacts.empty()) {  // knee contact, medial and lateral compartments
+            contacts_.emplace(dir_ + "knee_contact.sto", "Knee Contact Forces", labels_.contacts, false);
+            contactScale_.assign(labels_.contacts.size(), 1.0);
+            tables_.push_back(&*contacts_);
         }
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
@@ -77,6 +92,8 @@ public:
                 activation_->append(f.time, layout_.get(f, Field::Activation), actuatorScale_);
                 actuatorForce_->append(f.time, layout_.get(f, Field::ActuatorForce), actuatorScale_);
             }
+            if (reactions_) reactions_->append(f.time, layout_.get(f, Field::Reactions), reactionScale_);
+            if (contacts_) contacts_->append(f.time, layout_.get(f, Field::Contacts), contactScale_);
             rmsSum_ += f.rmsError;
             ++rmsCount_;
         }
@@ -117,8 +134,7 @@ private:
     void flushIfDue() {
         const std::uint64_t now = monotonicNanos();
         if (now - lastFlushNs_ < kFlushEveryNs) return;
-        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_}) t->flush();
-        if (activation_) activation_->flush(), actuatorForce_->flush();
+        for (StreamingTable* t : tables_) t->flush();
         lastFlushNs_ = now;
     }
     void updatePercentiles() {
@@ -130,8 +146,7 @@ private:
         }
     }
     Step finish() {
-        for (StreamingTable* t : {&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_}) t->finish();
-        if (activation_) activation_->finish(), actuatorForce_->finish();
+        for (StreamingTable* t : tables_) t->finish();
         stats_.upd().dropped = in_->getLost();  // frames this reader was lapped on
         updatePercentiles();
         stats_.upd().framesOut = stats_.upd().framesIn;
@@ -153,6 +168,10 @@ private:
     const std::vector<double> jointLoadScale_;  // per column of joint_loads.sto
     const std::vector<double> errorScale_;
     std::optional<StreamingTable> activation_, actuatorForce_;  // [muscles] enabled only
+    std::optional<StreamingTable> reactions_, contacts_;        // [joint_reactions] only
+    std::vector<double> reactionScale_, contactScale_;
+    // Every table of this run, flushed and finished together.
+    std::vector<StreamingTable*> tables_{&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_};
     static constexpr std::uint64_t kFlushEveryNs = 100'000'000;
     std::uint64_t lastFlushNs_ = 0;
     std::vector<double> actuatorScale_;

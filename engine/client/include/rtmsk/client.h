@@ -40,6 +40,12 @@ typedef struct rtmsk_client_frame {
     uint32_t muscles_converged;  /* 0: static optimisation did not converge on this frame (values are its last iterate) */
     const double* activation;    /* num_actuators: muscle activations, then reserve controls */
     const double* actuator_force; /* num_actuators: N for muscles, N m or N for reserves */
+    /* Appended with [joint_reactions]: */
+    uint32_t num_reactions;      /* joint reactions; names: rtmsk_client_reaction_name(); 0 when off */
+    const double* reactions;     /* 9 * num_reactions: force (N), moment (N m) about the point, the point (m), in the reaction's frame */
+    uint32_t num_contacts;       /* knee compartments (medial, lateral per knee); names: rtmsk_client_contact_name() */
+    const double* contacts;      /* num_contacts: contact force, N, compressive positive */
+    uint32_t end_of_stream;      /* 1: the run's last frame, which carries no values: the pipeline stops */
 } rtmsk_client_frame;
 
 enum { RTMSK_CLIENT_FRAME = 1, RTMSK_CLIENT_TIMEOUT = 0, RTMSK_CLIENT_ERROR = -1 };
@@ -64,6 +70,12 @@ int rtmsk_client_find_coordinate(const rtmsk_client* client, const char* name); 
 int rtmsk_client_find_joint(const rtmsk_client* client, const char* name);
 uint32_t rtmsk_client_num_actuators(const rtmsk_client* client);
 const char* rtmsk_client_actuator_name(const rtmsk_client* client, uint32_t index);
+uint32_t rtmsk_client_num_reactions(const rtmsk_client* client);
+const char* rtmsk_client_reaction_name(const rtmsk_client* client, uint32_t index); /* <joint>_on_<body>_in_<frame> */
+int rtmsk_client_find_reaction(const rtmsk_client* client, const char* name);
+uint32_t rtmsk_client_num_contacts(const rtmsk_client* client);
+const char* rtmsk_client_contact_name(const rtmsk_client* client, uint32_t index); /* <knee>_medial, <knee>_lateral */
+int rtmsk_client_find_contact(const rtmsk_client* client, const char* name);
 
 /* RTMSK_CLIENT_FRAME with the next frame in order, RTMSK_CLIENT_TIMEOUT. */
 int rtmsk_client_wait(rtmsk_client* client, rtmsk_client_frame* frame, int64_t timeout_ns);

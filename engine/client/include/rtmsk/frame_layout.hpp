@@ -20,10 +20,12 @@ namespace rtmsk::pipeline {
 // file replay has neither: both are stamped at Acquired.
 // MusclesDone is the muscles stage's (static optimisation); without
 // [muscles] the dynamics stage stamps it with IdDone (a zero span).
-enum class Stamp : std::uint32_t { Scheduled, Arrived, Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, MusclesDone, Count };
+// ReactionsDone is the joint reactions stage's; without [joint_reactions]
+// the stage before it stamps it with its own (a zero span).
+enum class Stamp : std::uint32_t { Scheduled, Arrived, Acquired, IkStart, IkEnd, Sequenced, Filtered, IdDone, MusclesDone, ReactionsDone, Count };
 inline constexpr std::uint32_t kNumStamps = static_cast<std::uint32_t>(Stamp::Count);
-inline constexpr const char* kStampNames[kNumStamps] = {"scheduled", "arrived",  "acquired", "ik_start",    "ik_end",
-                                                        "sequenced", "filtered", "id_done",  "muscles_done"};
+inline constexpr const char* kStampNames[kNumStamps] = {"scheduled", "arrived",  "acquired", "ik_start",     "ik_end",
+                                                        "sequenced", "filtered", "id_done",  "muscles_done", "reactions_done"};
 // Latency spans: each stamp to the next, then first to last (end to end).
 inline constexpr std::uint32_t kNumSpans = kNumStamps;
 
@@ -55,11 +57,13 @@ struct FrameCounts {
     std::uint32_t coordinates = 0, markers = 0, plates = 0, joints = 0;
     std::uint32_t actuators = 0;  // static optimisation's: the muscles, then the reserves (0: muscles off)
     std::uint32_t orientations = 0;  // IMUs tracked (orientation tasks)
+    std::uint32_t reactions = 0;     // joint reactions reported ([joint_reactions]; 0: off)
+    std::uint32_t contacts = 0;      // knee contact compartments (medial and lateral per knee; 0: none)
 };
 // The most a pipeline carries of each. More is a broken driver or a forged
 // segment, never a lab; the bounds keep every frame size far from overflow.
 inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000, kMaxActuators = 100000,
-                               kMaxOrientations = 4096;
+                               kMaxOrientations = 4096, kMaxReactions = 100000, kMaxContacts = 4096;
 
 // The arrays a frame may carry after its header.
 enum class Field : std::uint32_t {
@@ -78,6 +82,9 @@ enum class Field : std::uint32_t {
     Activation,   // per actuator: static optimisation's muscle activations, then the reserves' controls
     ActuatorForce,  // per actuator: the muscles' forces (N), then the reserves' (N m or N)
     Orientations,   // 4 per orientation task: w, x, y, z of the sensor in the sensors' world frame (the driver's); NaN = missing
+    PlateBody,      // per plate: the body its load was applied to this frame (index into the model's bodies; -1: none)
+    Reactions,      // 9 per joint reaction: force (N), moment (N m) about the point, the point (m), in its frame (OpenSim's JointReaction)
+    Contacts,       // per knee compartment: its contact force (N, compressive positive; Labels::contacts names them)
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -94,6 +101,9 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::Activation:
         case Field::ActuatorForce: return c.actuators;
         case Field::Orientations: return 4 * c.orientations;
+        case Field::PlateBody: return c.plates;
+        case Field::Reactions: return 9 * c.reactions;
+        case Field::Contacts: return c.contacts;
         default: return c.coordinates;
     }
 }
@@ -144,10 +154,12 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // coordinate its name, unit ("rad", "m"), force label (OpenSim's ID label)
 // and force unit ("N m", "N"); per joint its name; per marker task its name;
 // per plate the body its load acts on; per actuator its name; per
-// orientation task its sensor's name; per stamp its name. `startedNs`
+// orientation task its sensor's name; per joint reaction its name
+// (<joint>_on_<body>_in_<frame>); per contact compartment its name
+// (<joint>_medial, <joint>_lateral); per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 7;  // 7: the muscles_done stamp
+    static constexpr std::uint32_t kLayoutVersion = 8;  // 8: joint reactions and knee contact (fields, counts, stamp)
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;

@@ -21,12 +21,16 @@ struct Labels {
     std::vector<std::string> plateBodies;                   // per plate
     std::vector<std::string> actuators;                     // static optimisation's: muscles, then reserves (none: off)
     std::vector<std::string> orientations;                  // orientation tasks (IMUs), in Field::Orientations order
+    std::vector<std::string> reactions;                     // joint reactions, <joint>_on_<body>_in_<frame> (none: off)
+    std::vector<std::string> contacts;                      // knee compartments, <joint>_medial and <joint>_lateral
     std::vector<std::string> stamps;                        // FrameHeader::stamps
 
     int findCoordinate(const std::string& name) const;  // -1 if absent
     int findForce(const std::string& name) const;
     int findJoint(const std::string& name) const;
     int findActuator(const std::string& name) const;
+    int findReaction(const std::string& name) const;
+    int findContact(const std::string& name) const;
     int getNumPlates() const { return static_cast<int>(plateBodies.size()); }
     FrameCounts getCounts() const;
 };
