@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "tools/ik_tool.hpp"
+#include "trial/marker_clusters.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "reference/simbody_system.hpp"
 #include "assembler_tracking.hpp"
@@ -219,6 +220,41 @@ bool runCase(const Trial& trial, int markerLimit, int frames, int assemblerFrame
 
 }  // namespace
 
+// Gap filling per frame (algorithm/gap_fill.hpp), as acquisition runs it
+// before IK: gait2392's walk with OpenSimRT's seven markers hidden from 1.1 s
+// for 0.7 s, every marker of the trial, the frames played forwards and
+// backwards; frames with and without gaps timed apart (the latter learn the
+// reference shapes), beside the IK solve of the same markers.
+void runGapFill(int frames) {
+    const std::string d = bench::findDataDir() + "/opensim-models/Pipelines/Gait2392_Simbody/";
+    const Model model = loadOsimModel(d + "OutputReference/subject01_simbody.osim");
+    MarkerTrajectories trc = readTrc(d + "subject01_walk1.trc");
+    std::vector<char> gap(static_cast<std::size_t>(trc.getNumFrames()), 0);
+    for (const char* n : {"R.ASIS", "R.Thigh.Rear", "L.Thigh.Rear", "R.Shank.Upper", "L.Shank.Upper", "R.Toe.Tip", "L.Toe.Tip"})
+        for (int f = 0; f < trc.getNumFrames(); ++f)
+            if (trc.time[f] >= 1.1 && trc.time[f] < 1.8) trc.xyz.block<1, 3>(f, 3 * trc.findMarker(n)).setConstant(NAN), gap[static_cast<std::size_t>(f)] = 1;
+    const GapFillProblem problem = makeGapFillProblem(bindMarkerClusters(model, trc.names), static_cast<int>(trc.names.size()), GapFillSettings{});
+    GapFillData data(problem);
+    Eigen::Matrix3Xd frame(3, static_cast<Eigen::Index>(trc.names.size()));
+    std::vector<double> withGaps, without;
+    double t = 0;
+    for (int k = 0; k < frames; ++k) {
+        const int period = 2 * trc.getNumFrames() - 2, i = k % period, f = i < trc.getNumFrames() ? i : period - i;
+        for (Eigen::Index m = 0; m < frame.cols(); ++m) frame.col(m) = trc.xyz.block<1, 3>(f, 3 * m).transpose();
+        t += 1.0 / trc.dataRate;
+        const auto start = std::chrono::steady_clock::now();
+        fillMarkerGaps(problem, data, t, frame, nullptr);
+        const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+        (gap[static_cast<std::size_t>(f)] ? withGaps : without).push_back(us);
+    }
+    const bench::Stats g = bench::summarize(withGaps), c = bench::summarize(without);
+    std::printf("gap filling, gait2392's walk, %zu markers in %zu clusters, 7 hidden from 1.1 s for 0.7 s (OpenSimRT's scenario), %d frames\n",
+                trc.names.size(), problem.getClusters().size(), frames);
+    std::printf("  frames with gaps     median %6.2f us  p99 %6.2f us  (%zu frames; %llu marker-frames filled)\n", g.median, g.p99, withGaps.size(),
+                (unsigned long long)data.getCounts().filled);
+    std::printf("  frames without gaps  median %6.2f us  p99 %6.2f us  (the reference shapes learnt)\n", c.median, c.p99);
+}
+
 int main(int argc, char** argv) {
     return bench::runBenchmark(
         argc, argv, "marker IK, gait2392 (case J) and Rajagopal (case L) with 14, 32 and all markers, against Simbody's Assembler",
@@ -250,6 +286,7 @@ int main(int argc, char** argv) {
             const Objectives* r = objectivesCheck.empty() ? nullptr : &reference;
             for (int n : {14, 1000}) same = runCase(gait2392, n, frames, assemblerFrames, o, r) && same;  // 1000: all 31 markers
             for (int n : {14, 32, 1000}) same = runCase(rajagopal, n, frames, std::max(1, assemblerFrames / 5), o, r) && same;
+            if (gOnly.empty() || std::string("gap filling").find(gOnly) != std::string::npos) runGapFill(frames);
             return same ? 0 : 2;
         });
 }

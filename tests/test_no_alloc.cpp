@@ -26,6 +26,7 @@
 #include "signal/filters.hpp"
 #include "tools/id_tool.hpp"
 #include "tools/ik_tool.hpp"
+#include "trial/marker_clusters.hpp"
 #include "tools/imu_tool.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "parsers/osim/osim_loader.hpp"
@@ -161,6 +162,35 @@ TEST(NoAllocation, RealtimeFilterPerSample) {
         lp.update(i % 2 ? 0.01 : 0.0105, u);  // variable dt re-discretises every sample
     }
     EXPECT_EQ(gAllocations.load() - before, 0);
+}
+
+// Gap filling as acquisition runs it: OpenSimRT's seven markers hidden (the
+// clusters placed by joints' centres, fitted on demand, the reference and
+// the centres learnt first), and a jump; after one pass of the trial
+// (warm-up), a second pass allocates nothing.
+TEST(NoAllocation, GapFillingPerFrame) {
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    MarkerTrajectories trc = readTrc(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc"));
+    for (const char* n : {"R.ASIS", "R.Thigh.Rear", "L.Thigh.Rear", "R.Shank.Upper", "L.Shank.Upper", "R.Toe.Tip", "L.Toe.Tip"})
+        for (int f = 0; f < trc.getNumFrames(); ++f)
+            if (trc.time[f] >= 1.1 && trc.time[f] < 1.8) trc.xyz.block<1, 3>(f, 3 * trc.findMarker(n)).setConstant(NAN);
+    const int heel = trc.findMarker("R.Heel");
+    for (int f = 60; f < 64; ++f) trc.xyz(f, 3 * heel) += 0.2;  // a jump
+    const GapFillProblem problem = makeGapFillProblem(bindMarkerClusters(model, trc.names), static_cast<int>(trc.names.size()), GapFillSettings{});
+    GapFillData data(problem);
+    Eigen::Matrix3Xd frame(3, static_cast<Eigen::Index>(trc.names.size()));
+    std::vector<MarkerFill> status(trc.names.size());
+    long before = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+        if (pass == 1) before = gAllocations.load();
+        for (int f = 0; f < trc.getNumFrames(); ++f) {
+            for (Eigen::Index m = 0; m < frame.cols(); ++m) frame.col(m) = trc.xyz.block<1, 3>(f, 3 * m).transpose();
+            fillMarkerGaps(problem, data, pass * 10.0 + trc.time[f], frame, status.data());
+        }
+    }
+    EXPECT_EQ(gAllocations.load() - before, 0);
+    EXPECT_GT(data.getCounts().filled, 400u);
+    EXPECT_GT(data.getCounts().jumps, 0u);
 }
 
 TEST(NoAllocation, InverseDynamicsPerFrame) {

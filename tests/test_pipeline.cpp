@@ -18,6 +18,7 @@
 #include "cases.hpp"
 #include "signal/filters.hpp"
 #include "tools/ik_tool.hpp"
+#include "io/trc_io.hpp"
 #include "algorithm/inverse_dynamics.hpp"
 #include "algorithm/joint_reaction.hpp"
 #include "algorithm/static_optimization.hpp"
@@ -136,6 +137,72 @@ INSTANTIATE_TEST_SUITE_P(Workers, ReplayEqualsOffline,
                          [](const auto& info) {
                              return std::to_string(std::get<0>(info.param)) + (std::get<1>(info.param) ? "HandedOver" : "");
                          });
+
+// [gaps]: acquisition fills the markers' gaps before IK. OpenSimRT's
+// scenario (seven markers hidden from 1.1 s for 0.7 s) replayed: the live
+// fill equals the offline one, as `rtmsk ik --fill-gaps` runs it (the same
+// filler over the same frames in order), so the recorded motion is the
+// offline IK's to the printed digits; every filled marker is flagged for the
+// readers and counted in the marker errors and the summary.
+TEST(PipelineGaps, LiveFillEqualsTheOfflineFillOnTheSameFrames) {
+    const std::string dir = tempDir("gaps");
+    MarkerTrajectories gappy = readTrc(data(kGait + "subject01_walk1.trc"));
+    int hidden = 0;
+    for (const char* n : {"R.ASIS", "R.Thigh.Rear", "L.Thigh.Rear", "R.Shank.Upper", "L.Shank.Upper", "R.Toe.Tip", "L.Toe.Tip"})
+        for (int f = 0; f < gappy.getNumFrames(); ++f)
+            if (gappy.time[f] >= 1.1 - 1e-9 && gappy.time[f] < 1.8 - 1e-9) gappy.xyz.block<1, 3>(f, 3 * gappy.findMarker(n)).setConstant(NAN), ++hidden;
+    const std::string trc = dir + "/gappy.trc";
+    writeTrc(trc, gappy);
+    std::string config = readText(writeConfig(dir, "gp" + std::to_string(getpid()), 1, "0", "[gaps]\nfill = true\nmax_gap_s = 1\n"));
+    config = std::regex_replace(config, std::regex("trc = \"[^\"]+\""), "trc = \"" + trc + "\"");
+    std::ofstream(dir + "/pipeline.toml") << config;
+    const std::string instance = "gp" + std::to_string(getpid());
+    std::uint64_t flagged = 0, counted = 0;
+    const RunResult run = runPipeline(dir + "/pipeline.toml", [&] {
+        for (int attempt = 0; attempt < 400; ++attempt) {
+            try {
+                client::Reader reader(instance);
+                while (const client::Frame* f = reader.waitNext(std::chrono::seconds(5))) {
+                    if (f->flags & pipeline::kEndOfStream) break;
+                    const double* fill = reader.getLayout().get(*f, client::Field::MarkerFill);
+                    for (std::uint32_t i = 0; i < reader.getLayout().getLength(client::Field::MarkerFill); ++i) flagged += fill[i] == 1.0 ? 1 : 0;
+                    counted += f->markersFilled;
+                }
+                break;
+            } catch (const client::NotRunning&) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(10));
+            }
+        }
+    });
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(run.output, m, std::regex("marker gaps \\(\\[gaps\\]; marker-frames\\): filled from their bodies' other markers ([0-9]+), "
+                                                          "left missing ([0-9]+)")))
+        << run.output;
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    IkTrialOptions o;
+    o.tasks = readIkTaskSet(dir + "/tasks.xml");
+    o.fillGaps.emplace();
+    o.fillGaps->maxGapS = 1;
+    const IkTrialResult offline = runIkTrial(model, readTrc(trc), o);
+    EXPECT_EQ(std::stoi(m[1]), offline.markersFilled.sum()) << run.output;
+    EXPECT_GT(offline.markersFilled.sum(), 250);  // of the 294 hidden marker-frames, those of the tasks
+    EXPECT_EQ(flagged, counted);
+    EXPECT_EQ(counted, static_cast<std::uint64_t>(offline.markersFilled.sum())) << "the reader saw every frame's flags";
+    const Table errors = readTable(dir + "/out/ik_marker_errors.sto");
+    EXPECT_EQ(errors.data.col(errors.requireColumn("markers_filled", errors.file)).sum(), offline.markersFilled.sum());
+    const Table ik = readTable(dir + "/out/ik.mot");
+    ASSERT_EQ(ik.time.size(), offline.getNumFrames());
+    double worstDeg = 0;
+    for (int f = 0; f < offline.getNumFrames(); ++f) {
+        const Eigen::VectorXd q = qFromRow(model, ik, f);
+        for (int c = 0; c < model.getNumCoordinates(); ++c)
+            if (!isTranslation(model, c)) worstDeg = std::max(worstDeg, std::abs(q[c] - offline.q(f, c)) * 180 / M_PI);
+    }
+    std::printf("live gap fill: %s marker-frames filled (%d hidden), %llu flagged to the reader; IK vs offline with the same fill: worst %.5f deg\n",
+                m[1].str().c_str(), hidden, (unsigned long long)flagged, worstDeg);
+    EXPECT_LT(worstDeg, 0.01);
+}
 
 // layout.processes: which stages share a process changes nothing of what is
 // computed. With one IK worker (a deterministic warm start) every layout
@@ -540,8 +607,8 @@ void pauseThePreferredWorker(const std::string& instance, bool handedOver, doubl
 // The real-time path allocates nothing after warm-up, in every process of
 // the pipeline: each counts its allocations (the probe, preloaded, counts
 // every call of the C allocator, which operator new ends in) over its steady
-// frames and reports them when it stops. Muscles and joint reactions (every
-// joint, both knees' contacts) on, the named layouts with
+// frames and reports them when it stops. Muscles, joint reactions (every
+// joint, both knees' contacts) and gap filling on, the named layouts with
 // two workers and one worker's chain, a replay looped to 1800 frames at 600
 // frames/s; with two workers, the one that takes the frames is paused for
 // 0.8 s on the way, so that the other has steady frames too. Handed over, the baton and the
@@ -564,7 +631,7 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
         const std::string config =
             writeConfig(dir, instance, l.workers, "10",
                         "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[joint_reactions]\njoints = \"all\"\n"
-                        "knee_contact = [\"knee_r\", \"knee_l\"]\n[layout]\nprocesses = " + l.processes + "\n",
+                        "knee_contact = [\"knee_r\", \"knee_l\"]\n[gaps]\nfill = true\n[layout]\nprocesses = " + l.processes + "\n",
                         "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"1800\"\n");
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
         const RunResult run = runPipeline(config, [&] {

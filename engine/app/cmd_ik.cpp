@@ -87,6 +87,10 @@ int runIk(const Flags& flags) {
         if (!(v >= 0 && v == static_cast<int>(v))) throw Error("--min-markers needs a whole number of markers");
         options.minMarkers = static_cast<int>(v);
     }
+    if (flags.has("fill-gaps")) {
+        options.fillGaps.emplace();
+        if (flags.has("max-gap")) options.fillGaps->maxGapS = getNumber(flags, "max-gap", 0, 60);
+    }
     ProgressBar bar("ik");
     if (!quiet) options.progress = [&](int d, int t) { bar.update(d, t); };
     const IkToolRun run = runIkTool(setup, options);
@@ -111,6 +115,9 @@ int runIk(const Flags& flags) {
     std::printf("frames: %d   solve: %.1f frames/s (%.1f us/frame, %.1f iterations/frame)\n", nf, nf / result.solveSeconds,
                 1e6 * result.solveSeconds / nf, static_cast<double>(iterations) / nf);
     std::printf("marker error: RMS %.2f mm (mean over frames), max %.2f mm\n", 1e3 * rmsMean, 1e3 * maxAll);
+    if (options.fillGaps)
+        std::printf("gaps filled: %d marker-frames placed from their clusters (markers_filled in the marker errors), gaps up to %g s\n",
+                    result.markersFilled.sum(), options.fillGaps->maxGapS);
     if (invalid > 0) {
         std::printf("INVALID: %d frame(s) with fewer than %d markers, too few to determine the model (valid = 0 in the marker "
                     "errors; their poses are the solver's guess):",

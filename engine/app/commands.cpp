@@ -60,6 +60,8 @@ std::vector<CommandSpec> makeCommands() {
           {"constraint-weight", "<inf>", "couplers: inf = exact, a number = penalty weight"},
           kTimeRange,
           {"min-markers", "<n>", "a frame with fewer markers is flagged invalid (default: half the marker tasks, at least 3)"},
+          {"fill-gaps", nullptr, "fill marker gaps from each body's markers first, as the live pipeline's [gaps] does (doc/gaps.md)"},
+          {"max-gap", "<s>", "with --fill-gaps, the longest gap filled (default 0.5)"},
           {"orientations", "<quaternions.sto>", "IMU IK: the orientations, instead of the setup's"},
           {"report-errors", nullptr, "write <name>_ik_marker_errors.sto"},
           {"report-marker-locations", nullptr, "write <name>_ik_model_marker_locations.sto"},
@@ -138,6 +140,25 @@ std::vector<CommandSpec> makeCommands() {
           kQuiet},
          &runConvert,
          1,
+         1},
+        {"fill", "marker gaps filled: a TRC or C3D's markers as a filled TRC",
+         {"fill <markers.trc> [--model m.osim] [--method cluster|lowrank|spline] [--max-gap 0.5] [--out filled.trc] [--quiet]",
+          "fill --c3d <trial.c3d> [--axes x,z,-y] --model m.osim [options]"},
+         "Fills each marker's gaps and writes the markers as a TRC (metres; a gap it cannot fill stays blank), with a line per "
+         "marker saying what was missing and what was filled. cluster (the default; needs --model): from the markers on the "
+         "same body, as the live pipeline's [gaps] fills them (frame by frame, a reference shape learnt from frames where the "
+         "body's markers were all seen, two seen markers and a neighbour's joint centre when fewer are); lowrank: a low-rank "
+         "(PCA) reconstruction over the whole trial; spline: a natural cubic spline through the marker's samples. doc/gaps.md "
+         "compares them against markers that were really there.",
+         {{"model", "<m.osim>", "the model whose bodies the markers are on (cluster)"},
+          kC3d,
+          kAxes,
+          {"method", "<name>", "cluster, lowrank or spline (default cluster)"},
+          {"max-gap", "<s>", "the longest gap filled (default 0.5)"},
+          {"out", "<filled.trc>", "the output (default: <trial>_filled.trc beside the input)"},
+          kQuiet},
+         &runFill,
+         0,
          1},
         {"analyze", "analyses: the real-time cut-off (delay), and OpenSim AnalyzeTool setups",
          {"analyze --setup <analyze_setup.xml> [--model <m.osim>] [--forces <force.sto>] [--knee-contact knee_r,knee_l] [--results-dir <dir>]",

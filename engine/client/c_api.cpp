@@ -58,6 +58,10 @@ int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_fram
     }
     if (out->struct_size >= offsetof(rtmsk_client_frame, end_of_stream) + sizeof(std::uint32_t))
         out->end_of_stream = (f->flags & rtmsk::pipeline::kEndOfStream) ? 1 : 0;
+    if (out->struct_size >= offsetof(rtmsk_client_frame, marker_fill) + sizeof(const double*)) {
+        out->markers_filled = f->markersFilled;
+        out->marker_fill = layout.get(*f, Field::MarkerFill);
+    }
     return RTMSK_CLIENT_FRAME;
 }
 }  // namespace

@@ -50,11 +50,12 @@ inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(F
                                                fieldBit(Field::Tau) | fieldBit(Field::PlateLoads) | fieldBit(Field::JointMoment) |
                                                fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads) | fieldBit(Field::Activation) |
                                                fieldBit(Field::ActuatorForce) | fieldBit(Field::PlateBody) | fieldBit(Field::Reactions) |
-                                               fieldBit(Field::Contacts);
+                                               fieldBit(Field::Contacts) | fieldBit(Field::MarkerFill);
 inline constexpr ChannelSpec kChannels[] = {
-    {channel::kMarkers, shm::ChannelKind::WorkQueue, false, fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations), 1},
-    {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
-    {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Plates), 1},
+    {channel::kMarkers, shm::ChannelKind::WorkQueue, false,
+     fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations) | fieldBit(Field::MarkerFill), 1},
+    {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Plates) | fieldBit(Field::MarkerFill), 1},
+    {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Plates) | fieldBit(Field::MarkerFill), 1},
     {channel::kFiltered, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     {channel::kDynamics, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     {channel::kMuscles, shm::ChannelKind::Spsc, false, kOutputFields, 1},

@@ -219,6 +219,13 @@ void readJointReactions(ConfigReader& r, JointReactionsSection& s) {
     s.enabled = !s.joints.empty() || !s.kneeContact.empty();
 }
 
+void readGaps(ConfigReader& r, GapsSection& s) {
+    r.boolean("gaps.fill", s.enabled);
+    r.number("gaps.max_gap_s", s.settings.maxGapS, 0, 60);
+    r.integer("gaps.min_visible", s.settings.minVisible, 1, 3);
+    r.number("gaps.filled_weight", s.filledWeight, 1e-3, 1);
+}
+
 void readImu(ConfigReader& r, ImuSection& s) {
     if (const auto node = r.at("imu.sensor_to_opensim"); node) {
         const auto* angles = node.as_array();
@@ -332,6 +339,7 @@ PipelineConfig readPipelineConfig(const std::string& path, std::vector<std::stri
     readJointReactions(r, c.jointReactions);
     if (c.jointReactions.enabled && !c.muscles.enabled)
         r.refuse("joint_reactions.joints", "needs [muscles] enabled = true: the reactions apply static optimisation's forces");
+    readGaps(r, c.gaps);
     readImu(r, c.imu);
     readOutput(r, c.output);
     readLayout(r, c.layout);

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "algorithm/gap_fill.hpp"
 #include "algorithm/ik/ik.hpp"
 #include "algorithm/static_optimization.hpp"
 
@@ -93,6 +94,15 @@ struct JointReactionsSection {
     std::vector<std::string> inFrames{"ground"};   // joint_reactions.express_in_frame
     std::vector<std::string> kneeContact;          // joint_reactions.knee_contact: knee joints to split medial and lateral
     double intercondylarDistanceM = 0.04;          // joint_reactions.intercondylar_distance_m
+};
+
+// [gaps]: marker gaps filled before IK, in acquisition
+// (algorithm/gap_fill.hpp): from each body's other markers, with a
+// neighbour's joint centre where only two are seen.
+struct GapsSection {
+    bool enabled = false;      // gaps.fill
+    GapFillSettings settings;  // gaps.max_gap_s, gaps.min_visible
+    double filledWeight = 1;   // gaps.filled_weight: a filled marker's IK weight, times its task's
 };
 
 // [imu]: a driver's orientations (ABI 1.2) are tracked by the model's IMUs
@@ -177,6 +187,7 @@ struct PipelineConfig {
     LoadsSection loads;
     MusclesSection muscles;
     JointReactionsSection jointReactions;
+    GapsSection gaps;
     ImuSection imu;
     OutputSection output;
     LayoutSection layout;

@@ -37,6 +37,8 @@ void describeConfig(PipelineConfig& c, Field&& field) {
         field(so.tolerance);
     JointReactionsSection& jr = c.jointReactions;
     field(jr.enabled), field(jr.joints), field(jr.onBodies), field(jr.inFrames), field(jr.kneeContact), field(jr.intercondylarDistanceM);
+    field(c.gaps.enabled), field(c.gaps.settings.maxGapS), field(c.gaps.settings.minVisible), field(c.gaps.settings.jumpM),
+        field(c.gaps.settings.referenceFrames), field(c.gaps.settings.maxResidualM), field(c.gaps.filledWeight);
     field(c.imu.sensorToOpenSim), field(c.imu.calibrateFrames), field(c.imu.baseImu), field(c.imu.headingAxis);
     field(c.output.directory), field(c.output.jointLoads), field(c.output.heightM), field(c.output.overwrite), field(c.output.newSession);
     field(c.layout.requestedName), field(c.layout.requestedChains), field(c.layout.name), field(c.layout.chains);

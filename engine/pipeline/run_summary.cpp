@@ -26,6 +26,8 @@ RunSummary reportRun(const RunPlan& plan, const std::vector<StageReport>& stages
             faults.soFailures += st.soFailures;
         }
     summary.acquired = acq.framesIn;
+    summary.gapsFilled = acq.gapsFilled;
+    summary.gapsUnfilled = acq.gapsUnfilled;
     summary.refused = acq.badSamples;
     summary.deviceLost = acq.deviceLost;
     summary.invalidPoses = faults.invalidPoses;
@@ -71,6 +73,9 @@ RunSummary reportRun(const RunPlan& plan, const std::vector<StageReport>& stages
         if (c.muscles.enabled)
             std::printf("  static optimisation (%zu muscles and reserves): frames not converged (flagged, kept) %llu\n", labels.actuators.size(),
                         n(faults.soFailures));
+        if (c.gaps.enabled)
+            std::printf("  marker gaps ([gaps]; marker-frames): filled from their bodies' other markers %llu, left missing %llu\n",
+                        n(acq.gapsFilled), n(acq.gapsUnfilled));
         if (!labels.orientations.empty())
             std::printf("  IMU orientations missing (sensor-frames; IK tracked the other sensors) %llu of %llu\n", n(acq.imuDropouts),
                         n(acq.framesOut * labels.orientations.size()));

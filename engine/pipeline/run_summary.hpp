@@ -22,6 +22,7 @@ struct RunSummary {
     std::uint64_t deviceClockResets = 0;
     std::uint64_t invalidPoses = 0;  // frames with too few markers: recorded, flagged, no pose
     std::uint64_t soFailures = 0;    // frames whose static optimisation did not converge: recorded, flagged
+    std::uint64_t gapsFilled = 0, gapsUnfilled = 0;  // [gaps]: marker-frames filled, and left missing
     std::uint64_t restarts = 0;  // stages restarted after a crash (IK workers, filter, dynamics)
     double framesPerSecond = 0;  // recorded frames per second of host time, first frame acquired to last frame done
     int exitCode = 0;  // 1 when a stage failed or a stop had to kill one

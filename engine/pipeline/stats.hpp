@@ -35,6 +35,7 @@ struct alignas(64) StageStats {
     std::uint64_t soFailures;    // dynamics: frames whose static optimisation did not converge (kStaticOptimizationFailed)
     std::uint64_t markerRmsNm;   // recorder: mean marker RMS error of the valid frames of the last 64, in nm (for rtmsk top); kNoMarkerRms: none valid
     std::uint64_t imuDropouts;   // acquisition: sensor-frames without an orientation (IK tracks the others that frame)
+    std::uint64_t gapsFilled, gapsUnfilled;  // acquisition, [gaps]: marker-frames filled; missing ones of a cluster left missing
     std::uint64_t resumeSequence;  // sequencer: the next frame it forwards (where a replacement resumes)
     // Latency percentiles (ns) the recorder measured, per span (see kNumSpans).
     std::uint64_t p50[kNumSpans], p99[kNumSpans], p999[kNumSpans], max[kNumSpans];

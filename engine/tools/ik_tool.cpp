@@ -1,5 +1,7 @@
 #include "tools/ik_tool.hpp"
 
+#include "trial/marker_clusters.hpp"
+
 #include <chrono>
 #include <algorithm>
 #include <cmath>
@@ -75,9 +77,17 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
     r.iterations.resize(nf);
     r.markersUsed.resize(nf);
     r.markersRejected.resize(nf);
+    r.markersFilled = Eigen::VectorXi::Zero(nf);
     r.converged.assign(nf, 0);
 
     Eigen::Matrix3Xd obs(3, nm);
+    std::optional<GapFillProblem> gaps;
+    std::optional<GapFillData> gapData;
+    std::vector<MarkerFill> fill(static_cast<std::size_t>(nm), MarkerFill::Observed);
+    if (options.fillGaps) {
+        gaps.emplace(makeGapFillProblem(bindMarkerClusters(model, r.markerNames), nm, *options.fillGaps));
+        gapData.emplace(*gaps);
+    }
     Eigen::VectorXd targets(static_cast<Eigen::Index>(bind.coordinateTasks.size()));
     KinematicsData kin(model);
     double seconds = 0;
@@ -88,6 +98,14 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
         for (std::size_t j = 0; j < bind.coordinateTasks.size(); ++j)
             targets[static_cast<Eigen::Index>(j)] =
                 coordinateTarget(model, bind.coordinateTaskSpecs[j], bind.coordinateTasks[j].coordinate, options.coordinateFile, t);
+        if (gaps) {
+            fillMarkerGaps(*gaps, *gapData, t, obs, fill.data());
+            for (int i = 0; i < nm; ++i) {
+                const bool filled = fill[static_cast<std::size_t>(i)] == MarkerFill::Filled;
+                ws.setMarkerWeightFactor(static_cast<std::size_t>(i), filled ? options.filledWeight : 1.0);
+                r.markersFilled[f] += filled ? 1 : 0;
+            }
+        }
         const auto start = std::chrono::steady_clock::now();
         ws.setFrameTime(t);
         const IkFrameResult& res = solveIkFrame(problem, ws, obs, targets);
@@ -136,7 +154,7 @@ Table makeMarkerErrorsTable(const IkTrialResult& r) {
     double row[kMarkerErrorValues];
     for (int f = 0; f < r.getNumFrames(); ++f) {
         fillMarkerErrorRow(r.totalSquaredError[f], r.rmsError[f], r.maxError[f], r.converged[static_cast<std::size_t>(f)], r.markersUsed[f],
-                           r.markersRejected[f], r.markersUsed[f] >= r.minMarkers, row);
+                           r.markersRejected[f], r.markersUsed[f] >= r.minMarkers, r.markersFilled.size() ? r.markersFilled[f] : 0, row);
         for (int c = 0; c < kMarkerErrorValues; ++c) t.data(f, c) = row[c];
     }
     return t;
@@ -173,6 +191,7 @@ IkToolRun runIkTool(const IkSetup& setup, const IkToolOptions& options) {
     o.tasks = setup.tasks;
     o.markerLocations = setup.reportMarkerLocations;
     o.minMarkers = options.minMarkers;
+    o.fillGaps = options.fillGaps;
     if (!setup.coordinateFile.empty()) {
         coordinateFile = readTable(setup.coordinateFile);
         o.coordinateFile = &coordinateFile;

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "algorithm/gap_fill.hpp"
 #include "algorithm/ik/ik.hpp"
 #include "io/table_io.hpp"
 #include "io/trc_io.hpp"
@@ -24,6 +25,11 @@ struct IkTrialOptions {
     const Table* coordinateFile = nullptr;  // for value_type from_file
     int minMarkers = -1;  // a frame with fewer is flagged invalid; -1: getDefaultMinMarkers
     bool markerLocations = true;  // fill IkTrialResult::markerLocations (one more kinematics pass per frame)
+    // Marker gaps filled before each frame is solved, as the live pipeline's
+    // acquisition fills them ([gaps]): the rigid-cluster fill over the task
+    // markers in frame order, each filled marker's weight times filledWeight.
+    std::optional<GapFillSettings> fillGaps;
+    double filledWeight = 1;
 };
 
 // The trial's markers bound to the options' tasks (trial/ik_tasks.hpp).
@@ -38,7 +44,7 @@ struct IkTrialResult {
     Eigen::MatrixXd markerError;       // frames x marker tasks (m, NaN if missing)
     Eigen::MatrixXd markerLocations;   // frames x 3*marker tasks, ground (m); empty unless options.markerLocations
     Eigen::VectorXd rmsError, maxError, weightedSquaredError, totalSquaredError;
-    Eigen::VectorXi iterations, markersUsed, markersRejected;
+    Eigen::VectorXi iterations, markersUsed, markersRejected, markersFilled;
     std::vector<char> converged;
     int minMarkers = 0;  // a frame with fewer markers used is flagged invalid (valid = 0)
     double solveSeconds = 0;
@@ -60,6 +66,7 @@ Table makeMarkerLocationsTable(const IkTrialResult& r);
 struct IkToolOptions {
     std::optional<C3dInputOptions> c3d;  // a C3D's markers instead of the setup's <marker_file>
     int minMarkers = -1;                          // IkTrialOptions::minMarkers
+    std::optional<GapFillSettings> fillGaps;      // IkTrialOptions::fillGaps (rtmsk ik --fill-gaps)
     ProgressCallback progress;
 };
 struct IkToolRun {

@@ -55,14 +55,15 @@ IkTaskBinding bindIkTasks(const Model& model, const std::vector<std::string>& so
 int getDefaultMinMarkers(int markerTasks) { return std::max(3, (markerTasks + 1) / 2); }
 
 std::vector<std::string> getMarkerErrorLabels() {
-    return {"total_squared_error", "marker_error_RMS", "marker_error_max", "converged", "markers_used", "markers_rejected", "valid"};
+    return {"total_squared_error", "marker_error_RMS", "marker_error_max", "converged", "markers_used", "markers_rejected", "valid", "markers_filled"};
 }
 
 void fillMarkerErrorRow(double totalSquaredError, double rmsError, double maxError, bool converged, int markersUsed, int markersRejected,
-                        bool valid, double out[kMarkerErrorValues]) {
+                        bool valid, int markersFilled, double out[kMarkerErrorValues]) {
     const auto orZero = [](double v) { return std::isfinite(v) ? v : 0.0; };
     const double row[kMarkerErrorValues] = {orZero(totalSquaredError), orZero(rmsError), orZero(maxError), converged ? 1.0 : 0.0,
-                                            static_cast<double>(markersUsed), static_cast<double>(markersRejected), valid ? 1.0 : 0.0};
+                                            static_cast<double>(markersUsed), static_cast<double>(markersRejected), valid ? 1.0 : 0.0,
+                                            static_cast<double>(markersFilled)};
     std::copy(row, row + kMarkerErrorValues, out);
 }
 

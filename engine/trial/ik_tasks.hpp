@@ -34,12 +34,12 @@ int getDefaultMinMarkers(int markerTasks);
 // OpenSim's _ik_marker_errors.sto columns (total_squared_error,
 // marker_error_RMS, marker_error_max), then per-frame flags: converged,
 // markers_used, markers_rejected (outliers) and valid (enough markers to
-// determine the model).
+// determine the model), markers_filled (placed by gap filling rather than seen).
 std::vector<std::string> getMarkerErrorLabels();
-inline constexpr int kMarkerErrorValues = 7;
+inline constexpr int kMarkerErrorValues = 8;
 // [rt] One row in that order. No marker, no error: 0 (never NaN, which would
 // make the table unreadable), the frame flagged valid = 0.
 void fillMarkerErrorRow(double totalSquaredError, double rmsError, double maxError, bool converged, int markersUsed, int markersRejected,
-                        bool valid, double out[kMarkerErrorValues]);
+                        bool valid, int markersFilled, double out[kMarkerErrorValues]);
 
 }  // namespace rtmsk

@@ -143,6 +143,7 @@ IkWorkspace::IkWorkspace(const IkProblem& p)
       defaultQ_(p.getModel().getDefaultQ()),
       residuals_(p.getMarkerTasks().size(), 0.0),
       markerScale_(p.getMarkerTasks().size(), 0.0),
+      markerWeightFactor_(p.getMarkerTasks().size(), 1.0),
       outlierCounts_(p.getMarkerTasks().size(), 0) {
     for (const auto& t : p.getCoordinateTasks()) {
         scalarRows_.push_back(p.derivativeOf(t.coordinate));
@@ -692,9 +693,10 @@ struct IkAlgorithm {
     void setTaskScales() {
         double weightTotal = 0;
         for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
-            if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight;
+            if (ws.markerPresent_[i]) weightTotal += p.markerTasks_[i].weight * ws.markerWeightFactor_[i];
         if (weightTotal <= 0) weightTotal = 1;  // no marker this frame: only coordinate tasks act
-        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i) ws.markerScale_[i] = std::sqrt(p.markerTasks_[i].weight / weightTotal);
+        for (std::size_t i = 0; i < p.markerTasks_.size(); ++i)
+            ws.markerScale_[i] = std::sqrt(p.markerTasks_[i].weight * ws.markerWeightFactor_[i] / weightTotal);
         orientationWeightTotal = 0;
         for (std::size_t i = 0; i < p.orientationTasks_.size(); ++i)
             if (ws.orientationPresent_[i]) orientationWeightTotal += p.orientationTasks_[i].weight;

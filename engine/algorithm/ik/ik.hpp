@@ -217,6 +217,10 @@ public:
     // worker starting cold 40 frames in, 202 degrees off). No line is
     // extrapolated through it. Returns whether it was taken.
     bool offerWarmStart(const double* q, double time);
+    // Marker task i's weight times `factor` (> 0) from the next frame on,
+    // until set again: a marker gap filling placed rather than a camera saw
+    // counts for less (1: as the task set says).
+    void setMarkerWeightFactor(std::size_t task, double factor) { markerWeightFactor_.at(task) = factor > 0 ? factor : 1.0; }
     // Per marker task: frames in which it was rejected as an outlier.
     const std::vector<std::uint64_t>& getOutlierCounts() const { return outlierCounts_; }
 
@@ -271,6 +275,7 @@ private:
     Eigen::VectorXd defaultQ_;  // the safe pose a diverged frame restarts from
     std::vector<double> residuals_;  // scratch for the median residual
     std::vector<double> markerScale_;  // sqrt(w_i / sum w) over the frame's markers: residual i is s_i (p_i - x_i)
+    std::vector<double> markerWeightFactor_;  // per marker task, this frame's factor on its weight (setMarkerWeightFactor)
     std::vector<std::uint64_t> outlierCounts_;
 };
 

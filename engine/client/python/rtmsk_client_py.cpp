@@ -74,6 +74,8 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("markers_rejected", [](const PyFrame& f) { return f.frame->markersRejected; })
         .def_property_readonly("marker_error_rms", [](const PyFrame& f) { return f.frame->rmsError; })
         .def_property_readonly("marker_error_max", [](const PyFrame& f) { return f.frame->maxError; })
+        .def_property_readonly("markers_filled", [](const PyFrame& f) { return f.frame->markersFilled; }, "markers gap filling placed this frame")
+        .def_property_readonly("marker_fill", arrayProperty(Field::MarkerFill), "per marker task: 0 seen, 1 filled ([gaps]), 2 missing")
         .def_property_readonly("stamps_ns",
                                [](const PyFrame& f) {
                                    py::dict d;

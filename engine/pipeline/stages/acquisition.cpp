@@ -16,6 +16,7 @@
 #include "plugins/host/driver_host.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "shm/work_queue.hpp"
+#include "trial/marker_clusters.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -47,6 +48,11 @@ public:
         sensorSource_ = sensors.driverSensor;
         numPlateValues_ = 9 * info.num_plates;
         check_.emplace(info.num_markers, info.num_plates, info.num_orientations);
+        if (c_.gaps.enabled) {  // [gaps]: the marker tasks' clusters, by the bodies the model fixes them to
+            gaps_.emplace(makeGapFillProblem(bindMarkerClusters(model, tasks), static_cast<int>(tasks.size()), c_.gaps.settings));
+            gapData_.emplace(*gaps_);
+            fill_.assign(tasks.size(), MarkerFill::Observed);
+        }
         queue_.emplace(WorkQueue<FrameHeader>::attach(c_.instance, channel::kMarkers, layout_.frameBytes));
         queue_->setHoldDeadline(static_cast<std::uint64_t>(c_.ik.deadlineMs * 1e6));
     }
@@ -91,6 +97,7 @@ public:
             const double* checkedMarkers = check_->getMarkers();
             for (std::size_t i = 0; i < source_.size(); ++i)
                 for (std::size_t a = 0; a < 3; ++a) markers[3 * i + a] = checkedMarkers[3 * static_cast<std::size_t>(source_[i]) + a];
+            fillGaps(*f, markers);
             double* plates = layout_.upd(*f, Field::Plates);
             for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = check_->getPlates()[k];
             double* orientations = layout_.upd(*f, Field::Orientations);
@@ -112,6 +119,23 @@ public:
     }
 
 private:
+    // [rt] [gaps]: the frame's missing markers placed from their bodies' others, each marked (Field::MarkerFill) and counted.
+    void fillGaps(FrameHeader& f, double* markers) {
+        double* marks = layout_.upd(f, Field::MarkerFill);
+        if (!gaps_) {
+            for (std::size_t i = 0; i < source_.size(); ++i) marks[i] = std::isnan(markers[3 * i]) ? 2.0 : 0.0;
+            return;
+        }
+        Eigen::Map<Eigen::Matrix3Xd> positions(markers, 3, static_cast<Eigen::Index>(source_.size()));
+        fillMarkerGaps(*gaps_, *gapData_, f.time, positions, fill_.data());
+        for (std::size_t i = 0; i < source_.size(); ++i) {
+            marks[i] = static_cast<double>(fill_[i]);
+            f.markersFilled += fill_[i] == MarkerFill::Filled ? 1 : 0;
+        }
+        stats_.upd().gapsFilled = gapData_->getCounts().filled;
+        stats_.upd().gapsUnfilled = gapData_->getCounts().unfilled;
+    }
+
     // A live driver says when it waits for its device and when it streams
     // again; printed once per change, never per frame.
     void reportStatusChange() {
@@ -148,6 +172,9 @@ private:
     std::vector<int> source_;        // per marker task: the driver's marker index
     std::vector<int> sensorSource_;  // per orientation task: the driver's sensor
     std::uint32_t numPlateValues_ = 0;
+    std::optional<GapFillProblem> gaps_;  // [gaps] on
+    std::optional<GapFillData> gapData_;
+    std::vector<MarkerFill> fill_;  // per marker task, this frame
     std::uint64_t sequence_ = 0;
     rtmsk_driver_sample sample_{};
     char lastStatus_[256] = {};

@@ -68,6 +68,12 @@ public:
             }
             const double* plates = inLayout_.get(in, Field::Plates);
             std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
+            // A marker gap filling placed counts for gaps.filled_weight of its task's weight.
+            const double* fill = inLayout_.get(in, Field::MarkerFill);
+            std::copy(fill, fill + inLayout_.getLength(Field::MarkerFill), outLayout_.upd(*f, Field::MarkerFill));
+            if (c_.gaps.enabled)
+                for (std::size_t i = 0; i < static_cast<std::size_t>(inLayout_.getLength(Field::MarkerFill)); ++i)
+                    ws_.setMarkerWeightFactor(i, fill[i] == 1.0 ? c_.gaps.filledWeight : 1.0);
             // Held past the deadline (this worker was frozen): acquisition took
             // the slot back and may be overwriting it, so nothing read is trusted.
             // The sequencer counts the frame lost.

@@ -99,7 +99,7 @@ public:
         }
         double errors[kMarkerErrorValues];
         fillMarkerErrorRow(f.totalSquaredError, f.rmsError, f.maxError, f.converged != 0, static_cast<int>(f.markersUsed),
-                           static_cast<int>(f.markersRejected), valid, errors);
+                           static_cast<int>(f.markersRejected), valid, static_cast<int>(f.markersFilled), errors);
         errors_.append(f.time, errors, errorScale_);
         double us[kNumSpans];
         for (std::uint32_t k = 0; k < kNumSpans; ++k) {

@@ -46,6 +46,9 @@ typedef struct rtmsk_client_frame {
     uint32_t num_contacts;       /* knee compartments (medial, lateral per knee); names: rtmsk_client_contact_name() */
     const double* contacts;      /* num_contacts: contact force, N, compressive positive */
     uint32_t end_of_stream;      /* 1: the run's last frame, which carries no values: the pipeline stops */
+    /* Appended with [gaps]: */
+    uint32_t markers_filled;     /* markers placed by gap filling rather than seen this frame */
+    const double* marker_fill;   /* per marker task: 0 seen, 1 filled, 2 missing */
 } rtmsk_client_frame;
 
 enum { RTMSK_CLIENT_FRAME = 1, RTMSK_CLIENT_TIMEOUT = 0, RTMSK_CLIENT_ERROR = -1 };

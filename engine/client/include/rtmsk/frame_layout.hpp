@@ -47,6 +47,8 @@ struct alignas(64) FrameHeader {
     double totalSquaredError;   // sum of squared marker errors, m^2 (OpenSim's total_squared_error)
     std::uint32_t converged, iterations;
     std::uint32_t markersUsed, markersRejected;  // present and kept; rejected as outliers
+    std::uint32_t markersFilled;                 // placed by gap filling ([gaps]) rather than seen
+    std::uint32_t reserved;
     std::uint64_t stamps[kNumStamps];
     std::uint64_t& stamp(Stamp s) { return stamps[static_cast<std::uint32_t>(s)]; }
     std::uint64_t getStamp(Stamp s) const { return stamps[static_cast<std::uint32_t>(s)]; }
@@ -85,6 +87,7 @@ enum class Field : std::uint32_t {
     PlateBody,      // per plate: the body its load was applied to this frame (index into the model's bodies; -1: none)
     Reactions,      // 9 per joint reaction: force (N), moment (N m) about the point, the point (m), in its frame (OpenSim's JointReaction)
     Contacts,       // per knee compartment: its contact force (N, compressive positive; Labels::contacts names them)
+    MarkerFill,     // per marker task: 0 seen, 1 filled by [gaps] (from its body's other markers), 2 missing
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -104,6 +107,7 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::PlateBody: return c.plates;
         case Field::Reactions: return 9 * c.reactions;
         case Field::Contacts: return c.contacts;
+        case Field::MarkerFill: return c.markers;
         default: return c.coordinates;
     }
 }
@@ -159,7 +163,7 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // (<joint>_medial, <joint>_lateral); per stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 8;  // 8: joint reactions and knee contact (fields, counts, stamp)
+    static constexpr std::uint32_t kLayoutVersion = 9;  // 9: marker gaps filled (a field and a count in the header)
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;
