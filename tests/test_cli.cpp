@@ -207,6 +207,15 @@ TEST(Doctor, ReportsEveryProblemOfAPipelineFileAndHowToSetKernelParameters) {
     const Output run = runCommand(exe() + " run --check " + (dir / "bad.toml").string());
     EXPECT_EQ(run.exitCode, 1);
     EXPECT_NE(run.text.find("4 problems:"), std::string::npos) << run.text;
+    // A folder, or nothing, where the file should be: said as that, not as a file missing every key.
+    for (const std::string& command : {" doctor ", " run --check "}) {
+        const Output folder = runCommand(exe() + command + dir.string());
+        EXPECT_NE(folder.exitCode, 0);
+        EXPECT_NE(folder.text.find(dir.string() + " is a directory, not a pipeline file"), std::string::npos) << folder.text;
+        EXPECT_EQ(folder.text.find("is required"), std::string::npos) << folder.text;
+        const Output none = runCommand(exe() + command + (dir / "none.toml").string());
+        EXPECT_NE(none.text.find("none.toml: no such pipeline file"), std::string::npos) << none.text;
+    }
     if (doctor.text.find("no isolated cores") != std::string::npos)
         EXPECT_NE(doctor.text.find("GRUB_CMDLINE_LINUX in /etc/default/grub, run 'sudo update-grub', reboot"), std::string::npos) << doctor.text;
     fs::remove_all(dir);

@@ -276,6 +276,24 @@ TEST(DriverOrientations, CheckedAtTheBoundary) {
     EXPECT_EQ(check.getFaults().badSamples, 1u);
 }
 
+// A sample's time must be a number that can be placed: NaN, +inf and -inf
+// (a driver's -inf; a Motive impostor's Inf time stamp) are refused whole and
+// counted, never written as a time column.
+TEST(DriverOrientations, NonFiniteTimesAreRefusedAndCounted) {
+    plugins::SampleCheck check(0, 0, 1);
+    const double orientation[4] = {1, 0, 0, 0};
+    rtmsk_driver_sample s{};
+    s.struct_size = sizeof s;
+    s.orientations = orientation;
+    for (double t : {NAN, INFINITY, -INFINITY}) {
+        s.device_time_s = t;
+        EXPECT_FALSE(check.accept(s)) << t;
+    }
+    EXPECT_EQ(check.getFaults().badSamples, 3u);
+    s.device_time_s = 1e300;  // finite: accepted (times that do not increase are the filter's business, counted there)
+    EXPECT_TRUE(check.accept(s));
+}
+
 // ABI 1.3's inertial readings: passed when plausible, NaN per sensor when
 // not delivered, missing, non-finite or absurd (counted as replaced).
 TEST(DriverOrientations, InertialReadingsCheckedPerSensor) {

@@ -562,6 +562,8 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
         const char* expected;
     } cases[] = {
         {"", "speed = \"nan\"\n", "speed='nan': expected a number"},
+        {"", "speed = \"1e-300\"\n", "option 'speed' = 1e-300: give 0 (as fast as possible) or 0.001 to 1e6 times the real rate"},
+        {"", "speed = \"-1\"\n", "speed"},
         {"[cpus]\nacquisition = 4294967296\n", "", "'cpus.acquisition': CPU 4294967296 does not exist"},
         {"[realtime]\nfifo_priority = 1.5\n", "", "'realtime.fifo_priority': must be a whole number (an integer), not the number 1.5"},
         {"[sequencer]\nwait_ms = \"fast\"\n", "", "'sequencer.wait_ms': must be a number, not the string \"fast\""},
@@ -592,6 +594,8 @@ TEST(Config, SuspiciousValuesAreRefusedWithKeyValueAndReason) {
     // Edits of the standard file: 1.7 workers, 16.5 slots, a string for a list.
     for (const auto& [from, to, expected] : std::vector<std::tuple<std::string, std::string, std::string>>{
              {"workers = 1", "workers = 1.7", "'ik.workers': must be a whole number (an integer), not the number 1.7"},
+             {"accuracy = 1e-5", "accuracy = 1e-5\nmin_markers = 100000",
+              "'ik.min_markers' = 100000 is more than the 31 marker tasks the driver and the model share"},
              {"capacity = 1024", "capacity = 16.5", "'channels.capacity': must be a whole number"},
              {"bodies = [\"calcn_r\", \"calcn_l\"]", "bodies = \"calcn_r\"", "'loads.bodies': must be \"auto\" or a list of body names"}}) {
         const std::string dir = tempDir("config2");

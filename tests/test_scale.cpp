@@ -354,6 +354,23 @@ TEST(ScaleSetupErrors, NameTheFileAndTheProblem) {
         EXPECT_NE(std::string(e.what()).find("bad_scale.xml"), std::string::npos) << e.what();
         EXPECT_NE(std::string(e.what()).find("sideways"), std::string::npos) << e.what();
     }
+    // A subject's mass of -72.6 or 0 kg is a typo: named with its line, never the generic masses kept in silence (-1 is OpenSim's "keep").
+    for (const char* mass : {"-72.6", "0", "5000"}) {
+        const fs::path setup = dir / "mass_scale.xml";
+        std::ofstream(setup) << "<OpenSimDocument><ScaleTool name=\"x\">\n<mass>" << mass
+                             << "</mass><GenericModelMaker><model_file>m.osim</model_file></GenericModelMaker></ScaleTool></OpenSimDocument>";
+        try {
+            readScaleSetup(setup.string());
+            ADD_FAILURE() << "mass " << mass << " accepted";
+        } catch (const std::exception& e) {
+            EXPECT_NE(std::string(e.what()).find("mass_scale.xml:2"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("give the subject's mass"), std::string::npos) << e.what();
+        }
+    }
+    const fs::path keep = dir / "keep_scale.xml";
+    std::ofstream(keep) << "<OpenSimDocument><ScaleTool name=\"x\"><mass>-1</mass><GenericModelMaker><model_file>m.osim</model_file>"
+                           "</GenericModelMaker></ScaleTool></OpenSimDocument>";
+    EXPECT_NO_THROW(readScaleSetup(keep.string()));
 }
 
 }  // namespace

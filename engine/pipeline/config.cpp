@@ -46,6 +46,9 @@ std::string formatNumber(double v) {
 class ConfigReader {
 public:
     explicit ConfigReader(const std::string& path) : path_(path), base_(fs::absolute(path).parent_path()) {
+        // Said as what it is, before TOML reads nothing from it and every required key seems to be missing.
+        if (fs::is_directory(path)) throw Error(path + " is a directory, not a pipeline file (rtmsk demo writes one: rtmsk-demo/pipeline.toml)");
+        if (!fs::exists(path)) throw Error(path + ": no such pipeline file");
         try {
             table_ = toml::parse_file(path);
         } catch (const toml::parse_error& e) {

@@ -213,6 +213,9 @@ RunPlan makeRunPlan(const PipelineConfig& c, bool quiet, bool calibrate) {
         l.jointParent.push_back(joint.parentBody > 0 ? model.bodies[static_cast<std::size_t>(joint.parentBody)].joint : -1);
     }
     for (const auto& t : bindDriverMarkers(plan, model, driver.markers).markerTasks) l.markers.push_back(model.markers[static_cast<std::size_t>(t.marker)].name);
+    if (c.ik.minMarkers > static_cast<int>(l.markers.size()))
+        throw Error(c.file + ": 'ik.min_markers' = " + std::to_string(c.ik.minMarkers) + " is more than the " + std::to_string(l.markers.size()) +
+                    " marker tasks the driver and the model share: no frame could have a pose (the default is half of them, at least 3)");
     l.orientations = bindDriverOrientations(plan, model, driver.orientations).names;
     for (const auto& b : c.loads.bodies) {
         if (model.findBody(b) < 0) throw Error(c.file + ": 'loads.bodies': " + l.modelFile + " has no body '" + b + "'");

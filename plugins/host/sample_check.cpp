@@ -32,7 +32,7 @@ bool checkVectors(const double* in, std::uint32_t count, double absurd, double* 
 
 bool SampleCheck::accept(const rtmsk_driver_sample& s) {
     if ((numMarkers_ > 0 && !s.markers) || (numPlates_ > 0 && !s.plates) || (numOrientations_ > 0 && !s.orientations) ||
-        std::isnan(s.device_time_s)) {
+        !std::isfinite(s.device_time_s)) {  // a NaN or infinite time cannot be placed (a driver's -inf, a Motive impostor's Inf)
         ++faults_.badSamples;
         return false;
     }

@@ -1,7 +1,8 @@
 #pragma once
 // The check of every sample a driver hands over, at the ABI boundary: the
 // driver is somebody else's code, so nothing it returns is trusted.
-//   - a sample without its marker or plate array, or with a NaN time: refused;
+//   - a sample without its marker or plate array, or with a NaN or infinite
+//     time: refused;
 //   - a marker coordinate that is infinite or beyond kAbsurdCoordinate: that
 //     marker is missing in this sample (NaN, as the ABI spells missing);
 //   - a plate value that is not finite or beyond kAbsurdLoad: that plate

@@ -104,6 +104,11 @@ ScaleSetup readScaleSetup(const std::string& path) {
     s.setupFile = path;
     s.toolName = xml::name(tool);
     s.mass = xml::childNumber(src, tool, "mass", -1.0);
+    // -1 is OpenSim's "unassigned" (the generic masses kept); another mass that no subject has is a typo, never silently ignored.
+    if (s.mass != -1.0 && !(s.mass > 0 && s.mass <= 500))
+        throw makeError(path, xml::child(tool, "mass") ? xml::child(tool, "mass")->GetLineNum() : 0,
+                        "<mass> " + std::to_string(s.mass) + " kg: give the subject's mass (more than 0, up to 500 kg), or -1 to keep the generic "
+                        "model's masses");
 
     const XMLElement* maker = xml::child(tool, "GenericModelMaker");
     s.modelFile = xml::resolveFile(base, xml::childText(maker, "model_file"));

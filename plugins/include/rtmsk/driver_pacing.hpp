@@ -59,7 +59,11 @@ public:
     // Takes speed, loop and max_frames; false for any other key.
     bool configure(const std::string& key, const std::string& value) {
         if (key == "speed") {
-            pacer_.setSpeed(parseNumberOption(key, value, 0, 1e6));  // 0 = as fast as possible
+            const double speed = parseNumberOption(key, value, 0, 1e6);  // 0 = as fast as possible
+            // Slower than a thousandth the pacer's arithmetic overflows, and nothing is watchable: said, not played as fast as it goes.
+            if (speed > 0 && speed < 1e-3)
+                throw std::invalid_argument("option 'speed' = " + value + ": give 0 (as fast as possible) or 0.001 to 1e6 times the real rate");
+            pacer_.setSpeed(speed);
         } else if (key == "loop") {
             loop_ = parseFlagOption(key, value);
         } else if (key == "max_frames") {
