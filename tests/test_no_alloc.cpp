@@ -170,7 +170,8 @@ TEST(NoAllocation, RealtimeFilterPerSample) {
 // (warm-up), a second pass allocates nothing.
 TEST(NoAllocation, GapFillingPerFrame) {
     const Model model = loadOsimModel(data(kCaseJ.model));
-    MarkerTrajectories trc = readTrc(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc"));
+    const MarkerTrajectories truth = readTrc(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc"));
+    MarkerTrajectories trc = truth;
     for (const char* n : {"R.ASIS", "R.Thigh.Rear", "L.Thigh.Rear", "R.Shank.Upper", "L.Shank.Upper", "R.Toe.Tip", "L.Toe.Tip"})
         for (int f = 0; f < trc.getNumFrames(); ++f)
             if (trc.time[f] >= 1.1 && trc.time[f] < 1.8) trc.xyz.block<1, 3>(f, 3 * trc.findMarker(n)).setConstant(NAN);
@@ -181,15 +182,37 @@ TEST(NoAllocation, GapFillingPerFrame) {
     Eigen::Matrix3Xd frame(3, static_cast<Eigen::Index>(trc.names.size()));
     std::vector<MarkerFill> status(trc.names.size());
     long before = 0;
-    for (int pass = 0; pass < 2; ++pass) {
+    // Twenty passes: past the joint centres' 1,000 learning frames, the calibrated clusters are fitted only on demand.
+    for (int pass = 0; pass < 20; ++pass) {
         if (pass == 1) before = gAllocations.load();
+        double worst = 0;
         for (int f = 0; f < trc.getNumFrames(); ++f) {
             for (Eigen::Index m = 0; m < frame.cols(); ++m) frame.col(m) = trc.xyz.block<1, 3>(f, 3 * m).transpose();
             fillMarkerGaps(problem, data, pass * 10.0 + trc.time[f], frame, status.data());
+            for (Eigen::Index m = 0; m < frame.cols(); ++m)
+                if (status[static_cast<std::size_t>(m)] == MarkerFill::Filled && m != heel)
+                    worst = std::max(worst, (frame.col(m) - truth.xyz.block<1, 3>(f, 3 * m).transpose()).norm());
         }
+        EXPECT_LT(worst, 0.05) << "pass " << pass << ": a fill more than 5 cm off the marker that was there";
     }
     EXPECT_EQ(gAllocations.load() - before, 0);
     EXPECT_GT(data.getCounts().filled, 400u);
+    // One marker hidden: its femur is placed in the first pass from the pelvis and tibia, both calibrated and fitted on
+    // demand then; their fits must not overwrite the femur's own points (they share the scratch).
+    MarkerTrajectories one = truth;
+    const int rear = one.findMarker("R.Thigh.Rear");
+    for (int f = 0; f < one.getNumFrames(); ++f)
+        if (one.time[f] >= 1.1 && one.time[f] < 1.8) one.xyz.block<1, 3>(f, 3 * rear).setConstant(NAN);
+    GapFillData oneData(problem);
+    double worstOne = 0;
+    for (int pass = 0; pass < 20; ++pass)
+        for (int f = 0; f < one.getNumFrames(); ++f) {
+            for (Eigen::Index m = 0; m < frame.cols(); ++m) frame.col(m) = one.xyz.block<1, 3>(f, 3 * m).transpose();
+            fillMarkerGaps(problem, oneData, pass * 10.0 + one.time[f], frame, status.data());
+            if (status[static_cast<std::size_t>(rear)] == MarkerFill::Filled)
+                worstOne = std::max(worstOne, (frame.col(rear) - truth.xyz.block<1, 3>(f, 3 * rear).transpose()).norm());
+        }
+    EXPECT_LT(worstOne, 0.02) << "R.Thigh.Rear filled more than 2 cm off";
     EXPECT_GT(data.getCounts().jumps, 0u);
 }
 

@@ -275,6 +275,11 @@ void fillMarkerGaps(const GapFillProblem& problem, GapFillData& data, double tim
         for (std::size_t k = 0; k < clusters.size(); ++k) {
             GapFillData::Cluster& cluster = data.clusters_[k];
             if (cluster.placed || cluster.referenceCount == 0 || cluster.visible != 2) continue;
+            // Neighbours fitted on demand first: a fit gathers into the same scratch this cluster's points go to.
+            for (const ClusterLink& l : problem.getLinks())
+                if (const int other = l.first == static_cast<int>(k) ? l.second : l.second == static_cast<int>(k) ? l.first : -1;
+                    other >= 0 && data.clusters_[static_cast<std::size_t>(other)].pending)
+                    fitCluster(static_cast<std::size_t>(other));
             Eigen::Index v = gather(k);
             for (std::size_t li = 0; li < problem.getLinks().size(); ++li) {
                 const ClusterLink& l = problem.getLinks()[li];
@@ -282,7 +287,6 @@ void fillMarkerGaps(const GapFillProblem& problem, GapFillData& data, double tim
                 if (!first && l.second != static_cast<int>(k)) continue;
                 const auto other = static_cast<std::size_t>(first ? l.second : l.first);
                 const GapFillData::Cluster& neighbour = data.clusters_[other];
-                if (neighbour.pending) fitCluster(other);
                 if (!neighbour.placed || neighbour.placedThisPass || (neighbour.visible >= 3 && neighbour.residual > kRigidResidualM)) continue;
                 // A centre far from the neighbour's markers carries its rotation's error times that distance (the lumbar joint from the
                 // shoulders' and head's markers, half a metre): it is not lent.
