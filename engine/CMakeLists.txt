@@ -34,12 +34,12 @@ target_link_libraries(rtmsk_algorithm PUBLIC rtmsk_multibody)
 # loads, the lab trial (C3D plates, feet), IK task binding and the fit
 # report, the joint-load layout, IMU placement, the SO problem. Below
 # pipeline/ and the drivers, so neither needs a batch tool.
-add_library(rtmsk_trial trial/external_loads.cpp trial/lab_trial.cpp trial/ik_tasks.cpp trial/joint_loads.cpp trial/imu_placement.cpp trial/so_problem.cpp trial/joint_reactions.cpp trial/marker_clusters.cpp trial/marker_gaps.cpp)
+add_library(rtmsk_trial trial/external_loads.cpp trial/lab_trial.cpp trial/ik_tasks.cpp trial/joint_loads.cpp trial/imu_placement.cpp trial/so_problem.cpp trial/joint_reactions.cpp trial/marker_clusters.cpp trial/marker_gaps.cpp trial/gait_events.cpp trial/ground_reaction_prediction.cpp)
 # rtmsk_driver_sdk: header-only, for the lab-axes and plate-load conventions every driver shares.
 target_link_libraries(rtmsk_trial PUBLIC rtmsk_algorithm rtmsk_parsers rtmsk_io rtmsk_signal PRIVATE rtmsk_driver_sdk)
 
 # The OpenSim-equivalent offline chains (the batch tools).
-add_library(rtmsk_tools tools/tool_support.cpp tools/c3d_input.cpp tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/analyze_states.cpp tools/joint_reaction_tool.cpp tools/imu_tool.cpp tools/delay_analysis.cpp tools/gap_fill_tool.cpp)
+add_library(rtmsk_tools tools/tool_support.cpp tools/c3d_input.cpp tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/analyze_states.cpp tools/joint_reaction_tool.cpp tools/imu_tool.cpp tools/delay_analysis.cpp tools/gap_fill_tool.cpp tools/grf_prediction_tool.cpp)
 target_link_libraries(rtmsk_tools PUBLIC rtmsk_trial)
 
 # Synthetic trials with known answers.

@@ -95,6 +95,8 @@ C3dInput readC3dInput(const Flags& flags, const Model* model, bool quiet);
 int runIk(const Flags& flags);
 int runConvert(const Flags& flags);
 int runFill(const Flags& flags);
+int runEvents(const Flags& flags);
+int runGrf(const Flags& flags);
 int runScale(const Flags& flags);
 int runSo(const Flags& flags);
 // An AnalyzeTool setup's inputs as the command line overrides them (--model, --coordinates, --external-loads, --results-dir).

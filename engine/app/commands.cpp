@@ -160,6 +160,56 @@ std::vector<CommandSpec> makeCommands() {
          &runFill,
          0,
          1},
+        {"events", "gait events (heel strike, toe off) from kinematics, checked against plates",
+         {"events --model <m.osim> --coordinates <ik.mot> [--method zeni|velocity|gyro] [--causal] [--out events.txt]",
+          "events ... (--compare <external_loads.xml> | --c3d <trial.c3d> [--axes x,z,-y]) [--threshold 20]"},
+         "Finds each foot's heel strikes and toe offs in an IK result (from markers or IMUs) by the model's own feet: zeni "
+         "(Zeni et al. 2008: the heel's most forward and the toe's most backward position relative to the pelvis; the default), "
+         "velocity (O'Connor et al. 2007: the foot centre's vertical velocity) or gyro (Aminian et al. 2002: the shank's "
+         "sagittal angular velocity, as a shank gyroscope measures it). --causal runs the live detector frame by frame and "
+         "states each event's latency. With plates, compares with their threshold crossings. Writes a table: time, foot, "
+         "event, source, latency (doc/kinetics.md).",
+         {{"model", "<m.osim>", "the model the coordinates belong to (feet: calcn_r and calcn_l)"},
+          {"coordinates", "<ik.mot>", "an IK result"},
+          {"method", "<name>", "zeni, velocity or gyro (default zeni)"},
+          {"causal", nullptr, "the live (causal) detector, frame by frame, with each event's latency (zeni)"},
+          {"cutoff", "<Hz>", "low-pass of the coordinates before the detector (default 6; -1: none)"},
+          kTimeRange,
+          {"compare", "<external_loads.xml>", "measured plates (an OpenSim ExternalLoads file) to compare with"},
+          kC3d,
+          kAxes,
+          {"threshold", "<N>", "the plates' contact threshold (default 20)"},
+          {"out", "<events.txt>", "write the table here (default: print it)"},
+          kQuiet},
+         &runEvents,
+         0,
+         0},
+        {"grf", "ground reactions predicted from kinematics alone, checked against plates",
+         {"grf --model <m.osim> --coordinates <ik.mot> --out <predicted_grf.mot> [--mass kg] [--method zeni]",
+          "grf ... (--compare <external_loads.xml> | --c3d <trial.c3d> [--axes x,z,-y])"},
+         "Predicts each foot's ground reaction (force, centre of pressure, free moment) from an IK result: the total from the "
+         "model's own dynamics (the root's load in inverse dynamics without external loads: the exact Newton-Euler sum), split "
+         "between the feet through double support by a smooth transition (Ren et al. 2008) at events found as rtmsk events "
+         "finds them. Writes OpenSim's GRF .mot, <out>_external_loads.xml (applying it to calcn_r and calcn_l: rtmsk id and "
+         "OpenSim accept it) and <out>_events.txt. With plates, prints the comparison of doc/kinetics.md: per foot and "
+         "component r and RMSE, the total against the plates' sum, centre of pressure, events, and the joint moments of ID "
+         "with predicted against measured loads.",
+         {{"model", "<m.osim>", "the model the coordinates belong to (a free root, feet calcn_r and calcn_l)"},
+          {"coordinates", "<ik.mot>", "an IK result"},
+          {"out", "<predicted_grf.mot>", "the GRF file; its ExternalLoads and events beside it"},
+          {"cutoff", "<Hz>", "low-pass of the coordinates before differentiation, as rtmsk id (default 6)"},
+          kTimeRange,
+          {"mass", "<kg>", "the subject's mass: the model's masses and inertias scaled to it (default: the model's)"},
+          {"method", "<name>", "the events that split the load: zeni, velocity or gyro (default zeni)"},
+          {"floor-height", "<m>|auto", "the floor's height along the vertical (default 0, where OpenSim's labs put it; auto: the lowest heel or toe point of the trial)"},
+          {"compare", "<external_loads.xml>", "measured plates (an OpenSim ExternalLoads file) to compare with"},
+          kC3d,
+          kAxes,
+          {"threshold", "<N>", "the plates' contact threshold (default 20)"},
+          kQuiet},
+         &runGrf,
+         0,
+         0},
         {"analyze", "analyses: the real-time cut-off (delay), and OpenSim AnalyzeTool setups",
          {"analyze --setup <analyze_setup.xml> [--model <m.osim>] [--forces <force.sto>] [--knee-contact knee_r,knee_l] [--results-dir <dir>]",
           "analyze delay (--setup <ik_setup.xml> --external-loads <grf.xml> | --c3d <trial.c3d> --model <m.osim> [--axes x,z,-y]) [options]"},

@@ -1,0 +1,107 @@
+#pragma once
+// rtmsk events and rtmsk grf: gait events and ground reactions predicted
+// from kinematics alone (trial/gait_events.hpp, trial/ground_reaction_prediction.hpp),
+// offline, and their comparison with measured plates.
+//   runGrfPredictionTool   coordinates (any IK result) -> per frame the
+//                          total external wrench, the events, each foot's
+//                          force, centre of pressure and free moment;
+//   writeGrfPredictionOutputs  OpenSim's GRF .mot (ground_force_{r,l}_v*,
+//                          _p*, ground_torque_{r,l}_*), the ExternalLoads XML
+//                          that applies it to calcn_r / calcn_l, and the events;
+//   compareWithPlates      the tables of doc/kinetics.md: per foot and
+//                          component r and RMSE against the plates, the
+//                          total against the plates' sum (the floor of any
+//                          split), the centre of pressure, and the joint
+//                          moments of ID with predicted against measured loads.
+#include <array>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/table_io.hpp"
+#include "multibody/model.hpp"
+#include "parsers/setup/external_loads_setup.hpp"
+#include "tools/c3d_input.hpp"
+#include "trial/gait_events.hpp"
+#include "trial/ground_reaction_prediction.hpp"
+
+namespace rtmsk {
+
+struct GrfPredictionOptions {
+    std::string modelFile, coordinatesFile;
+    double cutoffHz = 6;  // the coordinates' low-pass before differentiation, as rtmsk id's (negative: none)
+    std::optional<std::pair<double, double>> timeRange;
+    GaitEventSource eventSource = GaitEventSource::Zeni;
+    GaitEventSettings eventSettings;
+    std::optional<double> floorHeight;  // m along up; default 0 (OpenSim's labs put the floor there)
+    bool estimateFloor = false;         // the lowest heel or toe point of the trial instead
+    double massKg = 0;  // > 0: the model's masses and inertias scaled to this subject mass
+    bool predict = true;  // false: the events only (any model with two feet; no free root needed)
+    bool causal = false;  // the live detector (CausalZeniDetector) frame by frame instead of the offline one (zeni only)
+};
+
+struct GrfPredictionRun {
+    Model model;
+    GaitFeet feet;
+    Eigen::VectorXd time;
+    std::vector<GaitSignals> signals;
+    std::vector<GaitEvent> events;
+    std::vector<SupportPhase> phases;
+    std::vector<GroundWrench> total;
+    std::vector<std::array<FootGroundReaction, 2>> loads;
+    std::vector<std::array<Eigen::Vector3d, 2>> heel, toe;
+    std::vector<Eigen::Vector3d> massCenter;
+    double floorHeight = 0, lowestFootPoint = 0;
+    std::string floorSource;  // how the floor height was found
+    double secondsPerFrame = 0;  // the prediction's own work (ID with no loads and the split)
+    std::vector<std::string> inputs, warnings;
+};
+// The frames are the coordinates' own rows (inside the time range). A floor
+// far from the feet's lowest point (the calcn's origin and the toes' sit a
+// few centimetres above the sole) is warned of.
+GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& options);
+
+// OpenSim's GRF .mot columns for both feet, and the ExternalLoads for them.
+Table makePredictedGrfTable(const GrfPredictionRun& run);
+ExternalLoadsSpec makePredictedExternalLoads(const GrfPredictionRun& run, const std::string& dataFile);
+// Time, foot, event, source (and the confirmation latency for causal detectors).
+std::string formatGaitEvents(const std::vector<GaitEvent>& events);
+// <out>.mot, <out stem>_external_loads.xml and <out stem>_events.txt; returns their paths.
+std::vector<std::string> writeGrfPredictionOutputs(const GrfPredictionRun& run, const std::string& outFile);
+
+// Measured ground reactions per foot: an ExternalLoads file's forces (or a
+// C3D's plates), each on calcn_r or calcn_l, force and point in ground.
+struct MeasuredGroundReactions {
+    std::string description;
+    Eigen::VectorXd time;  // the data's samples
+    std::array<Eigen::MatrixXd, 2> force, point, torque;  // per foot, samples x 3 (a foot's plates summed; point: its centre of pressure)
+    std::vector<GaitEvent> events;  // plate events per foot
+};
+MeasuredGroundReactions readMeasuredGroundReactions(const Model& model, const std::string& externalLoadsFile,
+                                                    const std::optional<C3dInputOptions>& c3d, const GaitEventSettings& settings);
+
+struct ComponentFit {
+    double r = NAN, rmse = NAN, relativeRmse = NAN, rmsePercentBw = NAN;  // relative: % of the measured range
+    int samples = 0;
+};
+struct GrfComparison {
+    int framesCompared = 0, framesTotal = 0;  // frames where every loaded foot stands on a plate
+    double bodyWeightN = 0;
+    // [0] vertical, [1] anterior-posterior, [2] medio-lateral, [3] sagittal moment (about the foot's ankle)
+    std::array<ComponentFit, 4> total;  // predicted total vs the plates' sum
+    std::array<std::array<ComponentFit, 4>, 2> foot;  // predicted per foot over its stance
+    std::array<std::array<ComponentFit, 4>, 2> splitOfMeasured;  // the split applied to the plates' own sum: the split's error alone
+    std::array<double, 2> copErrorMm = {NAN, NAN};  // mean over stance where the foot carries > 20 % BW
+    GaitEventComparison events[2];  // [0] heel strikes and toe offs of eventSource vs the plates
+    struct MomentFit {
+        std::string name;
+        ComponentFit fit;
+    };
+    std::vector<MomentFit> moments;  // ID with predicted vs measured loads, over the compared stance frames
+};
+// measuredCutoffHz: the plates low-passed as the kinematics were (zero lag).
+GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroundReactions& measured, const Table& coordinates,
+                                double cutoffHz);
+std::string formatGrfComparison(const GrfComparison& c, const std::string& title);
+
+}  // namespace rtmsk

@@ -1,0 +1,138 @@
+#pragma once
+// Gait events (heel strike, toe off) per foot, from three sources:
+//   plates     a threshold crossing of the vertical force (default 20 N),
+//              interpolated between analog samples;
+//   kinematics the model's own feet at each pose, so one detector serves a
+//              marker trial (after IK), an IMU trial (after IMU IK) and the
+//              live pipeline alike:
+//                zeni      Zeni et al. 2008: heel strike at the heel's most
+//                          forward position relative to the pelvis, toe off at
+//                          the toe's most backward one;
+//                velocity  O'Connor et al. 2007: the foot centre's vertical
+//                          velocity, toe off at its peak, heel strike at the
+//                          trough that follows;
+//                gyro      Aminian et al. 2002: the shank's sagittal angular
+//                          velocity, heel strike and toe off at the troughs
+//                          after and before each mid-swing peak (what a shank
+//                          gyroscope measures).
+// "Forward" is the root body's x axis in the horizontal plane (OpenSim's
+// bodies point x anteriorly), so a treadmill trial and an overground one read
+// alike. Offline detectors see the whole series; the causal one (live) sees
+// each frame once and states how late it confirmed each event.
+#include <Eigen/Core>
+#include <string>
+#include <vector>
+
+#include "multibody/kinematics.hpp"
+#include "multibody/model.hpp"
+
+namespace rtmsk {
+
+enum class GaitEventType { HeelStrike, ToeOff };
+enum class GaitEventSource { Plate, Zeni, Velocity, Gyro };
+const char* toString(GaitEventType type);
+const char* toString(GaitEventSource source);
+GaitEventSource parseGaitEventSource(const std::string& text);  // throws naming the choices
+
+struct GaitEvent {
+    double time = 0;  // s
+    int foot = 0;     // 0 right, 1 left
+    GaitEventType type = GaitEventType::HeelStrike;
+    GaitEventSource source = GaitEventSource::Zeni;
+    double latency = 0;  // s, causal detectors: when it was confirmed, after `time`
+};
+inline constexpr const char* kFootNames[2] = {"right", "left"};
+
+// The bodies and points the kinematic detectors follow. Feet are the calcn*
+// bodies, the side from the name's _r / _l; the heel is the calcn's origin,
+// the toe the origin of the body it carries (the toes: the MTP joint) or the
+// calcn's most forward marker when it carries none; the shank is the body
+// above the foot's talus (tibia). Throws Error naming the reason when the
+// model has no two feet it can identify, or its root is not free.
+struct GaitFeet {
+    int root = -1;  // the body jointed to ground (the pelvis)
+    struct Foot {
+        int calcn = -1, toeBody = -1, shank = -1;
+        Eigen::Vector3d heelInCalcn = Eigen::Vector3d::Zero(), toeInToeBody = Eigen::Vector3d::Zero();
+    } feet[2];
+};
+GaitFeet findGaitFeet(const Model& model);
+
+// What the kinematic detectors read at one pose, per foot.
+struct GaitSignals {
+    double heelForward[2] = {0, 0};     // m, heel minus root origin along forward
+    double toeForward[2] = {0, 0};      // m
+    double footVerticalVelocity[2] = {0, 0};  // m/s, the heel-toe midpoint's
+    double shankAngularVelocity[2] = {0, 0};  // rad/s about forward x up: + when the shank's foot end swings forward
+    Eigen::Vector3d forward = Eigen::Vector3d::UnitX(), up = Eigen::Vector3d::UnitY();
+};
+// [rt] kin: calcPositionKinematics(q, withDerivatives) of the same pose; qd its rates.
+void calcGaitSignals(const Model& model, const GaitFeet& feet, const KinematicsData& kin, const Eigen::VectorXd& qd, GaitSignals& out);
+
+// Thresholds of the kinematic detectors: an extremum counts only when the
+// signal moves at least this far away from it on both sides (its prominence),
+// so a standing subject or a shuffle gives no events.
+struct GaitEventSettings {
+    double minExcursionM = 0.05;        // zeni: heel and toe, relative to the pelvis
+    double minVelocitySwingMps = 0.4;   // velocity: foot centre
+    double minShankSwingRadps = 1.0;    // gyro: the mid-swing peak (about 57 deg/s)
+    double minStanceS = 0.15, minSwingS = 0.25;  // kinematic events closer than a step can be: the weaker goes
+    double plateThresholdN = 20;
+    double minContactS = 0.05;          // plates: shorter contacts are noise
+};
+
+// Offline, over a whole series of frames: per frame its time and signals.
+std::vector<GaitEvent> detectGaitEvents(GaitEventSource source, const Eigen::VectorXd& time, const std::vector<GaitSignals>& signals,
+                                        const GaitEventSettings& settings = {});
+// A plate's vertical force over time (samples at `time`): its contacts'
+// starts and ends, interpolated between samples. A contact under way at the
+// first sample, or still under way at the last, has no event at that end.
+std::vector<GaitEvent> detectPlateEvents(const Eigen::VectorXd& time, const Eigen::VectorXd& verticalForce, int foot,
+                                         const GaitEventSettings& settings = {});
+
+// [rt] Zeni's detector, causal: each frame once, no allocation. An extremum
+// is confirmed once the signal has come back by `confirmM` from it (the
+// latency each event states); its time is refined by a parabola through the
+// three samples around it.
+class CausalZeniDetector {
+public:
+    explicit CausalZeniDetector(const GaitEventSettings& settings = {}, double confirmM = 0.01);
+    // Up to 4 events (2 feet x 2 types) into out; returns how many.
+    int update(double time, const GaitSignals& signals, GaitEvent* out);
+    void reset();
+
+private:
+    struct Tracker {  // alternately seeks a maximum and a minimum of one signal
+        bool seekingMax = true, primed = false;
+        double extremeValue = 0, extremeTime = 0, before = 0, beforeTime = 0, after = 0, afterTime = 0;
+        double lastValue = 0, lastTime = 0, prevValue = 0, prevTime = 0;
+        bool afterSet = false;
+        double swingStart = 0;  // the value of the opposite extremum last confirmed
+    };
+    // Returns true and the refined time when the tracked extremum of the kind `wantMax` is confirmed.
+    bool step(Tracker& t, double time, double value, bool wantMax, double& eventTime);
+    GaitEventSettings settings_;
+    double confirm_;
+    Tracker heel_[2], toe_[2];
+};
+
+// Detected events against reference ones (plates): per reference event, the
+// nearest detected event of its foot and type within `window`.
+struct GaitEventComparison {
+    int reference = 0, matched = 0, within1 = 0, within2 = 0;  // within 1x and 2x `tolerance`
+    double meanBias = 0, maxAbsError = 0, p95Latency = 0;  // s (bias: detected - reference)
+    std::vector<double> errors;  // s, per matched reference event
+};
+// tolerance: Zeni et al.'s one frame at 60 Hz by default.
+GaitEventComparison compareGaitEvents(const std::vector<GaitEvent>& reference, const std::vector<GaitEvent>& detected,
+                                      double tolerance = 1.0 / 60, double window = 0.15);
+
+// Per frame time, which feet are on the ground from events (a foot is in
+// stance from a heel strike to the next toe off). Before a foot's first
+// event its state is the opposite of that event's (before a toe off: stance).
+struct FootStance {
+    bool stance[2] = {false, false};
+};
+std::vector<FootStance> calcFootStance(const std::vector<GaitEvent>& events, const Eigen::VectorXd& time);
+
+}  // namespace rtmsk

@@ -1,0 +1,184 @@
+#include "trial/ground_reaction_prediction.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "common/error.hpp"
+
+namespace rtmsk {
+
+int findFreeRootJoint(const Model& model) {
+    int root = -1;
+    for (std::size_t j = 0; j < model.joints.size(); ++j)
+        if (model.joints[j].parentBody == 0) {
+            if (root >= 0) throw Error("model " + model.sourceFile + ": several joints reach ground; prediction needs one free root");
+            root = static_cast<int>(j);
+        }
+    if (root < 0) throw Error("model " + model.sourceFile + ": no joint reaches ground");
+    const Joint& j = model.joints[static_cast<std::size_t>(root)];
+    int free = 0;
+    for (int c : j.coordinates) free += !model.coordinates[static_cast<std::size_t>(c)].locked;
+    if (free != 6)
+        throw Error("model " + model.sourceFile + ": the root joint '" + j.name + "' has " + std::to_string(free) +
+                    " free coordinate(s), not 6: the ground's wrench on the body cannot be read from its generalised forces " +
+                    "(a planar model's root carries only part of it)");
+    return root;
+}
+
+GroundWrench calcTotalExternalWrench(const InverseDynamicsData& id, int rootJoint) {
+    const JointLoad& l = id.getJointLoads()[static_cast<std::size_t>(rootJoint)];
+    return {l.forceInGround, l.momentInGround + l.centerInGround.cross(l.forceInGround)};
+}
+
+bool calcCentreOfPressure(const GroundWrench& w, const Eigen::Vector3d& up, double floorHeight, double minUpN, Eigen::Vector3d& point,
+                          Eigen::Vector3d& freeTorque) {
+    const double fUp = w.force.dot(up);
+    if (!(fUp >= minUpN)) return false;
+    // p = h up + x with x . up = 0; moment about p: M - p x F must be along up:
+    // up x (M - p x F) = 0. With p = h up + x: up x M - h up x (up x F) - up x (x x F) = 0,
+    // and up x (x x F) = x (up . F) - F (up . x) = x fUp.
+    const Eigen::Vector3d upXM = up.cross(w.moment), upXupXF = up.cross(up.cross(w.force));
+    const Eigen::Vector3d x = (upXM - floorHeight * upXupXF) / fUp;
+    point = floorHeight * up + (x - x.dot(up) * up);
+    freeTorque = (w.moment - point.cross(w.force)).dot(up) * up;
+    return true;
+}
+
+std::vector<SupportPhase> calcSupportPhases(const std::vector<GaitEvent>& events, const Eigen::VectorXd& time) {
+    const std::vector<FootStance> stance = calcFootStance(events, time);
+    std::vector<SupportPhase> out(stance.size());
+    for (std::size_t k = 0; k < stance.size(); ++k) {
+        SupportPhase& p = out[k];
+        p.stance[0] = stance[k].stance[0], p.stance[1] = stance[k].stance[1];
+        if (!(p.stance[0] && p.stance[1])) continue;
+        const double t = time[static_cast<Eigen::Index>(k)];
+        // The leading foot struck last; the trailing one lifts next.
+        double lastStrike[2] = {-1e300, -1e300}, nextOff[2] = {1e300, 1e300};
+        for (const GaitEvent& e : events) {
+            if (e.type == GaitEventType::HeelStrike && e.time <= t) lastStrike[e.foot] = std::max(lastStrike[e.foot], e.time);
+            if (e.type == GaitEventType::ToeOff && e.time > t) nextOff[e.foot] = std::min(nextOff[e.foot], e.time);
+        }
+        const int lead = lastStrike[0] >= lastStrike[1] ? 0 : 1;
+        p.trailing = 1 - lead;
+        const double start = lastStrike[lead], end = nextOff[p.trailing];
+        p.progress = start > -1e299 && end < 1e299 && end > start ? std::clamp((t - start) / (end - start), 0.0, 1.0) : 0.5;
+    }
+    return out;
+}
+
+namespace {
+
+// A smooth step down: 1 at the leading heel strike, 0 at the trailing toe off.
+double calcTransition(double progress) {
+    const double s = std::clamp(progress, 0.0, 1.0);
+    return 1 - s * s * (3 - 2 * s);
+}
+
+// The footprint's axes on the floor: along the heel-to-toe line, across it.
+void calcFootprintAxes(const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up, Eigen::Vector3d& along,
+                       Eigen::Vector3d& across, double& length) {
+    Eigen::Vector3d d = toe - heel;
+    d -= d.dot(up) * up;
+    length = d.norm();
+    along = length > 1e-6 ? Eigen::Vector3d(d / length) : Eigen::Vector3d(up.unitOrthogonal());
+    across = up.cross(along);
+}
+
+constexpr double kBehindHeelM = 0.03, kBeyondToeM = 0.07, kHalfWidthM = 0.05;
+constexpr double kMinLeverM = 0.15;  // the double support's lever below which the moment balance is not used
+
+}  // namespace
+
+void GroundReactionSplitter::placeOnFoot(const GroundWrench& w, const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up,
+                                         FootGroundReaction& out) const {
+    out.force = w.force;
+    Eigen::Vector3d along, across;
+    double length = 0;
+    calcFootprintAxes(heel, toe, up, along, across, length);
+    const Eigen::Vector3d floorHeel = heel - (heel.dot(up) - settings_.floorHeight) * up;
+    Eigen::Vector3d point, torque;
+    double a = 0.5 * length, c = 0;  // the footprint's middle when the point is unknown
+    if (calcCentreOfPressure(w, up, settings_.floorHeight, settings_.minLoadN, point, torque)) {
+        a = std::clamp((point - floorHeel).dot(along), -kBehindHeelM, length + kBeyondToeM);
+        c = std::clamp((point - floorHeel).dot(across), -kHalfWidthM, kHalfWidthM);
+    }
+    out.point = floorHeel + a * along + c * across;
+    // The free moment: what is left about the point, along up (what is not
+    // along up is lost where the point was clamped: the wrench said the load
+    // acts off the foot).
+    out.torque = (w.moment - out.point.cross(w.force)).dot(up) * up;
+}
+
+void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhase& phase, const Eigen::Vector3d heel[2], const Eigen::Vector3d toe[2],
+                                    const Eigen::Vector3d& up, const Eigen::Vector3d& forward, const Eigen::Vector3d& massCenter, FootGroundReaction out[2]) {
+    out[0] = out[1] = FootGroundReaction{};
+    const bool both = phase.stance[0] && phase.stance[1] && phase.trailing >= 0;
+    if (!both) {
+        inDoubleSupport_ = false;
+        int foot = phase.stance[0] ? 0 : phase.stance[1] ? 1 : -1;
+        if (foot < 0) {
+            // No foot stands by the events: flight (the total is near zero) or a
+            // missed event. The lower foot carries whatever the motion asks.
+            if (total.force.dot(up) < settings_.minLoadN) return;
+            foot = std::min(heel[0].dot(up), toe[0].dot(up)) <= std::min(heel[1].dot(up), toe[1].dot(up)) ? 0 : 1;
+        }
+        for (int f = 0; f < 2; ++f) out[f].point = heel[f] - (heel[f].dot(up) - settings_.floorHeight) * up;
+        placeOnFoot(total, heel[foot], toe[foot], up, out[foot]);
+        return;
+    }
+    const int trail = phase.trailing, lead = 1 - trail;
+    Eigen::Vector3d along, across;
+    double length = 0;
+    calcFootprintAxes(heel[trail], toe[trail], up, along, across, length);
+    const Eigen::Vector3d floorHeel = heel[trail] - (heel[trail].dot(up) - settings_.floorHeight) * up;
+    if (!inDoubleSupport_ || trailing_ != trail) {
+        // The leading heel strike: the trailing foot carries all of it now.
+        FootGroundReaction start;
+        placeOnFoot(total, heel[trail], toe[trail], up, start);
+        trailForce0_ = start.force, trailTorque0_ = start.torque;
+        trailPointAlong_ = (start.point - floorHeel).dot(along), trailPointAcross_ = (start.point - floorHeel).dot(across);
+        inDoubleSupport_ = true, trailing_ = trail;
+    }
+    FootGroundReaction& t = out[trail];
+    t.point = floorHeel + trailPointAlong_ * along + trailPointAcross_ * across;
+    const double share = calcTransition(phase.progress);
+    t.torque = share * trailTorque0_;
+    const double totalUp = total.force.dot(up);
+    // The vertical: with both points known (the trailing foot's where it was
+    // at the leading heel strike, the leading foot's under its heel), the
+    // total's moment about the leading point balances the trailing force on
+    // its lever: d x F_trail = M - p_lead x F - T_trail, whose part across
+    // the lever d gives F_trail's vertical. On a short lever (feet side by
+    // side) that is ill-posed, and the smooth transition of Ren et al. 2008
+    // takes over: the trailing vertical falls from its value at heel strike.
+    const Eigen::Vector3d leadPoint = heel[lead] - (heel[lead].dot(up) - settings_.floorHeight) * up;
+    const Eigen::Vector3d lever = t.point - leadPoint;
+    double trailUp = share * trailForce0_.dot(up);
+    if (lever.norm() >= kMinLeverM) {
+        const Eigen::Vector3d rest = total.moment - leadPoint.cross(total.force) - t.torque;
+        trailUp = rest.cross(lever).dot(up) / lever.squaredNorm();
+    }
+    trailUp = std::clamp(trailUp, 0.0, std::max(totalUp, 0.0));
+    const auto leanOf = [&](const Eigen::Vector3d& p) {
+        Eigen::Vector3d d = massCenter - p;
+        const double h = d.dot(up);
+        d -= h * up;
+        return h > 0.1 ? Eigen::Vector3d(d / h) : Eigen::Vector3d::Zero();
+    };
+    // Forward, each foot's force points at the mass centre (the legs push
+    // along themselves), the remainder of the total shared as the vertical
+    // is; sideways (a small force the lean overstates), the total shared as
+    // the vertical is.
+    const Eigen::Vector3d lateral = forward.cross(up);
+    const double leadUp = totalUp - trailUp;
+    const double vShare = totalUp > 1e-9 ? trailUp / totalUp : 0.5;
+    double trailAp = trailUp * leanOf(t.point).dot(forward), leadAp = leadUp * leanOf(leadPoint).dot(forward);
+    const double residualAp = total.force.dot(forward) - trailAp - leadAp;
+    trailAp += residualAp * vShare, leadAp += residualAp * (1 - vShare);
+    const Eigen::Vector3d trailH = trailAp * forward + vShare * total.force.dot(lateral) * lateral;
+    t.force = trailUp * up + trailH;
+    GroundWrench rest{total.force - t.force, total.moment - (t.point.cross(t.force) + t.torque)};
+    placeOnFoot(rest, heel[lead], toe[lead], up, out[lead]);
+}
+
+}  // namespace rtmsk

@@ -1,0 +1,88 @@
+#pragma once
+// Ground reactions predicted from kinematics alone.
+//  1. The total: the external wrench the motion needs is what ground must
+//     apply to the root body through its free joint when inverse dynamics
+//     runs with no external loads: the root joint's load (calcInverseDynamics'
+//     joint loads). It is the exact Newton-Euler sum over all bodies,
+//     sum m_i (a_Ci - g) and sum (I_i alpha_i + w_i x I_i w_i + r_Ci x m_i (a_Ci - g)),
+//     at no cost beyond inverse dynamics: none of OpenSimRT's three errors
+//     (origin for mass centre, body-frame inertia times a ground acceleration,
+//     the missing r x m (a - g)) can arise.
+//  2. The split between the feet: in single support the stance foot carries
+//     the total. Through double support the trailing foot's centre of
+//     pressure stays where it was on the foot at the leading heel strike and
+//     the leading foot's sits under its heel; the trailing vertical force is
+//     what balances the total's moment on the lever between those points
+//     (the smooth transition of Ren, Jones and Howard 2008, a smooth step of
+//     the double support's progress, where the lever is too short); forward,
+//     each foot's force points at the mass centre, the remainder shared as
+//     the vertical is; sideways the total is shared as the vertical is; the
+//     trailing free moment falls along the smooth step; the leading foot
+//     carries the rest of the total wrench, at its own centre of pressure.
+//  3. Each foot's centre of pressure on the floor plane from its wrench (a
+//     wrench has one point on a plane where its moment is vertical: the free
+//     moment), kept on the foot's footprint (heel to past the toes).
+// What it assumes and where it breaks (flight, jumps, hands on a rail) is in
+// doc/kinetics.md.
+#include <Eigen/Core>
+
+#include "algorithm/inverse_dynamics.hpp"
+#include "trial/gait_events.hpp"
+
+namespace rtmsk {
+
+// A wrench with its moment about the ground origin, in ground.
+struct GroundWrench {
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), moment = Eigen::Vector3d::Zero();
+};
+
+// The root joint (its parent ground), refused unless it is free: six coordinates.
+int findFreeRootJoint(const Model& model);
+// [rt] After calcInverseDynamics with no external loads: the wrench ground applies through the root joint.
+GroundWrench calcTotalExternalWrench(const InverseDynamicsData& id, int rootJoint);
+
+// A foot's load as OpenSim's GRF columns: force, its point on the floor, the
+// free moment (about the vertical), all in ground.
+struct FootGroundReaction {
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), point = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
+};
+// [rt] The point on the plane up . p = floorHeight where the wrench's moment is
+// along up; false (point unset) when the force along up is under minUpN.
+bool calcCentreOfPressure(const GroundWrench& w, const Eigen::Vector3d& up, double floorHeight, double minUpN, Eigen::Vector3d& point,
+                          Eigen::Vector3d& freeTorque);
+
+// Which feet stand, and in double support which one trails and how far the
+// double support has gone (0 at the leading heel strike, 1 at the trailing toe off).
+struct SupportPhase {
+    bool stance[2] = {false, false};
+    int trailing = -1;
+    double progress = 0;
+};
+// Offline, from events: the phase at each time (the double support's end known).
+std::vector<SupportPhase> calcSupportPhases(const std::vector<GaitEvent>& events, const Eigen::VectorXd& time);
+
+struct GroundReactionSplitSettings {
+    double floorHeight = 0;  // m along up
+    double minLoadN = 20;    // below this a foot's point is its footprint's centre
+};
+
+// [rt] The split, frame by frame (it keeps the trailing foot's load at the
+// leading heel strike). feetPoses: the heel and toe points in ground.
+class GroundReactionSplitter {
+public:
+    explicit GroundReactionSplitter(const GroundReactionSplitSettings& settings) : settings_(settings) {}
+    void update(const GroundWrench& total, const SupportPhase& phase, const Eigen::Vector3d heel[2], const Eigen::Vector3d toe[2],
+                const Eigen::Vector3d& up, const Eigen::Vector3d& forward, const Eigen::Vector3d& massCenter, FootGroundReaction out[2]);
+    const GroundReactionSplitSettings& getSettings() const { return settings_; }
+
+private:
+    void placeOnFoot(const GroundWrench& w, const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up,
+                     FootGroundReaction& out) const;
+    GroundReactionSplitSettings settings_;
+    bool inDoubleSupport_ = false;
+    int trailing_ = -1;
+    Eigen::Vector3d trailForce0_ = Eigen::Vector3d::Zero(), trailTorque0_ = Eigen::Vector3d::Zero();
+    double trailPointAlong_ = 0, trailPointAcross_ = 0;  // the trailing point in its footprint's axes
+};
+
+}  // namespace rtmsk

@@ -1,0 +1,266 @@
+// Plate-free kinetics: gait events and ground reactions predicted from
+// kinematics, checked by identities (the total is the rate of change of the
+// bodies' momentum, by finite differences; a foot's point and free moment
+// give back its wrench; the split keeps the total) and against the measured
+// plates of the shared trials (doc/kinetics.md holds the figures).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "common/error.hpp"
+#include "parsers/osim/osim_loader.hpp"
+#include "test_support.hpp"
+#include "tools/grf_prediction_tool.hpp"
+#include "tools/id_tool.hpp"
+#include "trial/external_loads.hpp"
+
+using namespace rtmsk;
+using namespace rtmsk::test;
+
+namespace {
+
+const std::string kGait = "opensim-models/Pipelines/Gait2392_Simbody/";
+const std::string kMoco = "opensim-core/OpenSim/Examples/Moco/example3DWalking/";
+
+struct Trial {
+    std::string name, model, coordinates, loads;
+};
+// The walking trials with plates under every loaded foot for a stretch, and
+// IK we did not write (OpenSim's, or the Moco example's own IK run by rtmsk).
+Trial getWalk1() { return {"gait2392 walk1", data(kGait + "OutputReference/subject01_simbody.osim"), data(kGait + "subject01_walk1_ik.mot"), data(kGait + "subject01_walk1_grf.xml")}; }
+
+GrfPredictionRun predict(const Trial& t, GrfPredictionOptions o = {}) {
+    o.modelFile = t.model;
+    o.coordinatesFile = t.coordinates;
+    return runGrfPredictionTool(o);
+}
+
+// Momentum of the bodies at q (velocities by central differences of poses along q(t)).
+struct Momentum {
+    Eigen::Vector3d linear = Eigen::Vector3d::Zero(), angular = Eigen::Vector3d::Zero();  // angular: about the ground origin
+};
+Momentum calcMomentum(const Model& model, const CoordinateTrajectories& traj, double t, double h) {
+    const int nq = model.getNumCoordinates();
+    Eigen::VectorXd q(nq), qd(nq), qdd(nq);
+    KinematicsData a(model), b(model), c(model);
+    traj.calc(model, t - h, q, qd, qdd);
+    calcPositionKinematics(model, a, q, false);
+    traj.calc(model, t, q, qd, qdd);
+    calcPositionKinematics(model, b, q, false);
+    traj.calc(model, t + h, q, qd, qdd);
+    calcPositionKinematics(model, c, q, false);
+    Momentum m;
+    for (std::size_t k = 1; k < model.bodies.size(); ++k) {
+        const Body& body = model.bodies[k];
+        const Eigen::Vector3d x = b.X_GB[k] * body.massCenter;
+        const Eigen::Vector3d v = (c.X_GB[k] * body.massCenter - a.X_GB[k] * body.massCenter) / (2 * h);
+        const Eigen::Matrix3d Rdot = (c.X_GB[k].R - a.X_GB[k].R) / (2 * h);
+        const Eigen::Matrix3d W = Rdot * b.X_GB[k].R.transpose();
+        const Eigen::Vector3d w(W(2, 1), W(0, 2), W(1, 0));
+        const Eigen::Matrix3d I = b.X_GB[k].R * body.inertia * b.X_GB[k].R.transpose();
+        m.linear += body.mass * v;
+        m.angular += I * w + x.cross(body.mass * v);
+    }
+    return m;
+}
+
+}  // namespace
+
+// The total is the Newton-Euler sum: d/dt (linear momentum) = F + M g and
+// d/dt (angular momentum about the origin) = M_O + sum x_C x m g, with the
+// momenta from finite differences of the bodies' poses (no ID code in them).
+TEST(GroundReactionPrediction, TotalIsTheRateOfChangeOfMomentum) {
+    const Trial t = getWalk1();
+    const Model model = loadOsimModel(t.model);
+    const Table coordinates = readTable(t.coordinates);
+    const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, 6, t.coordinates);
+    const int root = findFreeRootJoint(model);
+    InverseDynamicsData id(model);
+    const int nq = model.getNumCoordinates();
+    Eigen::VectorXd q(nq), qd(nq), qdd(nq);
+    double mass = 0;
+    for (const Body& b : model.bodies) mass += b.mass;
+    const double weight = mass * model.gravity.norm();
+    double worstForce = 0, worstMoment = 0;
+    for (double time = 0.7; time < 2.4; time += 0.1) {
+        traj.calc(model, time, q, qd, qdd);
+        calcInverseDynamics(model, id, q, qd, qdd, {});
+        const GroundWrench w = calcTotalExternalWrench(id, root);
+        const double h = 1e-3;
+        const Momentum before = calcMomentum(model, traj, time - h, 1e-5), after = calcMomentum(model, traj, time + h, 1e-5);
+        Eigen::Vector3d gravityMoment = Eigen::Vector3d::Zero();
+        KinematicsData kin(model);
+        calcPositionKinematics(model, kin, q, false);
+        for (std::size_t k = 1; k < model.bodies.size(); ++k)
+            gravityMoment += (kin.X_GB[k] * model.bodies[k].massCenter).cross(model.bodies[k].mass * model.gravity);
+        const Eigen::Vector3d force = (after.linear - before.linear) / (2 * h) - mass * model.gravity;
+        const Eigen::Vector3d moment = (after.angular - before.angular) / (2 * h) - gravityMoment;
+        worstForce = std::max(worstForce, (force - w.force).norm());
+        worstMoment = std::max(worstMoment, (moment - w.moment).norm());
+    }
+    std::printf("total vs momentum rate: worst %.2e N (%.1e of body weight), %.2e N m\n", worstForce, worstForce / weight, worstMoment);
+    EXPECT_LT(worstForce, 1e-3 * weight);
+    EXPECT_LT(worstMoment, 1e-3 * weight);
+}
+
+TEST(GroundReactionPrediction, CentreOfPressureGivesBackTheWrench) {
+    const Eigen::Vector3d up(0, 1, 0), point(0.31, 0.02, -0.12), force(35, 640, -21), torque(0, 4.5, 0);
+    const GroundWrench w{force, point.cross(force) + torque};
+    Eigen::Vector3d p, t;
+    ASSERT_TRUE(calcCentreOfPressure(w, up, 0.02, 20, p, t));
+    EXPECT_LT((p - point).norm(), 1e-12);
+    EXPECT_LT((t - torque).norm(), 1e-12);
+    EXPECT_FALSE(calcCentreOfPressure({Eigen::Vector3d(5, 10, 0), Eigen::Vector3d::Zero()}, up, 0, 20, p, t)) << "under the load threshold: no point";
+}
+
+// The feet's wrenches add up to the total wherever no point had to be held
+// on its footprint; ID with the predicted loads then leaves the root (the
+// pelvis) almost nothing to carry: the residual is what the clamps lost.
+TEST(GroundReactionPrediction, SplitKeepsTheTotal) {
+    const Trial trial = getWalk1();
+    const GrfPredictionRun run = predict(trial);
+    double weight = 0;
+    for (const Body& b : run.model.bodies) weight += b.mass * run.model.gravity.norm();
+    int exact = 0;
+    for (std::size_t k = 0; k < run.loads.size(); ++k) {
+        Eigen::Vector3d f = Eigen::Vector3d::Zero(), m = Eigen::Vector3d::Zero();
+        for (const FootGroundReaction& l : run.loads[k]) f += l.force, m += l.point.cross(l.force) + l.torque;
+        EXPECT_LT((f - run.total[k].force).norm(), 1e-9 * weight) << "frame " << k;
+        exact += (m - run.total[k].moment).norm() < 1e-6 * weight;
+    }
+    std::printf("%d of %zu frames keep the total moment exactly (the others held a point on its footprint)\n", exact, run.loads.size());
+    EXPECT_GE(exact, static_cast<int>(0.6 * static_cast<double>(run.loads.size())));
+    // The written files, read back as ExternalLoads, drive rtmsk id.
+    const std::string dir = ::testing::TempDir() + "/grf_prediction";
+    std::filesystem::remove_all(dir);
+    const std::vector<std::string> written = writeGrfPredictionOutputs(run, dir + "/walk1_predicted.mot");
+    ASSERT_EQ(written.size(), 3u);
+    const ExternalLoadsSpec spec = readExternalLoads(written[1]);
+    const ExternalLoads loads(&run.model, spec, readTable(spec.dataFile));
+    const IdResult id = runInverseDynamicsTool(run.model, readTable(trial.coordinates), &loads, 6, std::make_pair(0.6, 2.4), trial.coordinates);
+    for (const char* c : {"pelvis_tx", "pelvis_ty", "pelvis_tz", "pelvis_tilt", "pelvis_list", "pelvis_rotation"}) {
+        const int column = run.model.findCoordinate(c);
+        const double rms = std::sqrt(id.tau.col(column).squaredNorm() / static_cast<double>(id.tau.rows()));
+        const bool translation = run.model.coordinates[static_cast<std::size_t>(column)].motionType == MotionType::Translational;
+        std::printf("residual %s with the predicted loads: RMS %.3f %s\n", c, rms, translation ? "N" : "N m");
+        EXPECT_LT(rms, translation ? 1e-6 * weight : 0.01 * weight) << c << ": the forces add up exactly; the moments but for the held points";
+    }
+    EXPECT_NE(readText(written[2]).find("heel_strike"), std::string::npos);
+}
+
+TEST(GaitEvents, PlateThresholdIsInterpolated) {
+    Eigen::VectorXd t = Eigen::VectorXd::LinSpaced(1001, 0, 1), f(1001);
+    for (Eigen::Index k = 0; k < t.size(); ++k) f[k] = t[k] > 0.2 && t[k] < 0.8 ? 700 * std::sin(M_PI * (t[k] - 0.2) / 0.6) : 0;
+    const std::vector<GaitEvent> e = detectPlateEvents(t, f, 1);
+    ASSERT_EQ(e.size(), 2u);
+    const double t20 = 0.2 + 0.6 / M_PI * std::asin(20.0 / 700);
+    EXPECT_NEAR(e[0].time, t20, 2e-5);  // linear between samples 1 ms apart on a sine
+    EXPECT_NEAR(e[1].time, 1.0 - t20, 2e-5);
+    EXPECT_EQ(e[0].type, GaitEventType::HeelStrike);
+    EXPECT_EQ(e[1].foot, 1);
+    // Under way at the first sample: no heel strike there; a blip is not a contact.
+    f.setConstant(100);
+    f.tail(300).setZero();
+    f.segment(100, 20).setConstant(-5);
+    const std::vector<GaitEvent> g = detectPlateEvents(t, f, 0);
+    ASSERT_EQ(g.size(), 1u);
+    EXPECT_EQ(g[0].type, GaitEventType::ToeOff);
+}
+
+// Zeni's events from OpenSim's IK against the plates' 20 N crossings.
+TEST(GaitEvents, ZeniAgainstPlates) {
+    const Trial trials[] = {getWalk1()};
+    for (const Trial& trial : trials) {
+        GrfPredictionOptions o;
+        o.predict = false;
+        const GrfPredictionRun run = predict(trial, o);
+        const MeasuredGroundReactions plates = readMeasuredGroundReactions(run.model, trial.loads, std::nullopt, o.eventSettings);
+        int inside = 0;  // plate events inside the kinematics' time
+        for (const GaitEvent& e : plates.events) inside += e.time > run.time[0] + 0.05 && e.time < run.time[run.time.size() - 1] - 0.05;
+        const GaitEventComparison c = compareGaitEvents(plates.events, run.events);
+        std::printf("%s: %d plate events (%d inside the IK), %d matched, %d within 17 ms, %d within 34 ms, bias %+.1f ms, worst %.1f ms\n",
+                    trial.name.c_str(), c.reference, inside, c.matched, c.within1, c.within2, 1000 * c.meanBias, 1000 * c.maxAbsError);
+        EXPECT_EQ(c.matched, inside) << trial.name;
+        EXPECT_EQ(c.within2, c.matched) << trial.name << ": every event within 34 ms";
+        EXPECT_LE(std::abs(c.meanBias), 0.016) << trial.name;
+        // The live detector on the same frames: the same events, confirmed within 50 ms (p95).
+        o.causal = true;
+        const GrfPredictionRun live = predict(trial, o);
+        const GaitEventComparison l = compareGaitEvents(plates.events, live.events);
+        std::printf("%s, causal: %d matched, latency p95 %.1f ms\n", trial.name.c_str(), l.matched, 1000 * l.p95Latency);
+        EXPECT_GE(l.matched, inside - 1) << "the first event may be missed while the detector has seen no swing";
+        EXPECT_LE(l.p95Latency, 0.050);
+        for (const GaitEvent& e : live.events) {
+            double nearest = 1;
+            for (const GaitEvent& f : run.events)
+                if (f.foot == e.foot && f.type == e.type) nearest = std::min(nearest, std::abs(f.time - e.time));
+            EXPECT_LT(nearest, 1.0 / 60) << "a causal event at " << e.time << " s the offline detector does not have";
+        }
+    }
+}
+
+// No false events: a subject standing still, and a pose held; no feet, no prediction.
+TEST(GaitEvents, StandingStillAndModelsWithoutFeet) {
+    const Trial trial = getWalk1();
+    const Model model = loadOsimModel(trial.model);
+    Table still = readTable(trial.coordinates);
+    for (Eigen::Index r = 1; r < still.data.rows(); ++r) still.data.row(r) = still.data.row(0);
+    const std::string dir = ::testing::TempDir() + "/gait_still";
+    std::filesystem::create_directories(dir);
+    writeTable(dir + "/still.mot", still);
+    GrfPredictionOptions o;
+    o.modelFile = trial.model;
+    o.coordinatesFile = dir + "/still.mot";
+    for (GaitEventSource s : {GaitEventSource::Zeni, GaitEventSource::Velocity, GaitEventSource::Gyro}) {
+        o.eventSource = s;
+        EXPECT_TRUE(runGrfPredictionTool(o).events.empty()) << toString(s);
+    }
+    const Model arm = loadOsimModel(data("opensim-core/Applications/ID/tests/resources/arm26.osim"));
+    try {
+        findGaitFeet(arm);
+        ADD_FAILURE() << "arm26 has no feet";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("calcn_r and calcn_l"), std::string::npos) << e.what();
+    }
+    const Model planar = loadOsimModel(data("opensim-models/Pipelines/Gait10dof18musc/OutputReference/subject01.osim"));
+    try {
+        findFreeRootJoint(planar);
+        ADD_FAILURE() << "a planar root is not free";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("not 6"), std::string::npos) << e.what();
+    }
+}
+
+// Predicted against measured, per foot over stance, on the trials whose IK
+// nobody here wrote. The split's own error is judged against the trial's
+// floor (the total against the plates' sum): doc/kinetics.md.
+TEST(GroundReactionPrediction, AgainstPlates) {
+    const Trial trial = getWalk1();
+    const GrfPredictionRun run = predict(trial);
+    const MeasuredGroundReactions plates = readMeasuredGroundReactions(run.model, trial.loads, std::nullopt, {});
+    const GrfComparison c = compareWithPlates(run, plates, readTable(trial.coordinates), 6);
+    std::fputs(formatGrfComparison(c, trial.name).c_str(), stdout);
+    EXPECT_GE(c.framesCompared, 100);
+    // The vertical: the mark (at most 2 points of relative RMSE and
+    // 0.01 of r lost to the floor) and Karatsidis 2017's (r 0.992, 5.3 %) on the right foot.
+    for (int f = 0; f < 2; ++f) {
+        EXPECT_LE(c.foot[f][0].relativeRmse, c.total[0].relativeRmse + 2) << kFootNames[f];
+        EXPECT_GE(c.foot[f][0].r, c.total[0].r - 0.01) << kFootNames[f];
+        EXPECT_GE(c.foot[f][0].r, 0.992) << kFootNames[f];
+    }
+    EXPECT_LE(c.foot[0][0].relativeRmse, 5.3);
+    // Forward: within 2 points of the floor, r within 0.015.
+    for (int f = 0; f < 2; ++f) {
+        EXPECT_LE(c.foot[f][1].relativeRmse, c.total[1].relativeRmse + 2) << kFootNames[f];
+        EXPECT_GE(c.foot[f][1].r, c.total[1].r - 0.015) << kFootNames[f];
+    }
+    // Sideways and the sagittal moment: the levels reached (doc/kinetics.md), as a guard.
+    for (int f = 0; f < 2; ++f) {
+        EXPECT_GE(c.foot[f][2].r, 0.80) << kFootNames[f];
+        EXPECT_LE(c.foot[f][2].relativeRmse, 23) << kFootNames[f];
+        EXPECT_GE(c.foot[f][3].r, 0.97) << kFootNames[f];
+        EXPECT_LE(c.foot[f][3].relativeRmse, 13) << kFootNames[f];
+        EXPECT_LT(c.copErrorMm[f], 50) << kFootNames[f];
+    }
+}
