@@ -499,6 +499,88 @@ TEST(PipelineJointReactions, LiveReactionsEqualOfflineOnThePipelinesOwnMotionAnd
     EXPECT_GT(latency.data.col(span).minCoeff(), 0.0) << "a frame did not pass through the joint reactions stage";
 }
 
+// Plate-free kinetics live (loads.source = "predicted"): the plates are not
+// applied; each foot's load is predicted from the kinematics at the causal
+// gait events and feeds ID, so ID's root carries no force at all (the feet's
+// forces add up to the motion's total exactly); a reader sees the feet and
+// their state by name; the recorder writes the gait state and OpenSim's GRF
+// .mot; and the prediction follows the plates it did not use.
+TEST(PipelineKinetics, PredictedLoadsFeedInverseDynamicsAndFollowThePlates) {
+    const std::string dir = tempDir("kinetics");
+    const std::string instance = "kin" + std::to_string(getpid());
+    client::Labels labels;
+    std::vector<std::vector<double>> gait;
+    // Events only: the plates' ID, and the gait state beside it.
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "2", "[gait]\nevents = \"zeni\"\n"));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    // Predicted loads, in a folder of their own.
+    const std::string pdir = tempDir("kinetics_predicted");
+    const std::string config = writeConfig(pdir, instance + "q", 2, "2");
+    std::string text = readText(config);
+    text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+    std::ofstream(config) << text;
+    const RunResult r = runPipeline(config, [&] {
+        for (int attempt = 0; attempt < 400 && labels.feet.empty(); ++attempt) {
+            try {
+                client::Reader reader(instance + "q");
+                labels = reader.getLabels();
+                const auto& layout = reader.getLayout();
+                while (const client::Frame* f = reader.waitNext(std::chrono::seconds(5))) {
+                    if (f->flags & pipeline::kEndOfStream) break;
+                    const double* g = layout.get(*f, client::Field::Gait);
+                    gait.emplace_back(g, g + layout.getLength(client::Field::Gait));
+                }
+            } catch (const client::NotRunning&) {
+                std::this_thread::sleep_for(std::chrono::milliseconds(10));
+            }
+        }
+    });
+    ASSERT_EQ(r.exitCode, 0) << r.output;
+    ASSERT_EQ(labels.feet, (std::vector<std::string>{"right", "left"}));
+    ASSERT_GT(gait.size(), 100u);
+    int stanceChanges = 0;  // walk1's 2.5 s hold 7 events of both feet; the detector misses a foot's first, before it has seen a swing
+    for (std::size_t k = 1; k < gait.size(); ++k)
+        for (int foot = 0; foot < 2; ++foot) {
+            const double now = gait[k][3 * foot], before = gait[k - 1][3 * foot];
+            stanceChanges += !std::isnan(now) && !(now == before);  // from unknown, or between stance and swing
+        }
+    EXPECT_GE(stanceChanges, 5) << "each foot's stance changes at its events";
+    EXPECT_EQ(gait.back()[2], 1) << "the reader sees that the loads were predicted";
+    // The events-only run recorded the gait state next to the plates' ID.
+    EXPECT_TRUE(std::filesystem::exists(dir + "/out/gait.sto"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/out/predicted_grf.mot"));
+    // ID with the predicted loads: the root's three forces are zero, every frame.
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const Table tau = readTable(pdir + "/out/tau.sto");
+    double weight = 0;
+    for (const Body& b : model.bodies) weight += b.mass * 9.80665;
+    double worst = 0;
+    for (const char* c : {"pelvis_tx_force", "pelvis_ty_force", "pelvis_tz_force"})
+        worst = std::max(worst, tau.data.col(tau.requireColumn(c, "tau.sto")).cwiseAbs().maxCoeff());
+    EXPECT_LT(worst, 1e-6 * weight) << "the feet's predicted forces must add up to the motion's total";
+    // The prediction against the plates it did not use: the right foot's vertical force.
+    const Table grf = readTable(pdir + "/out/predicted_grf.mot");
+    const ExternalLoadsSpec spec = readExternalLoads(data(kGait + "subject01_walk1_grf.xml"));
+    const Table plates = readTable(spec.dataFile);
+    const int fy = grf.requireColumn("ground_force_r_vy", "predicted_grf.mot"), my = plates.requireColumn("ground_force_vy", spec.dataFile);
+    std::vector<double> a, b;
+    for (Eigen::Index k = 0; k < grf.time.size(); ++k) {
+        const double t = grf.time[k];
+        if (t < 0.8) continue;  // the causal filter's start and the detector's first swing
+        const Eigen::Index s = std::min<Eigen::Index>(plates.time.size() - 1, static_cast<Eigen::Index>(std::lround(t * 600)));
+        a.push_back(grf.data(k, fy)), b.push_back(plates.data(s, my));
+    }
+    ASSERT_GT(a.size(), 50u);
+    double ma = 0, mb = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) ma += a[k], mb += b[k];
+    ma /= static_cast<double>(a.size()), mb /= static_cast<double>(b.size());
+    double sab = 0, saa = 0, sbb = 0;
+    for (std::size_t k = 0; k < a.size(); ++k) sab += (a[k] - ma) * (b[k] - mb), saa += (a[k] - ma) * (a[k] - ma), sbb += (b[k] - mb) * (b[k] - mb);
+    const double rv = sab / std::sqrt(saa * sbb);
+    std::printf("live predicted right vertical force against the plate it did not use: r %.3f over %zu frames\n", rv, a.size());
+    EXPECT_GT(rv, 0.9);
+}
+
 // A [joint_reactions] section that does not fit the model is refused by key
 // and name before anything runs: a joint it lacks (offline a warning, as
 // OpenSim's; live a typo must not go unseen), a frame it lacks, a list of
@@ -633,6 +715,11 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
                         "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[joint_reactions]\njoints = \"all\"\n"
                         "knee_contact = [\"knee_r\", \"knee_l\"]\n[gaps]\nfill = true\n[layout]\nprocesses = " + l.processes + "\n",
                         "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"1800\"\n");
+        {  // the loads predicted from the kinematics (with the gait events), in every process that applies them
+            std::string text = readText(config);
+            text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+            std::ofstream(config) << text;
+        }
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);
         const RunResult run = runPipeline(config, [&] {
             if (l.workers > 1) pauseThePreferredWorker(instance, l.handedOver, 0.8);

@@ -82,6 +82,31 @@ void printLatestReactions(const std::string& instance, std::optional<client::Rea
     }
 }
 
+// [gait] / loads.source = "predicted": each foot's state in the newest frame,
+// and its predicted vertical force (doc/kinetics.md). Nothing without them.
+void printLatestGait(const std::string& instance, std::optional<client::Reader>& reader) {
+    try {
+        if (!reader) reader.emplace(instance);
+        const client::Labels& l = reader->getLabels();
+        if (l.feet.empty()) return;
+        const client::Frame* f = reader->pollLatest();
+        if (!f) f = reader->waitNext(std::chrono::milliseconds(200));
+        if (!f || (f->flags & kEndOfStream)) return;
+        const double *g = reader->getLayout().get(*f, Field::Gait), *loads = reader->getLayout().get(*f, Field::FootLoads);
+        std::printf("\n  gait at t = %.3f s%s\n", f->time, g[2] ? " (loads predicted from the kinematics)" : "");
+        for (std::size_t s = 0; s < l.feet.size(); ++s) {
+            const double stance = g[3 * s], since = g[3 * s + 1];
+            char state[64] = "not yet known (no event seen)", load[48] = "";
+            if (!std::isnan(stance)) std::snprintf(state, sizeof state, "%s, %.2f s since its last event", stance > 0.5 ? "stance" : "swing ", since);
+            if (g[3 * s + 2] && std::isfinite(loads[9 * s + 1])) std::snprintf(load, sizeof load, "; predicted force y %6.0f N", loads[9 * s + 1]);
+            std::printf("    %-6s %s%s\n", l.feet[s].c_str(), state, load);
+        }
+    } catch (const std::exception& e) {
+        std::printf("\n  gait: unavailable (%s)\n", e.what());
+        reader.reset();
+    }
+}
+
 }  // namespace
 
 int runTop(const Flags& flags) {
@@ -126,6 +151,7 @@ int runTop(const Flags& flags) {
     std::map<std::string, StageStats> previous;
     double previousTime = 0;
     std::optional<client::Reader> reactionsReader;  // [joint_reactions]: the latest frame's loads
+    std::optional<client::Reader> gaitReader;       // [gait]: the latest frame's feet
     for (int round = 0;; ++round) {
         const double now = monotonicNanos() * 1e-9;
         std::map<std::string, StageStats> current;
@@ -216,6 +242,7 @@ int runTop(const Flags& flags) {
             }
             if (!zero.empty()) std::printf("  (always 0 in this run: %s)\n", zero.c_str());
             if (current.count("joint_reactions")) printLatestReactions(instance, reactionsReader);
+            printLatestGait(instance, gaitReader);
         }
         std::fflush(stdout);
         if (once) return 0;

@@ -62,6 +62,11 @@ int fill(const rtmsk_client* c, const rtmsk::client::Frame* f, rtmsk_client_fram
         out->markers_filled = f->markersFilled;
         out->marker_fill = layout.get(*f, Field::MarkerFill);
     }
+    if (out->struct_size >= offsetof(rtmsk_client_frame, foot_loads) + sizeof(const double*)) {
+        out->num_feet = static_cast<std::uint32_t>(l.feet.size());
+        out->gait = layout.get(*f, Field::Gait);
+        out->foot_loads = layout.get(*f, Field::FootLoads);
+    }
     return RTMSK_CLIENT_FRAME;
 }
 }  // namespace
@@ -97,6 +102,8 @@ const char* rtmsk_client_reaction_name(const rtmsk_client* c, uint32_t i) { retu
 int rtmsk_client_find_reaction(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findReaction(name ? name : ""); }
 uint32_t rtmsk_client_num_contacts(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().contacts.size()); }
 const char* rtmsk_client_contact_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().contacts, i); }
+uint32_t rtmsk_client_num_feet(const rtmsk_client* c) { return static_cast<uint32_t>(c->reader.getLabels().feet.size()); }
+const char* rtmsk_client_foot_name(const rtmsk_client* c, uint32_t i) { return at(c->reader.getLabels().feet, i); }
 int rtmsk_client_find_contact(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findContact(name ? name : ""); }
 int rtmsk_client_find_coordinate(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findCoordinate(name ? name : ""); }
 int rtmsk_client_find_joint(const rtmsk_client* c, const char* name) { return c->reader.getLabels().findJoint(name ? name : ""); }

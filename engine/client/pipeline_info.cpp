@@ -23,7 +23,8 @@ FrameCounts Labels::getCounts() const {
     return {static_cast<std::uint32_t>(coordinates.size()), static_cast<std::uint32_t>(markers.size()),
             static_cast<std::uint32_t>(plateBodies.size()), static_cast<std::uint32_t>(joints.size()),
             static_cast<std::uint32_t>(actuators.size()), static_cast<std::uint32_t>(orientations.size()),
-            static_cast<std::uint32_t>(reactions.size()),  static_cast<std::uint32_t>(contacts.size())};
+            static_cast<std::uint32_t>(reactions.size()),  static_cast<std::uint32_t>(contacts.size()),
+            static_cast<std::uint32_t>(feet.size())};
 }
 
 std::vector<std::uint64_t> encodePipelineInfo(const Labels& l, const FrameLayout& outputLayout, std::uint64_t startedNs) {
@@ -39,6 +40,7 @@ std::vector<std::uint64_t> encodePipelineInfo(const Labels& l, const FrameLayout
     for (const auto& o : l.orientations) put(o);
     for (const auto& r : l.reactions) put(r);
     for (const auto& c : l.contacts) put(c);
+    for (const auto& f : l.feet) put(f);
     for (const auto& s : l.stamps) put(s);
     PipelineInfo info{};
     info.layoutVersion = PipelineInfo::kLayoutVersion;
@@ -68,11 +70,12 @@ Labels decodePipelineInfo(const PipelineInfo& info, std::size_t bytes) {
     // Bounds before any arithmetic on the counts: a forged count must not
     // overflow a size or send a reader past its mapping.
     if (c.coordinates > kMaxCoordinates || c.markers > kMaxMarkers || c.plates > kMaxPlates || c.joints > kMaxJoints || c.actuators > kMaxActuators ||
-        c.orientations > kMaxOrientations || c.reactions > kMaxReactions || c.contacts > kMaxContacts)
+        c.orientations > kMaxOrientations || c.reactions > kMaxReactions || c.contacts > kMaxContacts || c.feet > kMaxFeet)
         throw std::runtime_error("pipeline info is implausible (" + std::to_string(c.coordinates) + " coordinates, " + std::to_string(c.markers) +
                                  " markers, " + std::to_string(c.plates) + " plates, " + std::to_string(c.joints) + " joints, " +
                                  std::to_string(c.actuators) + " actuators, " + std::to_string(c.orientations) + " orientations, " +
-                                 std::to_string(c.reactions) + " reactions, " + std::to_string(c.contacts) + " contacts)");
+                                 std::to_string(c.reactions) + " reactions, " + std::to_string(c.contacts) + " contacts, " +
+                                 std::to_string(c.feet) + " feet)");
     const FrameLayout expected = FrameLayout::make(c, info.output.fields);
     if (std::memcmp(&expected, &info.output, sizeof expected) != 0)
         throw std::runtime_error("pipeline info is inconsistent: its output layout does not follow from its counts");
@@ -111,6 +114,7 @@ Labels decodePipelineInfo(const PipelineInfo& info, std::size_t bytes) {
     for (std::uint32_t o = 0; o < c.orientations; ++o) l.orientations.push_back(next());
     for (std::uint32_t r = 0; r < c.reactions; ++r) l.reactions.push_back(next());
     for (std::uint32_t k = 0; k < c.contacts; ++k) l.contacts.push_back(next());
+    for (std::uint32_t k = 0; k < c.feet; ++k) l.feet.push_back(next());
     for (std::uint32_t s = 0; s < info.numStamps; ++s) l.stamps.push_back(next());
     return l;
 }

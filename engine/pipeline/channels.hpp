@@ -50,7 +50,8 @@ inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(F
                                                fieldBit(Field::Tau) | fieldBit(Field::PlateLoads) | fieldBit(Field::JointMoment) |
                                                fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads) | fieldBit(Field::Activation) |
                                                fieldBit(Field::ActuatorForce) | fieldBit(Field::PlateBody) | fieldBit(Field::Reactions) |
-                                               fieldBit(Field::Contacts) | fieldBit(Field::MarkerFill);
+                                               fieldBit(Field::Contacts) | fieldBit(Field::MarkerFill) | fieldBit(Field::Gait) |
+                                               fieldBit(Field::FootLoads);
 inline constexpr ChannelSpec kChannels[] = {
     {channel::kMarkers, shm::ChannelKind::WorkQueue, false,
      fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations) | fieldBit(Field::MarkerFill), 1},

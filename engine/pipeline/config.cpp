@@ -204,6 +204,17 @@ void readLoads(ConfigReader& r, LoadsSection& s) {
         }
     }
     r.number("loads.min_load_n", s.minLoadN, 0, 1e5);
+    std::string source = "plates";
+    r.text("loads.source", source);
+    if (source == "predicted") s.predicted = true;
+    else if (source != "plates") r.refuse("loads.source", "must be \"plates\" or \"predicted\", not \"" + source + "\"");
+}
+
+void readGait(ConfigReader& r, GaitSection& s) {
+    std::string events = "off";
+    r.text("gait.events", events);
+    if (events == "zeni") s.events = true;
+    else if (events != "off") r.refuse("gait.events", "must be \"zeni\" or \"off\", not \"" + events + "\"");
 }
 
 void readMuscles(ConfigReader& r, MusclesSection& s) {
@@ -342,6 +353,8 @@ PipelineConfig readPipelineConfig(const std::string& path, std::vector<std::stri
     readJointReactions(r, c.jointReactions);
     if (c.jointReactions.enabled && !c.muscles.enabled)
         r.refuse("joint_reactions.joints", "needs [muscles] enabled = true: the reactions apply static optimisation's forces");
+    readGait(r, c.gait);
+    if (c.loads.predicted) c.gait.events = true;  // the split needs the events
     readGaps(r, c.gaps);
     readImu(r, c.imu);
     readOutput(r, c.output);

@@ -75,6 +75,16 @@ struct LoadsSection {
     std::vector<std::string> bodies;
     bool autoBodies = false;  // the info segment then names each plate's body kAutoPlateBody
     double minLoadN = 0;      // a plate pushing less than this along "up" is not applied; 0: every load is
+    // loads.source = "predicted": the plates are not applied; each foot's
+    // load is predicted from the kinematics (trial/ground_reaction_prediction.hpp)
+    // at the gait events, and feeds ID, the muscles and the joint reactions.
+    bool predicted = false;
+};
+
+// [gait]: gait events in the frames (trial/gait_events.hpp), found by the
+// dynamics stage from the model's feet, causally (CausalZeniDetector).
+struct GaitSection {
+    bool events = false;  // gait.events = "zeni" (on; loads.source = "predicted" turns it on too) or "off"
 };
 
 // [muscles]: static optimisation after inverse dynamics, each frame.
@@ -187,6 +197,7 @@ struct PipelineConfig {
     LoadsSection loads;
     MusclesSection muscles;
     JointReactionsSection jointReactions;
+    GaitSection gait;
     GapsSection gaps;
     ImuSection imu;
     OutputSection output;

@@ -15,6 +15,8 @@
 #include "pipeline/stage.hpp"
 #include "plugins/host/driver_host.hpp"
 #include "shm/latest_value.hpp"
+#include "trial/gait_events.hpp"
+#include "trial/ground_reaction_prediction.hpp"
 
 namespace rtmsk::pipeline {
 
@@ -31,7 +33,7 @@ void describeConfig(PipelineConfig& c, Field&& field) {
     field(c.ik.tasksFile), field(c.ik.workers), field(c.ik.deadlineMs), field(c.ik.minMarkers);
     field(c.filter.cutoffHz);
     field(c.driver.plugin), field(c.driver.options);
-    field(c.loads.bodies), field(c.loads.autoBodies), field(c.loads.minLoadN);
+    field(c.loads.bodies), field(c.loads.autoBodies), field(c.loads.minLoadN), field(c.loads.predicted), field(c.gait.events);
     StaticOptimizationSettings& so = c.muscles.solver;
     field(c.muscles.enabled), field(c.muscles.reservesFile), field(so.activationExponent), field(so.useMusclePhysiology), field(so.maxIterations),
         field(so.tolerance);
@@ -227,6 +229,17 @@ RunPlan makeRunPlan(const PipelineConfig& c, bool quiet, bool calibrate) {
     if (c.jointReactions.enabled) {
         l.reactions = makeJointReactionProblem(plan, model).getReactionNames();
         for (const KneeContactSpec& k : makeKneeContacts(plan, model)) l.contacts.push_back(k.name + "_medial"), l.contacts.push_back(k.name + "_lateral");
+    }
+    if (c.gait.events) {
+        // Refused here, by key, before any stage starts: a model whose feet or root the kinetics cannot use.
+        const char* key = c.loads.predicted ? "loads.source" : "gait.events";
+        try {
+            findGaitFeet(model);
+            if (c.loads.predicted) findFreeRootJoint(model);
+        } catch (const Error& e) {
+            throw Error(c.file + ": '" + key + "': " + e.what());
+        }
+        l.feet = {kFootNames[0], kFootNames[1]};
     }
     for (const char* s : kStampNames) l.stamps.emplace_back(s);
     plan.counts = l.getCounts();

@@ -20,6 +20,7 @@
 #include "shm/wait.hpp"
 #include "algorithm/static_optimization.hpp"
 #include "trial/ik_tasks.hpp"
+#include "trial/gait_events.hpp"
 #include "trial/joint_reactions.hpp"
 
 namespace rtmsk::pipeline {
@@ -175,5 +176,9 @@ std::vector<KneeContactSpec> makeKneeContacts(const RunPlan& plan, const Model& 
 // loads.min_load_n of upward push. The dynamics stage's rule, and so every
 // stage after it that applies the plates (joint reactions).
 AppliedLoad makeAppliedPlateLoad(const PipelineConfig& c, int body, const double* plateLoad, const Eigen::Vector3d& up);
+// [rt] A frame's predicted foot loads (Field::FootLoads, loads.source =
+// "predicted") as loads on the feet's calcn bodies, appended; a foot whose
+// load is NaN or nothing is left out.
+void appendPredictedFootLoads(const FrameLayout& layout, const FrameHeader& frame, const GaitFeet& feet, std::vector<AppliedLoad>& loads);
 
 }  // namespace rtmsk::pipeline

@@ -121,6 +121,20 @@ AppliedLoad makeAppliedPlateLoad(const PipelineConfig& c, int body, const double
     return makePlateLoad(body, Eigen::Vector3d::Zero(), force, moment);
 }
 
+void appendPredictedFootLoads(const FrameLayout& layout, const FrameHeader& frame, const GaitFeet& feet, std::vector<AppliedLoad>& loads) {
+    const double* v = layout.get(frame, Field::FootLoads);
+    for (std::uint32_t s = 0; s < 2 && v && layout.getLength(Field::FootLoads) >= 18; ++s) {
+        AppliedLoad l;
+        l.body = feet.feet[s].calcn;
+        l.force = Eigen::Vector3d(v + 9 * s);
+        l.hasPoint = true;
+        l.point = Eigen::Vector3d(v + 9 * s + 3);
+        l.torque = Eigen::Vector3d(v + 9 * s + 6);
+        if (l.force.allFinite() && l.point.allFinite() && l.torque.allFinite() && (l.force.squaredNorm() > 0 || l.torque.squaredNorm() > 0))
+            loads.push_back(l);
+    }
+}
+
 bool isStageProcessAlive(const StageStats& s) {
     return s.pid > 0 && shm::isProcessAlive(static_cast<pid_t>(s.pid)) && shm::processStartTime(static_cast<pid_t>(s.pid)) == s.pidStartTime;
 }

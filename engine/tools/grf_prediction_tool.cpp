@@ -138,12 +138,7 @@ const char* kSide[2] = {"r", "l"};
 }
 
 Table makePredictedGrfTable(const GrfPredictionRun& run) {
-    std::vector<std::string> labels;
-    for (int f = 0; f < 2; ++f) {
-        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_force_") + kSide[f] + "_v" + a);
-        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_force_") + kSide[f] + "_p" + a);
-        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_torque_") + kSide[f] + "_" + a);
-    }
+    const std::vector<std::string> labels = getFootLoadLabels();
     Eigen::MatrixXd data(run.time.size(), 18);
     for (Eigen::Index k = 0; k < run.time.size(); ++k)
         for (int f = 0; f < 2; ++f) {
@@ -405,12 +400,9 @@ GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroun
     const std::pair<double, double> range{lo, hi};
     const IdResult withPredicted = runInverseDynamicsTool(model, coordinates, &predictedLoads, cutoffHz, range, coordinates.file, &ignored);
     // The measured loads, as the same ExternalLoads of a table per foot.
-    std::vector<std::string> labels;
+    const std::vector<std::string> labels = getFootLoadLabels();
     Eigen::MatrixXd data(ns, 18);
     for (int f = 0; f < 2; ++f) {
-        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_force_") + kSide[f] + "_v" + a);
-        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_force_") + kSide[f] + "_p" + a);
-        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_torque_") + kSide[f] + "_" + a);
         for (Eigen::Index k = 0; k < ns; ++k) {
             // The filtered wrench at a point on the floor (its centre of pressure, or under the origin).
             const GroundWrench w{wrench[f].block<1, 3>(k, 0).transpose(), wrench[f].block<1, 3>(k, 3).transpose()};

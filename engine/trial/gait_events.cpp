@@ -309,6 +309,33 @@ int CausalZeniDetector::update(double time, const GaitSignals& s, GaitEvent* out
     return n;
 }
 
+int GaitPhaseTracker::update(double time, const GaitSignals& signals, GaitEvent* out) {
+    const int n = detector_.update(time, signals, out);
+    for (int k = 0; k < n; ++k) {
+        const GaitEvent& e = out[k];
+        const int other = 1 - e.foot;
+        if (e.type == GaitEventType::HeelStrike) {
+            stance_[e.foot] = 1;
+            lastStrike_[e.foot] = e.time;
+        } else {
+            // The trailing foot lifting ends a double support: its length, for the next one.
+            if (stance_[other] == 1 && lastStrike_[other] > lastStrike_[e.foot])
+                doubleSupportS_ = std::clamp(e.time - lastStrike_[other], 0.05, 0.4);
+            stance_[e.foot] = 0;
+        }
+        lastConfirmed_[e.foot] = time;
+    }
+    phase_.stance[0] = stance_[0] == 1, phase_.stance[1] = stance_[1] == 1;
+    phase_.trailing = -1;
+    phase_.progress = 0;
+    if (phase_.stance[0] && phase_.stance[1]) {
+        const int lead = !(lastStrike_[1] > lastStrike_[0]) ? 0 : 1;  // the later strike leads (NaN: the other)
+        phase_.trailing = 1 - lead;
+        phase_.progress = std::isnan(lastStrike_[lead]) ? 0.5 : std::clamp((time - lastStrike_[lead]) / doubleSupportS_, 0.0, 1.0);
+    }
+    return n;
+}
+
 GaitEventComparison compareGaitEvents(const std::vector<GaitEvent>& reference, const std::vector<GaitEvent>& detected, double frame,
                                       double window) {  // frame: the tolerance
     GaitEventComparison c;

@@ -20,6 +20,7 @@
 // alike. Offline detectors see the whole series; the causal one (live) sees
 // each frame once and states how late it confirmed each event.
 #include <Eigen/Core>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -114,6 +115,37 @@ private:
     GaitEventSettings settings_;
     double confirm_;
     Tracker heel_[2], toe_[2];
+};
+
+// Which feet stand, and in double support which one trails and how far the
+// double support has gone (0 at the leading heel strike, 1 at the trailing toe off).
+struct SupportPhase {
+    bool stance[2] = {false, false};
+    int trailing = -1;
+    double progress = 0;
+};
+
+// [rt] The live gait state from the causal detector, frame by frame: each
+// foot's stance (unknown before its first event), the time since its last
+// event was confirmed, and the support phase. The double support's progress
+// is reckoned from the leading heel strike's time over the length of the
+// last double support seen (0.12 s before one has been), since its end, the
+// trailing toe off, is confirmed only after it.
+class GaitPhaseTracker {
+public:
+    explicit GaitPhaseTracker(const GaitEventSettings& settings = {}) : detector_(settings) {}
+    // The events confirmed at this frame (up to 4) into out; returns how many.
+    int update(double time, const GaitSignals& signals, GaitEvent* out);
+    const SupportPhase& getPhase() const { return phase_; }
+    int getStance(int foot) const { return stance_[foot]; }  // -1 unknown, 0 swing, 1 stance
+    double getLastConfirmed(int foot) const { return lastConfirmed_[foot]; }  // NaN before the first
+
+private:
+    CausalZeniDetector detector_;
+    int stance_[2] = {-1, -1};
+    double lastConfirmed_[2] = {NAN, NAN}, lastStrike_[2] = {NAN, NAN};
+    double doubleSupportS_ = 0.12;
+    SupportPhase phase_;
 };
 
 // Detected events against reference ones (plates): per reference event, the

@@ -25,6 +25,16 @@ int findFreeRootJoint(const Model& model) {
     return root;
 }
 
+std::vector<std::string> getFootLoadLabels() {
+    std::vector<std::string> labels;
+    for (const char* side : {"r", "l"}) {
+        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_force_") + side + "_v" + a);
+        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_force_") + side + "_p" + a);
+        for (const char* a : {"x", "y", "z"}) labels.push_back(std::string("ground_torque_") + side + "_" + a);
+    }
+    return labels;
+}
+
 GroundWrench calcTotalExternalWrench(const InverseDynamicsData& id, int rootJoint) {
     const JointLoad& l = id.getJointLoads()[static_cast<std::size_t>(rootJoint)];
     return {l.forceInGround, l.momentInGround + l.centerInGround.cross(l.forceInGround)};

@@ -25,6 +25,8 @@
 // What it assumes and where it breaks (flight, jumps, hands on a rail) is in
 // doc/kinetics.md.
 #include <Eigen/Core>
+#include <string>
+#include <vector>
 
 #include "algorithm/inverse_dynamics.hpp"
 #include "trial/gait_events.hpp"
@@ -46,18 +48,15 @@ GroundWrench calcTotalExternalWrench(const InverseDynamicsData& id, int rootJoin
 struct FootGroundReaction {
     Eigen::Vector3d force = Eigen::Vector3d::Zero(), point = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
 };
+// OpenSim's GRF columns for the two feet, 9 each (right, then left):
+// ground_force_{r,l}_v{x,y,z}, ground_force_{r,l}_p{x,y,z}, ground_torque_{r,l}_{x,y,z}.
+std::vector<std::string> getFootLoadLabels();
+
 // [rt] The point on the plane up . p = floorHeight where the wrench's moment is
 // along up; false (point unset) when the force along up is under minUpN.
 bool calcCentreOfPressure(const GroundWrench& w, const Eigen::Vector3d& up, double floorHeight, double minUpN, Eigen::Vector3d& point,
                           Eigen::Vector3d& freeTorque);
 
-// Which feet stand, and in double support which one trails and how far the
-// double support has gone (0 at the leading heel strike, 1 at the trailing toe off).
-struct SupportPhase {
-    bool stance[2] = {false, false};
-    int trailing = -1;
-    double progress = 0;
-};
 // Offline, from events: the phase at each time (the double support's end known).
 std::vector<SupportPhase> calcSupportPhases(const std::vector<GaitEvent>& events, const Eigen::VectorXd& time);
 

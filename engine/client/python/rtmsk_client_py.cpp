@@ -97,6 +97,10 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("reactions", arrayProperty(Field::Reactions, 9),
                                "joint reactions: per row force (N), moment (N m), point (m) in its frame (empty: off)")
         .def_property_readonly("contacts", arrayProperty(Field::Contacts), "knee contact, N: <knee>_medial, <knee>_lateral")
+        .def_property_readonly("gait", arrayProperty(Field::Gait, 3),
+                               "per foot (Reader.feet): stance 1 / swing 0 / NaN unknown, s since its last event, 1 if predicted (empty: off)")
+        .def_property_readonly("foot_loads", arrayProperty(Field::FootLoads, 9),
+                               "per foot: predicted force (N), centre of pressure (m), free moment (N m) in ground; NaN if not predicted")
         .def_property_readonly("muscles_converged",
                                [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kStaticOptimizationFailed) == 0; })
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")
@@ -115,6 +119,7 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("actuators", [](const Reader& r) { return r.getLabels().actuators; })
         .def_property_readonly("reactions", [](const Reader& r) { return r.getLabels().reactions; })
         .def_property_readonly("contacts", [](const Reader& r) { return r.getLabels().contacts; })
+        .def_property_readonly("feet", [](const Reader& r) { return r.getLabels().feet; })
         .def_property_readonly("missed", &Reader::getMissed)
         .def_property_readonly("running", &Reader::isRunning)
         .def(

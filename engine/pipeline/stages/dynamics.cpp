@@ -3,8 +3,9 @@
 // feedback reader share (the broadcast writer never waits for its readers),
 // or, with [muscles] enabled, to the muscles stage (muscles.cpp), which
 // writes the output ring.
-// Stateless across frames: the supervisor restarts it after a crash, and the
-// replacement continues after the last frame in the output. (With
+// Stateless across frames but for the gait events ([gait]): the supervisor
+// restarts it after a crash, and the replacement continues after the last
+// frame in the output. (With
 // loads.bodies = "auto" each plate's foot is held through a contact; a
 // restart picks it again from the kinematics at the next frame.)
 //
@@ -25,6 +26,8 @@
 #include "shm/broadcast_ring.hpp"
 #include "shm/spsc_ring.hpp"
 #include "trial/joint_loads.hpp"
+#include "trial/gait_events.hpp"
+#include "trial/ground_reaction_prediction.hpp"
 #include "trial/lab_trial.hpp"
 
 namespace rtmsk::pipeline {
@@ -68,6 +71,12 @@ public:
         }
         up_ = -model_.gravity.normalized();
         loads_.resize(plateBody_.size());
+        if (c_.gait.events) {
+            gait_ = findGaitFeet(model_);
+            if (c_.loads.predicted) root_ = findFreeRootJoint(model_);
+            for (const Body& b : model_.bodies) mass_ += b.mass;
+            footLoads_.reserve(2);
+        }
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
         const FrameHeader* last = nullptr;
         if (c_.muscles.enabled) {
@@ -118,7 +127,7 @@ public:
         const bool end = f->flags & kEndOfStream;
         if (!end && (f->flags & kInvalidPose)) {
             for (Field field : {Field::Tau, Field::JointMoment, Field::JointCenter, Field::JointLoads, Field::Activation, Field::ActuatorForce,
-                                Field::PlateBody, Field::Reactions, Field::Contacts}) {
+                                Field::PlateBody, Field::Reactions, Field::Contacts, Field::Gait, Field::FootLoads}) {
                 double* v = layout_.upd(o, field);
                 std::fill(v, v + layout_.getLength(field), std::numeric_limits<double>::quiet_NaN());
             }
@@ -132,9 +141,11 @@ public:
                 const Eigen::Vector3d force(plates + 6 * p), moment(plates + 6 * p + 3);
                 if (!feet_.empty()) plateBody_[p] = chooseFoot(p, force, moment, force.dot(up_));
                 loads_[p] = makeAppliedPlateLoad(c_, plateBody_[p], plates + 6 * p, up_);
-                layout_.upd(o, Field::PlateBody)[p] = plateBody_[p];  // which body, for what follows (joint reactions) and readers
+                // Which body, for what follows (joint reactions) and readers; none when the loads are predicted instead.
+                layout_.upd(o, Field::PlateBody)[p] = c_.loads.predicted ? -1 : plateBody_[p];
             }
-            const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, loads_);
+            if (gait_) trackGait(f->time, o);
+            const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, c_.loads.predicted ? footLoads_ : loads_);
             std::copy(tau.data(), tau.data() + nq_, layout_.upd(o, Field::Tau));
             double *moment = layout_.upd(o, Field::JointMoment), *center = layout_.upd(o, Field::JointCenter);
             const std::vector<JointLoad>& joints = id_.getJointLoads();
@@ -155,6 +166,40 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
+    // [rt] The gait events of this pose (into Field::Gait) and, with
+    // loads.source = "predicted", the feet's loads from the kinematics (into
+    // Field::FootLoads and footLoads_, what ID then applies).
+    void trackGait(double time, FrameHeader& o) {
+        const std::vector<AppliedLoad> none;
+        calcInverseDynamics(model_, id_, q_, qd_, qdd_, none);  // the poses with their rates; without loads, the total
+        const KinematicsData& kin = id_.getKinematics();
+        calcGaitSignals(model_, *gait_, kin, qd_, signals_);
+        GaitEvent found[4];
+        tracker_.update(time, signals_, found);
+        double* g = layout_.upd(o, Field::Gait);
+        for (int s = 0; s < 2; ++s) {
+            const int stance = tracker_.getStance(s);
+            g[3 * s] = stance < 0 ? std::numeric_limits<double>::quiet_NaN() : stance;
+            g[3 * s + 1] = time - tracker_.getLastConfirmed(s);  // NaN before the first
+            g[3 * s + 2] = c_.loads.predicted ? 1 : 0;
+        }
+        if (!c_.loads.predicted) return;
+        Eigen::Vector3d heel[2], toe[2], com = Eigen::Vector3d::Zero();
+        for (int s = 0; s < 2; ++s) {
+            heel[s] = kin.X_GB[static_cast<std::size_t>(gait_->feet[s].calcn)] * gait_->feet[s].heelInCalcn;
+            toe[s] = kin.X_GB[static_cast<std::size_t>(gait_->feet[s].toeBody)] * gait_->feet[s].toeInToeBody;
+        }
+        for (std::size_t b = 1; b < model_.bodies.size(); ++b) com += model_.bodies[b].mass * (kin.X_GB[b] * model_.bodies[b].massCenter);
+        FootGroundReaction feet[2];
+        splitter_.update(calcTotalExternalWrench(id_, root_), tracker_.getPhase(), heel, toe, up_, signals_.forward, com / mass_, feet);
+        double* out = layout_.upd(o, Field::FootLoads);
+        for (int s = 0; s < 2; ++s)
+            for (int a = 0; a < 3; ++a)
+                out[9 * s + a] = feet[s].force[a], out[9 * s + 3 + a] = feet[s].point[a], out[9 * s + 6 + a] = feet[s].torque[a];
+        footLoads_.clear();
+        appendPredictedFootLoads(layout_, o, *gait_, footLoads_);
+    }
+
     // Without a muscles stage (and so without joint reactions), their stamps are this one's: zero spans.
     void stampDone(FrameHeader& o) const {
         o.stamp(Stamp::IdDone) = monotonicNanos();
@@ -193,6 +238,16 @@ private:
     KinematicsData kin_{model_};
     Eigen::Vector3d up_;
     std::vector<AppliedLoad> loads_;
+    // [gait] and loads.source = "predicted" (doc/kinetics.md). The tracker's
+    // state is not handed over: a replacement starts afresh (unknown stance
+    // until each foot's next event; meanwhile the lower foot carries the load).
+    std::optional<GaitFeet> gait_;
+    int root_ = -1;
+    double mass_ = 0;
+    GaitPhaseTracker tracker_;
+    GroundReactionSplitter splitter_{{0, 20}};
+    GaitSignals signals_;
+    std::vector<AppliedLoad> footLoads_;
     Eigen::VectorXd q_, qd_, qdd_;
     std::optional<SpscRing<FrameHeader>> in_;
     std::optional<SpscRing<FrameHeader>> toMuscles_;  // [muscles] enabled

@@ -42,7 +42,8 @@ public:
         if (static_cast<std::uint32_t>(nm_ + problem_.getActuators().size()) != ctx.plan.counts.actuators)
             throw Error("the joint reactions stage applies " + std::to_string(nm_ + problem_.getActuators().size()) +
                         " actuators but the muscles stage solves for " + std::to_string(ctx.plan.counts.actuators));
-        plateLoads_.reserve(static_cast<std::size_t>(plateCount_));
+        if (c_.loads.predicted) gait_ = findGaitFeet(model_);
+        plateLoads_.reserve(static_cast<std::size_t>(plateCount_) + 2);
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kMuscles, layout_.frameBytes));
         out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
         // Restarted after a crash: a frame it published but had not released yet comes again; skip it.
@@ -84,6 +85,7 @@ private:
         plateLoads_.clear();
         for (int p = 0; p < plateCount_; ++p)
             if (const int body = static_cast<int>(bodies[p]); body > 0) plateLoads_.push_back(makeAppliedPlateLoad(c_, body, plates + 6 * p, up_));
+        if (gait_) appendPredictedFootLoads(layout_, o, *gait_, plateLoads_);
         const std::vector<ReactionLoad>& reactions = calcJointReactions(problem_, data_, q_, qd_, muscleForces_, actuatorForces_, plateLoads_);
         double* out = layout_.upd(o, Field::Reactions);
         for (std::size_t k = 0; k < reactions.size(); ++k)
@@ -115,6 +117,7 @@ private:
     const Eigen::Vector3d up_;
     const int plateCount_ = static_cast<int>(layout_.getLength(Field::PlateBody));
     std::vector<AppliedLoad> plateLoads_;
+    std::optional<GaitFeet> gait_;  // loads.source = "predicted": the feet the frames' FootLoads act on
     std::optional<SpscRing<FrameHeader>> in_;
     std::optional<BroadcastRing<FrameHeader>> out_;
     std::uint64_t published_ = 0;  // frames below this sequence are already in the output

@@ -15,6 +15,7 @@
 #include "algorithm/joint_reaction.hpp"
 #include "pipeline/registry.hpp"
 #include "parsers/osim/osim_loader.hpp"
+#include "trial/ground_reaction_prediction.hpp"
 #include "trial/joint_loads.hpp"
 #include "trial/ik_tasks.hpp"
 #include "shm/broadcast_ring.hpp"
@@ -65,6 +66,19 @@ public:
             contactScale_.assign(labels_.contacts.size(), 1.0);
             tables_.push_back(&*contacts_);
         }
+        if (!labels_.feet.empty()) {  // [gait]: each foot's state; with predicted loads, OpenSim's GRF .mot
+            std::vector<std::string> columns;
+            for (const std::string& foot : labels_.feet)
+                for (const char* q : {"_stance", "_since_event_s", "_predicted"}) columns.push_back(foot + q);
+            gait_.emplace(dir_ + "gait.sto", "Gait", columns, false);
+            gaitScale_.assign(columns.size(), 1.0);
+            tables_.push_back(&*gait_);
+            if (c_.loads.predicted) {
+                footLoads_.emplace(dir_ + "predicted_grf.mot", "predicted_grf", getFootLoadLabels(), false);
+                footLoadScale_.assign(18, 1.0);
+                tables_.push_back(&*footLoads_);
+            }
+        }
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
     }
@@ -94,6 +108,8 @@ public:
             }
             if (reactions_) reactions_->append(f.time, layout_.get(f, Field::Reactions), reactionScale_);
             if (contacts_) contacts_->append(f.time, layout_.get(f, Field::Contacts), contactScale_);
+            if (gait_) gait_->append(f.time, layout_.get(f, Field::Gait), gaitScale_);
+            if (footLoads_) footLoads_->append(f.time, layout_.get(f, Field::FootLoads), footLoadScale_);
             rmsSum_ += f.rmsError;
             ++rmsCount_;
         }
@@ -170,6 +186,8 @@ private:
     std::optional<StreamingTable> activation_, actuatorForce_;  // [muscles] enabled only
     std::optional<StreamingTable> reactions_, contacts_;        // [joint_reactions] only
     std::vector<double> reactionScale_, contactScale_;
+    std::optional<StreamingTable> gait_, footLoads_;  // [gait]; loads.source = "predicted"
+    std::vector<double> gaitScale_, footLoadScale_;
     // Every table of this run, flushed and finished together.
     std::vector<StreamingTable*> tables_{&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_};
     static constexpr std::uint64_t kFlushEveryNs = 100'000'000;

@@ -49,6 +49,10 @@ typedef struct rtmsk_client_frame {
     /* Appended with [gaps]: */
     uint32_t markers_filled;     /* markers placed by gap filling rather than seen this frame */
     const double* marker_fill;   /* per marker task: 0 seen, 1 filled, 2 missing */
+    /* Appended with [gait] and loads.source = "predicted" (doc/kinetics.md): */
+    uint32_t num_feet;           /* 2 (right, left; names: rtmsk_client_foot_name()) with gait events, else 0 */
+    const double* gait;          /* 3 * num_feet: 1 stance / 0 swing / NaN unknown, s since its last event, 1 if its load is predicted */
+    const double* foot_loads;    /* 9 * num_feet: predicted force (N), centre of pressure (m), free moment (N m), ground; NaN if not */
 } rtmsk_client_frame;
 
 enum { RTMSK_CLIENT_FRAME = 1, RTMSK_CLIENT_TIMEOUT = 0, RTMSK_CLIENT_ERROR = -1 };
@@ -79,6 +83,8 @@ int rtmsk_client_find_reaction(const rtmsk_client* client, const char* name);
 uint32_t rtmsk_client_num_contacts(const rtmsk_client* client);
 const char* rtmsk_client_contact_name(const rtmsk_client* client, uint32_t index); /* <knee>_medial, <knee>_lateral */
 int rtmsk_client_find_contact(const rtmsk_client* client, const char* name);
+uint32_t rtmsk_client_num_feet(const rtmsk_client* client);
+const char* rtmsk_client_foot_name(const rtmsk_client* client, uint32_t index); /* "right", "left" */
 
 /* RTMSK_CLIENT_FRAME with the next frame in order, RTMSK_CLIENT_TIMEOUT. */
 int rtmsk_client_wait(rtmsk_client* client, rtmsk_client_frame* frame, int64_t timeout_ns);

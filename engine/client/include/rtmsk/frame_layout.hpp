@@ -61,11 +61,12 @@ struct FrameCounts {
     std::uint32_t orientations = 0;  // IMUs tracked (orientation tasks)
     std::uint32_t reactions = 0;     // joint reactions reported ([joint_reactions]; 0: off)
     std::uint32_t contacts = 0;      // knee contact compartments (medial and lateral per knee; 0: none)
+    std::uint32_t feet = 0;          // feet followed by gait events ([gait] or predicted loads: right, left; 0: off)
 };
 // The most a pipeline carries of each. More is a broken driver or a forged
 // segment, never a lab; the bounds keep every frame size far from overflow.
 inline constexpr std::uint32_t kMaxCoordinates = 100000, kMaxMarkers = 100000, kMaxPlates = 64, kMaxJoints = 100000, kMaxActuators = 100000,
-                               kMaxOrientations = 4096, kMaxReactions = 100000, kMaxContacts = 4096;
+                               kMaxOrientations = 4096, kMaxReactions = 100000, kMaxContacts = 4096, kMaxFeet = 2;
 
 // The arrays a frame may carry after its header.
 enum class Field : std::uint32_t {
@@ -88,6 +89,10 @@ enum class Field : std::uint32_t {
     Reactions,      // 9 per joint reaction: force (N), moment (N m) about the point, the point (m), in its frame (OpenSim's JointReaction)
     Contacts,       // per knee compartment: its contact force (N, compressive positive; Labels::contacts names them)
     MarkerFill,     // per marker task: 0 seen, 1 filled by [gaps] (from its body's other markers), 2 missing
+    Gait,           // 3 per foot (Labels::feet): 1 in stance, 0 in swing, NaN before its first event; seconds since its
+                    // last event was confirmed (NaN before it); 1 when its load is predicted (loads.source = "predicted")
+    FootLoads,      // 9 per foot: the ground's load on it when predicted from kinematics: force (N), centre of pressure (m),
+                    // free moment (N m), in ground; NaN when not predicted
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -108,6 +113,8 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::Reactions: return 9 * c.reactions;
         case Field::Contacts: return c.contacts;
         case Field::MarkerFill: return c.markers;
+        case Field::Gait: return 3 * c.feet;
+        case Field::FootLoads: return 9 * c.feet;
         default: return c.coordinates;
     }
 }
@@ -160,10 +167,11 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // per plate the body its load acts on; per actuator its name; per
 // orientation task its sensor's name; per joint reaction its name
 // (<joint>_on_<body>_in_<frame>); per contact compartment its name
-// (<joint>_medial, <joint>_lateral); per stamp its name. `startedNs`
+// (<joint>_medial, <joint>_lateral); per foot its name (right, left); per
+// stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 9;  // 9: marker gaps filled (a field and a count in the header)
+    static constexpr std::uint32_t kLayoutVersion = 10;  // 10: gait events and predicted foot loads (two fields, a count)
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;

@@ -23,6 +23,7 @@ struct Labels {
     std::vector<std::string> orientations;                  // orientation tasks (IMUs), in Field::Orientations order
     std::vector<std::string> reactions;                     // joint reactions, <joint>_on_<body>_in_<frame> (none: off)
     std::vector<std::string> contacts;                      // knee compartments, <joint>_medial and <joint>_lateral
+    std::vector<std::string> feet;                          // feet with gait events ("right", "left"; none: off)
     std::vector<std::string> stamps;                        // FrameHeader::stamps
 
     int findCoordinate(const std::string& name) const;  // -1 if absent
