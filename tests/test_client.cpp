@@ -228,6 +228,81 @@ TEST(Client, CAndPythonReadersSeeJointReactionsAndKneeContactsByName) {
     compare(pySeen, "Python reader");
 }
 
+// [gait] with loads.source = "predicted": the C and Python readers see the
+// feet by name, each foot's state and its predicted load, as the recorder
+// wrote them (gait.sto, predicted_grf.mot).
+TEST(Client, CAndPythonReadersSeeTheGaitAndThePredictedLoads) {
+    const std::string dir = tempDir("client_gait");
+    const std::string instance = "cg" + std::to_string(getpid());
+    const std::string pythonOut = dir + "/python.txt";
+    struct CFrame {
+        double time;
+        std::vector<double> values;  // per foot its state (3), then per foot its load (9)
+    };
+    std::vector<CFrame> cSeen;
+    std::vector<std::string> cNames;
+    pid_t python = -1;
+    std::string config = writeConfig(dir, instance, 1, "1");
+    std::string text = readText(config);
+    text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+    std::ofstream(config) << text;
+    const RunResult run = runPipeline(config, [&] {
+        python = startPython(instance, pythonOut, 0, "gait");
+        char error[256] = {};
+        rtmsk_client* c = nullptr;
+        for (int i = 0; i < 10000 && !c; ++i)
+            if (!(c = rtmsk_client_open(instance.c_str(), error, sizeof error))) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        ASSERT_NE(c, nullptr) << error;
+        for (std::uint32_t k = 0; k < rtmsk_client_num_feet(c); ++k) cNames.push_back(rtmsk_client_foot_name(c, k));
+        EXPECT_EQ(rtmsk_client_foot_name(c, 2), nullptr);
+        rtmsk_client_frame f;
+        std::memset(&f, 0, sizeof f);
+        f.struct_size = sizeof f;
+        while (rtmsk_client_wait(c, &f, 5'000'000'000) == RTMSK_CLIENT_FRAME) {
+            if (f.end_of_stream) break;
+            if (!f.valid) continue;
+            CFrame seen{f.time, std::vector<double>(f.gait, f.gait + 3 * f.num_feet)};
+            seen.values.insert(seen.values.end(), f.foot_loads, f.foot_loads + 9 * f.num_feet);
+            cSeen.push_back(seen);
+        }
+        rtmsk_client_close(c);
+    });
+    int status = 0;
+    waitpid(python, &status, 0);
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "python reader failed";
+    const std::vector<std::string> expected = {"right", "left"};
+    EXPECT_EQ(cNames, expected);
+    const Table gait = readTable(dir + "/out/gait.sto"), loads = readTable(dir + "/out/predicted_grf.mot");
+    ASSERT_EQ(gait.time.size(), loads.time.size());
+    ASSERT_EQ(gait.labels, (std::vector<std::string>{"right_stance", "right_since_event_s", "right_predicted", "left_stance", "left_since_event_s",
+                                                     "left_predicted"}));
+    Eigen::MatrixXd both(gait.data.rows(), gait.data.cols() + loads.data.cols());
+    both << gait.data, loads.data;
+    const auto compare = [&](const std::vector<CFrame>& seen, const char* who) {
+        ASSERT_GE(seen.size(), 100u) << who << " saw too few frames";
+        double worst = 0;
+        int stance = 0;
+        for (const CFrame& f : seen) {
+            const int row = nearestRow(gait.time, f.time, 1e-9);
+            ASSERT_GE(row, 0) << who << ": t=" << f.time << " not recorded";
+            ASSERT_EQ(f.values.size(), static_cast<std::size_t>(both.cols())) << who;
+            for (Eigen::Index c = 0; c < both.cols(); ++c) worst = std::max(worst, std::abs(f.values[static_cast<std::size_t>(c)] - both(row, c)));
+            stance += f.values[0] == 1;
+        }
+        EXPECT_LT(worst, 1e-6) << who;
+        EXPECT_GT(stance, 20) << who << ": the right foot never stood";
+        std::printf("%s: %zu frames of gait state and predicted loads, worst against the recording %.1e\n", who, seen.size(), worst);
+    };
+    compare(cSeen, "C API reader");
+    std::vector<std::string> pyLabels;
+    std::uint64_t pyMissed = ~0ull;
+    std::vector<CFrame> pySeen;
+    for (const SeenFrame& f : parsePython(pythonOut, pyLabels, pyMissed)) pySeen.push_back({f.time, f.q});
+    EXPECT_EQ(pyLabels, expected);
+    compare(pySeen, "Python reader");
+}
+
 TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {
     const std::string dir = tempDir("client_harm");
     const std::string instance = "ch" + std::to_string(getpid());

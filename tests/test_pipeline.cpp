@@ -24,6 +24,8 @@
 #include "algorithm/static_optimization.hpp"
 #include "tools/imu_tool.hpp"
 #include "tools/so_tool.hpp"
+#include "trial/gait_events.hpp"
+#include "trial/ground_reaction_prediction.hpp"
 #include "trial/joint_reactions.hpp"
 #include "parsers/osim/osim_loader.hpp"
 #include "pipeline/config_resolution.hpp"
@@ -542,7 +544,7 @@ TEST(PipelineKinetics, PredictedLoadsFeedInverseDynamicsAndFollowThePlates) {
     for (std::size_t k = 1; k < gait.size(); ++k)
         for (int foot = 0; foot < 2; ++foot) {
             const double now = gait[k][3 * foot], before = gait[k - 1][3 * foot];
-            stanceChanges += !std::isnan(now) && !(now == before);  // from unknown, or between stance and swing
+            stanceChanges += now >= 0 && now != before;  // from unknown (-1), or between stance and swing
         }
     EXPECT_GE(stanceChanges, 5) << "each foot's stance changes at its events";
     EXPECT_EQ(gait.back()[2], 1) << "the reader sees that the loads were predicted";
@@ -579,6 +581,70 @@ TEST(PipelineKinetics, PredictedLoadsFeedInverseDynamicsAndFollowThePlates) {
     const double rv = sab / std::sqrt(saa * sbb);
     std::printf("live predicted right vertical force against the plate it did not use: r %.3f over %zu frames\n", rv, a.size());
     EXPECT_GT(rv, 0.9);
+}
+
+// The gait state travels with the chain's baton: replayed as fast as it goes
+// through two workers that hand the stages after IK between them, the
+// recorded gait state and predicted loads equal the tracker and the split
+// run offline, frame by frame, on the pipeline's own motion (q, q', q'' as
+// recorded). With the state not carried, each move would restart the
+// detector (a foot's stance unknown again, its load on the lower foot).
+TEST(PipelineKinetics, TheGaitStateMovesWithTheBatonAndLiveEqualsOffline) {
+    const std::string dir = tempDir("kinetics_baton");
+    const auto countMoves = [](const std::string& output) {
+        std::smatch m;
+        return std::regex_search(output, m, std::regex("taken over from another worker ([0-9]+) times")) ? std::stoul(m[1]) : 0ul;
+    };
+    RunResult run;
+    for (int attempt = 0; attempt < 5; ++attempt) {
+        std::filesystem::remove_all(dir + "/out");
+        const std::string config = writeConfig(dir, "kb" + std::to_string(getpid()), 2, "0", "[layout]\nprocesses = \"fused_with_ik\"\n");
+        std::string text = readText(config);
+        text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+        std::ofstream(config) << text;
+        run = runPipeline(config);
+        if (run.exitCode != 0 || countMoves(run.output) > 0) break;
+    }
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_GT(countMoves(run.output), 0u) << run.output;
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    const Table q = readTable(dir + "/out/q.mot"), qd = readTable(dir + "/out/qdot.sto"), qdd = readTable(dir + "/out/qddot.sto");
+    const Table gait = readTable(dir + "/out/gait.sto"), loads = readTable(dir + "/out/predicted_grf.mot");
+    ASSERT_EQ(q.time.size(), loads.time.size());
+    ASSERT_EQ(gait.time.size(), loads.time.size());
+    const GaitFeet feet = findGaitFeet(model);
+    const int root = findFreeRootJoint(model);
+    double mass = 0;
+    for (const Body& b : model.bodies) mass += b.mass;
+    InverseDynamicsData id(model);
+    GaitPhaseTracker tracker;
+    GroundReactionSplitter splitter({0, 20});
+    double worstLoad = 0, worstState = 0;
+    for (Eigen::Index r = 0; r < q.time.size(); ++r) {
+        const Eigen::VectorXd Q = qFromRow(model, q, static_cast<int>(r)), QD = qFromRow(model, qd, static_cast<int>(r)),
+                              QDD = qFromRow(model, qdd, static_cast<int>(r));
+        calcInverseDynamics(model, id, Q, QD, QDD, {});
+        GaitSignals signals;
+        calcGaitSignals(model, feet, id.getKinematics(), QD, signals);
+        GaitEvent found[4];
+        tracker.update(q.time[r], signals, found);
+        Eigen::Vector3d heel[2], toe[2], com = Eigen::Vector3d::Zero();
+        const KinematicsData& kin = id.getKinematics();
+        for (int s = 0; s < 2; ++s) {
+            heel[s] = kin.X_GB[static_cast<std::size_t>(feet.feet[s].calcn)] * feet.feet[s].heelInCalcn;
+            toe[s] = kin.X_GB[static_cast<std::size_t>(feet.feet[s].toeBody)] * feet.feet[s].toeInToeBody;
+        }
+        for (std::size_t b = 1; b < model.bodies.size(); ++b) com += model.bodies[b].mass * (kin.X_GB[b] * model.bodies[b].massCenter);
+        FootGroundReaction out[2];
+        splitter.update(calcTotalExternalWrench(id, root), tracker.getPhase(), heel, toe, signals.up, signals.forward, com / mass, out);
+        for (int s = 0; s < 2; ++s) {
+            worstState = std::max(worstState, std::abs(gait.data(r, 3 * s) - tracker.getStance(s)));
+            for (int a = 0; a < 3; ++a) worstLoad = std::max(worstLoad, std::abs(loads.data(r, 9 * s + a) - out[s].force[a]));
+        }
+    }
+    std::printf("baton moved %lu times: live against offline, stance %.0f, force %.2e N\n", countMoves(run.output), worstState, worstLoad);
+    EXPECT_EQ(worstState, 0) << "a foot's stance differs from the offline tracker's";
+    EXPECT_LT(worstLoad, 1e-3) << "N; the recorded motion is in degrees to 17 digits";
 }
 
 // A [joint_reactions] section that does not fit the model is refused by key

@@ -207,7 +207,14 @@ TEST_P(StageRestart, TheReplacementContinuesWithNothingLostOrDuplicated) {
         muscles = "[muscles]\nenabled = true\nreserves = \"" + data("opensim46/caseJ_so/subject01_SO_Actuators.xml") + "\"\n";
     if (role.find("joint_reactions") != std::string::npos) muscles += "[joint_reactions]\njoints = \"all\"\nknee_contact = [\"knee_r\", \"knee_l\"]\n";
     const bool ikChain = role == kIkChain;
-    const RunResult run = runKillingStage(writeConfig(dir, instance, ikChain ? 1 : 2, "1", layoutToKill(role) + muscles), role);
+    const std::string config = writeConfig(dir, instance, ikChain ? 1 : 2, "1", layoutToKill(role) + muscles);
+    if (role.find("dynamics") != std::string::npos) {
+        // The dynamics stage killed while it predicts the loads (and tracks the gait events): its replacement starts them afresh.
+        std::string text = readText(config);
+        text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+        std::ofstream(config) << text;
+    }
+    const RunResult run = runKillingStage(config, role);
     ASSERT_EQ(run.exitCode, 0) << run.output;
     std::smatch m;
     const std::string pattern = std::regex_replace(role, std::regex("\\+"), "\\+") + (ikChain ? " 0" : "");

@@ -97,7 +97,7 @@ void printLatestGait(const std::string& instance, std::optional<client::Reader>&
         for (std::size_t s = 0; s < l.feet.size(); ++s) {
             const double stance = g[3 * s], since = g[3 * s + 1];
             char state[64] = "not yet known (no event seen)", load[48] = "";
-            if (!std::isnan(stance)) std::snprintf(state, sizeof state, "%s, %.2f s since its last event", stance > 0.5 ? "stance" : "swing ", since);
+            if (stance >= 0) std::snprintf(state, sizeof state, "%s, %.2f s since its last event", stance > 0.5 ? "stance" : "swing ", since);
             if (g[3 * s + 2] && std::isfinite(loads[9 * s + 1])) std::snprintf(load, sizeof load, "; predicted force y %6.0f N", loads[9 * s + 1]);
             std::printf("    %-6s %s%s\n", l.feet[s].c_str(), state, load);
         }

@@ -130,7 +130,8 @@ struct SupportPhase {
 // event was confirmed, and the support phase. The double support's progress
 // is reckoned from the leading heel strike's time over the length of the
 // last double support seen (0.12 s before one has been), since its end, the
-// trailing toe off, is confirmed only after it.
+// trailing toe off, is confirmed only after it. Trivially copyable: a
+// pipeline stage hands its state on by copying it.
 class GaitPhaseTracker {
 public:
     explicit GaitPhaseTracker(const GaitEventSettings& settings = {}) : detector_(settings) {}

@@ -145,14 +145,14 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
         // The leading heel strike: the trailing foot carries all of it now.
         FootGroundReaction start;
         placeOnFoot(total, heel[trail], toe[trail], up, start);
-        trailForce0_ = start.force, trailTorque0_ = start.torque;
+        trailUp0_ = start.force.dot(up), trailTorqueUp0_ = start.torque.dot(up);
         trailPointAlong_ = (start.point - floorHeel).dot(along), trailPointAcross_ = (start.point - floorHeel).dot(across);
         inDoubleSupport_ = true, trailing_ = trail;
     }
     FootGroundReaction& t = out[trail];
     t.point = floorHeel + trailPointAlong_ * along + trailPointAcross_ * across;
     const double share = calcTransition(phase.progress);
-    t.torque = share * trailTorque0_;
+    t.torque = share * trailTorqueUp0_ * up;
     const double totalUp = total.force.dot(up);
     // The vertical: with both points known (the trailing foot's where it was
     // at the leading heel strike, the leading foot's under its heel), the
@@ -163,7 +163,7 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
     // takes over: the trailing vertical falls from its value at heel strike.
     const Eigen::Vector3d leadPoint = heel[lead] - (heel[lead].dot(up) - settings_.floorHeight) * up;
     const Eigen::Vector3d lever = t.point - leadPoint;
-    double trailUp = share * trailForce0_.dot(up);
+    double trailUp = share * trailUp0_;
     if (lever.norm() >= kMinLeverM) {
         const Eigen::Vector3d rest = total.moment - leadPoint.cross(total.force) - t.torque;
         trailUp = rest.cross(lever).dot(up) / lever.squaredNorm();

@@ -66,7 +66,8 @@ struct GroundReactionSplitSettings {
 };
 
 // [rt] The split, frame by frame (it keeps the trailing foot's load at the
-// leading heel strike). feetPoses: the heel and toe points in ground.
+// leading heel strike). heel, toe: the feet's points in ground. Trivially
+// copyable: a pipeline stage hands its state on by copying it.
 class GroundReactionSplitter {
 public:
     explicit GroundReactionSplitter(const GroundReactionSplitSettings& settings) : settings_(settings) {}
@@ -80,7 +81,7 @@ private:
     GroundReactionSplitSettings settings_;
     bool inDoubleSupport_ = false;
     int trailing_ = -1;
-    Eigen::Vector3d trailForce0_ = Eigen::Vector3d::Zero(), trailTorque0_ = Eigen::Vector3d::Zero();
+    double trailUp0_ = 0, trailTorqueUp0_ = 0;  // the trailing foot's vertical force and free moment at the leading heel strike
     double trailPointAlong_ = 0, trailPointAcross_ = 0;  // the trailing point in its footprint's axes
 };
 

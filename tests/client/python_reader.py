@@ -1,10 +1,11 @@
 """Test helper: attach to a pipeline, write every frame as one line
 "sequence time q..." (full precision) until the end of the stream.
 
-    python_reader.py <instance> <output file> [hold seconds] [q | reactions]
+    python_reader.py <instance> <output file> [hold seconds] [q | reactions | gait]
 A positive hold makes it sleep once attached, so a test can kill it mid-run.
 With "reactions" the labels and values are the joint reactions' (9 per
-reaction, flattened) and then the knee contacts'."""
+reaction, flattened) and then the knee contacts'; with "gait" the feet's
+names, and each foot's state (3) then its predicted load (9), flattened."""
 import sys
 import time
 
@@ -23,7 +24,7 @@ while True:
             raise
         time.sleep(0.005)
 with open(path, "w") as out:
-    labels = reader.coordinates if field == "q" else reader.reactions + reader.contacts
+    labels = {"q": reader.coordinates, "reactions": reader.reactions + reader.contacts, "gait": reader.feet}[field]
     out.write("labels " + " ".join(labels) + "\n")
     out.flush()
     if hold > 0:
@@ -36,10 +37,15 @@ with open(path, "w") as out:
             continue
         if frame.end_of_stream:
             break
-        values = list(frame.q) if field == "q" else list(frame.reactions.ravel()) + list(frame.contacts)
-        assert not frame.q.flags.writeable
-        if field != "q":
+        if field == "q":
+            values = list(frame.q)
+        elif field == "reactions":
+            values = list(frame.reactions.ravel()) + list(frame.contacts)
             assert frame.reactions.shape == (len(reader.reactions), 9)
+        else:
+            values = list(frame.gait.ravel()) + list(frame.foot_loads.ravel())
+            assert frame.gait.shape == (2, 3) and frame.foot_loads.shape == (2, 9)
+        assert not frame.q.flags.writeable
         line = f"{frame.sequence} {frame.time!r} " + " ".join(repr(float(v)) for v in values)
         if frame.intact():  # the slot was not reused while we formatted it
             out.write(line + "\n")

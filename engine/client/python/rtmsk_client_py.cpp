@@ -98,7 +98,7 @@ PYBIND11_MODULE(rtmsk_client, m) {
                                "joint reactions: per row force (N), moment (N m), point (m) in its frame (empty: off)")
         .def_property_readonly("contacts", arrayProperty(Field::Contacts), "knee contact, N: <knee>_medial, <knee>_lateral")
         .def_property_readonly("gait", arrayProperty(Field::Gait, 3),
-                               "per foot (Reader.feet): stance 1 / swing 0 / NaN unknown, s since its last event, 1 if predicted (empty: off)")
+                               "per foot (Reader.feet): stance 1 / swing 0 / -1 unknown, s since its last event (-1: none), 1 if predicted (empty: off)")
         .def_property_readonly("foot_loads", arrayProperty(Field::FootLoads, 9),
                                "per foot: predicted force (N), centre of pressure (m), free moment (N m) in ground; NaN if not predicted")
         .def_property_readonly("muscles_converged",

@@ -18,6 +18,7 @@
 #include <cstring>
 #include <limits>
 #include <optional>
+#include <type_traits>
 
 #include "algorithm/inverse_dynamics.hpp"
 #include "common/error.hpp"
@@ -92,7 +93,8 @@ public:
 
     // Handed over: with loads.bodies = "auto", each plate's foot and whether
     // a contact holds it (named bodies never change).
-    std::size_t getHandoverBytes() const override { return feet_.empty() ? 0 : 2 * sizeof(std::int32_t) * plateBody_.size(); }
+    // With [gait], the events' tracker and the split's state after them.
+    std::size_t getHandoverBytes() const override { return getPlateBytes() + (gait_ ? kGaitStateBytes : 0); }
     void takeOver(const std::byte* state, bool) override {
         stats_.takeOver();
         if (out_) out_->continueAfterOtherWriter();
@@ -104,11 +106,24 @@ public:
             plateBody_[p] = foot[0];
             latched_[p] = foot[1] != 0;
         }
+        if (gait_) {
+            if (state) {
+                std::memcpy(static_cast<void*>(&tracker_), state + getPlateBytes(), sizeof tracker_);
+                std::memcpy(static_cast<void*>(&splitter_), state + getPlateBytes() + sizeof tracker_, sizeof splitter_);
+            } else {  // afresh, as after a restart
+                tracker_ = GaitPhaseTracker{};
+                splitter_ = GroundReactionSplitter{{0, 20}};
+            }
+        }
     }
     void handOver(std::byte* state) override {
         for (std::size_t p = 0; p < plateBody_.size() && !feet_.empty(); ++p) {
             const std::int32_t foot[2] = {plateBody_[p], latched_[p] ? 1 : 0};
             std::memcpy(state + sizeof foot * p, foot, sizeof foot);
+        }
+        if (gait_) {
+            std::memcpy(state + getPlateBytes(), static_cast<const void*>(&tracker_), sizeof tracker_);
+            std::memcpy(state + getPlateBytes() + sizeof tracker_, static_cast<const void*>(&splitter_), sizeof splitter_);
         }
         stats_.publish();
     }
@@ -166,6 +181,11 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
+    static_assert(std::is_trivially_copyable_v<GaitPhaseTracker> && std::is_trivially_copyable_v<GroundReactionSplitter>,
+                  "the gait state is handed on by copying it");
+    static constexpr std::size_t kGaitStateBytes = sizeof(GaitPhaseTracker) + sizeof(GroundReactionSplitter);
+    std::size_t getPlateBytes() const { return feet_.empty() ? 0 : 2 * sizeof(std::int32_t) * plateBody_.size(); }
+
     // [rt] The gait events of this pose (into Field::Gait) and, with
     // loads.source = "predicted", the feet's loads from the kinematics (into
     // Field::FootLoads and footLoads_, what ID then applies).
@@ -179,11 +199,16 @@ private:
         double* g = layout_.upd(o, Field::Gait);
         for (int s = 0; s < 2; ++s) {
             const int stance = tracker_.getStance(s);
-            g[3 * s] = stance < 0 ? std::numeric_limits<double>::quiet_NaN() : stance;
-            g[3 * s + 1] = time - tracker_.getLastConfirmed(s);  // NaN before the first
+            const double last = tracker_.getLastConfirmed(s);
+            g[3 * s] = stance;  // -1 before its first event
+            g[3 * s + 1] = std::isnan(last) ? -1 : time - last;
             g[3 * s + 2] = c_.loads.predicted ? 1 : 0;
         }
-        if (!c_.loads.predicted) return;
+        double* out = layout_.upd(o, Field::FootLoads);
+        if (!c_.loads.predicted) {
+            std::fill(out, out + layout_.getLength(Field::FootLoads), std::numeric_limits<double>::quiet_NaN());
+            return;
+        }
         Eigen::Vector3d heel[2], toe[2], com = Eigen::Vector3d::Zero();
         for (int s = 0; s < 2; ++s) {
             heel[s] = kin.X_GB[static_cast<std::size_t>(gait_->feet[s].calcn)] * gait_->feet[s].heelInCalcn;
@@ -192,7 +217,6 @@ private:
         for (std::size_t b = 1; b < model_.bodies.size(); ++b) com += model_.bodies[b].mass * (kin.X_GB[b] * model_.bodies[b].massCenter);
         FootGroundReaction feet[2];
         splitter_.update(calcTotalExternalWrench(id_, root_), tracker_.getPhase(), heel, toe, up_, signals_.forward, com / mass_, feet);
-        double* out = layout_.upd(o, Field::FootLoads);
         for (int s = 0; s < 2; ++s)
             for (int a = 0; a < 3; ++a)
                 out[9 * s + a] = feet[s].force[a], out[9 * s + 3 + a] = feet[s].point[a], out[9 * s + 6 + a] = feet[s].torque[a];

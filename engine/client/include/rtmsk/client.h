@@ -51,7 +51,7 @@ typedef struct rtmsk_client_frame {
     const double* marker_fill;   /* per marker task: 0 seen, 1 filled, 2 missing */
     /* Appended with [gait] and loads.source = "predicted" (doc/kinetics.md): */
     uint32_t num_feet;           /* 2 (right, left; names: rtmsk_client_foot_name()) with gait events, else 0 */
-    const double* gait;          /* 3 * num_feet: 1 stance / 0 swing / NaN unknown, s since its last event, 1 if its load is predicted */
+    const double* gait;          /* 3 * num_feet: 1 stance / 0 swing / -1 unknown, s since its last event (-1: none), 1 if its load is predicted */
     const double* foot_loads;    /* 9 * num_feet: predicted force (N), centre of pressure (m), free moment (N m), ground; NaN if not */
 } rtmsk_client_frame;
 

@@ -89,8 +89,8 @@ enum class Field : std::uint32_t {
     Reactions,      // 9 per joint reaction: force (N), moment (N m) about the point, the point (m), in its frame (OpenSim's JointReaction)
     Contacts,       // per knee compartment: its contact force (N, compressive positive; Labels::contacts names them)
     MarkerFill,     // per marker task: 0 seen, 1 filled by [gaps] (from its body's other markers), 2 missing
-    Gait,           // 3 per foot (Labels::feet): 1 in stance, 0 in swing, NaN before its first event; seconds since its
-                    // last event was confirmed (NaN before it); 1 when its load is predicted (loads.source = "predicted")
+    Gait,           // 3 per foot (Labels::feet): 1 in stance, 0 in swing, -1 before its first event; seconds since its
+                    // last event was confirmed (-1 before it); 1 when its load is predicted (loads.source = "predicted")
     FootLoads,      // 9 per foot: the ground's load on it when predicted from kinematics: force (N), centre of pressure (m),
                     // free moment (N m), in ground; NaN when not predicted
     Count
