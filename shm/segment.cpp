@@ -158,7 +158,9 @@ Segment Segment::create(const std::string& instance, const std::string& channel,
         struct stat st{};
         if (fstat(old, &st) == 0 && static_cast<std::size_t>(st.st_size) >= sizeof(SegmentHeader)) {
             if (void* p = mmap(nullptr, sizeof(SegmentHeader), PROT_READ, MAP_SHARED, old, 0); p != MAP_FAILED) {
-                holder = "pid " + std::to_string(static_cast<const SegmentHeader*>(p)->creatorPid);
+                // Its header is written after its lock is taken: a creator caught in between has no pid there yet.
+                if (const auto pid = static_cast<const SegmentHeader*>(p)->creatorPid; pid > 0) holder = "pid " + std::to_string(pid);
+                else holder = "process (one that is still creating it)";
                 munmap(p, sizeof(SegmentHeader));
             }
         }

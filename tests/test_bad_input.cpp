@@ -2,6 +2,8 @@
 // element, never a crash or silent garbage.
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -120,7 +122,7 @@ TEST(BadOsim, WrapObjectsAndPathWrapsNameWhatIsWrong) {
     refusal("wrap_method.osim", "<method>hybrid</method>", "<method>fastest</method>", "wrap method 'fastest' is not hybrid, midpoint or axial");
     refusal("wrap_range.osim", "<range> 2 3</range>", "<range> 2</range>", "a PathWrap's <range> needs 2 numbers");
     refusal("wrap_range_far.osim", "<range> 2 3</range>", "<range> 2 30</range>", "PathWrap <range> 2 30 is not two point numbers of its 9 points");
-    refusal("wrap_range_huge.osim", "<range> 2 3</range>", "<range> 2 1e300</range>", "is not two point numbers");
+    refusal("wrap_range_huge.osim", "<range> 2 3</range>", "<range> 2 1e300</range>", "no value of a model is that large");
     refusal("wrap_range_fraction.osim", "<range> 2 3</range>", "<range> 2 2.5</range>", "is not two point numbers");
     refusal("wrap_twice.osim", "<WrapCylinder name=\"TRI\">", "<WrapCylinder name=\"TRIlongglen\">", "a second wrap object named 'TRIlongglen'");
     // A shape we do not compute: the paths over it are left out, with a warning naming it.
@@ -229,6 +231,7 @@ TEST(NanMarkers, DropOutOfTheirFrameOnly) {
 // ---- inverse dynamics inputs -------------------------------------------------
 #include "trial/external_loads.hpp"
 #include "tools/id_tool.hpp"
+#include "parsers/setup/analyze_setup.hpp"
 
 namespace {
 const char* kGrfXml = "opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.xml";
@@ -433,4 +436,50 @@ TEST(BadArguments, WrongSizesAtAnAlgorithmsEntryAreNamed) {
     StaticOptimizationWorkspace sows(so);
     Eigen::VectorXd x(so.getNumActuators()), forces(so.getNumActuators());
     EXPECT_NE(errorOf([&] { solveStaticOptimization(so, sows, q, q, shortQ, x, forces); }).find("solveStaticOptimization: tau has"), std::string::npos);
+}
+
+// Values finite but beyond anything physical (issue 37): a joint's location of
+// 1e308 m, a mass of 1e300 kg, a coordinate of 1e300 deg in a motion file are
+// each refused with their file and line, before they turn every frame's
+// result into NaN; and a NaN result is never written with exit 0.
+TEST(BadValues, HugeFiniteNumbersAreRefusedWithTheirLine) {
+    const std::string full = readText(data(kCaseA.model));
+    for (const auto& [from, to, expected] : std::vector<std::tuple<std::string, std::string, std::string>>{
+             {"<location_in_parent> 0 0 0</location_in_parent>", "<location_in_parent> 1e308 0 0</location_in_parent>", "no value of a model is that large"},
+             {"<location_in_parent> 0 0 0</location_in_parent>", "<location_in_parent> 0 2e9 0</location_in_parent>",
+              "no length, angle or inertia of a body is that large"},
+             {"<mass>11.37517129</mass>", "<mass>1e300</mass>", "no value of a model is that large"}}) {
+        const std::string bad = replaceOnce(full, from, to);
+        const std::string path = writeTemp("huge.osim", bad);
+        const std::string msg = errorOf([&] { loadOsimModel(path); });
+        EXPECT_NE(msg.find(path + ":" + std::to_string(lineOf(bad, to))), std::string::npos) << to << ": " << msg;
+        EXPECT_NE(msg.find(expected), std::string::npos) << msg;
+    }
+    // One cell of the coordinates at 1e300: rtmsk id's preparation refuses it by line.
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    Table q = readTable(data(kCaseJ.opensim46Ik));
+    const int knee = q.findColumn("knee_angle_r");
+    ASSERT_GE(knee, 0);
+    q.data(40, knee) = 1e300;
+    const std::string msg = errorOf([&] { runInverseDynamicsTool(model, q, nullptr, 6, std::nullopt, q.file); });
+    EXPECT_NE(msg.find(q.file + ":" + std::to_string(q.rowLines[40])), std::string::npos) << msg;
+    EXPECT_NE(msg.find("coordinate 'knee_angle_r' is 1e+300"), std::string::npos) << msg;
+}
+
+// rtmsk so (issue 37): an SO setup's NaN convergence criterion or -1
+// iterations is refused with its line, though our solver needs neither.
+TEST(BadSo, NonsenseOptimizerSettingsAreRefusedWithTheirLine) {
+    const std::string full = readText(data("opensim46/caseJ_so/subject01_Setup_SO.xml"));
+    for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{
+             {"<optimizer_convergence_criterion>0.0001<", "<optimizer_convergence_criterion>-1<"},
+             {"<optimizer_max_iterations>100<", "<optimizer_max_iterations>-1<"},
+             {"<optimizer_max_iterations>100<", "<optimizer_max_iterations>2.5<"}}) {
+        const std::string bad = replaceOnce(full, from, to);
+        const std::string copy = writeTemp("so_setup.xml", bad);
+        const std::string msg = errorOf([&] { readStaticOptimizationSetup(copy); });
+        EXPECT_NE(msg.find(copy + ":" + std::to_string(lineOf(bad, to))), std::string::npos) << to << ": " << msg;
+    }
+    // NaN is refused by every number reader already.
+    const std::string nan = writeTemp("so_nan.xml", replaceOnce(full, "<optimizer_convergence_criterion>0.0001<", "<optimizer_convergence_criterion>nan<"));
+    EXPECT_NE(errorOf([&] { readStaticOptimizationSetup(nan); }).find("must be a finite number"), std::string::npos);
 }

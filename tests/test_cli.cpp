@@ -322,3 +322,57 @@ TEST(Latency, HonoursSecondsForEveryDriverAndKeepsTheReportSmall) {
     EXPECT_TRUE(fs::exists(dir / "report" / "loop_own_rate" / "recording" / "ik.mot"));
     fs::remove_all(dir);
 }
+
+// No tool overwrites one of its inputs (issue 37): the scale setup's
+// static-pose output named as its static trial, its scaled model named as
+// the generic one, and the IMU placer's output named as its orientations
+// file are each refused before anything is written, naming both paths,
+// and the input is left as it was.
+TEST(Outputs, AnOutputThatIsAnInputIsRefusedAndTheInputKept) {
+    const fs::path tmp = fs::temp_directory_path() / ("rtmsk_cli_" + std::to_string(getpid()) + "_outputs");
+    fs::remove_all(tmp);
+    fs::create_directories(tmp);
+    const std::string dir = tmp.string();
+    const std::string g = dataDir() + "/opensim-models/Pipelines/Gait2392_Simbody/";
+    for (const char* f : {"subject01_Setup_Scale.xml", "subject01_static.trc", "gait2392_Scale_MarkerSet.xml"}) fs::copy_file(g + f, dir + "/" + f);
+    fs::copy_file(g + "OutputReference/subject01_simbody.osim", dir + "/generic.osim");
+    const std::string setup = readText(dir + "/subject01_Setup_Scale.xml");
+    const auto withOutputs = [&](const std::string& motion, const std::string& model) {
+        std::string s = setup;
+        s.replace(s.find("subject01_static_output.mot"), 27, motion);
+        const std::string placed = "<output_model_file> subject01_simbody.osim </output_model_file>";
+        s.replace(s.find(placed), placed.size(), "<output_model_file> " + model + " </output_model_file>");
+        std::ofstream(dir + "/setup.xml") << s;
+    };
+    const std::string trcBefore = readText(dir + "/subject01_static.trc"), modelBefore = readText(dir + "/generic.osim");
+    withOutputs("subject01_static.trc", "placed.osim");
+    Output r = runCommand("cd " + dir + " && " + exe() + " scale --setup setup.xml --model generic.osim --quiet");
+    EXPECT_EQ(r.exitCode, 1) << r.text;
+    EXPECT_NE(r.text.find("is the input"), std::string::npos) << r.text;
+    EXPECT_NE(r.text.find("subject01_static.trc"), std::string::npos) << r.text;
+    EXPECT_EQ(readText(dir + "/subject01_static.trc"), trcBefore) << "the static trial was overwritten";
+    EXPECT_FALSE(fs::exists(dir + "/placed.osim")) << "something was written before the refusal";
+    withOutputs("pose.mot", "generic.osim");
+    r = runCommand("cd " + dir + " && " + exe() + " scale --setup setup.xml --model generic.osim --quiet");
+    EXPECT_EQ(r.exitCode, 1) << r.text;
+    EXPECT_NE(r.text.find("generic.osim is the input generic.osim"), std::string::npos) << r.text;
+    EXPECT_EQ(readText(dir + "/generic.osim"), modelBefore) << "the generic model was overwritten";
+    // The IMU placer, its output named as the orientations it reads.
+    const std::string tutorial = dataDir() + "/opensim-models/Tutorials/Inverese_Kinematics_with_IMUs/";
+    fs::copy_file(tutorial + "walking_orientations.sto", dir + "/walking_orientations.sto");
+    const std::string orientationsBefore = readText(dir + "/walking_orientations.sto");
+    r = runCommand("cd " + dir + " && " + exe() + " imu place --setup " + data("opensim46/imu/imuPlacer_Setup.xml") + " --model " +
+                   data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim") +
+                   " --orientations walking_orientations.sto --output walking_orientations.sto --quiet");
+    EXPECT_EQ(r.exitCode, 1) << r.text;
+    EXPECT_NE(r.text.find("walking_orientations.sto is the input"), std::string::npos) << r.text;
+    EXPECT_EQ(readText(dir + "/walking_orientations.sto"), orientationsBefore) << "the orientations were overwritten";
+    // A scale time range outside the static trial (500-600 s of a 5 s trial) is refused, not narrowed to nothing.
+    std::string outside = setup;
+    for (std::size_t at; (at = outside.find("<time_range>       1.00000000       2.00000000 </time_range>")) != std::string::npos;)
+        outside.replace(at, 60, "<time_range> 500 600 </time_range>");
+    std::ofstream(dir + "/setup.xml") << outside;
+    r = runCommand("cd " + dir + " && " + exe() + " scale --setup setup.xml --model generic.osim --quiet");
+    EXPECT_EQ(r.exitCode, 1) << r.text;
+    EXPECT_NE(r.text.find("<time_range> 500 600 s lies outside the static trial"), std::string::npos) << r.text;
+}

@@ -383,6 +383,57 @@ TEST(QtmDriver, GapsAreLostFramesAndBrokenFramesAreCountedNotFatal) {
     server.join();
 }
 
+// A scripted server that completes QTM's handshake, takes StreamFrames and
+// then sends nothing for 2.5 s (issue 37): the status says so, as the NatNet
+// driver does, and says it again when the frames come.
+TEST(QtmDriver, AServerThatSendsNothingAfterTheHandshakeIsSaid) {
+    net::Fd listen = net::listenTcp(net::resolve("127.0.0.1", 0));
+    const std::uint16_t port = net::getLocalPort(listen.get());
+    std::atomic<bool> send{false};
+    std::thread server([&] {
+        while (net::waitReadable(listen.get(), 5'000'000'000) <= 0) {}
+        net::Fd c(::accept(listen.get(), nullptr, nullptr));
+        std::vector<std::uint8_t> out;
+        const auto sendText = [&](qtm::PacketType t, const std::string& text) {
+            out.clear();
+            qtm::appendString(out, t, text);
+            net::sendAll(c.get(), out.data(), out.size(), 1'000'000'000);
+        };
+        qtm::PacketReader in(1 << 16);
+        sendText(qtm::PacketType::Command, qtm::kWelcome);
+        in.read(c.get(), 2'000'000'000);  // Version
+        sendText(qtm::PacketType::Command, "Version set to 1.20");
+        in.read(c.get(), 2'000'000'000);  // GetParameters
+        sendText(qtm::PacketType::Xml,
+                 "<QTM_Parameters_Ver_1.20><General><Frequency>100</Frequency></General><The_3D><Label><Name>A</Name></Label></The_3D>"
+                 "<Force></Force></QTM_Parameters_Ver_1.20>");
+        in.read(c.get(), 2'000'000'000);  // StreamFrames, then silence
+        while (!send.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        const float xyz[3] = {1000, 2000, 3000};
+        out.clear();
+        qtm::appendDataPacket(out, 10000, 1, xyz, 1, nullptr, nullptr, 0, 0, 0, false);
+        net::sendAll(c.get(), out.data(), out.size(), 1'000'000'000);
+        in.read(c.get(), 2'000'000'000);  // until the driver stops
+    });
+    plugins::DriverHost qtm(kDriver);
+    qtm.configure("port", std::to_string(port));
+    qtm.start();
+    rtmsk_driver_sample s{};
+    const std::uint64_t t0 = net::monotonicNs();
+    bool said = false;
+    while (!said && net::monotonicNs() - t0 < 4'000'000'000ull) {
+        EXPECT_EQ(qtm.read(s, 100'000'000), RTMSK_READ_TIMEOUT);
+        said = std::string(qtm.getStatus()).find("has sent no frame for") != std::string::npos;
+    }
+    EXPECT_TRUE(said) << qtm.getStatus();
+    EXPECT_GE(net::monotonicNs() - t0, 1'900'000'000ull) << "said before 2 s of silence";
+    send = true;
+    ASSERT_EQ(readSample(qtm, s), RTMSK_READ_SAMPLE) << qtm.getStatus();
+    EXPECT_NE(std::string(qtm.getStatus()).find("again"), std::string::npos) << qtm.getStatus();
+    qtm.stop();
+    server.join();
+}
+
 TEST(QtmDriver, NoServerIsAClearErrorNamingTheAddress) {
     net::Fd holder = net::listenTcp(net::resolve("127.0.0.1", 0));
     const std::uint16_t port = net::getLocalPort(holder.get());

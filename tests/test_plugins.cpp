@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "rtmsk/frame_gaps.hpp"
 #include "cases.hpp"
 #include "io/c3d_io.hpp"
 #include "io/table_io.hpp"
@@ -191,4 +192,28 @@ TEST(DriverHost, RefusesWrongAbiMissingSymbolMissingFunctionAndBadOptions) {
     EXPECT_NE(opt.find("unknown option"), std::string::npos) << opt;
     const std::string start = messageOf([&] { host.start(); });
     EXPECT_NE(start.find("option 'trc' is required"), std::string::npos) << start;
+}
+
+// Device frame numbers (issue 37): a gap of a few frames is that many lost;
+// a 32-bit wrap, a counter reset or a leap beyond any real dropout is one
+// restart of the counter, never billions of lost frames; QTM's divisor
+// steps the numbers.
+TEST(FrameGaps, WrapsAndResetsCountOnceAndGapsCountTheirFrames) {
+    rtmsk::plugins::FrameGapCounter c;
+    for (std::int64_t n : {10, 11, 12, 15, 16}) c.update(n);
+    EXPECT_EQ(c.getLost(), 2u);
+    EXPECT_EQ(c.getRestarts(), 0u);
+    c.update(4294967295LL);  // a leap: the counter was restarted (or forged)
+    c.update(0);             // and a 32-bit wrap
+    c.update(1);
+    c.update(-2147483648LL);  // NatNet's int32 wrapping negative
+    EXPECT_EQ(c.getLost(), 2u) << "a restart of the counter is not lost frames";
+    EXPECT_EQ(c.getRestarts(), 3u);
+    rtmsk::plugins::FrameGapCounter q;
+    for (std::int64_t n : {0, 4, 8, 16}) q.update(n, 4);  // divisor 4: one frame missed
+    EXPECT_EQ(q.getLost(), 1u);
+    q.forgetLast();
+    q.update(1000000);  // a new stream: no gap to the last one
+    EXPECT_EQ(q.getLost(), 1u);
+    EXPECT_EQ(q.getRestarts(), 0u);
 }

@@ -134,6 +134,11 @@ TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
     const std::string config = rtmsk::test::writeConfig(dir, instance, 2, "1", "[muscles]\nenabled = true\nreserves = \"" + reserves +
                                                         "\"\n[joint_reactions]\njoints = [\"hip_r\", \"hip_l\"]\nknee_contact = [\"knee_r\", \"knee_l\"]\n",
                                                         "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\n");
+    {  // and the feet's loads predicted from the kinematics: their panel, and each foot's stance in the status line
+        std::string text = rtmsk::test::readText(config);
+        text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+        std::ofstream(config) << text;
+    }
     const pid_t pipeline = spawn({RTMSK_EXE, "run", config}, dir + "/run.log");
     const std::string viewLog = dir + "/view.log";
     const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
@@ -158,5 +163,9 @@ TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
     ASSERT_NE(panel, std::string::npos);
     EXPECT_EQ(dom.substr(panel, dom.find('>', panel) - panel).find("none"), std::string::npos) << "the joint loads are hidden";
     for (const char* row : {"hip_r_on_femur_r_in_ground", "knee_l_lateral"}) EXPECT_NE(dom.find(row), std::string::npos) << row;
+    const auto feet = dom.find("id=\"feet\"");
+    ASSERT_NE(feet, std::string::npos);
+    EXPECT_EQ(dom.substr(feet, dom.find('>', feet) - feet).find("none"), std::string::npos) << "the predicted ground reactions are hidden";
+    EXPECT_NE(dom.find("feet: right "), std::string::npos) << "each foot's stance is not shown";
     std::filesystem::remove_all(dir);
 }

@@ -146,7 +146,7 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             feed.setLabels("{\"labels\":{\"model\":" + quoted(l.modelName) + ",\"angles\":" + list(angleNames) + ",\"angleUnits\":" +
                            list(angleUnits) + ",\"moments\":" + list(momentNames) + ",\"momentUnits\":" + list(momentUnits) +
                            ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "],\"knees\":" + list(kneeNames) +
-                           ",\"actuators\":" + list(l.actuators) + ",\"reactions\":" + list(l.reactions) + ",\"contacts\":" + list(l.contacts) +
+                           ",\"actuators\":" + list(l.actuators) + ",\"reactions\":" + list(l.reactions) + ",\"contacts\":" + list(l.contacts) + ",\"feet\":" + list(l.feet) +
                            ",\"mass\":" + std::to_string(mass) + "}}");
         }
         const client::Frame* f = reader->pollLatest();
@@ -186,7 +186,15 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             const std::size_t nr = reader->getLabels().reactions.size(), nc = reader->getLabels().contacts.size();
             for (std::size_t r = 0; r < nr; ++r) j << (r ? "," : "") << std::hypot(reaction[9 * r], reaction[9 * r + 1], reaction[9 * r + 2]);
             for (std::size_t c = 0; c < nc; ++c) j << (nr + c ? "," : "") << contact[c];
-            j << "],\"soFailed\":" << ((f->flags & pipeline::kStaticOptimizationFailed) ? 1 : 0) << "}";
+            // [gait]: each foot's stance (-1 unknown), and its predicted vertical force (y up, as OpenSim's models) when predicted.
+            j << "],\"stance\":[";
+            const double *gait = layout.get(*f, client::Field::Gait), *footLoads = layout.get(*f, client::Field::FootLoads);
+            const std::size_t nf = reader->getLabels().feet.size();
+            for (std::size_t s = 0; s < nf; ++s) j << (s ? "," : "") << gait[3 * s];
+            j << "],\"grf\":[";
+            for (std::size_t s = 0; s < nf; ++s) j << (s ? "," : "") << (gait[3 * s + 2] > 0 && std::isfinite(footLoads[9 * s + 1]) ? footLoads[9 * s + 1] : 0.0);
+            j << "],\"predicted\":" << (nf && gait[2] > 0 ? 1 : 0);
+            j << ",\"soFailed\":" << ((f->flags & pipeline::kStaticOptimizationFailed) ? 1 : 0) << "}";
             feed.setFrame(j.str());
         }
         std::this_thread::sleep_for(std::chrono::microseconds(16'667));

@@ -49,6 +49,7 @@ inline std::string name(const tinyxml2::XMLElement* el) {
 // broken file. Infinity only where OpenSim uses it (a constraint weight, an
 // unbounded range).
 enum class NonFinite { Refused, InfinityAllowed };
+inline constexpr double kLargestModelValue = 1e12;
 
 inline std::vector<double> doubles(const Source& src, const tinyxml2::XMLElement* el, NonFinite allowed = NonFinite::Refused) {
     std::vector<double> values;
@@ -65,6 +66,11 @@ inline std::vector<double> doubles(const Source& src, const tinyxml2::XMLElement
             throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds '" + token + "', which is not a number");
         if (std::isnan(v) || (std::isinf(v) && allowed == NonFinite::Refused))
             throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds '" + token + "': it must be a finite number");
+        // Finite but beyond anything a model holds (the largest are muscle
+        // and spring stiffnesses, around 1e8): a broken file, and sums of
+        // such values overflow into NaN far from here.
+        if (std::isfinite(v) && std::abs(v) > kLargestModelValue)
+            throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds '" + token + "': no value of a model is that large (over 1e12); a broken file?");
         values.push_back(v);
         pos = end;
     }
@@ -84,11 +90,17 @@ inline double childNumber(const Source& src, const tinyxml2::XMLElement* el, con
     return c && !text(c).empty() ? number(src, c) : fallback;
 }
 
+// A location, orientation, axis or inertia: lengths in m, angles in rad, kg m^2.
+inline constexpr double kLargestGeometryValue = 1e4;  // 10 km, 1e4 rad, 1e4 kg m^2
 inline Eigen::Vector3d vec3(const Source& src, const tinyxml2::XMLElement* el) {
     const auto v = doubles(src, el);
     if (v.size() != 3)
         throw errorAt(src, el, "<" + std::string(el->Name()) + "> must hold 3 numbers, it holds " +
                                    std::to_string(v.size()));
+    for (double x : v)
+        if (std::abs(x) > kLargestGeometryValue)
+            throw errorAt(src, el, "<" + std::string(el->Name()) + "> holds " + text(el) +
+                                       ": no length, angle or inertia of a body is that large (over 1e4 m, rad or kg m^2); a broken file?");
     return {v[0], v[1], v[2]};
 }
 

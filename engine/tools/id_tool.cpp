@@ -45,6 +45,20 @@ CoordinateTrajectories prepareCoordinates(const Model& model, const Table& in, d
         out.splineColumn[c] = static_cast<int>(used.size());
         used.push_back(col);
     }
+    // Values no joint can take (more than a few hundred turns, lengths of
+    // kilometres) are a broken file, refused with their line: carried into
+    // the splines they would make every frame NaN.
+    for (std::size_t u = 0; u < used.size(); ++u) {
+        const int c = out.splineColumn.empty() ? -1 : static_cast<int>(std::find(out.splineColumn.begin(), out.splineColumn.end(), static_cast<int>(u)) - out.splineColumn.begin());
+        const Coordinate& coordinate = model.coordinates[static_cast<std::size_t>(c)];
+        const bool translational = coordinate.motionType == MotionType::Translational;
+        const double limit = translational ? 1e4 : in.inDegrees ? 1e5 : 2e3;
+        for (int r = 0; r < n; ++r)
+            if (const double v = in.data(r, used[u]); !(std::abs(v) <= limit))
+                throw makeError(file, in.rowLines.empty() ? 0 : in.rowLines[static_cast<std::size_t>(r)],
+                                "coordinate '" + coordinate.name + "' is " + text::formatShortest(v) + (translational ? " m" : in.inDegrees ? " deg" : " rad") +
+                                    " at t = " + text::formatShortest(in.time[r]) + " s: no joint takes such a value (a broken file?)");
+    }
     std::vector<double> time(in.time.data(), in.time.data() + n);
     std::vector<std::vector<double>> cols;
     for (int col : used) cols.emplace_back(in.data.col(col).data(), in.data.col(col).data() + n);
@@ -161,6 +175,13 @@ IdResult runInverseDynamicsTool(const Model& model, const Table& coordinates, co
         tau = calcInverseDynamics(model, solver, q, qd, qdd, applied);
         for (const CoordinateLimitForce* spring : springs) tau[spring->coordinate] -= calcCoordinateLimitForce(*spring, q[spring->coordinate], qd[spring->coordinate]);
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        if (!tau.allFinite()) {
+            int c = 0;
+            while (c < nq && std::isfinite(tau[c])) ++c;
+            throw makeError(file, 0, "inverse dynamics gave " + text::formatShortest(tau[c]) + " for '" + model.coordinates[static_cast<std::size_t>(c)].name +
+                                         "' at t = " + text::formatShortest(r.time[k]) + " s, the first frame that is not finite: no output written " +
+                                         "(its inputs there: the coordinates" + std::string(loads ? " and the external loads" : "") + ")");
+        }
         r.tau.row(k) = tau.transpose();
         packJointLoads(solver.getJointLoads(), packed.data());
         r.jointLoads.row(k) = packed;

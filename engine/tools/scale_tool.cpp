@@ -35,6 +35,17 @@ namespace {
 // ---- static trials -----------------------------------------------------------------
 // OpenSim's MarkerData::findFrameRange: from the last frame at or before the
 // start to the first frame at or after the end, inclusive.
+// A <time_range> that misses the static trial altogether is a mistake
+// (another trial, minutes for seconds), not something to narrow: refused.
+void refuseRangeOutsideTrial(const std::string& setupFile, const char* element, std::pair<double, double> range, const MarkerTrajectories& trial) {
+    const double first = trial.time[0], last = trial.time[trial.getNumFrames() - 1];
+    if (range.first < 0 && range.second < 0) return;
+    if (range.first > last || range.second < first || range.first > range.second)
+        throw makeError(setupFile, 0, std::string("<") + element + "><time_range> " + text::formatShortest(range.first) + " " +
+                                          text::formatShortest(range.second) + " s lies outside the static trial " + trial.sourceFile + " (" +
+                                          text::formatShortest(first) + " to " + text::formatShortest(last) + " s)");
+}
+
 std::pair<int, int> findFrameRange(const Eigen::VectorXd& time, double start, double end) {
     constexpr double kSlack = 1e-15;
     const int n = static_cast<int>(time.size());
@@ -385,7 +396,8 @@ void placeMarkers(const ScaleSetup& setup, const ScaleToolOptions& options, Osim
     if (trialFile.empty()) throw makeError(setup.setupFile, 0, "<MarkerPlacer> is applied but names no <marker_file>");
     const MarkerTrajectories trial = readTrc(trialFile);
     if (trial.getNumFrames() == 0) throw makeError(trialFile, 0, "the static trial has no frames");
-    // As OpenSim does: a time range beyond the data is narrowed to it.
+    // As OpenSim does: a time range beyond the data is narrowed to it (one outside it is refused).
+    refuseRangeOutsideTrial(setup.setupFile, "MarkerPlacer", setup.placerTimeRange, trial);
     double t0 = setup.placerTimeRange.first, t1 = setup.placerTimeRange.second;
     if (t0 < 0 && t1 < 0) t0 = t1 = trial.time[0];
     t0 = std::max(t0, trial.time[0]);
@@ -540,6 +552,7 @@ ScaleToolResult runScaleTool(const ScaleSetup& setup, const ScaleToolOptions& op
                     throw makeError(setup.setupFile, 0, "measurements are used but <ModelScaler> has no <time_range>");
                 const MarkerTrajectories trial = readTrc(trialFile);
                 if (trial.getNumFrames() == 0) throw makeError(trialFile, 0, "the static trial has no frames");
+                refuseRangeOutsideTrial(setup.setupFile, "ModelScaler", setup.scalerTimeRange, trial);
                 const auto frames = findFrameRange(trial.time, setup.scalerTimeRange.first, setup.scalerTimeRange.second);
                 for (const auto& spec : setup.measurements) {
                     if (!spec.apply) continue;

@@ -173,14 +173,23 @@ std::vector<GaitEvent> detectGaitEvents(GaitEventSource source, const Eigen::Vec
                 const std::vector<Extremum> peaks = findProminentExtrema(v, true, settings.minVelocitySwingMps);
                 const std::vector<Extremum> troughs = findProminentExtrema(v, false, settings.minVelocitySwingMps);
                 for (const Extremum& x : peaks) strength = x.prominence, add(refineExtremumTime(time, v, x.index), foot, GaitEventType::ToeOff);
-                // Heel strike: the trough after each lift-off peak (the foot's descent ending).
+                // Heel strike: the last trough before the foot comes to rest
+                // (|v| under a fifth of the swing threshold for 0.1 s) after
+                // each lift-off peak: the end of its final descent.
+                const double rest = 0.2 * settings.minVelocitySwingMps;
                 for (std::size_t p = 0; p < peaks.size(); ++p) {
                     const int next = p + 1 < peaks.size() ? peaks[p + 1].index : static_cast<int>(v.size());
+                    int settled = -1;
+                    for (int k = peaks[p].index + 1, since = -1; k < next && settled < 0; ++k) {
+                        if (std::abs(v[static_cast<std::size_t>(k)]) >= rest) since = -1;
+                        else if (since < 0) since = k;
+                        if (since >= 0 && time[k] - time[since] >= 0.1) settled = since;
+                    }
+                    if (settled < 0) continue;
+                    const Extremum* last = nullptr;
                     for (const Extremum& x : troughs)
-                        if (x.index > peaks[p].index && x.index < next) {
-                            strength = x.prominence, add(refineExtremumTime(time, v, x.index), foot, GaitEventType::HeelStrike);
-                            break;
-                        }
+                        if (x.index > peaks[p].index && x.index < settled) last = &x;
+                    if (last) strength = last->prominence, add(refineExtremumTime(time, v, last->index), foot, GaitEventType::HeelStrike);
                 }
                 break;
             }

@@ -75,7 +75,7 @@ void calcGaitSignals(const Model& model, const GaitFeet& feet, const KinematicsD
 // so a standing subject or a shuffle gives no events.
 struct GaitEventSettings {
     double minExcursionM = 0.05;        // zeni: heel and toe, relative to the pelvis
-    double minVelocitySwingMps = 0.4;   // velocity: foot centre
+    double minVelocitySwingMps = 0.15;  // velocity: foot centre
     double minShankSwingRadps = 1.0;    // gyro: the mid-swing peak (about 57 deg/s)
     double minStanceS = 0.15, minSwingS = 0.25;  // kinematic events closer than a step can be: the weaker goes
     double plateThresholdN = 20;

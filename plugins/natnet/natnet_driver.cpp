@@ -44,6 +44,7 @@
 #include "rtmsk/driver_names.hpp"
 #include "rtmsk/driver_pacing.hpp"
 #include "rtmsk/driver_sdk.hpp"
+#include "rtmsk/frame_gaps.hpp"
 
 namespace {
 
@@ -93,7 +94,7 @@ public:
         info.num_plates = 0;
         info.nominal_rate_hz = rate_;
         delivered_ = lost_ = 0;
-        hasLast_ = false;
+        gaps_.reset();
         frame_.reserve(ids_.size() + 256, 64);
     }
 
@@ -317,9 +318,7 @@ private:
     }
 
     void fill(rtmsk_driver_sample& s, std::uint64_t arrival) {
-        if (hasLast_ && frame_.frameNumber > lastFrame_ + 1) lost_ += static_cast<std::uint64_t>(frame_.frameNumber - lastFrame_ - 1);
-        lastFrame_ = frame_.frameNumber;
-        hasLast_ = true;
+        gaps_.update(frame_.frameNumber);
         std::fill(markers_.begin(), markers_.end(), std::numeric_limits<double>::quiet_NaN());
         for (const natnet::LabeledMarker& m : frame_.labeled) {
             if (m.isOccluded() && !keepOccluded_) continue;
@@ -333,7 +332,7 @@ private:
         s.markers = markers_.data();
         s.plates = nullptr;
         s.arrival_ns = arrival;
-        s.lost_frames = lost_;
+        s.lost_frames = lost_ + gaps_.getLost();
         ++delivered_;
     }
 
@@ -364,8 +363,7 @@ private:
     std::vector<const char*> namePointers_;
     std::vector<double> markers_;
     std::uint64_t lost_ = 0, lastFrameNs_ = 0, lastAskNs_ = 0;
-    std::int32_t lastFrame_ = 0;
-    bool hasLast_ = false;
+    rtmsk::plugins::FrameGapCounter gaps_;  // the server's frame numbers: gaps, and restarts of its counter
     std::string status_;
 };
 

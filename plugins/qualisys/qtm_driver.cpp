@@ -46,6 +46,7 @@
 #include "rtmsk/driver_lab.hpp"
 #include "rtmsk/driver_names.hpp"
 #include "rtmsk/driver_sdk.hpp"
+#include "rtmsk/frame_gaps.hpp"
 
 namespace {
 
@@ -54,6 +55,7 @@ using plugins::parseIntegerOption;
 using plugins::parseNumberOption;
 
 constexpr std::int64_t kRetryNs = 500'000'000;
+constexpr std::uint64_t kSilenceNs = 2'000'000'000;  // no frame this long after streaming: said in the status
 constexpr std::int64_t kHandshakeNs = 2'000'000'000;
 constexpr double kQtmLengthToMetres = 1e-3;  // 3D data is always mm
 
@@ -112,7 +114,7 @@ public:
         info.num_plates = static_cast<std::uint32_t>(startPlates_.size());
         info.nominal_rate_hz = params_.frequency / divisor_;
         delivered_ = lost_ = 0;
-        hasLastFrame_ = false;
+        gaps_.reset();
     }
 
     int read(rtmsk_driver_sample& s, std::int64_t timeoutNs) override {
@@ -138,7 +140,7 @@ public:
             if (udp_.isOpen()) {
                 if (!isTcpAlive()) return lose("QTM closed the connection");
                 const int ready = net::waitReadable(udp_.get(), left);
-                if (ready == 0) return RTMSK_READ_TIMEOUT;
+                if (ready == 0) return timeOut();
                 const ssize_t n = ::recv(udp_.get(), datagram_.data(), datagram_.size(), 0);
                 arrival = net::monotonicNs();
                 if (n < static_cast<ssize_t>(qtm::kHeaderBytes)) continue;  // a broken datagram: its frame number's gap counts it
@@ -149,7 +151,7 @@ public:
                 size = static_cast<std::size_t>(n) - qtm::kHeaderBytes;
             } else {
                 const auto r = reader_.read(tcp_.get(), left);
-                if (r == qtm::PacketReader::Timeout) return RTMSK_READ_TIMEOUT;
+                if (r == qtm::PacketReader::Timeout) return timeOut();
                 if (r == qtm::PacketReader::Closed) return lose("QTM closed the connection");
                 if (r == qtm::PacketReader::Broken) return lose("the stream from QTM is broken (a packet size out of range)");
                 const auto type = static_cast<qtm::PacketType>(reader_.getType());
@@ -172,6 +174,11 @@ public:
                 continue;
             }
             if (!frame_.has3d) continue;  // a force-only packet (UDP splits components): loads kept for the next frame
+            if (silent_) {
+                silent_ = false;
+                setStatus("streaming from QTM at " + endpoint_.text + " again");
+            }
+            lastFrameNs_ = arrival;
             fillSample(s, arrival);
             return RTMSK_READ_SAMPLE;
         }
@@ -186,6 +193,19 @@ public:
     const char* getStatus() override { return status_.c_str(); }
 
 private:
+    // A server that took the handshake and the StreamFrames command but sends
+    // no frame (no measurement running, real-time output off) is said once, as
+    // the NatNet driver says it, and its return once frames come again.
+    int timeOut() {
+        const std::uint64_t now = net::monotonicNs();
+        if (!silent_ && now - lastFrameNs_ > kSilenceNs) {
+            silent_ = true;
+            setStatus("QTM at " + endpoint_.text + " accepted the stream but has sent no frame for " + std::to_string((now - lastFrameNs_) / 1000000000) +
+                      " s: is a measurement running, with real-time output on?");
+        }
+        return RTMSK_READ_TIMEOUT;
+    }
+
     // Connects and streams; false with the reason if QTM is not (yet) there.
     bool setUp(std::string& error) {
         const auto fail = [&](const std::string& why) {
@@ -229,7 +249,9 @@ private:
         stream += residuals_ ? " 3DRes" : " 3D";
         if (force_ != "none") stream += " " + force_;
         if (!sendCommand(stream)) return fail("could not send StreamFrames");
-        hasLastFrame_ = false;
+        gaps_.forgetLast();
+        lastFrameNs_ = net::monotonicNs();
+        silent_ = false;
         setStatus("streaming from QTM at " + endpoint_.text + " (protocol " + protocol_ + ", " + std::to_string(params_.labels.size()) +
                   " labels, " + std::to_string(params_.plates.size()) + " plates, " + formatRate(params_.frequency / divisor_) + " Hz)");
         return true;
@@ -319,9 +341,7 @@ private:
     }
 
     void fillSample(rtmsk_driver_sample& s, std::uint64_t arrival) {
-        if (hasLastFrame_ && frame_.frameNumber > lastFrame_ + divisor_) lost_ += (frame_.frameNumber - lastFrame_) / divisor_ - 1;
-        lastFrame_ = frame_.frameNumber;
-        hasLastFrame_ = true;
+        gaps_.update(frame_.frameNumber, divisor_);
         const double nan = std::numeric_limits<double>::quiet_NaN();
         for (std::size_t k = 0; k < labelSource_.size(); ++k) {
             const int src = labelSource_[k];
@@ -357,7 +377,7 @@ private:
         s.plates = plates_.empty() ? nullptr : plates_.data();
         if (s.struct_size >= offsetof(rtmsk_driver_sample, lost_frames) + sizeof s.lost_frames) {
             s.arrival_ns = arrival;
-            s.lost_frames = lost_;
+            s.lost_frames = lost_ + gaps_.getLost();
         }
         ++delivered_;
     }
@@ -385,8 +405,9 @@ private:
     std::vector<const char*> namePointers_;
     std::vector<double> markers_, plates_;
     std::uint64_t lost_ = 0, nextRetryNs_ = 0;
-    std::uint32_t lastFrame_ = 0;
-    bool hasLastFrame_ = false;
+    std::uint64_t lastFrameNs_ = 0;  // when the last frame arrived (or streaming was asked for)
+    bool silent_ = false;            // the silence has been said
+    rtmsk::plugins::FrameGapCounter gaps_;  // QTM's frame numbers: gaps, and restarts of its counter
     std::string status_;
 };
 

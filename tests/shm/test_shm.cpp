@@ -3,6 +3,8 @@
 // stale and live segments; layout mismatches; read-only mappings.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/mman.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -427,6 +429,26 @@ TEST(ShmSegments, LiveSegmentIsNeverClobberedStaleOneIsReplaced) {
     struct stat st{};
     ASSERT_EQ(stat(("/dev/shm" + Segment::nameFor(inst, "b")).c_str(), &st), 0);
     EXPECT_EQ(st.st_mode & 0777, 0600u);  // private by default
+}
+
+// A segment whose creator holds its lock but has not written its header yet
+// (caught mid-creation, issue 37) is refused without naming "pid 0".
+TEST(ShmSegments, ASegmentStillBeingCreatedIsNotNamedAsPidZero) {
+    const std::string inst = instance();
+    const std::string name = Segment::nameFor(inst, "c");
+    Cleanup clean{{name}};
+    const int fd = shm_open(name.c_str(), O_RDWR | O_CREAT | O_EXCL, 0600);
+    ASSERT_GE(fd, 0);
+    ASSERT_EQ(ftruncate(fd, 65536), 0);  // sized, its header still zero
+    ASSERT_EQ(flock(fd, LOCK_SH), 0);    // and held, as a creator holds it
+    try {
+        SpscRing<TestFrame>::create(inst, "c", 64);
+        ADD_FAILURE() << "a held segment was replaced";
+    } catch (const std::exception& e) {
+        EXPECT_EQ(std::string(e.what()).find("pid 0"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("still creating it"), std::string::npos) << e.what();
+    }
+    close(fd);
 }
 
 TEST(ShmSegments, MismatchedLayoutKindOrVersionIsRefused) {

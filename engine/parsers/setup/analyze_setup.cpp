@@ -1,5 +1,6 @@
 #include "parsers/setup/analyze_setup.hpp"
 
+#include <cmath>
 #include <filesystem>
 
 #include "common/error.hpp"
@@ -75,6 +76,14 @@ StaticOptimizationSetup readStaticOptimizationSetup(const std::string& path) {
     if (!(s.activationExponent > 1)) throw xml::errorAt(src, xml::child(so, "activation_exponent"), "<activation_exponent> must exceed 1");
     s.useMusclePhysiology = xml::boolean(src, xml::child(so, "use_muscle_physiology"), true);
     s.useModelForceSet = xml::boolean(src, xml::child(so, "use_model_force_set"), true);
+    // IPOPT's settings, which ours does not need, must still make sense: a
+    // NaN or negative criterion, or no iterations, is a broken setup.
+    if (const XMLElement* c = xml::child(so, "optimizer_convergence_criterion"); c && !xml::text(c).empty())
+        if (const double v = xml::number(src, c); !(v > 0))
+            throw xml::errorAt(src, c, "<optimizer_convergence_criterion> must be a positive number, not " + xml::text(c));
+    if (const XMLElement* m = xml::child(so, "optimizer_max_iterations"); m && !xml::text(m).empty())
+        if (const double v = xml::number(src, m); !(v >= 1) || v != std::floor(v))
+            throw xml::errorAt(src, m, "<optimizer_max_iterations> must be a whole number of at least 1, not " + xml::text(m));
     return s;
 }
 
