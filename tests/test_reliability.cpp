@@ -630,6 +630,28 @@ TEST(Startup, RingsLargerThanMemoryAreRefusedBeforeAnythingIsCreated) {
     EXPECT_NE(log.find("MiB free in /dev/shm"), std::string::npos) << log;
 }
 
+// Ctrl-C while a large start-up reserves its shared memory (issue 37): the
+// run says what it reserves, stops there, and leaves nothing in /dev/shm.
+TEST(Startup, CtrlCWhileReservingGigabytesStopsAndLeavesNothing) {
+    const std::string dir = tempDir("ctrlc_start");
+    const std::string instance = "rk" + std::to_string(getpid());
+    const std::string config = writeConfig(dir, instance, 1, "0", "", "subject01_walk1.trc", 131072);
+    std::chrono::steady_clock::time_point signalled;
+    const RunResult run = runPipeline(config, [&](pid_t supervisor) {
+        waitFor([&] { return readText(config + ".log").find("reserving") != std::string::npos; }, 20s);
+        signalled = std::chrono::steady_clock::now();
+        kill(supervisor, SIGINT);
+    });
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - signalled).count();
+    EXPECT_NE(run.output.find("GiB of shared memory for channels.capacity = 131072"), std::string::npos) << run.output;
+    EXPECT_NE(run.exitCode, 0) << run.output;
+    EXPECT_NE(run.output.find("stopped while starting"), std::string::npos) << run.output;
+    std::printf("Ctrl-C while reserving: stopped %.0f ms after the signal\n", ms);
+    EXPECT_LT(ms, 5000) << run.output;
+    const auto left = leftoverSegments(instance);
+    EXPECT_TRUE(left.empty()) << left.front();
+}
+
 TEST(Startup, AStartRefusedPartWayRemovesWhatItCreated) {
     const std::string dir = tempDir("partway");
     const std::string instance = "rw" + std::to_string(getpid());

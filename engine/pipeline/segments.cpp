@@ -45,7 +45,7 @@ void refuseLiveStages(const PipelineConfig& c) {
 
 // The segments' size, refused before anything is created when the machine
 // cannot hold it (tmpfs would otherwise fail page by page, or the OOM killer).
-void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
+std::uint64_t checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
     std::uint64_t need = 0;
     for (const ChannelSpec& spec : kChannels) {
         if (!isChannelUsed(spec, c)) continue;
@@ -62,9 +62,10 @@ void checkMemory(const PipelineConfig& c, const FrameCounts& counts) {
         throw Error(c.file + ": 'channels.capacity' = " + std::to_string(c.channels.capacity) + " needs " + std::to_string(need >> 20) +
                     " MiB of shared memory, more than this machine can spare (" + std::to_string(shmFree >> 20) + " MiB free in /dev/shm, " +
                     std::to_string(available >> 20) + " MiB available): choose a smaller capacity");
+    return need;
 }
 
-void createRunSegments(const RunPlan& plan, RunSegments& out) {
+void createRunSegments(const RunPlan& plan, RunSegments& out, const std::function<bool()>& stopRequested) {
     const PipelineConfig& c = plan.config;
     const FrameCounts& counts = plan.counts;
     for (const ChannelSpec& spec : kChannels) {
@@ -72,6 +73,7 @@ void createRunSegments(const RunPlan& plan, RunSegments& out) {
         const std::uint32_t bytes = FrameLayout::make(counts, spec.fields).frameBytes,
                             capacity = getChannelCapacity(spec, c.channels.capacity);
         for (int w = 0; w < countInstances(spec, c); ++w) {
+            if (stopRequested && stopRequested()) throw Error("stopped while starting (a signal): nothing was recorded, and nothing is left in /dev/shm");
             const std::string name = getChannelName(spec, w);
             switch (spec.kind) {
                 case ChannelKind::WorkQueue: out.queues.push_back(WorkQueue<FrameHeader>::create(c.instance, name, capacity, bytes)); break;

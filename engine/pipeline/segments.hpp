@@ -3,6 +3,7 @@
 // starts and living as long as it, so a crashing stage never takes a
 // channel down with it, and removed by it at the end (or, when the
 // supervisor died, by the sink: stage_runtime.cpp).
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -50,12 +51,14 @@ struct RunSegments {
 void refuseLiveStages(const PipelineConfig& c);
 // The segments' size, refused before anything is created when the machine
 // cannot hold it (tmpfs would otherwise fail page by page, or the OOM killer).
-void checkMemory(const PipelineConfig& c, const FrameCounts& counts);
+std::uint64_t checkMemory(const PipelineConfig& c, const FrameCounts& counts);  // the bytes the segments need
 // Every channel this configuration uses, the IK doorbell (and, with several
 // workers, their poses), the chain's baton
 // where one is handed over, and the plan and info segments, published.
 // Statistics slots are the supervisor's to add, one per stage process.
-void createRunSegments(const RunPlan& plan, RunSegments& out);
+// stopRequested is asked before each segment: a Ctrl-C while gigabytes are
+// reserved stops the start-up there (an Error), and what was made is removed.
+void createRunSegments(const RunPlan& plan, RunSegments& out, const std::function<bool()>& stopRequested = {});
 
 // Every segment name of one run (channels, statistics, info, plan), and their removal.
 std::vector<std::string> listRunSegments(const PipelineConfig& config);

@@ -343,7 +343,10 @@ RunSummary runPipeline(const PipelineConfig& config, const RunOptions& options) 
     if (resolved.output.newSession) resolved.output.directory = createSessionDirectory(resolved.output.directory);
     claimSessionDirectory(resolved.output.directory, resolved.output.overwrite);
     const RunPlan plan = makeRunPlan(resolved, quiet);
-    checkMemory(plan.config, plan.counts);
+    const std::uint64_t segmentBytes = checkMemory(plan.config, plan.counts);
+    if (segmentBytes > (1ull << 30) && !quiet)
+        std::fprintf(stderr, "rtmsk run: reserving %.1f GiB of shared memory for channels.capacity = %u (Ctrl-C stops it)...\n",
+                     static_cast<double>(segmentBytes) / (1ull << 30), plan.config.channels.capacity);
     // Every frame's rows, as text (about 13 bytes a number): a disk that will not hold half an hour is said at once.
     const FrameCounts& n = plan.counts;
     const double rowBytes = 13.0 * (5 * n.coordinates + kJointLoadValues * n.joints + kMarkerErrorValues + kNumSpans + 2 * n.actuators + 8);
@@ -352,7 +355,8 @@ RunSummary runPipeline(const PipelineConfig& config, const RunOptions& options) 
     if (plan.config.realtime.lockMemory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0)
         std::fprintf(stderr, "rtmsk run: warning: mlockall not permitted (%s)\n", std::strerror(errno));
     SegmentsOfThisRun run;
-    createRunSegments(plan, run.segments);
+    createRunSegments(plan, run.segments, [] { return gSignal.load() != 0; });
+    if (gSignal.load() != 0) throw Error("stopped while starting (signal " + std::to_string(gSignal.load()) + "): nothing was recorded, and nothing is left in /dev/shm");
     Supervisor supervisor(plan, run.segments, quiet);
     supervisor.createChildren();
     supervisor.startChildren();
