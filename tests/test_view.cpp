@@ -5,6 +5,9 @@
 // screenshot is kept as build/tests/view_screenshot.png.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -167,5 +170,55 @@ TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
     ASSERT_NE(feet, std::string::npos);
     EXPECT_EQ(dom.substr(feet, dom.find('>', feet) - feet).find("none"), std::string::npos) << "the predicted ground reactions are hidden";
     EXPECT_NE(dom.find("feet: right "), std::string::npos) << "each foot's stance is not shown";
+    std::filesystem::remove_all(dir);
+}
+
+// A bounded viewer (issue 37): 64 connections that never send a request
+// hold their slots, the next is answered 503 at once instead of a thread of
+// its own, and once they are gone a page is served again.
+TEST(View, ConnectionsBeyondItsBoundAreAnswered503) {
+    const std::string dir = rtmsk::test::tempDir("view_bound");
+    const std::string port = std::to_string(20000 + (getpid() + 104729) % 20000);
+    const std::string log = dir + "/view.log";
+    const pid_t view = spawn({RTMSK_EXE, "view", "nopipeline" + std::to_string(getpid()), "--port", port}, log);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const auto connect = [&] {
+        const int fd = socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<std::uint16_t>(std::stoi(port)));
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+        return fd;
+    };
+    const auto readAll = [](int fd) {
+        timeval tv{3, 0};
+        setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+        std::string text;
+        char buf[512];
+        for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) text.append(buf, static_cast<std::size_t>(n));
+        return text;
+    };
+    std::vector<int> idle;
+    for (int k = 0; k < 64; ++k) idle.push_back(connect());
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // all accepted
+    const int extra = connect();
+    const std::string busy = readAll(extra);
+    close(extra);
+    EXPECT_NE(busy.find("503"), std::string::npos) << "the 65th connection: '" << busy << "'";
+    for (int fd : idle) close(fd);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const int page = connect();
+    const std::string get = "GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+    ASSERT_EQ(::send(page, get.data(), get.size(), 0), static_cast<ssize_t>(get.size()));
+    const std::string served = readAll(page);
+    close(page);
+    EXPECT_NE(served.find("200 OK"), std::string::npos) << served.substr(0, 200);
+    kill(view, SIGTERM);
+    int status = 0;
+    waitpid(view, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status)) << "the viewer did not exit by itself: " << readText(log);
     std::filesystem::remove_all(dir);
 }

@@ -2,6 +2,9 @@
 // WebSocket). It is one more read-only reader, so it cannot slow the
 // pipeline; it samples the newest frame at 60 Hz and pushes it to every open
 // page at the same rate.
+#include <sys/socket.h>
+#include <sys/time.h>
+
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
@@ -13,6 +16,8 @@
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <memory>
+#include <system_error>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -202,6 +207,9 @@ void sampleFrames(const std::string& instance, Feed& feed) {
 }
 
 void serveWebSocket(tcp::socket socket, http::request<http::string_body> request, Feed& feed) {
+    // A page's socket: no receive timeout (it sends nothing), a send timeout so a stalled page cannot hold its thread.
+    const timeval none{0, 0};
+    setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &none, sizeof none);
     websocket::stream<tcp::socket> ws(std::move(socket));
     ws.accept(request);
     std::uint64_t labelsSeen = 0, frameSeen = 0, sent = 0;
@@ -224,8 +232,41 @@ void serveWebSocket(tcp::socket socket, http::request<http::string_body> request
     std::fflush(stdout);
 }
 
-void serveConnection(tcp::socket socket, Feed& feed) {
+// Connections served at once (a thread each): more are answered 503 at
+// once, and a connection that sends no request within kRequestTimeout is
+// closed, so no number of idle or hostile clients can exhaust the threads.
+constexpr int kMaxConnections = 64;
+constexpr int kRequestTimeoutS = 10;
+std::atomic<int> gConnections{0};
+
+void setSocketTimeouts(tcp::socket& socket, int seconds) {
+    const timeval tv{seconds, 0};
+    setsockopt(socket.native_handle(), SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    setsockopt(socket.native_handle(), SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+}
+
+void refuseBusy(tcp::socket& socket, const char* why) {
+    static const std::string response =
+        "HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\nConnection: close\r\nContent-Length: 24\r\n\r\nrtmsk view is too busy.\n";
+    setSocketTimeouts(socket, 1);
+    boost::system::error_code ec;
+    boost::asio::write(socket, boost::asio::buffer(response), ec);
+    socket.shutdown(tcp::socket::shutdown_both, ec);
+    static std::atomic<std::uint64_t> refused{0};
+    if (++refused % 1000 == 1) {
+        std::printf("rtmsk view: a connection refused (503): %s (%llu so far)\n", why, static_cast<unsigned long long>(refused.load()));
+        std::fflush(stdout);
+    }
+}
+
+void serveConnection(std::shared_ptr<tcp::socket> held, Feed& feed) {
+    struct Slot {
+        ~Slot() { --gConnections; }
+    } slot;
+    tcp::socket socket = std::move(*held);
+    held.reset();
     try {
+        setSocketTimeouts(socket, kRequestTimeoutS);
         beast::flat_buffer buffer;
         http::request<http::string_body> request;
         http::read(socket, buffer, request);
@@ -283,7 +324,19 @@ int runView(const Flags& flags) {
             continue;
         }
         socket.non_blocking(false);
-        std::thread(serveConnection, std::move(socket), std::ref(feed)).detach();
+        if (gConnections.load() >= kMaxConnections) {
+            refuseBusy(socket, (std::to_string(kMaxConnections) + " connections already served").c_str());
+            continue;
+        }
+        ++gConnections;
+        // Held by a pointer the thread copies: if no thread can be started, the socket is still here to answer.
+        auto held = std::make_shared<tcp::socket>(std::move(socket));
+        try {
+            std::thread(serveConnection, held, std::ref(feed)).detach();
+        } catch (const std::system_error&) {  // no thread to be had (a user's thread limit): refused, never an abort
+            --gConnections;
+            refuseBusy(*held, "no thread could be started for it");
+        }
     }
     sampler.join();
     return 0;
