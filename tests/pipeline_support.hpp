@@ -97,6 +97,7 @@ inline FrameAccount readAccount(const std::string& out) {
     a.recorded = findCount(out, "\\+ recorded");
     a.lapped = findCount(out, "recorder lapped");
     a.inFlight = findCount(out, "in flight when a stage failed");
+    if (a.inFlight == ~0ull) a.inFlight = findCount(out, "not written \\(the recorder failed\\)");
     a.takenFromWorkers = findCount(out, "taken from a crashed or frozen IK worker");
     a.restarts = findCount(out, "stage restarts");
     return a;

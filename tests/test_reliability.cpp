@@ -652,6 +652,37 @@ TEST(Startup, CtrlCWhileReservingGigabytesStopsAndLeavesNothing) {
     EXPECT_TRUE(left.empty()) << left.front();
 }
 
+// A disk that fills during the run (issue 37): a 2 MB tmpfs as the output
+// folder, a looped replay that never ends by itself. The recorder's failed
+// write is said at once (within its flush interval), the run stops with a
+// non-zero exit, the tables are complete up to the last row that reached
+// the disk, and the frames never written are counted as that.
+TEST(Recording, AFullDiskIsSaidAtOnceAndTheRunStopsWithCompleteTables) {
+    if (geteuid() != 0) GTEST_SKIP() << "needs root to mount a small tmpfs of its own";
+    const std::string dir = tempDir("full_disk");
+    const std::string instance = "rf" + std::to_string(getpid());
+    const std::string config = writeConfig(dir, instance, 1, "4", "", "subject01_walk1.trc", 1024, kReplay, "loop = true\n");
+    std::filesystem::create_directories(dir + "/out");
+    const std::string cmd = "unshare -m sh -c 'mount -t tmpfs -o size=2m tmpfs " + dir + "/out && timeout 60 " + std::string(RTMSK_EXE) + " run " +
+                            config + "; echo exit=$?; ls " + dir + "/out; for f in " + dir + "/out/*.sto " + dir +
+                            "/out/*.mot; do head -3 $f | tail -1; done' > " + dir + "/log 2>&1";
+    const auto t0 = std::chrono::steady_clock::now();
+    std::system(cmd.c_str());
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const std::string log = readText(dir + "/log");
+    EXPECT_NE(log.find("No space left on device"), std::string::npos) << log;
+    EXPECT_NE(log.find("recording failed: writing"), std::string::npos) << log;
+    EXPECT_NE(log.find("exit=1"), std::string::npos) << log;
+    EXPECT_LT(seconds, 30) << "the run went on after its recording failed: " << log;
+    EXPECT_FALSE(std::regex_search(log, std::regex("\n[a-zA-Z_]+\\.(sto|mot)\\.partial\n"))) << "a table left unfinished: " << log;
+    EXPECT_NE(log.find("\nq.mot\n"), std::string::npos) << log;
+    const FrameAccount a = readAccount(log);
+    EXPECT_TRUE(a.balances()) << log;
+    EXPECT_NE(log.find("not written (the recorder failed)"), std::string::npos) << log;
+    std::printf("full disk: stopped after %.1f s, %llu frames recorded, %llu not written\n", seconds, (unsigned long long)a.recorded,
+                (unsigned long long)a.inFlight);
+}
+
 TEST(Startup, AStartRefusedPartWayRemovesWhatItCreated) {
     const std::string dir = tempDir("partway");
     const std::string instance = "rw" + std::to_string(getpid());

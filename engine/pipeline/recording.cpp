@@ -151,7 +151,7 @@ void StreamingTable::append(double time, const double* values, const std::vector
     ++rows_;
 }
 
-void StreamingTable::flush() { std::fflush(file_); }
+bool StreamingTable::flush() { return std::fflush(file_) == 0 && !std::ferror(file_); }
 
 void StreamingTable::finish() {
     writeRowCount(file_, rowsFieldOffset_, rows_);

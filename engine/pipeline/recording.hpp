@@ -50,7 +50,10 @@ public:
     StreamingTable& operator=(const StreamingTable&) = delete;
     ~StreamingTable();
     void append(double time, const double* values, const std::vector<double>& scale);
-    void flush();
+    // The rows so far to the file; false when the write failed (a full disk:
+    // errno tells why), the file then holding whole rows up to some earlier one.
+    bool flush();
+    const std::string& getPath() const { return path_; }
     void finish();
 
 private:

@@ -49,9 +49,9 @@ RunSummary reportRun(const RunPlan& plan, const std::vector<StageReport>& stages
         const auto n = [](std::uint64_t v) { return static_cast<unsigned long long>(v); };
         std::printf("\npipeline summary (instance %s)\n", c.instance.c_str());
         std::printf("  frames acquired %llu = refused (bad driver output) %llu + dropped at acquisition (IK behind) %llu\n"
-                    "    + lost in the pipeline %llu + recorded %llu + recorder lapped %llu + in flight when a stage failed %llu\n",
+                    "    + lost in the pipeline %llu + recorded %llu + recorder lapped %llu + %s %llu\n",
                     n(summary.acquired), n(summary.refused), n(summary.dropped), n(summary.lost), n(summary.recorded), n(summary.lappedRecorder),
-                    n(summary.inFlight));
+                    end.recorderFailed ? "not written (the recorder failed)" : "in flight when a stage failed", n(summary.inFlight));
         std::printf("  before acquisition: device frames the driver reports lost (frame-number gaps, broken packets) %llu\n",
                     n(summary.deviceLost));
         if (summary.deviceClockDriftPpm != 0 || summary.deviceClockResets)

@@ -40,6 +40,7 @@ struct RunEnd {
     std::string failure;
     std::vector<std::string> stalls;
     long salvagedRows = -1;  // rows the supervisor completed after the recorder died (-1: it did not die)
+    bool recorderFailed = false;  // the recorder (or the process holding it) stopped with an error: what followed was never written
     std::uint64_t restarts = 0;
     bool handedOver = false;  // several workers ran the stages after IK in turn
     std::uint64_t batonMoves = 0;

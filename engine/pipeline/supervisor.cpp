@@ -297,7 +297,7 @@ private:
                 return;
             }
             ch.finished = true;
-            if (ch.hasSink() && !clean) recorderDied_ = true;
+            if (ch.hasSink() && !clean) recorderDied_ = end_.recorderFailed = true;
             if (!clean && !ch.killed && !end_.failed) {
                 end_.failed = true;
                 end_.failure = ch.getName() + " stopped with " + how;

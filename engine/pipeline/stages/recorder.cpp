@@ -8,9 +8,11 @@
 // optimisation's activations and forces go beside them (frames with a pose).
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <optional>
 
 #include "common/error.hpp"
+#include "common/text.hpp"
 #include "pipeline/recording.hpp"
 #include "algorithm/joint_reaction.hpp"
 #include "pipeline/registry.hpp"
@@ -94,6 +96,7 @@ public:
         if (!first_ && f.sequence <= lastSequence_) ++stats_.upd().lost;  // never expected: out of order
         first_ = false;
         lastSequence_ = f.sequence;
+        lastTime_ = f.time;
         const bool valid = !(f.flags & kInvalidPose);
         if (valid) {
             ik_.append(f.time, layout_.get(f, Field::QIk), toDegrees_);
@@ -150,7 +153,11 @@ private:
     void flushIfDue() {
         const std::uint64_t now = monotonicNanos();
         if (now - lastFlushNs_ < kFlushEveryNs) return;
-        for (StreamingTable* t : tables_) t->flush();
+        for (StreamingTable* t : tables_)
+            if (!t->flush())
+                // Said at once (the supervisor stops the run and completes the tables from what reached the disk).
+                throw Error("recording failed: writing " + t->getPath() + ".partial failed (" + std::strerror(errno) + ") at t = " +
+                            text::formatShortest(lastTime_) + " s; the run stops, its tables complete up to the last row that reached the disk");
         lastFlushNs_ = now;
     }
     void updatePercentiles() {
@@ -193,7 +200,7 @@ private:
     static constexpr std::uint64_t kFlushEveryNs = 100'000'000;
     std::uint64_t lastFlushNs_ = 0;
     std::vector<double> actuatorScale_;
-    double rmsSum_ = 0;
+    double rmsSum_ = 0, lastTime_ = 0;
     int rmsCount_ = 0;
     LatencyHistogram histograms_[kNumSpans];
     std::unique_ptr<FrameHeader[]> frame_;
