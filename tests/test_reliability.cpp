@@ -720,6 +720,20 @@ TEST(OtherUsers, AFolderOwnedByAnotherUserIsRefused) {
     EXPECT_NE(r.output.find("belongs to uid 65534, not to you"), std::string::npos) << r.output;
 }
 
+// Another user's symbolic link as the output folder, pointing at a folder
+// root owns (issue 37): refused, never followed.
+TEST(OtherUsers, AnotherUsersLinkAsTheOutputFolderIsRefused) {
+    if (geteuid() != 0) GTEST_SKIP() << "needs root to make a link another user owns";
+    const std::string dir = tempDir("foreign_link");
+    fs::create_directories(dir + "/rootsown");
+    fs::create_symlink(dir + "/rootsown", dir + "/out");
+    ASSERT_EQ(lchown((dir + "/out").c_str(), 65534, 65534), 0);
+    const RunResult r = runPipeline(writeConfig(dir, "rk" + std::to_string(getpid()), 1, "0"));
+    EXPECT_NE(r.exitCode, 0);
+    EXPECT_NE(r.output.find("is a symbolic link that belongs to uid 65534, not to you"), std::string::npos) << r.output;
+    EXPECT_TRUE(fs::is_empty(dir + "/rootsown")) << "something was written where the link points";
+}
+
 // A segment made by another user: readers refuse it, and a new run names its owner.
 TEST(OtherUsers, SegmentsOfAnotherUserAreRefusedByReadersAndNamedByWriters) {
     if (geteuid() != 0) GTEST_SKIP() << "needs root to act as another user";

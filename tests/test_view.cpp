@@ -222,3 +222,51 @@ TEST(View, ConnectionsBeyondItsBoundAreAnswered503) {
     EXPECT_TRUE(WIFEXITED(status)) << "the viewer did not exit by itself: " << readText(log);
     std::filesystem::remove_all(dir);
 }
+
+// Under a user's thread limit (issue 37: `ulimit -u`; here 12 processes and
+// threads for user nobody), a connection it cannot give a thread is
+// answered 503, the viewer never aborts, and it serves a page afterwards.
+TEST(View, UnderAThreadLimitItRefusesNeverAborts) {
+    if (geteuid() != 0 || std::system("command -v setpriv > /dev/null && command -v prlimit > /dev/null") != 0)
+        GTEST_SKIP() << "needs root, setpriv and prlimit to run the viewer as another user with a thread limit";
+    const std::string dir = rtmsk::test::tempDir("view_nproc");
+    std::filesystem::permissions(dir, std::filesystem::perms::all);
+    const std::string port = std::to_string(20000 + (getpid() + 7) % 20000);
+    const std::string log = dir + "/view.log";
+    const pid_t view = spawn({"setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "prlimit", "--nproc=12", RTMSK_EXE, "view",
+                              "nopipeline" + std::to_string(getpid()), "--port", port},
+                             log);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    const auto connect = [&] {
+        const int fd = socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<std::uint16_t>(std::stoi(port)));
+        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+        EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+        return fd;
+    };
+    std::vector<int> idle;
+    for (int k = 0; k < 40; ++k) idle.push_back(connect());
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    for (int fd : idle) close(fd);
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    const int page = connect();
+    const std::string get = "GET / HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
+    ASSERT_EQ(::send(page, get.data(), get.size(), 0), static_cast<ssize_t>(get.size()));
+    timeval tv{3, 0};
+    setsockopt(page, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    char buf[64] = {};
+    const ssize_t n = ::recv(page, buf, sizeof buf - 1, 0);
+    close(page);
+    EXPECT_GT(n, 0);
+    EXPECT_NE(std::string(buf).find("200 OK"), std::string::npos) << buf;
+    EXPECT_NE(readText(log).find("no thread could be started for it"), std::string::npos) << readText(log);
+    kill(view, SIGTERM);
+    int status = 0;
+    waitpid(view, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status)) << "the viewer aborted: " << readText(log);
+    std::filesystem::remove_all(dir);
+}

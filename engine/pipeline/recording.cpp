@@ -40,6 +40,11 @@ void prepareOutputDirectory(const std::string& dir) {
     fs::create_directories(dir, ec);
     struct stat st{};
     if (lstat(dir.c_str(), &st) != 0) throw Error("output directory " + dir + ": " + why());
+    // A link another user planted as the folder would send our files (root's,
+    // on a lab PC run as root) wherever it points: refused, as links inside it are.
+    if (S_ISLNK(st.st_mode) && st.st_uid != geteuid())
+        throw Error("output directory " + dir + " is a symbolic link that belongs to uid " + std::to_string(st.st_uid) + ", not to you (uid " +
+                    std::to_string(geteuid()) + "): it could point anywhere. Give the folder itself (output.directory)");
     if (S_ISLNK(st.st_mode) && stat(dir.c_str(), &st) != 0) throw Error("output directory " + dir + ": " + why());
     if (!S_ISDIR(st.st_mode)) throw Error("output directory " + dir + " is not a directory");
     if (st.st_uid != geteuid())
