@@ -323,6 +323,44 @@ TEST(XImu3Driver, StatusNamesSilentSensorsAndBrokenMessagesCount) {
     EXPECT_EQ(s.lost_frames, 1u);
 }
 
+// Spoofed datagrams (issue 37): the device's host is the configured
+// `source` (or, without it, the first sender); a datagram from any other
+// host (here 127.0.0.2, another loopback address) is dropped, counted and
+// named in the status, and never reaches a frame.
+TEST(XImu3Driver, DatagramsFromAnotherHostAreDroppedAndCounted) {
+    for (const bool configured : {false, true}) {
+        const auto ports = freePorts(1);
+        plugins::DriverHost driver(std::string(PLUGIN_DIR) + "/rtmsk_driver_ximu3.so");
+        driver.configure("sensors", "pelvis_imu=" + std::to_string(ports[0]));
+        driver.configure("address", "127.0.0.1");
+        if (configured) driver.configure("source", "127.0.0.1");
+        driver.start();
+        const net::Fd device = net::openUdp(net::resolve("127.0.0.1", 0)), spoofer = net::openUdp(net::resolve("127.0.0.2", 0));
+        const net::Endpoint to = net::resolve("127.0.0.1", ports[0]);
+        const auto send = [&](const net::Fd& from, float w, std::uint64_t us) {
+            std::vector<std::uint8_t> out;
+            ximu3::appendQuaternion(out, {us, w, 0.f, 0.f, std::sqrt(1 - w * w)}, true);
+            ::sendto(from.get(), out.data(), out.size(), 0, reinterpret_cast<const sockaddr*>(&to.address), sizeof to.address);
+        };
+        rtmsk_driver_sample s{};
+        if (configured) send(spoofer, 0.5f, 500);  // first, before the device: still not taken
+        send(device, 1.f, 1000);
+        int rc = RTMSK_READ_TIMEOUT;
+        for (int k = 0; k < 50 && rc != RTMSK_READ_SAMPLE; ++k) rc = driver.read(s, 50'000'000);
+        ASSERT_EQ(rc, RTMSK_READ_SAMPLE);
+        EXPECT_EQ(s.orientations[0], 1.0);
+        for (int k = 0; k < 5; ++k) send(spoofer, 0.5f, 2000 + 1000 * static_cast<std::uint64_t>(k));
+        send(device, 1.f, 2000);
+        rc = RTMSK_READ_TIMEOUT;
+        for (int k = 0; k < 50 && rc != RTMSK_READ_SAMPLE; ++k) rc = driver.read(s, 50'000'000);
+        ASSERT_EQ(rc, RTMSK_READ_SAMPLE);
+        EXPECT_EQ(s.orientations[0], 1.0) << "a spoofed orientation reached a frame";
+        const std::string status = driver.getStatus();
+        EXPECT_NE(status.find("from other hosts than the devices' (first 127.0.0.2)"), std::string::npos) << status;
+        EXPECT_NE(status.find("; ignoring "), std::string::npos) << status;  // the count, redrawn at each power of ten
+    }
+}
+
 // The whole chain: eight simulated x-IMU3s (their own clocks, one dropping
 // two of every 9 samples) -> the driver -> the pipeline's IMU IK (calibrated
 // Rajagopal, as PipelineImu's orientation replay) -> ik.mot. Each recorded

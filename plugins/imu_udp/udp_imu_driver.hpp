@@ -32,6 +32,8 @@
 // A Protocol has: kDevice (the device's name, for messages), a Decoder with
 // reset(), and process(decoder, bytes, size, onReading(const ImuReading&),
 // onError(const char* why)).
+#include <arpa/inet.h>
+
 #include <sys/socket.h>
 
 #include <Eigen/Geometry>
@@ -128,6 +130,8 @@ struct Sensor {
     double lastDeviceS = 0;
     bool hasLast = false;
     std::uint64_t received = 0, dropouts = 0, refused = 0, lastArrivalNs = 0;
+    in_addr source{};  // the host its datagrams are taken from (option `source`, else the first sender)
+    bool hasSource = false;
 
     double calcHostNs(double deviceS) const { return static_cast<double>(clock.calcHostNs(deviceS)); }
 };
@@ -146,11 +150,15 @@ public:
     void configure(const std::string& key, const std::string& value) override {
         if (key == "sensors") parseSensors(value);
         else if (key == "address") address_ = value;
+        else if (key == "source") {
+            configuredSource_ = net::resolve(value, 0).address.sin_addr;
+            hasConfiguredSource_ = true;
+        }
         else if (key == "reference") referenceName_ = value;
         else if (key == "rate") rate_ = parseNumberOption(key, value, 0, 100000);
         else if (key == "max_wait_ms") maxWaitNs_ = static_cast<std::uint64_t>(parseNumberOption(key, value, 0, 1000) * 1e6);
         else if (key == "max_frames") maxFrames_ = parseIntegerOption(key, value, 0, 1LL << 50);
-        else throw std::invalid_argument("unknown option '" + key + "' (known: sensors, address, reference, rate, max_wait_ms, max_frames)");
+        else throw std::invalid_argument("unknown option '" + key + "' (known: sensors, address, source, reference, rate, max_wait_ms, max_frames)");
     }
 
     void start(rtmsk_driver_info& info) override {
@@ -164,6 +172,7 @@ public:
         polls_.clear();
         names_.clear();
         for (Sensor& s : sensors_) {
+            s.hasSource = false;
             try {
                 s.socket = net::openUdp(net::resolve(address_, s.port));
             } catch (const std::exception& e) {
@@ -280,9 +289,21 @@ private:
         for (std::size_t k = 0; k < sensors_.size(); ++k) {
             Sensor& s = sensors_[k];
             for (;;) {
-                const ssize_t n = ::recv(s.socket.get(), buffer_.data(), buffer_.size(), MSG_DONTWAIT);
+                const net::Datagram d = net::receiveFrom(s.socket.get(), buffer_.data(), buffer_.size(), MSG_DONTWAIT);
+                const ssize_t n = d.bytes;
                 if (n <= 0) break;
                 const std::uint64_t arrival = net::monotonicNs();
+                // Only the device's datagrams: from the configured `source`, else
+                // from the host the first one came from. Others are dropped,
+                // counted, and said once.
+                if (!s.hasSource) {
+                    s.source = hasConfiguredSource_ ? configuredSource_ : d.from;
+                    s.hasSource = true;
+                }
+                if (d.from.s_addr != s.source.s_addr) {
+                    if (foreign_++ == 0) foreignHost_ = d.from;
+                    continue;
+                }
                 Protocol::process(
                     s.decoder, buffer_.data(), static_cast<std::size_t>(n), [&](const ImuReading& m) { onReading(k, m, arrival); },
                     [&](const char*) {
@@ -414,6 +435,7 @@ private:
     void updateStatus(std::uint64_t now, bool force) {
         std::uint64_t signature = 0;
         for (const Sensor& s : sensors_) signature = signature * 1000003 + s.dropouts * 31 + s.refused * 7 + (isSilent(s, now) ? 1 : 0);
+        signature = signature * 1000003 + (foreign_ ? 1 + static_cast<std::uint64_t>(std::log10(static_cast<double>(foreign_))) : 0);
         if (!force && signature == lastReported_) return;
         lastReported_ = signature;
         std::size_t at = 0;
@@ -426,6 +448,11 @@ private:
             if (isSilent(s, now) && silent++ < 4) put("%s %s (port %u)", silent == 1 ? "; waiting for" : "", s.name.c_str(), static_cast<unsigned>(s.port));
         if (silent > 4) put(" and %d more", silent - 4);
         if (silent == 0) put("; all streaming");
+        if (foreign_) {
+            char host[INET_ADDRSTRLEN] = {};
+            inet_ntop(AF_INET, &foreignHost_, host, sizeof host);
+            put("; ignoring %llu datagram(s) from other hosts than the devices' (first %s)", static_cast<unsigned long long>(foreign_), host);
+        }
         bool first = true;
         for (const Sensor& s : sensors_) {
             if (!s.dropouts && !s.refused) continue;
@@ -438,6 +465,9 @@ private:
 
     std::vector<Sensor> sensors_;
     std::string address_ = "0.0.0.0", referenceName_;
+    in_addr configuredSource_{}, foreignHost_{};  // `source`; the first other host heard from
+    bool hasConfiguredSource_ = false;
+    std::uint64_t foreign_ = 0;  // datagrams from another host than the device's, dropped
     std::size_t reference_ = 0;
     double rate_ = 0;
     std::uint64_t maxWaitNs_ = 5'000'000;

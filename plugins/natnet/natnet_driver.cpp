@@ -252,8 +252,18 @@ private:
                 if (net::monotonicNs() >= deadline) return RTMSK_READ_TIMEOUT;
                 continue;
             }
-            const ssize_t n = ::recv(data_.get(), buffer_.data(), buffer_.size(), 0);
+            const net::Datagram d = net::receiveFrom(data_.get(), buffer_.data(), buffer_.size(), 0);
+            const ssize_t n = d.bytes;
             const std::uint64_t arrival = net::monotonicNs();
+            // Frames only from the server the command channel talks to: any
+            // other host's datagrams (a spoofer on the network) are dropped,
+            // counted, and said once.
+            if (n > 0 && d.from.s_addr != serverEndpoint_.address.sin_addr.s_addr) {
+                if (foreign_++ == 0)
+                    setStatus("streaming from Motive at " + serverEndpoint_.text + "; ignoring datagrams from " + net::formatAddress(d.from) +
+                              ", which is not the server");
+                continue;
+            }
             if (n < static_cast<ssize_t>(natnet::kHeaderBytes) || messageId(buffer_.data()) != natnet::kFrameOfData) continue;
             const std::size_t size = messageSize(buffer_.data());
             const char* why = size > static_cast<std::size_t>(n) - natnet::kHeaderBytes ? "the datagram is shorter than its header says"
@@ -363,6 +373,7 @@ private:
     std::vector<const char*> namePointers_;
     std::vector<double> markers_;
     std::uint64_t lost_ = 0, lastFrameNs_ = 0, lastAskNs_ = 0;
+    std::uint64_t foreign_ = 0;  // datagrams from another host than the server, dropped
     rtmsk::plugins::FrameGapCounter gaps_;  // the server's frame numbers: gaps, and restarts of its counter
     std::string status_;
 };

@@ -54,6 +54,21 @@ Endpoint resolve(const std::string& host, std::uint16_t port) {
     return e;
 }
 
+Datagram receiveFrom(int fd, std::uint8_t* buffer, std::size_t size, int flags) {
+    Datagram d;
+    sockaddr_in from{};
+    socklen_t length = sizeof from;
+    d.bytes = ::recvfrom(fd, buffer, size, flags, reinterpret_cast<sockaddr*>(&from), &length);
+    d.from = from.sin_addr;
+    return d;
+}
+
+std::string formatAddress(const in_addr& a) {
+    char text[INET_ADDRSTRLEN] = {};
+    inet_ntop(AF_INET, &a, text, sizeof text);
+    return text;
+}
+
 bool isMulticast(const Endpoint& e) { return IN_MULTICAST(ntohl(e.address.sin_addr.s_addr)); }
 
 // ppoll, not poll: poll's milliseconds would make a 10 ms frame clock up to 1 ms late.

@@ -4,6 +4,7 @@
 // failure is a message naming the address, and nothing allocates once a
 // socket is open. Linux only (poll, SOCK_NONBLOCK).
 #include <netinet/in.h>
+#include <sys/types.h>
 #include <poll.h>
 
 #include <cstdint>
@@ -39,6 +40,15 @@ struct Endpoint {
 // Resolves a host name or dotted address; throws std::invalid_argument naming it.
 Endpoint resolve(const std::string& host, std::uint16_t port);
 bool isMulticast(const Endpoint& e);
+
+// [rt] A datagram (recvfrom) and the host it came from; n as recv's.
+struct Datagram {
+    ssize_t bytes = -1;
+    in_addr from{};
+};
+Datagram receiveFrom(int fd, std::uint8_t* buffer, std::size_t size, int flags);
+// Dotted text of an address, for messages.
+std::string formatAddress(const in_addr& a);
 
 // A TCP connection within timeoutNs, TCP_NODELAY set (a real-time stream of
 // small packets must not wait for Nagle). On failure: closed, and `error`
