@@ -185,6 +185,12 @@ TEST(BadTrc, UnknownUnitsAndNonNumbers) {
     const std::string msg = errorOf([&] { readTrc(writeTemp("nan.trc", mm + "1\t0\t1\tabc\t3\n")); });
     EXPECT_NE(msg.find(":6:"), std::string::npos) << msg;
     EXPECT_NE(msg.find("'abc' is not a number"), std::string::npos) << msg;
+    // An infinite time, and a marker farther than any lab (issue 37), each with its line; NaN stays a missing marker.
+    const std::string inf = errorOf([&] { readTrc(writeTemp("inf_time.trc", mm + "1\tinf\t1\t2\t3\n")); });
+    EXPECT_NE(inf.find(":6: time 'inf' is not a finite number"), std::string::npos) << inf;
+    const std::string far = errorOf([&] { readTrc(writeTemp("far.trc", mm + "1\t0\t1e300\t2\t3\n")); });
+    EXPECT_NE(far.find(":6: marker 'A' is at 1e+300 mm"), std::string::npos) << far;
+    EXPECT_TRUE(std::isnan(readTrc(writeTemp("nan_marker.trc", mm + "1\t0\tNaN\tNaN\tNaN\n")).xyz(0, 0)));
 }
 
 TEST(BadMot, RowWithWrongCountNamesLine) {

@@ -76,6 +76,7 @@ MarkerTrajectories readTrc(const std::string& path) {
                                               std::to_string(m.names.size()) + " markers)");
         double t;
         if (!text::parseDoubleToken(fields[1], t)) throw makeError(path, lineNo, "time '" + std::string(fields[1]) + "' is not a number");
+        if (!std::isfinite(t)) throw makeError(path, lineNo, "time '" + std::string(fields[1]) + "' is not a finite number");
         times.push_back(t);
         for (std::size_t k = 0; k < m.names.size(); ++k) {
             double xyz[3];
@@ -91,6 +92,12 @@ MarkerTrajectories readTrc(const std::string& path) {
                     throw makeError(path, lineNo, "marker '" + m.names[k] + "': '" + std::string(f) + "' is not a number");
                 ++present;
             }
+            // NaN is a missing marker, as exporters write it; infinity or a place
+            // farther than any lab (over 10 km) is a broken file, refused.
+            for (double v : xyz)
+                if (std::isinf(v) || std::abs(v * scale) > 1e4)
+                    throw makeError(path, lineNo, "marker '" + m.names[k] + "' is at " + text::formatShortest(v) + " " + m.units +
+                                                      ": no marker is that far away (a broken file?)");
             // A marker is present only with all three coordinates.
             for (double v : xyz) values.push_back(present == 3 ? v * scale : nan);
         }
