@@ -509,6 +509,30 @@ INSTANTIATE_TEST_SUITE_P(Faults, HostileDriver,
                                            DriverFault{"nan_plate", "driver values replaced", 5},
                                            DriverFault{"time_back", "time stamps not increasing", 1}));
 
+// A device clock whose stamps keep decreasing (issue 37): the filter would
+// restart at every frame (moments off by up to 2.1e3 N m for the rest of
+// the run); after 5 faults in a row it says so, stops trusting the device
+// clock and filters on the frames' arrival here, so it restarts 5 times, not
+// 130, and its moments stay near the undisturbed run's (a real-rate replay:
+// arrival is the device's rate, give or take the scheduler).
+TEST(TimeFaults, AClockThatKeepsGoingBackIsDistrustedAndTheFilterGoesOn) {
+    const std::string clean = tempDir("clockclean"), bad = tempDir("clockback");
+    ASSERT_EQ(runPipeline(writeConfig(clean, "rd" + std::to_string(getpid()) + "c", 1, "1")).exitCode, 0);
+    const RunResult run = runPipeline(writeConfig(bad, "rd" + std::to_string(getpid()), 1, "1", "", "subject01_walk1.trc", 1024, kHostile,
+                                                  hostile("time_decreasing", 20, 1000)));
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    EXPECT_LE(findCount(run.output, "filter restarts"), 6u) << run.output;
+    EXPECT_NE(run.output.find("device clock distrusted"), std::string::npos) << run.output;
+    EXPECT_NE(run.output.find("no longer trusted"), std::string::npos) << run.output;
+    const Table a = readTable(clean + "/out/tau.sto"), b = readTable(bad + "/out/tau.sto");
+    ASSERT_EQ(a.time.size(), b.time.size());
+    const int knee = a.requireColumn("knee_angle_r_moment", "tau.sto");
+    double worst = 0;
+    for (Eigen::Index r = a.time.size() - 60; r < a.time.size(); ++r) worst = std::max(worst, std::abs(a.data(r, knee) - b.data(r, knee)));
+    std::printf("a decreasing device clock: the last second's knee moment within %.2f N m of the undisturbed run\n", worst);
+    EXPECT_LT(worst, 50.0) << "(without distrusting the clock: up to 2.1e3 N m)";
+}
+
 // Issue 11, item 7: the filter restarts on a time that goes back, and goes on.
 TEST(TimeFaults, TheFilterRestartsAndItsOutputRecovers) {
     const std::string clean = tempDir("timeclean"), bad = tempDir("timeback");

@@ -17,7 +17,7 @@ RunSummary reportRun(const RunPlan& plan, const std::vector<StageReport>& stages
             if (!spec.input) acq = st;
             if (!spec.output) rec = st;
             if (role == "sequencer") seq = st;
-            if (role == "filter") faults.timeFaults += st.timeFaults;
+            if (role == "filter") faults.timeFaults += st.timeFaults, faults.clockDistrusted |= st.clockDistrusted;
             faults.outliers += st.outliers;
             if (role == "ik")
                 for (int i = 0; i < kMaxOutlierMarkers; ++i) faults.outliersByMarker[i] += st.outliersByMarker[i];
@@ -62,6 +62,9 @@ RunSummary reportRun(const RunPlan& plan, const std::vector<StageReport>& stages
         std::printf("  faults handled: driver values replaced %llu, time stamps not increasing %llu, filter restarts %llu, "
                     "marker outliers rejected %llu, IK restarts from the default pose %llu\n",
                     n(acq.badValues), n(acq.timeFaults), n(faults.timeFaults), n(faults.outliers), n(faults.resets));
+        if (faults.clockDistrusted)
+            std::printf("  device clock distrusted: its time stamps went back or stood still frame after frame; the filter used the frames' "
+                        "arrival on this host from then on\n");
         if (faults.outliers) {
             std::string byMarker;
             for (std::size_t i = 0; i < labels.markers.size() && i < static_cast<std::size_t>(kMaxOutlierMarkers); ++i)

@@ -28,6 +28,7 @@ struct alignas(64) StageStats {
     std::uint64_t badSamples;  // acquisition: driver samples refused (NULL arrays, NaN time)
     std::uint64_t badValues;   // acquisition: marker or plate values refused (NaN/Inf plates, Inf or absurd markers)
     std::uint64_t timeFaults;  // acquisition: time stamps not increasing; filter: re-initialised after a jump
+    std::uint64_t clockDistrusted;  // filter: 1 once the device's time stamps went wrong kDistrustAfter times in a row (host times used)
     std::uint64_t outliers;    // IK: markers rejected by their residual
     std::uint64_t outliersByMarker[kMaxOutlierMarkers];  // IK: the same, per marker (in the pipeline's marker order)
     std::uint64_t resets;      // IK: frames that diverged and were solved again from the default pose

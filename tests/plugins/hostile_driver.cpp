@@ -62,6 +62,7 @@ public:
         else if (fault_ == "null_plates") s.plates = nullptr;
         else if (fault_ == "nan_time") s.device_time_s = std::numeric_limits<double>::quiet_NaN();
         else if (fault_ == "time_back") s.device_time_s -= 1.0;
+        else if (fault_ == "time_decreasing") s.device_time_s = 1000.0 - s.device_time_s;  // every stamp earlier than the one before
         else if (fault_ == "inf_marker") m[0] = std::numeric_limits<double>::infinity();
         else if (fault_ == "absurd_marker") m[0] = m[1] = m[2] = 1e300;
         else if (fault_ == "jump_marker") m[0] += 1.0;

@@ -2,6 +2,7 @@
 // the plate loads, at one cut-off (mismatched cut-offs make moment artefacts).
 // Restarted after a crash: the replacement starts the filter afresh at the
 // next frame, as after a time fault, and counts it.
+#include <cstdio>
 #include <algorithm>
 #include <limits>
 #include <optional>
@@ -45,7 +46,7 @@ public:
 
     // Handed over: the two filters' states and what decides the next frame's
     // treatment, so the next process continues bit for bit.
-    std::size_t getHandoverBytes() const override { return sizeof(double) * (2 + qFilter_.getStateSize() + loadFilter_.getStateSize()); }
+    std::size_t getHandoverBytes() const override { return sizeof(double) * (4 + qFilter_.getStateSize() + loadFilter_.getStateSize()); }
     void takeOver(const std::byte* state, bool lost) override {
         stats_.takeOver();
         const FrameHeader* last = out_->getLastPublished();
@@ -59,15 +60,19 @@ public:
         const double* d = reinterpret_cast<const double*>(state);
         lastTime_ = d[0];
         restartAtNextPose_ = d[1] != 0;
-        qFilter_.restoreState(d + 2);
-        loadFilter_.restoreState(d + 2 + qFilter_.getStateSize());
+        distrustDeviceClock_ = d[2] != 0;
+        faultsInARow_ = static_cast<int>(d[3]);
+        qFilter_.restoreState(d + 4);
+        loadFilter_.restoreState(d + 4 + qFilter_.getStateSize());
     }
     void handOver(std::byte* state) override {
         double* d = reinterpret_cast<double*>(state);
         d[0] = lastTime_;
         d[1] = restartAtNextPose_ ? 1 : 0;
-        qFilter_.saveState(d + 2);
-        loadFilter_.saveState(d + 2 + qFilter_.getStateSize());
+        d[2] = distrustDeviceClock_ ? 1 : 0;
+        d[3] = faultsInARow_;
+        qFilter_.saveState(d + 4);
+        loadFilter_.saveState(d + 4 + qFilter_.getStateSize());
         stats_.publish();
     }
 
@@ -110,9 +115,26 @@ public:
             // A time that goes back, stands still or jumps ahead (a restarted
             // device, a looped file, a gap) has no meaningful derivative across
             // it: start the filter afresh from this frame, and count it.
-            const double dt = f->time - lastTime_;
+            // A device clock that keeps going wrong (stamps that decrease frame
+            // after frame) would restart the filter at every frame: after
+            // kDistrustAfter faults in a row it is said once and no longer
+            // trusted, and the frames' arrival on this host's clock is used.
+            double t = distrustDeviceClock_ ? getHostSeconds(*f) : f->time;
+            double dt = t - lastTime_;
             const bool timeFault = qFilter_.isStarted() && !(dt > 0 && dt <= kMaxGapSeconds);
-            if (timeFault) ++stats_.upd().timeFaults;
+            if (timeFault) {
+                ++stats_.upd().timeFaults;
+                if (!distrustDeviceClock_ && ++faultsInARow_ >= kDistrustAfter) {
+                    distrustDeviceClock_ = true;
+                    stats_.upd().clockDistrusted = 1;
+                    t = getHostSeconds(*f);
+                    std::fprintf(stderr, "rtmsk filter: the device's time stamps went back or stood still %d frames in a row (at t = %g s): "
+                                         "no longer trusted; the filter uses the frames' arrival on this host from here on\n",
+                                 kDistrustAfter, f->time);
+                }
+            } else {
+                faultsInARow_ = 0;
+            }
             if (!qFilter_.isStarted() || timeFault || restartAtNextPose_) {
                 qFilter_.reset(q_);
                 loadFilter_.reset(loads_);
@@ -121,7 +143,7 @@ public:
                 qFilter_.update(dt, q_);
                 loadFilter_.update(dt, loads_);
             }
-            lastTime_ = f->time;
+            lastTime_ = t;
             double *q = outLayout_.upd(*o, Field::Q), *qd = outLayout_.upd(*o, Field::Qd), *qdd = outLayout_.upd(*o, Field::Qdd);
             for (int i = 0; i < nq_; ++i) {
                 q[i] = qFilter_.getValue()[i];
@@ -142,6 +164,10 @@ public:
 private:
     // Longer than any sampling interval (a 2 Hz device at the slowest): a gap.
     static constexpr double kMaxGapSeconds = 0.5;
+    static constexpr int kDistrustAfter = 5;
+    static double getHostSeconds(const FrameHeader& f) { return 1e-9 * static_cast<double>(f.getStamp(Stamp::Acquired)); }
+    bool distrustDeviceClock_ = false;
+    int faultsInARow_ = 0;
     const PipelineConfig& c_;
     const bool fedInProcess_;
     const std::atomic<bool>& stop_;
