@@ -171,6 +171,32 @@ TEST(SupervisorKilled, StagesDrainStopAndCleanUpAndANewRunIsRefusedWhileOneLives
     EXPECT_GT(expectCompleteTables(dir + "/out"), 30);
 }
 
+// With the recorder fused into the chain (issue 37: 2.02 s, against 18-52 ms
+// in the other layouts), the stages go as soon as in any other layout: the
+// process holding the recorder does not wait for its own stages.
+TEST(SupervisorKilled, TheStagesGoAtOnceInEveryLayout) {
+    for (const char* layout : {"fused_with_recorder", "fused", "isolated"}) {
+        const std::string dir = tempDir(std::string("orphans_") + layout);
+        const std::string instance = "rq" + std::to_string(getpid()) + layout;
+        const std::string config = writeConfig(dir, instance, 2, "1", std::string("[layout]\nprocesses = \"") + layout + "\"\n",
+                                               "subject01_walk1.trc", 1024, kReplay, "loop = true\n");
+        double goneMs = -1;
+        runPipeline(config, [&](pid_t supervisor) {
+            waitForEveryProcess(config);
+            std::this_thread::sleep_for(500ms);
+            const auto t0 = std::chrono::steady_clock::now();
+            signalProcess(supervisor, SIGKILL);
+            waitFor([&] { return findStages(config).empty(); }, 5s);
+            goneMs = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        });
+        std::printf("%s: supervisor killed, every stage gone in %.0f ms\n", layout, goneMs);
+        std::fflush(stdout);
+        EXPECT_LT(goneMs, 1000) << layout;
+        EXPECT_TRUE(leftoverSegments(instance).empty()) << layout;
+        EXPECT_GT(expectCompleteTables(dir + "/out"), 10) << layout;
+    }
+}
+
 // Issue 11, item 2: a stage that is not restarted stops the pipeline
 // cleanly; the files are complete whichever stage died.
 class StageCrash : public ::testing::TestWithParam<const char*> {};

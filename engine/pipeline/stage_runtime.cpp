@@ -58,11 +58,12 @@ void cleanUpAfterSupervisor(const PipelineConfig& c) {
     for (const StageSpec* stage : getEnabledStages(c))
         for (int i = 0; i < countInstances(*stage, c); ++i) {
             const StageSpec& spec = *stage;
-            if (!spec.output) continue;  // ourselves
+            if (!spec.output) continue;  // the recorder: ourselves
             try {
                 auto slot = shm::LatestValue<StageStats>::attach(c.instance, getStatsChannelName(spec, i));
                 StageStats s{};
-                while (slot.read(s), isStageProcessAlive(s) && shm::monotonicNanos() < deadline) usleep(5000);
+                // A stage of this very process (fused_with_recorder) is not waited for: it is done.
+                while (slot.read(s), s.pid != getpid() && isStageProcessAlive(s) && shm::monotonicNanos() < deadline) usleep(5000);
             } catch (const std::exception&) {
             }
         }
