@@ -516,8 +516,13 @@ class HostileDriver : public ::testing::TestWithParam<DriverFault> {};
 TEST_P(HostileDriver, BadOutputIsCountedAndTheRunCompletes) {
     const DriverFault f = GetParam();
     const std::string dir = tempDir(std::string("hostile_") + f.fault);
-    const RunResult run = runPipeline(writeConfig(dir, "rx" + std::to_string(getpid()) + f.fault, 1, "0", "", "subject01_walk1.trc", 1024,
-                                                  kHostile, hostile(f.fault)));
+    // With the newer analyses on: gap filling, and the loads predicted from the kinematics (with the gait events).
+    const std::string config = writeConfig(dir, "rx" + std::to_string(getpid()) + f.fault, 1, "0", "[gaps]\nfill = true\n", "subject01_walk1.trc",
+                                           1024, kHostile, hostile(f.fault));
+    std::string text = readText(config);
+    text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+    std::ofstream(config) << text;
+    const RunResult run = runPipeline(config);
     ASSERT_EQ(run.exitCode, 0) << run.output;
     EXPECT_EQ(findCount(run.output, f.counter), f.expected) << run.output;
     const FrameAccount a = readAccount(run.output);
@@ -525,6 +530,7 @@ TEST_P(HostileDriver, BadOutputIsCountedAndTheRunCompletes) {
     EXPECT_TRUE(a.balances()) << run.output;
     const Table tau = readTable(dir + "/out/tau.sto");  // refuses NaN or Inf: the moments stay finite
     EXPECT_EQ(tau.time.size(), static_cast<Eigen::Index>(a.recorded));
+    EXPECT_EQ(readTable(dir + "/out/predicted_grf.mot").time.size(), tau.time.size());  // and so do the predicted loads
 }
 INSTANTIATE_TEST_SUITE_P(Faults, HostileDriver,
                          ::testing::Values(DriverFault{"null_markers", "refused \\(bad driver output\\)", 5},
