@@ -434,6 +434,66 @@ TEST(QtmDriver, AServerThatSendsNothingAfterTheHandshakeIsSaid) {
     server.join();
 }
 
+// The simulator serves what QTM serves (issue 36), checked by a raw client:
+// GetState answered with an Event packet; the 3D parameters carry their
+// CalibrationTime, each plate its Frequency, type, size, corners (the C3D's
+// FORCE_PLATFORM:CORNERS, to the micrometre), origin and channels, in the
+// order of the C++ SDK's fixtures; 3D + Force + ForceSingle in one request
+// gives three components; and a Force component numbers its first sample.
+TEST(QtmSimulator, ServesWhatQtmServes) {
+    const C3dTrial trial = walking2();
+    RunningSimulator server(trial, anyPort());
+    std::string error;
+    net::Fd c = net::connectTcp(net::resolve("127.0.0.1", server.sim.getPort()), 2'000'000'000, error);
+    ASSERT_TRUE(c.isOpen());
+    qtm::PacketReader in(1 << 20);
+    std::vector<std::uint8_t> out;
+    const auto ask = [&](const std::string& command) {
+        out.clear();
+        qtm::appendString(out, qtm::PacketType::Command, command);
+        ASSERT_TRUE(net::sendAll(c.get(), out.data(), out.size(), 1'000'000'000));
+    };
+    ASSERT_EQ(in.read(c.get(), 2'000'000'000), qtm::PacketReader::Packet);  // the welcome
+    ask("GetState");
+    ASSERT_EQ(in.read(c.get(), 2'000'000'000), qtm::PacketReader::Packet);
+    EXPECT_EQ(in.getType(), static_cast<std::uint32_t>(qtm::PacketType::Event)) << "GetState: " << in.getText();
+    ASSERT_EQ(in.getPayloadSize(), 1u);
+    EXPECT_EQ(in.getPayload()[0], 8) << "RT from file started";
+    ask("GetParameters All");
+    ASSERT_EQ(in.read(c.get(), 2'000'000'000), qtm::PacketReader::Packet);
+    const std::string xml(in.getText());
+    EXPECT_NE(xml.find("<CalibrationTime>"), std::string::npos);
+    EXPECT_NE(xml.find("<Trajectory_Type>Measured</Trajectory_Type>"), std::string::npos);
+    EXPECT_NE(xml.find("<Frequency>2000.000000</Frequency>"), std::string::npos) << "each plate's analog rate";
+    for (const char* element : {"<Force_Plate_Index>", "<Type>", "<Length>", "<Width>", "<Origin>", "<Channel_No>"})
+        EXPECT_NE(xml.find(element), std::string::npos) << element;
+    qtm::Parameters p;
+    qtm::parseParameters(xml, p, "the simulator");
+    ASSERT_EQ(p.plates.size(), trial.plates.size());
+    double worst = 0;
+    for (std::size_t k = 0; k < p.plates.size(); ++k)
+        for (std::size_t n = 0; n < 4; ++n)
+            worst = std::max(worst, (p.plates[k].corners[n] - trial.plates[k].corners[n] * trial.getPointUnitsToMetres()).norm());
+    EXPECT_LT(worst, 1e-6) << "m: the corners are the C3D's";
+    ask("StreamFrames AllFrames 3D Force ForceSingle");
+    qtm::Frame f;
+    for (int n = 0; n < 20; ++n) {
+        ASSERT_EQ(in.read(c.get(), 2'000'000'000), qtm::PacketReader::Packet);
+        if (in.getType() == static_cast<std::uint32_t>(qtm::PacketType::Data)) break;
+    }
+    const std::uint8_t* payload = in.getPayload();
+    std::uint32_t components = 0;
+    std::memcpy(&components, payload + 12, 4);
+    EXPECT_EQ(components, 3u) << "3D, Force and ForceSingle";
+    ASSERT_EQ(qtm::decodeData(payload, in.getPayloadSize(), f), nullptr);
+    ASSERT_EQ(f.plates.size(), 2u);
+    const std::uint32_t perFrame = static_cast<std::uint32_t>(trial.analogPerFrame);
+    EXPECT_EQ(f.plates[0].count, perFrame);
+    const std::uint64_t k = f.frameNumber - 1;
+    EXPECT_EQ(f.plates[0].number, k * perFrame >= perFrame - 1 ? k * perFrame - (perFrame - 1) : 0) << "the first sample's number, not the last's";
+    ask("StreamFrames Stop");
+}
+
 TEST(QtmDriver, NoServerIsAClearErrorNamingTheAddress) {
     net::Fd holder = net::listenTcp(net::resolve("127.0.0.1", 0));
     const std::uint16_t port = net::getLocalPort(holder.get());

@@ -261,6 +261,7 @@ std::vector<C3dForcePlate> readForcePlates(const Parameters& params, const std::
         for (std::size_t k = 0; k < 4; ++k) {
             c[k] = {corners[12 * u + 3 * k], corners[12 * u + 3 * k + 1], corners[12 * u + 3 * k + 2]};
             plate.center += c[k] / 4.0;
+            plate.corners[k] = c[k];
         }
         // The plate's axes from its corners: x from corner 2 to 1, y toward corner 1 from 4.
         Eigen::Vector3d x = c[0] - c[1], y = c[0] - c[3];

@@ -32,6 +32,7 @@ struct C3dForcePlate {
     std::array<int, 8> channels{};  // 0-based analog channel indices (6 or 8 used)
     Eigen::Matrix3d plateToLab;     // columns: the plate's axes in the lab
     Eigen::Vector3d center;         // mean of the corners, lab frame, point units
+    std::array<Eigen::Vector3d, 4> corners;  // FORCE_PLATFORM:CORNERS, lab frame, point units
     Eigen::Vector3d origin;         // transducer origin from the surface centre, plate frame
     Eigen::Matrix<double, 6, 6> calibration = Eigen::Matrix<double, 6, 6>::Identity();
     std::array<double, 12> copCorrection{};  // type 3: FPCOPPOLY coefficients

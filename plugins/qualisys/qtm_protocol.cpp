@@ -230,21 +230,52 @@ std::string makeParametersXml(const Parameters& p, const std::string& version) {
         x += buf;
     }
     if (p.has3d) {
-        x += "  <The_3D>\n    <AxisUpwards>" + p.axisUpwards + "</AxisUpwards>\n    <Labels>" + std::to_string(p.labels.size()) + "</Labels>\n";
-        for (const auto& l : p.labels) x += "    <Label>\n      <Name>" + l + "</Name>\n      <RGBColor>65280</RGBColor>\n    </Label>\n";
+        x += "  <The_3D>\n    <AxisUpwards>" + p.axisUpwards + "</AxisUpwards>\n    <CalibrationTime>" + p.calibrationTime +
+             "</CalibrationTime>\n    <Labels>" + std::to_string(p.labels.size()) + "</Labels>\n";
+        for (const auto& l : p.labels)
+            x += "    <Label>\n      <Name>" + l + "</Name>\n      <RGBColor>65280</RGBColor>\n      <Trajectory_Type>Measured</Trajectory_Type>\n    </Label>\n";
         x += "  </The_3D>\n";
     }
     if (p.hasForce) {
         x += "  <Force>\n    <Unit_Length>mm</Unit_Length>\n    <Unit_Force>N</Unit_Force>\n";
+        // Each plate as QTM 2019+ serves it (protocol 1.25, the C++ SDK's fixtures), its elements in QTM's order.
         for (const Plate& pl : p.plates) {
-            x += "    <Plate>\n      <Plate_ID>" + std::to_string(pl.id) + "</Plate_ID>\n      <Name>" + pl.name + "</Name>\n      <Location>\n";
+            const double length = 1e3 * (pl.corners[0] - pl.corners[1]).norm(), width = 1e3 * (pl.corners[0] - pl.corners[3]).norm();
+            std::snprintf(buf, sizeof buf,
+                          "    <Plate>\n      <Force_Plate_Index>%d</Force_Plate_Index>\n      <Analog_Device_ID>1</Analog_Device_ID>\n"
+                          "      <Frequency>%.6f</Frequency>\n",
+                          pl.id, pl.frequency);
+            x += buf;
+            x += "      <Type>" + pl.type + "</Type>\n      <Name>" + pl.name + "</Name>\n";
+            std::snprintf(buf, sizeof buf, "      <Length>%.6f</Length>\n      <Width>%.6f</Width>\n      <Location>\n", length, width);
+            x += buf;
             for (int k = 0; k < 4; ++k) {
                 const Eigen::Vector3d c = pl.corners[static_cast<std::size_t>(k)] * 1e3;
                 std::snprintf(buf, sizeof buf, "        <Corner%d>\n          <X>%.6f</X>\n          <Y>%.6f</Y>\n          <Z>%.6f</Z>\n        </Corner%d>\n",
                               k + 1, c.x(), c.y(), c.z(), k + 1);
                 x += buf;
             }
-            x += "      </Location>\n    </Plate>\n";
+            const Eigen::Vector3d o = pl.origin * 1e3;
+            std::snprintf(buf, sizeof buf, "      </Location>\n      <Origin>\n        <X>%.6f</X>\n        <Y>%.6f</Y>\n        <Z>%.6f</Z>\n      </Origin>\n",
+                          o.x(), o.y(), o.z());
+            x += buf;
+            x += "      <Channels>\n";
+            for (int ch : pl.channels)
+                x += "        <Channel>\n          <Channel_No>" + std::to_string(ch) + "</Channel_No>\n          <ConversionFactor>1.000000</ConversionFactor>\n        </Channel>\n";
+            x += "      </Channels>\n";
+            if (pl.calibration.size() > 0) {
+                x += "      <Calibration_Matrix>\n        <Rows>\n";
+                for (Eigen::Index r = 0; r < pl.calibration.rows(); ++r) {
+                    x += "          <Row>\n            <Columns>\n";
+                    for (Eigen::Index c = 0; c < pl.calibration.cols(); ++c) {
+                        std::snprintf(buf, sizeof buf, "              <Column>%.6f</Column>\n", pl.calibration(r, c));
+                        x += buf;
+                    }
+                    x += "            </Columns>\n          </Row>\n";
+                }
+                x += "        </Rows>\n      </Calibration_Matrix>\n";
+            }
+            x += "    </Plate>\n";
         }
         x += "  </Force>\n";
     }
@@ -266,6 +297,7 @@ const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out
     out.frameNumber = c.u32();
     const std::uint32_t components = c.u32();
     out.has3d = out.hasResiduals = out.hasForce = false;
+    std::uint32_t forceType = 0;
     out.markerCount = out.plateCount = 0;
     out.xyz.clear();
     out.residuals.clear();
@@ -294,7 +326,11 @@ const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out
                 if (out.hasResiduals) out.residuals.push_back(body.f32());
             }
         } else if (type == kForce || type == kForceSingle) {
-            if (out.hasForce) return "two force components in one frame";
+            // Force and ForceSingle together (a client asked for both): the Force
+            // component's samples are kept, ForceSingle's latest sample is theirs.
+            if (out.hasForce && type != forceType) continue;
+            if (out.hasForce) return "two force components of one kind in one frame";
+            forceType = type;
             // QTM sends an empty Force component (no plate count) when no plate has data.
             std::uint32_t plates = 0;
             if (body.left >= 4) plates = body.u32();
@@ -324,14 +360,15 @@ const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out
 
 void appendDataPacket(std::vector<std::uint8_t>& out, std::uint64_t timestampUs, std::uint32_t frameNumber, const float* xyz,
                       std::uint32_t markers, const float* residuals, const float* forces, std::uint32_t plates,
-                      std::uint32_t samplesPerPlate, std::uint32_t firstForceNumber, bool forceSingle) {
+                      std::uint32_t samplesPerPlate, std::uint32_t firstForceNumber, bool forceSingle, bool forceToo) {
     const std::size_t start = out.size();
     putU32(out, 0);
     putU32(out, static_cast<std::uint32_t>(PacketType::Data));
     putU32(out, static_cast<std::uint32_t>(timestampUs));
     putU32(out, static_cast<std::uint32_t>(timestampUs >> 32));
     putU32(out, frameNumber);
-    putU32(out, forces ? 2 : 1);
+    const bool both = forces && forceSingle && forceToo;
+    putU32(out, forces ? (both ? 3 : 2) : 1);
     const std::size_t c3d = out.size();
     putU32(out, 0);
     putU32(out, residuals ? k3dResiduals : k3d);
@@ -343,15 +380,17 @@ void appendDataPacket(std::vector<std::uint8_t>& out, std::uint64_t timestampUs,
         if (residuals) putF32(out, residuals[m]);
     }
     patchU32(out, c3d, static_cast<std::uint32_t>(out.size() - c3d));
-    if (forces) {
+    // Force (every sample since the last frame), then ForceSingle (the latest), as asked.
+    for (const bool single : {false, true}) {
+        if (!forces || (single ? !forceSingle : forceSingle && !forceToo)) continue;
         const std::size_t cf = out.size();
         putU32(out, 0);
-        putU32(out, forceSingle ? kForceSingle : kForce);
+        putU32(out, single ? kForceSingle : kForce);
         putU32(out, plates);
         for (std::uint32_t p = 0; p < plates; ++p) {
             putU32(out, p + 1);
             const float* plate = forces + static_cast<std::size_t>(p) * samplesPerPlate * 9;
-            if (forceSingle) {
+            if (single) {
                 for (int v = 0; v < 9; ++v) putF32(out, plate[(samplesPerPlate - 1) * 9 + static_cast<std::uint32_t>(v)]);
             } else {
                 putU32(out, samplesPerPlate);

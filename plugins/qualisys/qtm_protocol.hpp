@@ -61,10 +61,17 @@ struct Plate {
     std::array<Eigen::Vector3d, 4> corners;  // lab frame, metres
     Eigen::Matrix3d plateToLab;              // columns: the plate's axes in the lab (C3D convention, z into the floor)
     Eigen::Vector3d center;                  // surface centre, lab frame, metres
+    // What QTM also serves for a plate (the simulator writes them; the driver needs none of them):
+    double frequency = 0;                    // its analog rate, Hz
+    std::string type = "AMTI";               // the maker, as QTM names it
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // transducer origin, plate frame, metres
+    std::vector<int> channels;               // analog channel numbers (1-based)
+    Eigen::MatrixXd calibration;             // channels -> force and moment (6 x channels); empty: none
 };
 struct Parameters {
     double frequency = 0;              // General/Frequency: the camera rate
     std::string axisUpwards;           // The_3D/AxisUpwards, e.g. "+Z"
+    std::string calibrationTime = "2026-01-01 00:00:00";  // The_3D/CalibrationTime (served; not read)
     std::vector<std::string> labels;   // The_3D labels, in the order of the 3D component
     std::vector<Plate> plates;         // Force plates, in the order of the Force component
     double forceLengthToMetres = 1e-3; // Force/Unit_Length
@@ -103,9 +110,11 @@ const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out
 
 // A Data packet (header included) for the simulator. `xyz` has 3 floats per
 // marker (NaN: missing); residuals may be null. Force samples: for each
-// plate, `samplesPerPlate` samples of 9 floats; ForceSingle sends the last.
+// plate, `samplesPerPlate` samples of 9 floats; ForceSingle sends the last;
+// forceToo with forceSingle sends both components (Force first), as QTM does
+// when a client asks for both.
 void appendDataPacket(std::vector<std::uint8_t>& out, std::uint64_t timestampUs, std::uint32_t frameNumber, const float* xyz,
                       std::uint32_t markers, const float* residuals, const float* forces, std::uint32_t plates,
-                      std::uint32_t samplesPerPlate, std::uint32_t firstForceNumber, bool forceSingle);
+                      std::uint32_t samplesPerPlate, std::uint32_t firstForceNumber, bool forceSingle, bool forceToo = false);
 
 }  // namespace rtmsk::qtm

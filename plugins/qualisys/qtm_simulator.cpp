@@ -31,7 +31,7 @@ std::string lower(std::string s) {
 struct Simulator::Client {
     net::Fd fd;
     PacketReader reader{1 << 16};
-    bool streaming = false, residuals = false, want3d = false, force = false, forceSingle = false;
+    bool streaming = false, residuals = false, want3d = false, force = false, forceSingle = false;  // force: the Force component
     std::uint32_t divisor = 1;
     sockaddr_in udpTo{};
     bool udp = false;
@@ -52,13 +52,17 @@ Simulator::Simulator(const C3dTrial& trial, const SimulatorOptions& options) : t
         Plate plate;
         plate.id = static_cast<int>(p + 1);
         plate.name = "Force-plate " + std::to_string(p + 1);
-        // Corners back from the plate's frame: the C3D convention read in reverse.
+        // The plate as the C3D describes it: its corners (FORCE_PLATFORM:CORNERS),
+        // transducer origin, channels and calibration, at the analog rate.
         const C3dForcePlate& c = trial.plates[p];
         const double m = trial.getPointUnitsToMetres();
-        // Half-sizes are not in the trial; 0.3 x 0.2 m keeps the axes and centre exact, which is all a plate's frame needs.
-        const Eigen::Vector3d x = c.plateToLab.col(0), y = c.plateToLab.col(1), center = c.center * m;
-        plate.corners = {center + 0.3 * x + 0.2 * y, center - 0.3 * x + 0.2 * y, center - 0.3 * x - 0.2 * y, center + 0.3 * x - 0.2 * y};
+        for (std::size_t k = 0; k < 4; ++k) plate.corners[k] = c.corners[k] * m;
         updatePlateFrame(plate);
+        plate.frequency = trial.pointRate * std::max(trial.analogPerFrame, 1);
+        plate.type = c.type == 3 ? "Kistler" : "AMTI";
+        plate.origin = c.origin * m;
+        for (std::size_t k = 0; k < (c.type == 3 ? 8u : 6u); ++k) plate.channels.push_back(c.channels[k] + 1);
+        if (c.type == 4) plate.calibration = c.calibration;
         params_.plates.push_back(plate);
     }
     net::Fd listen = net::listenTcp(net::resolve(options.host, options.port));
@@ -119,9 +123,11 @@ bool Simulator::send(Client& c, std::uint64_t k) {
     out_.clear();
     const auto timestampUs = static_cast<std::uint64_t>(std::llround(static_cast<double>(k) * 1e6 / rate_));
     appendDataPacket(out_, timestampUs, static_cast<std::uint32_t>(k + 1), xyz_.data(), static_cast<std::uint32_t>(trial_.markerNames.size()),
-                     c.residuals ? residuals_.data() : nullptr, c.force ? forces_.data() : nullptr,
-                     static_cast<std::uint32_t>(trial_.plates.size()), samplesPerFrame_, static_cast<std::uint32_t>(k * samplesPerFrame_),
-                     c.forceSingle);
+                     c.residuals ? residuals_.data() : nullptr, c.force || c.forceSingle ? forces_.data() : nullptr,
+                     static_cast<std::uint32_t>(trial_.plates.size()), samplesPerFrame_,
+                     // The number of the first of the samples sent (the frame's own is the last of them).
+                     static_cast<std::uint32_t>(k * samplesPerFrame_ >= samplesPerFrame_ - 1 ? k * samplesPerFrame_ - (samplesPerFrame_ - 1) : 0),
+                     c.forceSingle, c.force && c.forceSingle);
     ++served_;
     if (c.udp)
         return ::sendto(udpFd_, out_.data(), out_.size(), 0, reinterpret_cast<const sockaddr*>(&c.udpTo), sizeof c.udpTo) >= 0 || errno == EAGAIN;
@@ -166,6 +172,12 @@ bool Simulator::handle(Client& c) {
                 const double v = std::atof(args[0].c_str());
                 reply(c, PacketType::Command, v >= 1.0 && v <= 1.25 ? "Version set to " + args[0] : "Version NOT supported");
             }
+        } else if (verb == "getstate") {
+            // The last event, as an Event packet (a replay: RT from file started).
+            const std::uint8_t event = 8;
+            out_.clear();
+            appendPacket(out_, PacketType::Event, &event, 1);
+            if (!net::sendAll(c.fd.get(), out_.data(), out_.size(), 100'000'000)) return false;
         } else if (verb == "qtmversion") {
             reply(c, PacketType::Command, "QTM Version is 2.17 (build 4000)");
         } else if (verb == "byteorder") {
@@ -199,7 +211,7 @@ bool Simulator::handle(Client& c) {
                 if (w == "3d") c.want3d = true;
                 else if (w == "3dres") c.want3d = c.residuals = true;
                 else if (w == "force") c.force = true;
-                else if (w == "forcesingle") c.force = c.forceSingle = true;
+                else if (w == "forcesingle") c.forceSingle = true;
                 else if (w == "all") c.want3d = c.force = true;
                 else if (w.rfind("frequencydivisor:", 0) == 0) c.divisor = static_cast<std::uint32_t>(std::max(1, std::atoi(w.c_str() + 17)));
                 else if (w.rfind("frequency:", 0) == 0) {
