@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -170,6 +171,16 @@ TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
     ASSERT_NE(feet, std::string::npos);
     EXPECT_EQ(dom.substr(feet, dom.find('>', feet) - feet).find("none"), std::string::npos) << "the predicted ground reactions are hidden";
     EXPECT_NE(dom.find("feet: right "), std::string::npos) << "each foot's stance is not shown";
+    // For people (issue 36): the most active muscles named, the knee adduction moment's convention said.
+    const std::smatch top = [&] {
+        std::smatch m;
+        std::regex_search(dom, m, std::regex("data-top=\"([^\"]+)\""));
+        return m;
+    }();
+    ASSERT_FALSE(top.empty()) << "no muscle is named";
+    const std::string named = top[1].str();
+    EXPECT_GE(std::count(named.begin(), named.end(), ','), 4) << named;
+    EXPECT_NE(dom.find("adduction (external, right)"), std::string::npos) << "the knee adduction moment's sign convention";
     std::filesystem::remove_all(dir);
 }
 

@@ -28,6 +28,8 @@
 #include "app/cli.hpp"
 #include "rtmsk/reader.hpp"
 #include "common/error.hpp"
+#include "pipeline/run_plan.hpp"
+#include "trial/ik_tasks.hpp"
 
 extern const char* const kViewPage;  // view/page.html, embedded at build time
 
@@ -84,6 +86,7 @@ void sampleFrames(const std::string& instance, Feed& feed) {
     std::optional<client::Reader> reader;
     std::uint64_t generation = 0;
     std::vector<int> angles, moments, knees;
+    std::vector<double> kamSign;  // per knee: the external adduction moment from the internal moment about the tibia's x
     std::vector<double> angleScale;
     std::uint64_t lastSequence = ~0ull;
     auto lastNews = std::chrono::steady_clock::now();
@@ -114,15 +117,41 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             generation = reader->getGeneration();
             const client::Labels& l = reader->getLabels();
             std::vector<std::string> angleNames, angleUnits, momentNames, momentUnits, kneeNames;
-            angles.clear(), moments.clear(), angleScale.clear(), knees.clear();
-            // The knee adduction moment: each knee joint's moment about its child's (the tibia's) forward x axis.
-            for (std::size_t j = 0; j < l.joints.size(); ++j)
-                if (l.joints[j].find("knee") != std::string::npos) knees.push_back(static_cast<int>(j)), kneeNames.push_back(l.joints[j]);
+            angles.clear(), moments.clear(), angleScale.clear(), knees.clear(), kamSign.clear();
             double mass = 0;
+            std::optional<Model> model;
             try {
-                for (const Body& b : loadOsimModel(l.modelFile).bodies) mass += b.mass;
+                model.emplace(loadOsimModel(l.modelFile));
+                for (const Body& b : model->bodies) mass += b.mass;
             } catch (const std::exception&) {
                 mass = 0;  // the model file moved: moments per kg cannot be offered
+            }
+            // The knee adduction moment, external (what a clinician reads: + in
+            // stance, the knee pushed into varus): ID gives the internal moment
+            // the femur applies to the tibia about the tibia's forward x axis,
+            // whose + is adduction on a right leg and abduction on a left one
+            // (OpenSim's z points to the subject's right on both). So the right
+            // knee's is negated and the left's kept; a knee whose side the
+            // model does not say keeps the internal moment, and says so.
+            std::vector<std::string> kneeSides;
+            // How many markers IK needs (ik.min_markers, else its default): what NO POSE says.
+            int minMarkers = -1;
+            try {
+                minMarkers = pipeline::readRunPlan(instance).config.ik.minMarkers;
+            } catch (const std::exception&) {
+            }
+            if (minMarkers < 0) minMarkers = getDefaultMinMarkers(static_cast<int>(l.markers.size()));
+            for (std::size_t j = 0; j < l.joints.size(); ++j) {
+                if (l.joints[j].find("knee") == std::string::npos) continue;
+                knees.push_back(static_cast<int>(j));
+                kneeNames.push_back(l.joints[j]);
+                std::string child;
+                if (model)
+                    if (const int mj = model->findJoint(l.joints[j]); mj >= 0)
+                        child = model->bodies[static_cast<std::size_t>(model->joints[static_cast<std::size_t>(mj)].childBody)].name;
+                const auto endsWith = [&](const char* s) { return child.size() > 2 && child.compare(child.size() - 2, 2, s) == 0; };
+                kamSign.push_back(endsWith("_r") ? -1.0 : 1.0);
+                kneeSides.push_back(endsWith("_r") ? "right" : endsWith("_l") ? "left" : "unknown");
             }
             // Plotted: the sagittal hip, knee and ankle angles and their moments
             // (the first six coordinates when the model names none of them).
@@ -152,7 +181,8 @@ void sampleFrames(const std::string& instance, Feed& feed) {
                            list(angleUnits) + ",\"moments\":" + list(momentNames) + ",\"momentUnits\":" + list(momentUnits) +
                            ",\"joints\":" + list(l.joints) + ",\"parents\":" + parents + "],\"knees\":" + list(kneeNames) +
                            ",\"actuators\":" + list(l.actuators) + ",\"reactions\":" + list(l.reactions) + ",\"contacts\":" + list(l.contacts) + ",\"feet\":" + list(l.feet) +
-                           ",\"mass\":" + std::to_string(mass) + "}}");
+                           ",\"kneeSides\":" + list(kneeSides) + ",\"markerTasks\":" + std::to_string(l.markers.size()) +
+                           ",\"minMarkers\":" + std::to_string(minMarkers) + ",\"mass\":" + std::to_string(mass) + "}}");
         }
         const client::Frame* f = reader->pollLatest();
         if (f && f->sequence == lastSequence) f = nullptr;  // nothing new
@@ -181,7 +211,7 @@ void sampleFrames(const std::string& instance, Feed& feed) {
                 j << (k ? "," : "") << "[" << center[3 * k] << "," << center[3 * k + 1] << "," << center[3 * k + 2] << "]";
             j << "],\"kam\":[";
             const double* jointMoment = layout.get(*f, client::Field::JointMoment);
-            for (std::size_t k = 0; k < knees.size(); ++k) j << (k ? "," : "") << jointMoment[3 * static_cast<std::size_t>(knees[k])];
+            for (std::size_t k = 0; k < knees.size(); ++k) j << (k ? "," : "") << kamSign[k] * jointMoment[3 * static_cast<std::size_t>(knees[k])];
             j << "],\"act\":[";
             const double* activation = layout.get(*f, client::Field::Activation);
             const std::size_t na = reader->getLabels().actuators.size();
