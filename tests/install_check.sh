@@ -26,7 +26,7 @@ mkdir -p "$work/lab"
 cp "$src/engine/client/examples/c_reader.c" "$work/lab/"
 cat > "$work/lab/CMakeLists.txt" <<'CMAKE'
 cmake_minimum_required(VERSION 3.25)
-project(lab_feedback C CXX)
+project(lab_feedback C)  # a pure-C project: the client library carries its C++ runtime
 find_package(rtmsk 0.2 REQUIRED)
 add_executable(c_reader c_reader.c)
 target_link_libraries(c_reader PRIVATE rtmsk::client)

@@ -3,6 +3,9 @@
 add_library(rtmsk_client reader.cpp c_api.cpp pipeline_info.cpp)
 target_include_directories(rtmsk_client PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_link_libraries(rtmsk_client PRIVATE rtmsk_shm)
+# The library is C++ inside: a pure-C consumer (project(x C)) links with the C
+# driver, which knows nothing of the C++ runtime, so the library carries it.
+target_link_libraries(rtmsk_client INTERFACE $<$<LINK_LANGUAGE:C>:stdc++> $<$<LINK_LANGUAGE:C>:m>)
 set_target_properties(rtmsk_client PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME client)
 add_library(rtmsk::client ALIAS rtmsk_client)
 
