@@ -166,8 +166,15 @@ void sampleFrames(const std::string& instance, Feed& feed) {
                 {
                     angles.push_back(static_cast<int>(i));
                     angleNames.push_back(l.coordinates[i]);
-                    angleUnits.push_back(l.coordinateUnits[i] == "rad" ? "deg" : "m");
-                    angleScale.push_back(l.coordinateUnits[i] == "rad" ? 180.0 / M_PI : 1.0);
+                    // A coupled coordinate (Rajagopal's knee_angle_r_beta, unit "-") is in the units of the one it follows.
+                    bool rotational = l.coordinateUnits[i] == "rad";
+                    if (l.coordinateUnits[i] == "-" && model)
+                        for (const CoordinateCoupler& k : model->couplers)
+                            if (k.independent >= 0 && static_cast<std::size_t>(k.dependent) < model->coordinates.size() &&
+                                model->coordinates[static_cast<std::size_t>(k.dependent)].name == l.coordinates[i])
+                                rotational = model->coordinates[static_cast<std::size_t>(k.independent)].motionType == MotionType::Rotational;
+                    angleUnits.push_back(rotational ? "deg" : l.coordinateUnits[i] == "-" ? "-" : "m");
+                    angleScale.push_back(rotational ? 180.0 / M_PI : 1.0);
                 }
                 {
                     moments.push_back(static_cast<int>(i));

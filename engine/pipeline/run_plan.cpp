@@ -204,11 +204,7 @@ RunPlan makeRunPlan(const PipelineConfig& c, bool quiet, bool calibrate) {
     l.modelName = model.name;
     const std::vector<std::string> forces = getGeneralizedForceLabels(model);
     for (std::size_t i = 0; i < model.coordinates.size(); ++i) {
-        auto type = model.coordinates[i].motionType;
-        // A coupled coordinate (Rajagopal's knee_angle_r_beta) is in the units of the one it follows.
-        for (const CoordinateCoupler& k : model.couplers)
-            if (k.dependent == static_cast<int>(i) && k.independent >= 0 && type == MotionType::Coupled)
-                type = model.coordinates[static_cast<std::size_t>(k.independent)].motionType;
+        const auto type = model.coordinates[i].motionType;
         l.coordinates.push_back(model.coordinates[i].name);
         l.coordinateUnits.push_back(type == MotionType::Translational ? "m" : type == MotionType::Rotational ? "rad" : "-");
         l.forces.push_back(forces[i]);
