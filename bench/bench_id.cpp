@@ -153,47 +153,23 @@ int main(int argc, char** argv) {
                         sb.mean);
             std::printf("  speed-up (median) %.1fx; largest |tau difference| %.2e\n", sb.median / sa.median, maxDiff);
 
-            // Plate-free kinetics per frame: ID without loads and the total
-            // wrench, the split (prediction); the feet's signals and the causal
-            // Zeni detector (events); against ID with the plates, same frames.
+            // Plate-free kinetics per frame, as the dynamics stage runs it
+            // (LiveGroundReactions): ID without loads, then the feet's signals,
+            // the causal gait tracker, the total and its split; against ID with
+            // the plates, same frames, same run.
             {
-                const GaitFeet feet = findGaitFeet(model);
-                const int root = findFreeRootJoint(model);
-                std::vector<GaitSignals> signals(Q.size());
-                Eigen::VectorXd time(static_cast<Eigen::Index>(Q.size()));
-                for (std::size_t k = 0; k < Q.size(); ++k) {
-                    time[static_cast<Eigen::Index>(k)] = t0 + (t1 - t0) * static_cast<double>(k) / 399.0;
-                    calcInverseDynamics(model, ours, Q[k], QD[k], QDD[k], {});
-                    calcGaitSignals(model, feet, ours.getKinematics(), QD[k], signals[k]);
-                }
-                const std::vector<SupportPhase> phases = calcSupportPhases(detectGaitEvents(GaitEventSource::Zeni, time, signals), time);
-                GroundReactionSplitter splitter({0, 20});
-                CausalZeniDetector detector;
+                LiveGroundReactions live(model, true), eventsOnly(model, false);
                 const std::vector<AppliedLoad> none;
                 std::vector<double> predict, events, withPlates;
-                GaitSignals sig;
-                GaitEvent found[4];
-                FootGroundReaction out[2];
-                Eigen::Vector3d heel[2], toe[2];
                 for (int f = 0; f < frames; ++f) {
                     const std::size_t k = static_cast<std::size_t>(f) % Q.size();
+                    const double t = static_cast<double>(f) / 200.0;
                     auto s = Clock::now();
                     calcInverseDynamics(model, ours, Q[k], QD[k], QDD[k], none);
-                    const GroundWrench total = calcTotalExternalWrench(ours, root);
-                    const KinematicsData& kin = ours.getKinematics();
-                    for (int side = 0; side < 2; ++side) {
-                        heel[side] = kin.X_GB[static_cast<std::size_t>(feet.feet[side].calcn)] * feet.feet[side].heelInCalcn;
-                        toe[side] = kin.X_GB[static_cast<std::size_t>(feet.feet[side].toeBody)] * feet.feet[side].toeInToeBody;
-                    }
-                    Eigen::Vector3d com = Eigen::Vector3d::Zero();
-                    double mass = 0;
-                    for (std::size_t b = 1; b < model.bodies.size(); ++b) com += model.bodies[b].mass * (kin.X_GB[b] * model.bodies[b].massCenter), mass += model.bodies[b].mass;
-                    splitter.update(total, phases[k], heel, toe, Eigen::Vector3d::UnitY(), signals[k].forward, com / mass, out);
+                    live.update(t, ours, QD[k]);
                     predict.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
                     s = Clock::now();
-                    calcGaitSignals(model, feet, kin, QD[k], sig);
-                    volatile int emitted = detector.update(static_cast<double>(f) / 200.0, sig, found);
-                    (void)emitted;
+                    eventsOnly.update(t, ours, QD[k]);
                     events.push_back(std::chrono::duration<double, std::micro>(Clock::now() - s).count());
                     s = Clock::now();
                     calcInverseDynamics(model, ours, Q[k], QD[k], QDD[k], L[k]);
@@ -201,10 +177,10 @@ int main(int argc, char** argv) {
                 }
                 const bench::Stats p = bench::summarize(predict), e = bench::summarize(events), w = bench::summarize(withPlates);
                 std::printf("\nplate-free kinetics, gait2392, %d frames\n", frames);
-                std::printf("  prediction (ID without loads, total, split)  median %6.2f us  p99 %6.2f us\n", p.median, p.p99);
-                std::printf("  events (feet's signals, causal Zeni)         median %6.2f us  p99 %6.2f us\n", e.median, e.p99);
-                std::printf("  baseline: ID with the plates                  median %6.2f us  p99 %6.2f us; prediction / baseline %.2f\n", w.median, w.p99,
-                            p.median / w.median);
+                std::printf("  prediction (ID without loads, events, total, split)  median %6.2f us  p99 %6.2f us\n", p.median, p.p99);
+                std::printf("  events alone (feet's signals, causal Zeni)          median %6.2f us  p99 %6.2f us\n", e.median, e.p99);
+                std::printf("  baseline: ID with the plates                         median %6.2f us  p99 %6.2f us; prediction / baseline %.2f\n", w.median,
+                            w.p99, p.median / w.median);
             }
 
             benchJointReactions(dir, frames);

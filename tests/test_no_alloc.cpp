@@ -464,38 +464,23 @@ TEST(NoAllocation, PlateFreeKineticsPerFrame) {
     const Model model = loadOsimModel(data(kCaseJ.model));
     const Table coordinates = readTable(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_ik.mot"));
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, 6, "walk1");
-    const GaitFeet feet = findGaitFeet(model);
-    const int root = findFreeRootJoint(model);
     InverseDynamicsData id(model);
-    CausalZeniDetector detector;
-    GroundReactionSplitter splitter({0, 20});
+    LiveGroundReactions live(model, true);
     const int nq = model.getNumCoordinates();
     Eigen::VectorXd q(nq), qd(nq), qdd(nq);
     const std::vector<AppliedLoad> none;
-    GaitSignals signals;
-    GaitEvent found[4];
-    FootGroundReaction out[2];
-    Eigen::Vector3d heel[2], toe[2];
-    SupportPhase phase;
     long before = 0;
-    int events = 0;
+    int changes = 0, last = -1;
     for (int pass = 0; pass < 3; ++pass) {
         if (pass == 1) before = gAllocations.load();
         for (double t = 0.5; t < 2.5; t += 1.0 / 60) {
             traj.calc(model, t, q, qd, qdd);
             calcInverseDynamics(model, id, q, qd, qdd, none);
-            const GroundWrench total = calcTotalExternalWrench(id, root);
-            calcGaitSignals(model, feet, id.getKinematics(), qd, signals);
-            for (int e = 0, n = detector.update(pass * 10 + t, signals, found); e < n; ++e, ++events)
-                phase.stance[found[e].foot] = found[e].type == GaitEventType::HeelStrike;
-            phase.trailing = phase.stance[0] && phase.stance[1] ? 0 : -1;
-            for (int s = 0; s < 2; ++s) {
-                heel[s] = id.getKinematics().X_GB[static_cast<std::size_t>(feet.feet[s].calcn)] * feet.feet[s].heelInCalcn;
-                toe[s] = id.getKinematics().X_GB[static_cast<std::size_t>(feet.feet[s].toeBody)] * feet.feet[s].toeInToeBody;
-            }
-            splitter.update(total, phase, heel, toe, signals.up, signals.forward, id.getKinematics().X_GB[1].p, out);
+            live.update(pass * 10 + t, id, qd);
+            changes += live.getTracker().getStance(0) != last;
+            last = live.getTracker().getStance(0);
         }
     }
     EXPECT_EQ(gAllocations.load() - before, 0);
-    EXPECT_GT(events, 10);
+    EXPECT_GT(changes, 6) << "the right foot's stance should change at its events";
 }

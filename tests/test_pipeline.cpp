@@ -612,34 +612,17 @@ TEST(PipelineKinetics, TheGaitStateMovesWithTheBatonAndLiveEqualsOffline) {
     const Table gait = readTable(dir + "/out/gait.sto"), loads = readTable(dir + "/out/predicted_grf.mot");
     ASSERT_EQ(q.time.size(), loads.time.size());
     ASSERT_EQ(gait.time.size(), loads.time.size());
-    const GaitFeet feet = findGaitFeet(model);
-    const int root = findFreeRootJoint(model);
-    double mass = 0;
-    for (const Body& b : model.bodies) mass += b.mass;
     InverseDynamicsData id(model);
-    GaitPhaseTracker tracker;
-    GroundReactionSplitter splitter({0, 20});
+    LiveGroundReactions live(model, true);
     double worstLoad = 0, worstState = 0;
     for (Eigen::Index r = 0; r < q.time.size(); ++r) {
         const Eigen::VectorXd Q = qFromRow(model, q, static_cast<int>(r)), QD = qFromRow(model, qd, static_cast<int>(r)),
                               QDD = qFromRow(model, qdd, static_cast<int>(r));
         calcInverseDynamics(model, id, Q, QD, QDD, {});
-        GaitSignals signals;
-        calcGaitSignals(model, feet, id.getKinematics(), QD, signals);
-        GaitEvent found[4];
-        tracker.update(q.time[r], signals, found);
-        Eigen::Vector3d heel[2], toe[2], com = Eigen::Vector3d::Zero();
-        const KinematicsData& kin = id.getKinematics();
+        live.update(q.time[r], id, QD);
         for (int s = 0; s < 2; ++s) {
-            heel[s] = kin.X_GB[static_cast<std::size_t>(feet.feet[s].calcn)] * feet.feet[s].heelInCalcn;
-            toe[s] = kin.X_GB[static_cast<std::size_t>(feet.feet[s].toeBody)] * feet.feet[s].toeInToeBody;
-        }
-        for (std::size_t b = 1; b < model.bodies.size(); ++b) com += model.bodies[b].mass * (kin.X_GB[b] * model.bodies[b].massCenter);
-        FootGroundReaction out[2];
-        splitter.update(calcTotalExternalWrench(id, root), tracker.getPhase(), heel, toe, signals.up, signals.forward, com / mass, out);
-        for (int s = 0; s < 2; ++s) {
-            worstState = std::max(worstState, std::abs(gait.data(r, 3 * s) - tracker.getStance(s)));
-            for (int a = 0; a < 3; ++a) worstLoad = std::max(worstLoad, std::abs(loads.data(r, 9 * s + a) - out[s].force[a]));
+            worstState = std::max(worstState, std::abs(gait.data(r, 3 * s) - live.getTracker().getStance(s)));
+            for (int a = 0; a < 3; ++a) worstLoad = std::max(worstLoad, std::abs(loads.data(r, 9 * s + a) - live.getLoads()[s].force[a]));
         }
     }
     std::printf("baton moved %lu times: live against offline, stance %.0f, force %.2e N\n", countMoves(run.output), worstState, worstLoad);

@@ -60,10 +60,7 @@ GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& o) {
     run.time = Eigen::Map<const Eigen::VectorXd>(times.data(), nt);
     run.signals.resize(static_cast<std::size_t>(nt));
     run.total.resize(static_cast<std::size_t>(nt));
-    run.heel.resize(static_cast<std::size_t>(nt));
-    run.toe.resize(static_cast<std::size_t>(nt));
-    run.massCenter.resize(static_cast<std::size_t>(nt));
-    const double mass = getModelMass(model);
+    run.points.resize(static_cast<std::size_t>(nt));
     InverseDynamicsData id(model);
     Eigen::VectorXd q(nq), qd(nq), qdd(nq);
     const std::vector<AppliedLoad> none;
@@ -78,16 +75,9 @@ GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& o) {
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         const KinematicsData& kin = id.getKinematics();
         calcGaitSignals(model, run.feet, kin, qd, run.signals[static_cast<std::size_t>(k)]);
-        Eigen::Vector3d c = Eigen::Vector3d::Zero();
-        for (std::size_t b = 1; b < model.bodies.size(); ++b) c += model.bodies[b].mass * (kin.X_GB[b] * model.bodies[b].massCenter);
-        run.massCenter[static_cast<std::size_t>(k)] = c / mass;
-        for (int f = 0; f < 2; ++f) {
-            const GaitFeet::Foot& foot = run.feet.feet[f];
-            run.heel[static_cast<std::size_t>(k)][static_cast<std::size_t>(f)] = kin.X_GB[static_cast<std::size_t>(foot.calcn)] * foot.heelInCalcn;
-            run.toe[static_cast<std::size_t>(k)][static_cast<std::size_t>(f)] = kin.X_GB[static_cast<std::size_t>(foot.toeBody)] * foot.toeInToeBody;
-            lowest = std::min({lowest, run.heel[static_cast<std::size_t>(k)][static_cast<std::size_t>(f)].dot(up),
-                               run.toe[static_cast<std::size_t>(k)][static_cast<std::size_t>(f)].dot(up)});
-        }
+        FootPoints& points = run.points[static_cast<std::size_t>(k)];
+        calcFootPoints(model, run.feet, kin, points);
+        for (int f = 0; f < 2; ++f) lowest = std::min({lowest, points.heel[f].dot(up), points.toe[f].dot(up)});
         for (int a = 0; a < 3; ++a)
             if (!std::isfinite(run.total[static_cast<std::size_t>(k)].force[a]) || !std::isfinite(run.total[static_cast<std::size_t>(k)].moment[a]))
                 throw makeError(o.coordinatesFile, coordinates.rowLines.empty() ? 0 : coordinates.rowLines[0],
@@ -126,7 +116,8 @@ GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& o) {
     for (int k = 0; k < nt; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
         const std::size_t i = static_cast<std::size_t>(k);
-        splitter.update(run.total[i], run.phases[i], run.heel[i].data(), run.toe[i].data(), up, run.signals[i].forward, run.massCenter[i], run.loads[i].data());
+        splitter.update(run.total[i], run.phases[i], run.points[i].heel, run.points[i].toe, up, run.signals[i].forward, run.points[i].massCenter,
+                        run.loads[i].data());
         seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     }
     run.secondsPerFrame = seconds / nt;
@@ -357,12 +348,12 @@ GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroun
         for (int f = 0; f < 2; ++f) ok = ok && (!run.phases[i].stance[f] || loaded[f]);
         // The split applied to the plates' own sum (its error alone), on every frame so its state runs on.
         FootGroundReaction split[2];
-        splitter.update(sum, run.phases[i], run.heel[i].data(), run.toe[i].data(), up, run.signals[i].forward, run.massCenter[i], split);
+        splitter.update(sum, run.phases[i], run.points[i].heel, run.points[i].toe, up, run.signals[i].forward, run.points[i].massCenter, split);
         if (!ok) continue;
         compared[i] = 1;
         ++c.framesCompared;
         const GaitSignals& s = run.signals[i];
-        const Eigen::Vector3d mid = 0.5 * (run.heel[i][0] + run.heel[i][1]);
+        const Eigen::Vector3d mid = 0.5 * (run.points[i].heel[0] + run.points[i].heel[1]);
         const auto pt = getComponents(run.total[i].force, run.total[i].moment, mid, s);
         const auto mt = getComponents(sum.force, sum.moment, mid, s);
         for (int a = 0; a < 4; ++a) totalP[a].push_back(pt[a]), totalM[a].push_back(mt[a]);
@@ -370,7 +361,7 @@ GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroun
             if (!loaded[f]) continue;
             footCompared[i][static_cast<std::size_t>(f)] = true;
             const FootGroundReaction& l = run.loads[i][static_cast<std::size_t>(f)];
-            const Eigen::Vector3d& heel = run.heel[i][static_cast<std::size_t>(f)];
+            const Eigen::Vector3d& heel = run.points[i].heel[f];
             const auto pf = getComponents(l.force, l.point.cross(l.force) + l.torque, heel, s);
             const auto mf = getComponents(meas[f].force, meas[f].moment, heel, s);
             const auto sf = getComponents(split[f].force, split[f].point.cross(split[f].force) + split[f].torque, heel, s);

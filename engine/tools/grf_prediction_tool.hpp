@@ -49,8 +49,7 @@ struct GrfPredictionRun {
     std::vector<SupportPhase> phases;
     std::vector<GroundWrench> total;
     std::vector<std::array<FootGroundReaction, 2>> loads;
-    std::vector<std::array<Eigen::Vector3d, 2>> heel, toe;
-    std::vector<Eigen::Vector3d> massCenter;
+    std::vector<FootPoints> points;  // per frame: the feet's heel and toe points, the mass centre
     double floorHeight = 0, lowestFootPoint = 0;
     std::string floorSource;  // how the floor height was found
     double secondsPerFrame = 0;  // the prediction's own work (ID with no loads and the split)

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <type_traits>
 
 #include "common/error.hpp"
 
@@ -189,6 +191,51 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
     t.force = trailUp * up + trailH;
     GroundWrench rest{total.force - t.force, total.moment - (t.point.cross(t.force) + t.torque)};
     placeOnFoot(rest, heel[lead], toe[lead], up, out[lead]);
+}
+
+void calcFootPoints(const Model& model, const GaitFeet& feet, const KinematicsData& kin, FootPoints& out) {
+    for (int s = 0; s < 2; ++s) {
+        out.heel[s] = kin.X_GB[static_cast<std::size_t>(feet.feet[s].calcn)] * feet.feet[s].heelInCalcn;
+        out.toe[s] = kin.X_GB[static_cast<std::size_t>(feet.feet[s].toeBody)] * feet.feet[s].toeInToeBody;
+    }
+    double mass = 0;
+    out.massCenter.setZero();
+    for (std::size_t b = 1; b < model.bodies.size(); ++b) {
+        out.massCenter += model.bodies[b].mass * (kin.X_GB[b] * model.bodies[b].massCenter);
+        mass += model.bodies[b].mass;
+    }
+    if (mass > 0) out.massCenter /= mass;
+}
+
+LiveGroundReactions::LiveGroundReactions(const Model& model, bool predict)
+    : model_(model), feet_(findGaitFeet(model)), predict_(predict), root_(predict ? findFreeRootJoint(model) : -1) {}
+
+void LiveGroundReactions::update(double time, const InverseDynamicsData& id, const Eigen::VectorXd& qd) {
+    const KinematicsData& kin = id.getKinematics();
+    calcGaitSignals(model_, feet_, kin, qd, signals_);
+    GaitEvent found[4];
+    tracker_.update(time, signals_, found);
+    if (!predict_) return;
+    calcFootPoints(model_, feet_, kin, points_);
+    splitter_.update(calcTotalExternalWrench(id, root_), tracker_.getPhase(), points_.heel, points_.toe, signals_.up, signals_.forward,
+                     points_.massCenter, loads_);
+}
+
+void LiveGroundReactions::saveState(std::byte* out) const {
+    static_assert(std::is_trivially_copyable_v<GaitPhaseTracker> && std::is_trivially_copyable_v<GroundReactionSplitter>,
+                  "the gait state is handed on by copying it");
+    std::memcpy(out, static_cast<const void*>(&tracker_), sizeof tracker_);
+    std::memcpy(out + sizeof tracker_, static_cast<const void*>(&splitter_), sizeof splitter_);
+}
+
+void LiveGroundReactions::restoreState(const std::byte* in) {
+    if (!in) {
+        tracker_ = GaitPhaseTracker{};
+        splitter_ = GroundReactionSplitter{{0, 20}};
+        return;
+    }
+    std::memcpy(static_cast<void*>(&tracker_), in, sizeof tracker_);
+    std::memcpy(static_cast<void*>(&splitter_), in + sizeof tracker_, sizeof splitter_);
 }
 
 }  // namespace rtmsk

@@ -25,6 +25,7 @@
 // What it assumes and where it breaks (flight, jumps, hands on a rail) is in
 // doc/kinetics.md.
 #include <Eigen/Core>
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -83,6 +84,44 @@ private:
     int trailing_ = -1;
     double trailUp0_ = 0, trailTorqueUp0_ = 0;  // the trailing foot's vertical force and free moment at the leading heel strike
     double trailPointAlong_ = 0, trailPointAcross_ = 0;  // the trailing point in its footprint's axes
+};
+
+// [rt] The feet's heel and toe points in ground at a pose (the splitter's
+// inputs), and the bodies' mass centre.
+struct FootPoints {
+    Eigen::Vector3d heel[2], toe[2], massCenter = Eigen::Vector3d::Zero();
+};
+void calcFootPoints(const Model& model, const GaitFeet& feet, const KinematicsData& kin, FootPoints& out);
+
+// [rt] Plate-free kinetics frame by frame, as the live pipeline runs it: the
+// feet's signals, the causal gait tracker and, when predicting, the total
+// and its split. One for every use (the dynamics stage, the benchmark, the
+// tests), so what is measured is what runs.
+class LiveGroundReactions {
+public:
+    // Throws naming the reason when the model has no feet (or, predicting, no free root).
+    LiveGroundReactions(const Model& model, bool predict);
+    // After calcInverseDynamics with no external loads on this frame's pose
+    // (its kinematics carry the rates), qd that pose's rates.
+    void update(double time, const InverseDynamicsData& idWithoutLoads, const Eigen::VectorXd& qd);
+    const GaitPhaseTracker& getTracker() const { return tracker_; }
+    const GaitFeet& getFeet() const { return feet_; }
+    const FootGroundReaction* getLoads() const { return loads_; }  // valid when predicting
+    // The state that must travel with a hand-over (trivially copyable parts only).
+    static constexpr std::size_t kStateBytes = sizeof(GaitPhaseTracker) + sizeof(GroundReactionSplitter);
+    void saveState(std::byte* out) const;
+    void restoreState(const std::byte* in);  // nullptr: afresh
+private:
+    const Model& model_;
+    GaitFeet feet_;
+    bool predict_;
+    int root_ = -1;
+    double mass_ = 0;
+    GaitPhaseTracker tracker_;
+    GroundReactionSplitter splitter_{{0, 20}};
+    GaitSignals signals_;
+    FootPoints points_;
+    FootGroundReaction loads_[2];
 };
 
 }  // namespace rtmsk

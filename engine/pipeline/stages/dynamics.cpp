@@ -73,9 +73,7 @@ public:
         up_ = -model_.gravity.normalized();
         loads_.resize(plateBody_.size());
         if (c_.gait.events) {
-            gait_ = findGaitFeet(model_);
-            if (c_.loads.predicted) root_ = findFreeRootJoint(model_);
-            for (const Body& b : model_.bodies) mass_ += b.mass;
+            gait_.emplace(model_, c_.loads.predicted);
             footLoads_.reserve(2);
         }
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
@@ -106,25 +104,14 @@ public:
             plateBody_[p] = foot[0];
             latched_[p] = foot[1] != 0;
         }
-        if (gait_) {
-            if (state) {
-                std::memcpy(static_cast<void*>(&tracker_), state + getPlateBytes(), sizeof tracker_);
-                std::memcpy(static_cast<void*>(&splitter_), state + getPlateBytes() + sizeof tracker_, sizeof splitter_);
-            } else {  // afresh, as after a restart
-                tracker_ = GaitPhaseTracker{};
-                splitter_ = GroundReactionSplitter{{0, 20}};
-            }
-        }
+        if (gait_) gait_->restoreState(state ? state + getPlateBytes() : nullptr);  // none: afresh, as after a restart
     }
     void handOver(std::byte* state) override {
         for (std::size_t p = 0; p < plateBody_.size() && !feet_.empty(); ++p) {
             const std::int32_t foot[2] = {plateBody_[p], latched_[p] ? 1 : 0};
             std::memcpy(state + sizeof foot * p, foot, sizeof foot);
         }
-        if (gait_) {
-            std::memcpy(state + getPlateBytes(), static_cast<const void*>(&tracker_), sizeof tracker_);
-            std::memcpy(state + getPlateBytes() + sizeof tracker_, static_cast<const void*>(&splitter_), sizeof splitter_);
-        }
+        if (gait_) gait_->saveState(state + getPlateBytes());
         stats_.publish();
     }
 
@@ -181,9 +168,7 @@ public:
     void finishWithoutEndFrame() override { stats_.finish(); }
 
 private:
-    static_assert(std::is_trivially_copyable_v<GaitPhaseTracker> && std::is_trivially_copyable_v<GroundReactionSplitter>,
-                  "the gait state is handed on by copying it");
-    static constexpr std::size_t kGaitStateBytes = sizeof(GaitPhaseTracker) + sizeof(GroundReactionSplitter);
+    static constexpr std::size_t kGaitStateBytes = LiveGroundReactions::kStateBytes;
     std::size_t getPlateBytes() const { return feet_.empty() ? 0 : 2 * sizeof(std::int32_t) * plateBody_.size(); }
 
     // [rt] The gait events of this pose (into Field::Gait) and, with
@@ -192,15 +177,12 @@ private:
     void trackGait(double time, FrameHeader& o) {
         const std::vector<AppliedLoad> none;
         calcInverseDynamics(model_, id_, q_, qd_, qdd_, none);  // the poses with their rates; without loads, the total
-        const KinematicsData& kin = id_.getKinematics();
-        calcGaitSignals(model_, *gait_, kin, qd_, signals_);
-        GaitEvent found[4];
-        tracker_.update(time, signals_, found);
+        gait_->update(time, id_, qd_);
+        const GaitPhaseTracker& tracker = gait_->getTracker();
         double* g = layout_.upd(o, Field::Gait);
         for (int s = 0; s < 2; ++s) {
-            const int stance = tracker_.getStance(s);
-            const double last = tracker_.getLastConfirmed(s);
-            g[3 * s] = stance;  // -1 before its first event
+            const double last = tracker.getLastConfirmed(s);
+            g[3 * s] = tracker.getStance(s);  // -1 before its first event
             g[3 * s + 1] = std::isnan(last) ? -1 : time - last;
             g[3 * s + 2] = c_.loads.predicted ? 1 : 0;
         }
@@ -209,19 +191,12 @@ private:
             std::fill(out, out + layout_.getLength(Field::FootLoads), std::numeric_limits<double>::quiet_NaN());
             return;
         }
-        Eigen::Vector3d heel[2], toe[2], com = Eigen::Vector3d::Zero();
-        for (int s = 0; s < 2; ++s) {
-            heel[s] = kin.X_GB[static_cast<std::size_t>(gait_->feet[s].calcn)] * gait_->feet[s].heelInCalcn;
-            toe[s] = kin.X_GB[static_cast<std::size_t>(gait_->feet[s].toeBody)] * gait_->feet[s].toeInToeBody;
-        }
-        for (std::size_t b = 1; b < model_.bodies.size(); ++b) com += model_.bodies[b].mass * (kin.X_GB[b] * model_.bodies[b].massCenter);
-        FootGroundReaction feet[2];
-        splitter_.update(calcTotalExternalWrench(id_, root_), tracker_.getPhase(), heel, toe, up_, signals_.forward, com / mass_, feet);
+        const FootGroundReaction* feet = gait_->getLoads();
         for (int s = 0; s < 2; ++s)
             for (int a = 0; a < 3; ++a)
                 out[9 * s + a] = feet[s].force[a], out[9 * s + 3 + a] = feet[s].point[a], out[9 * s + 6 + a] = feet[s].torque[a];
         footLoads_.clear();
-        appendPredictedFootLoads(layout_, o, *gait_, footLoads_);
+        appendPredictedFootLoads(layout_, o, gait_->getFeet(), footLoads_);
     }
 
     // Without a muscles stage (and so without joint reactions), their stamps are this one's: zero spans.
@@ -265,12 +240,7 @@ private:
     // [gait] and loads.source = "predicted" (doc/kinetics.md). The tracker's
     // state is not handed over: a replacement starts afresh (unknown stance
     // until each foot's next event; meanwhile the lower foot carries the load).
-    std::optional<GaitFeet> gait_;
-    int root_ = -1;
-    double mass_ = 0;
-    GaitPhaseTracker tracker_;
-    GroundReactionSplitter splitter_{{0, 20}};
-    GaitSignals signals_;
+    std::optional<LiveGroundReactions> gait_;
     std::vector<AppliedLoad> footLoads_;
     Eigen::VectorXd q_, qd_, qdd_;
     std::optional<SpscRing<FrameHeader>> in_;
