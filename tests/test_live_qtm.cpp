@@ -43,6 +43,25 @@ std::string sdkFixture(const std::string& header, const std::string& name) {
     return xml;
 }
 
+// A scripted QTM's side of the handshake: welcome, Version, GetParameters
+// (one label A at 100 Hz, no plates), then it takes the StreamFrames command.
+void answerQtmHandshake(const net::Fd& c, qtm::PacketReader& in) {
+    std::vector<std::uint8_t> out;
+    const auto sendText = [&](qtm::PacketType t, const std::string& text) {
+        out.clear();
+        qtm::appendString(out, t, text);
+        net::sendAll(c.get(), out.data(), out.size(), 1'000'000'000);
+    };
+    sendText(qtm::PacketType::Command, qtm::kWelcome);
+    in.read(c.get(), 2'000'000'000);  // Version
+    sendText(qtm::PacketType::Command, "Version set to 1.20");
+    in.read(c.get(), 2'000'000'000);  // GetParameters
+    sendText(qtm::PacketType::Xml,
+             "<QTM_Parameters_Ver_1.20><General><Frequency>100</Frequency></General><The_3D><Label><Name>A</Name></Label></The_3D>"
+             "<Force></Force></QTM_Parameters_Ver_1.20>");
+    in.read(c.get(), 2'000'000'000);  // StreamFrames
+}
+
 C3dTrial walking2() { return readC3d(test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d")); }
 
 struct RunningSimulator {
@@ -343,20 +362,8 @@ TEST(QtmDriver, GapsAreLostFramesAndBrokenFramesAreCountedNotFatal) {
         while (net::waitReadable(listen.get(), 5'000'000'000) <= 0) {}
         net::Fd c(::accept(listen.get(), nullptr, nullptr));
         std::vector<std::uint8_t> out;
-        const auto sendText = [&](qtm::PacketType t, const std::string& s) {
-            out.clear();
-            qtm::appendString(out, t, s);
-            net::sendAll(c.get(), out.data(), out.size(), 1'000'000'000);
-        };
         qtm::PacketReader in(1 << 16);
-        sendText(qtm::PacketType::Command, qtm::kWelcome);
-        in.read(c.get(), 2'000'000'000);  // Version
-        sendText(qtm::PacketType::Command, "Version set to 1.20");
-        in.read(c.get(), 2'000'000'000);  // GetParameters
-        sendText(qtm::PacketType::Xml,
-                 "<QTM_Parameters_Ver_1.20><General><Frequency>100</Frequency></General><The_3D><Label><Name>A</Name></Label></The_3D>"
-                 "<Force></Force></QTM_Parameters_Ver_1.20>");
-        in.read(c.get(), 2'000'000'000);  // StreamFrames
+        answerQtmHandshake(c, in);
         const float xyz[3] = {1000, 2000, 3000};
         for (std::uint32_t frame : {1u, 2u, 5u, 6u}) {
             out.clear();
@@ -394,20 +401,8 @@ TEST(QtmDriver, AServerThatSendsNothingAfterTheHandshakeIsSaid) {
         while (net::waitReadable(listen.get(), 5'000'000'000) <= 0) {}
         net::Fd c(::accept(listen.get(), nullptr, nullptr));
         std::vector<std::uint8_t> out;
-        const auto sendText = [&](qtm::PacketType t, const std::string& text) {
-            out.clear();
-            qtm::appendString(out, t, text);
-            net::sendAll(c.get(), out.data(), out.size(), 1'000'000'000);
-        };
         qtm::PacketReader in(1 << 16);
-        sendText(qtm::PacketType::Command, qtm::kWelcome);
-        in.read(c.get(), 2'000'000'000);  // Version
-        sendText(qtm::PacketType::Command, "Version set to 1.20");
-        in.read(c.get(), 2'000'000'000);  // GetParameters
-        sendText(qtm::PacketType::Xml,
-                 "<QTM_Parameters_Ver_1.20><General><Frequency>100</Frequency></General><The_3D><Label><Name>A</Name></Label></The_3D>"
-                 "<Force></Force></QTM_Parameters_Ver_1.20>");
-        in.read(c.get(), 2'000'000'000);  // StreamFrames, then silence
+        answerQtmHandshake(c, in);  // then silence
         while (!send.load()) std::this_thread::sleep_for(std::chrono::milliseconds(10));
         const float xyz[3] = {1000, 2000, 3000};
         out.clear();

@@ -50,6 +50,17 @@ std::string run(const std::string& command) {
     return out;
 }
 
+// A TCP connection to the viewer on this host.
+int connectLocal(const std::string& port) {
+    const int fd = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(std::stoi(port)));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    return fd;
+}
+
 long attribute(const std::string& dom, const std::string& name) {
     std::smatch m;
     return std::regex_search(dom, m, std::regex(name + "=\"([0-9]+)\"")) ? std::stol(m[1]) : -1;
@@ -195,15 +206,7 @@ TEST(View, ConnectionsBeyondItsBoundAreAnswered503) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    const auto connect = [&] {
-        const int fd = socket(AF_INET, SOCK_STREAM, 0);
-        sockaddr_in a{};
-        a.sin_family = AF_INET;
-        a.sin_port = htons(static_cast<std::uint16_t>(std::stoi(port)));
-        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-        EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-        return fd;
-    };
+    const auto connect = [&] { return connectLocal(port); };
     const auto readAll = [](int fd) {
         timeval tv{3, 0};
         setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
@@ -250,15 +253,7 @@ TEST(View, UnderAThreadLimitItRefusesNeverAborts) {
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
     while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
         std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    const auto connect = [&] {
-        const int fd = socket(AF_INET, SOCK_STREAM, 0);
-        sockaddr_in a{};
-        a.sin_family = AF_INET;
-        a.sin_port = htons(static_cast<std::uint16_t>(std::stoi(port)));
-        a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-        EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-        return fd;
-    };
+    const auto connect = [&] { return connectLocal(port); };
     std::vector<int> idle;
     for (int k = 0; k < 40; ++k) idle.push_back(connect());
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
