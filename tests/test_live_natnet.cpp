@@ -2,6 +2,9 @@
 // session (devices/natnet/traffic.pcapng) and what NaturalPoint's own
 // SampleClient printed for every frame of it (SampleClient_output.txt).
 #include <gtest/gtest.h>
+#include <filesystem>
+#include <fstream>
+#include <set>
 
 #include <atomic>
 #include <cmath>
@@ -302,6 +305,66 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dMarkersInEveryVersion) {
         stop = true;
         server.join();
     }
+}
+
+// The UDP ports this process holds (from /proc/self/fd's sockets and /proc/net/udp).
+std::vector<std::uint16_t> findOwnUdpPorts() {
+    std::set<std::string> inodes;
+    for (const auto& e : std::filesystem::directory_iterator("/proc/self/fd")) {
+        std::error_code ec;
+        const std::string target = std::filesystem::read_symlink(e.path(), ec).string();
+        if (target.rfind("socket:[", 0) == 0) inodes.insert(target.substr(8, target.size() - 9));
+    }
+    std::vector<std::uint16_t> ports;
+    std::ifstream udp("/proc/net/udp");
+    std::string line;
+    std::getline(udp, line);  // the header
+    while (std::getline(udp, line)) {
+        std::istringstream in(line);
+        std::string slot, local, remote, state, queues, timer, retransmits, uid, timeout, inode;
+        in >> slot >> local >> remote >> state >> queues >> timer >> retransmits >> uid >> timeout >> inode;
+        if (inodes.count(inode)) ports.push_back(static_cast<std::uint16_t>(std::stoul(local.substr(local.find(':') + 1), nullptr, 16)));
+    }
+    return ports;
+}
+
+// Spoofed frames (issue 37): datagrams from another host than the server the
+// command channel talks to (here 127.0.0.2, another loopback address) are
+// dropped, said in the status, and never delivered.
+TEST(NatNetDriver, FramesFromAnotherHostThanTheServerAreDropped) {
+    const C3dTrial trial = readC3d(test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    natnet::SimulatorOptions o;
+    o.commandPort = 0;
+    natnet::Simulator sim(trial, o);
+    std::atomic<bool> stop{false};
+    std::thread server([&] { sim.run(stop); });
+    {
+        plugins::DriverHost d(kDriver);
+        d.configure("command_port", std::to_string(sim.getCommandPort()));
+        d.configure("connection", "unicast");
+        d.start();
+        rtmsk_driver_sample s{};
+        for (int n = 0; n < 20 && d.read(s, 1'000'000'000) != RTMSK_READ_SAMPLE; ++n) {}
+        // A forged frame, numbered as no real one is, sent from another host to every UDP port here but the server's.
+        natnet::Frame forged;
+        forged.frameNumber = 7777777;
+        std::vector<std::uint8_t> packet;
+        natnet::appendFrame(packet, forged, natnet::Version{3, 0});
+        const net::Fd spoofer = net::openUdp(net::resolve("127.0.0.2", 0));
+        for (const std::uint16_t port : findOwnUdpPorts()) {
+            if (port == sim.getCommandPort()) continue;
+            const net::Endpoint to = net::resolve("127.0.0.1", port);
+            for (int k = 0; k < 3; ++k)
+                ::sendto(spoofer.get(), packet.data(), packet.size(), 0, reinterpret_cast<const sockaddr*>(&to.address), sizeof to.address);
+        }
+        bool forgedSeen = false;
+        for (int got = 0, n = 0; got < 30 && n < 300; ++n)
+            if (d.read(s, 100'000'000) == RTMSK_READ_SAMPLE) ++got, forgedSeen = forgedSeen || s.frame_number == 7777777;
+        EXPECT_FALSE(forgedSeen) << "a forged frame was delivered";
+        EXPECT_NE(std::string(d.getStatus()).find("ignoring datagrams from 127.0.0.2, which is not the server"), std::string::npos) << d.getStatus();
+    }
+    stop = true;
+    server.join();
 }
 
 TEST(NatNetDriver, NoMotiveIsAClearError) {

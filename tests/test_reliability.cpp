@@ -739,6 +739,25 @@ TEST(Recording, AFullDiskIsSaidAtOnceAndTheRunStopsWithCompleteTables) {
                 (unsigned long long)a.inFlight);
 }
 
+// A recorder folder that cannot be one (issue 37: /dev/null or /proc/self,
+// once said only after 10-12 s): refused before anything starts, naming it.
+TEST(Startup, AnOutputFolderThatCannotBeOneIsRefusedAtOnce) {
+    for (const auto& [folder, expected] : std::vector<std::pair<std::string, std::string>>{
+             {"/dev/null", "/dev/null is not a directory"}, {"/proc/self", "/proc/self"}}) {
+        const std::string dir = tempDir("devnull");
+        std::string config = writeConfig(dir, "rn" + std::to_string(getpid()), 1, "0");
+        std::string text = readText(config);
+        text.replace(text.find("directory = \"" + dir + "/out\""), 13 + dir.size() + 5, "directory = \"" + folder + "\"");
+        std::ofstream(config) << text;
+        const auto t0 = std::chrono::steady_clock::now();
+        const RunResult r = runPipeline(config);
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        EXPECT_NE(r.exitCode, 0) << folder;
+        EXPECT_NE(r.output.find("output directory " + expected), std::string::npos) << r.output;
+        EXPECT_LT(seconds, 2.0) << folder << ": refused only after " << seconds << " s";
+    }
+}
+
 TEST(Startup, AStartRefusedPartWayRemovesWhatItCreated) {
     const std::string dir = tempDir("partway");
     const std::string instance = "rw" + std::to_string(getpid());
