@@ -376,3 +376,29 @@ TEST(Outputs, AnOutputThatIsAnInputIsRefusedAndTheInputKept) {
     EXPECT_EQ(r.exitCode, 1) << r.text;
     EXPECT_NE(r.text.find("<time_range> 500 600 s lies outside the static trial"), std::string::npos) << r.text;
 }
+
+// Guessed and clamped IK results are never used downstream in silence
+// (issue 36): rtmsk ik on walking2.c3d with the generic Rajagopal model
+// marks its 706 guessed frames in a column OpenSim ignores and names the
+// ankles sitting at a bound; rtmsk id on that motion says how many of the
+// frames it solves were guesses, on screen and in its output's header.
+TEST(Outputs, GuessedAndClampedIkIsSaidDownstream) {
+    const fs::path tmp = fs::temp_directory_path() / ("rtmsk_cli_" + std::to_string(getpid()) + "_guessed");
+    fs::remove_all(tmp);
+    const std::string model = data("opensim-models/Models/Rajagopal/Rajagopal2016.osim");
+    const std::string c3d = data("opensim-core/OpenSim/Tests/shared/walking2.c3d");
+    const std::string ik = (tmp / "walk_ik.mot").string(), id = (tmp / "walk_id.sto").string();
+    Output r = runCommand(exe() + " ik --model " + model + " --c3d " + c3d + " --axes x,z,-y --out " + ik + " --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.text;
+    EXPECT_NE(r.text.find("AT A BOUND: ankle_angle_r sits at its upper bound (30 deg) in 85 % of the valid frames"), std::string::npos) << r.text;
+    EXPECT_EQ(r.text.find("AT A BOUND: elbow_flex_r"), std::string::npos) << "a coordinate no marker moves is not at a bound: " << r.text;
+    const Table motion = readTable(ik);
+    const int valid = motion.findColumn(kIkValidColumn);
+    ASSERT_GE(valid, 0);
+    EXPECT_EQ((motion.data.col(valid).array() == 0).count(), 706);
+    r = runCommand(exe() + " id --model " + model + " --coordinates " + ik + " --out " + id + " --quiet");
+    ASSERT_EQ(r.exitCode, 0) << r.text;
+    EXPECT_NE(r.text.find("marks 706 of its frames in the solved range as guessed poses"), std::string::npos) << r.text;
+    EXPECT_NE(readText(id).find("rtmsk_guessed_frames=706"), std::string::npos);
+    fs::remove_all(tmp);
+}

@@ -126,6 +126,14 @@ int runIk(const Flags& flags) {
             if (result.markersUsed[f] < result.minMarkers) std::printf(" t=%.3f", result.time[f]), ++shown;
         std::printf("%s\n", invalid > 10 ? " ..." : "");
     }
+    for (const CoordinateAtBound& b : findCoordinatesAtBounds(model, result)) {
+        const Coordinate& c = model.coordinates[static_cast<std::size_t>(b.coordinate)];
+        const bool rotational = c.motionType == MotionType::Rotational;
+        std::printf("AT A BOUND: %s sits at its %s bound (%g %s) in %.0f %% of the valid frames: the model cannot follow the markers there "
+                    "(scale the model, or check the marker set)\n",
+                    c.name.c_str(), b.upper ? "upper" : "lower", rotational ? b.bound * 180 / M_PI : b.bound, rotational ? "deg" : "m", 100 * b.fraction);
+    }
+    if (invalid > 0) std::printf("the motion's last column, %s, marks each frame valid (1) or guessed (0); rtmsk id warns of the guessed ones\n", kIkValidColumn);
     if (unconverged > 0) {
         std::printf("NOT CONVERGED: %d frame(s):", unconverged);
         for (int f = 0, shown = 0; f < nf && shown < 10; ++f)

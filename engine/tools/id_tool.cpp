@@ -257,6 +257,21 @@ IdToolRun runIdTool(const IdSetup& setup, const IdToolOptions& options) {
     run.jointLoadScale = makeJointLoadScale(model, options.normalize, options.heightM);
     run.result = runInverseDynamicsTool(model, coordinates, loads.get(), setup.cutoffHz, setup.timeRange, setup.coordinatesFile, &run.warnings,
                                         setup.forcesToExclude);
+    // Frames rtmsk ik marked as guessed poses (too few markers): their moments are said to be theirs, never passed on in silence.
+    if (const int valid = coordinates.findColumn(kIkValidColumn); valid >= 0 && run.result.time.size() > 0) {
+        const double first = run.result.time[0], last = run.result.time[run.result.time.size() - 1];
+        std::string times;
+        int guessed = 0;
+        for (Eigen::Index r = 0; r < coordinates.time.size(); ++r)
+            if (coordinates.data(r, valid) == 0 && coordinates.time[r] >= first - 1e-9 && coordinates.time[r] <= last + 1e-9)
+                if (++guessed <= 5) times += (guessed > 1 ? " " : "") + text::formatShortest(coordinates.time[r]);
+        if (guessed > 0) {
+            run.guessedFrames = guessed;
+            run.warnings.push_back(setup.coordinatesFile + " marks " + std::to_string(guessed) + " of its frames in the solved range as guessed poses (" +
+                                   kIkValidColumn + " = 0: too few markers for IK; t = " + times + (guessed > 5 ? " ..." : "") +
+                                   "): their moments are computed from those guesses");
+        }
+    }
     return run;
 }
 
@@ -265,7 +280,9 @@ std::vector<std::string> writeIdOutputs(const IdToolRun& run, const IdSetup& set
     const fs::path out(setup.outputFile);
     const std::vector<std::string> outputs = {setup.outputFile, (out.parent_path() / (out.stem().string() + "_joint_loads.sto")).string()};
     refuseOutputsOverInputs(outputs, run.inputs);
-    writeToolTable(outputs[0], makeGeneralizedForcesTable(run.model, run.result));
+    Table forces = makeGeneralizedForcesTable(run.model, run.result);
+    if (run.guessedFrames > 0) forces.header["rtmsk_guessed_frames"] = std::to_string(run.guessedFrames) + " (frames whose IK pose was guessed)";
+    writeToolTable(outputs[0], forces);
     writeToolTable(outputs[1], makeJointLoadsTable(run.model, run.result, run.jointLoadScale));
     return outputs;
 }

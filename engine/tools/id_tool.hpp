@@ -16,6 +16,7 @@
 #include "trial/external_loads.hpp"
 #include "tools/c3d_input.hpp"
 #include "tools/tool_support.hpp"
+#include "trial/ik_tasks.hpp"
 #include "trial/joint_loads.hpp"
 #include "multibody/model.hpp"
 #include "signal/natural_spline.hpp"
@@ -75,6 +76,7 @@ struct IdToolRun {
     std::vector<std::string> notes;     // which foot each C3D plate went to
     std::vector<std::string> warnings;  // the loader's and the tool's
     std::vector<std::string> inputs;    // the files read
+    int guessedFrames = 0;              // solved frames whose IK pose rtmsk ik marked guessed (rtmsk_ik_valid = 0)
 };
 IdToolRun runIdTool(const IdSetup& setup, const IdToolOptions& options = {});
 // The setup's output (OpenSim's columns) and <out stem>_joint_loads.sto beside it.

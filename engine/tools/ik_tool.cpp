@@ -145,6 +145,37 @@ Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, cons
     return t;
 }
 
+Table makeIkMotionTable(const Model& model, const IkTrialResult& r) {
+    Table t = makeCoordinatesTable(model, r.time, r.q);
+    if (r.countInvalid() == 0) return t;
+    t.labels.push_back(kIkValidColumn);
+    t.data.conservativeResize(Eigen::NoChange, t.data.cols() + 1);
+    for (int f = 0; f < r.getNumFrames(); ++f) t.data(f, t.data.cols() - 1) = r.markersUsed[f] >= r.minMarkers ? 1 : 0;
+    return t;
+}
+
+std::vector<CoordinateAtBound> findCoordinatesAtBounds(const Model& model, const IkTrialResult& r, double fraction) {
+    std::vector<CoordinateAtBound> out;
+    int valid = 0;
+    for (int f = 0; f < r.getNumFrames(); ++f) valid += r.markersUsed[f] >= r.minMarkers;
+    if (valid == 0) return out;
+    for (int c = 0; c < model.getNumCoordinates(); ++c) {
+        const Coordinate& k = model.coordinates[static_cast<std::size_t>(c)];
+        if (!k.clamped || k.locked) continue;
+        // One that never moves (no marker observes it: the arms of a legs-only marker set) is not following anything.
+        if (r.q.col(c).maxCoeff() - r.q.col(c).minCoeff() < 1e-9) continue;
+        for (const bool upper : {false, true}) {
+            const double bound = upper ? k.rangeMax : k.rangeMin;
+            if (!std::isfinite(bound) || std::abs(bound) > 1e100) continue;
+            int at = 0;
+            for (int f = 0; f < r.getNumFrames(); ++f)
+                if (r.markersUsed[f] >= r.minMarkers && std::abs(r.q(f, c) - bound) <= 1e-6 * (1 + std::abs(bound))) ++at;
+            if (at > fraction * valid) out.push_back({c, upper, bound, static_cast<double>(at) / valid});
+        }
+    }
+    return out;
+}
+
 Table makeMarkerErrorsTable(const IkTrialResult& r) {
     Table t;
     t.title = "Model Marker Errors from IK";
@@ -213,7 +244,7 @@ std::vector<std::string> writeIkOutputs(const IkToolRun& run, const IkSetup& set
     if (setup.reportErrors) outputs.push_back((results / (name + "_ik_marker_errors.sto")).string());
     if (setup.reportMarkerLocations) outputs.push_back((results / (name + "_ik_model_marker_locations.sto")).string());
     refuseOutputsOverInputs(outputs, run.inputs);
-    writeToolTable(outputs[0], makeCoordinatesTable(run.model, run.result.time, run.result.q));
+    writeToolTable(outputs[0], makeIkMotionTable(run.model, run.result));
     std::size_t k = 1;
     if (setup.reportErrors) writeToolTable(outputs[k++], makeMarkerErrorsTable(run.result));
     if (setup.reportMarkerLocations) writeToolTable(outputs[k++], makeMarkerLocationsTable(run.result));

@@ -58,6 +58,17 @@ IkTrialResult runIkTrial(const Model& model, const MarkerTrajectories& trc, cons
 
 // OpenSim's output layouts.
 Table makeCoordinatesTable(const Model& model, const Eigen::VectorXd& time, const Eigen::MatrixXd& q);
+// The IK result as written: OpenSim's coordinates and, when some frame had
+// too few markers, a last column kIkValidColumn (trial/ik_tasks.hpp).
+Table makeIkMotionTable(const Model& model, const IkTrialResult& r);
+// Coordinates that sit at a bound of their range in more than `fraction` of
+// the valid frames: the model could not follow the markers there.
+struct CoordinateAtBound {
+    int coordinate = -1;
+    bool upper = false;
+    double bound = 0, fraction = 0;
+};
+std::vector<CoordinateAtBound> findCoordinatesAtBounds(const Model& model, const IkTrialResult& r, double fraction = 0.1);
 // OpenSim's _ik_marker_errors.sto (getMarkerErrorLabels' columns).
 Table makeMarkerErrorsTable(const IkTrialResult& r);
 Table makeMarkerLocationsTable(const IkTrialResult& r);

@@ -30,6 +30,10 @@ IkTaskBinding bindIkTasks(const Model& model, const std::vector<std::string>& so
 
 // Fewer markers than this leave the model undetermined: half the marker tasks, at least 3.
 int getDefaultMinMarkers(int markerTasks);
+// The column rtmsk ik adds to its motion when some frame had too few markers:
+// 1 a valid pose, 0 the solver's guess. OpenSim's tools ignore it; rtmsk id
+// says which of the frames it solves were guesses.
+inline constexpr const char* kIkValidColumn = "rtmsk_ik_valid";
 
 // OpenSim's _ik_marker_errors.sto columns (total_squared_error,
 // marker_error_RMS, marker_error_max), then per-frame flags: converged,
