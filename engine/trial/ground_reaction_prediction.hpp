@@ -101,9 +101,10 @@ class LiveGroundReactions {
 public:
     // Throws naming the reason when the model has no feet (or, predicting, no free root).
     LiveGroundReactions(const Model& model, bool predict);
-    // After calcInverseDynamics with no external loads on this frame's pose
-    // (its kinematics carry the rates), qd that pose's rates.
-    void update(double time, const InverseDynamicsData& idWithoutLoads, const Eigen::VectorXd& qd);
+    // After calcInverseDynamics on this frame's pose (its kinematics carry the
+    // rates; predicting, with no external loads: its root load is the total),
+    // qd that pose's rates.
+    void update(double time, const InverseDynamicsData& id, const Eigen::VectorXd& qd);
     const GaitPhaseTracker& getTracker() const { return tracker_; }
     const GaitFeet& getFeet() const { return feet_; }
     const FootGroundReaction* getLoads() const { return loads_; }  // valid when predicting

@@ -18,7 +18,6 @@
 #include <cstring>
 #include <limits>
 #include <optional>
-#include <type_traits>
 
 #include "algorithm/inverse_dynamics.hpp"
 #include "common/error.hpp"
@@ -146,8 +145,10 @@ public:
                 // Which body, for what follows (joint reactions) and readers; none when the loads are predicted instead.
                 layout_.upd(o, Field::PlateBody)[p] = c_.loads.predicted ? -1 : plateBody_[p];
             }
-            if (gait_) trackGait(f->time, o);
+            // Predicted loads need ID without loads first (the total); events alone read the poses of ID with the plates.
+            if (gait_ && c_.loads.predicted) trackGait(f->time, o);
             const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, c_.loads.predicted ? footLoads_ : loads_);
+            if (gait_ && !c_.loads.predicted) trackGait(f->time, o);
             std::copy(tau.data(), tau.data() + nq_, layout_.upd(o, Field::Tau));
             double *moment = layout_.upd(o, Field::JointMoment), *center = layout_.upd(o, Field::JointCenter);
             const std::vector<JointLoad>& joints = id_.getJointLoads();
@@ -173,10 +174,13 @@ private:
 
     // [rt] The gait events of this pose (into Field::Gait) and, with
     // loads.source = "predicted", the feet's loads from the kinematics (into
-    // Field::FootLoads and footLoads_, what ID then applies).
+    // Field::FootLoads and footLoads_, what ID then applies). Predicting, it
+    // runs ID without loads itself (the total); else id_ holds this pose's ID.
     void trackGait(double time, FrameHeader& o) {
-        const std::vector<AppliedLoad> none;
-        calcInverseDynamics(model_, id_, q_, qd_, qdd_, none);  // the poses with their rates; without loads, the total
+        if (c_.loads.predicted) {
+            const std::vector<AppliedLoad> none;
+            calcInverseDynamics(model_, id_, q_, qd_, qdd_, none);
+        }
         gait_->update(time, id_, qd_);
         const GaitPhaseTracker& tracker = gait_->getTracker();
         double* g = layout_.upd(o, Field::Gait);
@@ -237,9 +241,9 @@ private:
     KinematicsData kin_{model_};
     Eigen::Vector3d up_;
     std::vector<AppliedLoad> loads_;
-    // [gait] and loads.source = "predicted" (doc/kinetics.md). The tracker's
-    // state is not handed over: a replacement starts afresh (unknown stance
-    // until each foot's next event; meanwhile the lower foot carries the load).
+    // [gait] and loads.source = "predicted" (doc/kinetics.md). Its state goes
+    // with a hand-over; a replacement after a crash starts afresh (unknown
+    // stance until each foot's next event; meanwhile the lower foot carries the load).
     std::optional<LiveGroundReactions> gait_;
     std::vector<AppliedLoad> footLoads_;
     Eigen::VectorXd q_, qd_, qdd_;
