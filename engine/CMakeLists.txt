@@ -17,7 +17,7 @@ target_link_libraries(rtmsk_signal PUBLIC rtmsk_common Eigen3::Eigen)
 
 # Tables, TRC, C3D.
 add_library(rtmsk_io io/table_io.cpp io/trc_io.cpp io/c3d_io.cpp)
-target_link_libraries(rtmsk_io PUBLIC rtmsk_common Eigen3::Eigen)
+target_link_libraries(rtmsk_io PUBLIC rtmsk_common Eigen3::Eigen PRIVATE rtmsk_driver_sdk)
 
 # OpenSim's model and setup files.
 add_library(rtmsk_parsers parsers/osim/osim_loader.cpp parsers/osim/osim_bodies_joints.cpp parsers/osim/osim_layout_4x.cpp

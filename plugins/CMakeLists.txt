@@ -45,7 +45,7 @@ set_target_properties(rtmsk_net PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_library(rtmsk_qtm_protocol STATIC qualisys/qtm_protocol.cpp)
 target_include_directories(rtmsk_qtm_protocol PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(rtmsk_qtm_protocol PUBLIC rtmsk_net Eigen3::Eigen PRIVATE tinyxml2::tinyxml2)
+target_link_libraries(rtmsk_qtm_protocol PUBLIC rtmsk_net Eigen3::Eigen PRIVATE rtmsk_driver_sdk tinyxml2::tinyxml2)
 set_target_properties(rtmsk_qtm_protocol PROPERTIES POSITION_INDEPENDENT_CODE ON)
 rtmsk_driver(rtmsk_driver_qualisys qualisys/qtm_driver.cpp)
 target_link_libraries(rtmsk_driver_qualisys PRIVATE rtmsk_qtm_protocol)

@@ -142,7 +142,7 @@ target_link_libraries(test_live_qtm PRIVATE rtmsk_driver_host rtmsk_qtm_simulato
 target_compile_definitions(test_live_qtm PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" NODE_MODULES_DIR="${RTMSK_NODE_MODULES_DIR}" TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(test_live_qtm rtmsk_driver_qualisys rtmsk_driver_c3d_replay)
 rtmsk_test(test_live_natnet process test_live_natnet.cpp)
-target_link_libraries(test_live_natnet PRIVATE rtmsk_driver_host rtmsk_natnet_simulator)
+target_link_libraries(test_live_natnet PRIVATE rtmsk_driver_host rtmsk_natnet_simulator rtmsk_trial rtmsk_driver_sdk)
 target_compile_definitions(test_live_natnet PRIVATE PLUGIN_DIR="${PLUGIN_DIR}" RTMSK_EXE="$<TARGET_FILE:rtmsk>")
 add_dependencies(test_live_natnet rtmsk rtmsk_driver_natnet)
 rtmsk_test(test_live_imus process test_live_imus.cpp)

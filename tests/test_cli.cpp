@@ -172,6 +172,20 @@ TEST(SetupPaths, ResultsDirectoryFormRunsAndWritesWhereOpenSimWould) {
     EXPECT_LE(motion.time[motion.time.size() - 1], 0.55 + 1e-9);
 }
 
+// Issue 36: `--out walk_ik.mot` used to give walk_ik_ik_marker_errors.sto.
+TEST(SetupPaths, ErrorsTableIsNamedAfterTheMotionWithoutDoublingIk) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_cli_names_" + std::to_string(getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const Output o = runCommand(exe() + " ik --quiet --model " + data(kCaseJ.model) + " --trc " +
+                                data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc") +
+                                " --time-range 0.5,0.52 --report-errors --out " + (dir / "walk_ik.mot").string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    EXPECT_TRUE(fs::exists(dir / "walk_ik_marker_errors.sto")) << o.text;
+    EXPECT_FALSE(fs::exists(dir / "walk_ik_ik_marker_errors.sto")) << o.text;
+    fs::remove_all(dir);
+}
+
 // rtmsk doctor reports every section and exits 1 exactly when it found a
 // blocking problem; two spinning stages pinned to one core is one.
 TEST(Doctor, ChecksThePcAndRefusesSpinningStagesSharingACore) {

@@ -17,6 +17,8 @@
 #include "io/c3d_io.hpp"
 #include "io/trc_io.hpp"
 #include "plugins/host/driver_host.hpp"
+#include "rtmsk/driver_lab.hpp"
+#include "trial/lab_trial.hpp"
 #include "plugins/natnet/natnet_protocol.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/natnet/pcap_file.hpp"
@@ -301,6 +303,71 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dMarkersInEveryVersion) {
             }
             EXPECT_EQ(got, 200) << d.getStatus();
             EXPECT_EQ(s.lost_frames, 0u);
+        }
+        stop = true;
+        server.join();
+    }
+}
+
+// Issue 36: NatNet force plates were decoded but never delivered. Motive's
+// plates (described with their corners, origin and Fx..Mz channels) reach
+// the ABI as the C3D reader gives the same plates: the load on the subject,
+// at the centre of pressure, in model axes, with the frame's time.
+TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dForcePlates) {
+    const C3dTrial trial = readC3d(test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    ASSERT_EQ(trial.plates.size(), 2u);
+    const Eigen::Matrix3d axes = plugins::parseAxes("x,z,-y");
+    const Table reference = makeGroundReactionTable(trial, axes, 20);
+    for (const char* version : {"3.0", "4.1"}) {
+        SCOPED_TRACE(version);
+        natnet::SimulatorOptions o;
+        o.commandPort = 0;
+        o.version = version;
+        o.rate = 500;  // twice the trial's, to cover its stance phases quickly
+        natnet::Simulator sim(trial, o);
+        ASSERT_EQ(sim.getModelDefs().forcePlates.size(), 2u);
+        std::atomic<bool> stop{false};
+        std::thread server([&] { sim.run(stop); });
+        {
+            plugins::DriverHost d(kDriver);
+            d.configure("command_port", std::to_string(sim.getCommandPort()));
+            d.configure("connection", "unicast");
+            d.configure("axes", "x,z,-y");
+            const rtmsk_driver_info& info = d.start();
+            ASSERT_EQ(info.num_plates, 2u);
+            rtmsk_driver_sample s{};
+            int got = 0, loaded = 0;
+            double worstForce = 0, worstPoint = 0, worstTorque = 0;
+            const std::uint64_t end = net::monotonicNs() + 15'000'000'000ull;
+            while (got < trial.getNumFrames() && net::monotonicNs() < end) {
+                if (d.read(s, 100'000'000) != RTMSK_READ_SAMPLE) continue;
+                ++got;
+                ASSERT_NE(s.plates, nullptr);
+                const int row = static_cast<int>((s.frame_number - 1) % static_cast<std::uint64_t>(trial.getNumFrames()));
+                const Eigen::Index sample = static_cast<Eigen::Index>(row) * trial.analogPerFrame;
+                for (int p = 0; p < 2; ++p) {
+                    const double* load = s.plates + 9 * p;
+                    const auto want = [&](int k) { return reference.data(sample, 9 * p + k); };
+                    double normal = 0;
+                    for (int a = 0; a < 3; ++a) {
+                        worstForce = std::max(worstForce, std::abs(load[a] - want(a)));
+                        normal = std::max(normal, std::abs(want(a)));
+                    }
+                    if (normal < 100) continue;  // near the 20 N threshold the point is ill-conditioned in float32
+                    ++loaded;
+                    for (int a = 0; a < 3; ++a) {
+                        worstPoint = std::max(worstPoint, std::abs(load[3 + a] - want(3 + a)));
+                        worstTorque = std::max(worstTorque, std::abs(load[6 + a] - want(6 + a)));
+                    }
+                }
+            }
+            std::printf("NatNet %s: %d frames, %d loaded plate samples; worst force %.2g N, point %.2g m, torque %.2g N m\n", version, got,
+                        loaded, worstForce, worstPoint, worstTorque);
+            EXPECT_EQ(got, trial.getNumFrames()) << d.getStatus();
+            EXPECT_GT(loaded, 200);
+            EXPECT_LT(worstForce, 2e-3);   // float32 channels of forces up to ~1 kN
+            EXPECT_LT(worstPoint, 1e-5);   // 0.01 mm
+            EXPECT_LT(worstTorque, 2e-3);
         }
         stop = true;
         server.join();

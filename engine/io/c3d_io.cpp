@@ -10,6 +10,7 @@
 #include <map>
 
 #include "common/error.hpp"
+#include "rtmsk/driver_lab.hpp"
 
 namespace rtmsk {
 
@@ -256,21 +257,8 @@ std::vector<C3dForcePlate> readForcePlates(const Parameters& params, const std::
         if (origins.size() < 3 * (u + 1)) throw fail(i, "FORCE_PLATFORM:ORIGIN has no entry for it");
         if (channelRows < numPlateChannels || channels.size() < channelRows * (u + 1))
             throw fail(i, "FORCE_PLATFORM:CHANNEL lists fewer than " + std::to_string(numPlateChannels) + " channels");
-        std::array<Eigen::Vector3d, 4> c;
-        plate.center.setZero();
-        for (std::size_t k = 0; k < 4; ++k) {
-            c[k] = {corners[12 * u + 3 * k], corners[12 * u + 3 * k + 1], corners[12 * u + 3 * k + 2]};
-            plate.center += c[k] / 4.0;
-            plate.corners[k] = c[k];
-        }
-        // The plate's axes from its corners: x from corner 2 to 1, y toward corner 1 from 4.
-        Eigen::Vector3d x = c[0] - c[1], y = c[0] - c[3];
-        const Eigen::Vector3d z = x.cross(y);
-        y = z.cross(x);
-        if (x.norm() == 0 || z.norm() == 0) throw fail(i, "FORCE_PLATFORM:CORNERS are degenerate");
-        plate.plateToLab.col(0) = x.normalized();
-        plate.plateToLab.col(1) = y.normalized();
-        plate.plateToLab.col(2) = z.normalized();
+        for (std::size_t k = 0; k < 4; ++k) plate.corners[k] = {corners[12 * u + 3 * k], corners[12 * u + 3 * k + 1], corners[12 * u + 3 * k + 2]};
+        if (!plugins::calcPlateFrame(plate.corners, plate.plateToLab, plate.center)) throw fail(i, "FORCE_PLATFORM:CORNERS are degenerate");
         plate.origin = {origins[3 * u], origins[3 * u + 1], origins[3 * u + 2]};
         if (plate.origin.z() > 0) plate.origin = -plate.origin;  // some writers store it positive
         for (std::size_t k = 0; k < numPlateChannels; ++k) {

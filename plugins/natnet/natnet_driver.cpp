@@ -18,18 +18,31 @@
 // marker that is occluded, or absent from a frame, is NaN (occluded=keep
 // passes Motive's last position instead). Frame-number gaps are lost frames;
 // the frame's time stamp (s) is the device time. Metres, as Motive sends
-// them, then `axes`. Force plates are not delivered yet.
+// them, then `axes`.
+//
+// Force plates: every plate of the model definitions, in their order. Its
+// calibrated channels Fx, Fy, Fz, Mx, My, Mz (found by name) are read as a
+// C3D type-2 plate's, which is how Motive's own C3D export writes them:
+// force and moment about the transducer in the plate's frame, whose axes
+// follow from the corners (world coordinates, metres) and whose `origin`
+// leads from the transducer to the surface centre. Each frame's newest
+// sample is the one taken with the markers; a frame without a sample keeps
+// the last load. Only our simulator has checked that reading (as for QTM):
+// doc/drivers.md says how a lab confirms it on its own Motive.
 //
 // Options: server (127.0.0.1), command_port (1510), connection (multicast |
 // unicast), multicast_group (239.255.42.99), local_address (the interface to
 // join on), version (auto | 3.0 | 3.1 | 4.0 | 4.1), pcap, speed, loop,
-// max_frames, axes, markers_file, occluded (nan | keep), connect_timeout_s (10).
+// max_frames, axes, markers_file, occluded (nan | keep), connect_timeout_s (10),
+// min_load_n (20: below it along the plate's normal, the point is the centre).
 #include <arpa/inet.h>
 #include <sys/socket.h>
 #include <time.h>
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -79,19 +92,21 @@ public:
             if (value != "nan" && value != "keep") throw std::invalid_argument("occluded='" + value + "': expected nan or keep");
             keepOccluded_ = value == "keep";
         } else if (key == "connect_timeout_s") connectTimeoutNs_ = static_cast<std::int64_t>(parseNumberOption(key, value, 0.01, 3600) * 1e9);
+        else if (key == "min_load_n") minLoad_ = parseNumberOption(key, value, 0, 1e5);
         else
             throw std::invalid_argument("unknown option '" + key +
                                         "' (known: server, command_port, connection, multicast_group, local_address, version, pcap, "
-                                        "speed, loop, max_frames, axes, markers_file, occluded, connect_timeout_s)");
+                                        "speed, loop, max_frames, axes, markers_file, occluded, connect_timeout_s, min_load_n)");
     }
 
     void start(rtmsk_driver_info& info) override {
         if (!pcap_.empty()) startReplay();
         else startLive();
         bindMarkers();
+        bindPlates();
         info.num_markers = static_cast<std::uint32_t>(names_.size());
         info.marker_names = namePointers_.data();
-        info.num_plates = 0;
+        info.num_plates = static_cast<std::uint32_t>(plates_.size());
         info.nominal_rate_hz = rate_;
         delivered_ = lost_ = 0;
         gaps_.reset();
@@ -327,6 +342,74 @@ private:
         markers_.assign(3 * ids_.size(), std::numeric_limits<double>::quiet_NaN());
     }
 
+    void bindPlates() {
+        plates_.clear();
+        for (const natnet::ForcePlateDef& d : defs_.forcePlates) {
+            const std::string which = "force plate " + std::to_string(d.id) + (d.serial.empty() ? "" : " (" + d.serial + ")");
+            if (d.channelDataType != 0)
+                throw std::runtime_error(which + " streams raw analog voltages (channel data type " + std::to_string(d.channelDataType) +
+                                         "): set Motive to stream calibrated force plate data");
+            BoundPlate b;
+            b.id = d.id;
+            static const char* const kChannels[6] = {"fx", "fy", "fz", "mx", "my", "mz"};
+            std::string listed;
+            for (const auto& name : d.channels) listed += (listed.empty() ? "" : ", ") + name;
+            for (int k = 0; k < 6; ++k) {
+                for (std::size_t c = 0; c < d.channels.size(); ++c) {
+                    std::string lower = d.channels[c];
+                    for (char& ch : lower) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+                    if (lower == kChannels[k]) b.channel[k] = static_cast<int>(c);
+                }
+                if (b.channel[k] < 0)
+                    throw std::runtime_error(which + ": its channels are [" + listed + "]; Fx, Fy, Fz, Mx, My and Mz are needed");
+            }
+            std::array<Eigen::Vector3d, 4> corners;
+            for (int k = 0; k < 4; ++k)
+                corners[static_cast<std::size_t>(k)] = Eigen::Vector3d(d.corners[3 * k], d.corners[3 * k + 1], d.corners[3 * k + 2]);
+            if (!plugins::calcPlateFrame(corners, b.plateToLab, b.center)) throw std::runtime_error(which + ": its corners are degenerate");
+            b.origin = Eigen::Vector3d(d.origin[0], d.origin[1], d.origin[2]);
+            plates_.push_back(b);
+        }
+        loads_.assign(9 * plates_.size(), 0.0);
+        for (std::size_t k = 0; k < plates_.size(); ++k) setPlateUnloaded(k);
+    }
+    void setPlateUnloaded(std::size_t k) {
+        const plugins::PlateMeasurement m{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), plates_[k].center, plates_[k].plateToLab.col(2)};
+        plugins::calcPlateLoad(m, labToModel_, minLoad_, &loads_[9 * k]);
+    }
+    void fillPlates() {
+        for (const natnet::AnalogData& a : frame_.forcePlates) {
+            std::size_t k = 0;
+            while (k < plates_.size() && plates_[k].id != a.id) ++k;
+            if (k == plates_.size()) continue;  // a plate the definitions do not name
+            const BoundPlate& plate = plates_[k];
+            double value[6];
+            bool sampled = true, finite = true;
+            for (int c = 0; c < 6; ++c) {
+                if (static_cast<std::uint32_t>(plate.channel[c]) >= a.channels.count) {
+                    sampled = false;
+                    break;
+                }
+                const natnet::Span& ch = frame_.channels[a.channels.first + static_cast<std::uint32_t>(plate.channel[c])];
+                if (ch.count == 0) {
+                    sampled = false;
+                    break;
+                }
+                value[c] = frame_.samples[ch.first + ch.count - 1];  // the newest: taken with the markers
+                finite = finite && std::isfinite(value[c]);
+            }
+            if (!sampled) continue;  // no new sample: the last load holds
+            if (!finite) {
+                setPlateUnloaded(k);
+                continue;
+            }
+            const Eigen::Vector3d force(value[0], value[1], value[2]), moment(value[3], value[4], value[5]);
+            const plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * (moment + force.cross(plate.origin)), plate.center,
+                                              plate.plateToLab.col(2)};
+            plugins::calcPlateLoad(m, labToModel_, minLoad_, &loads_[9 * k]);
+        }
+    }
+
     void fill(rtmsk_driver_sample& s, std::uint64_t arrival) {
         gaps_.update(frame_.frameNumber);
         std::fill(markers_.begin(), markers_.end(), std::numeric_limits<double>::quiet_NaN());
@@ -340,7 +423,8 @@ private:
         s.frame_number = static_cast<std::uint64_t>(frame_.frameNumber);
         s.device_time_s = frame_.timestamp;
         s.markers = markers_.data();
-        s.plates = nullptr;
+        fillPlates();
+        s.plates = loads_.empty() ? nullptr : loads_.data();
         s.arrival_ns = arrival;
         s.lost_frames = lost_ + gaps_.getLost();
         ++delivered_;
@@ -372,6 +456,15 @@ private:
     std::vector<std::string> names_;
     std::vector<const char*> namePointers_;
     std::vector<double> markers_;
+    struct BoundPlate {
+        std::int32_t id = 0;
+        int channel[6] = {-1, -1, -1, -1, -1, -1};  // Fx, Fy, Fz, Mx, My, Mz among the plate's channels
+        Eigen::Matrix3d plateToLab = Eigen::Matrix3d::Identity();
+        Eigen::Vector3d center = Eigen::Vector3d::Zero(), origin = Eigen::Vector3d::Zero();
+    };
+    std::vector<BoundPlate> plates_;
+    std::vector<double> loads_;  // 9 per plate, the ABI's
+    double minLoad_ = 20;
     std::uint64_t lost_ = 0, lastFrameNs_ = 0, lastAskNs_ = 0;
     std::uint64_t foreign_ = 0;  // datagrams from another host than the server, dropped
     rtmsk::plugins::FrameGapCounter gaps_;  // the server's frame numbers: gaps, and restarts of its counter

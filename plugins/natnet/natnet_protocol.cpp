@@ -424,10 +424,24 @@ const char* decodeModelDefs(const std::uint8_t* payload, std::size_t size, const
                 RigidBodyDef d;
                 if (readRigidBodyDef(r, v, d)) out.rigidBodies.push_back(d);
             }
+        } else if (type == 3) {
+            ForcePlateDef d;
+            d.id = r.get<std::int32_t>();
+            d.serial = r.getString();
+            d.width = r.get<float>();
+            d.length = r.get<float>();
+            r.getFloats(d.origin, 3);
+            r.getFloats(d.calibration, 144);
+            r.getFloats(d.corners, 12);
+            d.plateType = r.get<std::int32_t>();
+            d.channelDataType = r.get<std::int32_t>();
+            const std::uint32_t channels = r.getCount(1);
+            for (std::uint32_t j = 0; j < channels && r.ok; ++j) d.channels.push_back(r.getString());
+            if (r.ok) out.forcePlates.push_back(std::move(d));
         } else if (v.atLeast(4, 1)) {
-            // Force plates, devices, cameras, assets: not needed for names; skipped by size.
+            // Devices, cameras, assets: not needed; skipped by size.
         } else {
-            return "a model definition of a type this decoder cannot skip before NatNet 4.1 (force plate, device or camera)";
+            return "a model definition of a type this decoder cannot skip before NatNet 4.1 (a device or camera)";
         }
         if (v.atLeast(4, 1)) {
             if (r.left < end) return "a model definition is longer than its size";
@@ -440,7 +454,7 @@ const char* decodeModelDefs(const std::uint8_t* payload, std::size_t size, const
 void appendModelDefs(std::vector<std::uint8_t>& out, const ModelDefs& defs, const Version& v) {
     std::vector<std::uint8_t> p;
     Writer w{p};
-    w.put(static_cast<std::int32_t>(defs.markerSets.size() + defs.rigidBodies.size()));
+    w.put(static_cast<std::int32_t>(defs.markerSets.size() + defs.rigidBodies.size() + defs.forcePlates.size()));
     for (const RigidBodyDef& d : defs.rigidBodies) {
         w.put<std::int32_t>(1);
         const std::size_t slot = w.sizeSlot(v);
@@ -453,6 +467,22 @@ void appendModelDefs(std::vector<std::uint8_t>& out, const ModelDefs& defs, cons
         w.putString(m.name);
         w.put(static_cast<std::int32_t>(m.markers.size()));
         for (const auto& name : m.markers) w.putString(name);
+        w.patchSize(slot, v);
+    }
+    for (const ForcePlateDef& d : defs.forcePlates) {
+        w.put<std::int32_t>(3);
+        const std::size_t slot = w.sizeSlot(v);
+        w.put(d.id);
+        w.putString(d.serial);
+        w.put(d.width);
+        w.put(d.length);
+        for (float x : d.origin) w.put(x);
+        for (float x : d.calibration) w.put(x);
+        for (float x : d.corners) w.put(x);
+        w.put(d.plateType);
+        w.put(d.channelDataType);
+        w.put(static_cast<std::int32_t>(d.channels.size()));
+        for (const auto& name : d.channels) w.putString(name);
         w.patchSize(slot, v);
     }
     appendMessage(out, kModelDef, p.data(), p.size());

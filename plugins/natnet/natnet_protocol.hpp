@@ -113,9 +113,23 @@ struct RigidBodyDef {
     std::string name;
     std::int32_t id = 0, parent = -1;
 };
+// A force plate as Motive describes it (model definition type 3, NatNet
+// 2.9 on): its channels stream in the frames' force-plate data, in the order
+// of `channels`.
+struct ForcePlateDef {
+    std::int32_t id = 0;
+    std::string serial;
+    float width = 0, length = 0;
+    float origin[3] = {};      // from the electrical centre to the surface's centre, plate frame (C3D's ORIGIN)
+    float calibration[144] = {};  // 12 x 12, for raw analog channels only
+    float corners[12] = {};    // four corners in world coordinates, as C3D orders them
+    std::int32_t plateType = 0, channelDataType = 0;
+    std::vector<std::string> channels;  // e.g. Fx, Fy, Fz, Mx, My, Mz
+};
 struct ModelDefs {
     std::vector<MarkerSetDef> markerSets;
     std::vector<RigidBodyDef> rigidBodies;  // skeleton bones included
+    std::vector<ForcePlateDef> forcePlates;
     std::vector<std::pair<std::string, std::int32_t>> skeletons;  // name, id
     // Labelled marker (model id, marker id) -> "marker set name" and marker name, when the definitions say.
     bool findMarker(std::uint32_t labeledId, std::string& modelName, std::string& markerName) const;

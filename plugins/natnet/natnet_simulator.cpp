@@ -3,6 +3,8 @@
 #include <arpa/inet.h>
 #include <sys/socket.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
@@ -26,6 +28,24 @@ Simulator::Simulator(const C3dTrial& trial, const SimulatorOptions& options)
     MarkerSetDef all{"all", {}};
     for (std::size_t k = 0; k < trial.markerNames.size(); ++k) all.markers.push_back("Subject_" + std::to_string(k + 1));
     defs_.markerSets.push_back(all);
+    // The C3D's plates as Motive describes its own: corners in world
+    // coordinates (metres), the transducer origin, calibrated Fx..Mz.
+    for (std::size_t p = 0; p < trial.plates.size(); ++p) {
+        const C3dForcePlate& c = trial.plates[p];
+        ForcePlateDef d;
+        d.id = static_cast<std::int32_t>(p + 1);
+        d.serial = "C3D-" + std::to_string(p + 1);
+        d.width = static_cast<float>((c.corners[0] - c.corners[1]).norm() * toMetres_);
+        d.length = static_cast<float>((c.corners[0] - c.corners[3]).norm() * toMetres_);
+        for (int a = 0; a < 3; ++a) d.origin[a] = static_cast<float>(c.origin[a] * toMetres_);
+        for (int k = 0; k < 12; ++k) d.calibration[13 * k] = 1.f;
+        for (int k = 0; k < 4; ++k)
+            for (int a = 0; a < 3; ++a) d.corners[3 * k + a] = static_cast<float>(c.corners[static_cast<std::size_t>(k)][a] * toMetres_);
+        d.plateType = c.type;
+        d.channelDataType = 0;  // calibrated
+        d.channels = {"Fx", "Fy", "Fz", "Mx", "My", "Mz"};
+        defs_.forcePlates.push_back(d);
+    }
     info_.appName = "Motive";
     info_.appVersion[0] = 2, info_.appVersion[1] = 1;
     info_.natnetVersion[0] = static_cast<std::uint8_t>(version_.major), info_.natnetVersion[1] = static_cast<std::uint8_t>(version_.minor);
@@ -61,6 +81,28 @@ void Simulator::makeFrame(std::uint64_t k, Frame& f) const {
         lm.residual = seen ? 0.0002f : 0.f;
         f.labeled.push_back(lm);
         if (seen) f.otherXyz.insert(f.otherXyz.end(), {lm.x, lm.y, lm.z});
+    }
+    // Each plate's samples since the last frame, ending with the one taken
+    // with the markers: force and moment about the transducer, plate frame.
+    const double m = toMetres_;
+    for (std::size_t p = 0; p < trial_.plates.size(); ++p) {
+        const C3dForcePlate& plate = trial_.plates[p];
+        const Eigen::Matrix3d labToPlate = plate.plateToLab.transpose();
+        const std::uint32_t firstChannel = static_cast<std::uint32_t>(f.channels.size());
+        const int perFrame = std::max(1, trial_.analogPerFrame);
+        for (int channel = 0; channel < 6; ++channel) f.channels.push_back({static_cast<std::uint32_t>(f.samples.size() + static_cast<std::size_t>(channel * perFrame)), static_cast<std::uint32_t>(perFrame)});
+        f.samples.resize(f.samples.size() + static_cast<std::size_t>(6 * perFrame));
+        for (int s = 0; s < perFrame; ++s) {
+            const int sample = std::max(0, row * trial_.analogPerFrame - (perFrame - 1 - s));
+            const C3dPlateSample w = calcPlateSample(plate, trial_.analog.row(sample));
+            const Eigen::Vector3d force = labToPlate * w.force;
+            const Eigen::Vector3d momentAtTransducer = labToPlate * w.momentAtCenter * m - force.cross(plate.origin * m);
+            for (int a = 0; a < 3; ++a) {
+                f.samples[f.channels[firstChannel + static_cast<std::uint32_t>(a)].first + static_cast<std::uint32_t>(s)] = static_cast<float>(force[a]);
+                f.samples[f.channels[firstChannel + 3 + static_cast<std::uint32_t>(a)].first + static_cast<std::uint32_t>(s)] = static_cast<float>(momentAtTransducer[a]);
+            }
+        }
+        f.forcePlates.push_back({static_cast<std::int32_t>(p + 1), {firstChannel, 6}});
     }
     f.timestamp = static_cast<double>(k) / rate_;
     f.midExposureTicks = static_cast<std::uint64_t>(std::llround(static_cast<double>(k) / rate_ * kClockHz)) + kClockHz;

@@ -6,7 +6,11 @@
 // multicast group. The layout is the one Motive's own traffic has
 // (natnet_protocol.hpp): every C3D marker is a labelled marker of one rigid
 // body "Subject" with a marker set of the same name, in metres in the C3D's
-// lab frame; a missing marker is flagged occluded at (0,0,0).
+// lab frame; a missing marker is flagged occluded at (0,0,0). Each C3D force
+// plate is a Motive force plate: described with its corners (metres, lab
+// frame), its transducer origin and calibrated channels Fx..Mz, whose
+// samples since the last frame (the analog ones, force and moment about the
+// transducer in the plate's frame) come with each frame.
 #include <atomic>
 #include <cstdint>
 #include <string>

@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "plugins/net/socket.hpp"
+#include "rtmsk/driver_lab.hpp"
 
 namespace rtmsk::qtm {
 
@@ -147,15 +148,8 @@ double lengthUnitToMetres(const std::string& unit, const std::string& source) {
 }  // namespace
 
 void updatePlateFrame(Plate& plate) {
-    const auto& c = plate.corners;
-    plate.center = (c[0] + c[1] + c[2] + c[3]) / 4.0;
-    Eigen::Vector3d x = c[0] - c[1], y = c[0] - c[3];
-    const Eigen::Vector3d z = x.cross(y);
-    y = z.cross(x);
-    if (x.norm() == 0 || z.norm() == 0) throw std::runtime_error("force plate " + std::to_string(plate.id) + ": its corners are degenerate");
-    plate.plateToLab.col(0) = x.normalized();
-    plate.plateToLab.col(1) = y.normalized();
-    plate.plateToLab.col(2) = z.normalized();
+    if (!plugins::calcPlateFrame(plate.corners, plate.plateToLab, plate.center))
+        throw std::runtime_error("force plate " + std::to_string(plate.id) + ": its corners are degenerate");
 }
 
 void parseParameters(const std::string& xml, Parameters& into, const std::string& source) {

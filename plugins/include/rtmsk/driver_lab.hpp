@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <Eigen/LU>
+#include <array>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -33,6 +34,20 @@ inline Eigen::Matrix3d parseAxes(const std::string& text) {
     if (row != 3 || std::abs(r.determinant() - 1.0) > 1e-12)
         throw std::invalid_argument("axes='" + text + "' is not a rotation (each axis once, right-handed)");
     return r;
+}
+
+// A plate's axes in the lab (columns; C3D's convention: x from corner 2 to
+// corner 1, y toward corner 1 from corner 4, z into the floor) and its
+// surface centre, the mean of its corners, from FORCE_PLATFORM:CORNERS or a
+// device's description of the same. False when the corners are degenerate.
+inline bool calcPlateFrame(const std::array<Eigen::Vector3d, 4>& c, Eigen::Matrix3d& plateToLab, Eigen::Vector3d& center) {
+    center = (c[0] + c[1] + c[2] + c[3]) / 4.0;
+    const Eigen::Vector3d x = c[0] - c[1], z = x.cross(c[0] - c[3]), y = z.cross(x);
+    if (x.norm() == 0 || z.norm() == 0) return false;
+    plateToLab.col(0) = x.normalized();
+    plateToLab.col(1) = y.normalized();
+    plateToLab.col(2) = z.normalized();
+    return true;
 }
 
 // A plate's reading in the lab frame, metres, as C3D readers (ezc3d,
