@@ -96,7 +96,7 @@ set(CPACK_PACKAGE_CONTACT "rtmsk developers")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "Real-time musculoskeletal engine: IK, ID over shared memory, pinned processes")
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 # What dpkg-shlibdeps cannot see: the Python module's own imports.
-set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3, python3-numpy, libjs-three")
 set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "man-db")
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)

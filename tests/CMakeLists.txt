@@ -123,7 +123,7 @@ endif()
 if(RTMSK_BUILD_VIEW)
 rtmsk_test(test_view browser test_view.cpp)
 target_compile_definitions(test_view PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" SCREENSHOT_PATH="${CMAKE_CURRENT_BINARY_DIR}/view_screenshot.png"
-                           PLUGIN_DIR="${PLUGIN_DIR}")
+                           PLUGIN_DIR="${PLUGIN_DIR}" SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_view rtmsk rtmsk_driver_synthetic rtmsk_driver_file_replay)
 endif()
 

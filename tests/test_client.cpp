@@ -22,6 +22,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "io/table_io.hpp"
 #include "pipeline_support.hpp"
+#include "io/trc_io.hpp"
 #include "test_support.hpp"
 
 using namespace rtmsk;
@@ -301,6 +302,67 @@ TEST(Client, CAndPythonReadersSeeTheGaitAndThePredictedLoads) {
     for (const SeenFrame& f : parsePython(pythonOut, pyLabels, pyMissed)) pySeen.push_back({f.time, f.q});
     EXPECT_EQ(pyLabels, expected);
     compare(pySeen, "Python reader");
+}
+
+// The output carries each frame's measured markers and plates (for readers
+// that show them, as rtmsk view's 3D does): equal to the TRC's at that
+// frame's time, in the C++ and the Python reader; the plates hold walk1's
+// subject up (some foot is on a plate throughout).
+TEST(Client, CppAndPythonReadersSeeTheMeasuredMarkersAndPlates) {
+    const std::string dir = tempDir("client_markers");
+    const std::string instance = "cm" + std::to_string(getpid());
+    const std::string pythonOut = dir + "/python.txt";
+    std::vector<SeenFrame> cppSeen;
+    std::vector<std::string> names;
+    pid_t python = -1;
+    const RunResult run = runPipeline(writeConfig(dir, instance, 2, "1"), [&] {
+        python = startPython(instance, pythonOut, 0, "markers");
+        Reader reader = attachSoon(instance);
+        names = reader.getLabels().markers;
+        for (;;) {
+            const client::Frame* f = reader.waitNext(std::chrono::seconds(5));
+            if (!f || (f->flags & pipeline::kEndOfStream)) break;
+            const auto& layout = reader.getLayout();
+            const double *m = layout.get(*f, client::Field::Markers), *p = layout.get(*f, client::Field::Plates);
+            ASSERT_TRUE(m && p) << "the output carries no markers or plates";
+            SeenFrame seen{f->sequence, f->time, std::vector<double>(m, m + layout.getLength(client::Field::Markers))};
+            seen.q.insert(seen.q.end(), p, p + layout.getLength(client::Field::Plates));
+            cppSeen.push_back(seen);
+        }
+    });
+    int status = 0;
+    waitpid(python, &status, 0);
+    ASSERT_EQ(run.exitCode, 0) << run.output;
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "python reader failed";
+    std::vector<std::string> pyNames;
+    std::uint64_t missed = 0;
+    const std::vector<SeenFrame> pySeen = parsePython(pythonOut, pyNames, missed);
+    EXPECT_EQ(pyNames, names);
+    const MarkerTrajectories trc = readTrc(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc"));
+    const std::vector<SeenFrame>& cppFrames = cppSeen;
+    for (const std::vector<SeenFrame>* seen : {&cppFrames, &pySeen}) {
+        const char* who = seen == &cppFrames ? "C++ reader" : "Python reader";
+        ASSERT_GE(seen->size(), 100u) << who;
+        int held = 0;
+        for (const SeenFrame& f : *seen) {
+            ASSERT_EQ(f.q.size(), 3 * names.size() + 18) << who;
+            const int row = nearestRow(trc.time, f.time, 1e-9);
+            ASSERT_GE(row, 0) << who << ": no TRC frame at t = " << f.time;
+            for (std::size_t k = 0; k < names.size(); ++k) {
+                const int column = trc.findMarker(names[k]);
+                ASSERT_GE(column, 0) << names[k];
+                for (int a = 0; a < 3; ++a) {
+                    const double want = trc.xyz(row, 3 * column + a), got = f.q[3 * k + static_cast<std::size_t>(a)];
+                    if (std::isnan(want)) EXPECT_TRUE(std::isnan(got)) << who << " " << names[k];
+                    else EXPECT_NEAR(got, want, 1e-12) << who << " " << names[k] << " t = " << f.time;
+                }
+            }
+            const double vertical = f.q[3 * names.size() + 1] + f.q[3 * names.size() + 9 + 1];
+            held += vertical > 200 && vertical < 2000;
+        }
+        std::printf("%s: %zu frames, markers equal to the TRC's, body weight on the plates in %d\n", who, seen->size(), held);
+        EXPECT_GE(held, static_cast<int>(0.9 * static_cast<double>(seen->size()))) << who;
+    }
 }
 
 TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {

@@ -120,7 +120,7 @@ TEST(LivePipeline, NatNetSimulatorThroughIkAndIdOfRajagopalAt100HzWithNoDrops) {
     o.rate = 100;
     Serving<natnet::Simulator> server(trial, o);
     const std::string config = writeLiveConfig(
-        dir, "natnet", "command_port = " + std::to_string(server.sim.getCommandPort()) + "\nconnection = \"unicast\"\n", false);
+        dir, "natnet", "command_port = " + std::to_string(server.sim.getCommandPort()) + "\nconnection = \"unicast\"\n", true);
     const test::RunResult r = test::runPipeline(config);
     std::printf("%s\n", r.output.c_str());
     expectWalkThroughIkAndId(dir, r);

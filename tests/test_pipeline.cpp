@@ -1097,14 +1097,16 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
     std::smatch m;
     ASSERT_TRUE(std::regex_search(topOutput, m, std::regex("acquisition +[0-9]+ +[0-9]+ +([0-9]+)"))) << topOutput;
     EXPECT_NEAR(std::stod(m[1]), 60.0, 25.0);
-    // The default layout shows in the process column: sequencer, filter and dynamics share one pid, the recorder has its own.
+    // The default layout (fused_with_ik) shows in the process column: the sequencer, filter and dynamics run in
+    // whichever IK worker holds the baton (a sample taken during a hand-over may show each in the other worker),
+    // the recorder in a process of its own.
     const auto pidOf = [&](const std::string& stage) {
         std::smatch row;
         return std::regex_search(topOutput, row, std::regex("\n  " + stage + " +[0-9]+ +([0-9]+|-) +[0-9]+ +[0-9]+ +[0-9]+ +([0-9]+) ")) ? row[2].str() : "none";
     };
-    EXPECT_NE(pidOf("sequencer"), "none") << topOutput;
-    EXPECT_EQ(pidOf("sequencer"), pidOf("filter")) << topOutput;
-    EXPECT_EQ(pidOf("filter"), pidOf("dynamics")) << topOutput;
+    EXPECT_NE(pidOf("ik0"), pidOf("ik1")) << topOutput;
+    for (const char* stage : {"sequencer", "filter", "dynamics"})
+        EXPECT_TRUE(pidOf(stage) == pidOf("ik0") || pidOf(stage) == pidOf("ik1")) << stage << "\n" << topOutput;
     EXPECT_NE(pidOf("recorder"), "none") << topOutput;
     EXPECT_NE(pidOf("dynamics"), pidOf("recorder")) << topOutput;
     // The newest frame's loads: the hip's reaction (a few hundred to a few thousand newtons in walking) and the knee's compartments.

@@ -16,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -193,6 +194,76 @@ TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
     EXPECT_GE(std::count(named.begin(), named.end(), ','), 4) << named;
     EXPECT_NE(dom.find("adduction (external, right)"), std::string::npos) << "the knee adduction moment's sign convention";
     std::filesystem::remove_all(dir);
+}
+
+// Issue 36: the 3D view and the panels, checked in a screenshot's pixels.
+// walk1 replayed in a loop (markers and both plates): the page, held live
+// for 3 s by ?settle=3, draws the model's segments (right warm, left cool),
+// the measured markers (magenta) and the ground reactions (green) with
+// Debian's three.js at 30 frames/s or more in headless Chromium, and the
+// angle panel its right and left lines.
+TEST(View, ThreeDViewAndPanelsDrawWhatTheySayInAScreenshot) {
+    ASSERT_EQ(std::system("command -v chromium > /dev/null"), 0) << "Debian's chromium is required (installed by .ci/setup)";
+    ASSERT_TRUE(std::filesystem::exists("/usr/share/javascript/three/build/three.min.js")) << "Debian's libjs-three is required (installed by .ci/setup)";
+    const std::string dir = rtmsk::test::tempDir("view_3d");
+    const std::string instance = "v3" + std::to_string(getpid()), port = std::to_string(20000 + (getpid() + 4241) % 20000);
+    const std::string config = rtmsk::test::writeConfig(dir, instance, 2, "1", "", "subject01_walk1.trc", 1024,
+                                                        PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\n");
+    const pid_t pipeline = spawn({RTMSK_EXE, "run", config}, dir + "/run.log");
+    const std::string viewLog = dir + "/view.log";
+    const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (readText(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    const std::string chromium = "timeout 60 chromium --headless --no-sandbox --disable-gpu --window-size=1000,1600 ";
+    const std::string url = "'http://127.0.0.1:" + port + "/?settle=3'";
+    // The best of up to three loads: a 2-core CI machine running other tests renders slower at times.
+    std::string dom;
+    double fps = 0;
+    for (int attempt = 0; attempt < 3 && fps < 30; ++attempt) {
+        const std::string d = run(chromium + "--dump-dom " + url);
+        std::smatch m;
+        const double f = std::regex_search(d, m, std::regex("data-fps3d=\"([0-9.]+)\"")) ? std::stod(m[1]) : 0;
+        if (f >= fps) fps = f, dom = d;
+    }
+    const std::string shot = dir + "/view3d.png";
+    run(chromium + "--screenshot=" + shot + " " + url);
+    kill(pipeline, SIGINT);
+    waitpid(pipeline, nullptr, 0);
+    kill(view, SIGTERM);
+    waitpid(view, nullptr, 0);
+
+    std::printf("3D view: %.1f frames/s rendered, %ld pipeline frames shown, %ld segments, %ld markers, %ld ground reactions\n", fps,
+                attribute(dom, "data-updated3d"), attribute(dom, "data-bones3d"), attribute(dom, "data-markers3d"), attribute(dom, "data-arrows3d"));
+    EXPECT_GE(fps, 30.0) << dom.substr(0, 2000);
+    EXPECT_GE(attribute(dom, "data-updated3d"), 60) << "the pose was not updated with the frames (at 60 Hz for about 3 s)";
+    EXPECT_EQ(attribute(dom, "data-bones3d"), 11) << "gait2392's 12 joints make 11 segments";
+    EXPECT_EQ(attribute(dom, "data-markers3d"), 31) << "walk1's markers, all seen";
+    EXPECT_GE(attribute(dom, "data-arrows3d"), 1) << "walk1 always has a foot on a plate";
+    // Where each canvas is, as the page measured it; then what the screenshot shows there.
+    std::map<std::string, std::string> rects;
+    const std::regex canvasRect("<canvas id=\"(\\w+)\"[^>]*data-rect=\"([0-9,]+)\"");
+    for (std::sregex_iterator i(dom.begin(), dom.end(), canvasRect), end; i != end; ++i)
+        rects[(*i)[1]] = (*i)[2];
+    ASSERT_TRUE(rects.count("view3d") && rects.count("angles")) << dom.substr(0, 2000);
+    const struct {
+        const char *canvas, *colour, *what;
+        int atLeast;
+    } checks[] = {{"view3d", "#ff44ff", "markers", 40},       {"view3d", "#3cff6e", "ground reaction arrows", 20},
+                  {"view3d", "#ff5a4e", "right hip segment", 30}, {"view3d", "#4ea8ff", "left hip segment", 30},
+                  {"angles", "#ff5a4e", "right hip angle line", 100}, {"angles", "#4ea8ff", "left hip angle line", 100},
+                  {"view3d", "#00ff00", "", 0}};
+    std::string query = "python3 " SOURCE_DIR "/tests/view/count_pixels.py " + shot;
+    for (const auto& c : checks) query += " " + rects[c.canvas] + "=" + c.colour;
+    std::istringstream counts(run(query));
+    for (const auto& c : checks) {
+        long n = -1;
+        counts >> n;
+        std::printf("  %s %s: %ld pixels\n", c.canvas, c.colour, n);
+        if (c.atLeast > 0) EXPECT_GE(n, c.atLeast) << c.what << " not drawn (" << shot << ")";
+        else EXPECT_EQ(n, 0) << "pure green appears nowhere in the page's palette: the count is not blind";
+    }
 }
 
 // A bounded viewer (issue 37): 64 connections that never send a request

@@ -10,12 +10,14 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <memory>
 #include <system_error>
 #include <mutex>
@@ -236,6 +238,29 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             j << "],\"grf\":[";
             for (std::size_t s = 0; s < nf; ++s) j << (s ? "," : "") << (gait[3 * s + 2] > 0 && std::isfinite(footLoads[9 * s + 1]) ? footLoads[9 * s + 1] : 0.0);
             j << "],\"predicted\":" << (nf && gait[2] > 0 ? 1 : 0);
+            // The 3D view: the measured markers (null where missing), and each
+            // ground reaction over 20 N at its point: the plates', and the feet's when predicted.
+            j << ",\"markers\":[";
+            if (const double* markers = layout.get(*f, client::Field::Markers)) {
+                const std::size_t nm = layout.getLength(client::Field::Markers);
+                for (std::size_t k = 0; k < nm; ++k) {
+                    if (k) j << ",";
+                    if (std::isfinite(markers[k])) j << std::round(markers[k] * 1e4) / 1e4;
+                    else j << "null";
+                }
+            }
+            j << "],\"forces\":[";
+            bool anyForce = false;
+            const auto appendForce = [&](const double* load) {  // force (N), point (m)
+                if (!(std::hypot(load[0], load[1], load[2]) > 20) || !std::isfinite(load[3] + load[4] + load[5])) return;
+                j << (anyForce ? "," : "") << "[" << load[3] << "," << load[4] << "," << load[5] << "," << load[0] << "," << load[1] << "," << load[2] << "]";
+                anyForce = true;
+            };
+            if (const double* plates = layout.get(*f, client::Field::Plates))
+                for (std::size_t p = 0; p < layout.getLength(client::Field::Plates) / 9; ++p) appendForce(plates + 9 * p);
+            for (std::size_t s = 0; s < nf; ++s)
+                if (gait[3 * s + 2] > 0) appendForce(footLoads + 9 * s);
+            j << "]";
             j << ",\"soFailed\":" << ((f->flags & pipeline::kStaticOptimizationFailed) ? 1 : 0) << "}";
             feed.setFrame(j.str());
         }
@@ -267,6 +292,31 @@ void serveWebSocket(tcp::socket socket, http::request<http::string_body> request
     std::printf("rtmsk view: page disconnected after %llu frames in %.2f s (%.1f frames/s)\n", static_cast<unsigned long long>(sent),
                 seconds, seconds > 0 ? sent / seconds : 0.0);
     std::fflush(stdout);
+}
+
+// The 3D view's three.js and its orbit controls, from Debian's libjs-three
+// (no network at run time), read once at start; a file missing leaves the 3D
+// panel saying what to install.
+struct ThreeScripts {
+    std::string three, orbitControls;
+};
+ThreeScripts gThreeScripts;
+std::string readWhole(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return {};
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+void loadThreeScripts() {
+    gThreeScripts.three = readWhole(kThreeDir "/build/three.min.js");
+    gThreeScripts.orbitControls = readWhole(kThreeDir "/examples/js/controls/OrbitControls.js");
+    if (gThreeScripts.three.empty() || gThreeScripts.orbitControls.empty())
+        std::printf("rtmsk view: no 3D view: %s has no three.js (install Debian's libjs-three)\n", kThreeDir);
+}
+const std::string* findThreeScript(const std::string& path) {
+    const std::string* script = path == "/three.min.js" ? &gThreeScripts.three : path == "/OrbitControls.js" ? &gThreeScripts.orbitControls : nullptr;
+    return script && !script->empty() ? script : nullptr;
 }
 
 // Connections served at once (a thread each): more are answered 503 at
@@ -310,9 +360,23 @@ void serveConnection(std::shared_ptr<tcp::socket> held, Feed& feed) {
         if (websocket::is_upgrade(request)) return serveWebSocket(std::move(socket), std::move(request), feed);
         http::response<http::string_body> response{http::status::ok, request.version()};
         response.set(http::field::server, "rtmsk view");
-        if (request.target() == "/" || request.target() == "/index.html") {
+        const std::string target(request.target());
+        const std::string path = target.substr(0, target.find('?'));
+        if (path == "/" || path == "/index.html") {
             response.set(http::field::content_type, "text/html; charset=utf-8");
             response.body() = kViewPage;
+        } else if (const std::string* script = findThreeScript(path)) {
+            response.set(http::field::content_type, "text/javascript; charset=utf-8");
+            response.set(http::field::cache_control, "max-age=3600");
+            response.body() = *script;
+        } else if (path == "/settle") {
+            // Answered after `ms` (at most 10 s): a page that asks for it holds
+            // its load event that long, so a headless browser's --screenshot or
+            // --dump-dom shows the view live rather than just opened.
+            const std::size_t at = target.find("ms=");
+            const long ms = at == std::string::npos ? 0 : std::strtol(target.c_str() + at + 3, nullptr, 10);
+            std::this_thread::sleep_for(std::chrono::milliseconds(std::clamp(ms, 0L, 10'000L)));
+            response.result(http::status::no_content);
         } else {
             response.result(http::status::not_found);
             response.set(http::field::content_type, "text/plain");
@@ -335,6 +399,7 @@ int runView(const Flags& flags) {
     std::signal(SIGINT, onStop);
     std::signal(SIGTERM, onStop);
     std::signal(SIGPIPE, SIG_IGN);
+    loadThreeScripts();
     Feed feed;
     std::thread sampler(sampleFrames, instance, std::ref(feed));
     boost::asio::io_context io;

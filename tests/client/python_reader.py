@@ -1,11 +1,13 @@
 """Test helper: attach to a pipeline, write every frame as one line
 "sequence time q..." (full precision) until the end of the stream.
 
-    python_reader.py <instance> <output file> [hold seconds] [q | reactions | gait]
+    python_reader.py <instance> <output file> [hold seconds] [q | reactions | gait | markers]
 A positive hold makes it sleep once attached, so a test can kill it mid-run.
 With "reactions" the labels and values are the joint reactions' (9 per
 reaction, flattened) and then the knee contacts'; with "gait" the feet's
-names, and each foot's state (3) then its predicted load (9), flattened."""
+names, and each foot's state (3) then its predicted load (9), flattened; with
+"markers" the marker tasks' names, and their positions (3 each, NaN where
+missing) then the plates' loads (9 each), flattened."""
 import sys
 import time
 
@@ -24,7 +26,7 @@ while True:
             raise
         time.sleep(0.005)
 with open(path, "w") as out:
-    labels = {"q": reader.coordinates, "reactions": reader.reactions + reader.contacts, "gait": reader.feet}[field]
+    labels = {"q": reader.coordinates, "reactions": reader.reactions + reader.contacts, "gait": reader.feet, "markers": reader.markers}[field]
     out.write("labels " + " ".join(labels) + "\n")
     out.flush()
     if hold > 0:
@@ -42,6 +44,9 @@ with open(path, "w") as out:
         elif field == "reactions":
             values = list(frame.reactions.ravel()) + list(frame.contacts)
             assert frame.reactions.shape == (len(reader.reactions), 9)
+        elif field == "markers":
+            values = list(frame.markers.ravel()) + list(frame.plates.ravel())
+            assert frame.markers.shape == (len(reader.markers), 3) and frame.plates.shape[1] == 9
         else:
             values = list(frame.gait.ravel()) + list(frame.foot_loads.ravel())
             assert frame.gait.shape == (2, 3) and frame.foot_loads.shape == (2, 9)

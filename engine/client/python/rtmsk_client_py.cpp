@@ -88,6 +88,8 @@ PYBIND11_MODULE(rtmsk_client, m) {
         .def_property_readonly("qd", arrayProperty(Field::Qd))
         .def_property_readonly("qdd", arrayProperty(Field::Qdd))
         .def_property_readonly("tau", arrayProperty(Field::Tau))
+        .def_property_readonly("markers", arrayProperty(Field::Markers, 3), "the measured markers (r.markers), ground, m; NaN: missing")
+        .def_property_readonly("plates", arrayProperty(Field::Plates, 9), "as measured: force, point, torque about it, ground")
         .def_property_readonly("plate_loads", arrayProperty(Field::PlateLoads, 6))
         .def_property_readonly("joint_moment", arrayProperty(Field::JointMoment, 3))
         .def_property_readonly("joint_center", arrayProperty(Field::JointCenter, 3))

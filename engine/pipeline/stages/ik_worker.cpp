@@ -66,6 +66,7 @@ public:
                 const double* w = sensors + 4 * i;  // w, x, y, z: R_WS; NaN (missing) stays NaN
                 orientations_[i] = sensorToGround_ * Eigen::Quaterniond(w[0], w[1], w[2], w[3]).toRotationMatrix();
             }
+            std::copy(markers, markers + inLayout_.getLength(Field::Markers), outLayout_.upd(*f, Field::Markers));
             const double* plates = inLayout_.get(in, Field::Plates);
             std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
             // A marker gap filling placed counts for gaps.filled_weight of its task's weight.

@@ -171,7 +171,7 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 10;  // 10: gait events and predicted foot loads (two fields, a count)
+    static constexpr std::uint32_t kLayoutVersion = 11;  // 11: the output carries the measured markers and plates
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;
