@@ -273,7 +273,8 @@ TEST(Latency, ReportsEverySpanTheFloorAndTheRatio) {
         << o.text;
     EXPECT_LT(std::stod(reader[1]), 1000.0) << o.text;
     for (const char* run : {"pipeline_200hz", "other_200hz", "pipeline_500hz", "other_500hz"})
-        EXPECT_TRUE(fs::exists(dir / "report" / run / "end_to_end.svg")) << run;
+        test::expectLegibleSvg((dir / "report" / run / "end_to_end.svg").string(),
+                               {"floor ", "p50 ", "p99 ", "end-to-end latency per frame (us)", "frames per bin"});
     std::ofstream(dir / "replay.toml") << "[model]\nfile = \"m.osim\"\n[driver]\nplugin = \"file-replay\"\n[driver.options]\ntrc = \"walk.trc\"\n";
     const Output refused = runCommand(exe() + " latency " + (dir / "replay.toml").string() + " --rate 200 --report " + (dir / "r2").string());
     EXPECT_NE(refused.exitCode, 0);

@@ -243,7 +243,9 @@ TEST(DelayAnalysis, MeasuredDelayIsTheFiltersGroupDelayAndTheBoundsAreOrdered) {
     std::printf("measured vs analytic group delay, 1-10 Hz: worst %.1f %%\n", 100 * worstRelative);
     EXPECT_EQ(rows, 15) << "1 to 15 Hz: a quarter of 60 Hz";
     EXPECT_LT(worstRelative, 0.15);
-    EXPECT_TRUE(fs::exists(dir / "delay_analysis.svg"));
+    // The figure marks both bounds and names its axes, its labels apart (issue 36).
+    test::expectLegibleSvg((dir / "delay_analysis.svg").string(), {"lower bound", "upper bound", "real-time low-pass cut-off (Hz)",
+                                                                    "joint-moment RMSE (N m)", "delay (ms)"});
     EXPECT_NE(test::readText((dir / "delay_analysis.txt").string()).find("lower bound"), std::string::npos);
     std::smatch lower, upper;
     ASSERT_TRUE(std::regex_search(o.text, lower, std::regex("lower bound +([0-9]+) Hz")));

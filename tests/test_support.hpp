@@ -11,8 +11,10 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "multibody/model.hpp"
 #include "io/table_io.hpp"
@@ -103,6 +105,41 @@ inline std::vector<ColumnAgreement> compareColumns(const Table& reference, const
     }
     std::sort(out.begin(), out.end(), [](const ColumnAgreement& a, const ColumnAgreement& b) { return a.rms > b.rms; });
     return out;
+}
+
+// A report figure a person can read: the texts asked for are there, and no
+// two horizontal texts overlap nor leave the figure, each taken as a box of
+// 12 px sans-serif at 6.6 px a character (an average Latin glyph; the
+// figures place their labels with 7).
+inline void expectLegibleSvg(const std::string& path, const std::vector<std::string>& required) {
+    const std::string svg = readText(path);
+    ASSERT_FALSE(svg.empty()) << path;
+    std::smatch size;
+    ASSERT_TRUE(std::regex_search(svg, size, std::regex("<svg[^>]* width=\"([0-9.]+)\" height=\"([0-9.]+)\""))) << path;
+    const double width = std::stod(size[1]), height = std::stod(size[2]);
+    struct Box {
+        double a, b, top, bottom;
+        std::string text;
+    };
+    std::vector<Box> boxes;
+    std::string all;
+    const std::regex textElement("<text x=\"([-0-9.e]+)\" y=\"([-0-9.e]+)\"([^>]*)>(.*?)</text>");
+    for (std::sregex_iterator i(svg.begin(), svg.end(), textElement), end; i != end; ++i) {
+        const std::string attributes = (*i)[3], content = std::regex_replace((*i)[4].str(), std::regex("<[^>]*>"), "");
+        all += content + "\n";
+        if (attributes.find("rotate") != std::string::npos) continue;  // axis titles along the edges
+        const double x = std::stod((*i)[1]), y = std::stod((*i)[2]), w = 6.6 * static_cast<double>(content.size());
+        const double a = attributes.find("\"end\"") != std::string::npos ? x - w : attributes.find("\"middle\"") != std::string::npos ? x - w / 2 : x;
+        boxes.push_back({a, a + w, y - 10, y + 2, content});
+    }
+    for (const std::string& r : required) EXPECT_NE(all.find(r), std::string::npos) << path << ": no text '" << r << "'";
+    for (std::size_t i = 0; i < boxes.size(); ++i) {
+        EXPECT_TRUE(boxes[i].a >= 0 && boxes[i].b <= width && boxes[i].top >= 0 && boxes[i].bottom <= height)
+            << path << ": '" << boxes[i].text << "' leaves the figure";
+        for (std::size_t j = 0; j < i; ++j)
+            EXPECT_FALSE(boxes[i].a < boxes[j].b && boxes[j].a < boxes[i].b && boxes[i].top < boxes[j].bottom && boxes[j].top < boxes[i].bottom)
+                << path << ": '" << boxes[i].text << "' overlaps '" << boxes[j].text << "'";
+    }
 }
 
 }  // namespace rtmsk::test

@@ -27,6 +27,7 @@
 #include <toml++/toml.h>
 
 #include "cli.hpp"
+#include "common/svg_figure.hpp"
 #include "common/cpus.hpp"
 #include "common/error.hpp"
 #include "common/text.hpp"
@@ -152,28 +153,32 @@ void writeHistogram(const std::string& path, const RunResult& r) {
         else ++counts[static_cast<std::size_t>(std::max(0, b))];
     }
     const int most = std::max(1, *std::max_element(counts.begin(), counts.end()));
-    std::ofstream f(path);
-    const int w = 720, h = 320, left = 60, bottom = 270;
-    f << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << w << "\" height=\"" << h << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"" << left << "\" y=\"20\">end-to-end latency, " << r.config << " at "
-      << r.rate << " Hz: p50 " << e.p50 << " us, p99 " << e.p99 << " us; floor " << r.floorUs << " us (" << beyond << " frames beyond the axis)</text>\n";
-    const double bw = static_cast<double>(w - left - 20) / kBins;
+    SvgFigure svg(720, 360, 70, 40, 56, 46);
+    const auto us = [](double v) { return text::formatSignificant(v, 3) + " us"; };
+    svg.addTitleLine(0, "end-to-end latency, " + r.config + " at " + text::formatSignificant(r.rate, 4) + " Hz");
+    svg.addTitleLine(1, "p50 " + us(e.p50) + ", p99 " + us(e.p99) + ", floor " + us(r.floorUs) + "; " + std::to_string(beyond) +
+                            " frames beyond the axis (1.05 x p99.9)");
+    const double x0 = svg.getPlotLeft(), x1 = svg.getPlotRight(), y0 = svg.getPlotTop() + 44, y1 = svg.getPlotBottom();
+    const double bw = (x1 - x0) / kBins;
+    std::ostringstream bars;
     for (int b = 0; b < kBins; ++b) {
-        const double bh = 230.0 * counts[static_cast<std::size_t>(b)] / most;
-        f << "<rect x=\"" << left + b * bw << "\" y=\"" << bottom - bh << "\" width=\"" << bw * 0.9 << "\" height=\"" << bh << "\" fill=\"#4a78b0\"/>\n";
+        const double bh = (y1 - y0) * counts[static_cast<std::size_t>(b)] / most;
+        bars << "<rect x=\"" << x0 + b * bw << "\" y=\"" << y1 - bh << "\" width=\"" << bw * 0.9 << "\" height=\"" << bh << "\" fill=\"#4a78b0\"/>\n";
     }
-    auto xline = [&](double v, const char* colour, const char* label) {
-        const double x = left + v / top * (w - left - 20);
-        f << "<line x1=\"" << x << "\" y1=\"40\" x2=\"" << x << "\" y2=\"" << bottom << "\" stroke=\"" << colour << "\"/>\n<text x=\"" << x + 3
-          << "\" y=\"52\" fill=\"" << colour << "\">" << label << "</text>\n";
-    };
-    xline(r.floorUs, "#2a8a2a", "floor");
-    xline(e.p50, "#222", "p50");
-    xline(e.p99, "#b03030", "p99");
-    f << "<line x1=\"" << left << "\" y1=\"" << bottom << "\" x2=\"" << w - 20 << "\" y2=\"" << bottom << "\" stroke=\"black\"/>\n";
-    for (int t = 0; t <= 4; ++t)
-        f << "<text x=\"" << left + t * (w - left - 20) / 4.0 - 10 << "\" y=\"" << bottom + 16 << "\">" << static_cast<int>(top * t / 4) << "</text>\n";
-    f << "<text x=\"" << w / 2 - 40 << "\" y=\"" << bottom + 34 << "\">latency (us)</text>\n</svg>\n";
+    svg.addRaw(bars.str());
+    // The bounds a run is judged by: the floor (one hop's wake-up, what no layout can beat) and p99; p50 between them.
+    const auto x = [&](double v) { return x0 + v / top * (x1 - x0); };
+    svg.addMarker(x(r.floorUs), "#2a8a2a", "floor " + us(r.floorUs), true);
+    svg.addMarker(x(e.p50), "#222222", "p50 " + us(e.p50));
+    svg.addMarker(x(e.p99), "#b03030", "p99 " + us(e.p99), true);
+    svg.addLine(x0, y1, x1, y1, "black");
+    svg.addLine(x0, y0, x0, y1, "black");
+    // Ticks at round values: 1, 2 or 5 times a power of ten, about five of them.
+    const double raw = top / 5, power = std::pow(10.0, std::floor(std::log10(raw))), step = (raw / power < 1.5 ? 1 : raw / power < 3.5 ? 2 : raw / power < 7.5 ? 5 : 10) * power;
+    for (double t = 0; t <= top + 1e-9; t += step) svg.addText(x(t), y1 + 16, text::formatSignificant(t, 6), "black", "middle");
+    for (int t = 0; t <= 2; ++t) svg.addText(x0 - 6, y1 - t * (y1 - y0) / 2 + 4, std::to_string(most * t / 2), "black", "end");
+    svg.addAxisTitles("end-to-end latency per frame (us)", "frames per bin");
+    std::ofstream(path) << svg.finish();
 }
 
 // The user's file for one run: its own instance, output folder and rate, its

@@ -117,4 +117,11 @@ inline std::string formatShortest(double value) {
     return std::string(buf, r.ptr);
 }
 
+// `digits` significant digits, for labels and ticks ("%.3g": 38.1, 1.2e+03).
+inline std::string formatSignificant(double value, int digits) {
+    char buf[48];
+    std::snprintf(buf, sizeof buf, "%.*g", digits, value);
+    return buf;
+}
+
 }  // namespace rtmsk::text

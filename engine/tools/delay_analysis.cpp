@@ -12,18 +12,14 @@
 
 #include "algorithm/inverse_dynamics.hpp"
 #include "common/error.hpp"
+#include "common/svg_figure.hpp"
+#include "common/text.hpp"
 #include "signal/filters.hpp"
 #include "tools/id_tool.hpp"
 
 namespace rtmsk {
 
 namespace {
-
-std::string formatTick(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.3g", v);
-    return buf;
-}
 
 struct Segment {
     int first = 0, last = 0;  // frames, inclusive
@@ -208,8 +204,8 @@ std::string makeDelaySummary(const DelayAnalysis& a, const std::string& trialNam
          "  faster the feedback must be (the delay falls as 1/fc; the analytic column is the filter's own group delay)\n";
     std::snprintf(line, sizeof line, "  per DOF (N m, mean over cycles)   %10s %10s   %10s %10s\n", "RMSE", "aligned", "RMSE", "aligned");
     s << line;
-    std::snprintf(line, sizeof line, "  %-32s %21s   %21s\n", "", ("at " + formatTick(lower->cutoffHz) + " Hz").c_str(),
-                  ("at " + formatTick(upper->cutoffHz) + " Hz").c_str());
+    std::snprintf(line, sizeof line, "  %-32s %21s   %21s\n", "", ("at " + text::formatSignificant(lower->cutoffHz, 3) + " Hz").c_str(),
+                  ("at " + text::formatSignificant(upper->cutoffHz, 3) + " Hz").c_str());
     s << line;
     for (std::size_t k = 0; k < a.coordinates.size(); ++k) {
         std::snprintf(line, sizeof line, "  %-32s %10.2f %10.2f   %10.2f %10.2f\n", a.coordinates[k].c_str(), lower->rmsePerCoordinate[k],
@@ -232,36 +228,42 @@ void writeDelayAnalysis(const DelayAnalysis& a, const std::string& dir, const st
         for (std::size_t k = 0; k < a.coordinates.size(); ++k)
             perDof << p.cutoffHz << "," << a.coordinates[k] << "," << p.rmsePerCoordinate[k] << "," << p.alignedRmsePerCoordinate[k] << "\n";
     std::ofstream(fs::path(dir) / "delay_analysis.txt") << makeDelaySummary(a, trialName);
-    // One SVG: both RMSE curves (left axis, N m) and the delay (right axis, ms) against the cut-off.
-    const double W = 720, H = 400, L = 60, R = 60, T = 44, B = 40;
+    // One SVG: both RMSE curves (left axis, N m) and the delay (right axis, ms)
+    // against the cut-off, with the two bounds of the choice marked.
+    SvgFigure svg(760, 440, 70, 70, 60, 46);
     double maxE = 0, maxD = 0, maxF = 1;
     for (const DelayPoint& p : a.points) maxE = std::max({maxE, p.rmse, p.alignedRmse}), maxD = std::max(maxD, 1e3 * p.delaySeconds), maxF = std::max(maxF, p.cutoffHz);
     maxE = maxE > 0 ? maxE : 1, maxD = maxD > 0 ? maxD : 1;
-    const auto X = [&](double f) { return L + (f / maxF) * (W - L - R); };
+    const double x0 = svg.getPlotLeft(), x1 = svg.getPlotRight(), y0 = svg.getPlotTop() + 32, y1 = svg.getPlotBottom();
+    const auto X = [&](double f) { return x0 + (f / maxF) * (x1 - x0); };
     const auto polyline = [&](auto value, double top, const char* colour) {
         std::ostringstream s;
         s << "<polyline fill=\"none\" stroke=\"" << colour << "\" stroke-width=\"2\" points=\"";
-        for (const DelayPoint& p : a.points) s << X(p.cutoffHz) << "," << T + (1 - value(p) / top) * (H - T - B) << " ";
+        for (const DelayPoint& p : a.points) s << X(p.cutoffHz) << "," << y0 + (1 - value(p) / top) * (y1 - y0) << " ";
         s << "\"/>\n";
         return s.str();
     };
-    std::ofstream svg(fs::path(dir) / "delay_analysis.svg");
-    svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-        << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n<text x=\"" << L << "\" y=\"18\">" << trialName
-        << ": joint-moment RMSE (red), time-aligned RMSE (green), delay (blue) against the real-time cut-off</text>\n";
+    svg.addTitleLine(0, trialName + ": what the real-time filter's cut-off costs in joint moments");
+    svg.addRaw("<text x=\"" + std::to_string(x0) + "\" y=\"34\"><tspan fill=\"#d62728\">RMSE vs offline (N m)</tspan>"
+               "<tspan dx=\"16\" fill=\"#2ca02c\">time-aligned RMSE (N m)</tspan><tspan dx=\"16\" fill=\"#1f77b4\">delay (ms, right axis)</tspan></text>\n");
     for (int k = 0; k <= 4; ++k) {
-        const double y = T + k * (H - T - B) / 4;
-        svg << "<line x1=\"" << L << "\" x2=\"" << W - R << "\" y1=\"" << y << "\" y2=\"" << y << "\" stroke=\"#ddd\"/>\n"
-            << "<text x=\"4\" y=\"" << y + 4 << "\">" << formatTick(maxE * (1 - k / 4.0)) << "</text>\n<text x=\"" << W - R + 6 << "\" y=\""
-            << y + 4 << "\">" << formatTick(maxD * (1 - k / 4.0)) << "</text>\n";
+        const double y = y0 + k * (y1 - y0) / 4;
+        svg.addLine(x0, y, x1, y, "#dddddd");
+        svg.addText(x0 - 6, y + 4, text::formatSignificant(maxE * (1 - k / 4.0), 3), "black", "end");
+        svg.addText(x1 + 6, y + 4, text::formatSignificant(maxD * (1 - k / 4.0), 3));
     }
-    for (double f = 0; f <= maxF + 1e-9; f += maxF > 40 ? 10 : 5)
-        svg << "<text x=\"" << X(f) - 8 << "\" y=\"" << H - 22 << "\">" << f << "</text>\n";
-    svg << "<text x=\"" << (W / 2 - 40) << "\" y=\"" << H - 6 << "\">cut-off (Hz)</text>\n<text x=\"4\" y=\"" << T - 8
-        << "\">N m</text>\n<text x=\"" << W - R + 6 << "\" y=\"" << T - 8 << "\">ms</text>\n"
-        << polyline([](const DelayPoint& p) { return p.rmse; }, maxE, "#d62728")
-        << polyline([](const DelayPoint& p) { return p.alignedRmse; }, maxE, "#2ca02c")
-        << polyline([](const DelayPoint& p) { return 1e3 * p.delaySeconds; }, maxD, "#1f77b4") << "</svg>\n";
+    const double step = maxF > 40 ? 10 : 5;
+    for (double f = 0; f <= maxF + 1e-9; f += step) svg.addText(X(f), y1 + 16, text::formatSignificant(f, 3), "black", "middle");
+    svg.addRaw(polyline([](const DelayPoint& p) { return p.rmse; }, maxE, "#d62728") +
+               polyline([](const DelayPoint& p) { return p.alignedRmse; }, maxE, "#2ca02c") +
+               polyline([](const DelayPoint& p) { return 1e3 * p.delaySeconds; }, maxD, "#1f77b4"));
+    // The bounds (doc/analyze.md): the least time-aligned RMSE (the shape kept best) and the least RMSE.
+    if (const DelayPoint* lower = a.findLowerBound())
+        svg.addMarker(X(lower->cutoffHz), "#2ca02c", "lower bound " + text::formatSignificant(lower->cutoffHz, 3) + " Hz", true);
+    if (const DelayPoint* upper = a.findUpperBound())
+        svg.addMarker(X(upper->cutoffHz), "#d62728", "upper bound " + text::formatSignificant(upper->cutoffHz, 3) + " Hz", true);
+    svg.addAxisTitles("real-time low-pass cut-off (Hz)", "joint-moment RMSE (N m)", "delay (ms)");
+    std::ofstream(fs::path(dir) / "delay_analysis.svg") << svg.finish();
 }
 
 DelayToolRun runDelayTool(const IkSetup& setup, const DelayToolOptions& options) {
