@@ -3,6 +3,7 @@
 // JavaScript client qualisys-rt (npm) decoding our simulator, and the source
 // C3D. Plus reconnection, UDP and hostile streams.
 #include <gtest/gtest.h>
+#include <regex>
 #include <sys/socket.h>
 
 #include <atomic>
@@ -113,6 +114,39 @@ TEST(QtmParameters, QtmsOwnXmlFromTheCppSdk) {
     qtm::parseParameters(sdkFixture("General.h", "GetGeneralSettingsTest"), p, "General.h");
     EXPECT_TRUE(p.hasGeneral);
     EXPECT_GT(p.frequency, 0);
+}
+
+// Every parameter document of the SDK's fixtures (issue 36): what QTM sends
+// (QTM_Parameters_Ver_*, with components the driver never asks for: 6D,
+// analog, calibration, eye trackers, gaze, images, skeletons) is read without
+// a complaint; what a client sends QTM (QTM_Settings) is refused, naming it.
+TEST(QtmParameters, EveryFixtureOfTheCppSdkIsReadOrRefusedByItsRoot) {
+    int read = 0, refused = 0;
+    const std::regex declaration("inline const char\\* (\\w+) *=");
+    for (const auto& entry : std::filesystem::directory_iterator(test::data("devices/qualisys/cpp_sdk_test_data"))) {
+        if (entry.path().extension() != ".h") continue;
+        const std::string header = entry.path().filename().string(), text = test::readText(entry.path().string());
+        for (std::sregex_iterator i(text.begin(), text.end(), declaration), end; i != end; ++i) {
+            const std::string name = (*i)[1], xml = sdkFixture(header, name);
+            SCOPED_TRACE(header + " " + name);
+            qtm::Parameters p;
+            if (xml.find("<QTM_Parameters_Ver_") != std::string::npos) {
+                EXPECT_NO_THROW(qtm::parseParameters(xml, p, header));
+                ++read;
+            } else {
+                try {
+                    qtm::parseParameters(xml, p, header);
+                    ADD_FAILURE() << "accepted as parameters";
+                } catch (const std::exception& e) {
+                    EXPECT_NE(std::string(e.what()).find("not <QTM_Parameters_Ver_...>"), std::string::npos) << e.what();
+                }
+                ++refused;
+            }
+        }
+    }
+    std::printf("%d parameter documents read, %d settings documents refused\n", read, refused);
+    EXPECT_GE(read, 9);
+    EXPECT_GE(refused, 10);
 }
 
 TEST(QtmParameters, BrokenXmlIsRefusedNamingTheElement) {
