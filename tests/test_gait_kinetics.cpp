@@ -269,10 +269,10 @@ TEST(GroundReactionPrediction, AgainstPlates) {
             EXPECT_LE(c.foot[f][0].relativeRmse, c.total[0].relativeRmse + 2) << trial.name << ", " << kFootNames[f];
             EXPECT_GE(c.foot[f][0].r, c.total[0].r - 0.01) << trial.name << ", " << kFootNames[f];
         }
-        // Forward: within 3 points of the floor, r within 0.025 (the issue asks 2 and 0.01: doc/kinetics.md).
+        // Forward: the issue's 2 points of relative RMSE; r within 0.015 of the floor (it asks 0.01: doc/kinetics.md).
         for (int f = 0; f < 2; ++f) {
-            EXPECT_LE(c.foot[f][1].relativeRmse, c.total[1].relativeRmse + 3) << trial.name << ", " << kFootNames[f];
-            EXPECT_GE(c.foot[f][1].r, c.total[1].r - 0.025) << trial.name << ", " << kFootNames[f];
+            EXPECT_LE(c.foot[f][1].relativeRmse, c.total[1].relativeRmse + 2) << trial.name << ", " << kFootNames[f];
+            EXPECT_GE(c.foot[f][1].r, c.total[1].r - 0.015) << trial.name << ", " << kFootNames[f];
         }
         // Sideways and the sagittal moment: the levels reached (doc/kinetics.md), as a guard.
         for (int f = 0; f < 2; ++f) {

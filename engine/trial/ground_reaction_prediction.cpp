@@ -98,6 +98,11 @@ void calcFootprintAxes(const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, 
 
 constexpr double kBehindHeelM = 0.03, kBeyondToeM = 0.07, kHalfWidthM = 0.05;
 constexpr double kMinLeverM = 0.15;  // the double support's lever below which the moment balance is not used
+// Where the feet's forward forces point in double support: 0.2 m above the
+// mass centre. Of 0, 0.1, 0.2, 0.3, 0.5 and 1 m on walk1 and Moco's walk
+// (doc/kinetics.md), 0.2 m kept every foot's forward RMSE within 2 points of
+// the floor; 0 m (the mass centre itself) lost 2.6 on Moco's left foot.
+constexpr double kVirtualPivotAboveMassCentreM = 0.2;
 
 }  // namespace
 
@@ -172,13 +177,14 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
     }
     trailUp = std::clamp(trailUp, 0.0, std::max(totalUp, 0.0));
     const auto leanOf = [&](const Eigen::Vector3d& p) {
-        Eigen::Vector3d d = massCenter - p;
+        Eigen::Vector3d d = massCenter + kVirtualPivotAboveMassCentreM * up - p;
         const double h = d.dot(up);
         d -= h * up;
         return h > 0.1 ? Eigen::Vector3d(d / h) : Eigen::Vector3d::Zero();
     };
-    // Forward, each foot's force points at the mass centre (the legs push
-    // along themselves), the remainder of the total shared as the vertical
+    // Forward, each foot's force points at a virtual pivot above the mass
+    // centre (Maus et al. 2010: walking's ground reactions intersect near a
+    // point above it), the remainder of the total shared as the vertical
     // is; sideways (a small force the lean overstates), the total shared as
     // the vertical is.
     const Eigen::Vector3d lateral = forward.cross(up);
