@@ -186,6 +186,44 @@ TEST(SetupPaths, ErrorsTableIsNamedAfterTheMotionWithoutDoublingIk) {
     fs::remove_all(dir);
 }
 
+// Issue 34: events (and predicted loads) straight from a trial's markers: IK
+// first, then the same events as from that IK's motion written by rtmsk ik.
+TEST(Events, FromATrialsMarkersAsFromItsIk) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_events_" + std::to_string(getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+    const std::string m = data("opensim-core/OpenSim/Examples/Moco/example3DWalking/");
+    const std::string trial = " --model " + m + "subject_walk_scaled.osim", tasks = " --tasks " + m + "ik_tasks_walk.xml";
+    Output o = runCommand(exe() + " ik --quiet" + trial + " --trc " + m + "markers_walk.trc" + tasks + " --out " + (dir / "walk_ik.mot").string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    o = runCommand(exe() + " events --quiet" + trial + " --coordinates " + (dir / "walk_ik.mot").string() + " --out " + (dir / "from_ik.txt").string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    o = runCommand(exe() + " events --quiet" + trial + " --trc " + m + "markers_walk.trc" + tasks + " --compare " + m + "grf_walk.xml --out " +
+                   (dir / "from_markers.txt").string());
+    ASSERT_EQ(o.exitCode, 0) << o.text;
+    EXPECT_NE(o.text.find("IK of " + m + "markers_walk.trc: 238 frames"), std::string::npos) << o.text;
+    EXPECT_NE(o.text.find("6 plate events, 6 matched"), std::string::npos) << o.text;
+    // The motion file rounds the coordinates (8 digits): the event times agree to a microsecond.
+    std::istringstream a(readText((dir / "from_ik.txt").string())), b(readText((dir / "from_markers.txt").string()));
+    std::string la, lb;
+    int events = 0;
+    std::getline(a, la), std::getline(b, lb);
+    EXPECT_EQ(la, lb);
+    while (std::getline(a, la)) {
+        ASSERT_TRUE(std::getline(b, lb)) << "fewer events from the markers";
+        std::istringstream ra(la), rb(lb);
+        double ta = 0, tb = 0;
+        std::string fa, fb, ea, eb;
+        ra >> ta >> fa >> ea, rb >> tb >> fb >> eb;
+        EXPECT_NEAR(ta, tb, 1e-6) << la << " / " << lb;
+        EXPECT_EQ(fa + ea, fb + eb);
+        ++events;
+    }
+    EXPECT_FALSE(std::getline(b, lb)) << "more events from the markers";
+    EXPECT_EQ(events, 8);
+    fs::remove_all(dir);
+}
+
 // rtmsk doctor reports every section and exits 1 exactly when it found a
 // blocking problem; two spinning stages pinned to one core is one.
 TEST(Doctor, ChecksThePcAndRefusesSpinningStagesSharingACore) {

@@ -1,5 +1,6 @@
 // rtmsk events and rtmsk grf: gait events, and ground reactions predicted
 // from kinematics, offline (tools/grf_prediction_tool.hpp).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -7,18 +8,58 @@
 #include "common/error.hpp"
 #include "common/text.hpp"
 #include "io/table_io.hpp"
+#include "parsers/setup/ik_setup.hpp"
 #include "tools/grf_prediction_tool.hpp"
+#include "tools/ik_tool.hpp"
 #include "tools/tool_support.hpp"
 
 namespace rtmsk::cli {
 
 namespace {
 
+// A trial's markers (--trc, or --c3d without --coordinates): solved by IK
+// first, as rtmsk ik would with the same flags, what it could not solve said.
+Table solveMarkerTrial(const Flags& flags, GrfPredictionOptions& o) {
+    IkSetup setup;
+    setup.modelFile = o.modelFile;
+    setup.markerFile = flags.get("trc");
+    if (flags.has("tasks")) setup.tasks = readIkTaskSet(flags.get("tasks"));
+    setup.timeRange = parseTimeRange(flags);
+    IkToolOptions options;
+    if (!flags.has("trc")) options.c3d = getC3dInputOptions(flags);
+    const std::string trial = flags.has("trc") ? flags.get("trc") : flags.get("c3d");
+    const bool quiet = flags.has("quiet");
+    ProgressBar bar("ik");
+    if (!quiet) options.progress = [&](int d, int t) { bar.update(d, t); };
+    const IkToolRun ik = runIkTool(setup, options);
+    if (!quiet) bar.finish();
+    printWarnings(ik.warnings, quiet);
+    const IkTrialResult& r = ik.result;
+    const int invalid = r.countInvalid();
+    std::printf("IK of %s: %d frames, marker RMS %.1f mm (median frame)%s\n", trial.c_str(), r.getNumFrames(),
+                r.getNumFrames() ? 1e3 * [&] {
+                    std::vector<double> v(r.rmsError.data(), r.rmsError.data() + r.rmsError.size());
+                    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+                    return v[v.size() / 2];
+                }() : 0.0,
+                invalid ? ("; " + std::to_string(invalid) + " frames with too few markers (their poses are guesses)").c_str() : "");
+    for (const CoordinateAtBound& b : findCoordinatesAtBounds(ik.model, r))
+        std::printf("AT A BOUND: %s sits at its %s bound in %.0f %% of the valid frames: its events and loads follow the model, not the subject\n",
+                    ik.model.coordinates[static_cast<std::size_t>(b.coordinate)].name.c_str(), b.upper ? "upper" : "lower", 100 * b.fraction);
+    o.coordinatesFile = trial + " (IK)";
+    o.coordinateSources = ik.inputs;
+    return makeIkMotionTable(ik.model, r);
+}
+
 GrfPredictionOptions getPredictionOptions(const Flags& flags) {
-    if (!flags.has("model") || !flags.has("coordinates")) throw Error("give --model <m.osim> and --coordinates <ik.mot> (any IK result: markers or IMUs)");
+    const bool fromMarkers = !flags.has("coordinates") && (flags.has("trc") || flags.has("c3d"));
+    if (!flags.has("model") || !(flags.has("coordinates") || fromMarkers))
+        throw Error("give --model <m.osim> and --coordinates <ik.mot> (any IK result: markers or IMUs), or a trial's markers: --trc or --c3d");
+    if (flags.has("coordinates") && flags.has("trc")) throw Error("give --coordinates <ik.mot> or --trc <markers.trc>, not both");
     GrfPredictionOptions o;
     o.modelFile = flags.get("model");
     o.coordinatesFile = flags.get("coordinates");
+    if (fromMarkers) o.coordinates = solveMarkerTrial(flags, o);
     if (flags.has("cutoff")) o.cutoffHz = getNumber(flags, "cutoff", -1, 1000);
     o.timeRange = parseTimeRange(flags);
     o.eventSource = parseGaitEventSource(flags.get("method", "zeni"));
@@ -91,7 +132,7 @@ int runGrf(const Flags& flags) {
                 1e6 * run.secondsPerFrame);
     if (hasPlates(flags)) {
         const MeasuredGroundReactions plates = readPlates(flags, run, o);
-        Table coordinates = readTable(o.coordinatesFile);
+        const Table coordinates = o.coordinates ? *o.coordinates : readTable(o.coordinatesFile);
         const GrfComparison c = compareWithPlates(run, plates, coordinates, o.cutoffHz);
         std::fputs(formatGrfComparison(c, "predicted against " + plates.description).c_str(), stdout);
     }

@@ -162,15 +162,19 @@ std::vector<CommandSpec> makeCommands() {
          1},
         {"events", "gait events (heel strike, toe off) from kinematics, checked against plates",
          {"events --model <m.osim> --coordinates <ik.mot> [--method zeni|velocity|gyro] [--causal] [--out events.txt]",
+          "events --model <m.osim> (--trc <markers.trc> | --c3d <trial.c3d> [--axes x,z,-y]) [--tasks <ik_tasks.xml>] [options]",
           "events ... (--compare <external_loads.xml> | --c3d <trial.c3d> [--axes x,z,-y]) [--threshold 20]"},
          "Finds each foot's heel strikes and toe offs in an IK result (from markers or IMUs) by the model's own feet: zeni "
          "(Zeni et al. 2008: the heel's most forward and the toe's most backward position relative to the pelvis; the default), "
          "velocity (O'Connor et al. 2007: the foot centre's vertical velocity) or gyro (Aminian et al. 2002: the shank's "
-         "sagittal angular velocity, as a shank gyroscope measures it). --causal runs the live detector frame by frame and "
+         "sagittal angular velocity, as a shank gyroscope measures it). A trial's markers (--trc, or a C3D without "
+         "--coordinates) are solved by IK first, as rtmsk ik would. --causal runs the live detector frame by frame and "
          "states each event's latency. With plates, compares with their threshold crossings. Writes a table: time, foot, "
          "event, source, latency (doc/kinetics.md).",
          {{"model", "<m.osim>", "the model the coordinates belong to (feet: calcn_r and calcn_l)"},
           {"coordinates", "<ik.mot>", "an IK result"},
+          {"trc", "<markers.trc>", "a trial's markers instead: solved by IK first"},
+          {"tasks", "<xml>", "with markers: the IKTaskSet (default: every marker in both model and trial, weight 1)"},
           {"method", "<name>", "zeni, velocity or gyro (default zeni)"},
           {"causal", nullptr, "the live (causal) detector, frame by frame, with each event's latency (zeni)"},
           {"cutoff", "<Hz>", "low-pass of the coordinates before the detector (default 6; -1: none)"},
@@ -186,6 +190,7 @@ std::vector<CommandSpec> makeCommands() {
          0},
         {"grf", "ground reactions predicted from kinematics alone, checked against plates",
          {"grf --model <m.osim> --coordinates <ik.mot> --out <predicted_grf.mot> [--mass kg] [--method zeni]",
+          "grf --model <m.osim> (--trc <markers.trc> | --c3d <trial.c3d> [--axes x,z,-y]) [--tasks <ik_tasks.xml>] [options]",
           "grf ... (--compare <external_loads.xml> | --c3d <trial.c3d> [--axes x,z,-y])"},
          "Predicts each foot's ground reaction (force, centre of pressure, free moment) from an IK result: the total from the "
          "model's own dynamics (the root's load in inverse dynamics without external loads: the exact Newton-Euler sum), split "
@@ -193,9 +198,12 @@ std::vector<CommandSpec> makeCommands() {
          "finds them. Writes OpenSim's GRF .mot, <out>_external_loads.xml (applying it to calcn_r and calcn_l: rtmsk id and "
          "OpenSim accept it) and <out>_events.txt. With plates, prints the comparison of doc/kinetics.md: per foot and "
          "component r and RMSE, the total against the plates' sum, centre of pressure, events, and the joint moments of ID "
-         "with predicted against measured loads.",
+         "with predicted against measured loads. A trial's markers (--trc, or a C3D without --coordinates) are solved by IK "
+         "first.",
          {{"model", "<m.osim>", "the model the coordinates belong to (a free root, feet calcn_r and calcn_l)"},
           {"coordinates", "<ik.mot>", "an IK result"},
+          {"trc", "<markers.trc>", "a trial's markers instead: solved by IK first"},
+          {"tasks", "<xml>", "with markers: the IKTaskSet (default: every marker in both model and trial, weight 1)"},
           {"out", "<predicted_grf.mot>", "the GRF file; its ExternalLoads and events beside it"},
           {"cutoff", "<Hz>", "low-pass of the coordinates before differentiation, as rtmsk id (default 6)"},
           kTimeRange,

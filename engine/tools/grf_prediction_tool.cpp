@@ -45,8 +45,10 @@ GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& o) {
     if (o.massKg > 0) scaleModelMass(run.model, o.massKg, run.warnings);
     run.feet = findGaitFeet(model);
     const int root = o.predict ? findFreeRootJoint(model) : -1;
-    run.inputs = {o.modelFile, o.coordinatesFile};
-    const Table coordinates = readTable(o.coordinatesFile);
+    run.inputs = {o.modelFile};
+    if (o.coordinates) run.inputs.insert(run.inputs.end(), o.coordinateSources.begin(), o.coordinateSources.end());
+    else run.inputs.push_back(o.coordinatesFile);
+    const Table coordinates = o.coordinates ? *o.coordinates : readTable(o.coordinatesFile);
     coordinates.requireIncreasingTime();
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, o.cutoffHz, o.coordinatesFile, &run.warnings);
     std::vector<double> times;

@@ -29,6 +29,10 @@ namespace rtmsk {
 
 struct GrfPredictionOptions {
     std::string modelFile, coordinatesFile;
+    // The coordinates themselves (an IK just solved from a trial's markers);
+    // coordinatesFile then names them in messages. Unset: read coordinatesFile.
+    std::optional<Table> coordinates;
+    std::vector<std::string> coordinateSources;  // the files they were solved from (inputs no output may overwrite)
     double cutoffHz = 6;  // the coordinates' low-pass before differentiation, as rtmsk id's (negative: none)
     std::optional<std::pair<double, double>> timeRange;
     GaitEventSource eventSource = GaitEventSource::Zeni;
