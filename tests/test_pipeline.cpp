@@ -1109,6 +1109,11 @@ TEST(PipelineTop, ShowsARunningPipelineAndSaysWhenNoneRuns) {
         EXPECT_TRUE(pidOf(stage) == pidOf("ik0") || pidOf(stage) == pidOf("ik1")) << stage << "\n" << topOutput;
     EXPECT_NE(pidOf("recorder"), "none") << topOutput;
     EXPECT_NE(pidOf("dynamics"), pidOf("recorder")) << topOutput;
+    // Issue 36: the recorder hands nothing on ("-", never "frames out 0" as if a fault), and a span a file
+    // replay never has (scheduled_to_arrived) is named once as always 0 instead of a row of zeros.
+    EXPECT_TRUE(std::regex_search(topOutput, std::regex("\n  recorder +[0-9]+ +- "))) << topOutput;
+    EXPECT_NE(topOutput.find("(always 0 in this run: scheduled_to_arrived"), std::string::npos) << topOutput;
+    EXPECT_FALSE(std::regex_search(topOutput, std::regex("\n  scheduled_to_arrived +0"))) << topOutput;
     // The newest frame's loads: the hip's reaction (a few hundred to a few thousand newtons in walking) and the knee's compartments.
     ASSERT_TRUE(std::regex_search(topOutput, m, std::regex("hip_r_on_femur_r_in_ground +([0-9]+) "))) << topOutput;
     EXPECT_GT(std::stod(m[1]), 100.0) << topOutput;

@@ -342,6 +342,31 @@ TEST(ScaleCommand, RunsTheSetupAndReportsWhatItDid) {
     EXPECT_NE(missing.text.find("none.xml: cannot open file"), std::string::npos) << missing.text;
 }
 
+// Issue 36: a setup as OpenSim's GUI writes it, its <model_file> Unassigned,
+// runs with --model supplying the generic model (it was refused: "no
+// <model_file> in <GenericModelMaker>").
+TEST(ScaleCommand, AnUnassignedModelFileIsSuppliedByModel) {
+    const fs::path out = freshDir("unassigned");
+    std::string setup = test::readText(data(kCaseQ + "subject01_Setup_Scale.xml"));
+    const auto replaceAll = [&](const std::string& from, const std::string& to) {
+        for (std::size_t at = setup.find(from); at != std::string::npos; at = setup.find(from, at + to.size())) setup.replace(at, from.size(), to);
+    };
+    replaceAll("<model_file> gait2354_simbody.osim </model_file>", "<model_file>Unassigned</model_file>");
+    // The setup now lives elsewhere: its other inputs by their full paths.
+    replaceAll("<marker_set_file> gait2354_Scale_MarkerSet.xml", "<marker_set_file> " + data(kCaseQ + "gait2354_Scale_MarkerSet.xml"));
+    replaceAll("<marker_file> subject01_static.trc", "<marker_file> " + data(kCaseQ + "subject01_static.trc"));
+    ASSERT_NE(setup.find("<model_file>Unassigned</model_file>"), std::string::npos);
+    std::ofstream(out / "gui_setup.xml") << setup;
+    const auto refused = test::runCommand(std::string(RTMSK_EXE) + " scale --setup " + (out / "gui_setup.xml").string() + " --out-dir " + out.string());
+    EXPECT_NE(refused.exitCode, 0);
+    EXPECT_NE(refused.text.find("--model"), std::string::npos) << "the refusal says what supplies the model: " << refused.text;
+    const auto r = test::runCommand(std::string(RTMSK_EXE) + " scale --setup " + (out / "gui_setup.xml").string() + " --model " +
+                                    data(kCaseQ + "gait2354_simbody.osim") + " --out-dir " + out.string());
+    EXPECT_EQ(r.exitCode, 0) << r.text;
+    EXPECT_NE(r.text.find("-> 72.600 kg"), std::string::npos) << r.text;
+    EXPECT_TRUE(fs::exists(out / "subject01_simbody.osim"));
+}
+
 TEST(ScaleSetupErrors, NameTheFileAndTheProblem) {
     const fs::path dir = freshDir("errors");
     const fs::path bad = dir / "bad_scale.xml";
