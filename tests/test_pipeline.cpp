@@ -589,6 +589,81 @@ TEST(PipelineKinetics, PredictedLoadsFeedInverseDynamicsAndFollowThePlates) {
 // run offline, frame by frame, on the pipeline's own motion (q, q', q'' as
 // recorded). With the state not carried, each move would restart the
 // detector (a foot's stance unknown again, its load on the lower foot).
+// loads.source = "auto" (issue 34): walk1 with only its right plate applied.
+// The right foot stays on its plate: wherever it is not predicted, the right
+// leg's moments equal those of the run with both plates (the leg's ID sees
+// the same loads). The left foot, on no plate, is predicted in its stance:
+// what the total leaves after the right plate, so the root carries no force
+// then, and its leg's moments come nearer the two-plate run's than with every
+// foot predicted.
+TEST(PipelineKinetics, AutoPredictsOnlyTheFootNoPlateCarries) {
+    const auto run = [&](const std::string& name, const std::string& loads, bool rightPlateOnly) {
+        const std::string dir = tempDir("kinetics_" + name);
+        std::string text = readText(writeConfig(dir, "ka" + name + std::to_string(getpid()), 2, "0"));
+        if (rightPlateOnly) {
+            std::string xml = readText(data(kGait + "subject01_walk1_grf.xml"));
+            const auto a = xml.find("<ExternalForce name=\"ExternalForce_2\">"), b = xml.find("</ExternalForce>", a) + 16;
+            xml.erase(a, b - a);
+            xml.replace(xml.find("<datafile> subject01_walk1_grf.mot"), 34, "<datafile> " + data(kGait + "subject01_walk1_grf.mot"));
+            std::ofstream(dir + "/right_plate.xml") << xml;
+            text.replace(text.find(data(kGait + "subject01_walk1_grf.xml")), data(kGait + "subject01_walk1_grf.xml").size(), dir + "/right_plate.xml");
+            const std::string bothBodies = "bodies = [\"calcn_r\", \"calcn_l\"]";
+            text.replace(text.find(bothBodies), bothBodies.size(), "bodies = [\"calcn_r\"]");
+        }
+        text.replace(text.find("[loads]\n"), 8, "[loads]\n" + loads);
+        std::ofstream(dir + "/pipeline.toml") << text;
+        const RunResult r = runPipeline(dir + "/pipeline.toml");
+        EXPECT_EQ(r.exitCode, 0) << r.output;
+        return dir + "/out/";
+    };
+    const std::string both = run("both", "", false), automatic = run("auto", "source = \"auto\"\n", true),
+                      predicted = run("predicted", "source = \"predicted\"\n", false);
+    const Table tauBoth = readTable(both + "tau.sto"), tauAuto = readTable(automatic + "tau.sto"), tauPredicted = readTable(predicted + "tau.sto");
+    const Table gait = readTable(automatic + "gait.sto"), grf = readTable(automatic + "predicted_grf.mot");
+    ASSERT_EQ(tauBoth.time.size(), tauAuto.time.size());
+    ASSERT_EQ(tauBoth.time.size(), tauPredicted.time.size());
+    ASSERT_EQ(gait.time.size(), tauAuto.time.size());
+    const int rightPredicted = gait.requireColumn("right_predicted", "gait.sto"), leftPredicted = gait.requireColumn("left_predicted", "gait.sto");
+    const Model model = loadOsimModel(data(kCaseJ.model));
+    double weight = 0;
+    for (const Body& b : model.bodies) weight += b.mass * 9.80665;
+    int rightOnPlate = 0, leftAlone = 0, leftFrames = 0;
+    double worstRight = 0, worstRoot = 0, autoLeft = 0, predictedLeft = 0;
+    for (Eigen::Index k = 0; k < tauAuto.time.size(); ++k) {
+        if (gait.data(k, rightPredicted) == 0) {
+            ++rightOnPlate;
+            for (const char* c : {"hip_flexion_r_moment", "hip_adduction_r_moment", "knee_angle_r_moment", "ankle_angle_r_moment"}) {
+                const int col = tauAuto.requireColumn(c, "tau.sto");
+                worstRight = std::max(worstRight, std::abs(tauAuto.data(k, col) - tauBoth.data(k, col)));
+            }
+        }
+        const double leftLoad = grf.data(k, grf.requireColumn("ground_force_l_vy", "predicted_grf.mot"));
+        if (gait.data(k, leftPredicted) == 1 && gait.data(k, rightPredicted) == 0 && leftLoad > 20) {  // the rest of the total, all of it
+            ++leftAlone;
+            for (const char* c : {"pelvis_tx_force", "pelvis_ty_force", "pelvis_tz_force"})
+                worstRoot = std::max(worstRoot, std::abs(tauAuto.data(k, tauAuto.requireColumn(c, "tau.sto"))));
+        }
+        if (gait.data(k, leftPredicted) == 1) {
+            ++leftFrames;
+            for (const char* c : {"hip_flexion_l_moment", "knee_angle_l_moment", "ankle_angle_l_moment"}) {
+                const int col = tauAuto.requireColumn(c, "tau.sto");
+                autoLeft += std::pow(tauAuto.data(k, col) - tauBoth.data(k, col), 2);
+                predictedLeft += std::pow(tauPredicted.data(k, col) - tauBoth.data(k, col), 2);
+            }
+        }
+    }
+    autoLeft = std::sqrt(autoLeft / (3.0 * std::max(1, leftFrames))), predictedLeft = std::sqrt(predictedLeft / (3.0 * std::max(1, leftFrames)));
+    std::printf("auto: right leg on its plate in %d frames (worst moment difference %.2e N m); left foot predicted in %d frames, beside the "
+                "right plate in %d (root force %.2e N); left leg RMSE against both plates %.1f N m (every foot predicted: %.1f)\n",
+                rightOnPlate, worstRight, leftFrames, leftAlone, worstRoot, autoLeft, predictedLeft);
+    EXPECT_GT(rightOnPlate, 50);
+    EXPECT_LT(worstRight, 1e-3) << "N m; tau.sto holds 8 significant digits";
+    EXPECT_GT(leftAlone, 30) << "the left foot's stance beside the right plate, carrying it or not";
+    EXPECT_LT(worstRoot, 1e-6 * weight);
+    EXPECT_GT(leftFrames, 30);
+    EXPECT_LE(autoLeft, predictedLeft);
+}
+
 TEST(PipelineKinetics, TheGaitStateMovesWithTheBatonAndLiveEqualsOffline) {
     const std::string dir = tempDir("kinetics_baton");
     const auto countMoves = [](const std::string& output) {
@@ -764,9 +839,11 @@ TEST(PipelineAllocations, NoProcessAllocatesAfterWarmUp) {
                         "[muscles]\nenabled = true\nreserves = \"" + reserves + "\"\n[joint_reactions]\njoints = \"all\"\n"
                         "knee_contact = [\"knee_r\", \"knee_l\"]\n[gaps]\nfill = true\n[layout]\nprocesses = " + l.processes + "\n",
                         "subject01_walk1.trc", 1024, PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\nmax_frames = \"1800\"\n");
-        {  // the loads predicted from the kinematics (with the gait events), in every process that applies them
+        {  // the loads predicted from the kinematics (with the gait events), in every process that applies them;
+           // in the one-worker chain and the handed-over layout beside the plates ("auto")
             std::string text = readText(config);
-            text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+            const bool beside = l.workers == 1 || l.handedOver;
+            text.replace(text.find("[loads]\n"), 8, std::string("[loads]\nsource = \"") + (beside ? "auto" : "predicted") + "\"\n");
             std::ofstream(config) << text;
         }
         setenv("LD_PRELOAD", RTMSK_ALLOC_PROBE, 1);

@@ -516,11 +516,12 @@ class HostileDriver : public ::testing::TestWithParam<DriverFault> {};
 TEST_P(HostileDriver, BadOutputIsCountedAndTheRunCompletes) {
     const DriverFault f = GetParam();
     const std::string dir = tempDir(std::string("hostile_") + f.fault);
-    // With the newer analyses on: gap filling, and the loads predicted from the kinematics (with the gait events).
+    // With the newer analyses on: gap filling, and the loads predicted from the kinematics beside the (hostile) plates
+    // ("auto": the plates applied, a foot none carries predicted; with the gait events).
     const std::string config = writeConfig(dir, "rx" + std::to_string(getpid()) + f.fault, 1, "0", "[gaps]\nfill = true\n", "subject01_walk1.trc",
                                            1024, kHostile, hostile(f.fault));
     std::string text = readText(config);
-    text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
+    text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"auto\"\n");
     std::ofstream(config) << text;
     const RunResult run = runPipeline(config);
     ASSERT_EQ(run.exitCode, 0) << run.output;

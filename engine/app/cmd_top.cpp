@@ -93,7 +93,9 @@ void printLatestGait(const std::string& instance, std::optional<client::Reader>&
         if (!f) f = reader->waitNext(std::chrono::milliseconds(200));
         if (!f || (f->flags & kEndOfStream)) return;
         const double *g = reader->getLayout().get(*f, Field::Gait), *loads = reader->getLayout().get(*f, Field::FootLoads);
-        std::printf("\n  gait at t = %.3f s%s\n", f->time, g[2] ? " (loads predicted from the kinematics)" : "");
+        bool anyPredicted = false;
+        for (std::size_t s = 0; s < l.feet.size(); ++s) anyPredicted = anyPredicted || g[3 * s + 2] > 0;
+        std::printf("\n  gait at t = %.3f s%s\n", f->time, anyPredicted ? " (loads predicted from the kinematics where a foot says so)" : "");
         for (std::size_t s = 0; s < l.feet.size(); ++s) {
             const double stance = g[3 * s], since = g[3 * s + 1];
             char state[64] = "not yet known (no event seen)", load[48] = "";

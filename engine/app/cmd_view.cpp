@@ -237,7 +237,9 @@ void sampleFrames(const std::string& instance, Feed& feed) {
             for (std::size_t s = 0; s < nf; ++s) j << (s ? "," : "") << gait[3 * s];
             j << "],\"grf\":[";
             for (std::size_t s = 0; s < nf; ++s) j << (s ? "," : "") << (gait[3 * s + 2] > 0 && std::isfinite(footLoads[9 * s + 1]) ? footLoads[9 * s + 1] : 0.0);
-            j << "],\"predicted\":" << (nf && gait[2] > 0 ? 1 : 0);
+            bool anyPredicted = false;  // all feet with loads.source = "predicted"; with "auto" those no plate carries
+            for (std::size_t s = 0; s < nf; ++s) anyPredicted = anyPredicted || gait[3 * s + 2] > 0;
+            j << "],\"predicted\":" << (anyPredicted ? 1 : 0);
             // The 3D view: the measured markers (null where missing), and each
             // ground reaction over 20 N at its point: the plates', and the feet's when predicted.
             j << ",\"markers\":[";

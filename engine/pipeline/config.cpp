@@ -207,7 +207,8 @@ void readLoads(ConfigReader& r, LoadsSection& s) {
     std::string source = "plates";
     r.text("loads.source", source);
     if (source == "predicted") s.predicted = true;
-    else if (source != "plates") r.refuse("loads.source", "must be \"plates\" or \"predicted\", not \"" + source + "\"");
+    else if (source == "auto") s.predictedBesidePlates = true;
+    else if (source != "plates") r.refuse("loads.source", "must be \"plates\", \"predicted\" or \"auto\", not \"" + source + "\"");
 }
 
 void readGait(ConfigReader& r, GaitSection& s) {
@@ -354,7 +355,7 @@ PipelineConfig readPipelineConfig(const std::string& path, std::vector<std::stri
     if (c.jointReactions.enabled && !c.muscles.enabled)
         r.refuse("joint_reactions.joints", "needs [muscles] enabled = true: the reactions apply static optimisation's forces");
     readGait(r, c.gait);
-    if (c.loads.predicted) c.gait.events = true;  // the split needs the events
+    if (c.loads.predictsAny()) c.gait.events = true;  // the split needs the events
     readGaps(r, c.gaps);
     readImu(r, c.imu);
     readOutput(r, c.output);

@@ -79,12 +79,17 @@ struct LoadsSection {
     // load is predicted from the kinematics (trial/ground_reaction_prediction.hpp)
     // at the gait events, and feeds ID, the muscles and the joint reactions.
     bool predicted = false;
+    // loads.source = "auto": the plates are applied, and a foot in stance
+    // that no loaded plate carries gets a predicted load (what the total
+    // leaves after the plates; the split's when no foot is on a plate).
+    bool predictedBesidePlates = false;
+    bool predictsAny() const { return predicted || predictedBesidePlates; }
 };
 
 // [gait]: gait events in the frames (trial/gait_events.hpp), found by the
 // dynamics stage from the model's feet, causally (CausalZeniDetector).
 struct GaitSection {
-    bool events = false;  // gait.events = "zeni" (on; loads.source = "predicted" turns it on too) or "off"
+    bool events = false;  // gait.events = "zeni" (on; loads.source = "predicted" or "auto" turns it on too) or "off"
 };
 
 // [muscles]: static optimisation after inverse dynamics, each frame.

@@ -33,7 +33,7 @@ void describeConfig(PipelineConfig& c, Field&& field) {
     field(c.ik.tasksFile), field(c.ik.workers), field(c.ik.deadlineMs), field(c.ik.minMarkers);
     field(c.filter.cutoffHz);
     field(c.driver.plugin), field(c.driver.options);
-    field(c.loads.bodies), field(c.loads.autoBodies), field(c.loads.minLoadN), field(c.loads.predicted), field(c.gait.events);
+    field(c.loads.bodies), field(c.loads.autoBodies), field(c.loads.minLoadN), field(c.loads.predicted), field(c.loads.predictedBesidePlates), field(c.gait.events);
     StaticOptimizationSettings& so = c.muscles.solver;
     field(c.muscles.enabled), field(c.muscles.reservesFile), field(so.activationExponent), field(so.useMusclePhysiology), field(so.maxIterations),
         field(so.tolerance);
@@ -232,10 +232,10 @@ RunPlan makeRunPlan(const PipelineConfig& c, bool quiet, bool calibrate) {
     }
     if (c.gait.events) {
         // Refused here, by key, before any stage starts: a model whose feet or root the kinetics cannot use.
-        const char* key = c.loads.predicted ? "loads.source" : "gait.events";
+        const char* key = c.loads.predictsAny() ? "loads.source" : "gait.events";
         try {
             findGaitFeet(model);
-            if (c.loads.predicted) findFreeRootJoint(model);
+            if (c.loads.predictsAny()) findFreeRootJoint(model);
         } catch (const Error& e) {
             throw Error(c.file + ": '" + key + "': " + e.what());
         }

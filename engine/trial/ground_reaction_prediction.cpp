@@ -106,16 +106,16 @@ constexpr double kVirtualPivotAboveMassCentreM = 0.2;
 
 }  // namespace
 
-void GroundReactionSplitter::placeOnFoot(const GroundWrench& w, const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up,
-                                         FootGroundReaction& out) const {
+void placeWrenchOnFoot(const GroundWrench& w, const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up,
+                       const GroundReactionSplitSettings& settings, FootGroundReaction& out) {
     out.force = w.force;
     Eigen::Vector3d along, across;
     double length = 0;
     calcFootprintAxes(heel, toe, up, along, across, length);
-    const Eigen::Vector3d floorHeel = heel - (heel.dot(up) - settings_.floorHeight) * up;
+    const Eigen::Vector3d floorHeel = heel - (heel.dot(up) - settings.floorHeight) * up;
     Eigen::Vector3d point, torque;
     double a = 0.5 * length, c = 0;  // the footprint's middle when the point is unknown
-    if (calcCentreOfPressure(w, up, settings_.floorHeight, settings_.minLoadN, point, torque)) {
+    if (calcCentreOfPressure(w, up, settings.floorHeight, settings.minLoadN, point, torque)) {
         a = std::clamp((point - floorHeel).dot(along), -kBehindHeelM, length + kBeyondToeM);
         c = std::clamp((point - floorHeel).dot(across), -kHalfWidthM, kHalfWidthM);
     }
@@ -140,7 +140,7 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
             foot = std::min(heel[0].dot(up), toe[0].dot(up)) <= std::min(heel[1].dot(up), toe[1].dot(up)) ? 0 : 1;
         }
         for (int f = 0; f < 2; ++f) out[f].point = heel[f] - (heel[f].dot(up) - settings_.floorHeight) * up;
-        placeOnFoot(total, heel[foot], toe[foot], up, out[foot]);
+        placeWrenchOnFoot(total, heel[foot], toe[foot], up, settings_, out[foot]);
         return;
     }
     const int trail = phase.trailing, lead = 1 - trail;
@@ -151,7 +151,7 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
     if (!inDoubleSupport_ || trailing_ != trail) {
         // The leading heel strike: the trailing foot carries all of it now.
         FootGroundReaction start;
-        placeOnFoot(total, heel[trail], toe[trail], up, start);
+        placeWrenchOnFoot(total, heel[trail], toe[trail], up, settings_, start);
         trailUp0_ = start.force.dot(up), trailTorqueUp0_ = start.torque.dot(up);
         trailPointAlong_ = (start.point - floorHeel).dot(along), trailPointAcross_ = (start.point - floorHeel).dot(across);
         inDoubleSupport_ = true, trailing_ = trail;
@@ -196,7 +196,7 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
     const Eigen::Vector3d trailH = trailAp * forward + vShare * total.force.dot(lateral) * lateral;
     t.force = trailUp * up + trailH;
     GroundWrench rest{total.force - t.force, total.moment - (t.point.cross(t.force) + t.torque)};
-    placeOnFoot(rest, heel[lead], toe[lead], up, out[lead]);
+    placeWrenchOnFoot(rest, heel[lead], toe[lead], up, settings_, out[lead]);
 }
 
 void calcFootPoints(const Model& model, const GaitFeet& feet, const KinematicsData& kin, FootPoints& out) {
@@ -223,8 +223,27 @@ void LiveGroundReactions::update(double time, const InverseDynamicsData& id, con
     tracker_.update(time, signals_, found);
     if (!predict_) return;
     calcFootPoints(model_, feet_, kin, points_);
-    splitter_.update(calcTotalExternalWrench(id, root_), tracker_.getPhase(), points_.heel, points_.toe, signals_.up, signals_.forward,
-                     points_.massCenter, loads_);
+    total_ = calcTotalExternalWrench(id, root_);
+    splitter_.update(total_, tracker_.getPhase(), points_.heel, points_.toe, signals_.up, signals_.forward, points_.massCenter, loads_);
+}
+
+int LiveGroundReactions::calcLoadsBesidePlates(const bool onPlate[2], const GroundWrench& platesTotal, bool predicted[2]) {
+    const SupportPhase& phase = tracker_.getPhase();
+    int count = 0;
+    for (int s = 0; s < 2; ++s) count += predicted[s] = phase.stance[s] && !onPlate[s];
+    if (count == 1) {
+        const GroundWrench rest{total_.force - platesTotal.force, total_.moment - platesTotal.moment};
+        for (int s = 0; s < 2; ++s) {
+            loads_[s] = FootGroundReaction{};
+            // A foot pushes, never pulls: what the plates already carry beyond the total is not the other foot's.
+            if (predicted[s] && rest.force.dot(signals_.up) > splitter_.getSettings().minLoadN)
+                placeWrenchOnFoot(rest, points_.heel[s], points_.toe[s], signals_.up, splitter_.getSettings(), loads_[s]);
+        }
+        return count;
+    }
+    for (int s = 0; s < 2; ++s)
+        if (!predicted[s]) loads_[s] = FootGroundReaction{};
+    return count;
 }
 
 void LiveGroundReactions::saveState(std::byte* out) const {

@@ -66,6 +66,13 @@ struct GroundReactionSplitSettings {
     double minLoadN = 20;    // below this a foot's point is its footprint's centre
 };
 
+// [rt] A wrench as one foot's load: the force, at the centre of pressure on
+// the floor kept on the foot's footprint (3 cm behind the heel to 7 cm past
+// the toe point, 5 cm to each side; the footprint's middle when the force
+// along up is under settings.minLoadN), and the free moment left about it.
+void placeWrenchOnFoot(const GroundWrench& w, const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up,
+                       const GroundReactionSplitSettings& settings, FootGroundReaction& out);
+
 // [rt] The split, frame by frame (it keeps the trailing foot's load at the
 // leading heel strike). heel, toe: the feet's points in ground. Trivially
 // copyable: a pipeline stage hands its state on by copying it.
@@ -77,8 +84,6 @@ public:
     const GroundReactionSplitSettings& getSettings() const { return settings_; }
 
 private:
-    void placeOnFoot(const GroundWrench& w, const Eigen::Vector3d& heel, const Eigen::Vector3d& toe, const Eigen::Vector3d& up,
-                     FootGroundReaction& out) const;
     GroundReactionSplitSettings settings_;
     bool inDoubleSupport_ = false;
     int trailing_ = -1;
@@ -108,6 +113,15 @@ public:
     const GaitPhaseTracker& getTracker() const { return tracker_; }
     const GaitFeet& getFeet() const { return feet_; }
     const FootGroundReaction* getLoads() const { return loads_; }  // valid when predicting
+    // [rt] loads.source = "auto", after update(): the feet to predict beside
+    // the plates are those in stance that no loaded plate carries. One foot
+    // predicted takes what the total leaves after the plates' wrench
+    // (platesTotal, about the ground origin, every plate load applied: exact
+    // where the total is, and the root then carries nothing); both predicted
+    // (double support on no plate) take the split's loads. getLoads() then
+    // holds the predicted feet's loads (the others' are zero). Returns how
+    // many feet are predicted.
+    int calcLoadsBesidePlates(const bool onPlate[2], const GroundWrench& platesTotal, bool predicted[2]);
     // The state that must travel with a hand-over (trivially copyable parts only).
     static constexpr std::size_t kStateBytes = sizeof(GaitPhaseTracker) + sizeof(GroundReactionSplitter);
     void saveState(std::byte* out) const;
@@ -122,6 +136,7 @@ private:
     GroundReactionSplitter splitter_{{0, 20}};
     GaitSignals signals_;
     FootPoints points_;
+    GroundWrench total_;
     FootGroundReaction loads_[2];
 };
 

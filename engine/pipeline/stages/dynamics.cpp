@@ -72,8 +72,8 @@ public:
         up_ = -model_.gravity.normalized();
         loads_.resize(plateBody_.size());
         if (c_.gait.events) {
-            gait_.emplace(model_, c_.loads.predicted);
-            footLoads_.reserve(2);
+            gait_.emplace(model_, c_.loads.predictsAny());
+            footLoads_.reserve(plateBody_.size() + 2);
         }
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kFiltered, layout_.frameBytes));
         const FrameHeader* last = nullptr;
@@ -146,9 +146,9 @@ public:
                 layout_.upd(o, Field::PlateBody)[p] = c_.loads.predicted ? -1 : plateBody_[p];
             }
             // Predicted loads need ID without loads first (the total); events alone read the poses of ID with the plates.
-            if (gait_ && c_.loads.predicted) trackGait(f->time, o);
-            const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, c_.loads.predicted ? footLoads_ : loads_);
-            if (gait_ && !c_.loads.predicted) trackGait(f->time, o);
+            if (gait_ && c_.loads.predictsAny()) trackGait(f->time, o);
+            const Eigen::VectorXd& tau = calcInverseDynamics(model_, id_, q_, qd_, qdd_, c_.loads.predictsAny() ? footLoads_ : loads_);
+            if (gait_ && !c_.loads.predictsAny()) trackGait(f->time, o);
             std::copy(tau.data(), tau.data() + nq_, layout_.upd(o, Field::Tau));
             double *moment = layout_.upd(o, Field::JointMoment), *center = layout_.upd(o, Field::JointCenter);
             const std::vector<JointLoad>& joints = id_.getJointLoads();
@@ -173,33 +173,50 @@ private:
     std::size_t getPlateBytes() const { return feet_.empty() ? 0 : 2 * sizeof(std::int32_t) * plateBody_.size(); }
 
     // [rt] The gait events of this pose (into Field::Gait) and, with
-    // loads.source = "predicted", the feet's loads from the kinematics (into
-    // Field::FootLoads and footLoads_, what ID then applies). Predicting, it
-    // runs ID without loads itself (the total); else id_ holds this pose's ID.
+    // loads.source = "predicted" or "auto", the feet's loads from the
+    // kinematics (into Field::FootLoads and footLoads_, what ID then
+    // applies: with "auto", the plates' loads and the predicted feet's).
+    // Predicting, it runs ID without loads itself (the total); else id_
+    // holds this pose's ID.
     void trackGait(double time, FrameHeader& o) {
-        if (c_.loads.predicted) {
+        if (c_.loads.predictsAny()) {
             const std::vector<AppliedLoad> none;
             calcInverseDynamics(model_, id_, q_, qd_, qdd_, none);
         }
         gait_->update(time, id_, qd_);
+        bool predicted[2] = {c_.loads.predicted, c_.loads.predicted};
+        if (c_.loads.predictedBesidePlates) {
+            // The feet a loaded plate carries this frame, and the plates' wrench about the ground origin.
+            bool onPlate[2] = {false, false};
+            GroundWrench plates;
+            for (const AppliedLoad& l : loads_) {
+                if (l.body < 0) continue;
+                plates.force += l.force;
+                plates.moment += l.point.cross(l.force) + l.torque;
+                for (int s = 0; s < 2; ++s) onPlate[s] = onPlate[s] || (l.body == gait_->getFeet().feet[s].calcn && l.force.dot(up_) > kContactN);
+            }
+            gait_->calcLoadsBesidePlates(onPlate, plates, predicted);
+        }
         const GaitPhaseTracker& tracker = gait_->getTracker();
         double* g = layout_.upd(o, Field::Gait);
         for (int s = 0; s < 2; ++s) {
             const double last = tracker.getLastConfirmed(s);
             g[3 * s] = tracker.getStance(s);  // -1 before its first event
             g[3 * s + 1] = std::isnan(last) ? -1 : time - last;
-            g[3 * s + 2] = c_.loads.predicted ? 1 : 0;
+            g[3 * s + 2] = predicted[s] ? 1 : 0;
         }
         double* out = layout_.upd(o, Field::FootLoads);
-        if (!c_.loads.predicted) {
-            std::fill(out, out + layout_.getLength(Field::FootLoads), std::numeric_limits<double>::quiet_NaN());
-            return;
-        }
+        std::fill(out, out + layout_.getLength(Field::FootLoads), std::numeric_limits<double>::quiet_NaN());
+        if (!c_.loads.predictsAny()) return;
         const FootGroundReaction* feet = gait_->getLoads();
         for (int s = 0; s < 2; ++s)
-            for (int a = 0; a < 3; ++a)
-                out[9 * s + a] = feet[s].force[a], out[9 * s + 3 + a] = feet[s].point[a], out[9 * s + 6 + a] = feet[s].torque[a];
+            if (predicted[s])
+                for (int a = 0; a < 3; ++a)
+                    out[9 * s + a] = feet[s].force[a], out[9 * s + 3 + a] = feet[s].point[a], out[9 * s + 6 + a] = feet[s].torque[a];
         footLoads_.clear();
+        if (c_.loads.predictedBesidePlates)
+            for (const AppliedLoad& l : loads_)
+                if (l.body >= 0) footLoads_.push_back(l);
         appendPredictedFootLoads(layout_, o, gait_->getFeet(), footLoads_);
     }
 

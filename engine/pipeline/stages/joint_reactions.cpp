@@ -42,7 +42,7 @@ public:
         if (static_cast<std::uint32_t>(nm_ + problem_.getActuators().size()) != ctx.plan.counts.actuators)
             throw Error("the joint reactions stage applies " + std::to_string(nm_ + problem_.getActuators().size()) +
                         " actuators but the muscles stage solves for " + std::to_string(ctx.plan.counts.actuators));
-        if (c_.loads.predicted) gait_ = findGaitFeet(model_);
+        if (c_.loads.predictsAny()) gait_ = findGaitFeet(model_);
         plateLoads_.reserve(static_cast<std::size_t>(plateCount_) + 2);
         in_.emplace(SpscRing<FrameHeader>::attach(c_.instance, channel::kMuscles, layout_.frameBytes));
         out_.emplace(BroadcastRing<FrameHeader>::attachWriter(c_.instance, channel::kOutput, layout_.frameBytes));
@@ -117,7 +117,7 @@ private:
     const Eigen::Vector3d up_;
     const int plateCount_ = static_cast<int>(layout_.getLength(Field::PlateBody));
     std::vector<AppliedLoad> plateLoads_;
-    std::optional<GaitFeet> gait_;  // loads.source = "predicted": the feet the frames' FootLoads act on
+    std::optional<GaitFeet> gait_;  // loads.source = "predicted" or "auto": the feet the frames' FootLoads act on
     std::optional<SpscRing<FrameHeader>> in_;
     std::optional<BroadcastRing<FrameHeader>> out_;
     std::uint64_t published_ = 0;  // frames below this sequence are already in the output

@@ -75,7 +75,7 @@ public:
             gait_.emplace(dir_ + "gait.sto", "Gait", columns, false);
             gaitScale_.assign(columns.size(), 1.0);
             tables_.push_back(&*gait_);
-            if (c_.loads.predicted) {
+            if (c_.loads.predictsAny()) {
                 footLoads_.emplace(dir_ + "predicted_grf.mot", "predicted_grf", getFootLoadLabels(), false);
                 footLoadScale_.assign(18, 1.0);
                 tables_.push_back(&*footLoads_);
@@ -112,7 +112,12 @@ public:
             if (reactions_) reactions_->append(f.time, layout_.get(f, Field::Reactions), reactionScale_);
             if (contacts_) contacts_->append(f.time, layout_.get(f, Field::Contacts), contactScale_);
             if (gait_) gait_->append(f.time, layout_.get(f, Field::Gait), gaitScale_);
-            if (footLoads_) footLoads_->append(f.time, layout_.get(f, Field::FootLoads), footLoadScale_);
+            if (footLoads_) {
+                // A foot not predicted this frame ("auto": a plate carries it) has no predicted load: 0, so OpenSim can apply the file.
+                const double* v = layout_.get(f, Field::FootLoads);
+                for (std::size_t k = 0; k < footLoadRow_.size(); ++k) footLoadRow_[k] = std::isfinite(v[k]) ? v[k] : 0.0;
+                footLoads_->append(f.time, footLoadRow_.data(), footLoadScale_);
+            }
             rmsSum_ += f.rmsError;
             ++rmsCount_;
         }
@@ -194,7 +199,7 @@ private:
     std::optional<StreamingTable> reactions_, contacts_;        // [joint_reactions] only
     std::vector<double> reactionScale_, contactScale_;
     std::optional<StreamingTable> gait_, footLoads_;  // [gait]; loads.source = "predicted"
-    std::vector<double> gaitScale_, footLoadScale_;
+    std::vector<double> gaitScale_, footLoadScale_, footLoadRow_ = std::vector<double>(18);
     // Every table of this run, flushed and finished together.
     std::vector<StreamingTable*> tables_{&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_};
     static constexpr std::uint64_t kFlushEveryNs = 100'000'000;
