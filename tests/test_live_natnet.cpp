@@ -269,6 +269,23 @@ TEST(NatNetDriver, ProbeOnTheCaptureWritesTheSampleClientsLabelledMarkers) {
     (void)occluded;
 }
 
+// Motive simulated on this host for the length of a scope, and a driver
+// host connected to it by unicast.
+struct SimulatedMotive {
+    natnet::Simulator sim;
+    std::atomic<bool> stop{false};
+    std::thread server;
+    SimulatedMotive(const C3dTrial& trial, const natnet::SimulatorOptions& o) : sim(trial, o), server([this] { sim.run(stop); }) {}
+    ~SimulatedMotive() {
+        stop = true;
+        server.join();
+    }
+    void configureDriver(plugins::DriverHost& d) const {
+        d.configure("command_port", std::to_string(sim.getCommandPort()));
+        d.configure("connection", "unicast");
+    }
+};
+
 TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dMarkersInEveryVersion) {
     const C3dTrial trial = readC3d(test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
     for (const char* version : {"3.0", "4.1"}) {
@@ -276,13 +293,10 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dMarkersInEveryVersion) {
         natnet::SimulatorOptions o;
         o.commandPort = 0;
         o.version = version;
-        natnet::Simulator sim(trial, o);
-        std::atomic<bool> stop{false};
-        std::thread server([&] { sim.run(stop); });
+        SimulatedMotive motive(trial, o);
         {
             plugins::DriverHost d(kDriver);
-            d.configure("command_port", std::to_string(sim.getCommandPort()));
-            d.configure("connection", "unicast");
+            motive.configureDriver(d);
             const rtmsk_driver_info& info = d.start();
             EXPECT_EQ(d.getMarkerNames(), trial.markerNames);
             ASSERT_EQ(info.num_markers, trial.markerNames.size());
@@ -304,8 +318,6 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dMarkersInEveryVersion) {
             EXPECT_EQ(got, 200) << d.getStatus();
             EXPECT_EQ(s.lost_frames, 0u);
         }
-        stop = true;
-        server.join();
     }
 }
 
@@ -324,14 +336,11 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dForcePlates) {
         o.commandPort = 0;
         o.version = version;
         o.rate = 500;  // twice the trial's, to cover its stance phases quickly
-        natnet::Simulator sim(trial, o);
-        ASSERT_EQ(sim.getModelDefs().forcePlates.size(), 2u);
-        std::atomic<bool> stop{false};
-        std::thread server([&] { sim.run(stop); });
+        SimulatedMotive motive(trial, o);
+        ASSERT_EQ(motive.sim.getModelDefs().forcePlates.size(), 2u);
         {
             plugins::DriverHost d(kDriver);
-            d.configure("command_port", std::to_string(sim.getCommandPort()));
-            d.configure("connection", "unicast");
+            motive.configureDriver(d);
             d.configure("axes", "x,z,-y");
             const rtmsk_driver_info& info = d.start();
             ASSERT_EQ(info.num_plates, 2u);
@@ -369,8 +378,6 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dForcePlates) {
             EXPECT_LT(worstPoint, 1e-5);   // 0.01 mm
             EXPECT_LT(worstTorque, 2e-3);
         }
-        stop = true;
-        server.join();
     }
 }
 
@@ -402,13 +409,10 @@ TEST(NatNetDriver, FramesFromAnotherHostThanTheServerAreDropped) {
     const C3dTrial trial = readC3d(test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
     natnet::SimulatorOptions o;
     o.commandPort = 0;
-    natnet::Simulator sim(trial, o);
-    std::atomic<bool> stop{false};
-    std::thread server([&] { sim.run(stop); });
+    SimulatedMotive motive(trial, o);
     {
         plugins::DriverHost d(kDriver);
-        d.configure("command_port", std::to_string(sim.getCommandPort()));
-        d.configure("connection", "unicast");
+        motive.configureDriver(d);
         d.start();
         rtmsk_driver_sample s{};
         for (int n = 0; n < 20 && d.read(s, 1'000'000'000) != RTMSK_READ_SAMPLE; ++n) {}
@@ -419,7 +423,7 @@ TEST(NatNetDriver, FramesFromAnotherHostThanTheServerAreDropped) {
         natnet::appendFrame(packet, forged, natnet::Version{3, 0});
         const net::Fd spoofer = net::openUdp(net::resolve("127.0.0.2", 0));
         for (const std::uint16_t port : findOwnUdpPorts()) {
-            if (port == sim.getCommandPort()) continue;
+            if (port == motive.sim.getCommandPort()) continue;
             const net::Endpoint to = net::resolve("127.0.0.1", port);
             for (int k = 0; k < 3; ++k)
                 ::sendto(spoofer.get(), packet.data(), packet.size(), 0, reinterpret_cast<const sockaddr*>(&to.address), sizeof to.address);
@@ -430,8 +434,6 @@ TEST(NatNetDriver, FramesFromAnotherHostThanTheServerAreDropped) {
         EXPECT_FALSE(forgedSeen) << "a forged frame was delivered";
         EXPECT_NE(std::string(d.getStatus()).find("ignoring datagrams from 127.0.0.2, which is not the server"), std::string::npos) << d.getStatus();
     }
-    stop = true;
-    server.join();
 }
 
 TEST(NatNetDriver, NoMotiveIsAClearError) {

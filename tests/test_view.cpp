@@ -42,6 +42,25 @@ pid_t spawn(const std::vector<std::string>& args, const std::string& log) {
     return pid;
 }
 
+// Waits (at most 20 s) until the viewer says where it serves.
+void waitForViewer(const std::string& log) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+}
+
+// `rtmsk run` of a pipeline file and `rtmsk view` of its instance, logs in dir,
+// once the viewer serves and the first frames are out.
+struct PipelineAndView {
+    pid_t pipeline, view;
+};
+PipelineAndView startPipelineAndView(const std::string& config, const std::string& instance, const std::string& port, const std::string& dir) {
+    const PipelineAndView p{spawn({RTMSK_EXE, "run", config}, dir + "/run.log"), spawn({RTMSK_EXE, "view", instance, "--port", port}, dir + "/view.log")};
+    waitForViewer(dir + "/view.log");
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    return p;
+}
+
 std::string run(const std::string& command) {
     std::string out;
     FILE* p = popen((command + " 2>/dev/null").c_str(), "r");
@@ -79,9 +98,7 @@ TEST(View, HeadlessChromiumSeesLiveValuesAtThirtyHertzOrMore) {
                              (dir / "demo.log").string());
     const std::string viewLog = (dir / "view.log").string();
     const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (readText(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    waitForViewer(viewLog);
     std::this_thread::sleep_for(std::chrono::seconds(1));  // the demo's first frames
 
     const std::string url = "http://127.0.0.1:" + port + "/";
@@ -155,13 +172,7 @@ TEST(View, ShowsAMuscleActivationBarPerActuatorAndTheJointLoads) {
         text.replace(text.find("[loads]\n"), 8, "[loads]\nsource = \"predicted\"\n");
         std::ofstream(config) << text;
     }
-    const pid_t pipeline = spawn({RTMSK_EXE, "run", config}, dir + "/run.log");
-    const std::string viewLog = dir + "/view.log";
-    const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (readText(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    std::this_thread::sleep_for(std::chrono::seconds(1));
+    const auto [pipeline, view] = startPipelineAndView(config, instance, port, dir);
     std::string dom;
     for (int attempt = 0; attempt < 4 && (attribute(dom, "data-bars") < 0 || attribute(dom, "data-lines") < 0); ++attempt)
         dom = run("timeout 60 chromium --headless --no-sandbox --disable-gpu --virtual-time-budget=4000 --dump-dom http://127.0.0.1:" + port + "/");
@@ -209,13 +220,7 @@ TEST(View, ThreeDViewAndPanelsDrawWhatTheySayInAScreenshot) {
     const std::string instance = "v3" + std::to_string(getpid()), port = std::to_string(20000 + (getpid() + 4241) % 20000);
     const std::string config = rtmsk::test::writeConfig(dir, instance, 2, "1", "", "subject01_walk1.trc", 1024,
                                                         PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\n");
-    const pid_t pipeline = spawn({RTMSK_EXE, "run", config}, dir + "/run.log");
-    const std::string viewLog = dir + "/view.log";
-    const pid_t view = spawn({RTMSK_EXE, "view", instance, "--port", port}, viewLog);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (readText(viewLog).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    std::this_thread::sleep_for(std::chrono::seconds(1));
+    const auto [pipeline, view] = startPipelineAndView(config, instance, port, dir);
     const std::string chromium = "timeout 60 chromium --headless --no-sandbox --disable-gpu --window-size=1000,1600 ";
     const std::string url = "'http://127.0.0.1:" + port + "/?settle=3'";
     // The best of up to three loads: a 2-core CI machine running other tests renders slower at times.
@@ -274,9 +279,7 @@ TEST(View, ConnectionsBeyondItsBoundAreAnswered503) {
     const std::string port = std::to_string(20000 + (getpid() + 104729) % 20000);
     const std::string log = dir + "/view.log";
     const pid_t view = spawn({RTMSK_EXE, "view", "nopipeline" + std::to_string(getpid()), "--port", port}, log);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    waitForViewer(log);
     const auto connect = [&] { return connectLocal(port); };
     const auto readAll = [](int fd) {
         timeval tv{3, 0};
@@ -321,9 +324,7 @@ TEST(View, UnderAThreadLimitItRefusesNeverAborts) {
     const pid_t view = spawn({"setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", "prlimit", "--nproc=12", RTMSK_EXE, "view",
                               "nopipeline" + std::to_string(getpid()), "--port", port},
                              log);
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    while (readText(log).find("http://") == std::string::npos && std::chrono::steady_clock::now() < deadline)
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    waitForViewer(log);
     const auto connect = [&] { return connectLocal(port); };
     std::vector<int> idle;
     for (int k = 0; k < 40; ++k) idle.push_back(connect());
