@@ -236,8 +236,22 @@ TEST(View, ThreeDViewAndPanelsDrawWhatTheySayInAScreenshot) {
     run(chromium + "--screenshot=" + shot + " " + url);
     kill(pipeline, SIGINT);
     waitpid(pipeline, nullptr, 0);
+    // A page opened on the stopped pipeline: its panels keep their frames and say "no data", and no rate is shown.
+    std::string stopped;
+    for (int attempt = 0; attempt < 5 && stopped.find("data-state=\"stopped\"") == std::string::npos; ++attempt) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(700));
+        stopped = run(chromium + "--dump-dom 'http://127.0.0.1:" + port + "/'");
+    }
+    const std::string stoppedShot = dir + "/view_stopped.png";
+    run(chromium + "--screenshot=" + stoppedShot + " 'http://127.0.0.1:" + port + "/'");
     kill(view, SIGTERM);
     waitpid(view, nullptr, 0);
+    // The rate shown is the pipeline's own (walk1 at 60 Hz), not how often the page was sent frames.
+    std::smatch rate;
+    ASSERT_TRUE(std::regex_search(dom, rate, std::regex("<b id=\"rate\">([0-9-]+)</b>"))) << dom.substr(0, 1500);
+    EXPECT_NEAR(std::stod(rate[1]), 60, 5) << "the pipeline's rate";
+    EXPECT_NE(stopped.find("data-state=\"stopped\""), std::string::npos) << stopped.substr(0, 1500);
+    EXPECT_NE(stopped.find("<b id=\"rate\">-</b>"), std::string::npos) << "a stopped pipeline shows no rate";
 
     std::printf("3D view: %.1f frames/s rendered, %ld pipeline frames shown, %ld segments, %ld markers, %ld ground reactions\n", fps,
                 attribute(dom, "data-updated3d"), attribute(dom, "data-bones3d"), attribute(dom, "data-markers3d"), attribute(dom, "data-arrows3d"));
@@ -269,6 +283,15 @@ TEST(View, ThreeDViewAndPanelsDrawWhatTheySayInAScreenshot) {
         if (c.atLeast > 0) EXPECT_GE(n, c.atLeast) << c.what << " not drawn (" << shot << ")";
         else EXPECT_EQ(n, 0) << "pure green appears nowhere in the page's palette: the count is not blind";
     }
+    // Stopped: the angle panel's frame (#333) and its "no data" (#777) drawn, no line in it.
+    std::istringstream empty(run("python3 " SOURCE_DIR "/tests/view/count_pixels.py " + stoppedShot + " " + rects["angles"] + "=#333333~6 " +
+                                 rects["angles"] + "=#777777~40 " + rects["angles"] + "=#ff5a4e"));
+    long frame = -1, noData = -1, line = -1;
+    empty >> frame >> noData >> line;
+    std::printf("  stopped: angles panel frame %ld, 'no data' %ld, right hip line %ld pixels\n", frame, noData, line);
+    EXPECT_GE(frame, 800) << "the empty panel's frame (" << stoppedShot << ")";
+    EXPECT_GE(noData, 10) << "the empty panel's 'no data'";
+    EXPECT_LT(line, 20) << "a stopped pipeline's panel shows no line";
 }
 
 // A bounded viewer (issue 37): 64 connections that never send a request

@@ -2,10 +2,10 @@
 """Counts a screenshot's pixels of given colours inside given rectangles, so a
 test can check what a page drew (not what it says it drew).
 
-    count_pixels.py shot.png x,y,w,h=#rrggbb [x,y,w,h=#rrggbb ...]
+    count_pixels.py shot.png x,y,w,h=#rrggbb[~tolerance] [...]
 
 prints, a line per query, the number of pixels in the rectangle whose every
-channel is within 30 of the colour. Reads the 8-bit RGB or RGBA,
+channel is within the tolerance (default 30) of the colour. Reads the 8-bit RGB or RGBA,
 non-interlaced PNGs that Chromium's --screenshot writes (Python's zlib only).
 """
 import struct
@@ -56,6 +56,8 @@ def main():
     width, height, channels, rows = read_png(sys.argv[1])
     for query in sys.argv[2:]:
         rect, colour = query.split('=')
+        colour, _, tolerance = colour.partition('~')
+        tolerance = int(tolerance) if tolerance else 30
         x0, y0, w, h = (int(v) for v in rect.split(','))
         want = [int(colour.lstrip('#')[k:k + 2], 16) for k in (0, 2, 4)]
         count = 0
@@ -63,7 +65,7 @@ def main():
             row = rows[y]
             for x in range(max(0, x0), min(width, x0 + w)):
                 p = row[x * channels:x * channels + 3]
-                if all(abs(p[k] - want[k]) <= 30 for k in range(3)):
+                if all(abs(p[k] - want[k]) <= tolerance for k in range(3)):
                     count += 1
         print(count)
 
