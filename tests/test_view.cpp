@@ -294,6 +294,30 @@ TEST(View, ThreeDViewAndPanelsDrawWhatTheySayInAScreenshot) {
     EXPECT_LT(line, 20) << "a stopped pipeline's panel shows no line";
 }
 
+// Issue 36: a coupled coordinate (Rajagopal 2016's knee_angle_r_beta, unit
+// "-") is shown in the units of the one it follows (degrees), not metres.
+TEST(View, CoupledCoordinatesShowTheUnitsOfTheOneTheyFollow) {
+    ASSERT_EQ(std::system("command -v chromium > /dev/null"), 0) << "Debian's chromium is required (installed by .ci/setup)";
+    const std::string dir = rtmsk::test::tempDir("view_coupled");
+    const std::string instance = "vc" + std::to_string(getpid()), port = std::to_string(20000 + (getpid() + 3571) % 20000);
+    const std::string config = dir + "/pipeline.toml";
+    std::ofstream(config) << "instance = \"" << instance << "\"\n[model]\nfile = \"" << rtmsk::test::data("opensim-models/Models/Rajagopal/Rajagopal2016.osim")
+                          << "\"\n[ik]\nworkers = 1\n[driver]\nplugin = \"" PLUGIN_DIR "/rtmsk_driver_c3d_replay.so\"\n[driver.options]\nfile = \""
+                          << rtmsk::test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d")
+                          << "\"\naxes = \"x,z,-y\"\nloop = \"1\"\n[loads]\nbodies = [\"calcn_r\", \"calcn_l\"]\n[output]\ndirectory = \"" << dir << "/out\"\n";
+    const auto [pipeline, view] = startPipelineAndView(config, instance, port, dir);
+    std::string dom;
+    for (int attempt = 0; attempt < 4 && dom.find("knee_angle_r_beta</td>") == std::string::npos; ++attempt)
+        dom = run("timeout 60 chromium --headless --no-sandbox --disable-gpu --dump-dom 'http://127.0.0.1:" + port + "/?settle=2'");
+    kill(pipeline, SIGINT);
+    waitpid(pipeline, nullptr, 0);
+    kill(view, SIGTERM);
+    waitpid(view, nullptr, 0);
+    std::smatch m;
+    ASSERT_TRUE(std::regex_search(dom, m, std::regex("knee_angle_r_beta</td><td>(-?[0-9.]+) ([a-z-]+)</td>"))) << dom.substr(0, 3000);
+    EXPECT_EQ(m[2], "deg") << "knee_angle_r_beta follows knee_angle_r, an angle";
+}
+
 // A bounded viewer (issue 37): 64 connections that never send a request
 // hold their slots, the next is answered 503 at once instead of a thread of
 // its own, and once they are gone a page is served again.
