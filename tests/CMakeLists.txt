@@ -124,7 +124,7 @@ if(RTMSK_BUILD_VIEW)
 rtmsk_test(test_view browser test_view.cpp)
 target_compile_definitions(test_view PRIVATE RTMSK_EXE="$<TARGET_FILE:rtmsk>" SCREENSHOT_PATH="${CMAKE_CURRENT_BINARY_DIR}/view_screenshot.png"
                            PLUGIN_DIR="${PLUGIN_DIR}" SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(test_view rtmsk rtmsk_driver_synthetic rtmsk_driver_file_replay)
+add_dependencies(test_view rtmsk rtmsk_driver_synthetic rtmsk_driver_file_replay rtmsk_driver_c3d_replay)
 endif()
 
 # The install tree, a moved prefix, find_package(rtmsk) from outside, and the .deb.

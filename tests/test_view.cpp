@@ -16,11 +16,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <regex>
 #include <sstream>
 #include <thread>
 
+#include "io/trc_io.hpp"
 #include "pipeline_support.hpp"
 #include "test_support.hpp"
 
@@ -316,6 +318,33 @@ TEST(View, CoupledCoordinatesShowTheUnitsOfTheOneTheyFollow) {
     std::smatch m;
     ASSERT_TRUE(std::regex_search(dom, m, std::regex("knee_angle_r_beta</td><td>(-?[0-9.]+) ([a-z-]+)</td>"))) << dom.substr(0, 3000);
     EXPECT_EQ(m[2], "deg") << "knee_angle_r_beta follows knee_angle_r, an angle";
+}
+
+// Issue 36: NO POSE says how many markers were seen and how many IK needs:
+// walk1 with all but 2 of its markers taken out (of 31 marker tasks; IK's
+// default needs half of them, rounded up).
+TEST(View, NoPoseSaysTheMarkersSeenAndNeeded) {
+    ASSERT_EQ(std::system("command -v chromium > /dev/null"), 0) << "Debian's chromium is required (installed by .ci/setup)";
+    const std::string dir = rtmsk::test::tempDir("view_nopose");
+    rtmsk::MarkerTrajectories trc = rtmsk::readTrc(rtmsk::test::data(rtmsk::test::kGait + "subject01_walk1.trc"));
+    trc.xyz.rightCols(trc.xyz.cols() - 6).setConstant(std::numeric_limits<double>::quiet_NaN());
+    rtmsk::writeTrc(dir + "/two_markers.trc", trc);
+    const std::string instance = "vp" + std::to_string(getpid()), port = std::to_string(20000 + (getpid() + 2939) % 20000);
+    std::string config = readText(rtmsk::test::writeConfig(dir, instance, 1, "1", "", "subject01_walk1.trc", 1024,
+                                                           PLUGIN_DIR "/rtmsk_driver_file_replay.so", "loop = \"1\"\n"));
+    const std::string original = rtmsk::test::data(rtmsk::test::kGait + "subject01_walk1.trc");
+    config.replace(config.find(original), original.size(), dir + "/two_markers.trc");
+    std::ofstream(dir + "/pipeline.toml") << config;
+    const auto [pipeline, view] = startPipelineAndView(dir + "/pipeline.toml", instance, port, dir);
+    std::string dom;
+    for (int attempt = 0; attempt < 4 && dom.find("data-state=\"nopose\"") == std::string::npos; ++attempt)
+        dom = run("timeout 60 chromium --headless --no-sandbox --disable-gpu --dump-dom 'http://127.0.0.1:" + port + "/?settle=2'");
+    kill(pipeline, SIGINT);
+    waitpid(pipeline, nullptr, 0);
+    kill(view, SIGTERM);
+    waitpid(view, nullptr, 0);
+    EXPECT_NE(dom.find("data-state=\"nopose\""), std::string::npos) << dom.substr(0, 2000);
+    EXPECT_NE(dom.find("NO POSE: 2 of 31 markers seen, 16 needed"), std::string::npos) << dom.substr(0, 2000);
 }
 
 // A bounded viewer (issue 37): 64 connections that never send a request
