@@ -51,6 +51,7 @@ done
 depends=$(dpkg-deb -f "$deb" Depends)
 echo "install_check: Depends: $depends"
 grep -q "python3-numpy" <<<"$depends" || { echo "install_check: the .deb's Depends lack python3-numpy (the Python module imports it)" >&2; exit 1; }
+grep -q "libjs-three" <<<"$depends" || { echo "install_check: the .deb's Depends lack libjs-three (rtmsk view's 3D panel serves it)" >&2; exit 1; }
 [ "$(basename "$deb")" = "rtmsk_$(dpkg-deb -f "$deb" Version)_$(dpkg-deb -f "$deb" Architecture).deb" ] ||
   { echo "install_check: the .deb is named $(basename "$deb"), not Debian's name" >&2; exit 1; }
 # What the package's files say exists must: the systemd unit names man:rtmsk(1) and the README.
