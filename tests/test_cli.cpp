@@ -186,6 +186,36 @@ TEST(SetupPaths, ErrorsTableIsNamedAfterTheMotionWithoutDoublingIk) {
     fs::remove_all(dir);
 }
 
+// A reference dataset's files and folders are read-only for everyone; root
+// could still write there, and a setup's relative output path can lead
+// there. Every tool refuses before it writes anything: a read-only output
+// file, and an output in a read-only folder (rtmsk ik, rtmsk probe).
+TEST(Outputs, AReadOnlyFileOrFolderIsNeverWritten) {
+    const fs::path dir = fs::temp_directory_path() / ("rtmsk_readonly_" + std::to_string(getpid()));
+    fs::remove_all(dir);
+    fs::create_directories(dir / "protected");
+    std::ofstream(dir / "protected_file.mot") << "kept\n";
+    const fs::perms readOnly = fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read;
+    fs::permissions(dir / "protected_file.mot", readOnly);
+    fs::permissions(dir / "protected", readOnly | fs::perms::owner_exec | fs::perms::group_exec | fs::perms::others_exec);
+    const std::string ik = exe() + " ik --quiet --model " + data(kCaseJ.model) + " --trc " + data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc") +
+                           " --time-range 0.5,0.52 --out ";
+    Output o = runCommand(ik + (dir / "protected_file.mot").string());
+    EXPECT_EQ(o.exitCode, 1) << o.text;
+    EXPECT_NE(o.text.find("protected_file.mot exists and is read-only"), std::string::npos) << o.text;
+    EXPECT_EQ(readText((dir / "protected_file.mot").string()), "kept\n");
+    o = runCommand(ik + (dir / "protected" / "walk_ik.mot").string());
+    EXPECT_EQ(o.exitCode, 1) << o.text;
+    EXPECT_NE(o.text.find("a read-only folder"), std::string::npos) << o.text;
+    o = runCommand(exe() + " probe --plugin synthetic --option model=" + data(kCaseJ.model) + " --frames 5 --quiet --trc " +
+                   (dir / "protected" / "probe.trc").string());
+    EXPECT_EQ(o.exitCode, 1) << o.text;
+    EXPECT_NE(o.text.find("a read-only folder"), std::string::npos) << o.text;
+    EXPECT_TRUE(fs::is_empty(dir / "protected"));
+    fs::permissions(dir / "protected", fs::perms::owner_all);
+    fs::remove_all(dir);
+}
+
 // Issue 34: events (and predicted loads) straight from a trial's markers: IK
 // first, then the same events as from that IK's motion written by rtmsk ik.
 TEST(Events, FromATrialsMarkersAsFromItsIk) {

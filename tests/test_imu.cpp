@@ -230,6 +230,28 @@ TEST(ImuCommands, PlaceThenTrack) {
                          data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim") + " --orientations " + tutorial +
                          "walking_orientations.sto --output " + calibrated + " --quiet");
     EXPECT_EQ(r.exitCode, 0) << r.text;  // the placer uses the first row of a longer file, as OpenSim's
+    // Issue 36: a setup without an output (and no --output) writes OpenSense's default name in the current
+    // folder, instead of doing the work and then "nothing written". (The shared setup names one: a copy without it.)
+    std::string setup = test::readText(data("opensim46/imu/imuPlacer_Setup.xml"));
+    const auto a = setup.find("<output_model_file>"), b = setup.find("</output_model_file>");
+    ASSERT_NE(a, std::string::npos);
+    setup.erase(a, b + 20 - a);
+    std::ofstream(dir / "placer_without_output.xml") << setup;
+    r = test::runCommand("cd " + dir.string() + " && " + RTMSK_EXE + " imu place --setup " + (dir / "placer_without_output.xml").string() + " --model " +
+                         data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim") + " --orientations " + tutorial +
+                         "placement_orientations.sto --quiet");
+    EXPECT_EQ(r.exitCode, 0) << r.text;
+    EXPECT_NE(r.text.find("calibrated_Rajagopal2015_opensense.osim"), std::string::npos) << "the name it chose is said: " << r.text;
+    EXPECT_EQ(loadOsimModel((dir / "calibrated_Rajagopal2015_opensense.osim").string()).imus.size(), 8u) << r.text;
+    // A file nobody may write is never replaced, even by root (a reference dataset's, which a setup's relative output can name).
+    std::filesystem::permissions(calibrated, std::filesystem::perms::owner_read | std::filesystem::perms::group_read | std::filesystem::perms::others_read);
+    const std::string before = test::readText(calibrated);
+    r = test::runCommand(std::string(RTMSK_EXE) + " imu place --setup " + data("opensim46/imu/imuPlacer_Setup.xml") + " --model " +
+                         data("opensim-models/Models/Rajagopal_OpenSense/Rajagopal2015_opensense.osim") + " --orientations " + tutorial +
+                         "placement_orientations.sto --output " + calibrated + " --quiet");
+    EXPECT_EQ(r.exitCode, 1) << r.text;
+    EXPECT_NE(r.text.find(calibrated + " exists and is read-only"), std::string::npos) << r.text;
+    EXPECT_EQ(test::readText(calibrated), before);
     std::filesystem::remove_all(dir);
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "cli.hpp"
+#include "tools/tool_support.hpp"
 #include "common/error.hpp"
 #include "common/text.hpp"
 #include "io/table_io.hpp"
@@ -39,6 +40,10 @@ int runProbe(const Flags& f) {
     if (f.has("seconds") && (!text::parseDoubleToken(f.get("seconds"), seconds) || !(seconds > 0))) throw Error("--seconds needs a positive number");
     if (maxFrames == 0 && seconds == 0) seconds = 10;
     const bool quiet = f.has("quiet");
+    // Before the device is touched: the files asked for must be writable where they go, and no input of a replay.
+    std::vector<std::string> inputs;
+    for (const auto& [k, v] : options) inputs.push_back(v);
+    refuseOutputsOverInputs({f.get("trc"), f.get("grf")}, inputs);
 
     plugins::DriverHost driver(findDriverPlugin(f.get("plugin")));
     for (const auto& [k, v] : options) driver.configure(k, v);

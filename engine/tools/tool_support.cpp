@@ -41,6 +41,17 @@ void refuseOutputsOverInputs(const std::vector<std::string>& outputs, const std:
             if (same)
                 throw Error("the output " + out + " is the input " + in + ": writing it would destroy the input; choose another output name");
         }
+        std::error_code ec;
+        const fs::file_status status = fs::status(out, ec);
+        constexpr fs::perms kAnyWrite = fs::perms::owner_write | fs::perms::group_write | fs::perms::others_write;
+        if (!ec && fs::is_regular_file(status) && (status.permissions() & kAnyWrite) == fs::perms::none)
+            throw Error("the output " + out + " exists and is read-only: rtmsk does not replace a protected file; choose another output name");
+        const fs::path folder = o.parent_path();
+        const fs::file_status folderStatus = fs::status(folder, ec);
+        if (!ec && fs::is_directory(folderStatus) && (folderStatus.permissions() & kAnyWrite) == fs::perms::none)
+            throw Error("the output " + out + " would go into " + folder.string() +
+                        ", a read-only folder: rtmsk does not write into a protected folder (a setup's relative output path leads there); "
+                        "give the output another folder");
     }
 }
 

@@ -30,7 +30,10 @@ Model loadToolModel(const std::string& setupFile, const std::string& modelFromSe
                     std::vector<std::string>* warnings = nullptr);
 
 // Before anything is written: no output may be one of the inputs (the same
-// path, or the same file through another path or a link). Throws naming both.
+// path, or the same file through another path or a link), nor a file that
+// exists read-only for everyone, nor go into a folder read-only for everyone
+// (a reference dataset's: root could write there, and a setup's relative
+// output path can lead there). Throws naming the files.
 void refuseOutputsOverInputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs);
 
 // Writes a table at `path`, creating its folder; returns the path.
