@@ -339,6 +339,13 @@ TEST(View, NoPoseSaysTheMarkersSeenAndNeeded) {
     std::string dom;
     for (int attempt = 0; attempt < 4 && dom.find("data-state=\"nopose\"") == std::string::npos; ++attempt)
         dom = run("timeout 60 chromium --headless --no-sandbox --disable-gpu --dump-dom 'http://127.0.0.1:" + port + "/?settle=2'");
+    // And rtmsk top says n/a, not "0.0 mm", for a marker error no valid frame has.
+    std::string top;
+    for (int attempt = 0; attempt < 10 && top.find("marker RMS error") == std::string::npos; ++attempt) {
+        top = run(std::string(RTMSK_EXE) + " top " + instance + " --once 2>&1");
+        if (top.find("marker RMS error") == std::string::npos) std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    }
+    EXPECT_NE(top.find("marker RMS error n/a (no valid frame)"), std::string::npos) << top;
     kill(pipeline, SIGINT);
     waitpid(pipeline, nullptr, 0);
     kill(view, SIGTERM);
