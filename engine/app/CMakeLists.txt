@@ -8,7 +8,7 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp "extern const char* const k
 set(APP_SOURCES main.cpp commands.cpp install_paths.cpp cmd_ik.cpp cmd_demo.cpp cmd_id.cpp cmd_run.cpp cmd_top.cpp cmd_simulate.cpp cmd_probe.cpp cmd_convert.cpp cmd_scale.cpp cmd_so.cpp cmd_imu.cpp cmd_latency.cpp cmd_analyze.cpp cmd_doctor.cpp cmd_fill.cpp cmd_grf.cpp)
 if(RTMSK_BUILD_VIEW)
   list(APPEND APP_SOURCES cmd_view.cpp ${CMAKE_CURRENT_BINARY_DIR}/view_page.cpp)
-  # The 3D view's three.js: Debian's libjs-three, read where the package puts it (doc/design/view.md says why).
+  # The 3D view's three.js: Debian's libjs-three, read where the package puts it (doc/deployment.md says why).
   set(RTMSK_THREE_DIR "/usr/share/javascript/three" CACHE PATH "where libjs-three installs three.js")
   set_source_files_properties(cmd_view.cpp PROPERTIES COMPILE_DEFINITIONS "kThreeDir=\"${RTMSK_THREE_DIR}\"")
 endif()

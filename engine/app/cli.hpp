@@ -11,6 +11,7 @@
 #include "parsers/osim/osim_loader.hpp"
 #include "parsers/setup/analyze_setup.hpp"
 #include "pipeline/config.hpp"
+#include "tools/ik_tool.hpp"
 #include "tools/c3d_input.hpp"
 
 namespace rtmsk::cli {
@@ -60,6 +61,13 @@ struct Percentiles {
     double p50 = 0, p99 = 0, p999 = 0, max = 0;
 };
 Percentiles calcPercentiles(std::vector<double> values);
+
+// rtmsk ik's report of a solved trial (solve rate, marker error, filled
+// gaps, guessed frames, coordinates at a bound, unconverged frames), also
+// for the commands that solve a trial's IK first (events, grf); with the
+// motion written, how its validity column reads. Returns the frames that
+// did not converge.
+int printIkReport(const Model& model, const IkTrialResult& result, const std::optional<GapFillSettings>& fillGaps, bool motionWritten);
 
 // --time-range 't0,t1', if given.
 std::optional<std::pair<double, double>> parseTimeRange(const Flags& flags);

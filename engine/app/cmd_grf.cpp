@@ -1,6 +1,5 @@
 // rtmsk events and rtmsk grf: gait events, and ground reactions predicted
 // from kinematics, offline (tools/grf_prediction_tool.hpp).
-#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -10,7 +9,6 @@
 #include "io/table_io.hpp"
 #include "parsers/setup/ik_setup.hpp"
 #include "tools/grf_prediction_tool.hpp"
-#include "tools/ik_tool.hpp"
 #include "tools/tool_support.hpp"
 
 namespace rtmsk::cli {
@@ -34,21 +32,11 @@ Table solveMarkerTrial(const Flags& flags, GrfPredictionOptions& o) {
     const IkToolRun ik = runIkTool(setup, options);
     if (!quiet) bar.finish();
     printWarnings(ik.warnings, quiet);
-    const IkTrialResult& r = ik.result;
-    const int invalid = r.countInvalid();
-    std::printf("IK of %s: %d frames, marker RMS %.1f mm (median frame)%s\n", trial.c_str(), r.getNumFrames(),
-                r.getNumFrames() ? 1e3 * [&] {
-                    std::vector<double> v(r.rmsError.data(), r.rmsError.data() + r.rmsError.size());
-                    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-                    return v[v.size() / 2];
-                }() : 0.0,
-                invalid ? ("; " + std::to_string(invalid) + " frames with too few markers (their poses are guesses)").c_str() : "");
-    for (const CoordinateAtBound& b : findCoordinatesAtBounds(ik.model, r))
-        std::printf("AT A BOUND: %s sits at its %s bound in %.0f %% of the valid frames: its events and loads follow the model, not the subject\n",
-                    ik.model.coordinates[static_cast<std::size_t>(b.coordinate)].name.c_str(), b.upper ? "upper" : "lower", 100 * b.fraction);
+    std::printf("IK of %s: %d frames\n", trial.c_str(), ik.result.getNumFrames());
+    printIkReport(ik.model, ik.result, std::nullopt, false);
     o.coordinatesFile = trial + " (IK)";
     o.coordinateSources = ik.inputs;
-    return makeIkMotionTable(ik.model, r);
+    return makeIkMotionTable(ik.model, ik.result);
 }
 
 GrfPredictionOptions getPredictionOptions(const Flags& flags) {

@@ -53,6 +53,49 @@ int runImuIkSetup(const Flags& flags) {
 
 }  // namespace
 
+int printIkReport(const Model& model, const IkTrialResult& result, const std::optional<GapFillSettings>& fillGaps, bool motionWritten) {
+    const int nf = result.getNumFrames();
+    double rmsMean = 0, maxAll = 0;
+    long iterations = 0;
+    const int invalid = result.countInvalid();
+    for (int f = 0; f < nf; ++f) {
+        if (result.markersUsed[f] >= result.minMarkers) rmsMean += result.rmsError[f] / (nf - invalid);
+        if (result.markersUsed[f] >= result.minMarkers) maxAll = std::max(maxAll, result.maxError[f]);
+        iterations += result.iterations[f];
+    }
+    const int unconverged = result.countUnconverged();
+    std::printf("frames: %d   solve: %.1f frames/s (%.1f us/frame, %.1f iterations/frame)\n", nf, nf / result.solveSeconds,
+                1e6 * result.solveSeconds / nf, static_cast<double>(iterations) / nf);
+    std::printf("marker error: RMS %.2f mm (mean over frames), max %.2f mm\n", 1e3 * rmsMean, 1e3 * maxAll);
+    if (fillGaps)
+        std::printf("gaps filled: %d marker-frames placed from their clusters (markers_filled in the marker errors), gaps up to %g s\n",
+                    result.markersFilled.sum(), fillGaps->maxGapS);
+    if (invalid > 0) {
+        std::printf("INVALID: %d frame(s) with fewer than %d markers, too few to determine the model (valid = 0 in the marker "
+                    "errors; their poses are the solver's guess):",
+                    invalid, result.minMarkers);
+        for (int f = 0, shown = 0; f < nf && shown < 10; ++f)
+            if (result.markersUsed[f] < result.minMarkers) std::printf(" t=%.3f", result.time[f]), ++shown;
+        std::printf("%s\n", invalid > 10 ? " ..." : "");
+    }
+    for (const CoordinateAtBound& b : findCoordinatesAtBounds(model, result)) {
+        const Coordinate& c = model.coordinates[static_cast<std::size_t>(b.coordinate)];
+        const bool rotational = c.motionType == MotionType::Rotational;
+        std::printf("AT A BOUND: %s sits at its %s bound (%g %s) in %.0f %% of the valid frames: the model cannot follow the markers there "
+                    "(scale the model, or check the marker set)\n",
+                    c.name.c_str(), b.upper ? "upper" : "lower", rotational ? b.bound * 180 / M_PI : b.bound, rotational ? "deg" : "m", 100 * b.fraction);
+    }
+    if (invalid > 0 && motionWritten)
+        std::printf("the motion's last column, %s, marks each frame valid (1) or guessed (0); rtmsk id warns of the guessed ones\n", kIkValidColumn);
+    if (unconverged > 0) {
+        std::printf("NOT CONVERGED: %d frame(s):", unconverged);
+        for (int f = 0, shown = 0; f < nf && shown < 10; ++f)
+            if (!result.converged[f]) std::printf(" t=%.3f", result.time[f]), ++shown;
+        std::printf("\n");
+    }
+    return unconverged;
+}
+
 int runIk(const Flags& flags) {
     if (flags.has("c3d") && flags.has("trc")) throw Error("give --trc or --c3d, not both");
     if (flags.has("axes") && !flags.has("c3d")) throw Error("--axes applies to --c3d input (a TRC is read in the model's axes)");
@@ -101,45 +144,7 @@ int runIk(const Flags& flags) {
                  model.getNumCoordinates(), model.markers.size(), model.couplers.size(), std::isinf(setup.constraintWeight) ? "exact" : "penalty");
     const std::vector<std::string> written = writeIkOutputs(run, setup);
 
-    const IkTrialResult& result = run.result;
-    const int nf = result.getNumFrames();
-    double rmsMean = 0, maxAll = 0;
-    long iterations = 0;
-    const int invalid = result.countInvalid();
-    for (int f = 0; f < nf; ++f) {
-        if (result.markersUsed[f] >= result.minMarkers) rmsMean += result.rmsError[f] / (nf - invalid);
-        if (result.markersUsed[f] >= result.minMarkers) maxAll = std::max(maxAll, result.maxError[f]);
-        iterations += result.iterations[f];
-    }
-    const int unconverged = result.countUnconverged();
-    std::printf("frames: %d   solve: %.1f frames/s (%.1f us/frame, %.1f iterations/frame)\n", nf, nf / result.solveSeconds,
-                1e6 * result.solveSeconds / nf, static_cast<double>(iterations) / nf);
-    std::printf("marker error: RMS %.2f mm (mean over frames), max %.2f mm\n", 1e3 * rmsMean, 1e3 * maxAll);
-    if (options.fillGaps)
-        std::printf("gaps filled: %d marker-frames placed from their clusters (markers_filled in the marker errors), gaps up to %g s\n",
-                    result.markersFilled.sum(), options.fillGaps->maxGapS);
-    if (invalid > 0) {
-        std::printf("INVALID: %d frame(s) with fewer than %d markers, too few to determine the model (valid = 0 in the marker "
-                    "errors; their poses are the solver's guess):",
-                    invalid, result.minMarkers);
-        for (int f = 0, shown = 0; f < nf && shown < 10; ++f)
-            if (result.markersUsed[f] < result.minMarkers) std::printf(" t=%.3f", result.time[f]), ++shown;
-        std::printf("%s\n", invalid > 10 ? " ..." : "");
-    }
-    for (const CoordinateAtBound& b : findCoordinatesAtBounds(model, result)) {
-        const Coordinate& c = model.coordinates[static_cast<std::size_t>(b.coordinate)];
-        const bool rotational = c.motionType == MotionType::Rotational;
-        std::printf("AT A BOUND: %s sits at its %s bound (%g %s) in %.0f %% of the valid frames: the model cannot follow the markers there "
-                    "(scale the model, or check the marker set)\n",
-                    c.name.c_str(), b.upper ? "upper" : "lower", rotational ? b.bound * 180 / M_PI : b.bound, rotational ? "deg" : "m", 100 * b.fraction);
-    }
-    if (invalid > 0) std::printf("the motion's last column, %s, marks each frame valid (1) or guessed (0); rtmsk id warns of the guessed ones\n", kIkValidColumn);
-    if (unconverged > 0) {
-        std::printf("NOT CONVERGED: %d frame(s):", unconverged);
-        for (int f = 0, shown = 0; f < nf && shown < 10; ++f)
-            if (!result.converged[f]) std::printf(" t=%.3f", result.time[f]), ++shown;
-        std::printf("\n");
-    }
+    const int unconverged = printIkReport(model, run.result, options.fillGaps, true);
     for (const auto& w : written) std::printf("wrote %s\n", w.c_str());
     return unconverged > 0 ? 3 : 0;
 }
