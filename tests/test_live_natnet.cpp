@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -216,6 +217,50 @@ TEST(NatNetCapture, ModelDefinitionsNameTheLabelledMarkers) {
     EXPECT_EQ(model, "RaceQuad");
     EXPECT_EQ(marker, "Marker3");
     EXPECT_FALSE(d.defs.findMarker(50007u, model, marker));  // model 0: unlabelled
+}
+
+// Force plate descriptions (model definition type 3) round-trip in 3.0 and
+// 4.1; one whose corners or origin are NaN, infinite or beyond 1 km is refused
+// by the decoder, so no driver turns a load by broken geometry.
+TEST(NatNetProtocol, ForcePlateDescriptionsRoundTripAndBrokenGeometryIsRefused) {
+    natnet::ModelDefs defs;
+    defs.markerSets.push_back({"Subject", {"a", "b"}});
+    natnet::ForcePlateDef plate;
+    plate.id = 7;
+    plate.serial = "AMTI-1";
+    const float corners[12] = {0.6f, 0, 0.4f, 0, 0, 0.4f, 0, 0, 0, 0.6f, 0, 0};
+    std::copy(corners, corners + 12, plate.corners);
+    plate.origin[2] = -0.04f;
+    plate.channels = {"Fx", "Fy", "Fz", "Mx", "My", "Mz"};
+    defs.forcePlates.push_back(plate);
+    for (const natnet::Version v : {natnet::Version{3, 0}, natnet::Version{4, 1}}) {
+        std::vector<std::uint8_t> message;
+        natnet::appendModelDefs(message, defs, v);
+        natnet::ModelDefs back;
+        ASSERT_EQ(natnet::decodeModelDefs(message.data() + natnet::kHeaderBytes, message.size() - natnet::kHeaderBytes, v, back), nullptr);
+        ASSERT_EQ(back.forcePlates.size(), 1u);
+        EXPECT_EQ(back.forcePlates[0].id, 7);
+        EXPECT_EQ(back.forcePlates[0].serial, "AMTI-1");
+        EXPECT_EQ(back.forcePlates[0].channels, plate.channels);
+        EXPECT_EQ(back.forcePlates[0].corners[9], 0.6f);
+        EXPECT_EQ(back.forcePlates[0].origin[2], -0.04f);
+        for (const float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity(), 5e3f}) {
+            natnet::ModelDefs broken = defs;
+            broken.forcePlates[0].corners[4] = bad;
+            message.clear();
+            natnet::appendModelDefs(message, broken, v);
+            const char* why = natnet::decodeModelDefs(message.data() + natnet::kHeaderBytes, message.size() - natnet::kHeaderBytes, v, back);
+            ASSERT_NE(why, nullptr) << bad;
+            EXPECT_NE(std::string(why).find("corners"), std::string::npos) << why;
+            broken = defs;
+            broken.forcePlates[0].origin[0] = bad;
+            message.clear();
+            natnet::appendModelDefs(message, broken, v);
+            why = natnet::decodeModelDefs(message.data() + natnet::kHeaderBytes, message.size() - natnet::kHeaderBytes, v, back);
+            ASSERT_NE(why, nullptr) << bad;
+            EXPECT_NE(std::string(why).find("origin"), std::string::npos) << why;
+        }
+    }
 }
 
 TEST(NatNetProtocol, EveryTruncationAndRandomDamageIsRefusedOrDecodedNeverACrash) {

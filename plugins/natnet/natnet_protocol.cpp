@@ -1,5 +1,6 @@
 #include "plugins/natnet/natnet_protocol.hpp"
 
+#include <cmath>
 #include <cstring>
 #include <stdexcept>
 
@@ -437,6 +438,11 @@ const char* decodeModelDefs(const std::uint8_t* payload, std::size_t size, const
             d.channelDataType = r.get<std::int32_t>();
             const std::uint32_t channels = r.getCount(1);
             for (std::uint32_t j = 0; j < channels && r.ok; ++j) d.channels.push_back(r.getString());
+            // Its geometry turns every load: a NaN, an infinity or a point beyond 1 km is a broken description, not a lab.
+            for (float x : d.corners)
+                if (!(std::abs(x) < 1e3f)) return "a force plate's corners are not finite metres within 1 km";
+            for (float x : d.origin)
+                if (!(std::abs(x) < 1e3f)) return "a force plate's origin is not finite metres within 1 km";
             if (r.ok) out.forcePlates.push_back(std::move(d));
         } else if (v.atLeast(4, 1)) {
             // Devices, cameras, assets: not needed; skipped by size.
