@@ -255,7 +255,8 @@ TEST(GaitEvents, StandingStillAndModelsWithoutFeet) {
 
 // Predicted against measured, per foot over stance, on the trials whose IK
 // nobody here wrote. The split's own error is judged against the trial's
-// floor (the total against the plates' sum): doc/kinetics.md.
+// floor (the total against the plates' sum) and against each foot's floor
+// (the predicted total split as the plates split it): doc/kinetics.md.
 TEST(GroundReactionPrediction, AgainstPlates) {
     for (const Trial& trial : {getWalk1(), getMocoWalk()}) {
         const GrfPredictionRun run = predict(trial);
@@ -263,32 +264,34 @@ TEST(GroundReactionPrediction, AgainstPlates) {
         const GrfComparison c = compareWithPlates(run, plates, readTable(trial.coordinates), 6);
         std::fputs(formatGrfComparison(c, trial.name).c_str(), stdout);
         EXPECT_GE(c.framesCompared, 100) << trial.name;
-        // The vertical: the mark (at most 2 points of relative RMSE
-        // and 0.01 of r lost to the floor), on every foot of both trials.
+        // Vertical and forward: the mark against the trial's floor (at
+        // most 2 points of relative RMSE and 0.01 of r lost to the total's),
+        // on every foot of both trials.
+        for (int f = 0; f < 2; ++f)
+            for (int a = 0; a < 2; ++a) {
+                EXPECT_LE(c.foot[f][a].relativeRmse, c.total[a].relativeRmse + 2) << trial.name << ", " << kFootNames[f] << ", component " << a;
+                EXPECT_GE(c.foot[f][a].r, c.total[a].r - 0.01) << trial.name << ", " << kFootNames[f] << ", component " << a;
+            }
+        // Every component against each foot's own floor (the predicted total
+        // split as the plates split it): the split adds at most 2 points. Its
+        // r is kept within 0.03 (walk1's left sideways loses 0.027: doc/kinetics.md).
+        for (int f = 0; f < 2; ++f)
+            for (int a = 0; a < 4; ++a) {
+                EXPECT_LE(c.foot[f][a].relativeRmse, c.footFloor[f][a].relativeRmse + 2) << trial.name << ", " << kFootNames[f] << ", component " << a;
+                EXPECT_GE(c.foot[f][a].r, c.footFloor[f][a].r - 0.03) << trial.name << ", " << kFootNames[f] << ", component " << a;
+            }
+        // Karatsidis 2017's marks where these trials' floors allow them: the
+        // vertical (r 0.992, 5.3 %) and the sagittal moment (r 0.933, 12.4 %)
+        // on every foot. Sideways the floor itself is above their 13.1 %.
         for (int f = 0; f < 2; ++f) {
-            EXPECT_LE(c.foot[f][0].relativeRmse, c.total[0].relativeRmse + 2) << trial.name << ", " << kFootNames[f];
-            EXPECT_GE(c.foot[f][0].r, c.total[0].r - 0.01) << trial.name << ", " << kFootNames[f];
-        }
-        // Forward: the 2 points of relative RMSE; r within 0.015 of the floor (it asks 0.01: doc/kinetics.md).
-        for (int f = 0; f < 2; ++f) {
-            EXPECT_LE(c.foot[f][1].relativeRmse, c.total[1].relativeRmse + 2) << trial.name << ", " << kFootNames[f];
-            EXPECT_GE(c.foot[f][1].r, c.total[1].r - 0.015) << trial.name << ", " << kFootNames[f];
-        }
-        // Sideways and the sagittal moment: the levels reached (doc/kinetics.md), as a guard.
-        for (int f = 0; f < 2; ++f) {
-            EXPECT_GE(c.foot[f][2].r, 0.75) << trial.name << ", " << kFootNames[f];
-            EXPECT_LE(c.foot[f][2].relativeRmse, 25) << trial.name << ", " << kFootNames[f];
-            EXPECT_GE(c.foot[f][3].r, 0.95) << trial.name << ", " << kFootNames[f];
-            EXPECT_LE(c.foot[f][3].relativeRmse, 13) << trial.name << ", " << kFootNames[f];
-            EXPECT_LT(c.copErrorMm[f], 50) << trial.name << ", " << kFootNames[f];
+            EXPECT_GE(c.foot[f][0].r, 0.992) << trial.name << ", " << kFootNames[f];
+            EXPECT_LE(c.foot[f][0].relativeRmse, 5.3) << trial.name << ", " << kFootNames[f];
+            EXPECT_GE(c.foot[f][3].r, 0.933) << trial.name << ", " << kFootNames[f];
+            EXPECT_LE(c.foot[f][3].relativeRmse, 12.4) << trial.name << ", " << kFootNames[f];
+            EXPECT_GT(c.total[2].relativeRmse, 13.1) << trial.name << ": the sideways floor is above Karatsidis' mark";
+            EXPECT_LT(c.copErrorMm[f], 45) << trial.name << ", " << kFootNames[f];
         }
     }
-    // Karatsidis 2017's vertical (r 0.992, 5.3 %) on walk1's right foot.
-    const Trial walk1 = getWalk1();
-    const GrfPredictionRun run = predict(walk1);
-    const GrfComparison c = compareWithPlates(run, readMeasuredGroundReactions(run.model, walk1.loads, std::nullopt, {}), readTable(walk1.coordinates), 6);
-    EXPECT_GE(c.foot[0][0].r, 0.992);
-    EXPECT_LE(c.foot[0][0].relativeRmse, 5.3);
 }
 
 // The foot-velocity method and the IMU walk: every plate event found

@@ -326,7 +326,7 @@ GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroun
     const double thr = 20;
     const double first = measured.time[0], last = measured.time[ns - 1];
     std::array<std::vector<double>, 4> totalP, totalM;
-    std::array<std::array<std::vector<double>, 4>, 2> footP, footM, splitP;
+    std::array<std::array<std::vector<double>, 4>, 2> footP, footM, splitP, floorP;
     std::array<double, 2> copSum = {0, 0};
     std::array<int, 2> copCount = {0, 0};
     std::vector<char> compared(static_cast<std::size_t>(run.time.size()), 0);
@@ -367,7 +367,11 @@ GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroun
             const auto pf = getComponents(l.force, l.point.cross(l.force) + l.torque, heel, s);
             const auto mf = getComponents(meas[f].force, meas[f].moment, heel, s);
             const auto sf = getComponents(split[f].force, split[f].point.cross(split[f].force) + split[f].torque, heel, s);
-            for (int a = 0; a < 4; ++a) footP[f][a].push_back(pf[a]), footM[f][a].push_back(mf[a]), splitP[f][a].push_back(sf[a]);
+            const double share = meas[f].force.dot(up) / sum.force.dot(up);
+            const auto ff = getComponents(meas[f].force + share * (run.total[i].force - sum.force),
+                                          meas[f].moment + share * (run.total[i].moment - sum.moment), heel, s);
+            for (int a = 0; a < 4; ++a)
+                footP[f][a].push_back(pf[a]), footM[f][a].push_back(mf[a]), splitP[f][a].push_back(sf[a]), floorP[f][a].push_back(ff[a]);
             // The centre of pressure where the foot carries a fifth of the body weight (raw plate data).
             const Eigen::RowVectorXd p = interpolateRow(measured.time, measured.point[f], t);
             const Eigen::RowVectorXd F = interpolateRow(measured.time, measured.force[f], t);
@@ -382,6 +386,7 @@ GrfComparison compareWithPlates(const GrfPredictionRun& run, const MeasuredGroun
     for (int f = 0; f < 2; ++f) {
         for (int a = 0; a < 4; ++a) c.foot[f][a] = fitComponent(footP[f][a], footM[f][a], c.bodyWeightN);
         for (int a = 0; a < 4; ++a) c.splitOfMeasured[f][a] = fitComponent(splitP[f][a], footM[f][a], c.bodyWeightN);
+        for (int a = 0; a < 4; ++a) c.footFloor[f][a] = fitComponent(floorP[f][a], footM[f][a], c.bodyWeightN);
         if (copCount[f]) c.copErrorMm[f] = 1000 * copSum[f] / copCount[f];
     }
     // Events: the detector's against the plates' (only the plates' own events are judged).
@@ -454,6 +459,16 @@ std::string formatGrfComparison(const GrfComparison& c, const std::string& title
         std::snprintf(line, sizeof line, "  %-20s  %.3f  %5.1f%%  %5.1f   %.3f  %5.1f%%  %5.1f   %.3f  %5.1f%%  %5.1f   %5.1f%%     %5.1f%%\n", names[a], t.r,
                       t.relativeRmse, t.rmsePercentBw, r.r, r.relativeRmse, r.rmsePercentBw, l.r, l.relativeRmse, l.rmsePercentBw,
                       c.splitOfMeasured[0][a].relativeRmse, c.splitOfMeasured[1][a].relativeRmse);
+        out += line;
+    }
+    out += "  each foot's floor (the predicted total split as the plates split it) and what the split adds to it\n";
+    out += "  component             right floor           left floor            added right          added left\n";
+    out += "                        r      rRMSE  %BW     r      rRMSE  %BW     r       rRMSE        r       rRMSE\n";
+    for (int a = 0; a < 4; ++a) {
+        const ComponentFit &fr = c.footFloor[0][a], &fl = c.footFloor[1][a], &r = c.foot[0][a], &l = c.foot[1][a];
+        std::snprintf(line, sizeof line, "  %-20s  %.3f  %5.1f%%  %5.1f   %.3f  %5.1f%%  %5.1f   %+.3f  %+5.1f pp     %+.3f  %+5.1f pp\n", names[a], fr.r,
+                      fr.relativeRmse, fr.rmsePercentBw, fl.r, fl.relativeRmse, fl.rmsePercentBw, r.r - fr.r, r.relativeRmse - fr.relativeRmse,
+                      l.r - fl.r, l.relativeRmse - fl.relativeRmse);
         out += line;
     }
     std::snprintf(line, sizeof line, "  centre of pressure: mean error %.0f mm (right), %.0f mm (left), where the foot carries > 20 %% BW\n", c.copErrorMm[0],

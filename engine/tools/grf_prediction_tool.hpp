@@ -94,6 +94,13 @@ struct GrfComparison {
     std::array<ComponentFit, 4> total;  // predicted total vs the plates' sum
     std::array<std::array<ComponentFit, 4>, 2> foot;  // predicted per foot over its stance
     std::array<std::array<ComponentFit, 4>, 2> splitOfMeasured;  // the split applied to the plates' own sum: the split's error alone
+    // Each foot's floor: the predicted total split as the plates split it (the
+    // foot's measured load plus the total's error in proportion to the
+    // vertical force it carries): what a perfect split of the predicted total
+    // scores on that foot. A foot's range is smaller than the total's (a
+    // foot's sideways force never changes sign, the total's does), so the
+    // same error is a larger share of it than of the total's.
+    std::array<std::array<ComponentFit, 4>, 2> footFloor;
     std::array<double, 2> copErrorMm = {NAN, NAN};  // mean over stance where the foot carries > 20 % BW
     GaitEventComparison events[2];  // [0] heel strikes and toe offs of eventSource vs the plates
     struct MomentFit {

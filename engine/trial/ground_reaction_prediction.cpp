@@ -103,6 +103,17 @@ constexpr double kMinLeverM = 0.15;  // the double support's lever below which t
 // (doc/kinetics.md), 0.2 m kept every foot's forward RMSE within 2 points of
 // the floor; 0 m (the mass centre itself) lost 2.6 on Moco's left foot.
 constexpr double kVirtualPivotAboveMassCentreM = 0.2;
+// Each foot's centre of pressure through double support (roll-over): the
+// trailing foot's from where it was at the leading heel strike to 3 cm past
+// its toe point at its toe off, the leading foot's from its heel forward by
+// 0.4 of its heel-to-toe length. Linear in the double support's progress.
+// Of 0-6 cm and 0-0.1 m (and 0.3-0.5 of the length) on walk1 and Moco's
+// walk (doc/kinetics.md), this pair halved the split's own vertical error
+// (the split of the plates' sum: 3.2-4.3 % to 1.2-1.8 %) and put every
+// foot's forward r within 0.003 of the floor; a point held fixed (the
+// earlier model) overstated the trailing foot's share late in double support.
+constexpr double kTrailingPointPastToeAtToeOffM = 0.03;
+constexpr double kLeadingPointTravel = 0.4;
 
 }  // namespace
 
@@ -157,7 +168,10 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
         inDoubleSupport_ = true, trailing_ = trail;
     }
     FootGroundReaction& t = out[trail];
-    t.point = floorHeel + trailPointAlong_ * along + trailPointAcross_ * across;
+    // The trailing point rolls from where it was at the leading heel strike
+    // to past its toe point by its toe off.
+    const double trailAlong = trailPointAlong_ + phase.progress * (length + kTrailingPointPastToeAtToeOffM - trailPointAlong_);
+    t.point = floorHeel + trailAlong * along + trailPointAcross_ * across;
     const double share = calcTransition(phase.progress);
     t.torque = share * trailTorqueUp0_ * up;
     const double totalUp = total.force.dot(up);
@@ -168,7 +182,10 @@ void GroundReactionSplitter::update(const GroundWrench& total, const SupportPhas
     // the lever d gives F_trail's vertical. On a short lever (feet side by
     // side) that is ill-posed, and the smooth transition of Ren et al. 2008
     // takes over: the trailing vertical falls from its value at heel strike.
-    const Eigen::Vector3d leadPoint = heel[lead] - (heel[lead].dot(up) - settings_.floorHeight) * up;
+    Eigen::Vector3d leadAlong, leadAcross;
+    double leadLength = 0;
+    calcFootprintAxes(heel[lead], toe[lead], up, leadAlong, leadAcross, leadLength);
+    const Eigen::Vector3d leadPoint = heel[lead] - (heel[lead].dot(up) - settings_.floorHeight) * up + phase.progress * kLeadingPointTravel * leadLength * leadAlong;
     const Eigen::Vector3d lever = t.point - leadPoint;
     double trailUp = share * trailUp0_;
     if (lever.norm() >= kMinLeverM) {

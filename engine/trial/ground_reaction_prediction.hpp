@@ -9,9 +9,10 @@
 //     (origin for mass centre, body-frame inertia times a ground acceleration,
 //     the missing r x m (a - g)) can arise.
 //  2. The split between the feet: in single support the stance foot carries
-//     the total. Through double support the trailing foot's centre of
-//     pressure stays where it was on the foot at the leading heel strike and
-//     the leading foot's sits under its heel; the trailing vertical force is
+//     the total. Through double support each foot's centre of pressure rolls
+//     forward (the trailing foot's from where it was at the leading heel
+//     strike to past its toe, the leading foot's from its heel toward its
+//     middle); the trailing vertical force is
 //     what balances the total's moment on the lever between those points
 //     (the smooth transition of Ren, Jones and Howard 2008, a smooth step of
 //     the double support's progress, where the lever is too short); forward,
