@@ -316,6 +316,48 @@ TEST(DriverOrientations, NonFiniteTimesAreRefusedAndCounted) {
     EXPECT_TRUE(check.accept(s));
 }
 
+// ABI 1.4's plate samples: passed when plausible; more than the ABI's
+// bound, or a count without its array, refused whole (plates[] alone); a
+// plate's sample that is not finite or absurd is NaN, counted as replaced.
+TEST(DriverPlates, PlateSamplesCheckedAtTheBoundary) {
+    plugins::SampleCheck check(0, 2);
+    double plates[18] = {};
+    std::vector<double> samples(9 * 2 * (RTMSK_MAX_PLATE_SAMPLES + 1), 1.0);
+    rtmsk_driver_sample s{};
+    s.struct_size = sizeof s;
+    s.plates = plates;
+    ASSERT_TRUE(check.accept(s));  // an older driver: none
+    EXPECT_EQ(check.getPlateSampleCount(), 0u);
+    s.plate_sample_count = 3;
+    s.plate_sample_interval_s = 0.001;
+    s.plate_samples = samples.data();
+    samples[9 * (2 * 1 + 1) + 2] = NAN;      // sample 1, plate 2: missing
+    samples[9 * (2 * 2 + 0) + 4] = 1e300;    // sample 2, plate 1: absurd
+    s.device_time_s = 1;
+    ASSERT_TRUE(check.accept(s));
+    EXPECT_EQ(check.getPlateSampleCount(), 3u);
+    EXPECT_EQ(check.getPlateSamples()[0], 1.0);
+    EXPECT_TRUE(std::isnan(check.getPlateSamples()[9 * 3]) && std::isnan(check.getPlateSamples()[9 * 3 + 8]));
+    EXPECT_TRUE(std::isnan(check.getPlateSamples()[9 * 4]));
+    EXPECT_EQ(check.getPlateSamples()[9 * 5], 1.0);
+    EXPECT_EQ(check.getFaults().badValues, 1u);
+    struct Broken {
+        std::uint32_t count;
+        double interval;
+        const double* samples;
+    };
+    for (const Broken& b : {Broken{RTMSK_MAX_PLATE_SAMPLES + 1, 0.001, samples.data()}, Broken{2, 0.001, nullptr}, Broken{2, 0, samples.data()},
+                            Broken{2, NAN, samples.data()}, Broken{2, -0.001, samples.data()}, Broken{2, 1.0, samples.data()}}) {
+        s.plate_sample_count = b.count;
+        s.plate_sample_interval_s = b.interval;
+        s.plate_samples = b.samples;
+        s.device_time_s += 1;
+        ASSERT_TRUE(check.accept(s)) << b.count << " " << b.interval;
+        EXPECT_EQ(check.getPlateSampleCount(), 0u) << b.count << " " << b.interval;
+    }
+    EXPECT_EQ(check.getFaults().badValues, 7u);
+}
+
 // ABI 1.3's inertial readings: passed when plausible, NaN per sensor when
 // not delivered, missing, non-finite or absurd (counted as replaced).
 TEST(DriverOrientations, InertialReadingsCheckedPerSensor) {

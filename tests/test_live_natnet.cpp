@@ -390,8 +390,8 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dForcePlates) {
             const rtmsk_driver_info& info = d.start();
             ASSERT_EQ(info.num_plates, 2u);
             rtmsk_driver_sample s{};
-            int got = 0, loaded = 0;
-            double worstForce = 0, worstPoint = 0, worstTorque = 0;
+            int got = 0, loaded = 0, sampled = 0;
+            double worstForce = 0, worstPoint = 0, worstTorque = 0, worstSampleForce = 0, worstInterval = 0;
             const std::uint64_t end = net::monotonicNs() + 15'000'000'000ull;
             while (got < trial.getNumFrames() && net::monotonicNs() < end) {
                 if (d.read(s, 100'000'000) != RTMSK_READ_SAMPLE) continue;
@@ -406,6 +406,15 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dForcePlates) {
                     for (int a = 0; a < 3; ++a) {
                         worstForce = std::max(worstForce, std::abs(load[a] - want(a)));
                         normal = std::max(normal, std::abs(want(a)));
+                    }
+                    // ABI 1.4: the frame's every analog sample, the last the frame's own, each force as the C3D's row.
+                    if (row > 0 && s.plate_sample_count == static_cast<std::uint32_t>(trial.analogPerFrame)) {
+                        ++sampled;
+                        worstInterval = std::max(worstInterval, std::abs(s.plate_sample_interval_s * o.rate * trial.analogPerFrame - 1));
+                        for (std::uint32_t k = 0; k < s.plate_sample_count; ++k)
+                            for (int a = 0; a < 3; ++a)
+                                worstSampleForce = std::max(worstSampleForce, std::abs(s.plate_samples[9 * (2 * k + static_cast<std::uint32_t>(p)) + static_cast<std::uint32_t>(a)] -
+                                                                                       reference.data(sample - (s.plate_sample_count - 1 - k), 9 * p + a)));
                     }
                     if (normal < 100) continue;  // near the 20 N threshold the point is ill-conditioned in float32
                     ++loaded;
@@ -422,6 +431,11 @@ TEST(NatNetDriver, SimulatedMotiveDeliversTheC3dForcePlates) {
             EXPECT_LT(worstForce, 2e-3);   // float32 channels of forces up to ~1 kN
             EXPECT_LT(worstPoint, 1e-5);   // 0.01 mm
             EXPECT_LT(worstTorque, 2e-3);
+            std::printf("NatNet %s: %d plate frames of %d analog samples, worst force %.2g N, interval off by %.1e\n", version, sampled,
+                        trial.analogPerFrame, worstSampleForce, worstInterval);
+            EXPECT_GT(sampled, 2 * trial.getNumFrames() - 10);
+            EXPECT_LT(worstSampleForce, 2e-3);
+            EXPECT_LT(worstInterval, 1e-6);
         }
     }
 }

@@ -18,6 +18,7 @@
 #include "pipeline/config_resolution.hpp"
 #include "pipeline/registry.hpp"
 #include "pipeline_support.hpp"
+#include "trial/gait_events.hpp"
 #include "plugins/natnet/natnet_simulator.hpp"
 #include "plugins/qualisys/qtm_simulator.hpp"
 
@@ -128,8 +129,9 @@ TEST(LivePipeline, NatNetSimulatorThroughIkAndIdOfRajagopalAt100HzWithNoDrops) {
 
 // walking2.c3d through `rtmsk run` (c3d-replay, as fast as it goes) into
 // Rajagopal 2016 with the given [loads] section; the ID table.
-Table runC3dThroughId(const std::string& name, const std::string& loads, int workers = 2) {
+Table runC3dThroughId(const std::string& name, const std::string& loads, int workers = 2, std::string* outDir = nullptr) {
     const std::string dir = test::tempDir(name);
+    if (outDir) *outDir = dir + "/out";
     const std::string path = dir + "/pipeline.toml";
     std::ofstream(path) << "instance = \"" << name << getpid() << "\"\n[model]\nfile = \"" << test::data(kModel)
                         << "\"\n[ik]\nworkers = " << workers << "\naccuracy = 1e-5\n[driver]\nplugin = \"" << PLUGIN_DIR
@@ -174,6 +176,62 @@ TEST(LivePipeline, PlateLoadsHoldTheSubjectUpThroughInverseDynamics) {
                 unloaded.size(), supported, loaded.size());
     EXPECT_GT(free, 500.0) << "with no plate loaded the pelvis carries about body weight";
     EXPECT_LT(supported, 0.5 * free) << "the plates' load must hold the subject up";
+}
+
+// Live plate contacts equal the offline ones within one analog sample:
+// acquisition runs the plate contact detector over every analog sample the
+// c3d-replay driver delivers (ABI 1.4), each at its own time, and the
+// recorder's plate_events.sto holds each plate's last contact start and end;
+// offline, detectPlateEvents runs over the C3D's analog rows. The issue asks
+// one analog sample; the same detector over the same samples must agree to
+// 1e-9 s, which the marker frames alone (one sample a frame, the ABI before
+// 1.4: 0.19 ms off here, by interpolating between frames) would not.
+TEST(LivePipeline, PlateContactsEqualTheOfflineOnesWithinOneAnalogSample) {
+    std::string out;
+    runC3dThroughId("plate_events", "bodies = [\"calcn_r\", \"calcn_l\"]\n", 2, &out);
+    const Table live = readTable(out + "/plate_events.sto");
+    const C3dTrial trial = readC3d(test::data(kTrial));
+    const double analogRate = trial.pointRate * trial.analogPerFrame;
+    ASSERT_GT(trial.analogPerFrame, 1);
+    ASSERT_EQ(live.labels.size(), 2 * trial.plates.size());
+    int compared = 0;
+    double worst = 0, worstFrameOnly = 0;
+    for (std::size_t p = 0; p < trial.plates.size(); ++p) {
+        const Eigen::Index rows = trial.analog.rows();
+        Eigen::VectorXd time(rows), vertical(rows);  // lab z is up in walking2
+        for (Eigen::Index j = 0; j < rows; ++j)
+            time[j] = trial.getFrameTime(0) + static_cast<double>(j) / analogRate,
+            vertical[j] = calcPlateSample(trial.plates[p], trial.analog.row(j)).force.z();
+        const std::vector<GaitEvent> offline = detectPlateEvents(time, vertical, static_cast<int>(p));
+        // The same detector on one sample per marker frame: what live saw before 1.4.
+        Eigen::VectorXd frameTime(trial.getNumFrames()), frameVertical(trial.getNumFrames());
+        for (int f = 0; f < trial.getNumFrames(); ++f) frameTime[f] = time[f * trial.analogPerFrame], frameVertical[f] = vertical[f * trial.analogPerFrame];
+        const std::vector<GaitEvent> frameOnly = detectPlateEvents(frameTime, frameVertical, static_cast<int>(p));
+        ASSERT_EQ(frameOnly.size(), offline.size()) << "plate " << p + 1;
+        // Live: every distinct value each column took.
+        std::vector<double> liveTimes[2];
+        for (int c = 0; c < 2; ++c)
+            for (Eigen::Index k = 0; k < live.time.size(); ++k) {
+                const double v = live.data(k, static_cast<Eigen::Index>(2 * p) + c);
+                if (v != -1 && (liveTimes[c].empty() || liveTimes[c].back() != v)) liveTimes[c].push_back(v);  // -1: none yet
+            }
+        std::size_t next[2] = {0, 0};
+        for (std::size_t e = 0; e < offline.size(); ++e) {
+            const int c = offline[e].type == GaitEventType::HeelStrike ? 0 : 1;
+            ASSERT_LT(next[c], liveTimes[c].size()) << "plate " << p + 1 << ": live lacks the " << toString(offline[e].type) << " at " << offline[e].time;
+            const double error = std::abs(liveTimes[c][next[c]++] - offline[e].time);
+            EXPECT_LE(error, 1e-9) << "plate " << p + 1 << ", " << toString(offline[e].type) << " at " << offline[e].time;
+            worst = std::max(worst, error);
+            worstFrameOnly = std::max(worstFrameOnly, std::abs(frameOnly[e].time - offline[e].time));
+            ++compared;
+        }
+        EXPECT_EQ(next[0], liveTimes[0].size()) << "plate " << p + 1 << ": live has contact starts offline has not";
+        EXPECT_EQ(next[1], liveTimes[1].size()) << "plate " << p + 1 << ": live has contact ends offline has not";
+    }
+    std::printf("%d plate contact events: live vs offline worst %.2e s (one analog sample: %.2e s); timed to the marker frames: %.2e s\n",
+                compared, worst, 1 / analogRate, worstFrameOnly);
+    EXPECT_GE(compared, 4);
+    EXPECT_GT(worstFrameOnly, 1e-6) << "the frames alone must differ, or this test cannot tell whether the analog samples were used";
 }
 
 // loads.bodies = "auto" finds, from the kinematics alone, the feet that

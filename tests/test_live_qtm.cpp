@@ -265,6 +265,48 @@ TEST(QtmDriver, SimulatedQtmDeliversTheC3dMarkersAndPlateLoads) {
     EXPECT_GT(loaded, 0) << "no frame with a loaded plate was checked";
 }
 
+// With QTM's Force component (force = "Force"), every analog sample of the
+// frame reaches the ABI (1.4): equal to c3d-replay's samples of the same
+// rows, at QTM's plate frequency, the last the frame's plates[].
+TEST(QtmDriver, ForceComponentDeliversEveryAnalogSample) {
+    const C3dTrial trial = walking2();
+    qtm::SimulatorOptions fast = anyPort();
+    fast.rate = 1000;  // the whole trial in 1.2 s (the plates' own frequency stays the C3D's)
+    RunningSimulator server(trial, fast);
+    plugins::DriverHost qtm(kDriver);
+    qtm.configure("port", std::to_string(server.sim.getPort()));
+    qtm.configure("force", "Force");
+    qtm.start();
+    plugins::DriverHost replay(std::string(PLUGIN_DIR) + "/rtmsk_driver_c3d_replay.so");
+    replay.configure("file", test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    replay.configure("speed", "0");
+    replay.start();
+    std::vector<std::vector<double>> replaySamples;
+    rtmsk_driver_sample r{};
+    while (replay.read(r, 0) == RTMSK_READ_SAMPLE) replaySamples.emplace_back(r.plate_samples, r.plate_samples + 18 * r.plate_sample_count);
+    rtmsk_driver_sample s{};
+    int checked = 0;
+    double worstForce = 0, largestForce = 0;
+    for (int n = 0; n < trial.getNumFrames(); ++n) {
+        ASSERT_EQ(readSample(qtm, s), RTMSK_READ_SAMPLE) << qtm.getStatus();
+        const std::size_t row = static_cast<std::size_t>((s.frame_number - 1) % static_cast<std::uint64_t>(trial.getNumFrames()));
+        ASSERT_EQ(s.plate_sample_count, static_cast<std::uint32_t>(trial.analogPerFrame));
+        EXPECT_DOUBLE_EQ(s.plate_sample_interval_s, 1 / (trial.pointRate * trial.analogPerFrame));
+        for (int v = 0; v < 18; ++v) EXPECT_EQ(s.plate_samples[18 * (s.plate_sample_count - 1) + static_cast<std::uint32_t>(v)], s.plates[v]);
+        if (row == 0) continue;  // QTM's first frame repeats its one sample; the replay's has it once
+        const std::vector<double>& want = replaySamples[row];
+        ASSERT_EQ(want.size(), 18u * s.plate_sample_count);
+        for (std::size_t k = 0; k < want.size(); ++k)
+            if (k % 9 < 3) worstForce = std::max(worstForce, std::abs(s.plate_samples[k] - want[k])), largestForce = std::max(largestForce, std::abs(want[k]));
+        ++checked;
+    }
+    std::printf("QTM Force component: %d frames of %d samples, force worst %.1e N (largest %.0f N) against c3d-replay's samples\n", checked,
+                trial.analogPerFrame, worstForce, largestForce);
+    EXPECT_GT(checked, 1000);
+    EXPECT_GT(largestForce, 100);
+    EXPECT_LT(worstForce, 1e-3 + 1e-6 * largestForce);  // QTM sends floats
+}
+
 // The official JavaScript client decodes our simulator to the same values as the C3D.
 TEST(QtmDriver, OfficialQualisysRtClientDecodesTheSameFrames) {
     const std::string modules = std::getenv("RTMSK_NODE_MODULES") ? std::getenv("RTMSK_NODE_MODULES") : NODE_MODULES_DIR;

@@ -77,8 +77,8 @@ TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
     EXPECT_DOUBLE_EQ(info.nominal_rate_hz, 250.0);
     const C3dTrial trial = readC3d(c3d);
     rtmsk_driver_sample s{};
-    int frame = 0, markerRows = 0, plateRows = 0, copRows = 0;
-    double worstMarker = 0, worstForce = 0, worstMoment = 0, worstCop = 0;
+    int frame = 0, markerRows = 0, plateRows = 0, copRows = 0, plateSampleRows = 0;
+    double worstMarker = 0, worstForce = 0, worstMoment = 0, worstCop = 0, worstSampleForce = 0;
     int pushedUp = 0, pulledDown = 0;
     while (host.read(s, 1'000'000) == RTMSK_READ_SAMPLE) {
         const double t = s.device_time_s;
@@ -115,9 +115,25 @@ TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
                 }
             }
         }
+        // ABI 1.4: every analog sample since the previous frame, the last the frame's own (plates[]), against OpenSim's table where it has the sample.
+        ASSERT_EQ(s.plate_sample_count, frame == 0 ? 1u : 8u) << "frame " << frame;
+        ASSERT_DOUBLE_EQ(s.plate_sample_interval_s, 1 / 2000.0);
+        for (int a = 0; a < 18; ++a) ASSERT_EQ(s.plate_samples[9 * 2 * (s.plate_sample_count - 1) + a % 9 + 9 * (a / 9)], s.plates[a]) << frame;
+        for (std::uint32_t k = 0; k < s.plate_sample_count; ++k) {
+            const int row = nearestRow(origin.time, t - (s.plate_sample_count - 1 - k) * s.plate_sample_interval_s, 1e-9);
+            if (row < 0) continue;
+            ++plateSampleRows;
+            for (int p = 0; p < 2; ++p)
+                for (int a = 0; a < 3; ++a)
+                    worstSampleForce = std::max(worstSampleForce, std::abs(s.plate_samples[9 * (2 * k + static_cast<std::uint32_t>(p)) + static_cast<std::uint32_t>(a)] -
+                                                                           origin.data(row, origin.requireColumn("f" + std::to_string(p + 1) + "_" + std::to_string(a + 1), "std"))));
+        }
         ++frame;
     }
     EXPECT_EQ(frame, trial.getNumFrames());
+    std::printf("c3d-replay walking2 plate samples: %d matched OpenSim's rows, force worst %.1e N\n", plateSampleRows, worstSampleForce);
+    EXPECT_GT(plateSampleRows, plateRows);
+    EXPECT_LT(worstSampleForce, 1e-6);
     std::printf("c3d-replay walking2: %d marker rows worst %.2e m (limit 5.2e-5: 5 significant digits), %d plate rows: "
                 "force %.1e N, moment %.1e N m, %d loaded centres of pressure %.1e m (limits 1e-6)\n",
                 markerRows, worstMarker, plateRows, worstForce, worstMoment, copRows, worstCop);

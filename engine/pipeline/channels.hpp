@@ -51,13 +51,18 @@ inline constexpr std::uint32_t kOutputFields = fieldBit(Field::QIk) | fieldBit(F
                                                fieldBit(Field::JointCenter) | fieldBit(Field::JointLoads) | fieldBit(Field::Activation) |
                                                fieldBit(Field::ActuatorForce) | fieldBit(Field::PlateBody) | fieldBit(Field::Reactions) |
                                                fieldBit(Field::Contacts) | fieldBit(Field::MarkerFill) | fieldBit(Field::Gait) |
-                                               fieldBit(Field::FootLoads) | fieldBit(Field::Markers) | fieldBit(Field::Plates);
+                                               fieldBit(Field::FootLoads) | fieldBit(Field::Markers) | fieldBit(Field::Plates) |
+                                               fieldBit(Field::PlateEvents);
+// What acquisition measured, carried with its frame to the output.
+inline constexpr std::uint32_t kMeasuredFields =
+    fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::MarkerFill) | fieldBit(Field::PlateEvents);
 inline constexpr ChannelSpec kChannels[] = {
     {channel::kMarkers, shm::ChannelKind::WorkQueue, false,
-     fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations) | fieldBit(Field::MarkerFill), 1},
+     fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::Orientations) | fieldBit(Field::MarkerFill) |
+         fieldBit(Field::PlateEvents), 1},
     // The measured markers and plates travel with their frame to the output, for readers that show or use them (rtmsk view's 3D).
-    {channel::kIk, shm::ChannelKind::Spsc, true, fieldBit(Field::QIk) | fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::MarkerFill), 1},
-    {channel::kSequenced, shm::ChannelKind::Spsc, false, fieldBit(Field::QIk) | fieldBit(Field::Markers) | fieldBit(Field::Plates) | fieldBit(Field::MarkerFill), 1},
+    {channel::kIk, shm::ChannelKind::Spsc, true, kMeasuredFields | fieldBit(Field::QIk), 1},
+    {channel::kSequenced, shm::ChannelKind::Spsc, false, kMeasuredFields | fieldBit(Field::QIk), 1},
     {channel::kFiltered, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     {channel::kDynamics, shm::ChannelKind::Spsc, false, kOutputFields, 1},
     {channel::kMuscles, shm::ChannelKind::Spsc, false, kOutputFields, 1},

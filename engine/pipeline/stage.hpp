@@ -176,6 +176,11 @@ std::vector<KneeContactSpec> makeKneeContacts(const RunPlan& plan, const Model& 
 // loads.min_load_n of upward push. The dynamics stage's rule, and so every
 // stage after it that applies the plates (joint reactions).
 AppliedLoad makeAppliedPlateLoad(const PipelineConfig& c, int body, const double* plateLoad, const Eigen::Vector3d& up);
+// [rt] What acquisition measured (kMeasuredFields: markers, plates, which
+// markers gap filling placed, the plates' contact events), copied from a
+// frame of one channel to one of the next, as it came.
+void copyMeasuredFields(const FrameLayout& inLayout, const FrameHeader& in, const FrameLayout& outLayout, FrameHeader& out);
+
 // [rt] A frame's predicted foot loads (Field::FootLoads, loads.source =
 // "predicted") as loads on the feet's calcn bodies, appended; a foot whose
 // load is NaN or nothing is left out.

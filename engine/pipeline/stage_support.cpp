@@ -121,6 +121,13 @@ AppliedLoad makeAppliedPlateLoad(const PipelineConfig& c, int body, const double
     return makePlateLoad(body, Eigen::Vector3d::Zero(), force, moment);
 }
 
+void copyMeasuredFields(const FrameLayout& inLayout, const FrameHeader& in, const FrameLayout& outLayout, FrameHeader& out) {
+    for (Field field : {Field::Markers, Field::Plates, Field::MarkerFill, Field::PlateEvents}) {
+        const double* v = inLayout.get(in, field);
+        std::copy(v, v + inLayout.getLength(field), outLayout.upd(out, field));
+    }
+}
+
 void appendPredictedFootLoads(const FrameLayout& layout, const FrameHeader& frame, const GaitFeet& feet, std::vector<AppliedLoad>& loads) {
     const double* v = layout.get(frame, Field::FootLoads);
     for (std::uint32_t s = 0; s < 2 && v && layout.getLength(Field::FootLoads) >= 18; ++s) {

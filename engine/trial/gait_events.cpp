@@ -242,26 +242,44 @@ std::vector<GaitEvent> detectGaitEvents(GaitEventSource source, const Eigen::Vec
     return out;
 }
 
+bool PlateContactDetector::update(double time, double force, int foot, GaitEvent& confirmed) {
+    if (!std::isfinite(time) || !std::isfinite(force)) return false;
+    const double thr = settings_.plateThresholdN;
+    bool emitted = false;
+    if (pending_ && time - pendingEvent_.time >= settings_.minContactS) {
+        // Nothing crossed back within a contact's length: it stands. Any later crossing lies after this sample's predecessor.
+        confirmed = pendingEvent_;
+        confirmed.latency = time - pendingEvent_.time;
+        pending_ = false, emitted = true;
+    }
+    if (primed_ && (previousForce_ > thr) != (force > thr)) {
+        const double at = previousTime_ + (thr - previousForce_) / (force - previousForce_) * (time - previousTime_);
+        if (pending_ && at - pendingEvent_.time < settings_.minContactS)
+            pending_ = false;  // a touch or a dip: both crossings go
+        else
+            pendingEvent_ = {at, foot, force > thr ? GaitEventType::HeelStrike : GaitEventType::ToeOff, GaitEventSource::Plate, 0}, pending_ = true;
+    }
+    primed_ = true, previousTime_ = time, previousForce_ = force;
+    return emitted;
+}
+
+bool PlateContactDetector::finish(double lastTime, GaitEvent& confirmed) {
+    if (!pending_) return false;
+    pending_ = false;
+    if (pendingEvent_.type == GaitEventType::HeelStrike && lastTime - pendingEvent_.time < settings_.minContactS) return false;
+    confirmed = pendingEvent_;
+    confirmed.latency = lastTime - pendingEvent_.time;
+    return true;
+}
+
 std::vector<GaitEvent> detectPlateEvents(const Eigen::VectorXd& time, const Eigen::VectorXd& f, int foot, const GaitEventSettings& settings) {
-    const double thr = settings.plateThresholdN;
-    const auto crossing = [&](Eigen::Index i) { return time[i - 1] + (thr - f[i - 1]) / (f[i] - f[i - 1]) * (time[i] - time[i - 1]); };
-    // Every crossing, then a dip or a touch shorter than a contact can be merged away.
+    PlateContactDetector detector(settings);
     std::vector<GaitEvent> e;
-    for (Eigen::Index i = 1; i < f.size(); ++i) {
-        const bool was = f[i - 1] > thr, is = f[i] > thr;
-        if (was != is) e.push_back({crossing(i), foot, is ? GaitEventType::HeelStrike : GaitEventType::ToeOff, GaitEventSource::Plate, 0});
-    }
-    for (bool changed = true; changed;) {
-        changed = false;
-        for (std::size_t k = 0; k + 1 < e.size(); ++k)
-            if (e[k + 1].time - e[k].time < settings.minContactS) {
-                e.erase(e.begin() + static_cast<std::ptrdiff_t>(k), e.begin() + static_cast<std::ptrdiff_t>(k) + 2);
-                changed = true;
-                break;
-            }
-    }
-    // A contact under way at the first sample has no heel strike there, nor one still under way at the last a toe off.
-    if (!e.empty() && e.back().type == GaitEventType::HeelStrike && time[time.size() - 1] - e.back().time < settings.minContactS) e.pop_back();
+    GaitEvent found;
+    for (Eigen::Index i = 0; i < f.size(); ++i)
+        if (detector.update(time[i], f[i], foot, found)) e.push_back(found);
+    if (f.size() && detector.finish(time[f.size() - 1], found)) e.push_back(found);
+    for (GaitEvent& event : e) event.latency = 0;  // offline: known at once
     return e;
 }
 

@@ -88,8 +88,31 @@ std::vector<GaitEvent> detectGaitEvents(GaitEventSource source, const Eigen::Vec
 // A plate's vertical force over time (samples at `time`): its contacts'
 // starts and ends, interpolated between samples. A contact under way at the
 // first sample, or still under way at the last, has no event at that end.
+// The PlateContactDetector's events, run over the samples.
 std::vector<GaitEvent> detectPlateEvents(const Eigen::VectorXd& time, const Eigen::VectorXd& verticalForce, int foot,
                                          const GaitEventSettings& settings = {});
+
+// [rt] A plate's contacts sample by sample: live at every analog sample the
+// driver delivers, offline through detectPlateEvents (one algorithm, so live
+// equals offline). A crossing of settings.plateThresholdN is interpolated
+// between two samples; two crossings closer than settings.minContactS (a
+// touch, a dip) cancel; a crossing is confirmed at the first sample
+// minContactS after it with none in between (its latency). NaN samples are
+// skipped. Trivially copyable, no allocation.
+class PlateContactDetector {
+public:
+    explicit PlateContactDetector(const GaitEventSettings& settings = {}) : settings_(settings) {}
+    // True when this sample confirms an event (written to confirmed); foot: what the events carry (a foot, or a plate's index).
+    bool update(double time, double verticalForce, int foot, GaitEvent& confirmed);
+    // The data ended at lastTime: the pending crossing, unless it is a heel strike too close to the end to be a contact.
+    bool finish(double lastTime, GaitEvent& confirmed);
+
+private:
+    GaitEventSettings settings_;
+    bool primed_ = false, pending_ = false;
+    double previousTime_ = 0, previousForce_ = 0;
+    GaitEvent pendingEvent_;
+};
 
 // [rt] Zeni's detector, causal: each frame once, no allocation. An extremum
 // is confirmed once the signal has come back by `confirmM` from it (the

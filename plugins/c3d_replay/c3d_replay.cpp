@@ -12,12 +12,16 @@
 //   nearest  the analog sample taken at the marker frame's time (default);
 //   mean     force and moment averaged over the frame's analog samples, the
 //            interval [k, k+1) / point rate, then the point and torque.
+// Every analog sample since the previous frame, up to the one at the frame's
+// time, is also delivered as the plates' samples (ABI 1.4), so a contact is
+// timed to one analog sample.
 //
 // Options: file=<c3d> (required), axes=<three signed lab axes giving the
 // model's x, y, z, e.g. "x,z,-y" for a Z-up lab and a Y-up model; default
 // "x,y,z">, plate_alignment=nearest|mean, min_load_n=<default 20>, and the
 // replay options speed, loop, max_frames.
 #include <Eigen/Core>
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -61,6 +65,8 @@ public:
         info.marker_names = names_.data();
         info.num_plates = static_cast<std::uint32_t>(trial_.plates.size());
         info.nominal_rate_hz = trial_.pointRate;
+        samplesPerFrame_ = std::min<int>(trial_.analogPerFrame, RTMSK_MAX_PLATE_SAMPLES);
+        plateSamples_.assign(9 * trial_.plates.size() * static_cast<std::size_t>(std::max(samplesPerFrame_, 0)), 0.0);
         schedule_.restart(trial_.getNumFrames(), trial_.getNumFrames() / trial_.pointRate);
     }
 
@@ -72,16 +78,28 @@ public:
             const Eigen::Vector3d model = labToModel_ * lab * toMetres_;  // NaN stays NaN
             for (int a = 0; a < 3; ++a) markers_[3 * m + static_cast<std::size_t>(a)] = model[a];
         }
-        for (std::size_t p = 0; p < trial_.plates.size(); ++p) fillPlate(p, f);
+        for (std::size_t p = 0; p < trial_.plates.size(); ++p) {
+            const int first = f * trial_.analogPerFrame;
+            fillPlate(p, first, averagePlates_ ? trial_.analogPerFrame : 1, &plates_[9 * p]);
+        }
         schedule_.fillSample(s, markers_, plates_);
+        if (!trial_.plates.empty()) {
+            // The analog samples after the previous frame's up to this frame's own (the first frame: its own alone).
+            const int count = f == 0 ? 1 : samplesPerFrame_;
+            for (int k = 0; k < count; ++k)
+                for (std::size_t p = 0; p < trial_.plates.size(); ++p)
+                    fillPlate(p, f * trial_.analogPerFrame - (count - 1 - k), 1, &plateSamples_[9 * (static_cast<std::size_t>(k) * trial_.plates.size() + p)]);
+            s.plate_sample_count = static_cast<std::uint32_t>(count);
+            s.plate_sample_interval_s = 1 / (trial_.pointRate * trial_.analogPerFrame);
+            s.plate_samples = plateSamples_.data();
+        }
         return RTMSK_READ_SAMPLE;
     }
 
 private:
-    void fillPlate(std::size_t p, int frame) {
+    // Plate p's load from `count` analog rows from `first` (averaged), as the ABI's 9 values.
+    void fillPlate(std::size_t p, int first, int count, double* out) const {
         const rtmsk::C3dForcePlate& plate = trial_.plates[p];
-        const int first = frame * trial_.analogPerFrame;
-        const int count = averagePlates_ ? trial_.analogPerFrame : 1;
         Eigen::Vector3d force = Eigen::Vector3d::Zero(), momentAtCenter = Eigen::Vector3d::Zero();
         for (int k = 0; k < count; ++k) {
             const rtmsk::C3dPlateSample w = rtmsk::calcPlateSample(plate, trial_.analog.row(first + k));
@@ -90,7 +108,7 @@ private:
         }
         // All in metres from here: the file's moments are N x point units.
         rtmsk::plugins::PlateMeasurement m{force, momentAtCenter * toMetres_, plate.center * toMetres_, plate.plateToLab.col(2)};
-        rtmsk::plugins::calcPlateLoad(m, labToModel_, minLoad_, &plates_[9 * p]);
+        rtmsk::plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
     }
 
     std::string file_;
@@ -100,7 +118,8 @@ private:
     rtmsk::plugins::ReplaySchedule schedule_;
     rtmsk::C3dTrial trial_;
     std::vector<const char*> names_;
-    std::vector<double> markers_, plates_;
+    std::vector<double> markers_, plates_, plateSamples_;
+    int samplesPerFrame_ = 0;
 };
 
 }  // namespace

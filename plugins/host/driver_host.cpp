@@ -69,6 +69,9 @@ int DriverHost::read(rtmsk_driver_sample& sample, std::int64_t timeoutNs) {
     sample.orientations = nullptr;
     sample.angular_velocities = nullptr;  // 1.3
     sample.accelerations = nullptr;
+    sample.plate_sample_count = 0;  // 1.4
+    sample.plate_sample_interval_s = 0;
+    sample.plate_samples = nullptr;
     const int rc = driver_->read(instance_, &sample, timeoutNs, error_, sizeof error_);
     if (rc == RTMSK_READ_ERROR) fail(std::string("read failed: ") + error_);
     return rc;

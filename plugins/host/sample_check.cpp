@@ -8,7 +8,8 @@ namespace rtmsk::plugins {
 SampleCheck::SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std::uint32_t numOrientations)
     : numMarkers_(numMarkers), numPlates_(numPlates), numOrientations_(numOrientations), markers_(3 * std::size_t{numMarkers}),
       plates_(9 * std::size_t{numPlates}), orientations_(4 * std::size_t{numOrientations}),
-      angularVelocities_(3 * std::size_t{numOrientations}), accelerations_(3 * std::size_t{numOrientations}) {}
+      angularVelocities_(3 * std::size_t{numOrientations}), accelerations_(3 * std::size_t{numOrientations}),
+      plateSamples_(RTMSK_MAX_PLATE_SAMPLES * 9 * std::size_t{numPlates}) {}
 
 namespace {
 // `count` 3-vectors (markers, a sensor's rates): each copied, or NaN where
@@ -53,6 +54,25 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         const bool rotation = std::abs(norm - 1) < kRotationNormTolerance;  // also false for infinities
         for (int a = 0; a < 4; ++a) out[a] = rotation ? in[a] / norm : std::numeric_limits<double>::quiet_NaN();
         replaced = replaced || (!rotation && !missing);
+    }
+    // 1.4: every plate sample of the frame; a plate's sample that is not finite or absurd is NaN (the contact detector skips it).
+    plateSampleCount_ = 0;
+    if (numPlates_ > 0 && s.plate_sample_count > 0) {
+        if (s.plate_sample_count > RTMSK_MAX_PLATE_SAMPLES || !s.plate_samples ||
+            !(s.plate_sample_interval_s > 0 && s.plate_sample_interval_s * s.plate_sample_count <= kMaxPlateSpanS)) {
+            replaced = true;  // refused whole: plates[] alone this frame
+        } else {
+            plateSampleCount_ = s.plate_sample_count;
+            plateSampleIntervalS_ = s.plate_sample_interval_s;
+            for (std::size_t p = 0; p < std::size_t{plateSampleCount_} * numPlates_; ++p) {
+                const double* in = s.plate_samples + 9 * p;
+                double* out = plateSamples_.data() + 9 * p;
+                bool bad = false;
+                for (int k = 0; k < 9; ++k) bad = bad || !(std::abs(in[k]) <= kAbsurdLoad);
+                for (int k = 0; k < 9; ++k) out[k] = bad ? std::numeric_limits<double>::quiet_NaN() : in[k];
+                replaced = replaced || bad;
+            }
+        }
     }
     if (checkVectors(s.angular_velocities, numOrientations_, kAbsurdAngularVelocity, angularVelocities_.data())) replaced = true;
     if (checkVectors(s.accelerations, numOrientations_, kAbsurdAcceleration, accelerations_.data())) replaced = true;

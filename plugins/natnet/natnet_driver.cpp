@@ -371,6 +371,7 @@ private:
             plates_.push_back(b);
         }
         loads_.assign(9 * plates_.size(), 0.0);
+        plateSamples_.assign(9 * plates_.size() * RTMSK_MAX_PLATE_SAMPLES, 0.0);
         for (std::size_t k = 0; k < plates_.size(); ++k) setPlateUnloaded(k);
     }
     void setPlateUnloaded(std::size_t k) {
@@ -410,6 +411,50 @@ private:
         }
     }
 
+    // [rt] Every plate's every sample of this frame (ABI 1.4), when each
+    // plate's six channels carry the same number of them and their interval
+    // is known: the frames' rate over that count (the stream's rate, or the
+    // time since the previous frame over the frames between). Returns the
+    // count; 0: none delivered (plates[] alone).
+    std::uint32_t fillPlateSamples() {
+        std::uint32_t count = 0;
+        for (std::size_t k = 0; k < plates_.size(); ++k) {
+            const natnet::AnalogData* a = findPlateData(plates_[k].id);
+            if (!a) return 0;
+            for (int c = 0; c < 6; ++c) {
+                if (static_cast<std::uint32_t>(plates_[k].channel[c]) >= a->channels.count) return 0;
+                const std::uint32_t n = frame_.channels[a->channels.first + static_cast<std::uint32_t>(plates_[k].channel[c])].count;
+                if (n == 0 || n > RTMSK_MAX_PLATE_SAMPLES || (count && n != count)) return 0;
+                count = n;
+            }
+        }
+        double framePeriod = rate_ > 0 ? 1 / rate_ : 0;
+        const int frames = frame_.frameNumber - previousFrameNumber_;
+        if (framePeriod <= 0 && previousTimestamp_ > 0 && frames > 0) framePeriod = (frame_.timestamp - previousTimestamp_) / frames;
+        if (!(framePeriod > 0) || count == 0) return 0;
+        plateIntervalS_ = framePeriod / count;
+        for (std::size_t k = 0; k < plates_.size(); ++k) {
+            const natnet::AnalogData& a = *findPlateData(plates_[k].id);
+            const BoundPlate& plate = plates_[k];
+            for (std::uint32_t j = 0; j < count; ++j) {
+                double value[6];
+                for (int c = 0; c < 6; ++c) value[c] = frame_.samples[frame_.channels[a.channels.first + static_cast<std::uint32_t>(plate.channel[c])].first + j];
+                const Eigen::Vector3d force(value[0], value[1], value[2]), moment(value[3], value[4], value[5]);
+                double* out = &plateSamples_[9 * (j * plates_.size() + k)];
+                const plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * (moment + force.cross(plate.origin)), plate.center,
+                                                  plate.plateToLab.col(2)};
+                plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
+                if (!force.allFinite() || !moment.allFinite()) std::fill(out, out + 9, std::numeric_limits<double>::quiet_NaN());
+            }
+        }
+        return count;
+    }
+    const natnet::AnalogData* findPlateData(std::int32_t id) const {
+        for (const natnet::AnalogData& a : frame_.forcePlates)
+            if (a.id == id) return &a;
+        return nullptr;
+    }
+
     void fill(rtmsk_driver_sample& s, std::uint64_t arrival) {
         gaps_.update(frame_.frameNumber);
         std::fill(markers_.begin(), markers_.end(), std::numeric_limits<double>::quiet_NaN());
@@ -425,6 +470,12 @@ private:
         s.markers = markers_.data();
         fillPlates();
         s.plates = loads_.empty() ? nullptr : loads_.data();
+        if (const std::uint32_t count = fillPlateSamples()) {
+            s.plate_sample_count = count;
+            s.plate_sample_interval_s = plateIntervalS_;
+            s.plate_samples = plateSamples_.data();
+        }
+        previousTimestamp_ = frame_.timestamp, previousFrameNumber_ = frame_.frameNumber;
         s.arrival_ns = arrival;
         s.lost_frames = lost_ + gaps_.getLost();
         ++delivered_;
@@ -464,6 +515,9 @@ private:
     };
     std::vector<BoundPlate> plates_;
     std::vector<double> loads_;  // 9 per plate, the ABI's
+    std::vector<double> plateSamples_;  // ABI 1.4: up to RTMSK_MAX_PLATE_SAMPLES x plates x 9 a frame
+    double plateIntervalS_ = 0, previousTimestamp_ = 0;
+    std::int32_t previousFrameNumber_ = 0;
     double minLoad_ = 20;
     std::uint64_t lost_ = 0, lastFrameNs_ = 0, lastAskNs_ = 0;
     std::uint64_t foreign_ = 0;  // datagrams from another host than the server, dropped

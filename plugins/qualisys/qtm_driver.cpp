@@ -113,6 +113,10 @@ public:
         info.marker_names = namePointers_.data();
         info.num_plates = static_cast<std::uint32_t>(startPlates_.size());
         info.nominal_rate_hz = params_.frequency / divisor_;
+        // ABI 1.4: the Force component's every sample, when the plates share one analog rate.
+        plateRateHz_ = params_.plates.empty() ? 0.0 : params_.plates.front().frequency;
+        for (const auto& p : params_.plates) plateRateHz_ = p.frequency == plateRateHz_ ? plateRateHz_ : 0.0;
+        plateSamples_.assign(9 * startPlates_.size() * RTMSK_MAX_PLATE_SAMPLES, 0.0);
         delivered_ = lost_ = 0;
         gaps_.reset();
     }
@@ -351,7 +355,9 @@ private:
             const Eigen::Vector3d model = labToModel_ * lab;
             for (int a = 0; a < 3; ++a) markers_[3 * k + static_cast<std::size_t>(a)] = model[a];
         }
+        plateSampleCount_ = 0;
         if (frame_.hasForce) {
+            fillPlateSamples();
             for (std::size_t k = 0; k < plateSource_.size(); ++k) {
                 if (plateSource_[k] < 0) continue;
                 const qtm::Plate& plate = params_.plates[static_cast<std::size_t>(plateSource_[k])];
@@ -375,6 +381,11 @@ private:
         s.device_time_s = static_cast<double>(frame_.timestampUs) * 1e-6;
         s.markers = markers_.data();
         s.plates = plates_.empty() ? nullptr : plates_.data();
+        if (s.struct_size >= offsetof(rtmsk_driver_sample, plate_samples) + sizeof s.plate_samples && plateSampleCount_ > 0) {
+            s.plate_sample_count = plateSampleCount_;
+            s.plate_sample_interval_s = 1 / plateRateHz_;
+            s.plate_samples = plateSamples_.data();
+        }
         if (s.struct_size >= offsetof(rtmsk_driver_sample, lost_frames) + sizeof s.lost_frames) {
             s.arrival_ns = arrival;
             s.lost_frames = lost_ + gaps_.getLost();
@@ -382,9 +393,46 @@ private:
         ++delivered_;
     }
 
+    // [rt] The frame's force samples of every plate (ABI 1.4), when each
+    // plate of the start carried the same number this frame at one rate;
+    // otherwise none (plates[] alone). QTM's "no force data" (NaN) stays NaN.
+    void fillPlateSamples() {
+        if (plateRateHz_ <= 0 || plateSource_.empty()) return;
+        std::uint32_t count = 0;
+        for (std::size_t k = 0; k < plateSource_.size(); ++k) {
+            const qtm::PlateForce* f = findForce(k);
+            if (!f || f->kept == 0 || (k > 0 && f->kept != count)) return;
+            count = f->kept;
+        }
+        for (std::size_t k = 0; k < plateSource_.size(); ++k) {
+            const qtm::PlateForce& f = *findForce(k);
+            const qtm::Plate& plate = params_.plates[static_cast<std::size_t>(plateSource_[k])];
+            for (std::uint32_t j = 0; j < count; ++j) {
+                const float* v = f.samples + 9 * j;
+                double* out = &plateSamples_[9 * (j * plateSource_.size() + k)];
+                const Eigen::Vector3d force(v[0], v[1], v[2]), moment(v[3], v[4], v[5]);
+                plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * moment, plate.center, plate.plateToLab.col(2)};
+                plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
+                if (!force.allFinite() || !moment.allFinite()) std::fill(out, out + 9, std::numeric_limits<double>::quiet_NaN());
+            }
+        }
+        plateSampleCount_ = count;
+    }
+    // This frame's force of start plate k; nullptr when it has none.
+    const qtm::PlateForce* findForce(std::size_t k) const {
+        if (plateSource_[k] < 0) return nullptr;
+        const int id = params_.plates[static_cast<std::size_t>(plateSource_[k])].id;
+        for (std::uint32_t j = 0; j < frame_.plateCount; ++j)
+            if (frame_.plates[j].id == static_cast<std::uint32_t>(id)) return &frame_.plates[j];
+        return nullptr;
+    }
+
     void setStatus(const std::string& text) { status_ = text; }  // the host prints it when it changes
 
     std::string host_ = "127.0.0.1", protocol_ = "1.20", force_ = "ForceSingle";
+    double plateRateHz_ = 0;           // the plates' common analog rate (0: they differ, no samples delivered)
+    std::vector<double> plateSamples_;  // ABI 1.4: per frame up to RTMSK_MAX_PLATE_SAMPLES x plates x 9
+    std::uint32_t plateSampleCount_ = 0;
     std::uint16_t port_ = qtm::kDefaultPort, udpPort_ = 0;
     std::uint32_t divisor_ = 1;
     bool residuals_ = false;

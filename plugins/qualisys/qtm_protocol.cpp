@@ -194,6 +194,10 @@ void parseParameters(const std::string& xml, Parameters& into, const std::string
             const char* idName = plate->FirstChildElement("Plate_ID") ? "Plate_ID" : "Force_Plate_Index";
             p.id = static_cast<int>(childNumber(plate, idName, source, where));
             if (const auto* n = plate->FirstChildElement("Name"); n && n->GetText()) p.name = n->GetText();
+            if (plate->FirstChildElement("Frequency")) {  // the analog rate: the Force component's samples are timed by it
+                p.frequency = childNumber(plate, "Frequency", source, where);
+                if (!(p.frequency > 0 && p.frequency < 1e6)) failXml(source, where + "/Frequency must be a positive rate below 1 MHz");
+            }
             const auto* location = plate->FirstChildElement("Location");
             if (!location) failXml(source, where + " has no Location");
             for (int k = 0; k < 4; ++k) {
@@ -340,8 +344,10 @@ const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out
                 f.count = type == kForceSingle ? 1 : body.u32();
                 f.number = type == kForceSingle ? 0 : body.u32();
                 if (f.count > body.left / 36) return "force sample count does not match the component size";
-                for (std::uint32_t s = 0; s < f.count; ++s)
+                for (std::uint32_t s = 0; s < f.count; ++s) {
                     for (float& v : f.last) v = body.f32();
+                    if (f.count - s <= PlateForce::kMaxKept) std::copy(f.last, f.last + 9, f.samples + 9 * f.kept++);
+                }
                 out.plates.push_back(f);
             }
             if (body.left != 0) return "force component longer than its plates";

@@ -87,10 +87,14 @@ void updatePlateFrame(Plate& plate);
 
 // ---- Data frames ----
 struct PlateForce {
+    static constexpr std::uint32_t kMaxKept = 64;  // samples kept per frame: the driver ABI's RTMSK_MAX_PLATE_SAMPLES
     std::uint32_t id = 0;
     std::uint32_t count = 0;   // force samples this frame carried (0: none this frame)
     std::uint32_t number = 0;  // Force: order number of the first sample
     float last[9] = {};        // the latest sample: force (N), moment (N m), application point (Unit_Length); plate frame
+    // The frame's samples, oldest first, as `last` (the newest kMaxKept when it carried more): samples[9 * k + v].
+    std::uint32_t kept = 0;
+    float samples[9 * kMaxKept] = {};
 };
 struct Frame {
     std::uint64_t timestampUs = 0;

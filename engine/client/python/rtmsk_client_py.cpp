@@ -103,6 +103,8 @@ PYBIND11_MODULE(rtmsk_client, m) {
                                "per foot (Reader.feet): stance 1 / swing 0 / -1 unknown, s since its last event (-1: none), 1 if predicted (empty: off)")
         .def_property_readonly("foot_loads", arrayProperty(Field::FootLoads, 9),
                                "per foot: predicted force (N), centre of pressure (m), free moment (N m) in ground; NaN if not predicted")
+        .def_property_readonly("plate_events", arrayProperty(Field::PlateEvents, 2),
+                               "per plate: time (s) of its last contact's start and end, to one analog sample; NaN before any")
         .def_property_readonly("muscles_converged",
                                [](const PyFrame& f) { return (f.frame->flags & rtmsk::pipeline::kStaticOptimizationFailed) == 0; })
         .def("intact", &PyFrame::intact, "False once the pipeline reused this frame's slot: its arrays changed under you")

@@ -2,11 +2,14 @@
 // (plugins/host/sample_check.hpp), orders its markers as the IK tasks want
 // them, and queues one frame per sample for the IK workers. The one place
 // frames are dropped: when IK cannot keep up, the newest frame is not queued
-// (so latency stays bounded) and is counted.
+// (so latency stays bounded) and is counted. Each plate's contacts are
+// found here, at every analog sample the driver delivers (ABI 1.4; one per
+// frame from a driver that delivers none), by the detector offline tools use.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <optional>
 
 #include "common/error.hpp"
@@ -16,6 +19,7 @@
 #include "plugins/host/driver_host.hpp"
 #include "plugins/host/sample_check.hpp"
 #include "shm/work_queue.hpp"
+#include "trial/gait_events.hpp"
 #include "trial/marker_clusters.hpp"
 
 namespace rtmsk::pipeline {
@@ -47,6 +51,9 @@ public:
         source_ = bind.sourceMarker;
         sensorSource_ = sensors.driverSensor;
         numPlateValues_ = 9 * info.num_plates;
+        up_ = -model.gravity.normalized();
+        contacts_.assign(info.num_plates, PlateContactDetector{});
+        lastContact_.assign(2 * std::size_t{info.num_plates}, std::numeric_limits<double>::quiet_NaN());
         check_.emplace(info.num_markers, info.num_plates, info.num_orientations);
         if (c_.gaps.enabled) {  // [gaps]: the marker tasks' clusters, by the bodies the model fixes them to
             gaps_.emplace(makeGapFillProblem(bindMarkerClusters(model, tasks), static_cast<int>(tasks.size()), c_.gaps.settings));
@@ -100,6 +107,7 @@ public:
             fillGaps(*f, markers);
             double* plates = layout_.upd(*f, Field::Plates);
             for (std::uint32_t k = 0; k < numPlateValues_; ++k) plates[k] = check_->getPlates()[k];
+            trackPlateContacts(*f);
             double* orientations = layout_.upd(*f, Field::Orientations);
             for (std::size_t i = 0; i < sensorSource_.size(); ++i) {
                 for (std::size_t a = 0; a < 4; ++a) orientations[4 * i + a] = check_->getOrientations()[4 * static_cast<std::size_t>(sensorSource_[i]) + a];
@@ -134,6 +142,27 @@ private:
         }
         stats_.upd().gapsFilled = gapData_->getCounts().filled;
         stats_.upd().gapsUnfilled = gapData_->getCounts().unfilled;
+    }
+
+    // [rt] Each plate's contacts (Field::PlateEvents): its every sample of
+    // this frame, each at its own time, or the frame's load alone.
+    void trackPlateContacts(FrameHeader& f) {
+        const std::uint32_t count = check_->getPlateSampleCount();
+        const std::size_t plates = contacts_.size();
+        for (std::size_t p = 0; p < plates; ++p) {
+            GaitEvent event;
+            const auto feed = [&](double time, const double* load) {
+                if (contacts_[p].update(time, Eigen::Map<const Eigen::Vector3d>(load).dot(up_), static_cast<int>(p), event))
+                    lastContact_[2 * p + (event.type == GaitEventType::HeelStrike ? 0 : 1)] = event.time;
+            };
+            if (count > 0)
+                for (std::uint32_t k = 0; k < count; ++k)
+                    feed(sample_.device_time_s - (count - 1 - k) * check_->getPlateSampleIntervalS(),
+                         check_->getPlateSamples() + 9 * (std::size_t{k} * plates + p));
+            else
+                feed(sample_.device_time_s, check_->getPlates() + 9 * p);
+        }
+        std::copy(lastContact_.begin(), lastContact_.end(), layout_.upd(f, Field::PlateEvents));
     }
 
     // A live driver says when it waits for its device and when it streams
@@ -172,6 +201,9 @@ private:
     std::vector<int> source_;        // per marker task: the driver's marker index
     std::vector<int> sensorSource_;  // per orientation task: the driver's sensor
     std::uint32_t numPlateValues_ = 0;
+    Eigen::Vector3d up_ = Eigen::Vector3d::UnitY();
+    std::vector<PlateContactDetector> contacts_;  // per plate
+    std::vector<double> lastContact_;             // per plate: its last contact's start and end (s)
     std::optional<GapFillProblem> gaps_;  // [gaps] on
     std::optional<GapFillData> gapData_;
     std::vector<MarkerFill> fill_;  // per marker task, this frame

@@ -87,11 +87,7 @@ public:
         }
         *o = *f;
         const bool end = f->flags & kEndOfStream;
-        if (!end)  // the measured markers, plates and which markers gap filling placed: passed on as they came
-            for (Field field : {Field::Markers, Field::Plates, Field::MarkerFill}) {
-                const double* v = inLayout_.get(*f, field);
-                std::copy(v, v + inLayout_.getLength(field), outLayout_.upd(*o, field));
-            }
+        if (!end) copyMeasuredFields(inLayout_, *f, outLayout_, *o);
         if (!end && (f->flags & kInvalidPose)) {
             // No pose: nothing to filter. The motion after it is not continuous with the one before.
             std::copy(inLayout_.get(*f, Field::QIk), inLayout_.get(*f, Field::QIk) + nq_, outLayout_.upd(*o, Field::QIk));

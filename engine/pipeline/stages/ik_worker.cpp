@@ -66,12 +66,9 @@ public:
                 const double* w = sensors + 4 * i;  // w, x, y, z: R_WS; NaN (missing) stays NaN
                 orientations_[i] = sensorToGround_ * Eigen::Quaterniond(w[0], w[1], w[2], w[3]).toRotationMatrix();
             }
-            std::copy(markers, markers + inLayout_.getLength(Field::Markers), outLayout_.upd(*f, Field::Markers));
-            const double* plates = inLayout_.get(in, Field::Plates);
-            std::copy(plates, plates + inLayout_.getLength(Field::Plates), outLayout_.upd(*f, Field::Plates));
+            copyMeasuredFields(inLayout_, in, outLayout_, *f);
             // A marker gap filling placed counts for gaps.filled_weight of its task's weight.
             const double* fill = inLayout_.get(in, Field::MarkerFill);
-            std::copy(fill, fill + inLayout_.getLength(Field::MarkerFill), outLayout_.upd(*f, Field::MarkerFill));
             if (c_.gaps.enabled)
                 for (std::size_t i = 0; i < static_cast<std::size_t>(inLayout_.getLength(Field::MarkerFill)); ++i)
                     ws_.setMarkerWeightFactor(i, fill[i] == 1.0 ? c_.gaps.filledWeight : 1.0);

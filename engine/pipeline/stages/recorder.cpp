@@ -81,6 +81,15 @@ public:
                 tables_.push_back(&*footLoads_);
             }
         }
+        if (!labels_.plateBodies.empty()) {  // each plate's last contact, as acquisition timed it (Field::PlateEvents)
+            std::vector<std::string> columns;
+            for (std::size_t p = 0; p < labels_.plateBodies.size(); ++p)
+                for (const char* q : {"_contact_start_s", "_contact_end_s"}) columns.push_back("plate" + std::to_string(p + 1) + q);
+            plateEvents_.emplace(dir_ + "plate_events.sto", "Plate contacts", columns, false);
+            plateEventScale_.assign(columns.size(), 1.0);
+            plateEventRow_.assign(columns.size(), -1.0);
+            tables_.push_back(&*plateEvents_);
+        }
         in_.emplace(BroadcastRing<FrameHeader>::attachReader(c_.instance, channel::kOutput, Access::ReadOnly, layout_.frameBytes));
         stats_.publish();  // ready: attached before any frame is produced
     }
@@ -120,6 +129,11 @@ public:
             }
             rmsSum_ += f.rmsError;
             ++rmsCount_;
+        }
+        if (plateEvents_) {  // measured: every frame, posed or not; -1 before a plate's first contact (a table holds numbers only)
+            const double* v = layout_.get(f, Field::PlateEvents);
+            for (std::size_t k = 0; k < plateEventRow_.size(); ++k) plateEventRow_[k] = std::isfinite(v[k]) ? v[k] : -1.0;
+            plateEvents_->append(f.time, plateEventRow_.data(), plateEventScale_);
         }
         double errors[kMarkerErrorValues];
         fillMarkerErrorRow(f.totalSquaredError, f.rmsError, f.maxError, f.converged != 0, static_cast<int>(f.markersUsed),
@@ -198,8 +212,9 @@ private:
     std::optional<StreamingTable> activation_, actuatorForce_;  // [muscles] enabled only
     std::optional<StreamingTable> reactions_, contacts_;        // [joint_reactions] only
     std::vector<double> reactionScale_, contactScale_;
+    std::optional<StreamingTable> plateEvents_;       // plates only
     std::optional<StreamingTable> gait_, footLoads_;  // [gait]; loads.source = "predicted"
-    std::vector<double> gaitScale_, footLoadScale_, footLoadRow_ = std::vector<double>(18);
+    std::vector<double> gaitScale_, footLoadScale_, plateEventScale_, plateEventRow_, footLoadRow_ = std::vector<double>(18);
     // Every table of this run, flushed and finished together.
     std::vector<StreamingTable*> tables_{&ik_, &q_, &qd_, &qdd_, &tau_, &latency_, &errors_, &jointLoads_};
     static constexpr std::uint64_t kFlushEveryNs = 100'000'000;

@@ -1,4 +1,4 @@
-/* rtmsk driver plugin ABI, version 1.3.
+/* rtmsk driver plugin ABI, version 1.4.
  *
  * A driver is a shared library that exports exactly one C symbol,
  *     const rtmsk_driver* rtmsk_driver_entry(void);
@@ -33,6 +33,11 @@
  * (rad/s; m/s^2 of specific force, as an accelerometer measures it: +9.81
  * along the sensor's up axis at rest). NULL: the driver delivers none; NaN:
  * none for that sensor this sample. The host zeroes them before each read().
+ *
+ * 1.4 appended the plates' every analog sample: rtmsk_driver_sample.plate_sample_count,
+ * .plate_sample_interval_s and .plate_samples, so that a contact is timed to
+ * one analog sample, not to a marker frame. The host zeroes them before each
+ * read(): an older driver delivers plates[] alone.
  */
 #ifndef RTMSK_DRIVER_H
 #define RTMSK_DRIVER_H
@@ -45,7 +50,7 @@ extern "C" {
 #endif
 
 #define RTMSK_DRIVER_ABI_MAJOR 1u
-#define RTMSK_DRIVER_ABI_MINOR 3u
+#define RTMSK_DRIVER_ABI_MINOR 4u
 #define RTMSK_DRIVER_ENTRY_SYMBOL "rtmsk_driver_entry"
 
 /* What the driver delivers; valid after start(). */
@@ -78,7 +83,15 @@ typedef struct rtmsk_driver_sample {
     /* 1.3 */
     const double* angular_velocities; /* num_orientations * 3, rad/s, sensor frame; NULL when not delivered */
     const double* accelerations;      /* num_orientations * 3, m/s^2 (specific force), sensor frame; NULL when not delivered */
+    /* 1.4 */
+    uint32_t plate_sample_count;      /* plate samples since the previous frame, at most RTMSK_MAX_PLATE_SAMPLES; 0: none */
+    double plate_sample_interval_s;   /* the time between two of them (1 / the plates' analog rate) */
+    const double* plate_samples;      /* plate_sample_count * num_plates * 9, sample by sample (oldest first), each as
+                                         plates[]; sample k taken (plate_sample_count - 1 - k) * plate_sample_interval_s
+                                         before device_time_s: the last is the frame's own */
 } rtmsk_driver_sample;
+
+#define RTMSK_MAX_PLATE_SAMPLES 64u /* per frame: 64 analog samples a marker frame (e.g. 6.4 kHz at 100 Hz); more is refused */
 
 enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };
 

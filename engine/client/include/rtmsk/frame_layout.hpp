@@ -93,6 +93,8 @@ enum class Field : std::uint32_t {
                     // last event was confirmed (-1 before it); 1 when its load is predicted (loads.source = "predicted")
     FootLoads,      // 9 per foot: the ground's load on it when predicted from kinematics: force (N), centre of pressure (m),
                     // free moment (N m), in ground; NaN when not predicted
+    PlateEvents,    // 2 per plate: the time (s, the frames' clock) of its last contact's start and of its last contact's
+                    // end, each timed to one of the plate's analog samples and confirmed 50 ms after it; NaN before any
     Count
 };
 inline constexpr std::uint32_t kNumFields = static_cast<std::uint32_t>(Field::Count);
@@ -115,6 +117,7 @@ inline std::uint32_t calcFieldLength(Field f, const FrameCounts& c) {
         case Field::MarkerFill: return c.markers;
         case Field::Gait: return 3 * c.feet;
         case Field::FootLoads: return 9 * c.feet;
+        case Field::PlateEvents: return 2 * c.plates;
         default: return c.coordinates;
     }
 }
@@ -171,7 +174,7 @@ std::unique_ptr<T[]> allocateSized(std::size_t bytes) {
 // stamp its name. `startedNs`
 // changes when a pipeline restarts under the same instance name.
 struct alignas(64) PipelineInfo {
-    static constexpr std::uint32_t kLayoutVersion = 11;  // 11: the output carries the measured markers and plates
+    static constexpr std::uint32_t kLayoutVersion = 12;  // 12: the plates' contact events (Field::PlateEvents)
     std::uint32_t layoutVersion, numStamps;
     FrameCounts counts;
     std::uint64_t startedNs;
