@@ -39,7 +39,7 @@ add_library(rtmsk_trial trial/external_loads.cpp trial/lab_trial.cpp trial/ik_ta
 target_link_libraries(rtmsk_trial PUBLIC rtmsk_algorithm rtmsk_parsers rtmsk_io rtmsk_signal PRIVATE rtmsk_driver_sdk)
 
 # The OpenSim-equivalent offline chains (the batch tools).
-add_library(rtmsk_tools tools/tool_support.cpp tools/c3d_input.cpp tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/analyze_states.cpp tools/joint_reaction_tool.cpp tools/imu_tool.cpp tools/delay_analysis.cpp tools/gap_fill_tool.cpp tools/grf_prediction_tool.cpp)
+add_library(rtmsk_tools tools/tool_support.cpp tools/c3d_input.cpp tools/ik_tool.cpp tools/id_tool.cpp tools/scale_tool.cpp tools/so_tool.cpp tools/analyze_states.cpp tools/joint_reaction_tool.cpp tools/imu_tool.cpp tools/delay_analysis.cpp tools/gap_fill_tool.cpp tools/grf_prediction_tool.cpp tools/root_from_feet.cpp)
 target_link_libraries(rtmsk_tools PUBLIC rtmsk_trial)
 
 # Synthetic trials with known answers.

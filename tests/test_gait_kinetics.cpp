@@ -5,6 +5,7 @@
 // plates of the shared trials (doc/kinetics.md holds the figures).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 
@@ -332,5 +333,153 @@ TEST(GaitEvents, FootVelocityAndTheImuWalk) {
         std::printf("IMU walk, gyro, %s foot: %zu heel strikes, mean stride %.2f s\n", kFootNames[foot], strikes.size(), stride);
         EXPECT_GT(stride, 0.8);
         EXPECT_LT(stride, 1.6);
+    }
+}
+
+namespace {
+
+// The motion's root translation thrown away (every frame at the first's, as
+// IMU IK leaves it): what --root-from-feet must rebuild.
+std::string writeWithRootHeld(const Trial& trial, const std::string& name) {
+    Table t = readTable(trial.coordinates);
+    for (const char* c : {"pelvis_tx", "pelvis_ty", "pelvis_tz"}) {
+        const int col = t.findColumn(c);
+        EXPECT_GE(col, 0) << c;
+        t.data.col(col).setConstant(t.data(0, col));
+    }
+    const std::string dir = ::testing::TempDir() + "/root_from_feet";
+    std::filesystem::create_directories(dir);
+    writeTable(dir + "/" + name, t);
+    return dir + "/" + name;
+}
+
+double calcPathLength(const Table& t) {
+    const int x = t.findColumn("pelvis_tx"), z = t.findColumn("pelvis_tz");
+    double length = 0;
+    for (Eigen::Index k = 1; k < t.time.size(); ++k) length += std::hypot(t.data(k, x) - t.data(k - 1, x), t.data(k, z) - t.data(k - 1, z));
+    return length;
+}
+
+}  // namespace
+
+// IMU-only kinetics, checked where plates exist: walk1 (a treadmill) and
+// Moco's walk (overground) with their pelvis translation held at the first
+// frame's, rebuilt from the stance feet, then predicted and compared with
+// the plates. The marks are this method's levels (doc/kinetics.md), far from
+// what the measured pelvis gives (vertical 0.992-0.996), and well above
+// gravity alone (the held pelvis: no vertical force pattern at all).
+TEST(RootFromFeet, RebuildsTheRootOfWalkingTrialsWithPlates) {
+    for (const Trial& trial : {getWalk1(), getMocoWalk()}) {
+        const bool treadmill = trial.name == "gait2392 walk1";  // the pelvis stays within 4 cm of x = 0.59 m
+        Trial held = trial;
+        held.coordinates = writeWithRootHeld(trial, treadmill ? "walk1_held.mot" : "moco_held.mot");
+        GrfPredictionOptions o;
+        o.rootFromFeet = true;
+        o.onTreadmill = treadmill;
+        const GrfPredictionRun run = predict(held, o);
+        const MeasuredGroundReactions plates = readMeasuredGroundReactions(run.model, trial.loads, std::nullopt, {});
+        const GrfComparison c = compareWithPlates(run, plates, run.coordinates, 6);
+        std::fputs(formatGrfComparison(c, trial.name + ", root rebuilt from the feet").c_str(), stdout);
+        for (int f = 0; f < 2; ++f) {
+            EXPECT_GE(c.foot[f][0].r, 0.96) << trial.name << ", " << kFootNames[f];
+            EXPECT_LE(c.foot[f][0].relativeRmse, 9) << trial.name << ", " << kFootNames[f];
+            EXPECT_GE(c.foot[f][1].r, 0.88) << trial.name << ", " << kFootNames[f];
+            EXPECT_LE(c.foot[f][1].relativeRmse, 13) << trial.name << ", " << kFootNames[f];
+            EXPECT_GE(c.foot[f][3].r, 0.9) << trial.name << ", " << kFootNames[f];
+            EXPECT_LT(c.copErrorMm[f], treadmill ? 75 : 60) << trial.name << ", " << kFootNames[f];
+        }
+        if (!treadmill) {  // overground the rebuilt pelvis walks as far as the markers say, within 3 %
+            const double rebuilt = calcPathLength(run.coordinates), measured = calcPathLength(readTable(trial.coordinates));
+            std::printf("%s: pelvis path %.3f m rebuilt, %.3f m measured\n", trial.name.c_str(), rebuilt, measured);
+            EXPECT_NEAR(rebuilt, measured, 0.03 * measured);
+        }
+    }
+}
+
+// The OpenSense walk: OpenSim 4.6's IMU IK of the tutorial's 8 IMUs (no
+// markers, no plates, the pelvis held at the origin). Rebuilt from the feet,
+// the subject walks about 2.7 m, turns and walks back; the predicted
+// vertical force averages body weight over the trial and peaks between 0.9
+// and 1.5 body weights in every stance; ID with the predicted loads on the
+// rebuilt motion leaves the pelvis no force (the loads add up to the total).
+TEST(RootFromFeet, ImuOnlyKineticsOfTheOpenSenseWalk) {
+    GrfPredictionOptions o;
+    o.modelFile = data("opensim46/imu/Rajagopal2015_opensense_calibrated.osim");
+    o.coordinatesFile = data("opensim46/imu/walking_motion.sto");
+    o.rootFromFeet = true;
+    const GrfPredictionRun run = runGrfPredictionTool(o);
+    const double weight = [&] {
+        double m = 0;
+        for (const Body& b : run.model.bodies) m += b.mass;
+        return m * run.model.gravity.norm();
+    }();
+    const double path = calcPathLength(run.coordinates);
+    EXPECT_GT(path, 4.0);
+    EXPECT_LT(path, 6.5);
+    ASSERT_GE(run.events.size(), 16u);
+    // Each right stance (over 20 % BW): its peak, and its least in the middle
+    // fifth (walking's mid-stance dip; gravity alone, the held pelvis, gives 1 BW throughout).
+    double sum = 0;
+    std::vector<double> stance, peaks, dips;
+    for (std::size_t k = 0; k < run.loads.size(); ++k) {
+        const double right = run.loads[k][0].force.y(), left = run.loads[k][1].force.y();
+        sum += right + left;
+        if (right > 0.2 * weight) {
+            stance.push_back(right);
+        } else if (!stance.empty()) {
+            if (k > stance.size()) {  // a whole stance (not one under way at the first frame)
+                peaks.push_back(*std::max_element(stance.begin(), stance.end()));
+                dips.push_back(*std::min_element(stance.begin() + static_cast<std::ptrdiff_t>(2 * stance.size() / 5),
+                                                 stance.begin() + static_cast<std::ptrdiff_t>(3 * stance.size() / 5)));
+            }
+            stance.clear();
+        }
+    }
+    const double mean = sum / static_cast<double>(run.loads.size());
+    std::printf("OpenSense walk, IMU only: pelvis path %.2f m, %zu events, mean vertical %.1f N (body weight %.1f N), %zu right stances, peak / mid-stance",
+                path, run.events.size(), mean, weight, peaks.size());
+    for (std::size_t k = 0; k < peaks.size(); ++k) std::printf(" %.2f/%.2f", peaks[k] / weight, dips[k] / weight);
+    std::printf(" BW\n");
+    EXPECT_NEAR(mean, weight, 0.01 * weight);
+    EXPECT_GE(peaks.size(), 3u);
+    for (std::size_t k = 0; k < peaks.size(); ++k) {
+        EXPECT_GT(peaks[k], 1.1 * weight);
+        EXPECT_LT(peaks[k], 1.5 * weight);
+        EXPECT_LT(dips[k], 0.97 * weight);  // a slow walk (0.8 m/s) dips little
+        EXPECT_GT(dips[k], 0.4 * weight);
+    }
+    // ID with the predicted loads on the rebuilt motion: the pelvis carries no force.
+    std::vector<std::string> ignored;
+    const ExternalLoads loads(&run.model, makePredictedExternalLoads(run, ""), makePredictedGrfTable(run));
+    const IdResult id = runInverseDynamicsTool(run.model, run.coordinates, &loads, 6, std::nullopt, o.coordinatesFile, &ignored);
+    double worst = 0;
+    for (const char* c : {"pelvis_tx", "pelvis_ty", "pelvis_tz"}) {
+        const int q = run.model.findCoordinate(c);
+        ASSERT_GE(q, 0);
+        for (Eigen::Index k = 10; k < id.tau.rows() - 10; ++k) worst = std::max(worst, std::abs(id.tau(k, q)));
+    }
+    std::printf("OpenSense walk: ID with the predicted loads, pelvis force at most %.1e N\n", worst);
+    EXPECT_LT(worst, 1e-6 * weight);
+}
+
+// No stance, no rebuild: a motion held still has no gait events, and the
+// refusal says why; a root that is not free is named.
+TEST(RootFromFeet, RefusesAMotionWithoutStance) {
+    const Trial trial = getWalk1();
+    Table still = readTable(trial.coordinates);
+    for (Eigen::Index r = 1; r < still.data.rows(); ++r) still.data.row(r) = still.data.row(0);
+    const std::string dir = ::testing::TempDir() + "/root_still";
+    std::filesystem::create_directories(dir);
+    writeTable(dir + "/still.mot", still);
+    GrfPredictionOptions o;
+    o.modelFile = trial.model;
+    o.coordinatesFile = dir + "/still.mot";
+    o.rootFromFeet = true;
+    try {
+        runGrfPredictionTool(o);
+        ADD_FAILURE() << "a motion without stance was rebuilt";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("no foot stands"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("still.mot"), std::string::npos) << e.what();
     }
 }

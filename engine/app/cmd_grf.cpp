@@ -55,6 +55,9 @@ GrfPredictionOptions getPredictionOptions(const Flags& flags) {
     else if (flags.has("floor-height")) o.floorHeight = getNumber(flags, "floor-height", -100, 100);
     if (flags.has("mass")) o.massKg = getNumber(flags, "mass", 1, 500);
     if (flags.has("threshold")) o.eventSettings.plateThresholdN = getNumber(flags, "threshold", 1, 5000);
+    o.rootFromFeet = flags.has("root-from-feet");
+    o.onTreadmill = flags.has("treadmill");
+    if (o.onTreadmill && !o.rootFromFeet) throw Error("--treadmill belongs to --root-from-feet: a measured pelvis needs no belt taken out");
     return o;
 }
 
@@ -120,12 +123,11 @@ int runGrf(const Flags& flags) {
                 1e6 * run.secondsPerFrame);
     if (hasPlates(flags)) {
         const MeasuredGroundReactions plates = readPlates(flags, run, o);
-        const Table coordinates = o.coordinates ? *o.coordinates : readTable(o.coordinatesFile);
-        const GrfComparison c = compareWithPlates(run, plates, coordinates, o.cutoffHz);
+        const GrfComparison c = compareWithPlates(run, plates, run.coordinates, o.cutoffHz);
         std::fputs(formatGrfComparison(c, "predicted against " + plates.description).c_str(), stdout);
     }
     if (flags.has("out"))
-        for (const std::string& w : writeGrfPredictionOutputs(run, flags.get("out"))) std::printf("wrote %s\n", w.c_str());
+        for (const std::string& w : writeGrfPredictionOutputs(run, flags.get("out"), o.rootFromFeet)) std::printf("wrote %s\n", w.c_str());
     return 0;
 }
 

@@ -210,6 +210,8 @@ std::vector<CommandSpec> makeCommands() {
           {"mass", "<kg>", "the subject's mass: the model's masses and inertias scaled to it (default: the model's)"},
           {"method", "<name>", "the events that split the load: zeni, velocity or gyro (default zeni)"},
           {"floor-height", "<m>|auto", "the floor's height along the vertical (default 0, where OpenSim's labs put it; auto: the lowest heel or toe point of the trial)"},
+          {"root-from-feet", nullptr, "rebuild the root's translation from the stance feet first (IMU IK holds the pelvis still); writes <out>_motion.mot, the motion the loads fit"},
+          {"treadmill", nullptr, "with --root-from-feet: the belt's speed taken out of the rebuilt root, so it stays over the treadmill's plates"},
           {"compare", "<external_loads.xml>", "measured plates (an OpenSim ExternalLoads file) to compare with"},
           kC3d,
           kAxes,

@@ -10,6 +10,7 @@
 #include "common/text.hpp"
 #include "signal/filters.hpp"
 #include "tools/id_tool.hpp"
+#include "tools/root_from_feet.hpp"
 #include "tools/tool_support.hpp"
 #include "trial/external_loads.hpp"
 #include "trial/joint_loads.hpp"
@@ -48,8 +49,14 @@ GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& o) {
     run.inputs = {o.modelFile};
     if (o.coordinates) run.inputs.insert(run.inputs.end(), o.coordinateSources.begin(), o.coordinateSources.end());
     else run.inputs.push_back(o.coordinatesFile);
-    const Table coordinates = o.coordinates ? *o.coordinates : readTable(o.coordinatesFile);
-    coordinates.requireIncreasingTime();
+    run.coordinates = o.coordinates ? *o.coordinates : readTable(o.coordinatesFile);
+    run.coordinates.requireIncreasingTime();
+    if (o.rootFromFeet) {
+        const RootFromFeet rebuilt = rebuildRootFromFeet(model, run.coordinates, o.cutoffHz, o.floorHeight.value_or(0), o.onTreadmill, o.eventSettings,
+                                                         o.coordinatesFile, &run.warnings);
+        run.coordinates = rebuilt.coordinates;
+    }
+    const Table& coordinates = run.coordinates;
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, o.cutoffHz, o.coordinatesFile, &run.warnings);
     std::vector<double> times;
     for (Eigen::Index k = 0; k < coordinates.time.size(); ++k) {
@@ -170,15 +177,17 @@ std::string formatGaitEvents(const std::vector<GaitEvent>& events) {
     return out;
 }
 
-std::vector<std::string> writeGrfPredictionOutputs(const GrfPredictionRun& run, const std::string& outFile) {
+std::vector<std::string> writeGrfPredictionOutputs(const GrfPredictionRun& run, const std::string& outFile, bool withMotion) {
     if (outFile.empty()) throw Error("no output: give --out <predicted_grf.mot>");
     const fs::path out(outFile);
     const std::string stem = (out.parent_path() / out.stem()).string();
-    const std::vector<std::string> outputs = {outFile, stem + "_external_loads.xml", stem + "_events.txt"};
+    std::vector<std::string> outputs = {outFile, stem + "_external_loads.xml", stem + "_events.txt"};
+    if (withMotion) outputs.push_back(stem + "_motion.mot");
     refuseOutputsOverInputs(outputs, run.inputs);
     writeToolTable(outputs[0], makePredictedGrfTable(run));
     writeExternalLoads(outputs[1], makePredictedExternalLoads(run, fs::absolute(outFile).string()));
     writeTextFile(outputs[2], formatGaitEvents(run.events));
+    if (withMotion) writeToolTable(outputs[3], run.coordinates);
     return outputs;
 }
 

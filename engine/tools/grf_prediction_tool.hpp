@@ -42,10 +42,15 @@ struct GrfPredictionOptions {
     double massKg = 0;  // > 0: the model's masses and inertias scaled to this subject mass
     bool predict = true;  // false: the events only (any model with two feet; no free root needed)
     bool causal = false;  // the live detector (CausalZeniDetector) frame by frame instead of the offline one (zeni only)
+    // The root's translation rebuilt from the stance feet first (tools/root_from_feet.hpp):
+    // for a motion whose IK could not observe it (IMU IK).
+    bool rootFromFeet = false;
+    bool onTreadmill = false;  // with rootFromFeet: the belt's speed taken out of the rebuilt root
 };
 
 struct GrfPredictionRun {
     Model model;
+    Table coordinates;  // the motion predicted from (with rootFromFeet: its root rebuilt)
     GaitFeet feet;
     Eigen::VectorXd time;
     std::vector<GaitSignals> signals;
@@ -69,8 +74,10 @@ Table makePredictedGrfTable(const GrfPredictionRun& run);
 ExternalLoadsSpec makePredictedExternalLoads(const GrfPredictionRun& run, const std::string& dataFile);
 // Time, foot, event, source (and the confirmation latency for causal detectors).
 std::string formatGaitEvents(const std::vector<GaitEvent>& events);
-// <out>.mot, <out stem>_external_loads.xml and <out stem>_events.txt; returns their paths.
-std::vector<std::string> writeGrfPredictionOutputs(const GrfPredictionRun& run, const std::string& outFile);
+// <out>.mot, <out stem>_external_loads.xml and <out stem>_events.txt (and,
+// with the root rebuilt, <out stem>_motion.mot: the motion those loads fit,
+// for rtmsk id); returns their paths.
+std::vector<std::string> writeGrfPredictionOutputs(const GrfPredictionRun& run, const std::string& outFile, bool withMotion = false);
 
 // Measured ground reactions per foot: an ExternalLoads file's forces (or a
 // C3D's plates), each on calcn_r or calcn_l, force and point in ground.

@@ -1,0 +1,46 @@
+#pragma once
+// The root's translation rebuilt from the feet, offline, for a motion whose
+// IK could not observe it: IMU IK (OpenSense's) holds the pelvis where it
+// starts, so the motion's total wrench would be gravity alone.
+//
+// A foot in stance does not slide: the point it rolls on stays where it is.
+// That point is its heel until the heel lifts, then its toe (the side lower
+// than the foot-flat pose puts it, blended over 2 cm). With the root's
+// translation held at zero, the body's velocity is then minus that point's
+// velocity relative to the root, in every direction; in double support the
+// two stance feet's estimates are blended, the trailing foot's share falling
+// linearly over the double support. The velocity is integrated (a constant
+// drift has no acceleration, and the prediction low-passes the motion), the
+// first frame kept where the motion put it; the floor is level, so the
+// stance feet's contact heights' linear trend is taken out, and the height
+// set so that their lowest over the trial sits at floorHeight.
+//
+// What it assumes: walking on a level floor without slipping. On a
+// treadmill the feet ride the belt back, and the rebuilt body would travel
+// at the belt's speed (the same forces: a constant velocity changes no
+// acceleration); onTreadmill takes that mean horizontal velocity out, so the
+// body stays where the lab's plates are. Events come from the kinematics
+// (Zeni's, relative to the root: they need no translation).
+#include <string>
+#include <vector>
+
+#include "io/table_io.hpp"
+#include "multibody/model.hpp"
+#include "trial/gait_events.hpp"
+
+namespace rtmsk {
+
+struct RootFromFeet {
+    Table coordinates;               // the motion with the root's three translations rebuilt (metres)
+    std::vector<GaitEvent> events;   // the stance the rebuild used
+    int framesWithoutStance = 0;     // frames no foot stood on (the velocity held there)
+};
+
+// coordinates: an IK result (any units the table says); cutoffHz its
+// low-pass before differentiating, as rtmsk id's. Throws naming the reason
+// when the root is not free, its translations are not the ground's axes, or
+// no foot ever stands.
+RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, double cutoffHz, double floorHeight, bool onTreadmill,
+                                 const GaitEventSettings& settings, const std::string& fileForMessages, std::vector<std::string>* warnings);
+
+}  // namespace rtmsk
