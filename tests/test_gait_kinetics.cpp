@@ -52,6 +52,16 @@ Trial getMocoWalk() {
     return {"Moco walk", model, coordinates, data(kMoco + "grf_walk.xml")};
 }
 
+// The trial's first pose held through all its frames (a subject standing still), as <folder>/still.mot.
+std::string writeStillMotion(const Trial& trial, const std::string& folder) {
+    Table still = readTable(trial.coordinates);
+    for (Eigen::Index r = 1; r < still.data.rows(); ++r) still.data.row(r) = still.data.row(0);
+    const std::string dir = ::testing::TempDir() + "/" + folder;
+    std::filesystem::create_directories(dir);
+    writeTable(dir + "/still.mot", still);
+    return dir + "/still.mot";
+}
+
 GrfPredictionRun predict(const Trial& t, GrfPredictionOptions o = {}) {
     o.modelFile = t.model;
     o.coordinatesFile = t.coordinates;
@@ -226,14 +236,9 @@ TEST(GaitEvents, ZeniAgainstPlates) {
 TEST(GaitEvents, StandingStillAndModelsWithoutFeet) {
     const Trial trial = getWalk1();
     const Model model = loadOsimModel(trial.model);
-    Table still = readTable(trial.coordinates);
-    for (Eigen::Index r = 1; r < still.data.rows(); ++r) still.data.row(r) = still.data.row(0);
-    const std::string dir = ::testing::TempDir() + "/gait_still";
-    std::filesystem::create_directories(dir);
-    writeTable(dir + "/still.mot", still);
     GrfPredictionOptions o;
     o.modelFile = trial.model;
-    o.coordinatesFile = dir + "/still.mot";
+    o.coordinatesFile = writeStillMotion(trial, "gait_still");
     for (GaitEventSource s : {GaitEventSource::Zeni, GaitEventSource::Velocity, GaitEventSource::Gyro}) {
         o.eventSource = s;
         EXPECT_TRUE(runGrfPredictionTool(o).events.empty()) << toString(s);
@@ -466,14 +471,9 @@ TEST(RootFromFeet, ImuOnlyKineticsOfTheOpenSenseWalk) {
 // refusal says why; a root that is not free is named.
 TEST(RootFromFeet, RefusesAMotionWithoutStance) {
     const Trial trial = getWalk1();
-    Table still = readTable(trial.coordinates);
-    for (Eigen::Index r = 1; r < still.data.rows(); ++r) still.data.row(r) = still.data.row(0);
-    const std::string dir = ::testing::TempDir() + "/root_still";
-    std::filesystem::create_directories(dir);
-    writeTable(dir + "/still.mot", still);
     GrfPredictionOptions o;
     o.modelFile = trial.model;
-    o.coordinatesFile = dir + "/still.mot";
+    o.coordinatesFile = writeStillMotion(trial, "root_still");
     o.rootFromFeet = true;
     try {
         runGrfPredictionTool(o);

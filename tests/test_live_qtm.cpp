@@ -211,6 +211,23 @@ TEST(QtmProtocol, HostileCountsAndRandomBytesNeverCrash) {
     }
 }
 
+// walking2.c3d's two plates as the c3d-replay driver delivers them, frame by
+// frame: the reference for QTM's (the same ABI convention).
+struct ReplayedPlates {
+    std::vector<double> plates, samples;  // plates[]; every analog sample of the frame (ABI 1.4)
+};
+std::vector<ReplayedPlates> replayWalking2Plates() {
+    plugins::DriverHost replay(std::string(PLUGIN_DIR) + "/rtmsk_driver_c3d_replay.so");
+    replay.configure("file", test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
+    replay.configure("speed", "0");
+    replay.start();
+    std::vector<ReplayedPlates> out;
+    rtmsk_driver_sample r{};
+    while (replay.read(r, 0) == RTMSK_READ_SAMPLE)
+        out.push_back({std::vector<double>(r.plates, r.plates + 18), std::vector<double>(r.plate_samples, r.plate_samples + 18 * r.plate_sample_count)});
+    return out;
+}
+
 // Frame k of the simulator, read through our driver, equals the C3D frame.
 TEST(QtmDriver, SimulatedQtmDeliversTheC3dMarkersAndPlateLoads) {
     const C3dTrial trial = walking2();
@@ -223,13 +240,7 @@ TEST(QtmDriver, SimulatedQtmDeliversTheC3dMarkersAndPlateLoads) {
     ASSERT_EQ(info.num_plates, 2u);
     EXPECT_DOUBLE_EQ(info.nominal_rate_hz, trial.pointRate);
     // The reference for the plates: the C3D replay driver's loads (same ABI convention).
-    plugins::DriverHost replay(std::string(PLUGIN_DIR) + "/rtmsk_driver_c3d_replay.so");
-    replay.configure("file", test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
-    replay.configure("speed", "0");
-    replay.start();
-    std::vector<std::vector<double>> replayPlates;
-    rtmsk_driver_sample r{};
-    while (replay.read(r, 0) == RTMSK_READ_SAMPLE) replayPlates.emplace_back(r.plates, r.plates + 18);
+    const std::vector<ReplayedPlates> replayPlates = replayWalking2Plates();
     const double mm = trial.getPointUnitsToMetres();
     int checked = 0, loaded = 0;
     std::uint64_t lastFrame = 0;
@@ -250,7 +261,7 @@ TEST(QtmDriver, SimulatedQtmDeliversTheC3dMarkersAndPlateLoads) {
                 else EXPECT_NEAR(got, want, 2e-7) << trial.markerNames[m];  // float precision of mm
             }
         for (int p = 0; p < 2; ++p) {
-            const double* want = &replayPlates[static_cast<std::size_t>(row)][9 * static_cast<std::size_t>(p)];
+            const double* want = &replayPlates[static_cast<std::size_t>(row)].plates[9 * static_cast<std::size_t>(p)];
             const double* got = s.plates + 9 * p;
             for (int a = 0; a < 3; ++a) EXPECT_NEAR(got[a], want[a], 1e-3 + 1e-6 * std::abs(want[a]));
             if (Eigen::Vector3d(want[0], want[1], want[2]).norm() > 100) {  // loaded: the centre of pressure and free torque are defined
@@ -277,13 +288,7 @@ TEST(QtmDriver, ForceComponentDeliversEveryAnalogSample) {
     qtm.configure("port", std::to_string(server.sim.getPort()));
     qtm.configure("force", "Force");
     qtm.start();
-    plugins::DriverHost replay(std::string(PLUGIN_DIR) + "/rtmsk_driver_c3d_replay.so");
-    replay.configure("file", test::data("opensim-core/OpenSim/Tests/shared/walking2.c3d"));
-    replay.configure("speed", "0");
-    replay.start();
-    std::vector<std::vector<double>> replaySamples;
-    rtmsk_driver_sample r{};
-    while (replay.read(r, 0) == RTMSK_READ_SAMPLE) replaySamples.emplace_back(r.plate_samples, r.plate_samples + 18 * r.plate_sample_count);
+    const std::vector<ReplayedPlates> replay = replayWalking2Plates();
     rtmsk_driver_sample s{};
     int checked = 0;
     double worstForce = 0, largestForce = 0;
@@ -294,7 +299,7 @@ TEST(QtmDriver, ForceComponentDeliversEveryAnalogSample) {
         EXPECT_DOUBLE_EQ(s.plate_sample_interval_s, 1 / (trial.pointRate * trial.analogPerFrame));
         for (int v = 0; v < 18; ++v) EXPECT_EQ(s.plate_samples[18 * (s.plate_sample_count - 1) + static_cast<std::uint32_t>(v)], s.plates[v]);
         if (row == 0) continue;  // QTM's first frame repeats its one sample; the replay's has it once
-        const std::vector<double>& want = replaySamples[row];
+        const std::vector<double>& want = replay[row].samples;
         ASSERT_EQ(want.size(), 18u * s.plate_sample_count);
         for (std::size_t k = 0; k < want.size(); ++k)
             if (k % 9 < 3) worstForce = std::max(worstForce, std::abs(s.plate_samples[k] - want[k])), largestForce = std::max(largestForce, std::abs(want[k]));
