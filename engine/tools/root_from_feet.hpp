@@ -15,7 +15,8 @@
 // stance feet's contact heights' linear trend is taken out, and the height
 // set so that their lowest over the trial sits at floorHeight.
 //
-// What it assumes: walking on a level floor without slipping. On a
+// What it assumes: walking on a level floor without slipping (running's
+// flight is not found by the kinematic events: doc/kinetics.md). On a
 // treadmill the feet ride the belt back, and the rebuilt body would travel
 // at the belt's speed (the same forces: a constant velocity changes no
 // acceleration); onTreadmill takes that mean horizontal velocity out, so the
