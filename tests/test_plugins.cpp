@@ -1,9 +1,12 @@
 // The driver ABI: the host loads real drivers and refuses broken ones with a
 // message naming the plugin; the replay driver delivers the file exactly.
+#include <dlfcn.h>
 #include <gtest/gtest.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstddef>
+#include <cstring>
 
 #include "rtmsk/frame_gaps.hpp"
 #include "cases.hpp"
@@ -146,6 +149,40 @@ TEST(DriverHost, C3dReplayDeliversMarkersAndPlatesAsOpenSimReadsThem) {
     EXPECT_LT(worstForce, 1e-6);
     EXPECT_LT(worstMoment, 1e-6);
     EXPECT_LT(worstCop, 1e-6);
+}
+
+// A driver newer than its host writes no appended field past the host's
+// struct: c3d-replay (ABI 1.4) read by a 1.3 host, whose sample stops before
+// plate_sample_count, leaves the bytes after it untouched.
+TEST(DriverHost, ANewerDriverWritesNothingPastAnOlderHostsSample) {
+    void* library = dlopen(PLUGIN_DIR "/rtmsk_driver_c3d_replay.so", RTLD_NOW | RTLD_LOCAL);
+    ASSERT_NE(library, nullptr) << dlerror();
+    const auto entry = reinterpret_cast<rtmsk_driver_entry_fn>(dlsym(library, RTMSK_DRIVER_ENTRY_SYMBOL));
+    ASSERT_NE(entry, nullptr);
+    const rtmsk_driver* d = entry();
+    char error[256] = {};
+    void* self = d->open(error, sizeof error);
+    ASSERT_NE(self, nullptr) << error;
+    const std::string file = data("opensim-core/OpenSim/Tests/shared/walking2.c3d");
+    ASSERT_EQ(d->configure(self, "file", file.c_str(), error, sizeof error), 0) << error;
+    ASSERT_EQ(d->configure(self, "speed", "0", error, sizeof error), 0) << error;
+    rtmsk_driver_info info{};
+    info.struct_size = sizeof info;
+    ASSERT_EQ(d->start(self, &info, error, sizeof error), 0) << error;
+    constexpr std::size_t kHostSize = offsetof(rtmsk_driver_sample, plate_sample_count);  // a 1.3 host's sample
+    alignas(rtmsk_driver_sample) unsigned char bytes[sizeof(rtmsk_driver_sample)];
+    for (int frame = 0; frame < 3; ++frame) {
+        std::memset(bytes, 0xab, sizeof bytes);
+        auto* sample = reinterpret_cast<rtmsk_driver_sample*>(bytes);
+        std::memset(bytes, 0, kHostSize);
+        sample->struct_size = static_cast<std::uint32_t>(kHostSize);
+        ASSERT_EQ(d->read(self, sample, 0, error, sizeof error), RTMSK_READ_SAMPLE) << error;
+        for (std::size_t b = kHostSize; b < sizeof bytes; ++b) ASSERT_EQ(bytes[b], 0xab) << "byte " << b << " of frame " << frame;
+        EXPECT_NE(sample->plates, nullptr);
+    }
+    d->stop(self);
+    d->close(self);
+    dlclose(library);
 }
 
 TEST(DriverHost, C3dReplayRotatesAxesAndAveragesPlatesOverTheFrame) {

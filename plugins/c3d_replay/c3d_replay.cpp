@@ -83,7 +83,7 @@ public:
             fillPlate(p, first, averagePlates_ ? trial_.analogPerFrame : 1, &plates_[9 * p]);
         }
         schedule_.fillSample(s, markers_, plates_);
-        if (!trial_.plates.empty()) {
+        if (!trial_.plates.empty() && RTMSK_SAMPLE_HAS(s, plate_samples)) {
             // The analog samples after the previous frame's up to this frame's own (the first frame: its own alone).
             const int count = f == 0 ? 1 : samplesPerFrame_;
             for (int k = 0; k < count; ++k)

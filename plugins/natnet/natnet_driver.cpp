@@ -470,14 +470,16 @@ private:
         s.markers = markers_.data();
         fillPlates();
         s.plates = loads_.empty() ? nullptr : loads_.data();
-        if (const std::uint32_t count = fillPlateSamples()) {
+        if (const std::uint32_t count = fillPlateSamples(); count > 0 && RTMSK_SAMPLE_HAS(s, plate_samples)) {
             s.plate_sample_count = count;
             s.plate_sample_interval_s = plateIntervalS_;
             s.plate_samples = plateSamples_.data();
         }
         previousTimestamp_ = frame_.timestamp, previousFrameNumber_ = frame_.frameNumber;
-        s.arrival_ns = arrival;
-        s.lost_frames = lost_ + gaps_.getLost();
+        if (RTMSK_SAMPLE_HAS(s, lost_frames)) {
+            s.arrival_ns = arrival;
+            s.lost_frames = lost_ + gaps_.getLost();
+        }
         ++delivered_;
     }
 

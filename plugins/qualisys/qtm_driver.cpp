@@ -381,12 +381,12 @@ private:
         s.device_time_s = static_cast<double>(frame_.timestampUs) * 1e-6;
         s.markers = markers_.data();
         s.plates = plates_.empty() ? nullptr : plates_.data();
-        if (s.struct_size >= offsetof(rtmsk_driver_sample, plate_samples) + sizeof s.plate_samples && plateSampleCount_ > 0) {
+        if (RTMSK_SAMPLE_HAS(s, plate_samples) && plateSampleCount_ > 0) {
             s.plate_sample_count = plateSampleCount_;
             s.plate_sample_interval_s = 1 / plateRateHz_;
             s.plate_samples = plateSamples_.data();
         }
-        if (s.struct_size >= offsetof(rtmsk_driver_sample, lost_frames) + sizeof s.lost_frames) {
+        if (RTMSK_SAMPLE_HAS(s, lost_frames)) {
             s.arrival_ns = arrival;
             s.lost_frames = lost_ + gaps_.getLost();
         }

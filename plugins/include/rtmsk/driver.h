@@ -93,6 +93,11 @@ typedef struct rtmsk_driver_sample {
 
 #define RTMSK_MAX_PLATE_SAMPLES 64u /* per frame: 64 analog samples a marker frame (e.g. 6.4 kHz at 100 Hz); more is refused */
 
+/* Whether the host's sample reaches `field`: a driver newer than its host
+ * writes an appended field only then (the host's struct may stop short). */
+#define RTMSK_SAMPLE_HAS(sample, field) \
+    ((sample).struct_size >= offsetof(rtmsk_driver_sample, field) + sizeof((sample).field))
+
 enum { RTMSK_READ_SAMPLE = 1, RTMSK_READ_TIMEOUT = 0, RTMSK_READ_END = -1, RTMSK_READ_ERROR = -2 };
 
 typedef struct rtmsk_driver {
