@@ -88,7 +88,7 @@ std::vector<SeenFrame> parsePython(const std::string& path, std::vector<std::str
         } else {
             SeenFrame f{std::stoull(head), 0, {}};
             ss >> f.time;
-            for (double v; ss >> v;) f.q.push_back(v);
+            for (std::string v; ss >> v;) f.q.push_back(std::strtod(v.c_str(), nullptr));  // "nan" too, which >> refuses
             seen.push_back(f);
         }
     }
@@ -323,10 +323,12 @@ TEST(Client, CppAndPythonReadersSeeTheMeasuredMarkersAndPlates) {
             const client::Frame* f = reader.waitNext(std::chrono::seconds(5));
             if (!f || (f->flags & pipeline::kEndOfStream)) break;
             const auto& layout = reader.getLayout();
-            const double *m = layout.get(*f, client::Field::Markers), *p = layout.get(*f, client::Field::Plates);
-            ASSERT_TRUE(m && p) << "the output carries no markers or plates";
+            const double *m = layout.get(*f, client::Field::Markers), *p = layout.get(*f, client::Field::Plates),
+                         *e = layout.get(*f, client::Field::PlateEvents);
+            ASSERT_TRUE(m && p && e) << "the output carries no markers, plates or plate events";
             SeenFrame seen{f->sequence, f->time, std::vector<double>(m, m + layout.getLength(client::Field::Markers))};
             seen.q.insert(seen.q.end(), p, p + layout.getLength(client::Field::Plates));
+            seen.q.insert(seen.q.end(), e, e + layout.getLength(client::Field::PlateEvents));
             cppSeen.push_back(seen);
         }
     });
@@ -340,12 +342,16 @@ TEST(Client, CppAndPythonReadersSeeTheMeasuredMarkersAndPlates) {
     EXPECT_EQ(pyNames, names);
     const MarkerTrajectories trc = readTrc(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1.trc"));
     const std::vector<SeenFrame>& cppFrames = cppSeen;
+    std::vector<double> cppContacts, pyContacts;
     for (const std::vector<SeenFrame>* seen : {&cppFrames, &pySeen}) {
         const char* who = seen == &cppFrames ? "C++ reader" : "Python reader";
         ASSERT_GE(seen->size(), 100u) << who;
         int held = 0;
+        std::vector<double> latestContact(4, -1);  // each plate's latest contact start and end seen
         for (const SeenFrame& f : *seen) {
-            ASSERT_EQ(f.q.size(), 3 * names.size() + 18) << who;
+            ASSERT_EQ(f.q.size(), 3 * names.size() + 18 + 4) << who;
+            for (std::size_t k = 0; k < 4; ++k)
+                if (std::isfinite(f.q[3 * names.size() + 18 + k])) latestContact[k] = std::max(latestContact[k], f.q[3 * names.size() + 18 + k]);
             const int row = nearestRow(trc.time, f.time, 1e-9);
             ASSERT_GE(row, 0) << who << ": no TRC frame at t = " << f.time;
             for (std::size_t k = 0; k < names.size(); ++k) {
@@ -360,9 +366,14 @@ TEST(Client, CppAndPythonReadersSeeTheMeasuredMarkersAndPlates) {
             const double vertical = f.q[3 * names.size() + 1] + f.q[3 * names.size() + 9 + 1];
             held += vertical > 200 && vertical < 2000;
         }
-        std::printf("%s: %zu frames, markers equal to the TRC's, body weight on the plates in %d\n", who, seen->size(), held);
+        std::printf("%s: %zu frames, markers equal to the TRC's, body weight on the plates in %d; latest contacts %g %g %g %g s\n", who,
+                    seen->size(), held, latestContact[0], latestContact[1], latestContact[2], latestContact[3]);
         EXPECT_GE(held, static_cast<int>(0.9 * static_cast<double>(seen->size()))) << who;
+        // walk1's plates see contacts start and end (each timed by acquisition), the same through both readers.
+        EXPECT_GT(*std::max_element(latestContact.begin(), latestContact.end()), 0) << who;
+        (seen == &cppFrames ? cppContacts : pyContacts) = latestContact;
     }
+    EXPECT_EQ(cppContacts, pyContacts);
 }
 
 TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {

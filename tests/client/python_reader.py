@@ -7,7 +7,8 @@ With "reactions" the labels and values are the joint reactions' (9 per
 reaction, flattened) and then the knee contacts'; with "gait" the feet's
 names, and each foot's state (3) then its predicted load (9), flattened; with
 "markers" the marker tasks' names, and their positions (3 each, NaN where
-missing) then the plates' loads (9 each), flattened."""
+missing), the plates' loads (9 each) and their last contacts' start and end
+(2 each), flattened."""
 import sys
 import time
 
@@ -45,8 +46,9 @@ with open(path, "w") as out:
             values = list(frame.reactions.ravel()) + list(frame.contacts)
             assert frame.reactions.shape == (len(reader.reactions), 9)
         elif field == "markers":
-            values = list(frame.markers.ravel()) + list(frame.plates.ravel())
+            values = list(frame.markers.ravel()) + list(frame.plates.ravel()) + list(frame.plate_events.ravel())
             assert frame.markers.shape == (len(reader.markers), 3) and frame.plates.shape[1] == 9
+            assert frame.plate_events.shape == (frame.plates.shape[0], 2)
         else:
             values = list(frame.gait.ravel()) + list(frame.foot_loads.ravel())
             assert frame.gait.shape == (2, 3) and frame.foot_loads.shape == (2, 9)
