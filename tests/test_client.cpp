@@ -21,6 +21,7 @@
 #include "rtmsk/client.h"
 #include "parsers/osim/osim_loader.hpp"
 #include "io/table_io.hpp"
+#include "trial/gait_events.hpp"
 #include "pipeline_support.hpp"
 #include "io/trc_io.hpp"
 #include "test_support.hpp"
@@ -374,6 +375,18 @@ TEST(Client, CppAndPythonReadersSeeTheMeasuredMarkersAndPlates) {
         (seen == &cppFrames ? cppContacts : pyContacts) = latestContact;
     }
     EXPECT_EQ(cppContacts, pyContacts);
+    // And they are the plates' own, well inside one of their samples (1/600 s;
+    // 3e-6 s here, the marker and load files' time stamps not quite on one
+    // grid): the file-replay driver hands acquisition the loads file's every
+    // row (timed by the marker frames alone they were up to 2.5 ms off).
+    const Table grf = readTable(data("opensim-models/Pipelines/Gait2392_Simbody/subject01_walk1_grf.mot"));
+    for (int p = 0; p < 2; ++p) {
+        const Eigen::VectorXd vertical = grf.data.col(grf.requireColumn(p == 0 ? "ground_force_vy" : "1_ground_force_vy", "grf"));
+        double lastStart = -1, lastEnd = -1;
+        for (const GaitEvent& e : detectPlateEvents(grf.time, vertical, p)) (e.type == GaitEventType::HeelStrike ? lastStart : lastEnd) = e.time;
+        EXPECT_NEAR(cppContacts[2 * static_cast<std::size_t>(p)], lastStart, 1e-4) << "plate " << p + 1 << "'s last contact start";
+        EXPECT_NEAR(cppContacts[2 * static_cast<std::size_t>(p) + 1], lastEnd, 1e-4) << "plate " << p + 1 << "'s last contact end";
+    }
 }
 
 TEST(Client, ReadersCannotWriteAndACrashedReaderLeavesThePipelineWhole) {
