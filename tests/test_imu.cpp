@@ -328,6 +328,14 @@ TEST(DriverPlates, PlateSamplesCheckedAtTheBoundary) {
     s.plates = plates;
     ASSERT_TRUE(check.accept(s));  // an older driver: none
     EXPECT_EQ(check.getPlateSampleCount(), 0u);
+    EXPECT_TRUE(check.isPlateValid(0) && check.isPlateValid(1));
+    plates[9 + 2] = INFINITY;  // plate 2's load refused: no load, and said so (a contact detector must not read it as a lift-off)
+    s.device_time_s = 0.5;
+    ASSERT_TRUE(check.accept(s));
+    EXPECT_TRUE(check.isPlateValid(0));
+    EXPECT_FALSE(check.isPlateValid(1));
+    EXPECT_EQ(check.getPlates()[9 + 2], 0.0);
+    plates[9 + 2] = 0;
     s.plate_sample_count = 3;
     s.plate_sample_interval_s = 0.001;
     s.plate_samples = samples.data();
@@ -340,7 +348,7 @@ TEST(DriverPlates, PlateSamplesCheckedAtTheBoundary) {
     EXPECT_TRUE(std::isnan(check.getPlateSamples()[9 * 3]) && std::isnan(check.getPlateSamples()[9 * 3 + 8]));
     EXPECT_TRUE(std::isnan(check.getPlateSamples()[9 * 4]));
     EXPECT_EQ(check.getPlateSamples()[9 * 5], 1.0);
-    EXPECT_EQ(check.getFaults().badValues, 1u);
+    EXPECT_EQ(check.getFaults().badValues, 2u);
     struct Broken {
         std::uint32_t count;
         double interval;
@@ -355,7 +363,7 @@ TEST(DriverPlates, PlateSamplesCheckedAtTheBoundary) {
         ASSERT_TRUE(check.accept(s)) << b.count << " " << b.interval;
         EXPECT_EQ(check.getPlateSampleCount(), 0u) << b.count << " " << b.interval;
     }
-    EXPECT_EQ(check.getFaults().badValues, 7u);
+    EXPECT_EQ(check.getFaults().badValues, 8u);
 }
 
 // ABI 1.3's inertial readings: passed when plausible, NaN per sensor when

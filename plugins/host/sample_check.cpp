@@ -9,7 +9,7 @@ SampleCheck::SampleCheck(std::uint32_t numMarkers, std::uint32_t numPlates, std:
     : numMarkers_(numMarkers), numPlates_(numPlates), numOrientations_(numOrientations), markers_(3 * std::size_t{numMarkers}),
       plates_(9 * std::size_t{numPlates}), orientations_(4 * std::size_t{numOrientations}),
       angularVelocities_(3 * std::size_t{numOrientations}), accelerations_(3 * std::size_t{numOrientations}),
-      plateSamples_(RTMSK_MAX_PLATE_SAMPLES * 9 * std::size_t{numPlates}) {}
+      plateSamples_(RTMSK_MAX_PLATE_SAMPLES * 9 * std::size_t{numPlates}), plateValid_(numPlates, 1) {}
 
 namespace {
 // `count` 3-vectors (markers, a sensor's rates): each copied, or NaN where
@@ -44,6 +44,7 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         bool bad = false;
         for (int k = 0; k < 9; ++k) bad = bad || !(std::abs(in[k]) <= kAbsurdLoad);  // also NaN
         for (int k = 0; k < 9; ++k) out[k] = bad ? 0.0 : in[k];
+        plateValid_[p] = !bad;
         replaced = replaced || bad;
     }
     for (std::uint32_t k = 0; k < numOrientations_; ++k) {

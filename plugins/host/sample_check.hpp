@@ -47,6 +47,7 @@ public:
     bool accept(const rtmsk_driver_sample& sample);
     const double* getMarkers() const { return markers_.data(); }
     const double* getPlates() const { return plates_.data(); }
+    bool isPlateValid(std::uint32_t plate) const { return plateValid_[plate] != 0; }  // false: replaced by no load this sample
     const double* getOrientations() const { return orientations_.data(); }  // 4 per sensor, w x y z
     const double* getAngularVelocities() const { return angularVelocities_.data(); }  // 3 per sensor, rad/s, sensor frame
     const double* getAccelerations() const { return accelerations_.data(); }          // 3 per sensor, m/s^2, sensor frame
@@ -61,6 +62,7 @@ private:
     std::vector<double> markers_, plates_, orientations_, angularVelocities_, accelerations_, plateSamples_;
     std::uint32_t plateSampleCount_ = 0;
     double plateSampleIntervalS_ = 0;
+    std::vector<char> plateValid_;  // per plate, this sample
     double lastTime_ = 0;
     bool hasTime_ = false;
     SampleFaults faults_;

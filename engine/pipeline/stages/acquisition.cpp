@@ -159,7 +159,7 @@ private:
                 for (std::uint32_t k = 0; k < count; ++k)
                     feed(sample_.device_time_s - (count - 1 - k) * check_->getPlateSampleIntervalS(),
                          check_->getPlateSamples() + 9 * (std::size_t{k} * plates + p));
-            else
+            else if (check_->isPlateValid(static_cast<std::uint32_t>(p)))  // a refused load (no load) is no contact's end
                 feed(sample_.device_time_s, check_->getPlates() + 9 * p);
         }
         std::copy(lastContact_.begin(), lastContact_.end(), layout_.upd(f, Field::PlateEvents));
