@@ -185,7 +185,7 @@ TEST(QtmProtocol, FramesRoundTripAndEveryTruncationIsRefused) {
             ASSERT_EQ(f.plateCount, 2u);
             EXPECT_EQ(f.plates[1].id, 2u);
             EXPECT_EQ(f.plates[1].count, single ? 1u : 3u);
-            EXPECT_EQ(f.plates[1].last[0], forces[(1 * 3 + 2) * 9]);  // the latest sample
+            EXPECT_EQ(f.plates[1].getLast()[0], forces[(1 * 3 + 2) * 9]);  // the latest sample
             for (std::size_t cut = 0; cut + 8 < packet.size(); ++cut)
                 EXPECT_NE(qtm::decodeData(packet.data() + 8, cut, f), nullptr) << "truncated to " << cut;
         }

@@ -87,7 +87,6 @@ private:
             }
     }
 
-
     std::string trcFile_, loadsFile_;
     rtmsk::plugins::ReplaySchedule schedule_;
     rtmsk::MarkerTrajectories trc_;

@@ -29,6 +29,14 @@ bool checkVectors(const double* in, std::uint32_t count, double absurd, double* 
     }
     return refused;
 }
+// A plate's 9 values copied, or all `replacement` when any is not finite or
+// beyond SampleCheck::kAbsurdLoad (NaN too). True if refused.
+bool checkLoad(const double* in, double replacement, double* out) {
+    bool bad = false;
+    for (int k = 0; k < 9; ++k) bad = bad || !(std::abs(in[k]) <= SampleCheck::kAbsurdLoad);
+    for (int k = 0; k < 9; ++k) out[k] = bad ? replacement : in[k];
+    return bad;
+}
 }  // namespace
 
 bool SampleCheck::accept(const rtmsk_driver_sample& s) {
@@ -39,11 +47,7 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
     }
     bool replaced = checkVectors(s.markers, numMarkers_, kAbsurdCoordinate, markers_.data());
     for (std::uint32_t p = 0; p < numPlates_; ++p) {
-        const double* in = s.plates + 9 * std::size_t{p};
-        double* out = plates_.data() + 9 * std::size_t{p};
-        bool bad = false;
-        for (int k = 0; k < 9; ++k) bad = bad || !(std::abs(in[k]) <= kAbsurdLoad);  // also NaN
-        for (int k = 0; k < 9; ++k) out[k] = bad ? 0.0 : in[k];
+        const bool bad = checkLoad(s.plates + 9 * std::size_t{p}, 0.0, plates_.data() + 9 * std::size_t{p});  // no load
         plateValid_[p] = !bad;
         replaced = replaced || bad;
     }
@@ -65,14 +69,8 @@ bool SampleCheck::accept(const rtmsk_driver_sample& s) {
         } else {
             plateSampleCount_ = s.plate_sample_count;
             plateSampleIntervalS_ = s.plate_sample_interval_s;
-            for (std::size_t p = 0; p < std::size_t{plateSampleCount_} * numPlates_; ++p) {
-                const double* in = s.plate_samples + 9 * p;
-                double* out = plateSamples_.data() + 9 * p;
-                bool bad = false;
-                for (int k = 0; k < 9; ++k) bad = bad || !(std::abs(in[k]) <= kAbsurdLoad);
-                for (int k = 0; k < 9; ++k) out[k] = bad ? std::numeric_limits<double>::quiet_NaN() : in[k];
-                replaced = replaced || bad;
-            }
+            for (std::size_t p = 0; p < std::size_t{plateSampleCount_} * numPlates_; ++p)
+                if (checkLoad(s.plate_samples + 9 * p, std::numeric_limits<double>::quiet_NaN(), plateSamples_.data() + 9 * p)) replaced = true;
         }
     }
     if (checkVectors(s.angular_velocities, numOrientations_, kAbsurdAngularVelocity, angularVelocities_.data())) replaced = true;

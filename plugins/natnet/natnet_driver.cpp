@@ -404,11 +404,16 @@ private:
                 setPlateUnloaded(k);
                 continue;
             }
-            const Eigen::Vector3d force(value[0], value[1], value[2]), moment(value[3], value[4], value[5]);
-            const plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * (moment + force.cross(plate.origin)), plate.center,
-                                              plate.plateToLab.col(2)};
-            plugins::calcPlateLoad(m, labToModel_, minLoad_, &loads_[9 * k]);
+            measurePlate(k, value, &loads_[9 * k]);
         }
+    }
+    // [rt] One sample of plate k's Fx..Mz (about its transducer, its frame) as the ABI's load.
+    void measurePlate(std::size_t k, const double value[6], double* out) const {
+        const auto& plate = plates_[k];
+        const Eigen::Vector3d force(value[0], value[1], value[2]), moment(value[3], value[4], value[5]);
+        const plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * (moment + force.cross(plate.origin)), plate.center,
+                                          plate.plateToLab.col(2)};
+        plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
     }
 
     // [rt] Every plate's every sample of this frame (ABI 1.4), when each
@@ -438,13 +443,14 @@ private:
             const BoundPlate& plate = plates_[k];
             for (std::uint32_t j = 0; j < count; ++j) {
                 double value[6];
-                for (int c = 0; c < 6; ++c) value[c] = frame_.samples[frame_.channels[a.channels.first + static_cast<std::uint32_t>(plate.channel[c])].first + j];
-                const Eigen::Vector3d force(value[0], value[1], value[2]), moment(value[3], value[4], value[5]);
+                bool finite = true;
+                for (int c = 0; c < 6; ++c) {
+                    value[c] = frame_.samples[frame_.channels[a.channels.first + static_cast<std::uint32_t>(plate.channel[c])].first + j];
+                    finite = finite && std::isfinite(value[c]);
+                }
                 double* out = &plateSamples_[9 * (j * plates_.size() + k)];
-                const plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * (moment + force.cross(plate.origin)), plate.center,
-                                                  plate.plateToLab.col(2)};
-                plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
-                if (!force.allFinite() || !moment.allFinite()) std::fill(out, out + 9, std::numeric_limits<double>::quiet_NaN());
+                if (finite) measurePlate(k, value, out);
+                else std::fill(out, out + 9, std::numeric_limits<double>::quiet_NaN());
             }
         }
         return count;

@@ -359,22 +359,9 @@ private:
         if (frame_.hasForce) {
             fillPlateSamples();
             for (std::size_t k = 0; k < plateSource_.size(); ++k) {
-                if (plateSource_[k] < 0) continue;
-                const qtm::Plate& plate = params_.plates[static_cast<std::size_t>(plateSource_[k])];
-                for (std::uint32_t j = 0; j < frame_.plateCount; ++j) {
-                    const qtm::PlateForce& f = frame_.plates[j];
-                    if (f.id != static_cast<std::uint32_t>(plate.id) || f.count == 0) continue;  // no new sample: the last load holds
-                    bool finite = true;
-                    for (float v : f.last) finite = finite && std::isfinite(v);
-                    if (!finite) {  // QTM's "no force data" for this plate
-                        setPlateUnloaded(k);
-                        continue;
-                    }
-                    const Eigen::Vector3d force(f.last[0], f.last[1], f.last[2]), moment(f.last[3], f.last[4], f.last[5]);
-                    plugins::PlateMeasurement m{plate.plateToLab * force.cast<double>(), plate.plateToLab * moment.cast<double>(), plate.center,
-                                                plate.plateToLab.col(2)};
-                    plugins::calcPlateLoad(m, labToModel_, minLoad_, &plates_[9 * k]);
-                }
+                const qtm::PlateForce* f = findForce(k);
+                if (!f || f->count == 0) continue;  // no new sample: the last load holds
+                if (!measurePlate(k, f->getLast(), &plates_[9 * k])) setPlateUnloaded(k);  // QTM's "no force data" for this plate
             }
         }
         s.frame_number = frame_.frameNumber;
@@ -406,17 +393,22 @@ private:
         }
         for (std::size_t k = 0; k < plateSource_.size(); ++k) {
             const qtm::PlateForce& f = *findForce(k);
-            const qtm::Plate& plate = params_.plates[static_cast<std::size_t>(plateSource_[k])];
             for (std::uint32_t j = 0; j < count; ++j) {
-                const float* v = f.samples + 9 * j;
                 double* out = &plateSamples_[9 * (j * plateSource_.size() + k)];
-                const Eigen::Vector3d force(v[0], v[1], v[2]), moment(v[3], v[4], v[5]);
-                plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * moment, plate.center, plate.plateToLab.col(2)};
-                plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
-                if (!force.allFinite() || !moment.allFinite()) std::fill(out, out + 9, std::numeric_limits<double>::quiet_NaN());
+                if (!measurePlate(k, f.samples + 9 * j, out)) std::fill(out, out + 9, std::numeric_limits<double>::quiet_NaN());
             }
         }
         plateSampleCount_ = count;
+    }
+    // [rt] One force sample of start plate k (QTM's plate frame) as the ABI's
+    // load; false, out untouched, when it is not finite (QTM's "no force data").
+    bool measurePlate(std::size_t k, const float* v, double* out) const {
+        const Eigen::Vector3d force = Eigen::Vector3f(v[0], v[1], v[2]).cast<double>(), moment = Eigen::Vector3f(v[3], v[4], v[5]).cast<double>();
+        if (!force.allFinite() || !moment.allFinite()) return false;
+        const qtm::Plate& plate = params_.plates[static_cast<std::size_t>(plateSource_[k])];
+        const plugins::PlateMeasurement m{plate.plateToLab * force, plate.plateToLab * moment, plate.center, plate.plateToLab.col(2)};
+        plugins::calcPlateLoad(m, labToModel_, minLoad_, out);
+        return true;
     }
     // This frame's force of start plate k; nullptr when it has none.
     const qtm::PlateForce* findForce(std::size_t k) const {

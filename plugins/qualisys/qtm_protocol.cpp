@@ -345,8 +345,9 @@ const char* decodeData(const std::uint8_t* payload, std::size_t size, Frame& out
                 f.number = type == kForceSingle ? 0 : body.u32();
                 if (f.count > body.left / 36) return "force sample count does not match the component size";
                 for (std::uint32_t s = 0; s < f.count; ++s) {
-                    for (float& v : f.last) v = body.f32();
-                    if (f.count - s <= PlateForce::kMaxKept) std::copy(f.last, f.last + 9, f.samples + 9 * f.kept++);
+                    float sample[9];
+                    for (float& v : sample) v = body.f32();
+                    if (f.count - s <= PlateForce::kMaxKept) std::copy(sample, sample + 9, f.samples + 9 * f.kept++);
                 }
                 out.plates.push_back(f);
             }

@@ -91,10 +91,12 @@ struct PlateForce {
     std::uint32_t id = 0;
     std::uint32_t count = 0;   // force samples this frame carried (0: none this frame)
     std::uint32_t number = 0;  // Force: order number of the first sample
-    float last[9] = {};        // the latest sample: force (N), moment (N m), application point (Unit_Length); plate frame
-    // The frame's samples, oldest first, as `last` (the newest kMaxKept when it carried more): samples[9 * k + v].
+    // The frame's samples, oldest first (the newest kMaxKept when it carried
+    // more), each force (N), moment (N m), application point (Unit_Length) in
+    // the plate's frame: samples[9 * k + v].
     std::uint32_t kept = 0;
     float samples[9 * kMaxKept] = {};
+    const float* getLast() const { return samples + 9 * (kept - 1); }  // the latest sample; count > 0 only
 };
 struct Frame {
     std::uint64_t timestampUs = 0;
