@@ -51,11 +51,9 @@ GrfPredictionRun runGrfPredictionTool(const GrfPredictionOptions& o) {
     else run.inputs.push_back(o.coordinatesFile);
     run.coordinates = o.coordinates ? *o.coordinates : readTable(o.coordinatesFile);
     run.coordinates.requireIncreasingTime();
-    if (o.rootFromFeet) {
-        const RootFromFeet rebuilt = rebuildRootFromFeet(model, run.coordinates, o.cutoffHz, o.floorHeight.value_or(0), o.onTreadmill, o.eventSettings,
-                                                         o.coordinatesFile, &run.warnings);
-        run.coordinates = rebuilt.coordinates;
-    }
+    if (o.rootFromFeet)
+        run.coordinates = rebuildRootFromFeet(model, run.coordinates, o.cutoffHz, o.floorHeight.value_or(0), o.onTreadmill, o.eventSettings,
+                                              o.coordinatesFile, &run.warnings);
     const Table& coordinates = run.coordinates;
     const CoordinateTrajectories traj = prepareCoordinates(model, coordinates, o.cutoffHz, o.coordinatesFile, &run.warnings);
     std::vector<double> times;

@@ -34,8 +34,7 @@ RootTranslation findRootTranslation(const Model& model, int rootJoint) {
     RootTranslation out;
     const Joint& joint = model.joints[static_cast<std::size_t>(rootJoint)];
     KinematicsData kin(model);
-    Eigen::VectorXd q = Eigen::VectorXd::Zero(model.getNumCoordinates());
-    for (int c = 0; c < model.getNumCoordinates(); ++c) q[c] = model.coordinates[static_cast<std::size_t>(c)].defaultValue;
+    const Eigen::VectorXd q = model.getDefaultQ();
     calcPositionKinematics(model, kin, q, false);
     const Eigen::Vector3d at = kin.X_GB[static_cast<std::size_t>(joint.childBody)].p;
     for (int c : joint.coordinates) {
@@ -75,9 +74,7 @@ void calcSolePoints(const GaitFeet& feet, const KinematicsData& kin, const FootP
 }
 FootSole calcFootSole(const Model& model, const GaitFeet& feet, const Eigen::Vector3d& up) {
     KinematicsData kin(model);
-    Eigen::VectorXd q(model.getNumCoordinates());
-    for (int c = 0; c < model.getNumCoordinates(); ++c) q[c] = model.coordinates[static_cast<std::size_t>(c)].defaultValue;
-    calcPositionKinematics(model, kin, q, false);
+    calcPositionKinematics(model, kin, model.getDefaultQ(), false);
     FootPoints points;
     calcFootPoints(model, feet, kin, points);
     FootSole sole;
@@ -97,30 +94,29 @@ FootSole calcFootSole(const Model& model, const GaitFeet& feet, const Eigen::Vec
 
 }  // namespace
 
-RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, double cutoffHz, double floorHeight, bool onTreadmill,
-                                 const GaitEventSettings& settings, const std::string& file, std::vector<std::string>* warnings) {
+Table rebuildRootFromFeet(const Model& model, const Table& coordinates, double cutoffHz, double floorHeight, bool onTreadmill,
+                          const GaitEventSettings& settings, const std::string& file, std::vector<std::string>* warnings) {
     const int rootJoint = findFreeRootJoint(model);
     const GaitFeet feet = findGaitFeet(model);
     const RootTranslation root = findRootTranslation(model, rootJoint);
     const Eigen::Vector3d up = -model.gravity.normalized();
-    RootFromFeet out;
-    out.coordinates = coordinates;
+    Table out = coordinates;
     int column[3];
     for (int a = 0; a < 3; ++a) {
         const std::string& name = model.coordinates[static_cast<std::size_t>(root.coordinate[a])].name;
-        column[a] = out.coordinates.findColumn(name);
+        column[a] = out.findColumn(name);
         if (column[a] < 0) {  // a table without it: the column is added
-            out.coordinates.labels.push_back(name);
-            out.coordinates.data.conservativeResize(Eigen::NoChange, out.coordinates.data.cols() + 1);
-            out.coordinates.data.col(out.coordinates.data.cols() - 1).setConstant(model.coordinates[static_cast<std::size_t>(root.coordinate[a])].defaultValue);
-            column[a] = static_cast<int>(out.coordinates.labels.size()) - 1;
+            out.labels.push_back(name);
+            out.data.conservativeResize(Eigen::NoChange, out.data.cols() + 1);
+            out.data.col(out.data.cols() - 1).setConstant(model.coordinates[static_cast<std::size_t>(root.coordinate[a])].defaultValue);
+            column[a] = static_cast<int>(out.labels.size()) - 1;
         }
     }
     const Eigen::Index n = coordinates.time.size();
     Eigen::Vector3d start;
-    for (int a = 0; a < 3; ++a) start[a] = out.coordinates.data(0, column[a]);
+    for (int a = 0; a < 3; ++a) start[a] = out.data(0, column[a]);
     // The motion with the root held at the origin: the feet relative to it.
-    Table held = out.coordinates;
+    Table held = out;
     for (int a = 0; a < 3; ++a) held.data.col(column[a]).setZero();
     const CoordinateTrajectories traj = prepareCoordinates(model, held, cutoffHz, file, warnings);
     KinematicsData kin(model);
@@ -137,8 +133,7 @@ RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, d
         calcFootPoints(model, feet, kin, points);
         for (int f = 0; f < 2; ++f) calcSolePoints(feet, kin, points, footSole, f, sole[static_cast<std::size_t>(k)][static_cast<std::size_t>(f)].data());
     }
-    out.events = detectGaitEvents(GaitEventSource::Zeni, coordinates.time, signals, settings);
-    const std::vector<SupportPhase> phases = calcSupportPhases(out.events, coordinates.time);
+    const std::vector<SupportPhase> phases = calcSupportPhases(detectGaitEvents(GaitEventSource::Zeni, coordinates.time, signals, settings), coordinates.time);
     // Each sole point's weight as the contact at a frame, and the contact's height above its flat place.
     const auto weighContact = [&](Eigen::Index k, int f, double w[kSolePoints]) {
         double h[kSolePoints], lowest = 1e300, sum = 0;
@@ -150,6 +145,7 @@ RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, d
         return lowest;
     };
     std::vector<Eigen::Vector3d> velocity(static_cast<std::size_t>(n), Eigen::Vector3d::Zero());
+    int framesWithoutStance = 0;  // the velocity held through them
     for (Eigen::Index k = 0; k < n; ++k) {
         const SupportPhase& phase = phases[static_cast<std::size_t>(k)];
         const Eigen::Index a = std::max<Eigen::Index>(k - 1, 0), b = std::min<Eigen::Index>(k + 1, n - 1);
@@ -175,11 +171,11 @@ RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, d
         if (total > 0) {
             velocity[static_cast<std::size_t>(k)] = v / total;
         } else {
-            ++out.framesWithoutStance;
+            ++framesWithoutStance;
             velocity[static_cast<std::size_t>(k)] = k > 0 ? velocity[static_cast<std::size_t>(k - 1)] : Eigen::Vector3d::Zero();
         }
     }
-    if (out.framesWithoutStance == n)
+    if (framesWithoutStance == n)
         throw makeError(file, 0, "no foot stands in any frame (no gait events from the kinematics): the root cannot be rebuilt from the feet");
     // The root's path: the velocity integrated from the first frame's position.
     std::vector<Eigen::Vector3d> path(static_cast<std::size_t>(n));
@@ -219,9 +215,9 @@ RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, d
     }
     const Eigen::Vector3d lift = (floorHeight - lowest) * up;
     for (Eigen::Index k = 0; k < n; ++k)
-        for (int a = 0; a < 3; ++a) out.coordinates.data(k, column[a]) = path[static_cast<std::size_t>(k)][a] + lift[a];
-    if (out.framesWithoutStance > 0 && warnings)
-        warnings->push_back(file + ": " + std::to_string(out.framesWithoutStance) + " of " + std::to_string(n) +
+        for (int a = 0; a < 3; ++a) out.data(k, column[a]) = path[static_cast<std::size_t>(k)][a] + lift[a];
+    if (framesWithoutStance > 0 && warnings)
+        warnings->push_back(file + ": " + std::to_string(framesWithoutStance) + " of " + std::to_string(n) +
                             " frames have no foot in stance: the rebuilt root keeps its velocity through them");
     return out;
 }

@@ -31,17 +31,13 @@
 
 namespace rtmsk {
 
-struct RootFromFeet {
-    Table coordinates;               // the motion with the root's three translations rebuilt (metres)
-    std::vector<GaitEvent> events;   // the stance the rebuild used
-    int framesWithoutStance = 0;     // frames no foot stood on (the velocity held there)
-};
-
+// The motion with the root's three translations rebuilt (metres).
 // coordinates: an IK result (any units the table says); cutoffHz its
-// low-pass before differentiating, as rtmsk id's. Throws naming the reason
+// low-pass before differentiating, as rtmsk id's. Frames where no foot
+// stands keep the last velocity and are warned of. Throws naming the reason
 // when the root is not free, its translations are not the ground's axes, or
 // no foot ever stands.
-RootFromFeet rebuildRootFromFeet(const Model& model, const Table& coordinates, double cutoffHz, double floorHeight, bool onTreadmill,
-                                 const GaitEventSettings& settings, const std::string& fileForMessages, std::vector<std::string>* warnings);
+Table rebuildRootFromFeet(const Model& model, const Table& coordinates, double cutoffHz, double floorHeight, bool onTreadmill,
+                          const GaitEventSettings& settings, const std::string& fileForMessages, std::vector<std::string>* warnings);
 
 }  // namespace rtmsk
