@@ -164,6 +164,10 @@ TEST(QtmParameters, BrokenXmlIsRefusedNamingTheElement) {
     refuses("<QTM_Parameters_Ver_1.20><The_3D><Labels>3</Labels><Label><Name>A</Name></Label></The_3D></QTM_Parameters_Ver_1.20>", "Labels says 3");
     refuses("<QTM_Parameters_Ver_1.20><Force><Plate><Plate_ID>1</Plate_ID></Plate></Force></QTM_Parameters_Ver_1.20>", "Force/Plate 1 has no Location");
     refuses("<QTM_Parameters_Ver_1.20><General>", "not well-formed");
+    // A plate's analog rate times the Force component's samples: NaN, infinite, zero, negative or absurd is refused, naming it.
+    for (const char* rate : {"nan", "inf", "0", "-2000", "1e300"})
+        refuses(std::string("<QTM_Parameters_Ver_1.20><Force><Plate><Plate_ID>1</Plate_ID><Frequency>") + rate + "</Frequency></Plate></Force></QTM_Parameters_Ver_1.20>",
+                "Force/Plate 1/Frequency");
 }
 
 TEST(QtmProtocol, FramesRoundTripAndEveryTruncationIsRefused) {
